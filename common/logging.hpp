@@ -1,0 +1,15 @@
+#pragma once
+// Logging setup: spdlog to the console (stderr), which journald captures when
+// obms runs under systemd. Build the logger in main() and pass it down; no
+// component creates its own sinks.
+
+#include <string_view>
+
+namespace common {
+
+/// Sets spdlog's default logger to a colour-less stderr logger with the given
+/// level ("trace", "debug", "info", "warn", "error", "off"). Returns false and
+/// leaves "info" when the level name is unknown.
+bool setup_logging(std::string_view level);
+
+}  // namespace common

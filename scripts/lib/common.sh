@@ -1,0 +1,38 @@
+# Shared by scripts/demo and scripts/test: install what is missing, configure
+# and build. Sourced, not run. Idempotent: a second run installs nothing and
+# rebuilds only what changed.
+
+# Debian 12 packages the project builds, tests and plots with.
+OBMS_PACKAGES=(
+  build-essential cmake ninja-build pkg-config ccache
+  libboost-dev libeigen3-dev libsqlite3-dev sqlite3 libspdlog-dev
+  nlohmann-json3-dev libcli11-dev libtomlplusplus-dev libssl-dev libsystemd-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  clang-14 libclang-rt-14-dev python3-matplotlib
+)
+
+obms_root() { cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd; }
+
+# Installs the packages that are not installed yet (needs root and apt-get).
+obms_install_deps() {
+  local missing=()
+  for p in "${OBMS_PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [ ${#missing[@]} -eq 0 ]; then return 0; fi
+  echo "installing: ${missing[*]}"
+  local sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+}
+
+# obms_build BUILD_DIR [extra cmake args...]: configure (once) and build.
+obms_build() {
+  local dir="$1"; shift
+  local root; root="$(obms_root)"
+  if [ ! -f "$root/$dir/build.ninja" ]; then
+    cmake -S "$root" -B "$root/$dir" -G Ninja "$@"
+  fi
+  cmake --build "$root/$dir" --parallel "$(nproc)"
+}

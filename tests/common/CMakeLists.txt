@@ -1,0 +1,1 @@
+obms_test(test_common SOURCES test_clock.cpp test_result.cpp DEPS obms_common)
