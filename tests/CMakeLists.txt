@@ -1,7 +1,7 @@
 # Tests mirror the source folders; each folder registers its own binaries
 # with obms_test() (cmake/ObmsTargets.cmake).
-foreach(dir common hal sim learn proto obms store rcss tools experiments)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
-    add_subdirectory(${dir})
-  endif()
+file(GLOB test_lists RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*/CMakeLists.txt)
+foreach(list ${test_lists})
+  get_filename_component(dir ${list} DIRECTORY)
+  add_subdirectory(${dir})
 endforeach()

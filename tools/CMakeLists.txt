@@ -1,1 +1,6 @@
-# Filled in by the tools layer.
+# One folder per tool, each with its own CMakeLists.txt.
+file(GLOB tool_lists RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*/CMakeLists.txt)
+foreach(list ${tool_lists})
+  get_filename_component(tool ${list} DIRECTORY)
+  add_subdirectory(${tool})
+endforeach()
