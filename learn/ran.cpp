@@ -1,0 +1,496 @@
+#include "learn/ran.hpp"
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cassert>
+#include <charconv>
+#include <cmath>
+#include <limits>
+#include <string>
+
+namespace learn {
+
+namespace {
+
+using common::fail;
+
+bool finite(double v) noexcept { return std::isfinite(v); }
+
+std::string num(double v) {
+  char buf[32];
+  auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+// gamma^n as the running product 1*gamma*gamma*... (n factors), stopped as
+// soon as the schedule reaches its floor: after that eps(n) = eps_min for
+// every later n, so the exact product no longer matters (README).
+double gamma_power_for(const RanParams& p, std::uint64_t n) noexcept {
+  double power = 1.0;
+  for (std::uint64_t i = 0; i < n; ++i) {
+    if (p.eps_max * power <= p.eps_min) break;
+    power *= p.gamma;
+  }
+  return power;
+}
+
+}  // namespace
+
+RanParams RanParams::paper() { return RanParams{}; }
+
+RanParams RanParams::platt() {
+  RanParams p;
+  p.criterion = Criterion::error_norm;
+  return p;
+}
+
+std::string_view to_string(Criterion criterion) noexcept {
+  return criterion == Criterion::every_output ? "every_output" : "error_norm";
+}
+
+std::string_view to_string(Update update) noexcept { return update == Update::lms ? "lms" : "ekf"; }
+
+common::Result<void> RanParams::set(std::string_view name, double value) {
+  auto bad = [&](std::string_view why) {
+    return fail("bad_param", "parameter " + std::string(name) + "=" + num(value) + ": " + std::string(why));
+  };
+  if (!finite(value)) return bad("must be a finite number");
+  RanParams next = *this;
+  auto as_flag = [&](std::uint32_t& out, std::uint32_t limit) -> bool {
+    if (value < 0 || value > limit || value != std::floor(value)) return false;
+    out = static_cast<std::uint32_t>(value);
+    return true;
+  };
+  if (name == "eps_min") next.eps_min = value;
+  else if (name == "eps_max") next.eps_max = value;
+  else if (name == "gamma") next.gamma = value;
+  else if (name == "eta") next.eta = value;
+  else if (name == "kd") next.kd = value;
+  else if (name == "e_min") next.e_min = value;
+  else if (name == "prune_threshold") next.prune_threshold = value;
+  else if (name == "ekf_r") next.ekf_r = value;
+  else if (name == "ekf_p0") next.ekf_p0 = value;
+  else if (name == "ekf_q") next.ekf_q = value;
+  else if (name == "prune_window") {
+    std::uint32_t w = 0;
+    if (value < 1 || value > 4294967295.0 || value != std::floor(value)) return bad("must be an integer >= 1");
+    w = static_cast<std::uint32_t>(value);
+    next.prune_window = w;
+  } else if (name == "criterion") {
+    std::uint32_t c = 0;
+    if (!as_flag(c, 1)) return bad("must be 0 (every_output) or 1 (error_norm)");
+    next.criterion = c == 0 ? Criterion::every_output : Criterion::error_norm;
+  } else if (name == "update") {
+    std::uint32_t u = 0;
+    if (!as_flag(u, 1)) return bad("must be 0 (lms) or 1 (ekf)");
+    next.update = u == 0 ? Update::lms : Update::ekf;
+  } else if (name == "prune") {
+    std::uint32_t f = 0;
+    if (!as_flag(f, 1)) return bad("must be 0 or 1");
+    next.prune = f == 1;
+  } else {
+    return fail("bad_param",
+                "unknown parameter '" + std::string(name) +
+                    "' (known: eps_min eps_max gamma eta kd e_min criterion update prune "
+                    "prune_threshold prune_window ekf_r ekf_p0 ekf_q)");
+  }
+  if (auto ok = next.validate(); !ok) return bad(ok.error().message);
+  *this = next;
+  return {};
+}
+
+common::Result<void> RanParams::set(std::string_view name, std::string_view value) {
+  if (name == "criterion" && (value == "every_output" || value == "error_norm")) {
+    return set(name, value == "every_output" ? 0.0 : 1.0);
+  }
+  if (name == "update" && (value == "lms" || value == "ekf")) return set(name, value == "lms" ? 0.0 : 1.0);
+  if (name == "prune" && (value == "true" || value == "false")) return set(name, value == "true" ? 1.0 : 0.0);
+  double v = 0;
+  const char* first = value.data();
+  const char* last = value.data() + value.size();
+  auto r = std::from_chars(first, last, v);
+  if (value.empty() || r.ec != std::errc() || r.ptr != last) {
+    return fail("bad_param", "parameter " + std::string(name) + "='" + std::string(value) + "': not a number");
+  }
+  return set(name, v);
+}
+
+common::Result<void> RanParams::validate() const {
+  auto bad = [](std::string what) { return fail("bad_param", std::move(what)); };
+  const double all[] = {eps_min, eps_max, gamma, eta, kd, e_min, prune_threshold, ekf_r, ekf_p0, ekf_q};
+  for (double v : all) {
+    if (!finite(v)) return bad("every parameter must be finite");
+  }
+  if (!(eps_min > 0)) return bad("eps_min must be > 0");
+  if (!(eps_max >= eps_min)) return bad("eps_max must be >= eps_min");
+  if (!(gamma > 0 && gamma < 1)) return bad("gamma must be in (0, 1)");
+  if (!(eta > 0)) return bad("eta must be > 0");
+  if (!(kd > 0)) return bad("kd must be > 0");
+  if (!(e_min >= 0)) return bad("e_min must be >= 0");
+  if (!(prune_threshold >= 0 && prune_threshold <= 1)) return bad("prune_threshold must be in [0, 1]");
+  if (prune_window < 1) return bad("prune_window must be >= 1");
+  if (!(ekf_r > 0)) return bad("ekf_r must be > 0");
+  if (!(ekf_p0 > 0)) return bad("ekf_p0 must be > 0");
+  if (!(ekf_q >= 0)) return bad("ekf_q must be >= 0");
+  if (criterion != Criterion::every_output && criterion != Criterion::error_norm) return bad("bad criterion");
+  if (update != Update::lms && update != Update::ekf) return bad("bad update");
+  return {};
+}
+
+Ran::Ran(std::size_t input_dim, std::size_t output_dim, RanParams params)
+    : input_dim_(input_dim), output_dim_(output_dim), params_(params) {
+  assert(input_dim >= 1 && output_dim >= 1);
+  assert(params.validate().ok());
+  bias_.assign(output_dim_, 0.0);
+  error_.assign(output_dim_, 0.0);
+  out_scratch_.assign(output_dim_, 0.0);
+  if (params_.update == Update::ekf) covariance_.assign(output_dim_ * output_dim_, 0.0);
+  // A fresh network's bias block of P: set at observation 0 (README).
+  for (std::size_t j = 0; j < output_dim_ && params_.update == Update::ekf; ++j) {
+    covariance_[j * output_dim_ + j] = params_.ekf_p0;
+  }
+}
+
+common::Result<Ran> Ran::from_state(const RanParams& params, RanState s) {
+  if (auto ok = params.validate(); !ok) return ok.error();
+  const std::size_t d = s.input_dim;
+  const std::size_t k = s.output_dim;
+  if (d < 1 || k < 1) return fail("bad_model", "input_dim and output_dim must be >= 1");
+  if (s.widths.size() > (std::numeric_limits<std::size_t>::max() / 8) / (d + k + 1)) {
+    return fail("bad_model", "unit count too large");
+  }
+  const std::size_t m = s.widths.size();
+  auto size_err = [](const char* field, std::size_t got, std::size_t want) {
+    return fail("bad_model", std::string(field) + " has " + std::to_string(got) + " values, expected " +
+                                 std::to_string(want));
+  };
+  if (s.centres.size() != m * d) return size_err("centres", s.centres.size(), m * d);
+  if (s.weights.size() != m * k) return size_err("weights", s.weights.size(), m * k);
+  if (s.bias.size() != k) return size_err("bias", s.bias.size(), k);
+  if (params.prune) {
+    if (s.prune_counters.size() != m) return size_err("prune_counters", s.prune_counters.size(), m);
+  } else if (!s.prune_counters.empty()) {
+    return fail("bad_model", "prune_counters present but pruning is off");
+  }
+  const std::size_t p = k + m * (k + d);
+  if (params.update == Update::ekf) {
+    if (p > 100000) return fail("bad_model", "EKF covariance too large");
+    if (s.covariance.size() != p * p) return size_err("covariance", s.covariance.size(), p * p);
+  } else if (!s.covariance.empty()) {
+    return fail("bad_model", "covariance present but the update is not ekf");
+  }
+  auto all_finite = [](const std::vector<double>& v, const char* field) -> common::Result<void> {
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      if (!std::isfinite(v[i])) {
+        return fail("bad_model", std::string(field) + "[" + std::to_string(i) + "] is not finite");
+      }
+    }
+    return {};
+  };
+  for (auto [v, f] : {std::pair{&s.centres, "centres"}, {&s.widths, "widths"}, {&s.weights, "weights"},
+                      {&s.bias, "bias"}, {&s.covariance, "covariance"}}) {
+    if (auto ok = all_finite(*v, f); !ok) return ok.error();
+  }
+  for (std::size_t i = 0; i < m; ++i) {
+    if (!(s.widths[i] > 0)) return fail("bad_model", "widths[" + std::to_string(i) + "] must be > 0");
+    const double r = 1.0 / (s.widths[i] * s.widths[i]);
+    if (!std::isfinite(r)) return fail("bad_model", "widths[" + std::to_string(i) + "] is too small");
+  }
+  if (s.observations == 0 && m != 0) return fail("bad_model", "observations is 0 but the network has units");
+  for (std::size_t i = 0; i < s.prune_counters.size(); ++i) {
+    if (s.prune_counters[i] >= params.prune_window) {
+      return fail("bad_model", "prune_counters[" + std::to_string(i) + "] reaches prune_window");
+    }
+  }
+
+  Ran net(d, k, params);
+  net.observations_ = s.observations;
+  net.gamma_power_ = gamma_power_for(params, s.observations);
+  net.centres_ = std::move(s.centres);
+  net.widths_ = std::move(s.widths);
+  net.weights_ = std::move(s.weights);
+  net.bias_ = std::move(s.bias);
+  net.prune_counters_ = std::move(s.prune_counters);
+  if (params.update == Update::ekf) net.covariance_ = std::move(s.covariance);
+  net.inv_width2_.resize(m);
+  for (std::size_t i = 0; i < m; ++i) net.inv_width2_[i] = 1.0 / (net.widths_[i] * net.widths_[i]);
+  net.phi_.resize(m);
+  return net;
+}
+
+RanState Ran::state() const {
+  RanState s;
+  s.input_dim = input_dim_;
+  s.output_dim = output_dim_;
+  s.observations = observations_;
+  s.centres = centres_;
+  s.widths = widths_;
+  s.weights = weights_;
+  s.bias = bias_;
+  s.prune_counters = prune_counters_;
+  s.covariance = covariance_;
+  return s;
+}
+
+void Ran::reserve(std::size_t units) {
+  centres_.reserve(units * input_dim_);
+  widths_.reserve(units);
+  inv_width2_.reserve(units);
+  weights_.reserve(units * output_dim_);
+  phi_.reserve(units);
+  if (params_.prune) prune_counters_.reserve(units);
+}
+
+double Ran::distance_threshold(std::uint64_t n) const noexcept {
+  return std::max(params_.eps_max * gamma_power_for(params_, n), params_.eps_min);
+}
+
+void Ran::predict(std::span<const double> x, std::span<double> y) const noexcept {
+  assert(x.size() == input_dim_ && y.size() == output_dim_);
+  const std::size_t d = input_dim_;
+  const std::size_t k = output_dim_;
+  const std::size_t m = units();
+  for (std::size_t j = 0; j < k; ++j) y[j] = bias_[j];
+  const double* c = centres_.data();
+  const double* w = weights_.data();
+  for (std::size_t u = 0; u < m; ++u, c += d, w += k) {
+    double d2 = 0.0;
+    for (std::size_t i = 0; i < d; ++i) {
+      const double diff = x[i] - c[i];
+      d2 += diff * diff;
+    }
+    const double phi = std::exp(-(d2 * inv_width2_[u]));
+    for (std::size_t j = 0; j < k; ++j) y[j] += w[j] * phi;
+  }
+}
+
+StepInfo Ran::learn(std::span<const double> x, std::span<const double> y) noexcept {
+  assert(x.size() == input_dim_ && y.size() == output_dim_);
+  const std::size_t d = input_dim_;
+  const std::size_t k = output_dim_;
+  const std::size_t m = units();
+  const double eps = std::max(params_.eps_max * gamma_power_, params_.eps_min);
+
+  if (observations_ == 0) {
+    for (std::size_t j = 0; j < k; ++j) bias_[j] = y[j];
+  }
+
+  // Forward pass (1)-(2), keeping Phi_k for the update and the nearest centre.
+  double* s = error_.data();
+  for (std::size_t j = 0; j < k; ++j) s[j] = bias_[j];
+  double nearest_d2 = std::numeric_limits<double>::infinity();
+  {
+    const double* c = centres_.data();
+    const double* w = weights_.data();
+    double* phi = phi_.data();
+    const double* r = inv_width2_.data();
+    for (std::size_t u = 0; u < m; ++u, c += d, w += k) {
+      double d2 = 0.0;
+      for (std::size_t i = 0; i < d; ++i) {
+        const double diff = x[i] - c[i];
+        d2 += diff * diff;
+      }
+      nearest_d2 = d2 < nearest_d2 ? d2 : nearest_d2;
+      const double ph = std::exp(-(d2 * r[u]));
+      phi[u] = ph;
+      for (std::size_t j = 0; j < k; ++j) s[j] += w[j] * ph;
+    }
+  }
+  // error_ now holds s_j; turn it into e_j = y_j - s_j.
+  for (std::size_t j = 0; j < k; ++j) error_[j] = y[j] - s[j];
+
+  bool novel_error = true;
+  if (params_.criterion == Criterion::every_output) {
+    for (std::size_t j = 0; j < k; ++j) novel_error = novel_error && std::fabs(error_[j]) > params_.e_min;
+  } else {
+    double e2 = 0.0;
+    for (std::size_t j = 0; j < k; ++j) e2 += error_[j] * error_[j];
+    novel_error = std::sqrt(e2) > params_.e_min;
+  }
+  const double nearest = std::sqrt(nearest_d2);  // +inf without units
+
+  if (params_.prune) update_prune_counters();
+
+  StepInfo info;
+  if (novel_error && nearest > eps) {
+    const double width = m == 0 ? params_.kd * eps : params_.kd * nearest;
+    allocate_unit(x, width);
+    info.allocated = true;
+  } else if (params_.update == Update::lms) {
+    lms_step(x);
+  } else {
+    ekf_step(x);
+  }
+  if (params_.prune) info.pruned = prune_units();
+
+  ++observations_;
+  if (params_.eps_max * gamma_power_ > params_.eps_min) gamma_power_ *= params_.gamma;
+  info.units = units();
+  return info;
+}
+
+void Ran::allocate_unit(std::span<const double> x, double width) noexcept {
+  const std::size_t d = input_dim_;
+  const std::size_t k = output_dim_;
+  const std::size_t p_old = ekf_dim();
+  centres_.insert(centres_.end(), x.begin(), x.end());
+  widths_.push_back(width);
+  inv_width2_.push_back(1.0 / (width * width));
+  weights_.insert(weights_.end(), error_.begin(), error_.end());
+  phi_.push_back(0.0);
+  if (params_.prune) prune_counters_.push_back(0);
+  if (params_.update == Update::ekf) {
+    // P grows to diag(P, p0 I): the new unit's block is appended at the end.
+    const std::size_t p_new = p_old + k + d;
+    std::vector<double> grown(p_new * p_new, 0.0);
+    for (std::size_t a = 0; a < p_old; ++a) {
+      std::copy_n(covariance_.data() + a * p_old, p_old, grown.data() + a * p_new);
+    }
+    for (std::size_t a = p_old; a < p_new; ++a) grown[a * p_new + a] = params_.ekf_p0;
+    covariance_ = std::move(grown);
+  }
+}
+
+void Ran::lms_step(std::span<const double> x) noexcept {
+  const std::size_t d = input_dim_;
+  const std::size_t k = output_dim_;
+  const std::size_t m = units();
+  const double eta = params_.eta;
+  const double two_eta = 2.0 * eta;
+  // eta * e_j, shared by every weight update (4).
+  double* eta_e = out_scratch_.data();
+  for (std::size_t j = 0; j < k; ++j) eta_e[j] = eta * error_[j];
+  double* c = centres_.data();
+  double* w = weights_.data();
+  const double* phi = phi_.data();
+  const double* r = inv_width2_.data();
+  for (std::size_t u = 0; u < m; ++u, c += d, w += k) {
+    // (3) uses the weights before the step, so g is taken before (4) below.
+    double g = 0.0;
+    for (std::size_t j = 0; j < k; ++j) g += w[j] * error_[j];
+    const double coef = two_eta * r[u] * phi[u] * g;
+    for (std::size_t i = 0; i < d; ++i) c[i] += coef * (x[i] - c[i]);
+    for (std::size_t j = 0; j < k; ++j) w[j] += eta_e[j] * phi[u];
+  }
+  for (std::size_t j = 0; j < k; ++j) bias_[j] += eta_e[j];
+}
+
+void Ran::ekf_step(std::span<const double> x) noexcept {
+  using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const std::size_t d = input_dim_;
+  const std::size_t k = output_dim_;
+  const std::size_t m = units();
+  const auto p = static_cast<Eigen::Index>(ekf_dim());
+  const auto kk = static_cast<Eigen::Index>(k);
+  // Scratch: B (K x p), PBt (p x K), gain (p x K).
+  ekf_scratch_.resize(static_cast<std::size_t>(3 * p * kk));
+  Eigen::Map<Mat> b(ekf_scratch_.data(), kk, p);
+  Eigen::Map<Mat> pbt(ekf_scratch_.data() + p * kk, p, kk);
+  Eigen::Map<Mat> gain(ekf_scratch_.data() + 2 * p * kk, p, kk);
+  Eigen::Map<Mat> cov(covariance_.data(), p, p);
+
+  // Jacobian of s with respect to theta = [bias, (w_k, u_k) for each unit].
+  b.setZero();
+  for (std::size_t j = 0; j < k; ++j) b(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(j)) = 1.0;
+  for (std::size_t u = 0; u < m; ++u) {
+    const auto base = static_cast<Eigen::Index>(k + u * (k + d));
+    const double* c = centres_.data() + u * d;
+    const double* w = weights_.data() + u * k;
+    for (std::size_t j = 0; j < k; ++j) {
+      const auto row = static_cast<Eigen::Index>(j);
+      b(row, base + row) = phi_[u];
+      const double scale = 2.0 * w[j] * phi_[u] * inv_width2_[u];
+      for (std::size_t i = 0; i < d; ++i) {
+        b(row, base + kk + static_cast<Eigen::Index>(i)) = scale * (x[i] - c[i]);
+      }
+    }
+  }
+  pbt.noalias() = cov * b.transpose();
+  Mat innovation = b * pbt;
+  innovation.diagonal().array() += params_.ekf_r;
+  // gain = PBt * S^-1, S symmetric positive definite.
+  gain.noalias() = innovation.llt().solve(pbt.transpose()).transpose();
+
+  Eigen::Map<const Eigen::VectorXd> e(error_.data(), kk);
+  Eigen::VectorXd delta = gain * e;
+  for (std::size_t j = 0; j < k; ++j) bias_[j] += delta(static_cast<Eigen::Index>(j));
+  for (std::size_t u = 0; u < m; ++u) {
+    const auto base = static_cast<Eigen::Index>(k + u * (k + d));
+    double* c = centres_.data() + u * d;
+    double* w = weights_.data() + u * k;
+    for (std::size_t j = 0; j < k; ++j) w[j] += delta(base + static_cast<Eigen::Index>(j));
+    for (std::size_t i = 0; i < d; ++i) c[i] += delta(base + kk + static_cast<Eigen::Index>(i));
+  }
+  // P <- (I - G B) P + Q I, using B P = (P B^T)^T for symmetric P.
+  cov.noalias() -= gain * pbt.transpose();
+  cov.diagonal().array() += params_.ekf_q;
+}
+
+void Ran::update_prune_counters() noexcept {
+  // Contributions o_kj = |w_jk Phi_k| of the units that exist before this
+  // observation's step, from the same values that formed s_j.
+  const std::size_t k = output_dim_;
+  const std::size_t m = units();
+  double* max_o = out_scratch_.data();
+  for (std::size_t j = 0; j < k; ++j) max_o[j] = 0.0;
+  for (std::size_t u = 0; u < m; ++u) {
+    for (std::size_t j = 0; j < k; ++j) max_o[j] = std::max(max_o[j], std::fabs(weights_[u * k + j] * phi_[u]));
+  }
+  for (std::size_t u = 0; u < m; ++u) {
+    bool small = true;
+    for (std::size_t j = 0; j < k; ++j) {
+      small = small && std::fabs(weights_[u * k + j] * phi_[u]) < params_.prune_threshold * max_o[j];
+    }
+    prune_counters_[u] = small ? prune_counters_[u] + 1 : 0;
+  }
+}
+
+std::size_t Ran::prune_units() noexcept {
+  const std::size_t d = input_dim_;
+  const std::size_t k = output_dim_;
+  const std::size_t m = units();
+  const std::size_t window = params_.prune_window;
+  std::size_t removed = 0;
+  for (std::size_t u = 0; u < m; ++u) removed += prune_counters_[u] >= window ? 1 : 0;
+  if (removed == 0) return 0;
+  if (params_.update == Update::ekf) {
+    // Keep the rows and columns of the bias block and of surviving units.
+    const std::size_t p_old = ekf_dim();
+    std::vector<std::size_t> keep;
+    keep.reserve(p_old);
+    for (std::size_t j = 0; j < k; ++j) keep.push_back(j);
+    for (std::size_t u = 0; u < m; ++u) {
+      if (prune_counters_[u] >= window) continue;
+      for (std::size_t a = 0; a < k + d; ++a) keep.push_back(k + u * (k + d) + a);
+    }
+    const std::size_t p_new = keep.size();
+    std::vector<double> shrunk(p_new * p_new);
+    for (std::size_t a = 0; a < p_new; ++a) {
+      for (std::size_t b = 0; b < p_new; ++b) shrunk[a * p_new + b] = covariance_[keep[a] * p_old + keep[b]];
+    }
+    covariance_ = std::move(shrunk);
+  }
+  // Stable in-place compaction: surviving units keep their order.
+  std::size_t out = 0;
+  for (std::size_t u = 0; u < m; ++u) {
+    if (prune_counters_[u] >= window) continue;
+    if (out != u) {
+      std::copy_n(centres_.data() + u * d, d, centres_.data() + out * d);
+      std::copy_n(weights_.data() + u * k, k, weights_.data() + out * k);
+      widths_[out] = widths_[u];
+      inv_width2_[out] = inv_width2_[u];
+      prune_counters_[out] = prune_counters_[u];
+    }
+    ++out;
+  }
+  centres_.resize(out * d);
+  weights_.resize(out * k);
+  widths_.resize(out);
+  inv_width2_.resize(out);
+  prune_counters_.resize(out);
+  phi_.resize(out);
+  return removed;
+}
+
+}  // namespace learn

@@ -1,0 +1,177 @@
+#pragma once
+// The resource-allocating RBF network of the paper (section 3, equations
+// (1)-(4)), after Platt (1991) and Kadirkamanathan & Niranjan (1993).
+// learn/README.md is the exact specification: order of operations and
+// floating-point evaluation order, so two implementations agree bit for bit.
+//
+// Everything here works in the normalised space ([-1, 1]); see
+// learn/normalization.hpp for the physical side. No I/O, no threads.
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "common/result.hpp"
+
+namespace learn {
+
+/// When the prediction error counts as "novel" (the error half of the joint
+/// allocation criterion).
+enum class Criterion {
+  every_output,  ///< the paper: |e_j| > e_min for every output j
+  error_norm,    ///< Platt (1991): ||e||_2 > e_min
+};
+
+/// How parameters are adapted when no unit is allocated.
+enum class Update {
+  lms,  ///< the paper: one gradient step, equations (3) and (4)
+  ekf,  ///< extended Kalman filter on weights and centres (Kadirkamanathan & Niranjan 1993)
+};
+
+/// Algorithm parameters. Defaults are the paper's preset (section 4).
+struct RanParams {
+  double eps_min = 0.03;  ///< smallest distance threshold (input units)
+  double eps_max = 0.5;   ///< distance threshold at observation 0
+  double gamma = 0.9;     ///< decay of the distance threshold per observation, 0 < gamma < 1
+  double eta = 0.3;       ///< LMS learning rate
+  double kd = 0.5;        ///< overlap factor: width = kd * distance
+  double e_min = 0.03;    ///< error threshold (the paper reuses eps_min's symbol; own parameter here)
+  Criterion criterion = Criterion::every_output;  ///< error half of the allocation test
+  Update update = Update::lms;                    ///< parameter update when not allocating
+
+  bool prune = false;               ///< MRAN-style pruning of units with small contribution
+  double prune_threshold = 0.01;    ///< delta: "small" means |w_jk Phi_k| < delta * max_l |w_jl Phi_l| for every j
+  std::uint32_t prune_window = 100; ///< M: consecutive small observations before a unit is removed
+
+  double ekf_r = 1.0;   ///< EKF measurement noise variance R (times identity)
+  double ekf_p0 = 1.0;  ///< EKF initial variance of a new unit's parameters
+  double ekf_q = 0.02;  ///< EKF process noise Q added to the covariance diagonal each step
+
+  /// The paper's preset: the defaults above.
+  static RanParams paper();
+  /// Platt's error-norm criterion, every other parameter as in the paper.
+  static RanParams platt();
+
+  /// Set one parameter by name, as given on a command line `--set NAME=VALUE`.
+  /// Names are the field names above; `criterion` takes 0 (every_output) or
+  /// 1 (error_norm), `update` 0 (lms) or 1 (ekf), `prune` 0 or 1.
+  /// Unknown name or out-of-range value -> error "bad_param" naming both.
+  common::Result<void> set(std::string_view name, double value);
+  /// Same, with the value as text: also accepts every_output/error_norm,
+  /// lms/ekf and true/false for the enumerated parameters.
+  common::Result<void> set(std::string_view name, std::string_view value);
+  /// Whole-object check (used before constructing a network and when loading).
+  common::Result<void> validate() const;
+
+  friend bool operator==(const RanParams&, const RanParams&) = default;
+};
+
+/// Text names used in model files and on the command line.
+std::string_view to_string(Criterion criterion) noexcept;
+std::string_view to_string(Update update) noexcept;
+
+/// What one learn() call did.
+struct StepInfo {
+  bool allocated = false;   ///< a unit was added for this observation
+  std::size_t pruned = 0;   ///< units removed after this observation
+  std::size_t units = 0;    ///< units after the observation
+};
+
+/// The full learnable state, for model files and exact continuation.
+/// Layout (m units, D inputs, K outputs): centres row-major m x D, widths m,
+/// weights unit-major m x K (weights[k*K + j] = w_{j,k+1}), bias K (w_{j0}),
+/// prune_counters m (empty unless pruning), covariance p x p row-major with
+/// p = K + m*(K+D) (empty unless EKF); see learn/README.md for the parameter
+/// order inside the covariance.
+struct RanState {
+  std::size_t input_dim = 0;          ///< D
+  std::size_t output_dim = 0;         ///< K
+  std::uint64_t observations = 0;     ///< n, the next observation's index
+  std::vector<double> centres;        ///< m*D
+  std::vector<double> widths;         ///< m, sigma_k
+  std::vector<double> weights;        ///< m*K
+  std::vector<double> bias;           ///< K
+  std::vector<std::uint32_t> prune_counters;  ///< m or empty
+  std::vector<double> covariance;     ///< p*p or empty
+};
+
+/// The network. Copyable (a value); not thread-safe: one owner calls learn().
+class Ran {
+ public:
+  /// An empty network (no units, zero bias) for D inputs and K outputs.
+  /// Dimensions must be >= 1 and params valid (checked with assert; use
+  /// RanParams::validate() at the boundary).
+  Ran(std::size_t input_dim, std::size_t output_dim, RanParams params = RanParams::paper());
+
+  /// Rebuild a network from stored state; checks every size and that all
+  /// values are finite (widths > 0). Errors name the offending field.
+  static common::Result<Ran> from_state(const RanParams& params, RanState state);
+  /// Copy of the learnable state.
+  RanState state() const;
+
+  /// Network outputs s_j for input x (normalised). x.size() == input_dim(),
+  /// y.size() == output_dim(). Never allocates.
+  void predict(std::span<const double> x, std::span<double> y) const noexcept;
+
+  /// One observation (x, y): allocation test, then allocation or one
+  /// parameter update, then pruning; increments observations().
+  /// Never allocates unless a unit is added beyond reserved capacity
+  /// (or the EKF covariance grows).
+  StepInfo learn(std::span<const double> x, std::span<const double> y) noexcept;
+
+  /// Pre-size storage so that up to `units` units can be added without
+  /// touching the heap in learn() (LMS).
+  void reserve(std::size_t units);
+
+  /// Number of hidden units m.
+  std::size_t units() const noexcept { return widths_.size(); }
+  /// D, the network input dimension.
+  std::size_t input_dim() const noexcept { return input_dim_; }
+  /// K, the number of outputs.
+  std::size_t output_dim() const noexcept { return output_dim_; }
+  /// n, the index of the next observation (0 for a fresh network).
+  std::uint64_t observations() const noexcept { return observations_; }
+  /// The parameters the network was built with.
+  const RanParams& params() const noexcept { return params_; }
+  /// eps(n) = max(eps_max * gamma^n, eps_min) for observation n.
+  double distance_threshold(std::uint64_t n) const noexcept;
+
+  /// Read-only views of the parameters (see RanState for layouts).
+  std::span<const double> centres() const noexcept { return centres_; }
+  std::span<const double> widths() const noexcept { return widths_; }
+  std::span<const double> weights() const noexcept { return weights_; }
+  std::span<const double> bias() const noexcept { return bias_; }
+
+ private:
+  void allocate_unit(std::span<const double> x, double width) noexcept;
+  void lms_step(std::span<const double> x) noexcept;
+  void ekf_step(std::span<const double> x) noexcept;
+  std::size_t prune_units() noexcept;
+  void update_prune_counters() noexcept;
+  std::size_t ekf_dim() const noexcept { return output_dim_ + units() * (output_dim_ + input_dim_); }
+
+  std::size_t input_dim_;
+  std::size_t output_dim_;
+  RanParams params_;
+  std::uint64_t observations_ = 0;
+  double gamma_power_ = 1.0;  // gamma^n as a running product (README: eps schedule)
+
+  std::vector<double> centres_;      // m x D row-major
+  std::vector<double> widths_;       // m
+  std::vector<double> inv_width2_;   // m, 1 / (sigma * sigma), derived
+  std::vector<double> weights_;      // m x K unit-major
+  std::vector<double> bias_;         // K
+  std::vector<std::uint32_t> prune_counters_;  // m when pruning
+  std::vector<double> covariance_;   // p x p when EKF
+
+  // Scratch, sized with the network so learn() does not allocate.
+  std::vector<double> phi_;          // m
+  std::vector<double> error_;        // K
+  std::vector<double> out_scratch_;  // K
+  std::vector<double> ekf_scratch_;  // EKF work space
+};
+
+}  // namespace learn
