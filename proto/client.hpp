@@ -1,0 +1,143 @@
+#pragma once
+// The C++ client library of the obms protocol (PROTOCOL.md): used by rcss,
+// tools and tests. Synchronous API: connect() does the TCP connect and the
+// hello/challenge/auth/welcome handshake; request() sends a request with a
+// fresh id and waits for its reply. A reader thread owned by the Client
+// receives everything else: telemetry goes to a bounded queue (oldest lost
+// first) or to a callback, events to a queue.
+//
+// Knows nothing of obms internals: only what PROTOCOL.md says.
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "common/result.hpp"
+#include "proto/codec.hpp"
+#include "proto/messages.hpp"
+
+namespace proto {
+
+/// How to reach and greet the daemon.
+struct ClientOptions {
+  std::string host = "127.0.0.1";  ///< daemon address (name or IP)
+  std::uint16_t port = 7411;       ///< daemon TCP port
+  Role role = Role::monitor;       ///< role asked for in hello
+  std::string name = "client";     ///< shown to others (1..64 bytes)
+  std::string token;               ///< the role's token; empty when the daemon needs none
+  bool takeover = false;           ///< control: take the lease from its holder
+  std::chrono::milliseconds timeout{5000};  ///< connect, handshake and default request timeout
+  std::size_t telemetry_queue_max = 4096;   ///< queued telemetry kept; oldest lost beyond
+  std::size_t max_line_bytes = kDefaultMaxLineBytes;  ///< longest line accepted from the server
+};
+
+/// One connection to obms. Not copyable or movable (it owns a thread).
+/// Thread-safe: any thread may call any member.
+class Client {
+ public:
+  /// Connects and completes the handshake. Errors: connect_failed, timeout,
+  /// disconnected, or the server's error (auth_failed, lease_held, bad_version, ...).
+  static common::Result<std::unique_ptr<Client>> connect(ClientOptions options);
+
+  ~Client();
+  Client(const Client&) = delete;
+  Client& operator=(const Client&) = delete;
+  Client(Client&&) = delete;
+  Client& operator=(Client&&) = delete;
+
+  /// The server's welcome.
+  [[nodiscard]] const Welcome& welcome() const noexcept { return welcome_; }
+
+  /// Sends `{"type":type, "id":<fresh>, ...fields}` and waits for the reply:
+  /// its result, or the server's error (code and message as sent), or
+  /// timeout / disconnected.
+  common::Result<Json> request(std::string_view type, Json fields = Json::object());
+  /// Same with an explicit timeout.
+  common::Result<Json> request(std::string_view type, Json fields, std::chrono::milliseconds timeout);
+  /// Sends a request without id (no reply on success; an error arrives as an
+  /// Event named "error").
+  common::Result<void> send(std::string_view type, Json fields = Json::object());
+  /// Sends one raw line as is (tests of malformed input); a "\n" is appended.
+  common::Result<void> send_raw(std::string_view line);
+
+  /// Sends `drive` {seq, left, right} [rad/s] without id; returns the seq used.
+  common::Result<std::uint64_t> drive(double left_rad_s, double right_rad_s);
+  /// Sends `drive` {seq, linear_m_s, angular_rad_s} without id.
+  common::Result<std::uint64_t> drive_velocity(double linear_m_s, double angular_rad_s);
+  /// Next seq drive() will use (seq numbers start at 1 and increase by one).
+  [[nodiscard]] std::uint64_t next_seq() const noexcept;
+  /// Lock-step acknowledgement of tick `tick` (no id).
+  common::Result<void> step(std::uint64_t tick);
+  /// Round trip of a `ping` request [s].
+  common::Result<double> ping();
+  /// Asks for telemetry at rate_hz (0 stops); returns the effective rate.
+  common::Result<double> subscribe(double rate_hz);
+  /// set_mode; returns the result object.
+  common::Result<Json> set_mode(std::string_view mode);
+  /// set_learning.
+  common::Result<Json> set_learning(bool on);
+
+  /// Next queued telemetry, waiting up to timeout.
+  std::optional<Telemetry> next_telemetry(std::chrono::milliseconds timeout);
+  /// Waits for telemetry of a tick > after_tick, discarding older ones.
+  std::optional<Telemetry> telemetry_after(std::uint64_t after_tick, std::chrono::milliseconds timeout);
+  /// Drops every queued telemetry message.
+  void clear_telemetry();
+  /// Telemetry lost because the local queue was full.
+  [[nodiscard]] std::uint64_t telemetry_lost_locally() const;
+  /// Delivers telemetry to `callback` (on the reader thread) instead of the
+  /// queue; pass nullptr to go back to the queue.
+  void on_telemetry(std::function<void(const Telemetry&)> callback);
+
+  /// Next event (server events, and errors without id as name "error").
+  std::optional<Event> next_event(std::chrono::milliseconds timeout);
+  /// Waits for the event called `name`, discarding others.
+  std::optional<Event> wait_event(std::string_view name, std::chrono::milliseconds timeout);
+
+  /// False once the connection is gone.
+  [[nodiscard]] bool connected() const;
+  /// Why the connection ended (the server's last error, or disconnected).
+  [[nodiscard]] std::optional<common::Error> disconnect_reason() const;
+  /// Closes the connection and stops the reader thread (idempotent).
+  void close();
+
+ private:
+  explicit Client(ClientOptions options);
+  common::Result<void> open();
+  common::Result<void> handshake();
+  common::Result<Json> read_handshake_line(std::chrono::steady_clock::time_point deadline);
+  common::Result<void> write_line(const std::string& line);
+  void reader_loop();
+  void dispatch(Message message);
+  void mark_disconnected(common::Error why);
+
+  ClientOptions options_;
+  int fd_ = -1;
+  LineBuffer inbox_;
+  Welcome welcome_;
+
+  mutable std::mutex write_mutex_;
+  std::uint64_t next_seq_ = 1;  // guarded by write_mutex_
+
+  mutable std::mutex mutex_;  // everything below
+  std::condition_variable cv_;
+  std::uint64_t next_id_ = 1;
+  std::map<std::uint64_t, std::optional<Json>> pending_;
+  std::deque<Telemetry> telemetry_;
+  std::uint64_t telemetry_lost_ = 0;
+  std::function<void(const Telemetry&)> telemetry_callback_;
+  std::deque<Event> events_;
+  bool connected_ = false;
+  std::optional<common::Error> disconnect_reason_;
+  std::thread reader_;
+};
+
+}  // namespace proto
