@@ -297,6 +297,7 @@ StepInfo Ran::learn(std::span<const double> x, std::span<const double> y) noexce
       for (std::size_t j = 0; j < k; ++j) s[j] += w[j] * ph;
     }
   }
+  if (params_.prune) update_prune_counters();
   // error_ now holds s_j; turn it into e_j = y_j - s_j.
   for (std::size_t j = 0; j < k; ++j) error_[j] = y[j] - s[j];
 
@@ -309,8 +310,6 @@ StepInfo Ran::learn(std::span<const double> x, std::span<const double> y) noexce
     novel_error = std::sqrt(e2) > params_.e_min;
   }
   const double nearest = std::sqrt(nearest_d2);  // +inf without units
-
-  if (params_.prune) update_prune_counters();
 
   StepInfo info;
   if (novel_error && nearest > eps) {
@@ -432,17 +431,20 @@ void Ran::update_prune_counters() noexcept {
   // observation's step, from the same values that formed s_j.
   const std::size_t k = output_dim_;
   const std::size_t m = units();
+  const double* w = weights_.data();
+  const double* phi = phi_.data();
   double* max_o = out_scratch_.data();
   for (std::size_t j = 0; j < k; ++j) max_o[j] = 0.0;
   for (std::size_t u = 0; u < m; ++u) {
-    for (std::size_t j = 0; j < k; ++j) max_o[j] = std::max(max_o[j], std::fabs(weights_[u * k + j] * phi_[u]));
+    for (std::size_t j = 0; j < k; ++j) max_o[j] = std::max(max_o[j], std::fabs(w[u * k + j] * phi[u]));
   }
+  // The threshold per output, delta * max_l o_lj, once.
+  for (std::size_t j = 0; j < k; ++j) max_o[j] *= params_.prune_threshold;
+  std::uint32_t* counters = prune_counters_.data();
   for (std::size_t u = 0; u < m; ++u) {
     bool small = true;
-    for (std::size_t j = 0; j < k; ++j) {
-      small = small && std::fabs(weights_[u * k + j] * phi_[u]) < params_.prune_threshold * max_o[j];
-    }
-    prune_counters_[u] = small ? prune_counters_[u] + 1 : 0;
+    for (std::size_t j = 0; j < k; ++j) small &= std::fabs(w[u * k + j] * phi[u]) < max_o[j];
+    counters[u] = small ? counters[u] + 1 : 0;
   }
 }
 

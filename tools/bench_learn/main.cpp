@@ -1,0 +1,212 @@
+// Cost of the RAN network per call at D = 8 inputs, K = 2 outputs:
+//   BM_Kernel/m   the irreducible work: m squared distances and m exponentials
+//   BM_Predict/m  Ran::predict
+//   BM_Step/m     Ran::learn without allocation (forward pass + one LMS step)
+//   BM_EkfStep/m  Ran::learn with the EKF update
+// After the runs a table gives step/kernel and predict/kernel per m, and the
+// heap allocations per call counted with a global operator new.
+//   build-*/bin/bench_learn [--benchmark_min_time=0.2]
+#include <benchmark/benchmark.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <new>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "learn/ran.hpp"
+
+namespace {
+std::atomic<long> g_allocations{0};
+}
+
+void* operator new(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+// GCC 12 sees malloc behind our operator new and warns on free() here; the
+// pairing is correct because both replacements are ours.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#pragma GCC diagnostic pop
+
+namespace {
+
+constexpr std::size_t kD = 8;
+constexpr std::size_t kK = 2;
+constexpr std::size_t kInputs = 1024;  // inputs cycled through, so branches and caches see variety
+
+std::vector<double> random_inputs(std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<double> v(kInputs * kD);
+  for (double& x : v) x = u(rng);
+  return v;
+}
+
+// A network of m units spread over [-1, 1]^8 with widths like those training
+// produces (kd * distance to the nearest centre), built directly.
+learn::Ran make_network(std::size_t m, learn::RanParams params) {
+  std::mt19937 rng(42);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_real_distribution<double> w(0.3, 0.8);
+  learn::RanState s;
+  s.input_dim = kD;
+  s.output_dim = kK;
+  s.observations = 100000;
+  s.centres.resize(m * kD);
+  for (double& c : s.centres) c = u(rng);
+  s.widths.resize(m);
+  for (double& x : s.widths) x = w(rng);
+  s.weights.resize(m * kK);
+  for (double& x : s.weights) x = 0.5 * u(rng);
+  s.bias = {0.1, -0.1};
+  if (params.prune) s.prune_counters.assign(m, 0);
+  if (params.update == learn::Update::ekf) {
+    const std::size_t p = kK + m * (kK + kD);
+    s.covariance.assign(p * p, 0.0);
+    for (std::size_t i = 0; i < p; ++i) s.covariance[i * p + i] = params.ekf_p0;
+  }
+  auto net = learn::Ran::from_state(params, std::move(s));
+  if (!net.ok()) {
+    std::fprintf(stderr, "bench_learn: %s\n", net.error().message.c_str());
+    std::exit(1);
+  }
+  return std::move(net).value();
+}
+
+void BM_Kernel(benchmark::State& state) {
+  const auto m = static_cast<std::size_t>(state.range(0));
+  const learn::Ran net = make_network(m, learn::RanParams::paper());
+  const double* centres = net.centres().data();
+  std::vector<double> inv_w2(m);
+  for (std::size_t u = 0; u < m; ++u) inv_w2[u] = 1.0 / (net.widths()[u] * net.widths()[u]);
+  std::mt19937 rng(1);
+  const auto xs = random_inputs(rng);
+  std::size_t next = 0;
+  for (auto _ : state) {
+    const double* x = xs.data() + (next++ % kInputs) * kD;
+    double acc = 0.0;
+    const double* c = centres;
+    for (std::size_t u = 0; u < m; ++u, c += kD) {
+      double d2 = 0.0;
+      for (std::size_t i = 0; i < kD; ++i) {
+        const double diff = x[i] - c[i];
+        d2 += diff * diff;
+      }
+      acc += std::exp(-(d2 * inv_w2[u]));
+    }
+    benchmark::DoNotOptimize(acc);
+  }
+}
+
+void BM_Predict(benchmark::State& state) {
+  const auto m = static_cast<std::size_t>(state.range(0));
+  const learn::Ran net = make_network(m, learn::RanParams::paper());
+  std::mt19937 rng(1);
+  const auto xs = random_inputs(rng);
+  double y[kK];
+  std::size_t next = 0;
+  const long before = g_allocations.load();
+  for (auto _ : state) {
+    net.predict(std::span<const double>(xs.data() + (next++ % kInputs) * kD, kD), y);
+    benchmark::DoNotOptimize(y);
+  }
+  state.counters["allocs_per_call"] =
+      static_cast<double>(g_allocations.load() - before) / static_cast<double>(state.iterations());
+}
+
+void step_bench(benchmark::State& state, learn::RanParams params) {
+  const auto m = static_cast<std::size_t>(state.range(0));
+  params.e_min = 1e9;  // steady state: never allocate, always update
+  learn::Ran net = make_network(m, params);
+  std::mt19937 rng(1);
+  const auto xs = random_inputs(rng);
+  std::vector<double> ys(kInputs * kK);
+  for (std::size_t i = 0; i < kInputs; ++i) {
+    ys[i * kK] = std::sin(xs[i * kD] + xs[i * kD + 1]) * 0.5;
+    ys[i * kK + 1] = std::cos(xs[i * kD + 2]) * 0.5;
+  }
+  std::size_t next = 0;
+  std::size_t allocated = 0;
+  const long before = g_allocations.load();
+  for (auto _ : state) {
+    const std::size_t i = next++ % kInputs;
+    const auto info = net.learn(std::span<const double>(xs.data() + i * kD, kD),
+                                std::span<const double>(ys.data() + i * kK, kK));
+    allocated += info.allocated ? 1 : 0;
+  }
+  state.counters["allocs_per_call"] =
+      static_cast<double>(g_allocations.load() - before) / static_cast<double>(state.iterations());
+  state.counters["units"] = static_cast<double>(net.units());
+  if (allocated != 0) state.SkipWithError("a unit was allocated: not the steady state");
+}
+
+void BM_Step(benchmark::State& state) { step_bench(state, learn::RanParams::paper()); }
+
+void BM_StepPrune(benchmark::State& state) {
+  learn::RanParams p;
+  p.prune = true;
+  p.prune_window = 1u << 30;  // bookkeeping cost only, no unit actually removed
+  step_bench(state, p);
+}
+
+void BM_EkfStep(benchmark::State& state) {
+  learn::RanParams p;
+  p.update = learn::Update::ekf;
+  step_bench(state, p);
+}
+
+BENCHMARK(BM_Kernel)->Arg(10)->Arg(100)->Arg(300)->Arg(1000)->Arg(3000);
+BENCHMARK(BM_Predict)->Arg(10)->Arg(100)->Arg(300)->Arg(1000)->Arg(3000);
+BENCHMARK(BM_Step)->Arg(10)->Arg(100)->Arg(300)->Arg(1000)->Arg(3000);
+BENCHMARK(BM_StepPrune)->Arg(1000);
+BENCHMARK(BM_EkfStep)->Arg(100)->Arg(300)->Unit(benchmark::kMillisecond);
+
+// Console output as usual, plus the ratio table at the end.
+class RatioReporter : public benchmark::ConsoleReporter {
+ public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    ConsoleReporter::ReportRuns(runs);
+    for (const auto& r : runs) {
+      if (r.run_type != Run::RT_Iteration || r.iterations == 0 || r.error_occurred) continue;
+      const std::string name = r.benchmark_name();
+      const auto slash = name.find('/');
+      if (slash == std::string::npos) continue;
+      // Nanoseconds per call, whatever the display unit.
+      const double ns = r.real_accumulated_time * 1e9 / static_cast<double>(r.iterations);
+      times_[name.substr(0, slash)][std::stol(name.substr(slash + 1))] = ns;
+    }
+  }
+  void Finalize() override {
+    ConsoleReporter::Finalize();
+    std::printf("\n%8s %12s %12s %12s %14s %14s\n", "m", "kernel_ns", "predict_ns", "step_ns", "predict/kernel",
+                "step/kernel");
+    for (const auto& [m, kernel] : times_["BM_Kernel"]) {
+      const double pr = times_["BM_Predict"][m];
+      const double st = times_["BM_Step"][m];
+      std::printf("%8ld %12.1f %12.1f %12.1f %14.2f %14.2f\n", m, kernel, pr, st, pr / kernel, st / kernel);
+    }
+    for (const auto& [m, ns] : times_["BM_EkfStep"]) std::printf("EKF step m=%ld: %.3f ms\n", m, ns / 1e6);
+  }
+
+ private:
+  std::map<std::string, std::map<long, double>> times_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  RatioReporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  benchmark::Shutdown();
+  return 0;
+}
