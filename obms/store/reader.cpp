@@ -1,0 +1,185 @@
+#include "obms/store/reader.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include "obms/store/codec.hpp"
+#include "obms/store/schema.hpp"
+
+namespace store {
+
+namespace {
+
+std::optional<std::int64_t> opt_int(sqlite3_stmt* s, int col) {
+  if (sqlite3_column_type(s, col) == SQLITE_NULL) return std::nullopt;
+  return sqlite3_column_int64(s, col);
+}
+
+// Session and model lists are JSON arrays written by the Store; a damaged
+// one is reported as empty rather than failing a whole listing.
+template <class T>
+std::vector<T> json_list(const std::string& text) {
+  const auto j = nlohmann::json::parse(text, nullptr, false);
+  std::vector<T> out;
+  if (!j.is_array()) return out;
+  for (const auto& v : j) {
+    if constexpr (std::is_same_v<T, std::string>) {
+      if (v.is_string()) out.push_back(v.get<std::string>());
+    } else {
+      if (v.is_number_integer()) out.push_back(v.get<T>());
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+common::Result<bool> SampleCursor::next(Sample& out) {
+  const int rc = sqlite3_step(stmt_.get());
+  if (rc == SQLITE_DONE) return false;
+  if (rc != SQLITE_ROW) return db_->error(rc, "cannot read samples");
+  if (auto r = codec::read_sample(stmt_.get(), 0, out); !r) {
+    return common::fail(r.error().code, db_->path() + ": " + r.error().message);
+  }
+  return true;
+}
+
+common::Result<Reader> Reader::open(const std::string& path, int busy_timeout_ms) {
+  auto db = sql::Connection::open(path, sql::OpenMode::read_only, busy_timeout_ms);
+  if (!db) return std::move(db).error();
+  auto version = schema::check_readable(*db);
+  if (!version) return std::move(version).error();
+  return Reader(std::make_shared<sql::Connection>(std::move(db).value()), *version);
+}
+
+common::Result<std::vector<SessionInfo>> Reader::query_sessions(const std::string& where, std::int64_t id) {
+  const std::string v2_cols = version_ >= 2 ? "s.learner_json, s.initial_model_id" : "'{}', NULL";
+  const std::string text =
+      "SELECT s.id, s.start_utc, s.end_utc, s.start_t_ns, s.end_t_ns, s.operator, s.note, s.modes_seen,"
+      " s.robot_json, s.world_json, " + v2_cols +
+      ", (SELECT count(*) FROM samples WHERE session_id = s.id),"
+      " (SELECT count(*) FROM samples WHERE session_id = s.id AND learning = 1),"
+      " (SELECT min(tick) FROM samples WHERE session_id = s.id),"
+      " (SELECT max(tick) FROM samples WHERE session_id = s.id),"
+      " (SELECT t_ns FROM samples WHERE session_id = s.id ORDER BY tick ASC LIMIT 1),"
+      " (SELECT t_ns FROM samples WHERE session_id = s.id ORDER BY tick DESC LIMIT 1)"
+      " FROM sessions s " + where + " ORDER BY s.id";
+  auto stmt = db_->prepare(text);
+  if (!stmt) return std::move(stmt).error();
+  sqlite3_stmt* s = stmt->get();
+  if (!where.empty()) sqlite3_bind_int64(s, 1, id);
+  std::vector<SessionInfo> out;
+  int rc = 0;
+  while ((rc = sqlite3_step(s)) == SQLITE_ROW) {
+    SessionInfo info;
+    info.id = sqlite3_column_int64(s, 0);
+    info.start_utc = sql::column_text(s, 1);
+    if (sqlite3_column_type(s, 2) != SQLITE_NULL) info.end_utc = sql::column_text(s, 2);
+    info.start_t = common::Duration(sqlite3_column_int64(s, 3));
+    if (auto e = opt_int(s, 4)) info.end_t = common::Duration(*e);
+    info.operator_name = sql::column_text(s, 5);
+    info.note = sql::column_text(s, 6);
+    info.modes_seen = json_list<std::string>(sql::column_text(s, 7));
+    info.robot_json = sql::column_text(s, 8);
+    info.world_json = sql::column_text(s, 9);
+    info.learner_json = sql::column_text(s, 10);
+    info.initial_model_id = opt_int(s, 11);
+    info.sample_count = static_cast<std::uint64_t>(sqlite3_column_int64(s, 12));
+    info.learning_samples = static_cast<std::uint64_t>(sqlite3_column_int64(s, 13));
+    if (auto t = opt_int(s, 14)) info.first_tick = static_cast<std::uint64_t>(*t);
+    if (auto t = opt_int(s, 15)) info.last_tick = static_cast<std::uint64_t>(*t);
+    if (auto t = opt_int(s, 16)) info.first_t = common::Duration(*t);
+    if (auto t = opt_int(s, 17)) info.last_t = common::Duration(*t);
+    out.push_back(std::move(info));
+  }
+  if (rc != SQLITE_DONE) return db_->error(rc, "cannot list sessions");
+  return out;
+}
+
+common::Result<std::vector<SessionInfo>> Reader::sessions() { return query_sessions("", 0); }
+
+common::Result<SessionInfo> Reader::session(SessionId id) {
+  auto rows = query_sessions("WHERE s.id = ?", id);
+  if (!rows) return std::move(rows).error();
+  if (rows->empty()) return common::fail("no_session", path() + ": no session " + std::to_string(id));
+  return std::move(rows->front());
+}
+
+common::Result<SampleCursor> Reader::samples(SessionId id, bool learning_only) {
+  const std::string text = std::string("SELECT ") + codec::kSampleColumns +
+                           " FROM samples WHERE session_id = ?" + (learning_only ? " AND learning = 1" : "") +
+                           " ORDER BY tick";
+  auto stmt = db_->prepare(text);
+  if (!stmt) return std::move(stmt).error();
+  sqlite3_bind_int64(stmt->get(), 1, id);
+  return SampleCursor(db_, std::move(stmt).value());
+}
+
+common::Result<std::vector<EventRow>> Reader::events(SessionId id) {
+  auto stmt = db_->prepare(
+      "SELECT id, session_id, t_ns, tick, kind, detail FROM events WHERE session_id = ? ORDER BY t_ns, id");
+  if (!stmt) return std::move(stmt).error();
+  sqlite3_stmt* s = stmt->get();
+  sqlite3_bind_int64(s, 1, id);
+  std::vector<EventRow> out;
+  int rc = 0;
+  while ((rc = sqlite3_step(s)) == SQLITE_ROW) {
+    EventRow e;
+    e.id = sqlite3_column_int64(s, 0);
+    e.session_id = opt_int(s, 1);
+    e.t = common::Duration(sqlite3_column_int64(s, 2));
+    if (auto t = opt_int(s, 3)) e.tick = static_cast<std::uint64_t>(*t);
+    e.kind = sql::column_text(s, 4);
+    e.detail_json = sql::column_text(s, 5);
+    out.push_back(std::move(e));
+  }
+  if (rc != SQLITE_DONE) return db_->error(rc, "cannot read events");
+  return out;
+}
+
+common::Result<std::vector<ModelInfo>> Reader::query_models(const std::string& where, std::int64_t id) {
+  std::vector<ModelInfo> out;
+  if (version_ < 2) return out;
+  auto stmt = db_->prepare("SELECT id, created_utc, name, session_id, trained_on, units, model_json FROM models " +
+                           where + " ORDER BY id");
+  if (!stmt) return std::move(stmt).error();
+  sqlite3_stmt* s = stmt->get();
+  if (!where.empty()) sqlite3_bind_int64(s, 1, id);
+  int rc = 0;
+  while ((rc = sqlite3_step(s)) == SQLITE_ROW) {
+    ModelInfo m;
+    m.id = sqlite3_column_int64(s, 0);
+    m.created_utc = sql::column_text(s, 1);
+    m.name = sql::column_text(s, 2);
+    m.session_id = opt_int(s, 3);
+    m.trained_on = json_list<SessionId>(sql::column_text(s, 4));
+    m.units = static_cast<std::uint32_t>(sqlite3_column_int64(s, 5));
+    m.model_json = sql::column_text(s, 6);
+    out.push_back(std::move(m));
+  }
+  if (rc != SQLITE_DONE) return db_->error(rc, "cannot read models");
+  return out;
+}
+
+common::Result<std::vector<ModelInfo>> Reader::models() { return query_models("", 0); }
+
+common::Result<ModelInfo> Reader::model(ModelId id) {
+  auto rows = query_models("WHERE id = ?", id);
+  if (!rows) return std::move(rows).error();
+  if (rows->empty()) return common::fail("no_model", path() + ": no model " + std::to_string(id));
+  return std::move(rows->front());
+}
+
+common::Result<std::vector<std::string>> Reader::integrity_check() {
+  auto stmt = db_->prepare("PRAGMA integrity_check");
+  if (!stmt) return std::move(stmt).error();
+  std::vector<std::string> findings;
+  int rc = 0;
+  while ((rc = sqlite3_step(stmt->get())) == SQLITE_ROW) {
+    std::string line = sql::column_text(stmt->get(), 0);
+    if (line != "ok") findings.push_back(std::move(line));
+  }
+  if (rc != SQLITE_DONE) return db_->error(rc, "integrity check failed to run");
+  return findings;
+}
+
+}  // namespace store

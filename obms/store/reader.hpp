@@ -1,0 +1,110 @@
+#pragma once
+// Reading the sensory-motor database: sessions, samples in tick order,
+// events, models, and an integrity check. A Reader opens the file read-only,
+// so it can run beside a live Store (WAL readers never block the writer) and
+// on files the process may not write. Readers accept schema versions 1..2.
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "common/clock.hpp"
+#include "common/result.hpp"
+#include "obms/store/sample.hpp"
+#include "obms/store/sqlite.hpp"
+#include "obms/store/store.hpp"
+
+namespace store {
+
+/// One row of the sessions table plus sample statistics.
+struct SessionInfo {
+  SessionId id = 0;
+  std::string start_utc;                 ///< ISO 8601 UTC wall clock
+  std::optional<std::string> end_utc;    ///< none: still open, or the process died
+  common::Duration start_t{0};           ///< [ns] control clock
+  std::optional<common::Duration> end_t; ///< [ns] control clock
+  std::string operator_name;
+  std::string note;
+  std::vector<std::string> modes_seen;   ///< in order of first appearance
+  std::string robot_json;
+  std::string world_json;
+  std::string learner_json;              ///< "{}" in a version-1 file
+  std::optional<ModelId> initial_model_id;
+  std::uint64_t sample_count = 0;
+  std::uint64_t learning_samples = 0;    ///< samples with learning = 1
+  std::optional<std::uint64_t> first_tick, last_tick;
+  std::optional<common::Duration> first_t, last_t;  ///< [ns] of the first and last sample
+};
+
+/// One row of the events table.
+struct EventRow {
+  std::int64_t id = 0;
+  std::optional<SessionId> session_id;
+  common::Duration t{0};
+  std::optional<std::uint64_t> tick;
+  std::string kind;
+  std::string detail_json;
+};
+
+/// One row of the models table.
+struct ModelInfo {
+  ModelId id = 0;
+  std::string created_utc;
+  std::string name;
+  std::optional<SessionId> session_id;
+  std::vector<SessionId> trained_on;
+  std::uint32_t units = 0;
+  std::string model_json;
+};
+
+/// Iterates the samples of one session in tick order. Keeps its connection
+/// alive on its own, so it may outlive the Reader that made it.
+class SampleCursor {
+ public:
+  /// Fills `out` with the next sample; false at the end.
+  common::Result<bool> next(Sample& out);
+
+ private:
+  friend class Reader;
+  SampleCursor(std::shared_ptr<sql::Connection> db, sql::StmtHandle stmt)
+      : db_(std::move(db)), stmt_(std::move(stmt)) {}
+  std::shared_ptr<sql::Connection> db_;
+  sql::StmtHandle stmt_;
+};
+
+class Reader {
+ public:
+  /// Opens `path` read-only; fails (naming the file) when it is missing,
+  /// not a database, or of an unknown schema version.
+  static common::Result<Reader> open(const std::string& path, int busy_timeout_ms = 1000);
+
+  /// All sessions, oldest first.
+  common::Result<std::vector<SessionInfo>> sessions();
+  /// One session; "no_session" when there is none with that id.
+  common::Result<SessionInfo> session(SessionId id);
+  /// The samples of a session in tick order (only learning = 1 ones when asked).
+  common::Result<SampleCursor> samples(SessionId id, bool learning_only = false);
+  /// The events of a session in time order.
+  common::Result<std::vector<EventRow>> events(SessionId id);
+  /// All models (with their JSON), oldest first; empty for a version-1 file.
+  common::Result<std::vector<ModelInfo>> models();
+  /// One model; "no_model" when there is none with that id.
+  common::Result<ModelInfo> model(ModelId id);
+  /// PRAGMA integrity_check: empty when the file is sound, else its findings.
+  common::Result<std::vector<std::string>> integrity_check();
+  /// The file's schema version (PRAGMA user_version).
+  [[nodiscard]] int schema_version() const noexcept { return version_; }
+  /// The database file.
+  [[nodiscard]] const std::string& path() const noexcept { return db_->path(); }
+
+ private:
+  Reader(std::shared_ptr<sql::Connection> db, int version) : db_(std::move(db)), version_(version) {}
+  common::Result<std::vector<SessionInfo>> query_sessions(const std::string& where, std::int64_t id);
+  common::Result<std::vector<ModelInfo>> query_models(const std::string& where, std::int64_t id);
+  std::shared_ptr<sql::Connection> db_;
+  int version_;
+};
+
+}  // namespace store

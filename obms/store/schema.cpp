@@ -1,0 +1,158 @@
+#include "obms/store/schema.hpp"
+
+#include <string>
+
+namespace store::schema {
+
+namespace {
+
+// Version 1: the first released layout. Samples and events are already in
+// their final form; sessions lack the learner configuration and there is no
+// models table.
+constexpr const char* kVersion1 = R"sql(
+CREATE TABLE sessions (
+  id          INTEGER PRIMARY KEY,
+  start_utc   TEXT    NOT NULL,
+  end_utc     TEXT,
+  start_t_ns  INTEGER NOT NULL,
+  end_t_ns    INTEGER,
+  operator    TEXT    NOT NULL DEFAULT '',
+  note        TEXT    NOT NULL DEFAULT '',
+  modes_seen  TEXT    NOT NULL DEFAULT '[]',
+  robot_json  TEXT    NOT NULL DEFAULT '{}',
+  world_json  TEXT    NOT NULL DEFAULT '{}'
+);
+CREATE TABLE samples (
+  session_id             INTEGER NOT NULL REFERENCES sessions(id),
+  tick                   INTEGER NOT NULL,
+  t_ns                   INTEGER NOT NULL,
+  mode                   TEXT    NOT NULL,
+  learning               INTEGER NOT NULL,
+  sonar_m                TEXT    NOT NULL,
+  compass_deg            REAL,
+  caster_deg             REAL,
+  enc_left_ticks         INTEGER NOT NULL,
+  enc_right_ticks        INTEGER NOT NULL,
+  wheel_meas_left_rad_s  REAL,
+  wheel_meas_right_rad_s REAL,
+  bumper_bits            INTEGER NOT NULL,
+  estop                  INTEGER NOT NULL,
+  motor_board_ok         INTEGER NOT NULL,
+  sensor_board_ok        INTEGER NOT NULL,
+  bad_frames             INTEGER NOT NULL,
+  timeouts               INTEGER NOT NULL,
+  extra                  TEXT    NOT NULL,
+  truth_x_m              REAL,
+  truth_y_m              REAL,
+  truth_heading_rad      REAL,
+  op_left_rad_s          REAL,
+  op_right_rad_s         REAL,
+  cmd_left_rad_s         REAL,
+  cmd_right_rad_s        REAL,
+  learner_left_rad_s     REAL,
+  learner_right_rad_s    REAL,
+  units                  INTEGER NOT NULL
+);
+CREATE UNIQUE INDEX samples_by_session_tick ON samples(session_id, tick);
+CREATE TABLE events (
+  id          INTEGER PRIMARY KEY,
+  session_id  INTEGER REFERENCES sessions(id),
+  t_ns        INTEGER NOT NULL,
+  tick        INTEGER,
+  kind        TEXT    NOT NULL,
+  detail      TEXT    NOT NULL DEFAULT '{}'
+);
+CREATE INDEX events_by_session ON events(session_id, t_ns);
+PRAGMA user_version = 1;
+)sql";
+
+// Version 1 -> 2: snapshots of networks, and what a session needs to be
+// retrained exactly (the learner configuration in force and the model the
+// learner started from).
+constexpr const char* kMigrate1To2 = R"sql(
+CREATE TABLE models (
+  id           INTEGER PRIMARY KEY,
+  created_utc  TEXT    NOT NULL,
+  name         TEXT    NOT NULL DEFAULT '',
+  session_id   INTEGER REFERENCES sessions(id),
+  trained_on   TEXT    NOT NULL DEFAULT '[]',
+  units        INTEGER NOT NULL DEFAULT 0,
+  model_json   TEXT    NOT NULL
+);
+ALTER TABLE sessions ADD COLUMN learner_json TEXT NOT NULL DEFAULT '{}';
+ALTER TABLE sessions ADD COLUMN initial_model_id INTEGER REFERENCES models(id);
+PRAGMA user_version = 2;
+)sql";
+
+// Index i holds the step from version i+1 to i+2.
+constexpr const char* kMigrations[] = {kMigrate1To2};
+static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == kCurrentVersion - 1);
+
+common::Error too_new(const sql::Connection& db, std::int64_t v) {
+  return common::fail("db_version", db.path() + ": schema version " + std::to_string(v) +
+                                        " is newer than this build reads (" + std::to_string(kCurrentVersion) +
+                                        "); use a newer obms-store");
+}
+
+}  // namespace
+
+const char* const kInsertSampleSql =
+    "INSERT INTO samples (session_id, tick, t_ns, mode, learning, sonar_m, compass_deg, caster_deg,"
+    " enc_left_ticks, enc_right_ticks, wheel_meas_left_rad_s, wheel_meas_right_rad_s, bumper_bits, estop,"
+    " motor_board_ok, sensor_board_ok, bad_frames, timeouts, extra, truth_x_m, truth_y_m, truth_heading_rad,"
+    " op_left_rad_s, op_right_rad_s, cmd_left_rad_s, cmd_right_rad_s, learner_left_rad_s, learner_right_rad_s,"
+    " units) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)";
+
+common::Result<void> create_version_1(sql::Connection& db) {
+  if (auto r = db.exec("BEGIN IMMEDIATE", "cannot start the schema transaction"); !r) return r;
+  if (auto r = db.exec(kVersion1, "cannot create the version-1 schema"); !r) {
+    (void)db.exec("ROLLBACK", "rollback");
+    return r;
+  }
+  return db.exec("COMMIT", "cannot commit the version-1 schema");
+}
+
+common::Result<int> create_or_migrate(sql::Connection& db) {
+  // IMMEDIATE takes the write lock first, so two processes opening a new file
+  // at once cannot both create the schema.
+  if (auto r = db.exec("BEGIN IMMEDIATE", "cannot lock the database to check its schema"); !r) {
+    return std::move(r).error();
+  }
+  auto rollback_with = [&db](common::Error e) -> common::Result<int> {
+    (void)db.exec("ROLLBACK", "rollback");
+    return e;
+  };
+  auto version = db.query_int("PRAGMA user_version");
+  if (!version) return rollback_with(std::move(version).error());
+  const std::int64_t from = *version;
+  if (from > kCurrentVersion) return rollback_with(too_new(db, from));
+  if (from == 0) {
+    auto tables = db.query_int("SELECT count(*) FROM sqlite_master WHERE type = 'table'");
+    if (!tables) return rollback_with(std::move(tables).error());
+    if (*tables != 0) {
+      return rollback_with(common::fail("db_version", db.path() +
+                                                          ": has tables but no obms schema version (user_version 0); "
+                                                          "it is not an obms sensory-motor database"));
+    }
+    if (auto r = db.exec(kVersion1, "cannot create the schema"); !r) return rollback_with(std::move(r).error());
+  }
+  for (std::int64_t v = from == 0 ? 1 : from; v < kCurrentVersion; ++v) {
+    const std::string what = "cannot migrate the schema from version " + std::to_string(v) + " to " +
+                             std::to_string(v + 1);
+    if (auto r = db.exec(kMigrations[v - 1], what); !r) return rollback_with(std::move(r).error());
+  }
+  if (auto r = db.exec("COMMIT", "cannot commit the schema"); !r) return std::move(r).error();
+  return static_cast<int>(from);
+}
+
+common::Result<int> check_readable(sql::Connection& db) {
+  auto version = db.query_int("PRAGMA user_version");
+  if (!version) return std::move(version).error();
+  if (*version > kCurrentVersion) return too_new(db, *version);
+  if (*version < 1) {
+    return common::fail("db_version", db.path() + ": no obms schema (user_version 0); not a sensory-motor database");
+  }
+  return static_cast<int>(*version);
+}
+
+}  // namespace store::schema

@@ -1,0 +1,555 @@
+#include "obms/store/store.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <ctime>
+#include <nlohmann/json.hpp>
+
+#include "obms/store/codec.hpp"
+#include "obms/store/schema.hpp"
+
+namespace store {
+
+namespace {
+
+std::size_t round_up_pow2(std::size_t n) {
+  std::size_t p = 1;
+  while (p < n) p <<= 1;
+  return p;
+}
+
+std::string ids_json(const std::vector<SessionId>& ids) {
+  nlohmann::json a = nlohmann::json::array();
+  for (SessionId id : ids) a.push_back(id);
+  return a.dump();
+}
+
+}  // namespace
+
+std::string utc_now_iso() {
+  const auto now = std::chrono::system_clock::now();
+  const std::time_t secs = std::chrono::system_clock::to_time_t(now);
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
+  std::tm tm{};
+  gmtime_r(&secs, &tm);
+  char buf[40];
+  const std::size_t n = std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
+  std::snprintf(buf + n, sizeof buf - n, ".%03dZ", static_cast<int>(ms));
+  return buf;
+}
+
+// Prepared once at open, reused for every row (writer thread only after open).
+struct Store::Statements {
+  sql::StmtHandle insert_sample, insert_session, end_session, update_modes, insert_event, insert_model;
+};
+
+common::Result<std::unique_ptr<Store>> Store::open(const std::string& path, StoreOptions options) {
+  auto db = sql::Connection::open(path, sql::OpenMode::read_write_create, options.busy_timeout_ms);
+  if (!db) return std::move(db).error();
+  // WAL: readers never block the writer and a crash leaves the last commit
+  // intact; NORMAL: no fsync per commit (only at checkpoints), which keeps
+  // the database consistent on a process crash and costs at most the last
+  // transactions on a power loss.
+  auto mode = db->query_text("PRAGMA journal_mode = WAL");
+  if (!mode) return std::move(mode).error();
+  if (*mode != "wal") {
+    return common::fail("db_error", path + ": cannot switch to WAL journal mode (got \"" + *mode +
+                                        "\"); the store needs a file on a local file system");
+  }
+  if (auto r = db->exec("PRAGMA synchronous = NORMAL", "cannot set synchronous=NORMAL"); !r) {
+    return std::move(r).error();
+  }
+  if (options.max_page_count > 0) {
+    auto r = db->query_int("PRAGMA max_page_count = " + std::to_string(options.max_page_count));
+    if (!r) return std::move(r).error();
+  }
+  if (auto v = schema::create_or_migrate(*db); !v) {
+    return std::move(v).error();
+  } else if (*v != 0 && *v != schema::kCurrentVersion) {
+    spdlog::info("store: migrated {} from schema version {} to {}", path, *v, schema::kCurrentVersion);
+  }
+  auto max_session = db->query_int("SELECT coalesce(max(id), 0) FROM sessions");
+  if (!max_session) return std::move(max_session).error();
+  auto max_model = db->query_int("SELECT coalesce(max(id), 0) FROM models");
+  if (!max_model) return std::move(max_model).error();
+
+  auto stmts = std::make_unique<Statements>();
+  struct Prep {
+    sql::StmtHandle* into;
+    const char* text;
+  };
+  const Prep preps[] = {
+      {&stmts->insert_sample, schema::kInsertSampleSql},
+      {&stmts->insert_session,
+       "INSERT INTO sessions (id, start_utc, start_t_ns, operator, note, robot_json, world_json, learner_json,"
+       " initial_model_id) VALUES (?,?,?,?,?,?,?,?,?)"},
+      {&stmts->end_session, "UPDATE sessions SET end_utc = ?, end_t_ns = ? WHERE id = ?"},
+      {&stmts->update_modes, "UPDATE sessions SET modes_seen = ? WHERE id = ?"},
+      {&stmts->insert_event, "INSERT INTO events (session_id, t_ns, tick, kind, detail) VALUES (?,?,?,?,?)"},
+      {&stmts->insert_model,
+       "INSERT INTO models (id, created_utc, name, session_id, trained_on, units, model_json)"
+       " VALUES (?,?,?,?,?,?,?)"},
+  };
+  for (const Prep& p : preps) {
+    auto s = db->prepare(p.text);
+    if (!s) return std::move(s).error();
+    *p.into = std::move(s).value();
+  }
+  std::unique_ptr<Store> store(new Store(path, options, std::move(db).value()));
+  store->stmts_ = std::move(stmts);
+  store->next_session_id_ = *max_session + 1;
+  store->next_model_id_ = *max_model + 1;
+  store->writer_ = std::thread([s = store.get()] { s->run(); });
+  return store;
+}
+
+Store::Store(std::string path, StoreOptions options, sql::Connection db)
+    : path_(std::move(path)), options_(options), db_(std::move(db)) {
+  const std::size_t cap = round_up_pow2(std::max<std::size_t>(options_.queue_capacity, 2));
+  ring_.resize(cap);
+  mask_ = cap - 1;
+}
+
+Store::~Store() {
+  if (auto open = current_session()) {
+    const std::int64_t last_t = last_sample_t_ns_.load(std::memory_order_relaxed);
+    (void)end_session(common::Duration(last_t));
+  }
+  {
+    std::lock_guard lock(mutex_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  if (writer_.joinable()) writer_.join();
+  stmts_.reset();  // finalize before the connection closes
+}
+
+bool Store::enqueue(Command command) {
+  {
+    std::lock_guard lock(mutex_);
+    if (commands_.size() >= options_.event_queue_capacity) return false;
+    commands_.push_back(std::move(command));
+    ++commands_queued_;
+  }
+  cv_.notify_one();
+  return true;
+}
+
+common::Result<SessionId> Store::start_session(SessionStart info) {
+  SessionId id = 0;
+  {
+    std::lock_guard lock(mutex_);
+    if (commands_.size() + 2 > options_.event_queue_capacity) {
+      return common::fail("store_busy", path_ + ": command queue full, session not started");
+    }
+    id = next_session_id_++;
+    const SessionId previous = session_.load(std::memory_order_relaxed);
+    if (previous != 0) {
+      Command end;
+      end.kind = Command::Kind::end_session;
+      end.id = previous;
+      end.t = info.start_t;
+      end.utc = utc_now_iso();
+      commands_.push_back(std::move(end));
+    }
+    Command begin;
+    begin.kind = Command::Kind::begin_session;
+    begin.id = id;
+    begin.utc = utc_now_iso();
+    begin.session = std::move(info);
+    commands_.push_back(std::move(begin));
+    commands_queued_ += previous != 0 ? 2 : 1;
+    // Published under the lock so a session's begin is always queued before
+    // any sample stamped with its id can be drained.
+    session_.store(id, std::memory_order_release);
+  }
+  cv_.notify_one();
+  return id;
+}
+
+common::Result<void> Store::end_session(common::Duration end_t) {
+  {
+    std::lock_guard lock(mutex_);
+    const SessionId id = session_.load(std::memory_order_relaxed);
+    if (id == 0) return common::fail("no_session", path_ + ": no session is being recorded");
+    Command end;
+    end.kind = Command::Kind::end_session;
+    end.id = id;
+    end.t = end_t;
+    end.utc = utc_now_iso();
+    commands_.push_back(std::move(end));
+    ++commands_queued_;
+    session_.store(0, std::memory_order_release);
+  }
+  cv_.notify_one();
+  return {};
+}
+
+std::optional<SessionId> Store::current_session() const noexcept {
+  const SessionId id = session_.load(std::memory_order_acquire);
+  if (id == 0) return std::nullopt;
+  return id;
+}
+
+bool Store::offer(const Sample& sample) noexcept {
+  const SessionId session = session_.load(std::memory_order_acquire);
+  if (session == 0) {
+    dropped_no_session_.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
+  const std::uint64_t head = head_.load(std::memory_order_relaxed);
+  if (head - tail_.load(std::memory_order_acquire) >= ring_.size()) {
+    dropped_full_.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
+  Slot& slot = ring_[head & mask_];
+  slot.session = session;
+  slot.sample = sample;
+  last_sample_t_ns_.store(sample.frame.t.count(), std::memory_order_relaxed);
+  head_.store(head + 1, std::memory_order_release);
+  return true;
+}
+
+bool Store::log_event(Event event) noexcept {
+  try {
+    const SessionId s = session_.load(std::memory_order_acquire);
+    std::optional<SessionId> session;
+    if (s != 0) session = s;
+    Command c;
+    c.kind = Command::Kind::event;
+    c.event_session = session;
+    c.event = std::move(event);
+    if (enqueue(std::move(c))) return true;
+  } catch (...) {  // bad_alloc: counted like a full queue, never thrown at the caller
+  }
+  events_dropped_.fetch_add(1, std::memory_order_relaxed);
+  return false;
+}
+
+common::Result<ModelId> Store::save_model(ModelRecord model) {
+  ModelId id = 0;
+  {
+    std::lock_guard lock(mutex_);
+    if (commands_.size() >= options_.event_queue_capacity) {
+      return common::fail("store_busy", path_ + ": command queue full, model not saved");
+    }
+    id = next_model_id_++;
+    Command c;
+    c.kind = Command::Kind::model;
+    c.id = id;
+    c.utc = utc_now_iso();
+    c.model = std::move(model);
+    commands_.push_back(std::move(c));
+    ++commands_queued_;
+  }
+  cv_.notify_one();
+  return id;
+}
+
+common::Result<void> Store::flush(std::chrono::milliseconds timeout) {
+  const std::uint64_t sample_target = head_.load(std::memory_order_acquire);
+  std::unique_lock lock(mutex_);
+  const std::uint64_t command_target = commands_queued_;
+  flush_requested_ = true;
+  cv_.notify_one();
+  const bool reached = done_cv_.wait_for(lock, timeout, [&] {
+    return (done_.load(std::memory_order_acquire) >= sample_target && commands_done_ >= command_target) || stop_;
+  });
+  if (!reached) {
+    return common::fail("store_timeout", path_ + ": writer did not commit within " +
+                                             std::to_string(timeout.count()) + " ms");
+  }
+  if (!writing_ok_.load(std::memory_order_acquire) && last_error_) return *last_error_;
+  return {};
+}
+
+StoreStats Store::stats() const noexcept {
+  StoreStats s;
+  s.offered = head_.load(std::memory_order_acquire);
+  s.committed = committed_.load(std::memory_order_acquire);
+  s.dropped_full = dropped_full_.load(std::memory_order_relaxed);
+  s.dropped_no_session = dropped_no_session_.load(std::memory_order_relaxed);
+  s.write_failed = write_failed_.load(std::memory_order_relaxed);
+  s.events_dropped = events_dropped_.load(std::memory_order_relaxed);
+  s.commits = commits_.load(std::memory_order_relaxed);
+  s.failed_commits = failed_commits_.load(std::memory_order_relaxed);
+  const std::int64_t tick = last_committed_tick_.load(std::memory_order_acquire);
+  if (tick >= 0) s.last_committed_tick = static_cast<std::uint64_t>(tick);
+  s.writing_ok = writing_ok_.load(std::memory_order_acquire);
+  return s;
+}
+
+std::optional<common::Error> Store::last_error() const {
+  std::lock_guard lock(mutex_);
+  return last_error_;
+}
+
+common::Result<void> Store::begin() {
+  if (in_txn_) return {};
+  if (auto r = db_.exec("BEGIN IMMEDIATE", "cannot begin a transaction"); !r) return r;
+  in_txn_ = true;
+  txn_started_ = std::chrono::steady_clock::now();
+  return {};
+}
+
+common::Result<void> Store::execute(const Command& command) {
+  if (auto r = begin(); !r) return r;
+  sqlite3* db = db_.get();
+  auto step = [&](sql::StmtHandle& h, const char* what) -> common::Result<void> {
+    const int rc = sqlite3_step(h.get());
+    sqlite3_reset(h.get());
+    sqlite3_clear_bindings(h.get());
+    if (rc != SQLITE_DONE) return sql::make_error(db, path_, rc, what);
+    return {};
+  };
+  switch (command.kind) {
+    case Command::Kind::begin_session: {
+      const SessionStart& info = command.session;
+      sqlite3_stmt* s = stmts_->insert_session.get();
+      sqlite3_bind_int64(s, 1, command.id);
+      sql::bind_text_static(s, 2, command.utc);
+      sqlite3_bind_int64(s, 3, info.start_t.count());
+      sql::bind_text_static(s, 4, info.operator_name);
+      sql::bind_text_static(s, 5, info.note);
+      sql::bind_text_static(s, 6, info.robot_json);
+      sql::bind_text_static(s, 7, info.world_json);
+      sql::bind_text_static(s, 8, info.learner_json);
+      if (info.initial_model_id) {
+        sqlite3_bind_int64(s, 9, *info.initial_model_id);
+      } else {
+        sqlite3_bind_null(s, 9);
+      }
+      modes_session_ = command.id;
+      modes_seen_.clear();
+      return step(stmts_->insert_session, "cannot record the session start");
+    }
+    case Command::Kind::end_session: {
+      sqlite3_stmt* s = stmts_->end_session.get();
+      sql::bind_text_static(s, 1, command.utc);
+      sqlite3_bind_int64(s, 2, command.t.count());
+      sqlite3_bind_int64(s, 3, command.id);
+      return step(stmts_->end_session, "cannot record the session end");
+    }
+    case Command::Kind::event: {
+      sqlite3_stmt* s = stmts_->insert_event.get();
+      if (command.event_session) {
+        sqlite3_bind_int64(s, 1, *command.event_session);
+      } else {
+        sqlite3_bind_null(s, 1);
+      }
+      sqlite3_bind_int64(s, 2, command.event.t.count());
+      if (command.event.tick) {
+        sqlite3_bind_int64(s, 3, static_cast<sqlite3_int64>(*command.event.tick));
+      } else {
+        sqlite3_bind_null(s, 3);
+      }
+      sql::bind_text_static(s, 4, command.event.kind);
+      sql::bind_text_static(s, 5, command.event.detail_json);
+      return step(stmts_->insert_event, "cannot record an event");
+    }
+    case Command::Kind::model: {
+      const ModelRecord& m = command.model;
+      sqlite3_stmt* s = stmts_->insert_model.get();
+      const std::string trained_on = ids_json(m.trained_on);
+      sqlite3_bind_int64(s, 1, command.id);
+      sql::bind_text_static(s, 2, command.utc);
+      sql::bind_text_static(s, 3, m.name);
+      if (m.session_id) {
+        sqlite3_bind_int64(s, 4, *m.session_id);
+      } else {
+        sqlite3_bind_null(s, 4);
+      }
+      sql::bind_text_static(s, 5, trained_on);
+      sqlite3_bind_int64(s, 6, m.units);
+      sql::bind_text_static(s, 7, m.model_json);
+      return step(stmts_->insert_model, "cannot save the model");
+    }
+  }
+  return {};
+}
+
+common::Result<void> Store::insert_sample(const Slot& slot) {
+  if (auto r = begin(); !r) return r;
+  sqlite3_stmt* s = stmts_->insert_sample.get();
+  codec::RowText text;
+  int rc = codec::bind_sample(s, slot.session, slot.sample, text);
+  if (rc == SQLITE_OK) {
+    rc = sqlite3_step(s);
+    if (rc == SQLITE_DONE) rc = SQLITE_OK;
+  }
+  sqlite3_reset(s);
+  if (rc != SQLITE_OK) {
+    return sql::make_error(db_.get(), path_, rc,
+                           "cannot record sample tick " + std::to_string(slot.sample.tick) + " of session " +
+                               std::to_string(slot.session));
+  }
+  // Keep sessions.modes_seen current; a new mode is rare, so this is cheap.
+  const std::string_view mode = codec::mode_view(slot.sample.mode);
+  if (slot.session != modes_session_) {
+    modes_session_ = slot.session;
+    modes_seen_.clear();
+  }
+  if (std::find(modes_seen_.begin(), modes_seen_.end(), mode) == modes_seen_.end()) {
+    modes_seen_.emplace_back(mode);
+    const std::string modes = nlohmann::json(modes_seen_).dump();
+    sqlite3_stmt* u = stmts_->update_modes.get();
+    sql::bind_text_static(u, 1, modes);
+    sqlite3_bind_int64(u, 2, slot.session);
+    rc = sqlite3_step(u);
+    sqlite3_reset(u);
+    if (rc != SQLITE_DONE) return sql::make_error(db_.get(), path_, rc, "cannot record the modes of a session");
+  }
+  return {};
+}
+
+bool Store::commit() {
+  if (auto r = db_.exec("COMMIT", "cannot commit a batch of samples"); !r) {
+    fail_transaction(std::move(r).error());
+    return false;
+  }
+  in_txn_ = false;
+  commits_.fetch_add(1, std::memory_order_relaxed);
+  if (!writing_ok_.load(std::memory_order_relaxed)) {
+    spdlog::info("store: {}: writing again after a failure", path_);
+  }
+  writing_ok_.store(true, std::memory_order_release);
+  return true;
+}
+
+void Store::fail_transaction(common::Error error) {
+  if (in_txn_) {
+    // A failed COMMIT can leave the transaction open; end it either way.
+    if (sqlite3_get_autocommit(db_.get()) == 0) (void)db_.exec("ROLLBACK", "rollback");
+    in_txn_ = false;
+  }
+  failed_commits_.fetch_add(1, std::memory_order_relaxed);
+  if (writing_ok_.exchange(false, std::memory_order_acq_rel)) {
+    spdlog::error("store: {} (the batch is lost; writing continues with the next one)", error.message);
+  }
+  std::lock_guard lock(mutex_);
+  last_error_ = std::move(error);
+}
+
+void Store::report_overflow() {
+  const std::uint64_t dropped = dropped_full_.load(std::memory_order_relaxed);
+  if (dropped == reported_overflow_) return;
+  const auto now = std::chrono::steady_clock::now();
+  if (reported_overflow_ != 0 && now - overflow_reported_at_ < std::chrono::seconds(1)) return;
+  const std::uint64_t fresh = dropped - reported_overflow_;
+  spdlog::warn("store: {}: queue full, {} samples dropped ({} in total)", path_, fresh, dropped);
+  Event e;
+  e.kind = "store_overflow";
+  e.t = common::Duration(last_sample_t_ns_.load(std::memory_order_relaxed));
+  e.detail_json = nlohmann::json{{"dropped", fresh}, {"dropped_total", dropped}}.dump();
+  const SessionId s = session_.load(std::memory_order_acquire);
+  Command c;
+  c.kind = Command::Kind::event;
+  if (s != 0) c.event_session = s;
+  c.event = std::move(e);
+  (void)execute(c);
+  reported_overflow_ = dropped;
+  overflow_reported_at_ = now;
+}
+
+void Store::run() noexcept {
+  std::vector<Command> commands;
+  std::uint64_t tail = tail_.load(std::memory_order_relaxed);
+  std::uint64_t taken_in_txn = 0;
+  std::uint64_t commands_in_txn = 0;
+  std::int64_t newest_tick = -1;  // tick of the newest sample in the batch
+  bool failed = false;  // the open transaction already failed and was rolled back
+
+  // Ends the current batch: commit it (unless it already failed), then
+  // account for every sample and command it held and wake flush().
+  auto finish_txn = [&] {
+    if (in_txn_ && !failed && !commit()) failed = true;
+    if (failed) {
+      write_failed_.fetch_add(taken_in_txn, std::memory_order_relaxed);
+    } else {
+      committed_.fetch_add(taken_in_txn, std::memory_order_release);
+      if (newest_tick >= 0) last_committed_tick_.store(newest_tick, std::memory_order_release);
+    }
+    done_.store(tail, std::memory_order_release);
+    {
+      std::lock_guard lock(mutex_);
+      commands_done_ += commands_in_txn;
+    }
+    done_cv_.notify_all();
+    taken_in_txn = 0;
+    commands_in_txn = 0;
+    newest_tick = -1;
+    failed = false;
+  };
+
+  for (;;) {
+    bool stopping = false;
+    bool flush = false;
+    {
+      std::lock_guard lock(mutex_);
+      commands.swap(commands_);
+      stopping = stop_;
+      flush = flush_requested_;
+    }
+    bool worked = !commands.empty();
+    for (const Command& c : commands) {
+      ++commands_in_txn;
+      if (failed) continue;
+      if (auto r = execute(c); !r) {
+        fail_transaction(std::move(r).error());
+        failed = true;
+      }
+    }
+    commands.clear();
+
+    const std::uint64_t head = head_.load(std::memory_order_acquire);
+    while (tail < head && taken_in_txn < options_.max_batch_samples) {
+      const Slot& slot = ring_[tail & mask_];
+      if (!failed) {
+        if (auto r = insert_sample(slot); !r) {
+          fail_transaction(std::move(r).error());
+          failed = true;
+        } else {
+          newest_tick = static_cast<std::int64_t>(slot.sample.tick);
+        }
+      }
+      ++tail;
+      ++taken_in_txn;
+      if ((tail & 63) == 0) tail_.store(tail, std::memory_order_release);
+      worked = true;
+    }
+    tail_.store(tail, std::memory_order_release);
+    report_overflow();
+
+    const bool ring_empty = tail == head_.load(std::memory_order_acquire);
+    const bool due = taken_in_txn >= options_.max_batch_samples ||
+                     std::chrono::steady_clock::now() - txn_started_ >= options_.commit_interval;
+    if (failed || (in_txn_ && (due || flush || stopping)) ||
+        (!in_txn_ && (commands_in_txn > 0 || taken_in_txn > 0))) {
+      finish_txn();
+    }
+    if (flush && ring_empty) {
+      std::lock_guard lock(mutex_);
+      if (commands_.empty()) flush_requested_ = false;
+    }
+    if (stopping && ring_empty && !in_txn_) {
+      std::lock_guard lock(mutex_);
+      if (commands_.empty()) break;
+      continue;
+    }
+    if (!worked) {
+      auto wait = options_.idle_poll;
+      if (in_txn_) {
+        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+            options_.commit_interval - (std::chrono::steady_clock::now() - txn_started_));
+        wait = std::clamp(left, std::chrono::milliseconds(0), wait);
+      }
+      std::unique_lock lock(mutex_);
+      cv_.wait_for(lock, wait, [&] { return stop_ || flush_requested_ || !commands_.empty(); });
+    }
+  }
+  done_.store(tail, std::memory_order_release);
+  done_cv_.notify_all();
+}
+
+}  // namespace store

@@ -1,0 +1,188 @@
+// A database that is locked, read-only, full or corrupt gives a clear error
+// naming the file; failures in the middle of a session are counted and
+// readable, offer() keeps returning at once, and writing resumes when the
+// cause goes away.
+
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fstream>
+
+#include "obms/store/reader.hpp"
+#include "obms/store/store.hpp"
+#include "support.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+using store_test::make_sample;
+using store_test::TempDir;
+
+void expect_names_file(const common::Error& e, const std::string& path) {
+  EXPECT_NE(e.message.find(path), std::string::npos) << e.message;
+}
+
+TEST(StoreErrors, LockedDatabaseIsRefusedAtOpen) {
+  TempDir dir;
+  const std::string path = dir.file("locked.db");
+  { ASSERT_TRUE(store::Store::open(path).ok()); }
+  auto other = store::sql::Connection::open(path, store::sql::OpenMode::read_write, 100);
+  ASSERT_TRUE(other.ok());
+  ASSERT_TRUE(other->exec("BEGIN IMMEDIATE", "lock").ok());
+  store::StoreOptions opt;
+  opt.busy_timeout_ms = 50;
+  auto s = store::Store::open(path, opt);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.error().code, "db_locked");
+  expect_names_file(s.error(), path);
+  EXPECT_NE(s.error().message.find("lock"), std::string::npos);
+}
+
+TEST(StoreErrors, LockTakenMidSessionIsReportedAndWritingResumes) {
+  TempDir dir;
+  const std::string path = dir.file("midlock.db");
+  store::StoreOptions opt;
+  opt.busy_timeout_ms = 20;
+  auto s = store::Store::open(path, opt);
+  ASSERT_TRUE(s.ok());
+  ASSERT_TRUE((*s)->start_session({}).ok());
+  ASSERT_TRUE((*s)->flush().ok());
+  auto other = store::sql::Connection::open(path, store::sql::OpenMode::read_write, 100);
+  ASSERT_TRUE(other.ok());
+  ASSERT_TRUE(other->exec("BEGIN IMMEDIATE", "lock").ok());
+  for (std::uint64_t tick = 0; tick < 100; ++tick) EXPECT_TRUE((*s)->offer(make_sample(tick)));
+  auto failed = (*s)->flush();
+  ASSERT_FALSE(failed.ok());
+  EXPECT_EQ(failed.error().code, "db_locked");
+  expect_names_file(failed.error(), path);
+  auto st = (*s)->stats();
+  EXPECT_FALSE(st.writing_ok);
+  EXPECT_EQ(st.write_failed, 100u);
+  EXPECT_GE(st.failed_commits, 1u);
+  ASSERT_TRUE((*s)->last_error().has_value());
+  ASSERT_TRUE(other->exec("COMMIT", "unlock").ok());
+  for (std::uint64_t tick = 100; tick < 150; ++tick) EXPECT_TRUE((*s)->offer(make_sample(tick)));
+  ASSERT_TRUE((*s)->flush().ok());
+  st = (*s)->stats();
+  EXPECT_TRUE(st.writing_ok);
+  EXPECT_EQ(st.committed, 50u);
+  EXPECT_EQ(st.last_committed_tick, 149u);
+  EXPECT_TRUE((*s)->last_error().has_value());  // kept for the log after recovery
+}
+
+// Root ignores file permissions, so when the test runs as root the open is
+// done in a child that has dropped to an unprivileged user, as a service
+// account would be.
+TEST(StoreErrors, ReadOnlyFileIsRefusedWithAClearError) {
+  TempDir dir;
+  const std::string path = dir.file("ro.db");
+  { ASSERT_TRUE(store::Store::open(path).ok()); }
+  ASSERT_EQ(chmod(path.c_str(), 0444), 0);
+  ASSERT_EQ(chmod(dir.dir().c_str(), 0755), 0);
+  int fds[2];
+  ASSERT_EQ(pipe(fds), 0);
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    close(fds[0]);
+    if (geteuid() == 0) {
+      // The directory must stay reachable for the unprivileged user.
+      if (setgid(65534) != 0 || setuid(65534) != 0) _exit(3);
+    }
+    auto s = store::Store::open(path);
+    const std::string report = s.ok() ? std::string("opened") : s.error().code + "|" + s.error().message;
+    (void)!write(fds[1], report.data(), report.size());
+    _exit(0);
+  }
+  close(fds[1]);
+  std::string report;
+  char buf[512];
+  ssize_t n = 0;
+  while ((n = read(fds[0], buf, sizeof buf)) > 0) report.append(buf, static_cast<std::size_t>(n));
+  close(fds[0]);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "child failed to drop privileges";
+  // A read-only file may fail as "read-only" or, when the WAL index cannot be
+  // created beside it, as "cannot open"; both name the file.
+  EXPECT_TRUE(report.rfind("db_readonly|", 0) == 0 || report.rfind("db_cantopen|", 0) == 0) << report;
+  EXPECT_NE(report.find(path), std::string::npos) << report;
+}
+
+TEST(StoreErrors, FullDatabaseIsReportedAndNeverCrashes) {
+  TempDir dir;
+  const std::string path = dir.file("full.db");
+  store::StoreOptions opt;
+  opt.max_page_count = 40;  // a 160 KiB cap at 4 KiB pages
+  auto s = store::Store::open(path, opt);
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  ASSERT_TRUE((*s)->start_session({}).ok());
+  for (std::uint64_t tick = 0; tick < 5000; ++tick) {
+    EXPECT_TRUE((*s)->offer(make_sample(tick)) || (*s)->stats().dropped_full > 0);
+    if (tick % 1000 == 999) (void)(*s)->flush();
+  }
+  auto r = (*s)->flush();
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, "db_full");
+  expect_names_file(r.error(), path);
+  const auto st = (*s)->stats();
+  EXPECT_FALSE(st.writing_ok);
+  EXPECT_GT(st.write_failed, 0u);
+  EXPECT_EQ(st.committed + st.write_failed, st.offered);
+  s = common::Error{};  // destroying the store with a full file must be clean
+  auto reader = store::Reader::open(path);
+  ASSERT_TRUE(reader.ok());
+  auto findings = reader->integrity_check();
+  ASSERT_TRUE(findings.ok());
+  EXPECT_TRUE(findings->empty());
+}
+
+TEST(StoreErrors, GarbageFileIsReportedAsCorrupt) {
+  TempDir dir;
+  const std::string path = dir.file("garbage.db");
+  {
+    std::ofstream f(path, std::ios::binary);
+    for (int i = 0; i < 8192; ++i) f.put(static_cast<char>((i * 131 + 7) % 251));
+  }
+  auto s = store::Store::open(path);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.error().code, "db_corrupt");
+  expect_names_file(s.error(), path);
+  EXPECT_NE(s.error().message.find("not a database"), std::string::npos) << s.error().message;
+  auto r = store::Reader::open(path);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, "db_corrupt");
+}
+
+TEST(StoreErrors, DamagedPagesAreFoundByTheIntegrityCheck) {
+  TempDir dir;
+  const std::string path = dir.file("damaged.db");
+  {
+    auto s = store::Store::open(path);
+    ASSERT_TRUE(s.ok());
+    ASSERT_TRUE((*s)->start_session({}).ok());
+    for (std::uint64_t tick = 0; tick < 2000; ++tick) {
+      while (!(*s)->offer(make_sample(tick))) std::this_thread::yield();
+    }
+  }
+  // Checkpointed and closed: the samples are in the main file. Overwrite
+  // the middle pages with garbage.
+  {
+    std::fstream f(path, std::ios::binary | std::ios::in | std::ios::out);
+    f.seekp(4096 * 6);
+    for (int i = 0; i < 4096 * 4; ++i) f.put(static_cast<char>((i * 37 + 11) % 256));
+  }
+  auto reader = store::Reader::open(path);
+  ASSERT_TRUE(reader.ok()) << reader.error().message;
+  auto findings = reader->integrity_check();
+  if (findings.ok()) {
+    EXPECT_FALSE(findings->empty());
+  } else {
+    EXPECT_EQ(findings.error().code, "db_corrupt");
+    expect_names_file(findings.error(), path);
+  }
+}
+
+}  // namespace
