@@ -1,0 +1,149 @@
+#include "hal/boards/i2c_sensors.hpp"
+
+#include <cmath>
+#include <limits>
+
+namespace hal::boards {
+
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+common::Duration steady_now() noexcept {
+  return std::chrono::duration_cast<common::Duration>(std::chrono::steady_clock::now().time_since_epoch());
+}
+}  // namespace
+
+I2cPoller::I2cPoller(i2c::Bus& bus, std::vector<I2cDeviceConfig> devices)
+    : bus_(bus), devices_(std::move(devices)), values_(devices_.size(), kNaN) {}
+
+common::Result<void> I2cPoller::probe() {
+  for (const auto& d : devices_) {
+    if (d.type == I2cDeviceConfig::Type::srf08) {
+      i2c::Srf08 srf(bus_, d.address);
+      auto rev = srf.software_revision();
+      if (!rev) return common::fail("no_device", "SRF08 at " + i2c::describe(bus_, d.address) + " missing: " + rev.error().message);
+      if (auto r = srf.set_gain_and_range(d.gain, d.max_range_m); !r) return r;
+    } else {
+      i2c::Cmps cmps(bus_, d.address);
+      auto v = cmps.software_version();
+      if (!v) return common::fail("no_device", "compass at " + i2c::describe(bus_, d.address) + " missing: " + v.error().message);
+    }
+  }
+  return {};
+}
+
+bool I2cPoller::step(common::Duration now) {
+  if (!ranging_) {
+    if (now < next_start_) return false;
+    cycle_start_ = now;
+    next_start_ = now + kPeriod;
+    for (const auto& d : devices_) {
+      if (d.type != I2cDeviceConfig::Type::srf08) continue;
+      if (!i2c::Srf08(bus_, d.address).start_ranging_cm()) ++errors_;
+    }
+    ranging_ = true;
+    return false;
+  }
+  if (now - cycle_start_ < kRangingWait) return false;
+  for (std::size_t i = 0; i < devices_.size(); ++i) {
+    const auto& d = devices_[i];
+    if (d.type == I2cDeviceConfig::Type::srf08) {
+      auto r = i2c::Srf08(bus_, d.address).read_range_cm();
+      if (!r || !r->has_value()) {
+        ++errors_;  // still ranging after 70 ms or no answer: this cycle has no value
+        values_[i] = kNaN;
+        continue;
+      }
+      const double m = **r == 0 ? d.max_range_m : **r / 100.0;  // 0 = no echo
+      values_[i] = std::fmin(d.max_range_m, std::fmax(d.min_range_m, m));
+    } else {
+      auto b = i2c::Cmps(bus_, d.address).bearing_deg();
+      if (!b) {
+        ++errors_;
+        values_[i] = kNaN;
+        continue;
+      }
+      values_[i] = i2c::heading_from_bearing(*b, d.x_axis_bearing_deg);
+    }
+  }
+  ranging_ = false;
+  return true;
+}
+
+I2cSensors::I2cSensors(std::string name, std::unique_ptr<i2c::Bus> owned_bus, i2c::Bus* borrowed_bus,
+                       std::vector<I2cDeviceConfig> devices, common::Duration silence_timeout)
+    : name_(std::move(name)),
+      owned_bus_(std::move(owned_bus)),
+      bus_(owned_bus_ ? owned_bus_.get() : borrowed_bus),
+      poller_(*bus_, std::move(devices)),
+      silence_timeout_(silence_timeout),
+      snapshot_(poller_.devices().size(), kNaN) {}
+
+common::Result<void> I2cSensors::configure() {
+  if (auto r = poller_.probe(); !r) return r;
+  stop_.store(false);
+  health_ = PartHealth{};
+  was_fresh_ = true;
+  {
+    std::lock_guard lock(mutex_);
+    snapshot_t_ = steady_now();  // the first cycle has silence_timeout to deliver
+  }
+  thread_ = std::thread([this] { run(); });
+  return {};
+}
+
+void I2cSensors::shutdown() noexcept {
+  stop_.store(true);
+  if (thread_.joinable()) thread_.join();
+}
+
+void I2cSensors::run() noexcept {
+  while (!stop_.load()) {
+    if (poller_.step(steady_now())) {
+      std::lock_guard lock(mutex_);
+      bool all = true;
+      for (std::size_t i = 0; i < snapshot_.size(); ++i) {
+        if (std::isnan(poller_.values()[i])) {
+          all = false;
+        } else {
+          snapshot_[i] = poller_.values()[i];
+        }
+      }
+      // A cycle where a device failed does not refresh the snapshot time, so
+      // a device that keeps failing shows as a fault after silence_timeout.
+      if (all) snapshot_t_ = steady_now();
+      errors_.store(poller_.errors());
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+}
+
+Status I2cSensors::read(common::Duration /*now*/, SensorFrame& out) noexcept {
+  bool fresh = false;
+  {
+    std::lock_guard lock(mutex_);
+    fresh = steady_now() - snapshot_t_ <= silence_timeout_;
+    const auto& devices = poller_.devices();
+    for (std::size_t i = 0; i < devices.size(); ++i) {
+      const double v = snapshot_[i];
+      if (std::isnan(v)) {
+        fresh = false;
+        continue;
+      }
+      const auto& t = devices[i].target;
+      if (t.kind == I2cTarget::Kind::compass) {
+        out.compass_heading_deg = v;
+      } else if (t.kind == I2cTarget::Kind::sonar && t.index < kMaxSonars) {
+        out.sonar_range_m[t.index] = v;
+      } else if (t.kind == I2cTarget::Kind::extra && t.index < kMaxExtraSensors) {
+        out.extra[t.index] = v;
+      }
+    }
+  }
+  if (was_fresh_ && !fresh) ++health_.timeouts;
+  was_fresh_ = fresh;
+  health_.ok = fresh;
+  health_.bad_frames = errors_.load();
+  return fresh ? Status::ok : Status::error;
+}
+
+}  // namespace hal::boards

@@ -1,0 +1,53 @@
+#pragma once
+// RAII for file descriptors and a serial port opened in termios raw mode.
+
+#include <string>
+
+#include "common/result.hpp"
+
+namespace hal::serial {
+
+/// Owns one file descriptor; closes it on destruction. Movable, not copyable.
+class Fd {
+ public:
+  Fd() = default;
+  explicit Fd(int fd) noexcept : fd_(fd) {}
+  ~Fd() { reset(); }
+  Fd(const Fd&) = delete;
+  Fd& operator=(const Fd&) = delete;
+  Fd(Fd&& o) noexcept : fd_(o.release()) {}
+  Fd& operator=(Fd&& o) noexcept {
+    if (this != &o) {
+      reset();
+      fd_ = o.release();
+    }
+    return *this;
+  }
+  /// The descriptor, -1 when empty.
+  [[nodiscard]] int get() const noexcept { return fd_; }
+  [[nodiscard]] bool valid() const noexcept { return fd_ >= 0; }
+  /// Gives up ownership.
+  int release() noexcept {
+    const int f = fd_;
+    fd_ = -1;
+    return f;
+  }
+  /// Closes the descriptor now.
+  void reset() noexcept;
+
+ private:
+  int fd_ = -1;
+};
+
+/// Opens `path` as a serial line: raw 8N1, no flow control, non-blocking,
+/// input flushed. Errors name the device: "no_device" when the path does not
+/// exist, "not_serial" when it is no tty, "bad_baud" for an unsupported rate.
+common::Result<Fd> open_serial_port(const std::string& path, int baud);
+
+/// True when `baud` is one of the rates open_serial_port() accepts.
+[[nodiscard]] bool is_supported_baud(int baud) noexcept;
+
+/// Puts an open tty fd into raw mode at `baud` (used by the emulator on its pty).
+common::Result<void> make_raw(int fd, int baud, const std::string& what);
+
+}  // namespace hal::serial
