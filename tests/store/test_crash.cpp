@@ -78,10 +78,13 @@ TEST(StoreCrash, RepeatedKillNineLeavesAConsistentPrefix) {
   store_test::TempDir dir;
   const std::string db = dir.file("crash.db");
   std::mt19937 rng(std::random_device{}());
-  std::uniform_int_distribution<int> delay_ms(40, 900);
+  std::uniform_int_distribution<int> delay_ms(150, 900);
   int with_data = 0;
+  std::size_t sessions_before = 0;  // sessions in the file before this run
   for (int iteration = 0; iteration < 6; ++iteration) {
-    const auto kill_after = std::chrono::milliseconds(iteration == 0 ? 600 : delay_ms(rng));
+    // Iteration 1 is killed while the child is still starting (opening,
+    // recovering the WAL); the others at random moments while recording.
+    const auto kill_after = std::chrono::milliseconds(iteration == 0 ? 600 : iteration == 1 ? 30 : delay_ms(rng));
     const Progress said = run_and_kill(db, kill_after);
     SCOPED_TRACE("iteration " + std::to_string(iteration) + ", killed after " + std::to_string(kill_after.count()) +
                  " ms, child said offered " + std::to_string(said.offered) + " committed " +
@@ -96,13 +99,15 @@ TEST(StoreCrash, RepeatedKillNineLeavesAConsistentPrefix) {
 
     auto sessions = reader->sessions();
     ASSERT_TRUE(sessions.ok()) << sessions.error().message;
-    if (sessions->empty() || sessions->back().note != "killed at a random moment" ||
-        static_cast<int>(sessions->size()) < with_data) {
-      // Killed before the session row was committed: nothing may be lost
-      // that was reported committed.
+    ASSERT_GE(sessions->size(), sessions_before);
+    if (sessions->size() == sessions_before) {
+      // Killed before the session row was committed: then nothing can have
+      // been reported committed either.
       EXPECT_LT(said.committed, 0);
       continue;
     }
+    ASSERT_EQ(sessions->size(), sessions_before + 1);
+    sessions_before = sessions->size();
     const store::SessionInfo& s = sessions->back();
     EXPECT_FALSE(s.end_utc.has_value());  // it never ended cleanly
     if (s.sample_count > 0) {
