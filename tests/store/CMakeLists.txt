@@ -10,3 +10,5 @@ obms_test(test_store
   DEPS obms_store obms_hal_replay)
 target_compile_definitions(test_store PRIVATE STORE_CRASH_WRITER="$<TARGET_FILE:store_crash_writer>")
 add_dependencies(test_store store_crash_writer)
+
+obms_test(test_store_retrain SOURCES test_retrain.cpp DEPS obms_store_retrain)

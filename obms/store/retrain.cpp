@@ -1,0 +1,174 @@
+#include "obms/store/retrain.hpp"
+
+#include <array>
+#include <charconv>
+
+#include "obms/store/reader.hpp"
+
+namespace store {
+
+namespace {
+
+// Index in "<prefix><i><suffix>", or -1.
+int channel_index(std::string_view name, std::string_view prefix, std::string_view suffix) {
+  if (name.size() <= prefix.size() + suffix.size() || name.substr(0, prefix.size()) != prefix ||
+      name.substr(name.size() - suffix.size()) != suffix) {
+    return -1;
+  }
+  const std::string_view digits = name.substr(prefix.size(), name.size() - prefix.size() - suffix.size());
+  int i = -1;
+  const auto r = std::from_chars(digits.data(), digits.data() + digits.size(), i);
+  if (r.ec != std::errc{} || r.ptr != digits.data() + digits.size()) return -1;
+  return i;
+}
+
+common::Result<learn::Model> parse_learner(const nlohmann::json& doc, const std::string& where) {
+  auto m = doc.is_string() ? learn::model_from_string(doc.get<std::string>()) : learn::model_from_json(doc);
+  if (!m) return common::fail(m.error().code, where + ": " + m.error().message);
+  return m;
+}
+
+// The network to continue from `recorded` under the request's parameters.
+common::Result<learn::Ran> starting_network(const learn::Model& recorded, const RetrainRequest& request,
+                                            const std::string& where) {
+  if (!request.params) return recorded.network;
+  if (auto v = request.params->validate(); !v) return std::move(v).error();
+  if (request.fresh || recorded.network.units() == 0) {
+    return learn::Ran(recorded.network.input_dim(), recorded.network.output_dim(), *request.params);
+  }
+  auto net = learn::Ran::from_state(*request.params, recorded.network.state());
+  if (!net) {
+    return common::fail(net.error().code, where + ": cannot continue the recorded network under the new parameters (" +
+                                              net.error().message + "); retrain with --fresh");
+  }
+  return net;
+}
+
+}  // namespace
+
+std::size_t physical_inputs_by_name(const learn::Normalization& normalization, const hal::SensorFrame& frame,
+                                    std::span<double> out) noexcept {
+  const auto& inputs = normalization.inputs();
+  if (inputs.size() > out.size()) return 0;
+  for (std::size_t c = 0; c < inputs.size(); ++c) {
+    const std::string_view name = inputs[c].name;
+    if (name == "compass_deg") {
+      out[c] = frame.compass_heading_deg;
+    } else if (name == "caster_deg") {
+      out[c] = frame.caster_angle_deg;
+    } else if (const int s = channel_index(name, "sonar_", "_m"); s >= 0) {
+      if (static_cast<std::size_t>(s) >= frame.sonar_count) return 0;
+      out[c] = frame.sonar_range_m[static_cast<std::size_t>(s)];
+    } else if (const int e = channel_index(name, "extra_", ""); e >= 0) {
+      if (static_cast<std::size_t>(e) >= frame.extra_count) return 0;
+      out[c] = frame.extra[static_cast<std::size_t>(e)];
+    } else {
+      return 0;
+    }
+  }
+  return inputs.size();
+}
+
+common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequest& request) {
+  if (request.sessions.empty()) return common::fail("no_session", "retrain needs at least one session");
+  auto reader = Reader::open(path);
+  if (!reader) return std::move(reader).error();
+
+  std::optional<learn::Model> model;
+  std::uint64_t observations = 0;
+  std::uint64_t skipped = 0;
+  std::uint64_t resets = 0;
+  std::vector<double> phys;
+  std::vector<double> x;
+  std::array<double, 2> y{};
+  for (const SessionId id : request.sessions) {
+    const std::string where = path + ": session " + std::to_string(id);
+    auto info = reader->session(id);
+    if (!info) return std::move(info).error();
+    if (!model) {
+      const auto doc = nlohmann::json::parse(info->learner_json, nullptr, false);
+      if (doc.is_discarded() || !doc.is_object() || doc.empty()) {
+        return common::fail("no_learner", where + ": no learner was recorded with it (learner_json is \"" +
+                                              info->learner_json.substr(0, 40) + "\"), so it cannot be retrained");
+      }
+      auto recorded = parse_learner(doc, where + ": learner_json");
+      if (!recorded) return std::move(recorded).error();
+      auto net = starting_network(*recorded, request, where);
+      if (!net) return std::move(net).error();
+      model = learn::Model{std::move(net).value(), recorded->normalization, nlohmann::json::object()};
+      for (const auto& ch : model->normalization.inputs()) {
+        hal::SensorFrame probe;
+        probe.sonar_count = hal::kMaxSonars;
+        probe.extra_count = hal::kMaxExtraSensors;
+        learn::Normalization one;
+        (void)one.add_input(ch);
+        std::array<double, 1> v{};
+        if (physical_inputs_by_name(one, probe, v) == 0) {
+          return common::fail("bad_channel", where + ": learner input \"" + ch.name + "\" is not a recorded sensor");
+        }
+      }
+      if (model->normalization.output_dim() != 2) {
+        return common::fail("bad_model", where + ": the learner has " +
+                                             std::to_string(model->normalization.output_dim()) +
+                                             " outputs; retrain trains the two wheel speeds");
+      }
+      phys.resize(model->normalization.physical_input_dim());
+      x.resize(model->normalization.network_input_dim());
+    }
+    // Network replacements recorded during the session, in tick order.
+    auto events = reader->events(id);
+    if (!events) return std::move(events).error();
+    std::vector<std::pair<std::uint64_t, learn::Model>> replacements;
+    for (const EventRow& e : *events) {
+      if (e.kind != "model" || !e.tick) continue;
+      const auto detail = nlohmann::json::parse(e.detail_json, nullptr, false);
+      if (!detail.is_object() || !detail.contains("learner")) continue;
+      auto m = parse_learner(detail["learner"], where + ": event " + std::to_string(e.id));
+      if (!m) return std::move(m).error();
+      replacements.emplace_back(*e.tick, std::move(m).value());
+    }
+    std::stable_sort(replacements.begin(), replacements.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::size_t next_replacement = 0;
+    auto apply_until = [&](std::uint64_t tick) -> common::Result<void> {
+      while (next_replacement < replacements.size() && replacements[next_replacement].first <= tick) {
+        auto net = starting_network(replacements[next_replacement].second, request, where);
+        if (!net) return std::move(net).error();
+        model->network = std::move(net).value();
+        ++resets;
+        ++next_replacement;
+      }
+      return {};
+    };
+
+    auto cursor = reader->samples(id, /*learning_only=*/true);
+    if (!cursor) return std::move(cursor).error();
+    Sample s;
+    while (true) {
+      auto more = cursor->next(s);
+      if (!more) return std::move(more).error();
+      if (!*more) break;
+      if (auto r = apply_until(s.tick); !r) return std::move(r).error();
+      if (!s.operator_cmd ||
+          physical_inputs_by_name(model->normalization, s.frame, phys) != phys.size() ||
+          !model->normalization.encode_inputs(phys, x)) {
+        ++skipped;
+        continue;
+      }
+      const std::array<double, 2> target{s.operator_cmd->left_rad_s, s.operator_cmd->right_rad_s};
+      if (!model->normalization.encode_outputs(target, y)) {
+        ++skipped;
+        continue;
+      }
+      (void)model->network.learn(x, y);
+      ++observations;
+    }
+  }
+  model->meta = {{"retrained_from", path},
+                 {"sessions", request.sessions},
+                 {"observations", observations},
+                 {"params", request.params ? "override" : "recorded"}};
+  return RetrainResult{std::move(*model), observations, skipped, resets};
+}
+
+}  // namespace store

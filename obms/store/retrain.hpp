@@ -1,0 +1,62 @@
+#pragma once
+// Offline retraining of the RAN network from logged sessions (issue 6).
+//
+// What is replayed, exactly: for each session in the order given, the
+// samples with learning = 1 in tick order. Each one is one observation
+//   x = normalization.encode_inputs(physical inputs of sample.frame)
+//   y = normalization.encode_outputs(sample.operator_cmd)
+// where the physical inputs are taken by the model's input channel names
+// ("sonar_<i>_m" -> frame.sonar_range_m[i], "compass_deg", "caster_deg",
+// "extra_<i>"), and a sample whose encoding fails (a non-finite reading, or
+// no operator command) is skipped, as the online learner skips it.
+//
+// Where it starts: sessions.learner_json of the first session holds the
+// learner as it was when that session started (a learn/ model document:
+// parameters, normalisation and network, fresh or loaded). With no parameter
+// override, retraining starts from exactly that state and so reproduces the
+// network learned online bit for bit. With other parameters the recorded
+// network is continued under them (Ran::from_state), or a fresh network with
+// the recorded normalisation is used when `fresh` is set or the recorded
+// network is empty.
+//
+// Mid-session changes: an event of kind "model" whose detail has a "learner"
+// member (a learn/ model document, as text or object) replaces the network
+// before the sample of the event's tick, as a reset or a load did online.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "common/result.hpp"
+#include "learn/model.hpp"
+#include "obms/store/store.hpp"
+
+namespace store {
+
+/// What to retrain and how.
+struct RetrainRequest {
+  std::vector<SessionId> sessions;        ///< in training order; at least one
+  std::optional<learn::RanParams> params; ///< none: the recorded parameters
+  bool fresh = false;                     ///< ignore the recorded network, start empty
+};
+
+/// The outcome.
+struct RetrainResult {
+  learn::Model model;              ///< trained model; meta names the database and sessions
+  std::uint64_t observations = 0;  ///< samples learned from
+  std::uint64_t skipped = 0;       ///< learning samples that could not be encoded
+  std::uint64_t resets = 0;        ///< "model" events applied
+};
+
+/// Retrains from the database at `path`. Errors name the file and session:
+/// no_session, no_learner (learner_json missing or not a model), bad_model,
+/// bad_param, bad_channel (an input name retrain does not know), db_*.
+common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequest& request);
+
+/// The physical inputs of `frame` for `normalization`'s input channels, by
+/// name (see above). Returns the count, or 0 for an unknown channel name.
+std::size_t physical_inputs_by_name(const learn::Normalization& normalization, const hal::SensorFrame& frame,
+                                    std::span<double> out) noexcept;
+
+}  // namespace store
