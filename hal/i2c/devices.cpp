@@ -34,6 +34,9 @@ common::Result<void> Srf08::start_ranging_cm() {
 
 common::Result<std::optional<std::uint16_t>> Srf08::read_range_cm() {
   auto rev = software_revision();
+  // While ranging the chip ignores the bus: its address NACKs, or a read
+  // without the register write sees the pulled-up 0xFF. Both mean "busy".
+  if (!rev && rev.error().code == "nack") return std::optional<std::uint16_t>{};
   if (!rev) return std::move(rev).error();
   if (*rev == srf08::kBusy) return std::optional<std::uint16_t>{};
   std::array<std::uint8_t, 2> echo{};

@@ -57,7 +57,7 @@ class Srf08 {
   common::Result<void> set_gain_and_range(std::uint8_t max_gain, double max_range_m);
   /// Starts one ranging in centimetres (command 0x51 to reg 0).
   common::Result<void> start_ranging_cm();
-  /// nullopt while ranging; otherwise the first echo [cm], 0 = no echo.
+  /// nullopt while ranging (NACK or 0xFF); otherwise the first echo [cm], 0 = no echo.
   common::Result<std::optional<std::uint16_t>> read_range_cm();
   [[nodiscard]] std::uint8_t address() const noexcept { return address_; }
 
