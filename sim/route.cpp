@@ -19,8 +19,10 @@ RouteFollower::RouteFollower(const World& world, FollowerOptions options) : goal
       path_.push_back(world.route[i]);
     }
   }
-  if (norm(path_.back() - goal_.centre) > 1e-9) path_.push_back(goal_.centre);
-  lap_segments_ = world.route.size() - 1;
+  // A hand-built World may lack a route; then the path is the goal alone and
+  // update() returns zero.
+  if (path_.empty() || norm(path_.back() - goal_.centre) > 1e-9) path_.push_back(goal_.centre);
+  lap_segments_ = world.route.empty() ? 0 : world.route.size() - 1;
 }
 
 void RouteFollower::reset(const Pose& start) noexcept {
@@ -115,6 +117,10 @@ void RunProgress::reset(const Pose& start) noexcept {
 
 bool RunProgress::update(Vec2 position) noexcept {
   if (complete_) return true;
+  if (route_.empty()) {
+    complete_ = norm(position - goal_.centre) <= goal_.radius_m;
+    return complete_;
+  }
   // Several waypoints may fall within reach at once on a dense route.
   while (passed_ < required_ && norm(position - route_[next_]) <= radius_m_) {
     ++passed_;

@@ -147,7 +147,7 @@ TEST_P(ShippedWorld, LoadsWithStartsRouteAndGoalClearOfObstacles) {
   EXPECT_EQ(w->name, GetParam());
   EXPECT_GE(w->starts.size(), 3u);
   constexpr double body = 0.25;
-  constexpr double margin = 0.25;  // free space around the body along the route
+  constexpr double margin = 0.40;  // free space around the body along the route (README: >= 0.4 m)
   for (const auto& s : w->starts) EXPECT_GT(w->clearance({s.x_m, s.y_m}), body + 0.2) << s.x_m << "," << s.y_m;
   // Every centimetre of the route.
   double worst = 1e9;
