@@ -1,0 +1,230 @@
+// The user config: defaults, the documented example, every kind of bad
+// input named precisely, environment overrides, token files.
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include "rcss/config.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+rcss::EnvLookup env_of(std::map<std::string, std::string> vars) {
+  return [vars = std::move(vars)](const char* name) -> std::optional<std::string> {
+    const auto it = vars.find(name);
+    if (it == vars.end()) return std::nullopt;
+    return it->second;
+  };
+}
+
+std::string error_of(const std::string& text) {
+  auto r = rcss::parse_config(text, "rcss.toml");
+  EXPECT_FALSE(r.ok()) << "accepted: " << text;
+  return r.ok() ? std::string() : r.error().message;
+}
+
+struct TempDir {
+  TempDir() {
+    char tmpl[] = "/tmp/rcss-config-XXXXXX";
+    path = ::mkdtemp(tmpl);
+  }
+  ~TempDir() { fs::remove_all(path); }
+  std::string file(const std::string& name, const std::string& text, mode_t mode = 0600) const {
+    const std::string p = path + "/" + name;
+    std::ofstream(p) << text;
+    ::chmod(p.c_str(), mode);
+    return p;
+  }
+  std::string path;
+};
+
+TEST(Config, EmptyTextGivesDefaults) {
+  auto r = rcss::parse_config("", "x");
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->connect, "127.0.0.1:7411");
+  EXPECT_FALSE(r->role.has_value());
+  EXPECT_DOUBLE_EQ(r->resend_hz, 20.0);
+  EXPECT_EQ(r->joystick.binding.deadman_button, 4);
+}
+
+TEST(Config, DocumentedExampleParsesAndStatesTheDefaults) {
+  auto r = rcss::load_config_file(OBMS_SOURCE_DIR "/rcss/rcss.example.toml", true);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  const rcss::RcssConfig d;
+  EXPECT_EQ(r->connect, d.connect);
+  EXPECT_EQ(r->token_file, "~/.config/rcss/control.token");
+  EXPECT_EQ(r->monitor_token_file, d.monitor_token_file);
+  EXPECT_EQ(r->role, d.role);
+  EXPECT_EQ(r->resend_hz, d.resend_hz);
+  EXPECT_EQ(r->joystick.device, d.joystick.device);
+  EXPECT_EQ(r->joystick.binding.linear_axis, d.joystick.binding.linear_axis);
+  EXPECT_EQ(r->joystick.binding.angular_axis, d.joystick.binding.angular_axis);
+  EXPECT_EQ(r->joystick.binding.invert_linear, d.joystick.binding.invert_linear);
+  EXPECT_EQ(r->joystick.binding.invert_angular, d.joystick.binding.invert_angular);
+  EXPECT_EQ(r->joystick.binding.deadman_button, d.joystick.binding.deadman_button);
+  EXPECT_EQ(r->teleop.shaping.deadzone, d.teleop.shaping.deadzone);
+  EXPECT_EQ(r->teleop.shaping.expo, d.teleop.shaping.expo);
+  EXPECT_EQ(r->teleop.limits.max_linear_m_s, d.teleop.limits.max_linear_m_s);
+  EXPECT_EQ(r->teleop.limits.max_angular_rad_s, d.teleop.limits.max_angular_rad_s);
+  EXPECT_EQ(r->teleop.limits.max_wheel_rad_s, d.teleop.limits.max_wheel_rad_s);
+  EXPECT_EQ(r->keyboard.linear_step, d.keyboard.linear_step);
+  EXPECT_EQ(r->keyboard.angular_step, d.keyboard.angular_step);
+  EXPECT_EQ(r->monitor.telemetry_hz, d.monitor.telemetry_hz);
+  EXPECT_EQ(r->monitor.reconnect_initial_s, d.monitor.reconnect_initial_s);
+  EXPECT_EQ(r->monitor.reconnect_max_s, d.monitor.reconnect_max_s);
+}
+
+TEST(Config, ValuesAreRead) {
+  auto r = rcss::parse_config(R"(
+connect = "robot.lab:9000"
+role = "monitor"
+resend_hz = 25
+[joystick]
+device = "/dev/input/js1"
+linear_axis = 4
+angular_axis = 3
+invert_angular = false
+deadman_button = 5
+[teleop]
+deadzone = 0.15
+expo = 0.3
+max_linear_m_s = 0.8
+[keyboard]
+linear_step = 0.25
+[monitor]
+telemetry_hz = 5
+)", "x");
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->connect, "robot.lab:9000");
+  EXPECT_EQ(r->role, rcss::Role::monitor);
+  EXPECT_DOUBLE_EQ(r->resend_hz, 25.0);
+  EXPECT_EQ(r->joystick.device, "/dev/input/js1");
+  EXPECT_EQ(r->joystick.binding.linear_axis, 4);
+  EXPECT_EQ(r->joystick.binding.angular_axis, 3);
+  EXPECT_FALSE(r->joystick.binding.invert_angular);
+  EXPECT_TRUE(r->joystick.binding.invert_linear);
+  EXPECT_EQ(r->joystick.binding.deadman_button, 5);
+  EXPECT_DOUBLE_EQ(r->teleop.shaping.deadzone, 0.15);
+  EXPECT_DOUBLE_EQ(r->teleop.shaping.expo, 0.3);
+  EXPECT_DOUBLE_EQ(r->teleop.limits.max_linear_m_s, 0.8);
+  EXPECT_DOUBLE_EQ(r->keyboard.linear_step, 0.25);
+  EXPECT_DOUBLE_EQ(r->monitor.telemetry_hz, 5.0);
+}
+
+TEST(Config, SyntaxErrorNamesFileAndLine) {
+  const auto m = error_of("connect = \"a:1\"\n[joystick\n");
+  EXPECT_EQ(m.rfind("rcss.toml:2:", 0), 0u) << m;
+}
+
+TEST(Config, UnknownKeysAreErrors) {
+  EXPECT_NE(error_of("[joystick]\ndeadman = 4\n").find("[joystick] deadman: unknown key"), std::string::npos);
+  EXPECT_NE(error_of("colour = 1\n").find("colour: unknown key"), std::string::npos);
+}
+
+TEST(Config, WrongTypesNameTheKey) {
+  EXPECT_NE(error_of("[teleop]\ndeadzone = \"big\"\n").find("[teleop] deadzone: expected a number"),
+            std::string::npos);
+  EXPECT_NE(error_of("[joystick]\ninvert_linear = 1\n").find("invert_linear: expected true or false"),
+            std::string::npos);
+  EXPECT_NE(error_of("joystick = 3\n").find("joystick: expected a table"), std::string::npos);
+  EXPECT_NE(error_of("[joystick]\nlinear_axis = 1.5\n").find("linear_axis: expected an integer"),
+            std::string::npos);
+}
+
+TEST(Config, OutOfRangeValuesNameKeyAndValue) {
+  EXPECT_NE(error_of("[joystick]\ndeadman_button = 300\n").find("deadman_button = 300"), std::string::npos);
+  EXPECT_NE(error_of("[teleop]\ndeadzone = 1.0\n").find("deadzone = 1"), std::string::npos);
+  EXPECT_NE(error_of("[teleop]\nmax_linear_m_s = -1\n").find("max_linear_m_s = -1"), std::string::npos);
+  EXPECT_NE(error_of("resend_hz = 1\n").find("resend_hz = 1"), std::string::npos);
+  EXPECT_NE(error_of("[teleop]\nexpo = nan\n").find("finite"), std::string::npos);
+  EXPECT_NE(error_of("role = \"admin\"\n").find("\"admin\""), std::string::npos);
+  EXPECT_NE(error_of("connect = \"nohost\"\n").find("HOST:PORT"), std::string::npos);
+  EXPECT_NE(error_of("[joystick]\nlinear_axis = 0\nangular_axis = 0\n").find("must differ"), std::string::npos);
+  EXPECT_NE(error_of("[monitor]\nreconnect_initial_s = 5\nreconnect_max_s = 1\n").find("reconnect_max_s = 1"),
+            std::string::npos);
+}
+
+TEST(Config, MissingFileGivesDefaultsUnlessRequired) {
+  EXPECT_TRUE(rcss::load_config_file("/nonexistent/rcss.toml", false).ok());
+  auto r = rcss::load_config_file("/nonexistent/rcss.toml", true);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("/nonexistent/rcss.toml"), std::string::npos);
+}
+
+TEST(Config, DefaultPathFollowsEnvironment) {
+  EXPECT_EQ(rcss::default_config_path(env_of({{"HOME", "/home/op"}})), "/home/op/.config/rcss/rcss.toml");
+  EXPECT_EQ(rcss::default_config_path(env_of({{"HOME", "/home/op"}, {"XDG_CONFIG_HOME", "/xdg"}})),
+            "/xdg/rcss/rcss.toml");
+  EXPECT_EQ(rcss::default_config_path(env_of({{"HOME", "/h"}, {"RCSS_CONFIG", "/etc/r.toml"}})), "/etc/r.toml");
+  EXPECT_FALSE(rcss::default_config_path(env_of({})).has_value());
+}
+
+TEST(Config, EnvironmentOverridesTheFile) {
+  auto c = rcss::parse_config("connect = \"a:1\"\nrole = \"control\"\ntoken_file = \"/f\"\n", "x");
+  ASSERT_TRUE(c.ok());
+  ASSERT_TRUE(rcss::apply_env(*c, env_of({{"RCSS_CONNECT", "b:2"}, {"RCSS_ROLE", "monitor"},
+                                          {"RCSS_TOKEN_FILE", "/g"}, {"RCSS_MONITOR_TOKEN_FILE", "/m"}}))
+                  .ok());
+  EXPECT_EQ(c->connect, "b:2");
+  EXPECT_EQ(c->role, rcss::Role::monitor);
+  EXPECT_EQ(c->token_file, "/g");
+  EXPECT_EQ(c->monitor_token_file, "/m");
+  auto bad = rcss::apply_env(*c, env_of({{"RCSS_ROLE", "boss"}}));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().message.find("RCSS_ROLE"), std::string::npos);
+  bad = rcss::apply_env(*c, env_of({{"RCSS_CONNECT", "b:99999"}}));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().message.find("RCSS_CONNECT"), std::string::npos);
+}
+
+TEST(HostPort, Forms) {
+  auto a = rcss::parse_host_port("robot:7411");
+  ASSERT_TRUE(a.ok());
+  EXPECT_EQ(a->host, "robot");
+  EXPECT_EQ(a->port, 7411);
+  auto b = rcss::parse_host_port("[::1]:80");
+  ASSERT_TRUE(b.ok());
+  EXPECT_EQ(b->host, "::1");
+  EXPECT_EQ(b->port, 80);
+  EXPECT_FALSE(rcss::parse_host_port("robot").ok());
+  EXPECT_FALSE(rcss::parse_host_port("robot:0").ok());
+  EXPECT_FALSE(rcss::parse_host_port("robot:x1").ok());
+  EXPECT_FALSE(rcss::parse_host_port(":80").ok());
+  EXPECT_FALSE(rcss::parse_host_port("::1:80").ok());
+}
+
+TEST(TokenFile, ReadsTheFirstLineTrimmed) {
+  TempDir dir;
+  auto r = rcss::read_token_file(dir.file("t", "  s3cret \nsecond line\n"));
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(*r, "s3cret");
+}
+
+TEST(TokenFile, RefusesReadableByOthersEmptyAndMissing) {
+  TempDir dir;
+  const auto open_file = dir.file("open", "tok\n", 0644);
+  auto r = rcss::read_token_file(open_file);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("chmod 600 " + open_file), std::string::npos);
+  r = rcss::read_token_file(dir.file("empty", "\n"));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("is empty"), std::string::npos);
+  r = rcss::read_token_file(dir.path + "/missing");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("missing"), std::string::npos);
+}
+
+TEST(ExpandHome, LeadingTildeOnly) {
+  const auto env = env_of({{"HOME", "/home/op"}});
+  EXPECT_EQ(rcss::expand_home("~/t", env), "/home/op/t");
+  EXPECT_EQ(rcss::expand_home("/a/~/t", env), "/a/~/t");
+}
+
+}  // namespace
