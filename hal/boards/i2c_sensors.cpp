@@ -86,6 +86,7 @@ common::Result<void> I2cSensors::configure() {
   {
     std::lock_guard lock(mutex_);
     snapshot_t_ = steady_now();  // the first cycle has silence_timeout to deliver
+    have_all_ = false;
   }
   thread_ = std::thread([this] { run(); });
   return {};
@@ -110,7 +111,10 @@ void I2cSensors::run() noexcept {
       }
       // A cycle where a device failed does not refresh the snapshot time, so
       // a device that keeps failing shows as a fault after silence_timeout.
-      if (all) snapshot_t_ = steady_now();
+      if (all) {
+        snapshot_t_ = steady_now();
+        have_all_ = true;
+      }
       errors_.store(poller_.errors());
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
@@ -126,7 +130,8 @@ Status I2cSensors::read(common::Duration /*now*/, SensorFrame& out) noexcept {
     for (std::size_t i = 0; i < devices.size(); ++i) {
       const double v = snapshot_[i];
       if (std::isnan(v)) {
-        fresh = false;
+        // Before the first complete cycle the grace period decides alone.
+        if (have_all_) fresh = false;
         continue;
       }
       const auto& t = devices[i].target;

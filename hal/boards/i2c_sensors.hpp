@@ -86,6 +86,7 @@ class I2cSensors final : public BoardPart {
   std::mutex mutex_;  // guards snapshot_ and snapshot_t_
   std::vector<double> snapshot_;
   common::Duration snapshot_t_{0};
+  bool have_all_ = false;  // a complete cycle arrived since configure()
   std::thread thread_;
   std::atomic<bool> stop_{false};
   std::atomic<std::uint32_t> errors_{0};

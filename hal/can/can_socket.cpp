@@ -67,7 +67,8 @@ CanSocket& CanSocket::operator=(CanSocket&& o) noexcept {
 
 bool CanSocket::send(const can_frame& f) noexcept {
   if (fd_ < 0) return false;
-  return ::write(fd_, &f, sizeof f) == static_cast<ssize_t>(sizeof f);
+  // MSG_NOSIGNAL: a closed peer (socketpair) must not kill the process.
+  return ::send(fd_, &f, sizeof f, MSG_NOSIGNAL) == static_cast<ssize_t>(sizeof f);
 }
 
 std::optional<can_frame> CanSocket::receive(int timeout_ms, bool& failed) noexcept {

@@ -29,7 +29,7 @@ bool BoardLink::write_bytes(int fd, std::span<const std::uint8_t> bytes) noexcep
   // A short write on a non-blocking tty is retried a few times; a frame is
   // never left half-sent on purpose, but a full buffer drops it whole first.
   for (int attempt = 0; attempt < 8 && done < bytes.size(); ++attempt) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    const long n = write_no_sigpipe(fd, bytes.data() + done, bytes.size() - done);
     if (n > 0) {
       done += static_cast<std::size_t>(n);
     } else if (n < 0 && errno != EAGAIN && errno != EINTR) {

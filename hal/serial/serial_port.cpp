@@ -1,6 +1,7 @@
 #include "hal/serial/serial_port.hpp"
 
 #include <fcntl.h>
+#include <sys/socket.h>
 #include <termios.h>
 #include <unistd.h>
 
@@ -31,6 +32,12 @@ speed_t speed_for(int baud) noexcept {
 }
 
 }  // namespace
+
+long write_no_sigpipe(int fd, const void* data, std::size_t size) noexcept {
+  const ssize_t n = ::send(fd, data, size, MSG_NOSIGNAL);
+  if (n >= 0 || errno != ENOTSOCK) return n;
+  return ::write(fd, data, size);
+}
 
 bool is_supported_baud(int baud) noexcept { return speed_for(baud) != B0; }
 

@@ -1,6 +1,7 @@
 #pragma once
 // RAII for file descriptors and a serial port opened in termios raw mode.
 
+#include <cstddef>
 #include <string>
 
 #include "common/result.hpp"
@@ -46,6 +47,10 @@ common::Result<Fd> open_serial_port(const std::string& path, int baud);
 
 /// True when `baud` is one of the rates open_serial_port() accepts.
 [[nodiscard]] bool is_supported_baud(int baud) noexcept;
+
+/// write(2) that never raises SIGPIPE: sockets (socketpairs in tests,
+/// emulators) use send(MSG_NOSIGNAL), anything else plain write.
+long write_no_sigpipe(int fd, const void* data, std::size_t size) noexcept;
 
 /// Puts an open tty fd into raw mode at `baud` (used by the emulator on its pty).
 common::Result<void> make_raw(int fd, int baud, const std::string& what);

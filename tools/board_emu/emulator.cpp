@@ -133,7 +133,7 @@ void BoardEmulator::service(Line& l, BoardKind b, common::Duration now) {
     if (!dead) {
       const auto& bytes = l.outbox.front().second;
       // A full pty buffer (no reader) drops the frame, as a UART would.
-      if (::write(l.fd.get(), bytes.data(), bytes.size()) < 0) {
+      if (hal::serial::write_no_sigpipe(l.fd.get(), bytes.data(), bytes.size()) < 0) {
         // EAGAIN / EIO: the frame is lost, as on a real line.
       }
     }

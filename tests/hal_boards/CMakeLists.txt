@@ -1,0 +1,3 @@
+obms_test(test_hal_boards
+  SOURCES test_factory.cpp test_board_robot.cpp
+  DEPS obms_hal_boards obms_board_firmware)
