@@ -14,8 +14,11 @@ struct Vec2 {
   double y = 0.0;  ///< [m]
 };
 
+/// Vector sum.
 constexpr Vec2 operator+(Vec2 a, Vec2 b) noexcept { return {a.x + b.x, a.y + b.y}; }
+/// Vector difference.
 constexpr Vec2 operator-(Vec2 a, Vec2 b) noexcept { return {a.x - b.x, a.y - b.y}; }
+/// Scaling.
 constexpr Vec2 operator*(double k, Vec2 a) noexcept { return {k * a.x, k * a.y}; }
 /// Dot product.
 constexpr double dot(Vec2 a, Vec2 b) noexcept { return a.x * b.x + a.y * b.y; }
@@ -28,13 +31,13 @@ inline Vec2 unit(double rad) noexcept { return {std::cos(rad), std::sin(rad)}; }
 
 /// A wall: a line segment from a to b (zero thickness).
 struct Segment {
-  Vec2 a;
-  Vec2 b;
+  Vec2 a;  ///< [m] one end
+  Vec2 b;  ///< [m] the other end
 };
 
 /// A circular obstacle (a solid disc).
 struct Circle {
-  Vec2 centre;
+  Vec2 centre;            ///< [m]
   double radius_m = 0.0;  ///< [m] > 0
 };
 
@@ -42,7 +45,7 @@ struct Circle {
 /// half opening angle `half_angle_rad` in (0, pi/2). Unbounded in range; the
 /// sensor model clips the distance afterwards.
 struct Cone {
-  Vec2 apex;
+  Vec2 apex;               ///< [m] the sensor position
   Vec2 axis;               ///< unit vector along the beam axis
   double half_angle_rad;   ///< (0, pi/2)
   /// Builds a cone from an apex, an axis angle [rad] and a half angle [rad].
@@ -85,6 +88,7 @@ double wrap_deg(double deg) noexcept;
 /// Wraps an angle to (-pi, pi] radians.
 double wrap_rad(double rad) noexcept;
 
+/// pi.
 inline constexpr double kPi = 3.14159265358979323846;
 /// Degrees to radians.
 constexpr double deg_to_rad(double deg) noexcept { return deg * kPi / 180.0; }

@@ -35,8 +35,8 @@ namespace sim {
 /// Fixed capacity of the sonar arrays (matches hal::kMaxSonars).
 inline constexpr std::size_t kMaxSonars = 16;
 /// Wheel indices.
-inline constexpr std::size_t kLeft = 0;
-inline constexpr std::size_t kRight = 1;
+inline constexpr std::size_t kLeft = 0;   ///< index of the left wheel
+inline constexpr std::size_t kRight = 1;  ///< index of the right wheel
 
 /// One ultrasonic ranger on the body edge.
 struct SonarSpec {
@@ -90,9 +90,9 @@ struct NoiseOptions {
 /// Everything about the simulation that is not the body or the world.
 struct SimOptions {
   double physics_rate_hz = 1000.0;   ///< [Hz] fixed substep rate
-  MotorOptions motor;
-  PidOptions pid;
-  NoiseOptions noise;
+  MotorOptions motor;  ///< both drive motors
+  PidOptions pid;      ///< both MCM wheel loops
+  NoiseOptions noise;  ///< sensor noise at scale 1
   double noise_scale = 1.0;          ///< multiplies every noise; 0 = exact
   double body_inertia_kg_m2 = 1.25;  ///< [kg m^2] about the vertical axis (uniform 40 kg disc of 0.25 m)
   double rolling_resistance = 0.015; ///< [1] rolling resistance coefficient (force / weight)
@@ -105,7 +105,7 @@ struct SimOptions {
 
 /// The sensor board's and motor board's view, as of the last substep.
 struct SensorState {
-  std::size_t sonar_count = 0;
+  std::size_t sonar_count = 0;  ///< entries used in the sonar arrays (BodySpec::sonars order)
   std::array<double, kMaxSonars> sonar_range_m{};      ///< [m] last ping of each sonar
   std::array<std::uint64_t, kMaxSonars> sonar_pings{};  ///< pings fired per sonar (changes when a value is new)
   double compass_heading_deg = 0.0;  ///< [deg] (-180, 180], 0 along +x, CCW positive
@@ -165,6 +165,7 @@ class Simulation {
   [[nodiscard]] const Pose& pose() const noexcept { return pose_; }
   /// Ground-truth forward speed [m/s] and turn rate [rad/s].
   [[nodiscard]] double linear_speed_m_s() const noexcept { return v_m_s_; }
+  /// See linear_speed_m_s().
   [[nodiscard]] double angular_speed_rad_s() const noexcept { return w_rad_s_; }
   /// Ground-truth wheel angular velocities [rad/s] (left, right).
   [[nodiscard]] std::array<double, 2> true_wheel_speed_rad_s() const noexcept;
@@ -177,12 +178,16 @@ class Simulation {
 
   /// Scales every sensor noise (0 = exact geometry); negative reads as 0.
   void set_noise_scale(double scale) noexcept;
+  /// The current noise scale.
   [[nodiscard]] double noise_scale() const noexcept { return options_.noise_scale; }
   /// Restarts the noise generator from `seed`.
   void reseed(std::uint64_t seed) noexcept;
 
+  /// The world, body and options the simulation was created with (noise_scale current).
   [[nodiscard]] const World& world() const noexcept { return world_; }
+  /// See world().
   [[nodiscard]] const BodySpec& body() const noexcept { return body_; }
+  /// See world().
   [[nodiscard]] const SimOptions& options() const noexcept { return options_; }
 
  private:
