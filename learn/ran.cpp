@@ -266,13 +266,21 @@ void Ran::predict(std::span<const double> x, std::span<double> y) const noexcept
 }
 
 StepInfo Ran::learn(std::span<const double> x, std::span<const double> y) noexcept {
+  return learn(x, y, std::span<double>());
+}
+
+StepInfo Ran::learn(std::span<const double> x, std::span<const double> y, std::span<double> prediction) noexcept {
   assert(x.size() == input_dim_ && y.size() == output_dim_);
+  assert(prediction.empty() || prediction.size() == output_dim_);
   const std::size_t d = input_dim_;
   const std::size_t k = output_dim_;
   const std::size_t m = units();
   const double eps = std::max(params_.eps_max * gamma_power_, params_.eps_min);
 
-  if (observations_ == 0) {
+  const bool first = observations_ == 0;
+  if (first) {
+    // predict(x) before this call: the bias of a fresh network, no units.
+    for (std::size_t j = 0; j < k && !prediction.empty(); ++j) prediction[j] = bias_[j];
     for (std::size_t j = 0; j < k; ++j) bias_[j] = y[j];
   }
 
@@ -299,6 +307,9 @@ StepInfo Ran::learn(std::span<const double> x, std::span<const double> y) noexce
   }
   if (params_.prune) update_prune_counters();
   // error_ now holds s_j; turn it into e_j = y_j - s_j.
+  if (!prediction.empty() && !first) {
+    for (std::size_t j = 0; j < k; ++j) prediction[j] = s[j];
+  }
   for (std::size_t j = 0; j < k; ++j) error_[j] = y[j] - s[j];
 
   bool novel_error = true;

@@ -121,6 +121,10 @@ class Ran {
   /// Never allocates unless a unit is added beyond reserved capacity
   /// (or the EKF covariance grows).
   StepInfo learn(std::span<const double> x, std::span<const double> y) noexcept;
+  /// Same, and writes the network's prediction s_j for x made before this
+  /// observation changed anything (what predict(x) would have returned) into
+  /// `prediction` (size output_dim()): predict + learn in one forward pass.
+  StepInfo learn(std::span<const double> x, std::span<const double> y, std::span<double> prediction) noexcept;
 
   /// Pre-size storage so that up to `units` units can be added without
   /// touching the heap in learn() (LMS).

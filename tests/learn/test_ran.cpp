@@ -433,3 +433,28 @@ TEST(RanParamsSet, KnownNamesAndClearErrors) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(RanLearnWithPrediction, ReturnsWhatPredictGaveBeforeTheObservation) {
+  learn::Ran a(2, 2);
+  learn::Ran b(2, 2);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int i = 0; i < 300; ++i) {
+    const double x[] = {u(rng), u(rng)};
+    const double y[] = {std::sin(3 * x[0]) * 0.7, x[0] * x[1]};
+    double before[2];
+    a.predict(x, before);
+    double got[2] = {9, 9};
+    const auto ia = a.learn(x, y);
+    const auto ib = b.learn(x, y, got);
+    EXPECT_EQ(got[0], before[0]) << i;
+    EXPECT_EQ(got[1], before[1]) << i;
+    EXPECT_EQ(ia.allocated, ib.allocated);
+  }
+  EXPECT_EQ(a.state().centres, b.state().centres);
+  EXPECT_EQ(a.state().weights, b.state().weights);
+}
+
+}  // namespace

@@ -1,7 +1,10 @@
 // Cost of the RAN network per call at D = 8 inputs, K = 2 outputs:
 //   BM_Kernel/m   the irreducible work: m squared distances and m exponentials
 //   BM_Predict/m  Ran::predict
-//   BM_Step/m     Ran::learn without allocation (forward pass + one LMS step)
+//   BM_Step/m     one step without allocation: Ran::learn(x, y, prediction), the
+//                 forward pass (whose s_j is the prediction) and one LMS step
+//   BM_PredictThenLearn/m  the same as two calls, predict() then learn()
+//   BM_StepPrune/m the step with the pruning bookkeeping
 //   BM_EkfStep/m  Ran::learn with the EKF update
 // After the runs a table gives step/kernel and predict/kernel per m, and the
 // heap allocations per call counted with a global operator new.
@@ -122,7 +125,7 @@ void BM_Predict(benchmark::State& state) {
       static_cast<double>(g_allocations.load() - before) / static_cast<double>(state.iterations());
 }
 
-void step_bench(benchmark::State& state, learn::RanParams params) {
+void step_bench(benchmark::State& state, learn::RanParams params, bool separate_predict = false) {
   const auto m = static_cast<std::size_t>(state.range(0));
   params.e_min = 1e9;  // steady state: never allocate, always update
   learn::Ran net = make_network(m, params);
@@ -135,11 +138,16 @@ void step_bench(benchmark::State& state, learn::RanParams params) {
   }
   std::size_t next = 0;
   std::size_t allocated = 0;
+  double prediction[kK];
   const long before = g_allocations.load();
   for (auto _ : state) {
     const std::size_t i = next++ % kInputs;
-    const auto info = net.learn(std::span<const double>(xs.data() + i * kD, kD),
-                                std::span<const double>(ys.data() + i * kK, kK));
+    const std::span<const double> x(xs.data() + i * kD, kD);
+    const std::span<const double> y(ys.data() + i * kK, kK);
+    if (separate_predict) net.predict(x, prediction);
+    // One step = predict + learn: learn() hands back the prediction of its forward pass.
+    const auto info = separate_predict ? net.learn(x, y) : net.learn(x, y, prediction);
+    benchmark::DoNotOptimize(prediction);
     allocated += info.allocated ? 1 : 0;
   }
   state.counters["allocs_per_call"] =
@@ -149,6 +157,9 @@ void step_bench(benchmark::State& state, learn::RanParams params) {
 }
 
 void BM_Step(benchmark::State& state) { step_bench(state, learn::RanParams::paper()); }
+
+// The same work as two calls: predict(x), then learn(x, y) (two forward passes).
+void BM_PredictThenLearn(benchmark::State& state) { step_bench(state, learn::RanParams::paper(), true); }
 
 void BM_StepPrune(benchmark::State& state) {
   learn::RanParams p;
@@ -166,6 +177,7 @@ void BM_EkfStep(benchmark::State& state) {
 BENCHMARK(BM_Kernel)->Arg(10)->Arg(100)->Arg(300)->Arg(1000)->Arg(3000);
 BENCHMARK(BM_Predict)->Arg(10)->Arg(100)->Arg(300)->Arg(1000)->Arg(3000);
 BENCHMARK(BM_Step)->Arg(10)->Arg(100)->Arg(300)->Arg(1000)->Arg(3000);
+BENCHMARK(BM_PredictThenLearn)->Arg(1000);
 BENCHMARK(BM_StepPrune)->Arg(1000);
 BENCHMARK(BM_EkfStep)->Arg(100)->Arg(300)->Unit(benchmark::kMillisecond);
 
