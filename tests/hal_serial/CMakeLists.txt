@@ -9,3 +9,7 @@ obms_test(test_hal_serial_e2e
   DEPS obms_hal_boards
   LABELS e2e)
 add_dependencies(test_hal_serial_e2e board-emu)
+
+# The fuzz corpus as a regression test (tools/fuzz_board).
+add_test(NAME fuzz_board_corpus_replay
+  COMMAND fuzz-board-replay ${PROJECT_SOURCE_DIR}/tools/fuzz_board/corpus)
