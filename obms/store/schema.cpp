@@ -51,9 +51,9 @@ CREATE TABLE samples (
   cmd_right_rad_s        REAL,
   learner_left_rad_s     REAL,
   learner_right_rad_s    REAL,
-  units                  INTEGER NOT NULL
-);
-CREATE UNIQUE INDEX samples_by_session_tick ON samples(session_id, tick);
+  units                  INTEGER NOT NULL,
+  PRIMARY KEY (session_id, tick)
+) WITHOUT ROWID;
 CREATE TABLE events (
   id          INTEGER PRIMARY KEY,
   session_id  INTEGER REFERENCES sessions(id),
@@ -102,6 +102,22 @@ const char* const kInsertSampleSql =
     " motor_board_ok, sensor_board_ok, bad_frames, timeouts, extra, truth_x_m, truth_y_m, truth_heading_rad,"
     " op_left_rad_s, op_right_rad_s, cmd_left_rad_s, cmd_right_rad_s, learner_left_rad_s, learner_right_rad_s,"
     " units) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)";
+
+common::Result<void> configure_writer(sql::Connection& db) {
+  // WAL: readers never block the writer and a crash leaves the last commit
+  // intact; NORMAL: no fsync per commit (only at checkpoints), which keeps
+  // the database consistent on a process crash and costs at most the last
+  // transactions on a power loss.
+  auto mode = db.query_text("PRAGMA journal_mode = WAL");
+  if (!mode) return std::move(mode).error();
+  if (*mode != "wal") {
+    return common::fail("db_error", db.path() + ": cannot switch to WAL journal mode (got \"" + *mode +
+                                        "\"); the store needs a file on a local file system");
+  }
+  // 16 MiB of page cache (negative = KiB): re-reading b-tree pages from the
+  // file was a visible share of the insert cost with the 2 MiB default.
+  return db.exec("PRAGMA synchronous = NORMAL; PRAGMA cache_size = -16384", "cannot set synchronous/cache_size");
+}
 
 common::Result<void> create_version_1(sql::Connection& db) {
   if (auto r = db.exec("BEGIN IMMEDIATE", "cannot start the schema transaction"); !r) return r;

@@ -12,6 +12,11 @@ namespace store::schema {
 /// The version this build writes.
 inline constexpr int kCurrentVersion = 2;
 
+/// Sets up a writing connection: WAL journal, synchronous=NORMAL and a
+/// page cache large enough to keep the growing samples b-tree in memory.
+/// Used by the Store and by the raw baseline of tools/bench_store.
+common::Result<void> configure_writer(sql::Connection& db);
+
 /// Creates the current schema in an empty database, or migrates an older one
 /// to kCurrentVersion. Returns the version the file had before (0 = empty).
 common::Result<int> create_or_migrate(sql::Connection& db);

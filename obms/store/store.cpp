@@ -47,19 +47,7 @@ struct Store::Statements {
 common::Result<std::unique_ptr<Store>> Store::open(const std::string& path, StoreOptions options) {
   auto db = sql::Connection::open(path, sql::OpenMode::read_write_create, options.busy_timeout_ms);
   if (!db) return std::move(db).error();
-  // WAL: readers never block the writer and a crash leaves the last commit
-  // intact; NORMAL: no fsync per commit (only at checkpoints), which keeps
-  // the database consistent on a process crash and costs at most the last
-  // transactions on a power loss.
-  auto mode = db->query_text("PRAGMA journal_mode = WAL");
-  if (!mode) return std::move(mode).error();
-  if (*mode != "wal") {
-    return common::fail("db_error", path + ": cannot switch to WAL journal mode (got \"" + *mode +
-                                        "\"); the store needs a file on a local file system");
-  }
-  if (auto r = db->exec("PRAGMA synchronous = NORMAL", "cannot set synchronous=NORMAL"); !r) {
-    return std::move(r).error();
-  }
+  if (auto r = schema::configure_writer(*db); !r) return std::move(r).error();
   if (options.max_page_count > 0) {
     auto r = db->query_int("PRAGMA max_page_count = " + std::to_string(options.max_page_count));
     if (!r) return std::move(r).error();

@@ -1,0 +1,2 @@
+# build/bin/obms-store: list, export, check, migrate and retrain from the database.
+obms_executable(obms-store SOURCES main.cpp DEPS obms_store_retrain obms_store obms_learn obms_common CLI11::CLI11)

@@ -1,0 +1,229 @@
+// obms-store: inspect, check, export and retrain from the sensory-motor
+// database (obms/store/SCHEMA.md).
+//   obms-store list    --db FILE [--models]
+//   obms-store export  SESSION --db FILE -o OUT.csv     (-o - for stdout)
+//   obms-store check   --db FILE
+//   obms-store migrate --db FILE
+//   obms-store retrain --db FILE --session N [--session M ...] [--preset paper|platt]
+//                      [--set NAME=VALUE ...] [--fresh] [--record NAME] -o MODEL.json
+// Exit status: 0 done, 1 error (message on stderr), 2 check found problems.
+
+// GCC 12 at -O2 reports a null dereference inside CLI11's inlined string
+// handling (a false positive in a system header); silence it for this file.
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "common/logging.hpp"
+#include "learn/model.hpp"
+#include "obms/store/csv.hpp"
+#include "obms/store/reader.hpp"
+#include "obms/store/retrain.hpp"
+#include "obms/store/schema.hpp"
+#include "obms/store/store.hpp"
+
+namespace {
+
+int report(const common::Error& e) {
+  std::cerr << "obms-store: error: " << e.message << " [" << e.code << "]\n";
+  return 1;
+}
+
+std::string seconds_text(std::optional<common::Duration> a, std::optional<common::Duration> b) {
+  if (!a || !b) return "-";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f", common::to_seconds(*b - *a));
+  return buf;
+}
+
+int list(const std::string& db, bool models) {
+  auto r = store::Reader::open(db);
+  if (!r) return report(r.error());
+  if (models) {
+    auto all = r->models();
+    if (!all) return report(all.error());
+    std::printf("%4s  %-24s  %6s  %-10s  %s\n", "id", "created (UTC)", "units", "trained on", "name");
+    for (const auto& m : *all) {
+      std::string on;
+      for (auto s : m.trained_on) on += (on.empty() ? "" : ",") + std::to_string(s);
+      std::printf("%4lld  %-24s  %6u  %-10s  %s\n", static_cast<long long>(m.id), m.created_utc.c_str(), m.units,
+                  on.empty() ? "-" : on.c_str(), m.name.c_str());
+    }
+    return 0;
+  }
+  auto all = r->sessions();
+  if (!all) return report(all.error());
+  std::printf("%4s  %-24s  %-9s  %-12s  %8s  %8s  %8s  %-24s  %s\n", "id", "start (UTC)", "state", "operator",
+              "samples", "learning", "span_s", "modes", "note");
+  for (const auto& s : *all) {
+    std::string modes;
+    for (const auto& m : s.modes_seen) modes += (modes.empty() ? "" : ",") + m;
+    std::printf("%4lld  %-24s  %-9s  %-12s  %8llu  %8llu  %8s  %-24s  %s\n", static_cast<long long>(s.id),
+                s.start_utc.c_str(), s.end_utc ? "ended" : "unended", s.operator_name.empty() ? "-" : s.operator_name.c_str(),
+                static_cast<unsigned long long>(s.sample_count), static_cast<unsigned long long>(s.learning_samples),
+                seconds_text(s.first_t, s.last_t).c_str(), modes.empty() ? "-" : modes.c_str(), s.note.c_str());
+  }
+  return 0;
+}
+
+int export_session(const std::string& db, store::SessionId id, const std::string& out_path) {
+  if (out_path == "-") {
+    auto rows = store::export_csv(db, id, std::cout);
+    if (!rows) return report(rows.error());
+    return 0;
+  }
+  // Write beside the target and rename, so a failed export leaves no half file.
+  const std::string tmp = out_path + ".part";
+  std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+  if (!out) return report(common::fail("io", "cannot write " + tmp));
+  auto rows = store::export_csv(db, id, out);
+  out.close();
+  if (!rows || !out) {
+    std::remove(tmp.c_str());
+    return report(rows ? common::fail("io", "cannot write " + tmp) : rows.error());
+  }
+  if (std::rename(tmp.c_str(), out_path.c_str()) != 0) return report(common::fail("io", "cannot rename to " + out_path));
+  std::cerr << "obms-store: session " << id << ": " << *rows << " samples written to " << out_path << "\n";
+  return 0;
+}
+
+int check(const std::string& db) {
+  auto r = store::Reader::open(db);
+  if (!r) return report(r.error());
+  int problems = 0;
+  std::printf("%s: schema version %d (this build writes %d)\n", db.c_str(), r->schema_version(),
+              store::schema::kCurrentVersion);
+  auto findings = r->integrity_check();
+  if (!findings) return report(findings.error());
+  if (findings->empty()) {
+    std::printf("integrity_check: ok\n");
+  } else {
+    for (const auto& f : *findings) std::printf("integrity_check: %s\n", f.c_str());
+    ++problems;
+  }
+  auto sessions = r->sessions();
+  if (!sessions) return report(sessions.error());
+  for (const auto& s : *sessions) {
+    // Ticks are contiguous unless samples were dropped (overflow, failed
+    // writes); a crash only ever loses the tail.
+    const std::uint64_t span = s.sample_count == 0 ? 0 : *s.last_tick - *s.first_tick + 1;
+    const std::uint64_t missing = span - s.sample_count;
+    std::printf("session %lld: %llu samples, ticks %s, %s%s\n", static_cast<long long>(s.id),
+                static_cast<unsigned long long>(s.sample_count),
+                s.sample_count == 0 ? "-" : (std::to_string(*s.first_tick) + ".." + std::to_string(*s.last_tick)).c_str(),
+                missing == 0 ? "contiguous" : (std::to_string(missing) + " ticks missing").c_str(),
+                s.end_utc ? "" : ", not ended (still recording, or the recorder died)");
+  }
+  return problems == 0 ? 0 : 2;
+}
+
+int migrate(const std::string& db) {
+  {
+    auto r = store::Reader::open(db);
+    if (!r) return report(r.error());
+    std::printf("%s: schema version %d\n", db.c_str(), r->schema_version());
+  }
+  auto s = store::Store::open(db);
+  if (!s) return report(s.error());
+  std::printf("%s: now schema version %d\n", db.c_str(), store::schema::kCurrentVersion);
+  return 0;
+}
+
+struct RetrainArgs {
+  std::string db;
+  std::vector<store::SessionId> sessions;
+  std::string preset;
+  std::vector<std::string> sets;
+  bool fresh = false;
+  std::string record;
+  std::string out;
+};
+
+int retrain(const RetrainArgs& a) {
+  store::RetrainRequest req;
+  req.sessions = a.sessions;
+  req.fresh = a.fresh;
+  if (!a.preset.empty() || !a.sets.empty()) {
+    learn::RanParams p = a.preset == "platt" ? learn::RanParams::platt() : learn::RanParams::paper();
+    for (const auto& kv : a.sets) {
+      const auto eq = kv.find('=');
+      if (eq == std::string::npos || eq == 0) {
+        return report(common::fail("usage", "--set takes NAME=VALUE, got \"" + kv + "\""));
+      }
+      if (auto r = p.set(kv.substr(0, eq), std::string_view(kv).substr(eq + 1)); !r) return report(r.error());
+    }
+    req.params = p;
+  }
+  auto r = store::retrain(a.db, req);
+  if (!r) return report(r.error());
+  if (auto w = learn::save_model(r->model, a.out); !w) return report(w.error());
+  std::cerr << "obms-store: " << r->observations << " observations (" << r->skipped << " skipped, " << r->resets
+            << " recorded resets), " << r->model.network.units() << " units -> " << a.out << "\n";
+  if (!a.record.empty()) {
+    auto text = learn::model_to_string(r->model);
+    if (!text) return report(text.error());
+    auto s = store::Store::open(a.db);
+    if (!s) return report(s.error());
+    auto id = (*s)->save_model({a.record, *text, static_cast<std::uint32_t>(r->model.network.units()), a.sessions,
+                                std::nullopt});
+    if (!id) return report(id.error());
+    if (auto f = (*s)->flush(); !f) return report(f.error());
+    std::cerr << "obms-store: recorded as model " << *id << " in " << a.db << "\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    common::setup_logging("warn");
+    CLI::App app{"obms-store: the sensory-motor database (list, export, check, migrate, retrain)"};
+    app.require_subcommand(1);
+    std::string db;
+    bool models = false;
+    auto* list_cmd = app.add_subcommand("list", "list the sessions (or --models) of a database");
+    list_cmd->add_option("--db", db, "database file")->required();
+    list_cmd->add_flag("--models", models, "list the stored models instead");
+
+    store::SessionId export_id = 0;
+    std::string export_out;
+    auto* export_cmd = app.add_subcommand("export", "write one session's samples as CSV");
+    export_cmd->add_option("SESSION", export_id, "session id (see list)")->required();
+    export_cmd->add_option("--db", db, "database file")->required();
+    export_cmd->add_option("-o,--output", export_out, "CSV file, or - for stdout")->required();
+
+    auto* check_cmd = app.add_subcommand("check", "integrity check and per-session summary");
+    check_cmd->add_option("--db", db, "database file")->required();
+
+    auto* migrate_cmd = app.add_subcommand("migrate", "upgrade a database to this build's schema version");
+    migrate_cmd->add_option("--db", db, "database file")->required();
+
+    RetrainArgs ra;
+    auto* retrain_cmd = app.add_subcommand("retrain", "train a RAN network from logged sessions");
+    retrain_cmd->add_option("--db", ra.db, "database file")->required();
+    retrain_cmd->add_option("--session", ra.sessions, "session id, in training order (repeatable)")->required();
+    retrain_cmd->add_option("--preset", ra.preset, "paper or platt (default: the recorded parameters)")
+        ->check(CLI::IsMember({"paper", "platt"}));
+    retrain_cmd->add_option("--set", ra.sets, "NAME=VALUE learner parameter over the preset (repeatable)");
+    retrain_cmd->add_flag("--fresh", ra.fresh, "start from an empty network, not the recorded one");
+    retrain_cmd->add_option("--record", ra.record, "also store the model in the database under this name");
+    retrain_cmd->add_option("-o,--output", ra.out, "model file to write")->required();
+
+    CLI11_PARSE(app, argc, argv);
+    if (list_cmd->parsed()) return list(db, models);
+    if (export_cmd->parsed()) return export_session(db, export_id, export_out);
+    if (check_cmd->parsed()) return check(db);
+    if (migrate_cmd->parsed()) return migrate(db);
+    if (retrain_cmd->parsed()) return retrain(ra);
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "obms-store: error: " << e.what() << "\n";
+    return 1;
+  }
+}
