@@ -272,6 +272,17 @@ StepInfo Ran::learn(std::span<const double> x, std::span<const double> y) noexce
 StepInfo Ran::learn(std::span<const double> x, std::span<const double> y, std::span<double> prediction) noexcept {
   assert(x.size() == input_dim_ && y.size() == output_dim_);
   assert(prediction.empty() || prediction.size() == output_dim_);
+  // One NaN would spread through every parameter it touches: refuse it whole.
+  bool finite_observation = true;
+  for (double v : x) finite_observation &= std::isfinite(v);
+  for (double v : y) finite_observation &= std::isfinite(v);
+  if (!finite_observation) {
+    if (!prediction.empty()) predict(x, prediction);
+    StepInfo rejected;
+    rejected.rejected = true;
+    rejected.units = units();
+    return rejected;
+  }
   const std::size_t d = input_dim_;
   const std::size_t k = output_dim_;
   const std::size_t m = units();

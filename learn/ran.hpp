@@ -78,6 +78,7 @@ struct StepInfo {
   bool allocated = false;   ///< a unit was added for this observation
   std::size_t pruned = 0;   ///< units removed after this observation
   std::size_t units = 0;    ///< units after the observation
+  bool rejected = false;    ///< x or y held a non-finite value: nothing changed, n not advanced
 };
 
 /// The full learnable state, for model files and exact continuation.

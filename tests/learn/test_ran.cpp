@@ -458,3 +458,31 @@ TEST(RanLearnWithPrediction, ReturnsWhatPredictGaveBeforeTheObservation) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(RanRobustness, NonFiniteObservationIsRejectedAndChangesNothing) {
+  learn::Ran net(2, 1);
+  const double x0[] = {0.0, 0.0};
+  const double y0[] = {0.2};
+  (void)net.learn(x0, y0);
+  const double x1[] = {0.9, -0.9};
+  const double y1[] = {-0.7};
+  ASSERT_TRUE(net.learn(x1, y1).allocated);
+  const learn::RanState before = net.state();
+  const double nan_x[] = {std::nan(""), 0.5};
+  const double inf_y[] = {INFINITY};
+  auto info = net.learn(nan_x, y1);
+  EXPECT_TRUE(info.rejected);
+  EXPECT_FALSE(info.allocated);
+  info = net.learn(x1, inf_y);
+  EXPECT_TRUE(info.rejected);
+  const learn::RanState after = net.state();
+  EXPECT_EQ(after.observations, before.observations);
+  EXPECT_EQ(after.centres, before.centres);
+  EXPECT_EQ(after.weights, before.weights);
+  EXPECT_EQ(after.bias, before.bias);
+  EXPECT_FALSE(net.learn(x1, y1).rejected);
+}
+
+}  // namespace
