@@ -1,0 +1,575 @@
+#include "tools/experiment/experiment.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <random>
+#include <sstream>
+
+#include "proto/client.hpp"
+#include "tools/experiment/daemon_process.hpp"
+
+namespace experiment {
+namespace {
+
+namespace fs = std::filesystem;
+using proto::Json;
+
+constexpr double kDegPerRad = 180.0 / std::numbers::pi;
+constexpr std::chrono::milliseconds kTickTimeout{20000};
+
+common::Error bad_argument(const std::string& what) { return common::fail("bad_argument", what); }
+
+// A directory removed on destruction when we created it.
+class WorkDir {
+ public:
+  static common::Result<WorkDir> make(const std::string& wanted) {
+    std::error_code ec;
+    if (!wanted.empty()) {
+      fs::create_directories(wanted, ec);
+      if (ec) return common::fail("io", "cannot create work dir " + wanted + ": " + ec.message());
+      return WorkDir(fs::absolute(wanted).string(), false);
+    }
+    std::string tmpl = (fs::temp_directory_path() / "obms-experiment-XXXXXX").string();
+    if (::mkdtemp(tmpl.data()) == nullptr) return common::fail("io", "cannot create a temporary directory in /tmp");
+    return WorkDir(tmpl, true);
+  }
+  WorkDir(WorkDir&& o) noexcept : path_(std::move(o.path_)), owned_(o.owned_) { o.owned_ = false; }
+  WorkDir& operator=(WorkDir&&) = delete;
+  WorkDir(const WorkDir&) = delete;
+  WorkDir& operator=(const WorkDir&) = delete;
+  ~WorkDir() {
+    if (owned_) {
+      std::error_code ec;
+      fs::remove_all(path_, ec);
+    }
+  }
+  [[nodiscard]] const std::string& path() const noexcept { return path_; }
+  [[nodiscard]] bool owned() const noexcept { return owned_; }
+
+ private:
+  WorkDir(std::string p, bool owned) : path_(std::move(p)), owned_(owned) {}
+  std::string path_;
+  bool owned_;
+};
+
+// TOML basic string.
+std::string toml_string(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+std::uint64_t mix_seed(std::uint64_t seed, std::uint64_t a, std::uint64_t b, std::uint64_t c) {
+  // splitmix64 over the parts: independent streams per run.
+  std::uint64_t z = seed;
+  for (std::uint64_t part : {a, b, c}) {
+    z += 0x9e3779b97f4a7c15ULL + part;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    z ^= z >> 31;
+  }
+  return z & proto::kMaxJsonInteger;
+}
+
+std::string default_obms_binary() {
+  std::error_code ec;
+  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) return (self.parent_path() / "obms").string();
+  return "build/bin/obms";
+}
+
+sim::Pose truth_pose(const proto::Telemetry& t) {
+  if (!t.truth) return {};
+  return {t.truth->x_m, t.truth->y_m, t.truth->heading_deg / kDegPerRad};
+}
+
+class Runner {
+ public:
+  Runner(const ExperimentConfig& config, sim::World world, WorkDir& dir)
+      : config_(config), world_(std::move(world)), dir_(dir), track_(RouteTrack::from_world(world_)) {}
+
+  common::Result<Report> run();
+
+ private:
+  common::Result<void> start_daemon(const std::string& load_model);
+  common::Result<Json> request(const char* type, Json fields = Json::object());
+  common::Result<proto::Telemetry> step(const std::optional<rcss::WheelCommand>& cmd);
+  common::Result<void> ensure_idle();
+  common::Result<RunRecord> run_one(const std::string& kind, int round, int index, const sim::Pose& start);
+  common::Result<RoundResult> evaluate(int round, const std::vector<sim::Pose>& starts);
+  double time_limit_for(const sim::Pose& start) const;
+
+  const ExperimentConfig& config_;
+  sim::World world_;
+  WorkDir& dir_;
+  RouteTrack track_;
+  std::unique_ptr<DaemonProcess> daemon_;
+  std::unique_ptr<proto::Client> client_;
+  std::optional<rcss::TeleopMapping> mapping_;
+  std::vector<double> sonar_angles_deg_;
+  proto::Telemetry last_;
+  std::uint64_t ticks_ = 0;
+  std::uint64_t learned_ = 0;  // ticks on which obms trained the network
+  int restarts_ = 0;
+  Report report_;
+};
+
+common::Result<void> Runner::start_daemon(const std::string& load_model) {
+  client_.reset();
+  daemon_.reset();
+  const std::string config_path = dir_.path() + "/obms.toml";
+  {
+    std::ofstream out(config_path);
+    out << "# written by the experiment runner for one run of obms\n"
+        << "[server]\nlisten = \"127.0.0.1:0\"\n"
+        << "[control]\nrate_hz = " << config_.rate_hz << "\nclock = \"lockstep\"\nlockstep_free_run = \"pause\"\n"
+        // A short deadman so that the operator's last command of an
+        // intervention is not learned for long after the hand-back.
+        << "[safety]\ndeadman_s = 0.2\n"
+        << "[learning]\ninputs = " << toml_string(config_.inputs)
+        << "\ncompass_encoding = " << toml_string(config_.compass_encoding) << "\n"
+        << "[model]\ndir = " << toml_string(dir_.path() + "/models") << "\nload_at_start = " << toml_string(load_model)
+        << "\n"
+        << "[hal]\nbackend = \"sim\"\nworld = " << toml_string(fs::absolute(config_.world_path).string())
+        << "\nseed = " << (config_.seed & proto::kMaxJsonInteger) << "\n"
+        << "[log]\nlevel = \"info\"\n";
+    if (!out) return common::fail("io", "cannot write " + config_path);
+  }
+  std::error_code ec;
+  fs::create_directories(dir_.path() + "/models", ec);
+  std::vector<std::string> args{"--config", config_path};
+  if (!config_.db_path.empty()) args.insert(args.end(), {"--db", fs::absolute(config_.db_path).string()});
+  const std::string binary = config_.obms_binary.empty() ? default_obms_binary() : config_.obms_binary;
+  const std::string log = dir_.path() + "/obms" + (restarts_ == 0 ? "" : "-" + std::to_string(restarts_)) + ".log";
+  auto d = DaemonProcess::start(binary, args, log, std::chrono::seconds(20));
+  if (!d) return d.error();
+  daemon_ = std::move(*d);
+
+  proto::ClientOptions options;
+  options.port = daemon_->port();
+  options.role = proto::Role::control;
+  options.name = "experiment-operator";
+  options.timeout = std::chrono::milliseconds(20000);
+  auto c = proto::Client::connect(options);
+  if (!c) return common::fail(c.error().code, "cannot connect to obms on port " + std::to_string(options.port) + ": " +
+                                                  c.error().message);
+  client_ = std::move(*c);
+  const proto::Welcome& w = client_->welcome();
+  if (!w.simulated || w.clock != "lockstep") {
+    return common::fail("daemon", "obms is not simulated with the lock-step clock (clock " + w.clock + ")");
+  }
+  sonar_angles_deg_.clear();
+  if (w.raw.contains("robot") && w.raw["robot"].contains("sonar_angles_deg")) {
+    for (const auto& a : w.raw["robot"]["sonar_angles_deg"]) sonar_angles_deg_.push_back(a.get<double>());
+  }
+  rcss::TeleopConfig teleop;
+  teleop.geometry.wheel_radius_m = w.wheel_radius_m;
+  teleop.geometry.wheel_base_m = w.wheel_base_m;
+  teleop.limits.max_wheel_rad_s = w.max_wheel_speed_rad_s;
+  if (auto v = rcss::validate(teleop); !v) return common::fail("daemon", "robot from welcome: " + v.error().message);
+  mapping_.emplace(teleop);
+
+  auto en = request("lockstep", Json{{"enable", true}});
+  if (!en) return en.error();
+  last_.tick = (*en)["tick"].get<std::uint64_t>();
+  // First observation: let one tick run.
+  auto t = step(std::nullopt);
+  if (!t) return t.error();
+  return {};
+}
+
+common::Result<Json> Runner::request(const char* type, Json fields) {
+  auto r = client_->request(type, std::move(fields));
+  if (!r) return common::fail(r.error().code, std::string("obms request '") + type + "': " + r.error().code + ": " +
+                                                  r.error().message);
+  return r;
+}
+
+common::Result<proto::Telemetry> Runner::step(const std::optional<rcss::WheelCommand>& cmd) {
+  if (cmd) {
+    if (auto d = client_->drive(cmd->left_rad_s, cmd->right_rad_s); !d) return d.error();
+  }
+  if (auto s = client_->step(last_.tick); !s) return s.error();
+  auto t = client_->telemetry_after(last_.tick, kTickTimeout);
+  if (!t) {
+    return common::fail("timeout", "no telemetry for tick " + std::to_string(last_.tick + 1) + " from obms (log: " +
+                                       tail_of_file(dir_.path() + "/obms.log", 3) + ")");
+  }
+  if (!t->truth) return common::fail("daemon", "telemetry without a ground-truth pose: not a simulated backend");
+  last_ = std::move(*t);
+  ++ticks_;
+  if (last_.learning && last_.operator_cmd_rad_s) {
+    ++learned_;
+    if (report_.growth.empty() || report_.growth.back()[1] != last_.units) {
+      report_.growth.push_back({static_cast<double>(learned_), static_cast<double>(last_.units)});
+    }
+  }
+  return last_;
+}
+
+common::Result<void> Runner::ensure_idle() {
+  if (last_.mode == "estop" || last_.mode == "fault") {
+    auto r = client_->request("reset", Json::object());
+    if (!r && r.error().code == "bumper_pressed") {
+      // The robot rests against an obstacle and nothing in the protocol can
+      // lift it (see the report): save the network, restart obms with it.
+      auto saved = request("model_save", Json{{"name", "recover.json"}});
+      if (!saved) return saved.error();
+      ++restarts_;
+      return start_daemon(last_.units > 0 ? "recover.json" : "");
+    }
+    if (!r) return common::fail(r.error().code, "obms reset: " + r.error().message);
+  }
+  if (last_.mode != "idle") {
+    if (auto m = request("set_mode", Json{{"mode", "idle"}}); !m) return m.error();
+  }
+  return {};
+}
+
+double Runner::time_limit_for(const sim::Pose& start) const {
+  if (config_.time_limit_s > 0.0) return config_.time_limit_s;
+  const double s0 = track_.start_s(start);
+  return TrialJudge::default_time_limit_s(track_.finish_s(s0) - s0, config_.operator_options.cruise_m_s);
+}
+
+common::Result<RunRecord> Runner::run_one(const std::string& kind, int round, int index, const sim::Pose& start) {
+  RunRecord rec;
+  rec.kind = kind;
+  rec.round = round;
+  rec.index = index;
+  rec.start = start;
+  if (auto r = ensure_idle(); !r) return r.error();
+  const std::uint64_t kind_code = kind == "demo" ? 1 : kind == "correction" ? 2 : 3;
+  const std::uint64_t run_seed = mix_seed(config_.seed, kind_code, static_cast<std::uint64_t>(round),
+                                          static_cast<std::uint64_t>(index));
+  if (auto r = request("sim_reseed", Json{{"seed", run_seed}}); !r) return r.error();
+  if (auto r = request("sim_noise", Json{{"scale", kind == "trial" ? config_.noise : config_.demo_noise}}); !r)
+    return r.error();
+  if (auto r = request("sim_place", Json{{"x", start.x_m}, {"y", start.y_m}, {"heading_deg", start.heading_rad * kDegPerRad}});
+      !r)
+    return r.error();
+  if (auto r = request("set_learning", Json{{"on", false}}); !r) return r.error();
+
+  const bool demo = kind == "demo";
+  const bool correction = kind == "correction";
+  auto mode = request("set_mode", Json{{"mode", demo ? "teleop" : "autonomous"}});
+  if (!mode) {
+    if (mode.error().code == "no_model") {
+      // An empty network cannot drive: the robot stays where it is.
+      auto t = step(std::nullopt);
+      if (!t) return t.error();
+      TrialJudge judge(track_, world_.goal, config_.judge_options);
+      judge.reset(start, last_.t_s);
+      rec.verdict = judge.update(last_.t_s, truth_pose(last_), false);
+      rec.verdict.done = true;
+      rec.verdict.reason = "no_model";
+      rec.path.push_back({last_.truth->x_m, last_.truth->y_m});
+      return rec;
+    }
+    return mode.error();
+  }
+  if (demo || correction) {
+    // After entering a mode obms waits for a neutral command; give it with
+    // learning off so that standing still is never taught, and (autonomous)
+    // let it expire before the network drives.
+    auto t = step(rcss::WheelCommand{0.0, 0.0});
+    if (!t) return t.error();
+    if (correction) {
+      const int expire = static_cast<int>(std::ceil(0.2 * config_.rate_hz)) + 1;
+      for (int i = 0; i < expire; ++i) {
+        if (auto s = step(std::nullopt); !s) return s.error();
+      }
+    }
+    if (auto r = request("set_learning", Json{{"on", true}}); !r) return r.error();
+  } else {
+    // The telemetry in hand predates the mode change: observe one tick.
+    if (auto t = step(std::nullopt); !t) return t.error();
+  }
+
+  OperatorOptions op_options = config_.operator_options;
+  op_options.period_s = 1.0 / config_.rate_hz;
+  VirtualOperator op(track_, *mapping_, op_options);
+  op.reset(start, mix_seed(run_seed, 7, 0, 0));
+  JudgeOptions judge_options = config_.judge_options;
+  judge_options.time_limit_s = time_limit_for(start);
+  TrialJudge judge(track_, world_.goal, judge_options);
+  judge.reset(start, last_.t_s);
+  StrayMonitor stray(track_, config_.stray_options, op_options.period_s);
+  stray.reset(judge.start_s_m());
+
+  std::vector<double> sonar;
+  for (;;) {
+    const sim::Pose pose = truth_pose(last_);
+    if (config_.record_paths) rec.path.push_back({last_.truth->x_m, last_.truth->y_m});
+    const bool contact = last_.bumpers != 0 || last_.estop || last_.mode == "estop";
+    const Verdict& v = judge.update(last_.t_s, pose, contact);
+    if (v.done) break;
+    if (demo && config_.demo_seconds > 0.0 && v.time_s >= config_.demo_seconds) {
+      rec.verdict = v;
+      rec.verdict.done = true;
+      rec.verdict.reason = "demo_cut";
+      break;
+    }
+    if (last_.mode != (demo ? "teleop" : "autonomous")) {
+      return common::fail("daemon", "obms left " + std::string(demo ? "teleop" : "autonomous") + " for " + last_.mode +
+                                        " during a " + kind + " run");
+    }
+    std::optional<rcss::WheelCommand> cmd;
+    if (demo) {
+      cmd = op.command(pose);
+    } else if (correction) {
+      if (stray.update(pose, last_.sonar_m, sonar_angles_deg_)) {
+        cmd = op.command(pose);
+        rec.intervention_s += op_options.period_s;
+      } else {
+        op.observe(pose);
+      }
+    }
+    auto t = step(cmd);
+    if (!t) return t.error();
+  }
+  if (rec.verdict.reason != "demo_cut") rec.verdict = judge.verdict();
+  rec.takeovers = stray.takeovers();
+  if (last_.mode != "estop" && last_.mode != "fault") {
+    if (auto r = request("set_learning", Json{{"on", false}}); !r) return r.error();
+    if (auto r = request("set_mode", Json{{"mode", "idle"}}); !r) return r.error();
+  }
+  rec.units_after = last_.units;
+  rec.samples_after = learned_;
+  return rec;
+}
+
+common::Result<RoundResult> Runner::evaluate(int round, const std::vector<sim::Pose>& starts) {
+  RoundResult res;
+  res.round = round;
+  res.units = last_.units;
+  res.samples = learned_;
+  int successes = 0;
+  double progress = 0.0;
+  for (std::size_t i = 0; i < starts.size(); ++i) {
+    auto rec = run_one("trial", round, static_cast<int>(i), starts[i]);
+    if (!rec) return rec.error();
+    successes += rec->verdict.success ? 1 : 0;
+    res.collisions += rec->verdict.collision ? 1 : 0;
+    progress += rec->verdict.progress;
+    report_.runs.push_back(std::move(*rec));
+  }
+  if (!starts.empty()) {
+    res.success_rate = static_cast<double>(successes) / static_cast<double>(starts.size());
+    res.mean_progress = progress / static_cast<double>(starts.size());
+  }
+  return res;
+}
+
+common::Result<Report> Runner::run() {
+  const auto wall0 = std::chrono::steady_clock::now();
+  report_.world = world_.name;
+  report_.world_file = config_.world_path;
+  report_.demos = config_.demos;
+  report_.inputs = config_.inputs;
+  report_.compass_encoding = config_.compass_encoding;
+  report_.seed = config_.seed;
+  report_.noise = config_.noise;
+  report_.demo_noise = config_.demo_noise;
+
+  if (auto s = start_daemon(""); !s) return s.error();
+  const double sim0 = last_.t_s;
+
+  std::vector<sim::Pose> demo_starts;
+  for (int k = 0; k < config_.demos; ++k) {
+    const sim::Pose start = world_.starts[static_cast<std::size_t>(k) % world_.starts.size()];
+    demo_starts.push_back(start);
+    auto rec = run_one("demo", 0, k, start);
+    if (!rec) return rec.error();
+    report_.runs.push_back(std::move(*rec));
+  }
+  report_.units_after_demos = last_.units;
+  report_.samples_after_demos = learned_;
+  if (last_.units > 0) {
+    auto saved = request("model_save", Json{{"name", world_.name + ".json"}});
+    if (!saved) return saved.error();
+    if (!dir_.owned()) report_.model_path = (*saved)["path"].get<std::string>();
+  }
+
+  const auto trial_starts = perturbed_starts(world_, config_.trials, config_.start_jitter_m, config_.start_jitter_deg,
+                                             mix_seed(config_.seed, 11, 0, 0), demo_starts);
+  auto first = evaluate(0, trial_starts);
+  if (!first) return first.error();
+  report_.rounds.push_back(*first);
+
+  for (int round = 1; round <= config_.interventions; ++round) {
+    if (report_.rounds.back().success_rate >= 1.0) break;  // nothing left to correct
+    // Corrections from other perturbed starts than the evaluation's, so the
+    // evaluation stays held out.
+    const auto correction_starts =
+        perturbed_starts(world_, std::max(config_.trials, 1), config_.start_jitter_m, config_.start_jitter_deg,
+                         mix_seed(config_.seed, 13, static_cast<std::uint64_t>(round), 0), demo_starts);
+    for (std::size_t i = 0; i < correction_starts.size(); ++i) {
+      auto rec = run_one("correction", round, static_cast<int>(i), correction_starts[i]);
+      if (!rec) return rec.error();
+      report_.runs.push_back(std::move(*rec));
+    }
+    if (last_.units > 0 && !dir_.owned()) {
+      auto saved = request("model_save", Json{{"name", world_.name + "-round" + std::to_string(round) + ".json"}});
+      if (!saved) return saved.error();
+      report_.model_path = (*saved)["path"].get<std::string>();
+    }
+    auto res = evaluate(round, trial_starts);
+    if (!res) return res.error();
+    report_.rounds.push_back(*res);
+  }
+
+  report_.sim_s = last_.t_s - sim0;
+  report_.ticks = ticks_;
+  client_.reset();
+  if (daemon_) daemon_->stop();
+  report_.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  return report_;
+}
+
+Json pose_json(const sim::Pose& p) {
+  auto r3 = [](double v) { return std::round(v * 1000.0) / 1000.0; };
+  return Json::array({r3(p.x_m), r3(p.y_m), r3(p.heading_rad * kDegPerRad)});
+}
+
+Json trial_json(const RunRecord& r) {
+  return Json{{"start", pose_json(r.start)},          {"success", r.verdict.success},
+              {"collision", r.verdict.collision},     {"time_s", std::round(r.verdict.time_s * 100.0) / 100.0},
+              {"progress", std::round(r.verdict.progress * 1000.0) / 1000.0},
+              {"reason", r.verdict.reason}};
+}
+
+}  // namespace
+
+common::Result<void> validate(const ExperimentConfig& c) {
+  if (c.world_path.empty()) return bad_argument("--world: a world file is required");
+  if (c.demos < 0) return bad_argument("--demos " + std::to_string(c.demos) + ": must be >= 0");
+  if (c.trials < 0) return bad_argument("--trials " + std::to_string(c.trials) + ": must be >= 0");
+  if (c.interventions < 0) return bad_argument("--interventions " + std::to_string(c.interventions) + ": must be >= 0");
+  if (c.inputs != "sonar" && c.inputs != "sonar+compass")
+    return bad_argument("--inputs '" + c.inputs + "': must be sonar or sonar+compass");
+  if (c.compass_encoding != "raw" && c.compass_encoding != "sincos")
+    return bad_argument("--compass '" + c.compass_encoding + "': must be raw or sincos");
+  if (!(c.noise >= 0.0 && c.noise <= 100.0)) return bad_argument("--noise: must be in [0, 100]");
+  if (!(c.demo_noise >= 0.0 && c.demo_noise <= 100.0)) return bad_argument("--demo-noise: must be in [0, 100]");
+  if (!(c.rate_hz > 0.0 && c.rate_hz <= 1000.0)) return bad_argument("--rate: must be in (0, 1000] Hz");
+  if (!(c.start_jitter_m >= 0.0) || !(c.start_jitter_deg >= 0.0)) return bad_argument("start jitter must be >= 0");
+  return {};
+}
+
+std::vector<sim::Pose> perturbed_starts(const sim::World& world, int count, double jitter_m, double jitter_deg,
+                                        std::uint64_t seed, const std::vector<sim::Pose>& avoid) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  std::vector<sim::Pose> out;
+  for (int i = 0; i < count; ++i) {
+    const sim::Pose base = world.starts[static_cast<std::size_t>(i) % world.starts.size()];
+    sim::Pose p = base;
+    double scale = 1.0;
+    for (int attempt = 0; attempt < 200; ++attempt) {
+      if (attempt > 0 && attempt % 50 == 0) scale *= 0.5;  // a tight spot: smaller offsets
+      p.x_m = base.x_m + scale * jitter_m * unit(rng);
+      p.y_m = base.y_m + scale * jitter_m * unit(rng);
+      p.heading_rad = base.heading_rad + scale * jitter_deg / kDegPerRad * unit(rng);
+      bool reused = false;
+      for (const auto& a : avoid) {
+        reused = reused || (std::abs(a.x_m - p.x_m) < 1e-3 && std::abs(a.y_m - p.y_m) < 1e-3 &&
+                            std::abs(wrap_pi(a.heading_rad - p.heading_rad)) < 1e-3);
+      }
+      if (!reused && !world.overlaps({p.x_m, p.y_m}, 0.27)) break;
+    }
+    out.push_back(p);
+  }
+  return out;
+}
+
+common::Result<Report> run_experiment(const ExperimentConfig& config) {
+  if (auto v = validate(config); !v) return v.error();
+  auto world = sim::load_world(config.world_path);
+  if (!world) return world.error();
+  auto dir = WorkDir::make(config.work_dir);
+  if (!dir) return dir.error();
+  Runner runner(config, std::move(*world), *dir);
+  return runner.run();
+}
+
+Json to_json(const Report& r) {
+  Json trials = Json::array();
+  Json runs = Json::array();
+  const int last_round = r.rounds.empty() ? 0 : r.rounds.back().round;
+  for (const auto& run : r.runs) {
+    if (run.kind == "trial" && run.round == last_round) trials.push_back(trial_json(run));
+    Json j = trial_json(run);
+    j["kind"] = run.kind;
+    j["round"] = run.round;
+    j["index"] = run.index;
+    j["units_after"] = run.units_after;
+    j["samples_after"] = run.samples_after;
+    if (run.kind == "correction") {
+      j["takeovers"] = run.takeovers;
+      j["intervention_s"] = std::round(run.intervention_s * 100.0) / 100.0;
+    }
+    Json path = Json::array();
+    for (const auto& p : run.path) path.push_back({std::round(p[0] * 1000.0) / 1000.0, std::round(p[1] * 1000.0) / 1000.0});
+    j["path"] = std::move(path);
+    runs.push_back(std::move(j));
+  }
+  Json rounds = Json::array();
+  for (const auto& rr : r.rounds) {
+    rounds.push_back(Json{{"round", rr.round},
+                          {"units", rr.units},
+                          {"samples", rr.samples},
+                          {"success_rate", rr.success_rate},
+                          {"mean_progress", std::round(rr.mean_progress * 1000.0) / 1000.0},
+                          {"collisions", rr.collisions}});
+  }
+  Json growth = Json::array();
+  for (const auto& g : r.growth) growth.push_back({static_cast<std::uint64_t>(g[0]), static_cast<std::uint64_t>(g[1])});
+  const RoundResult last = r.rounds.empty() ? RoundResult{} : r.rounds.back();
+  return Json{{"world", r.world},
+              {"world_file", r.world_file},
+              {"demos", r.demos},
+              {"inputs", r.inputs},
+              {"compass_encoding", r.compass_encoding},
+              {"seed", r.seed},
+              {"noise", r.noise},
+              {"demo_noise", r.demo_noise},
+              {"units", r.rounds.empty() ? r.units_after_demos : last.units},
+              {"units_after_demos", r.units_after_demos},
+              {"samples_after_demos", r.samples_after_demos},
+              {"success_rate", last.success_rate},
+              {"mean_progress", std::round(last.mean_progress * 1000.0) / 1000.0},
+              {"trials", std::move(trials)},
+              {"rounds", std::move(rounds)},
+              {"runs", std::move(runs)},
+              {"growth", std::move(growth)},
+              {"model_path", r.model_path},
+              {"timing", Json{{"wall_s", std::round(r.wall_s * 1000.0) / 1000.0},
+                              {"sim_s", std::round(r.sim_s * 100.0) / 100.0},
+                              {"ticks", r.ticks}}}};
+}
+
+std::string summary_line(const Report& r) {
+  std::ostringstream out;
+  out.setf(std::ios::fixed);
+  out.precision(2);
+  out << r.world << " inputs=" << r.inputs;
+  if (r.inputs != "sonar") out << "(" << r.compass_encoding << ")";
+  out << " demos=" << r.demos << " units=" << r.units_after_demos;
+  for (const auto& rr : r.rounds) {
+    out << " | round " << rr.round << ": units=" << rr.units << " success=" << rr.success_rate
+        << " progress=" << rr.mean_progress;
+  }
+  out << " | " << r.ticks << " ticks, " << r.sim_s << " s simulated in " << r.wall_s << " s";
+  return out.str();
+}
+
+}  // namespace experiment

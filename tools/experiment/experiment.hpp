@@ -1,0 +1,123 @@
+#pragma once
+// The paper's experiment (section 4) run end to end against the real obms:
+// start build/bin/obms on the simulated backend with the lock-step clock,
+// teach it K demonstrations in teleop with learning on (the virtual operator
+// drives through the TCP protocol, ground-truth pose from telemetry), save
+// the model, then run N autonomous trials from perturbed start poses that no
+// demonstration used, judged by TrialJudge. With interventions, up to R
+// rounds follow: correction runs in which the operator takes over whenever
+// the robot strays (and the network learns the correction), then the same
+// N trials again.
+//
+// Everything is seeded: the same config gives the same report (same units,
+// same outcomes), because the daemon runs lock-step and the operator's
+// noise, the start perturbations and the simulator's noise are all seeded.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "common/result.hpp"
+#include "sim/world.hpp"
+#include "tools/experiment/trial_judge.hpp"
+#include "tools/experiment/virtual_operator.hpp"
+
+namespace experiment {
+
+/// Everything an experiment needs (the experiment command's flags).
+struct ExperimentConfig {
+  std::string world_path;             ///< world file (etc/worlds/*.json)
+  int demos = 3;                      ///< K demonstrations, from the world's starts in order (cycled)
+  int trials = 10;                    ///< N autonomous trials per evaluation
+  std::string inputs = "sonar";       ///< "sonar" or "sonar+compass"
+  std::string compass_encoding = "sincos";  ///< "raw" (the paper's) or "sincos"
+  std::uint64_t seed = 1;             ///< seeds the simulator, operator and start perturbations
+  int interventions = 0;              ///< R correction rounds
+  double noise = 1.0;                 ///< sensor noise scale in the trials (1 = the simulator's default)
+  double demo_noise = 1.0;            ///< sensor noise scale in demonstrations and corrections
+  double demo_seconds = 0.0;          ///< > 0: each demonstration stops after this long (weak teaching, tests)
+  double start_jitter_m = 0.15;       ///< [m] trial starts: world start +- this in x and y
+  double start_jitter_deg = 10.0;     ///< [deg] trial starts: heading +- this
+  double time_limit_s = 0.0;          ///< [s] per run; 0 = TrialJudge::default_time_limit_s
+  double rate_hz = 20.0;              ///< control rate of the daemon
+  std::string obms_binary;            ///< path of obms (default: next to the experiment binary)
+  std::string work_dir;               ///< model dir and obms log; "" = a temporary directory, removed after
+  std::string db_path;                ///< obms --db (SQLite recording); "" = none
+  bool record_paths = true;           ///< keep each run's trajectory in the report
+  OperatorOptions operator_options;   ///< the virtual operator
+  StrayOptions stray_options;         ///< when it intervenes
+  JudgeOptions judge_options;         ///< time_limit_s there is overridden per run
+};
+
+/// Checks the config; errors ("bad_argument") name the flag and value.
+[[nodiscard]] common::Result<void> validate(const ExperimentConfig& config);
+
+/// One run: a demonstration, a correction run or an evaluation trial.
+struct RunRecord {
+  std::string kind;                   ///< "demo", "correction" or "trial"
+  int round = 0;                      ///< 0 = after the demonstrations; r = after correction round r
+  int index = 0;                      ///< index within its kind and round
+  sim::Pose start;                    ///< start pose (heading in radians)
+  Verdict verdict;                    ///< how it ended
+  int takeovers = 0;                  ///< correction runs: how often the operator took over
+  double intervention_s = 0.0;        ///< [s] correction runs: time the operator drove
+  std::uint32_t units_after = 0;      ///< network size at the end of the run
+  std::uint64_t samples_after = 0;    ///< observations the network had learned at the end of the run
+  std::vector<std::array<double, 2>> path;  ///< [m] the robot centre, every tick
+};
+
+/// One evaluation: N trials after round r.
+struct RoundResult {
+  int round = 0;
+  std::uint32_t units = 0;            ///< network size during these trials
+  std::uint64_t samples = 0;          ///< observations learned so far
+  double success_rate = 0.0;          ///< successes / trials
+  double mean_progress = 0.0;         ///< mean of the trials' progress
+  int collisions = 0;                 ///< trials that ended in a collision
+};
+
+/// The whole experiment.
+struct Report {
+  std::string world;                  ///< the world's name
+  std::string world_file;             ///< as given
+  int demos = 0;
+  std::string inputs;
+  std::string compass_encoding;
+  std::uint64_t seed = 0;
+  double noise = 1.0;
+  double demo_noise = 1.0;
+  std::uint32_t units_after_demos = 0;    ///< network size after the demonstrations (the paper's figure)
+  std::uint64_t samples_after_demos = 0;
+  std::string model_path;                 ///< where obms saved the model ("" when the work dir was temporary)
+  std::vector<RoundResult> rounds;        ///< rounds[0] after the demonstrations, then one per correction round
+  std::vector<RunRecord> runs;            ///< every run in order
+  std::vector<std::array<double, 2>> growth;  ///< (observations, units) after every learned tick
+  double wall_s = 0.0;                    ///< [s] wall-clock time of the whole experiment
+  double sim_s = 0.0;                     ///< [s] simulated time of the whole experiment
+  std::uint64_t ticks = 0;                ///< control ticks stepped
+};
+
+/// Runs the experiment. Errors name what failed (daemon start, a protocol
+/// request and its error code, ...); the daemon is stopped either way.
+[[nodiscard]] common::Result<Report> run_experiment(const ExperimentConfig& config);
+
+/// The report as JSON: {"world", "demos", "inputs", "units", "success_rate",
+/// "trials": [{"start": [x, y, heading_deg], "success", "collision",
+/// "time_s", "progress", "reason"}], "rounds": [...], "runs": [...], ...}.
+/// "units" and "success_rate" are the final round's; "trials" are its trials.
+[[nodiscard]] nlohmann::json to_json(const Report& report);
+/// One line: world, inputs, demos, units, success per round, timing.
+[[nodiscard]] std::string summary_line(const Report& report);
+
+/// Trial starts: for trial i, the world start i mod |starts| moved by a
+/// seeded uniform offset (+-jitter_m in x and y, +-jitter_deg in heading),
+/// resampled while the body would overlap an obstacle or the pose equals a
+/// demonstration start. Deterministic for a seed.
+[[nodiscard]] std::vector<sim::Pose> perturbed_starts(const sim::World& world, int count, double jitter_m,
+                                                      double jitter_deg, std::uint64_t seed,
+                                                      const std::vector<sim::Pose>& avoid);
+
+}  // namespace experiment

@@ -1,0 +1,75 @@
+// experiment: the paper's teach-by-driving experiment (section 4) end to end
+// against the real obms (see tools/experiment/experiment.hpp). Prints one
+// summary line; --report writes the JSON report. Exceptions stop here.
+
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+
+#include "tools/experiment/experiment.hpp"
+
+namespace {
+
+int run(int argc, char** argv) {
+  CLI::App app{"experiment: teach obms by K demonstrations on the simulator, then judge N autonomous trials"};
+  experiment::ExperimentConfig config;
+  std::string report_path;
+  app.add_option("--world", config.world_path, "world file (etc/worlds/*.json)")->required();
+  app.add_option("--demos", config.demos, "K demonstrations in teleop with learning, from the world's starts");
+  app.add_option("--trials", config.trials, "N autonomous trials from perturbed, held-out starts");
+  app.add_option("--inputs", config.inputs, "network inputs: sonar or sonar+compass");
+  app.add_option("--compass", config.compass_encoding, "compass encoding with sonar+compass: raw (paper) or sincos");
+  app.add_option("--seed", config.seed, "seed of the simulator, the operator and the start perturbations");
+  app.add_option("--interventions", config.interventions,
+                 "R rounds of corrections (operator takes over when the robot strays) and re-evaluation");
+  app.add_option("--noise", config.noise, "sensor noise scale in the trials (1 = simulator default, 0 = exact)");
+  app.add_option("--demo-noise", config.demo_noise, "sensor noise scale while teaching");
+  app.add_option("--demo-seconds", config.demo_seconds, "cut each demonstration after this long (0 = whole route)");
+  app.add_option("--jitter-m", config.start_jitter_m, "trial start position perturbation +- [m]");
+  app.add_option("--jitter-deg", config.start_jitter_deg, "trial start heading perturbation +- [deg]");
+  app.add_option("--time-limit", config.time_limit_s, "per-run time limit [s] (0 = 2 x route time + 10 s)");
+  app.add_option("--speed", config.operator_options.cruise_m_s, "the operator's cruise speed [m/s]");
+  app.add_option("--stick-noise", config.operator_options.stick_noise, "sigma of the operator's hand noise [stick units]");
+  app.add_option("--stick-noise-tau", config.operator_options.stick_noise_tau_s, "time constant of that noise [s]");
+  app.add_option("--reaction-delay", config.operator_options.reaction_delay_s, "the operator's reaction delay [s]");
+  app.add_option("--lookahead", config.operator_options.lookahead_m, "the operator's pure-pursuit lookahead [m]");
+  app.add_option("--rate", config.rate_hz, "control rate [Hz]");
+  app.add_option("--report", report_path, "write the JSON report here");
+  app.add_option("--db", config.db_path, "obms --db: record every tick in this SQLite file");
+  app.add_option("--obms", config.obms_binary, "the obms binary (default: next to this one)");
+  app.add_option("--work-dir", config.work_dir, "keep obms's config, log and models here (default: temporary)");
+  bool no_paths = false;
+  app.add_flag("--no-paths", no_paths, "leave trajectories out of the report");
+  CLI11_PARSE(app, argc, argv);
+  config.record_paths = !no_paths;
+
+  auto report = experiment::run_experiment(config);
+  if (!report) {
+    std::fprintf(stderr, "experiment: %s: %s\n", report.error().code.c_str(), report.error().message.c_str());
+    return report.error().code == "bad_argument" || report.error().code == "bad_world" ? 2 : 1;
+  }
+  std::cout << experiment::summary_line(*report) << std::endl;
+  if (!report_path.empty()) {
+    std::ofstream out(report_path + ".tmp");
+    out << experiment::to_json(*report).dump() << "\n";
+    out.close();
+    if (!out || std::rename((report_path + ".tmp").c_str(), report_path.c_str()) != 0) {
+      std::fprintf(stderr, "experiment: io: cannot write report %s\n", report_path.c_str());
+      return 1;
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "experiment: fatal: %s\n", e.what());
+    return 1;
+  }
+}
