@@ -45,8 +45,18 @@ SerialMcm::SerialMcm(McmConfig config, BoardLink::Opener opener) : config_(std::
         state_.on_frame(f, t);
       },
       [this] {
-        std::lock_guard lock(mutex_);
-        state_.on_link_up();
+        {
+          std::lock_guard lock(mutex_);
+          state_.on_link_up();
+        }
+        // A board that came back (USB re-plug, reset) has lost its enable and
+        // gains: restore them with a zero setpoint, so power returns only
+        // with the wheels commanded still. Motion needs a new write().
+        if (powered_.load()) {
+          if (config_.gains) link_->send(pack(*config_.gains));
+          link_->send(pack(WheelVelocity{}));
+          link_->send(pack(MotorEnable{true}));
+        }
       });
 }
 

@@ -4,6 +4,7 @@
 // the line.
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -78,7 +79,7 @@ class SerialMcm final : public boards::BoardPart {
   bool was_fresh_ = true;
   common::Duration configured_at_{0};  // steady time; grace period for the first data
   bool active_ = false;   // between activate() and deactivate()
-  bool powered_ = false;  // active and no emergency stop
+  std::atomic<bool> powered_{false};  // active and no emergency stop (read by the reader thread)
 };
 
 }  // namespace hal::serial
