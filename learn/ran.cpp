@@ -35,6 +35,48 @@ double gamma_power_for(const RanParams& p, std::uint64_t n) noexcept {
   return power;
 }
 
+// The two hot loops, written once and instantiated with compile-time sizes
+// for the common shapes (DC/KC = 0 means "the runtime value"). Fixed sizes let
+// the compiler unroll and vectorise the element-wise centre update; every
+// reduction keeps the README's left-to-right order, so all instantiations give
+// the same bits.
+template <std::size_t DC, std::size_t KC, bool StorePhi = true>
+double forward_pass(const double* __restrict x, std::size_t d_rt, std::size_t k_rt, std::size_t m,
+                    const double* __restrict c, const double* __restrict w, const double* __restrict r,
+                    double* __restrict phi, double* __restrict s) noexcept {
+  const std::size_t d = DC != 0 ? DC : d_rt;
+  const std::size_t k = KC != 0 ? KC : k_rt;
+  double nearest_d2 = std::numeric_limits<double>::infinity();
+  for (std::size_t u = 0; u < m; ++u, c += d, w += k) {
+    double d2 = 0.0;
+    for (std::size_t i = 0; i < d; ++i) {
+      const double diff = x[i] - c[i];
+      d2 += diff * diff;
+    }
+    nearest_d2 = d2 < nearest_d2 ? d2 : nearest_d2;
+    const double ph = std::exp(-(d2 * r[u]));
+    if constexpr (StorePhi) phi[u] = ph;
+    for (std::size_t j = 0; j < k; ++j) s[j] += w[j] * ph;
+  }
+  return nearest_d2;
+}
+
+template <std::size_t DC, std::size_t KC>
+void lms_pass(const double* __restrict x, std::size_t d_rt, std::size_t k_rt, std::size_t m, double two_eta,
+              const double* __restrict e, const double* __restrict eta_e, double* __restrict c,
+              double* __restrict w, const double* __restrict r, const double* __restrict phi) noexcept {
+  const std::size_t d = DC != 0 ? DC : d_rt;
+  const std::size_t k = KC != 0 ? KC : k_rt;
+  for (std::size_t u = 0; u < m; ++u, c += d, w += k) {
+    // (3) uses the weights before the step, so g is taken before (4) below.
+    double g = 0.0;
+    for (std::size_t j = 0; j < k; ++j) g += w[j] * e[j];
+    const double coef = two_eta * r[u] * phi[u] * g;
+    for (std::size_t i = 0; i < d; ++i) c[i] += coef * (x[i] - c[i]);
+    for (std::size_t j = 0; j < k; ++j) w[j] += eta_e[j] * phi[u];
+  }
+}
+
 }  // namespace
 
 RanParams RanParams::paper() { return RanParams{}; }
@@ -254,15 +296,14 @@ void Ran::predict(std::span<const double> x, std::span<double> y) const noexcept
   for (std::size_t j = 0; j < k; ++j) y[j] = bias_[j];
   const double* c = centres_.data();
   const double* w = weights_.data();
-  for (std::size_t u = 0; u < m; ++u, c += d, w += k) {
-    double d2 = 0.0;
-    for (std::size_t i = 0; i < d; ++i) {
-      const double diff = x[i] - c[i];
-      d2 += diff * diff;
-    }
-    const double phi = std::exp(-(d2 * inv_width2_[u]));
-    for (std::size_t j = 0; j < k; ++j) y[j] += w[j] * phi;
-  }
+  const double* r = inv_width2_.data();
+  double* out = y.data();
+  if (d == 8 && k == 2) (void)forward_pass<8, 2, false>(x.data(), d, k, m, c, w, r, nullptr, out);
+  else if (d == 7 && k == 2) (void)forward_pass<7, 2, false>(x.data(), d, k, m, c, w, r, nullptr, out);
+  else if (d == 9 && k == 2) (void)forward_pass<9, 2, false>(x.data(), d, k, m, c, w, r, nullptr, out);
+  else if (k == 2) (void)forward_pass<0, 2, false>(x.data(), d, k, m, c, w, r, nullptr, out);
+  else if (k == 1) (void)forward_pass<0, 1, false>(x.data(), d, k, m, c, w, r, nullptr, out);
+  else (void)forward_pass<0, 0, false>(x.data(), d, k, m, c, w, r, nullptr, out);
 }
 
 StepInfo Ran::learn(std::span<const double> x, std::span<const double> y) noexcept {
@@ -298,23 +339,18 @@ StepInfo Ran::learn(std::span<const double> x, std::span<const double> y, std::s
   // Forward pass (1)-(2), keeping Phi_k for the update and the nearest centre.
   double* s = error_.data();
   for (std::size_t j = 0; j < k; ++j) s[j] = bias_[j];
-  double nearest_d2 = std::numeric_limits<double>::infinity();
+  double nearest_d2 = 0.0;
   {
     const double* c = centres_.data();
     const double* w = weights_.data();
     double* phi = phi_.data();
     const double* r = inv_width2_.data();
-    for (std::size_t u = 0; u < m; ++u, c += d, w += k) {
-      double d2 = 0.0;
-      for (std::size_t i = 0; i < d; ++i) {
-        const double diff = x[i] - c[i];
-        d2 += diff * diff;
-      }
-      nearest_d2 = d2 < nearest_d2 ? d2 : nearest_d2;
-      const double ph = std::exp(-(d2 * r[u]));
-      phi[u] = ph;
-      for (std::size_t j = 0; j < k; ++j) s[j] += w[j] * ph;
-    }
+    if (d == 8 && k == 2) nearest_d2 = forward_pass<8, 2>(x.data(), d, k, m, c, w, r, phi, s);
+    else if (d == 7 && k == 2) nearest_d2 = forward_pass<7, 2>(x.data(), d, k, m, c, w, r, phi, s);
+    else if (d == 9 && k == 2) nearest_d2 = forward_pass<9, 2>(x.data(), d, k, m, c, w, r, phi, s);
+    else if (k == 2) nearest_d2 = forward_pass<0, 2>(x.data(), d, k, m, c, w, r, phi, s);
+    else if (k == 1) nearest_d2 = forward_pass<0, 1>(x.data(), d, k, m, c, w, r, phi, s);
+    else nearest_d2 = forward_pass<0, 0>(x.data(), d, k, m, c, w, r, phi, s);
   }
   if (params_.prune) update_prune_counters();
   // error_ now holds s_j; turn it into e_j = y_j - s_j.
@@ -386,14 +422,14 @@ void Ran::lms_step(std::span<const double> x) noexcept {
   double* w = weights_.data();
   const double* phi = phi_.data();
   const double* r = inv_width2_.data();
-  for (std::size_t u = 0; u < m; ++u, c += d, w += k) {
-    // (3) uses the weights before the step, so g is taken before (4) below.
-    double g = 0.0;
-    for (std::size_t j = 0; j < k; ++j) g += w[j] * error_[j];
-    const double coef = two_eta * r[u] * phi[u] * g;
-    for (std::size_t i = 0; i < d; ++i) c[i] += coef * (x[i] - c[i]);
-    for (std::size_t j = 0; j < k; ++j) w[j] += eta_e[j] * phi[u];
-  }
+  const double* e = error_.data();
+  const double* xp = x.data();
+  if (d == 8 && k == 2) lms_pass<8, 2>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
+  else if (d == 7 && k == 2) lms_pass<7, 2>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
+  else if (d == 9 && k == 2) lms_pass<9, 2>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
+  else if (k == 2) lms_pass<0, 2>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
+  else if (k == 1) lms_pass<0, 1>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
+  else lms_pass<0, 0>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
   for (std::size_t j = 0; j < k; ++j) bias_[j] += eta_e[j];
 }
 

@@ -486,3 +486,62 @@ TEST(RanRobustness, NonFiniteObservationIsRejectedAndChangesNothing) {
 }
 
 }  // namespace
+
+namespace {
+
+// The specialised loops for D = 7, 8, 9 with K = 2 must give the bits of the
+// README formulas, like the generic ones (checked by hand here, per size).
+TEST(RanLms, SpecialisedSizesFollowTheFormulasBitForBit) {
+  for (std::size_t d : {std::size_t{7}, std::size_t{8}, std::size_t{9}, std::size_t{5}}) {
+    std::mt19937 rng(static_cast<unsigned>(d));
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    const std::size_t m = 6;
+    learn::RanState s0;
+    s0.input_dim = d;
+    s0.output_dim = 2;
+    s0.observations = 50;
+    for (std::size_t i = 0; i < m * d; ++i) s0.centres.push_back(u(rng) * 0.3);
+    for (std::size_t i = 0; i < m; ++i) s0.widths.push_back(0.6 + 0.2 * u(rng));
+    for (std::size_t i = 0; i < m * 2; ++i) s0.weights.push_back(u(rng));
+    s0.bias = {0.1, -0.2};
+    learn::RanParams p;
+    p.e_min = 1e9;
+    auto net = learn::Ran::from_state(p, s0);
+    ASSERT_TRUE(net.ok());
+    std::vector<double> x(d);
+    for (double& v : x) v = u(rng) * 0.3;
+    const double y[] = {0.5, -0.5};
+    double s[2] = {s0.bias[0], s0.bias[1]};
+    std::vector<double> phi(m);
+    for (std::size_t k = 0; k < m; ++k) {
+      double d2 = 0;
+      for (std::size_t i = 0; i < d; ++i) {
+        const double diff = x[i] - s0.centres[k * d + i];
+        d2 += diff * diff;
+      }
+      phi[k] = std::exp(-(d2 * (1.0 / (s0.widths[k] * s0.widths[k]))));
+      for (int j = 0; j < 2; ++j) s[j] += s0.weights[k * 2 + j] * phi[k];
+    }
+    double predicted[2];
+    net->predict(x, predicted);
+    EXPECT_EQ(predicted[0], s[0]) << "D=" << d;
+    EXPECT_EQ(predicted[1], s[1]) << "D=" << d;
+    const double e[2] = {y[0] - s[0], y[1] - s[1]};
+    (void)net->learn(x, y);
+    const learn::RanState s1 = net->state();
+    for (std::size_t k = 0; k < m; ++k) {
+      double g = 0;
+      for (int j = 0; j < 2; ++j) g += s0.weights[k * 2 + j] * e[j];
+      const double coef = 2.0 * 0.3 * (1.0 / (s0.widths[k] * s0.widths[k])) * phi[k] * g;
+      for (std::size_t i = 0; i < d; ++i) {
+        const double c = s0.centres[k * d + i];
+        EXPECT_EQ(s1.centres[k * d + i], c + coef * (x[i] - c)) << "D=" << d;
+      }
+      for (int j = 0; j < 2; ++j) {
+        EXPECT_EQ(s1.weights[k * 2 + j], s0.weights[k * 2 + j] + (0.3 * e[j]) * phi[k]) << "D=" << d;
+      }
+    }
+  }
+}
+
+}  // namespace

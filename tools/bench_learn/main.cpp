@@ -8,7 +8,8 @@
 //   BM_EkfStep/m  Ran::learn with the EKF update
 // After the runs a table gives step/kernel and predict/kernel per m, and the
 // heap allocations per call counted with a global operator new.
-//   build-*/bin/bench_learn [--benchmark_min_time=0.2]
+//   build-*/bin/bench_learn [--benchmark_min_time=0.2] [--benchmark_repetitions=5]
+// (with repetitions the table uses the medians).
 #include <benchmark/benchmark.h>
 
 #include <atomic>
@@ -187,18 +188,23 @@ class RatioReporter : public benchmark::ConsoleReporter {
   void ReportRuns(const std::vector<Run>& runs) override {
     ConsoleReporter::ReportRuns(runs);
     for (const auto& r : runs) {
-      if (r.run_type != Run::RT_Iteration || r.iterations == 0 || r.error_occurred) continue;
-      const std::string name = r.benchmark_name();
+      // Plain runs, or with --benchmark_repetitions the median aggregate (which wins).
+      const bool median = r.run_type == Run::RT_Aggregate && r.aggregate_name == "median";
+      if ((r.run_type != Run::RT_Iteration && !median) || r.iterations == 0 || r.error_occurred) continue;
+      if (r.run_type == Run::RT_Iteration && r.repetitions > 1) continue;
+      std::string name = r.benchmark_name();
+      if (median) name = name.substr(0, name.rfind('_'));
       const auto slash = name.find('/');
       if (slash == std::string::npos) continue;
-      // Nanoseconds per call, whatever the display unit.
-      const double ns = r.real_accumulated_time * 1e9 / static_cast<double>(r.iterations);
+      // CPU nanoseconds per call, whatever the display unit: on a shared
+      // machine wall time also counts other processes' slices.
+      const double ns = r.cpu_accumulated_time * 1e9 / static_cast<double>(r.iterations);
       times_[name.substr(0, slash)][std::stol(name.substr(slash + 1))] = ns;
     }
   }
   void Finalize() override {
     ConsoleReporter::Finalize();
-    std::printf("\n%8s %12s %12s %12s %14s %14s\n", "m", "kernel_ns", "predict_ns", "step_ns", "predict/kernel",
+    std::printf("\nCPU time per call\n%8s %12s %12s %12s %14s %14s\n", "m", "kernel_ns", "predict_ns", "step_ns", "predict/kernel",
                 "step/kernel");
     for (const auto& [m, kernel] : times_["BM_Kernel"]) {
       const double pr = times_["BM_Predict"][m];
