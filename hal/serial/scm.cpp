@@ -41,7 +41,7 @@ class SerialScm::PassThroughBus final : public i2c::Bus {
     req.address = address;
     req.write_len = static_cast<std::uint8_t>(send.size());
     req.read_len = static_cast<std::uint8_t>(recv.size());
-    std::memcpy(req.data.data(), send.data(), send.size());
+    if (!send.empty()) std::memcpy(req.data.data(), send.data(), send.size());
     result_.reset();
     if (!link_.send(pack(req))) return common::fail("io", i2c::describe(*this, address) + ": SCM line is down");
     const std::uint8_t want = req.tag;
@@ -54,7 +54,7 @@ class SerialScm::PassThroughBus final : public i2c::Bus {
     if (r.status != I2cStatus::ok || r.read_len != recv.size()) {
       return common::fail("io", i2c::describe(*this, address) + ": SCM reported a bus error");
     }
-    std::memcpy(recv.data(), r.data.data(), recv.size());
+    if (!recv.empty()) std::memcpy(recv.data(), r.data.data(), recv.size());
     return {};
   }
   [[nodiscard]] std::string name() const override { return name_; }
