@@ -3,7 +3,9 @@
 // of radius 0.25 m at the origin heading 0), looks along +x, and the beam
 // half angle is 15 degrees, so the cone's edge rays point at -15 and +15 deg.
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -147,6 +149,68 @@ TEST(SonarRange, MountingAngleHeadingAndClipping) {
   // The nearest of several obstacles wins: disc 1.25 m away beats wall 1.75 m.
   const auto both = world_of({{{2, -5}, {2, 5}}}, {{{1.75, 0}, 0.25}});
   EXPECT_NEAR(sim::exact_sonar_range(both, {0, 0, 0}, 0.25, ahead), 1.25, kTol);
+}
+
+}  // namespace
+
+namespace {
+
+// Brute force: the nearest of many sample points of the obstacle that lie in
+// the cone. For a disc the nearest point of disc-within-cone is always on the
+// circle (the apex is outside), so sampling the circle suffices.
+template <class PointAt>
+double brute(const Cone& c, int samples, PointAt point_at) {
+  double best = sim::kNoHit;
+  for (int k = 0; k <= samples; ++k) {
+    const Vec2 q = point_at(static_cast<double>(k) / samples);
+    if (sim::in_cone(c, q)) best = std::min(best, sim::norm(q - c.apex));
+  }
+  return best;
+}
+
+TEST(ConeGeometry, AgreesWithBruteForceOnRandomScenes) {
+  std::mt19937_64 rng(2024);
+  std::uniform_real_distribution<double> pos(-3.0, 3.0);
+  std::uniform_real_distribution<double> ang(-M_PI, M_PI);
+  std::uniform_real_distribution<double> half(sim::deg_to_rad(2.0), sim::deg_to_rad(60.0));
+  std::uniform_real_distribution<double> rad(0.05, 1.0);
+  constexpr int kSamples = 4000;
+  int hits = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const Cone c = Cone::make({pos(rng), pos(rng)}, ang(rng), half(rng));
+    const Segment s{{pos(rng), pos(rng)}, {pos(rng), pos(rng)}};
+    const double exact = sim::cone_distance(c, s);
+    const double sampled = brute(c, kSamples, [&](double t) { return s.a + t * (s.b - s.a); });
+    const double step = sim::norm(s.b - s.a) / kSamples;  // sampling resolution
+    if (sampled != sim::kNoHit) {
+      ++hits;
+      // The exact answer is never farther than a sampled in-cone point and at
+      // most one sample step nearer.
+      EXPECT_LE(exact, sampled + 1e-9) << "trial " << trial;
+      EXPECT_GE(exact, sampled - step - 1e-9) << "trial " << trial;
+    } else if (exact != sim::kNoHit) {
+      // No sample fell inside, so only a sliver of the segment shorter than
+      // a sample step can be: the exact hit point must lie within one step
+      // of a sample that is just outside. Check it is on the cone's edge.
+      const Vec2 q = c.apex + exact * sim::unit(std::atan2(c.axis.y, c.axis.x) + c.half_angle_rad);
+      const Vec2 r = c.apex + exact * sim::unit(std::atan2(c.axis.y, c.axis.x) - c.half_angle_rad);
+      EXPECT_LT(std::min(sim::distance(q, s), sim::distance(r, s)), 1e-6) << "trial " << trial;
+    }
+
+    const Circle disc{{pos(rng), pos(rng)}, rad(rng)};
+    if (sim::norm(disc.centre - c.apex) <= disc.radius_m) continue;  // apex inside: not a sonar case
+    const double exact_c = sim::cone_distance(c, disc);
+    const double sampled_c = brute(c, kSamples, [&](double t) {
+      return disc.centre + disc.radius_m * sim::unit(2.0 * M_PI * t);
+    });
+    const double step_c = 2.0 * M_PI * disc.radius_m / kSamples;
+    if (sampled_c != sim::kNoHit) {
+      ++hits;
+      EXPECT_LE(exact_c, sampled_c + 1e-9) << "trial " << trial;
+      EXPECT_GE(exact_c, sampled_c - step_c - 1e-9) << "trial " << trial;
+    }
+  }
+  EXPECT_GT(hits, 100);  // the scenes really exercised the cone
 }
 
 }  // namespace
