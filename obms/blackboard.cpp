@@ -1,0 +1,137 @@
+#include "obms/blackboard.hpp"
+
+namespace obms {
+
+const char* to_string(ModeReason r) noexcept {
+  switch (r) {
+    case ModeReason::start: return "start";
+    case ModeReason::request: return "request";
+    case ModeReason::bumper: return "bumper";
+    case ModeReason::estop_request: return "estop_request";
+    case ModeReason::board_estop: return "board_estop";
+    case ModeReason::hal_fault: return "hal_fault";
+    case ModeReason::reset: return "reset";
+    case ModeReason::operator_lost: return "operator_lost";
+  }
+  return "unknown";
+}
+
+void Blackboard::wake_io() noexcept {
+  if (waker_) waker_();
+}
+
+void Blackboard::publish(const Snapshot& s) noexcept {
+  {
+    std::lock_guard lock(mutex_);
+    snapshot_ = s;
+  }
+  wake_io();
+}
+
+void Blackboard::latest(Snapshot& out) const noexcept {
+  std::lock_guard lock(mutex_);
+  out = snapshot_;
+}
+
+void Blackboard::push_reply(LoopReply reply) {
+  {
+    std::lock_guard lock(mutex_);
+    replies_.push_back(std::move(reply));
+  }
+  wake_io();
+}
+
+std::deque<LoopReply> Blackboard::take_replies() {
+  std::lock_guard lock(mutex_);
+  std::deque<LoopReply> out;
+  out.swap(replies_);
+  return out;
+}
+
+void Blackboard::set_lease(std::uint64_t holder) {
+  std::lock_guard lock(mutex_);
+  ++input_.lease_epoch;
+  input_.holder = holder;
+  input_.has_command = false;
+  input_.command = {};
+  input_.seq = 0;
+  input_.neutral_seen = false;
+  input_.neutral_seq = 0;
+  input_pending_ = true;
+  control_cv_.notify_all();
+}
+
+std::pair<std::uint64_t, std::uint64_t> Blackboard::lease() const {
+  std::lock_guard lock(mutex_);
+  return {input_.lease_epoch, input_.holder};
+}
+
+bool Blackboard::post_drive(std::uint64_t client_id, std::uint64_t seq, const hal::WheelCommand& cmd,
+                            common::Duration t, bool neutral) {
+  std::lock_guard lock(mutex_);
+  if (client_id == 0 || client_id != input_.holder) return false;
+  if (input_.has_command && seq <= input_.seq) return false;
+  input_.has_command = true;
+  input_.command = cmd;
+  input_.seq = seq;
+  input_.received_t = t;
+  if (neutral) {
+    input_.neutral_seen = true;
+    input_.neutral_seq = seq;
+  }
+  return true;
+}
+
+void Blackboard::operator_input(OperatorInput& out) const noexcept {
+  std::lock_guard lock(mutex_);
+  out = input_;
+}
+
+void Blackboard::push_request(LoopRequest request) {
+  std::lock_guard lock(mutex_);
+  requests_.push_back(std::move(request));
+  input_pending_ = true;
+  control_cv_.notify_all();
+}
+
+std::deque<LoopRequest> Blackboard::take_requests() {
+  std::lock_guard lock(mutex_);
+  std::deque<LoopRequest> out;
+  out.swap(requests_);
+  return out;
+}
+
+void Blackboard::ack_tick(std::uint64_t client_id, std::uint64_t tick) {
+  std::lock_guard lock(mutex_);
+  if (ack_client_ != client_id) {
+    ack_client_ = client_id;
+    acked_tick_ = 0;
+  }
+  if (tick > acked_tick_) acked_tick_ = tick;
+  input_pending_ = true;
+  control_cv_.notify_all();
+}
+
+std::uint64_t Blackboard::acked_tick(std::uint64_t client_id) const {
+  std::lock_guard lock(mutex_);
+  return ack_client_ == client_id ? acked_tick_ : 0;
+}
+
+void Blackboard::request_stop() {
+  std::lock_guard lock(mutex_);
+  stop_ = true;
+  control_cv_.notify_all();
+}
+
+bool Blackboard::stop_requested() const {
+  std::lock_guard lock(mutex_);
+  return stop_;
+}
+
+void Blackboard::wait_for_input(std::chrono::nanoseconds timeout) {
+  std::unique_lock lock(mutex_);
+  control_cv_.wait_for(lock, timeout, [&] { return input_pending_ || stop_; });
+  input_pending_ = false;
+}
+
+}  // namespace obms

@@ -1,0 +1,162 @@
+#pragma once
+// The blackboard: the paper's global data structure, and the ONE object
+// shared between obms's threads (DESIGN.md). Everything crosses under its
+// single mutex, by copy:
+//   control -> io : the Snapshot of the last tick (telemetry, status) and
+//                   replies to requests the control loop executed;
+//   io -> control : the operator's latest drive command, the lease, lock-step
+//                   acknowledgements and requests for the control loop.
+// The cyclic path (publish, operator_input) copies flat values and never
+// allocates; only requests (rare, management) carry heap data.
+
+#include <array>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include "hal/robot.hpp"
+#include "proto/codec.hpp"
+
+namespace obms {
+
+/// Why the mode last changed (PROTOCOL.md section 9, event "mode").
+enum class ModeReason : std::uint8_t { start, request, bumper, estop_request, board_estop, hal_fault, reset, operator_lost };
+/// Wire name of a reason.
+[[nodiscard]] const char* to_string(ModeReason r) noexcept;
+
+/// A fixed-capacity string, so a Snapshot stays a flat value.
+template <std::size_t N>
+struct FixedString {
+  std::array<char, N> chars{};
+  /// Copies s, truncated to N-1 bytes.
+  void set(std::string_view s) noexcept {
+    const std::size_t n = s.size() < N - 1 ? s.size() : N - 1;
+    for (std::size_t i = 0; i < n; ++i) chars[i] = s[i];
+    chars[n] = '\0';
+  }
+  /// The stored text.
+  [[nodiscard]] std::string_view view() const noexcept { return std::string_view(chars.data()); }
+  [[nodiscard]] bool empty() const noexcept { return chars[0] == '\0'; }
+};
+
+/// Everything the last control tick knew, for telemetry and status.
+struct Snapshot {
+  std::uint64_t tick = 0;                 ///< ticks completed
+  common::Duration t{0};                  ///< [ns] control-clock time of the tick
+  FixedString<24> mode;                   ///< current mode name
+  FixedString<24> previous_mode;          ///< mode before the last change
+  ModeReason mode_reason = ModeReason::start;  ///< why it last changed
+  std::uint64_t mode_changes = 0;         ///< counts mode changes (io emits events on change)
+  bool learning = false;                  ///< learning flag
+  hal::SensorFrame frame;                 ///< the frame read this tick
+  hal::WheelCommand wheel_cmd;            ///< [rad/s] written this tick
+  std::optional<hal::WheelCommand> operator_cmd;  ///< [rad/s] operator command in force
+  std::optional<std::array<double, 2>> learner_out;  ///< [rad/s] network output this tick
+  bool deadman = false;                   ///< deadman has zeroed the wheels
+  std::uint64_t deadman_trips = 0;        ///< counts deadman trips
+  bool neutral_required = false;          ///< waiting for a neutral command
+  bool intervention = false;              ///< operator overriding the network
+  std::optional<std::uint64_t> last_applied_seq;  ///< seq of the last applied command
+  FixedString<160> fault;                 ///< HAL fault message, empty when none
+  std::uint64_t faults = 0;               ///< counts fault entries
+  std::uint32_t units = 0;                ///< network size
+  std::uint64_t observations = 0;         ///< samples the network has seen
+  std::uint32_t network_inputs = 0;       ///< network input dimension
+  FixedString<128> model_name;            ///< last saved/loaded model name
+  std::uint64_t lockstep_client = 0;      ///< client id lock-stepping the loop, 0 = none
+};
+
+/// The operator's side, written by io, read by control.
+struct OperatorInput {
+  std::uint64_t lease_epoch = 0;          ///< increments on every lease change
+  std::uint64_t holder = 0;               ///< client id of the lease holder, 0 = none
+  bool has_command = false;               ///< a command was received on this lease
+  hal::WheelCommand command;              ///< [rad/s] latest command
+  std::uint64_t seq = 0;                  ///< its seq
+  common::Duration received_t{0};         ///< [ns] control-clock time it arrived
+  bool neutral_seen = false;              ///< a neutral command was received on this lease
+  std::uint64_t neutral_seq = 0;          ///< seq of the latest neutral command
+};
+
+/// A request the control loop executes (PROTOCOL.md [loop]).
+struct LoopRequest {
+  std::uint64_t client_id = 0;            ///< who asked (the reply goes there)
+  bool lease_holder = false;              ///< whether it held the lease when asking
+  std::optional<std::uint64_t> id;        ///< request id to echo
+  std::string type;                       ///< request type
+  proto::Json body;                       ///< the request object
+};
+
+/// What the control loop sends back: a reply/error line for one client.
+struct LoopReply {
+  std::uint64_t client_id = 0;  ///< recipient
+  proto::Json message;          ///< reply or error (not sent when the request had no id and succeeded)
+  bool send = true;             ///< false: nothing to send
+};
+
+class Blackboard {
+ public:
+  /// Called (from the control thread) after publish() and push_reply(), to
+  /// wake the io thread. Set once before the threads start; must not block.
+  void set_waker(std::function<void()> waker) { waker_ = std::move(waker); }
+
+  // --- control -> io
+  /// Publishes the snapshot of a finished tick and wakes io.
+  void publish(const Snapshot& s) noexcept;
+  /// Copies the latest snapshot out.
+  void latest(Snapshot& out) const noexcept;
+  /// Queues a reply for a client and wakes io.
+  void push_reply(LoopReply reply);
+  /// Takes every queued reply (io thread).
+  std::deque<LoopReply> take_replies();
+
+  // --- io -> control
+  /// A new lease (holder 0 = none). Forgets the previous holder's command.
+  void set_lease(std::uint64_t holder);
+  /// The current lease epoch and holder.
+  [[nodiscard]] std::pair<std::uint64_t, std::uint64_t> lease() const;
+  /// Stores a drive command from `client_id` received at control time t.
+  /// Returns false when it is stale (seq not greater than the last one on
+  /// this lease) or the client does not hold the lease.
+  /// `neutral`: the command is within the neutral band (both wheels ~ 0).
+  bool post_drive(std::uint64_t client_id, std::uint64_t seq, const hal::WheelCommand& cmd, common::Duration t,
+                  bool neutral);
+  /// Copies the operator's side out (control thread).
+  void operator_input(OperatorInput& out) const noexcept;
+  /// Queues a request for the control loop and wakes it.
+  void push_request(LoopRequest request);
+  /// Takes every queued request (control thread).
+  std::deque<LoopRequest> take_requests();
+  /// Lock-step acknowledgement: the client is done with `tick`.
+  void ack_tick(std::uint64_t client_id, std::uint64_t tick);
+  /// The highest acknowledged tick of `client_id` (0 when none).
+  [[nodiscard]] std::uint64_t acked_tick(std::uint64_t client_id) const;
+  /// Asks the control loop to stop (and wakes it).
+  void request_stop();
+  /// True once request_stop() was called.
+  [[nodiscard]] bool stop_requested() const;
+  /// Control thread: waits until a request, an ack or a stop arrives, or
+  /// until `timeout` of real time passed. Returns at once if one is pending.
+  void wait_for_input(std::chrono::nanoseconds timeout);
+
+ private:
+  void wake_io() noexcept;
+
+  mutable std::mutex mutex_;
+  std::condition_variable control_cv_;
+  Snapshot snapshot_;
+  std::deque<LoopReply> replies_;
+  OperatorInput input_;
+  std::deque<LoopRequest> requests_;
+  std::uint64_t ack_client_ = 0;
+  std::uint64_t acked_tick_ = 0;
+  bool input_pending_ = false;
+  bool stop_ = false;
+  std::function<void()> waker_;
+};
+
+}  // namespace obms

@@ -1,0 +1,304 @@
+#include "obms/config.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+
+namespace obms {
+
+namespace {
+
+common::Error bad(std::string_view source, std::string_view key, std::string_view what) {
+  return common::fail("bad_config", std::string(source) + ": " + std::string(key) + ": " + std::string(what));
+}
+
+// A table reader that refuses keys nobody asked for.
+class TableReader {
+ public:
+  TableReader(const toml::table* table, std::string prefix, std::string_view source)
+      : table_(table), prefix_(std::move(prefix)), source_(source) {}
+
+  template <class T>
+  common::Result<void> get(std::string_view key, T& out) {
+    seen_.emplace(std::string(key));
+    if (table_ == nullptr) return {};
+    const toml::node* n = table_->get(key);
+    if (n == nullptr) return {};
+    const std::string name = prefix_ + std::string(key);
+    if constexpr (std::is_same_v<T, bool>) {
+      if (!n->is_boolean()) return bad(source_, name, "must be true or false");
+      out = *n->value<bool>();
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      if (!n->is_string()) return bad(source_, name, "must be a string");
+      out = *n->value<std::string>();
+    } else if constexpr (std::is_same_v<T, double>) {
+      if (!n->is_number()) return bad(source_, name, "must be a number");
+      out = *n->value<double>();
+      if (!std::isfinite(out)) return bad(source_, name, "must be finite");
+    } else {
+      if (!n->is_integer()) return bad(source_, name, "must be a whole number");
+      const auto v = *n->value<std::int64_t>();
+      if (v < 0 || static_cast<std::uint64_t>(v) > std::numeric_limits<T>::max()) {
+        return bad(source_, name, "out of range: " + std::to_string(v));
+      }
+      out = static_cast<T>(v);
+    }
+    return {};
+  }
+
+  common::Result<void> table(std::string_view key, toml::table& out) {
+    seen_.emplace(std::string(key));
+    if (table_ == nullptr) return {};
+    const toml::node* n = table_->get(key);
+    if (n == nullptr) return {};
+    if (!n->is_table()) return bad(source_, prefix_ + std::string(key), "must be a table");
+    out = *n->as_table();
+    return {};
+  }
+
+  void skip(std::string_view key) { seen_.emplace(std::string(key)); }
+
+  common::Result<void> finish() const {
+    if (table_ == nullptr) return {};
+    for (const auto& [k, v] : *table_) {
+      if (!seen_.count(std::string(k.str()))) {
+        return bad(source_, prefix_ + std::string(k.str()), "unknown setting (etc/obms.toml lists every key)");
+      }
+    }
+    return {};
+  }
+
+ private:
+  const toml::table* table_;
+  std::string prefix_;
+  std::string source_;
+  std::set<std::string> seen_;
+};
+
+const toml::table* sub(const toml::table& t, std::string_view key) {
+  const toml::node* n = t.get(key);
+  return n != nullptr ? n->as_table() : nullptr;
+}
+
+std::string read_token_file(const std::string& path, std::string_view source, std::string_view key,
+                            std::optional<common::Error>& error) {
+  std::ifstream in(path);
+  if (!in) {
+    error = bad(source, key, "cannot read token file " + path);
+    return {};
+  }
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string s = ss.str();
+  while (!s.empty() && (s.back() == '\n' || s.back() == '\r' || s.back() == ' ' || s.back() == '\t')) s.pop_back();
+  if (s.empty()) error = bad(source, key, "token file " + path + " is empty");
+  return s;
+}
+
+#define OBMS_TRY(expr)            \
+  do {                            \
+    if (auto r_ = (expr); !r_) return std::move(r_).error(); \
+  } while (0)
+
+}  // namespace
+
+const char* to_string(ClockKind k) noexcept { return k == ClockKind::real ? "real" : "lockstep"; }
+
+common::Result<Config> parse_config(std::string_view toml_text, std::string_view source) {
+  toml::table root;
+  try {
+    root = toml::parse(toml_text, source);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << source << ":" << e.source().begin.line << ":" << e.source().begin.column << ": " << e.description();
+    return common::fail("bad_config", os.str());
+  }
+  Config c;
+  c.source = std::string(source);
+
+  TableReader top(&root, "", source);
+  for (const char* section : {"server", "auth", "control", "safety", "learning", "model", "hal", "store", "log"}) {
+    top.skip(section);
+    const toml::node* n = root.get(section);
+    if (n != nullptr && !n->is_table()) return bad(source, section, "must be a table ([" + std::string(section) + "])");
+  }
+  OBMS_TRY(top.finish());
+
+  {
+    TableReader t(sub(root, "server"), "server.", source);
+    std::string listen;
+    OBMS_TRY(t.get("listen", listen));
+    if (!listen.empty()) OBMS_TRY(apply_listen(c, listen));
+    OBMS_TRY(t.get("max_line_bytes", c.server.max_line_bytes));
+    OBMS_TRY(t.get("send_queue_telemetry", c.server.send_queue_telemetry));
+    OBMS_TRY(t.get("send_queue_hard_max", c.server.send_queue_hard_max));
+    OBMS_TRY(t.get("handshake_timeout_s", c.server.handshake_timeout_s));
+    OBMS_TRY(t.get("max_clients", c.server.max_clients));
+    OBMS_TRY(t.get("allow_takeover", c.server.allow_takeover));
+    OBMS_TRY(t.get("monitor_may_estop", c.server.monitor_may_estop));
+    OBMS_TRY(t.finish());
+  }
+  {
+    TableReader t(sub(root, "auth"), "auth.", source);
+    std::string control_file;
+    std::string monitor_file;
+    OBMS_TRY(t.get("control_token", c.auth.control_token));
+    OBMS_TRY(t.get("monitor_token", c.auth.monitor_token));
+    OBMS_TRY(t.get("control_token_file", control_file));
+    OBMS_TRY(t.get("monitor_token_file", monitor_file));
+    OBMS_TRY(t.finish());
+    std::optional<common::Error> e;
+    if (!control_file.empty()) c.auth.control_token = read_token_file(control_file, source, "auth.control_token_file", e);
+    if (e) return *e;
+    if (!monitor_file.empty()) c.auth.monitor_token = read_token_file(monitor_file, source, "auth.monitor_token_file", e);
+    if (e) return *e;
+  }
+  {
+    TableReader t(sub(root, "control"), "control.", source);
+    std::string clock;
+    std::string free_run;
+    OBMS_TRY(t.get("rate_hz", c.control.rate_hz));
+    OBMS_TRY(t.get("clock", clock));
+    OBMS_TRY(t.get("lockstep_free_run", free_run));
+    OBMS_TRY(t.get("watchdog_s", c.control.watchdog_s));
+    OBMS_TRY(t.finish());
+    if (clock == "real") c.control.clock = ClockKind::real;
+    else if (clock == "lockstep") c.control.clock = ClockKind::lockstep;
+    else if (!clock.empty()) return bad(source, "control.clock", "must be \"real\" or \"lockstep\", got \"" + clock + "\"");
+    if (free_run == "realtime") c.control.lockstep_free_run = FreeRun::realtime;
+    else if (free_run == "fast") c.control.lockstep_free_run = FreeRun::fast;
+    else if (free_run == "pause") c.control.lockstep_free_run = FreeRun::pause;
+    else if (!free_run.empty()) return bad(source, "control.lockstep_free_run", "must be realtime, fast or pause, got \"" + free_run + "\"");
+  }
+  {
+    TableReader t(sub(root, "safety"), "safety.", source);
+    OBMS_TRY(t.get("deadman_s", c.safety.deadman_s));
+    OBMS_TRY(t.get("neutral_rad_s", c.safety.neutral_rad_s));
+    OBMS_TRY(t.get("limits_enabled", c.safety.limits_enabled));
+    OBMS_TRY(t.get("max_wheel_speed_rad_s", c.safety.max_wheel_speed_rad_s));
+    OBMS_TRY(t.get("max_wheel_accel_rad_s2", c.safety.max_wheel_accel_rad_s2));
+    OBMS_TRY(t.finish());
+  }
+  {
+    const toml::table* lt = sub(root, "learning");
+    TableReader t(lt, "learning.", source);
+    std::string inputs;
+    std::string compass;
+    OBMS_TRY(t.get("on_at_start", c.learning.on_at_start));
+    OBMS_TRY(t.get("inputs", inputs));
+    OBMS_TRY(t.get("compass_encoding", compass));
+    OBMS_TRY(t.get("reserve_units", c.learning.reserve_units));
+    toml::table ran;
+    OBMS_TRY(t.table("ran", ran));
+    OBMS_TRY(t.finish());
+    if (inputs == "sonar") c.learning.compass = false;
+    else if (inputs == "sonar+compass") c.learning.compass = true;
+    else if (!inputs.empty()) return bad(source, "learning.inputs", "must be \"sonar\" or \"sonar+compass\", got \"" + inputs + "\"");
+    if (compass == "raw") c.learning.compass_sincos = false;
+    else if (compass == "sincos") c.learning.compass_sincos = true;
+    else if (!compass.empty()) return bad(source, "learning.compass_encoding", "must be \"raw\" or \"sincos\", got \"" + compass + "\"");
+    for (const auto& [k, v] : ran) {
+      const std::string key(k.str());
+      common::Result<void> r;
+      if (v.is_number()) r = c.learning.ran.set(key, *v.value<double>());
+      else if (v.is_boolean()) r = c.learning.ran.set(key, std::string_view(*v.value<bool>() ? "true" : "false"));
+      else if (v.is_string()) r = c.learning.ran.set(key, std::string_view(*v.value<std::string>()));
+      else return bad(source, "learning.ran." + key, "must be a number, bool or string");
+      if (!r) return bad(source, "learning.ran." + key, r.error().message);
+    }
+    if (auto r = c.learning.ran.validate(); !r) return bad(source, "learning.ran", r.error().message);
+  }
+  {
+    TableReader t(sub(root, "model"), "model.", source);
+    OBMS_TRY(t.get("dir", c.model.dir));
+    OBMS_TRY(t.get("load_at_start", c.model.load_at_start));
+    OBMS_TRY(t.finish());
+  }
+  {
+    TableReader t(sub(root, "hal"), "hal.", source);
+    OBMS_TRY(t.get("backend", c.hal.backend));
+    OBMS_TRY(t.get("world", c.hal.world));
+    OBMS_TRY(t.get("seed", c.hal.seed));
+    OBMS_TRY(t.get("start", c.hal.start));
+    OBMS_TRY(t.table("robot", c.hal.robot));
+    OBMS_TRY(t.table("sim", c.hal.sim));
+    OBMS_TRY(t.finish());
+  }
+  {
+    TableReader t(sub(root, "store"), "store.", source);
+    OBMS_TRY(t.get("db", c.store.db));
+    OBMS_TRY(t.finish());
+  }
+  {
+    TableReader t(sub(root, "log"), "log.", source);
+    OBMS_TRY(t.get("level", c.log_level));
+    OBMS_TRY(t.finish());
+  }
+  return c;
+}
+
+common::Result<Config> load_config(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return common::fail("io", "cannot read config file " + path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_config(ss.str(), path);
+}
+
+common::Result<void> apply_listen(Config& config, std::string_view host_port) {
+  const std::string text(host_port);
+  std::string host;
+  std::string port;
+  if (!text.empty() && text.front() == '[') {
+    const auto close = text.find(']');
+    if (close == std::string::npos || close + 1 >= text.size() || text[close + 1] != ':') {
+      return common::fail("bad_config", "listen address '" + text + "': expected [IPV6]:PORT");
+    }
+    host = text.substr(1, close - 1);
+    port = text.substr(close + 2);
+  } else {
+    const auto colon = text.rfind(':');
+    if (colon == std::string::npos) return common::fail("bad_config", "listen address '" + text + "': expected HOST:PORT");
+    host = text.substr(0, colon);
+    port = text.substr(colon + 1);
+  }
+  if (host.empty()) return common::fail("bad_config", "listen address '" + text + "': empty host");
+  char* end = nullptr;
+  const long p = std::strtol(port.c_str(), &end, 10);
+  if (port.empty() || *end != '\0' || p < 0 || p > 65535) {
+    return common::fail("bad_config", "listen address '" + text + "': port must be 0..65535");
+  }
+  config.server.listen_host = host;
+  config.server.listen_port = static_cast<std::uint16_t>(p);
+  return {};
+}
+
+common::Result<void> validate(const Config& c) {
+  const auto& s = c.source;
+  if (!(c.control.rate_hz >= 1.0 && c.control.rate_hz <= 1000.0)) return bad(s, "control.rate_hz", "must be in [1, 1000]");
+  if (!(c.safety.deadman_s > 0.0 && c.safety.deadman_s <= 10.0)) return bad(s, "safety.deadman_s", "must be in (0, 10]");
+  if (c.safety.deadman_s < 1.0 / c.control.rate_hz) {
+    return bad(s, "safety.deadman_s", "must be at least one control period");
+  }
+  if (!(c.safety.neutral_rad_s > 0.0)) return bad(s, "safety.neutral_rad_s", "must be > 0");
+  if (!(c.safety.max_wheel_speed_rad_s > 0.0)) return bad(s, "safety.max_wheel_speed_rad_s", "must be > 0");
+  if (!(c.safety.max_wheel_accel_rad_s2 > 0.0)) return bad(s, "safety.max_wheel_accel_rad_s2", "must be > 0");
+  if (c.server.max_line_bytes < 1024 || c.server.max_line_bytes > (16u << 20)) {
+    return bad(s, "server.max_line_bytes", "must be in [1024, 16777216]");
+  }
+  if (c.server.send_queue_telemetry < 1) return bad(s, "server.send_queue_telemetry", "must be >= 1");
+  if (c.server.send_queue_hard_max < 16) return bad(s, "server.send_queue_hard_max", "must be >= 16");
+  if (!(c.server.handshake_timeout_s > 0.0)) return bad(s, "server.handshake_timeout_s", "must be > 0");
+  if (c.server.max_clients < 1) return bad(s, "server.max_clients", "must be >= 1");
+  if (c.control.clock == ClockKind::lockstep && c.hal.backend != "sim" && c.hal.backend != "fake") {
+    return bad(s, "control.clock", "lockstep needs a simulated backend (hal.backend = \"sim\"), not \"" + c.hal.backend + "\"");
+  }
+  if (c.model.dir.empty()) return bad(s, "model.dir", "must not be empty");
+  return {};
+}
+
+}  // namespace obms

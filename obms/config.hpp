@@ -1,0 +1,113 @@
+#pragma once
+// obms settings: etc/obms.toml documents every key. Loaded with toml++,
+// checked strictly (an unknown key is an error naming it), then the command
+// line overrides single values.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include <toml++/toml.h>
+
+#include "common/result.hpp"
+#include "learn/ran.hpp"
+
+namespace obms {
+
+/// How the control clock runs.
+enum class ClockKind : std::uint8_t { real, lockstep };
+/// What a lock-step clock does while no client lock-steps it.
+enum class FreeRun : std::uint8_t { realtime, fast, pause };
+
+/// [server]
+struct ServerConfig {
+  std::string listen_host = "127.0.0.1";   ///< address to bind
+  std::uint16_t listen_port = 7411;        ///< TCP port (0 = ephemeral, tests)
+  std::size_t max_line_bytes = 65536;      ///< framing limit [bytes]
+  std::size_t send_queue_telemetry = 64;   ///< queued telemetry per client before the oldest is lost
+  std::size_t send_queue_hard_max = 1024;  ///< queued replies/events per client before it is dropped
+  double handshake_timeout_s = 10.0;       ///< [s] real time to finish hello/auth
+  std::size_t max_clients = 256;           ///< connections beyond are refused
+  bool allow_takeover = true;              ///< hello.takeover may take the lease
+  bool monitor_may_estop = false;          ///< monitors may send estop
+};
+
+/// [auth]
+struct AuthConfig {
+  std::string control_token;  ///< empty = control clients need no token
+  std::string monitor_token;  ///< empty = monitors need no token
+};
+
+/// [control]
+struct ControlConfig {
+  double rate_hz = 20.0;                   ///< [Hz] control loop rate
+  ClockKind clock = ClockKind::real;       ///< real or lockstep (simulated backends only)
+  FreeRun lockstep_free_run = FreeRun::realtime;  ///< lock-step clock without a lock-step client
+  double watchdog_s = 0.0;                 ///< [s] WATCHDOG=1 interval; 0 = from WATCHDOG_USEC or 1 s
+};
+
+/// [safety]
+struct SafetyConfig {
+  double deadman_s = 0.5;                  ///< [s] a drive command is in force this long
+  double neutral_rad_s = 0.05;             ///< [rad/s] |cmd| below this counts as neutral
+  bool limits_enabled = true;              ///< speed and acceleration limiting
+  double max_wheel_speed_rad_s = 6.0;      ///< [rad/s] clipped to the robot's own limit too
+  double max_wheel_accel_rad_s2 = 12.0;    ///< [rad/s^2]
+};
+
+/// [learning]
+struct LearningConfig {
+  bool on_at_start = false;                ///< learning flag at start
+  bool compass = false;                    ///< network inputs: sonars (+ compass)
+  bool compass_sincos = false;             ///< compass as sin/cos instead of the paper's raw angle
+  std::size_t reserve_units = 4096;        ///< units preallocated so learning does not allocate
+  learn::RanParams ran = learn::RanParams::paper();  ///< [learning.ran] parameters
+};
+
+/// [model]
+struct ModelConfig {
+  std::string dir = "/var/lib/obms/models";  ///< where model_save/model_load names live
+  std::string load_at_start;                 ///< model name loaded at start ("" = fresh network)
+};
+
+/// [hal]
+struct HalConfig {
+  std::string backend = "sim";             ///< sim, fake, ... (obms/backends.cpp)
+  std::string world;                       ///< sim: world file
+  std::uint64_t seed = 1;                  ///< sim: noise seed
+  std::size_t start = 0;                   ///< sim: index into the world's starts
+  toml::table robot;                       ///< [hal.robot] passed to the backend
+  toml::table sim;                         ///< [hal.sim] passed to the backend
+};
+
+/// [store]
+struct StoreConfig {
+  std::string db;  ///< SQLite file; "" = no recording
+};
+
+/// Everything.
+struct Config {
+  ServerConfig server;
+  AuthConfig auth;
+  ControlConfig control;
+  SafetyConfig safety;
+  LearningConfig learning;
+  ModelConfig model;
+  HalConfig hal;
+  StoreConfig store;
+  std::string log_level = "info";  ///< [log] level
+  std::string source = "(defaults)";  ///< where it came from, for messages
+};
+
+/// Parses TOML text; errors ("bad_config") name the source, key and value.
+[[nodiscard]] common::Result<Config> parse_config(std::string_view toml_text, std::string_view source);
+/// Reads and parses a file ("io" when it cannot be read).
+[[nodiscard]] common::Result<Config> load_config(const std::string& path);
+/// Splits "HOST:PORT" ("[::1]:7411" for IPv6); errors name the text.
+[[nodiscard]] common::Result<void> apply_listen(Config& config, std::string_view host_port);
+/// Final cross-field checks (rates > 0, lockstep needs the sim backend, ...).
+[[nodiscard]] common::Result<void> validate(const Config& config);
+/// "real"/"lockstep".
+[[nodiscard]] const char* to_string(ClockKind k) noexcept;
+
+}  // namespace obms

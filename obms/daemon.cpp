@@ -1,0 +1,120 @@
+// GCC 12 reports a false -Wnull-dereference inside Boost 1.74's Asio
+// scheduler (boost/asio/detail/impl/scheduler.ipp) once it is inlined here.
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+
+#include "obms/daemon.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <csignal>
+
+namespace obms {
+
+bool enforce_loopback_without_tokens(Config& config) {
+  if (!config.auth.control_token.empty() || !config.auth.monitor_token.empty()) return false;
+  const std::string& h = config.server.listen_host;
+  boost::system::error_code ec;
+  const auto a = boost::asio::ip::make_address(h, ec);
+  const bool loopback = h == "localhost" || (!ec && a.is_loopback());
+  if (loopback) return false;
+  config.server.listen_host = "127.0.0.1";
+  return true;
+}
+
+namespace {
+
+ServerInfo make_info(const Config& c, const Backend& b, const ModeRegistry& modes, const MotionLimiter& limits) {
+  ServerInfo info;
+  info.hal = b.name;
+  info.world = b.world;
+  info.simulated = b.sim != nullptr;
+  info.robot = b.robot->description();
+  info.max_wheel_speed_rad_s = limits.max_speed_rad_s();
+  info.max_wheel_accel_rad_s2 = c.safety.limits_enabled ? c.safety.max_wheel_accel_rad_s2 : 0.0;
+  info.modes = modes.names();
+  info.modes.emplace_back("estop");
+  info.modes.emplace_back("fault");
+  for (const auto& n : modes.names()) {
+    if (modes.find(n)->accepts_drive()) info.drive_modes.push_back(n);
+  }
+  return info;
+}
+
+}  // namespace
+
+Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink)
+    : config_(std::move(config)),
+      backend_(std::move(backend)),
+      modes_(ModeRegistry::with_builtins()),
+      notifier_(config_.control.watchdog_s),
+      signals_(io_) {
+  if (enforce_loopback_without_tokens(config_)) {
+    spdlog::warn("no auth tokens configured: listening on loopback only (127.0.0.1), not on the configured address; "
+                 "set [auth] control_token/monitor_token to serve the network");
+  } else if (config_.auth.control_token.empty() && config_.auth.monitor_token.empty()) {
+    spdlog::info("no auth tokens configured: serving loopback only");
+  }
+  if (config_.control.clock == ClockKind::lockstep) {
+    auto c = std::make_unique<common::SimClock>();
+    sim_clock_ = c.get();
+    clock_ = std::move(c);
+  } else {
+    clock_ = std::make_unique<common::SteadyClock>();
+  }
+  const auto& desc = backend_.robot->description();
+  const MotionLimiter limits(config_.safety.limits_enabled, config_.safety.max_wheel_speed_rad_s,
+                             config_.safety.max_wheel_accel_rad_s2, desc.max_wheel_speed_rad_s);
+  learner_ = std::make_unique<Learner>(desc, config_.learning, limits.max_speed_rad_s());
+  supervisor_ = std::make_unique<Supervisor>(*backend_.robot, backend_.sim, *clock_, board_, config_, modes_, *learner_, sink);
+  server_ = std::make_unique<Server>(io_, config_, board_, *clock_, make_info(config_, backend_, modes_, limits));
+  board_.set_waker([s = server_.get()] { s->wake(); });
+  supervisor_->on_mode_change([this](std::string_view mode) { notifier_.status("mode: " + std::string(mode)); });
+  loop_ = std::make_unique<ControlLoop>(*supervisor_, board_, config_, sim_clock_, [this] { notifier_.heartbeat(); });
+}
+
+Daemon::~Daemon() {
+  loop_->stop();
+}
+
+common::Result<void> Daemon::start() {
+  if (auto r = supervisor_->start(); !r) return r;
+  if (auto r = server_->listen(); !r) {
+    supervisor_->stop();
+    return r;
+  }
+  server_->start();
+  loop_->start();
+  spdlog::info("obms serving on {}:{} (hal {}, clock {}, {} Hz)", config_.server.listen_host, server_->port(),
+               backend_.name, to_string(config_.control.clock), config_.control.rate_hz);
+  return {};
+}
+
+void Daemon::run(bool handle_signals) {
+  if (handle_signals) {
+    signals_.add(SIGTERM);
+    signals_.add(SIGINT);
+    signals_.async_wait([this](const boost::system::error_code& ec, int sig) {
+      if (!ec) shutdown_now(sig == SIGTERM ? "SIGTERM" : "SIGINT");
+    });
+  }
+  notifier_.ready("mode: idle, serving on " + config_.server.listen_host + ":" + std::to_string(server_->port()));
+  io_.run();
+}
+
+void Daemon::request_shutdown(std::string reason) {
+  boost::asio::post(io_, [this, reason = std::move(reason)] { shutdown_now(reason); });
+}
+
+void Daemon::shutdown_now(const std::string& reason) {
+  if (shutting_down_) return;
+  shutting_down_ = true;
+  spdlog::info("shutting down ({}): wheels to zero, telling clients", reason);
+  notifier_.stopping();
+  loop_->stop();  // wheels zeroed and robot deactivated before anyone is told
+  if (on_stopped_) on_stopped_();
+  boost::system::error_code ec;
+  signals_.cancel(ec);
+  server_->shutdown(reason, [this] { io_.stop(); });
+}
+
+}  // namespace obms

@@ -1,0 +1,72 @@
+#pragma once
+// The whole daemon as an object: built from a Config and a Backend in main()
+// (or in a test), it owns the clock, blackboard, learner, supervisor, control
+// thread and TCP server. run() serves on the calling thread (the io thread)
+// until SIGTERM/SIGINT or request_shutdown(): then the wheels are zeroed,
+// clients are told, and run() returns.
+
+#include <memory>
+#include <string>
+
+#include <boost/asio.hpp>
+
+#include "common/clock.hpp"
+#include "obms/backends.hpp"
+#include "obms/blackboard.hpp"
+#include "obms/config.hpp"
+#include "obms/control_loop.hpp"
+#include "obms/learner.hpp"
+#include "obms/modes/registry.hpp"
+#include "obms/notify.hpp"
+#include "obms/server.hpp"
+#include "obms/supervisor.hpp"
+
+namespace obms {
+
+/// No token configured and a non-loopback address: rewrites the listen host
+/// to 127.0.0.1 and returns true (the caller logs it).
+bool enforce_loopback_without_tokens(Config& config);
+
+class Daemon {
+ public:
+  /// Builds everything; nothing runs yet. `sink` (the store) may be null.
+  Daemon(Config config, Backend backend, store::SampleSink* sink = nullptr);
+  ~Daemon();
+  Daemon(const Daemon&) = delete;
+  Daemon& operator=(const Daemon&) = delete;
+
+  /// Robot configured and activated, socket bound, control thread running.
+  [[nodiscard]] common::Result<void> start();
+  /// Serves until shutdown (handles SIGTERM/SIGINT when handle_signals).
+  void run(bool handle_signals);
+  /// Thread-safe: asks run() to shut down cleanly.
+  void request_shutdown(std::string reason);
+  /// The bound TCP port (after start()).
+  [[nodiscard]] std::uint16_t port() const { return server_->port(); }
+  /// The configuration in force (after loopback enforcement).
+  [[nodiscard]] const Config& config() const noexcept { return config_; }
+  /// Called after the wheels were zeroed at shutdown, before clients are
+  /// told (the store flushes here).
+  void on_stopped(std::function<void()> callback) { on_stopped_ = std::move(callback); }
+
+ private:
+  void shutdown_now(const std::string& reason);
+
+  Config config_;
+  Backend backend_;
+  std::unique_ptr<common::Clock> clock_;
+  common::SimClock* sim_clock_ = nullptr;
+  Blackboard board_;
+  ModeRegistry modes_;
+  std::unique_ptr<Learner> learner_;
+  std::unique_ptr<Supervisor> supervisor_;
+  boost::asio::io_context io_;
+  std::unique_ptr<Server> server_;
+  SystemdNotifier notifier_;
+  std::unique_ptr<ControlLoop> loop_;
+  boost::asio::signal_set signals_;
+  bool shutting_down_ = false;
+  std::function<void()> on_stopped_;
+};
+
+}  // namespace obms

@@ -1,0 +1,121 @@
+#include "obms/learner.hpp"
+
+#include <cmath>
+
+namespace obms {
+
+std::size_t physical_inputs(const hal::SensorFrame& frame, bool with_compass, std::span<double> out) noexcept {
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < frame.sonar_count && i < hal::kMaxSonars && n < out.size(); ++i) {
+    out[n++] = frame.sonar_range_m[i];
+  }
+  if (with_compass && n < out.size()) out[n++] = frame.compass_heading_deg;
+  return n;
+}
+
+hal::WheelCommand body_to_wheels(double linear_m_s, double angular_rad_s, double wheel_radius_m,
+                                 double wheel_base_m) noexcept {
+  // v_l = v - w b/2, v_r = v + w b/2 at the contact points; divide by r for [rad/s].
+  const double half = 0.5 * wheel_base_m * angular_rad_s;
+  return {(linear_m_s - half) / wheel_radius_m, (linear_m_s + half) / wheel_radius_m};
+}
+
+std::array<double, 2> wheels_to_body(const hal::WheelCommand& wheels, double wheel_radius_m,
+                                     double wheel_base_m) noexcept {
+  const double vl = wheels.left_rad_s * wheel_radius_m;
+  const double vr = wheels.right_rad_s * wheel_radius_m;
+  return {0.5 * (vl + vr), (vr - vl) / wheel_base_m};
+}
+
+learn::Normalization Learner::make_normalization(const hal::RobotDescription& robot, const LearningConfig& config,
+                                                 double max_wheel_speed_rad_s) {
+  learn::Normalization n;
+  for (std::size_t i = 0; i < robot.sonars.size() && i < hal::kMaxSonars; ++i) {
+    const auto& s = robot.sonars[i];
+    (void)n.add_input(learn::InputChannel{"sonar_" + std::to_string(i) + "_m", learn::Encoding::linear,
+                                          learn::Range{s.min_range_m, s.max_range_m}});
+  }
+  if (config.compass) {
+    (void)n.add_input(learn::InputChannel{
+        "compass_deg", config.compass_sincos ? learn::Encoding::angle_sincos : learn::Encoding::angle_raw, {}});
+  }
+  (void)n.add_output(learn::OutputChannel{"wheel_left_rad_s", {-max_wheel_speed_rad_s, max_wheel_speed_rad_s}});
+  (void)n.add_output(learn::OutputChannel{"wheel_right_rad_s", {-max_wheel_speed_rad_s, max_wheel_speed_rad_s}});
+  return n;
+}
+
+Learner::Learner(const hal::RobotDescription& robot, const LearningConfig& config, double max_wheel_speed_rad_s)
+    : with_compass_(config.compass),
+      params_(config.ran),
+      reserve_units_(config.reserve_units),
+      normalization_(make_normalization(robot, config, max_wheel_speed_rad_s)),
+      model_(fresh()) {}
+
+learn::Model Learner::fresh() const {
+  learn::Model m{learn::Ran(normalization_.network_input_dim(), 2, params_), normalization_, nlohmann::json::object()};
+  m.network.reserve(reserve_units_);
+  return m;
+}
+
+std::size_t Learner::normalised_inputs(const hal::SensorFrame& frame, std::span<double> out) const noexcept {
+  std::array<double, kMaxInputs> phys{};
+  const std::size_t n = physical_inputs(frame, with_compass_, phys);
+  if (n != normalization_.physical_input_dim() || out.size() < normalization_.network_input_dim()) return 0;
+  if (!normalization_.encode_inputs(std::span<const double>(phys.data(), n),
+                                    out.first(normalization_.network_input_dim()))) {
+    return 0;
+  }
+  return normalization_.network_input_dim();
+}
+
+bool Learner::predict(const hal::SensorFrame& frame, std::array<double, 2>& out_rad_s) noexcept {
+  std::array<double, kMaxInputs + 1> x{};
+  out_rad_s = {0.0, 0.0};
+  const std::size_t d = normalised_inputs(frame, x);
+  if (d == 0) return false;
+  std::array<double, 2> y{};
+  model_.network.predict(std::span<const double>(x.data(), d), y);
+  std::array<double, 2> phys{};
+  if (!normalization_.decode_outputs(y, phys)) return false;
+  out_rad_s = phys;
+  return true;
+}
+
+bool Learner::learn(const hal::SensorFrame& frame, const hal::WheelCommand& target, learn::StepInfo& info) noexcept {
+  std::array<double, kMaxInputs + 1> x{};
+  const std::size_t d = normalised_inputs(frame, x);
+  if (d == 0) return false;
+  const std::array<double, 2> phys{target.left_rad_s, target.right_rad_s};
+  std::array<double, 2> y{};
+  if (!normalization_.encode_outputs(phys, y)) return false;
+  info = model_.network.learn(std::span<const double>(x.data(), d), y);
+  return true;
+}
+
+void Learner::reset() { model_ = fresh(); }
+
+common::Result<void> Learner::save(const std::filesystem::path& path, const nlohmann::json& meta) const {
+  learn::Model copy = model_;
+  copy.meta = meta;
+  return learn::save_model(copy, path);
+}
+
+common::Result<void> Learner::load(const std::filesystem::path& path) {
+  auto m = learn::load_model(path);
+  if (!m) {
+    if (m.error().code == "io") return common::fail("model_io", m.error().message);
+    return common::fail("bad_model", m.error().message);
+  }
+  if (!(m->normalization == normalization_)) {
+    return common::fail("bad_model", path.string() + ": its inputs/outputs (" +
+                                         std::to_string(m->normalization.physical_input_dim()) +
+                                         " inputs) do not match this robot's learner (" +
+                                         std::to_string(normalization_.physical_input_dim()) + " inputs, " +
+                                         input_kind() + "); check [learning] inputs and the sonar ranges");
+  }
+  model_ = std::move(*m);
+  model_.network.reserve(reserve_units_);
+  return {};
+}
+
+}  // namespace obms

@@ -1,0 +1,76 @@
+#pragma once
+// The learner as modes use it: the RAN network with this robot's scaling
+// (sonar ranges from the sonar specs, compass raw or sin/cos, wheel speeds
+// from the speed limit), fed straight from SensorFrames. Owned by the control
+// thread; predict()/learn() never allocate (units are reserved up front).
+
+#include <array>
+#include <filesystem>
+#include <string>
+
+#include "common/result.hpp"
+#include "hal/robot.hpp"
+#include "learn/model.hpp"
+#include "obms/config.hpp"
+
+namespace obms {
+
+/// Largest physical input vector (all sonars + compass).
+inline constexpr std::size_t kMaxInputs = hal::kMaxSonars + 2;
+
+/// Physical input vector of a frame: sonar ranges [m] in description order,
+/// then (with_compass) the compass heading [deg]. Returns its length.
+std::size_t physical_inputs(const hal::SensorFrame& frame, bool with_compass, std::span<double> out) noexcept;
+
+/// Diff drive: body velocities [m/s, rad/s] -> wheel angular velocities [rad/s].
+[[nodiscard]] hal::WheelCommand body_to_wheels(double linear_m_s, double angular_rad_s, double wheel_radius_m,
+                                               double wheel_base_m) noexcept;
+/// Diff drive: wheel angular velocities [rad/s] -> {linear [m/s], angular [rad/s]}.
+[[nodiscard]] std::array<double, 2> wheels_to_body(const hal::WheelCommand& wheels, double wheel_radius_m,
+                                                   double wheel_base_m) noexcept;
+
+class Learner {
+ public:
+  /// A fresh network for this robot: inputs = sonars (+ compass), outputs =
+  /// left/right wheel speed on [-max_wheel_speed_rad_s, +max_wheel_speed_rad_s].
+  Learner(const hal::RobotDescription& robot, const LearningConfig& config, double max_wheel_speed_rad_s);
+
+  /// The normalised input vector the network sees for this frame (the
+  /// "normalised sensor vector" of the mode library). Returns its length;
+  /// 0 when a reading is not finite.
+  std::size_t normalised_inputs(const hal::SensorFrame& frame, std::span<double> out) const noexcept;
+  /// Network output for the frame, decoded to wheel speeds [rad/s]; false
+  /// when the frame has non-finite readings (out then zero).
+  bool predict(const hal::SensorFrame& frame, std::array<double, 2>& out_rad_s) noexcept;
+  /// One training observation: the frame and the wheel command [rad/s] the
+  /// operator gave. Returns what the network did; false when not finite.
+  bool learn(const hal::SensorFrame& frame, const hal::WheelCommand& target, learn::StepInfo& info) noexcept;
+
+  /// Forgets everything (fresh network, same scaling).
+  void reset();
+  /// Writes the model (atomically) to path.
+  [[nodiscard]] common::Result<void> save(const std::filesystem::path& path, const nlohmann::json& meta) const;
+  /// Loads a model; it must have this robot's input/output scaling ("bad_model" otherwise).
+  [[nodiscard]] common::Result<void> load(const std::filesystem::path& path);
+
+  [[nodiscard]] std::size_t units() const noexcept { return model_.network.units(); }
+  [[nodiscard]] std::uint64_t observations() const noexcept { return model_.network.observations(); }
+  [[nodiscard]] std::size_t network_inputs() const noexcept { return model_.network.input_dim(); }
+  /// "sonar" or "sonar+compass".
+  [[nodiscard]] const char* input_kind() const noexcept { return with_compass_ ? "sonar+compass" : "sonar"; }
+  /// The model (for the store's snapshots).
+  [[nodiscard]] const learn::Model& model() const noexcept { return model_; }
+
+ private:
+  static learn::Normalization make_normalization(const hal::RobotDescription& robot, const LearningConfig& config,
+                                                 double max_wheel_speed_rad_s);
+  learn::Model fresh() const;
+
+  bool with_compass_;
+  learn::RanParams params_;
+  std::size_t reserve_units_;
+  learn::Normalization normalization_;
+  learn::Model model_;
+};
+
+}  // namespace obms

@@ -1,0 +1,127 @@
+// obms: the onboard daemon. `obms --help` lists the flags; etc/obms.toml
+// documents every setting. Exceptions stop here.
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+#include <memory>
+
+#include "common/logging.hpp"
+#include "obms/backends.hpp"
+#include "obms/config.hpp"
+#include "obms/daemon.hpp"
+#include "obms/store/robot_json.hpp"
+#include "obms/store/store.hpp"
+
+namespace {
+
+int run(int argc, char** argv) {
+  CLI::App app{"obms: onboard daemon of a teach-by-driving robot (PROTOCOL.md in proto/)"};
+  std::string config_file;
+  std::string hal;
+  std::string world;
+  std::string listen;
+  std::string db;
+  std::string clock;
+  std::string log_level;
+  std::optional<std::uint64_t> seed;
+  std::optional<double> rate;
+  std::string model_dir;
+  app.add_option("--config", config_file, "settings file (etc/obms.toml documents every key)");
+  app.add_option("--hal", hal, "backend: sim, fake");
+  app.add_option("--world", world, "world file for the sim backend");
+  app.add_option("--listen", listen, "HOST:PORT to serve on (default 127.0.0.1:7411)");
+  app.add_option("--db", db, "SQLite file recording every tick (none: no recording)");
+  app.add_option("--clock", clock, "control clock: real or lockstep (sim only)")->check(CLI::IsMember({"real", "lockstep"}));
+  app.add_option("--seed", seed, "sim noise seed");
+  app.add_option("--rate", rate, "control rate [Hz]");
+  app.add_option("--model-dir", model_dir, "directory of model_save/model_load names");
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off");
+  CLI11_PARSE(app, argc, argv);
+
+  common::setup_logging(log_level.empty() ? "info" : log_level);
+  obms::Config config;
+  if (!config_file.empty()) {
+    auto c = obms::load_config(config_file);
+    if (!c) {
+      spdlog::error("{}", c.error().message);
+      return 2;
+    }
+    config = std::move(*c);
+  }
+  if (!log_level.empty()) config.log_level = log_level;
+  if (!common::setup_logging(config.log_level)) {
+    spdlog::error("unknown log level '{}' (trace, debug, info, warn, error, off)", config.log_level);
+    return 2;
+  }
+  if (!hal.empty()) config.hal.backend = hal;
+  if (!world.empty()) config.hal.world = world;
+  if (!db.empty()) config.store.db = db;
+  if (!model_dir.empty()) config.model.dir = model_dir;
+  if (seed) config.hal.seed = *seed;
+  if (rate) config.control.rate_hz = *rate;
+  if (clock == "real") config.control.clock = obms::ClockKind::real;
+  if (clock == "lockstep") config.control.clock = obms::ClockKind::lockstep;
+  if (!listen.empty()) {
+    if (auto r = obms::apply_listen(config, listen); !r) {
+      spdlog::error("--listen: {}", r.error().message);
+      return 2;
+    }
+  }
+  if (auto r = obms::validate(config); !r) {
+    spdlog::error("{}", r.error().message);
+    return 2;
+  }
+
+  auto backend = obms::make_backend(config);
+  if (!backend) {
+    spdlog::error("{}", backend.error().message);
+    return 2;
+  }
+  std::unique_ptr<store::Store> db_store;
+  if (!config.store.db.empty()) {
+    auto s = store::Store::open(config.store.db);
+    if (!s) {
+      spdlog::error("{}", s.error().message);
+      return 2;
+    }
+    db_store = std::move(*s);
+    store::SessionStart info;
+    info.robot_json = store::robot_to_json(backend->robot->description());
+    info.world_json = nlohmann::json{{"file", config.hal.world}, {"name", backend->world ? *backend->world : ""},
+                                     {"seed", config.hal.seed}}
+                          .dump();
+    info.note = "obms started";
+    if (auto sid = db_store->start_session(std::move(info)); !sid) {
+      spdlog::error("{}", sid.error().message);
+      return 2;
+    }
+    spdlog::info("recording to {}", config.store.db);
+  }
+
+  obms::Daemon daemon(std::move(config), std::move(*backend), db_store.get());
+  daemon.on_stopped([&] {
+    if (!db_store) return;
+    if (auto f = db_store->flush(std::chrono::seconds(5)); !f) spdlog::error("store flush: {}", f.error().message);
+  });
+  if (auto r = daemon.start(); !r) {
+    spdlog::error("cannot start: {}", r.error().message);
+    return 1;
+  }
+  daemon.run(/*handle_signals=*/true);
+  db_store.reset();  // ends the session, commits the rest
+  spdlog::info("obms stopped");
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "obms: fatal: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,29 @@
+#pragma once
+// The modes a daemon knows, by name. Built in main (no global registry):
+// ModeRegistry::with_builtins() and then add() for user modes.
+
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "obms/modes/mode.hpp"
+
+namespace obms {
+
+class ModeRegistry {
+ public:
+  /// idle, teleop and autonomous.
+  static ModeRegistry with_builtins();
+  /// Adds a mode; false when the name is taken or reserved (estop, fault).
+  bool add(std::unique_ptr<Mode> mode);
+  /// The mode called `name`, or nullptr.
+  [[nodiscard]] Mode* find(std::string_view name) const noexcept;
+  /// Every name, in registration order.
+  [[nodiscard]] std::vector<std::string> names() const;
+
+ private:
+  std::vector<std::unique_ptr<Mode>> modes_;
+};
+
+}  // namespace obms

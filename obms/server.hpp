@@ -1,0 +1,107 @@
+#pragma once
+// The Communication level: one Boost.Asio io_context thread serving every
+// client over TCP (PROTOCOL.md). Sessions follow Asio's chat_server: each is
+// enable_shared_from_this, one write in flight, a bounded queue behind it in
+// which a slow client loses its oldest telemetry (never replies, errors or
+// events). The control thread wakes the io thread through an eventfd after
+// each tick; nothing but the Blackboard is shared.
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <boost/asio.hpp>
+
+#include "common/clock.hpp"
+#include "hal/robot.hpp"
+#include "obms/blackboard.hpp"
+#include "obms/config.hpp"
+#include "proto/codec.hpp"
+
+namespace obms {
+
+namespace asio = boost::asio;
+
+/// Static facts the server tells clients (welcome).
+struct ServerInfo {
+  std::string hal;                      ///< backend name
+  std::optional<std::string> world;     ///< simulated world name
+  bool simulated = false;               ///< sim_* requests available
+  hal::RobotDescription robot;          ///< body and sensors
+  double max_wheel_speed_rad_s = 0.0;   ///< limit in force [rad/s]
+  double max_wheel_accel_rad_s2 = 0.0;  ///< limit in force [rad/s^2]
+  std::vector<std::string> modes;       ///< every mode name (estop, fault included)
+  std::vector<std::string> drive_modes; ///< modes accepting drive commands
+};
+
+class Session;
+
+class Server {
+ public:
+  /// Serves on `io` (call listen() then start()).
+  Server(asio::io_context& io, const Config& config, Blackboard& board, common::Clock& clock, ServerInfo info);
+  ~Server();
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+
+  /// Binds [server] listen_host:listen_port. Errors name the address.
+  [[nodiscard]] common::Result<void> listen();
+  /// The bound port (after listen()).
+  [[nodiscard]] std::uint16_t port() const;
+  /// Starts accepting and listening to the control loop.
+  void start();
+  /// Wakes the io thread (called by the control thread; never blocks).
+  void wake() noexcept;
+  /// Stops accepting, tells every client `shutdown`, closes them once their
+  /// queues are flushed (at most 1 s), then calls done (io thread).
+  void shutdown(std::string reason, std::function<void()> done);
+  /// Connected sessions (io thread).
+  [[nodiscard]] std::size_t session_count() const noexcept { return sessions_.size(); }
+
+ private:
+  friend class Session;
+  void accept();
+  void read_wake();
+  void on_wake();
+  void remove(std::uint64_t id);
+  void handle(const std::shared_ptr<Session>& s, proto::Message m);
+  void handle_hello(const std::shared_ptr<Session>& s, const proto::Message& m);
+  void handle_auth(const std::shared_ptr<Session>& s, const proto::Message& m);
+  void grant(const std::shared_ptr<Session>& s);
+  void handle_request(const std::shared_ptr<Session>& s, const proto::Message& m);
+  void handle_drive(const std::shared_ptr<Session>& s, const proto::Message& m);
+  void set_holder(std::uint64_t id, const char* reason);
+  void broadcast(const proto::Json& message);
+  [[nodiscard]] proto::Json status_object() const;
+  [[nodiscard]] proto::Json welcome_object(const Session& s) const;
+  [[nodiscard]] proto::Json operator_json() const;
+  [[nodiscard]] const std::string& token_for(proto::Role role) const;
+
+  asio::io_context& io_;
+  const Config& config_;
+  Blackboard& board_;
+  common::Clock& clock_;
+  ServerInfo info_;
+  asio::ip::tcp::acceptor acceptor_;
+  int wake_fd_ = -1;
+  asio::posix::stream_descriptor wake_;
+  std::uint64_t wake_buffer_ = 0;
+  std::map<std::uint64_t, std::shared_ptr<Session>> sessions_;
+  std::uint64_t next_id_ = 1;
+  std::uint64_t holder_ = 0;
+  Snapshot snap_;
+  std::uint64_t last_tick_ = 0;
+  std::uint64_t last_mode_changes_ = 0;
+  std::uint64_t last_faults_ = 0;
+  std::uint64_t last_deadman_trips_ = 0;
+  bool shutting_down_ = false;
+  std::function<void()> shutdown_done_;
+  std::unique_ptr<asio::steady_timer> shutdown_timer_;
+};
+
+}  // namespace obms

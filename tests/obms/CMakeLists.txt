@@ -1,0 +1,1 @@
+obms_test(test_obms_unit SOURCES test_supervisor.cpp DEPS obms_daemon obms_hal)

@@ -1,0 +1,68 @@
+#pragma once
+// A supervisor on a FakeRobot and a SimClock, driven tick by tick: the unit
+// test fixture for the management level's safety rules.
+
+#include <cmath>
+#include <memory>
+
+#include "common/clock.hpp"
+#include "hal/fake/fake_robot.hpp"
+#include "obms/blackboard.hpp"
+#include "obms/config.hpp"
+#include "obms/learner.hpp"
+#include "obms/modes/registry.hpp"
+#include "obms/supervisor.hpp"
+
+namespace obms::testing {
+
+struct Harness {
+  explicit Harness(Config c = {}) : config(std::move(c)) {
+    registry = ModeRegistry::with_builtins();
+    learner = std::make_unique<Learner>(robot.description(), config.learning, config.safety.max_wheel_speed_rad_s);
+    supervisor = std::make_unique<Supervisor>(robot, nullptr, clock, board, config, registry, *learner, nullptr);
+    auto r = supervisor->start();
+    started = r.ok();
+  }
+
+  /// Advances one control period and runs a tick (requests first).
+  void tick() {
+    clock.advance(common::from_seconds(1.0 / config.control.rate_hz));
+    supervisor->process_requests();
+    supervisor->tick();
+  }
+  void ticks(int n) {
+    for (int i = 0; i < n; ++i) tick();
+  }
+  /// Executes a loop request from `client` and returns the reply message.
+  proto::Json request(std::uint64_t client, std::string type, proto::Json body = proto::Json::object()) {
+    LoopRequest r;
+    r.client_id = client;
+    r.lease_holder = board.lease().second == client;
+    r.id = next_id++;
+    r.type = type;
+    body["type"] = type;
+    r.body = body;
+    board.push_request(std::move(r));
+    supervisor->process_requests();
+    auto replies = board.take_replies();
+    return replies.empty() ? proto::Json() : replies.back().message;
+  }
+  bool drive(std::uint64_t client, std::uint64_t seq, double l, double r) {
+    const double eps = config.safety.neutral_rad_s;
+    return board.post_drive(client, seq, hal::WheelCommand{l, r}, clock.now(),
+                            std::fabs(l) <= eps && std::fabs(r) <= eps);
+  }
+  [[nodiscard]] hal::WheelCommand last() const { return robot.last_command(); }
+
+  Config config;
+  hal::FakeRobot robot;
+  common::SimClock clock;
+  Blackboard board;
+  ModeRegistry registry;
+  std::unique_ptr<Learner> learner;
+  std::unique_ptr<Supervisor> supervisor;
+  std::uint64_t next_id = 1;
+  bool started = false;
+};
+
+}  // namespace obms::testing
