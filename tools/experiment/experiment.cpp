@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -65,6 +66,20 @@ std::string toml_string(const std::string& s) {
     out += c;
   }
   return out + "\"";
+}
+
+// "name=value" -> (name, TOML value): a number as is, a word quoted.
+std::optional<std::pair<std::string, std::string>> parse_ran_setting(const std::string& kv) {
+  const auto eq = kv.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 == kv.size()) return std::nullopt;
+  const std::string name = kv.substr(0, eq);
+  const std::string value = kv.substr(eq + 1);
+  if (name.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_") != std::string::npos) return std::nullopt;
+  char* end = nullptr;
+  (void)std::strtod(value.c_str(), &end);
+  if (end != nullptr && *end == '\0') return std::make_pair(name, value);
+  if (value.find_first_not_of("abcdefghijklmnopqrstuvwxyz_") != std::string::npos) return std::nullopt;
+  return std::make_pair(name, toml_string(value));
 }
 
 std::uint64_t mix_seed(std::uint64_t seed, std::uint64_t a, std::uint64_t b, std::uint64_t c) {
@@ -135,7 +150,15 @@ common::Result<void> Runner::start_daemon(const std::string& load_model) {
         // intervention is not learned for long after the hand-back.
         << "[safety]\ndeadman_s = 0.2\n"
         << "[learning]\ninputs = " << toml_string(config_.inputs)
-        << "\ncompass_encoding = " << toml_string(config_.compass_encoding) << "\n"
+        << "\ncompass_encoding = " << toml_string(config_.compass_encoding) << "\n";
+    if (!config_.ran_set.empty()) {
+      out << "[learning.ran]\n";
+      for (const auto& kv : config_.ran_set) {
+        const auto setting = parse_ran_setting(kv);  // validate() checked it
+        if (setting) out << setting->first << " = " << setting->second << "\n";
+      }
+    }
+    out
         << "[model]\ndir = " << toml_string(dir_.path() + "/models") << "\nload_at_start = " << toml_string(load_model)
         << "\n"
         << "[hal]\nbackend = \"sim\"\nworld = " << toml_string(fs::absolute(config_.world_path).string())
@@ -376,6 +399,8 @@ common::Result<Report> Runner::run() {
   report_.demos = config_.demos;
   report_.inputs = config_.inputs;
   report_.compass_encoding = config_.compass_encoding;
+  report_.ran_set = config_.ran_set;
+  report_.rate_hz = config_.rate_hz;
   report_.seed = config_.seed;
   report_.noise = config_.noise;
   report_.demo_noise = config_.demo_noise;
@@ -461,6 +486,12 @@ common::Result<void> validate(const ExperimentConfig& c) {
   if (!(c.noise >= 0.0 && c.noise <= 100.0)) return bad_argument("--noise: must be in [0, 100]");
   if (!(c.demo_noise >= 0.0 && c.demo_noise <= 100.0)) return bad_argument("--demo-noise: must be in [0, 100]");
   if (!(c.rate_hz > 0.0 && c.rate_hz <= 1000.0)) return bad_argument("--rate: must be in (0, 1000] Hz");
+  for (const auto& kv : c.ran_set) {
+    if (!parse_ran_setting(kv)) {
+      return bad_argument("--set '" + kv + "': expected NAME=VALUE, NAME a learn::RanParams field (e.g. eta=0.05, "
+                          "criterion=error_norm); obms checks the value");
+    }
+  }
   if (!(c.start_jitter_m >= 0.0) || !(c.start_jitter_deg >= 0.0)) return bad_argument("start jitter must be >= 0");
   return {};
 }
@@ -539,6 +570,8 @@ Json to_json(const Report& r) {
               {"demos", r.demos},
               {"inputs", r.inputs},
               {"compass_encoding", r.compass_encoding},
+              {"learner", r.ran_set.empty() ? Json("paper") : Json(r.ran_set)},
+              {"rate_hz", r.rate_hz},
               {"seed", r.seed},
               {"noise", r.noise},
               {"demo_noise", r.demo_noise},
@@ -563,7 +596,13 @@ std::string summary_line(const Report& r) {
   out.precision(2);
   out << r.world << " inputs=" << r.inputs;
   if (r.inputs != "sonar") out << "(" << r.compass_encoding << ")";
-  out << " demos=" << r.demos << " units=" << r.units_after_demos;
+  out << " demos=" << r.demos;
+  if (!r.ran_set.empty()) {
+    out << " learner=";
+    for (const auto& kv : r.ran_set) out << kv << (&kv == &r.ran_set.back() ? "" : ",");
+  }
+  if (r.rate_hz != 20.0) out << " rate=" << r.rate_hz << "Hz";
+  out << " units=" << r.units_after_demos;
   for (const auto& rr : r.rounds) {
     out << " | round " << rr.round << ": units=" << rr.units << " success=" << rr.success_rate
         << " progress=" << rr.mean_progress;

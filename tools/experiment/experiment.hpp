@@ -43,6 +43,7 @@ struct ExperimentConfig {
   double start_jitter_deg = 10.0;     ///< [deg] trial starts: heading +- this
   double time_limit_s = 0.0;          ///< [s] per run; 0 = TrialJudge::default_time_limit_s
   double rate_hz = 20.0;              ///< control rate of the daemon
+  std::vector<std::string> ran_set;   ///< "NAME=VALUE" overrides of the paper preset ([learning.ran]); empty = the paper's
   std::string obms_binary;            ///< path of obms (default: next to the experiment binary)
   std::string work_dir;               ///< model dir and obms log; "" = a temporary directory, removed after
   std::string db_path;                ///< obms --db (SQLite recording); "" = none
@@ -86,6 +87,8 @@ struct Report {
   int demos = 0;
   std::string inputs;
   std::string compass_encoding;
+  std::vector<std::string> ran_set;   ///< learner overrides ("" = the paper's preset)
+  double rate_hz = 20.0;              ///< control (and learning) rate [Hz]
   std::uint64_t seed = 0;
   double noise = 1.0;
   double demo_noise = 1.0;

@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -36,6 +37,9 @@ int run(int argc, char** argv) {
   app.add_option("--reaction-delay", config.operator_options.reaction_delay_s, "the operator's reaction delay [s]");
   app.add_option("--lookahead", config.operator_options.lookahead_m, "the operator's pure-pursuit lookahead [m]");
   app.add_option("--rate", config.rate_hz, "control rate [Hz]");
+  std::string ran_set;
+  app.add_option("--set", ran_set,
+                 "learner overrides NAME=VALUE[,NAME=VALUE...] ([learning.ran]; default: the paper's preset)");
   app.add_option("--report", report_path, "write the JSON report here");
   app.add_option("--db", config.db_path, "obms --db: record every tick in this SQLite file");
   app.add_option("--obms", config.obms_binary, "the obms binary (default: next to this one)");
@@ -44,6 +48,11 @@ int run(int argc, char** argv) {
   app.add_flag("--no-paths", no_paths, "leave trajectories out of the report");
   CLI11_PARSE(app, argc, argv);
   config.record_paths = !no_paths;
+  for (std::size_t pos = 0; pos < ran_set.size();) {
+    const std::size_t comma = std::min(ran_set.find(',', pos), ran_set.size());
+    config.ran_set.push_back(ran_set.substr(pos, comma - pos));
+    pos = comma + 1;
+  }
 
   auto report = experiment::run_experiment(config);
   if (!report) {

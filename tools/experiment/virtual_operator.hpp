@@ -36,7 +36,7 @@ struct OperatorOptions {
   double reaction_delay_s = 0.15;   ///< [s] acts on the pose seen this long ago
   double stick_noise = 0.03;        ///< [1] sigma of the hand's noise on each stick axis
   double stick_noise_tau_s = 0.3;   ///< [s] time constant of that noise
-  double finish_slowdown_m = 0.5;   ///< [m] slows down linearly within this distance of the finish
+  double finish_slowdown_m = 0.0;   ///< [m] slows down linearly within this distance of the finish (0: drives through the goal at cruise speed, so the end of a demonstration does not teach stopping)
   double search_window_m = 1.5;     ///< [m] how far ahead along the route the operator looks for itself
 };
 
