@@ -6,3 +6,10 @@ obms_library(obms_rcss_input
   SOURCES joystick.cpp teleop_mapping.cpp joystick_teleop.cpp command_scheduler.cpp
           keyboard.cpp terminal.cpp config.cpp
   DEPS obms_common tomlplusplus::tomlplusplus)
+
+#  obms_rcss: the protocol side (link, drive loop, monitor view).
+obms_library(obms_rcss
+  SOURCES exit_codes.cpp link.cpp drive.cpp drive_sources.cpp monitor.cpp
+  DEPS obms_rcss_input obms_proto)
+
+obms_executable(rcss SOURCES main.cpp DEPS obms_rcss CLI11::CLI11)

@@ -76,7 +76,7 @@ std::string JoystickReader::loss_reason() const {
   return loss_errno_ == 0 ? std::string("end of file") : std::string(std::strerror(loss_errno_));
 }
 
-JoystickStatus JoystickReader::read_available() noexcept {
+JoystickStatus JoystickReader::read_impl(void (*on_event)(void*, const JoystickState&), void* ctx) noexcept {
   if (lost_) return JoystickStatus::device_lost;
   // A stack buffer of whole records: no allocation in the drive loop.
   std::array<unsigned char, 64 * sizeof(js_event)> buffer{};
@@ -101,6 +101,7 @@ JoystickStatus JoystickReader::read_available() noexcept {
       js_event event{};
       std::memcpy(&event, buffer.data() + offset, sizeof(event));
       apply(state_, event);
+      if (on_event != nullptr) on_event(ctx, state_);
     }
     partial_len_ = total - offset;
     std::memcpy(partial_.data(), buffer.data() + offset, partial_len_);

@@ -71,7 +71,14 @@ class JoystickReader {
 
   /// Consumes every record available now, updating state(). Records split
   /// across reads are reassembled. Never blocks.
-  JoystickStatus read_available() noexcept;
+  JoystickStatus read_available() noexcept { return read_impl(nullptr, nullptr); }
+  /// Same, calling `on_event(state())` after each record is applied, so a
+  /// press followed by a push in one read is seen as two steps (the deadman
+  /// rule depends on the order). `on_event` must not throw.
+  template <class OnEvent>
+  JoystickStatus read_available(OnEvent& on_event) noexcept {
+    return read_impl([](void* ctx, const JoystickState& s) { (*static_cast<OnEvent*>(ctx))(s); }, &on_event);
+  }
 
   /// The descriptor to poll(2) for POLLIN.
   [[nodiscard]] int fd() const noexcept { return fd_.get(); }
@@ -86,6 +93,7 @@ class JoystickReader {
   static void apply(JoystickState& state, const js_event& event) noexcept;
 
  private:
+  JoystickStatus read_impl(void (*on_event)(void*, const JoystickState&), void* ctx) noexcept;
   UniqueFd fd_;
   std::string name_;
   JoystickState state_;

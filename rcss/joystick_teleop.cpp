@@ -27,6 +27,11 @@ void DeadmanGate::require_fresh_press() noexcept {
   need_release_ = true;
 }
 
+void JoystickTeleop::observe(const JoystickState& state) noexcept {
+  const StickState stick = stick_from_joystick(state, binding_);
+  (void)gate_.update(stick.deadman, mapping_.is_neutral(stick));
+}
+
 WheelCommand JoystickTeleop::update(const JoystickState& state) noexcept {
   StickState stick = stick_from_joystick(state, binding_);
   stick.deadman = gate_.update(stick.deadman, mapping_.is_neutral(stick));

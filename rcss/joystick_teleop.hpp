@@ -53,8 +53,11 @@ class JoystickTeleop {
   JoystickTeleop(const JoystickBinding& binding, const TeleopConfig& config) noexcept
       : binding_(binding), mapping_(config) {}
 
-  /// The wheel command for the joystick's current state (zero when the
-  /// gate is closed). Never allocates or throws.
+  /// Feeds one joystick state to the deadman gate (call it after every
+  /// event, see JoystickReader::read_available(on_event)).
+  void observe(const JoystickState& state) noexcept;
+  /// observe(state), then the wheel command for it (zero when the gate is
+  /// closed). Never allocates or throws.
   [[nodiscard]] WheelCommand update(const JoystickState& state) noexcept;
   /// See DeadmanGate::require_fresh_press().
   void require_fresh_press() noexcept { gate_.require_fresh_press(); }

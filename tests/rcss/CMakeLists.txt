@@ -4,3 +4,7 @@ obms_test(test_rcss_input
   SOURCES test_joystick.cpp test_teleop_mapping.cpp test_joystick_teleop.cpp
           test_command_scheduler.cpp test_keyboard.cpp test_terminal.cpp test_config.cpp
   DEPS obms_rcss_input)
+
+# The drive loop (recording DriveLink), exit codes, monitor view.
+obms_test(test_rcss_drive SOURCES test_drive_loop.cpp DEPS obms_rcss)
+

@@ -1,5 +1,7 @@
 // The deadman rule: motion only while the deadman is held by a live press
 // that started from neutral.
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include "rcss/joystick_teleop.hpp"
@@ -115,6 +117,29 @@ TEST_F(GateFixture, FreshPressRequiredAfterALostLink) {
   EXPECT_TRUE(now().is_zero());
   apply(ev(JS_EVENT_AXIS, 1, -32767));
   EXPECT_FALSE(now().is_zero());
+}
+
+}  // namespace
+
+namespace {
+
+TEST(JoystickTeleopOrder, PressThenPushInOneReadArmsWhenObservedPerEvent) {
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  rcss::UniqueFd write_end(fds[1]);
+  rcss::JoystickReader reader{rcss::UniqueFd(fds[0]), "pipe"};
+  const js_event press = ev(JS_EVENT_BUTTON, 4, 1);
+  const js_event push = ev(JS_EVENT_AXIS, 1, -32767);
+  ASSERT_EQ(::write(write_end.get(), &press, sizeof press), static_cast<ssize_t>(sizeof press));
+  ASSERT_EQ(::write(write_end.get(), &push, sizeof push), static_cast<ssize_t>(sizeof push));
+  JoystickTeleop per_event{JoystickBinding{}, config()};
+  auto observe = [&](const JoystickState& s) { per_event.observe(s); };
+  ASSERT_EQ(reader.read_available(observe), rcss::JoystickStatus::ok);
+  // The press came from neutral, then the push: moving.
+  EXPECT_DOUBLE_EQ(per_event.update(reader.state()).left_rad_s, 6.25);
+  // Seeing only the final state (pressed and pushed at once) does not arm.
+  JoystickTeleop final_only{JoystickBinding{}, config()};
+  EXPECT_TRUE(final_only.update(reader.state()).is_zero());
 }
 
 }  // namespace

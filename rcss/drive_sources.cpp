@@ -1,0 +1,81 @@
+#include "rcss/drive_sources.hpp"
+
+#include <poll.h>
+#include <unistd.h>
+
+#include <array>
+#include <cerrno>
+#include <chrono>
+
+namespace rcss {
+
+SourceStatus JoystickSource::service(common::Duration /*now*/) {
+  auto observe = [this](const JoystickState& state) { teleop_.observe(state); };
+  return reader_.read_available(observe) == JoystickStatus::ok ? SourceStatus::running : SourceStatus::device_lost;
+}
+
+WheelCommand JoystickSource::desired(common::Duration /*now*/) { return teleop_.update(reader_.state()); }
+
+std::string JoystickSource::loss_reason() const {
+  return "joystick " + reader_.name() + " lost: " + reader_.loss_reason();
+}
+
+common::Result<std::unique_ptr<KeyboardSource>> KeyboardSource::open(int tty_fd, std::FILE* out,
+                                                                     const TeleopConfig& config,
+                                                                     const KeyboardSettings& keys) {
+  auto term = RawTerminal::enter(tty_fd);
+  if (!term) return std::move(term).error();
+  std::unique_ptr<KeyboardSource> source(new KeyboardSource(std::move(*term), out, config, keys));
+  std::fputs("rcss drive: arrows or WASD change speed, space stops, q quits\n", out);
+  std::fflush(out);
+  return source;
+}
+
+KeyboardSource::KeyboardSource(std::unique_ptr<RawTerminal> term, std::FILE* out, const TeleopConfig& config,
+                               const KeyboardSettings& keys) noexcept
+    : term_(std::move(term)), out_(out), keys_(config, keys.linear_step, keys.angular_step) {}
+
+KeyboardSource::~KeyboardSource() {
+  std::fputs("\r\n", out_);
+  std::fflush(out_);
+}
+
+SourceStatus KeyboardSource::service(common::Duration now) {
+  if (quit_) return SourceStatus::done;
+  pollfd p{term_->fd(), POLLIN, 0};
+  if (::poll(&p, 1, 0) > 0) {
+    std::array<unsigned char, 64> bytes{};
+    const ssize_t n = ::read(term_->fd(), bytes.data(), bytes.size());
+    if (n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR)) return SourceStatus::device_lost;
+    for (ssize_t i = 0; i < n; ++i) {
+      if (auto key = decoder_.feed(bytes[static_cast<std::size_t>(i)])) {
+        if (!keys_.apply(*key)) quit_ = true;
+      }
+    }
+    if (n > 0) last_byte_ = now;
+  } else if (decoder_.in_sequence() && now - last_byte_ > std::chrono::milliseconds(50)) {
+    (void)decoder_.flush();  // a lone ESC: not an arrow
+  }
+  return quit_ ? SourceStatus::done : SourceStatus::running;
+}
+
+void KeyboardSource::show(const WheelCommand& sent) {
+  const Twist t = keys_.twist();
+  std::fprintf(out_, "\r\x1b[Klinear %+.2f m/s  angular %+.2f rad/s  wheels L %+.2f R %+.2f rad/s", t.linear_m_s,
+               t.angular_rad_s, sent.left_rad_s, sent.right_rad_s);
+  std::fflush(out_);
+}
+
+void KeyboardSource::before_suspend() {
+  std::fputs("\r\n[suspended: robot stopped]\r\n", out_);
+  std::fflush(out_);
+  term_->restore();
+}
+
+void KeyboardSource::after_resume() {
+  term_->reapply();
+  std::fputs("[resumed: speed reset to zero]\r\n", out_);
+  std::fflush(out_);
+}
+
+}  // namespace rcss

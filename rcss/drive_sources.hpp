@@ -1,0 +1,68 @@
+#pragma once
+// The interactive command sources of the drive loop: a joystick (any fd
+// delivering js_event records) and the keyboard of the terminal.
+
+#include <cstdio>
+#include <memory>
+
+#include "rcss/config.hpp"
+#include "rcss/drive.hpp"
+#include "rcss/joystick.hpp"
+#include "rcss/joystick_teleop.hpp"
+#include "rcss/keyboard.hpp"
+#include "rcss/terminal.hpp"
+
+namespace rcss {
+
+/// Joystick -> binding -> deadman gate -> TeleopMapping.
+class JoystickSource final : public CommandSource {
+ public:
+  JoystickSource(JoystickReader reader, const JoystickBinding& binding, const TeleopConfig& config) noexcept
+      : reader_(std::move(reader)), teleop_(binding, config) {}
+  [[nodiscard]] int fd() const noexcept override { return reader_.fd(); }
+  SourceStatus service(common::Duration now) override;
+  [[nodiscard]] WheelCommand desired(common::Duration now) override;
+  /// Motion needs a release, neutral stick and a fresh deadman press.
+  void require_fresh_input() override { teleop_.require_fresh_press(); }
+  [[nodiscard]] std::string loss_reason() const override;
+  /// The reader (tests inspect what it saw).
+  [[nodiscard]] const JoystickReader& reader() const noexcept { return reader_; }
+
+ private:
+  JoystickReader reader_;
+  JoystickTeleop teleop_;
+};
+
+/// Keys of the terminal on `tty_fd` (in raw mode for the source's lifetime);
+/// a status line goes to `out`.
+class KeyboardSource final : public CommandSource {
+ public:
+  /// Enters raw mode on `tty_fd`; fails when it is not a terminal.
+  [[nodiscard]] static common::Result<std::unique_ptr<KeyboardSource>> open(
+      int tty_fd, std::FILE* out, const TeleopConfig& config, const KeyboardSettings& keys);
+  ~KeyboardSource() override;
+  KeyboardSource(const KeyboardSource&) = delete;
+  KeyboardSource& operator=(const KeyboardSource&) = delete;
+
+  [[nodiscard]] int fd() const noexcept override { return term_->fd(); }
+  SourceStatus service(common::Duration now) override;
+  [[nodiscard]] WheelCommand desired(common::Duration /*now*/) override { return keys_.command(); }
+  /// Back to zero: a new key press is needed.
+  void require_fresh_input() override { keys_.stop(); }
+  [[nodiscard]] std::string loss_reason() const override { return "terminal closed"; }
+  void show(const WheelCommand& sent) override;
+  void before_suspend() override;
+  void after_resume() override;
+
+ private:
+  KeyboardSource(std::unique_ptr<RawTerminal> term, std::FILE* out, const TeleopConfig& config,
+                 const KeyboardSettings& keys) noexcept;
+  std::unique_ptr<RawTerminal> term_;
+  std::FILE* out_;
+  KeyDecoder decoder_;
+  KeyboardTeleop keys_;
+  common::Duration last_byte_{0};
+  bool quit_ = false;
+};
+
+}  // namespace rcss

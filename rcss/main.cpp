@@ -1,0 +1,433 @@
+// rcss, the remote control and supervision client (issue 5, paper section 2.2).
+// Every error is one line on stderr and an exit status from exit_codes.hpp;
+// exceptions stop here.
+
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "proto/client.hpp"
+#include "rcss/config.hpp"
+#include "rcss/drive.hpp"
+#include "rcss/drive_sources.hpp"
+#include "rcss/exit_codes.hpp"
+#include "rcss/link.hpp"
+#include "rcss/monitor.hpp"
+#include "rcss/terminal.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+using rcss::ExitCode;
+using rcss::Role;
+using Json = proto::Json;
+
+// An error that ends the process: one line, one status.
+struct Failure {
+  common::Error error;
+};
+
+int report(const common::Error& e) {
+  std::fprintf(stderr, "rcss: %s\n", e.message.c_str());
+  return rcss::to_int(rcss::exit_code_for(e));
+}
+
+std::string text_of(const Json& v) {
+  if (v.is_string()) return v.get<std::string>();
+  if (v.is_null()) return "none";
+  if (v.is_boolean()) return v.get<bool>() ? "yes" : "no";
+  return v.dump();
+}
+
+// Command-line values; empty/unset = take from the environment or config.
+struct Globals {
+  std::string config_path;
+  std::string connect;
+  std::string token_file;
+  std::string role;
+  std::string name;
+  bool takeover = false;
+  double timeout_s = 5.0;
+};
+
+class App {
+ public:
+  explicit App(rcss::EnvLookup env) : env_(std::move(env)) {}
+
+  // Loads config, then environment, then command line.
+  void resolve(const Globals& g) {
+    globals_ = g;
+    std::optional<std::string> path = g.config_path.empty() ? rcss::default_config_path(env_) : g.config_path;
+    if (path) {
+      const bool must_exist = !g.config_path.empty() || env_("RCSS_CONFIG").has_value();
+      auto loaded = rcss::load_config_file(*path, must_exist);
+      if (!loaded) throw Failure{loaded.error()};
+      config_ = std::move(*loaded);
+    }
+    if (auto r = rcss::apply_env(config_, env_); !r) throw Failure{r.error()};
+    if (!g.connect.empty()) {
+      if (auto hp = rcss::parse_host_port(g.connect); !hp) throw Failure{{"usage", "--connect: " + hp.error().message}};
+      config_.connect = g.connect;
+    }
+    if (!g.token_file.empty()) {
+      config_.token_file = g.token_file;
+      config_.monitor_token_file = g.token_file;
+    }
+    if (!g.role.empty()) {
+      auto role = rcss::parse_role(g.role, "--role");
+      if (!role) throw Failure{role.error()};
+      config_.role = *role;
+    }
+    if (!(g.timeout_s > 0.0 && g.timeout_s <= 600.0)) {
+      throw Failure{{"usage", "--timeout " + std::to_string(g.timeout_s) + " must be in (0, 600] seconds"}};
+    }
+  }
+
+  rcss::LinkSettings link_settings(Role default_role) const {
+    rcss::LinkSettings s;
+    s.connect = config_.connect;
+    s.role = config_.role.value_or(default_role);
+    s.token_file = rcss::token_file_for(config_, s.role, env_);
+    s.takeover = globals_.takeover;
+    s.name = globals_.name;
+    s.timeout = std::chrono::milliseconds(static_cast<std::int64_t>(globals_.timeout_s * 1000.0));
+    return s;
+  }
+
+  std::unique_ptr<proto::Client> connect(Role default_role) const {
+    auto client = rcss::open_link(link_settings(default_role), env_);
+    if (!client) throw Failure{client.error()};
+    return std::move(*client);
+  }
+
+  static Json must(common::Result<Json> r) {
+    if (!r) throw Failure{r.error()};
+    return std::move(*r);
+  }
+
+  int status(bool json) {
+    auto client = connect(Role::monitor);
+    const Json s = must(client->request("status"));
+    if (json) {
+      std::printf("%s\n", s.dump().c_str());
+      return 0;
+    }
+    for (const auto& [key, value] : s.items()) {
+      if (key == "operator" && value.is_object()) {
+        std::printf("%-18s %s (client %s)\n", "operator", text_of(value.value("name", Json())).c_str(),
+                    text_of(value.value("client_id", Json())).c_str());
+      } else if (value.is_object()) {
+        std::string line;
+        for (const auto& [k, v] : value.items()) line += k + " " + text_of(v) + "  ";
+        std::printf("%-18s %s\n", key.c_str(), line.c_str());
+      } else {
+        std::printf("%-18s %s\n", key.c_str(), text_of(value).c_str());
+      }
+    }
+    return 0;
+  }
+
+  int mode(const std::string& target, std::optional<double> hold_s) {
+    auto client = connect(Role::control);
+    const Json r = must(client->set_mode(target));
+    std::printf("mode %s (was %s)\n", text_of(r.value("mode", Json())).c_str(),
+                text_of(r.value("previous", Json())).c_str());
+    std::fflush(stdout);
+    if (target != "teleop" && target != "autonomous") return 0;
+    // obms returns a moving mode to idle when its operator goes (PROTOCOL.md
+    // section 4), so rcss holds the lease for as long as the mode should last.
+    std::fprintf(stderr, "rcss: holding the operator lease in %s %s; obms returns to idle when rcss exits\n",
+                 target.c_str(), hold_s ? ("for " + std::to_string(*hold_s) + " s").c_str() : "until Ctrl-C");
+    auto watch = rcss::SignalWatch::install();
+    if (!watch) throw Failure{watch.error()};
+    const auto end = std::chrono::steady_clock::now() +
+                     (hold_s ? std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                   std::chrono::duration<double>(*hold_s))
+                             : std::chrono::steady_clock::duration::max() / 2);
+    while (std::chrono::steady_clock::now() < end) {
+      if (const int sig = (*watch)->take(); sig != 0 && sig != SIGTSTP) {
+        (void)client->set_mode("idle");
+        client->close();
+        watch->reset();
+        rcss::reraise(sig);
+      }
+      bool restart = false;
+      rcss::ClientDriveLink events(*client);
+      if (auto c = events.check(restart); !c) throw Failure{c.error()};
+      std::this_thread::sleep_for(20ms);
+    }
+    const Json back = must(client->set_mode("idle"));
+    std::printf("mode %s (hold ended)\n", text_of(back.value("mode", Json())).c_str());
+    return 0;
+  }
+
+  int learn(bool on) {
+    auto client = connect(Role::control);
+    const Json r = must(client->set_learning(on));
+    std::printf("learning %s\n", r.value("learning", false) ? "on" : "off");
+    return 0;
+  }
+
+  int estop() {
+    auto link = rcss::open_link(link_settings(Role::control), env_);
+    if (!link && link.error().code == "lease_held" && !config_.role) {
+      // Someone else drives: a monitor may still stop the robot when the
+      // daemon allows it ([server] monitor_may_estop).
+      link = rcss::open_link(link_settings(Role::monitor), env_);
+    }
+    if (!link) throw Failure{link.error()};
+    const Json r = must((*link)->request("estop"));
+    std::printf("emergency stop: mode %s\n", text_of(r.value("mode", Json())).c_str());
+    return 0;
+  }
+
+  int reset() {
+    auto client = connect(Role::control);
+    const Json r = must(client->request("reset"));
+    std::printf("reset: mode %s\n", text_of(r.value("mode", Json())).c_str());
+    return 0;
+  }
+
+  static void print_model(const Json& m) {
+    std::printf("units %s  inputs %s  outputs %s  observations %s  input_kind %s  name %s\n",
+                text_of(m.value("units", Json())).c_str(), text_of(m.value("inputs", Json())).c_str(),
+                text_of(m.value("outputs", Json())).c_str(), text_of(m.value("observations", Json())).c_str(),
+                text_of(m.value("input_kind", Json())).c_str(), text_of(m.value("name", Json())).c_str());
+  }
+
+  int model(const std::string& action, const std::string& name, bool json) {
+    auto client = connect(action == "info" ? Role::monitor : Role::control);
+    Json r;
+    if (action == "info") {
+      r = must(client->request("model_info"));
+    } else if (action == "save") {
+      r = must(client->request("model_save", name.empty() ? Json::object() : Json{{"name", name}}));
+    } else if (action == "load") {
+      r = must(client->request("model_load", Json{{"name", name}}));
+    } else {
+      r = must(client->request("model_reset"));
+    }
+    if (json) {
+      std::printf("%s\n", r.dump().c_str());
+    } else if (action == "save") {
+      std::printf("saved %s units to %s\n", text_of(r.value("units", Json())).c_str(),
+                  text_of(r.value("path", Json())).c_str());
+    } else {
+      print_model(r);
+    }
+    return 0;
+  }
+
+  struct DriveArgs {
+    std::string joystick;
+    bool joystick_given = false;
+    std::optional<double> left, right, linear, angular, for_s;
+    std::string mode = "teleop";
+  };
+
+  int drive(const DriveArgs& a) {
+    const bool wheels = a.left || a.right;
+    const bool body = a.linear || a.angular;
+    if (wheels && body) throw Failure{{"usage", "drive: give --left/--right or --linear/--angular, not both"}};
+    if (wheels && !(a.left && a.right)) throw Failure{{"usage", "drive: --left and --right go together"}};
+    if ((wheels || body) && !a.for_s) throw Failure{{"usage", "drive: a scripted drive needs --for SECONDS"}};
+    if (a.for_s && !(wheels || body)) throw Failure{{"usage", "drive: --for needs --left/--right or --linear/--angular"}};
+    if ((wheels || body) && a.joystick_given) throw Failure{{"usage", "drive: --joystick and a scripted drive exclude each other"}};
+    if (a.for_s && !(*a.for_s > 0.0 && *a.for_s <= 86400.0)) {
+      throw Failure{{"usage", "drive: --for " + std::to_string(*a.for_s) + " must be in (0, 86400] seconds"}};
+    }
+    for (const auto& v : {a.left, a.right, a.linear, a.angular}) {
+      if (v && !std::isfinite(*v)) throw Failure{{"usage", "drive: speeds must be finite numbers"}};
+    }
+
+    // Open the input first: a missing joystick or terminal must not take the lease.
+    std::optional<rcss::JoystickReader> joystick;
+    if (a.joystick_given) {
+      const std::string path = a.joystick.empty() ? config_.joystick.device : a.joystick;
+      auto r = rcss::JoystickReader::open(path);
+      if (!r) throw Failure{r.error()};
+      joystick.emplace(std::move(*r));
+    } else if (!(wheels || body) && ::isatty(STDIN_FILENO) == 0) {
+      throw Failure{{"terminal", "drive: keyboard teleoperation needs a terminal on stdin "
+                                 "(use --joystick, or --left/--right/--for in scripts)"}};
+    }
+
+    auto client = connect(Role::control);
+    const rcss::TeleopConfig teleop = rcss::teleop_for_robot(config_.teleop, client->welcome());
+    const Json status = must(client->request("status"));
+    if (status.value("mode", std::string()) != a.mode) (void)must(client->set_mode(a.mode));
+
+    std::unique_ptr<rcss::CommandSource> source;
+    if (wheels || body) {
+      rcss::WheelCommand c{a.left.value_or(0.0), a.right.value_or(0.0)};
+      if (body) c = rcss::twist_to_wheels({a.linear.value_or(0.0), a.angular.value_or(0.0)}, teleop.geometry);
+      source = std::make_unique<rcss::ScriptedSource>(c, common::from_seconds(*a.for_s));
+    } else if (joystick) {
+      source = std::make_unique<rcss::JoystickSource>(std::move(*joystick), config_.joystick.binding, teleop);
+    } else {
+      auto k = rcss::KeyboardSource::open(STDIN_FILENO, stdout, teleop, config_.keyboard);
+      if (!k) throw Failure{k.error()};
+      source = std::move(*k);
+    }
+
+    auto watch = rcss::SignalWatch::install();
+    if (!watch) throw Failure{watch.error()};
+    rcss::ClientDriveLink link(*client);
+    common::SteadyClock clock;
+    rcss::DriveLoopSettings settings;
+    settings.schedule.resend_period = common::from_seconds(1.0 / config_.resend_hz);
+    const rcss::DriveOutcome outcome = rcss::run_drive(*source, link, clock, settings, watch->get());
+    source.reset();  // the terminal is restored before anything is printed
+    client->close();
+    watch->reset();
+    if (outcome.signal != 0) rcss::reraise(outcome.signal);
+    if (outcome.error) throw Failure{*outcome.error};
+    std::fprintf(stderr, "rcss: drive ended: %llu commands sent, stop sent\n",
+                 static_cast<unsigned long long>(outcome.commands_sent));
+    return 0;
+  }
+
+  int monitor(bool json, std::optional<std::uint64_t> count, std::optional<double> rate) {
+    rcss::MonitorOptions o;
+    o.link = link_settings(Role::monitor);
+    o.json = json;
+    o.count = count;
+    o.telemetry_hz = rate.value_or(config_.monitor.telemetry_hz);
+    if (!(o.telemetry_hz > 0.0 && o.telemetry_hz <= 1000.0)) {
+      throw Failure{{"usage", "monitor: --rate must be in (0, 1000] Hz"}};
+    }
+    o.reconnect_initial_s = config_.monitor.reconnect_initial_s;
+    o.reconnect_max_s = config_.monitor.reconnect_max_s;
+    int sig = 0;
+    auto r = rcss::run_monitor(o, env_, stdout, sig);
+    if (sig != 0) rcss::reraise(sig);
+    if (!r) throw Failure{r.error()};
+    return 0;
+  }
+
+ private:
+  rcss::EnvLookup env_;
+  Globals globals_;
+  rcss::RcssConfig config_;
+};
+
+int run(int argc, char** argv) {
+  CLI::App cli{"rcss: remote control and supervision of an obms robot"};
+  cli.require_subcommand(1);
+  Globals g;
+  cli.add_option("--connect", g.connect, "obms address HOST:PORT (config: connect, env RCSS_CONNECT)");
+  cli.add_option("--token-file", g.token_file, "token file for the role (config: token_file, env RCSS_TOKEN_FILE)");
+  cli.add_option("--role", g.role, "control or monitor (config: role, env RCSS_ROLE; default: by subcommand)")
+      ->check(CLI::IsMember({"control", "monitor"}));
+  cli.add_option("--config", g.config_path, "config file (default ~/.config/rcss/rcss.toml, env RCSS_CONFIG)");
+  cli.add_option("--name", g.name, "name shown to others (default rcss:USER@HOST)");
+  cli.add_flag("--takeover", g.takeover, "take the operator lease from its holder, if obms allows it");
+  cli.add_option("--timeout", g.timeout_s, "connect and request timeout [s] (default 5)");
+
+  bool status_json = false;
+  auto* status = cli.add_subcommand("status", "print the daemon's status");
+  status->add_flag("--json", status_json, "print the status object as JSON");
+
+  std::string mode_name;
+  std::optional<double> hold_s;
+  auto* mode = cli.add_subcommand("mode", "set the mode; teleop/autonomous hold the lease until Ctrl-C or --hold");
+  mode->add_option("MODE", mode_name, "idle, teleop or autonomous")->required()
+      ->check(CLI::IsMember({"idle", "teleop", "autonomous"}));
+  mode->add_option("--hold", hold_s, "hold a moving mode this many seconds, then return to idle")
+      ->check(CLI::Range(0.0, 86400.0));
+
+  std::string learn_state;
+  auto* learn = cli.add_subcommand("learn", "switch learning on or off");
+  learn->add_option("STATE", learn_state, "on or off")->required()->check(CLI::IsMember({"on", "off"}));
+
+  auto* estop = cli.add_subcommand("estop", "emergency stop (latched until reset)");
+  auto* reset = cli.add_subcommand("reset", "clear an emergency stop or fault: back to idle");
+
+  App::DriveArgs d;
+  auto* drive = cli.add_subcommand("drive", "drive: keyboard by default, --joystick, or scripted --for");
+  auto* js_opt = drive->add_option("--joystick", d.joystick, "joystick device (default: config joystick.device)")
+                     ->expected(0, 1);
+  drive->add_option("--left", d.left, "scripted: left wheel [rad/s]");
+  drive->add_option("--right", d.right, "scripted: right wheel [rad/s]");
+  drive->add_option("--linear", d.linear, "scripted: forward velocity [m/s]");
+  drive->add_option("--angular", d.angular, "scripted: turn rate [rad/s], counter-clockwise positive");
+  drive->add_option("--for", d.for_s, "scripted: duration [s], then stop");
+  drive->add_option("--mode", d.mode, "mode to drive in: teleop (default) or autonomous (intervention)")
+      ->check(CLI::IsMember({"teleop", "autonomous"}));
+
+  bool monitor_json = false;
+  std::optional<std::uint64_t> count;
+  std::optional<double> rate;
+  auto* monitor = cli.add_subcommand("monitor", "live view of the robot (reconnects when the link drops)");
+  monitor->add_flag("--json", monitor_json, "print telemetry as NDJSON instead of the view");
+  monitor->add_option("--count", count, "stop after N telemetry messages")->check(CLI::PositiveNumber);
+  monitor->add_option("--rate", rate, "telemetry rate [Hz] (config: monitor.telemetry_hz)");
+
+  std::string model_name;
+  bool model_json = false;
+  auto* model = cli.add_subcommand("model", "the learned network: save, load, reset, info");
+  model->require_subcommand(1);
+  auto* model_save = model->add_subcommand("save", "save the network in the daemon's model directory");
+  model_save->add_option("NAME", model_name, "file name (default model.json)");
+  auto* model_load = model->add_subcommand("load", "load a saved network (idle or teleop)");
+  model_load->add_option("NAME", model_name, "file name")->required();
+  auto* model_reset = model->add_subcommand("reset", "forget the network (idle or teleop)");
+  auto* model_info = model->add_subcommand("info", "print the network's size");
+  for (auto* sub : {model_save, model_load, model_reset, model_info}) sub->add_flag("--json", model_json, "print JSON");
+
+  try {
+    cli.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::cout << cli.help();
+    return 0;
+  } catch (const CLI::CallForAllHelp&) {
+    std::cout << cli.help("", CLI::AppFormatMode::All);
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "rcss: %s (see rcss --help)\n", e.what());
+    return rcss::to_int(ExitCode::usage);
+  }
+  d.joystick_given = js_opt->count() > 0;
+
+  App app(rcss::process_env());
+  try {
+    app.resolve(g);
+    if (*status) return app.status(status_json);
+    if (*mode) return app.mode(mode_name, hold_s);
+    if (*learn) return app.learn(learn_state == "on");
+    if (*estop) return app.estop();
+    if (*reset) return app.reset();
+    if (*drive) return app.drive(d);
+    if (*monitor) return app.monitor(monitor_json, count, rate);
+    if (*model) {
+      const std::string action = *model_save ? "save" : *model_load ? "load" : *model_reset ? "reset" : "info";
+      return app.model(action, model_name, model_json);
+    }
+  } catch (const Failure& f) {
+    return report(f.error);
+  }
+  return rcss::to_int(ExitCode::usage);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // A closed pipe on stdout (rcss monitor --json | head) must not kill the
+  // process before it stops the robot; writes just fail.
+  std::signal(SIGPIPE, SIG_IGN);
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "rcss: internal error: %s\n", e.what());
+    return rcss::to_int(ExitCode::internal);
+  }
+}

@@ -1,0 +1,196 @@
+#include "rcss/monitor.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <thread>
+
+#include "rcss/terminal.hpp"
+
+namespace rcss {
+namespace {
+
+using namespace std::chrono_literals;
+
+std::string fmt(const char* format, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, v);
+  return buf;
+}
+
+const char* yes_no(bool b) { return b ? "yes" : "no"; }
+
+// Errors retrying cannot fix: report and stop instead of looping forever.
+bool is_permanent(const common::Error& e) {
+  return e.code == "auth_failed" || e.code == "token" || e.code == "bad_version" || e.code == "usage" ||
+         e.code == "lease_held" || e.code == "bad_field" || e.code == "missing_field";
+}
+
+}  // namespace
+
+std::string sonar_bar(double range_m, double max_m, int width) {
+  if (!(max_m > 0.0) || !std::isfinite(range_m)) return std::string(static_cast<std::size_t>(width), '?');
+  const double fraction = std::clamp(range_m / max_m, 0.0, 1.0);
+  const int filled = static_cast<int>(std::lround(fraction * width));
+  return std::string(static_cast<std::size_t>(filled), '#') + std::string(static_cast<std::size_t>(width - filled), '.');
+}
+
+std::string render_frame(const MonitorFrame& f, bool ansi) {
+  std::vector<std::string> lines;
+  std::string head = "obms " + f.address + "  link " + (f.link_up ? "up" : "DOWN");
+  if (f.link_up && f.latency_s) head += "  latency " + fmt("%.1f ms", *f.latency_s * 1000.0);
+  if (!f.link_note.empty()) head += "  (" + f.link_note + ")";
+  lines.push_back(head);
+  if (!f.telemetry) {
+    lines.push_back("waiting for telemetry ...");
+  } else {
+    const proto::Telemetry& t = *f.telemetry;
+    std::string op = "none";
+    if (t.operator_info) op = t.operator_info->name + " (client " + std::to_string(t.operator_info->client_id) + ")";
+    lines.push_back("mode " + t.mode + "   learning " + (t.learning ? "on" : "off") + "   units " +
+                    std::to_string(t.units) + "   EMERGENCY STOP " + (t.estop ? "YES" : "no") +
+                    (t.fault ? "   FAULT " + *t.fault : std::string()));
+    lines.push_back("operator " + op + "   deadman " + yes_no(t.deadman) + "   neutral required " +
+                    yes_no(t.neutral_required) + "   intervention " + yes_no(t.intervention));
+    lines.push_back("t " + fmt("%.2f s", t.t_s) + "   tick " + std::to_string(t.tick) + "   heading " +
+                    fmt("%+.1f deg", t.heading_deg) + "   bumpers " + std::to_string(t.bumpers) + "   received " +
+                    std::to_string(f.received));
+    lines.push_back("wheels [rad/s]  commanded L " + fmt("%+.2f", t.wheel_cmd_rad_s[0]) + " R " +
+                    fmt("%+.2f", t.wheel_cmd_rad_s[1]) + "   measured L " + fmt("%+.2f", t.wheel_meas_rad_s[0]) +
+                    " R " + fmt("%+.2f", t.wheel_meas_rad_s[1]));
+    if (t.truth) {
+      lines.push_back("pose (sim truth)  x " + fmt("%+.2f m", t.truth->x_m) + "  y " + fmt("%+.2f m", t.truth->y_m) +
+                      "  heading " + fmt("%+.1f deg", t.truth->heading_deg));
+    }
+    lines.push_back("sonar [m]");
+    for (std::size_t i = 0; i < t.sonar_m.size(); ++i) {
+      const double angle = i < f.sonar_angles_deg.size() ? f.sonar_angles_deg[i] : 0.0;
+      const double max = i < f.sonar_max_m.size() ? f.sonar_max_m[i] : 3.0;
+      lines.push_back(fmt("  %+5.0f deg ", angle) + fmt("%5.2f |", t.sonar_m[i]) + sonar_bar(t.sonar_m[i], max, 30) +
+                      "|");
+    }
+  }
+  std::string out;
+  if (ansi) out += "\x1b[H";
+  for (const auto& line : lines) {
+    out += line;
+    if (ansi) out += "\x1b[K";
+    out += '\n';
+  }
+  if (ansi) out += "\x1b[J";  // clear what a longer previous frame left below
+  return out;
+}
+
+common::Duration Backoff::next() noexcept {
+  const common::Duration wait = next_;
+  next_ = std::min(max_, next_ * 2);
+  return wait;
+}
+
+common::Result<void> run_monitor(const MonitorOptions& o, const EnvLookup& env, std::FILE* out, int& signal_out) {
+  signal_out = 0;
+  auto watch = SignalWatch::install();
+  if (!watch) return std::move(watch).error();
+  const bool ansi = !o.json && ::isatty(::fileno(out)) != 0;
+  Backoff backoff(common::from_seconds(o.reconnect_initial_s), common::from_seconds(o.reconnect_max_s));
+  MonitorFrame frame;
+  frame.address = o.link.connect;
+  bool ever_connected = false;
+  if (ansi) std::fputs("\x1b[2J", out);
+
+  const auto show = [&] {
+    if (o.json) return;
+    const std::string text = render_frame(frame, ansi);
+    std::fputs(text.c_str(), out);
+    if (!ansi) std::fputs("\n", out);
+    std::fflush(out);
+  };
+  // Sleeps up to `d`, returning early (true) on a terminating signal.
+  const auto interrupted_wait = [&](common::Duration d) {
+    const auto end = std::chrono::steady_clock::now() + d;
+    while (std::chrono::steady_clock::now() < end) {
+      if (const int sig = (*watch)->take(); sig != 0 && sig != SIGTSTP) {
+        signal_out = sig;
+        return true;
+      } else if (sig == SIGTSTP) {
+        (*watch)->suspend_self();
+      }
+      std::this_thread::sleep_for(20ms);
+    }
+    return false;
+  };
+
+  for (;;) {
+    auto link = open_link(o.link, env);
+    if (!link) {
+      // The first connection must work (a wrong address or a daemon that is
+      // down is reported at once); errors retrying cannot fix end it too.
+      if (!ever_connected || is_permanent(link.error())) return std::move(link).error();
+      const common::Duration wait = backoff.next();
+      frame.link_up = false;
+      frame.link_note = link.error().message + "; retry in " + fmt("%.1f s", common::to_seconds(wait));
+      if (o.json) std::fprintf(stderr, "rcss: link down: %s\n", frame.link_note.c_str());
+      show();
+      if (interrupted_wait(wait)) return {};
+      continue;
+    }
+    ever_connected = true;
+    backoff.reset();
+    proto::Client& client = **link;
+    frame.link_up = true;
+    frame.link_note.clear();
+    const proto::Json& robot = client.welcome().raw.contains("robot") ? client.welcome().raw["robot"] : proto::Json();
+    frame.sonar_angles_deg.clear();
+    frame.sonar_max_m.clear();
+    if (robot.is_object() && robot.contains("sonar_angles_deg") && robot["sonar_angles_deg"].is_array()) {
+      for (const auto& a : robot["sonar_angles_deg"]) frame.sonar_angles_deg.push_back(a.is_number() ? a.get<double>() : 0.0);
+    }
+    if (robot.is_object() && robot.contains("sonar_max_m") && robot["sonar_max_m"].is_array()) {
+      for (const auto& m : robot["sonar_max_m"]) frame.sonar_max_m.push_back(m.is_number() ? m.get<double>() : 3.0);
+    }
+    if (auto r = client.subscribe(o.telemetry_hz); !r) {
+      if (is_permanent(r.error())) return std::move(r).error();
+      continue;
+    }
+    auto last_ping = std::chrono::steady_clock::now() - 1h;
+    while (client.connected()) {
+      if (const int sig = (*watch)->take(); sig != 0) {
+        if (sig == SIGTSTP) {
+          (*watch)->suspend_self();
+        } else {
+          signal_out = sig;
+          return {};
+        }
+      }
+      while (client.next_event(0ms)) {
+      }  // events show up in telemetry; drain so they do not pile up
+      if (std::chrono::steady_clock::now() - last_ping >= 1s) {
+        last_ping = std::chrono::steady_clock::now();
+        if (auto rtt = client.ping()) frame.latency_s = *rtt;
+      }
+      auto t = client.next_telemetry(100ms);
+      if (!t) continue;
+      ++frame.received;
+      if (o.json) {
+        std::fputs(proto::to_json(*t).dump().c_str(), out);
+        std::fputc('\n', out);
+        std::fflush(out);
+      }
+      frame.telemetry = std::move(*t);
+      show();
+      if (o.count && frame.received >= *o.count) return {};
+    }
+    const auto why = client.disconnect_reason();
+    frame.link_up = false;
+    frame.link_note = why ? why->message : "connection lost";
+    if (o.json) std::fprintf(stderr, "rcss: link down: %s; reconnecting\n", frame.link_note.c_str());
+    show();
+    if (interrupted_wait(backoff.next())) return {};
+  }
+}
+
+}  // namespace rcss

@@ -1,0 +1,282 @@
+// The drive loop against a recording DriveLink (the interface the daemon
+// side stands behind), fed by a joystick through a pipe and by a script.
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <csignal>
+#include <thread>
+#include <vector>
+
+#include "common/clock.hpp"
+#include "rcss/drive.hpp"
+#include "rcss/drive_sources.hpp"
+#include "rcss/exit_codes.hpp"
+#include "rcss/monitor.hpp"
+#include "rcss/terminal.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+using rcss::WheelCommand;
+
+class RecordingLink final : public rcss::DriveLink {
+ public:
+  common::Result<void> send(const WheelCommand& c) override {
+    sent.push_back(c);
+    if (fail_after && sent.size() >= *fail_after) return common::fail("disconnected", "link down");
+    return {};
+  }
+  common::Result<void> check(bool& restart) override {
+    if (deadman_after && sent.size() == *deadman_after && !deadman_reported) {
+      deadman_reported = true;
+      restart = true;
+    }
+    if (stop_after && sent.size() >= *stop_after) return common::fail("robot_stopped", "obms switched to estop");
+    return {};
+  }
+  std::vector<WheelCommand> sent;
+  std::optional<std::size_t> fail_after;
+  std::optional<std::size_t> stop_after;
+  std::optional<std::size_t> deadman_after;
+  bool deadman_reported = false;
+};
+
+rcss::TeleopConfig config() {
+  rcss::TeleopConfig c;
+  c.geometry = {0.08, 0.40};
+  c.limits = {0.5, 1.5, 8.0};
+  c.shaping = {0.1, 0.0};
+  return c;
+}
+
+js_event ev(std::uint8_t type, std::uint8_t number, std::int16_t value) {
+  js_event e{};
+  e.type = type;
+  e.number = number;
+  e.value = value;
+  return e;
+}
+
+struct JoystickPipe {
+  JoystickPipe() {
+    int fds[2];
+    EXPECT_EQ(::pipe(fds), 0);
+    read_fd = fds[0];
+    write_end.reset(fds[1]);
+  }
+  void put(const js_event& e) const { ASSERT_EQ(::write(write_end.get(), &e, sizeof e), static_cast<ssize_t>(sizeof e)); }
+  int read_fd = -1;
+  rcss::UniqueFd write_end;
+};
+
+TEST(DriveLoop, JoystickLossSendsStopAndSaysSo) {
+  JoystickPipe pipe;
+  // Deadman held (live), stick full forward, then the device goes away: all
+  // of it is already in the pipe when the loop starts.
+  pipe.put(ev(JS_EVENT_BUTTON, 4, 1));
+  rcss::JoystickSource source(rcss::JoystickReader(rcss::UniqueFd(pipe.read_fd), "pipe"), rcss::JoystickBinding{},
+                              config());
+  RecordingLink link;
+  common::SteadyClock clock;
+  std::thread writer([&] {
+    std::this_thread::sleep_for(100ms);
+    pipe.put(ev(JS_EVENT_AXIS, 1, -32767));
+    std::this_thread::sleep_for(200ms);
+    pipe.write_end.reset();
+  });
+  const auto out = rcss::run_drive(source, link, clock, {}, nullptr);
+  writer.join();
+  ASSERT_TRUE(out.error);
+  EXPECT_EQ(out.error->code, "joystick");
+  EXPECT_EQ(out.error->message, "joystick pipe lost: end of file; stop sent");
+  EXPECT_EQ(rcss::exit_code_for(*out.error), rcss::ExitCode::device_lost);
+  ASSERT_GE(link.sent.size(), 3u);
+  EXPECT_TRUE(link.sent.front().is_zero());  // neutral first
+  bool moved = false;
+  for (const auto& c : link.sent) moved = moved || c.left_rad_s == 6.25;
+  EXPECT_TRUE(moved);
+  EXPECT_TRUE(link.sent.back().is_zero());  // stop last
+  EXPECT_TRUE(out.stop_sent);
+}
+
+TEST(DriveLoop, DeadmanReleaseSendsZero) {
+  JoystickPipe pipe;
+  pipe.put(ev(JS_EVENT_BUTTON, 4, 1));
+  rcss::JoystickSource source(rcss::JoystickReader(rcss::UniqueFd(pipe.read_fd), "pipe"), rcss::JoystickBinding{},
+                              config());
+  RecordingLink link;
+  common::SteadyClock clock;
+  std::thread writer([&] {
+    std::this_thread::sleep_for(50ms);
+    pipe.put(ev(JS_EVENT_AXIS, 1, -32767));
+    std::this_thread::sleep_for(150ms);
+    pipe.put(ev(JS_EVENT_BUTTON, 4, 0));  // released, stick still pushed
+    std::this_thread::sleep_for(150ms);
+    pipe.write_end.reset();
+  });
+  const auto out = rcss::run_drive(source, link, clock, {}, nullptr);
+  writer.join();
+  // After the last full-speed command, every command is zero.
+  std::size_t last_moving = 0;
+  for (std::size_t i = 0; i < link.sent.size(); ++i) {
+    if (!link.sent[i].is_zero()) last_moving = i;
+  }
+  ASSERT_GT(last_moving, 0u);
+  ASSERT_GT(link.sent.size(), last_moving + 2);  // zero was resent while released
+  for (std::size_t i = last_moving + 1; i < link.sent.size(); ++i) EXPECT_TRUE(link.sent[i].is_zero());
+}
+
+TEST(DriveLoop, DaemonDeadmanRequiresAFreshPress) {
+  JoystickPipe pipe;
+  pipe.put(ev(JS_EVENT_BUTTON, 4, 1));
+  rcss::JoystickSource source(rcss::JoystickReader(rcss::UniqueFd(pipe.read_fd), "pipe"), rcss::JoystickBinding{},
+                              config());
+  RecordingLink link;
+  link.deadman_after = 4;  // the daemon reports its deadman after 4 commands
+  common::SteadyClock clock;
+  std::thread writer([&] {
+    std::this_thread::sleep_for(30ms);
+    pipe.put(ev(JS_EVENT_AXIS, 1, -32767));
+    std::this_thread::sleep_for(400ms);
+    pipe.write_end.reset();
+  });
+  (void)rcss::run_drive(source, link, clock, {}, nullptr);
+  writer.join();
+  ASSERT_TRUE(link.deadman_reported);
+  // Held and pushed all along, but after the deadman report nothing moves.
+  for (std::size_t i = 4; i < link.sent.size(); ++i) EXPECT_TRUE(link.sent[i].is_zero()) << i;
+}
+
+TEST(DriveLoop, ScriptedCommandForItsDurationThenStop) {
+  rcss::ScriptedSource source({2.0, 3.0}, 300ms);
+  RecordingLink link;
+  common::SteadyClock clock;
+  const auto start = clock.now();
+  const auto out = rcss::run_drive(source, link, clock, {}, nullptr);
+  const auto took = clock.now() - start;
+  EXPECT_FALSE(out.error);
+  EXPECT_GE(took, common::Duration(300ms));
+  ASSERT_GE(link.sent.size(), 3u);
+  EXPECT_TRUE(link.sent.front().is_zero());
+  EXPECT_EQ(link.sent[1], (WheelCommand{2.0, 3.0}));
+  EXPECT_TRUE(link.sent.back().is_zero());
+  // 300 ms at 20 Hz: the command itself went out about 6 times.
+  std::size_t commands = 0;
+  for (const auto& c : link.sent) commands += c == WheelCommand{2.0, 3.0} ? 1 : 0;
+  EXPECT_GE(commands, 5u);
+  EXPECT_LE(commands, 8u);
+}
+
+TEST(DriveLoop, LinkErrorEndsTheDriveWithoutRetrying) {
+  rcss::ScriptedSource source({1.0, 1.0}, 5s);
+  RecordingLink link;
+  link.fail_after = 3;
+  common::SteadyClock clock;
+  const auto out = rcss::run_drive(source, link, clock, {}, nullptr);
+  ASSERT_TRUE(out.error);
+  EXPECT_EQ(out.error->code, "disconnected");
+  EXPECT_EQ(link.sent.size(), 3u);
+}
+
+TEST(DriveLoop, RobotStoppedByTheDaemonEndsTheDrive) {
+  rcss::ScriptedSource source({1.0, 1.0}, 5s);
+  RecordingLink link;
+  link.stop_after = 2;
+  common::SteadyClock clock;
+  const auto out = rcss::run_drive(source, link, clock, {}, nullptr);
+  ASSERT_TRUE(out.error);
+  EXPECT_EQ(rcss::exit_code_for(*out.error), rcss::ExitCode::robot_stopped);
+  EXPECT_EQ(link.sent.size(), 2u);  // nothing sent after the daemon stopped it
+}
+
+TEST(DriveLoop, TerminatingSignalSendsStopAndIsReported) {
+  auto watch = rcss::SignalWatch::install();
+  ASSERT_TRUE(watch.ok());
+  rcss::ScriptedSource source({1.0, 1.0}, 10s);
+  RecordingLink link;
+  common::SteadyClock clock;
+  std::thread killer([] {
+    std::this_thread::sleep_for(100ms);
+    ::kill(::getpid(), SIGTERM);
+  });
+  const auto out = rcss::run_drive(source, link, clock, {}, watch->get());
+  killer.join();
+  EXPECT_EQ(out.signal, SIGTERM);
+  EXPECT_FALSE(out.error);
+  ASSERT_FALSE(link.sent.empty());
+  EXPECT_TRUE(link.sent.back().is_zero());
+}
+
+TEST(ExitCodes, ErrorsMapToDocumentedStatuses) {
+  using rcss::ExitCode;
+  const auto code = [](const char* c) { return rcss::exit_code_for({c, ""}); };
+  EXPECT_EQ(code("connect_failed"), ExitCode::connect_failed);
+  EXPECT_EQ(code("auth_failed"), ExitCode::auth_refused);
+  EXPECT_EQ(code("token"), ExitCode::auth_refused);
+  EXPECT_EQ(code("lease_held"), ExitCode::lease_held);
+  EXPECT_EQ(code("lease_lost"), ExitCode::lease_held);
+  EXPECT_EQ(code("illegal_transition"), ExitCode::refused);
+  EXPECT_EQ(code("wrong_mode"), ExitCode::refused);
+  EXPECT_EQ(code("disconnected"), ExitCode::link_lost);
+  EXPECT_EQ(code("joystick"), ExitCode::device_lost);
+  EXPECT_EQ(code("robot_stopped"), ExitCode::robot_stopped);
+  EXPECT_EQ(code("usage"), ExitCode::usage);
+  EXPECT_EQ(code("config"), ExitCode::usage);
+  EXPECT_EQ(code("internal"), ExitCode::internal);
+  EXPECT_EQ(code("something_new"), ExitCode::internal);
+}
+
+TEST(MonitorView, FrameShowsEveryFieldAndRedrawsInPlace) {
+  rcss::MonitorFrame f;
+  f.address = "robot:7411";
+  f.link_up = true;
+  f.latency_s = 0.0012;
+  f.sonar_angles_deg = {-90, 0, 90};
+  f.sonar_max_m = {3.0, 3.0, 3.0};
+  proto::Telemetry t;
+  t.mode = "teleop";
+  t.learning = true;
+  t.units = 35;
+  t.sonar_m = {3.0, 1.5, 0.0};
+  t.wheel_cmd_rad_s = {2.0, 2.4};
+  t.wheel_meas_rad_s = {1.98, 2.37};
+  t.estop = false;
+  t.operator_info = proto::OperatorInfo{3, "rcss:op@laptop"};
+  t.truth = proto::TruthPose{1.2, -0.35, -12.0};
+  f.telemetry = t;
+  const std::string s = rcss::render_frame(f, true);
+  EXPECT_EQ(s.rfind("\x1b[H", 0), 0u);  // cursor home: redraw in place
+  for (const char* field : {"link up", "latency 1.2 ms", "mode teleop", "learning on", "units 35",
+                            "EMERGENCY STOP no", "operator rcss:op@laptop (client 3)", "commanded L +2.00 R +2.40",
+                            "measured L +1.98 R +2.37", "x +1.20 m", "-90 deg", "\x1b[K"}) {
+    EXPECT_NE(s.find(field), std::string::npos) << field;
+  }
+  EXPECT_NE(s.find(" 1.50 |###############...............|"), std::string::npos) << s;
+  EXPECT_NE(s.find(" 3.00 |##############################|"), std::string::npos) << s;
+  EXPECT_NE(s.find(" 0.00 |..............................|"), std::string::npos) << s;
+  const std::string plain = rcss::render_frame(f, false);
+  EXPECT_EQ(plain.find('\x1b'), std::string::npos);
+}
+
+TEST(MonitorView, LinkDownAndNoTelemetry) {
+  rcss::MonitorFrame f;
+  f.address = "robot:7411";
+  f.link_note = "connection refused; retry in 2.0 s";
+  const std::string s = rcss::render_frame(f, false);
+  EXPECT_NE(s.find("link DOWN  (connection refused; retry in 2.0 s)"), std::string::npos) << s;
+  EXPECT_NE(s.find("waiting for telemetry"), std::string::npos);
+}
+
+TEST(Backoff, DoublesUpToTheCapAndResets) {
+  rcss::Backoff b(500ms, 3s);
+  EXPECT_EQ(b.next(), common::Duration(500ms));
+  EXPECT_EQ(b.next(), common::Duration(1s));
+  EXPECT_EQ(b.next(), common::Duration(2s));
+  EXPECT_EQ(b.next(), common::Duration(3s));
+  EXPECT_EQ(b.next(), common::Duration(3s));
+  b.reset();
+  EXPECT_EQ(b.next(), common::Duration(500ms));
+}
+
+}  // namespace
