@@ -105,9 +105,11 @@ Status SerialMcm::read(common::Duration /*now*/, SensorFrame& out) noexcept {
   }
   if (was_fresh_ && !fresh) ++health_.timeouts;
   was_fresh_ = fresh;
-  health_.ok = fresh;
+  // An overcurrent is a board fault; a watchdog trip or a power cut by the
+  // emergency stop are states the next setpoint or the reset clears.
+  health_.ok = fresh && (fault_bits() & kMcmOvercurrent) == 0;
   health_.bad_frames = link_->stats().bad_frames;
-  return fresh ? Status::ok : Status::error;
+  return health_.ok ? Status::ok : Status::error;
 }
 
 Status SerialMcm::write(const WheelCommand& cmd) noexcept {

@@ -115,6 +115,7 @@ Status SerialScm::read(common::Duration /*now*/, SensorFrame& out) noexcept {
   const auto t = steady_now();
   bool fresh = false;
   bool count_ok = true;
+  std::uint16_t fault_bits = 0;
   {
     std::lock_guard lock(mutex_);
     // Right after configure() the board has one timeout to send its first data.
@@ -135,10 +136,11 @@ Status SerialScm::read(common::Duration /*now*/, SensorFrame& out) noexcept {
     out.caster_angle_deg = state_.attitude.caster_angle_deg;
     out.bumper_bits = state_.safety.bumper_bits;
     out.estop = out.estop || (state_.safety.estop_flags & kEstopLatched) != 0;
+    fault_bits = state_.fault_bits;  // sonar, compass or I2C fault reported by the SCM
   }
   if (was_fresh_ && !fresh) ++health_.timeouts;
   was_fresh_ = fresh;
-  health_.ok = fresh && count_ok;
+  health_.ok = fresh && count_ok && fault_bits == 0;
   health_.bad_frames = link_->stats().bad_frames;
   return health_.ok ? Status::ok : Status::error;
 }

@@ -288,3 +288,21 @@ TEST(BoardLink, CorruptFramesAreCountedAndNeverApplied) {
   EXPECT_EQ(frame.wheel_speed_rad_s[0], 0.0);
   EXPECT_GE(mcm.health().bad_frames, 5U);
 }
+
+TEST(BoardLink, OvercurrentReportedByTheMcmIsAFault) {
+  FakeMcmBoard board;
+  SerialMcm mcm(mcm_config(), [&] { return board.open(); });
+  ASSERT_TRUE(mcm.configure());
+  hal::SensorFrame frame;
+  ASSERT_TRUE(eventually([&] { return mcm.read(common::Duration{0}, frame) == hal::Status::ok; }));
+  auto status_bytes = [](std::uint16_t bits) {
+    std::array<std::uint8_t, kMaxFrameSize> buf{};
+    const std::size_t n = encode(pack(StatusMsg{bits, 0}), buf);
+    return std::vector<std::uint8_t>(buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(n));
+  };
+  board.inject(status_bytes(kMcmOvercurrent));
+  ASSERT_TRUE(eventually([&] { return mcm.read(common::Duration{0}, frame) == hal::Status::error; }));
+  EXPECT_FALSE(mcm.health().ok);
+  board.inject(status_bytes(0));
+  EXPECT_TRUE(eventually([&] { return mcm.read(common::Duration{0}, frame) == hal::Status::ok; }));
+}

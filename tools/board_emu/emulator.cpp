@@ -156,7 +156,10 @@ void BoardEmulator::pump(common::Duration now) {
   service(mcm_line_, BoardKind::mcm, now);
   service(scm_line_, BoardKind::scm, now);
 
-  if (mcm_.tick(now)) event(now, "watchdog_stop");
+  if (mcm_.tick(now)) {
+    event(now, "watchdog_stop");
+    send(mcm_line_, mcm_.status(rx_bad_frames(BoardKind::mcm)), now);  // STATUS at once on a change
+  }
   // The SCM's relay cuts the MCM's motor supply.
   mcm_.set_power_cut(scm_.estop_latched());
   if (now - last_physics_ >= 5ms) {
@@ -164,8 +167,15 @@ void BoardEmulator::pump(common::Duration now) {
     last_physics_ = now;
     const ScmInputs in = plant_.sensors();
     const bool was_latched = scm_.estop_latched();
+    const std::uint8_t old_bumpers = last_bumpers_;
     scm_.update_inputs(in);
+    last_bumpers_ = in.bumper_bits;
     if (!was_latched && scm_.estop_latched()) event(now, "estop_latched");
+    if (was_latched != scm_.estop_latched() || old_bumpers != in.bumper_bits) {
+      std::vector<Frame> frames;
+      scm_.sensor_frames(frames);
+      send(scm_line_, frames.back(), now);  // SAFETY at once on any change
+    }
     bus_.set_time(now);
     bus_.feed(compass_chip_, [&](hal::i2c::SimCmps& c) {
       c.set_bearing_deg(std::fmod(360.0 - in.compass_heading_deg, 360.0));

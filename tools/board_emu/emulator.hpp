@@ -117,6 +117,7 @@ class BoardEmulator {
   std::vector<Event> events_;
   bool started_ = false;
   bool was_silent_ = false;
+  std::uint8_t last_bumpers_ = 0;
   common::Duration last_physics_{0};
   common::Duration next_feedback_{0};
   common::Duration next_sensors_{0};

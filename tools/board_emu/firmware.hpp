@@ -78,7 +78,7 @@ class ScmFirmware {
   void on_frame(const Frame& f, common::Duration now, std::vector<Frame>& out);
   /// Latches the emergency stop on a bumper or the button.
   void update_inputs(const ScmInputs& in) noexcept;
-  /// SONAR_RANGES, ATTITUDE and SAFETY for the current inputs.
+  /// SONAR_RANGES, ATTITUDE and SAFETY (last) for the current inputs.
   void sensor_frames(std::vector<Frame>& out) const;
   [[nodiscard]] Frame status(std::uint32_t rx_bad_frames) const noexcept;
   /// True while the motor supply is cut.
