@@ -119,6 +119,8 @@ TEST_F(ModelFile, PruningAndEkfStateRoundTrip) {
   prune.prune_window = 20;
   RanParams ekf;
   ekf.update = learn::Update::ekf;
+  ekf.eps_min = 0.5;  // a small network: the covariance is (K + m(K+D))^2
+  ekf.eps_max = 0.8;
   for (RanParams p : {prune, ekf}) {
     const Model m = trained_model(p, 150);
     auto text = learn::model_to_string(m);
@@ -135,16 +137,19 @@ TEST_F(ModelFile, ContinuedTrainingEqualsUninterruptedTraining) {
   prune.prune_window = 15;
   RanParams ekf;
   ekf.update = learn::Update::ekf;
-  const auto rows = stream(400, 3);
+  ekf.eps_min = 0.5;  // keeps m small so the test stays fast under sanitizers
+  ekf.eps_max = 0.8;
+  const auto rows = stream(240, 3);
   for (RanParams p : {RanParams::paper(), RanParams::platt(), prune, ekf}) {
     Ran whole(3, 2, p);
     train(whole, rows, 0, rows.size());
+    EXPECT_GT(whole.units(), 3u);
     Ran first(3, 2, p);
-    train(first, rows, 0, 150);
+    train(first, rows, 0, 100);
     ASSERT_TRUE(learn::save_model(Model{first, Normalization::identity(3, 2), {}}, dir_ / "half.json").ok());
     auto loaded = learn::load_model(dir_ / "half.json");
     ASSERT_TRUE(loaded.ok()) << loaded.error().message;
-    train(loaded->network, rows, 150, rows.size());
+    train(loaded->network, rows, 100, rows.size());
     expect_same_state(whole, loaded->network);
   }
 }
@@ -342,6 +347,7 @@ TEST(BadModel, PruningCountersAndCovarianceMustMatchTheParameters) {
   EXPECT_NE(error_of(doc).find("prune_counters"), std::string::npos);
   RanParams ekf;
   ekf.update = learn::Update::ekf;
+  ekf.eps_min = 0.3;
   doc = *learn::model_to_json(trained_model(ekf, 80));
   doc.erase("covariance");
   EXPECT_NE(error_of(doc).find("covariance"), std::string::npos);
