@@ -36,6 +36,7 @@ struct RowText {
 };
 
 /// Binds every column of `s` (an insert prepared from kInsertSampleSql).
+/// Text is bound without a copy: `sample` and `text` must outlive the step.
 /// Never allocates; returns the first non-OK sqlite3_bind_* code.
 int bind_sample(sqlite3_stmt* s, std::int64_t session_id, const Sample& sample, RowText& text) noexcept;
 

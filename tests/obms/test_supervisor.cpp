@@ -42,3 +42,243 @@ TEST(Supervisor, TeleopAppliesCommandWithinAccelerationLimit) {
 }
 }  // namespace
 }  // namespace obms
+
+namespace obms {
+namespace {
+
+using testing::Harness;
+
+TEST(Safety, DeadmanZeroesWheelsAfterTimeoutWithoutFreshCommand) {
+  Harness h;
+  drive_ready(h);
+  ASSERT_TRUE(h.drive(kOperator, 2, 0.6, 0.6));
+  h.tick();
+  EXPECT_NEAR(h.last().left_rad_s, 0.6, 1e-12);
+  // 0.5 s = 10 ticks at 20 Hz: still in force at exactly 0.5 s, gone after.
+  h.ticks(9);
+  EXPECT_NEAR(h.last().left_rad_s, 0.6, 1e-12);
+  EXPECT_FALSE(h.supervisor->snapshot().deadman);
+  h.ticks(1);
+  EXPECT_EQ(h.last().left_rad_s, 0.0);
+  EXPECT_EQ(h.last().right_rad_s, 0.0);
+  EXPECT_TRUE(h.supervisor->snapshot().deadman);
+  EXPECT_EQ(h.supervisor->snapshot().deadman_trips, 1u);
+  EXPECT_EQ(h.supervisor->mode_name(), "teleop");
+}
+
+TEST(Safety, AfterDeadmanMotionResumesOnlyFromNeutral) {
+  Harness h;
+  drive_ready(h);
+  ASSERT_TRUE(h.drive(kOperator, 2, 0.6, 0.6));
+  h.ticks(12);  // deadman tripped
+  ASSERT_EQ(h.last().left_rad_s, 0.0);
+  ASSERT_TRUE(h.drive(kOperator, 3, 2.0, 2.0));  // a fresh but non-neutral command
+  h.ticks(3);
+  EXPECT_EQ(h.last().left_rad_s, 0.0);
+  EXPECT_TRUE(h.supervisor->snapshot().neutral_required);
+  ASSERT_TRUE(h.drive(kOperator, 4, 0.0, 0.0));
+  h.tick();
+  EXPECT_FALSE(h.supervisor->snapshot().neutral_required);
+  ASSERT_TRUE(h.drive(kOperator, 5, 2.0, 2.0));
+  h.tick();
+  EXPECT_NEAR(h.last().left_rad_s, 0.6, 1e-12);
+}
+
+TEST(Safety, NeutralReplacedBeforeATickStillCounts) {
+  Harness h;
+  h.board.set_lease(kOperator);
+  h.tick();
+  ASSERT_EQ(h.request(kOperator, "set_mode", {{"mode", "teleop"}})["type"], "reply");
+  ASSERT_TRUE(h.drive(kOperator, 1, 0.0, 0.0));
+  ASSERT_TRUE(h.drive(kOperator, 2, 1.0, 1.0));  // same tick
+  h.tick();
+  EXPECT_NEAR(h.last().left_rad_s, 0.6, 1e-12);
+}
+
+TEST(Safety, EnteringTeleopNeedsNeutralFirst) {
+  Harness h;
+  h.board.set_lease(kOperator);
+  h.tick();
+  ASSERT_EQ(h.request(kOperator, "set_mode", {{"mode", "teleop"}})["type"], "reply");
+  ASSERT_TRUE(h.drive(kOperator, 1, 2.0, 2.0));
+  h.ticks(3);
+  EXPECT_EQ(h.last().left_rad_s, 0.0);
+  EXPECT_TRUE(h.supervisor->snapshot().neutral_required);
+}
+
+TEST(Safety, OperatorLostZeroesAtOnceAndFallsBackToIdle) {
+  Harness h;
+  drive_ready(h);
+  for (std::uint64_t s = 2; s < 12; ++s) {
+    ASSERT_TRUE(h.drive(kOperator, s, 4.0, 4.0));
+    h.tick();
+  }
+  ASSERT_GT(h.last().left_rad_s, 3.0);
+  h.board.set_lease(0);  // disconnected
+  h.tick();
+  EXPECT_EQ(h.last().left_rad_s, 0.0);  // not slewed down: zero in the same tick
+  EXPECT_EQ(h.supervisor->mode_name(), "idle");
+  EXPECT_EQ(h.supervisor->snapshot().mode_reason, ModeReason::operator_lost);
+}
+
+TEST(Safety, StaleAndOutOfOrderCommandsAreDropped) {
+  Harness h;
+  drive_ready(h);
+  ASSERT_TRUE(h.drive(kOperator, 5, 0.6, 0.6));
+  EXPECT_FALSE(h.drive(kOperator, 5, 3.0, 3.0));   // replay of the same seq
+  EXPECT_FALSE(h.drive(kOperator, 4, -3.0, -3.0)); // older
+  EXPECT_FALSE(h.drive(99, 6, 3.0, 3.0));          // not the lease holder
+  h.tick();
+  EXPECT_NEAR(h.last().left_rad_s, 0.6, 1e-12);
+  EXPECT_EQ(h.supervisor->snapshot().last_applied_seq, 5u);
+  // A new lease starts a new sequence.
+  h.board.set_lease(kOperator);
+  EXPECT_TRUE(h.drive(kOperator, 1, 0.0, 0.0));
+}
+
+TEST(Safety, BumperLatchesEstopUntilExplicitReset) {
+  Harness h;
+  drive_ready(h);
+  ASSERT_TRUE(h.drive(kOperator, 2, 0.6, 0.6));
+  h.tick();
+  h.robot.next_frame.bumper_bits = 0b010;
+  ASSERT_TRUE(h.drive(kOperator, 3, 0.6, 0.6));
+  h.tick();
+  EXPECT_EQ(h.supervisor->mode_name(), "estop");
+  EXPECT_EQ(h.last().left_rad_s, 0.0);
+  EXPECT_TRUE(h.robot.estop_latched());
+  // Still pressed: reset refused. Released: still latched until reset.
+  EXPECT_EQ(h.request(kOperator, "reset")["error"]["code"], "bumper_pressed");
+  h.robot.next_frame.bumper_bits = 0;
+  h.ticks(5);
+  EXPECT_EQ(h.supervisor->mode_name(), "estop");
+  EXPECT_EQ(h.request(kOperator, "set_mode", {{"mode", "teleop"}})["error"]["code"], "illegal_transition");
+  EXPECT_EQ(h.request(kOperator, "reset")["result"]["mode"], "idle");
+  EXPECT_FALSE(h.robot.estop_latched());
+  h.tick();
+  EXPECT_EQ(h.supervisor->mode_name(), "idle");
+}
+
+TEST(Safety, SpeedAndAccelerationLimitsAreOnByDefault) {
+  Harness h;
+  EXPECT_TRUE(h.config.safety.limits_enabled);
+  drive_ready(h);
+  for (std::uint64_t s = 2; s < 40; ++s) {
+    ASSERT_TRUE(h.drive(kOperator, s, 100.0, -100.0));
+    h.tick();
+    ASSERT_LE(std::fabs(h.last().left_rad_s), 6.0 + 1e-12);
+  }
+  EXPECT_NEAR(h.last().left_rad_s, 6.0, 1e-12);
+  EXPECT_NEAR(h.last().right_rad_s, -6.0, 1e-12);
+  const auto& w = h.robot.writes();
+  for (std::size_t i = 1; i < w.size(); ++i) {
+    EXPECT_LE(std::fabs(w[i].left_rad_s - w[i - 1].left_rad_s), 0.6 + 1e-9) << i;
+  }
+}
+
+TEST(Safety, HalFaultStopsAndReportsUntilReset) {
+  Harness h;
+  drive_ready(h);
+  ASSERT_TRUE(h.drive(kOperator, 2, 0.6, 0.6));
+  h.tick();
+  const auto writes_before = h.robot.writes().size();
+  h.robot.inject_status = hal::Status::error;
+  h.tick();
+  EXPECT_EQ(h.supervisor->mode_name(), "fault");
+  EXPECT_FALSE(h.supervisor->snapshot().fault.empty());
+  EXPECT_EQ(h.supervisor->snapshot().faults, 1u);
+  EXPECT_TRUE(h.robot.estop_latched());
+  EXPECT_EQ(h.robot.writes().size(), writes_before);  // the board refuses; power is cut
+  EXPECT_EQ(h.request(kOperator, "reset")["error"]["code"], "hal_fault");
+  h.robot.inject_status = hal::Status::ok;
+  EXPECT_EQ(h.request(kOperator, "reset")["result"]["mode"], "idle");
+  h.tick();
+  EXPECT_EQ(h.supervisor->mode_name(), "idle");
+  EXPECT_TRUE(h.supervisor->snapshot().fault.empty());
+}
+
+TEST(Modes, IllegalAndUnknownTransitionsAreRefused) {
+  Harness h;
+  h.board.set_lease(kOperator);
+  h.tick();
+  EXPECT_EQ(h.request(kOperator, "set_mode", {{"mode", "warp"}})["error"]["code"], "bad_field");
+  EXPECT_EQ(h.request(kOperator, "set_mode", {{"mode", "fault"}})["error"]["code"], "illegal_transition");
+  EXPECT_EQ(h.request(kOperator, "set_mode", {{"mode", "autonomous"}})["error"]["code"], "no_model");
+  EXPECT_EQ(h.request(99, "set_mode", {{"mode", "teleop"}})["error"]["code"], "forbidden");
+  EXPECT_EQ(h.request(kOperator, "sim_place", {{"x", 0}, {"y", 0}, {"heading_deg", 0}})["error"]["code"],
+            "not_simulated");
+  EXPECT_EQ(h.request(kOperator, "lockstep", {{"enable", true}})["error"]["code"], "not_lockstep");
+}
+
+TEST(Modes, TeleopLearnsAndAutonomousDrivesWithInterventions) {
+  Harness h;
+  drive_ready(h);
+  ASSERT_EQ(h.request(kOperator, "set_learning", {{"on", true}})["result"]["learning"], true);
+  std::uint64_t seq = 2;
+  for (int i = 0; i < 40; ++i) {
+    // Two situations, two answers (every output differs, as the paper's
+    // allocation test needs): obstacle ahead -> turn left, clear -> turn right.
+    const bool close = i % 2 == 0;
+    h.robot.next_frame.sonar_range_m[3] = close ? 0.5 : 2.5;
+    ASSERT_TRUE(h.drive(kOperator, seq++, close ? 1.0 : 3.0, close ? 3.0 : 1.0));
+    h.tick();
+  }
+  EXPECT_GT(h.learner->units(), 0u);
+  EXPECT_GT(h.learner->observations(), 30u);
+  ASSERT_EQ(h.request(kOperator, "set_mode", {{"mode", "autonomous"}})["result"]["mode"], "autonomous");
+  h.robot.next_frame.sonar_range_m[3] = 2.5;
+  h.ticks(12);  // operator silent: the network drives
+  const auto& s = h.supervisor->snapshot();
+  ASSERT_TRUE(s.learner_out);
+  EXPECT_FALSE(s.intervention);
+  EXPECT_GT(h.last().left_rad_s, h.last().right_rad_s + 0.5);  // learned: clear ahead -> turn right
+  const auto units = h.learner->units();
+  const auto obs = h.learner->observations();
+  ASSERT_TRUE(h.drive(kOperator, seq++, -1.0, 1.0));  // intervention
+  h.tick();
+  EXPECT_TRUE(h.supervisor->snapshot().intervention);
+  EXPECT_EQ(h.learner->observations(), obs + 1);  // the correction was learned
+  EXPECT_GE(h.learner->units(), units);
+  h.ticks(12);  // intervention ends after the deadman time; the network resumes
+  EXPECT_FALSE(h.supervisor->snapshot().intervention);
+  EXPECT_EQ(h.supervisor->mode_name(), "autonomous");
+}
+
+TEST(Limits, DiffDriveConversionRoundTrips) {
+  // v = 0.4 m/s, w = 1 rad/s, r = 0.08 m, b = 0.4 m: v_l = 0.2, v_r = 0.6 m/s.
+  const auto w = body_to_wheels(0.4, 1.0, 0.08, 0.4);
+  EXPECT_NEAR(w.left_rad_s, 2.5, 1e-12);
+  EXPECT_NEAR(w.right_rad_s, 7.5, 1e-12);
+  const auto b = wheels_to_body(w, 0.08, 0.4);
+  EXPECT_NEAR(b[0], 0.4, 1e-12);
+  EXPECT_NEAR(b[1], 1.0, 1e-12);
+}
+
+TEST(Limits, NanTargetBecomesZero) {
+  MotionLimiter l(true, 6.0, 12.0, 8.0);
+  const auto c = l.apply({std::nan(""), 1.0}, 0.05);
+  EXPECT_EQ(c.left_rad_s, 0.0);
+  EXPECT_NEAR(c.right_rad_s, 0.6, 1e-12);
+}
+
+TEST(Config, UnknownKeysAndBadValuesAreNamed) {
+  auto bad_key = parse_config("[safety]\ndeadman = 0.5\n", "test.toml");
+  ASSERT_FALSE(bad_key);
+  EXPECT_NE(bad_key.error().message.find("safety.deadman"), std::string::npos);
+  auto bad_type = parse_config("[control]\nrate_hz = \"fast\"\n", "test.toml");
+  ASSERT_FALSE(bad_type);
+  EXPECT_NE(bad_type.error().message.find("control.rate_hz"), std::string::npos);
+  auto good = parse_config("[control]\nrate_hz = 50\nclock = \"lockstep\"\n[learning.ran]\neta = 0.2\n", "t");
+  ASSERT_TRUE(good) << good.error().message;
+  EXPECT_EQ(good->control.rate_hz, 50.0);
+  EXPECT_EQ(good->learning.ran.eta, 0.2);
+}
+
+TEST(Config, ShippedConfigParsesAndValidates) {
+  auto c = load_config(std::string(OBMS_SOURCE_DIR) + "/etc/obms.toml");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_TRUE(validate(*c)) << validate(*c).error().message;
+}
+
+}  // namespace
+}  // namespace obms
