@@ -27,8 +27,10 @@ struct Progress {
   std::int64_t committed = -1;  // newest tick committed then
 };
 
-// Runs the writer until `kill_after` has passed, kills it, returns what it said.
-Progress run_and_kill(const std::string& db, std::chrono::milliseconds kill_after) {
+// Runs the writer and kills it `kill_after` after it started (or, with
+// `after_first_line`, after it first reported progress: a loaded or
+// sanitizer build may take long to start), returns what it said.
+Progress run_and_kill(const std::string& db, std::chrono::milliseconds kill_after, bool after_first_line) {
   int fds[2];
   EXPECT_EQ(pipe(fds), 0);
   const pid_t pid = fork();
@@ -50,6 +52,10 @@ Progress run_and_kill(const std::string& db, std::chrono::milliseconds kill_afte
     text.append(buf, static_cast<std::size_t>(n));
     return true;
   };
+  if (after_first_line) {
+    const auto give_up = std::chrono::steady_clock::now() + 30s;
+    while (text.find('\n') == std::string::npos && std::chrono::steady_clock::now() < give_up) read_some(100);
+  }
   const auto deadline = std::chrono::steady_clock::now() + kill_after;
   while (std::chrono::steady_clock::now() < deadline) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
@@ -78,14 +84,21 @@ TEST(StoreCrash, RepeatedKillNineLeavesAConsistentPrefix) {
   store_test::TempDir dir;
   const std::string db = dir.file("crash.db");
   std::mt19937 rng(std::random_device{}());
-  std::uniform_int_distribution<int> delay_ms(150, 900);
+  std::uniform_int_distribution<int> around_first_commit_ms(0, 300);
+  std::uniform_int_distribution<int> later_ms(400, 900);
   int with_data = 0;
   std::size_t sessions_before = 0;  // sessions in the file before this run
   for (int iteration = 0; iteration < 6; ++iteration) {
     // Iteration 1 is killed while the child is still starting (opening,
-    // recovering the WAL); the others at random moments while recording.
-    const auto kill_after = std::chrono::milliseconds(iteration == 0 ? 600 : iteration == 1 ? 30 : delay_ms(rng));
-    const Progress said = run_and_kill(db, kill_after);
+    // recovering the WAL), iteration 2 around its first commit, the others
+    // at random moments while recording (the first commit is due 0.25 s in).
+    const bool early = iteration == 1;
+    const int ms = iteration == 0 ? 600 : early ? 30 : iteration == 2 ? around_first_commit_ms(rng) : later_ms(rng);
+    const auto kill_after = std::chrono::milliseconds(ms);
+    const Progress said = run_and_kill(db, kill_after, !early);
+    if (!early) {
+      EXPECT_GE(said.offered, 0) << "the writer never reported progress";
+    }
     SCOPED_TRACE("iteration " + std::to_string(iteration) + ", killed after " + std::to_string(kill_after.count()) +
                  " ms, child said offered " + std::to_string(said.offered) + " committed " +
                  std::to_string(said.committed));
@@ -134,7 +147,7 @@ TEST(StoreCrash, RepeatedKillNineLeavesAConsistentPrefix) {
     }
     ++with_data;
   }
-  EXPECT_GE(with_data, 3) << "too few iterations got as far as recording";
+  EXPECT_GE(with_data, 4) << "every iteration killed after the first commit must have recorded";
 }
 
 }  // namespace

@@ -51,7 +51,8 @@ TEST(Schema, MigratesAVersion1FileKeepingItsData) {
     ASSERT_TRUE(ins.ok());
     for (std::uint64_t tick = 0; tick < 20; ++tick) {
       store::codec::RowText text;
-      ASSERT_EQ(store::codec::bind_sample(ins->get(), 1, store_test::make_sample(tick), text), SQLITE_OK);
+      const store::Sample sample = store_test::make_sample(tick);  // bound without copy: must outlive the step
+      ASSERT_EQ(store::codec::bind_sample(ins->get(), 1, sample, text), SQLITE_OK);
       ASSERT_EQ(sqlite3_step(ins->get()), SQLITE_DONE);
       sqlite3_reset(ins->get());
     }
