@@ -188,3 +188,17 @@ TEST(BoardRobot, WriteIsRefusedUnlessActive) {
   ASSERT_TRUE((*robot)->configure());
   EXPECT_EQ((*robot)->write(hal::WheelCommand{1.0, 1.0}), hal::Status::error);
 }
+
+TEST(BoardRobot, SonarCountOtherThanTheDescriptionIsASensorFault) {
+  test_boards::EmuHarness emu;  // its SCM reports 7 sonars
+  hal::RobotDescription d;
+  d.sonars.resize(5);
+  auto robot = hal::make_board_robot(toml::parse(kSerialConfig), d, serial_openers(emu));
+  ASSERT_TRUE(robot);
+  auto& r = **robot;
+  ASSERT_TRUE(r.configure());
+  hal::SensorFrame frame;
+  ASSERT_TRUE(eventually([&] { return r.read(common::Duration{0}, frame) == hal::Status::error; }));
+  EXPECT_FALSE(frame.health.sensor_board_ok);
+  EXPECT_TRUE(frame.health.motor_board_ok);
+}
