@@ -24,8 +24,9 @@ constexpr Vec2 operator*(double k, Vec2 a) noexcept { return {k * a.x, k * a.y};
 constexpr double dot(Vec2 a, Vec2 b) noexcept { return a.x * b.x + a.y * b.y; }
 /// z component of the 3D cross product (positive when b is CCW from a).
 constexpr double cross(Vec2 a, Vec2 b) noexcept { return a.x * b.y - a.y * b.x; }
-/// Euclidean length.
-inline double norm(Vec2 a) noexcept { return std::hypot(a.x, a.y); }
+/// Euclidean length. (std::hypot's overflow guard is not needed at world
+/// scale and costs several times as much in the physics inner loop.)
+inline double norm(Vec2 a) noexcept { return std::sqrt(a.x * a.x + a.y * a.y); }
 /// Unit vector at angle `rad` from +x, CCW positive.
 inline Vec2 unit(double rad) noexcept { return {std::cos(rad), std::sin(rad)}; }
 
