@@ -12,3 +12,4 @@ target_compile_definitions(test_store PRIVATE STORE_CRASH_WRITER="$<TARGET_FILE:
 add_dependencies(test_store store_crash_writer)
 
 obms_test(test_store_retrain SOURCES test_retrain.cpp DEPS obms_store_retrain)
+add_dependencies(test_store_retrain obms-store)  # StoreTool tests run build/bin/obms-store

@@ -6,7 +6,11 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
+#include <cstdio>
 #include <cstring>
+#include <fstream>
 
 #include "learn/model.hpp"
 #include "obms/store/retrain.hpp"
@@ -176,6 +180,64 @@ TEST(Retrain, SessionsWithoutALearnerOrUnknownIdsGiveClearErrors) {
   bad.gamma = 2.0;
   auto bad_params = store::retrain(path, {{1}, bad, false});
   ASSERT_FALSE(bad_params.ok());
+}
+
+}  // namespace
+
+namespace {
+
+// Runs a command line, returns its exit status and what it printed.
+std::pair<int, std::string> run(const std::string& command) {
+  std::string out;
+  FILE* p = popen((command + " 2>&1").c_str(), "r");
+  if (p == nullptr) return {-1, out};
+  char buf[4096];
+  std::size_t n = 0;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+  const int status = pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+TEST(StoreTool, RetrainExportCheckAndErrorsFromTheCommandLine) {
+  TempDir dir;
+  const std::string db = dir.file("tool.db");
+  learn::Model online = fresh_model(learn::RanParams::paper(), false);
+  {
+    auto s = store::Store::open(db);
+    ASSERT_TRUE(s.ok());
+    (void)record_online(**s, online, 1000);
+  }
+  const std::string tool = std::string(OBMS_BINARY_DIR) + "/bin/obms-store";
+  const std::string model_path = dir.file("model.json");
+  auto [rc, out] = run(tool + " retrain --db " + db + " --session 1 --record offline -o " + model_path);
+  ASSERT_EQ(rc, 0) << out;
+  auto model = learn::load_model(model_path);
+  ASSERT_TRUE(model.ok()) << model.error().message;
+  expect_bit_identical(model->network, online.network);
+
+  std::tie(rc, out) = run(tool + " list --db " + db + " --models");
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("offline"), std::string::npos) << out;
+
+  const std::string csv = dir.file("s1.csv");
+  std::tie(rc, out) = run(tool + " export 1 --db " + db + " -o " + csv);
+  ASSERT_EQ(rc, 0) << out;
+  std::ifstream in(csv);
+  std::string header;
+  std::getline(in, header);
+  EXPECT_EQ(header.rfind("session,tick,t_s [s]", 0), 0u) << header;
+
+  std::tie(rc, out) = run(tool + " check --db " + db);
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("integrity_check: ok"), std::string::npos) << out;
+  EXPECT_NE(out.find("session 1: 1000 samples, ticks 0..999, contiguous"), std::string::npos) << out;
+
+  std::tie(rc, out) = run(tool + " retrain --db " + db + " --session 1 --set bogus=1 -o " + dir.file("x.json"));
+  EXPECT_EQ(rc, 1);
+  EXPECT_NE(out.find("bogus"), std::string::npos) << out;
+  std::tie(rc, out) = run(tool + " export 9 --db " + db + " -o " + dir.file("x.csv"));
+  EXPECT_EQ(rc, 1);
+  EXPECT_NE(out.find("no session 9"), std::string::npos) << out;
 }
 
 }  // namespace
