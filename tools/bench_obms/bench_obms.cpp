@@ -1,0 +1,310 @@
+// bench_obms: the daemon under load, all on loopback, for a bounded time.
+//   control-loop period jitter (p50/p99/max) at the configured rate with N
+//   monitors subscribed at R Hz; drive-command-to-HAL latency (p50/p99) from
+//   a control client, next to a raw TCP round trip and an obms ping measured
+//   in the same run; CPU share of obms's two threads (io + control).
+// The daemon is the real one (TCP server, supervisor, control loop) on a
+// timestamping HAL backend.
+
+// GCC 12 reports a false -Wnull-dereference inside Boost 1.74's Asio.
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+
+#include <CLI/CLI.hpp>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/socket.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+#include <thread>
+#include <vector>
+
+#include "common/logging.hpp"
+#include "obms/daemon.hpp"
+#include "proto/client.hpp"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0, Clock::time_point t) { return std::chrono::duration<double>(t - t0).count(); }
+
+// Records when the control loop reads (tick starts) and writes (commands).
+class TimestampRobot final : public hal::Robot {
+ public:
+  TimestampRobot() {
+    reads_.reserve(1 << 16);
+    writes_.reserve(1 << 16);
+  }
+  const hal::RobotDescription& description() const noexcept override { return description_; }
+  hal::Status read(common::Duration now, hal::SensorFrame& out) noexcept override {
+    if (control_tid_ == 0) control_tid_ = static_cast<int>(::syscall(SYS_gettid));
+    out = hal::SensorFrame{};
+    out.t = now;
+    out.sonar_count = description_.sonars.size();
+    for (std::size_t i = 0; i < out.sonar_count; ++i) out.sonar_range_m[i] = 2.0;
+    std::lock_guard lock(mutex_);
+    reads_.push_back(Clock::now());
+    return hal::Status::ok;
+  }
+  hal::Status write(const hal::WheelCommand& cmd) noexcept override {
+    std::lock_guard lock(mutex_);
+    writes_.push_back({Clock::now(), cmd.left_rad_s});
+    return hal::Status::ok;
+  }
+  hal::Status emergency_stop() noexcept override { return hal::Status::ok; }
+  hal::Status reset_emergency_stop() noexcept override { return hal::Status::ok; }
+
+  std::vector<Clock::time_point> reads() {
+    std::lock_guard lock(mutex_);
+    return reads_;
+  }
+  std::vector<std::pair<Clock::time_point, double>> writes() {
+    std::lock_guard lock(mutex_);
+    return writes_;
+  }
+  std::atomic<int> control_tid_{0};
+
+ protected:
+  common::Result<void> on_configure() override { return {}; }
+  common::Result<void> on_activate() override { return {}; }
+  common::Result<void> on_deactivate() override { return {}; }
+
+ private:
+  hal::RobotDescription description_;
+  std::mutex mutex_;
+  std::vector<Clock::time_point> reads_;
+  std::vector<std::pair<Clock::time_point, double>> writes_;
+};
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const double idx = p * static_cast<double>(v.size() - 1);
+  return v[static_cast<std::size_t>(std::lround(idx))];
+}
+
+// utime + stime of one thread [s].
+double thread_cpu_s(int tid) {
+  std::ifstream in("/proc/self/task/" + std::to_string(tid) + "/stat");
+  std::string s((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto close = s.rfind(')');
+  if (close == std::string::npos) return 0.0;
+  std::istringstream rest(s.substr(close + 2));
+  std::string field;
+  double ut = 0;
+  double st = 0;
+  for (int i = 3; i <= 15 && rest >> field; ++i) {
+    if (i == 14) ut = std::stod(field);
+    if (i == 15) st = std::stod(field);
+  }
+  return (ut + st) / static_cast<double>(::sysconf(_SC_CLK_TCK));
+}
+
+// A one-thread TCP echo server on loopback: the raw round trip baseline.
+class EchoServer {
+ public:
+  EchoServer() {
+    listen_fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ::bind(listen_fd_, reinterpret_cast<sockaddr*>(&a), sizeof a);
+    ::listen(listen_fd_, 1);
+    socklen_t len = sizeof a;
+    ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&a), &len);
+    port_ = ntohs(a.sin_port);
+    thread_ = std::thread([this] {
+      const int c = ::accept(listen_fd_, nullptr, nullptr);
+      const int one = 1;
+      ::setsockopt(c, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+      char buf[256];
+      for (;;) {
+        const ssize_t n = ::recv(c, buf, sizeof buf, 0);
+        if (n <= 0) break;
+        if (::send(c, buf, static_cast<std::size_t>(n), 0) != n) break;
+      }
+      ::close(c);
+    });
+  }
+  ~EchoServer() {
+    thread_.join();
+    ::close(listen_fd_);
+  }
+  std::uint16_t port() const { return port_; }
+
+ private:
+  int listen_fd_ = -1;
+  std::uint16_t port_ = 0;
+  std::thread thread_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"bench_obms: control-loop jitter, command latency and CPU under monitor load (loopback)"};
+  int monitors = 64;
+  double monitor_rate_hz = 50.0;
+  double rate_hz = 20.0;
+  double duration_s = 15.0;
+  double drive_hz = 20.0;
+  app.add_option("--monitors", monitors, "monitor clients")->check(CLI::Range(0, 1000));
+  app.add_option("--monitor-rate", monitor_rate_hz, "telemetry rate each monitor asks for [Hz]");
+  app.add_option("--rate", rate_hz, "control loop rate [Hz]");
+  app.add_option("--duration", duration_s, "measured time [s]")->check(CLI::Range(1.0, 600.0));
+  app.add_option("--drive-rate", drive_hz, "drive commands per second from the control client");
+  CLI11_PARSE(app, argc, argv);
+  common::setup_logging("warn");
+
+  obms::Config config;
+  config.server.listen_port = 0;
+  config.control.rate_hz = rate_hz;
+  config.safety.limits_enabled = false;  // commanded value == written value, to match them up
+  config.safety.max_wheel_speed_rad_s = 8.0;
+  config.hal.backend = "bench";
+  auto robot_owner = std::make_unique<TimestampRobot>();
+  TimestampRobot* robot = robot_owner.get();
+  obms::Backend backend;
+  backend.robot = std::move(robot_owner);
+  backend.name = "bench";
+  obms::Daemon daemon(config, std::move(backend));
+  if (auto r = daemon.start(); !r) {
+    std::fprintf(stderr, "bench_obms: %s\n", r.error().message.c_str());
+    return 1;
+  }
+  std::atomic<int> io_tid{0};
+  std::thread io([&] {
+    io_tid = static_cast<int>(::syscall(SYS_gettid));
+    daemon.run(false);
+  });
+
+  proto::ClientOptions mo;
+  mo.port = daemon.port();
+  mo.role = proto::Role::monitor;
+  std::vector<std::unique_ptr<proto::Client>> mons;
+  std::atomic<std::uint64_t> telemetry_received{0};
+  for (int i = 0; i < monitors; ++i) {
+    mo.name = "monitor" + std::to_string(i);
+    auto c = proto::Client::connect(mo);
+    if (!c) {
+      std::fprintf(stderr, "bench_obms: monitor %d: %s\n", i, c.error().message.c_str());
+      return 1;
+    }
+    (*c)->on_telemetry([&](const proto::Telemetry&) { telemetry_received.fetch_add(1); });
+    if (!(*c)->subscribe(monitor_rate_hz)) return 1;
+    mons.push_back(std::move(*c));
+  }
+  proto::ClientOptions co = mo;
+  co.role = proto::Role::control;
+  co.name = "bench-operator";
+  auto ctl = proto::Client::connect(co);
+  if (!ctl) {
+    std::fprintf(stderr, "bench_obms: control: %s\n", ctl.error().message.c_str());
+    return 1;
+  }
+  auto& cl = **ctl;
+  if (!cl.set_mode("teleop") || !cl.drive(0.0, 0.0)) return 1;
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+
+  EchoServer echo;
+  const int echo_fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  {
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    a.sin_port = htons(echo.port());
+    ::connect(echo_fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+    const int one = 1;
+    ::setsockopt(echo_fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+  }
+
+  // Measured phase.
+  const auto t0 = Clock::now();
+  const double cpu0 = thread_cpu_s(io_tid) + thread_cpu_s(robot->control_tid_);
+  std::vector<std::pair<Clock::time_point, double>> sent;  // send time, commanded left value
+  std::vector<double> raw_rtt_s;
+  std::vector<double> ping_rtt_s;
+  const auto drive_period = std::chrono::duration<double>(1.0 / drive_hz);
+  auto next = t0;
+  int k = 0;
+  const std::string probe = "{\"type\":\"ping\"}\n";
+  while (seconds_since(t0, Clock::now()) < duration_s) {
+    // Unique small values so each HAL write identifies its command.
+    const double value = 0.01 + 0.0001 * (k++ % 20000);
+    const auto ts = Clock::now();
+    if (!cl.drive(value, value)) break;
+    sent.emplace_back(ts, value);
+    if (k % 10 == 0) {
+      const auto a = Clock::now();
+      char buf[64];
+      if (::send(echo_fd, probe.data(), probe.size(), 0) > 0) {
+        std::size_t got = 0;
+        while (got < probe.size()) {
+          const ssize_t n = ::recv(echo_fd, buf, sizeof buf, 0);
+          if (n <= 0) break;
+          got += static_cast<std::size_t>(n);
+        }
+      }
+      raw_rtt_s.push_back(seconds_since(a, Clock::now()));
+      if (auto p = cl.ping()) ping_rtt_s.push_back(*p);
+    }
+    next += std::chrono::duration_cast<Clock::duration>(drive_period);
+    std::this_thread::sleep_until(next);
+  }
+  const auto t1 = Clock::now();
+  const double cpu1 = thread_cpu_s(io_tid) + thread_cpu_s(robot->control_tid_);
+  ::close(echo_fd);
+
+  // Period jitter from the tick start times inside the window.
+  const auto reads = robot->reads();
+  std::vector<double> dev_ms;
+  std::vector<double> period_ms;
+  for (std::size_t i = 1; i < reads.size(); ++i) {
+    if (reads[i - 1] < t0 || reads[i] > t1) continue;
+    const double p = std::chrono::duration<double, std::milli>(reads[i] - reads[i - 1]).count();
+    period_ms.push_back(p);
+    dev_ms.push_back(std::fabs(p - 1000.0 / rate_hz));
+  }
+  // Command latency: first HAL write carrying each commanded value.
+  const auto writes = robot->writes();
+  std::vector<double> lat_ms;
+  std::size_t w = 0;
+  for (const auto& [ts, value] : sent) {
+    while (w < writes.size() && writes[w].first < ts) ++w;
+    for (std::size_t j = w; j < writes.size() && j < w + 64; ++j) {
+      if (writes[j].second == value) {
+        lat_ms.push_back(std::chrono::duration<double, std::milli>(writes[j].first - ts).count());
+        break;
+      }
+    }
+  }
+  const double wall = seconds_since(t0, t1);
+  const std::uint64_t tele = telemetry_received.load();
+  std::printf("bench_obms: %d monitors at %.0f Hz asked (effective %.0f Hz), control %.0f Hz, %.1f s measured\n",
+              monitors, monitor_rate_hz, std::min(monitor_rate_hz, rate_hz), rate_hz, wall);
+  std::printf("control period [ms]: p50 %.3f  p99 %.3f  max %.3f  (n=%zu)\n", percentile(period_ms, 0.5),
+              percentile(period_ms, 0.99), *std::max_element(period_ms.begin(), period_ms.end()), period_ms.size());
+  std::printf("period jitter |period-%.1f| [ms]: p50 %.3f  p99 %.3f  max %.3f\n", 1000.0 / rate_hz,
+              percentile(dev_ms, 0.5), percentile(dev_ms, 0.99), *std::max_element(dev_ms.begin(), dev_ms.end()));
+  std::printf("drive->HAL write latency [ms]: p50 %.3f  p99 %.3f  (n=%zu of %zu commands; a command waits for the next tick)\n",
+              percentile(lat_ms, 0.5), percentile(lat_ms, 0.99), lat_ms.size(), sent.size());
+  std::printf("raw TCP round trip [ms]: p50 %.3f  p99 %.3f   obms ping round trip [ms]: p50 %.3f  p99 %.3f\n",
+              1e3 * percentile(raw_rtt_s, 0.5), 1e3 * percentile(raw_rtt_s, 0.99), 1e3 * percentile(ping_rtt_s, 0.5),
+              1e3 * percentile(ping_rtt_s, 0.99));
+  std::printf("telemetry delivered: %llu lines (%.0f lines/s)\n", static_cast<unsigned long long>(tele),
+              static_cast<double>(tele) / wall);
+  std::printf("obms CPU (io + control threads): %.1f %% of one core\n", 100.0 * (cpu1 - cpu0) / wall);
+
+  mons.clear();
+  ctl->reset();
+  daemon.request_shutdown("bench done");
+  io.join();
+  return 0;
+}

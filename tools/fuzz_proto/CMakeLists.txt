@@ -1,0 +1,11 @@
+# The protocol decoder fuzzer. -DOBMS_FUZZ=ON with CMAKE_CXX_COMPILER=clang++-14
+# builds the libFuzzer binary (build/bin/fuzz_proto CORPUS_DIR); the replay
+# binary (build/bin/fuzz_proto_replay FILES...) is always built and runs the
+# seed corpus in the test suite.
+obms_executable(fuzz_proto_replay SOURCES fuzz_proto.cpp replay_main.cpp DEPS obms_proto)
+if(OBMS_FUZZ)
+  obms_executable(fuzz_proto SOURCES fuzz_proto.cpp DEPS obms_proto)
+  target_compile_options(fuzz_proto PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(fuzz_proto PRIVATE -fsanitize=fuzzer,address,undefined)
+endif()
+add_test(NAME fuzz_proto_seed_corpus COMMAND sh -c "$<TARGET_FILE:fuzz_proto_replay> ${CMAKE_CURRENT_SOURCE_DIR}/corpus/*")
