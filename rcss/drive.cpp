@@ -49,7 +49,8 @@ common::Result<void> ClientDriveLink::check(bool& restart_from_neutral) {
     } else if (event->name == "fault") {
       return common::fail("robot_stopped", "obms reports a HAL fault: " + field(body, "message"));
     } else if (event->name == "shutdown") {
-      return common::fail("disconnected", "obms is shutting down (" + field(body, "reason") + ")");
+      return common::fail("disconnected", "obms is shutting down (" + field(body, "reason") +
+                                              "); the drive ended (rcss does not reconnect a drive)");
     } else if (event->name == "error") {
       const proto::Json e = body.contains("error") && body["error"].is_object() ? body["error"] : proto::Json::object();
       const std::string code = field(e, "code");

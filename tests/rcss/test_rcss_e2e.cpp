@@ -1,0 +1,517 @@
+// rcss end to end: the real rcss binary against the real obms binary on the
+// simulated backend, through the real TCP server, each test with its own
+// daemon on an ephemeral port.
+#include <fcntl.h>
+#include <linux/joystick.h>
+#include <sys/stat.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <csignal>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "e2e_support.hpp"
+
+namespace {
+
+using namespace rcss_e2e;
+using proto::Telemetry;
+
+constexpr double kWheelRadius = 0.08;  // [m] the sim robot's (welcome.robot)
+constexpr double kPi = 3.14159265358979323846;
+
+struct E2e : ::testing::Test {
+  void SetUp() override {
+    daemon = std::make_unique<Daemon>(dir);
+    ASSERT_TRUE(daemon->ok()) << "obms did not start:\n" << daemon->log();
+    monitor = watch(*daemon);
+    ASSERT_NE(monitor, nullptr);
+  }
+  RunResult rcss(std::vector<std::string> args, std::chrono::milliseconds timeout = 15s,
+                 std::map<std::string, std::string> env = {}) {
+    return run_rcss(dir, *daemon, std::move(args), timeout, std::move(env));
+  }
+  Telemetry latest() {
+    monitor->clear_telemetry();
+    auto t = monitor->next_telemetry(2s);
+    EXPECT_TRUE(t.has_value());
+    return t.value_or(Telemetry{});
+  }
+  nlohmann::json status_json() {
+    const auto r = rcss({"status", "--json"});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return nlohmann::json::parse(r.out, nullptr, false);
+  }
+  // Waits until the robot stands still with no operator, looking only at
+  // telemetry from now on (older queued messages would predate a drive).
+  Telemetry settled() {
+    monitor->clear_telemetry();
+    auto t = wait_for(*monitor, [](const Telemetry& m) {
+      return std::abs(m.wheel_meas_rad_s[0]) < 1e-3 && std::abs(m.wheel_meas_rad_s[1]) < 1e-3 &&
+             m.operator_info == std::nullopt;
+    }, 5s);
+    EXPECT_TRUE(t.has_value());
+    return t.value_or(Telemetry{});
+  }
+  TempDir dir;
+  std::unique_ptr<Daemon> daemon;
+  std::unique_ptr<proto::Client> monitor;
+};
+
+// One line of the form "rcss: ..." on stderr, nothing else.
+void expect_one_error_line(const RunResult& r, const std::string& needle) {
+  EXPECT_EQ(line_count(r.err), 1u) << r.err;
+  EXPECT_EQ(r.err.rfind("rcss: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find(needle), std::string::npos) << r.err;
+}
+
+TEST_F(E2e, StatusAsMonitorShowsTheMode) {
+  const auto r = rcss({"status"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("mode"), std::string::npos);
+  EXPECT_NE(r.out.find("idle"), std::string::npos);
+  const auto j = status_json();
+  EXPECT_EQ(j.value("mode", ""), "idle");
+  EXPECT_EQ(j["clients"].value("monitor", -1), 2);  // our watcher and this rcss
+  EXPECT_EQ(j["clients"].value("control", -1), 0);  // status never takes the lease
+}
+
+TEST_F(E2e, CannotConnectIsExitThree) {
+  const auto r = rcss({"--connect", "127.0.0.1:1", "status"});
+  EXPECT_EQ(r.exit_code, 3);
+  expect_one_error_line(r, "cannot connect");
+}
+
+TEST_F(E2e, RefusedTokenIsExitFour) {
+  const std::string wrong = dir.write("wrong.token", "not-the-token\n");
+  auto r = rcss({"--token-file", wrong, "learn", "on"});
+  EXPECT_EQ(r.exit_code, 4);
+  expect_one_error_line(r, "refused the token in " + wrong);
+  // No token at all, where the daemon asks for one.
+  r = rcss({"learn", "on"}, 15s, {{"RCSS_TOKEN_FILE", ""}});
+  EXPECT_EQ(r.exit_code, 4);
+  expect_one_error_line(r, "token");
+  // A token file others can read is refused before anything is sent.
+  const std::string open_file = dir.write("open.token", kControlToken + "\n", 0644);
+  r = rcss({"--token-file", open_file, "learn", "on"});
+  EXPECT_EQ(r.exit_code, 4);
+  expect_one_error_line(r, "chmod 600");
+  EXPECT_FALSE(latest().learning);
+}
+
+TEST_F(E2e, LearnOnAndOff) {
+  auto r = rcss({"learn", "on"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "learning on\n");
+  EXPECT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.learning; }, 2s).has_value());
+  r = rcss({"learn", "off"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return !t.learning; }, 2s).has_value());
+}
+
+TEST_F(E2e, ModeTeleopHoldsTheLeaseThenIdles) {
+  const auto r = rcss({"mode", "teleop", "--hold", "0.6"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("mode teleop (was idle)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("mode idle (hold ended)"), std::string::npos) << r.out;
+  EXPECT_EQ(status_json().value("mode", ""), "idle");
+  const auto idle = rcss({"mode", "idle"});
+  EXPECT_EQ(idle.exit_code, 0) << idle.err;
+}
+
+TEST_F(E2e, ModeTeleopIsSeenWhileHeld) {
+  auto holder = start_rcss(dir, *daemon, {"mode", "teleop", "--hold", "10"});
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.mode == "teleop" && t.operator_info; }, 5s));
+  holder->signal(SIGINT);
+  ASSERT_TRUE(holder->wait(5s));
+  EXPECT_EQ(holder->term_signal(), SIGINT);  // re-raised after going back to idle
+  EXPECT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.mode == "idle" && !t.operator_info; }, 3s));
+}
+
+TEST_F(E2e, AutonomousWithoutAModelIsRefused) {
+  const auto r = rcss({"mode", "autonomous", "--hold", "1"});
+  EXPECT_EQ(r.exit_code, 6);
+  expect_one_error_line(r, "");
+  EXPECT_EQ(status_json().value("mode", ""), "idle");
+}
+
+TEST_F(E2e, EstopIllegalModeChangeAndReset) {
+  auto r = rcss({"estop"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "emergency stop: mode estop\n");
+  EXPECT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.mode == "estop" && t.estop; }, 2s));
+  r = rcss({"mode", "teleop"});
+  EXPECT_EQ(r.exit_code, 6);
+  expect_one_error_line(r, "estop");
+  r = rcss({"drive", "--left", "1", "--right", "1", "--for", "0.3"});
+  EXPECT_EQ(r.exit_code, 6);
+  expect_one_error_line(r, "estop");
+  r = rcss({"reset"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "reset: mode idle\n");
+  EXPECT_EQ(status_json().value("mode", ""), "idle");
+}
+
+TEST_F(E2e, ScriptedWheelDriveMovesTheRobotAsTheWheelSpeedsPredict) {
+  const Telemetry before = settled();
+  ASSERT_TRUE(before.truth);
+  const auto r = rcss({"drive", "--left", "4", "--right", "4", "--for", "1.5"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("stop sent"), std::string::npos) << r.err;
+  const Telemetry after = settled();
+  ASSERT_TRUE(after.truth);
+  const double dx = after.truth->x_m - before.truth->x_m;
+  const double dy = after.truth->y_m - before.truth->y_m;
+  const double distance = std::hypot(dx, dy);
+  // Nominal: 4 rad/s * 0.08 m * 1.5 s = 0.48 m. The daemon's slew limit
+  // (12 rad/s^2) costs ~0.05 m starting and gives it back stopping; the
+  // link and the 20 Hz tick add up to a tick either side.
+  EXPECT_NEAR(distance, 4.0 * kWheelRadius * 1.5, 0.1) << "moved " << distance << " m";
+  // Straight ahead: the start heading is 90 deg (north, +y).
+  EXPECT_NEAR(after.truth->heading_deg, before.truth->heading_deg, 3.0);
+  EXPECT_GT(dy, 0.35);
+  EXPECT_EQ(after.mode, "idle");  // the lease ended with rcss
+}
+
+TEST_F(E2e, ScriptedBodyVelocityTurnsAsPredicted) {
+  const Telemetry before = settled();
+  ASSERT_TRUE(before.truth);
+  // Turn in place at 1 rad/s for 1 s: 57.3 degrees counter-clockwise.
+  const auto r = rcss({"drive", "--linear", "0", "--angular", "1.0", "--for", "1.0"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Telemetry after = settled();
+  ASSERT_TRUE(after.truth);
+  double turned = after.truth->heading_deg - before.truth->heading_deg;
+  if (turned < -180) turned += 360;
+  if (turned > 180) turned -= 360;
+  EXPECT_NEAR(turned, 180.0 / kPi, 12.0) << "turned " << turned << " deg";
+  EXPECT_NEAR(std::hypot(after.truth->x_m - before.truth->x_m, after.truth->y_m - before.truth->y_m), 0.0, 0.03);
+}
+
+TEST_F(E2e, ScriptedDriveSendsAtTwentyHertz) {
+  // The daemon's deadman (0.5 s) never fires during a 1.2 s scripted drive:
+  // commands keep coming although they never change.
+  auto drive = start_rcss(dir, *daemon, {"drive", "--left", "2", "--right", "2", "--for", "1.2"});
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.wheel_cmd_rad_s[0] > 1.9; }, 5s));
+  bool deadman = false;
+  int moving = 0;
+  while (auto t = monitor->next_telemetry(1s)) {
+    if (!t->operator_info) break;
+    if (t->wheel_cmd_rad_s[0] > 1.9) ++moving;
+    deadman = deadman || (t->deadman && t->operator_cmd_rad_s && (*t->operator_cmd_rad_s)[0] > 0);
+  }
+  ASSERT_TRUE(drive->wait(5s));
+  EXPECT_EQ(drive->exit_code(), 0) << drive->err();
+  EXPECT_FALSE(deadman);
+  EXPECT_GT(moving, 10);  // ~1 s of ticks at 20 Hz with the command in force
+}
+
+TEST_F(E2e, ScriptedDriveValidatesItsArguments) {
+  auto r = rcss({"drive", "--left", "1", "--for", "1"});
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_error_line(r, "--left and --right");
+  r = rcss({"drive", "--left", "1", "--right", "1"});
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_error_line(r, "--for");
+  r = rcss({"drive", "--left", "1", "--right", "1", "--linear", "1", "--for", "1"});
+  EXPECT_EQ(r.exit_code, 2);
+  r = rcss({"drive", "--left", "1", "--right", "1", "--for", "-1"});
+  EXPECT_EQ(r.exit_code, 2);
+  // Keyboard drive without a terminal: refused before taking the lease.
+  r = rcss({"drive"});
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_error_line(r, "terminal");
+}
+
+TEST_F(E2e, SecondOperatorIsRefusedWhileTheLeaseIsHeld) {
+  auto holder = start_rcss(dir, *daemon, {"--name", "first-operator", "mode", "teleop", "--hold", "20"});
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.operator_info && t.mode == "teleop"; }, 5s));
+  auto r = rcss({"--name", "second-operator", "learn", "on"});
+  EXPECT_EQ(r.exit_code, 5);
+  expect_one_error_line(r, "first-operator");
+  r = rcss({"--name", "second-operator", "drive", "--left", "1", "--right", "1", "--for", "0.5"});
+  EXPECT_EQ(r.exit_code, 5);
+  // Watching still works.
+  r = rcss({"status"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("first-operator"), std::string::npos) << r.out;
+  // Taking over (the daemon allows it): the first operator is told and exits.
+  r = rcss({"--name", "second-operator", "--takeover", "learn", "on"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_TRUE(holder->wait(5s));
+  EXPECT_EQ(holder->exit_code(), 5);
+  EXPECT_NE(holder->err().find("lease was taken by 'second-operator'"), std::string::npos) << holder->err();
+}
+
+TEST_F(E2e, MonitorMayEstopWhileSomeoneElseDrives) {
+  auto drive = start_rcss(dir, *daemon, {"drive", "--left", "1", "--right", "1", "--for", "20"});
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.operator_info && t.wheel_cmd_rad_s[0] > 0.5; }, 5s));
+  const auto r = rcss({"estop"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_TRUE(drive->wait(5s));
+  EXPECT_EQ(drive->exit_code(), 9);
+  EXPECT_NE(drive->err().find("estop"), std::string::npos) << drive->err();
+  EXPECT_EQ(line_count(drive->err()), 1u) << drive->err();
+  EXPECT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.wheel_cmd_rad_s[0] == 0.0 && t.estop; }, 2s));
+}
+
+TEST_F(E2e, ModelSaveInfoResetLoad) {
+  ASSERT_EQ(rcss({"learn", "on"}).exit_code, 0);
+  // Driving with learning on teaches the network something.
+  auto r = rcss({"drive", "--left", "3", "--right", "2", "--for", "1.0"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = rcss({"model", "info", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto info = nlohmann::json::parse(r.out, nullptr, false);
+  const int units = info.value("units", 0);
+  ASSERT_GT(units, 0) << r.out;
+  r = rcss({"model", "save", "e2e.json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("saved " + std::to_string(units) + " units to"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(daemon->model_dir() + "/e2e.json"));
+  r = rcss({"model", "reset"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out.rfind("units 0 ", 0), 0u) << r.out;
+  r = rcss({"model", "load", "e2e.json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out.rfind("units " + std::to_string(units) + " ", 0), 0u) << r.out;
+  r = rcss({"model", "info"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out.rfind("units " + std::to_string(units) + " ", 0), 0u) << r.out;
+  // A name the daemon refuses, and one that does not exist: one line each.
+  r = rcss({"model", "load", "../etc/passwd"});
+  EXPECT_EQ(r.exit_code, 6);
+  expect_one_error_line(r, "");
+  r = rcss({"model", "load", "missing.json"});
+  EXPECT_EQ(r.exit_code, 6);
+  expect_one_error_line(r, "missing.json");
+}
+
+TEST_F(E2e, MonitorJsonPrintsCountTelemetryLines) {
+  const auto r = rcss({"monitor", "--json", "--count", "5", "--rate", "20"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::istringstream lines(r.out);
+  std::string line;
+  int n = 0;
+  std::uint64_t last_tick = 0;
+  while (std::getline(lines, line)) {
+    const auto j = nlohmann::json::parse(line, nullptr, false);
+    ASSERT_FALSE(j.is_discarded()) << line;
+    EXPECT_EQ(j.value("type", ""), "telemetry");
+    EXPECT_EQ(j["sonar_m"].size(), 7u);
+    EXPECT_TRUE(j.contains("truth"));
+    const auto tick = j.value("tick", std::uint64_t{0});
+    EXPECT_GT(tick, last_tick);
+    last_tick = tick;
+    ++n;
+  }
+  EXPECT_EQ(n, 5);
+}
+
+TEST_F(E2e, MonitorViewShowsTheFields) {
+  const auto r = rcss({"monitor", "--count", "3", "--rate", "20"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* field : {"link up", "latency", "mode idle", "learning off", "units 0", "EMERGENCY STOP no",
+                            "operator none", "commanded L", "measured L", "sonar [m]", "pose (sim truth)"}) {
+    EXPECT_NE(r.out.find(field), std::string::npos) << field << "\n" << r.out;
+  }
+  EXPECT_NE(r.out.find("  -90 deg"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("  +90 deg"), std::string::npos) << r.out;
+}
+
+TEST_F(E2e, MonitorReconnectsAfterTheDaemonRestarts) {
+  auto mon = start_rcss(dir, *daemon, {"monitor", "--json", "--count", "30", "--rate", "20"});
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry&) { return true; }, 2s));
+  std::this_thread::sleep_for(400ms);  // some telemetry before the link drops
+  const std::uint16_t port = daemon->port();
+  monitor.reset();
+  daemon.reset();  // SIGTERM: the link drops
+  std::this_thread::sleep_for(300ms);
+  ASSERT_TRUE(mon->running());  // not ended by the lost link
+  Daemon again(dir, port, "obms2");
+  ASSERT_TRUE(again.ok()) << again.log();
+  ASSERT_TRUE(mon->wait(15s)) << mon->err();
+  EXPECT_EQ(mon->exit_code(), 0) << mon->err();
+  EXPECT_NE(mon->err().find("link down"), std::string::npos) << mon->err();
+  EXPECT_EQ(line_count(mon->out()), 30u);
+}
+
+TEST_F(E2e, DriveEndsOnALostLinkAndDoesNotReconnect) {
+  auto drive = start_rcss(dir, *daemon, {"drive", "--left", "1", "--right", "1", "--for", "30"});
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.operator_info && t.wheel_cmd_rad_s[0] > 0.5; }, 5s));
+  monitor.reset();
+  daemon->kill();  // no goodbye: the connection just breaks
+  ASSERT_TRUE(drive->wait(5s));
+  EXPECT_EQ(drive->exit_code(), 7) << drive->err();
+  EXPECT_EQ(line_count(drive->err()), 1u) << drive->err();
+  EXPECT_NE(drive->err().find("does not reconnect"), std::string::npos) << drive->err();
+}
+
+TEST_F(E2e, DriveEndsWhenTheDaemonShutsDown) {
+  auto drive = start_rcss(dir, *daemon, {"drive", "--left", "1", "--right", "1", "--for", "30"});
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.operator_info && t.wheel_cmd_rad_s[0] > 0.5; }, 5s));
+  monitor.reset();
+  daemon.reset();  // SIGTERM: obms zeroes the wheels, says shutdown, closes
+  ASSERT_TRUE(drive->wait(5s));
+  EXPECT_EQ(drive->exit_code(), 7) << drive->err();
+  EXPECT_EQ(line_count(drive->err()), 1u) << drive->err();
+  EXPECT_NE(drive->err().find("shutting down"), std::string::npos) << drive->err();
+}
+
+// ---- joystick through a FIFO ----
+
+void put(int fd, std::uint8_t type, std::uint8_t number, std::int16_t value) {
+  js_event e{};
+  e.type = type;
+  e.number = number;
+  e.value = value;
+  ASSERT_EQ(::write(fd, &e, sizeof e), static_cast<ssize_t>(sizeof e));
+}
+
+TEST_F(E2e, JoystickSessionThroughAFifoWithDeadmanReleaseAndDeviceLoss) {
+  const std::string fifo = dir.path() + "/js0";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  auto drive = start_rcss(dir, *daemon, {"drive", "--joystick", fifo});
+  // Opening the write end waits for rcss to open the read end.
+  const int js = ::open(fifo.c_str(), O_WRONLY);
+  ASSERT_GE(js, 0);
+  // The driver's initial state: centred, deadman (button 4) not pressed.
+  put(js, JS_EVENT_AXIS | JS_EVENT_INIT, 0, 0);
+  put(js, JS_EVENT_AXIS | JS_EVENT_INIT, 1, 0);
+  put(js, JS_EVENT_BUTTON | JS_EVENT_INIT, 4, 0);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.mode == "teleop" && t.operator_info; }, 5s));
+
+  // Stick forward without the deadman: the wheels stay at zero.
+  put(js, JS_EVENT_AXIS, 1, -32767);
+  const auto idle_until = std::chrono::steady_clock::now() + 600ms;
+  while (std::chrono::steady_clock::now() < idle_until) {
+    if (auto t = monitor->next_telemetry(100ms)) {
+      ASSERT_EQ(t->wheel_cmd_rad_s[0], 0.0);
+      ASSERT_EQ(t->wheel_cmd_rad_s[1], 0.0);
+    }
+  }
+  // Deadman pressed while pushed: still nothing until the stick is centred.
+  put(js, JS_EVENT_BUTTON, 4, 1);
+  std::this_thread::sleep_for(300ms);
+  monitor->clear_telemetry();
+  auto t = monitor->next_telemetry(1s);
+  ASSERT_TRUE(t);
+  EXPECT_EQ(t->wheel_cmd_rad_s[0], 0.0);
+  // Centre, then push: it drives (full stick = 0.5 m/s = 6.25 rad/s, the
+  // daemon's limits apply).
+  put(js, JS_EVENT_AXIS, 1, 0);
+  std::this_thread::sleep_for(100ms);
+  put(js, JS_EVENT_AXIS, 1, -32767);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.wheel_cmd_rad_s[0] > 3.0 && m.wheel_cmd_rad_s[1] > 3.0; }, 3s));
+
+  // Deadman released, stick still pushed: the operator command goes to zero.
+  put(js, JS_EVENT_BUTTON, 4, 0);
+  auto zero = wait_for(*monitor, [](const Telemetry& m) {
+    return m.operator_cmd_rad_s && (*m.operator_cmd_rad_s)[0] == 0.0 && (*m.operator_cmd_rad_s)[1] == 0.0;
+  }, 2s);
+  ASSERT_TRUE(zero);
+  EXPECT_FALSE(zero->deadman);  // zero by command, not by the daemon's timeout
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.wheel_cmd_rad_s[0] == 0.0; }, 2s));
+
+  // Press again from neutral and drive, then lose the device.
+  put(js, JS_EVENT_AXIS, 1, 0);
+  put(js, JS_EVENT_BUTTON, 4, 1);
+  std::this_thread::sleep_for(100ms);
+  put(js, JS_EVENT_AXIS, 1, -20000);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.wheel_cmd_rad_s[0] > 1.0; }, 3s));
+  ::close(js);  // unplugged: EOF
+  ASSERT_TRUE(drive->wait(5s));
+  EXPECT_EQ(drive->exit_code(), 8);
+  EXPECT_NE(drive->err().find("joystick " + fifo + " lost: end of file; stop sent"), std::string::npos) << drive->err();
+  EXPECT_EQ(line_count(drive->err()), 1u) << drive->err();
+  EXPECT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.wheel_cmd_rad_s[0] == 0.0 && !m.operator_info; }, 3s));
+}
+
+TEST_F(E2e, JoystickSignalSendsStopAndReRaises) {
+  const std::string fifo = dir.path() + "/js1";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  auto drive = start_rcss(dir, *daemon, {"drive", "--joystick", fifo});
+  const int js = ::open(fifo.c_str(), O_WRONLY);
+  ASSERT_GE(js, 0);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.mode == "teleop"; }, 5s));
+  put(js, JS_EVENT_BUTTON, 4, 1);
+  std::this_thread::sleep_for(100ms);
+  put(js, JS_EVENT_AXIS, 1, -32767);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.wheel_cmd_rad_s[0] > 1.0; }, 3s));
+  drive->signal(SIGINT);
+  ASSERT_TRUE(drive->wait(5s));
+  EXPECT_EQ(drive->term_signal(), SIGINT);
+  ::close(js);
+  EXPECT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.wheel_cmd_rad_s[0] == 0.0; }, 3s));
+}
+
+// ---- keyboard on a real pseudo-terminal ----
+
+struct Pty {
+  int master = -1;
+  int slave = -1;
+  ~Pty() {
+    if (master >= 0) ::close(master);
+    if (slave >= 0) ::close(slave);
+  }
+};
+
+void open_pty(Pty& p) {
+  p.master = ::posix_openpt(O_RDWR | O_NOCTTY);
+  ASSERT_GE(p.master, 0);
+  ASSERT_EQ(::grantpt(p.master), 0);
+  ASSERT_EQ(::unlockpt(p.master), 0);
+  p.slave = ::open(::ptsname(p.master), O_RDWR | O_NOCTTY);
+  ASSERT_GE(p.slave, 0);
+}
+
+bool cooked(int fd) {
+  termios t{};
+  return ::tcgetattr(fd, &t) == 0 && (t.c_lflag & (ICANON | ECHO)) == (ICANON | ECHO);
+}
+
+TEST_F(E2e, KeyboardDriveOnAPtyThenQuit) {
+  Pty pty;
+  open_pty(pty);
+  auto drive = start_rcss(dir, *daemon, {"drive"}, pty.slave);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.mode == "teleop" && t.operator_info; }, 5s));
+  // Raw mode: the keys arrive without Enter. Up arrow twice, W once: 0.3 of
+  // 0.5 m/s = 0.15 m/s = 1.875 rad/s per wheel.
+  ASSERT_EQ(::write(pty.master, "\x1b[A\x1b[Aw", 7), 7);
+  auto t = wait_for(*monitor, [](const Telemetry& m) {
+    return m.operator_cmd_rad_s && std::abs((*m.operator_cmd_rad_s)[0] - 1.875) < 1e-9;
+  }, 3s);
+  ASSERT_TRUE(t);
+  EXPECT_NEAR((*t->operator_cmd_rad_s)[1], 1.875, 1e-9);
+  ASSERT_EQ(::write(pty.master, " ", 1), 1);  // space: stop
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& m) {
+    return m.operator_cmd_rad_s && (*m.operator_cmd_rad_s)[0] == 0.0;
+  }, 3s));
+  ASSERT_EQ(::write(pty.master, "q", 1), 1);
+  ASSERT_TRUE(drive->wait(5s));
+  EXPECT_EQ(drive->exit_code(), 0) << drive->err();
+  EXPECT_TRUE(cooked(pty.slave));
+}
+
+TEST_F(E2e, KeyboardDriveRestoresTheTerminalOnSigterm) {
+  Pty pty;
+  open_pty(pty);
+  auto drive = start_rcss(dir, *daemon, {"drive"}, pty.slave);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.mode == "teleop" && t.operator_info; }, 5s));
+  EXPECT_FALSE(cooked(pty.slave));
+  ASSERT_EQ(::write(pty.master, "w", 1), 1);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.wheel_cmd_rad_s[0] > 0.0; }, 3s));
+  drive->signal(SIGTERM);
+  ASSERT_TRUE(drive->wait(5s));
+  EXPECT_EQ(drive->term_signal(), SIGTERM);
+  EXPECT_TRUE(cooked(pty.slave));
+  EXPECT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.wheel_cmd_rad_s[0] == 0.0; }, 3s));
+}
+
+}  // namespace
