@@ -109,7 +109,11 @@ sim::Pose truth_pose(const proto::Telemetry& t) {
 class Runner {
  public:
   Runner(const ExperimentConfig& config, sim::World world, WorkDir& dir)
-      : config_(config), world_(std::move(world)), dir_(dir), track_(RouteTrack::from_world(world_)) {}
+      : config_(config),
+        world_(std::move(world)),
+        world_path_(config.world_path),
+        dir_(dir),
+        track_(RouteTrack::from_world(world_)) {}
 
   common::Result<Report> run();
 
@@ -119,11 +123,13 @@ class Runner {
   common::Result<proto::Telemetry> step(const std::optional<rcss::WheelCommand>& cmd);
   common::Result<void> ensure_idle();
   common::Result<RunRecord> run_one(const std::string& kind, int round, int index, const sim::Pose& start);
-  common::Result<RoundResult> evaluate(int round, const std::vector<sim::Pose>& starts);
+  common::Result<RoundResult> evaluate(int round, const std::vector<sim::Pose>& starts, const std::string& kind);
+  common::Result<void> test_in(const std::string& world_file, const std::vector<sim::Pose>& demo_starts);
   double time_limit_for(const sim::Pose& start) const;
 
   const ExperimentConfig& config_;
   sim::World world_;
+  std::string world_path_;  // the world obms runs now
   WorkDir& dir_;
   RouteTrack track_;
   std::unique_ptr<DaemonProcess> daemon_;
@@ -132,6 +138,7 @@ class Runner {
   std::vector<double> sonar_angles_deg_;
   proto::Telemetry last_;
   std::uint64_t ticks_ = 0;
+  double sim_s_ = 0.0;  // simulated time stepped, over daemon restarts
   std::uint64_t learned_ = 0;  // ticks on which obms trained the network
   int restarts_ = 0;
   Report report_;
@@ -161,7 +168,7 @@ common::Result<void> Runner::start_daemon(const std::string& load_model) {
     out
         << "[model]\ndir = " << toml_string(dir_.path() + "/models") << "\nload_at_start = " << toml_string(load_model)
         << "\n"
-        << "[hal]\nbackend = \"sim\"\nworld = " << toml_string(fs::absolute(config_.world_path).string())
+        << "[hal]\nbackend = \"sim\"\nworld = " << toml_string(fs::absolute(world_path_).string())
         << "\nseed = " << (config_.seed & proto::kMaxJsonInteger) << "\n"
         << "[log]\nlevel = \"info\"\n";
     if (!out) return common::fail("io", "cannot write " + config_path);
@@ -229,6 +236,7 @@ common::Result<proto::Telemetry> Runner::step(const std::optional<rcss::WheelCom
   if (!t->truth) return common::fail("daemon", "telemetry without a ground-truth pose: not a simulated backend");
   last_ = std::move(*t);
   ++ticks_;
+  sim_s_ += 1.0 / config_.rate_hz;
   if (last_.learning && last_.operator_cmd_rad_s) {
     ++learned_;
     if (report_.growth.empty() || report_.growth.back()[1] != last_.units) {
@@ -266,15 +274,17 @@ double Runner::time_limit_for(const sim::Pose& start) const {
 common::Result<RunRecord> Runner::run_one(const std::string& kind, int round, int index, const sim::Pose& start) {
   RunRecord rec;
   rec.kind = kind;
+  rec.world = world_.name;
   rec.round = round;
   rec.index = index;
   rec.start = start;
   if (auto r = ensure_idle(); !r) return r.error();
-  const std::uint64_t kind_code = kind == "demo" ? 1 : kind == "correction" ? 2 : 3;
+  const std::uint64_t kind_code = kind == "demo" ? 1 : kind == "correction" ? 2 : kind == "trial" ? 3 : 4;
   const std::uint64_t run_seed = mix_seed(config_.seed, kind_code, static_cast<std::uint64_t>(round),
                                           static_cast<std::uint64_t>(index));
   if (auto r = request("sim_reseed", Json{{"seed", run_seed}}); !r) return r.error();
-  if (auto r = request("sim_noise", Json{{"scale", kind == "trial" ? config_.noise : config_.demo_noise}}); !r)
+  const bool evaluation = kind == "trial" || kind == "test";
+  if (auto r = request("sim_noise", Json{{"scale", evaluation ? config_.noise : config_.demo_noise}}); !r)
     return r.error();
   if (auto r = request("sim_place", Json{{"x", start.x_m}, {"y", start.y_m}, {"heading_deg", start.heading_rad * kDegPerRad}});
       !r)
@@ -370,7 +380,7 @@ common::Result<RunRecord> Runner::run_one(const std::string& kind, int round, in
   return rec;
 }
 
-common::Result<RoundResult> Runner::evaluate(int round, const std::vector<sim::Pose>& starts) {
+common::Result<RoundResult> Runner::evaluate(int round, const std::vector<sim::Pose>& starts, const std::string& kind) {
   RoundResult res;
   res.round = round;
   res.units = last_.units;
@@ -378,7 +388,7 @@ common::Result<RoundResult> Runner::evaluate(int round, const std::vector<sim::P
   int successes = 0;
   double progress = 0.0;
   for (std::size_t i = 0; i < starts.size(); ++i) {
-    auto rec = run_one("trial", round, static_cast<int>(i), starts[i]);
+    auto rec = run_one(kind, round, static_cast<int>(i), starts[i]);
     if (!rec) return rec.error();
     successes += rec->verdict.success ? 1 : 0;
     res.collisions += rec->verdict.collision ? 1 : 0;
@@ -390,6 +400,25 @@ common::Result<RoundResult> Runner::evaluate(int round, const std::vector<sim::P
     res.mean_progress = progress / static_cast<double>(starts.size());
   }
   return res;
+}
+
+common::Result<void> Runner::test_in(const std::string& world_file, const std::vector<sim::Pose>& demo_starts) {
+  auto world = sim::load_world(world_file);
+  if (!world) return world.error();
+  world_ = std::move(*world);
+  world_path_ = world_file;
+  track_ = RouteTrack::from_world(world_);
+  ++restarts_;
+  if (auto s = start_daemon(last_.units > 0 ? "trained.json" : ""); !s) return s.error();
+  const auto starts = perturbed_starts(world_, config_.trials, config_.start_jitter_m, config_.start_jitter_deg,
+                                       mix_seed(config_.seed, 11, 0, 0), demo_starts);
+  const int round = report_.rounds.empty() ? 0 : report_.rounds.back().round;
+  const std::size_t first_run = report_.runs.size();
+  auto res = evaluate(round, starts, "test");
+  if (!res) return res.error();
+  for (std::size_t i = first_run; i < report_.runs.size(); ++i) report_.runs[i].test = static_cast<int>(report_.tests.size());
+  report_.tests.push_back(TestResult{world_.name, world_file, *res});
+  return {};
 }
 
 common::Result<Report> Runner::run() {
@@ -426,7 +455,7 @@ common::Result<Report> Runner::run() {
 
   const auto trial_starts = perturbed_starts(world_, config_.trials, config_.start_jitter_m, config_.start_jitter_deg,
                                              mix_seed(config_.seed, 11, 0, 0), demo_starts);
-  auto first = evaluate(0, trial_starts);
+  auto first = evaluate(0, trial_starts, "trial");
   if (!first) return first.error();
   report_.rounds.push_back(*first);
 
@@ -447,12 +476,21 @@ common::Result<Report> Runner::run() {
       if (!saved) return saved.error();
       report_.model_path = (*saved)["path"].get<std::string>();
     }
-    auto res = evaluate(round, trial_starts);
+    auto res = evaluate(round, trial_starts, "trial");
     if (!res) return res.error();
     report_.rounds.push_back(*res);
   }
 
-  report_.sim_s = last_.t_s - sim0;
+  if (!config_.test_worlds.empty()) {
+    if (last_.units > 0) {
+      if (auto saved = request("model_save", Json{{"name", "trained.json"}}); !saved) return saved.error();
+    }
+    for (const auto& file : config_.test_worlds) {
+      if (auto t = test_in(file, demo_starts); !t) return t.error();
+    }
+  }
+  (void)sim0;
+  report_.sim_s = sim_s_;
   report_.ticks = ticks_;
   client_.reset();
   if (daemon_) daemon_->stop();
@@ -540,6 +578,8 @@ Json to_json(const Report& r) {
     if (run.kind == "trial" && run.round == last_round) trials.push_back(trial_json(run));
     Json j = trial_json(run);
     j["kind"] = run.kind;
+    j["world"] = run.world;
+    if (run.test >= 0) j["test"] = run.test;
     j["round"] = run.round;
     j["index"] = run.index;
     j["units_after"] = run.units_after;
@@ -562,6 +602,21 @@ Json to_json(const Report& r) {
                           {"mean_progress", std::round(rr.mean_progress * 1000.0) / 1000.0},
                           {"collisions", rr.collisions}});
   }
+  Json tests = Json::array();
+  for (std::size_t ti = 0; ti < r.tests.size(); ++ti) {
+    const auto& t = r.tests[ti];
+    Json trials_j = Json::array();
+    for (const auto& run : r.runs) {
+      if (run.kind == "test" && run.test == static_cast<int>(ti)) trials_j.push_back(trial_json(run));
+    }
+    tests.push_back(Json{{"world", t.world},
+                         {"world_file", t.world_file},
+                         {"units", t.result.units},
+                         {"success_rate", t.result.success_rate},
+                         {"mean_progress", std::round(t.result.mean_progress * 1000.0) / 1000.0},
+                         {"collisions", t.result.collisions},
+                         {"trials", std::move(trials_j)}});
+  }
   Json growth = Json::array();
   for (const auto& g : r.growth) growth.push_back({static_cast<std::uint64_t>(g[0]), static_cast<std::uint64_t>(g[1])});
   const RoundResult last = r.rounds.empty() ? RoundResult{} : r.rounds.back();
@@ -583,6 +638,7 @@ Json to_json(const Report& r) {
               {"trials", std::move(trials)},
               {"rounds", std::move(rounds)},
               {"runs", std::move(runs)},
+              {"tests", std::move(tests)},
               {"growth", std::move(growth)},
               {"model_path", r.model_path},
               {"timing", Json{{"wall_s", std::round(r.wall_s * 1000.0) / 1000.0},
@@ -606,6 +662,9 @@ std::string summary_line(const Report& r) {
   for (const auto& rr : r.rounds) {
     out << " | round " << rr.round << ": units=" << rr.units << " success=" << rr.success_rate
         << " progress=" << rr.mean_progress;
+  }
+  for (const auto& t : r.tests) {
+    out << " | test " << t.world << ": success=" << t.result.success_rate << " progress=" << t.result.mean_progress;
   }
   out << " | " << r.ticks << " ticks, " << r.sim_s << " s simulated in " << r.wall_s << " s";
   return out.str();

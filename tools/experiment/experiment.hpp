@@ -47,6 +47,7 @@ struct ExperimentConfig {
   std::string obms_binary;            ///< path of obms (default: next to the experiment binary)
   std::string work_dir;               ///< model dir and obms log; "" = a temporary directory, removed after
   std::string db_path;                ///< obms --db (SQLite recording); "" = none
+  std::vector<std::string> test_worlds;  ///< after training, N trials in each of these worlds too (the trained model, reloaded)
   bool record_paths = true;           ///< keep each run's trajectory in the report
   OperatorOptions operator_options;   ///< the virtual operator
   StrayOptions stray_options;         ///< when it intervenes
@@ -58,9 +59,11 @@ struct ExperimentConfig {
 
 /// One run: a demonstration, a correction run or an evaluation trial.
 struct RunRecord {
-  std::string kind;                   ///< "demo", "correction" or "trial"
+  std::string kind;                   ///< "demo", "correction", "trial" or "test" (a trial in a test world)
+  std::string world;                  ///< the world's name (differs from the report's for "test" runs)
   int round = 0;                      ///< 0 = after the demonstrations; r = after correction round r
   int index = 0;                      ///< index within its kind and round
+  int test = -1;                      ///< "test" runs: index into Report::tests
   sim::Pose start;                    ///< start pose (heading in radians)
   Verdict verdict;                    ///< how it ended
   int takeovers = 0;                  ///< correction runs: how often the operator took over
@@ -80,6 +83,13 @@ struct RoundResult {
   int collisions = 0;                 ///< trials that ended in a collision
 };
 
+/// The trained model's trials in another world (generalisation).
+struct TestResult {
+  std::string world;                  ///< its name
+  std::string world_file;             ///< as given
+  RoundResult result;                 ///< its N trials
+};
+
 /// The whole experiment.
 struct Report {
   std::string world;                  ///< the world's name
@@ -97,6 +107,7 @@ struct Report {
   std::string model_path;                 ///< where obms saved the model ("" when the work dir was temporary)
   std::vector<RoundResult> rounds;        ///< rounds[0] after the demonstrations, then one per correction round
   std::vector<RunRecord> runs;            ///< every run in order
+  std::vector<TestResult> tests;          ///< one per test world
   std::vector<std::array<double, 2>> growth;  ///< (observations, units) after every learned tick
   double wall_s = 0.0;                    ///< [s] wall-clock time of the whole experiment
   double sim_s = 0.0;                     ///< [s] simulated time of the whole experiment

@@ -38,6 +38,9 @@ int run(int argc, char** argv) {
   app.add_option("--lookahead", config.operator_options.lookahead_m, "the operator's pure-pursuit lookahead [m]");
   app.add_option("--rate", config.rate_hz, "control rate [Hz]");
   std::string ran_set;
+  std::string test_worlds;
+  app.add_option("--test-world", test_worlds,
+                 "after training, N trials in each of these worlds too (FILE[,FILE...]; generalisation)");
   app.add_option("--set", ran_set,
                  "learner overrides NAME=VALUE[,NAME=VALUE...] ([learning.ran]; default: the paper's preset)");
   app.add_option("--report", report_path, "write the JSON report here");
@@ -48,11 +51,15 @@ int run(int argc, char** argv) {
   app.add_flag("--no-paths", no_paths, "leave trajectories out of the report");
   CLI11_PARSE(app, argc, argv);
   config.record_paths = !no_paths;
-  for (std::size_t pos = 0; pos < ran_set.size();) {
-    const std::size_t comma = std::min(ran_set.find(',', pos), ran_set.size());
-    config.ran_set.push_back(ran_set.substr(pos, comma - pos));
-    pos = comma + 1;
-  }
+  const auto split = [](const std::string& text, std::vector<std::string>& out) {
+    for (std::size_t pos = 0; pos < text.size();) {
+      const std::size_t comma = std::min(text.find(',', pos), text.size());
+      out.push_back(text.substr(pos, comma - pos));
+      pos = comma + 1;
+    }
+  };
+  split(ran_set, config.ran_set);
+  split(test_worlds, config.test_worlds);
 
   auto report = experiment::run_experiment(config);
   if (!report) {

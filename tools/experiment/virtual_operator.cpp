@@ -121,12 +121,15 @@ rcss::WheelCommand VirtualOperator::command(const sim::Pose& truth) noexcept {
 }
 
 StrayMonitor::StrayMonitor(const RouteTrack& track, StrayOptions options, double period_s)
-    : track_(&track), options_(options), period_s_(period_s) {}
+    : track_(&track),
+      options_(options),
+      period_s_(period_s),
+      hold_ticks_(std::max(1, static_cast<int>(std::ceil(options.hand_back_hold_s / std::max(period_s, 1e-6) - 1e-9)))) {}
 
 void StrayMonitor::reset(double start_s_m) noexcept {
   s_m_ = start_s_m;
   intervening_ = false;
-  good_for_s_ = 0.0;
+  good_ticks_ = 0;
   takeovers_ = 0;
   reason_ = "";
 }
@@ -147,15 +150,15 @@ bool StrayMonitor::update(const sim::Pose& truth, std::span<const double> sonar_
     else if (front_m < options_.min_front_sonar_m) why = "about_to_collide";
     if (*why != '\0') {
       intervening_ = true;
-      good_for_s_ = 0.0;
+      good_ticks_ = 0;
       ++takeovers_;
       reason_ = why;
     }
     return intervening_;
   }
   const bool good = p.distance_m <= options_.hand_back_distance_m && heading_error_deg <= options_.hand_back_heading_deg;
-  good_for_s_ = good ? good_for_s_ + period_s_ : 0.0;
-  if (good_for_s_ >= options_.hand_back_hold_s) intervening_ = false;
+  good_ticks_ = good ? good_ticks_ + 1 : 0;
+  if (good_ticks_ >= hold_ticks_) intervening_ = false;
   return intervening_;
 }
 

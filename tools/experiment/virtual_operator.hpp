@@ -123,7 +123,8 @@ class StrayMonitor {
   double period_s_;
   double s_m_ = 0.0;
   bool intervening_ = false;
-  double good_for_s_ = 0.0;
+  int good_ticks_ = 0;  // consecutive ticks back on the route
+  int hold_ticks_ = 1;  // hand_back_hold_s in ticks
   int takeovers_ = 0;
   const char* reason_ = "";
 };

@@ -1,0 +1,13 @@
+# Experiment runner (issue 7): the operator, judge and route geometry on
+# synthetic paths (pure, fast), and the whole experiment against the real
+# obms binary over TCP (small: corridor, a few demos and trials).
+obms_test(test_experiment_units
+  SOURCES test_route_track.cpp test_virtual_operator.cpp test_trial_judge.cpp
+  DEPS obms_experiment)
+
+obms_test(test_experiment_e2e
+  SOURCES test_experiment_e2e.cpp
+  DEPS obms_experiment
+  TIMEOUT 300)
+# The end-to-end test starts the real daemon: build it first.
+add_dependencies(test_experiment_e2e obms)

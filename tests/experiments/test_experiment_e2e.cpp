@@ -1,0 +1,140 @@
+// The experiment end to end: the real obms binary (build/bin/obms, started
+// as a child process) on the simulated corridor with the lock-step clock,
+// the virtual operator driving it over TCP. Small on purpose (2 demos, 2
+// trials): it checks the report's schema, that the same seed gives the same
+// network and outcomes, and that teaching helps - never particular numbers.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+
+#include "tools/experiment/experiment.hpp"
+
+namespace experiment {
+namespace {
+
+ExperimentConfig small_corridor() {
+  ExperimentConfig c;
+  c.world_path = std::string(OBMS_SOURCE_DIR) + "/etc/worlds/corridor.json";
+  c.obms_binary = std::string(OBMS_BINARY_DIR) + "/bin/obms";
+  c.demos = 2;
+  c.trials = 2;
+  c.seed = 5;
+  c.time_limit_s = 40.0;
+  return c;
+}
+
+TEST(ExperimentEndToEnd, ReportHasTheDocumentedSchema) {
+  ExperimentConfig c = small_corridor();
+  auto r = run_experiment(c);
+  ASSERT_TRUE(r) << r.error().code << ": " << r.error().message;
+  const nlohmann::json j = to_json(*r);
+  for (const char* key : {"world", "demos", "inputs", "units", "success_rate", "trials", "rounds", "runs", "growth"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_EQ(j["world"], "corridor");
+  EXPECT_EQ(j["demos"], 2);
+  EXPECT_EQ(j["inputs"], "sonar");
+  EXPECT_GT(j["units"].get<int>(), 0);  // the demonstrations taught something
+  ASSERT_EQ(j["trials"].size(), 2u);
+  for (const auto& t : j["trials"]) {
+    ASSERT_EQ(t["start"].size(), 3u);
+    EXPECT_TRUE(t["success"].is_boolean());
+    EXPECT_TRUE(t["collision"].is_boolean());
+    EXPECT_GE(t["time_s"].get<double>(), 0.0);
+    EXPECT_GE(t["progress"].get<double>(), 0.0);
+    EXPECT_LE(t["progress"].get<double>(), 1.0);
+  }
+  const double rate = j["success_rate"].get<double>();
+  EXPECT_GE(rate, 0.0);
+  EXPECT_LE(rate, 1.0);
+  // Demonstrations by the virtual operator reach the goal without collision.
+  int demos = 0;
+  for (const auto& run : r->runs) {
+    if (run.kind != "demo") continue;
+    ++demos;
+    EXPECT_TRUE(run.verdict.success) << "demo " << run.index << ": " << run.verdict.reason;
+    EXPECT_FALSE(run.path.empty());
+  }
+  EXPECT_EQ(demos, 2);
+  // Trial starts are not the demonstrations' starts.
+  for (const auto& run : r->runs) {
+    if (run.kind != "trial") continue;
+    for (int k = 0; k < 2; ++k) {
+      const auto& s = r->runs[static_cast<std::size_t>(k)].start;
+      EXPECT_FALSE(run.start.x_m == s.x_m && run.start.y_m == s.y_m && run.start.heading_rad == s.heading_rad);
+    }
+  }
+  // The growth curve never shrinks (no pruning in the paper's preset).
+  for (std::size_t i = 1; i < r->growth.size(); ++i) EXPECT_GE(r->growth[i][1], r->growth[i - 1][1]);
+  EXPECT_EQ(static_cast<std::uint32_t>(r->growth.back()[1]), r->units_after_demos);
+}
+
+TEST(ExperimentEndToEnd, SameSeedSameNetworkAndOutcomes) {
+  ExperimentConfig c = small_corridor();
+  auto a = run_experiment(c);
+  auto b = run_experiment(c);
+  ASSERT_TRUE(a) << a.error().message;
+  ASSERT_TRUE(b) << b.error().message;
+  EXPECT_EQ(a->units_after_demos, b->units_after_demos);
+  EXPECT_EQ(a->ticks, b->ticks);
+  ASSERT_EQ(a->runs.size(), b->runs.size());
+  for (std::size_t i = 0; i < a->runs.size(); ++i) {
+    EXPECT_EQ(a->runs[i].verdict.success, b->runs[i].verdict.success) << i;
+    EXPECT_EQ(a->runs[i].verdict.reason, b->runs[i].verdict.reason) << i;
+    EXPECT_DOUBLE_EQ(a->runs[i].verdict.progress, b->runs[i].verdict.progress) << i;
+    EXPECT_DOUBLE_EQ(a->runs[i].verdict.time_s, b->runs[i].verdict.time_s) << i;
+    ASSERT_EQ(a->runs[i].path.size(), b->runs[i].path.size()) << i;
+    EXPECT_EQ(a->runs[i].path.back(), b->runs[i].path.back()) << i;
+  }
+}
+
+TEST(ExperimentEndToEnd, TaughtRobotGetsFurtherThanAnUntaughtOne) {
+  ExperimentConfig taught = small_corridor();
+  ExperimentConfig untaught = small_corridor();
+  untaught.demos = 0;  // an empty network: obms refuses autonomous, the robot stays put
+  auto t = run_experiment(taught);
+  auto u = run_experiment(untaught);
+  ASSERT_TRUE(t) << t.error().message;
+  ASSERT_TRUE(u) << u.error().message;
+  ASSERT_FALSE(t->rounds.empty());
+  ASSERT_FALSE(u->rounds.empty());
+  EXPECT_EQ(u->units_after_demos, 0u);
+  for (const auto& run : u->runs) EXPECT_EQ(run.verdict.reason, "no_model");
+  EXPECT_GT(t->rounds[0].mean_progress, u->rounds[0].mean_progress);
+}
+
+TEST(ExperimentEndToEnd, BadWorldFileIsAClearError) {
+  ExperimentConfig c = small_corridor();
+  c.world_path = "/nonexistent/world.json";
+  auto r = run_experiment(c);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("/nonexistent/world.json"), std::string::npos) << r.error().message;
+}
+
+TEST(ExperimentEndToEnd, MissingDaemonBinaryIsAClearError) {
+  ExperimentConfig c = small_corridor();
+  c.obms_binary = "/nonexistent/obms";
+  auto r = run_experiment(c);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "spawn");
+  EXPECT_NE(r.error().message.find("/nonexistent/obms"), std::string::npos);
+}
+
+TEST(ExperimentEndToEnd, BadArgumentsNameTheFlag) {
+  ExperimentConfig c = small_corridor();
+  c.inputs = "lidar";
+  auto r = run_experiment(c);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "bad_argument");
+  EXPECT_NE(r.error().message.find("--inputs"), std::string::npos);
+  c = small_corridor();
+  c.ran_set = {"eta"};
+  r = run_experiment(c);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("--set"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace experiment
