@@ -58,8 +58,12 @@ common::Error explain(common::Error e, const LinkSettings& s) {
       e.message = "obms refused the token in " + s.token_file + " for role " + to_string(s.role) + ": " + e.message;
     }
   } else if (e.code == "lease_held") {
-    e.message = "another operator holds the lease: " + e.message +
-                " (use --role monitor to watch, or --takeover if the daemon allows it)";
+    // The daemon's words name the holder; say it in rcss's terms.
+    const std::string server_hint = "connect with takeover to take it";
+    if (const auto at = e.message.find(server_hint); at != std::string::npos) {
+      e.message.replace(at, server_hint.size(), "rcss --takeover takes it");
+    }
+    e.message += "; rcss --role monitor only watches";
   }
   return e;
 }

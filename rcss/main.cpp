@@ -129,6 +129,8 @@ class App {
         std::string line;
         for (const auto& [k, v] : value.items()) line += k + " " + text_of(v) + "  ";
         std::printf("%-18s %s\n", key.c_str(), line.c_str());
+      } else if (key == "learning" && value.is_boolean()) {
+        std::printf("%-18s %s\n", key.c_str(), value.get<bool>() ? "on" : "off");
       } else {
         std::printf("%-18s %s\n", key.c_str(), text_of(value).c_str());
       }
@@ -145,8 +147,10 @@ class App {
     if (target != "teleop" && target != "autonomous") return 0;
     // obms returns a moving mode to idle when its operator goes (PROTOCOL.md
     // section 4), so rcss holds the lease for as long as the mode should last.
+    char hold_text[64] = "until Ctrl-C";
+    if (hold_s) std::snprintf(hold_text, sizeof hold_text, "for %g s", *hold_s);
     std::fprintf(stderr, "rcss: holding the operator lease in %s %s; obms returns to idle when rcss exits\n",
-                 target.c_str(), hold_s ? ("for " + std::to_string(*hold_s) + " s").c_str() : "until Ctrl-C");
+                 target.c_str(), hold_text);
     auto watch = rcss::SignalWatch::install();
     if (!watch) throw Failure{watch.error()};
     const auto end = std::chrono::steady_clock::now() +
@@ -154,7 +158,9 @@ class App {
                                    std::chrono::duration<double>(*hold_s))
                              : std::chrono::steady_clock::duration::max() / 2);
     while (std::chrono::steady_clock::now() < end) {
-      if (const int sig = (*watch)->take(); sig != 0 && sig != SIGTSTP) {
+      if (const int sig = (*watch)->take(); sig == SIGTSTP) {
+        (*watch)->suspend_self();  // no drive commands: the robot stands still meanwhile
+      } else if (sig != 0) {
         (void)client->set_mode("idle");
         client->close();
         watch->reset();
@@ -266,6 +272,10 @@ class App {
     const Json status = must(client->request("status"));
     if (status.value("mode", std::string()) != a.mode) (void)must(client->set_mode(a.mode));
 
+    // Signals are caught before the terminal enters raw mode, so there is no
+    // moment in which a signal could end rcss with the terminal left raw.
+    auto watch = rcss::SignalWatch::install();
+    if (!watch) throw Failure{watch.error()};
     std::unique_ptr<rcss::CommandSource> source;
     if (wheels || body) {
       rcss::WheelCommand c{a.left.value_or(0.0), a.right.value_or(0.0)};
@@ -279,8 +289,6 @@ class App {
       source = std::move(*k);
     }
 
-    auto watch = rcss::SignalWatch::install();
-    if (!watch) throw Failure{watch.error()};
     rcss::ClientDriveLink link(*client);
     common::SteadyClock clock;
     rcss::DriveLoopSettings settings;

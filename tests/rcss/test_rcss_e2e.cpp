@@ -293,6 +293,24 @@ TEST_F(E2e, ModelSaveInfoResetLoad) {
   expect_one_error_line(r, "missing.json");
 }
 
+TEST_F(E2e, AutonomousWithAModelAndAnInterventionDrive) {
+  ASSERT_EQ(rcss({"learn", "on"}).exit_code, 0);
+  ASSERT_EQ(rcss({"drive", "--left", "2", "--right", "2", "--for", "0.6"}).exit_code, 0);
+  ASSERT_EQ(rcss({"learn", "off"}).exit_code, 0);
+  auto r = rcss({"mode", "autonomous", "--hold", "0.3"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("mode autonomous (was idle)"), std::string::npos) << r.out;
+  // Driving in autonomous mode is an intervention: the operator's command
+  // overrides the network while it keeps coming.
+  auto drive = start_rcss(dir, *daemon, {"drive", "--mode", "autonomous", "--left", "-1", "--right", "1", "--for", "0.8"});
+  auto t = wait_for(*monitor, [](const Telemetry& m) {
+    return m.mode == "autonomous" && m.intervention && m.operator_cmd_rad_s && (*m.operator_cmd_rad_s)[0] == -1.0;
+  }, 5s);
+  EXPECT_TRUE(t.has_value());
+  ASSERT_TRUE(drive->wait(5s));
+  EXPECT_EQ(drive->exit_code(), 0) << drive->err();
+}
+
 TEST_F(E2e, MonitorJsonPrintsCountTelemetryLines) {
   const auto r = rcss({"monitor", "--json", "--count", "5", "--rate", "20"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
