@@ -20,12 +20,9 @@ std::string JoystickSource::loss_reason() const {
   return "joystick " + reader_.name() + " lost: " + reader_.loss_reason();
 }
 
-common::Result<std::unique_ptr<KeyboardSource>> KeyboardSource::open(int tty_fd, std::FILE* out,
-                                                                     const TeleopConfig& config,
-                                                                     const KeyboardSettings& keys) {
-  auto term = RawTerminal::enter(tty_fd);
-  if (!term) return std::move(term).error();
-  std::unique_ptr<KeyboardSource> source(new KeyboardSource(std::move(*term), out, config, keys));
+std::unique_ptr<KeyboardSource> KeyboardSource::open(std::unique_ptr<RawTerminal> term, std::FILE* out,
+                                                     const TeleopConfig& config, const KeyboardSettings& keys) {
+  std::unique_ptr<KeyboardSource> source(new KeyboardSource(std::move(term), out, config, keys));
   std::fputs("rcss drive: arrows or WASD change speed, space stops, q quits\n", out);
   std::fflush(out);
   return source;

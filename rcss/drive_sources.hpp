@@ -37,9 +37,10 @@ class JoystickSource final : public CommandSource {
 /// a status line goes to `out`.
 class KeyboardSource final : public CommandSource {
  public:
-  /// Enters raw mode on `tty_fd`; fails when it is not a terminal.
-  [[nodiscard]] static common::Result<std::unique_ptr<KeyboardSource>> open(
-      int tty_fd, std::FILE* out, const TeleopConfig& config, const KeyboardSettings& keys);
+  /// Reads keys from a terminal already in raw mode (enter it before
+  /// connecting, so no key typed meanwhile is lost or stale).
+  [[nodiscard]] static std::unique_ptr<KeyboardSource> open(std::unique_ptr<RawTerminal> term, std::FILE* out,
+                                                            const TeleopConfig& config, const KeyboardSettings& keys);
   ~KeyboardSource() override;
   KeyboardSource(const KeyboardSource&) = delete;
   KeyboardSource& operator=(const KeyboardSource&) = delete;

@@ -255,16 +255,27 @@ class App {
       if (v && !std::isfinite(*v)) throw Failure{{"usage", "drive: speeds must be finite numbers"}};
     }
 
-    // Open the input first: a missing joystick or terminal must not take the lease.
+    // Signals are caught before the terminal enters raw mode, so there is no
+    // moment in which a signal could end rcss with the terminal left raw.
+    auto watch = rcss::SignalWatch::install();
+    if (!watch) throw Failure{watch.error()};
+    // Open the input first: a missing joystick or terminal must not take the
+    // lease, and keys typed while connecting are dropped, not replayed.
     std::optional<rcss::JoystickReader> joystick;
+    std::unique_ptr<rcss::RawTerminal> raw_terminal;
     if (a.joystick_given) {
       const std::string path = a.joystick.empty() ? config_.joystick.device : a.joystick;
       auto r = rcss::JoystickReader::open(path);
       if (!r) throw Failure{r.error()};
       joystick.emplace(std::move(*r));
-    } else if (!(wheels || body) && ::isatty(STDIN_FILENO) == 0) {
-      throw Failure{{"terminal", "drive: keyboard teleoperation needs a terminal on stdin "
-                                 "(use --joystick, or --left/--right/--for in scripts)"}};
+    } else if (!(wheels || body)) {
+      if (::isatty(STDIN_FILENO) == 0) {
+        throw Failure{{"terminal", "drive: keyboard teleoperation needs a terminal on stdin "
+                                   "(use --joystick, or --left/--right/--for in scripts)"}};
+      }
+      auto term = rcss::RawTerminal::enter(STDIN_FILENO);
+      if (!term) throw Failure{term.error()};
+      raw_terminal = std::move(*term);
     }
 
     auto client = connect(Role::control);
@@ -272,10 +283,6 @@ class App {
     const Json status = must(client->request("status"));
     if (status.value("mode", std::string()) != a.mode) (void)must(client->set_mode(a.mode));
 
-    // Signals are caught before the terminal enters raw mode, so there is no
-    // moment in which a signal could end rcss with the terminal left raw.
-    auto watch = rcss::SignalWatch::install();
-    if (!watch) throw Failure{watch.error()};
     std::unique_ptr<rcss::CommandSource> source;
     if (wheels || body) {
       rcss::WheelCommand c{a.left.value_or(0.0), a.right.value_or(0.0)};
@@ -284,9 +291,7 @@ class App {
     } else if (joystick) {
       source = std::make_unique<rcss::JoystickSource>(std::move(*joystick), config_.joystick.binding, teleop);
     } else {
-      auto k = rcss::KeyboardSource::open(STDIN_FILENO, stdout, teleop, config_.keyboard);
-      if (!k) throw Failure{k.error()};
-      source = std::move(*k);
+      source = rcss::KeyboardSource::open(std::move(raw_terminal), stdout, teleop, config_.keyboard);
     }
 
     rcss::ClientDriveLink link(*client);
