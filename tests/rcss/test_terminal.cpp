@@ -166,3 +166,29 @@ TEST(SignalWatch, SuspendRestoresThenRawAgainAfterContinue) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(RawTerminal, RestoredWhenTheProcessCallsExit) {
+  Pty pty = open_pty();
+  int ready[2];
+  ASSERT_EQ(::pipe(ready), 0);
+  UniqueFd ready_read(ready[0]);
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    auto term = rcss::RawTerminal::enter(pty.slave.get());
+    if (!term.ok()) ::_exit(90);
+    [[maybe_unused]] ssize_t n = ::write(ready[1], "r", 1);
+    std::exit(3);  // no destructors of locals run: the atexit hook restores
+  }
+  ::close(ready[1]);
+  ASSERT_EQ(wait_byte(ready_read.get()), 'r');
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 3);
+  EXPECT_TRUE(is_cooked(pty.slave.get()));
+}
+
+}  // namespace
