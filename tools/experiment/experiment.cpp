@@ -530,7 +530,15 @@ common::Result<void> validate(const ExperimentConfig& c) {
                           "criterion=error_norm); obms checks the value");
     }
   }
-  if (!(c.start_jitter_m >= 0.0) || !(c.start_jitter_deg >= 0.0)) return bad_argument("start jitter must be >= 0");
+  if (!(c.start_jitter_m >= 0.0) || !(c.start_jitter_deg >= 0.0)) return bad_argument("--jitter-m/--jitter-deg: must be >= 0");
+  const auto& o = c.operator_options;
+  if (!(o.cruise_m_s > 0.0 && o.cruise_m_s <= 0.5)) return bad_argument("--speed: must be in (0, 0.5] m/s (the stick's full scale)");
+  if (!(o.stick_noise >= 0.0 && o.stick_noise <= 1.0)) return bad_argument("--stick-noise: must be in [0, 1]");
+  if (!(o.stick_noise_tau_s > 0.0)) return bad_argument("--stick-noise-tau: must be > 0 s");
+  if (!(o.reaction_delay_s >= 0.0 && o.reaction_delay_s <= 2.0)) return bad_argument("--reaction-delay: must be in [0, 2] s");
+  if (!(o.lookahead_m > 0.0 && o.lookahead_m <= 5.0)) return bad_argument("--lookahead: must be in (0, 5] m");
+  if (!(c.time_limit_s >= 0.0)) return bad_argument("--time-limit: must be >= 0 s (0 = automatic)");
+  if (!(c.demo_seconds >= 0.0)) return bad_argument("--demo-seconds: must be >= 0 s (0 = whole route)");
   return {};
 }
 
