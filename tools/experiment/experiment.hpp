@@ -33,7 +33,7 @@ struct ExperimentConfig {
   int demos = 3;                      ///< K demonstrations, from the world's starts in order (cycled)
   int trials = 10;                    ///< N autonomous trials per evaluation
   std::string inputs = "sonar";       ///< "sonar" or "sonar+compass"
-  std::string compass_encoding = "sincos";  ///< "raw" (the paper's) or "sincos"
+  std::string compass_encoding = "raw";  ///< "raw" (the paper's, default: measured no worse here) or "sincos"
   std::uint64_t seed = 1;             ///< seeds the simulator, operator and start perturbations
   int interventions = 0;              ///< R correction rounds
   double noise = 1.0;                 ///< sensor noise scale in the trials (1 = the simulator's default)
