@@ -1,5 +1,7 @@
 #include "obms/supervisor.hpp"
 
+#include "obms/recording.hpp"
+
 #include <spdlog/spdlog.h>
 
 #include <cmath>
@@ -48,6 +50,7 @@ Supervisor::Supervisor(hal::Robot& robot, hal::SimControl* sim, common::Clock& c
 std::string_view Supervisor::current_name() const noexcept {
   if (safety_ == SafetyState::estop) return "estop";
   if (safety_ == SafetyState::fault) return "fault";
+  if (recording_ != nullptr && recording_->replaying()) return "replay";
   return mode_ != nullptr ? mode_->name() : "idle";
 }
 
@@ -64,6 +67,9 @@ common::Result<void> Supervisor::start() {
     if (auto r = learner_.load(path); !r) return r;
     model_name_ = config_.model.load_at_start;
     spdlog::info("model {} loaded: {} units", path.string(), learner_.units());
+  }
+  if (recording_ != nullptr) {
+    if (auto r = recording_->on_start(*this); !r) return r;
   }
   snapshot_.mode.set("idle");
   snapshot_.previous_mode.set("idle");
@@ -226,6 +232,7 @@ void Supervisor::tick() noexcept {
   snapshot_.learner_out = out.learner_out;
   snapshot_.intervention = out.intervention;
   refresh_snapshot_state();
+  if (recording_ != nullptr) recording_->on_tick(*this);
   board_.publish(snapshot_);
 
   if (sink_ != nullptr) {
@@ -238,7 +245,7 @@ void Supervisor::tick() noexcept {
     sample_.operator_cmd = op_cmd;
     sample_.wheel_cmd = cmd;
     sample_.learner_out_rad_s = out.learner_out;
-    sample_.units = snapshot_.units;
+    sample_.units = static_cast<std::uint32_t>(learner_.units());  // live, also during a replay
     (void)sink_->offer(sample_);
   }
 }
@@ -250,9 +257,11 @@ void Supervisor::process_requests() {
   (void)epoch;
   for (auto& r : requests) {
     Json result = execute(r, holder);
+    if (Recording::is_deferred(result)) continue;  // the recording worker replies later
     LoopReply reply;
     reply.client_id = r.client_id;
     const bool failed = result.contains("code") && result.size() == 2 && result.contains("message");
+    if (recording_ != nullptr) recording_->after_request(*this, r, failed);
     if (failed) {
       reply.message = proto::make_error(r.id, result["code"].get<std::string>(), result["message"].get<std::string>());
     } else if (r.id) {
@@ -270,6 +279,14 @@ Json Supervisor::execute(const LoopRequest& r, std::uint64_t holder) {
   const bool is_holder = holder != 0 && r.client_id == holder;
   const auto& t = r.type;
   if (t == "model_info") return model_object();
+  if (Recording::handles(t)) {
+    if (recording_ == nullptr) return error_json("no_store", t + " needs a database: start obms with --db FILE");
+    return recording_->execute(*this, r, is_holder);
+  }
+  if (t == "set_mode" && recording_ != nullptr && recording_->replaying()) {
+    if (!is_holder) return error_json("forbidden", "set_mode needs the operator lease (it was lost or taken over)");
+    return recording_->set_mode_in_replay(*this, r.body);
+  }
   if (t == "estop") {
     if (!is_holder && !(config_.server.monitor_may_estop && !r.lease_holder)) {
       return error_json("forbidden", "estop needs the operator lease");
@@ -339,8 +356,12 @@ Json Supervisor::execute(const LoopRequest& r, std::uint64_t holder) {
   if (t.rfind("sim_", 0) == 0) {
     if (sim_ == nullptr) return error_json("not_simulated", t + " needs a simulated backend (this robot is real)");
     if (t == "sim_place") {
-      if (safety_ != SafetyState::normal || mode_ == nullptr || mode_->name() != "idle") {
-        return error_json("wrong_mode", "sim_place is only allowed in idle (the robot must not be driven)");
+      // In estop this is the simulated equivalent of a person lifting the
+      // robot off the wall: the body moves, the bumpers release, and the mode
+      // stays estop until the client sends reset.
+      const bool idle = safety_ == SafetyState::normal && mode_ != nullptr && mode_->name() == "idle";
+      if (!idle && safety_ != SafetyState::estop) {
+        return error_json("wrong_mode", "sim_place is only allowed in idle or estop (the robot must not be driven)");
       }
       auto x = proto::get_number(r.body, "x", -1e6, 1e6, "sim_place");
       if (!x) return error_json(x.error().code, x.error().message);
@@ -350,6 +371,9 @@ Json Supervisor::execute(const LoopRequest& r, std::uint64_t holder) {
       if (!h) return error_json(h.error().code, h.error().message);
       hal::Pose2D pose{*x, *y, *h * M_PI / 180.0};
       if (auto p = sim_->place(pose); !p) return error_json("bad_field", "sim_place: " + p.error().message);
+      // place() releases the bumpers; the next tick reads that, but a reset
+      // sent before it must not be refused on the stale frame.
+      frame_.bumper_bits = 0;
       limiter_.reset();
       return Json{{"x", *x}, {"y", *y}, {"heading_deg", *h}};
     }

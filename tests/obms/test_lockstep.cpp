@@ -102,5 +102,45 @@ TEST(Lockstep, RefusedOnTheRealClock) {
   EXPECT_EQ((*c)->request("sim_place", {{"x", 0}, {"y", 0}, {"heading_deg", 0}}).error().code, "not_simulated");
 }
 
+TEST(Lockstep, SimPlaceLiftsACollidedRobotSoResetSucceeds) {
+  RunningDaemon d(testing::sim_lockstep_config(3));
+  auto c = d.connect(proto::Role::control, "runner");
+  ASSERT_TRUE(c) << c.error().message;
+  auto& cl = **c;
+  // Facing the corridor's left wall (x = 0) from 0.35 m: the body edge is 0.1 m away.
+  ASSERT_TRUE(cl.request("sim_place", {{"x", 0.35}, {"y", 1.5}, {"heading_deg", 180.0}}));
+  ASSERT_TRUE(cl.set_mode("teleop"));
+  auto ls = cl.request("lockstep", {{"enable", true}});
+  ASSERT_TRUE(ls);
+  std::uint64_t tick = (*ls)["tick"].get<std::uint64_t>();
+  ASSERT_TRUE(cl.drive(0.0, 0.0));
+  ASSERT_TRUE(cl.step(tick));
+  bool hit = false;
+  for (int i = 0; i < 100 && !hit; ++i) {
+    auto t = cl.telemetry_after(tick, 5s);
+    ASSERT_TRUE(t);
+    tick = t->tick;
+    hit = t->estop && t->mode == "estop";
+    if (!hit) {
+      ASSERT_TRUE(cl.drive(3.0, 3.0));
+    }
+    ASSERT_TRUE(cl.step(tick));
+  }
+  ASSERT_TRUE(hit) << "driving into the wall must latch the emergency stop";
+  auto refused = cl.request("reset");
+  ASSERT_FALSE(refused);
+  EXPECT_EQ(refused.error().code, "bumper_pressed");
+  // Lift the robot back into the corridor; the mode stays estop until reset.
+  ASSERT_TRUE(cl.request("sim_place", {{"x", 0.8}, {"y", 1.5}, {"heading_deg", 90.0}}));
+  auto st = cl.request("status");
+  ASSERT_TRUE(st);
+  EXPECT_EQ((*st)["mode"], "estop");
+  auto reset = cl.request("reset");
+  ASSERT_TRUE(reset) << reset.error().message;
+  st = cl.request("status");
+  ASSERT_TRUE(st);
+  EXPECT_EQ((*st)["mode"], "idle");
+}
+
 }  // namespace
 }  // namespace obms
