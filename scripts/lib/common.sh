@@ -13,6 +13,11 @@ OBMS_PACKAGES=(
 
 obms_root() { cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd; }
 
+# ccache (when installed) keys on paths relative to the checkout, so a second
+# clone of the same commit (CI) reuses the objects of the first.
+export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$(obms_root)}"
+export CCACHE_NOHASHDIR="${CCACHE_NOHASHDIR:-1}"
+
 # Installs the packages that are not installed yet (needs root and apt-get).
 obms_install_deps() {
   local missing=()
