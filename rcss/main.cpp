@@ -14,6 +14,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "proto/client.hpp"
 #include "rcss/config.hpp"
@@ -233,6 +234,115 @@ class App {
     return 0;
   }
 
+  int session(const std::string& action, const std::string& note, bool json) {
+    auto client = connect(action == "list" ? Role::monitor : Role::control);
+    if (action == "start") {
+      const Json r = must(client->request("session_start", note.empty() ? Json::object() : Json{{"note", note}}));
+      std::printf("session %s started", text_of(r.value("session", Json())).c_str());
+      if (r.contains("ended") && !r["ended"].is_null()) std::printf(" (session %s ended)", text_of(r["ended"]).c_str());
+      std::printf("\n");
+    } else if (action == "stop") {
+      const Json r = must(client->request("session_stop"));
+      std::printf("session %s ended\n", text_of(r.value("session", Json())).c_str());
+    } else {
+      const Json r = must(client->request("session_list"));
+      if (json) {
+        std::printf("%s\n", r.dump().c_str());
+        return 0;
+      }
+      std::printf("%-6s %-24s %-24s %9s %9s  %-20s %s\n", "id", "start_utc", "end_utc", "samples", "learning",
+                  "operator", "modes / note");
+      const Json sessions = r.value("sessions", Json::array());
+      for (const auto& s : sessions) {
+        std::string modes;
+        for (const auto& m : s.value("modes", Json::array())) modes += (modes.empty() ? "" : ",") + text_of(m);
+        const std::string current =
+            r.contains("current") && r["current"] == s.value("id", Json()) ? " (recording)" : "";
+        std::printf("%-6s %-24s %-24s %9s %9s  %-20s %s  %s%s\n", text_of(s.value("id", Json())).c_str(),
+                    text_of(s.value("start_utc", Json())).c_str(), text_of(s.value("end_utc", Json())).c_str(),
+                    text_of(s.value("samples", Json())).c_str(), text_of(s.value("learning_samples", Json())).c_str(),
+                    text_of(s.value("operator", Json())).c_str(), modes.c_str(),
+                    text_of(s.value("note", Json())).c_str(), current.c_str());
+      }
+    }
+    return 0;
+  }
+
+  // obms ends a replay when its lease holder goes (PROTOCOL.md 11.2), so rcss
+  // stays connected until replay_end; Ctrl-C stops the replay first.
+  int replay(std::uint64_t session_id, double rate) {
+    auto client = connect(Role::control);
+    const Json r = must(client->request("replay", Json{{"session", session_id}, {"rate", rate}}));
+    std::fprintf(stderr, "rcss: replaying session %s (%s samples) at rate %s; Ctrl-C stops it\n",
+                 text_of(r.value("session", Json())).c_str(), text_of(r.value("samples", Json())).c_str(),
+                 text_of(r.value("rate", Json())).c_str());
+    auto watch = rcss::SignalWatch::install();
+    if (!watch) throw Failure{watch.error()};
+    for (;;) {
+      if (const int sig = (*watch)->take(); sig == SIGTSTP) {
+        (*watch)->suspend_self();
+      } else if (sig != 0) {
+        (void)client->request("replay_stop");
+        client->close();
+        watch->reset();
+        rcss::reraise(sig);
+      }
+      auto event = client->next_event(50ms);
+      if (!event) {
+        if (!client->connected()) {
+          auto why = client->disconnect_reason();
+          throw Failure{{"disconnected", (why ? why->message : std::string("connection to obms lost")) +
+                                             "; the replay ended"}};
+        }
+        continue;
+      }
+      const Json& body = event->body;
+      if (event->name == "replay_end") {
+        const std::string reason = text_of(body.value("reason", Json()));
+        std::printf("replay of session %s ended: %s, %s samples played\n", text_of(body.value("session", Json())).c_str(),
+                    reason.c_str(), text_of(body.value("played", Json())).c_str());
+        if (reason == "finished" || reason == "stopped") return 0;
+        throw Failure{{reason == "operator_lost" ? "lease_lost" : "robot_stopped",
+                       "the replay ended early: " + reason}};
+      }
+      if (event->name == "lease_lost") throw Failure{{"lease_lost", "the operator lease was taken; the replay ended"}};
+    }
+  }
+
+  int retrain(const std::vector<std::uint64_t>& sessions, const std::string& preset,
+              const std::vector<std::string>& sets, const std::string& name, bool load, bool json) {
+    Json fields{{"sessions", sessions}};
+    if (!preset.empty()) fields["preset"] = preset;
+    if (!sets.empty()) {
+      Json set = Json::object();
+      for (const auto& kv : sets) {
+        const auto eq = kv.find('=');
+        char* end = nullptr;
+        const double v = eq == std::string::npos ? 0.0 : std::strtod(kv.c_str() + eq + 1, &end);
+        if (eq == std::string::npos || eq == 0 || end == kv.c_str() + eq + 1 || *end != '\0' || !std::isfinite(v)) {
+          throw Failure{{"usage", "retrain: --set " + kv + " is not NAME=NUMBER"}};
+        }
+        set[kv.substr(0, eq)] = v;
+      }
+      fields["set"] = set;
+    }
+    if (!name.empty()) fields["name"] = name;
+    if (load) fields["load"] = true;
+    auto client = connect(Role::control);
+    // Retraining long sessions takes seconds: wait up to ten minutes.
+    auto result = client->request("retrain", fields, std::chrono::minutes(10));
+    const Json r = must(std::move(result));
+    if (json) {
+      std::printf("%s\n", r.dump().c_str());
+    } else {
+      std::printf("retrained %s units on %s observations (%s skipped) -> %s%s\n",
+                  text_of(r.value("units", Json())).c_str(), text_of(r.value("observations", Json())).c_str(),
+                  text_of(r.value("skipped", Json())).c_str(), text_of(r.value("path", Json())).c_str(),
+                  r.value("loaded", false) ? " (loaded)" : "");
+    }
+    return 0;
+  }
+
   struct DriveArgs {
     std::string joystick;
     bool joystick_given = false;
@@ -397,6 +507,38 @@ int run(int argc, char** argv) {
   auto* model_info = model->add_subcommand("info", "print the network's size");
   for (auto* sub : {model_save, model_load, model_reset, model_info}) sub->add_flag("--json", model_json, "print JSON");
 
+  std::string session_note;
+  bool session_json = false;
+  auto* session = cli.add_subcommand("session", "recorded sessions: start, stop, list (obms with a database)");
+  session->require_subcommand(1);
+  auto* session_start = session->add_subcommand("start", "start recording a new session (ends the open one)");
+  session_start->add_option("--note", session_note, "a note stored with the session");
+  auto* session_stop = session->add_subcommand("stop", "end the open session");
+  auto* session_list = session->add_subcommand("list", "list the recorded sessions");
+  session_list->add_flag("--json", session_json, "print the list as JSON");
+
+  std::uint64_t replay_session = 0;
+  double replay_rate = 1.0;
+  auto* replay = cli.add_subcommand("replay", "show a recorded session to every client as if live; waits for its end");
+  replay->add_option("SESSION", replay_session, "session id (rcss session list)")->required();
+  replay->add_option("--rate", replay_rate, "speed factor: 1 real time, 0 as fast as possible (default 1)")
+      ->check(CLI::Range(0.0, 1000.0));
+
+  std::vector<std::uint64_t> retrain_sessions;
+  std::string retrain_preset;
+  std::vector<std::string> retrain_sets;
+  std::string retrain_name;
+  bool retrain_load = false;
+  bool retrain_json = false;
+  auto* retrain = cli.add_subcommand("retrain", "train a network from recorded sessions (in the daemon)");
+  retrain->add_option("SESSIONS", retrain_sessions, "session ids, in training order")->required();
+  retrain->add_option("--preset", retrain_preset, "paper or platt (default: the recorded parameters)")
+      ->check(CLI::IsMember({"paper", "platt"}));
+  retrain->add_option("--set", retrain_sets, "learner parameter NAME=NUMBER (repeatable)");
+  retrain->add_option("--name", retrain_name, "model file name (default retrain-<first id>.json)");
+  retrain->add_flag("--load", retrain_load, "load the result as the live network (idle only)");
+  retrain->add_flag("--json", retrain_json, "print the result as JSON");
+
   try {
     cli.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
@@ -421,6 +563,14 @@ int run(int argc, char** argv) {
     if (*reset) return app.reset();
     if (*drive) return app.drive(d);
     if (*monitor) return app.monitor(monitor_json, count, rate);
+    if (*session) {
+      const std::string action = *session_start ? "start" : *session_stop ? "stop" : "list";
+      return app.session(action, session_note, session_json);
+    }
+    if (*replay) return app.replay(replay_session, replay_rate);
+    if (*retrain) {
+      return app.retrain(retrain_sessions, retrain_preset, retrain_sets, retrain_name, retrain_load, retrain_json);
+    }
     if (*model) {
       const std::string action = *model_save ? "save" : *model_load ? "load" : *model_reset ? "reset" : "info";
       return app.model(action, model_name, model_json);

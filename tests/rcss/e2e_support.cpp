@@ -117,7 +117,7 @@ std::unique_ptr<Child> spawn(const Spawn& s) {
   return std::make_unique<Child>(pid, out, err);
 }
 
-Daemon::Daemon(const TempDir& dir, std::uint16_t port, const std::string& tag) {
+Daemon::Daemon(const TempDir& dir, std::uint16_t port, const std::string& tag, bool with_db) {
   model_dir_ = dir.path() + "/models-" + tag;
   fs::create_directories(model_dir_);
   const std::string config = dir.write(tag + ".toml",
@@ -133,6 +133,10 @@ Daemon::Daemon(const TempDir& dir, std::uint16_t port, const std::string& tag) {
   s.argv = {std::string(OBMS_BINARY_DIR) + "/bin/obms", "--config", config, "--hal", "sim", "--world",
             std::string(OBMS_SOURCE_DIR) + "/etc/worlds/corridor.json", "--listen",
             "127.0.0.1:" + std::to_string(port), "--clock", "real"};
+  if (with_db) {
+    s.argv.push_back("--db");
+    s.argv.push_back(dir.path() + "/" + tag + ".db");
+  }
   s.dir = dir.path();
   s.tag = tag;
   child_ = spawn(s);

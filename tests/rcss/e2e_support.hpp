@@ -87,7 +87,7 @@ class Daemon {
  public:
   /// Starts obms with tokens for both roles, takeover and monitor estop
   /// allowed, models in the temp dir. `port` 0 = ephemeral.
-  explicit Daemon(const TempDir& dir, std::uint16_t port = 0, const std::string& tag = "obms");
+  explicit Daemon(const TempDir& dir, std::uint16_t port = 0, const std::string& tag = "obms", bool with_db = false);
   ~Daemon();
   Daemon(const Daemon&) = delete;
   Daemon& operator=(const Daemon&) = delete;

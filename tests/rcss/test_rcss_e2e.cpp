@@ -48,6 +48,15 @@ struct E2e : ::testing::Test {
     EXPECT_EQ(r.exit_code, 0) << r.err;
     return nlohmann::json::parse(r.out, nullptr, false);
   }
+  // Waits until obms's control loop has seen the last rcss leave (telemetry
+  // shows no operator). obms applies "operator lost -> idle" on its next
+  // tick, so a control client connecting within that tick may have its
+  // set_mode undone (reported to the obms owner); sequential control
+  // commands in these tests wait for it.
+  void operator_gone() {
+    monitor->clear_telemetry();
+    EXPECT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return !t.operator_info; }, 3s).has_value());
+  }
   // Waits until the robot stands still with no operator, looking only at
   // telemetry from now on (older queued messages would predate a drive).
   Telemetry settled() {
@@ -121,6 +130,7 @@ TEST_F(E2e, ModeTeleopHoldsTheLeaseThenIdles) {
   EXPECT_NE(r.out.find("mode teleop (was idle)"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("mode idle (hold ended)"), std::string::npos) << r.out;
   EXPECT_EQ(status_json().value("mode", ""), "idle");
+  operator_gone();
   const auto idle = rcss({"mode", "idle"});
   EXPECT_EQ(idle.exit_code, 0) << idle.err;
 }
@@ -146,12 +156,15 @@ TEST_F(E2e, EstopIllegalModeChangeAndReset) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.out, "emergency stop: mode estop\n");
   EXPECT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.mode == "estop" && t.estop; }, 2s));
+  operator_gone();
   r = rcss({"mode", "teleop"});
   EXPECT_EQ(r.exit_code, 6);
   expect_one_error_line(r, "estop");
+  operator_gone();
   r = rcss({"drive", "--left", "1", "--right", "1", "--for", "0.3"});
   EXPECT_EQ(r.exit_code, 6);
   expect_one_error_line(r, "estop");
+  operator_gone();
   r = rcss({"reset"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.out, "reset: mode idle\n");
@@ -263,6 +276,7 @@ TEST_F(E2e, MonitorMayEstopWhileSomeoneElseDrives) {
 
 TEST_F(E2e, ModelSaveInfoResetLoad) {
   ASSERT_EQ(rcss({"learn", "on"}).exit_code, 0);
+  operator_gone();
   // Driving with learning on teaches the network something.
   auto r = rcss({"drive", "--left", "3", "--right", "2", "--for", "1.0"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -295,10 +309,15 @@ TEST_F(E2e, ModelSaveInfoResetLoad) {
 
 TEST_F(E2e, AutonomousWithAModelAndAnInterventionDrive) {
   ASSERT_EQ(rcss({"learn", "on"}).exit_code, 0);
-  ASSERT_EQ(rcss({"drive", "--left", "2", "--right", "2", "--for", "0.6"}).exit_code, 0);
-  ASSERT_EQ(rcss({"learn", "off"}).exit_code, 0);
-  auto r = rcss({"mode", "autonomous", "--hold", "0.3"});
+  operator_gone();
+  auto r = rcss({"drive", "--left", "2", "--right", "2", "--for", "0.6"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
+  operator_gone();
+  ASSERT_EQ(rcss({"learn", "off"}).exit_code, 0);
+  operator_gone();
+  r = rcss({"mode", "autonomous", "--hold", "0.3"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  operator_gone();
   EXPECT_NE(r.out.find("mode autonomous (was idle)"), std::string::npos) << r.out;
   // Driving in autonomous mode is an intervention: the operator's command
   // overrides the network while it keeps coming.
@@ -380,6 +399,72 @@ TEST_F(E2e, DriveEndsWhenTheDaemonShutsDown) {
   EXPECT_EQ(drive->exit_code(), 7) << drive->err();
   EXPECT_EQ(line_count(drive->err()), 1u) << drive->err();
   EXPECT_NE(drive->err().find("shutting down"), std::string::npos) << drive->err();
+}
+
+// ---- recorded sessions (obms with a database) ----
+
+struct E2eStore : E2e {
+  void SetUp() override {
+    daemon = std::make_unique<Daemon>(dir, 0, "obms-db", true);
+    ASSERT_TRUE(daemon->ok()) << "obms did not start:\n" << daemon->log();
+    monitor = watch(*daemon);
+    ASSERT_NE(monitor, nullptr);
+  }
+};
+
+TEST_F(E2eStore, SessionStartStopListAndRetrain) {
+  auto r = rcss({"session", "start", "--note", "e2e demonstration"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // obms opened session 1 at start-up; this one ends it.
+  EXPECT_EQ(r.out, "session 2 started (session 1 ended)\n");
+  operator_gone();
+  ASSERT_EQ(rcss({"learn", "on"}).exit_code, 0);
+  operator_gone();
+  r = rcss({"drive", "--left", "2", "--right", "2", "--for", "0.6"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  operator_gone();
+  r = rcss({"session", "stop"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "session 2 ended\n");
+  operator_gone();
+  r = rcss({"session", "stop"});  // none open now
+  EXPECT_EQ(r.exit_code, 6);
+  expect_one_error_line(r, "no session");
+
+  r = rcss({"session", "list", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto list = nlohmann::json::parse(r.out, nullptr, false);
+  ASSERT_TRUE(list.contains("sessions")) << r.out;
+  ASSERT_EQ(list["sessions"].size(), 2u) << r.out;
+  const auto& s2 = list["sessions"][1];
+  EXPECT_EQ(s2.value("id", 0), 2);
+  EXPECT_EQ(s2.value("note", ""), "e2e demonstration");
+  EXPECT_GT(s2.value("learning_samples", 0), 5);
+  EXPECT_TRUE(list["current"].is_null());
+  r = rcss({"session", "list"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("e2e demonstration"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("teleop"), std::string::npos) << r.out;
+
+  operator_gone();
+  r = rcss({"retrain", "2", "--name", "again.json", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto trained = nlohmann::json::parse(r.out, nullptr, false);
+  EXPECT_GT(trained.value("units", 0), 0) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(daemon->model_dir() + "/again.json"));
+  operator_gone();
+  r = rcss({"retrain", "99"});
+  EXPECT_EQ(r.exit_code, 6);
+  expect_one_error_line(r, "99");
+  r = rcss({"retrain", "2", "--set", "eps_min"});
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_error_line(r, "NAME=NUMBER");
+}
+
+TEST_F(E2e, SessionRequestsWithoutADatabaseAreRefused) {
+  const auto r = rcss({"session", "list"});
+  EXPECT_EQ(r.exit_code, 6);
+  expect_one_error_line(r, "");
 }
 
 // ---- joystick through a FIFO ----
