@@ -5,6 +5,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include "common/result.hpp"
 #include "hal/robot.hpp"
@@ -24,10 +25,16 @@ struct Backend {
 /// Builds [hal] backend. Errors ("bad_config", "io", "bad_world") name the
 /// setting or file. Known names: "sim" (needs hal.world), "fake" (a robot
 /// that reads maximum sonar ranges and records commands; for tests and
-/// benchmarks of the daemon itself).
+/// benchmarks of the daemon itself), "serial" or its alias "boards" (the
+/// real boards of [hal.boards.*], hal/boards/README.md; devices are opened
+/// by Robot::configure(), so a missing device fails Daemon::start()).
+/// Every backend uses the body of [hal.robot]; sim also [hal.sim].
 [[nodiscard]] common::Result<Backend> make_backend(const Config& config);
 
 /// The backend names make_backend() knows.
 [[nodiscard]] const char* known_backends() noexcept;
+
+/// True for "serial" and "boards" (the same backend).
+[[nodiscard]] bool is_board_backend(std::string_view name) noexcept;
 
 }  // namespace obms

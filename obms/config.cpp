@@ -1,5 +1,7 @@
 #include "obms/config.hpp"
 
+#include "hal/config/robot_config.hpp"
+
 #include <cmath>
 #include <fstream>
 #include <functional>
@@ -140,6 +142,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     OBMS_TRY(t.get("max_clients", c.server.max_clients));
     OBMS_TRY(t.get("allow_takeover", c.server.allow_takeover));
     OBMS_TRY(t.get("monitor_may_estop", c.server.monitor_may_estop));
+    OBMS_TRY(t.get("send_buffer_bytes", c.server.send_buffer_bytes));
     OBMS_TRY(t.finish());
   }
   {
@@ -226,7 +229,21 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     OBMS_TRY(t.get("start", c.hal.start));
     OBMS_TRY(t.table("robot", c.hal.robot));
     OBMS_TRY(t.table("sim", c.hal.sim));
+    OBMS_TRY(t.table("boards", c.hal.boards));
     OBMS_TRY(t.finish());
+    // obms keeps the run's world, seed and start in [hal] (the flags
+    // override them there); a second place for them would be ambiguous.
+    for (const char* key : {"world", "seed", "start"}) {
+      if (c.hal.sim.get(key) != nullptr) {
+        return bad(source, std::string("hal.sim.") + key, std::string("set it as hal.") + key + " (in [hal], not [hal.sim])");
+      }
+    }
+    auto description = hal::config::parse_robot(c.hal.robot, source, "hal.robot");
+    if (!description) return std::move(description).error();
+    c.hal.description = std::move(*description);
+    auto sim_settings = hal::config::parse_sim(c.hal.sim, source, c.hal.description, "hal.sim");
+    if (!sim_settings) return std::move(sim_settings).error();
+    c.hal.sim_options = sim_settings->options;
   }
   {
     TableReader t(sub(root, "store"), "store.", source);
@@ -294,8 +311,12 @@ common::Result<void> validate(const Config& c) {
   if (c.server.send_queue_hard_max < 16) return bad(s, "server.send_queue_hard_max", "must be >= 16");
   if (!(c.server.handshake_timeout_s > 0.0)) return bad(s, "server.handshake_timeout_s", "must be > 0");
   if (c.server.max_clients < 1) return bad(s, "server.max_clients", "must be >= 1");
+  if (c.server.send_buffer_bytes != 0 && (c.server.send_buffer_bytes < 1024 || c.server.send_buffer_bytes > (64u << 20))) {
+    return bad(s, "server.send_buffer_bytes", "must be 0 (kernel default) or in [1024, 67108864]");
+  }
   if (c.control.clock == ClockKind::lockstep && c.hal.backend != "sim" && c.hal.backend != "fake") {
-    return bad(s, "control.clock", "lockstep needs a simulated backend (hal.backend = \"sim\"), not \"" + c.hal.backend + "\"");
+    return bad(s, "control.clock", "lockstep needs a simulated backend (hal.backend = \"sim\"), not \"" + c.hal.backend +
+                                       "\": real boards run on the real clock");
   }
   if (c.model.dir.empty()) return bad(s, "model.dir", "must not be empty");
   return {};

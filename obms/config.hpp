@@ -10,7 +10,9 @@
 #include <toml++/toml.h>
 
 #include "common/result.hpp"
+#include "hal/robot.hpp"
 #include "learn/ran.hpp"
+#include "sim/simulation.hpp"
 
 namespace obms {
 
@@ -30,6 +32,7 @@ struct ServerConfig {
   std::size_t max_clients = 256;           ///< connections beyond are refused
   bool allow_takeover = true;              ///< hello.takeover may take the lease
   bool monitor_may_estop = false;          ///< monitors may send estop
+  std::size_t send_buffer_bytes = 0;       ///< SO_SNDBUF of each client socket [bytes]; 0 = kernel default (autotuned)
 };
 
 /// [auth]
@@ -72,12 +75,15 @@ struct ModelConfig {
 
 /// [hal]
 struct HalConfig {
-  std::string backend = "sim";             ///< sim, fake, ... (obms/backends.cpp)
+  std::string backend = "sim";             ///< sim, fake, serial (= boards) (obms/backends.cpp)
   std::string world;                       ///< sim: world file
   std::uint64_t seed = 1;                  ///< sim: noise seed
   std::size_t start = 0;                   ///< sim: index into the world's starts
-  toml::table robot;                       ///< [hal.robot] passed to the backend
-  toml::table sim;                         ///< [hal.sim] passed to the backend
+  toml::table robot;                       ///< [hal.robot] as written
+  toml::table sim;                         ///< [hal.sim] as written
+  toml::table boards;                      ///< [hal.boards.*] as written (serial backend, hal/boards/README.md)
+  hal::RobotDescription description;       ///< parsed [hal.robot] (hal::config::parse_robot), every backend
+  sim::SimOptions sim_options;             ///< parsed [hal.sim] (hal::config::parse_sim), sim backend
 };
 
 /// [store]

@@ -29,7 +29,7 @@ int run(int argc, char** argv) {
   std::optional<double> rate;
   std::string model_dir;
   app.add_option("--config", config_file, "settings file (etc/obms.toml documents every key)");
-  app.add_option("--hal", hal, "backend: sim, fake");
+  app.add_option("--hal", hal, std::string("backend: ") + obms::known_backends());
   app.add_option("--world", world, "world file for the sim backend");
   app.add_option("--listen", listen, "HOST:PORT to serve on (default 127.0.0.1:7411)");
   app.add_option("--db", db, "SQLite file recording every tick (none: no recording)");

@@ -39,6 +39,11 @@ class Session : public std::enable_shared_from_this<Session> {
     boost::system::error_code ec;
     socket_.set_option(tcp::no_delay(true), ec);
     socket_.set_option(asio::socket_base::keep_alive(true), ec);
+    if (server_.config_.server.send_buffer_bytes > 0) {
+      // A small kernel buffer makes a stalled reader's backlog sit in our
+      // bounded queue (where the oldest telemetry is dropped) instead.
+      socket_.set_option(asio::socket_base::send_buffer_size(static_cast<int>(server_.config_.server.send_buffer_bytes)), ec);
+    }
     const auto ep = socket_.remote_endpoint(ec);
     peer_ = ec ? std::string("?") : ep.address().to_string() + ":" + std::to_string(ep.port());
     timer_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(

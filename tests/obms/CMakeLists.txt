@@ -3,3 +3,4 @@ obms_test(test_obms_lockstep SOURCES test_lockstep.cpp DEPS obms_daemon obms_pro
 obms_test(test_obms_server SOURCES test_server.cpp DEPS obms_daemon obms_proto)
 obms_test(test_obms_service SOURCES test_service.cpp DEPS obms_proto)
 add_dependencies(test_obms_service obms)
+obms_test(test_obms_telemetry_drop SOURCES test_telemetry_drop.cpp DEPS obms_daemon obms_proto)

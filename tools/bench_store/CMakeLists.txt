@@ -1,2 +1,4 @@
 # build/bin/bench_store: Store insert rate next to raw sqlite3, offer() latency, replay read rate.
-obms_executable(bench_store SOURCES main.cpp DEPS obms_hal_replay obms_store obms_common CLI11::CLI11)
+if(OBMS_BENCHMARKS)
+  obms_executable(bench_store SOURCES main.cpp DEPS obms_hal_replay obms_store obms_common CLI11::CLI11)
+endif()
