@@ -12,6 +12,9 @@ const char* to_string(ModeReason r) noexcept {
     case ModeReason::hal_fault: return "hal_fault";
     case ModeReason::reset: return "reset";
     case ModeReason::operator_lost: return "operator_lost";
+    case ModeReason::replay: return "replay";
+    case ModeReason::replay_end: return "replay_end";
+    case ModeReason::store_fault: return "store_fault";
   }
   return "unknown";
 }

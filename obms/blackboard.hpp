@@ -24,7 +24,9 @@
 namespace obms {
 
 /// Why the mode last changed (PROTOCOL.md section 9, event "mode").
-enum class ModeReason : std::uint8_t { start, request, bumper, estop_request, board_estop, hal_fault, reset, operator_lost };
+enum class ModeReason : std::uint8_t {
+  start, request, bumper, estop_request, board_estop, hal_fault, reset, operator_lost, replay, replay_end, store_fault
+};
 /// Wire name of a reason.
 [[nodiscard]] const char* to_string(ModeReason r) noexcept;
 
@@ -68,6 +70,18 @@ struct Snapshot {
   std::uint32_t network_inputs = 0;       ///< network input dimension
   FixedString<128> model_name;            ///< last saved/loaded model name
   std::uint64_t lockstep_client = 0;      ///< client id lock-stepping the loop, 0 = none
+  std::int64_t session_id = 0;            ///< recording session open, 0 = none (obms/recording.hpp)
+  /// A replay in progress (PROTOCOL.md section 11.2): what the shown sample was.
+  struct Replay {
+    bool active = false;                  ///< telemetry shows a logged session
+    std::int64_t session = 0;             ///< session played
+    std::uint64_t tick = 0;               ///< recorded tick of the shown sample
+    common::Duration t{0};                ///< [ns] recorded control-clock time
+    FixedString<24> mode;                 ///< recorded mode
+    double rate = 0.0;                    ///< playback rate, 0 = as fast as possible
+    std::uint64_t played = 0;             ///< samples shown or passed
+    std::uint64_t samples = 0;            ///< samples in the session
+  } replay;
 };
 
 /// The operator's side, written by io, read by control.

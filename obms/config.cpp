@@ -248,6 +248,8 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   {
     TableReader t(sub(root, "store"), "store.", source);
     OBMS_TRY(t.get("db", c.store.db));
+    OBMS_TRY(t.get("auto_session", c.store.auto_session));
+    OBMS_TRY(t.get("max_page_count", c.store.max_page_count));
     OBMS_TRY(t.finish());
   }
   {

@@ -89,6 +89,8 @@ struct HalConfig {
 /// [store]
 struct StoreConfig {
   std::string db;  ///< SQLite file; "" = no recording
+  bool auto_session = true;  ///< open a session at start-up (else only on session_start)
+  std::int64_t max_page_count = 0;  ///< size cap in SQLite pages, 0 = none (a test/limit setting)
 };
 
 /// Everything.

@@ -8,6 +8,8 @@
 
 #include <csignal>
 
+#include "obms/store/robot_json.hpp"
+
 namespace obms {
 
 bool enforce_loopback_without_tokens(Config& config) {
@@ -74,6 +76,13 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink)
 
 Daemon::~Daemon() {
   loop_->stop();
+}
+
+void Daemon::attach_store(store::Store& store, std::string world_json) {
+  recording_ = std::make_unique<Recording>(store, board_, config_, store::robot_to_json(backend_.robot->description()),
+                                           std::move(world_json));
+  supervisor_->set_recording(recording_.get());
+  server_->set_store_status([r = recording_.get()] { return r->status_json(); });
 }
 
 common::Result<void> Daemon::start() {

@@ -18,6 +18,7 @@
 #include "obms/learner.hpp"
 #include "obms/modes/registry.hpp"
 #include "obms/notify.hpp"
+#include "obms/recording.hpp"
 #include "obms/server.hpp"
 #include "obms/supervisor.hpp"
 
@@ -48,6 +49,9 @@ class Daemon {
   /// Called after the wheels were zeroed at shutdown, before clients are
   /// told (the store flushes here).
   void on_stopped(std::function<void()> callback) { on_stopped_ = std::move(callback); }
+  /// Records sessions into `store` and serves session_*, replay and retrain
+  /// (obms/recording.hpp). Call before start(); `store` outlives the Daemon.
+  void attach_store(store::Store& store, std::string world_json);
 
  private:
   void shutdown_now(const std::string& reason);
@@ -67,6 +71,7 @@ class Daemon {
   boost::asio::signal_set signals_;
   bool shutting_down_ = false;
   std::function<void()> on_stopped_;
+  std::unique_ptr<Recording> recording_;  // last: its worker is stopped first
 };
 
 }  // namespace obms

@@ -81,26 +81,25 @@ int run(int argc, char** argv) {
   }
   std::unique_ptr<store::Store> db_store;
   if (!config.store.db.empty()) {
-    auto s = store::Store::open(config.store.db);
+    // Before the robot is activated: a database obms cannot use stops it
+    // here with one line naming the file and the problem (PROTOCOL.md 11.4).
+    store::StoreOptions options;
+    options.max_page_count = config.store.max_page_count;
+    auto s = store::Store::open(config.store.db, options);
     if (!s) {
-      spdlog::error("{}", s.error().message);
+      spdlog::error("cannot use the database: {} ({})", s.error().message, s.error().code);
       return 2;
     }
     db_store = std::move(*s);
-    store::SessionStart info;
-    info.robot_json = store::robot_to_json(backend->robot->description());
-    info.world_json = nlohmann::json{{"file", config.hal.world}, {"name", backend->world ? *backend->world : ""},
-                                     {"seed", config.hal.seed}}
-                          .dump();
-    info.note = "obms started";
-    if (auto sid = db_store->start_session(std::move(info)); !sid) {
-      spdlog::error("{}", sid.error().message);
-      return 2;
-    }
     spdlog::info("recording to {}", config.store.db);
   }
+  const std::string world_json = nlohmann::json{{"file", config.hal.world},
+                                                {"name", backend->world ? *backend->world : ""},
+                                                {"seed", config.hal.seed}}
+                                     .dump();
 
   obms::Daemon daemon(std::move(config), std::move(*backend), db_store.get());
+  if (db_store) daemon.attach_store(*db_store, world_json);
   daemon.on_stopped([&] {
     if (!db_store) return;
     if (auto f = db_store->flush(std::chrono::seconds(5)); !f) spdlog::error("store flush: {}", f.error().message);

@@ -471,7 +471,9 @@ Json Server::status_object() const {
                              {"inputs", n.network_inputs},
                              {"outputs", 2},
                              {"observations", n.observations},
-                             {"name", n.model_name.empty() ? Json(nullptr) : Json(n.model_name.view())}}}};
+                             {"name", n.model_name.empty() ? Json(nullptr) : Json(n.model_name.view())}}},
+              {"session", n.session_id != 0 ? Json(n.session_id) : Json(nullptr)},
+              {"store", store_status_ ? store_status_() : Json(nullptr)}};
 }
 
 void Server::handle_request(const std::shared_ptr<Session>& s, const proto::Message& m) {
@@ -500,14 +502,16 @@ void Server::handle_request(const std::shared_ptr<Session>& s, const proto::Mess
   }
   if (t == "hello" || t == "auth") return error(proto::code::bad_message, t + ": the handshake is already done");
 
-  static const std::array<std::string_view, 13> loop_requests = {
+  static const std::array<std::string_view, 19> loop_requests = {
       "set_mode", "set_learning", "estop", "reset", "model_info", "model_save", "model_load",
-      "model_reset", "lockstep", "sim_place", "sim_noise", "sim_reseed", "drive"};
+      "model_reset", "lockstep", "sim_place", "sim_noise", "sim_reseed", "drive",
+      "session_start", "session_stop", "session_list", "replay", "replay_stop", "retrain"};
   bool known = t == "release" || t == "step";
   for (auto name : loop_requests) known = known || name == t;
   if (!known) return error(proto::code::unknown_type, "no request '" + t + "' (PROTOCOL.md section 7)");
 
-  const bool monitor_allowed = t == "model_info" || (t == "estop" && config_.server.monitor_may_estop);
+  const bool monitor_allowed =
+      t == "model_info" || t == "session_list" || (t == "estop" && config_.server.monitor_may_estop);
   if (s->role_ == proto::Role::monitor && !monitor_allowed) {
     return error(proto::code::forbidden, "monitors are read-only: '" + t + "' needs a control client with the lease");
   }
@@ -540,6 +544,7 @@ void Server::handle_request(const std::shared_ptr<Session>& s, const proto::Mess
   r.id = m.id;
   r.type = t;
   r.body = m.body;
+  if (t == "session_start") r.body["_lease_name"] = s->name_;  // the default operator name
   board_.push_request(std::move(r));
 }
 
@@ -600,6 +605,7 @@ void Server::on_wake() {
   }
   for (auto& reply : board_.take_replies()) {
     const auto it = sessions_.find(reply.client_id);
+    if (reply.client_id == 0 && reply.send) broadcast(reply.message);  // an event for everyone (recording)
     if (it != sessions_.end() && reply.send) it->second->send_json(reply.message);
   }
   if (snap_.tick == last_tick_) return;
@@ -651,6 +657,12 @@ void Server::on_wake() {
       }
       Json j = proto::to_json(tm);
       j.erase("dropped");
+      if (snap_.session_id != 0 || store_status_) j["session"] = snap_.session_id != 0 ? Json(snap_.session_id) : Json(nullptr);
+      if (snap_.replay.active) {
+        const auto& rp = snap_.replay;
+        j["replay"] = Json{{"session", rp.session}, {"tick", rp.tick}, {"t", common::to_seconds(rp.t)},
+                           {"mode", rp.mode.view()}, {"rate", rp.rate}, {"played", rp.played}, {"samples", rp.samples}};
+      }
       prefix = j.dump(-1, ' ', false, Json::error_handler_t::replace);
       prefix.pop_back();  // the closing brace; "dropped" is per client
       common_line = std::make_shared<const std::string>(prefix + ",\"dropped\":0}\n");

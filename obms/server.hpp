@@ -60,6 +60,8 @@ class Server {
   /// Stops accepting, tells every client `shutdown`, closes them once their
   /// queues are flushed (at most 1 s), then calls done (io thread).
   void shutdown(std::string reason, std::function<void()> done);
+  /// The status object's "store" member (obms/recording.hpp); unset = no database. Before start().
+  void set_store_status(std::function<proto::Json()> f) { store_status_ = std::move(f); }
   /// Connected sessions (io thread).
   [[nodiscard]] std::size_t session_count() const noexcept { return sessions_.size(); }
 
@@ -101,6 +103,7 @@ class Server {
   std::uint64_t last_deadman_trips_ = 0;
   bool shutting_down_ = false;
   std::function<void()> shutdown_done_;
+  std::function<proto::Json()> store_status_;
   std::unique_ptr<asio::steady_timer> shutdown_timer_;
 };
 

@@ -26,6 +26,8 @@ namespace obms {
 /// Safety states that override every mode.
 enum class SafetyState : std::uint8_t { normal, estop, fault };
 
+class Recording;
+
 class Supervisor {
  public:
   /// Everything it drives; all references outlive the Supervisor. `sim` is
@@ -55,8 +57,11 @@ class Supervisor {
   [[nodiscard]] double period_s() const noexcept { return period_s_; }
   /// Called on every mode change with the new mode name (sd_notify STATUS=).
   void on_mode_change(std::function<void(std::string_view)> callback) { mode_callback_ = std::move(callback); }
+  /// Attaches the database glue (obms/recording.hpp); before start(). Null = no database.
+  void set_recording(Recording* recording) noexcept { recording_ = recording; }
 
  private:
+  friend class Recording;  // sessions, replay and store health act on the mode state (obms/recording.cpp)
   proto::Json execute(const LoopRequest& r, std::uint64_t holder);
   proto::Json set_mode(const proto::Json& body);
   proto::Json reset_request();
@@ -94,6 +99,7 @@ class Supervisor {
   OperatorInput input_;
   store::Sample sample_;
   std::function<void(std::string_view)> mode_callback_;
+  Recording* recording_ = nullptr;
 };
 
 }  // namespace obms
