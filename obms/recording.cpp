@@ -476,6 +476,10 @@ void Recording::on_tick(Supervisor& sup) noexcept {
     else if (sup.safety_ == SafetyState::fault) end_replay(sup, "fault", ModeReason::replay_end);
     else if (sup.input_.lease_epoch != lease_epoch_) end_replay(sup, "operator_lost", ModeReason::operator_lost);
   }
+  if (sup.input_.lease_epoch != lease_epoch_) {
+    // The operator lease changed hands (a control client came, left or took over).
+    log("connection", snap.tick, now, Json{{"lease_holder", sup.input_.holder}, {"lease_epoch", sup.input_.lease_epoch}});
+  }
   lease_epoch_ = sup.input_.lease_epoch;
   if (replay_.active) {
     if (replay_.rate <= 0.0) {
