@@ -41,6 +41,9 @@ include(cmake/ObmsTargets.cmake)
 
 if(OBMS_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # g++ 12's flow analysis under the sanitizers reports false
+  # maybe-uninitialized warnings inside libstdc++ (std::function in <regex>).
+  add_compile_options(-Wno-maybe-uninitialized)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -141,18 +141,21 @@ void Supervisor::operator_lost() noexcept {
   }
 }
 
+void Supervisor::sync_lease(std::uint64_t epoch, std::uint64_t holder) noexcept {
+  if (epoch == lease_epoch_) return;
+  if (lease_holder_ != 0) operator_lost();
+  lease_epoch_ = epoch;
+  lease_holder_ = holder;
+  stop_seq_ = 0;
+  if (lockstep_client_ != lease_holder_) lockstep_client_ = 0;
+}
+
 void Supervisor::tick() noexcept {
   const common::Duration now = clock_.now();
   board_.operator_input(input_);
 
   // Lease changes: losing the operator zeroes the wheels at once.
-  if (input_.lease_epoch != lease_epoch_) {
-    if (lease_holder_ != 0) operator_lost();
-    lease_epoch_ = input_.lease_epoch;
-    lease_holder_ = input_.holder;
-    stop_seq_ = 0;
-    if (lockstep_client_ != lease_holder_) lockstep_client_ = 0;
-  }
+  sync_lease(input_.lease_epoch, input_.holder);
 
   // Read the robot. A failing read is a fault: stop and report.
   const hal::Status rs = robot_.read(now, frame_);
@@ -254,7 +257,13 @@ void Supervisor::process_requests() {
   auto requests = board_.take_requests();
   if (requests.empty()) return;
   const auto [epoch, holder] = board_.lease();
-  (void)epoch;
+  // Apply a lease change before the new holder's requests: otherwise the
+  // next tick would treat it as "operator lost" and undo, say, its set_mode.
+  sync_lease(epoch, holder);
+  // Replies go out only after the state they report is published, so a
+  // client acting on a reply (drive after set_mode teleop) never meets the
+  // previous state in the io thread.
+  replies_.clear();
   for (auto& r : requests) {
     Json result = execute(r, holder);
     if (Recording::is_deferred(result)) continue;  // the recording worker replies later
@@ -269,10 +278,11 @@ void Supervisor::process_requests() {
     } else {
       reply.send = false;
     }
-    if (reply.send) board_.push_reply(std::move(reply));
+    if (reply.send) replies_.push_back(std::move(reply));
   }
   refresh_snapshot_state();
   board_.publish(snapshot_);
+  for (auto& reply : replies_) board_.push_reply(std::move(reply));
 }
 
 Json Supervisor::execute(const LoopRequest& r, std::uint64_t holder) {

@@ -10,6 +10,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "common/clock.hpp"
 #include "hal/robot.hpp"
@@ -69,6 +70,8 @@ class Supervisor {
   void change_mode(Mode* next, ModeReason reason);
   void enter_safety(SafetyState state, ModeReason reason, std::string_view fault) noexcept;
   void operator_lost() noexcept;
+  /// Takes a new lease epoch into account (operator_lost() for the old holder).
+  void sync_lease(std::uint64_t epoch, std::uint64_t holder) noexcept;
   void zero_now() noexcept;
   void refresh_snapshot_state() noexcept;
   [[nodiscard]] std::string_view current_name() const noexcept;
@@ -89,6 +92,7 @@ class Supervisor {
   bool learning_ = false;
   std::uint64_t lease_epoch_ = 0;
   std::uint64_t lease_holder_ = 0;
+  std::vector<LoopReply> replies_;  ///< replies of one process_requests(), sent after publish
   bool need_neutral_ = true;
   std::uint64_t stop_seq_ = 0;         // seq in force at the last stop; clearing needs a newer one
   bool had_fresh_command_ = false;

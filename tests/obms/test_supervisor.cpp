@@ -280,5 +280,17 @@ TEST(Config, ShippedConfigParsesAndValidates) {
   EXPECT_TRUE(validate(*c)) << validate(*c).error().message;
 }
 
+TEST(Supervisor, NewHoldersRequestsAreNotUndoneByTheLeaseChange) {
+  Harness h;
+  drive_ready(h);
+  // The operator goes and another client takes the lease between two ticks,
+  // then asks for teleop before the next tick runs.
+  constexpr std::uint64_t kNext = kOperator + 1;
+  h.board.set_lease(kNext);
+  ASSERT_EQ(h.request(kNext, "set_mode", {{"mode", "teleop"}})["type"], "reply");
+  h.tick();
+  EXPECT_EQ(h.supervisor->snapshot().mode.view(), "teleop");
+}
+
 }  // namespace
 }  // namespace obms
