@@ -32,7 +32,7 @@ struct ServerConfig {
   std::size_t max_clients = 256;           ///< connections beyond are refused
   bool allow_takeover = true;              ///< hello.takeover may take the lease
   bool monitor_may_estop = false;          ///< monitors may send estop
-  std::size_t send_buffer_bytes = 0;       ///< SO_SNDBUF of each client socket [bytes]; 0 = kernel default (autotuned)
+  std::size_t send_buffer_bytes = 65536;   ///< SO_SNDBUF of each client socket [bytes]; 0 = kernel default (autotuned)
 };
 
 /// [auth]

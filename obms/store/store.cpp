@@ -308,9 +308,17 @@ common::Result<void> Store::execute(const Command& command) {
       } else {
         sqlite3_bind_null(s, 9);
       }
-      modes_session_ = command.id;
-      modes_seen_.clear();
-      return step(stmts_->insert_session, "cannot record the session start");
+      // The writer may have drained this session's first samples before its
+      // begin command (the ring and the command queue are separate): keep
+      // the modes they showed and write them once the row exists.
+      if (auto r = step(stmts_->insert_session, "cannot record the session start"); !r) return r;
+      const auto seen = modes_seen_.find(command.id);
+      if (seen == modes_seen_.end()) return {};
+      const std::string modes = nlohmann::json(seen->second).dump();
+      sqlite3_stmt* u = stmts_->update_modes.get();
+      sql::bind_text_static(u, 1, modes);
+      sqlite3_bind_int64(u, 2, command.id);
+      return step(stmts_->update_modes, "cannot record the modes of a session");
     }
     case Command::Kind::end_session: {
       sqlite3_stmt* s = stmts_->end_session.get();
@@ -374,13 +382,10 @@ common::Result<void> Store::insert_sample(const Slot& slot) {
   }
   // Keep sessions.modes_seen current; a new mode is rare, so this is cheap.
   const std::string_view mode = codec::mode_view(slot.sample.mode);
-  if (slot.session != modes_session_) {
-    modes_session_ = slot.session;
-    modes_seen_.clear();
-  }
-  if (std::find(modes_seen_.begin(), modes_seen_.end(), mode) == modes_seen_.end()) {
-    modes_seen_.emplace_back(mode);
-    const std::string modes = nlohmann::json(modes_seen_).dump();
+  std::vector<std::string>& seen = modes_seen_[slot.session];
+  if (std::find(seen.begin(), seen.end(), mode) == seen.end()) {
+    seen.emplace_back(mode);
+    const std::string modes = nlohmann::json(seen).dump();
     sqlite3_stmt* u = stmts_->update_modes.get();
     sql::bind_text_static(u, 1, modes);
     sqlite3_bind_int64(u, 2, slot.session);

@@ -21,6 +21,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -207,8 +208,11 @@ class Store final : public SampleSink {
   std::chrono::steady_clock::time_point txn_started_{};
   std::uint64_t reported_overflow_ = 0;
   std::chrono::steady_clock::time_point overflow_reported_at_{};
-  std::vector<std::string> modes_seen_;
-  SessionId modes_session_ = 0;
+  /// Modes seen per session, in order of first appearance. Per session, not
+  /// "the current one": the writer drains the sample ring and the command
+  /// queue separately, so samples of a session may come before its begin
+  /// command or after the next session's.
+  std::map<SessionId, std::vector<std::string>> modes_seen_;
 
   std::thread writer_;  // last: started after everything above exists
 };

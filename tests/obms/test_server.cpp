@@ -260,22 +260,35 @@ TEST(Server, StalledMonitorLosesOldestTelemetryAndDoesNotDelayOthers) {
 }
 
 TEST(Server, TelemetryComesAtTheRequestedRateInControlTime) {
-  auto cfg = testing::fake_config();
+  // Lock-step, so every tick is seen by the io thread: the rate is a matter
+  // of control time only, whatever the machine's load.
+  auto cfg = testing::sim_lockstep_config(5);
   cfg.control.rate_hz = 100.0;
   RunningDaemon d(cfg);
-  auto c = d.connect(proto::Role::monitor, "m");
+  auto m = d.connect(proto::Role::monitor, "m");
+  ASSERT_TRUE(m);
+  EXPECT_DOUBLE_EQ(*(*m)->subscribe(25.0), 25.0);
+  auto c = d.connect(proto::Role::control, "stepper");
   ASSERT_TRUE(c);
-  EXPECT_DOUBLE_EQ(*(*c)->subscribe(25.0), 25.0);
-  auto first = (*c)->next_telemetry(5s);
+  auto ls = (*c)->request("lockstep", {{"enable", true}});
+  ASSERT_TRUE(ls);
+  std::uint64_t tick = (*ls)["tick"].get<std::uint64_t>();
+  for (int i = 0; i < 48; ++i) {
+    ASSERT_TRUE((*c)->step(tick));
+    auto t = (*c)->telemetry_after(tick, 5s);
+    ASSERT_TRUE(t);
+    tick = t->tick;
+  }
+  auto first = (*m)->next_telemetry(5s);
   ASSERT_TRUE(first);
   std::uint64_t prev = first->tick;
   for (int i = 0; i < 10; ++i) {
-    auto t = (*c)->next_telemetry(5s);
+    auto t = (*m)->next_telemetry(5s);
     ASSERT_TRUE(t);
     EXPECT_EQ(t->tick - prev, 4u);  // 100 Hz loop, 25 Hz asked: every 4th tick
     prev = t->tick;
   }
-  EXPECT_DOUBLE_EQ(*(*c)->subscribe(500.0), 100.0);  // capped at the loop rate
+  EXPECT_DOUBLE_EQ(*(*m)->subscribe(500.0), 100.0);  // capped at the loop rate
 }
 
 TEST(Server, OperatorDisconnectZeroesWheelsAndTellsMonitors) {
