@@ -43,7 +43,9 @@ if(OBMS_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   # g++ 12's flow analysis under the sanitizers reports false
   # maybe-uninitialized warnings inside libstdc++ (std::function in <regex>).
-  add_compile_options(-Wno-maybe-uninitialized)
+  # It also flags the tests' counting replacements of global operator new
+  # (malloc/free inside them) as mismatched new/delete.
+  add_compile_options(-Wno-maybe-uninitialized -Wno-mismatched-new-delete)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
