@@ -23,6 +23,23 @@ common::Error err(std::string_view code_name, std::string message) {
   return common::fail(std::string(code_name), std::move(message));
 }
 
+// Pops entries of `queue` (guarded by `lock`) until one is `wanted`; waits on
+// `cv` for more until `deadline`, and gives up once the link is down and the
+// queue is drained. Shared by the telemetry and event waits.
+template <class T, class Wanted>
+std::optional<T> pop_wanted(std::unique_lock<std::mutex>& lock, std::condition_variable& cv, std::deque<T>& queue,
+                            const bool& connected, Clock::time_point deadline, Wanted wanted) {
+  for (;;) {
+    while (!queue.empty()) {
+      T item = std::move(queue.front());
+      queue.pop_front();
+      if (wanted(item)) return item;
+    }
+    if (!connected) return std::nullopt;
+    if (cv.wait_until(lock, deadline) == std::cv_status::timeout && queue.empty()) return std::nullopt;
+  }
+}
+
 int remaining_ms(Clock::time_point deadline) {
   const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
   return left < 0 ? 0 : static_cast<int>(left);
@@ -353,25 +370,13 @@ common::Result<Json> Client::set_learning(bool on) { return request("set_learnin
 
 std::optional<Telemetry> Client::next_telemetry(std::chrono::milliseconds timeout) {
   std::unique_lock lock(mutex_);
-  if (!cv_.wait_for(lock, timeout, [&] { return !telemetry_.empty() || !connected_; })) return std::nullopt;
-  if (telemetry_.empty()) return std::nullopt;
-  Telemetry t = std::move(telemetry_.front());
-  telemetry_.pop_front();
-  return t;
+  return pop_wanted(lock, cv_, telemetry_, connected_, Clock::now() + timeout, [](const Telemetry&) { return true; });
 }
 
 std::optional<Telemetry> Client::telemetry_after(std::uint64_t after_tick, std::chrono::milliseconds timeout) {
-  const auto deadline = Clock::now() + timeout;
   std::unique_lock lock(mutex_);
-  for (;;) {
-    while (!telemetry_.empty()) {
-      Telemetry t = std::move(telemetry_.front());
-      telemetry_.pop_front();
-      if (t.tick > after_tick) return t;
-    }
-    if (!connected_) return std::nullopt;
-    if (cv_.wait_until(lock, deadline) == std::cv_status::timeout && telemetry_.empty()) return std::nullopt;
-  }
+  return pop_wanted(lock, cv_, telemetry_, connected_, Clock::now() + timeout,
+                    [&](const Telemetry& t) { return t.tick > after_tick; });
 }
 
 void Client::clear_telemetry() {
@@ -391,25 +396,13 @@ void Client::on_telemetry(std::function<void(const Telemetry&)> callback) {
 
 std::optional<Event> Client::next_event(std::chrono::milliseconds timeout) {
   std::unique_lock lock(mutex_);
-  if (!cv_.wait_for(lock, timeout, [&] { return !events_.empty() || !connected_; })) return std::nullopt;
-  if (events_.empty()) return std::nullopt;
-  Event e = std::move(events_.front());
-  events_.pop_front();
-  return e;
+  return pop_wanted(lock, cv_, events_, connected_, Clock::now() + timeout, [](const Event&) { return true; });
 }
 
 std::optional<Event> Client::wait_event(std::string_view name, std::chrono::milliseconds timeout) {
-  const auto deadline = Clock::now() + timeout;
   std::unique_lock lock(mutex_);
-  for (;;) {
-    while (!events_.empty()) {
-      Event e = std::move(events_.front());
-      events_.pop_front();
-      if (e.name == name) return e;
-    }
-    if (!connected_) return std::nullopt;
-    if (cv_.wait_until(lock, deadline) == std::cv_status::timeout && events_.empty()) return std::nullopt;
-  }
+  return pop_wanted(lock, cv_, events_, connected_, Clock::now() + timeout,
+                    [&](const Event& e) { return e.name == name; });
 }
 
 bool Client::connected() const {

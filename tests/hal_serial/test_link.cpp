@@ -67,7 +67,7 @@ class FakeMcmBoard {
   /// Writes raw bytes to the host (bit-error tests).
   void inject(const std::vector<std::uint8_t>& bytes) {
     std::lock_guard lock(mutex_);
-    if (board_end_.valid()) (void)!::write(board_end_.get(), bytes.data(), bytes.size());
+    if (board_end_.valid()) (void)!hal::serial::write_no_sigpipe(board_end_.get(), bytes.data(), bytes.size());
   }
   board_emu::McmFirmware snapshot() {
     std::lock_guard lock(mutex_);
@@ -78,7 +78,7 @@ class FakeMcmBoard {
   void send(const Frame& f) {
     std::array<std::uint8_t, kMaxFrameSize> buf{};
     const std::size_t n = encode(f, buf);
-    if (board_end_.valid()) (void)!::write(board_end_.get(), buf.data(), n);
+    if (board_end_.valid()) (void)!hal::serial::write_no_sigpipe(board_end_.get(), buf.data(), n);
   }
   void run() {
     auto next_feed = std::chrono::steady_clock::now();
@@ -211,7 +211,7 @@ TEST(BoardLink, SensorBoardOnTheMotorPathIsAWrongBoardError) {
                [&](const Frame& f) { fw.on_frame(f, common::Duration{0}, out); });
         for (const auto& f : out) {
           std::array<std::uint8_t, kMaxFrameSize> b{};
-          (void)!::write(board_end.get(), b.data(), encode(f, b));
+          (void)!hal::serial::write_no_sigpipe(board_end.get(), b.data(), encode(f, b));
         }
       }
       std::this_thread::sleep_for(2ms);
