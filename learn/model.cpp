@@ -168,10 +168,67 @@ json params_to_json(const RanParams& p) {
               {"prune_window", p.prune_window},
               {"ekf_r", p.ekf_r},
               {"ekf_p0", p.ekf_p0},
-              {"ekf_q", p.ekf_q}};
+              {"ekf_q", p.ekf_q},
+              {"allocation", std::string(to_string(p.allocation))},
+              {"width_rule", std::string(to_string(p.width_rule))},
+              {"width", p.width},
+              {"metric", std::string(to_string(p.metric))},
+              {"metric_floor", p.metric_floor},
+              {"metric_prior_n", p.metric_prior_n},
+              {"adapt_centres", p.adapt_centres},
+              {"linear", p.linear},
+              {"select_distance", p.select_distance},
+              {"select_error", p.select_error},
+              {"keep_samples", p.keep_samples},
+              {"ridge_lambda", p.ridge_lambda},
+              {"refit_width", p.refit_width}};
 }
 
-common::Result<RanParams> params_from_json(const json& doc) {
+// Version 2 added the teach options; a version 1 file has none of them and
+// reads as those options switched off (their defaults).
+common::Result<void> teach_params_from_json(const json& pj, RanParams& p) {
+  const std::pair<const char*, double*> numbers[] = {
+      {"width", &p.width},
+      {"metric_floor", &p.metric_floor},
+      {"metric_prior_n", &p.metric_prior_n},
+      {"select_distance", &p.select_distance},
+      {"select_error", &p.select_error},
+      {"ridge_lambda", &p.ridge_lambda}};
+  for (const auto& [name, dst] : numbers) {
+    auto v = get_double(pj, name, "params");
+    if (!v) return v.error();
+    *dst = *v;
+  }
+  const std::pair<const char*, bool*> flags[] = {
+      {"adapt_centres", &p.adapt_centres}, {"linear", &p.linear}, {"refit_width", &p.refit_width}};
+  for (const auto& [name, dst] : flags) {
+    auto v = get_bool(pj, name, "params");
+    if (!v) return v.error();
+    *dst = *v;
+  }
+  auto keep = get_uint(pj, "keep_samples", "params");
+  if (!keep) return keep.error();
+  if (*keep > 10000000ULL) return field_error("params.keep_samples", "out of range [0, 10000000]");
+  p.keep_samples = static_cast<std::uint32_t>(*keep);
+  auto alloc = get_string(pj, "allocation", "params");
+  if (!alloc) return alloc.error();
+  if (*alloc == "error_and_distance") p.allocation = Allocation::error_and_distance;
+  else if (*alloc == "distance") p.allocation = Allocation::distance;
+  else return field_error("params.allocation", "unknown value '" + *alloc + "' (error_and_distance or distance)");
+  auto rule = get_string(pj, "width_rule", "params");
+  if (!rule) return rule.error();
+  if (*rule == "nearest") p.width_rule = WidthRule::nearest;
+  else if (*rule == "shared") p.width_rule = WidthRule::shared;
+  else return field_error("params.width_rule", "unknown value '" + *rule + "' (nearest or shared)");
+  auto metric = get_string(pj, "metric", "params");
+  if (!metric) return metric.error();
+  if (*metric == "normalised") p.metric = Metric::normalised;
+  else if (*metric == "input_std") p.metric = Metric::input_std;
+  else return field_error("params.metric", "unknown value '" + *metric + "' (normalised or input_std)");
+  return {};
+}
+
+common::Result<RanParams> params_from_json(const json& doc, std::uint64_t version) {
   auto pm = member(doc, "params");
   if (!pm) return pm.error();
   const json& pj = **pm;
@@ -206,6 +263,9 @@ common::Result<RanParams> params_from_json(const json& doc) {
   if (!window) return window.error();
   if (*window < 1 || *window > 4294967295ULL) return field_error("params.prune_window", "out of range");
   p.prune_window = static_cast<std::uint32_t>(*window);
+  if (version >= 2) {
+    if (auto t = teach_params_from_json(pj, p); !t) return t.error();
+  }
   if (auto ok = p.validate(); !ok) return field_error("params", ok.error().message);
   return p;
 }
@@ -267,6 +327,44 @@ common::Result<Normalization> normalization_from_json(const json& doc) {
 
 }  // namespace
 
+common::Result<void> validate_mirror(const Mirror& mirror, std::size_t inputs, std::size_t outputs) {
+  if (mirror.inputs.empty() && mirror.outputs.empty()) return {};
+  auto check = [](const std::vector<std::uint32_t>& map, std::size_t n, const char* what) -> common::Result<void> {
+    if (map.size() != n) {
+      return field_error(std::string("mirror.") + what,
+                         "has " + std::to_string(map.size()) + " entries, expected " + std::to_string(n));
+    }
+    if (n > 64) return field_error(std::string("mirror.") + what, "more than 64 channels cannot be mirrored");
+    for (std::size_t i = 0; i < n; ++i) {
+      if (map[i] >= n || map[map[i]] != i) {
+        return field_error(std::string("mirror.") + what, "is not a permutation that is its own inverse (entry " +
+                                                             std::to_string(i) + ")");
+      }
+    }
+    return {};
+  };
+  if (auto r = check(mirror.inputs, inputs, "inputs"); !r) return r;
+  return check(mirror.outputs, outputs, "outputs");
+}
+
+StepInfo train(Model& model, std::span<const double> x, std::span<const double> y,
+               std::span<double> prediction) noexcept {
+  StepInfo info = model.network.learn(x, y, prediction);
+  const Mirror& m = model.mirror;
+  if (!m.enabled() || info.rejected || x.size() > 64 || y.size() > 64) return info;
+  std::array<double, 64> mx{};
+  std::array<double, 64> my{};
+  for (std::size_t i = 0; i < x.size(); ++i) mx[i] = x[m.inputs[i]];
+  for (std::size_t j = 0; j < y.size(); ++j) my[j] = y[m.outputs[j]];
+  const StepInfo mirrored = model.network.learn(std::span<const double>(mx.data(), x.size()),
+                                                std::span<const double>(my.data(), y.size()));
+  info.allocated = info.allocated || mirrored.allocated;
+  info.pruned += mirrored.pruned;
+  info.selected = info.selected || mirrored.selected;
+  info.units = mirrored.units;
+  return info;
+}
+
 common::Result<nlohmann::json> model_to_json(const Model& model) {
   const Ran& net = model.network;
   if (model.normalization.network_input_dim() != net.input_dim() ||
@@ -293,6 +391,18 @@ common::Result<nlohmann::json> model_to_json(const Model& model) {
            {"meta", model.meta.is_null() ? json::object() : model.meta}};
   if (net.params().prune) doc["prune_counters"] = s.prune_counters;
   if (net.params().update == Update::ekf) doc["covariance"] = encode_doubles(s.covariance);
+  doc["selected"] = s.selected;
+  if (net.params().linear) doc["linear"] = encode_doubles(s.linear);
+  if (!s.last_selected.empty()) doc["last_selected"] = encode_doubles(s.last_selected);
+  if (net.params().metric == Metric::input_std) {
+    doc["input_mean"] = encode_doubles(s.input_mean);
+    doc["input_m2"] = encode_doubles(s.input_m2);
+  }
+  if (model.mirror.enabled()) doc["mirror"] = json{{"inputs", model.mirror.inputs}, {"outputs", model.mirror.outputs}};
+  if (net.params().keep_samples > 0) {
+    doc["kept_samples"] = s.samples.size() / (s.input_dim + s.output_dim);
+    doc["samples"] = encode_doubles(s.samples);
+  }
   return doc;
 }
 
@@ -303,14 +413,15 @@ common::Result<Model> model_from_json(const nlohmann::json& doc) {
   if (*format != kModelFormat) return field_error("format", "is '" + *format + "', expected '" + std::string(kModelFormat) + "'");
   auto version = get_uint(doc, "version");
   if (!version) return version.error();
-  if (*version != static_cast<std::uint64_t>(kModelVersion)) {
-    return fail("bad_version", "model version " + std::to_string(*version) + " is not supported (this build reads version " +
+  if (*version < 1 || *version > static_cast<std::uint64_t>(kModelVersion)) {
+    return fail("bad_version", "model version " + std::to_string(*version) +
+                                   " is not supported (this build reads versions 1 to " +
                                    std::to_string(kModelVersion) + ")");
   }
   auto algorithm = get_string(doc, "algorithm");
   if (!algorithm) return algorithm.error();
   if (*algorithm != "ran") return field_error("algorithm", "is '" + *algorithm + "', expected 'ran'");
-  auto params = params_from_json(doc);
+  auto params = params_from_json(doc, *version);
   if (!params) return params.error();
   auto d = get_uint(doc, "input_dim");
   if (!d) return d.error();
@@ -370,6 +481,39 @@ common::Result<Model> model_from_json(const nlohmann::json& doc) {
     if (!cov) return cov.error();
     s.covariance = std::move(*cov);
   }
+  if (*version >= 2) {
+    auto sel = get_uint(doc, "selected");
+    if (!sel) return sel.error();
+    s.selected = *sel;
+  } else {
+    s.selected = s.observations;  // version 1: every observation trained
+  }
+  if (params->linear) {
+    auto lin = get_doubles(doc, "linear", s.output_dim * s.input_dim);
+    if (!lin) return lin.error();
+    s.linear = std::move(*lin);
+  }
+  if (doc.contains("last_selected")) {
+    auto ls = get_doubles(doc, "last_selected", s.input_dim);
+    if (!ls) return ls.error();
+    s.last_selected = std::move(*ls);
+  }
+  if (params->metric == Metric::input_std) {
+    auto mean = get_doubles(doc, "input_mean", s.input_dim);
+    if (!mean) return mean.error();
+    auto m2 = get_doubles(doc, "input_m2", s.input_dim);
+    if (!m2) return m2.error();
+    s.input_mean = std::move(*mean);
+    s.input_m2 = std::move(*m2);
+  }
+  if (params->keep_samples > 0) {
+    auto count = get_uint(doc, "kept_samples");
+    if (!count) return count.error();
+    if (*count > params->keep_samples) return field_error("kept_samples", "exceeds params.keep_samples");
+    auto samples = get_doubles(doc, "samples", static_cast<std::size_t>(*count) * (s.input_dim + s.output_dim));
+    if (!samples) return samples.error();
+    s.samples = std::move(*samples);
+  }
   auto net = Ran::from_state(*params, std::move(s));
   if (!net) return net.error();
   json meta = json::object();
@@ -377,7 +521,24 @@ common::Result<Model> model_from_json(const nlohmann::json& doc) {
     if (!it->is_object()) return field_error("meta", "not an object");
     meta = *it;
   }
-  return Model{std::move(*net), std::move(*norm), std::move(meta)};
+  Mirror mirror;
+  if (auto it = doc.find("mirror"); it != doc.end()) {
+    for (const char* side : {"inputs", "outputs"}) {
+      auto arr = member(*it, side, "mirror");
+      if (!arr) return arr.error();
+      if (!(*arr)->is_array()) return field_error(std::string("mirror.") + side, "not an array");
+      auto& dst = std::string_view(side) == "inputs" ? mirror.inputs : mirror.outputs;
+      for (const auto& v : **arr) {
+        if (!v.is_number_unsigned() || v.get<std::uint64_t>() > 65535) {
+          return field_error(std::string("mirror.") + side, "entries must be channel indices");
+        }
+        dst.push_back(static_cast<std::uint32_t>(v.get<std::uint64_t>()));
+      }
+    }
+    if (mirror.inputs.empty()) return field_error("mirror.inputs", "empty (omit mirror to switch it off)");
+    if (auto r = validate_mirror(mirror, net->input_dim(), net->output_dim()); !r) return r.error();
+  }
+  return Model{std::move(*net), std::move(*norm), std::move(meta), std::move(mirror)};
 }
 
 common::Result<std::string> model_to_string(const Model& model) {

@@ -15,7 +15,19 @@ namespace learn {
 
 /// Name and version written into every model file.
 inline constexpr std::string_view kModelFormat = "obms-ran-model";
-inline constexpr int kModelVersion = 1;
+inline constexpr int kModelVersion = 2;  // 2: the teach options (version 1 files still load)
+
+/// Mirrored demonstrations: every training observation is also learned
+/// reflected left-right, network input i taking the value of input
+/// inputs[i] and output j of outputs[j] (a sonar ring symmetric about the
+/// robot's axis: sonar i <-> sonar D-1-i, left wheel <-> right wheel).
+/// Empty = off. Each map is a permutation that is its own inverse.
+struct Mirror {
+  std::vector<std::uint32_t> inputs;   ///< size D or empty
+  std::vector<std::uint32_t> outputs;  ///< size K or empty
+  [[nodiscard]] bool enabled() const noexcept { return !inputs.empty(); }
+  friend bool operator==(const Mirror&, const Mirror&) = default;
+};
 
 /// A network as stored and run: the RBF network, how physical values map to
 /// its inputs and outputs, and metadata the learner does not interpret.
@@ -23,7 +35,20 @@ struct Model {
   Ran network;                  ///< the network, in normalised space
   Normalization normalization;  ///< network_input_dim() == network.input_dim()
   nlohmann::json meta = nlohmann::json::object();  ///< free-form: robot, world, sessions, ...
+  Mirror mirror;                ///< mirrored demonstrations (off when empty)
 };
+
+/// Checks a mirror map against D inputs and K outputs: empty, or both maps
+/// are involutive permutations of the right sizes ("bad_model" otherwise).
+common::Result<void> validate_mirror(const Mirror& mirror, std::size_t inputs, std::size_t outputs);
+
+/// One training observation as every trainer applies it (obms online,
+/// retraining, `ran train`): network.learn(x, y), then, with a mirror, the
+/// reflected observation. `prediction` (optional) gets the prediction for x
+/// before the step. Never allocates (D, K <= 64 use the stack; larger
+/// networks cannot be mirrored).
+StepInfo train(Model& model, std::span<const double> x, std::span<const double> y,
+               std::span<double> prediction = {}) noexcept;
 
 /// Model -> JSON document (the file contents). Fails only if the
 /// normalisation does not match the network's dimensions.

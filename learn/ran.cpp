@@ -81,6 +81,31 @@ void lms_pass(const double* __restrict x, std::size_t d_rt, std::size_t k_rt, st
 
 RanParams RanParams::paper() { return RanParams{}; }
 
+RanParams RanParams::teach() {
+  // Every value is explained, with the measurement behind it, in
+  // learn/README.md ("The teach preset").
+  RanParams p;
+  p.allocation = Allocation::distance;
+  p.eps_max = 0.7;
+  p.eps_min = 0.7;
+  p.width_rule = WidthRule::shared;
+  p.width = 1.2;
+  p.adapt_centres = false;
+  p.linear = true;
+  p.eta = 0.02;
+  p.select_distance = 0.02;
+  p.keep_samples = 20000;
+  p.ridge_lambda = 0.001;
+  return p;
+}
+
+common::Result<RanParams> RanParams::preset(std::string_view name) {
+  if (name == "paper") return paper();
+  if (name == "platt") return platt();
+  if (name == "teach") return teach();
+  return fail("bad_param", "unknown preset '" + std::string(name) + "' (known: paper, platt, teach)");
+}
+
 RanParams RanParams::platt() {
   RanParams p;
   p.criterion = Criterion::error_norm;
@@ -92,6 +117,16 @@ std::string_view to_string(Criterion criterion) noexcept {
 }
 
 std::string_view to_string(Update update) noexcept { return update == Update::lms ? "lms" : "ekf"; }
+
+std::string_view to_string(Allocation allocation) noexcept {
+  return allocation == Allocation::error_and_distance ? "error_and_distance" : "distance";
+}
+
+std::string_view to_string(WidthRule rule) noexcept { return rule == WidthRule::nearest ? "nearest" : "shared"; }
+
+std::string_view to_string(Metric metric) noexcept {
+  return metric == Metric::normalised ? "normalised" : "input_std";
+}
 
 common::Result<void> RanParams::set(std::string_view name, double value) {
   auto bad = [&](std::string_view why) {
@@ -114,7 +149,32 @@ common::Result<void> RanParams::set(std::string_view name, double value) {
   else if (name == "ekf_r") next.ekf_r = value;
   else if (name == "ekf_p0") next.ekf_p0 = value;
   else if (name == "ekf_q") next.ekf_q = value;
-  else if (name == "prune_window") {
+  else if (name == "width") next.width = value;
+  else if (name == "metric_floor") next.metric_floor = value;
+  else if (name == "metric_prior_n") next.metric_prior_n = value;
+  else if (name == "select_distance") next.select_distance = value;
+  else if (name == "select_error") next.select_error = value;
+  else if (name == "ridge_lambda") next.ridge_lambda = value;
+  else if (name == "keep_samples") {
+    if (value < 0 || value > 10000000.0 || value != std::floor(value)) return bad("must be an integer in [0, 10000000]");
+    next.keep_samples = static_cast<std::uint32_t>(value);
+  } else if (name == "allocation") {
+    std::uint32_t a = 0;
+    if (!as_flag(a, 1)) return bad("must be 0 (error_and_distance) or 1 (distance)");
+    next.allocation = a == 0 ? Allocation::error_and_distance : Allocation::distance;
+  } else if (name == "width_rule") {
+    std::uint32_t a = 0;
+    if (!as_flag(a, 1)) return bad("must be 0 (nearest) or 1 (shared)");
+    next.width_rule = a == 0 ? WidthRule::nearest : WidthRule::shared;
+  } else if (name == "metric") {
+    std::uint32_t a = 0;
+    if (!as_flag(a, 1)) return bad("must be 0 (normalised) or 1 (input_std)");
+    next.metric = a == 0 ? Metric::normalised : Metric::input_std;
+  } else if (name == "adapt_centres" || name == "linear" || name == "refit_width") {
+    std::uint32_t f = 0;
+    if (!as_flag(f, 1)) return bad("must be 0 or 1");
+    (name == "adapt_centres" ? next.adapt_centres : name == "linear" ? next.linear : next.refit_width) = f == 1;
+  } else if (name == "prune_window") {
     std::uint32_t w = 0;
     if (value < 1 || value > 4294967295.0 || value != std::floor(value)) return bad("must be an integer >= 1");
     w = static_cast<std::uint32_t>(value);
@@ -135,7 +195,9 @@ common::Result<void> RanParams::set(std::string_view name, double value) {
     return fail("bad_param",
                 "unknown parameter '" + std::string(name) +
                     "' (known: eps_min eps_max gamma eta kd e_min criterion update prune "
-                    "prune_threshold prune_window ekf_r ekf_p0 ekf_q)");
+                    "prune_threshold prune_window ekf_r ekf_p0 ekf_q allocation width_rule width metric "
+                    "metric_floor metric_prior_n adapt_centres linear select_distance select_error keep_samples "
+                    "ridge_lambda refit_width)");
   }
   if (auto ok = next.validate(); !ok) return bad(ok.error().message);
   *this = next;
@@ -147,7 +209,15 @@ common::Result<void> RanParams::set(std::string_view name, std::string_view valu
     return set(name, value == "every_output" ? 0.0 : 1.0);
   }
   if (name == "update" && (value == "lms" || value == "ekf")) return set(name, value == "lms" ? 0.0 : 1.0);
-  if (name == "prune" && (value == "true" || value == "false")) return set(name, value == "true" ? 1.0 : 0.0);
+  const bool flag = name == "prune" || name == "adapt_centres" || name == "linear" || name == "refit_width";
+  if (flag && (value == "true" || value == "false")) return set(name, value == "true" ? 1.0 : 0.0);
+  if (name == "allocation" && (value == "error_and_distance" || value == "distance")) {
+    return set(name, value == "distance" ? 1.0 : 0.0);
+  }
+  if (name == "width_rule" && (value == "nearest" || value == "shared")) return set(name, value == "shared" ? 1.0 : 0.0);
+  if (name == "metric" && (value == "normalised" || value == "input_std")) {
+    return set(name, value == "input_std" ? 1.0 : 0.0);
+  }
   double v = 0;
   const char* first = value.data();
   const char* last = value.data() + value.size();
@@ -160,7 +230,9 @@ common::Result<void> RanParams::set(std::string_view name, std::string_view valu
 
 common::Result<void> RanParams::validate() const {
   auto bad = [](std::string what) { return fail("bad_param", std::move(what)); };
-  const double all[] = {eps_min, eps_max, gamma, eta, kd, e_min, prune_threshold, ekf_r, ekf_p0, ekf_q};
+  const double all[] = {eps_min, eps_max, gamma,        eta,          kd,          e_min,          prune_threshold,
+                        ekf_r,   ekf_p0,  ekf_q,        width,        metric_floor, metric_prior_n, select_distance,
+                        select_error, ridge_lambda};
   for (double v : all) {
     if (!finite(v)) return bad("every parameter must be finite");
   }
@@ -177,6 +249,22 @@ common::Result<void> RanParams::validate() const {
   if (!(ekf_q >= 0)) return bad("ekf_q must be >= 0");
   if (criterion != Criterion::every_output && criterion != Criterion::error_norm) return bad("bad criterion");
   if (update != Update::lms && update != Update::ekf) return bad("bad update");
+  if (!(width > 0)) return bad("width must be > 0");
+  if (!(metric_floor > 0)) return bad("metric_floor must be > 0");
+  if (!(metric_prior_n >= 0)) return bad("metric_prior_n must be >= 0");
+  if (!(select_distance >= 0)) return bad("select_distance must be >= 0");
+  if (!(select_error >= 0)) return bad("select_error must be >= 0");
+  if (!(ridge_lambda > 0)) return bad("ridge_lambda must be > 0");
+  const bool teach_options = allocation != Allocation::error_and_distance || width_rule != WidthRule::nearest ||
+                             metric != Metric::normalised || !adapt_centres || linear || select_distance > 0 ||
+                             select_error > 0 || keep_samples > 0 || refit_width;
+  if (teach_options && (update != Update::lms || prune)) {
+    return bad("the teach options (allocation, width_rule, metric, adapt_centres, linear, select_*, keep_samples, "
+               "refit_width) work with update = lms and prune = false only");
+  }
+  if (refit_width && (width_rule != WidthRule::shared || keep_samples == 0)) {
+    return bad("refit_width needs width_rule = shared and keep_samples > 0");
+  }
   return {};
 }
 
@@ -192,6 +280,15 @@ Ran::Ran(std::size_t input_dim, std::size_t output_dim, RanParams params)
   for (std::size_t j = 0; j < output_dim_ && params_.update == Update::ekf; ++j) {
     covariance_[j * output_dim_ + j] = params_.ekf_p0;
   }
+  if (params_.linear) linear_.assign(output_dim_ * input_dim_, 0.0);
+  if (params_.metric == Metric::input_std) {
+    input_mean_.assign(input_dim_, 0.0);
+    input_m2_.assign(input_dim_, 0.0);
+  }
+  inv_scale_.assign(input_dim_, 1.0);
+  refresh_metric();
+  // The ring is sized once, so keeping a sample never allocates in the loop.
+  samples_.assign(static_cast<std::size_t>(params_.keep_samples) * (input_dim_ + output_dim_), 0.0);
 }
 
 common::Result<Ran> Ran::from_state(const RanParams& params, RanState s) {
@@ -246,8 +343,50 @@ common::Result<Ran> Ran::from_state(const RanParams& params, RanState s) {
     }
   }
 
+  if (params.linear) {
+    if (s.linear.size() != k * d) return size_err("linear", s.linear.size(), k * d);
+  } else if (!s.linear.empty()) {
+    return fail("bad_model", "linear present but params.linear is off");
+  }
+  if (params.metric == Metric::input_std) {
+    if (s.input_mean.size() != d) return size_err("input_mean", s.input_mean.size(), d);
+    if (s.input_m2.size() != d) return size_err("input_m2", s.input_m2.size(), d);
+  } else if (!s.input_mean.empty() || !s.input_m2.empty()) {
+    return fail("bad_model", "input_mean/input_m2 present but metric is normalised");
+  }
+  if (!s.last_selected.empty() && s.last_selected.size() != d) {
+    return size_err("last_selected", s.last_selected.size(), d);
+  }
+  if (s.samples.size() % (d + k) != 0 || s.samples.size() / (d + k) > params.keep_samples) {
+    return fail("bad_model", "samples has " + std::to_string(s.samples.size()) + " values: not a whole number of " +
+                                 std::to_string(d + k) + "-value samples up to keep_samples = " +
+                                 std::to_string(params.keep_samples));
+  }
+  if (s.selected > s.observations) return fail("bad_model", "selected exceeds observations");
+  for (auto [v, f] : {std::pair{&s.linear, "linear"}, {&s.last_selected, "last_selected"},
+                      {&s.input_mean, "input_mean"}, {&s.input_m2, "input_m2"}, {&s.samples, "samples"}}) {
+    if (auto ok = all_finite(*v, f); !ok) return ok.error();
+  }
+  for (double v : s.input_m2) {
+    if (v < 0) return fail("bad_model", "input_m2 must be >= 0");
+  }
+
   Ran net(d, k, params);
   net.observations_ = s.observations;
+  net.linear_ = std::move(s.linear);
+  net.selected_ = s.selected;
+  net.last_selected_ = std::move(s.last_selected);
+  if (params.metric == Metric::input_std) {
+    net.input_mean_ = std::move(s.input_mean);
+    net.input_m2_ = std::move(s.input_m2);
+  }
+  net.refresh_metric();
+  {
+    const std::size_t n = s.samples.size() / (d + k);
+    std::copy(s.samples.begin(), s.samples.end(), net.samples_.begin());
+    net.samples_count_ = n;
+    net.samples_head_ = params.keep_samples == 0 ? 0 : n % params.keep_samples;
+  }
   net.gamma_power_ = gamma_power_for(params, s.observations);
   net.centres_ = std::move(s.centres);
   net.widths_ = std::move(s.widths);
@@ -272,6 +411,21 @@ RanState Ran::state() const {
   s.bias = bias_;
   s.prune_counters = prune_counters_;
   s.covariance = covariance_;
+  s.linear = linear_;
+  s.selected = selected_;
+  s.last_selected = last_selected_;
+  s.input_mean = input_mean_;
+  s.input_m2 = input_m2_;
+  // Oldest first: when the ring is full the oldest sits at the write head.
+  const std::size_t w = input_dim_ + output_dim_;
+  const std::size_t cap = params_.keep_samples;
+  s.samples.reserve(samples_count_ * w);
+  const std::size_t first = samples_count_ == cap ? samples_head_ : 0;
+  for (std::size_t i = 0; i < samples_count_; ++i) {
+    const std::size_t slot = (first + i) % (cap == 0 ? 1 : cap);
+    s.samples.insert(s.samples.end(), samples_.begin() + static_cast<std::ptrdiff_t>(slot * w),
+                     samples_.begin() + static_cast<std::ptrdiff_t>((slot + 1) * w));
+  }
   return s;
 }
 
@@ -290,6 +444,11 @@ double Ran::distance_threshold(std::uint64_t n) const noexcept {
 
 void Ran::predict(std::span<const double> x, std::span<double> y) const noexcept {
   assert(x.size() == input_dim_ && y.size() == output_dim_);
+  if (teach_path()) {
+    for (std::size_t j = 0; j < output_dim_; ++j) y[j] = bias_[j];
+    (void)forward_teach(x, y.data(), nullptr);
+    return;
+  }
   const std::size_t d = input_dim_;
   const std::size_t k = output_dim_;
   const std::size_t m = units();
@@ -324,6 +483,7 @@ StepInfo Ran::learn(std::span<const double> x, std::span<const double> y, std::s
     rejected.units = units();
     return rejected;
   }
+  if (teach_path()) return learn_teach(x, y, prediction);
   const std::size_t d = input_dim_;
   const std::size_t k = output_dim_;
   const std::size_t m = units();
@@ -382,6 +542,7 @@ StepInfo Ran::learn(std::span<const double> x, std::span<const double> y, std::s
   if (params_.prune) info.pruned = prune_units();
 
   ++observations_;
+  ++selected_;
   if (params_.eps_max * gamma_power_ > params_.eps_min) gamma_power_ *= params_.gamma;
   info.units = units();
   return info;
@@ -551,6 +712,303 @@ std::size_t Ran::prune_units() noexcept {
   prune_counters_.resize(out);
   phi_.resize(out);
   return removed;
+}
+
+
+// ---- The teach options (learn/README.md, "The teach options") ----
+// A separate path, so that the paper's arithmetic above stays exactly as
+// specified whatever is added here.
+
+bool Ran::teach_path() const noexcept {
+  const RanParams& p = params_;
+  return p.allocation != Allocation::error_and_distance || p.width_rule != WidthRule::nearest ||
+         p.metric != Metric::normalised || !p.adapt_centres || p.linear || p.select_distance > 0 ||
+         p.select_error > 0 || p.keep_samples > 0 || p.refit_width;
+}
+
+void Ran::refresh_metric() noexcept {
+  if (params_.metric != Metric::input_std) return;
+  // Variance with a prior: metric_prior_n observations of the variance of a
+  // uniform input on [-1, 1], so the first observations (variance ~0) do not
+  // make every input look infinitely far away.
+  const double n = static_cast<double>(observations_);
+  const double prior = params_.metric_prior_n;
+  for (std::size_t i = 0; i < input_dim_; ++i) {
+    const double var = (prior * (1.0 / 3.0) + input_m2_[i]) / (prior + n > 0 ? prior + n : 1.0);
+    const double sd = std::max(std::sqrt(var), params_.metric_floor);
+    inv_scale_[i] = 1.0 / sd;
+  }
+}
+
+void Ran::input_scale(std::span<double> out) const noexcept {
+  for (std::size_t i = 0; i < input_dim_ && i < out.size(); ++i) out[i] = 1.0 / inv_scale_[i];
+}
+
+double Ran::metric_distance2(std::span<const double> x, const double* c) const noexcept {
+  double d2 = 0.0;
+  for (std::size_t i = 0; i < input_dim_; ++i) {
+    const double diff = (x[i] - c[i]) * inv_scale_[i];
+    d2 += diff * diff;
+  }
+  return d2;
+}
+
+double Ran::forward_teach(std::span<const double> x, double* s, double* phi) const noexcept {
+  const std::size_t d = input_dim_;
+  const std::size_t k = output_dim_;
+  if (params_.linear) {
+    for (std::size_t j = 0; j < k; ++j) {
+      const double* l = linear_.data() + j * d;
+      double acc = 0.0;
+      for (std::size_t i = 0; i < d; ++i) acc += l[i] * x[i];
+      s[j] += acc;
+    }
+  }
+  double nearest_d2 = std::numeric_limits<double>::infinity();
+  const std::size_t m = units();
+  for (std::size_t u = 0; u < m; ++u) {
+    const double d2 = metric_distance2(x, centres_.data() + u * d);
+    nearest_d2 = d2 < nearest_d2 ? d2 : nearest_d2;
+    const double ph = std::exp(-(d2 * inv_width2_[u]));
+    if (phi != nullptr) phi[u] = ph;
+    const double* w = weights_.data() + u * k;
+    for (std::size_t j = 0; j < k; ++j) s[j] += w[j] * ph;
+  }
+  return nearest_d2;
+}
+
+void Ran::keep_sample(std::span<const double> x, std::span<const double> y) noexcept {
+  const std::size_t cap = params_.keep_samples;
+  if (cap == 0) return;
+  const std::size_t w = input_dim_ + output_dim_;
+  double* slot = samples_.data() + samples_head_ * w;
+  std::copy(x.begin(), x.end(), slot);
+  std::copy(y.begin(), y.end(), slot + input_dim_);
+  samples_head_ = (samples_head_ + 1) % cap;
+  samples_count_ = std::min(samples_count_ + 1, cap);
+}
+
+std::size_t Ran::kept_samples() const noexcept { return samples_count_; }
+
+StepInfo Ran::learn_teach(std::span<const double> x, std::span<const double> y, std::span<double> prediction) noexcept {
+  const std::size_t d = input_dim_;
+  const std::size_t k = output_dim_;
+  const std::size_t m = units();
+  const double eps = std::max(params_.eps_max * gamma_power_, params_.eps_min);
+  const bool first = observations_ == 0;
+  if (first) {
+    for (std::size_t j = 0; j < k && !prediction.empty(); ++j) prediction[j] = bias_[j];
+    for (std::size_t j = 0; j < k; ++j) bias_[j] = y[j];
+  }
+  double* s = error_.data();
+  for (std::size_t j = 0; j < k; ++j) s[j] = bias_[j];
+  const double nearest_d2 = forward_teach(x, s, phi_.data());
+  if (!prediction.empty() && !first) {
+    for (std::size_t j = 0; j < k; ++j) prediction[j] = s[j];
+  }
+  double e2 = 0.0;
+  for (std::size_t j = 0; j < k; ++j) {
+    error_[j] = y[j] - s[j];
+    e2 += error_[j] * error_[j];
+  }
+
+  StepInfo info;
+  // Sample selection: at 20 Hz successive inputs are nearly the same; one
+  // that is close to the last one that trained, with a small error, adds
+  // nothing but weight on where the robot happened to dwell.
+  const bool gate = params_.select_distance > 0 || params_.select_error > 0;
+  if (gate && !last_selected_.empty()) {
+    const bool near_last = params_.select_distance > 0
+                               ? metric_distance2(x, last_selected_.data()) <= params_.select_distance * params_.select_distance
+                               : true;
+    const bool small_error = params_.select_error > 0 ? std::sqrt(e2) <= params_.select_error : true;
+    info.selected = !(near_last && small_error);
+  }
+  if (info.selected) {
+    bool novel_error = true;
+    if (params_.allocation == Allocation::error_and_distance) {
+      if (params_.criterion == Criterion::every_output) {
+        for (std::size_t j = 0; j < k; ++j) novel_error = novel_error && std::fabs(error_[j]) > params_.e_min;
+      } else {
+        novel_error = std::sqrt(e2) > params_.e_min;
+      }
+    }
+    const double nearest = std::sqrt(nearest_d2);
+    if (novel_error && nearest > eps) {
+      const double width = params_.width_rule == WidthRule::shared ? params_.width
+                           : m == 0                              ? params_.kd * eps
+                                                                 : params_.kd * nearest;
+      allocate_unit(x, width);
+      info.allocated = true;
+    } else {
+      // LMS: eq. (4) for the weights, the same gradient step for the linear
+      // term and the bias, eq. (3) for the centres only if asked (in this
+      // metric: the derivative carries 1/scale_i^2).
+      const double eta = params_.eta;
+      for (std::size_t u = 0; u < m; ++u) {
+        double* w = weights_.data() + u * k;
+        if (params_.adapt_centres) {
+          double g = 0.0;
+          for (std::size_t j = 0; j < k; ++j) g += w[j] * error_[j];
+          const double coef = 2.0 * eta * inv_width2_[u] * phi_[u] * g;
+          double* c = centres_.data() + u * d;
+          for (std::size_t i = 0; i < d; ++i) c[i] += coef * (x[i] - c[i]) * inv_scale_[i] * inv_scale_[i];
+        }
+        for (std::size_t j = 0; j < k; ++j) w[j] += eta * error_[j] * phi_[u];
+      }
+      for (std::size_t j = 0; j < k && params_.linear; ++j) {
+        double* l = linear_.data() + j * d;
+        for (std::size_t i = 0; i < d; ++i) l[i] += eta * error_[j] * x[i];
+      }
+      for (std::size_t j = 0; j < k; ++j) bias_[j] += eta * error_[j];
+    }
+    ++selected_;
+    if (gate) {
+      if (last_selected_.size() != d) last_selected_.resize(d);  // once, at the first selected observation
+      std::copy(x.begin(), x.end(), last_selected_.begin());
+    }
+    keep_sample(x, y);
+  }
+
+  // The metric's statistics see every observation, trained or not.
+  if (params_.metric == Metric::input_std) {
+    const double n1 = static_cast<double>(observations_ + 1);
+    for (std::size_t i = 0; i < d; ++i) {
+      const double delta = x[i] - input_mean_[i];
+      input_mean_[i] += delta / n1;
+      input_m2_[i] += delta * (x[i] - input_mean_[i]);
+    }
+  }
+  ++observations_;
+  refresh_metric();
+  if (params_.eps_max * gamma_power_ > params_.eps_min) gamma_power_ *= params_.gamma;
+  info.units = units();
+  return info;
+}
+
+double Ran::fit_output_layer(const std::vector<double>& xs, const std::vector<double>& ys, std::size_t n,
+                             std::span<const std::size_t> rows, double width, bool apply, double* val_mse,
+                             std::span<const std::size_t> val_rows) {
+  (void)n;
+  const std::size_t d = input_dim_;
+  const std::size_t k = output_dim_;
+  const std::size_t m = units();
+  const std::size_t p = m + (params_.linear ? d : 0) + 1;
+  const double r_shared = width > 0 ? 1.0 / (width * width) : 0.0;
+  Eigen::MatrixXd gram = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(p), static_cast<Eigen::Index>(p));
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(p), static_cast<Eigen::Index>(k));
+  Eigen::VectorXd h(static_cast<Eigen::Index>(p));
+  auto features = [&](std::size_t row) {
+    std::span<const double> x(xs.data() + row * d, d);
+    for (std::size_t u = 0; u < m; ++u) {
+      const double d2 = metric_distance2(x, centres_.data() + u * d);
+      h(static_cast<Eigen::Index>(u)) = std::exp(-(d2 * (width > 0 ? r_shared : inv_width2_[u])));
+    }
+    std::size_t at = m;
+    if (params_.linear) {
+      for (std::size_t i = 0; i < d; ++i) h(static_cast<Eigen::Index>(at++)) = x[i];
+    }
+    h(static_cast<Eigen::Index>(at)) = 1.0;
+  };
+  for (std::size_t row : rows) {
+    features(row);
+    gram.selfadjointView<Eigen::Lower>().rankUpdate(h);
+    Eigen::Map<const Eigen::RowVectorXd> y(ys.data() + row * k, static_cast<Eigen::Index>(k));
+    rhs.noalias() += h * y;
+  }
+  // Ridge on unit and linear weights, scaled by the sample count so that
+  // lambda means the same for a short and a long session; the bias is free.
+  const double penalty = params_.ridge_lambda * static_cast<double>(rows.size());
+  for (std::size_t a = 0; a + 1 < p; ++a) gram(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(a)) += penalty;
+  const Eigen::MatrixXd sol = gram.selfadjointView<Eigen::Lower>().ldlt().solve(rhs);
+  double sse = 0.0;
+  if (val_mse != nullptr) {
+    for (std::size_t row : val_rows) {
+      features(row);
+      for (std::size_t j = 0; j < k; ++j) {
+        const double e = ys[row * k + j] - h.dot(sol.col(static_cast<Eigen::Index>(j)));
+        sse += e * e;
+      }
+    }
+    *val_mse = val_rows.empty() ? 0.0 : sse / static_cast<double>(val_rows.size() * k);
+  }
+  if (apply && sol.allFinite()) {
+    for (std::size_t u = 0; u < m; ++u) {
+      for (std::size_t j = 0; j < k; ++j) {
+        weights_[u * k + j] = sol(static_cast<Eigen::Index>(u), static_cast<Eigen::Index>(j));
+      }
+      if (width > 0) {
+        widths_[u] = width;
+        inv_width2_[u] = r_shared;
+      }
+    }
+    std::size_t at = m;
+    if (params_.linear) {
+      for (std::size_t i = 0; i < d; ++i, ++at) {
+        for (std::size_t j = 0; j < k; ++j) linear_[j * d + i] = sol(static_cast<Eigen::Index>(at), static_cast<Eigen::Index>(j));
+      }
+    }
+    for (std::size_t j = 0; j < k; ++j) bias_[j] = sol(static_cast<Eigen::Index>(at), static_cast<Eigen::Index>(j));
+  }
+  return sol.allFinite() ? 0.0 : -1.0;
+}
+
+common::Result<ConsolidateInfo> Ran::consolidate() {
+  if (params_.keep_samples == 0) {
+    return fail("no_samples", "consolidation needs kept samples: keep_samples is 0 in this network's parameters");
+  }
+  if (samples_count_ == 0) return fail("no_samples", "no training samples kept yet: teach first");
+  const std::size_t d = input_dim_;
+  const std::size_t k = output_dim_;
+  const RanState st = state();  // samples oldest first
+  const std::size_t n = samples_count_;
+  std::vector<double> xs(n * d);
+  std::vector<double> ys(n * k);
+  for (std::size_t r = 0; r < n; ++r) {
+    std::copy_n(st.samples.data() + r * (d + k), d, xs.data() + r * d);
+    std::copy_n(st.samples.data() + r * (d + k) + d, k, ys.data() + r * k);
+  }
+  auto rmse = [&]() {
+    double sse = 0.0;
+    std::vector<double> out(k);
+    for (std::size_t r = 0; r < n; ++r) {
+      predict(std::span<const double>(xs.data() + r * d, d), out);
+      for (std::size_t j = 0; j < k; ++j) sse += (ys[r * k + j] - out[j]) * (ys[r * k + j] - out[j]);
+    }
+    return std::sqrt(sse / static_cast<double>(n * k));
+  };
+  ConsolidateInfo info;
+  info.samples = n;
+  info.rmse_before = rmse();
+  std::vector<std::size_t> all(n);
+  for (std::size_t r = 0; r < n; ++r) all[r] = r;
+  double width = 0.0;
+  if (params_.refit_width && units() > 0) {
+    // Hold out every 5th sample; the candidate with the lowest hold-out
+    // error wins (the first one on a tie), then the fit uses every sample.
+    std::vector<std::size_t> train;
+    std::vector<std::size_t> val;
+    for (std::size_t r = 0; r < n; ++r) (r % 5 == 4 ? val : train).push_back(r);
+    const double base = widths_.front();
+    double best = std::numeric_limits<double>::infinity();
+    width = base;
+    if (!val.empty() && !train.empty()) {
+      for (double f : {0.6, 0.8, 1.0, 1.25, 1.6}) {
+        double mse = 0.0;
+        if (fit_output_layer(xs, ys, n, train, base * f, false, &mse, val) < 0) continue;
+        if (mse < best) {
+          best = mse;
+          width = base * f;
+        }
+      }
+    }
+  }
+  if (fit_output_layer(xs, ys, n, all, width, true, nullptr, {}) < 0) {
+    return fail("ill_conditioned", "the least-squares refit did not give finite weights; nothing changed");
+  }
+  info.rmse_after = rmse();
+  info.width = params_.width_rule == WidthRule::shared && units() > 0 ? widths_.front() : 0.0;
+  return info;
 }
 
 }  // namespace learn

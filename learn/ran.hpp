@@ -31,6 +31,24 @@ enum class Update {
   ekf,  ///< extended Kalman filter on weights and centres (Kadirkamanathan & Niranjan 1993)
 };
 
+/// What decides that an observation gets a new unit.
+enum class Allocation {
+  error_and_distance,  ///< the paper: a novel error AND a distant nearest centre
+  distance,            ///< distance only: any input farther than eps from every centre (coverage)
+};
+
+/// How a new unit's width is chosen.
+enum class WidthRule {
+  nearest,  ///< the paper: kd * distance to the nearest centre (kd * eps for the first unit)
+  shared,   ///< every unit gets the same width `width` (a consolidation may refit it)
+};
+
+/// The metric in which distances (allocation, selection) and kernels are measured.
+enum class Metric {
+  normalised,  ///< the paper: Euclidean in the normalised [-1, 1] inputs
+  input_std,   ///< each input divided by its running standard deviation (scale-free)
+};
+
 /// Algorithm parameters. Defaults are the paper's preset (section 4).
 struct RanParams {
   double eps_min = 0.03;  ///< smallest distance threshold (input units)
@@ -50,10 +68,31 @@ struct RanParams {
   double ekf_p0 = 1.0;  ///< EKF initial variance of a new unit's parameters
   double ekf_q = 0.02;  ///< EKF process noise Q added to the covariance diagonal each step
 
+  // Options beside the paper (learn/README.md, "The teach options"). Their
+  // defaults switch each one off, so the paper's preset is unchanged.
+  Allocation allocation = Allocation::error_and_distance;  ///< allocation test
+  WidthRule width_rule = WidthRule::nearest;               ///< width of a new unit
+  double width = 1.2;           ///< shared width (metric units) when width_rule = shared
+  Metric metric = Metric::normalised;  ///< distance and kernel metric
+  double metric_floor = 0.05;   ///< input_std: smallest per-input scale (normalised units)
+  double metric_prior_n = 100;  ///< input_std: weight, in observations, of the prior variance 1/3 (uniform on [-1, 1])
+  bool adapt_centres = true;    ///< LMS moves centres (eq. 3); false: only weights, bias and linear term
+  bool linear = false;          ///< a linear term: s_j += sum_i L_ji x_i
+  double select_distance = 0.0; ///< > 0: an observation trains only if it is this far (metric) from the last one that trained ...
+  double select_error = 0.0;    ///< ... or (> 0) its error norm exceeds this
+  std::uint32_t keep_samples = 0;  ///< training samples kept for consolidate() (ring, newest kept); 0 = none
+  double ridge_lambda = 0.01;   ///< consolidate(): ridge penalty per sample on unit and linear weights (not the bias)
+  bool refit_width = false;     ///< consolidate(): also choose the shared width by hold-out error
+
   /// The paper's preset: the defaults above.
   static RanParams paper();
   /// Platt's error-norm criterion, every other parameter as in the paper.
   static RanParams platt();
+  /// The project's recommendation for teaching by driving (learn/README.md
+  /// says why each value is what it is).
+  static RanParams teach();
+  /// A preset by name: "paper", "platt" or "teach" ("bad_param" otherwise).
+  static common::Result<RanParams> preset(std::string_view name);
 
   /// Set one parameter by name, as given on a command line `--set NAME=VALUE`.
   /// Names are the field names above; `criterion` takes 0 (every_output) or
@@ -72,6 +111,9 @@ struct RanParams {
 /// Text names used in model files and on the command line.
 std::string_view to_string(Criterion criterion) noexcept;
 std::string_view to_string(Update update) noexcept;
+std::string_view to_string(Allocation allocation) noexcept;
+std::string_view to_string(WidthRule rule) noexcept;
+std::string_view to_string(Metric metric) noexcept;
 
 /// What one learn() call did.
 struct StepInfo {
@@ -79,6 +121,15 @@ struct StepInfo {
   std::size_t pruned = 0;   ///< units removed after this observation
   std::size_t units = 0;    ///< units after the observation
   bool rejected = false;    ///< x or y held a non-finite value: nothing changed, n not advanced
+  bool selected = true;     ///< the observation trained the network (false: skipped by the selection gate)
+};
+
+/// What consolidate() did.
+struct ConsolidateInfo {
+  std::size_t samples = 0;    ///< kept samples the fit used
+  double rmse_before = 0.0;   ///< over those samples, before the refit (normalised outputs)
+  double rmse_after = 0.0;    ///< ... and after
+  double width = 0.0;         ///< the shared width after the refit (0 when widths are per unit)
 };
 
 /// The full learnable state, for model files and exact continuation.
@@ -97,6 +148,12 @@ struct RanState {
   std::vector<double> bias;           ///< K
   std::vector<std::uint32_t> prune_counters;  ///< m or empty
   std::vector<double> covariance;     ///< p*p or empty
+  std::vector<double> linear;         ///< K*D (row j: L_j1..L_jD) when params.linear, else empty
+  std::uint64_t selected = 0;         ///< observations that trained the network (passed the selection gate)
+  std::vector<double> last_selected;  ///< D, the input of the last selected observation (empty before one, or without a gate)
+  std::vector<double> input_mean;     ///< D, running mean of the inputs (metric = input_std), else empty
+  std::vector<double> input_m2;       ///< D, running sum of squared deviations (Welford), else empty
+  std::vector<double> samples;        ///< kept samples, oldest first, each D inputs then K targets
 };
 
 /// The network. Copyable (a value); not thread-safe: one owner calls learn().
@@ -126,6 +183,18 @@ class Ran {
   /// observation changed anything (what predict(x) would have returned) into
   /// `prediction` (size output_dim()): predict + learn in one forward pass.
   StepInfo learn(std::span<const double> x, std::span<const double> y, std::span<double> prediction) noexcept;
+
+  /// Refit the output layer (unit weights, linear term, bias) by ridge least
+  /// squares over the kept samples, keeping the centres; with refit_width
+  /// also the shared width. Needs keep_samples > 0 and at least one kept
+  /// sample ("no_samples" otherwise). Allocates; not for a real-time loop.
+  common::Result<ConsolidateInfo> consolidate();
+  /// Samples currently kept for consolidate().
+  std::size_t kept_samples() const noexcept;
+  /// Observations that trained the network (the rest were skipped as not novel).
+  std::uint64_t selected() const noexcept { return selected_; }
+  /// The per-input scale of the metric (1 for normalised), size D.
+  void input_scale(std::span<double> out) const noexcept;
 
   /// Pre-size storage so that up to `units` units can be added without
   /// touching the heap in learn() (LMS).
@@ -157,6 +226,15 @@ class Ran {
   std::size_t prune_units() noexcept;
   void update_prune_counters() noexcept;
   std::size_t ekf_dim() const noexcept { return output_dim_ + units() * (output_dim_ + input_dim_); }
+  bool teach_path() const noexcept;
+  StepInfo learn_teach(std::span<const double> x, std::span<const double> y, std::span<double> prediction) noexcept;
+  double forward_teach(std::span<const double> x, double* s, double* phi) const noexcept;
+  void refresh_metric() noexcept;
+  double metric_distance2(std::span<const double> x, const double* c) const noexcept;
+  void keep_sample(std::span<const double> x, std::span<const double> y) noexcept;
+  double fit_output_layer(const std::vector<double>& xs, const std::vector<double>& ys, std::size_t n,
+                          std::span<const std::size_t> rows, double width, bool apply, double* val_mse,
+                          std::span<const std::size_t> val_rows);
 
   std::size_t input_dim_;
   std::size_t output_dim_;
@@ -171,6 +249,15 @@ class Ran {
   std::vector<double> bias_;         // K
   std::vector<std::uint32_t> prune_counters_;  // m when pruning
   std::vector<double> covariance_;   // p x p when EKF
+  std::vector<double> linear_;       // K x D when params.linear
+  std::uint64_t selected_ = 0;
+  std::vector<double> last_selected_;  // D once an observation passed the gate
+  std::vector<double> input_mean_;   // D (input_std metric)
+  std::vector<double> input_m2_;     // D
+  std::vector<double> inv_scale_;    // D, derived: 1 / scale_i (1 for normalised)
+  std::vector<double> samples_;      // ring of keep_samples * (D + K)
+  std::size_t samples_head_ = 0;     // next slot to write
+  std::size_t samples_count_ = 0;    // filled slots
 
   // Scratch, sized with the network so learn() does not allocate.
   std::vector<double> phi_;          // m

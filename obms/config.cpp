@@ -195,6 +195,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     OBMS_TRY(t.get("inputs", inputs));
     OBMS_TRY(t.get("compass_encoding", compass));
     OBMS_TRY(t.get("reserve_units", c.learning.reserve_units));
+    OBMS_TRY(t.get("mirror", c.learning.mirror));
     toml::table ran;
     OBMS_TRY(t.table("ran", ran));
     OBMS_TRY(t.finish());
@@ -204,8 +205,17 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     if (compass == "raw") c.learning.compass_sincos = false;
     else if (compass == "sincos") c.learning.compass_sincos = true;
     else if (!compass.empty()) return bad(source, "learning.compass_encoding", "must be \"raw\" or \"sincos\", got \"" + compass + "\"");
+    // The preset first (whatever its place in the table), then single values.
+    if (const auto* pv = ran.get("preset")) {
+      if (!pv->is_string()) return bad(source, "learning.ran.preset", "must be a string (paper, platt or teach)");
+      auto p = learn::RanParams::preset(*pv->value<std::string>());
+      if (!p) return bad(source, "learning.ran.preset", p.error().message);
+      c.learning.preset = *pv->value<std::string>();
+      c.learning.ran = *p;
+    }
     for (const auto& [k, v] : ran) {
       const std::string key(k.str());
+      if (key == "preset") continue;
       common::Result<void> r;
       if (v.is_number()) r = c.learning.ran.set(key, *v.value<double>());
       else if (v.is_boolean()) r = c.learning.ran.set(key, std::string_view(*v.value<bool>() ? "true" : "false"));

@@ -64,6 +64,8 @@ struct LearningConfig {
   bool compass = false;                    ///< network inputs: sonars (+ compass)
   bool compass_sincos = false;             ///< compass as sin/cos instead of the paper's raw angle
   std::size_t reserve_units = 4096;        ///< units preallocated so learning does not allocate
+  bool mirror = false;                     ///< also learn each observation mirrored left-right (symmetric sonar ring)
+  std::string preset = "paper";            ///< [learning.ran] preset the values start from (paper, platt, teach)
   learn::RanParams ran = learn::RanParams::paper();  ///< [learning.ran] parameters
 };
 

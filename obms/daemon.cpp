@@ -86,6 +86,9 @@ void Daemon::attach_store(store::Store& store, std::string world_json) {
 }
 
 common::Result<void> Daemon::start() {
+  // A mirror that this robot's sensors cannot support is a start-up error,
+  // not a silently unmirrored teaching session.
+  if (auto m = Learner::mirror_for(backend_.robot->description(), config_.learning); !m) return m.error();
   if (auto r = supervisor_->start(); !r) return r;
   if (auto r = server_->listen(); !r) {
     supervisor_->stop();

@@ -44,15 +44,53 @@ learn::Normalization Learner::make_normalization(const hal::RobotDescription& ro
   return n;
 }
 
+common::Result<learn::Mirror> Learner::mirror_for(const hal::RobotDescription& robot, const LearningConfig& config) {
+  if (!config.mirror) return learn::Mirror{};
+  if (config.compass) {
+    return common::fail("bad_config", "learning.mirror: a compass input cannot be mirrored (a reflected world has "
+                                      "another heading); use inputs = \"sonar\" or mirror = false");
+  }
+  learn::Mirror m;
+  const std::size_t n = std::min(robot.sonars.size(), hal::kMaxSonars);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::size_t partner = n;
+    for (std::size_t j = 0; j < n; ++j) {
+      const auto& a = robot.sonars[i];
+      const auto& b = robot.sonars[j];
+      if (std::abs(a.angle_deg + b.angle_deg) < 1e-6 && a.min_range_m == b.min_range_m &&
+          a.max_range_m == b.max_range_m) {
+        partner = j;
+      }
+    }
+    if (partner == n) {
+      return common::fail("bad_config", "learning.mirror: sonar " + std::to_string(i) + " at " +
+                                            std::to_string(robot.sonars[i].angle_deg) +
+                                            " deg has no partner at the mirrored angle with the same range; the "
+                                            "sonar ring is not symmetric, so demonstrations cannot be mirrored");
+    }
+    m.inputs.push_back(static_cast<std::uint32_t>(partner));
+  }
+  m.outputs = {1, 0};  // left wheel <-> right wheel
+  return m;
+}
+
 Learner::Learner(const hal::RobotDescription& robot, const LearningConfig& config, double max_wheel_speed_rad_s)
     : with_compass_(config.compass),
       params_(config.ran),
       reserve_units_(config.reserve_units),
       normalization_(make_normalization(robot, config, max_wheel_speed_rad_s)),
+      // An impossible mirror is refused at start-up (Daemon::start); here it is just off.
+      mirror_([&] {
+        auto m = mirror_for(robot, config);
+        return m ? *m : learn::Mirror{};
+      }()),
       model_(fresh()) {}
 
+common::Result<learn::ConsolidateInfo> Learner::consolidate() { return model_.network.consolidate(); }
+
 learn::Model Learner::fresh() const {
-  learn::Model m{learn::Ran(normalization_.network_input_dim(), 2, params_), normalization_, nlohmann::json::object()};
+  learn::Model m{learn::Ran(normalization_.network_input_dim(), 2, params_), normalization_, nlohmann::json::object(),
+                 mirror_};
   m.network.reserve(reserve_units_);
   return m;
 }
@@ -88,7 +126,7 @@ bool Learner::learn(const hal::SensorFrame& frame, const hal::WheelCommand& targ
   const std::array<double, 2> phys{target.left_rad_s, target.right_rad_s};
   std::array<double, 2> y{};
   if (!normalization_.encode_outputs(phys, y)) return false;
-  info = model_.network.learn(std::span<const double>(x.data(), d), y);
+  info = learn::train(model_, std::span<const double>(x.data(), d), y);
   return true;
 }
 

@@ -46,6 +46,13 @@ class Learner {
   /// operator gave. Returns what the network did; false when not finite.
   bool learn(const hal::SensorFrame& frame, const hal::WheelCommand& target, learn::StepInfo& info) noexcept;
 
+  /// Refits the output layer over the kept samples (learn::Ran::consolidate).
+  [[nodiscard]] common::Result<learn::ConsolidateInfo> consolidate();
+  /// The mirror map for this robot, or an error naming why it cannot mirror
+  /// (a compass input, or sonars not symmetric about the robot's axis).
+  [[nodiscard]] static common::Result<learn::Mirror> mirror_for(const hal::RobotDescription& robot,
+                                                                const LearningConfig& config);
+
   /// Forgets everything (fresh network, same scaling).
   void reset();
   /// Writes the model (atomically) to path.
@@ -55,6 +62,8 @@ class Learner {
 
   [[nodiscard]] std::size_t units() const noexcept { return model_.network.units(); }
   [[nodiscard]] std::uint64_t observations() const noexcept { return model_.network.observations(); }
+  /// Observations that trained the network (sample selection skips the rest).
+  [[nodiscard]] std::uint64_t samples_used() const noexcept { return model_.network.selected(); }
   [[nodiscard]] std::size_t network_inputs() const noexcept { return model_.network.input_dim(); }
   /// "sonar" or "sonar+compass".
   [[nodiscard]] const char* input_kind() const noexcept { return with_compass_ ? "sonar+compass" : "sonar"; }
@@ -70,6 +79,7 @@ class Learner {
   learn::RanParams params_;
   std::size_t reserve_units_;
   learn::Normalization normalization_;
+  learn::Mirror mirror_;
   learn::Model model_;
 };
 

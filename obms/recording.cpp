@@ -365,14 +365,15 @@ Json Recording::retrain_request(Supervisor& sup, const LoopRequest& r) {
   if (proto::has(b, "preset")) {
     auto p = proto::get_string(b, "preset", 16, "retrain");
     if (!p) return error_json(p.error().code, p.error().message);
-    if (*p != "paper" && *p != "platt") return error_json("bad_field", "retrain.preset: '" + *p + "' (paper or platt)");
+    if (!learn::RanParams::preset(*p)) return error_json("bad_field", "retrain.preset: '" + *p + "' (paper, platt or teach)");
     preset = *p;
   }
   if (proto::has(b, "set") && !b["set"].is_object()) {
     return error_json("bad_field", "retrain.set: must be an object of parameter name -> number");
   }
   if (!preset.empty() || (proto::has(b, "set") && !b["set"].empty())) {
-    learn::RanParams p = preset == "platt" ? learn::RanParams::platt() : learn::RanParams::paper();
+    // `set` alone starts from the project's default preset, teach.
+    learn::RanParams p = learn::RanParams::preset(preset.empty() ? "teach" : preset).value();
     if (proto::has(b, "set")) {
       for (const auto& [k, v] : b["set"].items()) {
         if (!v.is_number()) return error_json("bad_field", "retrain.set." + k + ": " + v.dump() + " is not a number");
@@ -381,6 +382,12 @@ Json Recording::retrain_request(Supervisor& sup, const LoopRequest& r) {
     }
     req.params = p;
     req.fresh = true;
+  }
+  req.consolidate = req.params && req.params->keep_samples > 0;
+  if (proto::has(b, "consolidate")) {
+    auto c = proto::get_bool(b, "consolidate", "retrain");
+    if (!c) return error_json(c.error().code, c.error().message);
+    req.consolidate = *c;
   }
   std::string name = "retrain-" + std::to_string(req.sessions.front()) + ".json";
   if (proto::has(b, "name")) {
@@ -464,6 +471,11 @@ void Recording::after_request(Supervisor& sup, const LoopRequest& r, bool failed
   if (failed) return;
   if (r.type == "model_reset") log_model(sup, "reset");
   if (r.type == "model_load") log_model(sup, "load");
+  if (r.type == "model_consolidate") {
+    // No learner text: retraining reproduces the refit by consolidating its
+    // own network at this tick (store/retrain.hpp), under any parameters.
+    log("model", sup.snapshot_.tick + 1, sup.clock_.now(), Json{{"action", "consolidate"}});
+  }
 }
 
 void Recording::on_tick(Supervisor& sup) noexcept {

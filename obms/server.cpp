@@ -502,9 +502,9 @@ void Server::handle_request(const std::shared_ptr<Session>& s, const proto::Mess
   }
   if (t == "hello" || t == "auth") return error(proto::code::bad_message, t + ": the handshake is already done");
 
-  static const std::array<std::string_view, 19> loop_requests = {
+  static const std::array<std::string_view, 20> loop_requests = {
       "set_mode", "set_learning", "estop", "reset", "model_info", "model_save", "model_load",
-      "model_reset", "lockstep", "sim_place", "sim_noise", "sim_reseed", "drive",
+      "model_reset", "model_consolidate", "lockstep", "sim_place", "sim_noise", "sim_reseed", "drive",
       "session_start", "session_stop", "session_list", "replay", "replay_stop", "retrain"};
   bool known = t == "release" || t == "step";
   for (auto name : loop_requests) known = known || name == t;

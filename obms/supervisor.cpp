@@ -4,6 +4,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 
@@ -353,6 +354,24 @@ Json Supervisor::execute(const LoopRequest& r, std::uint64_t holder) {
     model_name_.clear();
     return model_object();
   }
+  if (t == "model_consolidate") {
+    // The refit runs here, on the control thread, so it is allowed only
+    // while nothing moves: in idle the wheels are at zero and the operator
+    // gate has nothing to watch; a slow refit delays telemetry, not safety.
+    if (!(safety_ == SafetyState::normal && mode_ != nullptr && mode_->name() == "idle")) {
+      return error_json("wrong_mode", "model_consolidate is only allowed in idle (the refit pauses the control loop); "
+                                      "set idle first");
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    auto c = learner_.consolidate();
+    if (!c) return error_json(c.error().code, c.error().message);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    spdlog::info("model consolidated over {} samples: rmse {:.4f} -> {:.4f} ({:.1f} ms)", c->samples, c->rmse_before,
+                 c->rmse_after, ms);
+    return Json{{"units", learner_.units()},         {"samples", c->samples},
+                {"rmse_before", c->rmse_before},     {"rmse_after", c->rmse_after},
+                {"width", c->width},                 {"duration_ms", std::round(ms * 10.0) / 10.0}};
+  }
   if (t == "lockstep") {
     if (config_.control.clock != ClockKind::lockstep) {
       return error_json("not_lockstep", "obms runs the real clock; start it with --clock lockstep (simulated backend)");
@@ -473,6 +492,10 @@ Json Supervisor::model_object() const {
               {"inputs", learner_.network_inputs()},
               {"outputs", 2},
               {"observations", learner_.observations()},
+              {"samples_used", learner_.samples_used()},
+              {"kept_samples", learner_.model().network.kept_samples()},
+              {"preset", config_.learning.preset},
+              {"mirror", learner_.model().mirror.enabled()},
               {"input_kind", learner_.input_kind()},
               {"name", model_name_.empty() ? Json(nullptr) : Json(model_name_)}};
 }

@@ -1,7 +1,9 @@
 #include "obms/store/retrain.hpp"
 
 #include <array>
+#include <algorithm>
 #include <charconv>
+#include <limits>
 
 #include "obms/store/reader.hpp"
 
@@ -78,6 +80,7 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
   std::uint64_t observations = 0;
   std::uint64_t skipped = 0;
   std::uint64_t resets = 0;
+  std::uint64_t consolidated = 0;
   std::vector<double> phys;
   std::vector<double> x;
   std::array<double, 2> y{};
@@ -95,7 +98,8 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
       if (!recorded) return std::move(recorded).error();
       auto net = starting_network(*recorded, request, where);
       if (!net) return std::move(net).error();
-      model = learn::Model{std::move(net).value(), recorded->normalization, nlohmann::json::object()};
+      model = learn::Model{std::move(net).value(), recorded->normalization, nlohmann::json::object(),
+                           recorded->mirror};
       for (const auto& ch : model->normalization.inputs()) {
         hal::SensorFrame probe;
         probe.sonar_count = hal::kMaxSonars;
@@ -119,9 +123,14 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
     auto events = reader->events(id);
     if (!events) return std::move(events).error();
     std::vector<std::pair<std::uint64_t, learn::Model>> replacements;
+    std::vector<std::uint64_t> consolidations;
     for (const EventRow& e : *events) {
       if (e.kind != "model" || !e.tick) continue;
       const auto detail = nlohmann::json::parse(e.detail_json, nullptr, false);
+      if (detail.is_object() && detail.value("action", "") == "consolidate") {
+        consolidations.push_back(*e.tick);
+        continue;
+      }
       if (!detail.is_object() || !detail.contains("learner")) continue;
       auto m = parse_learner(detail["learner"], where + ": event " + std::to_string(e.id));
       if (!m) return std::move(m).error();
@@ -129,8 +138,18 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
     }
     std::stable_sort(replacements.begin(), replacements.end(),
                      [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::sort(consolidations.begin(), consolidations.end());
     std::size_t next_replacement = 0;
+    std::size_t next_consolidation = 0;
     auto apply_until = [&](std::uint64_t tick) -> common::Result<void> {
+      while (next_consolidation < consolidations.size() && consolidations[next_consolidation] <= tick) {
+        ++next_consolidation;
+        // A network that keeps no samples (other parameters) has nothing to refit.
+        if (model->network.params().keep_samples > 0 && model->network.kept_samples() > 0) {
+          if (auto c = model->network.consolidate(); !c) return std::move(c).error();
+          ++consolidated;
+        }
+      }
       while (next_replacement < replacements.size() && replacements[next_replacement].first <= tick) {
         auto net = starting_network(replacements[next_replacement].second, request, where);
         if (!net) return std::move(net).error();
@@ -160,15 +179,21 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
         ++skipped;
         continue;
       }
-      (void)model->network.learn(x, y);
+      (void)learn::train(*model, x, y);
       ++observations;
     }
+    // Consolidations after the last learning sample of the session.
+    if (auto r = apply_until(std::numeric_limits<std::uint64_t>::max()); !r) return std::move(r).error();
+  }
+  if (request.consolidate) {
+    if (auto c = model->network.consolidate(); !c) return std::move(c).error();
+    ++consolidated;
   }
   model->meta = {{"retrained_from", path},
                  {"sessions", request.sessions},
                  {"observations", observations},
                  {"params", request.params ? "override" : "recorded"}};
-  return RetrainResult{std::move(*model), observations, skipped, resets};
+  return RetrainResult{std::move(*model), observations, skipped, resets, consolidated};
 }
 
 }  // namespace store

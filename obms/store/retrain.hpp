@@ -22,6 +22,11 @@
 // Mid-session changes: an event of kind "model" whose detail has a "learner"
 // member (a learn/ model document, as text or object) replaces the network
 // before the sample of the event's tick, as a reset or a load did online.
+// An event of kind "model" with detail {"action": "consolidate"} refits the
+// retrained network's output layer (learn::Ran::consolidate) before that
+// tick's sample, as model_consolidate did online; with the recorded
+// parameters this reproduces the online network bit for bit. Every sample is
+// learned through learn::train, so a recorded mirror map applies too.
 
 #include <cstdint>
 #include <optional>
@@ -39,6 +44,7 @@ struct RetrainRequest {
   std::vector<SessionId> sessions;        ///< in training order; at least one
   std::optional<learn::RanParams> params; ///< none: the recorded parameters
   bool fresh = false;                     ///< ignore the recorded network, start empty
+  bool consolidate = false;               ///< after the last session, refit the output layer (Ran::consolidate)
 };
 
 /// The outcome.
@@ -47,6 +53,7 @@ struct RetrainResult {
   std::uint64_t observations = 0;  ///< samples learned from
   std::uint64_t skipped = 0;       ///< learning samples that could not be encoded
   std::uint64_t resets = 0;        ///< "model" events applied
+  std::uint64_t consolidations = 0;  ///< refits applied (recorded "consolidate" events, and the final one if asked)
 };
 
 /// Retrains from the database at `path`. Errors name the file and session:

@@ -61,7 +61,7 @@ void train(Ran& net, const std::vector<std::vector<double>>& rows, std::size_t f
 Model trained_model(RanParams p, int samples = 300) {
   Ran net(3, 2, p);
   train(net, stream(samples, 1), 0, static_cast<std::size_t>(samples));
-  return Model{net, Normalization::identity(3, 2), nlohmann::json{{"robot", "sim"}}};
+  return Model{net, Normalization::identity(3, 2), nlohmann::json{{"robot", "sim"}}, {}};
 }
 
 class TempDir : public ::testing::Test {
@@ -104,7 +104,7 @@ TEST_F(ModelFile, RoundTripKeepsAwkwardDoublesExactly) {
   p.eta = 0.1 + 0.2;  // not representable in short decimal
   auto net = Ran::from_state(p, s);
   ASSERT_TRUE(net.ok()) << net.error().message;
-  const Model m{*net, Normalization::identity(2, 1), {}};
+  const Model m{*net, Normalization::identity(2, 1), {}, {}};
   auto text = learn::model_to_string(m);
   ASSERT_TRUE(text.ok());
   auto back = learn::model_from_string(*text);
@@ -146,7 +146,7 @@ TEST_F(ModelFile, ContinuedTrainingEqualsUninterruptedTraining) {
     EXPECT_GT(whole.units(), 3u);
     Ran first(3, 2, p);
     train(first, rows, 0, 100);
-    ASSERT_TRUE(learn::save_model(Model{first, Normalization::identity(3, 2), {}}, dir_ / "half.json").ok());
+    ASSERT_TRUE(learn::save_model(Model{first, Normalization::identity(3, 2), {}, {}}, dir_ / "half.json").ok());
     auto loaded = learn::load_model(dir_ / "half.json");
     ASSERT_TRUE(loaded.ok()) << loaded.error().message;
     train(loaded->network, rows, 100, rows.size());
@@ -179,7 +179,7 @@ TEST_F(ModelFile, SaveIntoMissingDirectoryFailsCleanly) {
 }
 
 TEST_F(ModelFile, SaveRejectsNormalisationOfTheWrongSize) {
-  const Model a{Ran(3, 2), Normalization::identity(4, 2), {}};
+  const Model a{Ran(3, 2), Normalization::identity(4, 2), {}, {}};
   auto r = learn::save_model(a, dir_ / "m.json");
   ASSERT_FALSE(r.ok());
   EXPECT_FALSE(fs::exists(dir_ / "m.json"));
@@ -222,10 +222,10 @@ TEST(BadModel, NotJson) {
 
 TEST(BadModel, WrongVersionAndFormat) {
   auto doc = good_doc();
-  doc["version"] = 2;
+  doc["version"] = 3;  // version 2 is current (the teach options); 1 still loads
   const std::string e = error_of(doc);
   EXPECT_NE(e.find("bad_version"), std::string::npos);
-  EXPECT_NE(e.find("version 2"), std::string::npos);
+  EXPECT_NE(e.find("version 3"), std::string::npos);
   doc = good_doc();
   doc["format"] = "something-else";
   EXPECT_NE(error_of(doc).find("format"), std::string::npos);

@@ -38,7 +38,7 @@ learn::Normalization robot_normalization(bool compass) {
 
 learn::Model fresh_model(const learn::RanParams& params, bool compass) {
   learn::Normalization n = robot_normalization(compass);
-  return learn::Model{learn::Ran(n.network_input_dim(), 2, params), n, nlohmann::json::object()};
+  return learn::Model{learn::Ran(n.network_input_dim(), 2, params), n, nlohmann::json::object(), {}};
 }
 
 // One online learning step exactly as obms::Learner::learn does it.

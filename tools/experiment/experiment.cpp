@@ -122,6 +122,7 @@ class Runner {
   common::Result<Json> request(const char* type, Json fields = Json::object());
   common::Result<proto::Telemetry> step(const std::optional<rcss::WheelCommand>& cmd);
   common::Result<void> ensure_idle();
+  common::Result<void> consolidate();
   common::Result<RunRecord> run_one(const std::string& kind, int round, int index, const sim::Pose& start);
   common::Result<RoundResult> evaluate(int round, const std::vector<sim::Pose>& starts, const std::string& kind);
   common::Result<void> test_in(const std::string& world_file, const std::vector<sim::Pose>& demo_starts);
@@ -157,7 +158,8 @@ common::Result<void> Runner::start_daemon(const std::string& load_model) {
         // intervention is not learned for long after the hand-back.
         << "[safety]\ndeadman_s = 0.2\n"
         << "[learning]\ninputs = " << toml_string(config_.inputs)
-        << "\ncompass_encoding = " << toml_string(config_.compass_encoding) << "\n";
+        << "\ncompass_encoding = " << toml_string(config_.compass_encoding)
+        << "\nmirror = " << (config_.mirror ? "true" : "false") << "\n";
     if (!config_.ran_set.empty()) {
       out << "[learning.ran]\n";
       for (const auto& kv : config_.ran_set) {
@@ -262,6 +264,21 @@ common::Result<void> Runner::ensure_idle() {
   if (last_.mode != "idle") {
     if (auto m = request("set_mode", Json{{"mode", "idle"}}); !m) return m.error();
   }
+  return {};
+}
+
+// The refit over the kept samples, in idle (obms allows it only there). A
+// learner that keeps no samples (the paper's preset) answers no_samples:
+// nothing to refit, and that is not an error of the experiment.
+common::Result<void> Runner::consolidate() {
+  if (!config_.consolidate || last_.units == 0) return {};
+  if (auto r = ensure_idle(); !r) return r.error();
+  auto r = client_->request("model_consolidate", Json::object());
+  if (!r) {
+    if (r.error().code == "no_samples") return {};
+    return common::fail(r.error().code, "obms request 'model_consolidate': " + r.error().code + ": " + r.error().message);
+  }
+  ++report_.consolidations;
   return {};
 }
 
@@ -429,6 +446,7 @@ common::Result<Report> Runner::run() {
   report_.inputs = config_.inputs;
   report_.compass_encoding = config_.compass_encoding;
   report_.ran_set = config_.ran_set;
+  report_.mirror = config_.mirror;
   report_.rate_hz = config_.rate_hz;
   report_.seed = config_.seed;
   report_.noise = config_.noise;
@@ -445,8 +463,12 @@ common::Result<Report> Runner::run() {
     if (!rec) return rec.error();
     report_.runs.push_back(std::move(*rec));
   }
+  if (auto c = consolidate(); !c) return c.error();
   report_.units_after_demos = last_.units;
   report_.samples_after_demos = learned_;
+  if (auto info = request("model_info"); info && info->contains("samples_used")) {
+    report_.samples_used_after_demos = (*info)["samples_used"].get<std::uint64_t>();
+  }
   if (last_.units > 0) {
     auto saved = request("model_save", Json{{"name", world_.name + ".json"}});
     if (!saved) return saved.error();
@@ -471,6 +493,7 @@ common::Result<Report> Runner::run() {
       if (!rec) return rec.error();
       report_.runs.push_back(std::move(*rec));
     }
+    if (auto c = consolidate(); !c) return c.error();
     if (last_.units > 0 && !dir_.owned()) {
       auto saved = request("model_save", Json{{"name", world_.name + "-round" + std::to_string(round) + ".json"}});
       if (!saved) return saved.error();
@@ -641,6 +664,9 @@ Json to_json(const Report& r) {
               {"units", r.rounds.empty() ? r.units_after_demos : last.units},
               {"units_after_demos", r.units_after_demos},
               {"samples_after_demos", r.samples_after_demos},
+              {"samples_used_after_demos", r.samples_used_after_demos},
+              {"consolidations", r.consolidations},
+              {"mirror", r.mirror},
               {"success_rate", last.success_rate},
               {"mean_progress", std::round(last.mean_progress * 1000.0) / 1000.0},
               {"trials", std::move(trials)},
@@ -666,7 +692,8 @@ std::string summary_line(const Report& r) {
     for (const auto& kv : r.ran_set) out << kv << (&kv == &r.ran_set.back() ? "" : ",");
   }
   if (r.rate_hz != 20.0) out << " rate=" << r.rate_hz << "Hz";
-  out << " units=" << r.units_after_demos;
+  if (r.mirror) out << " mirror";
+  out << " units=" << r.units_after_demos << " samples=" << r.samples_used_after_demos << "/" << r.samples_after_demos;
   for (const auto& rr : r.rounds) {
     out << " | round " << rr.round << ": units=" << rr.units << " success=" << rr.success_rate
         << " progress=" << rr.mean_progress;

@@ -43,7 +43,9 @@ struct ExperimentConfig {
   double start_jitter_deg = 10.0;     ///< [deg] trial starts: heading +- this
   double time_limit_s = 0.0;          ///< [s] per run; 0 = TrialJudge::default_time_limit_s
   double rate_hz = 20.0;              ///< control rate of the daemon
-  std::vector<std::string> ran_set;   ///< "NAME=VALUE" overrides of the paper preset ([learning.ran]); empty = the paper's
+  std::vector<std::string> ran_set;   ///< "NAME=VALUE" overrides of the preset ([learning.ran])
+  bool mirror = false;                ///< [learning] mirror: also learn each demonstration mirrored left-right
+  bool consolidate = true;            ///< refit the output layer after the demonstrations and each correction round (when the preset keeps samples)
   std::string obms_binary;            ///< path of obms (default: next to the experiment binary)
   std::string work_dir;               ///< model dir and obms log; "" = a temporary directory, removed after
   std::string db_path;                ///< obms --db (SQLite recording); "" = none
@@ -104,6 +106,9 @@ struct Report {
   double demo_noise = 1.0;
   std::uint32_t units_after_demos = 0;    ///< network size after the demonstrations (the paper's figure)
   std::uint64_t samples_after_demos = 0;
+  std::uint64_t samples_used_after_demos = 0;  ///< of those, the ones the network trained on (sample selection)
+  int consolidations = 0;                 ///< model_consolidate refits applied
+  bool mirror = false;
   std::string model_path;                 ///< where obms saved the model ("" when the work dir was temporary)
   std::vector<RoundResult> rounds;        ///< rounds[0] after the demonstrations, then one per correction round
   std::vector<RunRecord> runs;            ///< every run in order

@@ -49,6 +49,10 @@ int run(int argc, char** argv) {
   app.add_option("--work-dir", config.work_dir, "keep obms's config, log and models here (default: temporary)");
   bool no_paths = false;
   app.add_flag("--no-paths", no_paths, "leave trajectories out of the report");
+  app.add_flag("--mirror", config.mirror, "also learn every demonstration mirrored left-right ([learning] mirror)");
+  app.add_flag("--consolidate,!--no-consolidate", config.consolidate,
+               "refit the output layer after the demonstrations and each correction round (default on; "
+               "a preset that keeps no samples, like paper, has nothing to refit)");
   CLI11_PARSE(app, argc, argv);
   config.record_paths = !no_paths;
   const auto split = [](const std::string& text, std::vector<std::string>& out) {

@@ -1,5 +1,5 @@
 // ran: train, run and inspect resource-allocating RBF network models.
-//   ran train --inputs D --outputs K [--preset paper|platt] [--set NAME=VALUE ...]
+//   ran train --inputs D --outputs K [--preset paper|platt|teach] [--set NAME=VALUE ...]
 //             [--model IN.json] DATA.csv -o OUT.json
 //   ran predict MODEL.json DATA.csv [--physical]
 //   ran info MODEL.json
@@ -57,7 +57,9 @@ int train(const TrainArgs& a) {
     }
     model.emplace(std::move(*loaded));
   } else {
-    learn::RanParams params = a.preset == "platt" ? learn::RanParams::platt() : learn::RanParams::paper();
+    auto base = learn::RanParams::preset(a.preset.empty() ? "paper" : a.preset);
+    if (!base) return report(base.error());
+    learn::RanParams params = *base;
     for (const auto& s : a.sets) {
       const auto eq = s.find('=');
       if (eq == std::string::npos || eq == 0) {
@@ -68,7 +70,7 @@ int train(const TrainArgs& a) {
     }
     model.emplace(learn::Model{learn::Ran(a.inputs, a.outputs, params),
                                learn::Normalization::identity(a.inputs, a.outputs),
-                               json{{"trained_by", "ran train"}}});
+                               json{{"trained_by", "ran train"}}, {}});
   }
 
   auto table = ran_tool::read_csv(a.data, {a.inputs + a.outputs, 0, 0, true});
@@ -86,7 +88,7 @@ int train(const TrainArgs& a) {
     // Prequential error: the prediction before learning this observation.
     net.predict(x, out);
     for (std::size_t j = 0; j < a.outputs; ++j) sq_error += (y[j] - out[j]) * (y[j] - out[j]);
-    const auto info = net.learn(x, y);
+    const auto info = learn::train(*model, x, y);
     allocated += info.allocated ? 1 : 0;
     pruned += info.pruned;
   }
@@ -184,7 +186,7 @@ int main(int argc, char** argv) {
   auto* train_cmd = app.add_subcommand("train", "train online, one pass over DATA.csv (rows: D inputs, K targets in [-1, 1])");
   train_cmd->add_option("--inputs", t.inputs, "D, input columns")->required()->check(CLI::Range(1, 65536));
   train_cmd->add_option("--outputs", t.outputs, "K, target columns")->required()->check(CLI::Range(1, 65536));
-  train_cmd->add_option("--preset", t.preset, "parameter preset")->check(CLI::IsMember({"paper", "platt"}));
+  train_cmd->add_option("--preset", t.preset, "parameter preset")->check(CLI::IsMember({"paper", "platt", "teach"}));
   train_cmd->add_option("--set", t.sets, "override a parameter: NAME=VALUE (repeatable)")->allow_extra_args(false);
   train_cmd->add_option("--model", t.model_in, "continue training this model")->check(CLI::ExistingFile);
   train_cmd->add_option("data", t.data, "DATA.csv")->required();

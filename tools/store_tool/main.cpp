@@ -4,8 +4,8 @@
 //   obms-store export  SESSION --db FILE -o OUT.csv     (-o - for stdout)
 //   obms-store check   --db FILE
 //   obms-store migrate --db FILE
-//   obms-store retrain --db FILE --session N [--session M ...] [--preset paper|platt]
-//                      [--set NAME=VALUE ...] [--fresh] [--record NAME] -o MODEL.json
+//   obms-store retrain --db FILE --session N [--session M ...] [--preset paper|platt|teach]
+//                      [--set NAME=VALUE ...] [--fresh] [--[no-]consolidate] [--record NAME] -o MODEL.json
 // Exit status: 0 done, 1 error (message on stderr), 2 check found problems.
 
 // GCC 12 at -O2 reports a null dereference inside CLI11's inlined string
@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -140,6 +141,7 @@ struct RetrainArgs {
   std::string preset;
   std::vector<std::string> sets;
   bool fresh = false;
+  std::optional<bool> consolidate;
   std::string record;
   std::string out;
 };
@@ -149,7 +151,10 @@ int retrain(const RetrainArgs& a) {
   req.sessions = a.sessions;
   req.fresh = a.fresh;
   if (!a.preset.empty() || !a.sets.empty()) {
-    learn::RanParams p = a.preset == "platt" ? learn::RanParams::platt() : learn::RanParams::paper();
+    // --set alone starts from the project's default preset, teach.
+    auto base = learn::RanParams::preset(a.preset.empty() ? "teach" : a.preset);
+    if (!base) return report(base.error());
+    learn::RanParams p = *base;
     for (const auto& kv : a.sets) {
       const auto eq = kv.find('=');
       if (eq == std::string::npos || eq == 0) {
@@ -159,11 +164,15 @@ int retrain(const RetrainArgs& a) {
     }
     req.params = p;
   }
+  // Reproducing the recorded run adds nothing; a retrain under (new)
+  // parameters that keep samples ends with a refit unless told otherwise.
+  req.consolidate = a.consolidate.value_or(req.params && req.params->keep_samples > 0);
   auto r = store::retrain(a.db, req);
   if (!r) return report(r.error());
   if (auto w = learn::save_model(r->model, a.out); !w) return report(w.error());
   std::cerr << "obms-store: " << r->observations << " observations (" << r->skipped << " skipped, " << r->resets
-            << " recorded resets), " << r->model.network.units() << " units -> " << a.out << "\n";
+            << " recorded resets, " << r->consolidations << " consolidations), " << r->model.network.units()
+            << " units -> " << a.out << "\n";
   if (!a.record.empty()) {
     auto text = learn::model_to_string(r->model);
     if (!text) return report(text.error());
@@ -208,10 +217,13 @@ int main(int argc, char** argv) {
     auto* retrain_cmd = app.add_subcommand("retrain", "train a RAN network from logged sessions");
     retrain_cmd->add_option("--db", ra.db, "database file")->required();
     retrain_cmd->add_option("--session", ra.sessions, "session id, in training order (repeatable)")->required();
-    retrain_cmd->add_option("--preset", ra.preset, "paper or platt (default: the recorded parameters)")
+    retrain_cmd->add_option("--preset", ra.preset,
+                            "paper, platt or teach (default: the recorded parameters; teach when only --set is given)")
         ->check(CLI::IsMember({"paper", "platt"}));
     retrain_cmd->add_option("--set", ra.sets, "NAME=VALUE learner parameter over the preset (repeatable)");
     retrain_cmd->add_flag("--fresh", ra.fresh, "start from an empty network, not the recorded one");
+    retrain_cmd->add_flag("--consolidate,!--no-consolidate", ra.consolidate,
+                          "refit the output layer at the end (default: on with --preset/--set that keep samples)");
     retrain_cmd->add_option("--record", ra.record, "also store the model in the database under this name");
     retrain_cmd->add_option("-o,--output", ra.out, "model file to write")->required();
 
