@@ -199,7 +199,10 @@ common::Result<void> RanParams::set(std::string_view name, double value) {
                     "metric_floor metric_prior_n adapt_centres linear select_distance select_error keep_samples "
                     "ridge_lambda refit_width)");
   }
-  if (auto ok = next.validate(); !ok) return bad(ok.error().message);
+  // Only this value's own range here: constraints between parameters
+  // (eps_max >= eps_min, the teach options' companions) are validate()'s, run
+  // once all values are set, so the order of a config's keys cannot matter.
+  if (auto ok = next.validate_fields(); !ok) return bad(ok.error().message);
   *this = next;
   return {};
 }
@@ -230,6 +233,23 @@ common::Result<void> RanParams::set(std::string_view name, std::string_view valu
 
 common::Result<void> RanParams::validate() const {
   auto bad = [](std::string what) { return fail("bad_param", std::move(what)); };
+  if (auto f = validate_fields(); !f) return f;
+  if (!(eps_max >= eps_min)) return bad("eps_max must be >= eps_min");
+  const bool teach_options = allocation != Allocation::error_and_distance || width_rule != WidthRule::nearest ||
+                             metric != Metric::normalised || !adapt_centres || linear || select_distance > 0 ||
+                             select_error > 0 || keep_samples > 0 || refit_width;
+  if (teach_options && (update != Update::lms || prune)) {
+    return bad("the teach options (allocation, width_rule, metric, adapt_centres, linear, select_*, keep_samples, "
+               "refit_width) work with update = lms and prune = false only");
+  }
+  if (refit_width && (width_rule != WidthRule::shared || keep_samples == 0)) {
+    return bad("refit_width needs width_rule = shared and keep_samples > 0");
+  }
+  return {};
+}
+
+common::Result<void> RanParams::validate_fields() const {
+  auto bad = [](std::string what) { return fail("bad_param", std::move(what)); };
   const double all[] = {eps_min, eps_max, gamma,        eta,          kd,          e_min,          prune_threshold,
                         ekf_r,   ekf_p0,  ekf_q,        width,        metric_floor, metric_prior_n, select_distance,
                         select_error, ridge_lambda};
@@ -237,7 +257,7 @@ common::Result<void> RanParams::validate() const {
     if (!finite(v)) return bad("every parameter must be finite");
   }
   if (!(eps_min > 0)) return bad("eps_min must be > 0");
-  if (!(eps_max >= eps_min)) return bad("eps_max must be >= eps_min");
+  if (!(eps_max > 0)) return bad("eps_max must be > 0");
   if (!(gamma > 0 && gamma < 1)) return bad("gamma must be in (0, 1)");
   if (!(eta > 0)) return bad("eta must be > 0");
   if (!(kd > 0)) return bad("kd must be > 0");
@@ -255,16 +275,6 @@ common::Result<void> RanParams::validate() const {
   if (!(select_distance >= 0)) return bad("select_distance must be >= 0");
   if (!(select_error >= 0)) return bad("select_error must be >= 0");
   if (!(ridge_lambda > 0)) return bad("ridge_lambda must be > 0");
-  const bool teach_options = allocation != Allocation::error_and_distance || width_rule != WidthRule::nearest ||
-                             metric != Metric::normalised || !adapt_centres || linear || select_distance > 0 ||
-                             select_error > 0 || keep_samples > 0 || refit_width;
-  if (teach_options && (update != Update::lms || prune)) {
-    return bad("the teach options (allocation, width_rule, metric, adapt_centres, linear, select_*, keep_samples, "
-               "refit_width) work with update = lms and prune = false only");
-  }
-  if (refit_width && (width_rule != WidthRule::shared || keep_samples == 0)) {
-    return bad("refit_width needs width_rule = shared and keep_samples > 0");
-  }
   return {};
 }
 

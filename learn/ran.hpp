@@ -102,8 +102,11 @@ struct RanParams {
   /// Same, with the value as text: also accepts every_output/error_norm,
   /// lms/ekf and true/false for the enumerated parameters.
   common::Result<void> set(std::string_view name, std::string_view value);
-  /// Whole-object check (used before constructing a network and when loading).
+  /// Whole-object check (used before constructing a network and when
+  /// loading): every value's range and the constraints between values.
   common::Result<void> validate() const;
+  /// Each value's own range only (what set() checks).
+  common::Result<void> validate_fields() const;
 
   friend bool operator==(const RanParams&, const RanParams&) = default;
 };

@@ -380,6 +380,7 @@ Json Recording::retrain_request(Supervisor& sup, const LoopRequest& r) {
         if (auto s = p.set(k, v.dump()); !s) return error_json("bad_field", "retrain.set." + k + ": " + s.error().message);
       }
     }
+    if (auto v = p.validate(); !v) return error_json("bad_field", "retrain.set: " + v.error().message);
     req.params = p;
     req.fresh = true;
   }

@@ -68,6 +68,7 @@ int train(const TrainArgs& a) {
       auto ok = params.set(std::string_view(s).substr(0, eq), std::string_view(s).substr(eq + 1));
       if (!ok) return report(ok.error());
     }
+    if (auto v = params.validate(); !v) return report(v.error());
     model.emplace(learn::Model{learn::Ran(a.inputs, a.outputs, params),
                                learn::Normalization::identity(a.inputs, a.outputs),
                                json{{"trained_by", "ran train"}}, {}});
