@@ -6,7 +6,7 @@ add_subdirectory(store)
 obms_library(obms_daemon
   SOURCES config.cpp blackboard.cpp learner.cpp limits.cpp supervisor.cpp control_loop.cpp server.cpp
           backends.cpp notify.cpp daemon.cpp recording.cpp
-          modes/teleop_mode.cpp modes/autonomous_mode.cpp modes/registry.cpp
+          modes/teleop_mode.cpp modes/autonomous_mode.cpp modes/registry.cpp modes/perturbation.cpp
   DEPS obms_proto obms_store_retrain obms_store obms_hal obms_hal_sim obms_hal_config obms_hal_boards obms_learn obms_common obms_asio spdlog::spdlog
        tomlplusplus::tomlplusplus PkgConfig::SYSTEMD Threads::Threads)
 

@@ -71,6 +71,19 @@ struct Snapshot {
   FixedString<128> model_name;            ///< last saved/loaded model name
   std::uint64_t lockstep_client = 0;      ///< client id lock-stepping the loop, 0 = none
   std::int64_t session_id = 0;            ///< recording session open, 0 = none (obms/recording.hpp)
+  /// [rad/s] teaching perturbation added to the target this tick (before the
+  /// limits), if any (obms/modes/perturbation.hpp).
+  std::optional<hal::WheelCommand> perturbation;
+  /// The teaching perturbation's settings in force ([teaching], set_learning).
+  struct Teaching {
+    double perturb_turn = 0.0;            ///< sigma, fraction of scale_rad_s
+    double perturb_tau_s = 0.3;           ///< [s] OU time constant
+    double perturb_max = 0.0;             ///< bound on |d| in force, fraction of scale_rad_s
+    bool perturb_max_default = true;      ///< perturb_max is the default (2.5 x perturb_turn, at most 0.5)
+    std::uint64_t perturb_seed = 1;       ///< RNG seed
+    double scale_rad_s = 0.0;             ///< [rad/s] maximum wheel speed the fractions refer to
+    std::uint64_t changes = 0;            ///< counts set_learning requests that (re)configured it
+  } teaching;
   /// A replay in progress (PROTOCOL.md section 11.2): what the shown sample was.
   struct Replay {
     bool active = false;                  ///< telemetry shows a logged session
@@ -83,6 +96,11 @@ struct Snapshot {
     std::uint64_t samples = 0;            ///< samples in the session
   } replay;
 };
+
+/// The `teaching` object of status, set_learning and the store's `teaching`
+/// events (PROTOCOL.md section 7): settings, sigma/bound in rad/s, and whether
+/// a perturbation was added on the last tick.
+[[nodiscard]] proto::Json teaching_json(const Snapshot& s);
 
 /// The operator's side, written by io, read by control.
 struct OperatorInput {

@@ -3,6 +3,7 @@
 #include "hal/config/robot_config.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <functional>
 #include <limits>
@@ -106,6 +107,27 @@ std::string read_token_file(const std::string& path, std::string_view source, st
     if (auto r_ = (expr); !r_) return std::move(r_).error(); \
   } while (0)
 
+// [teaching] (DART-style perturbation while teaching), strictly: unknown
+// keys and out-of-range values are errors naming file, table and key.
+common::Result<void> parse_teaching(const toml::table* table, std::string_view source, TeachingConfig& out) {
+  TableReader t(table, "teaching.", source);
+  OBMS_TRY(t.get("perturb_turn", out.perturb_turn));
+  OBMS_TRY(t.get("perturb_tau_s", out.perturb_tau_s));
+  double max = 0.0;
+  if (table != nullptr && table->get("perturb_max") != nullptr) {
+    OBMS_TRY(t.get("perturb_max", max));
+    out.perturb_max = max;
+  } else {
+    t.skip("perturb_max");
+  }
+  OBMS_TRY(t.get("perturb_seed", out.perturb_seed));
+  OBMS_TRY(t.finish());
+  if (auto r = check_teaching(out); !r) {
+    return common::fail("bad_config", std::string(source) + ": teaching." + r.error().message);
+  }
+  return {};
+}
+
 }  // namespace
 
 const char* to_string(ClockKind k) noexcept { return k == ClockKind::real ? "real" : "lockstep"; }
@@ -123,7 +145,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   c.source = std::string(source);
 
   TableReader top(&root, "", source);
-  for (const char* section : {"server", "auth", "control", "safety", "learning", "model", "hal", "store", "log"}) {
+  for (const char* section : {"server", "auth", "control", "safety", "learning", "teaching", "model", "hal", "store", "log"}) {
     top.skip(section);
     const toml::node* n = root.get(section);
     if (n != nullptr && !n->is_table()) return bad(source, section, "must be a table ([" + std::string(section) + "])");
@@ -215,6 +237,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     }
     if (auto r = c.learning.ran.validate(); !r) return bad(source, "learning.ran", r.error().message);
   }
+  OBMS_TRY(parse_teaching(sub(root, "teaching"), source, c.teaching));
   {
     TableReader t(sub(root, "model"), "model.", source);
     OBMS_TRY(t.get("dir", c.model.dir));
@@ -293,6 +316,31 @@ common::Result<void> apply_listen(Config& config, std::string_view host_port) {
   }
   config.server.listen_host = host;
   config.server.listen_port = static_cast<std::uint16_t>(p);
+  return {};
+}
+
+common::Result<void> check_teaching(const TeachingConfig& t) {
+  const auto num = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", v);
+    return std::string(buf);
+  };
+  const std::string range = "[0, " + num(TeachingConfig::kMaxFraction) + "]";
+  if (!(t.perturb_turn >= 0.0 && t.perturb_turn <= TeachingConfig::kMaxFraction)) {
+    return common::fail("bad_config", "perturb_turn: must be in " + range +
+                                          " (a fraction of the maximum wheel speed), got " + num(t.perturb_turn));
+  }
+  if (!(t.perturb_tau_s > 0.0 && t.perturb_tau_s <= TeachingConfig::kMaxTauS)) {
+    return common::fail("bad_config", "perturb_tau_s: must be > 0 and at most " + num(TeachingConfig::kMaxTauS) +
+                                          " s, got " + num(t.perturb_tau_s));
+  }
+  if (t.perturb_max && !(*t.perturb_max >= 0.0 && *t.perturb_max <= TeachingConfig::kMaxFraction)) {
+    return common::fail("bad_config", "perturb_max: must be in " + range +
+                                          " (a fraction of the maximum wheel speed), got " + num(*t.perturb_max));
+  }
+  if (t.perturb_seed > (std::uint64_t{1} << 53) - 1) {  // status and events carry it as a JSON integer
+    return common::fail("bad_config", "perturb_seed: must be in [0, 2^53-1], got " + std::to_string(t.perturb_seed));
+  }
   return {};
 }
 

@@ -67,6 +67,26 @@ struct LearningConfig {
   learn::RanParams ran = learn::RanParams::paper();  ///< [learning.ran] parameters
 };
 
+/// [teaching]: DART-style noise injection while the operator teaches
+/// (obms/modes/perturbation.hpp). Fractions are of the maximum wheel speed,
+/// [safety] max_wheel_speed_rad_s capped by the robot's.
+struct TeachingConfig {
+  static constexpr double kMaxFraction = 0.5;   ///< upper end of perturb_turn and perturb_max
+  static constexpr double kMaxTauS = 3600.0;    ///< [s] upper end of perturb_tau_s
+  static constexpr double kDefaultMaxFactor = 2.5;  ///< perturb_max defaults to this x perturb_turn
+  double perturb_turn = 0.0;                    ///< sigma of the turn perturbation; 0 = off
+  double perturb_tau_s = 0.3;                   ///< [s] time constant of the Ornstein-Uhlenbeck process
+  std::optional<double> perturb_max;            ///< bound on |d|; none = min(2.5 x perturb_turn, 0.5)
+  std::uint64_t perturb_seed = 1;               ///< seed of the perturbation's RNG
+  /// The bound in force (fraction): perturb_max, or its default.
+  [[nodiscard]] double effective_max() const noexcept {
+    if (perturb_max) return *perturb_max;
+    const double d = kDefaultMaxFactor * perturb_turn;
+    return d < kMaxFraction ? d : kMaxFraction;
+  }
+  friend bool operator==(const TeachingConfig&, const TeachingConfig&) = default;
+};
+
 /// [model]
 struct ModelConfig {
   std::string dir = "/var/lib/obms/models";  ///< where model_save/model_load names live
@@ -100,6 +120,7 @@ struct Config {
   ControlConfig control;
   SafetyConfig safety;
   LearningConfig learning;
+  TeachingConfig teaching;
   ModelConfig model;
   HalConfig hal;
   StoreConfig store;
@@ -109,6 +130,9 @@ struct Config {
 
 /// Parses TOML text; errors ("bad_config") name the source, key and value.
 [[nodiscard]] common::Result<Config> parse_config(std::string_view toml_text, std::string_view source);
+/// Checks [teaching] values; the error message names the key (perturb_turn,
+/// perturb_tau_s, perturb_max) and the value, without a prefix.
+[[nodiscard]] common::Result<void> check_teaching(const TeachingConfig& teaching);
 /// Reads and parses a file ("io" when it cannot be read).
 [[nodiscard]] common::Result<Config> load_config(const std::string& path);
 /// Splits "HOST:PORT" ("[::1]:7411" for IPv6); errors name the text.

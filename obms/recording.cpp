@@ -163,6 +163,9 @@ Json Recording::start_session(Supervisor& sup, std::string operator_name, std::s
   auto id = store_.start_session(std::move(info));
   if (!id) return error_json("store_fault", store_.path() + ": " + id.error().message);
   sup.snapshot_.session_id = *id;
+  // Which sessions were taught with a perturbation: its settings open every session.
+  logged_teaching_changes_ = sup.snapshot_.teaching.changes;
+  log_teaching(sup, "session_start", sup.snapshot_.tick + 1);
   // Units are counted from the session's start on.
   logged_units_ = sup.snapshot_.units;
   spdlog::info("recording session {} in {}", *id, store_.path());
@@ -460,10 +463,27 @@ void Recording::log_model(Supervisor& sup, const char* action) {
   log("model", sup.snapshot_.tick + 1, sup.clock_.now(), Json{{"action", action}, {"learner", *text}});
 }
 
+void Recording::log_teaching(Supervisor& sup, const char* cause, std::uint64_t tick) {
+  try {
+    Json detail = teaching_json(sup.snapshot_);
+    detail.erase("active");
+    detail["cause"] = cause;
+    log("teaching", tick, sup.clock_.now(), std::move(detail));
+  } catch (const std::exception& e) {
+    spdlog::error("store: cannot log the teaching settings: {}", e.what());
+  }
+}
+
 void Recording::after_request(Supervisor& sup, const LoopRequest& r, bool failed) {
   if (failed) return;
   if (r.type == "model_reset") log_model(sup, "reset");
   if (r.type == "model_load") log_model(sup, "load");
+  if (r.type == "set_learning" && sup.snapshot_.teaching.changes != logged_teaching_changes_) {
+    // perturb_* fields (re)configured the perturbation (and restarted its RNG);
+    // the next sample (tick + 1) is the first one with the new settings.
+    logged_teaching_changes_ = sup.snapshot_.teaching.changes;
+    log_teaching(sup, "set_learning", sup.snapshot_.tick + 1);
+  }
 }
 
 void Recording::on_tick(Supervisor& sup) noexcept {

@@ -88,6 +88,7 @@ class Recording {
   proto::Json finish_retrain_load(Supervisor& sup, const LoopRequest& r, bool is_holder);
   void end_replay(Supervisor& sup, const char* reason, ModeReason mode_reason) noexcept;
   void log_model(Supervisor& sup, const char* action);
+  void log_teaching(Supervisor& sup, const char* cause, std::uint64_t tick);
 
   store::Store& store_;
   Blackboard& board_;
@@ -101,6 +102,7 @@ class Recording {
   std::uint64_t logged_faults_ = 0;
   std::uint64_t lease_epoch_ = 0;
   std::uint32_t logged_units_ = 0;
+  std::uint64_t logged_teaching_changes_ = 0;
   std::uint64_t health_countdown_ = 0;
   bool store_fault_ = false;
   std::uint64_t seen_write_failed_ = 0;

@@ -466,6 +466,7 @@ Json Server::status_object() const {
               {"lockstep", n.lockstep_client != 0},
               {"deadman", n.deadman},
               {"neutral_required", n.neutral_required},
+              {"teaching", teaching_json(n)},
               {"clients", Json{{"control", controls}, {"monitor", monitors}}},
               {"model", Json{{"units", n.units},
                              {"inputs", n.network_inputs},
@@ -638,6 +639,9 @@ void Server::on_wake() {
       tm.wheel_meas_rad_s = {snap_.frame.wheel_speed_rad_s[0], snap_.frame.wheel_speed_rad_s[1]};
       if (snap_.operator_cmd) tm.operator_cmd_rad_s = std::array<double, 2>{snap_.operator_cmd->left_rad_s, snap_.operator_cmd->right_rad_s};
       tm.learner_out_rad_s = snap_.learner_out;
+      if (snap_.perturbation) {
+        tm.perturb_rad_s = std::array<double, 2>{snap_.perturbation->left_rad_s, snap_.perturbation->right_rad_s};
+      }
       tm.bumpers = snap_.frame.bumper_bits;
       tm.estop = snap_.frame.estop || snap_.mode.view() == "estop";
       if (!snap_.fault.empty()) tm.fault = std::string(snap_.fault.view());

@@ -4,6 +4,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -42,7 +43,10 @@ Supervisor::Supervisor(hal::Robot& robot, hal::SimControl* sim, common::Clock& c
       sink_(sink),
       period_s_(1.0 / config.control.rate_hz),
       limiter_(config.safety.limits_enabled, config.safety.max_wheel_speed_rad_s, config.safety.max_wheel_accel_rad_s2,
-               robot.description().max_wheel_speed_rad_s) {
+               robot.description().max_wheel_speed_rad_s),
+      teaching_(config.teaching,
+                std::min(config.safety.max_wheel_speed_rad_s, robot.description().max_wheel_speed_rad_s),
+                config.safety.neutral_rad_s) {
   mode_ = modes_.find("idle");
   learning_ = config.learning.on_at_start;
 }
@@ -68,6 +72,7 @@ common::Result<void> Supervisor::start() {
     model_name_ = config_.model.load_at_start;
     spdlog::info("model {} loaded: {} units", path.string(), learner_.units());
   }
+  refresh_snapshot_state();  // the start-up session records the settings in force
   if (recording_ != nullptr) {
     if (auto r = recording_->on_start(*this); !r) return r;
   }
@@ -87,6 +92,13 @@ void Supervisor::refresh_snapshot_state() noexcept {
   snapshot_.network_inputs = static_cast<std::uint32_t>(learner_.network_inputs());
   snapshot_.model_name.set(model_name_);
   snapshot_.lockstep_client = lockstep_client_;
+  const TeachingConfig& tc = teaching_.settings();
+  snapshot_.teaching.perturb_turn = tc.perturb_turn;
+  snapshot_.teaching.perturb_tau_s = tc.perturb_tau_s;
+  snapshot_.teaching.perturb_max = tc.effective_max();
+  snapshot_.teaching.perturb_max_default = !tc.perturb_max.has_value();
+  snapshot_.teaching.perturb_seed = tc.perturb_seed;
+  snapshot_.teaching.scale_rad_s = teaching_.scale_rad_s();
 }
 
 void Supervisor::change_mode(Mode* next, ModeReason reason) {
@@ -210,18 +222,22 @@ void Supervisor::tick() noexcept {
   StepResult out;
   hal::WheelCommand cmd{};
   if (safety_ == SafetyState::normal && mode_ != nullptr) {
-    TickContext ctx{frame_, robot_.description(), common::to_seconds(now), period_s_, op_cmd, learning_, learner_};
+    TickContext ctx{frame_, robot_.description(), common::to_seconds(now), period_s_, op_cmd, learning_, learner_,
+                    &teaching_};
     mode_->step(ctx, out);
     const bool teleop_stopped = mode_->name() == "teleop" && !op_cmd;
     if (deadman_zero || teleop_stopped || !mode_->moves()) {
       limiter_.reset();  // zero at once, not slewed down
       cmd = {};
+      out.perturbation.reset();
     } else {
+      // A teaching perturbation is already in out.target: it is limited like any command.
       cmd = limiter_.apply(out.target, period_s_);
     }
     if (robot_.write(cmd) != hal::Status::ok) {
       enter_safety(SafetyState::fault, ModeReason::hal_fault, "HAL write failed: the motor board refused the command");
       cmd = {};
+      out.perturbation.reset();
     }
   } else if (safety_ == SafetyState::estop && robot_.state() == hal::State::active) {
     (void)robot_.write(hal::WheelCommand{});
@@ -234,6 +250,9 @@ void Supervisor::tick() noexcept {
   snapshot_.operator_cmd = op_cmd;
   snapshot_.learner_out = out.learner_out;
   snapshot_.intervention = out.intervention;
+  // Not perturbed this tick: the next perturbation starts from zero.
+  if (!out.perturbation) teaching_.rest();
+  snapshot_.perturbation = out.perturbation;
   refresh_snapshot_state();
   if (recording_ != nullptr) recording_->on_tick(*this);
   board_.publish(snapshot_);
@@ -306,13 +325,7 @@ Json Supervisor::execute(const LoopRequest& r, std::uint64_t holder) {
   }
   if (!is_holder) return error_json("forbidden", t + " needs the operator lease (it was lost or taken over)");
   if (t == "set_mode") return set_mode(r.body);
-  if (t == "set_learning") {
-    auto on = proto::get_bool(r.body, "on", "set_learning");
-    if (!on) return error_json(on.error().code, on.error().message);
-    learning_ = *on;
-    spdlog::info("learning {}", learning_ ? "on" : "off");
-    return Json{{"learning", learning_}};
-  }
+  if (t == "set_learning") return set_learning(r.body);
   if (t == "reset") return reset_request();
   if (t == "model_save" || t == "model_load") {
     std::string name = "model.json";
@@ -429,6 +442,56 @@ Json Supervisor::set_mode(const Json& body) {
     change_mode(next, ModeReason::request);
   }
   return Json{{"mode", std::string(current_name())}, {"previous", previous}};
+}
+
+Json Supervisor::set_learning(const Json& body) {
+  auto on = proto::get_bool(body, "on", "set_learning");
+  if (!on) return error_json(on.error().code, on.error().message);
+  // Optional teaching perturbation fields (PROTOCOL.md section 7): all are
+  // checked before anything changes.
+  TeachingConfig next = teaching_.settings();
+  bool changed = false;
+  if (proto::has(body, "perturb_turn")) {
+    auto v = proto::get_number(body, "perturb_turn", 0.0, TeachingConfig::kMaxFraction, "set_learning");
+    if (!v) return error_json(v.error().code, v.error().message);
+    next.perturb_turn = *v;
+    changed = true;
+  }
+  if (proto::has(body, "perturb_tau_s")) {
+    auto v = proto::get_number(body, "perturb_tau_s", 0.0, TeachingConfig::kMaxTauS, "set_learning");
+    if (!v) return error_json(v.error().code, v.error().message);
+    if (!(*v > 0.0)) return error_json("bad_field", "set_learning.perturb_tau_s: must be > 0 s, got 0");
+    next.perturb_tau_s = *v;
+    changed = true;
+  }
+  if (body.contains("perturb_max")) {
+    if (body["perturb_max"].is_null()) {
+      next.perturb_max.reset();  // back to the default, 2.5 x perturb_turn (at most 0.5)
+    } else {
+      auto v = proto::get_number(body, "perturb_max", 0.0, TeachingConfig::kMaxFraction, "set_learning");
+      if (!v) return error_json(v.error().code, v.error().message);
+      next.perturb_max = *v;
+    }
+    changed = true;
+  }
+  if (proto::has(body, "perturb_seed")) {
+    auto v = proto::get_uint(body, "perturb_seed", proto::kMaxJsonInteger, "set_learning");
+    if (!v) return error_json(v.error().code, v.error().message);
+    next.perturb_seed = *v;
+    changed = true;
+  }
+  if (auto c = check_teaching(next); !c) return error_json("bad_field", "set_learning." + c.error().message);
+  learning_ = *on;
+  spdlog::info("learning {}", learning_ ? "on" : "off");
+  if (changed) {
+    teaching_.configure(next);
+    ++snapshot_.teaching.changes;  // the store records the new settings (obms/recording.cpp)
+    spdlog::info("teaching perturbation: perturb_turn {}, perturb_tau_s {} s, perturb_max {}, seed {} ({:.3f} rad/s sigma)",
+                 next.perturb_turn, next.perturb_tau_s, next.effective_max(), next.perturb_seed,
+                 teaching_.sigma_rad_s());
+  }
+  refresh_snapshot_state();
+  return Json{{"learning", learning_}, {"teaching", teaching_json(snapshot_)}};
 }
 
 Json Supervisor::reset_request() {

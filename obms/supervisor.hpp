@@ -19,6 +19,7 @@
 #include "obms/config.hpp"
 #include "obms/learner.hpp"
 #include "obms/limits.hpp"
+#include "obms/modes/perturbation.hpp"
 #include "obms/modes/registry.hpp"
 #include "obms/store/sample.hpp"
 
@@ -58,6 +59,8 @@ class Supervisor {
   [[nodiscard]] double period_s() const noexcept { return period_s_; }
   /// Called on every mode change with the new mode name (sd_notify STATUS=).
   void on_mode_change(std::function<void(std::string_view)> callback) { mode_callback_ = std::move(callback); }
+  /// The teaching perturbation (settings in force, state).
+  [[nodiscard]] const TeachingPerturbation& teaching() const noexcept { return teaching_; }
   /// Attaches the database glue (obms/recording.hpp); before start(). Null = no database.
   void set_recording(Recording* recording) noexcept { recording_ = recording; }
 
@@ -65,6 +68,7 @@ class Supervisor {
   friend class Recording;  // sessions, replay and store health act on the mode state (obms/recording.cpp)
   proto::Json execute(const LoopRequest& r, std::uint64_t holder);
   proto::Json set_mode(const proto::Json& body);
+  proto::Json set_learning(const proto::Json& body);
   proto::Json reset_request();
   proto::Json model_object() const;
   void change_mode(Mode* next, ModeReason reason);
@@ -86,6 +90,7 @@ class Supervisor {
   store::SampleSink* sink_;
   double period_s_;
   MotionLimiter limiter_;
+  TeachingPerturbation teaching_;  ///< DART-style perturbation while teaching (teleop)
 
   Mode* mode_ = nullptr;
   SafetyState safety_ = SafetyState::normal;

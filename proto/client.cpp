@@ -368,6 +368,16 @@ common::Result<Json> Client::set_mode(std::string_view mode) { return request("s
 
 common::Result<Json> Client::set_learning(bool on) { return request("set_learning", Json{{"on", on}}); }
 
+common::Result<Json> Client::set_learning(bool on, const TeachingSettings& teaching) {
+  Json fields{{"on", on}};
+  if (teaching.perturb_turn) fields["perturb_turn"] = *teaching.perturb_turn;
+  if (teaching.perturb_tau_s) fields["perturb_tau_s"] = *teaching.perturb_tau_s;
+  if (teaching.perturb_max_default) fields["perturb_max"] = nullptr;
+  else if (teaching.perturb_max) fields["perturb_max"] = *teaching.perturb_max;
+  if (teaching.perturb_seed) fields["perturb_seed"] = *teaching.perturb_seed;
+  return request("set_learning", std::move(fields));
+}
+
 std::optional<Telemetry> Client::next_telemetry(std::chrono::milliseconds timeout) {
   std::unique_lock lock(mutex_);
   return pop_wanted(lock, cv_, telemetry_, connected_, Clock::now() + timeout, [](const Telemetry&) { return true; });

@@ -39,6 +39,17 @@ struct ClientOptions {
   std::size_t max_line_bytes = kDefaultMaxLineBytes;  ///< longest line accepted from the server
 };
 
+/// The teaching perturbation fields of `set_learning` (PROTOCOL.md section
+/// 7): an unset field is not sent (the daemon keeps its value). Sending any
+/// of them restarts the perturbation's RNG from perturb_seed.
+struct TeachingSettings {
+  std::optional<double> perturb_turn;         ///< sigma, fraction of the max wheel speed, [0, 0.5]; 0 = off
+  std::optional<double> perturb_tau_s;        ///< [s] time constant, (0, 3600]
+  std::optional<double> perturb_max;          ///< bound on |d|, fraction, [0, 0.5]
+  bool perturb_max_default = false;           ///< send perturb_max null: back to 2.5 x perturb_turn (at most 0.5)
+  std::optional<std::uint64_t> perturb_seed;  ///< RNG seed, 0 .. 2^53-1
+};
+
 /// One connection to obms. Not copyable or movable (it owns a thread).
 /// Thread-safe: any thread may call any member.
 class Client {
@@ -84,6 +95,9 @@ class Client {
   common::Result<Json> set_mode(std::string_view mode);
   /// set_learning.
   common::Result<Json> set_learning(bool on);
+  /// set_learning with teaching perturbation fields; the result has
+  /// "learning" and the "teaching" object.
+  common::Result<Json> set_learning(bool on, const TeachingSettings& teaching);
 
   /// Next queued telemetry, waiting up to timeout.
   std::optional<Telemetry> next_telemetry(std::chrono::milliseconds timeout);

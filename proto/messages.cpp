@@ -49,6 +49,7 @@ Json to_json(const Telemetry& t) {
   j["wheel_meas_rad_s"] = pair_json(t.wheel_meas_rad_s);
   j["operator_cmd_rad_s"] = t.operator_cmd_rad_s ? pair_json(*t.operator_cmd_rad_s) : Json(nullptr);
   j["learner_out_rad_s"] = t.learner_out_rad_s ? pair_json(*t.learner_out_rad_s) : Json(nullptr);
+  j["perturb_rad_s"] = t.perturb_rad_s ? pair_json(*t.perturb_rad_s) : Json(nullptr);
   j["bumpers"] = t.bumpers;
   j["estop"] = t.estop;
   j["fault"] = t.fault ? Json(*t.fault) : Json(nullptr);
@@ -99,6 +100,8 @@ common::Result<Telemetry> telemetry_from_json(const Json& j) {
   t.operator_cmd_rad_s = *op_cmd;
   OBMS_TRY(lo, get_opt_pair(j, "learner_out_rad_s", m));
   t.learner_out_rad_s = *lo;
+  OBMS_TRY(pert, get_opt_pair(j, "perturb_rad_s", m));
+  t.perturb_rad_s = *pert;
   OBMS_TRY(bumpers, get_uint(j, "bumpers", 0xffffffffu, m));
   t.bumpers = static_cast<std::uint32_t>(*bumpers);
   OBMS_TRY(estop, get_bool(j, "estop", m));

@@ -42,6 +42,7 @@ struct Telemetry {
   std::array<double, 2> wheel_meas_rad_s{};  ///< [rad/s] measured
   std::optional<std::array<double, 2>> operator_cmd_rad_s;  ///< [rad/s] operator command in force
   std::optional<std::array<double, 2>> learner_out_rad_s;   ///< [rad/s] network output this tick
+  std::optional<std::array<double, 2>> perturb_rad_s;       ///< [rad/s] teaching perturbation added this tick
   std::uint32_t bumpers = 0;             ///< bit i = segment i pressed
   bool estop = false;                    ///< motor power cut (latched)
   std::optional<std::string> fault;      ///< HAL fault message

@@ -18,6 +18,8 @@
 
 namespace obms {
 
+class TeachingPerturbation;  // obms/modes/perturbation.hpp
+
 /// What a mode sees on each tick.
 struct TickContext {
   const hal::SensorFrame& frame;             ///< this tick's readings
@@ -27,6 +29,9 @@ struct TickContext {
   std::optional<hal::WheelCommand> operator_cmd;  ///< [rad/s] the operator's fresh command, if any
   bool learning;                             ///< the learning flag
   Learner& learner;                          ///< the network (control thread only)
+  /// DART-style teaching perturbation ([teaching], set_learning); null when
+  /// none is configured. Only teleop uses it (TeleopMode::step).
+  TeachingPerturbation* teaching = nullptr;
 };
 
 /// What a mode answers.
@@ -36,6 +41,9 @@ struct StepResult {
   bool learned = false;                            ///< the network was trained this tick
   bool unit_added = false;                         ///< ... and grew a unit
   bool intervention = false;                       ///< an operator command overrode the mode's own decision
+  /// [rad/s] teaching perturbation added to `target` this tick (before the
+  /// limits), if any; the supervisor returns the perturbation to rest otherwise.
+  std::optional<hal::WheelCommand> perturbation;
 };
 
 class Mode {

@@ -4,3 +4,7 @@ obms_test(test_obms_server SOURCES test_server.cpp DEPS obms_daemon obms_proto)
 obms_test(test_obms_service SOURCES test_service.cpp DEPS obms_proto)
 add_dependencies(test_obms_service obms)
 obms_test(test_obms_telemetry_drop SOURCES test_telemetry_drop.cpp DEPS obms_daemon obms_proto)
+obms_test(test_obms_teaching SOURCES test_teaching.cpp DEPS obms_daemon obms_hal)
+# The teaching perturbation through the real obms binary (a child process) over TCP.
+obms_test(test_obms_teaching_e2e SOURCES test_teaching_e2e.cpp DEPS obms_experiment obms_store)
+add_dependencies(test_obms_teaching_e2e obms)

@@ -16,10 +16,11 @@
 namespace obms::testing {
 
 struct Harness {
-  explicit Harness(Config c = {}) : config(std::move(c)) {
+  /// `sink` (optional) receives every tick's sample, as the store would.
+  explicit Harness(Config c = {}, store::SampleSink* sink = nullptr) : config(std::move(c)) {
     registry = ModeRegistry::with_builtins();
     learner = std::make_unique<Learner>(robot.description(), config.learning, config.safety.max_wheel_speed_rad_s);
-    supervisor = std::make_unique<Supervisor>(robot, nullptr, clock, board, config, registry, *learner, nullptr);
+    supervisor = std::make_unique<Supervisor>(robot, nullptr, clock, board, config, registry, *learner, sink);
     auto r = supervisor->start();
     started = r.ok();
   }
