@@ -2,7 +2,7 @@
 # synthetic paths (pure, fast), and the whole experiment against the real
 # obms binary over TCP (small: corridor, a few demos and trials).
 obms_test(test_experiment_units
-  SOURCES test_route_track.cpp test_virtual_operator.cpp test_trial_judge.cpp
+  SOURCES test_route_track.cpp test_virtual_operator.cpp test_trial_judge.cpp test_experiment_config.cpp
   DEPS obms_experiment)
 
 obms_test(test_experiment_e2e

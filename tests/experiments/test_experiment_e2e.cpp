@@ -105,6 +105,38 @@ TEST(ExperimentEndToEnd, TaughtRobotGetsFurtherThanAnUntaughtOne) {
   EXPECT_GT(t->rounds[0].mean_progress, u->rounds[0].mean_progress);
 }
 
+TEST(ExperimentEndToEnd, PerturbedTeachingIsReportedDeterministicAndChangesWhatIsTaught) {
+  ExperimentConfig plain = small_corridor();
+  plain.trials = 1;
+  ExperimentConfig perturbed = plain;
+  perturbed.perturb_turn = 0.3;
+  perturbed.perturb_tau_s = 0.3;
+  auto p = run_experiment(plain);
+  auto a = run_experiment(perturbed);
+  auto b = run_experiment(perturbed);
+  ASSERT_TRUE(p) << p.error().message;
+  ASSERT_TRUE(a) << a.error().message;
+  ASSERT_TRUE(b) << b.error().message;
+  const nlohmann::json j = to_json(*a);
+  EXPECT_EQ(j["teaching"]["perturb_turn"], 0.3);
+  EXPECT_EQ(j["teaching"]["perturb_tau_s"], 0.3);
+  EXPECT_NE(summary_line(*a).find("perturb=0.30"), std::string::npos) << summary_line(*a);
+  EXPECT_EQ(to_json(*p)["teaching"]["perturb_turn"], 0.0);
+  // Same seed, same perturbations: the same network and runs.
+  EXPECT_EQ(a->units_after_demos, b->units_after_demos);
+  EXPECT_EQ(a->ticks, b->ticks);
+  ASSERT_EQ(a->runs.size(), b->runs.size());
+  for (std::size_t i = 0; i < a->runs.size(); ++i) EXPECT_EQ(a->runs[i].path, b->runs[i].path) << i;
+  // The demonstrations were driven differently from the unperturbed ones
+  // (and the operator still brought the robot to the goal).
+  ASSERT_EQ(a->runs.size(), p->runs.size());
+  for (std::size_t i = 0; i < a->runs.size(); ++i) {
+    if (a->runs[i].kind != "demo") continue;
+    EXPECT_TRUE(a->runs[i].verdict.success) << "demo " << i << ": " << a->runs[i].verdict.reason;
+    EXPECT_NE(a->runs[i].path, p->runs[i].path) << i;
+  }
+}
+
 TEST(ExperimentEndToEnd, BadWorldFileIsAClearError) {
   ExperimentConfig c = small_corridor();
   c.world_path = "/nonexistent/world.json";

@@ -150,27 +150,7 @@ common::Result<void> Runner::start_daemon(const std::string& load_model) {
   const std::string config_path = dir_.path() + "/obms.toml";
   {
     std::ofstream out(config_path);
-    out << "# written by the experiment runner for one run of obms\n"
-        << "[server]\nlisten = \"127.0.0.1:0\"\n"
-        << "[control]\nrate_hz = " << config_.rate_hz << "\nclock = \"lockstep\"\nlockstep_free_run = \"pause\"\n"
-        // A short deadman so that the operator's last command of an
-        // intervention is not learned for long after the hand-back.
-        << "[safety]\ndeadman_s = 0.2\n"
-        << "[learning]\ninputs = " << toml_string(config_.inputs)
-        << "\ncompass_encoding = " << toml_string(config_.compass_encoding) << "\n";
-    if (!config_.ran_set.empty()) {
-      out << "[learning.ran]\n";
-      for (const auto& kv : config_.ran_set) {
-        const auto setting = parse_ran_setting(kv);  // validate() checked it
-        if (setting) out << setting->first << " = " << setting->second << "\n";
-      }
-    }
-    out
-        << "[model]\ndir = " << toml_string(dir_.path() + "/models") << "\nload_at_start = " << toml_string(load_model)
-        << "\n"
-        << "[hal]\nbackend = \"sim\"\nworld = " << toml_string(fs::absolute(world_path_).string())
-        << "\nseed = " << (config_.seed & proto::kMaxJsonInteger) << "\n"
-        << "[log]\nlevel = \"info\"\n";
+    out << obms_config_text(config_, dir_.path() + "/models", load_model, fs::absolute(world_path_).string());
     if (!out) return common::fail("io", "cannot write " + config_path);
   }
   std::error_code ec;
@@ -321,7 +301,11 @@ common::Result<RunRecord> Runner::run_one(const std::string& kind, int round, in
         if (auto s = step(std::nullopt); !s) return s.error();
       }
     }
-    if (auto r = request("set_learning", Json{{"on", true}}); !r) return r.error();
+    Json learning{{"on", true}};
+    // A perturbed demonstration gets its own perturbation stream, so that it
+    // does not depend on how long the demonstrations before it were.
+    if (demo && config_.perturb_turn > 0.0) learning["perturb_seed"] = mix_seed(run_seed, 17, 0, 0);
+    if (auto r = request("set_learning", std::move(learning)); !r) return r.error();
   } else {
     // The telemetry in hand predates the mode change: observe one tick.
     if (auto t = step(std::nullopt); !t) return t.error();
@@ -428,7 +412,10 @@ common::Result<Report> Runner::run() {
   report_.demos = config_.demos;
   report_.inputs = config_.inputs;
   report_.compass_encoding = config_.compass_encoding;
+  report_.preset = config_.preset;
   report_.ran_set = config_.ran_set;
+  report_.perturb_turn = config_.perturb_turn;
+  report_.perturb_tau_s = config_.perturb_tau_s;
   report_.rate_hz = config_.rate_hz;
   report_.seed = config_.seed;
   report_.noise = config_.noise;
@@ -512,6 +499,37 @@ Json trial_json(const RunRecord& r) {
 
 }  // namespace
 
+std::string obms_config_text(const ExperimentConfig& config, const std::string& model_dir,
+                             const std::string& load_model, const std::string& world_file) {
+  std::ostringstream out;
+  out << "# written by the experiment runner for one run of obms\n"
+      << "[server]\nlisten = \"127.0.0.1:0\"\n"
+      << "[control]\nrate_hz = " << config.rate_hz << "\nclock = \"lockstep\"\nlockstep_free_run = \"pause\"\n"
+      // A short deadman so that the operator's last command of an
+      // intervention is not learned for long after the hand-back.
+      << "[safety]\ndeadman_s = 0.2\n"
+      << "[learning]\ninputs = " << toml_string(config.inputs)
+      << "\ncompass_encoding = " << toml_string(config.compass_encoding) << "\n";
+  if (!config.preset.empty() || !config.ran_set.empty()) {
+    out << "[learning.ran]\n";
+    // The preset first: the single values after it override it.
+    if (!config.preset.empty()) out << "preset = " << toml_string(config.preset) << "\n";
+    for (const auto& kv : config.ran_set) {
+      const auto setting = parse_ran_setting(kv);  // validate() checked it
+      if (setting) out << setting->first << " = " << setting->second << "\n";
+    }
+  }
+  // DART-style perturbation while teaching (obms applies it in teleop with
+  // learning on only: the demonstrations).
+  out << "[teaching]\nperturb_turn = " << config.perturb_turn << "\nperturb_tau_s = " << config.perturb_tau_s
+      << "\nperturb_seed = " << (config.seed & proto::kMaxJsonInteger) << "\n";
+  out << "[model]\ndir = " << toml_string(model_dir) << "\nload_at_start = " << toml_string(load_model) << "\n"
+      << "[hal]\nbackend = \"sim\"\nworld = " << toml_string(world_file)
+      << "\nseed = " << (config.seed & proto::kMaxJsonInteger) << "\n"
+      << "[log]\nlevel = \"info\"\n";
+  return out.str();
+}
+
 common::Result<void> validate(const ExperimentConfig& c) {
   if (c.world_path.empty()) return bad_argument("--world: a world file is required");
   if (c.demos < 0) return bad_argument("--demos " + std::to_string(c.demos) + ": must be >= 0");
@@ -530,6 +548,15 @@ common::Result<void> validate(const ExperimentConfig& c) {
                           "criterion=error_norm); obms checks the value");
     }
   }
+  if (!c.preset.empty() && (c.preset.size() > 32 || c.preset.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_-") !=
+                                                         std::string::npos)) {
+    return bad_argument("--preset '" + c.preset + "': must be a preset name (lower-case letters, digits, '_', '-'); "
+                        "obms checks that it exists");
+  }
+  if (!(c.perturb_turn >= 0.0 && c.perturb_turn <= 0.5)) {
+    return bad_argument("--perturb-turn: must be in [0, 0.5] (a fraction of the maximum wheel speed; 0 = off)");
+  }
+  if (!(c.perturb_tau_s > 0.0 && c.perturb_tau_s <= 3600.0)) return bad_argument("--perturb-tau: must be in (0, 3600] s");
   if (!(c.start_jitter_m >= 0.0) || !(c.start_jitter_deg >= 0.0)) return bad_argument("--jitter-m/--jitter-deg: must be >= 0");
   const auto& o = c.operator_options;
   if (!(o.cruise_m_s > 0.0 && o.cruise_m_s <= 0.5)) return bad_argument("--speed: must be in (0, 0.5] m/s (the stick's full scale)");
@@ -634,6 +661,8 @@ Json to_json(const Report& r) {
               {"inputs", r.inputs},
               {"compass_encoding", r.compass_encoding},
               {"learner", r.ran_set.empty() ? Json("paper") : Json(r.ran_set)},
+              {"preset", r.preset.empty() ? Json(nullptr) : Json(r.preset)},
+              {"teaching", Json{{"perturb_turn", r.perturb_turn}, {"perturb_tau_s", r.perturb_tau_s}}},
               {"rate_hz", r.rate_hz},
               {"seed", r.seed},
               {"noise", r.noise},
@@ -661,6 +690,8 @@ std::string summary_line(const Report& r) {
   out << r.world << " inputs=" << r.inputs;
   if (r.inputs != "sonar") out << "(" << r.compass_encoding << ")";
   out << " demos=" << r.demos;
+  if (!r.preset.empty()) out << " preset=" << r.preset;
+  if (r.perturb_turn > 0.0) out << " perturb=" << r.perturb_turn << "/tau=" << r.perturb_tau_s << "s";
   if (!r.ran_set.empty()) {
     out << " learner=";
     for (const auto& kv : r.ran_set) out << kv << (&kv == &r.ran_set.back() ? "" : ",");

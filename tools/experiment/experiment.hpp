@@ -9,6 +9,13 @@
 // the robot strays (and the network learns the correction), then the same
 // N trials again.
 //
+// With --perturb-turn > 0 obms adds a DART-style turn perturbation to the
+// operator's command while it teaches (obms/modes/perturbation.hpp): that is
+// the demonstrations (teleop, learning on). Correction runs are autonomous
+// runs with operator interventions, which obms never perturbs (only teleop),
+// and evaluation trials run with learning off: neither is perturbed. The
+// network always learns the operator's own command.
+//
 // Everything is seeded: the same config gives the same report (same units,
 // same outcomes), because the daemon runs lock-step and the operator's
 // noise, the start perturbations and the simulator's noise are all seeded.
@@ -43,7 +50,10 @@ struct ExperimentConfig {
   double start_jitter_deg = 10.0;     ///< [deg] trial starts: heading +- this
   double time_limit_s = 0.0;          ///< [s] per run; 0 = TrialJudge::default_time_limit_s
   double rate_hz = 20.0;              ///< control rate of the daemon
+  std::string preset;                 ///< [learning.ran] preset = "NAME" (written before ran_set); "" = none (the paper's)
   std::vector<std::string> ran_set;   ///< "NAME=VALUE" overrides of the paper preset ([learning.ran]); empty = the paper's
+  double perturb_turn = 0.0;          ///< [teaching] perturb_turn: DART perturbation while teaching (0 = off)
+  double perturb_tau_s = 0.3;         ///< [s] [teaching] perturb_tau_s
   std::string obms_binary;            ///< path of obms (default: next to the experiment binary)
   std::string work_dir;               ///< model dir and obms log; "" = a temporary directory, removed after
   std::string db_path;                ///< obms --db (SQLite recording); "" = none
@@ -97,7 +107,10 @@ struct Report {
   int demos = 0;
   std::string inputs;
   std::string compass_encoding;
+  std::string preset;                 ///< learner preset ("" = none given)
   std::vector<std::string> ran_set;   ///< learner overrides ("" = the paper's preset)
+  double perturb_turn = 0.0;          ///< teaching perturbation sigma (fraction of max wheel speed; 0 = off)
+  double perturb_tau_s = 0.3;         ///< [s] its time constant
   double rate_hz = 20.0;              ///< control (and learning) rate [Hz]
   std::uint64_t seed = 0;
   double noise = 1.0;
@@ -113,6 +126,14 @@ struct Report {
   double sim_s = 0.0;                     ///< [s] simulated time of the whole experiment
   std::uint64_t ticks = 0;                ///< control ticks stepped
 };
+
+/// The obms.toml the runner writes for one start of obms (listening on an
+/// ephemeral port, lock-step clock): `model_dir` and `load_model` go to
+/// [model], `world_file` (absolute) to [hal]. [learning.ran] has preset
+/// first, then the ran_set values (which override it); [teaching] has
+/// perturb_turn, perturb_tau_s and perturb_seed (= the seed).
+[[nodiscard]] std::string obms_config_text(const ExperimentConfig& config, const std::string& model_dir,
+                                           const std::string& load_model, const std::string& world_file);
 
 /// Runs the experiment. Errors name what failed (daemon start, a protocol
 /// request and its error code, ...); the daemon is stopped either way.

@@ -43,6 +43,12 @@ int run(int argc, char** argv) {
                  "after training, N trials in each of these worlds too (FILE[,FILE...]; generalisation)");
   app.add_option("--set", ran_set,
                  "learner overrides NAME=VALUE[,NAME=VALUE...] ([learning.ran]; default: the paper's preset)");
+  app.add_option("--preset", config.preset,
+                 "learner preset: writes preset = \"NAME\" into [learning.ran] (before the --set values, which override it)");
+  app.add_option("--perturb-turn", config.perturb_turn,
+                 "DART: sigma of the turn perturbation added while teaching, a fraction of the max wheel speed "
+                 "(0 = off; the prototype's 0.3)");
+  app.add_option("--perturb-tau", config.perturb_tau_s, "DART: time constant of that perturbation [s]");
   app.add_option("--report", report_path, "write the JSON report here");
   app.add_option("--db", config.db_path, "obms --db: record every tick in this SQLite file");
   app.add_option("--obms", config.obms_binary, "the obms binary (default: next to this one)");

@@ -1,0 +1,89 @@
+// The obms.toml the experiment runner generates (no daemon): the teaching
+// perturbation flags and the learner preset land in the right tables.
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "tools/experiment/experiment.hpp"
+
+namespace experiment {
+namespace {
+
+ExperimentConfig base() {
+  ExperimentConfig c;
+  c.world_path = "w.json";
+  return c;
+}
+
+TEST(ExperimentConfigText, TeachingTableCarriesThePerturbationFlags) {
+  ExperimentConfig c = base();
+  c.seed = 12;
+  c.perturb_turn = 0.3;
+  c.perturb_tau_s = 0.45;
+  ASSERT_TRUE(validate(c));
+  const std::string text = obms_config_text(c, "/m", "", "/w.json");
+  EXPECT_NE(text.find("[teaching]\nperturb_turn = 0.3\nperturb_tau_s = 0.45\nperturb_seed = 12\n"), std::string::npos)
+      << text;
+  // Off by default: the table says so explicitly.
+  const std::string off = obms_config_text(base(), "/m", "", "/w.json");
+  EXPECT_NE(off.find("[teaching]\nperturb_turn = 0\nperturb_tau_s = 0.3\n"), std::string::npos) << off;
+}
+
+TEST(ExperimentConfigText, PresetComesFirstInLearningRanAndSetValuesOverrideIt) {
+  ExperimentConfig c = base();
+  c.preset = "fewshot";
+  c.ran_set = {"eta=0.05", "criterion=error_norm"};
+  ASSERT_TRUE(validate(c));
+  const std::string text = obms_config_text(c, "/m", "", "/w.json");
+  EXPECT_NE(text.find("[learning.ran]\npreset = \"fewshot\"\neta = 0.05\ncriterion = \"error_norm\"\n"),
+            std::string::npos)
+      << text;
+  c.ran_set.clear();
+  const std::string only = obms_config_text(c, "/m", "", "/w.json");
+  EXPECT_NE(only.find("[learning.ran]\npreset = \"fewshot\"\n"), std::string::npos) << only;
+  // No preset, no --set: no [learning.ran] at all (obms's default, the paper's).
+  EXPECT_EQ(obms_config_text(base(), "/m", "", "/w.json").find("[learning.ran]"), std::string::npos);
+}
+
+TEST(ExperimentConfigText, BadPerturbationAndPresetFlagsAreNamed) {
+  ExperimentConfig c = base();
+  c.perturb_turn = 0.6;
+  auto r = validate(c);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("--perturb-turn"), std::string::npos);
+  c = base();
+  c.perturb_tau_s = 0.0;
+  r = validate(c);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("--perturb-tau"), std::string::npos);
+  c = base();
+  c.preset = "paper\"\n[x]";
+  r = validate(c);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("--preset"), std::string::npos);
+}
+
+TEST(ExperimentConfigText, ReportAndSummaryNameThePerturbationAndPreset) {
+  Report r;
+  r.world = "corridor";
+  r.inputs = "sonar";
+  r.preset = "fewshot";
+  r.perturb_turn = 0.3;
+  r.perturb_tau_s = 0.3;
+  const auto j = to_json(r);
+  EXPECT_EQ(j["teaching"]["perturb_turn"], 0.3);
+  EXPECT_EQ(j["teaching"]["perturb_tau_s"], 0.3);
+  EXPECT_EQ(j["preset"], "fewshot");
+  const std::string line = summary_line(r);
+  EXPECT_NE(line.find("perturb=0.30/tau=0.30s"), std::string::npos) << line;
+  EXPECT_NE(line.find("preset=fewshot"), std::string::npos) << line;
+  Report plain;
+  plain.world = "corridor";
+  EXPECT_EQ(summary_line(plain).find("perturb"), std::string::npos);
+  EXPECT_TRUE(to_json(plain)["preset"].is_null());
+  EXPECT_EQ(to_json(plain)["teaching"]["perturb_turn"], 0.0);
+}
+
+}  // namespace
+}  // namespace experiment
