@@ -42,7 +42,13 @@ int run(int argc, char** argv) {
   app.add_option("--test-world", test_worlds,
                  "after training, N trials in each of these worlds too (FILE[,FILE...]; generalisation)");
   app.add_option("--set", ran_set,
-                 "learner overrides NAME=VALUE[,NAME=VALUE...] ([learning.ran]; default: the paper's preset)");
+                 "learner overrides NAME=VALUE[,NAME=VALUE...] over the preset ([learning.ran])");
+  app.add_option("--preset", config.preset,
+                 "learner preset: paper, platt or teach (default teach, the project's recommendation); --set values override it");
+  app.add_option("--perturb-turn", config.perturb_turn,
+                 "DART: sigma of the turn perturbation added while teaching, a fraction of the max wheel speed "
+                 "(0 = off; the prototype's 0.3)");
+  app.add_option("--perturb-tau", config.perturb_tau_s, "DART: time constant of that perturbation [s]");
   app.add_option("--report", report_path, "write the JSON report here");
   app.add_option("--db", config.db_path, "obms --db: record every tick in this SQLite file");
   app.add_option("--obms", config.obms_binary, "the obms binary (default: next to this one)");
