@@ -86,8 +86,8 @@ RanParams RanParams::teach() {
   // learn/README.md ("The teach preset").
   RanParams p;
   p.allocation = Allocation::distance;
-  p.eps_max = 0.7;
-  p.eps_min = 0.7;
+  p.eps_max = 0.8;
+  p.eps_min = 0.8;
   p.width_rule = WidthRule::shared;
   p.width = 1.2;
   p.adapt_centres = false;

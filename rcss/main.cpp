@@ -220,6 +220,10 @@ class App {
       r = must(client->request("model_save", name.empty() ? Json::object() : Json{{"name", name}}));
     } else if (action == "load") {
       r = must(client->request("model_load", Json{{"name", name}}));
+    } else if (action == "consolidate") {
+      // The refit pauses obms's control loop, so obms allows it only in idle;
+      // large networks take seconds.
+      r = must(client->request("model_consolidate", Json::object(), std::chrono::minutes(2)));
     } else {
       r = must(client->request("model_reset"));
     }
@@ -228,6 +232,11 @@ class App {
     } else if (action == "save") {
       std::printf("saved %s units to %s\n", text_of(r.value("units", Json())).c_str(),
                   text_of(r.value("path", Json())).c_str());
+    } else if (action == "consolidate") {
+      std::printf("consolidated %s units over %s samples: rmse %s -> %s (%s ms)\n",
+                  text_of(r.value("units", Json())).c_str(), text_of(r.value("samples", Json())).c_str(),
+                  text_of(r.value("rmse_before", Json())).c_str(), text_of(r.value("rmse_after", Json())).c_str(),
+                  text_of(r.value("duration_ms", Json())).c_str());
     } else {
       print_model(r);
     }
@@ -310,7 +319,8 @@ class App {
   }
 
   int retrain(const std::vector<std::uint64_t>& sessions, const std::string& preset,
-              const std::vector<std::string>& sets, const std::string& name, bool load, bool json) {
+              const std::vector<std::string>& sets, const std::string& name, bool load, bool json,
+              std::optional<bool> consolidate) {
     Json fields{{"sessions", sessions}};
     if (!preset.empty()) fields["preset"] = preset;
     if (!sets.empty()) {
@@ -328,6 +338,7 @@ class App {
     }
     if (!name.empty()) fields["name"] = name;
     if (load) fields["load"] = true;
+    if (consolidate) fields["consolidate"] = *consolidate;
     auto client = connect(Role::control);
     // Retraining long sessions takes seconds: wait up to ten minutes.
     auto result = client->request("retrain", fields, std::chrono::minutes(10));
@@ -505,7 +516,11 @@ int run(int argc, char** argv) {
   model_load->add_option("NAME", model_name, "file name")->required();
   auto* model_reset = model->add_subcommand("reset", "forget the network (idle or teleop)");
   auto* model_info = model->add_subcommand("info", "print the network's size");
-  for (auto* sub : {model_save, model_load, model_reset, model_info}) sub->add_flag("--json", model_json, "print JSON");
+  auto* model_consolidate = model->add_subcommand(
+      "consolidate", "refit the output layer over the kept samples (teach preset; idle only)");
+  for (auto* sub : {model_save, model_load, model_reset, model_info, model_consolidate}) {
+    sub->add_flag("--json", model_json, "print JSON");
+  }
 
   std::string session_note;
   bool session_json = false;
@@ -532,8 +547,12 @@ int run(int argc, char** argv) {
   bool retrain_json = false;
   auto* retrain = cli.add_subcommand("retrain", "train a network from recorded sessions (in the daemon)");
   retrain->add_option("SESSIONS", retrain_sessions, "session ids, in training order")->required();
-  retrain->add_option("--preset", retrain_preset, "paper or platt (default: the recorded parameters)")
-      ->check(CLI::IsMember({"paper", "platt"}));
+  retrain->add_option("--preset", retrain_preset,
+                      "paper, platt or teach (default: the recorded parameters; teach when only --set is given)")
+      ->check(CLI::IsMember({"paper", "platt", "teach"}));
+  std::optional<bool> retrain_consolidate;
+  retrain->add_flag("--consolidate,!--no-consolidate", retrain_consolidate,
+                    "refit the output layer at the end (default: on when --preset/--set keep samples)");
   retrain->add_option("--set", retrain_sets, "learner parameter NAME=NUMBER (repeatable)");
   retrain->add_option("--name", retrain_name, "model file name (default retrain-<first id>.json)");
   retrain->add_flag("--load", retrain_load, "load the result as the live network (idle only)");
@@ -569,10 +588,15 @@ int run(int argc, char** argv) {
     }
     if (*replay) return app.replay(replay_session, replay_rate);
     if (*retrain) {
-      return app.retrain(retrain_sessions, retrain_preset, retrain_sets, retrain_name, retrain_load, retrain_json);
+      return app.retrain(retrain_sessions, retrain_preset, retrain_sets, retrain_name, retrain_load, retrain_json,
+                         retrain_consolidate);
     }
     if (*model) {
-      const std::string action = *model_save ? "save" : *model_load ? "load" : *model_reset ? "reset" : "info";
+      const std::string action = *model_save          ? "save"
+                                 : *model_load        ? "load"
+                                 : *model_reset       ? "reset"
+                                 : *model_consolidate ? "consolidate"
+                                                      : "info";
       return app.model(action, model_name, model_json);
     }
   } catch (const Failure& f) {

@@ -42,8 +42,11 @@ TEST(ExperimentConfigText, PresetComesFirstInLearningRanAndSetValuesOverrideIt) 
   c.ran_set.clear();
   const std::string only = obms_config_text(c, "/m", "", "/w.json");
   EXPECT_NE(only.find("[learning.ran]\npreset = \"fewshot\"\n"), std::string::npos) << only;
-  // No preset, no --set: no [learning.ran] at all (obms's default, the paper's).
-  EXPECT_EQ(obms_config_text(base(), "/m", "", "/w.json").find("[learning.ran]"), std::string::npos);
+  // The default config is the project's recommendation, the teach preset.
+  EXPECT_EQ(ExperimentConfig{}.preset, "teach");
+  c.preset.clear();
+  // No preset, no --set: no [learning.ran] at all (obms's own default, the paper's).
+  EXPECT_EQ(obms_config_text(c, "/m", "", "/w.json").find("[learning.ran]"), std::string::npos);
 }
 
 TEST(ExperimentConfigText, BadPerturbationAndPresetFlagsAreNamed) {

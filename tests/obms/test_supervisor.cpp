@@ -278,6 +278,42 @@ TEST(Config, ShippedConfigParsesAndValidates) {
   auto c = load_config(std::string(OBMS_SOURCE_DIR) + "/etc/obms.toml");
   ASSERT_TRUE(c) << c.error().message;
   EXPECT_TRUE(validate(*c)) << validate(*c).error().message;
+  // The shipped learner is the teach preset, as is (issue 11).
+  EXPECT_EQ(c->learning.preset, "teach");
+  EXPECT_EQ(c->learning.ran, learn::RanParams::teach());
+  EXPECT_FALSE(c->learning.mirror);
+}
+
+TEST(Config, PresetFirstThenSingleValuesWhateverTheirOrder) {
+  // toml++ iterates keys in order; "eta" sorts before "preset", and must
+  // still override the preset's eta.
+  auto c = parse_config("[learning.ran]\neta = 0.07\npreset = \"teach\"\n", "t");
+  ASSERT_TRUE(c) << c.error().message;
+  learn::RanParams want = learn::RanParams::teach();
+  want.eta = 0.07;
+  EXPECT_EQ(c->learning.ran, want);
+  auto paper = parse_config("[learning.ran]\npreset = \"paper\"\n", "t");
+  ASSERT_TRUE(paper) << paper.error().message;
+  EXPECT_EQ(paper->learning.ran, learn::RanParams::paper());
+  auto bad = parse_config("[learning.ran]\npreset = \"fewshot\"\n", "bad.toml");
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("learning.ran.preset"), std::string::npos) << bad.error().message;
+  EXPECT_NE(bad.error().message.find("teach"), std::string::npos) << bad.error().message;
+  auto mirror_compass = parse_config("[learning]\nmirror = true\ninputs = \"sonar+compass\"\n", "t");
+  ASSERT_TRUE(mirror_compass);  // parses; refused at start-up by Learner::mirror_for
+  hal::RobotDescription robot;
+  auto m = Learner::mirror_for(robot, mirror_compass->learning);
+  ASSERT_FALSE(m);
+  EXPECT_NE(m.error().message.find("compass"), std::string::npos);
+  mirror_compass->learning.compass = false;
+  auto ok = Learner::mirror_for(robot, mirror_compass->learning);
+  ASSERT_TRUE(ok) << ok.error().message;
+  EXPECT_EQ(ok->inputs, (std::vector<std::uint32_t>{6, 5, 4, 3, 2, 1, 0}));
+  EXPECT_EQ(ok->outputs, (std::vector<std::uint32_t>{1, 0}));
+  robot.sonars[0].angle_deg = -80;  // no partner at +80
+  auto asym = Learner::mirror_for(robot, mirror_compass->learning);
+  ASSERT_FALSE(asym);
+  EXPECT_NE(asym.error().message.find("not symmetric"), std::string::npos) << asym.error().message;
 }
 
 TEST(Supervisor, NewHoldersRequestsAreNotUndoneByTheLeaseChange) {

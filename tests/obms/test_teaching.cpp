@@ -515,10 +515,16 @@ TEST(TeachingConfigParse, BadValuesAndUnknownKeysNameFileTableAndKey) {
   }
 }
 
-TEST(TeachingConfigParse, ShippedConfigDocumentsTheTableAndKeepsItOff) {
+TEST(TeachingConfigParse, ShippedConfigRecommendsDartWithTheTeachPreset) {
+  // etc/obms.toml ships the project's recommendation (issue 11): the teach
+  // preset with DART demonstrations; the compiled-in default stays off.
   auto c = load_config(std::string(OBMS_SOURCE_DIR) + "/etc/obms.toml");
   ASSERT_TRUE(c) << c.error().message;
-  EXPECT_EQ(c->teaching, TeachingConfig{});
+  TeachingConfig recommended;
+  recommended.perturb_turn = 0.3;
+  EXPECT_EQ(c->teaching.perturb_turn, recommended.perturb_turn);
+  EXPECT_EQ(c->teaching.perturb_tau_s, recommended.perturb_tau_s);
+  EXPECT_EQ(TeachingConfig{}.perturb_turn, 0.0);
 }
 
 }  // namespace

@@ -45,9 +45,10 @@ int run(int argc, char** argv) {
                  "learner overrides NAME=VALUE[,NAME=VALUE...] over the preset ([learning.ran])");
   app.add_option("--preset", config.preset,
                  "learner preset: paper, platt or teach (default teach, the project's recommendation); --set values override it");
-  app.add_option("--perturb-turn", config.perturb_turn,
+  auto* perturb_opt = app.add_option("--perturb-turn", config.perturb_turn,
                  "DART: sigma of the turn perturbation added while teaching, a fraction of the max wheel speed "
-                 "(0 = off; the prototype's 0.3)");
+                 "(0 = off; default 0.3 with the teach preset, the recommended teaching protocol, 0 otherwise, "
+                 "so --preset paper teaches as the paper did)");
   app.add_option("--perturb-tau", config.perturb_tau_s, "DART: time constant of that perturbation [s]");
   app.add_option("--report", report_path, "write the JSON report here");
   app.add_option("--db", config.db_path, "obms --db: record every tick in this SQLite file");
@@ -60,6 +61,7 @@ int run(int argc, char** argv) {
                "refit the output layer after the demonstrations and each correction round (default on; "
                "a preset that keeps no samples, like paper, has nothing to refit)");
   CLI11_PARSE(app, argc, argv);
+  if (perturb_opt->count() == 0) config.perturb_turn = config.preset == "teach" ? 0.3 : 0.0;
   config.record_paths = !no_paths;
   const auto split = [](const std::string& text, std::vector<std::string>& out) {
     for (std::size_t pos = 0; pos < text.size();) {
