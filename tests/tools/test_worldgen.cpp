@@ -228,6 +228,31 @@ TEST(WorldgenCli, SameCommandWritesByteIdenticalFiles) {
   for (const auto& f : files) EXPECT_EQ(slurp(one.path() / f), slurp(two.path() / f)) << f;
 }
 
+TEST(Worldgen, TheCommittedSetIsWhatTheGeneratorWrites) {
+  // etc/worlds/families comes from scripts/make-families (seed 11, 8 per
+  // family, split 0.5); world i does not depend on --count, so the first
+  // two of each family are enough to catch a generator that drifted.
+  const fs::path set = fs::path(OBMS_SOURCE_DIR) / "etc/worlds/families";
+  for (const auto& family : worldgen::kFamilies) {
+    auto g = worldgen::generate(params(family, 11, 2));
+    ASSERT_TRUE(g.ok()) << g.error().message;
+    for (const auto& w : g->worlds)
+      EXPECT_EQ(slurp(set / family / "train" / (w.name + ".json")), w.text)
+          << family << ": " << w.name << " differs; rerun scripts/make-families";
+    const json m = json::parse(slurp(set / family / "manifest.json"));
+    EXPECT_EQ(m["count"], 8);
+    EXPECT_EQ(m["split"], 0.5);
+    EXPECT_EQ(files_under(set / family).size(), 9u);  // 4 train, 4 test, the manifest
+    // Every file the manifest lists loads with the one world reader.
+    ASSERT_EQ(m["worlds"].size(), 8u);
+    for (const auto& e : m["worlds"]) {
+      auto w = sim::load_world((set / family / e["file"].get<std::string>()).string());
+      EXPECT_TRUE(w.ok()) << w.error().message;
+      EXPECT_EQ(e["split"], e["index"].get<int>() < 4 ? "train" : "test");
+    }
+  }
+}
+
 // ---- every world loads and is driven to its goal ----
 
 class FamilyWorlds : public ::testing::TestWithParam<std::string> {};
