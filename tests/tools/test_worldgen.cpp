@@ -373,7 +373,12 @@ TEST(WorldgenRanges, ObstaclesCountRadiusAndSide) {
       const sim::Circle& c = w->circles[i];
       EXPECT_GE(c.radius_m, 0.35);
       EXPECT_LE(c.radius_m, 0.45);
-      EXPECT_LE(std::abs(c.centre.y - gw.drawn["room_width_m"].get<double>() / 2), 0.15 + 1e-9);
+      // Off the centre line by 0.25 - 0.40 m, away from the pass side (the
+      // geometry decides the side: the route takes the wider gap).
+      const double off = c.centre.y - gw.drawn["room_width_m"].get<double>() / 2;
+      EXPECT_GE(std::abs(off), 0.25 - 1e-9) << gw.name;
+      EXPECT_LE(std::abs(off), 0.40 + 1e-9) << gw.name;
+      EXPECT_EQ(obs[i]["side"] == "left" ? -1 : 1, off > 0 ? 1 : -1) << gw.name << " obstacle " << i;
       // The route passes the obstacle on the drawn side: where it is
       // level with the obstacle's centre it is above (left) or below it.
       const std::string side = obs[i]["side"];
@@ -434,9 +439,9 @@ TEST(WorldgenCli, ImpossibleParametersAreRefusedAndNothingIsWritten) {
       {"--family corridor --turn-max 180", "--turn-max 180 deg: a turn must be in (0, 180) deg"},
       {"--family sbend --turn-min 0", "--turn-min 0 deg: a turn must be in (0, 180) deg"},
       {"--family obstacles --obstacles-max 3 --length-max 9",
-       "--obstacles-max 3: 3 obstacles of radius >= --radius-min 0.3 m need a room at least 10.05 m long"},
+       "--obstacles-max 3: 3 obstacles of radius >= --radius-min 0.3 m need a room at least 9.41 m long"},
       {"--family obstacles --obstacles-min 3 --obstacles-max 2", "--obstacles-min 3 is above --obstacles-max 2"},
-      {"--family obstacles --radius-max 0.9", "--radius-max 0.9 m: an obstacle larger than 0.70 m cannot be passed"},
+      {"--family obstacles --radius-max 1.2", "--radius-max 1.2 m: an obstacle larger than 0.95 m cannot be passed"},
       {"--family corridor --count 0", "--count 0: must be at least 1"},
       {"--family maze", "--family maze: unknown family (known: corridor, sbend, obstacles, room)"},
       {"--family room --width-min 1.5", "--width-min: not used by family room (only by corridor, sbend)"},

@@ -25,7 +25,15 @@ constexpr double kLastStraightM = 0.2;     // obstacles: least straight after th
 constexpr double kTangentM = 0.05;         // obstacles: gap between a turning circle and a pass circle
 constexpr double kPairGapM = 0.2;          // obstacles: pass circles of neighbours at least this far apart
 constexpr double kRoomSlackMaxM = 2.0;     // obstacles: room length drawn up to this much above the need
-constexpr double kObstacleOffsetM = 0.15;  // obstacles: centre at most this far off the centre line
+constexpr double kObstacleOffsetM = 0.40;  // obstacles: centre at most this far off the centre line ...
+// ... and at least this far, away from the side the route passes on (0.5 -
+// 0.8 m more room on the pass side than on the other, well above the sonar
+// noise).
+// The geometry then decides the side (the route takes the wider gap), as an
+// operator would: a reactive sonar policy can learn "the wider side", not a
+// coin flip it cannot see, so a model taught in one world of the family can
+// be driven in another.
+constexpr double kObstacleMinOffsetM = 0.25;
 constexpr Range kObstacleRoomWidth{3.8, 4.2};
 constexpr Range kClutterRoomWidth{4.0, 5.0};
 
@@ -227,10 +235,9 @@ common::Result<Candidate> draw_obstacles(const Params& p, const std::string& nam
   for (auto& o : obs) {
     o.radius = rng.quantized(p.radius_m.min, p.radius_m.max, 0.01);
     o.side = rng.sign();
-    o.offset = rng.quantized(-kObstacleOffsetM, kObstacleOffsetM, 0.01);
-    // Towards the pass side only as far as the side wall allows.
+    // Off the centre line away from the pass side: the pass side is the wider gap.
+    o.offset = -o.side * rng.quantized(kObstacleMinOffsetM, kObstacleOffsetM, 0.01);
     const double room = pass_limit - pass_radius(o.radius, c);
-    if (o.side * o.offset > room) o.offset = o.side * std::floor(room * 100.0) / 100.0;
     if (o.side * o.offset > room + 1e-9 || std::abs(o.offset) > kObstacleOffsetM + 1e-9)
       return no_draw("an obstacle of radius " + num(o.radius) + " m cannot be passed in a " + num(width) + " m wide room");
   }
