@@ -1,6 +1,8 @@
 obms_test(test_learn
-  SOURCES test_ran.cpp test_model.cpp test_normalization.cpp
+  SOURCES test_ran.cpp test_model.cpp test_normalization.cpp test_teach.cpp
   DEPS obms_learn)
+# test_teach.cpp computes the golden stream's targets itself: same rounding as learn/.
+set_source_files_properties(test_teach.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 # Own binary: it replaces the global operator new to count allocations.
 obms_test(test_learn_no_alloc
   SOURCES test_no_alloc.cpp

@@ -8,9 +8,11 @@
 
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <optional>
 
 #include "learn/model.hpp"
 #include "obms/store/retrain.hpp"
@@ -180,6 +182,185 @@ TEST(Retrain, SessionsWithoutALearnerOrUnknownIdsGiveClearErrors) {
   bad.gamma = 2.0;
   auto bad_params = store::retrain(path, {{1}, bad, false});
   ASSERT_FALSE(bad_params.ok());
+}
+
+// ---- The teach options (issue 11): consolidations and mirrors replay bit for bit ----
+
+// Every RanState field, bit for bit.
+void expect_same_state(const learn::Ran& a, const learn::Ran& b) {
+  const learn::RanState sa = a.state();
+  const learn::RanState sb = b.state();
+  EXPECT_EQ(a.params(), b.params());
+  EXPECT_EQ(sa.observations, sb.observations);
+  EXPECT_TRUE(same_doubles(sa.centres, sb.centres)) << "centres";
+  EXPECT_TRUE(same_doubles(sa.widths, sb.widths)) << "widths";
+  EXPECT_TRUE(same_doubles(sa.weights, sb.weights)) << "weights";
+  EXPECT_TRUE(same_doubles(sa.bias, sb.bias)) << "bias";
+  EXPECT_TRUE(same_doubles(sa.linear, sb.linear)) << "linear";
+  EXPECT_EQ(sa.selected, sb.selected);
+  EXPECT_TRUE(same_doubles(sa.last_selected, sb.last_selected)) << "last_selected";
+  EXPECT_TRUE(same_doubles(sa.input_mean, sb.input_mean)) << "input_mean";
+  EXPECT_TRUE(same_doubles(sa.input_m2, sb.input_m2)) << "input_m2";
+  EXPECT_TRUE(same_doubles(sa.samples, sb.samples)) << "samples";
+}
+
+learn::Mirror sonar_mirror() { return learn::Mirror{{6, 5, 4, 3, 2, 1, 0}, {1, 0}}; }
+
+learn::Model teach_model(const learn::RanParams& params, learn::Mirror mirror = {}) {
+  learn::Model m = fresh_model(params, false);
+  m.mirror = std::move(mirror);
+  return m;
+}
+
+// The sample for `tick` of a robot that dwells: the sonar ranges follow a
+// smooth loop but change only every 6 ticks (3 learning samples), so the
+// selection gate has repeats to skip; the operator steers away from the
+// nearer side.
+store::Sample teach_sample(std::uint64_t tick) {
+  store::Sample s = make_sample(tick);
+  const double t = static_cast<double>(tick / 6) * 0.03;
+  for (std::size_t i = 0; i < 7; ++i) {
+    const double phase = t * (1.0 + 0.13 * static_cast<double>(i)) + static_cast<double>(i);
+    s.frame.sonar_range_m[i] = 1.55 + 1.3 * std::sin(phase);
+  }
+  if (s.operator_cmd) {
+    const auto& r = s.frame.sonar_range_m;
+    const double turn = 0.8 * ((r[0] + r[1]) - (r[5] + r[6]));
+    s.operator_cmd = hal::WheelCommand{3.0 - turn, 3.0 + turn};
+  }
+  return s;
+}
+
+// One online step as obms::Learner::learn does it: learn::train (mirror included).
+void train_online(learn::Model& m, const store::Sample& s) {
+  std::vector<double> phys(m.normalization.physical_input_dim());
+  std::vector<double> x(m.normalization.network_input_dim());
+  ASSERT_EQ(store::physical_inputs_by_name(m.normalization, s.frame, phys), phys.size());
+  ASSERT_TRUE(m.normalization.encode_inputs(phys, x));
+  std::array<double, 2> y{};
+  ASSERT_TRUE(m.normalization.encode_outputs(std::array<double, 2>{s.operator_cmd->left_rad_s,
+                                                                   s.operator_cmd->right_rad_s},
+                                             y));
+  (void)learn::train(m, x, y);
+}
+
+// What happens to the online learner before a tick's sample.
+struct OnlineAction {
+  std::uint64_t tick = 0;
+  enum Kind { consolidate, load } kind = consolidate;
+  std::optional<learn::Model> loaded;  ///< for load: the model that replaces the online one
+};
+
+// Records ticks [0, count) of teach_sample while `online` learns them. Before
+// the sample of an action's tick the action happens online and is logged as
+// obms/recording.cpp logs it: kind "model", the tick of the next sample,
+// detail {"action": "consolidate"} or {"action": "load", "learner": text}.
+// With `consolidate_at_end` the session ends with a consolidation (logged at
+// tick `count`, the next sample that never came).
+store::SessionId record_teach(store::Store& store, learn::Model& online, std::uint64_t count,
+                              const std::vector<OnlineAction>& actions, bool consolidate_at_end) {
+  store::SessionStart info;
+  info.operator_name = "ana";
+  info.learner_json = *learn::model_to_string(online);
+  auto id = store.start_session(info);
+  EXPECT_TRUE(id.ok());
+  auto log_consolidation = [&](std::uint64_t tick) {
+    auto c = online.network.consolidate();
+    EXPECT_TRUE(c.ok()) << c.error().message;
+    store::Event e{"model", make_sample(tick).frame.t, tick, ""};
+    e.detail_json = nlohmann::json{{"action", "consolidate"}}.dump();
+    EXPECT_TRUE(store.log_event(e));
+  };
+  for (std::uint64_t tick = 0; tick < count; ++tick) {
+    for (const OnlineAction& a : actions) {
+      if (a.tick != tick) continue;
+      if (a.kind == OnlineAction::consolidate) {
+        log_consolidation(tick);
+      } else {
+        online = *a.loaded;
+        store::Event e{"model", make_sample(tick).frame.t, tick, ""};
+        e.detail_json = nlohmann::json{{"action", "load"}, {"learner", *learn::model_to_string(online)}}.dump();
+        EXPECT_TRUE(store.log_event(e));
+      }
+    }
+    store::Sample s = teach_sample(tick);
+    if (s.learning) train_online(online, s);
+    s.units = static_cast<std::uint32_t>(online.network.units());
+    while (!store.offer(s)) std::this_thread::yield();
+  }
+  if (consolidate_at_end) log_consolidation(count);
+  EXPECT_TRUE(store.flush().ok());
+  return *id;
+}
+
+TEST(RetrainTeach, RecordedConsolidationsMidAndEndOfSessionReplayBitForBit) {
+  TempDir dir;
+  const std::string path = dir.file("teach.db");
+  learn::Model online = teach_model(learn::RanParams::teach());
+  learn::Model before_end = online;
+  store::SessionId id = 0;
+  {
+    auto s = store::Store::open(path);
+    ASSERT_TRUE(s.ok());
+    // 1201 is an odd tick (no learning sample): the refit lands before sample 1202;
+    // 2000 is a learning tick: the refit lands right before its sample.
+    id = record_teach(**s, online, 3000, {{1201, OnlineAction::consolidate, {}}, {2000, OnlineAction::consolidate, {}}},
+                      true);
+  }
+  ASSERT_GT(online.network.units(), 3u);
+  ASSERT_LT(online.network.selected(), online.network.observations());  // the gate skipped the dwell repeats
+  ASSERT_GT(online.network.kept_samples(), 0u);
+  auto r = store::retrain(path, {{id}, std::nullopt, false});
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->observations, 1500u);
+  EXPECT_EQ(r->skipped, 0u);
+  EXPECT_EQ(r->consolidations, 3u);
+  expect_same_state(r->model.network, online.network);
+
+  // The events matter: without them (a fresh session replay by hand with no
+  // refits) the network is a different one.
+  learn::Model no_refits = teach_model(learn::RanParams::teach());
+  for (std::uint64_t tick = 0; tick < 3000; ++tick) {
+    const store::Sample s = teach_sample(tick);
+    if (s.learning) train_online(no_refits, s);
+  }
+  EXPECT_FALSE(same_doubles(no_refits.network.weights(), online.network.weights()));
+
+  // RetrainRequest::consolidate refits once more at the end.
+  auto extra = store::retrain(path, {{id}, std::nullopt, false, true});
+  ASSERT_TRUE(extra.ok()) << extra.error().message;
+  EXPECT_EQ(extra->consolidations, 4u);
+  learn::Model refit = online;
+  ASSERT_TRUE(refit.network.consolidate().ok());
+  expect_same_state(extra->model.network, refit.network);
+}
+
+TEST(RetrainTeach, ARecordedMirrorIsReplayedBitForBit) {
+  TempDir dir;
+  const std::string path = dir.file("mirror.db");
+  learn::Model online = teach_model(learn::RanParams::teach(), sonar_mirror());
+  store::SessionId first = 0;
+  store::SessionId second = 0;
+  learn::Model after_first = online;
+  {
+    auto s = store::Store::open(path);
+    ASSERT_TRUE(s.ok());
+    first = record_teach(**s, online, 1600, {{801, OnlineAction::consolidate, {}}}, true);
+    after_first = online;
+    second = record_teach(**s, online, 1000, {}, true);  // the network carries over
+  }
+  ASSERT_GT(online.network.units(), 3u);
+  auto r = store::retrain(path, {{first}, std::nullopt, false});
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->model.mirror, sonar_mirror());
+  EXPECT_EQ(r->observations, 800u);
+  EXPECT_EQ(r->model.network.observations(), 1600u);  // every sample learned twice
+  EXPECT_EQ(r->consolidations, 2u);
+  expect_same_state(r->model.network, after_first.network);
+  auto both = store::retrain(path, {{first, second}, std::nullopt, false});
+  ASSERT_TRUE(both.ok()) << both.error().message;
+  EXPECT_EQ(both->consolidations, 3u);
+  expect_same_state(both->model.network, online.network);
 }
 
 }  // namespace
