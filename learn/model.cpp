@@ -351,13 +351,17 @@ StepInfo train(Model& model, std::span<const double> x, std::span<const double> 
                std::span<double> prediction) noexcept {
   StepInfo info = model.network.learn(x, y, prediction);
   const Mirror& m = model.mirror;
-  if (!m.enabled() || info.rejected || x.size() > 64 || y.size() > 64) return info;
+  // The mirrored copy belongs to the same demonstration: it trains when the
+  // observation did, and the selection gate keeps judging the observations
+  // against each other (not against the last mirrored copy, which would let
+  // every repeat through).
+  if (!m.enabled() || info.rejected || !info.selected || x.size() > 64 || y.size() > 64) return info;
   std::array<double, 64> mx{};
   std::array<double, 64> my{};
   for (std::size_t i = 0; i < x.size(); ++i) mx[i] = x[m.inputs[i]];
   for (std::size_t j = 0; j < y.size(); ++j) my[j] = y[m.outputs[j]];
-  const StepInfo mirrored = model.network.learn(std::span<const double>(mx.data(), x.size()),
-                                                std::span<const double>(my.data(), y.size()));
+  const StepInfo mirrored = model.network.learn_companion(std::span<const double>(mx.data(), x.size()),
+                                                          std::span<const double>(my.data(), y.size()));
   info.allocated = info.allocated || mirrored.allocated;
   info.pruned += mirrored.pruned;
   info.selected = info.selected || mirrored.selected;

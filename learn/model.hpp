@@ -43,9 +43,11 @@ struct Model {
 common::Result<void> validate_mirror(const Mirror& mirror, std::size_t inputs, std::size_t outputs);
 
 /// One training observation as every trainer applies it (obms online,
-/// retraining, `ran train`): network.learn(x, y), then, with a mirror, the
-/// reflected observation. `prediction` (optional) gets the prediction for x
-/// before the step. Never allocates (D, K <= 64 use the stack; larger
+/// retraining, `ran train`): network.learn(x, y), then, with a mirror and if
+/// the observation was selected, the reflected observation
+/// (Ran::learn_companion: the selection gate judges only the observations).
+/// `prediction` (optional) gets the prediction for x before the step.
+/// Never allocates (D, K <= 64 use the stack; larger
 /// networks cannot be mirrored).
 StepInfo train(Model& model, std::span<const double> x, std::span<const double> y,
                std::span<double> prediction = {}) noexcept;

@@ -479,6 +479,22 @@ StepInfo Ran::learn(std::span<const double> x, std::span<const double> y) noexce
   return learn(x, y, std::span<double>());
 }
 
+StepInfo Ran::learn_companion(std::span<const double> x, std::span<const double> y) noexcept {
+  // Without a selection gate a companion is an ordinary observation.
+  if (!(params_.select_distance > 0 || params_.select_error > 0)) return learn(x, y);
+  assert(x.size() == input_dim_ && y.size() == output_dim_);
+  bool finite_observation = true;
+  for (double v : x) finite_observation &= std::isfinite(v);
+  for (double v : y) finite_observation &= std::isfinite(v);
+  if (!finite_observation) {
+    StepInfo rejected;
+    rejected.rejected = true;
+    rejected.units = units();
+    return rejected;
+  }
+  return learn_teach(x, y, std::span<double>(), /*companion=*/true);
+}
+
 StepInfo Ran::learn(std::span<const double> x, std::span<const double> y, std::span<double> prediction) noexcept {
   assert(x.size() == input_dim_ && y.size() == output_dim_);
   assert(prediction.empty() || prediction.size() == output_dim_);
@@ -800,7 +816,8 @@ void Ran::keep_sample(std::span<const double> x, std::span<const double> y) noex
 
 std::size_t Ran::kept_samples() const noexcept { return samples_count_; }
 
-StepInfo Ran::learn_teach(std::span<const double> x, std::span<const double> y, std::span<double> prediction) noexcept {
+StepInfo Ran::learn_teach(std::span<const double> x, std::span<const double> y, std::span<double> prediction,
+                          bool companion) noexcept {
   const std::size_t d = input_dim_;
   const std::size_t k = output_dim_;
   const std::size_t m = units();
@@ -827,7 +844,7 @@ StepInfo Ran::learn_teach(std::span<const double> x, std::span<const double> y, 
   // that is close to the last one that trained, with a small error, adds
   // nothing but weight on where the robot happened to dwell.
   const bool gate = params_.select_distance > 0 || params_.select_error > 0;
-  if (gate && !last_selected_.empty()) {
+  if (gate && !companion && !last_selected_.empty()) {
     const bool near_last = params_.select_distance > 0
                                ? metric_distance2(x, last_selected_.data()) <= params_.select_distance * params_.select_distance
                                : true;
@@ -873,7 +890,7 @@ StepInfo Ran::learn_teach(std::span<const double> x, std::span<const double> y, 
       for (std::size_t j = 0; j < k; ++j) bias_[j] += eta * error_[j];
     }
     ++selected_;
-    if (gate) {
+    if (gate && !companion) {
       if (last_selected_.size() != d) last_selected_.resize(d);  // once, at the first selected observation
       std::copy(x.begin(), x.end(), last_selected_.begin());
     }

@@ -186,6 +186,12 @@ class Ran {
   /// observation changed anything (what predict(x) would have returned) into
   /// `prediction` (size output_dim()): predict + learn in one forward pass.
   StepInfo learn(std::span<const double> x, std::span<const double> y, std::span<double> prediction) noexcept;
+  /// A companion of the observation just learned (learn::train's mirrored
+  /// copy): learned as learn(x, y) does, except that a selection gate neither
+  /// judges it (call it only when that observation was selected) nor makes
+  /// its input the last selected one, so the gate keeps comparing each
+  /// demonstrated input with the previous demonstrated one.
+  StepInfo learn_companion(std::span<const double> x, std::span<const double> y) noexcept;
 
   /// Refit the output layer (unit weights, linear term, bias) by ridge least
   /// squares over the kept samples, keeping the centres; with refit_width
@@ -230,7 +236,8 @@ class Ran {
   void update_prune_counters() noexcept;
   std::size_t ekf_dim() const noexcept { return output_dim_ + units() * (output_dim_ + input_dim_); }
   bool teach_path() const noexcept;
-  StepInfo learn_teach(std::span<const double> x, std::span<const double> y, std::span<double> prediction) noexcept;
+  StepInfo learn_teach(std::span<const double> x, std::span<const double> y, std::span<double> prediction,
+                       bool companion = false) noexcept;
   double forward_teach(std::span<const double> x, double* s, double* phi) const noexcept;
   void refresh_metric() noexcept;
   double metric_distance2(std::span<const double> x, const double* c) const noexcept;

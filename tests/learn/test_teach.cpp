@@ -128,7 +128,7 @@ TEST_F(PresetRoundTrip, SaveLoadIsBitExactAndContinuesAsUninterruptedTraining) {
     // The state must hold what the test is about.
     const RanState s = m.network.state();
     ASSERT_GT(m.network.units(), 3u);
-    if (c.params.select_distance > 0 && !c.mirror.enabled()) {
+    if (c.params.select_distance > 0) {
       EXPECT_LT(s.selected, s.observations) << "the dwell rows should have been skipped";
       EXPECT_EQ(s.last_selected.size(), kD);
     } else if (c.params.select_distance == 0) {
@@ -143,7 +143,9 @@ TEST_F(PresetRoundTrip, SaveLoadIsBitExactAndContinuesAsUninterruptedTraining) {
     EXPECT_EQ(s.linear.size(), c.params.linear ? kK * kD : 0u);
     EXPECT_EQ(s.input_mean.size(), c.params.metric == learn::Metric::input_std ? kD : 0u);
     if (c.mirror.enabled()) {
-      EXPECT_EQ(s.observations, 400u);  // each row learned twice
+      // Each selected row is learned twice (its mirrored copy is selected with it).
+      EXPECT_EQ(s.selected % 2, 0u);
+      EXPECT_EQ(s.observations, 200u + s.selected / 2);
     }
 
     const fs::path file = dir_ / (std::string(c.name) + ".json");
@@ -970,7 +972,11 @@ TEST(TeachModelFile, Version1DocumentLoadsAsThePaperModel) {
 // ---- 6. learn::train with a mirror ----
 
 TEST(TeachMirror, TrainLearnsTheObservationThenItsMirror) {
-  for (const RanParams& p : {RanParams::paper(), RanParams::teach()}) {
+  RanParams no_gate = RanParams::teach();
+  no_gate.select_distance = 0;
+  for (const RanParams& p : {RanParams::paper(), no_gate, RanParams::teach()}) {
+    const bool gate = p.select_distance > 0;
+    SCOPED_TRACE(gate ? "teach" : p.linear ? "teach without the gate" : "paper");
     Model m = make_model(p, reversal_mirror());
     Ran by_hand(kD, kK, p);
     Model plain = make_model(p);
@@ -982,20 +988,33 @@ TEST(TeachMirror, TrainLearnsTheObservationThenItsMirror) {
       double pred[kK];
       const auto info = learn::train(m, std::span<const double>(x, kD), std::span<const double>(y, kK), pred);
       double want[kK];
-      (void)by_hand.learn(std::span<const double>(x, kD), std::span<const double>(y, kK), want);
+      const auto first =
+          by_hand.learn(std::span<const double>(x, kD), std::span<const double>(y, kK), want);
       EXPECT_EQ(std::memcmp(pred, want, sizeof pred), 0);  // the prediction for x, before the step
       double mx[kD], my[kK];
       for (std::size_t i = 0; i < kD; ++i) mx[i] = x[6 - i];
       my[0] = y[1];
       my[1] = y[0];
-      (void)by_hand.learn(mx, my);
+      if (!gate) {
+        (void)by_hand.learn(mx, my);  // without a gate: simply the mirrored observation next
+      } else if (first.selected) {
+        (void)by_hand.learn_companion(mx, my);
+      }
       EXPECT_EQ(info.units, by_hand.units());
+      EXPECT_EQ(info.selected, first.selected);
       (void)learn::train(plain, std::span<const double>(x, kD), std::span<const double>(y, kK));
       (void)once.learn(std::span<const double>(x, kD), std::span<const double>(y, kK));
     }
     expect_same_network(m.network, by_hand);
     expect_same_network(plain.network, once);  // no mirror: one learn() per observation
-    EXPECT_EQ(m.network.observations(), 300u);
+    if (!gate) {
+      EXPECT_EQ(m.network.observations(), 300u);
+    } else {
+      // Every row, plus the mirrored copy of each selected one (selected with it).
+      EXPECT_EQ(m.network.selected() % 2, 0u);
+      EXPECT_EQ(m.network.observations(), 150u + m.network.selected() / 2);
+      EXPECT_LT(m.network.observations(), 300u);
+    }
     // A rejected observation is not mirrored either.
     const RanState before = m.network.state();
     double bad[kD] = {0, 0, 0, std::numeric_limits<double>::infinity(), 0, 0, 0};
@@ -1003,6 +1022,36 @@ TEST(TeachMirror, TrainLearnsTheObservationThenItsMirror) {
     EXPECT_TRUE(learn::train(m, bad, y).rejected);
     EXPECT_EQ(m.network.observations(), before.observations);
   }
+}
+
+TEST(TeachMirror, TheSelectionGateStillSkipsRepeatsWithAMirror) {
+  // A robot standing still: 50 identical observations of an asymmetric scene.
+  const double x[kD] = {0.9, 0.6, 0.3, 0.0, -0.3, -0.6, -0.9};
+  const double y[kK] = {0.1, 0.5};
+  Model plain = make_model(RanParams::teach());
+  Model m = make_model(RanParams::teach(), reversal_mirror());
+  for (int i = 0; i < 50; ++i) {
+    const auto a = learn::train(plain, x, y);
+    const auto b = learn::train(m, x, y);
+    EXPECT_EQ(a.selected, i == 0);
+    EXPECT_EQ(b.selected, i == 0);
+  }
+  EXPECT_EQ(plain.network.selected(), 1u);
+  EXPECT_EQ(plain.network.kept_samples(), 1u);
+  // The observation and its mirror trained once each; the repeats (and their
+  // mirrors) were skipped, as without the mirror.
+  EXPECT_EQ(m.network.selected(), 2u);
+  EXPECT_EQ(m.network.kept_samples(), 2u);
+  EXPECT_EQ(m.network.observations(), 51u);  // 50 observations + 1 mirrored copy
+  EXPECT_TRUE(bit_equal(m.network.state().last_selected, std::vector<double>(x, x + kD)));
+  // On a dwelling stream the mirror doubles what trains, no more.
+  Model dwell_plain = make_model(RanParams::teach());
+  Model dwell_mirror = make_model(RanParams::teach(), reversal_mirror());
+  const auto rows = paper_golden::stream(300, 18u);
+  train_rows(dwell_plain, rows, 0, 300);
+  train_rows(dwell_mirror, rows, 0, 300);
+  ASSERT_LT(dwell_plain.network.selected(), 300u);
+  EXPECT_EQ(dwell_mirror.network.selected(), 2 * dwell_plain.network.selected());
 }
 
 // A robot with the obstacle on its right (sonars 4..6 short) turns left: the
