@@ -154,6 +154,8 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
         auto net = starting_network(replacements[next_replacement].second, request, where);
         if (!net) return std::move(net).error();
         model->network = std::move(net).value();
+        // A load replaced the whole model online, its mirror map included.
+        model->mirror = replacements[next_replacement].second.mirror;
         ++resets;
         ++next_replacement;
       }

@@ -363,6 +363,32 @@ TEST(RetrainTeach, ARecordedMirrorIsReplayedBitForBit) {
   expect_same_state(both->model.network, online.network);
 }
 
+TEST(RetrainTeach, ALoadedModelBringsItsOwnMirror) {
+  // Online, model_load replaces the whole model (obms::Learner::load): a file
+  // taught without a mirror goes on learning without one, whatever the
+  // session's learner had. Retraining must do the same.
+  TempDir dir;
+  const std::string path = dir.file("load.db");
+  learn::Model online = teach_model(learn::RanParams::teach(), sonar_mirror());
+  learn::Model file = teach_model(learn::RanParams::teach());  // e.g. from `ran train`: no mirror
+  for (std::uint64_t tick = 5000; tick < 5600; ++tick) {
+    const store::Sample s = teach_sample(tick);
+    if (s.learning) train_online(file, s);
+  }
+  store::SessionId id = 0;
+  {
+    auto s = store::Store::open(path);
+    ASSERT_TRUE(s.ok());
+    id = record_teach(**s, online, 1600, {{700, OnlineAction::load, file}}, false);
+  }
+  EXPECT_FALSE(online.mirror.enabled());
+  auto r = store::retrain(path, {{id}, std::nullopt, false});
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->resets, 1u);
+  EXPECT_EQ(r->model.mirror, online.mirror);
+  expect_same_state(r->model.network, online.network);
+}
+
 }  // namespace
 
 namespace {
