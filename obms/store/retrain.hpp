@@ -26,7 +26,8 @@
 // retrained network's output layer (learn::Ran::consolidate) before that
 // tick's sample, as model_consolidate did online; with the recorded
 // parameters this reproduces the online network bit for bit. Every sample is
-// learned through learn::train, so a recorded mirror map applies too.
+// learned through learn::train, so a recorded mirror map applies too; a
+// recorded load or reset brings its own model's mirror map, as it did online.
 
 #include <cstdint>
 #include <optional>
