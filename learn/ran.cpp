@@ -479,35 +479,38 @@ StepInfo Ran::learn(std::span<const double> x, std::span<const double> y) noexce
   return learn(x, y, std::span<double>());
 }
 
+namespace {
+// One NaN would spread through every parameter it touches: such an
+// observation is refused whole.
+bool finite_observation(std::span<const double> x, std::span<const double> y) noexcept {
+  bool finite = true;
+  for (double v : x) finite &= std::isfinite(v);
+  for (double v : y) finite &= std::isfinite(v);
+  return finite;
+}
+
+StepInfo rejected_step(std::size_t units) noexcept {
+  StepInfo rejected;
+  rejected.rejected = true;
+  rejected.units = units;
+  return rejected;
+}
+}  // namespace
+
 StepInfo Ran::learn_companion(std::span<const double> x, std::span<const double> y) noexcept {
   // Without a selection gate a companion is an ordinary observation.
   if (!(params_.select_distance > 0 || params_.select_error > 0)) return learn(x, y);
   assert(x.size() == input_dim_ && y.size() == output_dim_);
-  bool finite_observation = true;
-  for (double v : x) finite_observation &= std::isfinite(v);
-  for (double v : y) finite_observation &= std::isfinite(v);
-  if (!finite_observation) {
-    StepInfo rejected;
-    rejected.rejected = true;
-    rejected.units = units();
-    return rejected;
-  }
+  if (!finite_observation(x, y)) return rejected_step(units());
   return learn_teach(x, y, std::span<double>(), /*companion=*/true);
 }
 
 StepInfo Ran::learn(std::span<const double> x, std::span<const double> y, std::span<double> prediction) noexcept {
   assert(x.size() == input_dim_ && y.size() == output_dim_);
   assert(prediction.empty() || prediction.size() == output_dim_);
-  // One NaN would spread through every parameter it touches: refuse it whole.
-  bool finite_observation = true;
-  for (double v : x) finite_observation &= std::isfinite(v);
-  for (double v : y) finite_observation &= std::isfinite(v);
-  if (!finite_observation) {
+  if (!finite_observation(x, y)) {
     if (!prediction.empty()) predict(x, prediction);
-    StepInfo rejected;
-    rejected.rejected = true;
-    rejected.units = units();
-    return rejected;
+    return rejected_step(units());
   }
   if (teach_path()) return learn_teach(x, y, prediction);
   const std::size_t d = input_dim_;
