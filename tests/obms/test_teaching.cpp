@@ -521,7 +521,8 @@ TEST(TeachingConfigParse, ShippedConfigRecommendsDartWithTheTeachPreset) {
   auto c = load_config(std::string(OBMS_SOURCE_DIR) + "/etc/obms.toml");
   ASSERT_TRUE(c) << c.error().message;
   TeachingConfig recommended;
-  recommended.perturb_turn = 0.3;
+  recommended.perturb_turn = 0.45;
+  recommended.perturb_tau_s = 0.45;
   EXPECT_EQ(c->teaching.perturb_turn, recommended.perturb_turn);
   EXPECT_EQ(c->teaching.perturb_tau_s, recommended.perturb_tau_s);
   EXPECT_EQ(TeachingConfig{}.perturb_turn, 0.0);

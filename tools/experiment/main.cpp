@@ -47,9 +47,10 @@ int run(int argc, char** argv) {
                  "learner preset: paper, platt or teach (default teach, the project's recommendation); --set values override it");
   auto* perturb_opt = app.add_option("--perturb-turn", config.perturb_turn,
                  "DART: sigma of the turn perturbation added while teaching, a fraction of the max wheel speed "
-                 "(0 = off; default 0.3 with the teach preset, the recommended teaching protocol, 0 otherwise, "
+                 "(0 = off; default 0.45 with the teach preset, the recommended teaching protocol, 0 otherwise, "
                  "so --preset paper teaches as the paper did)");
-  app.add_option("--perturb-tau", config.perturb_tau_s, "DART: time constant of that perturbation [s]");
+  auto* tau_opt = app.add_option("--perturb-tau", config.perturb_tau_s,
+                                 "DART: time constant of that perturbation [s] (default 0.45 with the teach preset, else 0.3)");
   app.add_option("--report", report_path, "write the JSON report here");
   app.add_option("--db", config.db_path, "obms --db: record every tick in this SQLite file");
   app.add_option("--obms", config.obms_binary, "the obms binary (default: next to this one)");
@@ -61,7 +62,11 @@ int run(int argc, char** argv) {
                "refit the output layer after the demonstrations and each correction round (default on; "
                "a preset that keeps no samples, like paper, has nothing to refit)");
   CLI11_PARSE(app, argc, argv);
-  if (perturb_opt->count() == 0) config.perturb_turn = config.preset == "teach" ? 0.3 : 0.0;
+  // The recommended teaching protocol goes with the teach preset
+  // (docs/results/generalisation.md measures it); any other preset teaches
+  // without a perturbation unless asked.
+  if (perturb_opt->count() == 0) config.perturb_turn = config.preset == "teach" ? 0.45 : 0.0;
+  if (tau_opt->count() == 0 && config.preset == "teach") config.perturb_tau_s = 0.45;
   config.record_paths = !no_paths;
   const auto split = [](const std::string& text, std::vector<std::string>& out) {
     for (std::size_t pos = 0; pos < text.size();) {
