@@ -231,14 +231,17 @@ common::Result<void> RanParams::set(std::string_view name, std::string_view valu
   return set(name, v);
 }
 
+bool RanParams::teach_options() const noexcept {
+  return allocation != Allocation::error_and_distance || width_rule != WidthRule::nearest ||
+         metric != Metric::normalised || !adapt_centres || linear || select_distance > 0 || select_error > 0 ||
+         keep_samples > 0 || refit_width;
+}
+
 common::Result<void> RanParams::validate() const {
   auto bad = [](std::string what) { return fail("bad_param", std::move(what)); };
   if (auto f = validate_fields(); !f) return f;
   if (!(eps_max >= eps_min)) return bad("eps_max must be >= eps_min");
-  const bool teach_options = allocation != Allocation::error_and_distance || width_rule != WidthRule::nearest ||
-                             metric != Metric::normalised || !adapt_centres || linear || select_distance > 0 ||
-                             select_error > 0 || keep_samples > 0 || refit_width;
-  if (teach_options && (update != Update::lms || prune)) {
+  if (teach_options() && (update != Update::lms || prune)) {
     return bad("the teach options (allocation, width_rule, metric, adapt_centres, linear, select_*, keep_samples, "
                "refit_width) work with update = lms and prune = false only");
   }
@@ -428,13 +431,10 @@ RanState Ran::state() const {
   s.input_m2 = input_m2_;
   // Oldest first: when the ring is full the oldest sits at the write head.
   const std::size_t w = input_dim_ + output_dim_;
-  const std::size_t cap = params_.keep_samples;
   s.samples.reserve(samples_count_ * w);
-  const std::size_t first = samples_count_ == cap ? samples_head_ : 0;
   for (std::size_t i = 0; i < samples_count_; ++i) {
-    const std::size_t slot = (first + i) % (cap == 0 ? 1 : cap);
-    s.samples.insert(s.samples.end(), samples_.begin() + static_cast<std::ptrdiff_t>(slot * w),
-                     samples_.begin() + static_cast<std::ptrdiff_t>((slot + 1) * w));
+    const double* sample = kept_sample(i);
+    s.samples.insert(s.samples.end(), sample, sample + w);
   }
   return s;
 }
@@ -473,6 +473,25 @@ void Ran::predict(std::span<const double> x, std::span<double> y) const noexcept
   else if (k == 2) (void)forward_pass<0, 2, false>(x.data(), d, k, m, c, w, r, nullptr, out);
   else if (k == 1) (void)forward_pass<0, 1, false>(x.data(), d, k, m, c, w, r, nullptr, out);
   else (void)forward_pass<0, 0, false>(x.data(), d, k, m, c, w, r, nullptr, out);
+}
+
+bool Ran::begin_observation(std::span<const double> y, std::span<double> prediction) noexcept {
+  if (observations_ != 0) return false;
+  // predict(x) before this call: the bias of a fresh network, no units.
+  for (std::size_t j = 0; j < output_dim_ && !prediction.empty(); ++j) prediction[j] = bias_[j];
+  for (std::size_t j = 0; j < output_dim_; ++j) bias_[j] = y[j];
+  return true;
+}
+
+bool Ran::error_is_novel() const noexcept {
+  if (params_.criterion == Criterion::every_output) {
+    bool novel = true;
+    for (std::size_t j = 0; j < output_dim_; ++j) novel = novel && std::fabs(error_[j]) > params_.e_min;
+    return novel;
+  }
+  double e2 = 0.0;
+  for (std::size_t j = 0; j < output_dim_; ++j) e2 += error_[j] * error_[j];
+  return std::sqrt(e2) > params_.e_min;
 }
 
 StepInfo Ran::learn(std::span<const double> x, std::span<const double> y) noexcept {
@@ -518,12 +537,7 @@ StepInfo Ran::learn(std::span<const double> x, std::span<const double> y, std::s
   const std::size_t m = units();
   const double eps = std::max(params_.eps_max * gamma_power_, params_.eps_min);
 
-  const bool first = observations_ == 0;
-  if (first) {
-    // predict(x) before this call: the bias of a fresh network, no units.
-    for (std::size_t j = 0; j < k && !prediction.empty(); ++j) prediction[j] = bias_[j];
-    for (std::size_t j = 0; j < k; ++j) bias_[j] = y[j];
-  }
+  const bool first = begin_observation(y, prediction);
 
   // Forward pass (1)-(2), keeping Phi_k for the update and the nearest centre.
   double* s = error_.data();
@@ -548,14 +562,7 @@ StepInfo Ran::learn(std::span<const double> x, std::span<const double> y, std::s
   }
   for (std::size_t j = 0; j < k; ++j) error_[j] = y[j] - s[j];
 
-  bool novel_error = true;
-  if (params_.criterion == Criterion::every_output) {
-    for (std::size_t j = 0; j < k; ++j) novel_error = novel_error && std::fabs(error_[j]) > params_.e_min;
-  } else {
-    double e2 = 0.0;
-    for (std::size_t j = 0; j < k; ++j) e2 += error_[j] * error_[j];
-    novel_error = std::sqrt(e2) > params_.e_min;
-  }
+  const bool novel_error = error_is_novel();
   const double nearest = std::sqrt(nearest_d2);  // +inf without units
 
   StepInfo info;
@@ -748,12 +755,7 @@ std::size_t Ran::prune_units() noexcept {
 // A separate path, so that the paper's arithmetic above stays exactly as
 // specified whatever is added here.
 
-bool Ran::teach_path() const noexcept {
-  const RanParams& p = params_;
-  return p.allocation != Allocation::error_and_distance || p.width_rule != WidthRule::nearest ||
-         p.metric != Metric::normalised || !p.adapt_centres || p.linear || p.select_distance > 0 ||
-         p.select_error > 0 || p.keep_samples > 0 || p.refit_width;
-}
+bool Ran::teach_path() const noexcept { return params_.teach_options(); }
 
 void Ran::refresh_metric() noexcept {
   if (params_.metric != Metric::input_std) return;
@@ -819,17 +821,20 @@ void Ran::keep_sample(std::span<const double> x, std::span<const double> y) noex
 
 std::size_t Ran::kept_samples() const noexcept { return samples_count_; }
 
+const double* Ran::kept_sample(std::size_t i) const noexcept {
+  // Oldest first: when the ring is full the oldest sits at the write head.
+  const std::size_t cap = params_.keep_samples;
+  const std::size_t first = samples_count_ == cap ? samples_head_ : 0;
+  return samples_.data() + ((first + i) % cap) * (input_dim_ + output_dim_);
+}
+
 StepInfo Ran::learn_teach(std::span<const double> x, std::span<const double> y, std::span<double> prediction,
                           bool companion) noexcept {
   const std::size_t d = input_dim_;
   const std::size_t k = output_dim_;
   const std::size_t m = units();
   const double eps = std::max(params_.eps_max * gamma_power_, params_.eps_min);
-  const bool first = observations_ == 0;
-  if (first) {
-    for (std::size_t j = 0; j < k && !prediction.empty(); ++j) prediction[j] = bias_[j];
-    for (std::size_t j = 0; j < k; ++j) bias_[j] = y[j];
-  }
+  const bool first = begin_observation(y, prediction);
   double* s = error_.data();
   for (std::size_t j = 0; j < k; ++j) s[j] = bias_[j];
   const double nearest_d2 = forward_teach(x, s, phi_.data());
@@ -855,14 +860,7 @@ StepInfo Ran::learn_teach(std::span<const double> x, std::span<const double> y, 
     info.selected = !(near_last && small_error);
   }
   if (info.selected) {
-    bool novel_error = true;
-    if (params_.allocation == Allocation::error_and_distance) {
-      if (params_.criterion == Criterion::every_output) {
-        for (std::size_t j = 0; j < k; ++j) novel_error = novel_error && std::fabs(error_[j]) > params_.e_min;
-      } else {
-        novel_error = std::sqrt(e2) > params_.e_min;
-      }
-    }
+    const bool novel_error = params_.allocation == Allocation::distance || error_is_novel();
     const double nearest = std::sqrt(nearest_d2);
     if (novel_error && nearest > eps) {
       const double width = params_.width_rule == WidthRule::shared ? params_.width
@@ -916,10 +914,9 @@ StepInfo Ran::learn_teach(std::span<const double> x, std::span<const double> y, 
   return info;
 }
 
-double Ran::fit_output_layer(const std::vector<double>& xs, const std::vector<double>& ys, std::size_t n,
+double Ran::fit_output_layer(const std::vector<double>& xs, const std::vector<double>& ys,
                              std::span<const std::size_t> rows, double width, bool apply, double* val_mse,
                              std::span<const std::size_t> val_rows) {
-  (void)n;
   const std::size_t d = input_dim_;
   const std::size_t k = output_dim_;
   const std::size_t m = units();
@@ -990,13 +987,13 @@ common::Result<ConsolidateInfo> Ran::consolidate() {
   if (samples_count_ == 0) return fail("no_samples", "no training samples kept yet: teach first");
   const std::size_t d = input_dim_;
   const std::size_t k = output_dim_;
-  const RanState st = state();  // samples oldest first
   const std::size_t n = samples_count_;
   std::vector<double> xs(n * d);
   std::vector<double> ys(n * k);
   for (std::size_t r = 0; r < n; ++r) {
-    std::copy_n(st.samples.data() + r * (d + k), d, xs.data() + r * d);
-    std::copy_n(st.samples.data() + r * (d + k) + d, k, ys.data() + r * k);
+    const double* sample = kept_sample(r);
+    std::copy_n(sample, d, xs.data() + r * d);
+    std::copy_n(sample + d, k, ys.data() + r * k);
   }
   auto rmse = [&]() {
     double sse = 0.0;
@@ -1025,7 +1022,7 @@ common::Result<ConsolidateInfo> Ran::consolidate() {
     if (!val.empty() && !train.empty()) {
       for (double f : {0.6, 0.8, 1.0, 1.25, 1.6}) {
         double mse = 0.0;
-        if (fit_output_layer(xs, ys, n, train, base * f, false, &mse, val) < 0) continue;
+        if (fit_output_layer(xs, ys, train, base * f, false, &mse, val) < 0) continue;
         if (mse < best) {
           best = mse;
           width = base * f;
@@ -1033,7 +1030,7 @@ common::Result<ConsolidateInfo> Ran::consolidate() {
       }
     }
   }
-  if (fit_output_layer(xs, ys, n, all, width, true, nullptr, {}) < 0) {
+  if (fit_output_layer(xs, ys, all, width, true, nullptr, {}) < 0) {
     return fail("ill_conditioned", "the least-squares refit did not give finite weights; nothing changed");
   }
   info.rmse_after = rmse();

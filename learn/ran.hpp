@@ -105,6 +105,8 @@ struct RanParams {
   /// Whole-object check (used before constructing a network and when
   /// loading): every value's range and the constraints between values.
   common::Result<void> validate() const;
+  /// True when any option beside the paper is on (the teach path runs).
+  bool teach_options() const noexcept;
   /// Each value's own range only (what set() checks).
   common::Result<void> validate_fields() const;
 
@@ -236,13 +238,19 @@ class Ran {
   void update_prune_counters() noexcept;
   std::size_t ekf_dim() const noexcept { return output_dim_ + units() * (output_dim_ + input_dim_); }
   bool teach_path() const noexcept;
+  // Observation 0 sets the bias to y (README); true when this was it.
+  bool begin_observation(std::span<const double> y, std::span<double> prediction) noexcept;
+  // The error half of the paper's allocation test, on error_ (criterion).
+  bool error_is_novel() const noexcept;
+  // Kept sample i, oldest first: D inputs then K targets (i < kept_samples()).
+  const double* kept_sample(std::size_t i) const noexcept;
   StepInfo learn_teach(std::span<const double> x, std::span<const double> y, std::span<double> prediction,
                        bool companion = false) noexcept;
   double forward_teach(std::span<const double> x, double* s, double* phi) const noexcept;
   void refresh_metric() noexcept;
   double metric_distance2(std::span<const double> x, const double* c) const noexcept;
   void keep_sample(std::span<const double> x, std::span<const double> y) noexcept;
-  double fit_output_layer(const std::vector<double>& xs, const std::vector<double>& ys, std::size_t n,
+  double fit_output_layer(const std::vector<double>& xs, const std::vector<double>& ys,
                           std::span<const std::size_t> rows, double width, bool apply, double* val_mse,
                           std::span<const std::size_t> val_rows);
 
