@@ -52,7 +52,7 @@ endif()
 enable_testing()
 
 # Layers, bottom up (DESIGN.md): arrows only point down this list.
-foreach(layer common sim learn hal proto obms rcss tools etc tests)
+foreach(layer common sim learn hal store proto obms rcss tools etc tests)
   if(EXISTS ${PROJECT_SOURCE_DIR}/${layer}/CMakeLists.txt)
     add_subdirectory(${layer})
   endif()

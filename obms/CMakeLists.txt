@@ -1,6 +1,3 @@
-# obms/store (issue 6, store helper) builds the obms_store library.
-add_subdirectory(store)
-
 # The daemon's levels (DESIGN.md): communication (server), management
 # (supervisor), execution (modes), the blackboard between them.
 obms_library(obms_daemon

@@ -8,7 +8,7 @@
 
 #include <csignal>
 
-#include "obms/store/robot_json.hpp"
+#include "store/robot_json.hpp"
 
 namespace obms {
 

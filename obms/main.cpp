@@ -11,8 +11,8 @@
 #include "obms/backends.hpp"
 #include "obms/config.hpp"
 #include "obms/daemon.hpp"
-#include "obms/store/robot_json.hpp"
-#include "obms/store/store.hpp"
+#include "store/robot_json.hpp"
+#include "store/store.hpp"
 
 namespace {
 

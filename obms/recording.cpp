@@ -5,8 +5,8 @@
 #include <filesystem>
 
 #include "learn/model.hpp"
-#include "obms/store/reader.hpp"
-#include "obms/store/retrain.hpp"
+#include "store/reader.hpp"
+#include "store/retrain.hpp"
 #include "obms/supervisor.hpp"
 
 namespace obms {

@@ -23,8 +23,8 @@
 
 #include "obms/blackboard.hpp"
 #include "obms/config.hpp"
-#include "obms/store/sample.hpp"
-#include "obms/store/store.hpp"
+#include "store/sample.hpp"
+#include "store/store.hpp"
 #include "proto/codec.hpp"
 
 namespace obms {

@@ -21,7 +21,7 @@
 #include "obms/limits.hpp"
 #include "obms/modes/perturbation.hpp"
 #include "obms/modes/registry.hpp"
-#include "obms/store/sample.hpp"
+#include "store/sample.hpp"
 
 namespace obms {
 

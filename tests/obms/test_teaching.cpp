@@ -12,7 +12,7 @@
 
 #include "learn/model.hpp"
 #include "obms/modes/perturbation.hpp"
-#include "obms/store/sample.hpp"
+#include "store/sample.hpp"
 #include "tests/obms/harness.hpp"
 
 namespace obms {

@@ -14,7 +14,7 @@
 #include <fstream>
 #include <string>
 
-#include "obms/store/reader.hpp"
+#include "store/reader.hpp"
 #include "proto/client.hpp"
 #include "tools/experiment/daemon_process.hpp"
 

@@ -16,7 +16,7 @@
 
 #include "obms/backends.hpp"
 #include "obms/daemon.hpp"
-#include "obms/store/store.hpp"
+#include "store/store.hpp"
 #include "proto/client.hpp"
 
 namespace obms_store_test {

@@ -12,8 +12,8 @@
 #include <fstream>
 #include <thread>
 
-#include "obms/store/sqlite.hpp"
-#include "obms/store/store.hpp"
+#include "store/sqlite.hpp"
+#include "store/store.hpp"
 #include "tests/obms_store/fixture.hpp"
 
 namespace {

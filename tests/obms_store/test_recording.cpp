@@ -7,7 +7,7 @@
 #include <fstream>
 #include <map>
 
-#include "obms/store/reader.hpp"
+#include "store/reader.hpp"
 #include "tests/obms_store/fixture.hpp"
 
 namespace {

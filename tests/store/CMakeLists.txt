@@ -7,7 +7,7 @@ target_link_libraries(store_crash_writer PRIVATE obms_store obms_warnings)
 
 obms_test(test_store
   SOURCES test_schema.cpp test_store.cpp test_errors.cpp test_crash.cpp test_replay.cpp
-  DEPS obms_store obms_hal_replay)
+  DEPS obms_store obms_store_replay)
 target_compile_definitions(test_store PRIVATE STORE_CRASH_WRITER="$<TARGET_FILE:store_crash_writer>")
 add_dependencies(test_store store_crash_writer)
 

@@ -8,7 +8,7 @@
 #include <cstdio>
 #include <thread>
 
-#include "obms/store/store.hpp"
+#include "store/store.hpp"
 #include "support.hpp"
 
 int main(int argc, char** argv) {

@@ -11,8 +11,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "obms/store/codec.hpp"
-#include "obms/store/sample.hpp"
+#include "store/codec.hpp"
+#include "store/sample.hpp"
 
 namespace store_test {
 

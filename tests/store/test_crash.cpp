@@ -15,7 +15,7 @@
 #include <random>
 #include <sstream>
 
-#include "obms/store/reader.hpp"
+#include "store/reader.hpp"
 #include "support.hpp"
 
 namespace {

@@ -10,8 +10,8 @@
 
 #include <fstream>
 
-#include "obms/store/reader.hpp"
-#include "obms/store/store.hpp"
+#include "store/reader.hpp"
+#include "store/store.hpp"
 #include "support.hpp"
 
 namespace {

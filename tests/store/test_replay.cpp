@@ -7,10 +7,10 @@
 #include <sstream>
 
 #include "common/clock.hpp"
-#include "hal/replay/replay_robot.hpp"
-#include "obms/store/csv.hpp"
-#include "obms/store/robot_json.hpp"
-#include "obms/store/store.hpp"
+#include "store/replay_robot.hpp"
+#include "store/csv.hpp"
+#include "store/robot_json.hpp"
+#include "store/store.hpp"
 #include "support.hpp"
 
 namespace {
@@ -48,9 +48,9 @@ TEST(Replay, FramesEqualWhatWasRecordedAsFastAsPossible) {
   const std::string path = dir.file("replay.db");
   constexpr std::uint64_t kCount = 1500;
   const store::SessionId id = record(path, kCount);
-  auto robot = hal::ReplayRobot::open(path, id, 0.0);
+  auto robot = store::ReplayRobot::open(path, id, 0.0);
   ASSERT_TRUE(robot.ok()) << robot.error().message;
-  hal::ReplayRobot& r = **robot;
+  store::ReplayRobot& r = **robot;
   EXPECT_EQ(r.description().sonars.size(), 5u);
   EXPECT_EQ(r.description().wheel_radius_m, 0.09);
   EXPECT_EQ(r.description().extra_sensors[1].unit, "V");
@@ -83,9 +83,9 @@ TEST(Replay, RateFactorPacesPlaybackOnTheCallersClock) {
   const store::SessionId id = record(path, 200);  // 1 ms apart
   for (const double rate : {1.0, 2.0, 0.5}) {
     SCOPED_TRACE("rate " + std::to_string(rate));
-    auto robot = hal::ReplayRobot::open(path, id, rate);
+    auto robot = store::ReplayRobot::open(path, id, rate);
     ASSERT_TRUE(robot.ok());
-    hal::ReplayRobot& r = **robot;
+    store::ReplayRobot& r = **robot;
     ASSERT_TRUE(r.configure().ok());
     common::SimClock clock;
     clock.advance(3s);  // the caller's clock need not start at zero
@@ -116,11 +116,11 @@ TEST(Replay, BadRequestsGiveClearErrors) {
   auto negative = store::Replayer::open(path, id, -1.0);
   ASSERT_FALSE(negative.ok());
   EXPECT_EQ(negative.error().code, "bad_rate");
-  auto missing = hal::ReplayRobot::open(path, id + 5, 1.0);
+  auto missing = store::ReplayRobot::open(path, id + 5, 1.0);
   ASSERT_FALSE(missing.ok());
   EXPECT_EQ(missing.error().code, "no_session");
   EXPECT_NE(missing.error().message.find(path), std::string::npos);
-  auto no_file = hal::ReplayRobot::open(dir.file("absent.db"), 1, 1.0);
+  auto no_file = store::ReplayRobot::open(dir.file("absent.db"), 1, 1.0);
   ASSERT_FALSE(no_file.ok());
   EXPECT_EQ(no_file.error().code, "db_cantopen");
 }

@@ -15,8 +15,8 @@
 #include <optional>
 
 #include "learn/model.hpp"
-#include "obms/store/retrain.hpp"
-#include "obms/store/store.hpp"
+#include "store/retrain.hpp"
+#include "store/store.hpp"
 #include "support.hpp"
 
 namespace {

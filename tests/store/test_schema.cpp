@@ -3,9 +3,9 @@
 
 #include <gtest/gtest.h>
 
-#include "obms/store/reader.hpp"
-#include "obms/store/schema.hpp"
-#include "obms/store/store.hpp"
+#include "store/reader.hpp"
+#include "store/schema.hpp"
+#include "store/store.hpp"
 #include "support.hpp"
 
 namespace {

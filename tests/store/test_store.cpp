@@ -6,9 +6,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "obms/store/reader.hpp"
-#include "obms/store/robot_json.hpp"
-#include "obms/store/store.hpp"
+#include "store/reader.hpp"
+#include "store/robot_json.hpp"
+#include "store/store.hpp"
 #include "support.hpp"
 
 namespace {

@@ -24,11 +24,11 @@
 #include <vector>
 
 #include "common/logging.hpp"
-#include "hal/replay/replay_robot.hpp"
-#include "obms/store/codec.hpp"
-#include "obms/store/reader.hpp"
-#include "obms/store/schema.hpp"
-#include "obms/store/store.hpp"
+#include "store/replay_robot.hpp"
+#include "store/codec.hpp"
+#include "store/reader.hpp"
+#include "store/schema.hpp"
+#include "store/store.hpp"
 
 namespace {
 
@@ -234,7 +234,7 @@ int main(int argc, char** argv) {
                   static_cast<double>(rows) / sec, "-", "-", "-");
     }
     {
-      auto robot = hal::ReplayRobot::open(store_path, run.session, 0.0);
+      auto robot = store::ReplayRobot::open(store_path, run.session, 0.0);
       if (!robot) die(robot.error());
       if (auto c = (*robot)->configure(); !c) die(c.error());
       hal::SensorFrame frame;

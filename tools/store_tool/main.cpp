@@ -1,5 +1,5 @@
 // obms-store: inspect, check, export and retrain from the sensory-motor
-// database (obms/store/SCHEMA.md).
+// database (store/SCHEMA.md).
 //   obms-store list    --db FILE [--models]
 //   obms-store export  SESSION --db FILE -o OUT.csv     (-o - for stdout)
 //   obms-store check   --db FILE
@@ -22,11 +22,11 @@
 
 #include "common/logging.hpp"
 #include "learn/model.hpp"
-#include "obms/store/csv.hpp"
-#include "obms/store/reader.hpp"
-#include "obms/store/retrain.hpp"
-#include "obms/store/schema.hpp"
-#include "obms/store/store.hpp"
+#include "store/csv.hpp"
+#include "store/reader.hpp"
+#include "store/retrain.hpp"
+#include "store/schema.hpp"
+#include "store/store.hpp"
 
 namespace {
 

@@ -1,4 +1,4 @@
-#include "obms/store/replay.hpp"
+#include "store/replay.hpp"
 
 #include <cmath>
 

@@ -1,4 +1,4 @@
-#include "obms/store/schema.hpp"
+#include "store/schema.hpp"
 
 #include <string>
 

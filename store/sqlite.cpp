@@ -1,4 +1,4 @@
-#include "obms/store/sqlite.hpp"
+#include "store/sqlite.hpp"
 
 namespace store::sql {
 

@@ -1,11 +1,11 @@
-#include "obms/store/csv.hpp"
+#include "store/csv.hpp"
 
 #include <algorithm>
 #include <charconv>
 #include <cmath>
 
-#include "obms/store/codec.hpp"
-#include "obms/store/reader.hpp"
+#include "store/codec.hpp"
+#include "store/reader.hpp"
 
 namespace store {
 

@@ -10,7 +10,7 @@
 #include <string>
 
 #include "common/result.hpp"
-#include "obms/store/store.hpp"
+#include "store/store.hpp"
 
 namespace store {
 

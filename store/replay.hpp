@@ -16,7 +16,7 @@
 
 #include "common/clock.hpp"
 #include "common/result.hpp"
-#include "obms/store/reader.hpp"
+#include "store/reader.hpp"
 
 namespace store {
 

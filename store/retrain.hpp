@@ -36,7 +36,7 @@
 
 #include "common/result.hpp"
 #include "learn/model.hpp"
-#include "obms/store/store.hpp"
+#include "store/store.hpp"
 
 namespace store {
 

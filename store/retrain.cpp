@@ -1,11 +1,11 @@
-#include "obms/store/retrain.hpp"
+#include "store/retrain.hpp"
 
 #include <array>
 #include <algorithm>
 #include <charconv>
 #include <limits>
 
-#include "obms/store/reader.hpp"
+#include "store/reader.hpp"
 
 namespace store {
 

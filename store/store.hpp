@@ -31,8 +31,8 @@
 
 #include "common/clock.hpp"
 #include "common/result.hpp"
-#include "obms/store/sample.hpp"
-#include "obms/store/sqlite.hpp"
+#include "store/sample.hpp"
+#include "store/sqlite.hpp"
 
 namespace store {
 

@@ -13,7 +13,7 @@
 #include <string_view>
 
 #include "common/result.hpp"
-#include "obms/store/sample.hpp"
+#include "store/sample.hpp"
 
 namespace store::codec {
 

@@ -1,4 +1,4 @@
-#include "obms/store/store.hpp"
+#include "store/store.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -6,8 +6,8 @@
 #include <ctime>
 #include <nlohmann/json.hpp>
 
-#include "obms/store/codec.hpp"
-#include "obms/store/schema.hpp"
+#include "store/codec.hpp"
+#include "store/schema.hpp"
 
 namespace store {
 

@@ -1,9 +1,9 @@
-#include "obms/store/reader.hpp"
+#include "store/reader.hpp"
 
 #include <nlohmann/json.hpp>
 
-#include "obms/store/codec.hpp"
-#include "obms/store/schema.hpp"
+#include "store/codec.hpp"
+#include "store/schema.hpp"
 
 namespace store {
 

@@ -5,7 +5,7 @@
 // a Store opens it for writing. A file of a newer version is refused.
 
 #include "common/result.hpp"
-#include "obms/store/sqlite.hpp"
+#include "store/sqlite.hpp"
 
 namespace store::schema {
 

@@ -1,4 +1,4 @@
-#include "obms/store/robot_json.hpp"
+#include "store/robot_json.hpp"
 
 // GCC 12 at -O2 reports a null dereference inside nlohmann's inlined
 // accessors (a false positive); silence it for this file only.

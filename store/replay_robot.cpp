@@ -1,8 +1,8 @@
-#include "hal/replay/replay_robot.hpp"
+#include "store/replay_robot.hpp"
 
-#include "obms/store/robot_json.hpp"
+#include "store/robot_json.hpp"
 
-namespace hal {
+namespace store {
 
 common::Result<std::unique_ptr<ReplayRobot>> ReplayRobot::open(const std::string& db_path, store::SessionId session,
                                                                double rate) {
@@ -16,8 +16,8 @@ common::Result<std::unique_ptr<ReplayRobot>> ReplayRobot::open(const std::string
   return std::unique_ptr<ReplayRobot>(new ReplayRobot(std::move(description).value(), std::move(replayer).value()));
 }
 
-Status ReplayRobot::read(common::Duration now, SensorFrame& out) noexcept {
-  if (state() == State::unconfigured) return Status::error;
+hal::Status ReplayRobot::read(common::Duration now, hal::SensorFrame& out) noexcept {
+  if (state() == State::unconfigured) return hal::Status::error;
   bool fresh = false;
   try {
     // Take every sample that is due; only the newest is shown.
@@ -25,7 +25,7 @@ Status ReplayRobot::read(common::Duration now, SensorFrame& out) noexcept {
       auto r = replayer_.poll(now, scratch_);
       if (!r) {
         last_error_ = std::move(r).error();
-        return Status::error;
+        return hal::Status::error;
       }
       if (*r == store::ReplayPoll::finished) finished_ = true;
       if (*r != store::ReplayPoll::sample) break;
@@ -36,30 +36,30 @@ Status ReplayRobot::read(common::Duration now, SensorFrame& out) noexcept {
     }
   } catch (...) {  // an allocation failure in the reader: report, never throw
     last_error_ = common::fail("replay", "out of memory while reading the session");
-    return Status::error;
+    return hal::Status::error;
   }
-  if (!current_) return finished_ ? Status::deactivate : Status::ok;
+  if (!current_) return finished_ ? hal::Status::deactivate : hal::Status::ok;
   out = current_->frame;
   out.estop = out.estop || estop_;
-  if (finished_ && !fresh) return Status::deactivate;
-  return Status::ok;
+  if (finished_ && !fresh) return hal::Status::deactivate;
+  return hal::Status::ok;
 }
 
-Status ReplayRobot::write(const WheelCommand& cmd) noexcept {
-  if (state() != State::active) return Status::error;
-  last_command_ = estop_ ? WheelCommand{} : cmd;
-  return Status::ok;
+hal::Status ReplayRobot::write(const hal::WheelCommand& cmd) noexcept {
+  if (state() != State::active) return hal::Status::error;
+  last_command_ = estop_ ? hal::WheelCommand{} : cmd;
+  return hal::Status::ok;
 }
 
-Status ReplayRobot::emergency_stop() noexcept {
+hal::Status ReplayRobot::emergency_stop() noexcept {
   estop_ = true;
   last_command_ = {};
-  return Status::ok;
+  return hal::Status::ok;
 }
 
-Status ReplayRobot::reset_emergency_stop() noexcept {
+hal::Status ReplayRobot::reset_emergency_stop() noexcept {
   estop_ = false;
-  return Status::ok;
+  return hal::Status::ok;
 }
 
 common::Result<void> ReplayRobot::on_activate() {
@@ -72,4 +72,4 @@ common::Result<void> ReplayRobot::on_deactivate() {
   return {};
 }
 
-}  // namespace hal
+}  // namespace store

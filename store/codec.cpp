@@ -1,4 +1,4 @@
-#include "obms/store/codec.hpp"
+#include "store/codec.hpp"
 
 #include <charconv>
 #include <cmath>

@@ -12,9 +12,9 @@
 
 #include "common/clock.hpp"
 #include "common/result.hpp"
-#include "obms/store/sample.hpp"
-#include "obms/store/sqlite.hpp"
-#include "obms/store/store.hpp"
+#include "store/sample.hpp"
+#include "store/sqlite.hpp"
+#include "store/store.hpp"
 
 namespace store {
 

@@ -21,11 +21,11 @@
 #include <string>
 
 #include "hal/robot.hpp"
-#include "obms/store/replay.hpp"
+#include "store/replay.hpp"
 
-namespace hal {
+namespace store {
 
-class ReplayRobot final : public Robot {
+class ReplayRobot final : public hal::Robot {
  public:
   /// Opens session `session` of the database at `db_path` for playback at
   /// `rate` (1 = real time, 0 = as fast as possible). The description is the
@@ -34,17 +34,17 @@ class ReplayRobot final : public Robot {
   static common::Result<std::unique_ptr<ReplayRobot>> open(const std::string& db_path, store::SessionId session,
                                                            double rate);
 
-  [[nodiscard]] const RobotDescription& description() const noexcept override { return description_; }
+  [[nodiscard]] const hal::RobotDescription& description() const noexcept override { return description_; }
   /// The newest recorded frame due at `now` (frames due since the last call
   /// and not returned are counted in skipped()); the previous frame again
-  /// when none is due yet; Status::deactivate when the session is over;
+  /// when none is due yet; hal::Status::deactivate when the session is over;
   /// Status::error when the database fails (see last_error()).
-  [[nodiscard]] Status read(common::Duration now, SensorFrame& out) noexcept override;
+  [[nodiscard]] hal::Status read(common::Duration now, hal::SensorFrame& out) noexcept override;
   /// Accepted while active and kept in last_command(); drives nothing.
-  [[nodiscard]] Status write(const WheelCommand& cmd) noexcept override;
+  [[nodiscard]] hal::Status write(const hal::WheelCommand& cmd) noexcept override;
   /// Latches a stop: frames then report estop until reset, as a board would.
-  [[nodiscard]] Status emergency_stop() noexcept override;
-  [[nodiscard]] Status reset_emergency_stop() noexcept override;
+  [[nodiscard]] hal::Status emergency_stop() noexcept override;
+  [[nodiscard]] hal::Status reset_emergency_stop() noexcept override;
 
   /// The whole recorded sample behind the last frame returned.
   [[nodiscard]] const std::optional<store::Sample>& current_sample() const noexcept { return current_; }
@@ -57,8 +57,8 @@ class ReplayRobot final : public Robot {
   /// Frames returned for the first time.
   [[nodiscard]] std::uint64_t played() const noexcept { return replayer_.played() - skipped_; }
   /// The last command the loop wrote (zero before any).
-  [[nodiscard]] WheelCommand last_command() const noexcept { return last_command_; }
-  /// The database error that made read() return Status::error.
+  [[nodiscard]] hal::WheelCommand last_command() const noexcept { return last_command_; }
+  /// The database error that made read() return hal::Status::error.
   [[nodiscard]] const std::optional<common::Error>& last_error() const noexcept { return last_error_; }
 
  protected:
@@ -67,18 +67,18 @@ class ReplayRobot final : public Robot {
   common::Result<void> on_deactivate() override;
 
  private:
-  ReplayRobot(RobotDescription description, store::Replayer replayer)
+  ReplayRobot(hal::RobotDescription description, store::Replayer replayer)
       : description_(std::move(description)), replayer_(std::move(replayer)) {}
 
-  RobotDescription description_;
+  hal::RobotDescription description_;
   store::Replayer replayer_;
   std::optional<store::Sample> current_;
   store::Sample scratch_;
-  WheelCommand last_command_;
+  hal::WheelCommand last_command_;
   std::optional<common::Error> last_error_;
   std::uint64_t skipped_ = 0;
   bool finished_ = false;
   bool estop_ = false;
 };
 
-}  // namespace hal
+}  // namespace store
