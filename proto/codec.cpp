@@ -205,6 +205,10 @@ Json make_error(std::optional<std::uint64_t> id, std::string_view code_name, std
   return j;
 }
 
+Json make_error(std::optional<std::uint64_t> id, ErrorCode code_value, std::string_view message) {
+  return make_error(id, to_string(code_value), message);
+}
+
 Json make_event(std::string_view name, Json fields) {
   Json j{{"type", "event"}, {"event", name}};
   if (fields.is_object()) {

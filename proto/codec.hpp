@@ -75,6 +75,8 @@ struct Message {
 [[nodiscard]] Json make_reply(std::uint64_t id, Json result);
 /// {"type":"error","id":id-or-null,"error":{"code":..,"message":..}}
 [[nodiscard]] Json make_error(std::optional<std::uint64_t> id, std::string_view code, std::string_view message);
+/// The same with a typed code (the wire string of `code`).
+[[nodiscard]] Json make_error(std::optional<std::uint64_t> id, ErrorCode code, std::string_view message);
 /// {"type":"event","event":name, ...fields}
 [[nodiscard]] Json make_event(std::string_view name, Json fields = Json::object());
 
