@@ -45,6 +45,9 @@ int remaining_ms(Clock::time_point deadline) {
   return left < 0 ? 0 : static_cast<int>(left);
 }
 
+// The error of an `error` line as common::Error. Read field by field rather
+// than with error_reply_from_json: a code newer than this library must still
+// reach the caller as sent, not as a decoding failure.
 common::Error server_error(const Json& j) {
   const Json& e = j.contains("error") && j["error"].is_object() ? j["error"] : Json::object();
   std::string c = e.contains("code") && e["code"].is_string() ? e["code"].get<std::string>() : std::string(code::internal);
@@ -169,15 +172,14 @@ common::Result<void> Client::handshake() {
     const std::string type = (*j)["type"].get<std::string>();
     if (type == "error") return server_error(*j);
     if (type == "challenge") {
-      if (!j->contains("nonce") || !(*j)["nonce"].is_string()) {
-        return err(code::bad_message, "the server's challenge has no nonce");
-      }
+      auto challenge = challenge_from_json(*j);
+      if (!challenge) return err(code::bad_message, "the server's challenge is malformed: " + challenge.error().message);
       if (options_.token.empty()) {
         return err(code::auth_failed, std::string("obms asks for a token for role ") +
                                           std::string(to_string(options_.role)) + " and none was given");
       }
       const Json auth{{"type", "auth"},
-                      {"hmac", auth_response(options_.token, options_.role, (*j)["nonce"].get<std::string>())}};
+                      {"hmac", auth_response(options_.token, options_.role, challenge->nonce)}};
       if (auto r = write_line(encode(auth)); !r) return r;
       continue;
     }
@@ -225,7 +227,14 @@ void Client::reader_loop() {
 void Client::dispatch(Message message) {
   if (message.type == "telemetry") {
     auto t = telemetry_from_json(message.body);
-    if (!t) return;
+    if (!t) {
+      // Not delivered (a half-decoded tick would mislead the caller), but
+      // counted and kept, so a server/library mismatch is visible.
+      std::lock_guard lock(mutex_);
+      ++telemetry_rejected_;
+      last_telemetry_error_ = std::move(t).error();
+      return;
+    }
     std::function<void(const Telemetry&)> cb;
     {
       std::lock_guard lock(mutex_);
@@ -397,6 +406,16 @@ void Client::clear_telemetry() {
 std::uint64_t Client::telemetry_lost_locally() const {
   std::lock_guard lock(mutex_);
   return telemetry_lost_;
+}
+
+std::uint64_t Client::telemetry_rejected() const {
+  std::lock_guard lock(mutex_);
+  return telemetry_rejected_;
+}
+
+std::optional<common::Error> Client::last_telemetry_error() const {
+  std::lock_guard lock(mutex_);
+  return last_telemetry_error_;
 }
 
 void Client::on_telemetry(std::function<void(const Telemetry&)> callback) {

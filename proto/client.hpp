@@ -107,11 +107,17 @@ class Client {
   void clear_telemetry();
   /// Telemetry lost because the local queue was full.
   [[nodiscard]] std::uint64_t telemetry_lost_locally() const;
+  /// Telemetry lines that could not be decoded (telemetry_from_json failed):
+  /// not delivered. Non-zero means this library and the server disagree.
+  [[nodiscard]] std::uint64_t telemetry_rejected() const;
+  /// Why the last rejected telemetry line failed to decode (names the field).
+  [[nodiscard]] std::optional<common::Error> last_telemetry_error() const;
   /// Delivers telemetry to `callback` (on the reader thread) instead of the
   /// queue; pass nullptr to go back to the queue.
   void on_telemetry(std::function<void(const Telemetry&)> callback);
 
   /// Next event (server events, and errors without id as name "error").
+  /// Decode its body with event_from_json or error_reply_from_json.
   std::optional<Event> next_event(std::chrono::milliseconds timeout);
   /// Waits for the event called `name`, discarding others.
   std::optional<Event> wait_event(std::string_view name, std::chrono::milliseconds timeout);
@@ -147,6 +153,8 @@ class Client {
   std::map<std::uint64_t, std::optional<Json>> pending_;
   std::deque<Telemetry> telemetry_;
   std::uint64_t telemetry_lost_ = 0;
+  std::uint64_t telemetry_rejected_ = 0;
+  std::optional<common::Error> last_telemetry_error_;
   std::function<void(const Telemetry&)> telemetry_callback_;
   std::deque<Event> events_;
   bool connected_ = false;

@@ -1,33 +1,147 @@
 #include "proto/messages.hpp"
 
 #include <cmath>
+#include <type_traits>
+#include <utility>
 
 namespace proto {
 
+// Returns the error of a failed Result from the enclosing decoder.
+#define OBMS_TRY(var, expr) \
+  auto var = (expr);        \
+  if (!var) return std::move(var).error()
+
 namespace {
+
+// Bound for numbers with no range of their own: any finite double passes.
+constexpr double kBig = 1e300;
+// Longest free text accepted in a decoded field (names, reasons, messages):
+// a whole line's worth, so only the framing limit applies.
+constexpr std::size_t kMaxText = kDefaultMaxLineBytes;
+
+std::string path(std::string_view where, std::string_view key) {
+  std::string s(where);
+  s += '.';
+  s += key;
+  return s;
+}
+
+common::Error field_error(std::string_view where, std::string_view key, std::string_view what) {
+  return common::fail(std::string(code::bad_field), path(where, key) + ": " + std::string(what));
+}
+
+common::Error missing(std::string_view where, std::string_view key, std::string_view what) {
+  return common::fail(std::string(code::missing_field), path(where, key) + " is required (" + std::string(what) + ")");
+}
 
 Json pair_json(const std::array<double, 2>& p) { return Json::array({p[0], p[1]}); }
 
-common::Error field_error(std::string_view msg, std::string_view key, std::string_view what) {
-  return common::fail(std::string(code::bad_field), std::string(msg) + "." + std::string(key) + ": " + std::string(what));
+template <class T>
+Json opt_json(const std::optional<T>& v) {
+  return v ? Json(*v) : Json(nullptr);
 }
 
-common::Result<std::array<double, 2>> get_pair(const Json& j, std::string_view key, std::string_view msg) {
+common::Result<std::array<double, 2>> get_pair(const Json& j, std::string_view key, std::string_view where) {
   const auto it = j.find(key);
-  if (it == j.end()) return common::fail(std::string(code::missing_field), std::string(msg) + "." + std::string(key) + " is required");
+  if (it == j.end() || it->is_null()) return missing(where, key, "[left, right] numbers");
   if (!it->is_array() || it->size() != 2 || !it->at(0).is_number() || !it->at(1).is_number()) {
-    return field_error(msg, key, "must be [left, right] numbers");
+    return field_error(where, key, "must be [left, right] numbers");
   }
   return std::array<double, 2>{it->at(0).get<double>(), it->at(1).get<double>()};
 }
 
+// [left, right] or null (absent counts as null).
 common::Result<std::optional<std::array<double, 2>>> get_opt_pair(const Json& j, std::string_view key,
-                                                                  std::string_view msg) {
+                                                                  std::string_view where) {
   if (!has(j, key)) return std::optional<std::array<double, 2>>{};
-  auto p = get_pair(j, key, msg);
-  if (!p) return std::move(p).error();
+  OBMS_TRY(p, get_pair(j, key, where));
   return std::optional<std::array<double, 2>>{*p};
 }
+
+common::Result<std::vector<double>> get_numbers(const Json& j, std::string_view key, std::string_view where) {
+  const auto it = j.find(key);
+  if (it == j.end() || it->is_null()) return missing(where, key, "an array of numbers");
+  if (!it->is_array()) return field_error(where, key, "must be an array of numbers");
+  std::vector<double> out;
+  out.reserve(it->size());
+  for (const auto& v : *it) {
+    if (!v.is_number()) return field_error(where, key, "must be an array of numbers, got " + v.dump());
+    out.push_back(v.get<double>());
+  }
+  return out;
+}
+
+common::Result<std::vector<std::string>> get_strings(const Json& j, std::string_view key, std::string_view where) {
+  const auto it = j.find(key);
+  if (it == j.end() || it->is_null()) return missing(where, key, "an array of strings");
+  if (!it->is_array()) return field_error(where, key, "must be an array of strings");
+  std::vector<std::string> out;
+  out.reserve(it->size());
+  for (const auto& v : *it) {
+    if (!v.is_string()) return field_error(where, key, "must be an array of strings, got " + v.dump());
+    out.push_back(v.get<std::string>());
+  }
+  return out;
+}
+
+// A string that may be empty (messages, reasons): get_string wants 1.. bytes.
+common::Result<std::string> get_text(const Json& j, std::string_view key, std::string_view where) {
+  const auto it = j.find(key);
+  if (it == j.end() || it->is_null()) return missing(where, key, "a string");
+  if (!it->is_string()) return field_error(where, key, "must be a string, got " + it->dump());
+  std::string s = it->get<std::string>();
+  if (s.size() > kMaxText) return field_error(where, key, "longer than " + std::to_string(kMaxText) + " bytes");
+  return s;
+}
+
+// A string or null (absent counts as null).
+common::Result<std::optional<std::string>> get_opt_text(const Json& j, std::string_view key, std::string_view where) {
+  if (!has(j, key)) return std::optional<std::string>{};
+  OBMS_TRY(s, get_text(j, key, where));
+  return std::optional<std::string>{std::move(*s)};
+}
+
+// A whole number or null (absent counts as null).
+common::Result<std::optional<std::uint64_t>> get_opt_uint(const Json& j, std::string_view key,
+                                                          std::string_view where) {
+  if (!has(j, key)) return std::optional<std::uint64_t>{};
+  OBMS_TRY(v, get_uint(j, key, kMaxJsonInteger, where));
+  return std::optional<std::uint64_t>{*v};
+}
+
+common::Result<const Json*> get_object(const Json& j, std::string_view key, std::string_view where) {
+  const auto it = j.find(key);
+  if (it == j.end() || it->is_null()) return missing(where, key, "an object");
+  if (!it->is_object()) return field_error(where, key, "must be an object, got " + it->dump());
+  return &*it;
+}
+
+// {"client_id", "name"} or null (absent counts as null).
+common::Result<std::optional<OperatorInfo>> get_opt_operator(const Json& j, std::string_view key,
+                                                             std::string_view where) {
+  if (!has(j, key)) return std::optional<OperatorInfo>{};
+  const Json& op = j.at(key);
+  if (!op.is_object()) return field_error(where, key, "must be {\"client_id\", \"name\"} or null");
+  const std::string inner = path(where, key);
+  OBMS_TRY(cid, get_uint(op, "client_id", kMaxJsonInteger, inner));
+  OBMS_TRY(name, get_text(op, "name", inner));
+  return std::optional<OperatorInfo>{OperatorInfo{*cid, std::move(*name)}};
+}
+
+// Checks "type" so that a decoder given the wrong message says so instead of
+// reporting a missing field of the message it expected.
+common::Result<void> expect_type(const Json& j, std::string_view type) {
+  if (!j.is_object()) {
+    return common::fail(std::string(code::bad_message), std::string(type) + ": a message must be a JSON object");
+  }
+  const auto it = j.find("type");
+  if (it == j.end() || !it->is_string() || it->get<std::string>() != type) {
+    return field_error(type, "type", "must be \"" + std::string(type) + "\", got " + (it == j.end() ? "nothing" : it->dump()));
+  }
+  return {};
+}
+
+Json event_json(std::string_view name, Json fields = Json::object()) { return make_event(name, std::move(fields)); }
 
 }  // namespace
 
@@ -35,6 +149,158 @@ Json to_json(const std::optional<OperatorInfo>& op) {
   if (!op) return nullptr;
   return Json{{"client_id", op->client_id}, {"name", op->name}};
 }
+
+// ---------------------------------------------------------------------------
+// Replies and errors
+
+Json to_json(const Reply& r) { return make_reply(r.id, r.result); }
+
+common::Result<Reply> reply_from_json(const Json& j) {
+  constexpr std::string_view m = "reply";
+  if (auto t = expect_type(j, m); !t) return std::move(t).error();
+  Reply r;
+  OBMS_TRY(id, get_uint(j, "id", kMaxJsonInteger, m));
+  r.id = *id;
+  OBMS_TRY(result, get_object(j, "result", m));
+  r.result = **result;
+  return r;
+}
+
+Json to_json(const ErrorReply& e) { return make_error(e.id, e.code, e.message); }
+
+common::Result<ErrorReply> error_reply_from_json(const Json& j) {
+  constexpr std::string_view m = "error";
+  if (auto t = expect_type(j, m); !t) return std::move(t).error();
+  ErrorReply e;
+  OBMS_TRY(id, get_opt_uint(j, "id", m));
+  e.id = *id;
+  OBMS_TRY(body, get_object(j, "error", m));
+  OBMS_TRY(c, get_string(**body, "code", 64, "error.error"));
+  const auto parsed = error_code_from_string(*c);
+  if (!parsed) return field_error("error.error", "code", "unknown error code '" + *c + "'");
+  e.code = *parsed;
+  OBMS_TRY(message, get_text(**body, "message", "error.error"));
+  e.message = std::move(*message);
+  return e;
+}
+
+// ---------------------------------------------------------------------------
+// Handshake
+
+Json to_json(const Challenge& c) { return Json{{"type", "challenge"}, {"nonce", c.nonce}}; }
+
+common::Result<Challenge> challenge_from_json(const Json& j) {
+  constexpr std::string_view m = "challenge";
+  if (auto t = expect_type(j, m); !t) return std::move(t).error();
+  OBMS_TRY(nonce, get_string(j, "nonce", 64, m));
+  const bool hex = nonce->size() == 64 && nonce->find_first_not_of("0123456789abcdef") == std::string::npos;
+  if (!hex) return field_error(m, "nonce", "must be 64 lowercase hex digits");
+  return Challenge{std::move(*nonce)};
+}
+
+Json to_json(const Welcome& w) {
+  Json j{{"type", "welcome"},
+         {"version", w.version},
+         {"server", w.server},
+         {"client_id", w.client_id},
+         {"role", to_string(w.role)},
+         {"lease", w.lease},
+         {"control_rate_hz", w.control_rate_hz},
+         {"clock", w.clock},
+         {"hal", w.hal},
+         {"simulated", w.simulated},
+         {"world", opt_json(w.world)},
+         {"deadman_s", w.deadman_s},
+         {"max_line_bytes", w.max_line_bytes},
+         {"modes", w.modes},
+         {"robot", Json{{"sonar_count", w.sonar_count},
+                        {"sonar_angles_deg", w.sonar_angles_deg},
+                        {"sonar_min_m", w.sonar_min_m},
+                        {"sonar_max_m", w.sonar_max_m},
+                        {"has_compass", w.has_compass},
+                        {"wheel_radius_m", w.wheel_radius_m},
+                        {"wheel_base_m", w.wheel_base_m},
+                        {"max_wheel_speed_rad_s", w.robot_max_wheel_speed_rad_s}}},
+         {"limits", Json{{"max_wheel_speed_rad_s", w.max_wheel_speed_rad_s},
+                         {"max_wheel_accel_rad_s2", w.max_wheel_accel_rad_s2}}}};
+  if (w.drive_modes) j["drive_modes"] = *w.drive_modes;
+  return j;
+}
+
+common::Result<Welcome> welcome_from_json(const Json& j) {
+  constexpr std::string_view m = "welcome";
+  if (auto t = expect_type(j, m); !t) return std::move(t).error();
+  Welcome w;
+  OBMS_TRY(version, get_uint(j, "version", 1000, m));
+  w.version = static_cast<std::int64_t>(*version);
+  OBMS_TRY(server, get_text(j, "server", m));
+  w.server = std::move(*server);
+  OBMS_TRY(cid, get_uint(j, "client_id", kMaxJsonInteger, m));
+  w.client_id = *cid;
+  OBMS_TRY(role, get_string(j, "role", 16, m));
+  const auto r = parse_role(*role);
+  if (!r) return field_error(m, "role", "unknown role '" + *role + "'");
+  w.role = *r;
+  OBMS_TRY(lease, get_bool(j, "lease", m));
+  w.lease = *lease;
+  OBMS_TRY(rate, get_number(j, "control_rate_hz", 0.0, 1e6, m));
+  w.control_rate_hz = *rate;
+  OBMS_TRY(clock, get_string(j, "clock", 64, m));
+  w.clock = std::move(*clock);
+  OBMS_TRY(hal, get_string(j, "hal", 64, m));
+  w.hal = std::move(*hal);
+  OBMS_TRY(simulated, get_bool(j, "simulated", m));
+  w.simulated = *simulated;
+  OBMS_TRY(world, get_opt_text(j, "world", m));
+  w.world = std::move(*world);
+  OBMS_TRY(deadman, get_number(j, "deadman_s", 0.0, kBig, m));
+  w.deadman_s = *deadman;
+  OBMS_TRY(max_line, get_uint(j, "max_line_bytes", kMaxJsonInteger, m));
+  w.max_line_bytes = *max_line;
+  OBMS_TRY(modes, get_strings(j, "modes", m));
+  w.modes = std::move(*modes);
+  if (has(j, "drive_modes")) {
+    OBMS_TRY(drive_modes, get_strings(j, "drive_modes", m));
+    w.drive_modes = std::move(*drive_modes);
+  }
+
+  constexpr std::string_view rm = "welcome.robot";
+  OBMS_TRY(robot, get_object(j, "robot", m));
+  const Json& rb = **robot;
+  OBMS_TRY(sonar_count, get_uint(rb, "sonar_count", 1024, rm));
+  w.sonar_count = static_cast<std::size_t>(*sonar_count);
+  // One value per sonar: a shorter array would shift every later angle.
+  const std::array<std::pair<std::string_view, std::vector<double>*>, 3> per_sonar{
+      {{"sonar_angles_deg", &w.sonar_angles_deg}, {"sonar_min_m", &w.sonar_min_m}, {"sonar_max_m", &w.sonar_max_m}}};
+  for (const auto& [key, out] : per_sonar) {
+    OBMS_TRY(values, get_numbers(rb, key, rm));
+    if (values->size() != w.sonar_count) {
+      return field_error(rm, key, std::to_string(values->size()) + " values for sonar_count " +
+                                      std::to_string(w.sonar_count));
+    }
+    *out = std::move(*values);
+  }
+  OBMS_TRY(compass, get_bool(rb, "has_compass", rm));
+  w.has_compass = *compass;
+  OBMS_TRY(radius, get_number(rb, "wheel_radius_m", 0.0, kBig, rm));
+  w.wheel_radius_m = *radius;
+  OBMS_TRY(base, get_number(rb, "wheel_base_m", 0.0, kBig, rm));
+  w.wheel_base_m = *base;
+  OBMS_TRY(robot_speed, get_number(rb, "max_wheel_speed_rad_s", 0.0, kBig, rm));
+  w.robot_max_wheel_speed_rad_s = *robot_speed;
+
+  constexpr std::string_view lm = "welcome.limits";
+  OBMS_TRY(limits, get_object(j, "limits", m));
+  OBMS_TRY(speed, get_number(**limits, "max_wheel_speed_rad_s", 0.0, kBig, lm));
+  w.max_wheel_speed_rad_s = *speed;
+  OBMS_TRY(accel, get_number(**limits, "max_wheel_accel_rad_s2", 0.0, kBig, lm));
+  w.max_wheel_accel_rad_s2 = *accel;
+  w.raw = j;
+  return w;
+}
+
+// ---------------------------------------------------------------------------
+// Telemetry
 
 Json to_json(const Telemetry& t) {
   Json j{{"type", "telemetry"}};
@@ -52,27 +318,31 @@ Json to_json(const Telemetry& t) {
   j["perturb_rad_s"] = t.perturb_rad_s ? pair_json(*t.perturb_rad_s) : Json(nullptr);
   j["bumpers"] = t.bumpers;
   j["estop"] = t.estop;
-  j["fault"] = t.fault ? Json(*t.fault) : Json(nullptr);
+  j["fault"] = opt_json(t.fault);
   j["deadman"] = t.deadman;
   j["neutral_required"] = t.neutral_required;
   j["intervention"] = t.intervention;
-  j["seq"] = t.seq ? Json(*t.seq) : Json(nullptr);
+  j["seq"] = opt_json(t.seq);
   j["units"] = t.units;
   j["operator"] = to_json(t.operator_info);
   j["lockstep"] = t.lockstep;
   if (t.truth) j["truth"] = Json{{"x", t.truth->x_m}, {"y", t.truth->y_m}, {"heading_deg", t.truth->heading_deg}};
+  // An open session implies a database, whatever has_store says.
+  if (t.has_store || t.session_id) j["session"] = opt_json(t.session_id);
+  if (t.replay) {
+    const ReplayInfo& r = *t.replay;
+    j["replay"] = Json{{"session", r.session}, {"tick", r.tick},     {"t", r.t_s},          {"mode", r.mode},
+                       {"rate", r.rate},       {"played", r.played}, {"samples", r.samples}};
+  }
   j["dropped"] = t.dropped;
   return j;
 }
 
 common::Result<Telemetry> telemetry_from_json(const Json& j) {
   constexpr std::string_view m = "telemetry";
-  constexpr double big = 1e300;
+  if (auto ty = expect_type(j, m); !ty) return std::move(ty).error();
   Telemetry t;
-#define OBMS_TRY(var, expr)              \
-  auto var = (expr);                     \
-  if (!var) return std::move(var).error()
-  OBMS_TRY(ts, get_number(j, "t", -big, big, m));
+  OBMS_TRY(ts, get_number(j, "t", -kBig, kBig, m));
   t.t_s = *ts;
   OBMS_TRY(tick, get_uint(j, "tick", kMaxJsonInteger, m));
   t.tick = *tick;
@@ -80,16 +350,14 @@ common::Result<Telemetry> telemetry_from_json(const Json& j) {
   t.mode = *mode;
   OBMS_TRY(learning, get_bool(j, "learning", m));
   t.learning = *learning;
-  const auto sonar = j.find("sonar_m");
-  if (sonar == j.end() || !sonar->is_array()) return field_error(m, "sonar_m", "must be an array of numbers");
-  for (const auto& v : *sonar) {
-    if (!v.is_number()) return field_error(m, "sonar_m", "must be an array of numbers");
-    t.sonar_m.push_back(v.get<double>());
-  }
-  OBMS_TRY(heading, get_number(j, "heading_deg", -big, big, m));
+  OBMS_TRY(sonar, get_numbers(j, "sonar_m", m));
+  t.sonar_m = std::move(*sonar);
+  OBMS_TRY(heading, get_number(j, "heading_deg", -kBig, kBig, m));
   t.heading_deg = *heading;
+  // Optional below (caster_deg, intervention, seq, lockstep, dropped): fields
+  // PROTOCOL.md version 1 added after its first servers; absent = default.
   if (has(j, "caster_deg")) {
-    OBMS_TRY(caster, get_number(j, "caster_deg", -big, big, m));
+    OBMS_TRY(caster, get_number(j, "caster_deg", -kBig, kBig, m));
     t.caster_deg = *caster;
   }
   OBMS_TRY(cmd, get_pair(j, "wheel_cmd_rad_s", m));
@@ -106,10 +374,8 @@ common::Result<Telemetry> telemetry_from_json(const Json& j) {
   t.bumpers = static_cast<std::uint32_t>(*bumpers);
   OBMS_TRY(estop, get_bool(j, "estop", m));
   t.estop = *estop;
-  if (has(j, "fault")) {
-    if (!j.at("fault").is_string()) return field_error(m, "fault", "must be a string or null");
-    t.fault = j.at("fault").get<std::string>();
-  }
+  OBMS_TRY(fault, get_opt_text(j, "fault", m));
+  t.fault = std::move(*fault);
   OBMS_TRY(deadman, get_bool(j, "deadman", m));
   t.deadman = *deadman;
   OBMS_TRY(neutral, get_bool(j, "neutral_required", m));
@@ -118,74 +384,142 @@ common::Result<Telemetry> telemetry_from_json(const Json& j) {
     OBMS_TRY(iv, get_bool(j, "intervention", m));
     t.intervention = *iv;
   }
-  if (has(j, "seq")) {
-    OBMS_TRY(seq, get_uint(j, "seq", kMaxJsonInteger, m));
-    t.seq = *seq;
-  }
+  OBMS_TRY(seq, get_opt_uint(j, "seq", m));
+  t.seq = *seq;
   OBMS_TRY(units, get_uint(j, "units", 0xffffffffu, m));
   t.units = static_cast<std::uint32_t>(*units);
-  if (has(j, "operator")) {
-    const Json& op = j.at("operator");
-    if (!op.is_object()) return field_error(m, "operator", "must be an object or null");
-    OBMS_TRY(cid, get_uint(op, "client_id", kMaxJsonInteger, "telemetry.operator"));
-    OBMS_TRY(name, get_string(op, "name", 256, "telemetry.operator"));
-    t.operator_info = OperatorInfo{*cid, *name};
-  }
+  OBMS_TRY(op, get_opt_operator(j, "operator", m));
+  t.operator_info = std::move(*op);
   if (has(j, "lockstep")) {
     OBMS_TRY(ls, get_bool(j, "lockstep", m));
     t.lockstep = *ls;
   }
   if (has(j, "truth")) {
-    const Json& tr = j.at("truth");
-    if (!tr.is_object()) return field_error(m, "truth", "must be an object");
-    OBMS_TRY(x, get_number(tr, "x", -big, big, "telemetry.truth"));
-    OBMS_TRY(y, get_number(tr, "y", -big, big, "telemetry.truth"));
-    OBMS_TRY(h, get_number(tr, "heading_deg", -big, big, "telemetry.truth"));
+    constexpr std::string_view tm = "telemetry.truth";
+    OBMS_TRY(tr, get_object(j, "truth", m));
+    OBMS_TRY(x, get_number(**tr, "x", -kBig, kBig, tm));
+    OBMS_TRY(y, get_number(**tr, "y", -kBig, kBig, tm));
+    OBMS_TRY(h, get_number(**tr, "heading_deg", -kBig, kBig, tm));
     t.truth = TruthPose{*x, *y, *h};
+  }
+  // "session": absent = no database, null = no session open (section 11.3).
+  t.has_store = j.contains("session");
+  OBMS_TRY(session, get_opt_uint(j, "session", m));
+  t.session_id = *session;
+  if (has(j, "replay")) {
+    constexpr std::string_view rm = "telemetry.replay";
+    OBMS_TRY(rp, get_object(j, "replay", m));
+    const Json& r = **rp;
+    ReplayInfo info;
+    OBMS_TRY(session_played, get_uint(r, "session", kMaxJsonInteger, rm));
+    info.session = *session_played;
+    OBMS_TRY(rtick, get_uint(r, "tick", kMaxJsonInteger, rm));
+    info.tick = *rtick;
+    OBMS_TRY(rt, get_number(r, "t", -kBig, kBig, rm));
+    info.t_s = *rt;
+    OBMS_TRY(rmode, get_string(r, "mode", 64, rm));
+    info.mode = std::move(*rmode);
+    OBMS_TRY(rate, get_number(r, "rate", 0.0, kBig, rm));
+    info.rate = *rate;
+    OBMS_TRY(played, get_uint(r, "played", kMaxJsonInteger, rm));
+    info.played = *played;
+    OBMS_TRY(samples, get_uint(r, "samples", kMaxJsonInteger, rm));
+    info.samples = *samples;
+    t.replay = std::move(info);
   }
   if (has(j, "dropped")) {
     OBMS_TRY(d, get_uint(j, "dropped", kMaxJsonInteger, m));
     t.dropped = *d;
   }
-#undef OBMS_TRY
   return t;
 }
 
-common::Result<Welcome> welcome_from_json(const Json& j) {
-  constexpr std::string_view m = "welcome";
-  Welcome w;
-  auto version = get_uint(j, "version", 1000, m);
-  if (!version) return std::move(version).error();
-  w.version = static_cast<std::int64_t>(*version);
-  auto cid = get_uint(j, "client_id", kMaxJsonInteger, m);
-  if (!cid) return std::move(cid).error();
-  w.client_id = *cid;
-  auto role = get_string(j, "role", 16, m);
-  if (!role) return std::move(role).error();
-  const auto r = parse_role(*role);
-  if (!r) return field_error(m, "role", "unknown role " + *role);
-  w.role = *r;
-  if (has(j, "server") && j.at("server").is_string()) w.server = j.at("server").get<std::string>();
-  if (has(j, "lease") && j.at("lease").is_boolean()) w.lease = j.at("lease").get<bool>();
-  auto rate = get_number(j, "control_rate_hz", 0.0, 1e6, m);
-  if (!rate) return std::move(rate).error();
-  w.control_rate_hz = *rate;
-  if (has(j, "clock") && j.at("clock").is_string()) w.clock = j.at("clock").get<std::string>();
-  if (has(j, "hal") && j.at("hal").is_string()) w.hal = j.at("hal").get<std::string>();
-  if (has(j, "simulated") && j.at("simulated").is_boolean()) w.simulated = j.at("simulated").get<bool>();
-  if (has(j, "deadman_s") && j.at("deadman_s").is_number()) w.deadman_s = j.at("deadman_s").get<double>();
-  if (has(j, "robot") && j.at("robot").is_object()) {
-    const Json& rb = j.at("robot");
-    if (has(rb, "sonar_count") && rb.at("sonar_count").is_number_unsigned()) w.sonar_count = rb.at("sonar_count").get<std::size_t>();
-    if (has(rb, "wheel_radius_m") && rb.at("wheel_radius_m").is_number()) w.wheel_radius_m = rb.at("wheel_radius_m").get<double>();
-    if (has(rb, "wheel_base_m") && rb.at("wheel_base_m").is_number()) w.wheel_base_m = rb.at("wheel_base_m").get<double>();
-  }
-  if (has(j, "limits") && j.at("limits").is_object() && has(j.at("limits"), "max_wheel_speed_rad_s") &&
-      j.at("limits")["max_wheel_speed_rad_s"].is_number()) {
-    w.max_wheel_speed_rad_s = j.at("limits")["max_wheel_speed_rad_s"].get<double>();
-  }
-  w.raw = j;
-  return w;
+// ---------------------------------------------------------------------------
+// Events
+
+Json to_json(const ModeEvent& e) {
+  return event_json(ModeEvent::kName, Json{{"mode", e.mode}, {"previous", e.previous}, {"reason", e.reason}});
 }
+
+Json to_json(const LeaseEvent& e) {
+  return event_json(LeaseEvent::kName, Json{{"operator", to_json(e.operator_info)}, {"reason", e.reason}});
+}
+
+Json to_json(const LeaseLostEvent& e) {
+  return event_json(LeaseLostEvent::kName, Json{{"reason", e.reason}, {"by", to_json(e.by)}});
+}
+
+Json to_json(const FaultEvent& e) { return event_json(FaultEvent::kName, Json{{"message", e.message}}); }
+
+Json to_json(const DeadmanEvent& e) { return event_json(DeadmanEvent::kName, Json{{"t", e.t_s}}); }
+
+Json to_json(const ShutdownEvent& e) { return event_json(ShutdownEvent::kName, Json{{"reason", e.reason}}); }
+
+Json to_json(const ReplayEndEvent& e) {
+  return event_json(ReplayEndEvent::kName, Json{{"session", e.session}, {"played", e.played}, {"reason", e.reason}});
+}
+
+Json to_json(const StoreFaultEvent& e) { return event_json(StoreFaultEvent::kName, Json{{"message", e.message}}); }
+
+Json to_json(const StoreOkEvent&) { return event_json(StoreOkEvent::kName); }
+
+Json to_json(const ServerEvent& e) {
+  return std::visit([](const auto& ev) { return to_json(ev); }, e);
+}
+
+std::string_view event_name(const ServerEvent& e) noexcept {
+  return std::visit([](const auto& ev) { return std::decay_t<decltype(ev)>::kName; }, e);
+}
+
+common::Result<ServerEvent> event_from_json(const Json& j) {
+  if (auto ty = expect_type(j, "event"); !ty) return std::move(ty).error();
+  OBMS_TRY(name, get_string(j, "event", 64, "event"));
+  // Field paths read "mode.previous", "replay_end.played", ...
+  const std::string& m = *name;
+  if (m == ModeEvent::kName) {
+    OBMS_TRY(mode, get_string(j, "mode", 64, m));
+    OBMS_TRY(previous, get_string(j, "previous", 64, m));
+    OBMS_TRY(reason, get_text(j, "reason", m));
+    return ServerEvent{ModeEvent{std::move(*mode), std::move(*previous), std::move(*reason)}};
+  }
+  if (m == LeaseEvent::kName) {
+    // "operator" is always on the wire, null when nobody holds the lease.
+    if (!j.contains("operator")) return missing(m, "operator", "an object or null");
+    OBMS_TRY(op, get_opt_operator(j, "operator", m));
+    OBMS_TRY(reason, get_text(j, "reason", m));
+    return ServerEvent{LeaseEvent{std::move(*op), std::move(*reason)}};
+  }
+  if (m == LeaseLostEvent::kName) {
+    OBMS_TRY(reason, get_text(j, "reason", m));
+    OBMS_TRY(by, get_opt_operator(j, "by", m));
+    return ServerEvent{LeaseLostEvent{std::move(*reason), std::move(*by)}};
+  }
+  if (m == FaultEvent::kName) {
+    OBMS_TRY(message, get_text(j, "message", m));
+    return ServerEvent{FaultEvent{std::move(*message)}};
+  }
+  if (m == DeadmanEvent::kName) {
+    OBMS_TRY(t, get_number(j, "t", -kBig, kBig, m));
+    return ServerEvent{DeadmanEvent{*t}};
+  }
+  if (m == ShutdownEvent::kName) {
+    OBMS_TRY(reason, get_text(j, "reason", m));
+    return ServerEvent{ShutdownEvent{std::move(*reason)}};
+  }
+  if (m == ReplayEndEvent::kName) {
+    OBMS_TRY(session, get_uint(j, "session", kMaxJsonInteger, m));
+    OBMS_TRY(played, get_uint(j, "played", kMaxJsonInteger, m));
+    OBMS_TRY(reason, get_text(j, "reason", m));
+    return ServerEvent{ReplayEndEvent{*session, *played, std::move(*reason)}};
+  }
+  if (m == StoreFaultEvent::kName) {
+    OBMS_TRY(message, get_text(j, "message", m));
+    return ServerEvent{StoreFaultEvent{std::move(*message)}};
+  }
+  if (m == StoreOkEvent::kName) return ServerEvent{StoreOkEvent{}};
+  return common::fail(std::string(code::unknown_type), "event.event: no event '" + m + "' in PROTOCOL.md section 9");
+}
+
+#undef OBMS_TRY
 
 }  // namespace proto
