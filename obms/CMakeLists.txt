@@ -1,9 +1,12 @@
-# The daemon's levels (DESIGN.md): communication (server), management
-# (supervisor), execution (modes), the blackboard between them.
+# The daemon's levels (DESIGN.md, obms/README.md): communication (net/),
+# management and supervision (control/), execution (modes/), the blackboard
+# between them; the software interface is hal/ and the database store/.
 obms_library(obms_daemon
-  SOURCES config.cpp blackboard.cpp learner.cpp limits.cpp supervisor.cpp control_loop.cpp server.cpp
-          backends.cpp notify.cpp daemon.cpp recording.cpp
-          modes/teleop_mode.cpp modes/autonomous_mode.cpp modes/registry.cpp modes/perturbation.cpp
+  SOURCES config.cpp blackboard.cpp learner.cpp control_loop.cpp backends.cpp notify.cpp daemon.cpp
+          net/server.cpp net/handshake.cpp net/request_decoder.cpp net/telemetry_encoder.cpp
+          control/request_table.cpp control/supervisor.cpp control/supervisor_commands.cpp control/mode_machine.cpp
+          control/operator_gate.cpp control/limits.cpp control/worker.cpp control/recording.cpp
+          modes/teleop_mode.cpp modes/autonomous_mode.cpp modes/replay_mode.cpp modes/registry.cpp modes/perturbation.cpp
   DEPS obms_proto obms_store_retrain obms_store obms_hal obms_hal_sim obms_hal_config obms_hal_boards obms_learn obms_common obms_asio spdlog::spdlog
        tomlplusplus::tomlplusplus PkgConfig::SYSTEMD Threads::Threads)
 

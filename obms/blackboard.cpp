@@ -145,6 +145,12 @@ bool Blackboard::stop_requested() const {
   return stop_;
 }
 
+void Blackboard::wake_control() noexcept {
+  std::lock_guard lock(mutex_);
+  input_pending_ = true;
+  control_cv_.notify_all();
+}
+
 void Blackboard::wait_for_input(std::chrono::nanoseconds timeout) {
   std::unique_lock lock(mutex_);
   control_cv_.wait_for(lock, timeout, [&] { return input_pending_ || stop_; });

@@ -19,6 +19,7 @@
 #include <string>
 
 #include "hal/robot.hpp"
+#include "obms/control/commands.hpp"
 #include "proto/codec.hpp"
 
 namespace obms {
@@ -114,13 +115,13 @@ struct OperatorInput {
   std::uint64_t neutral_seq = 0;          ///< seq of the latest neutral command
 };
 
-/// A request the control loop executes (PROTOCOL.md [loop]).
+/// A request the control loop executes, already decoded by the io thread
+/// (obms/net/request_decoder.hpp): the control thread never sees JSON.
 struct LoopRequest {
   std::uint64_t client_id = 0;            ///< who asked (the reply goes there)
   bool lease_holder = false;              ///< whether it held the lease when asking
   std::optional<std::uint64_t> id;        ///< request id to echo
-  std::string type;                       ///< request type
-  proto::Json body;                       ///< the request object
+  Command command;                        ///< what to do
 };
 
 /// What the control loop sends back: a reply/error line for one client.
@@ -167,6 +168,8 @@ class Blackboard {
   void ack_tick(std::uint64_t client_id, std::uint64_t tick);
   /// The highest acknowledged tick of `client_id` (0 when none).
   [[nodiscard]] std::uint64_t acked_tick(std::uint64_t client_id) const;
+  /// Wakes the control loop without a request (a worker completion is ready).
+  void wake_control() noexcept;
   /// Asks the control loop to stop (and wakes it).
   void request_stop();
   /// True once request_stop() was called.

@@ -12,7 +12,7 @@
 #include "common/clock.hpp"
 #include "obms/blackboard.hpp"
 #include "obms/config.hpp"
-#include "obms/supervisor.hpp"
+#include "obms/control/supervisor.hpp"
 
 namespace obms {
 

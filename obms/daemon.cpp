@@ -8,6 +8,7 @@
 
 #include <csignal>
 
+#include "obms/modes/replay_mode.hpp"
 #include "store/robot_json.hpp"
 
 namespace obms {
@@ -23,6 +24,16 @@ bool enforce_loopback_without_tokens(Config& config) {
   return true;
 }
 
+void set_modes(ServerInfo& info, const ModeRegistry& modes) {
+  info.modes = modes.names();
+  info.modes.emplace_back("estop");
+  info.modes.emplace_back("fault");
+  info.drive_modes.clear();
+  for (const auto& n : modes.names()) {
+    if (modes.find(n)->drive_policy() != DrivePolicy::none) info.drive_modes.push_back(n);
+  }
+}
+
 namespace {
 
 ServerInfo make_info(const Config& c, const Backend& b, const ModeRegistry& modes, const MotionLimiter& limits) {
@@ -33,21 +44,16 @@ ServerInfo make_info(const Config& c, const Backend& b, const ModeRegistry& mode
   info.robot = b.robot->description();
   info.max_wheel_speed_rad_s = limits.max_speed_rad_s();
   info.max_wheel_accel_rad_s2 = c.safety.limits_enabled ? c.safety.max_wheel_accel_rad_s2 : 0.0;
-  info.modes = modes.names();
-  info.modes.emplace_back("estop");
-  info.modes.emplace_back("fault");
-  for (const auto& n : modes.names()) {
-    if (modes.find(n)->accepts_drive()) info.drive_modes.push_back(n);
-  }
+  set_modes(info, modes);
   return info;
 }
 
 }  // namespace
 
-Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink)
+Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegistry modes)
     : config_(std::move(config)),
       backend_(std::move(backend)),
-      modes_(ModeRegistry::with_builtins()),
+      modes_(std::move(modes)),
       notifier_(config_.control.watchdog_s),
       signals_(io_) {
   if (enforce_loopback_without_tokens(config_)) {
@@ -81,7 +87,12 @@ Daemon::~Daemon() {
 void Daemon::attach_store(store::Store& store, std::string world_json) {
   recording_ = std::make_unique<Recording>(store, board_, config_, store::robot_to_json(backend_.robot->description()),
                                            std::move(world_json));
-  supervisor_->set_recording(recording_.get());
+  // Replay is a mode like the others; it exists only with a database.
+  auto replay = std::make_unique<ReplayMode>([r = recording_.get()](proto::Json event) { r->broadcast(std::move(event)); });
+  ReplayMode* replay_mode = replay.get();
+  if (!modes_.add(std::move(replay))) replay_mode = nullptr;  // a user mode already took the name
+  supervisor_->set_recording(recording_.get(), replay_mode);
+  server_->set_modes(modes_);
   server_->set_store_status([r = recording_.get()] { return r->status_json(); });
 }
 

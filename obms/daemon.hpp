@@ -18,20 +18,25 @@
 #include "obms/learner.hpp"
 #include "obms/modes/registry.hpp"
 #include "obms/notify.hpp"
-#include "obms/recording.hpp"
-#include "obms/server.hpp"
-#include "obms/supervisor.hpp"
+#include "obms/control/recording.hpp"
+#include "obms/net/server.hpp"
+#include "obms/control/supervisor.hpp"
 
 namespace obms {
 
 /// No token configured and a non-loopback address: rewrites the listen host
 /// to 127.0.0.1 and returns true (the caller logs it).
 bool enforce_loopback_without_tokens(Config& config);
+/// The mode names of welcome: every mode, estop and fault, and those taking drive commands.
+void set_modes(ServerInfo& info, const ModeRegistry& modes);
 
 class Daemon {
  public:
   /// Builds everything; nothing runs yet. `sink` (the store) may be null.
-  Daemon(Config config, Backend backend, store::SampleSink* sink = nullptr);
+  /// `modes` is built by the caller (main, a test): the built-ins and any
+  /// user modes; attach_store() adds replay.
+  Daemon(Config config, Backend backend, store::SampleSink* sink = nullptr,
+         ModeRegistry modes = ModeRegistry::with_builtins());
   ~Daemon();
   Daemon(const Daemon&) = delete;
   Daemon& operator=(const Daemon&) = delete;

@@ -138,22 +138,32 @@ common::Result<void> Learner::save(const std::filesystem::path& path, const nloh
   return learn::save_model(copy, path);
 }
 
-common::Result<void> Learner::load(const std::filesystem::path& path) {
+common::Result<learn::Model> Learner::read_model(const std::filesystem::path& path) {
   auto m = learn::load_model(path);
   if (!m) {
-    if (m.error().code == "io") return common::fail("model_io", m.error().message);
-    return common::fail("bad_model", m.error().message);
+    if (m.error().code == "io") return common::Error{"model_io", m.error().message};
+    return common::Error{"bad_model", m.error().message};
   }
-  if (!(m->normalization == normalization_)) {
-    return common::fail("bad_model", path.string() + ": its inputs/outputs (" +
-                                         std::to_string(m->normalization.physical_input_dim()) +
+  return std::move(m).value();
+}
+
+common::Result<void> Learner::adopt(learn::Model model, const std::string& where) {
+  if (!(model.normalization == normalization_)) {
+    return common::fail("bad_model", where + ": its inputs/outputs (" +
+                                         std::to_string(model.normalization.physical_input_dim()) +
                                          " inputs) do not match this robot's learner (" +
                                          std::to_string(normalization_.physical_input_dim()) + " inputs, " +
                                          input_kind() + "); check [learning] inputs and the sonar ranges");
   }
-  model_ = std::move(*m);
+  model_ = std::move(model);
   model_.network.reserve(reserve_units_);
   return {};
+}
+
+common::Result<void> Learner::load(const std::filesystem::path& path) {
+  auto m = read_model(path);
+  if (!m) return m.error();
+  return adopt(std::move(m).value(), path.string());
 }
 
 }  // namespace obms

@@ -59,6 +59,13 @@ class Learner {
   [[nodiscard]] common::Result<void> save(const std::filesystem::path& path, const nlohmann::json& meta) const;
   /// Loads a model; it must have this robot's input/output scaling ("bad_model" otherwise).
   [[nodiscard]] common::Result<void> load(const std::filesystem::path& path);
+  /// Reads and parses a model file without touching the learner (any
+  /// thread: the worker reads, the control thread adopts). Errors:
+  /// model_io (the file), bad_model (its content).
+  [[nodiscard]] static common::Result<learn::Model> read_model(const std::filesystem::path& path);
+  /// Takes a model read by read_model() (or trained elsewhere); it must have
+  /// this robot's scaling ("bad_model" naming `where` otherwise).
+  [[nodiscard]] common::Result<void> adopt(learn::Model model, const std::string& where);
 
   [[nodiscard]] std::size_t units() const noexcept { return model_.network.units(); }
   [[nodiscard]] std::uint64_t observations() const noexcept { return model_.network.observations(); }

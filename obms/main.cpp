@@ -98,7 +98,9 @@ int run(int argc, char** argv) {
                                                 {"seed", config.hal.seed}}
                                      .dump();
 
-  obms::Daemon daemon(std::move(config), std::move(*backend), db_store.get());
+  // The modes this daemon knows: add a user mode here (obms/modes/README.md).
+  obms::ModeRegistry modes = obms::ModeRegistry::with_builtins();
+  obms::Daemon daemon(std::move(config), std::move(*backend), db_store.get(), std::move(modes));
   if (db_store) daemon.attach_store(*db_store, world_json);
   daemon.on_stopped([&] {
     if (!db_store) return;

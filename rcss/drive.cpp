@@ -14,13 +14,21 @@ namespace {
 
 using namespace std::chrono_literals;
 
-bool is_driving_mode(const std::string& mode) { return mode == "teleop" || mode == "autonomous"; }
 
 std::string field(const proto::Json& j, const char* key) {
   return j.contains(key) && j[key].is_string() ? j[key].get<std::string>() : std::string();
 }
 
 }  // namespace
+
+bool takes_drive(const proto::Welcome& welcome, std::string_view mode) {
+  // A daemon older than drive_modes in welcome only had these two.
+  if (!welcome.drive_modes) return mode == "teleop" || mode == "autonomous";
+  for (const auto& m : *welcome.drive_modes) {
+    if (m == mode) return true;
+  }
+  return false;
+}
 
 common::Result<void> ClientDriveLink::send(const WheelCommand& c) {
   auto r = client_.drive(c.left_rad_s, c.right_rad_s);
@@ -38,7 +46,7 @@ common::Result<void> ClientDriveLink::check(bool& restart_from_neutral) {
     }
     if (event->name == "mode") {
       const std::string mode = field(body, "mode");
-      if (!is_driving_mode(mode)) {
+      if (!takes_drive(client_.welcome(), mode)) {
         std::string hint;
         if (mode == "estop" || mode == "fault") hint = "; run: rcss reset";
         return common::fail("robot_stopped", "obms switched to " + mode + " (reason " + field(body, "reason") +

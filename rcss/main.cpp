@@ -145,7 +145,7 @@ class App {
     std::printf("mode %s (was %s)\n", text_of(r.value("mode", Json())).c_str(),
                 text_of(r.value("previous", Json())).c_str());
     std::fflush(stdout);
-    if (target != "teleop" && target != "autonomous") return 0;
+    if (!rcss::takes_drive(client->welcome(), target)) return 0;
     // obms returns a moving mode to idle when its operator goes (PROTOCOL.md
     // section 4), so rcss holds the lease for as long as the mode should last.
     char hold_text[64] = "until Ctrl-C";
@@ -402,6 +402,9 @@ class App {
     auto client = connect(Role::control);
     const rcss::TeleopConfig teleop = rcss::teleop_for_robot(config_.teleop, client->welcome());
     const Json status = must(client->request("status"));
+    if (!rcss::takes_drive(client->welcome(), a.mode)) {
+      throw Failure{{"bad_mode", "drive --mode " + a.mode + ": obms does not take drive commands in that mode (welcome.drive_modes)"}};
+    }
     if (status.value("mode", std::string()) != a.mode) (void)must(client->set_mode(a.mode));
 
     std::unique_ptr<rcss::CommandSource> source;
@@ -474,8 +477,7 @@ int run(int argc, char** argv) {
   std::string mode_name;
   std::optional<double> hold_s;
   auto* mode = cli.add_subcommand("mode", "set the mode; teleop/autonomous hold the lease until Ctrl-C or --hold");
-  mode->add_option("MODE", mode_name, "idle, teleop or autonomous")->required()
-      ->check(CLI::IsMember({"idle", "teleop", "autonomous"}));
+  mode->add_option("MODE", mode_name, "a mode the daemon knows (welcome.modes: idle, teleop, autonomous, ...)")->required();
   mode->add_option("--hold", hold_s, "hold a moving mode this many seconds, then return to idle")
       ->check(CLI::Range(0.0, 86400.0));
 
@@ -495,8 +497,7 @@ int run(int argc, char** argv) {
   drive->add_option("--linear", d.linear, "scripted: forward velocity [m/s]");
   drive->add_option("--angular", d.angular, "scripted: turn rate [rad/s], counter-clockwise positive");
   drive->add_option("--for", d.for_s, "scripted: duration [s], then stop");
-  drive->add_option("--mode", d.mode, "mode to drive in: teleop (default) or autonomous (intervention)")
-      ->check(CLI::IsMember({"teleop", "autonomous"}));
+  drive->add_option("--mode", d.mode, "mode to drive in, one of welcome.drive_modes: teleop (default), autonomous (intervention), ...");
 
   bool monitor_json = false;
   std::optional<std::uint64_t> count;

@@ -11,7 +11,7 @@ class IdleMode final : public Mode {
   [[nodiscard]] std::string_view name() const noexcept override { return "idle"; }
   common::Result<void> enter(Learner&) override { return {}; }
   void step(TickContext&, StepResult& out) noexcept override { out.target = {}; }
-  [[nodiscard]] bool accepts_drive() const noexcept override { return false; }
+  [[nodiscard]] DrivePolicy drive_policy() const noexcept override { return DrivePolicy::none; }
   [[nodiscard]] bool moves() const noexcept override { return false; }
 };
 
@@ -22,7 +22,7 @@ class TeleopMode final : public Mode {
   [[nodiscard]] std::string_view name() const noexcept override { return "teleop"; }
   common::Result<void> enter(Learner&) override { return {}; }
   void step(TickContext& ctx, StepResult& out) noexcept override;
-  [[nodiscard]] bool accepts_drive() const noexcept override { return true; }
+  [[nodiscard]] DrivePolicy drive_policy() const noexcept override { return DrivePolicy::operator_drives; }
   [[nodiscard]] bool moves() const noexcept override { return true; }
 };
 
@@ -33,7 +33,7 @@ class AutonomousMode final : public Mode {
   [[nodiscard]] std::string_view name() const noexcept override { return "autonomous"; }
   common::Result<void> enter(Learner& learner) override;
   void step(TickContext& ctx, StepResult& out) noexcept override;
-  [[nodiscard]] bool accepts_drive() const noexcept override { return true; }
+  [[nodiscard]] DrivePolicy drive_policy() const noexcept override { return DrivePolicy::operator_overrides; }
   [[nodiscard]] bool moves() const noexcept override { return true; }
 };
 

@@ -6,7 +6,9 @@
 // The supervisor owns safety: it has already dropped stale commands, applied
 // the deadman and the neutral rule before step(), and it applies the motion
 // limits and stops to whatever step() returns. A mode only says what it
-// would like the wheels to do.
+// would like the wheels to do, and declares (drive_policy, moves,
+// needs_operator) how the supervisor's rules apply to it: the supervisor
+// never compares mode names.
 
 #include <array>
 #include <optional>
@@ -14,11 +16,19 @@
 
 #include "common/result.hpp"
 #include "hal/robot.hpp"
+#include "obms/blackboard.hpp"
 #include "obms/learner.hpp"
 
 namespace obms {
 
 class TeachingPerturbation;  // obms/modes/perturbation.hpp
+
+/// How a mode takes the operator's drive commands (PROTOCOL.md section 6).
+enum class DrivePolicy : std::uint8_t {
+  none,                ///< drive is refused (wrong_mode)
+  operator_drives,     ///< the operator drives: no fresh command is a deadman stop (teleop)
+  operator_overrides,  ///< the mode drives; a fresh command overrides it, and its end simply hands back (autonomous)
+};
 
 /// What a mode sees on each tick.
 struct TickContext {
@@ -32,6 +42,7 @@ struct TickContext {
   /// DART-style teaching perturbation ([teaching], set_learning); null when
   /// none is configured. Only teleop uses it (TeleopMode::step).
   TeachingPerturbation* teaching = nullptr;
+  common::Duration now{0};                   ///< [ns] control-clock time (replay paces by it)
 };
 
 /// What a mode answers.
@@ -44,6 +55,10 @@ struct StepResult {
   /// [rad/s] teaching perturbation added to `target` this tick (before the
   /// limits), if any; the supervisor returns the perturbation to rest otherwise.
   std::optional<hal::WheelCommand> perturbation;
+  /// The mode has finished its job (a replay played out): the supervisor
+  /// returns to idle with `finished_reason`.
+  bool finished = false;
+  ModeReason finished_reason = ModeReason::request;
 };
 
 class Mode {
@@ -56,12 +71,23 @@ class Mode {
   virtual common::Result<void> enter(Learner& learner) = 0;
   /// One control tick. Must not block, allocate or throw.
   virtual void step(TickContext& ctx, StepResult& out) noexcept = 0;
-  /// Called when another mode takes over (the wheels are zeroed after).
-  virtual void exit() noexcept {}
-  /// True when the mode accepts drive commands (teleop, autonomous).
-  [[nodiscard]] virtual bool accepts_drive() const noexcept = 0;
-  /// True when the mode may move the robot (operator loss stops it).
+  /// Called when another mode (or a stop) takes over, with the reason; the
+  /// wheels are zeroed after.
+  virtual void exit(ModeReason /*why*/) noexcept {}
+  /// How drive commands apply in this mode.
+  [[nodiscard]] virtual DrivePolicy drive_policy() const noexcept = 0;
+  /// True when the mode may move the robot: the store's fault and the
+  /// operator's loss stop it, and the wheels are held at zero otherwise.
   [[nodiscard]] virtual bool moves() const noexcept = 0;
+  /// True when the mode runs on the operator's behalf, so losing the
+  /// operator ends it (every moving mode; replay too).
+  [[nodiscard]] virtual bool needs_operator() const noexcept { return moves(); }
+  /// True when set_mode may enter it by name (replay is entered by its own
+  /// request, which opens the session first).
+  [[nodiscard]] virtual bool selectable() const noexcept { return true; }
+  /// Last word on the published snapshot of a tick in this mode (replay
+  /// shows the recorded sample instead of the live one). Must not allocate.
+  virtual void annotate(Snapshot& /*snapshot*/) const noexcept {}
 };
 
 }  // namespace obms

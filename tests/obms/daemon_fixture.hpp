@@ -19,10 +19,11 @@ namespace obms::testing {
 
 class RunningDaemon {
  public:
-  explicit RunningDaemon(Config config) {
+  /// `modes`: the registry main would build (built-ins unless a test adds its own).
+  explicit RunningDaemon(Config config, ModeRegistry modes = ModeRegistry::with_builtins()) {
     auto backend = make_backend(config);
     if (!backend) throw std::runtime_error(backend.error().message);
-    daemon_ = std::make_unique<Daemon>(std::move(config), std::move(*backend));
+    daemon_ = std::make_unique<Daemon>(std::move(config), std::move(*backend), nullptr, std::move(modes));
     auto r = daemon_->start();
     if (!r) throw std::runtime_error(r.error().message);
     port_ = daemon_->port();

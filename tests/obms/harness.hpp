@@ -11,7 +11,8 @@
 #include "obms/config.hpp"
 #include "obms/learner.hpp"
 #include "obms/modes/registry.hpp"
-#include "obms/supervisor.hpp"
+#include "obms/net/request_decoder.hpp"
+#include "obms/control/supervisor.hpp"
 
 namespace obms::testing {
 
@@ -35,14 +36,17 @@ struct Harness {
     for (int i = 0; i < n; ++i) tick();
   }
   /// Executes a loop request from `client` and returns the reply message.
+  /// The body goes through the io thread's decoder first, as over TCP.
   proto::Json request(std::uint64_t client, std::string type, proto::Json body = proto::Json::object()) {
+    const std::uint64_t id = next_id++;
+    body["type"] = type;
+    auto command = decode_command(type, body, DecodeContext{"test"});
+    if (!command) return proto::make_error(id, command.error().code, command.error().message);
     LoopRequest r;
     r.client_id = client;
     r.lease_holder = board.lease().second == client;
-    r.id = next_id++;
-    r.type = type;
-    body["type"] = type;
-    r.body = body;
+    r.id = id;
+    r.command = std::move(*command);
     board.push_request(std::move(r));
     supervisor->process_requests();
     auto replies = board.take_replies();

@@ -40,6 +40,7 @@ struct ServerInfo {
 };
 
 class Session;
+class ModeRegistry;
 
 class Server {
  public:
@@ -62,6 +63,8 @@ class Server {
   void shutdown(std::string reason, std::function<void()> done);
   /// The status object's "store" member (obms/recording.hpp); unset = no database. Before start().
   void set_store_status(std::function<proto::Json()> f) { store_status_ = std::move(f); }
+  /// The mode names welcome announces (before start()).
+  void set_modes(const ModeRegistry& modes);
   /// Connected sessions (io thread).
   [[nodiscard]] std::size_t session_count() const noexcept { return sessions_.size(); }
 

@@ -1,4 +1,4 @@
-#include "obms/limits.hpp"
+#include "obms/control/limits.hpp"
 
 #include <algorithm>
 #include <cmath>

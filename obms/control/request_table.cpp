@@ -1,0 +1,85 @@
+#include "obms/control/request_table.hpp"
+
+#include <array>
+
+#include "obms/control/commands.hpp"
+
+namespace obms {
+
+namespace {
+
+constexpr std::array<RequestRule, 27> kRequests{{
+    {"ping", Access::anyone, Answerer::io, false},
+    {"status", Access::anyone, Answerer::io, false},
+    {"subscribe", Access::anyone, Answerer::io, false},
+    {"drive", Access::holder, Answerer::io, false},
+    {"release", Access::holder, Answerer::io, false},
+    {"step", Access::holder, Answerer::io, false},
+    {"set_mode", Access::holder, Answerer::control, false},
+    {"set_learning", Access::holder, Answerer::control, false},
+    {"estop", Access::holder_or_estop, Answerer::control, false},
+    {"reset", Access::holder, Answerer::control, false},
+    {"model_info", Access::anyone, Answerer::control, false},
+    {"model_save", Access::holder, Answerer::worker, false},
+    {"model_load", Access::holder, Answerer::worker, false},
+    {"model_reset", Access::holder, Answerer::control, false},
+    {"model_consolidate", Access::holder, Answerer::control, false},
+    {"lockstep", Access::holder, Answerer::control, false},
+    {"sim_place", Access::holder, Answerer::control, true},
+    {"sim_noise", Access::holder, Answerer::control, true},
+    {"sim_reseed", Access::holder, Answerer::control, true},
+    {"session_start", Access::holder, Answerer::worker, false},
+    {"session_stop", Access::holder, Answerer::control, false},
+    {"session_list", Access::anyone, Answerer::worker, false},
+    {"replay", Access::holder, Answerer::worker, false},
+    {"replay_stop", Access::holder, Answerer::control, false},
+    {"retrain", Access::holder, Answerer::worker, false},
+    {"hello", Access::anyone, Answerer::io, false},  // handshake only: refused once ready
+    {"auth", Access::anyone, Answerer::io, false},   // handshake only: refused once ready
+}};
+
+struct NameOf {
+  const char* operator()(const SetModeCmd&) const noexcept { return "set_mode"; }
+  const char* operator()(const SetLearningCmd&) const noexcept { return "set_learning"; }
+  const char* operator()(const EstopCmd&) const noexcept { return "estop"; }
+  const char* operator()(const ResetCmd&) const noexcept { return "reset"; }
+  const char* operator()(const ModelInfoCmd&) const noexcept { return "model_info"; }
+  const char* operator()(const ModelSaveCmd&) const noexcept { return "model_save"; }
+  const char* operator()(const ModelLoadCmd&) const noexcept { return "model_load"; }
+  const char* operator()(const ModelResetCmd&) const noexcept { return "model_reset"; }
+  const char* operator()(const ModelConsolidateCmd&) const noexcept { return "model_consolidate"; }
+  const char* operator()(const LockstepCmd&) const noexcept { return "lockstep"; }
+  const char* operator()(const SimPlaceCmd&) const noexcept { return "sim_place"; }
+  const char* operator()(const SimNoiseCmd&) const noexcept { return "sim_noise"; }
+  const char* operator()(const SimReseedCmd&) const noexcept { return "sim_reseed"; }
+  const char* operator()(const SessionStartCmd&) const noexcept { return "session_start"; }
+  const char* operator()(const SessionStopCmd&) const noexcept { return "session_stop"; }
+  const char* operator()(const SessionListCmd&) const noexcept { return "session_list"; }
+  const char* operator()(const ReplayCmd&) const noexcept { return "replay"; }
+  const char* operator()(const ReplayStopCmd&) const noexcept { return "replay_stop"; }
+  const char* operator()(const RetrainCmd&) const noexcept { return "retrain"; }
+};
+
+}  // namespace
+
+const char* command_name(const Command& c) noexcept { return std::visit(NameOf{}, c); }
+
+std::span<const RequestRule> request_table() noexcept { return kRequests; }
+
+std::optional<RequestRule> find_request(std::string_view type) noexcept {
+  for (const auto& r : kRequests) {
+    if (r.type == type) return r;
+  }
+  return std::nullopt;
+}
+
+bool allowed(const RequestRule& rule, bool monitor, bool holder, bool monitor_may_estop) noexcept {
+  switch (rule.access) {
+    case Access::anyone: return true;
+    case Access::holder: return holder && !monitor;
+    case Access::holder_or_estop: return (holder && !monitor) || monitor_may_estop;
+  }
+  return false;
+}
+
+}  // namespace obms

@@ -1,0 +1,269 @@
+#include "obms/control/supervisor.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <filesystem>
+
+#include "obms/control/recording.hpp"
+#include "obms/modes/replay_mode.hpp"
+
+namespace obms {
+
+Supervisor::Supervisor(hal::Robot& robot, hal::SimControl* sim, common::Clock& clock, Blackboard& board,
+                       const Config& config, ModeRegistry& modes, Learner& learner, store::SampleSink* sink)
+    : robot_(robot),
+      sim_(sim),
+      clock_(clock),
+      board_(board),
+      config_(config),
+      learner_(learner),
+      sink_(sink),
+      period_s_(1.0 / config.control.rate_hz),
+      machine_(modes),
+      gate_(config.safety.deadman_s),
+      limiter_(config.safety.limits_enabled, config.safety.max_wheel_speed_rad_s, config.safety.max_wheel_accel_rad_s2,
+               robot.description().max_wheel_speed_rad_s),
+      teaching_(config.teaching,
+                std::min(config.safety.max_wheel_speed_rad_s, robot.description().max_wheel_speed_rad_s),
+                config.safety.neutral_rad_s),
+      learning_(config.learning.on_at_start),
+      worker_(std::make_unique<Worker>([&board] { board.wake_control(); })) {}
+
+Supervisor::~Supervisor() = default;
+
+void Supervisor::set_recording(Recording* recording, ReplayMode* replay) noexcept {
+  recording_ = recording;
+  replay_ = replay;
+}
+
+common::Result<void> Supervisor::start() {
+  if (robot_.state() == hal::State::unconfigured) {
+    if (auto r = robot_.configure(); !r) return r;
+  }
+  if (robot_.state() == hal::State::inactive) {
+    if (auto r = robot_.activate(); !r) return r;
+  }
+  if (!config_.model.load_at_start.empty()) {
+    // Before the loop runs: reading the file here delays nothing.
+    const auto path = std::filesystem::path(config_.model.dir) / config_.model.load_at_start;
+    if (auto r = learner_.load(path); !r) return r;
+    model_name_ = config_.model.load_at_start;
+    spdlog::info("model {} loaded: {} units", path.string(), learner_.units());
+  }
+  refresh_snapshot_state();  // the start-up session records the settings in force
+  if (recording_ != nullptr) {
+    if (auto r = recording_->on_start(*this, snapshot_); !r) return r;
+  }
+  snapshot_.t = clock_.now();
+  refresh_snapshot_state();
+  board_.publish(snapshot_);
+  return {};
+}
+
+void Supervisor::refresh_snapshot_state() noexcept {
+  snapshot_.mode.set(machine_.name());
+  snapshot_.previous_mode.set(machine_.previous());
+  snapshot_.mode_reason = machine_.reason();
+  snapshot_.mode_changes = machine_.changes();
+  snapshot_.learning = learning_;
+  snapshot_.neutral_required = gate_.neutral_required();
+  snapshot_.deadman_trips = gate_.deadman_trips();
+  snapshot_.last_applied_seq = gate_.last_applied_seq();
+  snapshot_.units = static_cast<std::uint32_t>(learner_.units());
+  snapshot_.observations = learner_.observations();
+  snapshot_.network_inputs = static_cast<std::uint32_t>(learner_.network_inputs());
+  snapshot_.model_name.set(model_name_);
+  snapshot_.lockstep_client = lockstep_client_;
+  const TeachingConfig& tc = teaching_.settings();
+  snapshot_.teaching.perturb_turn = tc.perturb_turn;
+  snapshot_.teaching.perturb_tau_s = tc.perturb_tau_s;
+  snapshot_.teaching.perturb_max = tc.effective_max();
+  snapshot_.teaching.perturb_max_default = !tc.perturb_max.has_value();
+  snapshot_.teaching.perturb_seed = tc.perturb_seed;
+  snapshot_.teaching.scale_rad_s = teaching_.scale_rad_s();
+}
+
+void Supervisor::zero_now() noexcept {
+  limiter_.reset();
+  snapshot_.wheel_cmd = {};
+  if (robot_.state() == hal::State::active) (void)robot_.write(hal::WheelCommand{});
+}
+
+void Supervisor::enter_safety(SafetyState state, ModeReason reason, std::string_view fault) noexcept {
+  machine_.stop(state, reason);
+  (void)robot_.emergency_stop();
+  zero_now();
+  gate_.require_neutral(input_.seq);
+  if (state == SafetyState::fault) {
+    snapshot_.fault.set(fault);
+    ++snapshot_.faults;
+    spdlog::error("HAL fault: {}", fault);
+  }
+}
+
+void Supervisor::operator_lost() noexcept {
+  zero_now();
+  gate_.operator_lost(input_.seq);
+  lockstep_client_ = 0;
+  if (machine_.safety() == SafetyState::normal && machine_.active().needs_operator()) {
+    machine_.to_idle(ModeReason::operator_lost);
+  }
+}
+
+void Supervisor::sync_lease(std::uint64_t epoch, std::uint64_t holder) noexcept {
+  const std::uint64_t before = lease_.holder();
+  if (!lease_.update(epoch, holder)) return;
+  if (before != 0) operator_lost();
+  gate_.new_lease();
+  if (lockstep_client_ != lease_.holder()) lockstep_client_ = 0;
+  if (recording_ != nullptr) recording_->on_lease_change(*this, lease_, snapshot_);
+}
+
+void Supervisor::stop_for_store_fault() noexcept {
+  if (!machine_.moving()) return;
+  zero_now();
+  gate_.require_neutral(input_.seq);
+  machine_.to_idle(ModeReason::store_fault);
+  snapshot_.wheel_cmd = {};
+  refresh_snapshot_state();
+}
+
+void Supervisor::tick() noexcept {
+  const common::Duration now = clock_.now();
+  board_.operator_input(input_);
+
+  // Lease changes: losing the operator zeroes the wheels at once.
+  sync_lease(input_.lease_epoch, input_.holder);
+
+  // Read the robot. A failing read is a fault: stop and report.
+  const hal::Status rs = robot_.read(now, frame_);
+  if (rs != hal::Status::ok) {
+    if (machine_.safety() != SafetyState::fault && machine_.safety() != SafetyState::estop) {
+      const auto& h = frame_.health;
+      char msg[160];
+      std::snprintf(msg, sizeof msg, "HAL read %s (motor board %s, sensor board %s, %u timeouts, %u bad frames)",
+                    rs == hal::Status::error ? "failed" : "asked to deactivate", h.motor_board_ok ? "ok" : "silent",
+                    h.sensor_board_ok ? "ok" : "silent", h.timeouts, h.bad_frames);
+      enter_safety(SafetyState::fault, ModeReason::hal_fault, msg);
+    }
+    // The HAL contract (hal/robot.hpp): a backend asking to deactivate is
+    // deactivated; reset re-activates it.
+    if (rs == hal::Status::deactivate && robot_.state() == hal::State::active) (void)robot_.deactivate();
+  } else if (machine_.safety() == SafetyState::normal && (frame_.bumper_bits != 0 || frame_.estop)) {
+    enter_safety(SafetyState::estop, frame_.bumper_bits != 0 ? ModeReason::bumper : ModeReason::board_estop, {});
+  }
+
+  // The operator's command in force (fresh, after neutral), per the mode's policy.
+  Mode& mode = machine_.active();
+  const GateDecision gate = gate_.decide(now, input_, mode.drive_policy(), machine_.safety() == SafetyState::normal);
+  const std::optional<hal::WheelCommand>& op_cmd = gate.command;
+  snapshot_.deadman = gate.deadman;
+
+  // The mode decides; the supervisor limits and enforces stops.
+  StepResult out;
+  hal::WheelCommand cmd{};
+  if (machine_.safety() == SafetyState::normal) {
+    TickContext ctx{frame_, robot_.description(), common::to_seconds(now), period_s_, op_cmd, learning_, learner_,
+                    &teaching_, now};
+    mode.step(ctx, out);
+    const bool operator_stopped = mode.drive_policy() == DrivePolicy::operator_drives && !op_cmd;
+    if (gate.deadman_stop || operator_stopped || !mode.moves()) {
+      limiter_.reset();  // zero at once, not slewed down
+      cmd = {};
+      out.perturbation.reset();
+    } else {
+      // A teaching perturbation is already in out.target: it is limited like any command.
+      cmd = limiter_.apply(out.target, period_s_);
+    }
+    if (robot_.write(cmd) != hal::Status::ok) {
+      enter_safety(SafetyState::fault, ModeReason::hal_fault, "HAL write failed: the motor board refused the command");
+      cmd = {};
+      out.perturbation.reset();
+    }
+  } else if (machine_.safety() == SafetyState::estop && robot_.state() == hal::State::active) {
+    (void)robot_.write(hal::WheelCommand{});
+  }
+
+  snapshot_.tick += 1;
+  snapshot_.t = now;
+  snapshot_.frame = frame_;
+  snapshot_.wheel_cmd = cmd;
+  snapshot_.operator_cmd = op_cmd;
+  snapshot_.learner_out = out.learner_out;
+  snapshot_.intervention = out.intervention;
+  // Not perturbed this tick: the next perturbation starts from zero.
+  if (!out.perturbation) teaching_.rest();
+  snapshot_.perturbation = out.perturbation;
+  if (out.finished && machine_.safety() == SafetyState::normal && &machine_.active() == &mode) {
+    machine_.to_idle(out.finished_reason);
+  }
+  refresh_snapshot_state();
+  // The mode has the last word on what is shown (replay: the recorded sample).
+  snapshot_.replay = {};
+  if (machine_.safety() == SafetyState::normal) machine_.active().annotate(snapshot_);
+  if (recording_ != nullptr) recording_->on_tick(*this, snapshot_);
+  board_.publish(snapshot_);
+  record_sample(out, op_cmd, cmd);
+}
+
+void Supervisor::record_sample(const StepResult& out, const std::optional<hal::WheelCommand>& op_cmd,
+                               const hal::WheelCommand& cmd) noexcept {
+  if (sink_ == nullptr) return;
+  sample_.tick = snapshot_.tick;
+  sample_.mode = {};
+  const auto name = snapshot_.mode.view();
+  for (std::size_t i = 0; i < name.size() && i + 1 < sample_.mode.size(); ++i) sample_.mode[i] = name[i];
+  sample_.learning = out.learned;
+  sample_.frame = frame_;
+  sample_.operator_cmd = op_cmd;
+  sample_.wheel_cmd = cmd;
+  sample_.learner_out_rad_s = out.learner_out;
+  sample_.units = static_cast<std::uint32_t>(learner_.units());  // live, also during a replay
+  (void)sink_->offer(sample_);
+}
+
+void Supervisor::process_requests() {
+  auto requests = board_.take_requests();
+  auto completions = worker_->take_completions();
+  if (requests.empty() && completions.empty()) return;
+  const auto [epoch, holder] = board_.lease();
+  // Apply a lease change before the new holder's requests: otherwise the
+  // next tick would treat it as "operator lost" and undo, say, its set_mode.
+  sync_lease(epoch, holder);
+  // Replies go out only after the state they report is published, so a
+  // client acting on a reply (drive after set_mode teleop) never meets the
+  // previous state in the io thread.
+  replies_.clear();
+  for (auto& c : completions) complete(c);
+  for (auto& r : requests) {
+    Outcome result = execute(r, lease_.held_by(r.client_id));
+    if (!result) continue;  // the worker answers later
+    if (recording_ != nullptr) recording_->after_command(*this, r.command, result->ok(), snapshot_);
+    answer(ReplyTo{r.client_id, r.id}, *result);
+  }
+  refresh_snapshot_state();
+  board_.publish(snapshot_);
+  for (auto& reply : replies_) board_.push_reply(std::move(reply));
+}
+
+void Supervisor::answer(const ReplyTo& to, const common::Result<proto::Json>& result) {
+  if (to.client_id == 0) return;
+  LoopReply reply;
+  reply.client_id = to.client_id;
+  if (!result) {
+    reply.message = proto::make_error(to.id, result.error().code, result.error().message);
+  } else if (to.id) {
+    reply.message = proto::make_reply(*to.id, *result);
+  } else {
+    return;  // no id and it worked: nothing to say
+  }
+  replies_.push_back(std::move(reply));
+}
+
+void Supervisor::stop() noexcept {
+  zero_now();
+  if (robot_.state() == hal::State::active) (void)robot_.deactivate();
+}
+
+}  // namespace obms

@@ -1,0 +1,150 @@
+#pragma once
+// The Management and supervision level's core, run by the control thread:
+// tick() is one control cycle (HAL read, safety checks, the operator gate,
+// the active mode's step, limits, HAL write, publish, store), and
+// process_requests() executes the typed commands and the worker's
+// completions between ticks. Each rule has one owner:
+//   mode and safety state  -> ModeMachine   (obms/control/mode_machine.hpp)
+//   operator's commands    -> OperatorGate  (obms/control/operator_gate.hpp)
+//   the lease as seen here -> OperatorLease (obms/control/operator_lease.hpp)
+//   motion limits          -> MotionLimiter (obms/control/limits.hpp)
+//   file and database work -> Worker        (obms/control/worker.hpp)
+//   sessions, store health -> Recording     (obms/control/recording.hpp)
+// Tests drive tick() and process_requests() directly with a FakeRobot and a
+// SimClock (tests/obms/harness.hpp).
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "common/clock.hpp"
+#include "hal/robot.hpp"
+#include "hal/sim_control.hpp"
+#include "obms/blackboard.hpp"
+#include "obms/config.hpp"
+#include "obms/control/limits.hpp"
+#include "obms/control/mode_machine.hpp"
+#include "obms/control/operator_gate.hpp"
+#include "obms/control/operator_lease.hpp"
+#include "obms/control/worker.hpp"
+#include "obms/learner.hpp"
+#include "obms/modes/perturbation.hpp"
+#include "obms/modes/registry.hpp"
+#include "store/sample.hpp"
+
+namespace obms {
+
+class Recording;
+class ReplayMode;
+
+/// What executing a command gave: a result or error to send now, or nothing
+/// yet (the worker answers later, through a completion).
+using Outcome = std::optional<common::Result<proto::Json>>;
+
+class Supervisor {
+ public:
+  /// Everything it drives; all references outlive the Supervisor. `sim` is
+  /// null on real hardware, `sink` null without a database.
+  Supervisor(hal::Robot& robot, hal::SimControl* sim, common::Clock& clock, Blackboard& board, const Config& config,
+             ModeRegistry& modes, Learner& learner, store::SampleSink* sink);
+  ~Supervisor();
+  Supervisor(const Supervisor&) = delete;
+  Supervisor& operator=(const Supervisor&) = delete;
+
+  /// Configures and activates the robot, loads [model] load_at_start, and
+  /// publishes the first snapshot (mode idle). Errors name the device/file.
+  [[nodiscard]] common::Result<void> start();
+  /// Executes every queued command and worker completion (replies go to the blackboard).
+  void process_requests();
+  /// One control cycle at clock.now().
+  void tick() noexcept;
+  /// Wheels to zero, robot deactivated (shutdown).
+  void stop() noexcept;
+
+  [[nodiscard]] std::uint64_t ticks() const noexcept { return snapshot_.tick; }
+  /// Client lock-stepping the loop (0 = none).
+  [[nodiscard]] std::uint64_t lockstep_client() const noexcept { return lockstep_client_; }
+  /// Current mode name (estop/fault included).
+  [[nodiscard]] std::string_view mode_name() const noexcept { return machine_.name(); }
+  [[nodiscard]] const Snapshot& snapshot() const noexcept { return snapshot_; }
+  [[nodiscard]] double period_s() const noexcept { return period_s_; }
+  /// Called on every mode change with the new mode name (sd_notify STATUS=).
+  void on_mode_change(std::function<void(std::string_view)> callback) { machine_.on_change(std::move(callback)); }
+  [[nodiscard]] const TeachingPerturbation& teaching() const noexcept { return teaching_; }
+  /// Attaches the database glue (obms/control/recording.hpp) and its replay
+  /// mode; before start(). Null = no database.
+  void set_recording(Recording* recording, ReplayMode* replay) noexcept;
+
+  // --- for Recording (control thread)
+  [[nodiscard]] const Learner& learner() const noexcept { return learner_; }
+  [[nodiscard]] common::Duration now() const { return clock_.now(); }
+  [[nodiscard]] Worker& worker() noexcept { return *worker_; }
+  [[nodiscard]] const ModeMachine& modes() const noexcept { return machine_; }
+  /// The store stopped recording: a moving robot stops (PROTOCOL.md 11.3).
+  void stop_for_store_fault() noexcept;
+  /// Enters replay with an opened session (idle only).
+  [[nodiscard]] common::Result<proto::Json> begin_replay(std::shared_ptr<store::Replayer> replayer);
+  /// Ends a replay in progress (replay_stop); the replayed count, or an error.
+  [[nodiscard]] common::Result<proto::Json> end_replay();
+  /// Adopts a model read by the worker (model_load, retrain ... load).
+  [[nodiscard]] common::Result<void> adopt_model(learn::Model model, const std::string& name, const std::string& path);
+  /// Sets the session id shown in status and telemetry.
+  void set_session(std::int64_t id) noexcept { snapshot_.session_id = id; }
+
+ private:
+  // obms/control/supervisor_commands.cpp: one function per command.
+  Outcome execute(const LoopRequest& r, bool is_holder);
+  Outcome run(const SetModeCmd& c);
+  Outcome run(const SetLearningCmd& c);
+  Outcome run(const EstopCmd& c, const LoopRequest& r, bool is_holder);
+  Outcome run(const ResetCmd& c);
+  Outcome run(const ModelSaveCmd& c, const LoopRequest& r);
+  Outcome run(const ModelLoadCmd& c, const LoopRequest& r);
+  Outcome run(const ModelResetCmd& c);
+  Outcome run(const ModelConsolidateCmd& c);
+  Outcome run(const LockstepCmd& c, const LoopRequest& r);
+  Outcome run(const SimPlaceCmd& c);
+  Outcome run(const SimNoiseCmd& c);
+  Outcome run(const SimReseedCmd& c);
+  void complete(Completion& c);
+  void answer(const ReplyTo& to, const common::Result<proto::Json>& result);
+  [[nodiscard]] proto::Json model_object() const;
+
+  void enter_safety(SafetyState state, ModeReason reason, std::string_view fault) noexcept;
+  void operator_lost() noexcept;
+  void sync_lease(std::uint64_t epoch, std::uint64_t holder) noexcept;
+  void zero_now() noexcept;
+  void refresh_snapshot_state() noexcept;
+  void record_sample(const StepResult& out, const std::optional<hal::WheelCommand>& op_cmd,
+                     const hal::WheelCommand& cmd) noexcept;
+
+  hal::Robot& robot_;
+  hal::SimControl* sim_;
+  common::Clock& clock_;
+  Blackboard& board_;
+  const Config& config_;
+  Learner& learner_;
+  store::SampleSink* sink_;
+  double period_s_;
+  ModeMachine machine_;
+  OperatorGate gate_;
+  OperatorLease lease_;
+  MotionLimiter limiter_;
+  TeachingPerturbation teaching_;  ///< DART-style perturbation while teaching (teleop)
+  bool learning_ = false;
+  std::vector<LoopReply> replies_;  ///< replies of one process_requests(), sent after publish
+  std::uint64_t lockstep_client_ = 0;
+  std::string model_name_;
+  Snapshot snapshot_;
+  hal::SensorFrame frame_;
+  OperatorInput input_;
+  store::Sample sample_;
+  Recording* recording_ = nullptr;
+  ReplayMode* replay_ = nullptr;
+  std::unique_ptr<Worker> worker_;  // last: joined first, before what its completions refer to
+};
+
+}  // namespace obms

@@ -1,0 +1,341 @@
+// The Supervisor's commands (obms/control/commands.hpp): one function each,
+// dispatched by type. Fields were checked by the io thread's decoder; what
+// is checked here depends on the state at execution time (lease, mode).
+// Anything that reads or writes a file is posted to the worker, and
+// complete() finishes it when the worker answers.
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+#include "obms/control/recording.hpp"
+#include "obms/control/supervisor.hpp"
+#include "obms/modes/replay_mode.hpp"
+
+namespace obms {
+
+namespace {
+
+using proto::Json;
+using common::Error;
+
+Outcome fail(std::string code, std::string message) { return common::Result<Json>(Error{std::move(code), std::move(message)}); }
+Outcome ok(Json j) { return common::Result<Json>(std::move(j)); }
+
+template <class... F>
+struct Overloaded : F... { using F::operator()...; };
+template <class... F>
+Overloaded(F...) -> Overloaded<F...>;
+
+}  // namespace
+
+Outcome Supervisor::execute(const LoopRequest& r, bool is_holder) {
+  const std::string type = command_name(r.command);
+  // Requests served by the recording (session_*, replay, retrain).
+  if (Recording::handles(r.command)) {
+    if (recording_ == nullptr) return fail("no_store", type + " needs a database: start obms with --db FILE");
+    if (!std::holds_alternative<SessionListCmd>(r.command) && !is_holder) {
+      return fail("forbidden", type + " needs the operator lease (it was lost or taken over)");
+    }
+    return recording_->execute(*this, r);
+  }
+  if (std::holds_alternative<ModelInfoCmd>(r.command)) return ok(model_object());
+  if (const auto* e = std::get_if<EstopCmd>(&r.command)) return run(*e, r, is_holder);
+  if (!is_holder) return fail("forbidden", type + " needs the operator lease (it was lost or taken over)");
+  return std::visit(Overloaded{
+                        [&](const ModelSaveCmd& c) { return run(c, r); },
+                        [&](const ModelLoadCmd& c) { return run(c, r); },
+                        [&](const LockstepCmd& c) { return run(c, r); },
+                        [&](const EstopCmd& c) { return run(c, r, is_holder); },
+                        [&](const ModelInfoCmd&) { return ok(model_object()); },
+                        [&](const auto& c) -> Outcome {
+                          if constexpr (requires { this->run(c); }) {
+                            return run(c);
+                          } else {
+                            return fail("internal", type + " reached the supervisor");
+                          }
+                        },
+                    },
+                    r.command);
+}
+
+Outcome Supervisor::run(const SetModeCmd& c) {
+  const std::string previous(machine_.name());
+  if (c.mode == "estop" || c.mode == "fault") {
+    return fail("illegal_transition", "set_mode cannot enter " + c.mode + " (use the estop request)");
+  }
+  if (machine_.safety() == SafetyState::normal && !machine_.active().selectable() && c.mode != "idle") {
+    return fail("illegal_transition", previous + " -> " + c.mode + " is not allowed: set idle first (it ends the " +
+                                          previous + ")");
+  }
+  Mode* next = machine_.registry().find(c.mode);
+  if (next == nullptr) {
+    std::string known;
+    for (const auto& n : machine_.registry().names()) known += (known.empty() ? "" : ", ") + n;
+    return fail("bad_field", "set_mode.mode: unknown mode '" + c.mode + "' (known: " + known + ")");
+  }
+  if (machine_.safety() != SafetyState::normal) {
+    return fail("illegal_transition", previous + " -> " + c.mode + " is not allowed: send reset first");
+  }
+  if (next != &machine_.active()) {
+    if (!next->selectable()) {
+      return fail("illegal_transition", "set_mode cannot enter " + c.mode + ": it has its own request");
+    }
+    if (auto e = next->enter(learner_); !e) return fail(e.error().code, e.error().message);
+    // Into a mode where the operator drives, or one that holds still: the
+    // next command must start from neutral.
+    if (next->drive_policy() == DrivePolicy::operator_drives || !next->moves()) gate_.require_neutral(input_.seq);
+    if (!next->moves()) zero_now();
+    machine_.switch_to(*next, ModeReason::request);
+  }
+  return ok(Json{{"mode", std::string(machine_.name())}, {"previous", previous}});
+}
+
+Outcome Supervisor::run(const SetLearningCmd& c) {
+  TeachingConfig next = teaching_.settings();
+  const bool changed = c.perturb_turn || c.perturb_tau_s || c.perturb_max_given || c.perturb_seed;
+  if (c.perturb_turn) next.perturb_turn = *c.perturb_turn;
+  if (c.perturb_tau_s) next.perturb_tau_s = *c.perturb_tau_s;
+  if (c.perturb_max_given) next.perturb_max = c.perturb_max;
+  if (c.perturb_seed) next.perturb_seed = *c.perturb_seed;
+  // Checked against the settings in force: all or nothing changes.
+  if (auto k = check_teaching(next); !k) return fail("bad_field", "set_learning." + k.error().message);
+  learning_ = c.on;
+  spdlog::info("learning {}", learning_ ? "on" : "off");
+  if (changed) {
+    teaching_.configure(next);
+    ++snapshot_.teaching.changes;  // the store records the new settings (obms/control/recording.cpp)
+    spdlog::info("teaching perturbation: perturb_turn {}, perturb_tau_s {} s, perturb_max {}, seed {} ({:.3f} rad/s sigma)",
+                 next.perturb_turn, next.perturb_tau_s, next.effective_max(), next.perturb_seed,
+                 teaching_.sigma_rad_s());
+  }
+  refresh_snapshot_state();
+  return ok(Json{{"learning", learning_}, {"teaching", teaching_json(snapshot_)}});
+}
+
+Outcome Supervisor::run(const EstopCmd&, const LoopRequest& r, bool is_holder) {
+  // Monitors may stop the robot when configured, but a control client that
+  // lost the lease while asking is refused like any other late request.
+  if (!is_holder && !(config_.server.monitor_may_estop && !r.lease_holder)) {
+    return fail("forbidden", "estop needs the operator lease");
+  }
+  if (machine_.safety() != SafetyState::estop) enter_safety(SafetyState::estop, ModeReason::estop_request, {});
+  return ok(Json{{"mode", "estop"}});
+}
+
+Outcome Supervisor::run(const ResetCmd&) {
+  if (machine_.safety() == SafetyState::estop) {
+    if (frame_.bumper_bits != 0) {
+      return fail("bumper_pressed", "a bumper is still pressed (bits " + std::to_string(frame_.bumper_bits) +
+                                        "): free the robot before reset");
+    }
+    if (robot_.reset_emergency_stop() != hal::Status::ok) {
+      return fail("hal_fault", "the board refused to clear the emergency stop");
+    }
+  } else if (machine_.safety() == SafetyState::fault) {
+    (void)robot_.reset_emergency_stop();
+    if (robot_.state() == hal::State::inactive) {
+      if (auto a = robot_.activate(); !a) return fail("hal_fault", a.error().message);
+    }
+    hal::SensorFrame probe;
+    if (robot_.read(clock_.now(), probe) != hal::Status::ok) {
+      return fail("hal_fault", std::string("the HAL still fails: ") + std::string(snapshot_.fault.view()));
+    }
+    snapshot_.fault.set("");
+  } else {
+    return ok(Json{{"mode", std::string(machine_.name())}});
+  }
+  machine_.clear();
+  gate_.require_neutral(input_.seq);
+  limiter_.reset();
+  return ok(Json{{"mode", "idle"}});
+}
+
+Outcome Supervisor::run(const ModelSaveCmd& c, const LoopRequest& r) {
+  const auto path = std::filesystem::absolute(std::filesystem::path(config_.model.dir) / c.name);
+  // A copy of the network goes to the worker: serialising, writing and
+  // fsyncing a large model would otherwise stall the control loop.
+  learn::Model copy = learner_.model();
+  copy.meta = Json{{"saved_by", "obms"}, {"inputs", learner_.input_kind()}, {"tick", snapshot_.tick}};
+  if (sim_ != nullptr) copy.meta["world"] = sim_->world_name();
+  worker_->post([to = ReplyTo{r.client_id, r.id}, name = c.name, path, model = std::move(copy)]() -> Completion {
+    std::error_code ec;
+    std::filesystem::create_directories(path.parent_path(), ec);
+    if (ec) {
+      return ModelWritten{to, name, Error{"model_io", "cannot create the model directory " + path.parent_path().string() + ": " + ec.message()}};
+    }
+    if (auto s = learn::save_model(model, path); !s) return ModelWritten{to, name, Error{"model_io", s.error().message}};
+    return ModelWritten{to, name, Json{{"path", path.string()}, {"units", model.network.units()}}};
+  });
+  return std::nullopt;
+}
+
+Outcome Supervisor::run(const ModelLoadCmd& c, const LoopRequest& r) {
+  if (machine_.moving() && machine_.active().drive_policy() != DrivePolicy::operator_drives) {
+    return fail("wrong_mode", "model_load is not allowed while the network drives (" + std::string(machine_.name()) +
+                                  "); set idle first");
+  }
+  const auto path = std::filesystem::absolute(std::filesystem::path(config_.model.dir) / c.name);
+  worker_->post([to = ReplyTo{r.client_id, r.id}, name = c.name, path]() -> Completion {
+    return ModelRead{to, name, path.string(), Learner::read_model(path), std::nullopt};
+  });
+  return std::nullopt;
+}
+
+Outcome Supervisor::run(const ModelResetCmd&) {
+  if (machine_.moving() && machine_.active().drive_policy() != DrivePolicy::operator_drives) {
+    return fail("wrong_mode", "model_reset is not allowed while the network drives (" + std::string(machine_.name()) +
+                                  "); set idle first");
+  }
+  learner_.reset();
+  model_name_.clear();
+  return ok(model_object());
+}
+
+Outcome Supervisor::run(const ModelConsolidateCmd&) {
+  // The refit runs here, on the control thread, so it is allowed only
+  // while nothing moves: in idle the wheels are at zero and the operator
+  // gate has nothing to watch; a slow refit delays telemetry, not safety.
+  if (!machine_.idle()) {
+    return fail("wrong_mode", "model_consolidate is only allowed in idle (the refit pauses the control loop); "
+                              "set idle first");
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  auto c = learner_.consolidate();
+  if (!c) return fail(c.error().code, c.error().message);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  spdlog::info("model consolidated over {} samples: rmse {:.4f} -> {:.4f} ({:.1f} ms)", c->samples, c->rmse_before,
+               c->rmse_after, ms);
+  return ok(Json{{"units", learner_.units()},     {"samples", c->samples},     {"rmse_before", c->rmse_before},
+                 {"rmse_after", c->rmse_after}, {"width", c->width},         {"duration_ms", std::round(ms * 10.0) / 10.0}});
+}
+
+Outcome Supervisor::run(const LockstepCmd& c, const LoopRequest& r) {
+  if (config_.control.clock != ClockKind::lockstep) {
+    return fail("not_lockstep", "obms runs the real clock; start it with --clock lockstep (simulated backend)");
+  }
+  lockstep_client_ = c.enable ? r.client_id : 0;
+  spdlog::info("lock-step {} (client {})", c.enable ? "on" : "off", r.client_id);
+  return ok(Json{{"enabled", c.enable}, {"tick", snapshot_.tick}});
+}
+
+Outcome Supervisor::run(const SimPlaceCmd& c) {
+  if (sim_ == nullptr) return fail("not_simulated", "sim_place needs a simulated backend (this robot is real)");
+  // In estop this is the simulated equivalent of a person lifting the robot
+  // off the wall: the body moves, the bumpers release, and the mode stays
+  // estop until the client sends reset.
+  if (!machine_.idle() && machine_.safety() != SafetyState::estop) {
+    return fail("wrong_mode", "sim_place is only allowed in idle or estop (the robot must not be driven)");
+  }
+  const hal::Pose2D pose{c.x_m, c.y_m, c.heading_deg * M_PI / 180.0};
+  if (auto p = sim_->place(pose); !p) return fail("bad_field", "sim_place: " + p.error().message);
+  // place() releases the bumpers; the next tick reads that, but a reset sent
+  // before it must not be refused on the stale frame.
+  frame_.bumper_bits = 0;
+  limiter_.reset();
+  return ok(Json{{"x", c.x_m}, {"y", c.y_m}, {"heading_deg", c.heading_deg}});
+}
+
+Outcome Supervisor::run(const SimNoiseCmd& c) {
+  if (sim_ == nullptr) return fail("not_simulated", "sim_noise needs a simulated backend (this robot is real)");
+  sim_->set_noise_scale(c.scale);
+  return ok(Json{{"scale", c.scale}});
+}
+
+Outcome Supervisor::run(const SimReseedCmd& c) {
+  if (sim_ == nullptr) return fail("not_simulated", "sim_reseed needs a simulated backend (this robot is real)");
+  sim_->reseed(c.seed);
+  return ok(Json{{"seed", c.seed}});
+}
+
+common::Result<void> Supervisor::adopt_model(learn::Model model, const std::string& name, const std::string& path) {
+  if (auto a = learner_.adopt(std::move(model), path); !a) return a;
+  model_name_ = name;
+  spdlog::info("model loaded from {} ({} units)", path, learner_.units());
+  return {};
+}
+
+common::Result<proto::Json> Supervisor::begin_replay(std::shared_ptr<store::Replayer> replayer) {
+  if (replay_ == nullptr) return Error{"no_store", "replay needs a database: start obms with --db FILE"};
+  if (!machine_.idle()) {
+    return Error{"wrong_mode", "replay is only allowed in idle (mode is " + std::string(machine_.name()) + ")"};
+  }
+  const auto info = replayer->session();
+  const double rate = replayer->rate();
+  replay_->prepare(std::move(replayer));
+  if (auto e = replay_->enter(learner_); !e) return e.error();
+  zero_now();
+  machine_.switch_to(*replay_, ModeReason::replay);
+  spdlog::info("replaying session {} at rate {} ({} samples)", info.id, rate, info.sample_count);
+  return Json{{"session", info.id}, {"rate", rate}, {"samples", info.sample_count}};
+}
+
+common::Result<proto::Json> Supervisor::end_replay() {
+  if (replay_ == nullptr || &machine_.active() != replay_ || machine_.safety() != SafetyState::normal) {
+    return Error{"wrong_mode", "no replay is running"};
+  }
+  const Json result{{"session", replay_->replayer()->session().id}, {"played", replay_->played()}};
+  machine_.to_idle(ModeReason::replay_end);
+  return result;
+}
+
+void Supervisor::complete(Completion& completion) {
+  std::visit(Overloaded{
+                 [&](AnswerReady& c) { answer(c.to, c.result); },
+                 [&](ModelWritten& c) {
+                   if (c.result) {
+                     model_name_ = c.name;
+                     spdlog::info("model saved to {} ({} units)", (*c.result)["path"].get<std::string>(),
+                                  (*c.result)["units"].get<std::size_t>());
+                   }
+                   answer(c.to, c.result);
+                 },
+                 [&](ModelRead& c) {
+                   // The mode and lease may have changed while the file was read.
+                   auto refuse = [&](Error e) { answer(c.to, common::Result<Json>(std::move(e))); };
+                   const std::string saved = c.retrain ? "; the model is saved as " + c.path : "";
+                   if (!lease_.held_by(c.to.client_id)) return refuse(Error{"forbidden", "the operator lease was lost" + saved});
+                   if (c.retrain ? !machine_.idle()
+                                 : machine_.moving() && machine_.active().drive_policy() != DrivePolicy::operator_drives) {
+                     return refuse(Error{"wrong_mode", std::string(c.retrain ? "retrain load is only allowed in idle"
+                                                                             : "model_load is not allowed while the network drives") +
+                                                           " (mode is " + std::string(machine_.name()) + ")" + saved});
+                   }
+                   if (!c.model) return refuse(c.model.error());
+                   if (auto a = adopt_model(std::move(*c.model), c.name, c.path); !a) return refuse(a.error());
+                   if (recording_ != nullptr) recording_->model_replaced(*this, snapshot_);
+                   if (c.retrain) {
+                     (*c.retrain)["loaded"] = true;
+                     return answer(c.to, *c.retrain);
+                   }
+                   answer(c.to, model_object());
+                 },
+                 [&](ReplayOpened& c) {
+                   if (!lease_.held_by(c.to.client_id)) {
+                     return answer(c.to, common::Result<Json>(Error{"forbidden", "replay needs the operator lease (it was lost or taken over)"}));
+                   }
+                   if (recording_ != nullptr) answer(c.to, recording_->complete(*this, c, snapshot_));
+                 },
+                 [&](SessionOpened& c) {
+                   if (recording_ != nullptr) answer(c.to, recording_->complete(*this, c, snapshot_));
+                 },
+             },
+             completion);
+}
+
+Json Supervisor::model_object() const {
+  return Json{{"units", learner_.units()},
+              {"inputs", learner_.network_inputs()},
+              {"outputs", 2},
+              {"observations", learner_.observations()},
+              {"samples_used", learner_.samples_used()},
+              {"kept_samples", learner_.model().network.kept_samples()},
+              {"preset", config_.learning.preset},
+              {"mirror", learner_.model().mirror.enabled()},
+              {"input_kind", learner_.input_kind()},
+              {"name", model_name_.empty() ? Json(nullptr) : Json(model_name_)}};
+}
+
+}  // namespace obms

@@ -1,0 +1,66 @@
+#include "obms/control/worker.hpp"
+
+#include <spdlog/spdlog.h>
+
+namespace obms {
+
+Worker::Worker(std::function<void()> wake) : wake_(std::move(wake)), thread_([this] { run(); }) {}
+
+Worker::~Worker() {
+  {
+    std::lock_guard lock(mutex_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  thread_.join();
+}
+
+void Worker::post(std::function<Completion()> job) {
+  {
+    std::lock_guard lock(mutex_);
+    jobs_.push_back(std::move(job));
+  }
+  cv_.notify_one();
+}
+
+std::vector<Completion> Worker::take_completions() {
+  std::lock_guard lock(mutex_);
+  std::vector<Completion> out;
+  out.swap(done_);
+  return out;
+}
+
+std::size_t Worker::pending() const {
+  std::lock_guard lock(mutex_);
+  return jobs_.size() + running_;
+}
+
+void Worker::run() {
+  for (;;) {
+    std::function<Completion()> job;
+    {
+      std::unique_lock lock(mutex_);
+      cv_.wait(lock, [this] { return stop_ || !jobs_.empty(); });
+      if (jobs_.empty()) return;  // stopping, and nothing left to run
+      job = std::move(jobs_.front());
+      jobs_.pop_front();
+      ++running_;
+    }
+    std::optional<Completion> c;
+    try {
+      c = job();
+    } catch (const std::exception& e) {
+      // A job must answer; one that throws (out of memory, a bug) still
+      // answers nobody rather than taking the daemon down.
+      spdlog::error("worker job failed: {}", e.what());
+    }
+    {
+      std::lock_guard lock(mutex_);
+      if (c) done_.push_back(std::move(*c));
+      --running_;
+    }
+    if (wake_) wake_();
+  }
+}
+
+}  // namespace obms

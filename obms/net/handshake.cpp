@@ -1,0 +1,150 @@
+// The handshake (PROTOCOL.md section 3): hello, the optional HMAC challenge,
+// the operator lease granted or taken over, and the welcome message.
+
+// GCC 12 reports a false -Wnull-dereference inside Boost 1.74's Asio.
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+
+#include <spdlog/spdlog.h>
+
+#include "obms/net/server.hpp"
+#include "obms/net/session.hpp"
+#include "proto/auth.hpp"
+
+namespace obms {
+
+using proto::Json;
+
+namespace {
+constexpr const char* kServerName = "obms/0.1.0";
+}  // namespace
+
+void Server::handle(const std::shared_ptr<Session>& s, proto::Message m) {
+  switch (s->phase_) {
+    case Session::Phase::hello:
+      if (m.type == "hello") {
+        handle_hello(s, m);
+      } else {
+        s->send_json(proto::make_error(m.id, proto::code::not_ready, "send hello first (PROTOCOL.md section 3)"));
+      }
+      return;
+    case Session::Phase::auth:
+      if (m.type == "auth") {
+        handle_auth(s, m);
+      } else {
+        s->send_json(proto::make_error(m.id, proto::code::not_ready, "answer the challenge with auth first"));
+      }
+      return;
+    case Session::Phase::ready:
+      handle_request(s, m);
+      return;
+    case Session::Phase::closing:
+      return;
+  }
+}
+
+void Server::handle_hello(const std::shared_ptr<Session>& s, const proto::Message& m) {
+  auto version = proto::get_uint(m.body, "version", proto::kMaxJsonInteger, "hello");
+  if (!version) return s->fail_and_close(m.id, version.error().code, version.error().message);
+  if (static_cast<std::int64_t>(*version) != proto::kVersion) {
+    return s->fail_and_close(m.id, proto::code::bad_version,
+                             "protocol version " + std::to_string(*version) + " is not supported (supported: 1)");
+  }
+  auto role = proto::get_string(m.body, "role", 16, "hello");
+  if (!role) return s->fail_and_close(m.id, role.error().code, role.error().message);
+  const auto r = proto::parse_role(*role);
+  if (!r) return s->fail_and_close(m.id, proto::code::bad_field, "hello.role: '" + *role + "' is not control or monitor");
+  auto name = proto::get_string(m.body, "name", 64, "hello");
+  if (!name) return s->fail_and_close(m.id, name.error().code, name.error().message);
+  if (proto::has(m.body, "takeover")) {
+    auto t = proto::get_bool(m.body, "takeover", "hello");
+    if (!t) return s->fail_and_close(m.id, t.error().code, t.error().message);
+    s->takeover_ = *t;
+  }
+  s->role_ = *r;
+  s->name_ = *name;
+  if (!token_for(*r).empty()) {
+    s->nonce_ = proto::random_nonce_hex();
+    s->phase_ = Session::Phase::auth;
+    s->send_json(Json{{"type", "challenge"}, {"nonce", s->nonce_}});
+    return;
+  }
+  grant(s);
+}
+
+void Server::handle_auth(const std::shared_ptr<Session>& s, const proto::Message& m) {
+  auto mac = proto::get_string(m.body, "hmac", 128, "auth");
+  if (!mac) return s->fail_and_close(m.id, mac.error().code, mac.error().message);
+  const std::string expected = proto::auth_response(token_for(s->role_), s->role_, s->nonce_);
+  if (!proto::constant_time_equal(*mac, expected)) {
+    spdlog::warn("client {} ({}) failed authentication as {}", s->id_, s->peer_, proto::to_string(s->role_));
+    return s->fail_and_close(m.id, proto::code::auth_failed,
+                             "wrong token for role " + std::string(proto::to_string(s->role_)));
+  }
+  grant(s);
+}
+
+void Server::grant(const std::shared_ptr<Session>& s) {
+  if (shutting_down_) return s->fail_and_close(std::nullopt, proto::code::shutting_down, "obms is stopping");
+  bool took_over = false;
+  if (s->role_ == proto::Role::control && holder_ != 0 && holder_ != s->id_) {
+    const auto it = sessions_.find(holder_);
+    const std::string holder_name = it != sessions_.end() ? it->second->name_ : "?";
+    if (!s->takeover_ || !config_.server.allow_takeover) {
+      return s->fail_and_close(
+          std::nullopt, proto::code::lease_held,
+          "the operator lease is held by '" + holder_name + "' (client " + std::to_string(holder_) + ")" +
+              (config_.server.allow_takeover ? "; connect with takeover to take it" : "; takeover is disabled"));
+    }
+    if (it != sessions_.end()) {
+      it->second->role_ = proto::Role::monitor;
+      it->second->send_json(proto::make_event(
+          "lease_lost", Json{{"reason", "taken_over"}, {"by", Json{{"client_id", s->id_}, {"name", s->name_}}}}));
+    }
+    took_over = true;
+  }
+  s->phase_ = Session::Phase::ready;
+  s->timer_.cancel();
+  const bool control = s->role_ == proto::Role::control;
+  if (control) holder_ = s->id_;  // before welcome, so welcome says lease: true
+  s->send_json(welcome_object(*s));
+  spdlog::info("client {} '{}' ({}) welcomed as {}", s->id_, s->name_, s->peer_, proto::to_string(s->role_));
+  if (control) set_holder(s->id_, took_over ? "taken_over" : "granted");
+}
+
+Json Server::welcome_object(const Session& s) const {
+  Json sonar_angles = Json::array();
+  Json sonar_min = Json::array();
+  Json sonar_max = Json::array();
+  for (const auto& sp : info_.robot.sonars) {
+    sonar_angles.push_back(sp.angle_deg);
+    sonar_min.push_back(sp.min_range_m);
+    sonar_max.push_back(sp.max_range_m);
+  }
+  return Json{{"type", "welcome"},
+              {"version", proto::kVersion},
+              {"server", kServerName},
+              {"drive_modes", info_.drive_modes},
+              {"client_id", s.id_},
+              {"role", proto::to_string(s.role_)},
+              {"lease", holder_ == s.id_},
+              {"control_rate_hz", config_.control.rate_hz},
+              {"clock", to_string(config_.control.clock)},
+              {"hal", info_.hal},
+              {"simulated", info_.simulated},
+              {"world", info_.world ? Json(*info_.world) : Json(nullptr)},
+              {"deadman_s", config_.safety.deadman_s},
+              {"max_line_bytes", config_.server.max_line_bytes},
+              {"modes", info_.modes},
+              {"robot", Json{{"sonar_count", info_.robot.sonars.size()},
+                             {"sonar_angles_deg", sonar_angles},
+                             {"sonar_min_m", sonar_min},
+                             {"sonar_max_m", sonar_max},
+                             {"has_compass", info_.robot.has_compass},
+                             {"wheel_radius_m", info_.robot.wheel_radius_m},
+                             {"wheel_base_m", info_.robot.wheel_base_m},
+                             {"max_wheel_speed_rad_s", info_.robot.max_wheel_speed_rad_s}}},
+              {"limits", Json{{"max_wheel_speed_rad_s", info_.max_wheel_speed_rad_s},
+                              {"max_wheel_accel_rad_s2", info_.max_wheel_accel_rad_s2}}}};
+}
+
+}  // namespace obms

@@ -1,0 +1,212 @@
+#include "obms/net/request_decoder.hpp"
+
+#include "learn/ran.hpp"
+#include "obms/config.hpp"
+
+namespace obms {
+
+namespace {
+
+using proto::Json;
+using common::Result;
+
+common::Error bad_name(std::string_view where, const std::string& name) {
+  return common::Error{"bad_field", std::string(where) + ".name: '" + name +
+                                        "' is not a model name (letters, digits, '.', '_', '-', not starting with '.')"};
+}
+
+Result<Command> decode_set_learning(const Json& b) {
+  SetLearningCmd c;
+  auto on = proto::get_bool(b, "on", "set_learning");
+  if (!on) return on.error();
+  c.on = *on;
+  if (proto::has(b, "perturb_turn")) {
+    auto v = proto::get_number(b, "perturb_turn", 0.0, TeachingConfig::kMaxFraction, "set_learning");
+    if (!v) return v.error();
+    c.perturb_turn = *v;
+  }
+  if (proto::has(b, "perturb_tau_s")) {
+    auto v = proto::get_number(b, "perturb_tau_s", 0.0, TeachingConfig::kMaxTauS, "set_learning");
+    if (!v) return v.error();
+    if (!(*v > 0.0)) return common::Error{"bad_field", "set_learning.perturb_tau_s: must be > 0 s, got 0"};
+    c.perturb_tau_s = *v;
+  }
+  if (b.contains("perturb_max")) {
+    c.perturb_max_given = true;
+    if (!b["perturb_max"].is_null()) {  // null: back to the default, 2.5 x perturb_turn (at most 0.5)
+      auto v = proto::get_number(b, "perturb_max", 0.0, TeachingConfig::kMaxFraction, "set_learning");
+      if (!v) return v.error();
+      c.perturb_max = *v;
+    }
+  }
+  if (proto::has(b, "perturb_seed")) {
+    auto v = proto::get_uint(b, "perturb_seed", proto::kMaxJsonInteger, "set_learning");
+    if (!v) return v.error();
+    c.perturb_seed = *v;
+  }
+  return Command{std::move(c)};
+}
+
+Result<Command> decode_model_file(std::string_view type, const Json& b) {
+  std::string name = "model.json";
+  if (type == "model_load" || proto::has(b, "name")) {
+    auto n = proto::get_string(b, "name", 128, type);
+    if (!n) return n.error();
+    name = *n;
+  }
+  if (!valid_model_name(name)) return bad_name(type, name);
+  if (type == "model_save") return Command{ModelSaveCmd{name}};
+  return Command{ModelLoadCmd{name}};
+}
+
+Result<Command> decode_sim_place(const Json& b) {
+  SimPlaceCmd c;
+  auto x = proto::get_number(b, "x", -1e6, 1e6, "sim_place");
+  if (!x) return x.error();
+  auto y = proto::get_number(b, "y", -1e6, 1e6, "sim_place");
+  if (!y) return y.error();
+  auto h = proto::get_number(b, "heading_deg", -1e6, 1e6, "sim_place");
+  if (!h) return h.error();
+  c.x_m = *x;
+  c.y_m = *y;
+  c.heading_deg = *h;
+  return Command{c};
+}
+
+Result<Command> decode_session_start(const Json& b, const DecodeContext& ctx) {
+  SessionStartCmd c;
+  c.operator_name = ctx.client_name;
+  if (proto::has(b, "operator")) {
+    auto o = proto::get_string(b, "operator", 64, "session_start");
+    if (!o) return o.error();
+    c.operator_name = *o;
+  }
+  if (proto::has(b, "note")) {
+    auto n = proto::get_string(b, "note", 1024, "session_start");
+    if (!n) return n.error();
+    c.note = *n;
+  }
+  return Command{std::move(c)};
+}
+
+Result<Command> decode_replay(const Json& b) {
+  ReplayCmd c;
+  auto sid = proto::get_uint(b, "session", proto::kMaxJsonInteger, "replay");
+  if (!sid) return sid.error();
+  c.session = static_cast<std::int64_t>(*sid);
+  if (proto::has(b, "rate")) {
+    auto x = proto::get_number(b, "rate", 0.0, 1000.0, "replay");
+    if (!x) return x.error();
+    c.rate = *x;
+  }
+  return Command{c};
+}
+
+Result<Command> decode_retrain(const Json& b) {
+  RetrainCmd c;
+  auto& req = c.request;
+  if (!b.contains("sessions")) return common::Error{"missing_field", "retrain.sessions: required (an array of session ids)"};
+  if (!b["sessions"].is_array() || b["sessions"].empty() || b["sessions"].size() > 64) {
+    return common::Error{"bad_field", "retrain.sessions: must be an array of 1..64 session ids"};
+  }
+  for (const auto& v : b["sessions"]) {
+    if (!v.is_number_unsigned() && !(v.is_number_integer() && v.get<std::int64_t>() > 0)) {
+      return common::Error{"bad_field", "retrain.sessions: " + v.dump() + " is not a session id (a positive integer)"};
+    }
+    req.sessions.push_back(v.get<std::int64_t>());
+  }
+  std::string preset;
+  if (proto::has(b, "preset")) {
+    auto p = proto::get_string(b, "preset", 16, "retrain");
+    if (!p) return p.error();
+    if (!learn::RanParams::preset(*p)) return common::Error{"bad_field", "retrain.preset: '" + *p + "' (paper, platt or teach)"};
+    preset = *p;
+  }
+  if (proto::has(b, "set") && !b["set"].is_object()) {
+    return common::Error{"bad_field", "retrain.set: must be an object of parameter name -> number"};
+  }
+  if (!preset.empty() || (proto::has(b, "set") && !b["set"].empty())) {
+    // `set` alone starts from the project's default preset, teach.
+    learn::RanParams p = learn::RanParams::preset(preset.empty() ? "teach" : preset).value();
+    if (proto::has(b, "set")) {
+      for (const auto& [k, v] : b["set"].items()) {
+        if (!v.is_number()) return common::Error{"bad_field", "retrain.set." + k + ": " + v.dump() + " is not a number"};
+        if (auto s = p.set(k, v.dump()); !s) return common::Error{"bad_field", "retrain.set." + k + ": " + s.error().message};
+      }
+    }
+    if (auto v = p.validate(); !v) return common::Error{"bad_field", "retrain.set: " + v.error().message};
+    req.params = p;
+    req.fresh = true;
+  }
+  req.consolidate = req.params && req.params->keep_samples > 0;
+  if (proto::has(b, "consolidate")) {
+    auto k = proto::get_bool(b, "consolidate", "retrain");
+    if (!k) return k.error();
+    req.consolidate = *k;
+  }
+  c.name = "retrain-" + std::to_string(req.sessions.front()) + ".json";
+  if (proto::has(b, "name")) {
+    auto n = proto::get_string(b, "name", 128, "retrain");
+    if (!n) return n.error();
+    c.name = *n;
+  }
+  if (!valid_model_name(c.name)) return bad_name("retrain", c.name);
+  if (proto::has(b, "load")) {
+    auto l = proto::get_bool(b, "load", "retrain");
+    if (!l) return l.error();
+    c.load = *l;
+  }
+  return Command{std::move(c)};
+}
+
+}  // namespace
+
+bool valid_model_name(std::string_view s) noexcept {
+  if (s.empty() || s.size() > 128 || s.front() == '.') return false;
+  for (const char c : s) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
+                    c == '_' || c == '-';
+    if (!ok) return false;
+  }
+  return true;
+}
+
+Result<Command> decode_command(std::string_view t, const Json& b, const DecodeContext& ctx) {
+  if (t == "set_mode") {
+    auto name = proto::get_string(b, "mode", 24, "set_mode");
+    if (!name) return name.error();
+    return Command{SetModeCmd{*name}};
+  }
+  if (t == "set_learning") return decode_set_learning(b);
+  if (t == "estop") return Command{EstopCmd{}};
+  if (t == "reset") return Command{ResetCmd{}};
+  if (t == "model_info") return Command{ModelInfoCmd{}};
+  if (t == "model_save" || t == "model_load") return decode_model_file(t, b);
+  if (t == "model_reset") return Command{ModelResetCmd{}};
+  if (t == "model_consolidate") return Command{ModelConsolidateCmd{}};
+  if (t == "lockstep") {
+    auto en = proto::get_bool(b, "enable", "lockstep");
+    if (!en) return en.error();
+    return Command{LockstepCmd{*en}};
+  }
+  if (t == "sim_place") return decode_sim_place(b);
+  if (t == "sim_noise") {
+    auto s = proto::get_number(b, "scale", 0.0, 100.0, "sim_noise");
+    if (!s) return s.error();
+    return Command{SimNoiseCmd{*s}};
+  }
+  if (t == "sim_reseed") {
+    auto s = proto::get_uint(b, "seed", proto::kMaxJsonInteger, "sim_reseed");
+    if (!s) return s.error();
+    return Command{SimReseedCmd{*s}};
+  }
+  if (t == "session_start") return decode_session_start(b, ctx);
+  if (t == "session_stop") return Command{SessionStopCmd{}};
+  if (t == "session_list") return Command{SessionListCmd{}};
+  if (t == "replay") return decode_replay(b);
+  if (t == "replay_stop") return Command{ReplayStopCmd{}};
+  if (t == "retrain") return decode_retrain(b);
+  return common::Error{"unknown_type", "no request '" + std::string(t) + "' (PROTOCOL.md section 7)"};
+}
+
+}  // namespace obms

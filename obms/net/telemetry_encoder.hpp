@@ -1,0 +1,23 @@
+#pragma once
+// Telemetry (PROTOCOL.md section 8) from the control loop's Snapshot: the
+// typed proto::Telemetry, then its JSON. The server encodes once per tick
+// and shares the line between every client with nothing dropped.
+
+#include <optional>
+#include <string>
+
+#include "obms/blackboard.hpp"
+#include "proto/messages.hpp"
+
+namespace obms {
+
+/// The typed telemetry message of a snapshot (`dropped` left at 0).
+[[nodiscard]] proto::Telemetry telemetry_of(const Snapshot& snap, std::optional<proto::OperatorInfo> operator_info);
+
+/// The encoded telemetry line without its closing brace, so that each client's
+/// own `"dropped":N}` can be appended. `with_session`: the daemon records to a
+/// database, so `session` is sent (null when none is open).
+[[nodiscard]] std::string encode_telemetry_prefix(const Snapshot& snap, std::optional<proto::OperatorInfo> operator_info,
+                                                  bool with_session);
+
+}  // namespace obms
