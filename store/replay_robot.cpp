@@ -17,7 +17,7 @@ common::Result<std::unique_ptr<ReplayRobot>> ReplayRobot::open(const std::string
 }
 
 hal::Status ReplayRobot::read(common::Duration now, hal::SensorFrame& out) noexcept {
-  if (state() == State::unconfigured) return hal::Status::error;
+  if (state() == hal::State::unconfigured) return hal::Status::error;
   bool fresh = false;
   try {
     // Take every sample that is due; only the newest is shown.
@@ -46,7 +46,7 @@ hal::Status ReplayRobot::read(common::Duration now, hal::SensorFrame& out) noexc
 }
 
 hal::Status ReplayRobot::write(const hal::WheelCommand& cmd) noexcept {
-  if (state() != State::active) return hal::Status::error;
+  if (state() != hal::State::active) return hal::Status::error;
   last_command_ = estop_ ? hal::WheelCommand{} : cmd;
   return hal::Status::ok;
 }
