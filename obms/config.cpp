@@ -1,5 +1,7 @@
 #include "obms/config.hpp"
 
+#include "common/toml_reader.hpp"
+#include "hal/boards/board_robot.hpp"
 #include "hal/config/robot_config.hpp"
 
 #include <cmath>
@@ -19,73 +21,7 @@ common::Error bad(std::string_view source, std::string_view key, std::string_vie
   return common::fail("bad_config", std::string(source) + ": " + std::string(key) + ": " + std::string(what));
 }
 
-// A table reader that refuses keys nobody asked for.
-class TableReader {
- public:
-  TableReader(const toml::table* table, std::string prefix, std::string_view source)
-      : table_(table), prefix_(std::move(prefix)), source_(source) {}
-
-  template <class T>
-  common::Result<void> get(std::string_view key, T& out) {
-    seen_.emplace(std::string(key));
-    if (table_ == nullptr) return {};
-    const toml::node* n = table_->get(key);
-    if (n == nullptr) return {};
-    const std::string name = prefix_ + std::string(key);
-    if constexpr (std::is_same_v<T, bool>) {
-      if (!n->is_boolean()) return bad(source_, name, "must be true or false");
-      out = *n->value<bool>();
-    } else if constexpr (std::is_same_v<T, std::string>) {
-      if (!n->is_string()) return bad(source_, name, "must be a string");
-      out = *n->value<std::string>();
-    } else if constexpr (std::is_same_v<T, double>) {
-      if (!n->is_number()) return bad(source_, name, "must be a number");
-      out = *n->value<double>();
-      if (!std::isfinite(out)) return bad(source_, name, "must be finite");
-    } else {
-      if (!n->is_integer()) return bad(source_, name, "must be a whole number");
-      const auto v = *n->value<std::int64_t>();
-      if (v < 0 || static_cast<std::uint64_t>(v) > std::numeric_limits<T>::max()) {
-        return bad(source_, name, "out of range: " + std::to_string(v));
-      }
-      out = static_cast<T>(v);
-    }
-    return {};
-  }
-
-  common::Result<void> table(std::string_view key, toml::table& out) {
-    seen_.emplace(std::string(key));
-    if (table_ == nullptr) return {};
-    const toml::node* n = table_->get(key);
-    if (n == nullptr) return {};
-    if (!n->is_table()) return bad(source_, prefix_ + std::string(key), "must be a table");
-    out = *n->as_table();
-    return {};
-  }
-
-  void skip(std::string_view key) { seen_.emplace(std::string(key)); }
-
-  common::Result<void> finish() const {
-    if (table_ == nullptr) return {};
-    for (const auto& [k, v] : *table_) {
-      if (!seen_.count(std::string(k.str()))) {
-        return bad(source_, prefix_ + std::string(k.str()), "unknown setting (etc/obms.toml lists every key)");
-      }
-    }
-    return {};
-  }
-
- private:
-  const toml::table* table_;
-  std::string prefix_;
-  std::string source_;
-  std::set<std::string> seen_;
-};
-
-const toml::table* sub(const toml::table& t, std::string_view key) {
-  const toml::node* n = t.get(key);
-  return n != nullptr ? n->as_table() : nullptr;
-}
+using common::TomlTable;
 
 std::string read_token_file(const std::string& path, std::string_view source, std::string_view key,
                             std::optional<common::Error>& error) {
@@ -109,51 +45,46 @@ std::string read_token_file(const std::string& path, std::string_view source, st
 
 // [teaching] (DART-style perturbation while teaching), strictly: unknown
 // keys and out-of-range values are errors naming file, table and key.
-common::Result<void> parse_teaching(const toml::table* table, std::string_view source, TeachingConfig& out) {
-  TableReader t(table, "teaching.", source);
+common::Result<void> parse_teaching(const TomlTable& t, TeachingConfig& out) {
+  OBMS_TRY(t.only({"perturb_turn", "perturb_tau_s", "perturb_max", "perturb_seed"}));
   OBMS_TRY(t.get("perturb_turn", out.perturb_turn));
   OBMS_TRY(t.get("perturb_tau_s", out.perturb_tau_s));
-  double max = 0.0;
-  if (table != nullptr && table->get("perturb_max") != nullptr) {
+  if (t.contains("perturb_max")) {
+    double max = 0.0;
     OBMS_TRY(t.get("perturb_max", max));
     out.perturb_max = max;
-  } else {
-    t.skip("perturb_max");
   }
   OBMS_TRY(t.get("perturb_seed", out.perturb_seed));
-  OBMS_TRY(t.finish());
   if (auto r = check_teaching(out); !r) {
-    return common::fail("bad_config", std::string(source) + ": teaching." + r.error().message);
+    return common::fail("bad_config", t.origin().file + ": teaching." + r.error().message);
   }
   return {};
 }
+
+// A section of the root table: absent = empty, not a table = error.
+#define OBMS_SECTION(var, parent, key) \
+  auto var##_r = (parent).table(key);  \
+  if (!var##_r) return std::move(var##_r).error(); \
+  const TomlTable& var = *var##_r
 
 }  // namespace
 
 const char* to_string(ClockKind k) noexcept { return k == ClockKind::real ? "real" : "lockstep"; }
 
 common::Result<Config> parse_config(std::string_view toml_text, std::string_view source) {
-  toml::table root;
-  try {
-    root = toml::parse(toml_text, source);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream os;
-    os << source << ":" << e.source().begin.line << ":" << e.source().begin.column << ": " << e.description();
-    return common::fail("bad_config", os.str());
-  }
+  const common::TomlOrigin origin{std::string(source)};
+  auto parsed = common::parse_toml(toml_text, origin);
+  if (!parsed) return std::move(parsed).error();
+  const toml::table& root = *parsed;
   Config c;
   c.source = std::string(source);
 
-  TableReader top(&root, "", source);
-  for (const char* section : {"server", "auth", "control", "safety", "learning", "teaching", "model", "hal", "store", "log"}) {
-    top.skip(section);
-    const toml::node* n = root.get(section);
-    if (n != nullptr && !n->is_table()) return bad(source, section, "must be a table ([" + std::string(section) + "])");
-  }
-  OBMS_TRY(top.finish());
-
+  const TomlTable top(root, origin, "");
+  OBMS_TRY(top.only({"server", "auth", "control", "safety", "learning", "teaching", "model", "hal", "store", "log"}));
   {
-    TableReader t(sub(root, "server"), "server.", source);
+    OBMS_SECTION(t, top, "server");
+    OBMS_TRY(t.only({"listen", "max_line_bytes", "send_queue_telemetry", "send_queue_hard_max", "handshake_timeout_s",
+                     "max_clients", "allow_takeover", "monitor_may_estop", "send_buffer_bytes"}));
     std::string listen;
     OBMS_TRY(t.get("listen", listen));
     if (!listen.empty()) OBMS_TRY(apply_listen(c, listen));
@@ -165,17 +96,16 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     OBMS_TRY(t.get("allow_takeover", c.server.allow_takeover));
     OBMS_TRY(t.get("monitor_may_estop", c.server.monitor_may_estop));
     OBMS_TRY(t.get("send_buffer_bytes", c.server.send_buffer_bytes));
-    OBMS_TRY(t.finish());
   }
   {
-    TableReader t(sub(root, "auth"), "auth.", source);
+    OBMS_SECTION(t, top, "auth");
+    OBMS_TRY(t.only({"control_token", "monitor_token", "control_token_file", "monitor_token_file"}));
     std::string control_file;
     std::string monitor_file;
     OBMS_TRY(t.get("control_token", c.auth.control_token));
     OBMS_TRY(t.get("monitor_token", c.auth.monitor_token));
     OBMS_TRY(t.get("control_token_file", control_file));
     OBMS_TRY(t.get("monitor_token_file", monitor_file));
-    OBMS_TRY(t.finish());
     std::optional<common::Error> e;
     if (!control_file.empty()) c.auth.control_token = read_token_file(control_file, source, "auth.control_token_file", e);
     if (e) return *e;
@@ -183,34 +113,34 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     if (e) return *e;
   }
   {
-    TableReader t(sub(root, "control"), "control.", source);
+    OBMS_SECTION(t, top, "control");
+    OBMS_TRY(t.only({"rate_hz", "clock", "lockstep_free_run", "watchdog_s"}));
     std::string clock;
     std::string free_run;
     OBMS_TRY(t.get("rate_hz", c.control.rate_hz));
     OBMS_TRY(t.get("clock", clock));
     OBMS_TRY(t.get("lockstep_free_run", free_run));
     OBMS_TRY(t.get("watchdog_s", c.control.watchdog_s));
-    OBMS_TRY(t.finish());
     if (clock == "real") c.control.clock = ClockKind::real;
     else if (clock == "lockstep") c.control.clock = ClockKind::lockstep;
-    else if (!clock.empty()) return bad(source, "control.clock", "must be \"real\" or \"lockstep\", got \"" + clock + "\"");
+    else if (!clock.empty()) return t.error("clock", "must be \"real\" or \"lockstep\", got \"" + clock + "\"");
     if (free_run == "realtime") c.control.lockstep_free_run = FreeRun::realtime;
     else if (free_run == "fast") c.control.lockstep_free_run = FreeRun::fast;
     else if (free_run == "pause") c.control.lockstep_free_run = FreeRun::pause;
-    else if (!free_run.empty()) return bad(source, "control.lockstep_free_run", "must be realtime, fast or pause, got \"" + free_run + "\"");
+    else if (!free_run.empty()) return t.error("lockstep_free_run", "must be realtime, fast or pause, got \"" + free_run + "\"");
   }
   {
-    TableReader t(sub(root, "safety"), "safety.", source);
+    OBMS_SECTION(t, top, "safety");
+    OBMS_TRY(t.only({"deadman_s", "neutral_rad_s", "limits_enabled", "max_wheel_speed_rad_s", "max_wheel_accel_rad_s2"}));
     OBMS_TRY(t.get("deadman_s", c.safety.deadman_s));
     OBMS_TRY(t.get("neutral_rad_s", c.safety.neutral_rad_s));
     OBMS_TRY(t.get("limits_enabled", c.safety.limits_enabled));
     OBMS_TRY(t.get("max_wheel_speed_rad_s", c.safety.max_wheel_speed_rad_s));
     OBMS_TRY(t.get("max_wheel_accel_rad_s2", c.safety.max_wheel_accel_rad_s2));
-    OBMS_TRY(t.finish());
   }
   {
-    const toml::table* lt = sub(root, "learning");
-    TableReader t(lt, "learning.", source);
+    OBMS_SECTION(t, top, "learning");
+    OBMS_TRY(t.only({"on_at_start", "inputs", "compass_encoding", "reserve_units", "mirror", "ran"}));
     std::string inputs;
     std::string compass;
     OBMS_TRY(t.get("on_at_start", c.learning.on_at_start));
@@ -218,57 +148,65 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     OBMS_TRY(t.get("compass_encoding", compass));
     OBMS_TRY(t.get("reserve_units", c.learning.reserve_units));
     OBMS_TRY(t.get("mirror", c.learning.mirror));
-    toml::table ran;
-    OBMS_TRY(t.table("ran", ran));
-    OBMS_TRY(t.finish());
+    OBMS_SECTION(ran, t, "ran");
     if (inputs == "sonar") c.learning.compass = false;
     else if (inputs == "sonar+compass") c.learning.compass = true;
-    else if (!inputs.empty()) return bad(source, "learning.inputs", "must be \"sonar\" or \"sonar+compass\", got \"" + inputs + "\"");
+    else if (!inputs.empty()) return t.error("inputs", "must be \"sonar\" or \"sonar+compass\", got \"" + inputs + "\"");
     if (compass == "raw") c.learning.compass_sincos = false;
     else if (compass == "sincos") c.learning.compass_sincos = true;
-    else if (!compass.empty()) return bad(source, "learning.compass_encoding", "must be \"raw\" or \"sincos\", got \"" + compass + "\"");
+    else if (!compass.empty()) return t.error("compass_encoding", "must be \"raw\" or \"sincos\", got \"" + compass + "\"");
     // The preset first (whatever its place in the table), then single values.
-    if (const auto* pv = ran.get("preset")) {
-      if (!pv->is_string()) return bad(source, "learning.ran.preset", "must be a string (paper, platt or teach)");
-      auto p = learn::RanParams::preset(*pv->value<std::string>());
-      if (!p) return bad(source, "learning.ran.preset", p.error().message);
-      c.learning.preset = *pv->value<std::string>();
+    // The other keys are learn::RanParams's own: set() refuses unknown ones.
+    if (ran.contains("preset")) {
+      std::string preset;
+      OBMS_TRY(ran.get("preset", preset));
+      auto p = learn::RanParams::preset(preset);
+      if (!p) return ran.error("preset", p.error().message);
+      c.learning.preset = preset;
       c.learning.ran = *p;
     }
-    for (const auto& [k, v] : ran) {
-      const std::string key(k.str());
-      if (key == "preset") continue;
-      common::Result<void> r;
-      if (v.is_number()) r = c.learning.ran.set(key, *v.value<double>());
-      else if (v.is_boolean()) r = c.learning.ran.set(key, std::string_view(*v.value<bool>() ? "true" : "false"));
-      else if (v.is_string()) r = c.learning.ran.set(key, std::string_view(*v.value<std::string>()));
-      else return bad(source, "learning.ran." + key, "must be a number, bool or string");
-      if (!r) return bad(source, "learning.ran." + key, r.error().message);
+    if (ran.raw() != nullptr) {
+      for (const auto& [k, v] : *ran.raw()) {
+        const std::string key(k.str());
+        if (key == "preset") continue;
+        common::Result<void> r;
+        if (v.is_number()) r = c.learning.ran.set(key, *v.value<double>());
+        else if (v.is_boolean()) r = c.learning.ran.set(key, std::string_view(*v.value<bool>() ? "true" : "false"));
+        else if (v.is_string()) r = c.learning.ran.set(key, std::string_view(*v.value<std::string>()));
+        else return ran.error(key, "must be a number, bool or string");
+        if (!r) return ran.error(key, r.error().message);
+      }
     }
     if (auto r = c.learning.ran.validate(); !r) return bad(source, "learning.ran", r.error().message);
   }
-  OBMS_TRY(parse_teaching(sub(root, "teaching"), source, c.teaching));
   {
-    TableReader t(sub(root, "model"), "model.", source);
-    OBMS_TRY(t.get("dir", c.model.dir));
-    OBMS_TRY(t.get("load_at_start", c.model.load_at_start));
-    OBMS_TRY(t.finish());
+    OBMS_SECTION(t, top, "teaching");
+    OBMS_TRY(parse_teaching(t, c.teaching));
   }
   {
-    TableReader t(sub(root, "hal"), "hal.", source);
+    OBMS_SECTION(t, top, "model");
+    OBMS_TRY(t.only({"dir", "load_at_start"}));
+    OBMS_TRY(t.get("dir", c.model.dir));
+    OBMS_TRY(t.get("load_at_start", c.model.load_at_start));
+  }
+  {
+    OBMS_SECTION(t, top, "hal");
+    OBMS_TRY(t.only({"backend", "world", "seed", "start", "robot", "sim", "boards"}));
     OBMS_TRY(t.get("backend", c.hal.backend));
     OBMS_TRY(t.get("world", c.hal.world));
     OBMS_TRY(t.get("seed", c.hal.seed));
     OBMS_TRY(t.get("start", c.hal.start));
-    OBMS_TRY(t.table("robot", c.hal.robot));
-    OBMS_TRY(t.table("sim", c.hal.sim));
-    OBMS_TRY(t.table("boards", c.hal.boards));
-    OBMS_TRY(t.finish());
+    OBMS_SECTION(robot, t, "robot");
+    OBMS_SECTION(sim_table, t, "sim");
+    OBMS_SECTION(boards, t, "boards");
+    if (robot.raw() != nullptr) c.hal.robot = *robot.raw();
+    if (sim_table.raw() != nullptr) c.hal.sim = *sim_table.raw();
+    if (boards.raw() != nullptr) c.hal.boards = *boards.raw();
     // obms keeps the run's world, seed and start in [hal] (the flags
     // override them there); a second place for them would be ambiguous.
     for (const char* key : {"world", "seed", "start"}) {
-      if (c.hal.sim.get(key) != nullptr) {
-        return bad(source, std::string("hal.sim.") + key, std::string("set it as hal.") + key + " (in [hal], not [hal.sim])");
+      if (sim_table.contains(key)) {
+        return sim_table.error(key, std::string("set it as hal.") + key + " (in [hal], not [hal.sim])");
       }
     }
     auto description = hal::config::parse_robot(c.hal.robot, source, "hal.robot");
@@ -277,18 +215,24 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     auto sim_settings = hal::config::parse_sim(c.hal.sim, source, c.hal.description, "hal.sim");
     if (!sim_settings) return std::move(sim_settings).error();
     c.hal.sim_options = sim_settings->options;
+    // The board tables are checked here, whatever the backend, so a typo
+    // under [hal.boards.*] stops start-up naming the file (issue 12);
+    // devices are opened only by the serial backend's configure().
+    if (!c.hal.boards.empty()) {
+      OBMS_TRY(hal::check_board_config(c.hal.boards, c.hal.description, source, "hal.boards"));
+    }
   }
   {
-    TableReader t(sub(root, "store"), "store.", source);
+    OBMS_SECTION(t, top, "store");
+    OBMS_TRY(t.only({"db", "auto_session", "max_page_count"}));
     OBMS_TRY(t.get("db", c.store.db));
     OBMS_TRY(t.get("auto_session", c.store.auto_session));
-    OBMS_TRY(t.get("max_page_count", c.store.max_page_count));
-    OBMS_TRY(t.finish());
+    OBMS_TRY(t.get("max_page_count", c.store.max_page_count, 0));
   }
   {
-    TableReader t(sub(root, "log"), "log.", source);
+    OBMS_SECTION(t, top, "log");
+    OBMS_TRY(t.only({"level"}));
     OBMS_TRY(t.get("level", c.log_level));
-    OBMS_TRY(t.finish());
   }
   return c;
 }

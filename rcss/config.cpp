@@ -2,15 +2,13 @@
 
 #include <sys/stat.h>
 
-#include <toml++/toml.h>
+#include "common/toml_reader.hpp"
 
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
-#include <initializer_list>
-#include <set>
 #include <sstream>
 #include <string_view>
 
@@ -19,91 +17,8 @@ namespace {
 
 using common::fail;
 
-// One TOML table being read: every key must be known, every value typed.
-class TableReader {
- public:
-  TableReader(const toml::table& table, std::string origin, std::string section)
-      : table_(table), origin_(std::move(origin)), section_(std::move(section)) {}
-
-  std::string where(std::string_view key) const {
-    std::string w = origin_ + ": ";
-    if (!section_.empty()) w += "[" + section_ + "] ";
-    w += std::string(key);
-    return w;
-  }
-
-  common::Result<void> only(std::initializer_list<std::string_view> keys) const {
-    const std::set<std::string_view> known(keys);
-    for (const auto& [key, node] : table_) {
-      if (known.count(key.str()) == 0) {
-        return fail("config", where(key.str()) + ": unknown key (see rcss/README.md for the keys)");
-      }
-    }
-    return {};
-  }
-
-  common::Result<void> read(std::string_view key, std::string& out) const {
-    const toml::node* node = table_.get(key);
-    if (node == nullptr) return {};
-    if (const auto* s = node->as_string()) {
-      out = s->get();
-      return {};
-    }
-    return fail("config", where(key) + ": expected a string");
-  }
-
-  common::Result<void> read(std::string_view key, double& out) const {
-    const toml::node* node = table_.get(key);
-    if (node == nullptr) return {};
-    if (const auto* f = node->as_floating_point()) {
-      out = f->get();
-    } else if (const auto* i = node->as_integer()) {
-      out = static_cast<double>(i->get());
-    } else {
-      return fail("config", where(key) + ": expected a number");
-    }
-    if (!std::isfinite(out)) return fail("config", where(key) + ": expected a finite number");
-    return {};
-  }
-
-  common::Result<void> read(std::string_view key, bool& out) const {
-    const toml::node* node = table_.get(key);
-    if (node == nullptr) return {};
-    if (const auto* b = node->as_boolean()) {
-      out = b->get();
-      return {};
-    }
-    return fail("config", where(key) + ": expected true or false");
-  }
-
-  common::Result<void> read_index(std::string_view key, std::uint8_t& out) const {
-    const toml::node* node = table_.get(key);
-    if (node == nullptr) return {};
-    const auto* i = node->as_integer();
-    if (i == nullptr) return fail("config", where(key) + ": expected an integer");
-    const std::int64_t v = i->get();
-    if (v < 0 || v > 255) {
-      return fail("config", where(key) + " = " + std::to_string(v) + ": must be in 0..255");
-    }
-    out = static_cast<std::uint8_t>(v);
-    return {};
-  }
-
-  const toml::table* sub(std::string_view key, common::Error& error, bool& failed) const {
-    const toml::node* node = table_.get(key);
-    if (node == nullptr) return nullptr;
-    if (const auto* t = node->as_table()) return t;
-    failed = true;
-    error = common::Error{"config", origin_ + ": " + std::string(key) + ": expected a table [" +
-                                        std::string(key) + "]"};
-    return nullptr;
-  }
-
- private:
-  const toml::table& table_;
-  std::string origin_;
-  std::string section_;
-};
+using common::NumberRange;
+using common::TomlTable;
 
 #define RCSS_TRY(expr)                        \
   do {                                        \
@@ -111,95 +26,82 @@ class TableReader {
     if (!rcss_try_result) return std::move(rcss_try_result).error(); \
   } while (false)
 
-std::string number_text(double v) {
-  std::ostringstream out;
-  out << v;
-  return out.str();
-}
-
-common::Result<void> check_range(const std::string& where, double v, double lo, bool lo_open,
-                                 double hi, bool hi_open) {
-  const bool ok = (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
-  if (ok) return {};
-  return fail("config", where + " = " + number_text(v) + ": must be in " + (lo_open ? "(" : "[") +
-                            number_text(lo) + ", " + number_text(hi) + (hi_open ? ")" : "]"));
-}
+// rcss's errors carry code "config" (exit code "usage", rcss/exit_codes.cpp).
+common::TomlOrigin origin_of(const std::string& file) { return {file, "config"}; }
 
 common::Result<void> read_root(const toml::table& root, const std::string& origin, RcssConfig& c) {
-  const TableReader top(root, origin, "");
+  const TomlTable top(root, origin_of(origin), "");
   RCSS_TRY(top.only({"connect", "token_file", "monitor_token_file", "role", "resend_hz", "joystick", "teleop", "keyboard",
                      "monitor"}));
-  RCSS_TRY(top.read("connect", c.connect));
-  RCSS_TRY(top.read("token_file", c.token_file));
-  RCSS_TRY(top.read("monitor_token_file", c.monitor_token_file));
+  RCSS_TRY(top.get("connect", c.connect));
+  RCSS_TRY(top.get("token_file", c.token_file));
+  RCSS_TRY(top.get("monitor_token_file", c.monitor_token_file));
   std::string role;
-  RCSS_TRY(top.read("role", role));
-  if (root.contains("role")) {
-    auto parsed_role = parse_role(role, top.where("role"));
+  RCSS_TRY(top.get("role", role));
+  if (top.contains("role")) {
+    auto parsed_role = parse_role(role, origin + ": " + top.field("role"));
     if (!parsed_role) return std::move(parsed_role).error();
     c.role = *parsed_role;
   }
-  RCSS_TRY(top.read("resend_hz", c.resend_hz));
-  RCSS_TRY(check_range(top.where("resend_hz"), c.resend_hz, 2.0, false, 200.0, false));
+  RCSS_TRY(top.get("resend_hz", c.resend_hz, NumberRange::closed(2.0, 200.0)));
   if (!c.connect.empty()) {
     auto hp = parse_host_port(c.connect);
-    if (!hp) return fail("config", top.where("connect") + ": " + hp.error().message);
+    if (!hp) return top.error("connect", hp.error().message);
   }
 
-  common::Error error;
-  bool failed = false;
-  if (const auto* t = top.sub("joystick", error, failed)) {
-    const TableReader r(*t, origin, "joystick");
-    RCSS_TRY(r.only({"device", "linear_axis", "angular_axis", "invert_linear", "invert_angular",
-                     "deadman_button"}));
+  auto joystick = top.table("joystick");
+  if (!joystick) return std::move(joystick).error();
+  {
+    const TomlTable& r = *joystick;
+    RCSS_TRY(r.only({"device", "linear_axis", "angular_axis", "invert_linear", "invert_angular", "deadman_button"}));
     auto& j = c.joystick;
-    RCSS_TRY(r.read("device", j.device));
-    RCSS_TRY(r.read_index("linear_axis", j.binding.linear_axis));
-    RCSS_TRY(r.read_index("angular_axis", j.binding.angular_axis));
-    RCSS_TRY(r.read("invert_linear", j.binding.invert_linear));
-    RCSS_TRY(r.read("invert_angular", j.binding.invert_angular));
-    RCSS_TRY(r.read_index("deadman_button", j.binding.deadman_button));
+    RCSS_TRY(r.get("device", j.device));
+    RCSS_TRY(r.get("linear_axis", j.binding.linear_axis));
+    RCSS_TRY(r.get("angular_axis", j.binding.angular_axis));
+    RCSS_TRY(r.get("invert_linear", j.binding.invert_linear));
+    RCSS_TRY(r.get("invert_angular", j.binding.invert_angular));
+    RCSS_TRY(r.get("deadman_button", j.binding.deadman_button));
     if (j.binding.linear_axis == j.binding.angular_axis) {
-      return fail("config", r.where("angular_axis") + " = " + std::to_string(j.binding.angular_axis) +
-                                ": must differ from linear_axis");
+      return r.error("angular_axis", std::to_string(j.binding.angular_axis) + ": must differ from linear_axis");
     }
   }
-  if (failed) return error;
-  if (const auto* t = top.sub("teleop", error, failed)) {
-    const TableReader r(*t, origin, "teleop");
+  auto teleop = top.table("teleop");
+  if (!teleop) return std::move(teleop).error();
+  if (teleop->raw() != nullptr) {
+    const TomlTable& r = *teleop;
     RCSS_TRY(r.only({"deadzone", "expo", "max_linear_m_s", "max_angular_rad_s", "max_wheel_rad_s"}));
     auto& tc = c.teleop;
-    RCSS_TRY(r.read("deadzone", tc.shaping.deadzone));
-    RCSS_TRY(r.read("expo", tc.shaping.expo));
-    RCSS_TRY(r.read("max_linear_m_s", tc.limits.max_linear_m_s));
-    RCSS_TRY(r.read("max_angular_rad_s", tc.limits.max_angular_rad_s));
-    RCSS_TRY(r.read("max_wheel_rad_s", tc.limits.max_wheel_rad_s));
+    RCSS_TRY(r.get("deadzone", tc.shaping.deadzone));
+    RCSS_TRY(r.get("expo", tc.shaping.expo));
+    RCSS_TRY(r.get("max_linear_m_s", tc.limits.max_linear_m_s));
+    RCSS_TRY(r.get("max_angular_rad_s", tc.limits.max_angular_rad_s));
+    RCSS_TRY(r.get("max_wheel_rad_s", tc.limits.max_wheel_rad_s));
+    // The ranges live with the mapping (rcss::validate), shared with the flags.
     auto valid = validate(tc);
     if (!valid) return fail("config", origin + ": [teleop] " + valid.error().message);
   }
-  if (failed) return error;
-  if (const auto* t = top.sub("keyboard", error, failed)) {
-    const TableReader r(*t, origin, "keyboard");
+  auto keyboard = top.table("keyboard");
+  if (!keyboard) return std::move(keyboard).error();
+  {
+    const TomlTable& r = *keyboard;
     RCSS_TRY(r.only({"linear_step", "angular_step"}));
-    RCSS_TRY(r.read("linear_step", c.keyboard.linear_step));
-    RCSS_TRY(r.read("angular_step", c.keyboard.angular_step));
-    RCSS_TRY(check_range(r.where("linear_step"), c.keyboard.linear_step, 0.0, true, 1.0, false));
-    RCSS_TRY(check_range(r.where("angular_step"), c.keyboard.angular_step, 0.0, true, 1.0, false));
+    RCSS_TRY(r.get("linear_step", c.keyboard.linear_step, NumberRange::above_up_to(0.0, 1.0)));
+    RCSS_TRY(r.get("angular_step", c.keyboard.angular_step, NumberRange::above_up_to(0.0, 1.0)));
   }
-  if (failed) return error;
-  if (const auto* t = top.sub("monitor", error, failed)) {
-    const TableReader r(*t, origin, "monitor");
+  auto monitor = top.table("monitor");
+  if (!monitor) return std::move(monitor).error();
+  {
+    const TomlTable& r = *monitor;
     RCSS_TRY(r.only({"telemetry_hz", "reconnect_initial_s", "reconnect_max_s"}));
     auto& m = c.monitor;
-    RCSS_TRY(r.read("telemetry_hz", m.telemetry_hz));
-    RCSS_TRY(r.read("reconnect_initial_s", m.reconnect_initial_s));
-    RCSS_TRY(r.read("reconnect_max_s", m.reconnect_max_s));
-    RCSS_TRY(check_range(r.where("telemetry_hz"), m.telemetry_hz, 0.0, true, 100.0, false));
-    RCSS_TRY(check_range(r.where("reconnect_initial_s"), m.reconnect_initial_s, 0.0, true, 60.0, false));
-    RCSS_TRY(check_range(r.where("reconnect_max_s"), m.reconnect_max_s, m.reconnect_initial_s, false,
-                         3600.0, false));
+    RCSS_TRY(r.get("telemetry_hz", m.telemetry_hz, NumberRange::above_up_to(0.0, 100.0)));
+    RCSS_TRY(r.get("reconnect_initial_s", m.reconnect_initial_s, NumberRange::above_up_to(0.0, 60.0)));
+    // The longest wait is at least the first one (read above, or its default).
+    RCSS_TRY(r.get("reconnect_max_s", m.reconnect_max_s, NumberRange::closed(m.reconnect_initial_s, 3600.0)));
+    if (m.reconnect_max_s < m.reconnect_initial_s) {
+      return r.error("reconnect_max_s", "must be at least reconnect_initial_s");
+    }
   }
-  if (failed) return error;
   return {};
 }
 
@@ -231,16 +133,9 @@ std::optional<std::string> default_config_path(const EnvLookup& env) {
 common::Result<RcssConfig> parse_config(const std::string& text, const std::string& origin) {
   RcssConfig config;
   config.source = origin;
-  toml::table root;
-  try {
-    root = toml::parse(text, origin);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream out;
-    out << origin << ":" << e.source().begin.line << ":" << e.source().begin.column << ": "
-        << e.description();
-    return fail("config", out.str());
-  }
-  RCSS_TRY(read_root(root, origin, config));
+  auto root = common::parse_toml(text, origin_of(origin));
+  if (!root) return std::move(root).error();
+  RCSS_TRY(read_root(*root, origin, config));
   return config;
 }
 

@@ -5,6 +5,7 @@
 // setpoints) whenever its emergency stop is latched or the SCM reports one.
 
 #include <functional>
+#include <string_view>
 #include <memory>
 #include <vector>
 
@@ -65,5 +66,13 @@ struct BoardOpeners {
 common::Result<std::unique_ptr<Robot>> make_board_robot(const toml::table& robot_config,
                                                         const RobotDescription& description,
                                                         const BoardOpeners& openers = {});
+
+/// Checks `boards` (the table holding the [<table_path>.<name>] tables) as
+/// make_board_robot would, without opening anything, so a typo is refused
+/// when the config is loaded: errors ("bad_config") read
+/// "<file>: [<table_path>.<name>] unknown key 'k' (known: ...)" or
+/// "<file>: <table_path>.<name>.<key>: <what is wrong>".
+common::Result<void> check_board_config(const toml::table& boards, const RobotDescription& description,
+                                        std::string_view file, std::string_view table_path = "boards");
 
 }  // namespace hal

@@ -2,94 +2,29 @@
 
 #include <cmath>
 #include <initializer_list>
+#include <string_view>
+#include <vector>
 #include <limits>
 
+#include "common/toml_reader.hpp"
 #include "hal/sim/sim_robot.hpp"
 
 namespace hal::config {
 
 namespace {
 
-std::string type_name(const toml::node& n) {
-  switch (n.type()) {
-    case toml::node_type::string: return "a string";
-    case toml::node_type::integer: return "an integer";
-    case toml::node_type::floating_point: return "a number";
-    case toml::node_type::boolean: return "a boolean";
-    case toml::node_type::array: return "an array";
-    case toml::node_type::table: return "a table";
-    default: return "a date/time";
-  }
-}
+using common::NumberRange;
+using common::TomlTable;
 
-// Reads keys of one table, remembering which were seen so leftovers can be
-// reported as unknown.
-class Reader {
- public:
-  Reader(const toml::table& t, std::string_view source, std::string prefix)
-      : t_(t), source_(source), prefix_(std::move(prefix)) {}
-
-  common::Error bad(std::string_view key, const std::string& what) const {
-    return common::fail("bad_config", std::string(source_) + ": " + field(key) + ": " + what);
-  }
-  std::string field(std::string_view key) const { return prefix_ + "." + std::string(key); }
-
-  common::Result<void> number(std::string_view key, double& out) {
-    const toml::node* n = find(key);
-    if (!n) return {};
-    if (!n->is_number()) return bad(key, "expected a number, got " + type_name(*n));
-    const double v = n->value<double>().value_or(std::numeric_limits<double>::quiet_NaN());
-    if (!std::isfinite(v)) return bad(key, "number is not finite");
-    out = v;
-    return {};
-  }
-  template <class Int>
-  common::Result<void> integer(std::string_view key, Int& out, std::int64_t lo, std::int64_t hi) {
-    const toml::node* n = find(key);
-    if (!n) return {};
-    if (!n->is_integer()) return bad(key, "expected an integer, got " + type_name(*n));
-    const std::int64_t v = n->value<std::int64_t>().value_or(0);
-    if (v < lo || v > hi)
-      return bad(key, "expected an integer in " + std::to_string(lo) + ".." + std::to_string(hi) + ", got " +
-                          std::to_string(v));
-    out = static_cast<Int>(v);
-    return {};
-  }
-  common::Result<void> boolean(std::string_view key, bool& out) {
-    const toml::node* n = find(key);
-    if (!n) return {};
-    if (!n->is_boolean()) return bad(key, "expected true or false, got " + type_name(*n));
-    out = n->value<bool>().value_or(out);
-    return {};
-  }
-  common::Result<void> string(std::string_view key, std::string& out) {
-    const toml::node* n = find(key);
-    if (!n) return {};
-    if (!n->is_string()) return bad(key, "expected a string, got " + type_name(*n));
-    out = n->value<std::string>().value_or("");
-    return {};
-  }
-  /// The node under `key` (marked as seen), or null.
-  const toml::node* find(std::string_view key) {
-    seen_.emplace_back(key);
-    return t_.get(key);
-  }
-  /// The first key never asked for, as an error.
-  common::Result<void> no_unknown_keys() const {
-    for (const auto& [k, v] : t_) {
-      bool known = false;
-      for (const auto& s : seen_) known = known || s == k.str();
-      if (!known) return bad(k.str(), "unknown key");
-    }
-    return {};
-  }
-
- private:
-  const toml::table& t_;
-  std::string_view source_;
-  std::string prefix_;
-  std::vector<std::string> seen_;
-};
+// Every key of a [robot] table; sonar_* cone keys apply to sonar_angles_deg.
+const std::vector<std::string_view> kRobotKeys = {
+    "mass_kg", "body_radius_m", "wheel_radius_m", "wheel_base_m", "max_wheel_speed_rad_s", "encoder_ticks_per_rev",
+    "sonar_ping_interval_s", "has_compass", "has_caster_sensor", "sonar_half_angle_deg", "sonar_min_range_m",
+    "sonar_max_range_m", "sonar_angles_deg", "sonars", "extra_sensors"};
+const std::vector<std::string_view> kSimKeys = {
+    "world", "seed", "start", "physics_rate_hz", "noise_scale", "body_inertia_kg_m2", "rolling_resistance",
+    "caster_offset_m", "caster_trail_m", "scm_sample_period_s", "bumper_count", "contact_margin_m",
+    "motor", "pid", "noise"};
 
 // Returns the error of a failed step. OBMS_TRY_IN is the same for use
 // inside a lambda passed to OBMS_TRY (distinct names avoid -Wshadow).
@@ -117,56 +52,55 @@ common::Error checked(const common::Error& e, std::string_view source, std::stri
 common::Result<RobotDescription> parse_robot(const toml::table& table, std::string_view source,
                                              std::string_view prefix) {
   RobotDescription d;
-  Reader r(table, source, std::string(prefix));
-  OBMS_TRY(r.number("mass_kg", d.mass_kg));
-  OBMS_TRY(r.number("body_radius_m", d.body_radius_m));
-  OBMS_TRY(r.number("wheel_radius_m", d.wheel_radius_m));
-  OBMS_TRY(r.number("wheel_base_m", d.wheel_base_m));
-  OBMS_TRY(r.number("max_wheel_speed_rad_s", d.max_wheel_speed_rad_s));
-  OBMS_TRY(r.integer("encoder_ticks_per_rev", d.encoder_ticks_per_rev, 1, 1 << 30));
-  OBMS_TRY(r.number("sonar_ping_interval_s", d.sonar_ping_interval_s));
-  OBMS_TRY(r.boolean("has_compass", d.has_compass));
-  OBMS_TRY(r.boolean("has_caster_sensor", d.has_caster_sensor));
+  const TomlTable r(table, {std::string(source)}, std::string(prefix));
+  OBMS_TRY(r.only(kRobotKeys));
+  OBMS_TRY(r.get("mass_kg", d.mass_kg));
+  OBMS_TRY(r.get("body_radius_m", d.body_radius_m));
+  OBMS_TRY(r.get("wheel_radius_m", d.wheel_radius_m));
+  OBMS_TRY(r.get("wheel_base_m", d.wheel_base_m));
+  OBMS_TRY(r.get("max_wheel_speed_rad_s", d.max_wheel_speed_rad_s));
+  OBMS_TRY(r.get("encoder_ticks_per_rev", d.encoder_ticks_per_rev, 1, 1 << 30));
+  OBMS_TRY(r.get("sonar_ping_interval_s", d.sonar_ping_interval_s));
+  OBMS_TRY(r.get("has_compass", d.has_compass));
+  OBMS_TRY(r.get("has_caster_sensor", d.has_caster_sensor));
 
   // Shared cone parameters for the sonar_angles_deg form.
   SonarSpec shared;
-  OBMS_TRY(r.number("sonar_half_angle_deg", shared.half_angle_deg));
-  OBMS_TRY(r.number("sonar_min_range_m", shared.min_range_m));
-  OBMS_TRY(r.number("sonar_max_range_m", shared.max_range_m));
-  const toml::node* angles = r.find("sonar_angles_deg");
-  const toml::node* tables = r.find("sonars");
-  if (angles && tables) return r.bad("sonars", "give either sonar_angles_deg or [[" + r.field("sonars") + "]], not both");
-  if (tables && (table.contains("sonar_half_angle_deg") || table.contains("sonar_min_range_m") ||
-                 table.contains("sonar_max_range_m")))
-    return r.bad("sonars", "the shared sonar_* cone keys apply only with sonar_angles_deg; set them in each [[" +
-                               r.field("sonars") + "]]");
+  OBMS_TRY(r.get("sonar_half_angle_deg", shared.half_angle_deg));
+  OBMS_TRY(r.get("sonar_min_range_m", shared.min_range_m));
+  OBMS_TRY(r.get("sonar_max_range_m", shared.max_range_m));
+  const bool angles = r.contains("sonar_angles_deg");
+  const bool tables = r.contains("sonars");
+  if (angles && tables) return r.error("sonars", "give either sonar_angles_deg or [[" + r.field("sonars") + "]], not both");
+  if (tables && (r.contains("sonar_half_angle_deg") || r.contains("sonar_min_range_m") ||
+                 r.contains("sonar_max_range_m")))
+    return r.error("sonars", "the shared sonar_* cone keys apply only with sonar_angles_deg; set them in each [[" +
+                                 r.field("sonars") + "]]");
   if (angles) {
-    const toml::array* a = angles->as_array();
-    if (!a) return r.bad("sonar_angles_deg", "expected an array of numbers, got " + type_name(*angles));
+    auto a = r.array("sonar_angles_deg");
+    if (!a) return std::move(a).error();
     d.sonars.clear();
-    for (std::size_t i = 0; i < a->size(); ++i) {
-      const toml::node& n = (*a)[i];
+    for (std::size_t i = 0; i < (*a)->size(); ++i) {
+      const toml::node& n = (**a)[i];
       if (!n.is_number())
-        return r.bad("sonar_angles_deg[" + std::to_string(i) + "]", "expected a number, got " + type_name(n));
+        return r.error("sonar_angles_deg[" + std::to_string(i) + "]",
+                       "expected a number, got " + common::toml_type_name(n));
       SonarSpec s = shared;
       s.angle_deg = n.value<double>().value_or(0.0);
       d.sonars.push_back(s);
     }
   } else if (tables) {
-    const toml::array* a = tables->as_array();
-    if (!a || !a->is_array_of_tables()) return r.bad("sonars", "expected [[" + r.field("sonars") + "]] tables");
+    auto list = r.tables("sonars");
+    if (!list) return std::move(list).error();
     d.sonars.clear();
-    for (std::size_t i = 0; i < a->size(); ++i) {
-      const toml::table* t = (*a)[i].as_table();
-      if (t == nullptr) return r.bad("sonars", "expected [[" + r.field("sonars") + "]] tables");
-      Reader s(*t, source, r.field("sonars") + "[" + std::to_string(i) + "]");
+    for (const TomlTable& s : *list) {
       SonarSpec spec;
-      if (!t->contains("angle_deg")) return s.bad("angle_deg", "missing (required)");
-      OBMS_TRY(s.number("angle_deg", spec.angle_deg));
-      OBMS_TRY(s.number("half_angle_deg", spec.half_angle_deg));
-      OBMS_TRY(s.number("min_range_m", spec.min_range_m));
-      OBMS_TRY(s.number("max_range_m", spec.max_range_m));
-      OBMS_TRY(s.no_unknown_keys());
+      OBMS_TRY(s.only({"angle_deg", "half_angle_deg", "min_range_m", "max_range_m"}));
+      OBMS_TRY(s.require("angle_deg"));
+      OBMS_TRY(s.get("angle_deg", spec.angle_deg));
+      OBMS_TRY(s.get("half_angle_deg", spec.half_angle_deg));
+      OBMS_TRY(s.get("min_range_m", spec.min_range_m));
+      OBMS_TRY(s.get("max_range_m", spec.max_range_m));
       d.sonars.push_back(spec);
     }
   } else {
@@ -177,25 +111,17 @@ common::Result<RobotDescription> parse_robot(const toml::table& table, std::stri
     }
   }
 
-  if (const toml::node* extra = r.find("extra_sensors")) {
-    const toml::array* a = extra->as_array();
-    if (!a || !a->is_array_of_tables())
-      return r.bad("extra_sensors", "expected [[" + r.field("extra_sensors") + "]] tables");
-    for (std::size_t i = 0; i < a->size(); ++i) {
-      const toml::table* t = (*a)[i].as_table();
-      if (t == nullptr) return r.bad("extra_sensors", "expected [[" + r.field("extra_sensors") + "]] tables");
-      Reader s(*t, source, r.field("extra_sensors") + "[" + std::to_string(i) + "]");
-      ExtraSensorSpec e;
-      OBMS_TRY(s.string("name", e.name));
-      OBMS_TRY(s.string("unit", e.unit));
-      if (e.name.empty()) return s.bad("name", "missing (required)");
-      OBMS_TRY(s.no_unknown_keys());
-      d.extra_sensors.push_back(e);
-    }
-    if (d.extra_sensors.size() > kMaxExtraSensors)
-      return r.bad("extra_sensors", "at most " + std::to_string(kMaxExtraSensors) + " sensors");
+  auto extras = r.tables("extra_sensors");
+  if (!extras) return std::move(extras).error();
+  for (const TomlTable& s : *extras) {
+    ExtraSensorSpec e;
+    OBMS_TRY(s.only({"name", "unit"}));
+    OBMS_TRY(s.get_required("name", e.name));
+    OBMS_TRY(s.get("unit", e.unit));
+    d.extra_sensors.push_back(e);
   }
-  OBMS_TRY(r.no_unknown_keys());
+  if (d.extra_sensors.size() > kMaxExtraSensors)
+    return r.error("extra_sensors", "at most " + std::to_string(kMaxExtraSensors) + " sensors");
   if (auto v = sim::validate(to_body_spec(d), sim::SimOptions{}); !v) return checked(v.error(), source, prefix, "sim");
   return d;
 }
@@ -204,53 +130,55 @@ common::Result<SimSettings> parse_sim(const toml::table& table, std::string_view
                                       const RobotDescription& description, std::string_view prefix) {
   SimSettings out;
   sim::SimOptions& o = out.options;
-  Reader r(table, source, std::string(prefix));
-  OBMS_TRY(r.string("world", out.world_file));
-  OBMS_TRY(r.integer("seed", out.seed, 0, std::numeric_limits<std::int64_t>::max()));
-  OBMS_TRY(r.integer("start", out.start, 0, 1000000));
-  OBMS_TRY(r.number("physics_rate_hz", o.physics_rate_hz));
-  OBMS_TRY(r.number("noise_scale", o.noise_scale));
-  OBMS_TRY(r.number("body_inertia_kg_m2", o.body_inertia_kg_m2));
-  OBMS_TRY(r.number("rolling_resistance", o.rolling_resistance));
-  OBMS_TRY(r.number("caster_offset_m", o.caster_offset_m));
-  OBMS_TRY(r.number("caster_trail_m", o.caster_trail_m));
-  OBMS_TRY(r.number("scm_sample_period_s", o.scm_sample_period_s));
-  OBMS_TRY(r.integer("bumper_count", o.bumper_count, 1, 8));
-  OBMS_TRY(r.number("contact_margin_m", o.contact_margin_m));
+  const TomlTable r(table, {std::string(source)}, std::string(prefix));
+  OBMS_TRY(r.only(kSimKeys));
+  OBMS_TRY(r.get("world", out.world_file));
+  OBMS_TRY(r.get("seed", out.seed, 0, std::numeric_limits<std::int64_t>::max()));
+  OBMS_TRY(r.get("start", out.start, 0, 1000000));
+  OBMS_TRY(r.get("physics_rate_hz", o.physics_rate_hz));
+  OBMS_TRY(r.get("noise_scale", o.noise_scale));
+  OBMS_TRY(r.get("body_inertia_kg_m2", o.body_inertia_kg_m2));
+  OBMS_TRY(r.get("rolling_resistance", o.rolling_resistance));
+  OBMS_TRY(r.get("caster_offset_m", o.caster_offset_m));
+  OBMS_TRY(r.get("caster_trail_m", o.caster_trail_m));
+  OBMS_TRY(r.get("scm_sample_period_s", o.scm_sample_period_s));
+  OBMS_TRY(r.get("bumper_count", o.bumper_count, 1, 8));
+  OBMS_TRY(r.get("contact_margin_m", o.contact_margin_m));
 
-  const auto section = [&](const char* key, auto&& read) -> common::Result<void> {
-    const toml::node* n = r.find(key);
-    if (!n) return {};
-    const toml::table* t = n->as_table();
-    if (!t) return r.bad(key, "expected a table, got " + type_name(*n));
-    Reader s(*t, source, r.field(key));
-    if (auto e = read(s); !e) return e;
-    return s.no_unknown_keys();
+  const auto section = [&](const char* key, std::initializer_list<std::string_view> keys,
+                           auto&& read) -> common::Result<void> {
+    auto s = r.table(key);
+    if (!s) return std::move(s).error();
+    if (auto known = s->only(keys); !known) return known;
+    return read(*s);
   };
-  OBMS_TRY(section("motor", [&](Reader& s) -> common::Result<void> {
-    OBMS_TRY_IN(s.number("stall_torque_nm", o.motor.stall_torque_nm));
-    OBMS_TRY_IN(s.number("no_load_speed_rad_s", o.motor.no_load_speed_rad_s));
-    OBMS_TRY_IN(s.number("max_torque_nm", o.motor.max_torque_nm));
-    OBMS_TRY_IN(s.number("rotor_inertia_kg_m2", o.motor.rotor_inertia_kg_m2));
+  OBMS_TRY(section("motor", {"stall_torque_nm", "no_load_speed_rad_s", "max_torque_nm", "rotor_inertia_kg_m2"},
+                   [&](const TomlTable& s) -> common::Result<void> {
+    OBMS_TRY_IN(s.get("stall_torque_nm", o.motor.stall_torque_nm));
+    OBMS_TRY_IN(s.get("no_load_speed_rad_s", o.motor.no_load_speed_rad_s));
+    OBMS_TRY_IN(s.get("max_torque_nm", o.motor.max_torque_nm));
+    OBMS_TRY_IN(s.get("rotor_inertia_kg_m2", o.motor.rotor_inertia_kg_m2));
     return {};
   }));
-  OBMS_TRY(section("pid", [&](Reader& s) -> common::Result<void> {
-    OBMS_TRY_IN(s.number("rate_hz", o.pid.rate_hz));
-    OBMS_TRY_IN(s.number("kp", o.pid.kp));
-    OBMS_TRY_IN(s.number("ki", o.pid.ki));
-    OBMS_TRY_IN(s.number("kd", o.pid.kd));
-    OBMS_TRY_IN(s.number("speed_window_s", o.pid.speed_window_s));
+  OBMS_TRY(section("pid", {"rate_hz", "kp", "ki", "kd", "speed_window_s"}, [&](const TomlTable& s) -> common::Result<void> {
+    OBMS_TRY_IN(s.get("rate_hz", o.pid.rate_hz));
+    OBMS_TRY_IN(s.get("kp", o.pid.kp));
+    OBMS_TRY_IN(s.get("ki", o.pid.ki));
+    OBMS_TRY_IN(s.get("kd", o.pid.kd));
+    OBMS_TRY_IN(s.get("speed_window_s", o.pid.speed_window_s));
     return {};
   }));
-  OBMS_TRY(section("noise", [&](Reader& s) -> common::Result<void> {
-    OBMS_TRY_IN(s.number("sonar_sigma_m", o.noise.sonar_sigma_m));
-    OBMS_TRY_IN(s.number("sonar_sigma_fraction", o.noise.sonar_sigma_fraction));
-    OBMS_TRY_IN(s.number("sonar_dropout_probability", o.noise.sonar_dropout_probability));
-    OBMS_TRY_IN(s.number("compass_sigma_deg", o.noise.compass_sigma_deg));
-    OBMS_TRY_IN(s.number("caster_sigma_deg", o.noise.caster_sigma_deg));
+  OBMS_TRY(section("noise",
+                   {"sonar_sigma_m", "sonar_sigma_fraction", "sonar_dropout_probability", "compass_sigma_deg",
+                    "caster_sigma_deg"},
+                   [&](const TomlTable& s) -> common::Result<void> {
+    OBMS_TRY_IN(s.get("sonar_sigma_m", o.noise.sonar_sigma_m));
+    OBMS_TRY_IN(s.get("sonar_sigma_fraction", o.noise.sonar_sigma_fraction));
+    OBMS_TRY_IN(s.get("sonar_dropout_probability", o.noise.sonar_dropout_probability));
+    OBMS_TRY_IN(s.get("compass_sigma_deg", o.noise.compass_sigma_deg));
+    OBMS_TRY_IN(s.get("caster_sigma_deg", o.noise.caster_sigma_deg));
     return {};
   }));
-  OBMS_TRY(r.no_unknown_keys());
   if (auto v = sim::validate(to_body_spec(description), o); !v) return checked(v.error(), source, "robot", prefix);
   return out;
 }

@@ -2,8 +2,10 @@
 // Reading the robot description and the simulator's options from TOML
 // tables (obms passes its [robot] and [sim] sections). Every key is
 // optional and defaults to the paper's robot; unknown keys are errors (a
-// typo must not silently fall back to a default). Errors are values with
-// code "bad_config" and read "<source>: <prefix>.<key>: <what is wrong>".
+// typo must not silently fall back to a default). Read with
+// common::TomlTable; errors are values with code "bad_config" and read
+// "<source>: <prefix>.<key>: <what is wrong>", or for a key not listed below
+// "<source>: [<prefix>] unknown key '<key>' (known: ...)".
 //
 // [robot] keys (units in the names):
 //   mass_kg, body_radius_m, wheel_radius_m, wheel_base_m,

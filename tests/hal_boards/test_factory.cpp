@@ -25,15 +25,15 @@ void expect_bad(const char* text, const std::string& code, const std::string& ne
 TEST(BoardConfig, MissingBoardsTable) { expect_bad("[robot]\nmass_kg = 40\n", "bad_config", "[boards]"); }
 
 TEST(BoardConfig, UnknownKindNamesTheTable) {
-  expect_bad("[boards.mcm]\nkind = \"usb_magic\"\ndevice = \"/dev/x\"\n", "bad_config", "[boards.mcm] kind = 'usb_magic'");
+  expect_bad("[boards.mcm]\nkind = \"usb_magic\"\ndevice = \"/dev/x\"\n", "bad_config", "boards.mcm.kind: 'usb_magic' is unknown");
 }
 
 TEST(BoardConfig, MissingDeviceKey) {
-  expect_bad("[boards.mcm]\nkind = \"serial_mcm\"\n", "bad_config", "missing key 'device'");
+  expect_bad("[boards.mcm]\nkind = \"serial_mcm\"\n", "bad_config", "[boards.mcm] missing required key 'device'");
 }
 
 TEST(BoardConfig, UnsupportedBaud) {
-  expect_bad("[boards.mcm]\nkind = \"serial_mcm\"\ndevice = \"/dev/ttyUSB0\"\nbaud = 12345\n", "bad_config", "baud = 12345");
+  expect_bad("[boards.mcm]\nkind = \"serial_mcm\"\ndevice = \"/dev/ttyUSB0\"\nbaud = 12345\n", "bad_config", "boards.mcm.baud: 12345 is not supported");
 }
 
 TEST(BoardConfig, NoWheelBoard) {
@@ -73,7 +73,37 @@ TEST(BoardConfig, I2cAddressOutOfRange) {
       "[boards.scm]\nkind = \"serial_scm\"\ndevice = \"/dev/ttyUSB1\"\n"
       "[boards.ext]\nkind = \"i2c\"\nbus = \"scm\"\n[[boards.ext.devices]]\ntype = \"srf08\"\naddress = 0xE0\n"
       "target = \"sonar:0\"\n",
-      "bad_config", "address = 224 is out of range");
+      "bad_config", "boards.ext.devices[0].address: expected an integer in 3..119, got 224");
+}
+
+// Issue 12: a typo under a board table used to be ignored (the board ran on
+// its defaults); every board table, its [pid] and each I2C device now
+// refuses a key it does not know, naming the table and the key.
+TEST(BoardConfig, UnknownKeyInABoardTableIsRefused) {
+  expect_bad("[boards.mcm]\nkind = \"serial_mcm\"\ndevice = \"/dev/ttyUSB0\"\nbuad = 57600\n", "bad_config",
+             "[boards.mcm] unknown key 'buad' (known: kind, device, baud, silence_timeout_ms, hello_timeout_ms, pid)");
+  expect_bad("[boards.mcm]\nkind = \"serial_mcm\"\ndevice = \"/dev/ttyUSB0\"\n[boards.mcm.pid]\nkp = 0.5\nkc = 1\n",
+             "bad_config", "[boards.mcm.pid] unknown key 'kc' (known: kp, ki, kd)");
+  expect_bad("[boards.drives]\nkind = \"can_drives\"\ninterface = \"can0\"\nleft = 3\n", "bad_config",
+             "[boards.drives] unknown key 'left'");
+  expect_bad(
+      "[boards.mcm]\nkind = \"serial_mcm\"\ndevice = \"/dev/ttyUSB0\"\n"
+      "[boards.scm]\nkind = \"serial_scm\"\ndevice = \"/dev/ttyUSB1\"\n"
+      "[boards.ext]\nkind = \"i2c\"\nbus = \"scm\"\n[[boards.ext.devices]]\ntype = \"cmps12\"\ngain = 3\n",
+      "bad_config", "[boards.ext.devices[0]] unknown key 'gain' (known: type, address, target, x_axis_bearing_deg)");
+}
+
+TEST(BoardConfig, CheckNamesTheFileAndTheCallersTablePath) {
+  const toml::table root = toml::parse("[hal.boards.mcm]\nkind = \"serial_mcm\"\ndevice = \"/dev/ttyUSB0\"\nspedd = 1\n");
+  const toml::table& boards = *root["hal"]["boards"].as_table();
+  auto r = hal::check_board_config(boards, hal::RobotDescription{}, "obms.toml", "hal.boards");
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "bad_config");
+  EXPECT_EQ(r.error().message.rfind("obms.toml: [hal.boards.mcm] unknown key 'spedd' (known: kind, ", 0), 0u)
+      << r.error().message;
+  // A good table passes the check without opening the (absent) device.
+  const toml::table good = toml::parse("[mcm]\nkind = \"serial_mcm\"\ndevice = \"/dev/ttyOBMS-nothing\"\n");
+  EXPECT_TRUE(hal::check_board_config(good, hal::RobotDescription{}, "obms.toml", "hal.boards"));
 }
 
 TEST(BoardConfig, MissingLinuxI2cBusIsReportedBeforeAnythingRuns) {

@@ -82,7 +82,9 @@ TEST(RobotConfig, PerSonarTables) {
 
 TEST(RobotConfig, ErrorsNameTheKey) {
   EXPECT_EQ(robot_error("wheel_radius_m = \"big\""), "obms.toml: robot.wheel_radius_m: expected a number, got a string");
-  EXPECT_EQ(robot_error("whee_radius_m = 0.1"), "obms.toml: robot.whee_radius_m: unknown key");
+  // The known keys are listed after the key (the full list: kRobotKeys).
+  EXPECT_EQ(robot_error("whee_radius_m = 0.1").rfind("obms.toml: [robot] unknown key 'whee_radius_m' (known: mass_kg, ", 0),
+            0u);
   EXPECT_EQ(robot_error("encoder_ticks_per_rev = 0"),
             "obms.toml: robot.encoder_ticks_per_rev: expected an integer in 1..1073741824, got 0");
   EXPECT_EQ(robot_error("wheel_base_m = 0.9").rfind("obms.toml: robot.wheel_base_m: wheels must fit", 0), 0u);
@@ -90,8 +92,9 @@ TEST(RobotConfig, ErrorsNameTheKey) {
             "obms.toml: robot.sonar_angles_deg[1]: expected a number, got a string");
   EXPECT_EQ(robot_error("sonar_half_angle_deg = 90").rfind("obms.toml: robot.sonars[0].half_angle_deg: must be in (0, 90)", 0),
             0u);
-  EXPECT_EQ(robot_error("[[sonars]]\nangle_deg = 0\nrange = 3"), "obms.toml: robot.sonars[0].range: unknown key");
-  EXPECT_EQ(robot_error("[[sonars]]\nhalf_angle_deg = 10"), "obms.toml: robot.sonars[0].angle_deg: missing (required)");
+  EXPECT_EQ(robot_error("[[sonars]]\nangle_deg = 0\nrange = 3"),
+            "obms.toml: [robot.sonars[0]] unknown key 'range' (known: angle_deg, half_angle_deg, min_range_m, max_range_m)");
+  EXPECT_EQ(robot_error("[[sonars]]\nhalf_angle_deg = 10"), "obms.toml: [robot.sonars[0]] missing required key 'angle_deg'");
   EXPECT_EQ(robot_error("has_compass = 1"), "obms.toml: robot.has_compass: expected true or false, got an integer");
   EXPECT_EQ(robot_error("mass_kg = nan"), "obms.toml: robot.mass_kg: number is not finite");
   EXPECT_EQ(robot_error("mass_kg = -4").rfind("obms.toml: robot.mass_kg: must be a finite number > 0", 0), 0u);
@@ -122,7 +125,8 @@ TEST(SimConfig, KeysAndSubTables) {
 }
 
 TEST(SimConfig, ErrorsNameTheKey) {
-  EXPECT_EQ(sim_error("[pid]\nkq = 1"), "obms.toml: sim.pid.kq: unknown key");
+  EXPECT_EQ(sim_error("[pid]\nkq = 1"),
+            "obms.toml: [sim.pid] unknown key 'kq' (known: rate_hz, kp, ki, kd, speed_window_s)");
   EXPECT_EQ(sim_error("motor = 3"), "obms.toml: sim.motor: expected a table, got an integer");
   EXPECT_EQ(sim_error("seed = -1").rfind("obms.toml: sim.seed: expected an integer in 0..", 0), 0u);
   EXPECT_EQ(sim_error("[noise]\nsonar_dropout_probability = 1.5"),

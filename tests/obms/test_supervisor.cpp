@@ -264,7 +264,8 @@ TEST(Limits, NanTargetBecomesZero) {
 TEST(Config, UnknownKeysAndBadValuesAreNamed) {
   auto bad_key = parse_config("[safety]\ndeadman = 0.5\n", "test.toml");
   ASSERT_FALSE(bad_key);
-  EXPECT_NE(bad_key.error().message.find("safety.deadman"), std::string::npos);
+  EXPECT_NE(bad_key.error().message.find("test.toml: [safety] unknown key 'deadman'"), std::string::npos)
+      << bad_key.error().message;
   auto bad_type = parse_config("[control]\nrate_hz = \"fast\"\n", "test.toml");
   ASSERT_FALSE(bad_type);
   EXPECT_NE(bad_type.error().message.find("control.rate_hz"), std::string::npos);

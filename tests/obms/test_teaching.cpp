@@ -494,7 +494,7 @@ TEST(TeachingConfigParse, DefaultsAndExplicitValues) {
 
 TEST(TeachingConfigParse, BadValuesAndUnknownKeysNameFileTableAndKey) {
   const std::vector<std::pair<std::string, std::string>> cases = {
-      {"[teaching]\nperturb_sigma = 0.3\n", "teaching.perturb_sigma"},
+      {"[teaching]\nperturb_sigma = 0.3\n", "[teaching] unknown key 'perturb_sigma'"},
       {"[teaching]\nperturb_turn = 0.6\n", "teaching.perturb_turn"},
       {"[teaching]\nperturb_turn = -0.1\n", "teaching.perturb_turn"},
       {"[teaching]\nperturb_turn = \"0.3\"\n", "teaching.perturb_turn"},

@@ -442,9 +442,12 @@ TEST(ObmsSerialStartup, BadBoardTableNamesTheKey) {
 TEST(ObmsHalConfig, TypoInRobotOrSimTableIsAStartupErrorNamingTheKey) {
   TempDir dir;
   const std::vector<std::pair<std::string, std::string>> cases = {
-      {"[hal.robot]\nwhel_radius_m = 0.1\n", "hal.robot.whel_radius_m"},
-      {"[hal.sim]\nnoise_scael = 0\n", "hal.sim.noise_scael"},
-      {"[hal.sim.pid]\nkpp = 1\n", "hal.sim.pid.kpp"},
+      {"[hal.robot]\nwhel_radius_m = 0.1\n", "[hal.robot] unknown key 'whel_radius_m'"},
+      {"[hal.sim]\nnoise_scael = 0\n", "[hal.sim] unknown key 'noise_scael'"},
+      {"[hal.sim.pid]\nkpp = 1\n", "[hal.sim.pid] unknown key 'kpp'"},
+      // A typo on the real-hardware path, whatever the backend (issue 12).
+      {"[hal.boards.mcm]\nkind = \"serial_mcm\"\ndevice = \"/dev/ttyUSB0\"\nbuad = 9600\n",
+       "[hal.boards.mcm] unknown key 'buad'"},
       {"[hal.sim]\nseed = 3\n", "hal.sim.seed"},
       {"[hal.robot]\nwheel_radius_m = -1\n", "hal.robot.wheel_radius_m"},
   };

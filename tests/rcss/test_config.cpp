@@ -124,12 +124,16 @@ TEST(Config, SyntaxErrorNamesFileAndLine) {
 }
 
 TEST(Config, UnknownKeysAreErrors) {
-  EXPECT_NE(error_of("[joystick]\ndeadman = 4\n").find("[joystick] deadman: unknown key"), std::string::npos);
-  EXPECT_NE(error_of("colour = 1\n").find("colour: unknown key"), std::string::npos);
+  // The one message of common::TomlTable: file, table, key, and what is known.
+  EXPECT_EQ(error_of("[joystick]\ndeadman = 4\n"),
+            "rcss.toml: [joystick] unknown key 'deadman' (known: device, linear_axis, angular_axis, invert_linear, "
+            "invert_angular, deadman_button)");
+  EXPECT_EQ(error_of("colour = 1\n").rfind("rcss.toml: unknown key 'colour' (known: connect, ", 0), 0u);
+  EXPECT_EQ(error_of("[monitor]\nrate_hz = 4\n").rfind("rcss.toml: [monitor] unknown key 'rate_hz'", 0), 0u);
 }
 
 TEST(Config, WrongTypesNameTheKey) {
-  EXPECT_NE(error_of("[teleop]\ndeadzone = \"big\"\n").find("[teleop] deadzone: expected a number"),
+  EXPECT_NE(error_of("[teleop]\ndeadzone = \"big\"\n").find("rcss.toml: teleop.deadzone: expected a number"),
             std::string::npos);
   EXPECT_NE(error_of("[joystick]\ninvert_linear = 1\n").find("invert_linear: expected true or false"),
             std::string::npos);
@@ -139,15 +143,15 @@ TEST(Config, WrongTypesNameTheKey) {
 }
 
 TEST(Config, OutOfRangeValuesNameKeyAndValue) {
-  EXPECT_NE(error_of("[joystick]\ndeadman_button = 300\n").find("deadman_button = 300"), std::string::npos);
+  EXPECT_NE(error_of("[joystick]\ndeadman_button = 300\n").find("joystick.deadman_button: expected an integer in 0..255, got 300"), std::string::npos);
   EXPECT_NE(error_of("[teleop]\ndeadzone = 1.0\n").find("deadzone = 1"), std::string::npos);
   EXPECT_NE(error_of("[teleop]\nmax_linear_m_s = -1\n").find("max_linear_m_s = -1"), std::string::npos);
-  EXPECT_NE(error_of("resend_hz = 1\n").find("resend_hz = 1"), std::string::npos);
+  EXPECT_NE(error_of("resend_hz = 1\n").find("resend_hz: must be in [2, 200], got 1"), std::string::npos);
   EXPECT_NE(error_of("[teleop]\nexpo = nan\n").find("finite"), std::string::npos);
   EXPECT_NE(error_of("role = \"admin\"\n").find("\"admin\""), std::string::npos);
   EXPECT_NE(error_of("connect = \"nohost\"\n").find("HOST:PORT"), std::string::npos);
   EXPECT_NE(error_of("[joystick]\nlinear_axis = 0\nangular_axis = 0\n").find("must differ"), std::string::npos);
-  EXPECT_NE(error_of("[monitor]\nreconnect_initial_s = 5\nreconnect_max_s = 1\n").find("reconnect_max_s = 1"),
+  EXPECT_NE(error_of("[monitor]\nreconnect_initial_s = 5\nreconnect_max_s = 1\n").find("monitor.reconnect_max_s: must be in [5, 3600], got 1"),
             std::string::npos);
 }
 
