@@ -30,6 +30,17 @@ common::Result<void> Robot::deactivate() {
   return r;
 }
 
+Status Robot::deactivate_after_fault() noexcept {
+  if (state_ == State::active) {
+    try {
+      (void)on_deactivate();
+    } catch (...) {  // an allocation failure building an error: still inactive
+    }
+    state_ = State::inactive;
+  }
+  return Status::deactivate;
+}
+
 const char* to_string(State s) noexcept {
   switch (s) {
     case State::unconfigured: return "unconfigured";

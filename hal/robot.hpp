@@ -11,6 +11,10 @@
 //        +--------(destructor)-------+  +----deactivate()-----+
 //   any --(fatal error in a cyclic call)--> the call returns Status::error;
 //   the owner must deactivate(); a failed configure() leaves unconfigured.
+//   active --(cyclic call returns Status::deactivate)--> inactive: the
+//   backend found it cannot go on (device unplugged) and has already
+//   deactivated itself (zero commanded, power off, state() == inactive);
+//   writes are refused until the owner's reset calls activate() again.
 //
 //   configure()  opens the buses/devices and checks board protocol versions.
 //   activate()   powers the motors up with zero setpoints.
@@ -151,6 +155,13 @@ class Robot {
   virtual common::Result<void> on_configure() = 0;
   virtual common::Result<void> on_activate() = 0;
   virtual common::Result<void> on_deactivate() = 0;
+
+  /// For a cyclic call that finds the backend cannot go on: deactivates it
+  /// (on_deactivate(), state inactive) when active and returns
+  /// Status::deactivate, so the contract above holds for every backend.
+  /// Never throws; an on_deactivate() error is dropped (the boards' own
+  /// watchdogs stop the motors when the zero cannot be sent).
+  [[nodiscard]] Status deactivate_after_fault() noexcept;
 
  private:
   State state_ = State::unconfigured;

@@ -42,8 +42,11 @@ Status BoardRobot::read(common::Duration now, SensorFrame& out) noexcept {
   out.extra_count = std::min(description_.extra_sensors.size(), kMaxExtraSensors);
   Status status = Status::ok;
   bool sensors_ok = true;
+  bool device_lost = false;
   for (auto& p : parts_) {
-    if (p->read(now, out) != Status::ok) status = Status::error;
+    const Status s = p->read(now, out);
+    if (s != Status::ok) status = Status::error;
+    device_lost = device_lost || s == Status::deactivate;
     const PartHealth h = p->health();
     out.health.bad_frames += h.bad_frames;
     out.health.timeouts += h.timeouts;
@@ -56,6 +59,9 @@ Status BoardRobot::read(common::Duration now, SensorFrame& out) noexcept {
   out.health.sensor_board_ok = sensors_ok;
   board_estop_ = out.estop;
   out.estop = out.estop || estop_latched_;
+  // A board that is gone cannot be driven until the owner's reset brings it
+  // back with activate(): deactivate now rather than leave "active" standing.
+  if (device_lost) return deactivate_after_fault();
   return status;
 }
 

@@ -43,7 +43,9 @@ class BoardPart {
   /// Closes the device; called on a failed configure and on destruction.
   virtual void shutdown() noexcept {}
 
-  /// Fills the fields this part owns from its latest snapshot.
+  /// Fills the fields this part owns from its latest snapshot. Returns
+  /// Status::deactivate when the device is gone (line hung up, unplugged),
+  /// Status::error when it is there but silent or faulty.
   [[nodiscard]] virtual Status read(common::Duration now, SensorFrame& out) noexcept = 0;
   /// Sends wheel setpoints (motor parts only).
   [[nodiscard]] virtual Status write(const WheelCommand& /*cmd*/) noexcept { return Status::ok; }

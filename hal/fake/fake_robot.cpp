@@ -11,6 +11,7 @@ FakeRobot::FakeRobot(RobotDescription description) : description_(std::move(desc
 }
 
 Status FakeRobot::read(common::Duration now, SensorFrame& out) noexcept {
+  if (inject_status == Status::deactivate) return deactivate_after_fault();
   if (inject_status != Status::ok) return inject_status;
   out = next_frame;
   out.t = now;
@@ -19,6 +20,7 @@ Status FakeRobot::read(common::Duration now, SensorFrame& out) noexcept {
 }
 
 Status FakeRobot::write(const WheelCommand& cmd) noexcept {
+  if (inject_status == Status::deactivate) return deactivate_after_fault();
   if (inject_status != Status::ok) return inject_status;
   if (state() != State::active) return Status::error;
   // A latched emergency stop means no motor power: the board sees zero.

@@ -21,7 +21,8 @@ class FakeRobot final : public Robot {
 
   /// The frame the next read() returns (its t is set to the read time).
   SensorFrame next_frame;
-  /// Status the next cyclic calls return (inject a board fault with error).
+  /// Status the next cyclic calls return (inject a board fault with error;
+  /// deactivate also deactivates the robot, as a real unplug does).
   Status inject_status = Status::ok;
   /// Makes configure() fail with this error when set.
   std::optional<common::Error> configure_error;

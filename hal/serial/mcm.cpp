@@ -56,6 +56,12 @@ SerialMcm::SerialMcm(McmConfig config, BoardLink::Opener opener) : config_(std::
           if (config_.gains) link_->send(pack(*config_.gains));
           link_->send(pack(WheelVelocity{}));
           link_->send(pack(MotorEnable{true}));
+        } else {
+          // Deactivated (or never activated): say so again, so a board that
+          // kept its enable and last setpoint across the drop does not
+          // resume them when a frame feeds its watchdog.
+          link_->send(pack(WheelVelocity{}));
+          link_->send(pack(MotorEnable{false}));
         }
       });
 }
@@ -109,6 +115,8 @@ Status SerialMcm::read(common::Duration /*now*/, SensorFrame& out) noexcept {
   // emergency stop are states the next setpoint or the reset clears.
   health_.ok = fresh && (fault_bits() & kMcmOvercurrent) == 0;
   health_.bad_frames = link_->stats().bad_frames;
+  // Configured means the line was up (HELLO answered): down now = unplugged.
+  if (!link_->up()) return Status::deactivate;
   return health_.ok ? Status::ok : Status::error;
 }
 

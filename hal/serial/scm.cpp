@@ -142,6 +142,8 @@ Status SerialScm::read(common::Duration /*now*/, SensorFrame& out) noexcept {
   was_fresh_ = fresh;
   health_.ok = fresh && count_ok && fault_bits == 0;
   health_.bad_frames = link_->stats().bad_frames;
+  // Configured means the line was up (HELLO answered): down now = unplugged.
+  if (!link_->up()) return Status::deactivate;
   return health_.ok ? Status::ok : Status::error;
 }
 

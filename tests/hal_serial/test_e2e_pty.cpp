@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <mutex>
 #include <sstream>
 #include <thread>
@@ -272,6 +273,10 @@ TEST(SerialE2E, UnpluggedLineIsAFaultAndReconnectsAtTheSameLinkPath) {
     last = tick(*robot, hal::WheelCommand{1.5, 1.5});
     saw_error = saw_error || last.status != hal::Status::ok;
     recovered = recovered || (saw_error && last.status == hal::Status::ok);
+    // The unplug deactivated the robot; the owner's reset re-activates it.
+    if (last.status == hal::Status::ok && robot->state() == hal::State::inactive) {
+      ASSERT_TRUE(robot->activate());
+    }
     monotonic = monotonic && last.frame.encoder_ticks[0] >= prev_ticks;
     prev_ticks = last.frame.encoder_ticks[0];
   }
@@ -286,6 +291,42 @@ TEST(SerialE2E, UnpluggedLineIsAFaultAndReconnectsAtTheSameLinkPath) {
   emu.stop();
   EXPECT_FALSE(std::isnan(emu.event_time("unplug")));
   EXPECT_FALSE(std::isnan(emu.event_time("replug")));
+}
+
+// The HAL contract on the serial backend: an unplugged line makes read()
+// return Status::deactivate with the robot deactivated (power off: no drive
+// when the line comes back on its own), and activate() - obms's reset -
+// drives again once the board is back.
+TEST(SerialE2E, UnpluggedLineDeactivatesTheRobotAndActivateDrivesAgain) {
+  EmulatorProcess emu({"--unplug-after", "0.6", "--unplug-for", "0.6"});
+  ASSERT_TRUE(emu.wait_ready());
+  auto robot = make_robot(emu);
+  ASSERT_TRUE(robot);
+  ASSERT_TRUE(robot->configure());
+  ASSERT_TRUE(robot->activate());
+  bool saw_deactivate = false;
+  while (emu.since_spawn() < 2.0 && !saw_deactivate) {
+    saw_deactivate = tick(*robot, hal::WheelCommand{1.5, 1.5}).status == hal::Status::deactivate;
+  }
+  ASSERT_TRUE(saw_deactivate) << "the unplug was never reported as Status::deactivate";
+  EXPECT_EQ(robot->state(), hal::State::inactive);
+  EXPECT_EQ(robot->write(hal::WheelCommand{1.5, 1.5}), hal::Status::error) << "writes refused while inactive";
+
+  // The line comes back: reads recover, but the robot stays inactive.
+  Tick last{hal::Status::deactivate, {}};
+  while (emu.since_spawn() < 3.0 && last.status != hal::Status::ok) last = tick(*robot, hal::WheelCommand{});
+  ASSERT_EQ(last.status, hal::Status::ok) << "the line did not come back";
+  EXPECT_EQ(robot->state(), hal::State::inactive);
+  const std::int64_t parked = last.frame.encoder_ticks[0];
+  for (int i = 0; i < 10; ++i) last = tick(*robot, hal::WheelCommand{1.5, 1.5});
+  EXPECT_LE(std::llabs(last.frame.encoder_ticks[0] - parked), 2) << "the wheels turned without a reset";
+
+  auto activated = robot->activate();
+  ASSERT_TRUE(activated) << activated.error().message;
+  EXPECT_EQ(robot->state(), hal::State::active);
+  for (int i = 0; i < 25; ++i) last = tick(*robot, hal::WheelCommand{1.5, 1.5});
+  EXPECT_EQ(last.status, hal::Status::ok);
+  EXPECT_GT(last.frame.encoder_ticks[0], parked + 50) << "no motion after activate()";
 }
 
 TEST(SerialE2E, DelayedLineStillDrivesWithinTheTimeout) {

@@ -262,7 +262,9 @@ TEST(BoardLink, ReconnectsAfterTheLineDrops) {
   hal::SensorFrame frame;
   ASSERT_TRUE(eventually([&] { return mcm.read(common::Duration{0}, frame) == hal::Status::ok; }));
   board.unplug();
-  ASSERT_TRUE(eventually([&] { return mcm.read(common::Duration{0}, frame) == hal::Status::error; }));
+  // A line that hung up is a device gone, not a silent board: the part asks
+  // to be deactivated (BoardRobot then deactivates the robot).
+  ASSERT_TRUE(eventually([&] { return mcm.read(common::Duration{0}, frame) == hal::Status::deactivate; }));
   std::this_thread::sleep_for(200ms);  // a few failed re-opens with backoff
   board.replug();
   ASSERT_TRUE(eventually([&] { return mcm.read(common::Duration{0}, frame) == hal::Status::ok; }));
