@@ -4,6 +4,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "common/diff_drive.hpp"
+
 namespace rcss {
 namespace {
 
@@ -84,14 +86,14 @@ WheelCommand TeleopMapping::map(const StickState& stick) const noexcept {
 }
 
 WheelCommand twist_to_wheels(const Twist& twist, const DriveGeometry& g) noexcept {
-  const double half_track = g.wheel_base_m / 2.0;
-  return WheelCommand{(twist.linear_m_s - twist.angular_rad_s * half_track) / g.wheel_radius_m,
-                      (twist.linear_m_s + twist.angular_rad_s * half_track) / g.wheel_radius_m};
+  const auto w = common::diff_drive::wheel_speeds({twist.linear_m_s, twist.angular_rad_s},
+                                                  {g.wheel_radius_m, g.wheel_base_m});
+  return WheelCommand{w[0], w[1]};
 }
 
 Twist wheels_to_twist(const WheelCommand& w, const DriveGeometry& g) noexcept {
-  return Twist{g.wheel_radius_m * (w.right_rad_s + w.left_rad_s) / 2.0,
-               g.wheel_radius_m * (w.right_rad_s - w.left_rad_s) / g.wheel_base_m};
+  const auto t = common::diff_drive::body_twist(w.left_rad_s, w.right_rad_s, {g.wheel_radius_m, g.wheel_base_m});
+  return Twist{t.linear_m_s, t.angular_rad_s};
 }
 
 }  // namespace rcss

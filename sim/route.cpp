@@ -3,12 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include "common/diff_drive.hpp"
 
 namespace sim {
 
 std::array<double, 2> wheel_speeds(const Twist& t, double wheel_radius_m, double wheel_base_m) noexcept {
-  const double half = wheel_base_m / 2.0;
-  return {(t.linear_m_s - t.angular_rad_s * half) / wheel_radius_m, (t.linear_m_s + t.angular_rad_s * half) / wheel_radius_m};
+  return common::diff_drive::wheel_speeds({t.linear_m_s, t.angular_rad_s}, {wheel_radius_m, wheel_base_m});
 }
 
 RouteFollower::RouteFollower(const World& world, FollowerOptions options) : goal_(world.goal), options_(options) {

@@ -5,6 +5,8 @@
 #include <sstream>
 #include <string>
 
+#include "common/diff_drive.hpp"
+
 namespace sim {
 
 namespace {
@@ -238,8 +240,7 @@ void Simulation::reseed(std::uint64_t seed) noexcept {
 }
 
 std::array<double, 2> Simulation::true_wheel_speed_rad_s() const noexcept {
-  const double half_base = body_.wheel_base_m / 2.0;
-  return {(v_m_s_ - w_rad_s_ * half_base) / body_.wheel_radius_m, (v_m_s_ + w_rad_s_ * half_base) / body_.wheel_radius_m};
+  return common::diff_drive::wheel_speeds({v_m_s_, w_rad_s_}, {body_.wheel_radius_m, body_.wheel_base_m});
 }
 
 double Simulation::gaussian(double sigma) noexcept { return sigma * normal_(rng_); }

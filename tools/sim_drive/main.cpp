@@ -18,6 +18,7 @@
 #include <CLI/CLI.hpp>
 
 #include "common/clock.hpp"
+#include "common/diff_drive.hpp"
 #include "hal/robot.hpp"
 #include "hal/sim/sim_robot.hpp"
 #include "sim/route.hpp"
@@ -111,7 +112,9 @@ int main(int argc, char** argv) {
       const bool done = follower.finished() && std::abs(frame.wheel_speed_rad_s[0]) < 0.05 &&
                         std::abs(frame.wheel_speed_rad_s[1]) < 0.05;
       if (tick % print_ticks == 0 || done || tick == ticks) {
-        const double v = 0.5 * (frame.wheel_speed_rad_s[0] + frame.wheel_speed_rad_s[1]) * description.wheel_radius_m;
+        const double v = common::diff_drive::body_twist(frame.wheel_speed_rad_s[0], frame.wheel_speed_rad_s[1],
+                                                        {description.wheel_radius_m, description.wheel_base_m})
+                             .linear_m_s;
         std::printf("%6.2f %6.2f %6.2f %7.1f %5.2f  0x%02x |", common::to_seconds(frame.t), pose.x_m, pose.y_m,
                     sim::rad_to_deg(pose.heading_rad), v, frame.bumper_bits);
         for (std::size_t i = 0; i < frame.sonar_count; ++i) std::printf(" %5.2f", frame.sonar_range_m[i]);
