@@ -1,5 +1,7 @@
 #include "obms/learner.hpp"
 
+#include "common/diff_drive.hpp"
+
 #include <cmath>
 
 namespace obms {
@@ -15,16 +17,14 @@ std::size_t physical_inputs(const hal::SensorFrame& frame, bool with_compass, st
 
 hal::WheelCommand body_to_wheels(double linear_m_s, double angular_rad_s, double wheel_radius_m,
                                  double wheel_base_m) noexcept {
-  // v_l = v - w b/2, v_r = v + w b/2 at the contact points; divide by r for [rad/s].
-  const double half = 0.5 * wheel_base_m * angular_rad_s;
-  return {(linear_m_s - half) / wheel_radius_m, (linear_m_s + half) / wheel_radius_m};
+  const auto w = common::diff_drive::wheel_speeds({linear_m_s, angular_rad_s}, {wheel_radius_m, wheel_base_m});
+  return {w[0], w[1]};
 }
 
 std::array<double, 2> wheels_to_body(const hal::WheelCommand& wheels, double wheel_radius_m,
                                      double wheel_base_m) noexcept {
-  const double vl = wheels.left_rad_s * wheel_radius_m;
-  const double vr = wheels.right_rad_s * wheel_radius_m;
-  return {0.5 * (vl + vr), (vr - vl) / wheel_base_m};
+  const auto t = common::diff_drive::body_twist(wheels.left_rad_s, wheels.right_rad_s, {wheel_radius_m, wheel_base_m});
+  return {t.linear_m_s, t.angular_rad_s};
 }
 
 learn::Normalization Learner::make_normalization(const hal::RobotDescription& robot, const LearningConfig& config,

@@ -8,6 +8,7 @@
 #include "obms/net/telemetry_encoder.hpp"
 #include "obms/control/request_table.hpp"
 #include "obms/daemon.hpp"
+#include "obms/learner.hpp"
 
 #include <spdlog/spdlog.h>
 #include <sys/eventfd.h>
@@ -270,8 +271,7 @@ void Server::handle_drive(const std::shared_ptr<Session>& s, const proto::Messag
     if (!v) return error(v.error().code, v.error().message);
     auto w = proto::get_number(m.body, "angular_rad_s", -kSane, kSane, "drive");
     if (!w) return error(w.error().code, w.error().message);
-    const double half = 0.5 * info_.robot.wheel_base_m * *w;
-    cmd = {(*v - half) / info_.robot.wheel_radius_m, (*v + half) / info_.robot.wheel_radius_m};
+    cmd = body_to_wheels(*v, *w, info_.robot.wheel_radius_m, info_.robot.wheel_base_m);
   }
   board_.latest(snap_);
   bool drive_mode = false;
