@@ -23,14 +23,28 @@
 #include <thread>
 #include <vector>
 
+#include <unistd.h>
+
 #include "common/logging.hpp"
 #include "store/replay_robot.hpp"
 #include "store/codec.hpp"
 #include "store/reader.hpp"
+#include "store/replay.hpp"
 #include "store/schema.hpp"
 #include "store/store.hpp"
 
 namespace {
+
+// Resident set size of this process [kB] (/proc/self/statm, in pages).
+long resident_kb() {
+  std::FILE* f = std::fopen("/proc/self/statm", "r");
+  if (f == nullptr) return -1;
+  long pages_total = 0;
+  long pages_resident = 0;
+  const int n = std::fscanf(f, "%ld %ld", &pages_total, &pages_resident);
+  std::fclose(f);
+  return n == 2 ? pages_resident * (sysconf(_SC_PAGESIZE) / 1024) : -1;
+}
 
 using Clock = std::chrono::steady_clock;
 
@@ -244,6 +258,32 @@ int main(int argc, char** argv) {
       const double sec = seconds_since(t0);
       std::printf("%-34s %10.3f %10.0f %10s %10s %10s\n", "replay ReplayRobot::read, rate 0", sec,
                   static_cast<double>(frames) / sec, "-", "-", "-");
+    }
+    {
+      // obms's replay mode plays through store::Replayer, which streams rows:
+      // its resident memory must not grow with the session's length. The
+      // previous obms loaded the session into a vector (sizeof(Sample) each).
+      auto replayer = store::Replayer::open(store_path, run.session, 0.0);
+      if (!replayer) die(replayer.error());
+      const long rss_before_kb = resident_kb();
+      long rss_peak_kb = rss_before_kb;
+      store::Sample s;
+      std::uint64_t played = 0;
+      const auto t0 = Clock::now();
+      for (;;) {
+        auto p = replayer->poll(common::Duration(0), s);
+        if (!p) die(p.error());
+        if (*p != store::ReplayPoll::sample) break;
+        if (++played % 4096 == 0) rss_peak_kb = std::max(rss_peak_kb, resident_kb());
+      }
+      const double sec = seconds_since(t0);
+      std::printf("%-34s %10.3f %10.0f %10s %10s %10s\n", "replay store::Replayer, rate 0", sec,
+                  static_cast<double>(played) / sec, "-", "-", "-");
+      std::printf("replay memory: %llu samples (%.1f min at 20 Hz), resident %ld kB before, peak %ld kB "
+                  "(+%ld kB); the whole session in memory would be %.0f kB\n",
+                  static_cast<unsigned long long>(played), static_cast<double>(played) / 20.0 / 60.0, rss_before_kb,
+                  rss_peak_kb, rss_peak_kb - rss_before_kb,
+                  static_cast<double>(played) * static_cast<double>(sizeof(store::Sample)) / 1024.0);
     }
     std::printf("%-34s %10s %10s %10s %10s\n", "", "p50", "p99", "max", "refused");
     offer_latency(lat_path, pool);
