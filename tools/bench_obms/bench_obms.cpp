@@ -20,7 +20,9 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
+#include <random>
 #include <mutex>
 #include <sstream>
 #include <thread>
@@ -160,6 +162,13 @@ int main(int argc, char** argv) {
   app.add_option("--rate", rate_hz, "control loop rate [Hz]");
   app.add_option("--duration", duration_s, "measured time [s]")->check(CLI::Range(1.0, 600.0));
   app.add_option("--drive-rate", drive_hz, "drive commands per second from the control client");
+  std::size_t save_units = 0;
+  double save_every_s = 1.0;
+  app.add_option("--save-units", save_units,
+                 "load a network of this many units and model_save it every --save-every s during the run "
+                 "(0 = no saves); preload libobms_slow_fsync.so for a slow disk")
+      ->check(CLI::Range(0, 20000));
+  app.add_option("--save-every", save_every_s, "seconds between model_save requests")->check(CLI::Range(0.05, 60.0));
   CLI11_PARSE(app, argc, argv);
   common::setup_logging("warn");
 
@@ -169,6 +178,8 @@ int main(int argc, char** argv) {
   config.safety.limits_enabled = false;  // commanded value == written value, to match them up
   config.safety.max_wheel_speed_rad_s = 8.0;
   config.hal.backend = "bench";
+  const auto model_dir = std::filesystem::temp_directory_path() / ("bench_obms-" + std::to_string(::getpid()));
+  config.model.dir = model_dir.string();
   auto robot_owner = std::make_unique<TimestampRobot>();
   TimestampRobot* robot = robot_owner.get();
   obms::Backend backend;
@@ -210,6 +221,36 @@ int main(int argc, char** argv) {
     return 1;
   }
   auto& cl = **ctl;
+  if (save_units > 0) {
+    // A large network, grown offline with the paper preset on random
+    // readings (each one novel, so each one a unit), then loaded into obms.
+    obms::LearningConfig lc = config.learning;
+    lc.ran = learn::RanParams::paper();
+    lc.reserve_units = save_units;
+    obms::Learner big(robot->description(), lc, config.safety.max_wheel_speed_rad_s);
+    std::mt19937_64 rng(1);
+    std::uniform_real_distribution<double> range_m(0.1, 3.0);
+    std::uniform_real_distribution<double> speed(-4.0, 4.0);
+    hal::SensorFrame f;
+    f.sonar_count = robot->description().sonars.size();
+    for (std::size_t i = 0; big.units() < save_units && i < 50 * save_units; ++i) {
+      for (std::size_t k = 0; k < f.sonar_count; ++k) f.sonar_range_m[k] = range_m(rng);
+      learn::StepInfo info;
+      (void)big.learn(f, hal::WheelCommand{speed(rng), speed(rng)}, info);
+    }
+    std::filesystem::create_directories(model_dir);
+    if (auto s = big.save(model_dir / "big.json", nlohmann::json::object()); !s) {
+      std::fprintf(stderr, "bench_obms: %s\n", s.error().message.c_str());
+      return 1;
+    }
+    auto l = cl.request("model_load", {{"name", "big.json"}}, std::chrono::seconds(60));
+    if (!l) {
+      std::fprintf(stderr, "bench_obms: model_load: %s\n", l.error().message.c_str());
+      return 1;
+    }
+    std::printf("bench_obms: loaded a network of %zu units (%ju bytes on disk)\n", big.units(),
+                static_cast<std::uintmax_t>(std::filesystem::file_size(model_dir / "big.json")));
+  }
   if (!cl.set_mode("teleop") || !cl.drive(0.0, 0.0)) return 1;
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
 
@@ -235,6 +276,7 @@ int main(int argc, char** argv) {
   auto next = t0;
   int k = 0;
   const std::string probe = "{\"type\":\"ping\"}\n";
+  std::size_t saves_sent = 0;
   while (seconds_since(t0, Clock::now()) < duration_s) {
     // Unique small values so each HAL write identifies its command.
     const double value = 0.01 + 0.0001 * (k++ % 20000);
@@ -254,6 +296,10 @@ int main(int argc, char** argv) {
       }
       raw_rtt_s.push_back(seconds_since(a, Clock::now()));
       if (auto p = cl.ping()) ping_rtt_s.push_back(*p);
+    }
+    if (save_units > 0 && seconds_since(t0, Clock::now()) >= save_every_s * static_cast<double>(saves_sent)) {
+      // Not waited for: the reply comes when the worker has written and synced the file.
+      if (cl.send("model_save", {{"name", "saved.json"}})) ++saves_sent;
     }
     next += std::chrono::duration_cast<Clock::duration>(drive_period);
     std::this_thread::sleep_until(next);
@@ -301,6 +347,14 @@ int main(int argc, char** argv) {
   std::printf("telemetry delivered: %llu lines (%.0f lines/s)\n", static_cast<unsigned long long>(tele),
               static_cast<double>(tele) / wall);
   std::printf("obms CPU (io + control threads): %.1f %% of one core\n", 100.0 * (cpu1 - cpu0) / wall);
+  if (save_units > 0) {
+    const char* slow = std::getenv("OBMS_SLOW_FSYNC_MS");
+    const bool preloaded = std::getenv("LD_PRELOAD") != nullptr;
+    std::printf("model_save requests during the run: %zu (%zu units each; fsync delay %s)\n", saves_sent, save_units,
+                preloaded ? (slow != nullptr ? slow : "200 ms") : "none, no slow_fsync preloaded");
+  }
+  std::error_code ec;
+  std::filesystem::remove_all(model_dir, ec);
 
   mons.clear();
   ctl->reset();
