@@ -62,6 +62,23 @@ class [[nodiscard]] Result<void> {
   bool failed_ = false;
 };
 
+// Early return of a failed Result's error from the enclosing function, which
+// must return a Result too:
+//   COMMON_TRY(check(x));              // a Result<void> (or any Result) step
+//   COMMON_TRY_VAR(n, parse(text));    // declares `n`, the Result; use *n after
+// COMMON_TRY's temporary gets a unique name (__COUNTER__), so a lambda using
+// it inside another COMMON_TRY does not shadow (-Wshadow).
+#define COMMON_TRY_CONCAT_(a, b) a##b
+#define COMMON_TRY_NAME_(n) COMMON_TRY_CONCAT_(common_try_, n)
+#define COMMON_TRY_IMPL_(name, expr)                                  \
+  do {                                                                \
+    if (auto name = (expr); !name) return std::move(name).error();    \
+  } while (false)
+#define COMMON_TRY(expr) COMMON_TRY_IMPL_(COMMON_TRY_NAME_(__COUNTER__), expr)
+#define COMMON_TRY_VAR(var, expr) \
+  auto var = (expr);              \
+  if (!var) return std::move(var).error()
+
 /// Shorthand for building an Error result: `return fail("io", "cannot open " + p);`
 inline Error fail(std::string code, std::string message) {
   return Error{std::move(code), std::move(message)};

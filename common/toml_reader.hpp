@@ -50,10 +50,6 @@ struct NumberRange {
   static NumberRange above(double lo) noexcept {
     return {lo, std::numeric_limits<double>::infinity(), true, false};
   }
-  /// [lo, inf)
-  static NumberRange at_least(double lo) noexcept {
-    return {lo, std::numeric_limits<double>::infinity(), false, false};
-  }
   [[nodiscard]] bool contains(double v) const noexcept {
     return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
   }

@@ -33,10 +33,10 @@ common::Result<void> Robot::deactivate() {
 Status Robot::deactivate_after_fault() noexcept {
   if (state_ == State::active) {
     try {
-      (void)on_deactivate();
+      (void)deactivate();
     } catch (...) {  // an allocation failure building an error: still inactive
+      state_ = State::inactive;
     }
-    state_ = State::inactive;
   }
   return Status::deactivate;
 }

@@ -38,23 +38,18 @@ std::string read_token_file(const std::string& path, std::string_view source, st
   return s;
 }
 
-#define OBMS_TRY(expr)            \
-  do {                            \
-    if (auto r_ = (expr); !r_) return std::move(r_).error(); \
-  } while (0)
-
 // [teaching] (DART-style perturbation while teaching), strictly: unknown
 // keys and out-of-range values are errors naming file, table and key.
 common::Result<void> parse_teaching(const TomlTable& t, TeachingConfig& out) {
-  OBMS_TRY(t.only({"perturb_turn", "perturb_tau_s", "perturb_max", "perturb_seed"}));
-  OBMS_TRY(t.get("perturb_turn", out.perturb_turn));
-  OBMS_TRY(t.get("perturb_tau_s", out.perturb_tau_s));
+  COMMON_TRY(t.only({"perturb_turn", "perturb_tau_s", "perturb_max", "perturb_seed"}));
+  COMMON_TRY(t.get("perturb_turn", out.perturb_turn));
+  COMMON_TRY(t.get("perturb_tau_s", out.perturb_tau_s));
   if (t.contains("perturb_max")) {
     double max = 0.0;
-    OBMS_TRY(t.get("perturb_max", max));
+    COMMON_TRY(t.get("perturb_max", max));
     out.perturb_max = max;
   }
-  OBMS_TRY(t.get("perturb_seed", out.perturb_seed));
+  COMMON_TRY(t.get("perturb_seed", out.perturb_seed));
   if (auto r = check_teaching(out); !r) {
     return common::fail("bad_config", t.origin().file + ": teaching." + r.error().message);
   }
@@ -80,32 +75,32 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   c.source = std::string(source);
 
   const TomlTable top(root, origin, "");
-  OBMS_TRY(top.only({"server", "auth", "control", "safety", "learning", "teaching", "model", "hal", "store", "log"}));
+  COMMON_TRY(top.only({"server", "auth", "control", "safety", "learning", "teaching", "model", "hal", "store", "log"}));
   {
     OBMS_SECTION(t, top, "server");
-    OBMS_TRY(t.only({"listen", "max_line_bytes", "send_queue_telemetry", "send_queue_hard_max", "handshake_timeout_s",
+    COMMON_TRY(t.only({"listen", "max_line_bytes", "send_queue_telemetry", "send_queue_hard_max", "handshake_timeout_s",
                      "max_clients", "allow_takeover", "monitor_may_estop", "send_buffer_bytes"}));
     std::string listen;
-    OBMS_TRY(t.get("listen", listen));
-    if (!listen.empty()) OBMS_TRY(apply_listen(c, listen));
-    OBMS_TRY(t.get("max_line_bytes", c.server.max_line_bytes));
-    OBMS_TRY(t.get("send_queue_telemetry", c.server.send_queue_telemetry));
-    OBMS_TRY(t.get("send_queue_hard_max", c.server.send_queue_hard_max));
-    OBMS_TRY(t.get("handshake_timeout_s", c.server.handshake_timeout_s));
-    OBMS_TRY(t.get("max_clients", c.server.max_clients));
-    OBMS_TRY(t.get("allow_takeover", c.server.allow_takeover));
-    OBMS_TRY(t.get("monitor_may_estop", c.server.monitor_may_estop));
-    OBMS_TRY(t.get("send_buffer_bytes", c.server.send_buffer_bytes));
+    COMMON_TRY(t.get("listen", listen));
+    if (!listen.empty()) COMMON_TRY(apply_listen(c, listen));
+    COMMON_TRY(t.get("max_line_bytes", c.server.max_line_bytes));
+    COMMON_TRY(t.get("send_queue_telemetry", c.server.send_queue_telemetry));
+    COMMON_TRY(t.get("send_queue_hard_max", c.server.send_queue_hard_max));
+    COMMON_TRY(t.get("handshake_timeout_s", c.server.handshake_timeout_s));
+    COMMON_TRY(t.get("max_clients", c.server.max_clients));
+    COMMON_TRY(t.get("allow_takeover", c.server.allow_takeover));
+    COMMON_TRY(t.get("monitor_may_estop", c.server.monitor_may_estop));
+    COMMON_TRY(t.get("send_buffer_bytes", c.server.send_buffer_bytes));
   }
   {
     OBMS_SECTION(t, top, "auth");
-    OBMS_TRY(t.only({"control_token", "monitor_token", "control_token_file", "monitor_token_file"}));
+    COMMON_TRY(t.only({"control_token", "monitor_token", "control_token_file", "monitor_token_file"}));
     std::string control_file;
     std::string monitor_file;
-    OBMS_TRY(t.get("control_token", c.auth.control_token));
-    OBMS_TRY(t.get("monitor_token", c.auth.monitor_token));
-    OBMS_TRY(t.get("control_token_file", control_file));
-    OBMS_TRY(t.get("monitor_token_file", monitor_file));
+    COMMON_TRY(t.get("control_token", c.auth.control_token));
+    COMMON_TRY(t.get("monitor_token", c.auth.monitor_token));
+    COMMON_TRY(t.get("control_token_file", control_file));
+    COMMON_TRY(t.get("monitor_token_file", monitor_file));
     std::optional<common::Error> e;
     if (!control_file.empty()) c.auth.control_token = read_token_file(control_file, source, "auth.control_token_file", e);
     if (e) return *e;
@@ -114,13 +109,13 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   }
   {
     OBMS_SECTION(t, top, "control");
-    OBMS_TRY(t.only({"rate_hz", "clock", "lockstep_free_run", "watchdog_s"}));
+    COMMON_TRY(t.only({"rate_hz", "clock", "lockstep_free_run", "watchdog_s"}));
     std::string clock;
     std::string free_run;
-    OBMS_TRY(t.get("rate_hz", c.control.rate_hz));
-    OBMS_TRY(t.get("clock", clock));
-    OBMS_TRY(t.get("lockstep_free_run", free_run));
-    OBMS_TRY(t.get("watchdog_s", c.control.watchdog_s));
+    COMMON_TRY(t.get("rate_hz", c.control.rate_hz));
+    COMMON_TRY(t.get("clock", clock));
+    COMMON_TRY(t.get("lockstep_free_run", free_run));
+    COMMON_TRY(t.get("watchdog_s", c.control.watchdog_s));
     if (clock == "real") c.control.clock = ClockKind::real;
     else if (clock == "lockstep") c.control.clock = ClockKind::lockstep;
     else if (!clock.empty()) return t.error("clock", "must be \"real\" or \"lockstep\", got \"" + clock + "\"");
@@ -131,23 +126,23 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   }
   {
     OBMS_SECTION(t, top, "safety");
-    OBMS_TRY(t.only({"deadman_s", "neutral_rad_s", "limits_enabled", "max_wheel_speed_rad_s", "max_wheel_accel_rad_s2"}));
-    OBMS_TRY(t.get("deadman_s", c.safety.deadman_s));
-    OBMS_TRY(t.get("neutral_rad_s", c.safety.neutral_rad_s));
-    OBMS_TRY(t.get("limits_enabled", c.safety.limits_enabled));
-    OBMS_TRY(t.get("max_wheel_speed_rad_s", c.safety.max_wheel_speed_rad_s));
-    OBMS_TRY(t.get("max_wheel_accel_rad_s2", c.safety.max_wheel_accel_rad_s2));
+    COMMON_TRY(t.only({"deadman_s", "neutral_rad_s", "limits_enabled", "max_wheel_speed_rad_s", "max_wheel_accel_rad_s2"}));
+    COMMON_TRY(t.get("deadman_s", c.safety.deadman_s));
+    COMMON_TRY(t.get("neutral_rad_s", c.safety.neutral_rad_s));
+    COMMON_TRY(t.get("limits_enabled", c.safety.limits_enabled));
+    COMMON_TRY(t.get("max_wheel_speed_rad_s", c.safety.max_wheel_speed_rad_s));
+    COMMON_TRY(t.get("max_wheel_accel_rad_s2", c.safety.max_wheel_accel_rad_s2));
   }
   {
     OBMS_SECTION(t, top, "learning");
-    OBMS_TRY(t.only({"on_at_start", "inputs", "compass_encoding", "reserve_units", "mirror", "ran"}));
+    COMMON_TRY(t.only({"on_at_start", "inputs", "compass_encoding", "reserve_units", "mirror", "ran"}));
     std::string inputs;
     std::string compass;
-    OBMS_TRY(t.get("on_at_start", c.learning.on_at_start));
-    OBMS_TRY(t.get("inputs", inputs));
-    OBMS_TRY(t.get("compass_encoding", compass));
-    OBMS_TRY(t.get("reserve_units", c.learning.reserve_units));
-    OBMS_TRY(t.get("mirror", c.learning.mirror));
+    COMMON_TRY(t.get("on_at_start", c.learning.on_at_start));
+    COMMON_TRY(t.get("inputs", inputs));
+    COMMON_TRY(t.get("compass_encoding", compass));
+    COMMON_TRY(t.get("reserve_units", c.learning.reserve_units));
+    COMMON_TRY(t.get("mirror", c.learning.mirror));
     OBMS_SECTION(ran, t, "ran");
     if (inputs == "sonar") c.learning.compass = false;
     else if (inputs == "sonar+compass") c.learning.compass = true;
@@ -159,7 +154,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     // The other keys are learn::RanParams's own: set() refuses unknown ones.
     if (ran.contains("preset")) {
       std::string preset;
-      OBMS_TRY(ran.get("preset", preset));
+      COMMON_TRY(ran.get("preset", preset));
       auto p = learn::RanParams::preset(preset);
       if (!p) return ran.error("preset", p.error().message);
       c.learning.preset = preset;
@@ -181,21 +176,21 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   }
   {
     OBMS_SECTION(t, top, "teaching");
-    OBMS_TRY(parse_teaching(t, c.teaching));
+    COMMON_TRY(parse_teaching(t, c.teaching));
   }
   {
     OBMS_SECTION(t, top, "model");
-    OBMS_TRY(t.only({"dir", "load_at_start"}));
-    OBMS_TRY(t.get("dir", c.model.dir));
-    OBMS_TRY(t.get("load_at_start", c.model.load_at_start));
+    COMMON_TRY(t.only({"dir", "load_at_start"}));
+    COMMON_TRY(t.get("dir", c.model.dir));
+    COMMON_TRY(t.get("load_at_start", c.model.load_at_start));
   }
   {
     OBMS_SECTION(t, top, "hal");
-    OBMS_TRY(t.only({"backend", "world", "seed", "start", "robot", "sim", "boards"}));
-    OBMS_TRY(t.get("backend", c.hal.backend));
-    OBMS_TRY(t.get("world", c.hal.world));
-    OBMS_TRY(t.get("seed", c.hal.seed));
-    OBMS_TRY(t.get("start", c.hal.start));
+    COMMON_TRY(t.only({"backend", "world", "seed", "start", "robot", "sim", "boards"}));
+    COMMON_TRY(t.get("backend", c.hal.backend));
+    COMMON_TRY(t.get("world", c.hal.world));
+    COMMON_TRY(t.get("seed", c.hal.seed));
+    COMMON_TRY(t.get("start", c.hal.start));
     OBMS_SECTION(robot, t, "robot");
     OBMS_SECTION(sim_table, t, "sim");
     OBMS_SECTION(boards, t, "boards");
@@ -219,20 +214,20 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     // under [hal.boards.*] stops start-up naming the file (issue 12);
     // devices are opened only by the serial backend's configure().
     if (!c.hal.boards.empty()) {
-      OBMS_TRY(hal::check_board_config(c.hal.boards, c.hal.description, source, "hal.boards"));
+      COMMON_TRY(hal::check_board_config(c.hal.boards, c.hal.description, source, "hal.boards"));
     }
   }
   {
     OBMS_SECTION(t, top, "store");
-    OBMS_TRY(t.only({"db", "auto_session", "max_page_count"}));
-    OBMS_TRY(t.get("db", c.store.db));
-    OBMS_TRY(t.get("auto_session", c.store.auto_session));
-    OBMS_TRY(t.get("max_page_count", c.store.max_page_count, 0));
+    COMMON_TRY(t.only({"db", "auto_session", "max_page_count"}));
+    COMMON_TRY(t.get("db", c.store.db));
+    COMMON_TRY(t.get("auto_session", c.store.auto_session));
+    COMMON_TRY(t.get("max_page_count", c.store.max_page_count, 0));
   }
   {
     OBMS_SECTION(t, top, "log");
-    OBMS_TRY(t.only({"level"}));
-    OBMS_TRY(t.get("level", c.log_level));
+    COMMON_TRY(t.only({"level"}));
+    COMMON_TRY(t.get("level", c.log_level));
   }
   return c;
 }

@@ -24,16 +24,6 @@ bool enforce_loopback_without_tokens(Config& config) {
   return true;
 }
 
-void set_modes(ServerInfo& info, const ModeRegistry& modes) {
-  info.modes = modes.names();
-  info.modes.emplace_back("estop");
-  info.modes.emplace_back("fault");
-  info.drive_modes.clear();
-  for (const auto& n : modes.names()) {
-    if (modes.find(n)->drive_policy() != DrivePolicy::none) info.drive_modes.push_back(n);
-  }
-}
-
 namespace {
 
 ServerInfo make_info(const Config& c, const Backend& b, const ModeRegistry& modes, const MotionLimiter& limits) {
@@ -44,7 +34,8 @@ ServerInfo make_info(const Config& c, const Backend& b, const ModeRegistry& mode
   info.robot = b.robot->description();
   info.max_wheel_speed_rad_s = limits.max_speed_rad_s();
   info.max_wheel_accel_rad_s2 = c.safety.limits_enabled ? c.safety.max_wheel_accel_rad_s2 : 0.0;
-  set_modes(info, modes);
+  info.modes = modes.state_names();
+  info.drive_modes = modes.drive_names();
   return info;
 }
 

@@ -27,8 +27,6 @@ namespace obms {
 /// No token configured and a non-loopback address: rewrites the listen host
 /// to 127.0.0.1 and returns true (the caller logs it).
 bool enforce_loopback_without_tokens(Config& config);
-/// The mode names of welcome: every mode, estop and fault, and those taking drive commands.
-void set_modes(ServerInfo& info, const ModeRegistry& modes);
 
 class Daemon {
  public:

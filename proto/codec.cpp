@@ -5,6 +5,13 @@
 
 namespace proto {
 
+std::string field_path(std::string_view where, std::string_view key) {
+  std::string s(where);
+  s += '.';
+  s += key;
+  return s;
+}
+
 std::string_view to_string(Role role) noexcept { return role == Role::control ? "control" : "monitor"; }
 
 std::optional<Role> parse_role(std::string_view name) noexcept {
@@ -55,13 +62,6 @@ std::optional<std::string> LineBuffer::next_line() {
 }
 
 namespace {
-
-std::string quote(std::string_view where, std::string_view key) {
-  std::string s(where);
-  s += '.';
-  s += key;
-  return s;
-}
 
 // Short rendering of an offending value for error messages.
 std::string show(const Json& v) {
@@ -122,17 +122,17 @@ common::Result<double> get_number(const Json& obj, std::string_view key, double 
                                   std::string_view where) {
   const auto it = obj.find(key);
   if (it == obj.end() || it->is_null()) {
-    return common::fail(std::string(code::missing_field), quote(where, key) + " is required (a number)");
+    return common::fail(std::string(code::missing_field), field_path(where, key) + " is required (a number)");
   }
   if (!it->is_number()) {
-    return common::fail(std::string(code::bad_field), quote(where, key) + ": must be a number, got " + show(*it));
+    return common::fail(std::string(code::bad_field), field_path(where, key) + ": must be a number, got " + show(*it));
   }
   const double v = it->get<double>();
   if (!std::isfinite(v)) {
-    return common::fail(std::string(code::bad_field), quote(where, key) + ": must be finite, got " + show(*it));
+    return common::fail(std::string(code::bad_field), field_path(where, key) + ": must be finite, got " + show(*it));
   }
   if (v < lo || v > hi) {
-    return common::fail(std::string(code::bad_field), quote(where, key) + ": " + show(*it) + " is outside [" +
+    return common::fail(std::string(code::bad_field), field_path(where, key) + ": " + show(*it) + " is outside [" +
                                                           Json(lo).dump() + ", " + Json(hi).dump() + "]");
   }
   return v;
@@ -142,7 +142,7 @@ common::Result<std::uint64_t> get_uint(const Json& obj, std::string_view key, st
                                        std::string_view where) {
   const auto it = obj.find(key);
   if (it == obj.end() || it->is_null()) {
-    return common::fail(std::string(code::missing_field), quote(where, key) + " is required (a whole number)");
+    return common::fail(std::string(code::missing_field), field_path(where, key) + " is required (a whole number)");
   }
   std::uint64_t v = 0;
   bool ok = false;
@@ -159,7 +159,7 @@ common::Result<std::uint64_t> get_uint(const Json& obj, std::string_view key, st
   }
   const std::uint64_t limit = hi < kMaxJsonInteger ? hi : kMaxJsonInteger;
   if (!ok || v > limit) {
-    return common::fail(std::string(code::bad_field), quote(where, key) + ": must be a whole number in 0.." +
+    return common::fail(std::string(code::bad_field), field_path(where, key) + ": must be a whole number in 0.." +
                                                           std::to_string(limit) + ", got " + show(*it));
   }
   return v;
@@ -168,10 +168,10 @@ common::Result<std::uint64_t> get_uint(const Json& obj, std::string_view key, st
 common::Result<bool> get_bool(const Json& obj, std::string_view key, std::string_view where) {
   const auto it = obj.find(key);
   if (it == obj.end() || it->is_null()) {
-    return common::fail(std::string(code::missing_field), quote(where, key) + " is required (true or false)");
+    return common::fail(std::string(code::missing_field), field_path(where, key) + " is required (true or false)");
   }
   if (!it->is_boolean()) {
-    return common::fail(std::string(code::bad_field), quote(where, key) + ": must be true or false, got " + show(*it));
+    return common::fail(std::string(code::bad_field), field_path(where, key) + ": must be true or false, got " + show(*it));
   }
   return it->get<bool>();
 }
@@ -180,15 +180,15 @@ common::Result<std::string> get_string(const Json& obj, std::string_view key, st
                                        std::string_view where) {
   const auto it = obj.find(key);
   if (it == obj.end() || it->is_null()) {
-    return common::fail(std::string(code::missing_field), quote(where, key) + " is required (a string)");
+    return common::fail(std::string(code::missing_field), field_path(where, key) + " is required (a string)");
   }
   if (!it->is_string()) {
-    return common::fail(std::string(code::bad_field), quote(where, key) + ": must be a string, got " + show(*it));
+    return common::fail(std::string(code::bad_field), field_path(where, key) + ": must be a string, got " + show(*it));
   }
   std::string s = it->get<std::string>();
   if (s.empty() || s.size() > max_bytes) {
     return common::fail(std::string(code::bad_field),
-                        quote(where, key) + ": must be 1.." + std::to_string(max_bytes) + " bytes long, got " +
+                        field_path(where, key) + ": must be 1.." + std::to_string(max_bytes) + " bytes long, got " +
                             std::to_string(s.size()));
   }
   return s;

@@ -79,5 +79,7 @@ struct Message {
 [[nodiscard]] Json make_error(std::optional<std::uint64_t> id, ErrorCode code, std::string_view message);
 /// {"type":"event","event":name, ...fields}
 [[nodiscard]] Json make_event(std::string_view name, Json fields = Json::object());
+/// "where.key": the path of a field that error messages name.
+[[nodiscard]] std::string field_path(std::string_view where, std::string_view key);
 
 }  // namespace proto

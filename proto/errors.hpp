@@ -12,100 +12,40 @@
 
 namespace proto {
 
-/// Every `error.code` a server may send, in PROTOCOL.md's table order.
+/// The one list of codes, in PROTOCOL.md's table order. Everything below
+/// (the enum, kAllErrorCodes, to_string, the proto::code constants in
+/// protocol.hpp) is generated from it, so the lists cannot drift apart.
+#define PROTO_ERROR_CODES(X)                                                                  \
+  X(bad_json) X(bad_message) X(unknown_type) X(missing_field) X(bad_field) X(line_too_long)     \
+  X(not_ready) X(bad_version) X(auth_failed) X(handshake_timeout) X(lease_held)                 \
+  X(too_many_clients) X(shutting_down) X(send_queue_overflow) X(forbidden) X(illegal_transition) \
+  X(wrong_mode) X(stale_command) X(no_model) X(bumper_pressed) X(hal_fault) X(not_simulated)    \
+  X(not_lockstep) X(bad_tick) X(model_io) X(bad_model) X(no_samples) X(ill_conditioned)         \
+  X(no_store) X(no_session) X(store_fault) X(busy) X(retrain_failed) X(internal)
+
+/// Every `error.code` a server may send.
 enum class ErrorCode : std::uint8_t {
-  bad_json,
-  bad_message,
-  unknown_type,
-  missing_field,
-  bad_field,
-  line_too_long,
-  not_ready,
-  bad_version,
-  auth_failed,
-  handshake_timeout,
-  lease_held,
-  too_many_clients,
-  shutting_down,
-  send_queue_overflow,
-  forbidden,
-  illegal_transition,
-  wrong_mode,
-  stale_command,
-  no_model,
-  bumper_pressed,
-  hal_fault,
-  not_simulated,
-  not_lockstep,
-  bad_tick,
-  model_io,
-  bad_model,
-  no_samples,
-  ill_conditioned,
-  no_store,
-  no_session,
-  store_fault,
-  busy,
-  retrain_failed,
-  internal,
+#define PROTO_ERROR_ENUMERATOR(name) name,
+  PROTO_ERROR_CODES(PROTO_ERROR_ENUMERATOR)
+#undef PROTO_ERROR_ENUMERATOR
 };
 
 /// Every enumerator once, in declaration order (for lookups and tests).
-inline constexpr std::array<ErrorCode, 34> kAllErrorCodes = {
-    ErrorCode::bad_json,          ErrorCode::bad_message,        ErrorCode::unknown_type,
-    ErrorCode::missing_field,     ErrorCode::bad_field,          ErrorCode::line_too_long,
-    ErrorCode::not_ready,         ErrorCode::bad_version,        ErrorCode::auth_failed,
-    ErrorCode::handshake_timeout, ErrorCode::lease_held,         ErrorCode::too_many_clients,
-    ErrorCode::shutting_down,     ErrorCode::send_queue_overflow, ErrorCode::forbidden,
-    ErrorCode::illegal_transition, ErrorCode::wrong_mode,        ErrorCode::stale_command,
-    ErrorCode::no_model,          ErrorCode::bumper_pressed,     ErrorCode::hal_fault,
-    ErrorCode::not_simulated,     ErrorCode::not_lockstep,       ErrorCode::bad_tick,
-    ErrorCode::model_io,          ErrorCode::bad_model,          ErrorCode::no_samples,
-    ErrorCode::ill_conditioned,   ErrorCode::no_store,           ErrorCode::no_session,
-    ErrorCode::store_fault,       ErrorCode::busy,               ErrorCode::retrain_failed,
-    ErrorCode::internal,
+inline constexpr std::array kAllErrorCodes = {
+#define PROTO_ERROR_LISTED(name) ErrorCode::name,
+    PROTO_ERROR_CODES(PROTO_ERROR_LISTED)
+#undef PROTO_ERROR_LISTED
 };
-static_assert(static_cast<std::size_t>(ErrorCode::internal) + 1 == kAllErrorCodes.size(),
-              "kAllErrorCodes must list every ErrorCode");
 
-/// The code as it is written on the wire. constexpr so that the
-/// `proto::code::` string constants (protocol.hpp) are derived from it.
+/// The code as it is written on the wire: the enumerator's name. constexpr
+/// so that the `proto::code::` string constants (protocol.hpp) are derived from it.
 [[nodiscard]] constexpr std::string_view to_string(ErrorCode code) noexcept {
   switch (code) {
-    case ErrorCode::bad_json: return "bad_json";
-    case ErrorCode::bad_message: return "bad_message";
-    case ErrorCode::unknown_type: return "unknown_type";
-    case ErrorCode::missing_field: return "missing_field";
-    case ErrorCode::bad_field: return "bad_field";
-    case ErrorCode::line_too_long: return "line_too_long";
-    case ErrorCode::not_ready: return "not_ready";
-    case ErrorCode::bad_version: return "bad_version";
-    case ErrorCode::auth_failed: return "auth_failed";
-    case ErrorCode::handshake_timeout: return "handshake_timeout";
-    case ErrorCode::lease_held: return "lease_held";
-    case ErrorCode::too_many_clients: return "too_many_clients";
-    case ErrorCode::shutting_down: return "shutting_down";
-    case ErrorCode::send_queue_overflow: return "send_queue_overflow";
-    case ErrorCode::forbidden: return "forbidden";
-    case ErrorCode::illegal_transition: return "illegal_transition";
-    case ErrorCode::wrong_mode: return "wrong_mode";
-    case ErrorCode::stale_command: return "stale_command";
-    case ErrorCode::no_model: return "no_model";
-    case ErrorCode::bumper_pressed: return "bumper_pressed";
-    case ErrorCode::hal_fault: return "hal_fault";
-    case ErrorCode::not_simulated: return "not_simulated";
-    case ErrorCode::not_lockstep: return "not_lockstep";
-    case ErrorCode::bad_tick: return "bad_tick";
-    case ErrorCode::model_io: return "model_io";
-    case ErrorCode::bad_model: return "bad_model";
-    case ErrorCode::no_samples: return "no_samples";
-    case ErrorCode::ill_conditioned: return "ill_conditioned";
-    case ErrorCode::no_store: return "no_store";
-    case ErrorCode::no_session: return "no_session";
-    case ErrorCode::store_fault: return "store_fault";
-    case ErrorCode::busy: return "busy";
-    case ErrorCode::retrain_failed: return "retrain_failed";
-    case ErrorCode::internal: return "internal";
+#define PROTO_ERROR_CASE(name) \
+  case ErrorCode::name:        \
+    return #name;
+    PROTO_ERROR_CODES(PROTO_ERROR_CASE)
+#undef PROTO_ERROR_CASE
   }
   return "internal";  // not reached: every enumerator has a case (-Wswitch)
 }

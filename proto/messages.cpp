@@ -1,15 +1,11 @@
 #include "proto/messages.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <type_traits>
 #include <utility>
 
 namespace proto {
-
-// Returns the error of a failed Result from the enclosing decoder.
-#define OBMS_TRY(var, expr) \
-  auto var = (expr);        \
-  if (!var) return std::move(var).error()
 
 namespace {
 
@@ -19,21 +15,17 @@ constexpr double kBig = 1e300;
 // a whole line's worth, so only the framing limit applies.
 constexpr std::size_t kMaxText = kDefaultMaxLineBytes;
 
-std::string path(std::string_view where, std::string_view key) {
-  std::string s(where);
-  s += '.';
-  s += key;
-  return s;
-}
 
 common::Error field_error(std::string_view where, std::string_view key, std::string_view what) {
-  return common::fail(std::string(code::bad_field), path(where, key) + ": " + std::string(what));
+  return common::fail(std::string(code::bad_field), field_path(where, key) + ": " + std::string(what));
 }
 
 common::Error missing(std::string_view where, std::string_view key, std::string_view what) {
-  return common::fail(std::string(code::missing_field), path(where, key) + " is required (" + std::string(what) + ")");
+  return common::fail(std::string(code::missing_field), field_path(where, key) + " is required (" + std::string(what) + ")");
 }
 
+// Built element by element: nlohmann's own std::array conversion trips g++
+// 12's -Wnull-dereference (a false positive inside its to_json).
 Json pair_json(const std::array<double, 2>& p) { return Json::array({p[0], p[1]}); }
 
 template <class T>
@@ -54,7 +46,7 @@ common::Result<std::array<double, 2>> get_pair(const Json& j, std::string_view k
 common::Result<std::optional<std::array<double, 2>>> get_opt_pair(const Json& j, std::string_view key,
                                                                   std::string_view where) {
   if (!has(j, key)) return std::optional<std::array<double, 2>>{};
-  OBMS_TRY(p, get_pair(j, key, where));
+  COMMON_TRY_VAR(p, get_pair(j, key, where));
   return std::optional<std::array<double, 2>>{*p};
 }
 
@@ -97,7 +89,7 @@ common::Result<std::string> get_text(const Json& j, std::string_view key, std::s
 // A string or null (absent counts as null).
 common::Result<std::optional<std::string>> get_opt_text(const Json& j, std::string_view key, std::string_view where) {
   if (!has(j, key)) return std::optional<std::string>{};
-  OBMS_TRY(s, get_text(j, key, where));
+  COMMON_TRY_VAR(s, get_text(j, key, where));
   return std::optional<std::string>{std::move(*s)};
 }
 
@@ -105,7 +97,7 @@ common::Result<std::optional<std::string>> get_opt_text(const Json& j, std::stri
 common::Result<std::optional<std::uint64_t>> get_opt_uint(const Json& j, std::string_view key,
                                                           std::string_view where) {
   if (!has(j, key)) return std::optional<std::uint64_t>{};
-  OBMS_TRY(v, get_uint(j, key, kMaxJsonInteger, where));
+  COMMON_TRY_VAR(v, get_uint(j, key, kMaxJsonInteger, where));
   return std::optional<std::uint64_t>{*v};
 }
 
@@ -122,9 +114,9 @@ common::Result<std::optional<OperatorInfo>> get_opt_operator(const Json& j, std:
   if (!has(j, key)) return std::optional<OperatorInfo>{};
   const Json& op = j.at(key);
   if (!op.is_object()) return field_error(where, key, "must be {\"client_id\", \"name\"} or null");
-  const std::string inner = path(where, key);
-  OBMS_TRY(cid, get_uint(op, "client_id", kMaxJsonInteger, inner));
-  OBMS_TRY(name, get_text(op, "name", inner));
+  const std::string inner = field_path(where, key);
+  COMMON_TRY_VAR(cid, get_uint(op, "client_id", kMaxJsonInteger, inner));
+  COMMON_TRY_VAR(name, get_text(op, "name", inner));
   return std::optional<OperatorInfo>{OperatorInfo{*cid, std::move(*name)}};
 }
 
@@ -140,8 +132,6 @@ common::Result<void> expect_type(const Json& j, std::string_view type) {
   }
   return {};
 }
-
-Json event_json(std::string_view name, Json fields = Json::object()) { return make_event(name, std::move(fields)); }
 
 }  // namespace
 
@@ -159,9 +149,9 @@ common::Result<Reply> reply_from_json(const Json& j) {
   constexpr std::string_view m = "reply";
   if (auto t = expect_type(j, m); !t) return std::move(t).error();
   Reply r;
-  OBMS_TRY(id, get_uint(j, "id", kMaxJsonInteger, m));
+  COMMON_TRY_VAR(id, get_uint(j, "id", kMaxJsonInteger, m));
   r.id = *id;
-  OBMS_TRY(result, get_object(j, "result", m));
+  COMMON_TRY_VAR(result, get_object(j, "result", m));
   r.result = **result;
   return r;
 }
@@ -172,14 +162,14 @@ common::Result<ErrorReply> error_reply_from_json(const Json& j) {
   constexpr std::string_view m = "error";
   if (auto t = expect_type(j, m); !t) return std::move(t).error();
   ErrorReply e;
-  OBMS_TRY(id, get_opt_uint(j, "id", m));
+  COMMON_TRY_VAR(id, get_opt_uint(j, "id", m));
   e.id = *id;
-  OBMS_TRY(body, get_object(j, "error", m));
-  OBMS_TRY(c, get_string(**body, "code", 64, "error.error"));
+  COMMON_TRY_VAR(body, get_object(j, "error", m));
+  COMMON_TRY_VAR(c, get_string(**body, "code", 64, "error.error"));
   const auto parsed = error_code_from_string(*c);
   if (!parsed) return field_error("error.error", "code", "unknown error code '" + *c + "'");
   e.code = *parsed;
-  OBMS_TRY(message, get_text(**body, "message", "error.error"));
+  COMMON_TRY_VAR(message, get_text(**body, "message", "error.error"));
   e.message = std::move(*message);
   return e;
 }
@@ -192,10 +182,15 @@ Json to_json(const Challenge& c) { return Json{{"type", "challenge"}, {"nonce", 
 common::Result<Challenge> challenge_from_json(const Json& j) {
   constexpr std::string_view m = "challenge";
   if (auto t = expect_type(j, m); !t) return std::move(t).error();
-  OBMS_TRY(nonce, get_string(j, "nonce", 64, m));
+  COMMON_TRY_VAR(nonce, get_string(j, "nonce", 64, m));
   const bool hex = nonce->size() == 64 && nonce->find_first_not_of("0123456789abcdef") == std::string::npos;
   if (!hex) return field_error(m, "nonce", "must be 64 lowercase hex digits");
   return Challenge{std::move(*nonce)};
+}
+
+bool Welcome::takes_drive(std::string_view mode) const noexcept {
+  if (!drive_modes) return mode == "teleop" || mode == "autonomous";
+  return std::find(drive_modes->begin(), drive_modes->end(), mode) != drive_modes->end();
 }
 
 Json to_json(const Welcome& w) {
@@ -231,69 +226,69 @@ common::Result<Welcome> welcome_from_json(const Json& j) {
   constexpr std::string_view m = "welcome";
   if (auto t = expect_type(j, m); !t) return std::move(t).error();
   Welcome w;
-  OBMS_TRY(version, get_uint(j, "version", 1000, m));
+  COMMON_TRY_VAR(version, get_uint(j, "version", 1000, m));
   w.version = static_cast<std::int64_t>(*version);
-  OBMS_TRY(server, get_text(j, "server", m));
+  COMMON_TRY_VAR(server, get_text(j, "server", m));
   w.server = std::move(*server);
-  OBMS_TRY(cid, get_uint(j, "client_id", kMaxJsonInteger, m));
+  COMMON_TRY_VAR(cid, get_uint(j, "client_id", kMaxJsonInteger, m));
   w.client_id = *cid;
-  OBMS_TRY(role, get_string(j, "role", 16, m));
+  COMMON_TRY_VAR(role, get_string(j, "role", 16, m));
   const auto r = parse_role(*role);
   if (!r) return field_error(m, "role", "unknown role '" + *role + "'");
   w.role = *r;
-  OBMS_TRY(lease, get_bool(j, "lease", m));
+  COMMON_TRY_VAR(lease, get_bool(j, "lease", m));
   w.lease = *lease;
-  OBMS_TRY(rate, get_number(j, "control_rate_hz", 0.0, 1e6, m));
+  COMMON_TRY_VAR(rate, get_number(j, "control_rate_hz", 0.0, 1e6, m));
   w.control_rate_hz = *rate;
-  OBMS_TRY(clock, get_string(j, "clock", 64, m));
+  COMMON_TRY_VAR(clock, get_string(j, "clock", 64, m));
   w.clock = std::move(*clock);
-  OBMS_TRY(hal, get_string(j, "hal", 64, m));
+  COMMON_TRY_VAR(hal, get_string(j, "hal", 64, m));
   w.hal = std::move(*hal);
-  OBMS_TRY(simulated, get_bool(j, "simulated", m));
+  COMMON_TRY_VAR(simulated, get_bool(j, "simulated", m));
   w.simulated = *simulated;
-  OBMS_TRY(world, get_opt_text(j, "world", m));
+  COMMON_TRY_VAR(world, get_opt_text(j, "world", m));
   w.world = std::move(*world);
-  OBMS_TRY(deadman, get_number(j, "deadman_s", 0.0, kBig, m));
+  COMMON_TRY_VAR(deadman, get_number(j, "deadman_s", 0.0, kBig, m));
   w.deadman_s = *deadman;
-  OBMS_TRY(max_line, get_uint(j, "max_line_bytes", kMaxJsonInteger, m));
+  COMMON_TRY_VAR(max_line, get_uint(j, "max_line_bytes", kMaxJsonInteger, m));
   w.max_line_bytes = *max_line;
-  OBMS_TRY(modes, get_strings(j, "modes", m));
+  COMMON_TRY_VAR(modes, get_strings(j, "modes", m));
   w.modes = std::move(*modes);
   if (has(j, "drive_modes")) {
-    OBMS_TRY(drive_modes, get_strings(j, "drive_modes", m));
+    COMMON_TRY_VAR(drive_modes, get_strings(j, "drive_modes", m));
     w.drive_modes = std::move(*drive_modes);
   }
 
   constexpr std::string_view rm = "welcome.robot";
-  OBMS_TRY(robot, get_object(j, "robot", m));
+  COMMON_TRY_VAR(robot, get_object(j, "robot", m));
   const Json& rb = **robot;
-  OBMS_TRY(sonar_count, get_uint(rb, "sonar_count", 1024, rm));
+  COMMON_TRY_VAR(sonar_count, get_uint(rb, "sonar_count", 1024, rm));
   w.sonar_count = static_cast<std::size_t>(*sonar_count);
   // One value per sonar: a shorter array would shift every later angle.
   const std::array<std::pair<std::string_view, std::vector<double>*>, 3> per_sonar{
       {{"sonar_angles_deg", &w.sonar_angles_deg}, {"sonar_min_m", &w.sonar_min_m}, {"sonar_max_m", &w.sonar_max_m}}};
   for (const auto& [key, out] : per_sonar) {
-    OBMS_TRY(values, get_numbers(rb, key, rm));
+    COMMON_TRY_VAR(values, get_numbers(rb, key, rm));
     if (values->size() != w.sonar_count) {
       return field_error(rm, key, std::to_string(values->size()) + " values for sonar_count " +
                                       std::to_string(w.sonar_count));
     }
     *out = std::move(*values);
   }
-  OBMS_TRY(compass, get_bool(rb, "has_compass", rm));
+  COMMON_TRY_VAR(compass, get_bool(rb, "has_compass", rm));
   w.has_compass = *compass;
-  OBMS_TRY(radius, get_number(rb, "wheel_radius_m", 0.0, kBig, rm));
+  COMMON_TRY_VAR(radius, get_number(rb, "wheel_radius_m", 0.0, kBig, rm));
   w.wheel_radius_m = *radius;
-  OBMS_TRY(base, get_number(rb, "wheel_base_m", 0.0, kBig, rm));
+  COMMON_TRY_VAR(base, get_number(rb, "wheel_base_m", 0.0, kBig, rm));
   w.wheel_base_m = *base;
-  OBMS_TRY(robot_speed, get_number(rb, "max_wheel_speed_rad_s", 0.0, kBig, rm));
+  COMMON_TRY_VAR(robot_speed, get_number(rb, "max_wheel_speed_rad_s", 0.0, kBig, rm));
   w.robot_max_wheel_speed_rad_s = *robot_speed;
 
   constexpr std::string_view lm = "welcome.limits";
-  OBMS_TRY(limits, get_object(j, "limits", m));
-  OBMS_TRY(speed, get_number(**limits, "max_wheel_speed_rad_s", 0.0, kBig, lm));
+  COMMON_TRY_VAR(limits, get_object(j, "limits", m));
+  COMMON_TRY_VAR(speed, get_number(**limits, "max_wheel_speed_rad_s", 0.0, kBig, lm));
   w.max_wheel_speed_rad_s = *speed;
-  OBMS_TRY(accel, get_number(**limits, "max_wheel_accel_rad_s2", 0.0, kBig, lm));
+  COMMON_TRY_VAR(accel, get_number(**limits, "max_wheel_accel_rad_s2", 0.0, kBig, lm));
   w.max_wheel_accel_rad_s2 = *accel;
   w.raw = j;
   return w;
@@ -342,93 +337,93 @@ common::Result<Telemetry> telemetry_from_json(const Json& j) {
   constexpr std::string_view m = "telemetry";
   if (auto ty = expect_type(j, m); !ty) return std::move(ty).error();
   Telemetry t;
-  OBMS_TRY(ts, get_number(j, "t", -kBig, kBig, m));
+  COMMON_TRY_VAR(ts, get_number(j, "t", -kBig, kBig, m));
   t.t_s = *ts;
-  OBMS_TRY(tick, get_uint(j, "tick", kMaxJsonInteger, m));
+  COMMON_TRY_VAR(tick, get_uint(j, "tick", kMaxJsonInteger, m));
   t.tick = *tick;
-  OBMS_TRY(mode, get_string(j, "mode", 64, m));
+  COMMON_TRY_VAR(mode, get_string(j, "mode", 64, m));
   t.mode = *mode;
-  OBMS_TRY(learning, get_bool(j, "learning", m));
+  COMMON_TRY_VAR(learning, get_bool(j, "learning", m));
   t.learning = *learning;
-  OBMS_TRY(sonar, get_numbers(j, "sonar_m", m));
+  COMMON_TRY_VAR(sonar, get_numbers(j, "sonar_m", m));
   t.sonar_m = std::move(*sonar);
-  OBMS_TRY(heading, get_number(j, "heading_deg", -kBig, kBig, m));
+  COMMON_TRY_VAR(heading, get_number(j, "heading_deg", -kBig, kBig, m));
   t.heading_deg = *heading;
   // Optional below (caster_deg, intervention, seq, lockstep, dropped): fields
   // PROTOCOL.md version 1 added after its first servers; absent = default.
   if (has(j, "caster_deg")) {
-    OBMS_TRY(caster, get_number(j, "caster_deg", -kBig, kBig, m));
+    COMMON_TRY_VAR(caster, get_number(j, "caster_deg", -kBig, kBig, m));
     t.caster_deg = *caster;
   }
-  OBMS_TRY(cmd, get_pair(j, "wheel_cmd_rad_s", m));
+  COMMON_TRY_VAR(cmd, get_pair(j, "wheel_cmd_rad_s", m));
   t.wheel_cmd_rad_s = *cmd;
-  OBMS_TRY(meas, get_pair(j, "wheel_meas_rad_s", m));
+  COMMON_TRY_VAR(meas, get_pair(j, "wheel_meas_rad_s", m));
   t.wheel_meas_rad_s = *meas;
-  OBMS_TRY(op_cmd, get_opt_pair(j, "operator_cmd_rad_s", m));
+  COMMON_TRY_VAR(op_cmd, get_opt_pair(j, "operator_cmd_rad_s", m));
   t.operator_cmd_rad_s = *op_cmd;
-  OBMS_TRY(lo, get_opt_pair(j, "learner_out_rad_s", m));
+  COMMON_TRY_VAR(lo, get_opt_pair(j, "learner_out_rad_s", m));
   t.learner_out_rad_s = *lo;
-  OBMS_TRY(pert, get_opt_pair(j, "perturb_rad_s", m));
+  COMMON_TRY_VAR(pert, get_opt_pair(j, "perturb_rad_s", m));
   t.perturb_rad_s = *pert;
-  OBMS_TRY(bumpers, get_uint(j, "bumpers", 0xffffffffu, m));
+  COMMON_TRY_VAR(bumpers, get_uint(j, "bumpers", 0xffffffffu, m));
   t.bumpers = static_cast<std::uint32_t>(*bumpers);
-  OBMS_TRY(estop, get_bool(j, "estop", m));
+  COMMON_TRY_VAR(estop, get_bool(j, "estop", m));
   t.estop = *estop;
-  OBMS_TRY(fault, get_opt_text(j, "fault", m));
+  COMMON_TRY_VAR(fault, get_opt_text(j, "fault", m));
   t.fault = std::move(*fault);
-  OBMS_TRY(deadman, get_bool(j, "deadman", m));
+  COMMON_TRY_VAR(deadman, get_bool(j, "deadman", m));
   t.deadman = *deadman;
-  OBMS_TRY(neutral, get_bool(j, "neutral_required", m));
+  COMMON_TRY_VAR(neutral, get_bool(j, "neutral_required", m));
   t.neutral_required = *neutral;
   if (has(j, "intervention")) {
-    OBMS_TRY(iv, get_bool(j, "intervention", m));
+    COMMON_TRY_VAR(iv, get_bool(j, "intervention", m));
     t.intervention = *iv;
   }
-  OBMS_TRY(seq, get_opt_uint(j, "seq", m));
+  COMMON_TRY_VAR(seq, get_opt_uint(j, "seq", m));
   t.seq = *seq;
-  OBMS_TRY(units, get_uint(j, "units", 0xffffffffu, m));
+  COMMON_TRY_VAR(units, get_uint(j, "units", 0xffffffffu, m));
   t.units = static_cast<std::uint32_t>(*units);
-  OBMS_TRY(op, get_opt_operator(j, "operator", m));
+  COMMON_TRY_VAR(op, get_opt_operator(j, "operator", m));
   t.operator_info = std::move(*op);
   if (has(j, "lockstep")) {
-    OBMS_TRY(ls, get_bool(j, "lockstep", m));
+    COMMON_TRY_VAR(ls, get_bool(j, "lockstep", m));
     t.lockstep = *ls;
   }
   if (has(j, "truth")) {
     constexpr std::string_view tm = "telemetry.truth";
-    OBMS_TRY(tr, get_object(j, "truth", m));
-    OBMS_TRY(x, get_number(**tr, "x", -kBig, kBig, tm));
-    OBMS_TRY(y, get_number(**tr, "y", -kBig, kBig, tm));
-    OBMS_TRY(h, get_number(**tr, "heading_deg", -kBig, kBig, tm));
+    COMMON_TRY_VAR(tr, get_object(j, "truth", m));
+    COMMON_TRY_VAR(x, get_number(**tr, "x", -kBig, kBig, tm));
+    COMMON_TRY_VAR(y, get_number(**tr, "y", -kBig, kBig, tm));
+    COMMON_TRY_VAR(h, get_number(**tr, "heading_deg", -kBig, kBig, tm));
     t.truth = TruthPose{*x, *y, *h};
   }
   // "session": absent = no database, null = no session open (section 11.3).
   t.has_store = j.contains("session");
-  OBMS_TRY(session, get_opt_uint(j, "session", m));
+  COMMON_TRY_VAR(session, get_opt_uint(j, "session", m));
   t.session_id = *session;
   if (has(j, "replay")) {
     constexpr std::string_view rm = "telemetry.replay";
-    OBMS_TRY(rp, get_object(j, "replay", m));
+    COMMON_TRY_VAR(rp, get_object(j, "replay", m));
     const Json& r = **rp;
     ReplayInfo info;
-    OBMS_TRY(session_played, get_uint(r, "session", kMaxJsonInteger, rm));
+    COMMON_TRY_VAR(session_played, get_uint(r, "session", kMaxJsonInteger, rm));
     info.session = *session_played;
-    OBMS_TRY(rtick, get_uint(r, "tick", kMaxJsonInteger, rm));
+    COMMON_TRY_VAR(rtick, get_uint(r, "tick", kMaxJsonInteger, rm));
     info.tick = *rtick;
-    OBMS_TRY(rt, get_number(r, "t", -kBig, kBig, rm));
+    COMMON_TRY_VAR(rt, get_number(r, "t", -kBig, kBig, rm));
     info.t_s = *rt;
-    OBMS_TRY(rmode, get_string(r, "mode", 64, rm));
+    COMMON_TRY_VAR(rmode, get_string(r, "mode", 64, rm));
     info.mode = std::move(*rmode);
-    OBMS_TRY(rate, get_number(r, "rate", 0.0, kBig, rm));
+    COMMON_TRY_VAR(rate, get_number(r, "rate", 0.0, kBig, rm));
     info.rate = *rate;
-    OBMS_TRY(played, get_uint(r, "played", kMaxJsonInteger, rm));
+    COMMON_TRY_VAR(played, get_uint(r, "played", kMaxJsonInteger, rm));
     info.played = *played;
-    OBMS_TRY(samples, get_uint(r, "samples", kMaxJsonInteger, rm));
+    COMMON_TRY_VAR(samples, get_uint(r, "samples", kMaxJsonInteger, rm));
     info.samples = *samples;
     t.replay = std::move(info);
   }
   if (has(j, "dropped")) {
-    OBMS_TRY(d, get_uint(j, "dropped", kMaxJsonInteger, m));
+    COMMON_TRY_VAR(d, get_uint(j, "dropped", kMaxJsonInteger, m));
     t.dropped = *d;
   }
   return t;
@@ -438,30 +433,30 @@ common::Result<Telemetry> telemetry_from_json(const Json& j) {
 // Events
 
 Json to_json(const ModeEvent& e) {
-  return event_json(ModeEvent::kName, Json{{"mode", e.mode}, {"previous", e.previous}, {"reason", e.reason}});
+  return make_event(ModeEvent::kName, Json{{"mode", e.mode}, {"previous", e.previous}, {"reason", e.reason}});
 }
 
 Json to_json(const LeaseEvent& e) {
-  return event_json(LeaseEvent::kName, Json{{"operator", to_json(e.operator_info)}, {"reason", e.reason}});
+  return make_event(LeaseEvent::kName, Json{{"operator", to_json(e.operator_info)}, {"reason", e.reason}});
 }
 
 Json to_json(const LeaseLostEvent& e) {
-  return event_json(LeaseLostEvent::kName, Json{{"reason", e.reason}, {"by", to_json(e.by)}});
+  return make_event(LeaseLostEvent::kName, Json{{"reason", e.reason}, {"by", to_json(e.by)}});
 }
 
-Json to_json(const FaultEvent& e) { return event_json(FaultEvent::kName, Json{{"message", e.message}}); }
+Json to_json(const FaultEvent& e) { return make_event(FaultEvent::kName, Json{{"message", e.message}}); }
 
-Json to_json(const DeadmanEvent& e) { return event_json(DeadmanEvent::kName, Json{{"t", e.t_s}}); }
+Json to_json(const DeadmanEvent& e) { return make_event(DeadmanEvent::kName, Json{{"t", e.t_s}}); }
 
-Json to_json(const ShutdownEvent& e) { return event_json(ShutdownEvent::kName, Json{{"reason", e.reason}}); }
+Json to_json(const ShutdownEvent& e) { return make_event(ShutdownEvent::kName, Json{{"reason", e.reason}}); }
 
 Json to_json(const ReplayEndEvent& e) {
-  return event_json(ReplayEndEvent::kName, Json{{"session", e.session}, {"played", e.played}, {"reason", e.reason}});
+  return make_event(ReplayEndEvent::kName, Json{{"session", e.session}, {"played", e.played}, {"reason", e.reason}});
 }
 
-Json to_json(const StoreFaultEvent& e) { return event_json(StoreFaultEvent::kName, Json{{"message", e.message}}); }
+Json to_json(const StoreFaultEvent& e) { return make_event(StoreFaultEvent::kName, Json{{"message", e.message}}); }
 
-Json to_json(const StoreOkEvent&) { return event_json(StoreOkEvent::kName); }
+Json to_json(const StoreOkEvent&) { return make_event(StoreOkEvent::kName); }
 
 Json to_json(const ServerEvent& e) {
   return std::visit([](const auto& ev) { return to_json(ev); }, e);
@@ -473,53 +468,52 @@ std::string_view event_name(const ServerEvent& e) noexcept {
 
 common::Result<ServerEvent> event_from_json(const Json& j) {
   if (auto ty = expect_type(j, "event"); !ty) return std::move(ty).error();
-  OBMS_TRY(name, get_string(j, "event", 64, "event"));
+  COMMON_TRY_VAR(name, get_string(j, "event", 64, "event"));
   // Field paths read "mode.previous", "replay_end.played", ...
   const std::string& m = *name;
   if (m == ModeEvent::kName) {
-    OBMS_TRY(mode, get_string(j, "mode", 64, m));
-    OBMS_TRY(previous, get_string(j, "previous", 64, m));
-    OBMS_TRY(reason, get_text(j, "reason", m));
+    COMMON_TRY_VAR(mode, get_string(j, "mode", 64, m));
+    COMMON_TRY_VAR(previous, get_string(j, "previous", 64, m));
+    COMMON_TRY_VAR(reason, get_text(j, "reason", m));
     return ServerEvent{ModeEvent{std::move(*mode), std::move(*previous), std::move(*reason)}};
   }
   if (m == LeaseEvent::kName) {
     // "operator" is always on the wire, null when nobody holds the lease.
     if (!j.contains("operator")) return missing(m, "operator", "an object or null");
-    OBMS_TRY(op, get_opt_operator(j, "operator", m));
-    OBMS_TRY(reason, get_text(j, "reason", m));
+    COMMON_TRY_VAR(op, get_opt_operator(j, "operator", m));
+    COMMON_TRY_VAR(reason, get_text(j, "reason", m));
     return ServerEvent{LeaseEvent{std::move(*op), std::move(*reason)}};
   }
   if (m == LeaseLostEvent::kName) {
-    OBMS_TRY(reason, get_text(j, "reason", m));
-    OBMS_TRY(by, get_opt_operator(j, "by", m));
+    COMMON_TRY_VAR(reason, get_text(j, "reason", m));
+    COMMON_TRY_VAR(by, get_opt_operator(j, "by", m));
     return ServerEvent{LeaseLostEvent{std::move(*reason), std::move(*by)}};
   }
   if (m == FaultEvent::kName) {
-    OBMS_TRY(message, get_text(j, "message", m));
+    COMMON_TRY_VAR(message, get_text(j, "message", m));
     return ServerEvent{FaultEvent{std::move(*message)}};
   }
   if (m == DeadmanEvent::kName) {
-    OBMS_TRY(t, get_number(j, "t", -kBig, kBig, m));
+    COMMON_TRY_VAR(t, get_number(j, "t", -kBig, kBig, m));
     return ServerEvent{DeadmanEvent{*t}};
   }
   if (m == ShutdownEvent::kName) {
-    OBMS_TRY(reason, get_text(j, "reason", m));
+    COMMON_TRY_VAR(reason, get_text(j, "reason", m));
     return ServerEvent{ShutdownEvent{std::move(*reason)}};
   }
   if (m == ReplayEndEvent::kName) {
-    OBMS_TRY(session, get_uint(j, "session", kMaxJsonInteger, m));
-    OBMS_TRY(played, get_uint(j, "played", kMaxJsonInteger, m));
-    OBMS_TRY(reason, get_text(j, "reason", m));
+    COMMON_TRY_VAR(session, get_uint(j, "session", kMaxJsonInteger, m));
+    COMMON_TRY_VAR(played, get_uint(j, "played", kMaxJsonInteger, m));
+    COMMON_TRY_VAR(reason, get_text(j, "reason", m));
     return ServerEvent{ReplayEndEvent{*session, *played, std::move(*reason)}};
   }
   if (m == StoreFaultEvent::kName) {
-    OBMS_TRY(message, get_text(j, "message", m));
+    COMMON_TRY_VAR(message, get_text(j, "message", m));
     return ServerEvent{StoreFaultEvent{std::move(*message)}};
   }
   if (m == StoreOkEvent::kName) return ServerEvent{StoreOkEvent{}};
   return common::fail(std::string(code::unknown_type), "event.event: no event '" + m + "' in PROTOCOL.md section 9");
 }
 
-#undef OBMS_TRY
 
 }  // namespace proto

@@ -110,6 +110,9 @@ struct Welcome {
   /// The complete message as received (empty when built locally); kept for
   /// fields newer servers add. to_json ignores it.
   Json raw;
+  /// Whether `drive` is accepted in `mode`: listed in drive_modes, or, from
+  /// a server that does not send drive_modes, teleop or autonomous.
+  [[nodiscard]] bool takes_drive(std::string_view mode) const noexcept;
   friend bool operator==(const Welcome&, const Welcome&) = default;
 };
 

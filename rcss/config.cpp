@@ -20,30 +20,25 @@ using common::fail;
 using common::NumberRange;
 using common::TomlTable;
 
-#define RCSS_TRY(expr)                        \
-  do {                                        \
-    auto rcss_try_result = (expr);            \
-    if (!rcss_try_result) return std::move(rcss_try_result).error(); \
-  } while (false)
 
 // rcss's errors carry code "config" (exit code "usage", rcss/exit_codes.cpp).
 common::TomlOrigin origin_of(const std::string& file) { return {file, "config"}; }
 
 common::Result<void> read_root(const toml::table& root, const std::string& origin, RcssConfig& c) {
   const TomlTable top(root, origin_of(origin), "");
-  RCSS_TRY(top.only({"connect", "token_file", "monitor_token_file", "role", "resend_hz", "joystick", "teleop", "keyboard",
+  COMMON_TRY(top.only({"connect", "token_file", "monitor_token_file", "role", "resend_hz", "joystick", "teleop", "keyboard",
                      "monitor"}));
-  RCSS_TRY(top.get("connect", c.connect));
-  RCSS_TRY(top.get("token_file", c.token_file));
-  RCSS_TRY(top.get("monitor_token_file", c.monitor_token_file));
+  COMMON_TRY(top.get("connect", c.connect));
+  COMMON_TRY(top.get("token_file", c.token_file));
+  COMMON_TRY(top.get("monitor_token_file", c.monitor_token_file));
   std::string role;
-  RCSS_TRY(top.get("role", role));
+  COMMON_TRY(top.get("role", role));
   if (top.contains("role")) {
     auto parsed_role = parse_role(role, origin + ": " + top.field("role"));
     if (!parsed_role) return std::move(parsed_role).error();
     c.role = *parsed_role;
   }
-  RCSS_TRY(top.get("resend_hz", c.resend_hz, NumberRange::closed(2.0, 200.0)));
+  COMMON_TRY(top.get("resend_hz", c.resend_hz, NumberRange::closed(2.0, 200.0)));
   if (!c.connect.empty()) {
     auto hp = parse_host_port(c.connect);
     if (!hp) return top.error("connect", hp.error().message);
@@ -53,14 +48,14 @@ common::Result<void> read_root(const toml::table& root, const std::string& origi
   if (!joystick) return std::move(joystick).error();
   {
     const TomlTable& r = *joystick;
-    RCSS_TRY(r.only({"device", "linear_axis", "angular_axis", "invert_linear", "invert_angular", "deadman_button"}));
+    COMMON_TRY(r.only({"device", "linear_axis", "angular_axis", "invert_linear", "invert_angular", "deadman_button"}));
     auto& j = c.joystick;
-    RCSS_TRY(r.get("device", j.device));
-    RCSS_TRY(r.get("linear_axis", j.binding.linear_axis));
-    RCSS_TRY(r.get("angular_axis", j.binding.angular_axis));
-    RCSS_TRY(r.get("invert_linear", j.binding.invert_linear));
-    RCSS_TRY(r.get("invert_angular", j.binding.invert_angular));
-    RCSS_TRY(r.get("deadman_button", j.binding.deadman_button));
+    COMMON_TRY(r.get("device", j.device));
+    COMMON_TRY(r.get("linear_axis", j.binding.linear_axis));
+    COMMON_TRY(r.get("angular_axis", j.binding.angular_axis));
+    COMMON_TRY(r.get("invert_linear", j.binding.invert_linear));
+    COMMON_TRY(r.get("invert_angular", j.binding.invert_angular));
+    COMMON_TRY(r.get("deadman_button", j.binding.deadman_button));
     if (j.binding.linear_axis == j.binding.angular_axis) {
       return r.error("angular_axis", std::to_string(j.binding.angular_axis) + ": must differ from linear_axis");
     }
@@ -69,13 +64,13 @@ common::Result<void> read_root(const toml::table& root, const std::string& origi
   if (!teleop) return std::move(teleop).error();
   if (teleop->raw() != nullptr) {
     const TomlTable& r = *teleop;
-    RCSS_TRY(r.only({"deadzone", "expo", "max_linear_m_s", "max_angular_rad_s", "max_wheel_rad_s"}));
+    COMMON_TRY(r.only({"deadzone", "expo", "max_linear_m_s", "max_angular_rad_s", "max_wheel_rad_s"}));
     auto& tc = c.teleop;
-    RCSS_TRY(r.get("deadzone", tc.shaping.deadzone));
-    RCSS_TRY(r.get("expo", tc.shaping.expo));
-    RCSS_TRY(r.get("max_linear_m_s", tc.limits.max_linear_m_s));
-    RCSS_TRY(r.get("max_angular_rad_s", tc.limits.max_angular_rad_s));
-    RCSS_TRY(r.get("max_wheel_rad_s", tc.limits.max_wheel_rad_s));
+    COMMON_TRY(r.get("deadzone", tc.shaping.deadzone));
+    COMMON_TRY(r.get("expo", tc.shaping.expo));
+    COMMON_TRY(r.get("max_linear_m_s", tc.limits.max_linear_m_s));
+    COMMON_TRY(r.get("max_angular_rad_s", tc.limits.max_angular_rad_s));
+    COMMON_TRY(r.get("max_wheel_rad_s", tc.limits.max_wheel_rad_s));
     // The ranges live with the mapping (rcss::validate), shared with the flags.
     auto valid = validate(tc);
     if (!valid) return fail("config", origin + ": [teleop] " + valid.error().message);
@@ -84,20 +79,20 @@ common::Result<void> read_root(const toml::table& root, const std::string& origi
   if (!keyboard) return std::move(keyboard).error();
   {
     const TomlTable& r = *keyboard;
-    RCSS_TRY(r.only({"linear_step", "angular_step"}));
-    RCSS_TRY(r.get("linear_step", c.keyboard.linear_step, NumberRange::above_up_to(0.0, 1.0)));
-    RCSS_TRY(r.get("angular_step", c.keyboard.angular_step, NumberRange::above_up_to(0.0, 1.0)));
+    COMMON_TRY(r.only({"linear_step", "angular_step"}));
+    COMMON_TRY(r.get("linear_step", c.keyboard.linear_step, NumberRange::above_up_to(0.0, 1.0)));
+    COMMON_TRY(r.get("angular_step", c.keyboard.angular_step, NumberRange::above_up_to(0.0, 1.0)));
   }
   auto monitor = top.table("monitor");
   if (!monitor) return std::move(monitor).error();
   {
     const TomlTable& r = *monitor;
-    RCSS_TRY(r.only({"telemetry_hz", "reconnect_initial_s", "reconnect_max_s"}));
+    COMMON_TRY(r.only({"telemetry_hz", "reconnect_initial_s", "reconnect_max_s"}));
     auto& m = c.monitor;
-    RCSS_TRY(r.get("telemetry_hz", m.telemetry_hz, NumberRange::above_up_to(0.0, 100.0)));
-    RCSS_TRY(r.get("reconnect_initial_s", m.reconnect_initial_s, NumberRange::above_up_to(0.0, 60.0)));
+    COMMON_TRY(r.get("telemetry_hz", m.telemetry_hz, NumberRange::above_up_to(0.0, 100.0)));
+    COMMON_TRY(r.get("reconnect_initial_s", m.reconnect_initial_s, NumberRange::above_up_to(0.0, 60.0)));
     // The longest wait is at least the first one (read above, or its default).
-    RCSS_TRY(r.get("reconnect_max_s", m.reconnect_max_s, NumberRange::closed(m.reconnect_initial_s, 3600.0)));
+    COMMON_TRY(r.get("reconnect_max_s", m.reconnect_max_s, NumberRange::closed(m.reconnect_initial_s, 3600.0)));
     if (m.reconnect_max_s < m.reconnect_initial_s) {
       return r.error("reconnect_max_s", "must be at least reconnect_initial_s");
     }
@@ -135,7 +130,7 @@ common::Result<RcssConfig> parse_config(const std::string& text, const std::stri
   config.source = origin;
   auto root = common::parse_toml(text, origin_of(origin));
   if (!root) return std::move(root).error();
-  RCSS_TRY(read_root(*root, origin, config));
+  COMMON_TRY(read_root(*root, origin, config));
   return config;
 }
 

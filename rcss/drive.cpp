@@ -14,21 +14,11 @@ namespace {
 
 using namespace std::chrono_literals;
 
-
 std::string field(const proto::Json& j, const char* key) {
   return j.contains(key) && j[key].is_string() ? j[key].get<std::string>() : std::string();
 }
 
 }  // namespace
-
-bool takes_drive(const proto::Welcome& welcome, std::string_view mode) {
-  // A daemon older than drive_modes in welcome only had these two.
-  if (!welcome.drive_modes) return mode == "teleop" || mode == "autonomous";
-  for (const auto& m : *welcome.drive_modes) {
-    if (m == mode) return true;
-  }
-  return false;
-}
 
 common::Result<void> ClientDriveLink::send(const WheelCommand& c) {
   auto r = client_.drive(c.left_rad_s, c.right_rad_s);
@@ -46,7 +36,7 @@ common::Result<void> ClientDriveLink::check(bool& restart_from_neutral) {
     }
     if (event->name == "mode") {
       const std::string mode = field(body, "mode");
-      if (!takes_drive(client_.welcome(), mode)) {
+      if (!client_.welcome().takes_drive(mode)) {
         std::string hint;
         if (mode == "estop" || mode == "fault") hint = "; run: rcss reset";
         return common::fail("robot_stopped", "obms switched to " + mode + " (reason " + field(body, "reason") +

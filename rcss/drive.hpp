@@ -14,7 +14,6 @@
 
 #include "common/clock.hpp"
 #include "common/result.hpp"
-#include "proto/messages.hpp"
 #include "rcss/command_scheduler.hpp"
 #include "rcss/teleop_mapping.hpp"
 
@@ -113,10 +112,6 @@ struct DriveLoopSettings {
 /// Runs the loop until the source is done, the device or the link is lost,
 /// or a signal arrives. `signals` may be null (no signal handling). The
 /// clock must be a real one (the loop waits in poll(2)).
-/// Whether `mode` takes drive commands on this daemon (welcome.drive_modes):
-/// rcss holds the lease and drives only in those.
-[[nodiscard]] bool takes_drive(const proto::Welcome& welcome, std::string_view mode);
-
 DriveOutcome run_drive(CommandSource& source, DriveLink& link, const common::Clock& clock,
                        const DriveLoopSettings& settings, SignalWatch* signals);
 

@@ -145,7 +145,7 @@ class App {
     std::printf("mode %s (was %s)\n", text_of(r.value("mode", Json())).c_str(),
                 text_of(r.value("previous", Json())).c_str());
     std::fflush(stdout);
-    if (!rcss::takes_drive(client->welcome(), target)) return 0;
+    if (!client->welcome().takes_drive(target)) return 0;
     // obms returns a moving mode to idle when its operator goes (PROTOCOL.md
     // section 4), so rcss holds the lease for as long as the mode should last.
     char hold_text[64] = "until Ctrl-C";
@@ -401,10 +401,10 @@ class App {
 
     auto client = connect(Role::control);
     const rcss::TeleopConfig teleop = rcss::teleop_for_robot(config_.teleop, client->welcome());
-    const Json status = must(client->request("status"));
-    if (!rcss::takes_drive(client->welcome(), a.mode)) {
+    if (!client->welcome().takes_drive(a.mode)) {
       throw Failure{{"bad_mode", "drive --mode " + a.mode + ": obms does not take drive commands in that mode (welcome.drive_modes)"}};
     }
+    const Json status = must(client->request("status"));
     if (status.value("mode", std::string()) != a.mode) (void)must(client->set_mode(a.mode));
 
     std::unique_ptr<rcss::CommandSource> source;

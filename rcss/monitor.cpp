@@ -143,15 +143,9 @@ common::Result<void> run_monitor(const MonitorOptions& o, const EnvLookup& env, 
     proto::Client& client = **link;
     frame.link_up = true;
     frame.link_note.clear();
-    const proto::Json& robot = client.welcome().raw.contains("robot") ? client.welcome().raw["robot"] : proto::Json();
-    frame.sonar_angles_deg.clear();
-    frame.sonar_max_m.clear();
-    if (robot.is_object() && robot.contains("sonar_angles_deg") && robot["sonar_angles_deg"].is_array()) {
-      for (const auto& a : robot["sonar_angles_deg"]) frame.sonar_angles_deg.push_back(a.is_number() ? a.get<double>() : 0.0);
-    }
-    if (robot.is_object() && robot.contains("sonar_max_m") && robot["sonar_max_m"].is_array()) {
-      for (const auto& m : robot["sonar_max_m"]) frame.sonar_max_m.push_back(m.is_number() ? m.get<double>() : 3.0);
-    }
+    // Checked by the client library's welcome decoder: one value per sonar.
+    frame.sonar_angles_deg = client.welcome().sonar_angles_deg;
+    frame.sonar_max_m = client.welcome().sonar_max_m;
     if (auto r = client.subscribe(o.telemetry_hz); !r) {
       if (is_permanent(r.error())) return std::move(r).error();
       continue;

@@ -86,14 +86,12 @@ WheelCommand TeleopMapping::map(const StickState& stick) const noexcept {
 }
 
 WheelCommand twist_to_wheels(const Twist& twist, const DriveGeometry& g) noexcept {
-  const auto w = common::diff_drive::wheel_speeds({twist.linear_m_s, twist.angular_rad_s},
-                                                  {g.wheel_radius_m, g.wheel_base_m});
+  const auto w = common::diff_drive::wheel_speeds(twist, g);
   return WheelCommand{w[0], w[1]};
 }
 
 Twist wheels_to_twist(const WheelCommand& w, const DriveGeometry& g) noexcept {
-  const auto t = common::diff_drive::body_twist(w.left_rad_s, w.right_rad_s, {g.wheel_radius_m, g.wheel_base_m});
-  return Twist{t.linear_m_s, t.angular_rad_s};
+  return common::diff_drive::body_twist(w.left_rad_s, w.right_rad_s, g);
 }
 
 }  // namespace rcss

@@ -18,6 +18,7 @@
 
 #include <string>
 
+#include "common/diff_drive.hpp"
 #include "common/result.hpp"
 
 namespace rcss {
@@ -30,10 +31,7 @@ struct StickState {
 };
 
 /// Body velocity of a differential-drive robot.
-struct Twist {
-  double linear_m_s = 0.0;     ///< [m/s] forward positive
-  double angular_rad_s = 0.0;  ///< [rad/s] counter-clockwise positive
-};
+using Twist = common::diff_drive::BodyTwist;
 
 /// Wheel angular velocity setpoints, as the protocol's drive command carries them.
 struct WheelCommand {
@@ -45,10 +43,7 @@ struct WheelCommand {
 };
 
 /// The robot's drive geometry (defaults: hal::RobotDescription's).
-struct DriveGeometry {
-  double wheel_radius_m = 0.08;  ///< [m]
-  double wheel_base_m = 0.40;    ///< [m] distance between the wheel contact points
-};
+using DriveGeometry = common::diff_drive::Geometry;
 
 /// How far the operator may push the robot.
 struct TeleopLimits {

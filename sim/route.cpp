@@ -8,7 +8,7 @@
 namespace sim {
 
 std::array<double, 2> wheel_speeds(const Twist& t, double wheel_radius_m, double wheel_base_m) noexcept {
-  return common::diff_drive::wheel_speeds({t.linear_m_s, t.angular_rad_s}, {wheel_radius_m, wheel_base_m});
+  return common::diff_drive::wheel_speeds(t, {wheel_radius_m, wheel_base_m});
 }
 
 RouteFollower::RouteFollower(const World& world, FollowerOptions options) : goal_(world.goal), options_(options) {

@@ -7,15 +7,13 @@
 #include <cstddef>
 #include <vector>
 
+#include "common/diff_drive.hpp"
 #include "sim/world.hpp"
 
 namespace sim {
 
-/// A body-frame velocity command.
-struct Twist {
-  double linear_m_s = 0.0;    ///< [m/s] forward
-  double angular_rad_s = 0.0; ///< [rad/s] CCW positive
-};
+/// A body-frame velocity command (linear_m_s forward, angular_rad_s CCW positive).
+using Twist = common::diff_drive::BodyTwist;
 
 /// Wheel angular velocities [rad/s] (left, right) for a twist on a
 /// differential drive with the given wheel radius and wheel base [m].

@@ -21,10 +21,6 @@ using boards::BoardPart;
 using common::NumberRange;
 using common::TomlTable;
 
-#define OBMS_TRY(expr)                                       \
-  do {                                                       \
-    if (auto r_ = (expr); !r_) return std::move(r_).error(); \
-  } while (false)
 
 // What one [boards.<name>] table asks for, checked but not yet built.
 struct SerialPlan {
@@ -86,14 +82,14 @@ common::Result<boards::I2cTarget> parse_target(const TomlTable& t, const std::st
 common::Result<void> read_serial_link(const TomlTable& t, std::string& device, int& baud,
                                       common::Duration& silence, std::chrono::milliseconds& hello) {
   std::int64_t baud_value = 115200, silence_ms = 300, hello_ms = 500;
-  OBMS_TRY(t.get_required("device", device));
-  OBMS_TRY(t.get("baud", baud_value, 1200, 4000000));
+  COMMON_TRY(t.get_required("device", device));
+  COMMON_TRY(t.get("baud", baud_value, 1200, 4000000));
   if (!serial::is_supported_baud(static_cast<int>(baud_value))) {
     return t.error("baud", std::to_string(baud_value) +
                                " is not supported (9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600)");
   }
-  OBMS_TRY(t.get("silence_timeout_ms", silence_ms, 20, 10000));
-  OBMS_TRY(t.get("hello_timeout_ms", hello_ms, 50, 10000));
+  COMMON_TRY(t.get("silence_timeout_ms", silence_ms, 20, 10000));
+  COMMON_TRY(t.get("hello_timeout_ms", hello_ms, 50, 10000));
   baud = static_cast<int>(baud_value);
   silence = std::chrono::milliseconds(silence_ms);
   hello = std::chrono::milliseconds(hello_ms);
@@ -103,42 +99,40 @@ common::Result<void> read_serial_link(const TomlTable& t, std::string& device, i
 common::Result<I2cPlan> plan_i2c(const TomlTable& t, const RobotDescription& description) {
   I2cPlan plan;
   plan.where = t.path();
-  OBMS_TRY(t.only({"kind", "bus", "silence_timeout_ms", "devices"}));
-  OBMS_TRY(t.get_required("bus", plan.bus));
+  COMMON_TRY(t.only({"kind", "bus", "silence_timeout_ms", "devices"}));
+  COMMON_TRY(t.get_required("bus", plan.bus));
   std::int64_t silence_ms = 500;
-  OBMS_TRY(t.get("silence_timeout_ms", silence_ms, 150, 10000));
+  COMMON_TRY(t.get("silence_timeout_ms", silence_ms, 150, 10000));
   plan.silence = std::chrono::milliseconds(silence_ms);
-  auto devices = t.tables("devices");
-  if (!devices) return std::move(devices).error();
+  COMMON_TRY_VAR(devices, t.tables("devices"));
   if (devices->empty()) return t.table_error("needs a non-empty [[" + t.field("devices") + "]] list");
   for (const TomlTable& dt : *devices) {
     boards::I2cDeviceConfig d;
     std::string type;
-    OBMS_TRY(dt.get_required("type", type));
+    COMMON_TRY(dt.get_required("type", type));
     if (type == "srf08") {
       d.type = boards::I2cDeviceConfig::Type::srf08;
-      OBMS_TRY(dt.only({"type", "address", "target", "max_range_m", "gain"}));
+      COMMON_TRY(dt.only({"type", "address", "target", "max_range_m", "gain"}));
     } else if (type == "cmps12" || type == "cmps03") {
       d.type = boards::I2cDeviceConfig::Type::cmps;
-      OBMS_TRY(dt.only({"type", "address", "target", "x_axis_bearing_deg"}));
+      COMMON_TRY(dt.only({"type", "address", "target", "x_axis_bearing_deg"}));
     } else {
       return dt.error("type", "'" + type + "' is unknown (srf08, cmps12, cmps03)");
     }
     const bool ranger = d.type == boards::I2cDeviceConfig::Type::srf08;
     std::int64_t address = ranger ? i2c::kSrf08DefaultAddress : i2c::kCmpsDefaultAddress;
-    OBMS_TRY(dt.get("address", address, 0x03, 0x77));
+    COMMON_TRY(dt.get("address", address, 0x03, 0x77));
     d.address = static_cast<std::uint8_t>(address);
     std::string target_text = "compass";
-    if (ranger) OBMS_TRY(dt.get_required("target", target_text));
-    else OBMS_TRY(dt.get("target", target_text));
-    auto target = parse_target(dt, target_text, description);
-    if (!target) return std::move(target).error();
+    if (ranger) COMMON_TRY(dt.get_required("target", target_text));
+    else COMMON_TRY(dt.get("target", target_text));
+    COMMON_TRY_VAR(target, parse_target(dt, target_text, description));
     d.target = *target;
     double max_range_m = 3.0, x_bearing_deg = 0.0;
     std::int64_t gain = 31;
-    OBMS_TRY(dt.get("max_range_m", max_range_m, NumberRange::closed(0.05, 11.0)));
-    OBMS_TRY(dt.get("gain", gain, 0, 31));
-    OBMS_TRY(dt.get("x_axis_bearing_deg", x_bearing_deg, NumberRange::closed(-360.0, 360.0)));
+    COMMON_TRY(dt.get("max_range_m", max_range_m, NumberRange::closed(0.05, 11.0)));
+    COMMON_TRY(dt.get("gain", gain, 0, 31));
+    COMMON_TRY(dt.get("x_axis_bearing_deg", x_bearing_deg, NumberRange::closed(-360.0, 360.0)));
     d.max_range_m = max_range_m;
     d.gain = static_cast<std::uint8_t>(gain);
     d.x_axis_bearing_deg = x_bearing_deg;
@@ -153,27 +147,25 @@ common::Result<BoardPlan> plan_boards(const TomlTable& boards, const RobotDescri
     return boards.table_error("missing: add [" + boards.path() +
                               ".<name>] tables with kind = serial_mcm | serial_scm | can_drives | i2c");
   }
-  auto named = boards.named_tables();
-  if (!named) return std::move(named).error();
+  COMMON_TRY_VAR(named, boards.named_tables());
   BoardPlan plan;
   int wheel_parts = 0;
   for (const auto& [section, t] : *named) {
     std::string kind;
-    OBMS_TRY(t.get_required("kind", kind));
+    COMMON_TRY(t.get_required("kind", kind));
     if (kind == "serial_mcm") {
       SerialPlan p{section, true, {}, {}};
-      OBMS_TRY(t.only({"kind", "device", "baud", "silence_timeout_ms", "hello_timeout_ms", "pid"}));
-      OBMS_TRY(read_serial_link(t, p.mcm.device, p.mcm.baud, p.mcm.silence_timeout, p.mcm.hello_timeout));
-      auto pid = t.table("pid");
-      if (!pid) return std::move(pid).error();
+      COMMON_TRY(t.only({"kind", "device", "baud", "silence_timeout_ms", "hello_timeout_ms", "pid"}));
+      COMMON_TRY(read_serial_link(t, p.mcm.device, p.mcm.baud, p.mcm.silence_timeout, p.mcm.hello_timeout));
+      COMMON_TRY_VAR(pid, t.table("pid"));
       if (pid->raw() != nullptr) {
         // The MCM carries gains as 16-bit fixed point with 4 decimals.
         const auto gain_range = NumberRange::closed(0.0, 6.5535);
         serial::PidGains g;
-        OBMS_TRY(pid->only({"kp", "ki", "kd"}));
-        OBMS_TRY(pid->get("kp", g.kp, gain_range));
-        OBMS_TRY(pid->get("ki", g.ki, gain_range));
-        OBMS_TRY(pid->get("kd", g.kd, gain_range));
+        COMMON_TRY(pid->only({"kp", "ki", "kd"}));
+        COMMON_TRY(pid->get("kp", g.kp, gain_range));
+        COMMON_TRY(pid->get("ki", g.ki, gain_range));
+        COMMON_TRY(pid->get("kd", g.kd, gain_range));
         p.mcm.gains = g;
       }
       plan.serial.push_back(std::move(p));
@@ -183,18 +175,18 @@ common::Result<BoardPlan> plan_boards(const TomlTable& boards, const RobotDescri
         return t.table_error("a second serial_scm (the first is [" + boards.field(plan.scm_section) + "])");
       }
       SerialPlan p{section, false, {}, {}};
-      OBMS_TRY(t.only({"kind", "device", "baud", "silence_timeout_ms", "hello_timeout_ms"}));
-      OBMS_TRY(read_serial_link(t, p.scm.device, p.scm.baud, p.scm.silence_timeout, p.scm.hello_timeout));
+      COMMON_TRY(t.only({"kind", "device", "baud", "silence_timeout_ms", "hello_timeout_ms"}));
+      COMMON_TRY(read_serial_link(t, p.scm.device, p.scm.baud, p.scm.silence_timeout, p.scm.hello_timeout));
       plan.scm_section = section;
       plan.serial.push_back(std::move(p));
     } else if (kind == "can_drives") {
       CanPlan p{section, {}};
       std::int64_t left = 1, right = 2, silence_ms = 300;
-      OBMS_TRY(t.only({"kind", "interface", "left_node", "right_node", "silence_timeout_ms"}));
-      OBMS_TRY(t.get_required("interface", p.config.interface));
-      OBMS_TRY(t.get("left_node", left, 1, 127));
-      OBMS_TRY(t.get("right_node", right, 1, 127));
-      OBMS_TRY(t.get("silence_timeout_ms", silence_ms, 20, 10000));
+      COMMON_TRY(t.only({"kind", "interface", "left_node", "right_node", "silence_timeout_ms"}));
+      COMMON_TRY(t.get_required("interface", p.config.interface));
+      COMMON_TRY(t.get("left_node", left, 1, 127));
+      COMMON_TRY(t.get("right_node", right, 1, 127));
+      COMMON_TRY(t.get("silence_timeout_ms", silence_ms, 20, 10000));
       if (left == right) return t.error("right_node", "left_node and right_node must differ");
       p.config.left_node = static_cast<std::uint8_t>(left);
       p.config.right_node = static_cast<std::uint8_t>(right);
@@ -202,8 +194,7 @@ common::Result<BoardPlan> plan_boards(const TomlTable& boards, const RobotDescri
       plan.can.push_back(std::move(p));
       ++wheel_parts;
     } else if (kind == "i2c") {
-      auto p = plan_i2c(t, description);
-      if (!p) return std::move(p).error();
+      COMMON_TRY_VAR(p, plan_i2c(t, description));
       plan.i2c.push_back(std::move(*p));
     } else {
       return t.error("kind", "'" + kind + "' is unknown (serial_mcm, serial_scm, can_drives, i2c)");
@@ -225,8 +216,7 @@ common::Result<BoardPlan> plan_boards(const TomlTable& boards, const RobotDescri
 
 common::Result<void> check_board_config(const toml::table& boards, const RobotDescription& description,
                                         std::string_view file, std::string_view table_path) {
-  auto plan = plan_boards(TomlTable(boards, {std::string(file)}, std::string(table_path)), description);
-  if (!plan) return std::move(plan).error();
+  COMMON_TRY_VAR(plan, plan_boards(TomlTable(boards, {std::string(file)}, std::string(table_path)), description));
   return {};
 }
 
@@ -235,10 +225,8 @@ common::Result<std::unique_ptr<Robot>> make_board_robot(const toml::table& robot
                                                         const BoardOpeners& openers) {
   // No file name here: obms prefixes its own (and names the tables [hal.boards.*]).
   const TomlTable root(robot_config, {""}, "");
-  auto boards_table = root.table("boards");
-  if (!boards_table) return std::move(boards_table).error();
-  auto plan = plan_boards(*boards_table, description);
-  if (!plan) return std::move(plan).error();
+  COMMON_TRY_VAR(boards_table, root.table("boards"));
+  COMMON_TRY_VAR(plan, plan_boards(*boards_table, description));
 
   // Serial boards first, then CAN, then I2C: an I2C bus may be the SCM's.
   std::vector<std::unique_ptr<BoardPart>> parts;

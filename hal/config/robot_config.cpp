@@ -26,16 +26,6 @@ const std::vector<std::string_view> kSimKeys = {
     "caster_offset_m", "caster_trail_m", "scm_sample_period_s", "bumper_count", "contact_margin_m",
     "motor", "pid", "noise"};
 
-// Returns the error of a failed step. OBMS_TRY_IN is the same for use
-// inside a lambda passed to OBMS_TRY (distinct names avoid -Wshadow).
-#define OBMS_TRY(expr)                                       \
-  do {                                                       \
-    if (auto r_ = (expr); !r_) return std::move(r_).error(); \
-  } while (false)
-#define OBMS_TRY_IN(expr)                                    \
-  do {                                                       \
-    if (auto e_ = (expr); !e_) return std::move(e_).error(); \
-  } while (false)
 
 // Maps sim::validate's field names ("robot.x", "sim.x") onto the caller's
 // prefixes and source file.
@@ -53,22 +43,22 @@ common::Result<RobotDescription> parse_robot(const toml::table& table, std::stri
                                              std::string_view prefix) {
   RobotDescription d;
   const TomlTable r(table, {std::string(source)}, std::string(prefix));
-  OBMS_TRY(r.only(kRobotKeys));
-  OBMS_TRY(r.get("mass_kg", d.mass_kg));
-  OBMS_TRY(r.get("body_radius_m", d.body_radius_m));
-  OBMS_TRY(r.get("wheel_radius_m", d.wheel_radius_m));
-  OBMS_TRY(r.get("wheel_base_m", d.wheel_base_m));
-  OBMS_TRY(r.get("max_wheel_speed_rad_s", d.max_wheel_speed_rad_s));
-  OBMS_TRY(r.get("encoder_ticks_per_rev", d.encoder_ticks_per_rev, 1, 1 << 30));
-  OBMS_TRY(r.get("sonar_ping_interval_s", d.sonar_ping_interval_s));
-  OBMS_TRY(r.get("has_compass", d.has_compass));
-  OBMS_TRY(r.get("has_caster_sensor", d.has_caster_sensor));
+  COMMON_TRY(r.only(kRobotKeys));
+  COMMON_TRY(r.get("mass_kg", d.mass_kg));
+  COMMON_TRY(r.get("body_radius_m", d.body_radius_m));
+  COMMON_TRY(r.get("wheel_radius_m", d.wheel_radius_m));
+  COMMON_TRY(r.get("wheel_base_m", d.wheel_base_m));
+  COMMON_TRY(r.get("max_wheel_speed_rad_s", d.max_wheel_speed_rad_s));
+  COMMON_TRY(r.get("encoder_ticks_per_rev", d.encoder_ticks_per_rev, 1, 1 << 30));
+  COMMON_TRY(r.get("sonar_ping_interval_s", d.sonar_ping_interval_s));
+  COMMON_TRY(r.get("has_compass", d.has_compass));
+  COMMON_TRY(r.get("has_caster_sensor", d.has_caster_sensor));
 
   // Shared cone parameters for the sonar_angles_deg form.
   SonarSpec shared;
-  OBMS_TRY(r.get("sonar_half_angle_deg", shared.half_angle_deg));
-  OBMS_TRY(r.get("sonar_min_range_m", shared.min_range_m));
-  OBMS_TRY(r.get("sonar_max_range_m", shared.max_range_m));
+  COMMON_TRY(r.get("sonar_half_angle_deg", shared.half_angle_deg));
+  COMMON_TRY(r.get("sonar_min_range_m", shared.min_range_m));
+  COMMON_TRY(r.get("sonar_max_range_m", shared.max_range_m));
   const bool angles = r.contains("sonar_angles_deg");
   const bool tables = r.contains("sonars");
   if (angles && tables) return r.error("sonars", "give either sonar_angles_deg or [[" + r.field("sonars") + "]], not both");
@@ -77,8 +67,7 @@ common::Result<RobotDescription> parse_robot(const toml::table& table, std::stri
     return r.error("sonars", "the shared sonar_* cone keys apply only with sonar_angles_deg; set them in each [[" +
                                  r.field("sonars") + "]]");
   if (angles) {
-    auto a = r.array("sonar_angles_deg");
-    if (!a) return std::move(a).error();
+    COMMON_TRY_VAR(a, r.array("sonar_angles_deg"));
     d.sonars.clear();
     for (std::size_t i = 0; i < (*a)->size(); ++i) {
       const toml::node& n = (**a)[i];
@@ -90,17 +79,16 @@ common::Result<RobotDescription> parse_robot(const toml::table& table, std::stri
       d.sonars.push_back(s);
     }
   } else if (tables) {
-    auto list = r.tables("sonars");
-    if (!list) return std::move(list).error();
+    COMMON_TRY_VAR(list, r.tables("sonars"));
     d.sonars.clear();
     for (const TomlTable& s : *list) {
       SonarSpec spec;
-      OBMS_TRY(s.only({"angle_deg", "half_angle_deg", "min_range_m", "max_range_m"}));
-      OBMS_TRY(s.require("angle_deg"));
-      OBMS_TRY(s.get("angle_deg", spec.angle_deg));
-      OBMS_TRY(s.get("half_angle_deg", spec.half_angle_deg));
-      OBMS_TRY(s.get("min_range_m", spec.min_range_m));
-      OBMS_TRY(s.get("max_range_m", spec.max_range_m));
+      COMMON_TRY(s.only({"angle_deg", "half_angle_deg", "min_range_m", "max_range_m"}));
+      COMMON_TRY(s.require("angle_deg"));
+      COMMON_TRY(s.get("angle_deg", spec.angle_deg));
+      COMMON_TRY(s.get("half_angle_deg", spec.half_angle_deg));
+      COMMON_TRY(s.get("min_range_m", spec.min_range_m));
+      COMMON_TRY(s.get("max_range_m", spec.max_range_m));
       d.sonars.push_back(spec);
     }
   } else {
@@ -111,13 +99,12 @@ common::Result<RobotDescription> parse_robot(const toml::table& table, std::stri
     }
   }
 
-  auto extras = r.tables("extra_sensors");
-  if (!extras) return std::move(extras).error();
+  COMMON_TRY_VAR(extras, r.tables("extra_sensors"));
   for (const TomlTable& s : *extras) {
     ExtraSensorSpec e;
-    OBMS_TRY(s.only({"name", "unit"}));
-    OBMS_TRY(s.get_required("name", e.name));
-    OBMS_TRY(s.get("unit", e.unit));
+    COMMON_TRY(s.only({"name", "unit"}));
+    COMMON_TRY(s.get_required("name", e.name));
+    COMMON_TRY(s.get("unit", e.unit));
     d.extra_sensors.push_back(e);
   }
   if (d.extra_sensors.size() > kMaxExtraSensors)
@@ -131,52 +118,51 @@ common::Result<SimSettings> parse_sim(const toml::table& table, std::string_view
   SimSettings out;
   sim::SimOptions& o = out.options;
   const TomlTable r(table, {std::string(source)}, std::string(prefix));
-  OBMS_TRY(r.only(kSimKeys));
-  OBMS_TRY(r.get("world", out.world_file));
-  OBMS_TRY(r.get("seed", out.seed, 0, std::numeric_limits<std::int64_t>::max()));
-  OBMS_TRY(r.get("start", out.start, 0, 1000000));
-  OBMS_TRY(r.get("physics_rate_hz", o.physics_rate_hz));
-  OBMS_TRY(r.get("noise_scale", o.noise_scale));
-  OBMS_TRY(r.get("body_inertia_kg_m2", o.body_inertia_kg_m2));
-  OBMS_TRY(r.get("rolling_resistance", o.rolling_resistance));
-  OBMS_TRY(r.get("caster_offset_m", o.caster_offset_m));
-  OBMS_TRY(r.get("caster_trail_m", o.caster_trail_m));
-  OBMS_TRY(r.get("scm_sample_period_s", o.scm_sample_period_s));
-  OBMS_TRY(r.get("bumper_count", o.bumper_count, 1, 8));
-  OBMS_TRY(r.get("contact_margin_m", o.contact_margin_m));
+  COMMON_TRY(r.only(kSimKeys));
+  COMMON_TRY(r.get("world", out.world_file));
+  COMMON_TRY(r.get("seed", out.seed, 0, std::numeric_limits<std::int64_t>::max()));
+  COMMON_TRY(r.get("start", out.start, 0, 1000000));
+  COMMON_TRY(r.get("physics_rate_hz", o.physics_rate_hz));
+  COMMON_TRY(r.get("noise_scale", o.noise_scale));
+  COMMON_TRY(r.get("body_inertia_kg_m2", o.body_inertia_kg_m2));
+  COMMON_TRY(r.get("rolling_resistance", o.rolling_resistance));
+  COMMON_TRY(r.get("caster_offset_m", o.caster_offset_m));
+  COMMON_TRY(r.get("caster_trail_m", o.caster_trail_m));
+  COMMON_TRY(r.get("scm_sample_period_s", o.scm_sample_period_s));
+  COMMON_TRY(r.get("bumper_count", o.bumper_count, 1, 8));
+  COMMON_TRY(r.get("contact_margin_m", o.contact_margin_m));
 
   const auto section = [&](const char* key, std::initializer_list<std::string_view> keys,
                            auto&& read) -> common::Result<void> {
-    auto s = r.table(key);
-    if (!s) return std::move(s).error();
+    COMMON_TRY_VAR(s, r.table(key));
     if (auto known = s->only(keys); !known) return known;
     return read(*s);
   };
-  OBMS_TRY(section("motor", {"stall_torque_nm", "no_load_speed_rad_s", "max_torque_nm", "rotor_inertia_kg_m2"},
+  COMMON_TRY(section("motor", {"stall_torque_nm", "no_load_speed_rad_s", "max_torque_nm", "rotor_inertia_kg_m2"},
                    [&](const TomlTable& s) -> common::Result<void> {
-    OBMS_TRY_IN(s.get("stall_torque_nm", o.motor.stall_torque_nm));
-    OBMS_TRY_IN(s.get("no_load_speed_rad_s", o.motor.no_load_speed_rad_s));
-    OBMS_TRY_IN(s.get("max_torque_nm", o.motor.max_torque_nm));
-    OBMS_TRY_IN(s.get("rotor_inertia_kg_m2", o.motor.rotor_inertia_kg_m2));
+    COMMON_TRY(s.get("stall_torque_nm", o.motor.stall_torque_nm));
+    COMMON_TRY(s.get("no_load_speed_rad_s", o.motor.no_load_speed_rad_s));
+    COMMON_TRY(s.get("max_torque_nm", o.motor.max_torque_nm));
+    COMMON_TRY(s.get("rotor_inertia_kg_m2", o.motor.rotor_inertia_kg_m2));
     return {};
   }));
-  OBMS_TRY(section("pid", {"rate_hz", "kp", "ki", "kd", "speed_window_s"}, [&](const TomlTable& s) -> common::Result<void> {
-    OBMS_TRY_IN(s.get("rate_hz", o.pid.rate_hz));
-    OBMS_TRY_IN(s.get("kp", o.pid.kp));
-    OBMS_TRY_IN(s.get("ki", o.pid.ki));
-    OBMS_TRY_IN(s.get("kd", o.pid.kd));
-    OBMS_TRY_IN(s.get("speed_window_s", o.pid.speed_window_s));
+  COMMON_TRY(section("pid", {"rate_hz", "kp", "ki", "kd", "speed_window_s"}, [&](const TomlTable& s) -> common::Result<void> {
+    COMMON_TRY(s.get("rate_hz", o.pid.rate_hz));
+    COMMON_TRY(s.get("kp", o.pid.kp));
+    COMMON_TRY(s.get("ki", o.pid.ki));
+    COMMON_TRY(s.get("kd", o.pid.kd));
+    COMMON_TRY(s.get("speed_window_s", o.pid.speed_window_s));
     return {};
   }));
-  OBMS_TRY(section("noise",
+  COMMON_TRY(section("noise",
                    {"sonar_sigma_m", "sonar_sigma_fraction", "sonar_dropout_probability", "compass_sigma_deg",
                     "caster_sigma_deg"},
                    [&](const TomlTable& s) -> common::Result<void> {
-    OBMS_TRY_IN(s.get("sonar_sigma_m", o.noise.sonar_sigma_m));
-    OBMS_TRY_IN(s.get("sonar_sigma_fraction", o.noise.sonar_sigma_fraction));
-    OBMS_TRY_IN(s.get("sonar_dropout_probability", o.noise.sonar_dropout_probability));
-    OBMS_TRY_IN(s.get("compass_sigma_deg", o.noise.compass_sigma_deg));
-    OBMS_TRY_IN(s.get("caster_sigma_deg", o.noise.caster_sigma_deg));
+    COMMON_TRY(s.get("sonar_sigma_m", o.noise.sonar_sigma_m));
+    COMMON_TRY(s.get("sonar_sigma_fraction", o.noise.sonar_sigma_fraction));
+    COMMON_TRY(s.get("sonar_dropout_probability", o.noise.sonar_dropout_probability));
+    COMMON_TRY(s.get("compass_sigma_deg", o.noise.compass_sigma_deg));
+    COMMON_TRY(s.get("caster_sigma_deg", o.noise.caster_sigma_deg));
     return {};
   }));
   if (auto v = sim::validate(to_body_spec(description), o); !v) return checked(v.error(), source, "robot", prefix);

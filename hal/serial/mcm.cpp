@@ -51,18 +51,14 @@ SerialMcm::SerialMcm(McmConfig config, BoardLink::Opener opener) : config_(std::
         }
         // A board that came back (USB re-plug, reset) has lost its enable and
         // gains: restore them with a zero setpoint, so power returns only
-        // with the wheels commanded still. Motion needs a new write().
-        if (powered_.load()) {
-          if (config_.gains) link_->send(pack(*config_.gains));
-          link_->send(pack(WheelVelocity{}));
-          link_->send(pack(MotorEnable{true}));
-        } else {
-          // Deactivated (or never activated): say so again, so a board that
-          // kept its enable and last setpoint across the drop does not
-          // resume them when a frame feeds its watchdog.
-          link_->send(pack(WheelVelocity{}));
-          link_->send(pack(MotorEnable{false}));
-        }
+        // with the wheels commanded still; motion needs a new write(). When
+        // deactivated (or never activated), say so again, so a board that
+        // kept its enable and last setpoint across the drop does not resume
+        // them when a frame feeds its watchdog.
+        const bool powered = powered_.load();
+        if (powered && config_.gains) link_->send(pack(*config_.gains));
+        link_->send(pack(WheelVelocity{}));
+        link_->send(pack(MotorEnable{powered}));
       });
 }
 
@@ -100,6 +96,7 @@ common::Result<void> SerialMcm::deactivate() {
 
 Status SerialMcm::read(common::Duration /*now*/, SensorFrame& out) noexcept {
   const auto t = steady_now();
+  const bool up = link_->up();  // once per read: freshness and the status agree
   bool fresh = false;
   {
     std::lock_guard lock(mutex_);
@@ -107,7 +104,7 @@ Status SerialMcm::read(common::Duration /*now*/, SensorFrame& out) noexcept {
     out.wheel_speed_rad_s = state_.speed_rad_s;
     // Right after configure() the board has one timeout to send its first data.
     const bool starting = !state_.have_feedback && t - configured_at_ <= config_.silence_timeout;
-    fresh = link_->up() && (starting || state_.fresh(t, config_.silence_timeout));
+    fresh = up && (starting || state_.fresh(t, config_.silence_timeout));
   }
   if (was_fresh_ && !fresh) ++health_.timeouts;
   was_fresh_ = fresh;
@@ -116,7 +113,7 @@ Status SerialMcm::read(common::Duration /*now*/, SensorFrame& out) noexcept {
   health_.ok = fresh && (fault_bits() & kMcmOvercurrent) == 0;
   health_.bad_frames = link_->stats().bad_frames;
   // Configured means the line was up (HELLO answered): down now = unplugged.
-  if (!link_->up()) return Status::deactivate;
+  if (!up) return Status::deactivate;
   return health_.ok ? Status::ok : Status::error;
 }
 

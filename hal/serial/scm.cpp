@@ -113,6 +113,7 @@ common::Result<void> SerialScm::configure() {
 
 Status SerialScm::read(common::Duration /*now*/, SensorFrame& out) noexcept {
   const auto t = steady_now();
+  const bool up = link_->up();  // once per read: freshness and the status agree
   bool fresh = false;
   bool count_ok = true;
   std::uint16_t fault_bits = 0;
@@ -120,7 +121,7 @@ Status SerialScm::read(common::Duration /*now*/, SensorFrame& out) noexcept {
     std::lock_guard lock(mutex_);
     // Right after configure() the board has one timeout to send its first data.
     const bool starting = !state_.have_data && t - configured_at_ <= config_.silence_timeout;
-    fresh = link_->up() && (starting || state_.fresh(t, config_.silence_timeout));
+    fresh = up && (starting || state_.fresh(t, config_.silence_timeout));
     const std::size_t n = std::min(description_.sonars.size(), kMaxSonars);
     out.sonar_count = n;
     count_ok = !state_.have_data || state_.sonars.count == n;
@@ -143,7 +144,7 @@ Status SerialScm::read(common::Duration /*now*/, SensorFrame& out) noexcept {
   health_.ok = fresh && count_ok && fault_bits == 0;
   health_.bad_frames = link_->stats().bad_frames;
   // Configured means the line was up (HELLO answered): down now = unplugged.
-  if (!link_->up()) return Status::deactivate;
+  if (!up) return Status::deactivate;
   return health_.ok ? Status::ok : Status::error;
 }
 

@@ -4,7 +4,7 @@
 // requests reach the control thread. Each struct's fields are already
 // checked (types, ranges, names); what depends on the daemon's state (mode,
 // lease, the teaching settings in force) is checked where it is executed.
-// PROTOCOL.md section 7 is the wire form of each.
+// PROTOCOL.md section 7 is the wire form of each; kType is its request type.
 
 #include <cstdint>
 #include <optional>
@@ -16,9 +16,11 @@
 
 namespace obms {
 
-struct SetModeCmd { std::string mode; };
+struct SetModeCmd {
+  static constexpr const char* kType = "set_mode"; std::string mode; };
 /// set_learning: `on`, and the teaching fields that were present.
 struct SetLearningCmd {
+  static constexpr const char* kType = "set_learning";
   bool on = false;
   std::optional<double> perturb_turn;
   std::optional<double> perturb_tau_s;   ///< [s]
@@ -26,23 +28,40 @@ struct SetLearningCmd {
   std::optional<double> perturb_max;
   std::optional<std::uint64_t> perturb_seed;
 };
-struct EstopCmd {};
-struct ResetCmd {};
-struct ModelInfoCmd {};
-struct ModelSaveCmd { std::string name; };
-struct ModelLoadCmd { std::string name; };
-struct ModelResetCmd {};
-struct ModelConsolidateCmd {};
-struct LockstepCmd { bool enable = false; };
-struct SimPlaceCmd { double x_m = 0, y_m = 0, heading_deg = 0; };
-struct SimNoiseCmd { double scale = 1.0; };
-struct SimReseedCmd { std::uint64_t seed = 0; };
-struct SessionStartCmd { std::string operator_name; std::string note; };
-struct SessionStopCmd {};
-struct SessionListCmd {};
-struct ReplayCmd { std::int64_t session = 0; double rate = 1.0; };
-struct ReplayStopCmd {};
+struct EstopCmd {
+  static constexpr const char* kType = "estop";};
+struct ResetCmd {
+  static constexpr const char* kType = "reset";};
+struct ModelInfoCmd {
+  static constexpr const char* kType = "model_info";};
+struct ModelSaveCmd {
+  static constexpr const char* kType = "model_save"; std::string name; };
+struct ModelLoadCmd {
+  static constexpr const char* kType = "model_load"; std::string name; };
+struct ModelResetCmd {
+  static constexpr const char* kType = "model_reset";};
+struct ModelConsolidateCmd {
+  static constexpr const char* kType = "model_consolidate";};
+struct LockstepCmd {
+  static constexpr const char* kType = "lockstep"; bool enable = false; };
+struct SimPlaceCmd {
+  static constexpr const char* kType = "sim_place"; double x_m = 0, y_m = 0, heading_deg = 0; };
+struct SimNoiseCmd {
+  static constexpr const char* kType = "sim_noise"; double scale = 1.0; };
+struct SimReseedCmd {
+  static constexpr const char* kType = "sim_reseed"; std::uint64_t seed = 0; };
+struct SessionStartCmd {
+  static constexpr const char* kType = "session_start"; std::string operator_name; std::string note; };
+struct SessionStopCmd {
+  static constexpr const char* kType = "session_stop";};
+struct SessionListCmd {
+  static constexpr const char* kType = "session_list";};
+struct ReplayCmd {
+  static constexpr const char* kType = "replay"; std::int64_t session = 0; double rate = 1.0; };
+struct ReplayStopCmd {
+  static constexpr const char* kType = "replay_stop";};
 struct RetrainCmd {
+  static constexpr const char* kType = "retrain";
   store::RetrainRequest request;
   std::string name;  ///< model file name inside [model] dir
   bool load = false; ///< load the result when done (idle only)
@@ -54,6 +73,8 @@ using Command = std::variant<SetModeCmd, SetLearningCmd, EstopCmd, ResetCmd, Mod
                              SessionStartCmd, SessionStopCmd, SessionListCmd, ReplayCmd, ReplayStopCmd, RetrainCmd>;
 
 /// The wire name of a command (its request type).
-[[nodiscard]] const char* command_name(const Command& c) noexcept;
+[[nodiscard]] inline const char* command_name(const Command& c) noexcept {
+  return std::visit([](const auto& cmd) { return std::decay_t<decltype(cmd)>::kType; }, c);
+}
 
 }  // namespace obms

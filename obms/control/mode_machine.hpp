@@ -31,6 +31,11 @@ class ModeMachine {
   [[nodiscard]] bool idle() const noexcept { return safety_ == SafetyState::normal && mode_ == idle_; }
   /// Normal and in a mode that moves the robot.
   [[nodiscard]] bool moving() const noexcept { return safety_ == SafetyState::normal && mode_->moves(); }
+  /// A moving mode that drives by itself (the operator only overrides it):
+  /// the network must not be replaced under it (model_load, model_reset).
+  [[nodiscard]] bool mode_drives() const noexcept {
+    return moving() && mode_->drive_policy() != DrivePolicy::operator_drives;
+  }
   [[nodiscard]] const ModeRegistry& registry() const noexcept { return modes_; }
 
   /// Makes `next` the active mode (after next.enter() succeeded, done by the

@@ -15,7 +15,6 @@ class OperatorLease {
   /// hands since the last call.
   bool update(std::uint64_t epoch, std::uint64_t holder) noexcept {
     if (epoch == epoch_) return false;
-    previous_holder_ = holder_;
     epoch_ = epoch;
     holder_ = holder;
     return true;
@@ -23,14 +22,11 @@ class OperatorLease {
   [[nodiscard]] std::uint64_t epoch() const noexcept { return epoch_; }
   /// Client id of the holder, 0 = none.
   [[nodiscard]] std::uint64_t holder() const noexcept { return holder_; }
-  /// The holder before the last change (0 = none).
-  [[nodiscard]] std::uint64_t previous_holder() const noexcept { return previous_holder_; }
   [[nodiscard]] bool held_by(std::uint64_t client) const noexcept { return holder_ != 0 && holder_ == client; }
 
  private:
   std::uint64_t epoch_ = 0;
   std::uint64_t holder_ = 0;
-  std::uint64_t previous_holder_ = 0;
 };
 
 }  // namespace obms

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "learn/model.hpp"
+#include "proto/messages.hpp"
 #include "obms/control/supervisor.hpp"
 #include "store/reader.hpp"
 #include "store/retrain.hpp"
@@ -170,7 +171,6 @@ Outcome Recording::execute(Supervisor& sup, const LoopRequest& r) {
 common::Result<Json> Recording::complete(Supervisor& sup, SessionOpened& c, Snapshot& snap) {
   if (!c.session) return c.session.error();
   const auto id = *c.session;
-  sup.set_session(id);
   snap.session_id = id;
   // Which sessions were taught with a perturbation: its settings open every session.
   logged_teaching_changes_ = snap.teaching.changes;
@@ -180,13 +180,9 @@ common::Result<Json> Recording::complete(Supervisor& sup, SessionOpened& c, Snap
   return Json{{"session", id}, {"ended", or_null(c.ended)}};
 }
 
-common::Result<Json> Recording::complete(Supervisor& sup, ReplayOpened& c, Snapshot&) {
+common::Result<Json> Recording::complete(Supervisor& sup, ReplayOpened& c) {
   if (!c.replayer) return c.replayer.error();
-  // The lease and the mode may have changed while the session was opened.
-  if (!sup.modes().idle() || c.to.client_id == 0) {
-    return Error{"wrong_mode", "replay is only allowed in idle (mode is " + std::string(sup.modes().name()) + ")"};
-  }
-  return sup.begin_replay(std::move(*c.replayer));
+  return sup.begin_replay(std::move(*c.replayer));  // checks the mode again: it may have changed meanwhile
 }
 
 Outcome Recording::retrain(Supervisor& sup, const LoopRequest& r, const RetrainCmd& c) {
@@ -312,7 +308,7 @@ void Recording::check_health(Supervisor& sup) noexcept {
     if (auto e = store_.last_error()) message = e->message;
     spdlog::error("store fault: {} (recording is off)", message);
     try {
-      broadcast(proto::make_event("store_fault", Json{{"message", message}}));
+      broadcast(proto::to_json(proto::StoreFaultEvent{message}));
     } catch (const std::exception& e) {
       spdlog::error("store_fault event: {}", e.what());
     }
@@ -323,7 +319,7 @@ void Recording::check_health(Supervisor& sup) noexcept {
     fault_flag_ = false;
     spdlog::info("store: writing works again");
     try {
-      broadcast(proto::make_event("store_ok", Json::object()));
+      broadcast(proto::to_json(proto::StoreOkEvent{}));
     } catch (const std::exception& e) {
       spdlog::error("store_ok event: {}", e.what());
     }

@@ -51,7 +51,7 @@ class Recording {
   void model_replaced(Supervisor& sup, const Snapshot& snap);
   /// Completions of the jobs posted by execute().
   [[nodiscard]] common::Result<proto::Json> complete(Supervisor& sup, SessionOpened& c, Snapshot& snap);
-  [[nodiscard]] common::Result<proto::Json> complete(Supervisor& sup, ReplayOpened& c, Snapshot& snap);
+  [[nodiscard]] common::Result<proto::Json> complete(Supervisor& sup, ReplayOpened& c);
   /// The status object's "store" member (any thread).
   [[nodiscard]] proto::Json status_json() const;
   /// Broadcasts an event line to every client (replay_end, store_fault, ...).

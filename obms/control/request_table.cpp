@@ -2,8 +2,6 @@
 
 #include <array>
 
-#include "obms/control/commands.hpp"
-
 namespace obms {
 
 namespace {
@@ -38,31 +36,7 @@ constexpr std::array<RequestRule, 27> kRequests{{
     {"auth", Access::anyone, Answerer::io, false},   // handshake only: refused once ready
 }};
 
-struct NameOf {
-  const char* operator()(const SetModeCmd&) const noexcept { return "set_mode"; }
-  const char* operator()(const SetLearningCmd&) const noexcept { return "set_learning"; }
-  const char* operator()(const EstopCmd&) const noexcept { return "estop"; }
-  const char* operator()(const ResetCmd&) const noexcept { return "reset"; }
-  const char* operator()(const ModelInfoCmd&) const noexcept { return "model_info"; }
-  const char* operator()(const ModelSaveCmd&) const noexcept { return "model_save"; }
-  const char* operator()(const ModelLoadCmd&) const noexcept { return "model_load"; }
-  const char* operator()(const ModelResetCmd&) const noexcept { return "model_reset"; }
-  const char* operator()(const ModelConsolidateCmd&) const noexcept { return "model_consolidate"; }
-  const char* operator()(const LockstepCmd&) const noexcept { return "lockstep"; }
-  const char* operator()(const SimPlaceCmd&) const noexcept { return "sim_place"; }
-  const char* operator()(const SimNoiseCmd&) const noexcept { return "sim_noise"; }
-  const char* operator()(const SimReseedCmd&) const noexcept { return "sim_reseed"; }
-  const char* operator()(const SessionStartCmd&) const noexcept { return "session_start"; }
-  const char* operator()(const SessionStopCmd&) const noexcept { return "session_stop"; }
-  const char* operator()(const SessionListCmd&) const noexcept { return "session_list"; }
-  const char* operator()(const ReplayCmd&) const noexcept { return "replay"; }
-  const char* operator()(const ReplayStopCmd&) const noexcept { return "replay_stop"; }
-  const char* operator()(const RetrainCmd&) const noexcept { return "retrain"; }
-};
-
 }  // namespace
-
-const char* command_name(const Command& c) noexcept { return std::visit(NameOf{}, c); }
 
 std::span<const RequestRule> request_table() noexcept { return kRequests; }
 

@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "obms/control/recording.hpp"
+#include "store/codec.hpp"
 #include "obms/modes/replay_mode.hpp"
 
 namespace obms {
@@ -211,9 +212,7 @@ void Supervisor::record_sample(const StepResult& out, const std::optional<hal::W
                                const hal::WheelCommand& cmd) noexcept {
   if (sink_ == nullptr) return;
   sample_.tick = snapshot_.tick;
-  sample_.mode = {};
-  const auto name = snapshot_.mode.view();
-  for (std::size_t i = 0; i < name.size() && i + 1 < sample_.mode.size(); ++i) sample_.mode[i] = name[i];
+  sample_.mode = store::codec::make_mode(snapshot_.mode.view());
   sample_.learning = out.learned;
   sample_.frame = frame_;
   sample_.operator_cmd = op_cmd;

@@ -48,8 +48,6 @@ Outcome Supervisor::execute(const LoopRequest& r, bool is_holder) {
                         [&](const ModelSaveCmd& c) { return run(c, r); },
                         [&](const ModelLoadCmd& c) { return run(c, r); },
                         [&](const LockstepCmd& c) { return run(c, r); },
-                        [&](const EstopCmd& c) { return run(c, r, is_holder); },
-                        [&](const ModelInfoCmd&) { return ok(model_object()); },
                         [&](const auto& c) -> Outcome {
                           if constexpr (requires { this->run(c); }) {
                             return run(c);
@@ -173,7 +171,7 @@ Outcome Supervisor::run(const ModelSaveCmd& c, const LoopRequest& r) {
 }
 
 Outcome Supervisor::run(const ModelLoadCmd& c, const LoopRequest& r) {
-  if (machine_.moving() && machine_.active().drive_policy() != DrivePolicy::operator_drives) {
+  if (machine_.mode_drives()) {
     return fail("wrong_mode", "model_load is not allowed while the network drives (" + std::string(machine_.name()) +
                                   "); set idle first");
   }
@@ -185,7 +183,7 @@ Outcome Supervisor::run(const ModelLoadCmd& c, const LoopRequest& r) {
 }
 
 Outcome Supervisor::run(const ModelResetCmd&) {
-  if (machine_.moving() && machine_.active().drive_policy() != DrivePolicy::operator_drives) {
+  if (machine_.mode_drives()) {
     return fail("wrong_mode", "model_reset is not allowed while the network drives (" + std::string(machine_.name()) +
                                   "); set idle first");
   }
@@ -298,7 +296,7 @@ void Supervisor::complete(Completion& completion) {
                    const std::string saved = c.retrain ? "; the model is saved as " + c.path : "";
                    if (!lease_.held_by(c.to.client_id)) return refuse(Error{"forbidden", "the operator lease was lost" + saved});
                    if (c.retrain ? !machine_.idle()
-                                 : machine_.moving() && machine_.active().drive_policy() != DrivePolicy::operator_drives) {
+                                 : machine_.mode_drives()) {
                      return refuse(Error{"wrong_mode", std::string(c.retrain ? "retrain load is only allowed in idle"
                                                                              : "model_load is not allowed while the network drives") +
                                                            " (mode is " + std::string(machine_.name()) + ")" + saved});
@@ -316,7 +314,7 @@ void Supervisor::complete(Completion& completion) {
                    if (!lease_.held_by(c.to.client_id)) {
                      return answer(c.to, common::Result<Json>(Error{"forbidden", "replay needs the operator lease (it was lost or taken over)"}));
                    }
-                   if (recording_ != nullptr) answer(c.to, recording_->complete(*this, c, snapshot_));
+                   if (recording_ != nullptr) answer(c.to, recording_->complete(*this, c));
                  },
                  [&](SessionOpened& c) {
                    if (recording_ != nullptr) answer(c.to, recording_->complete(*this, c, snapshot_));

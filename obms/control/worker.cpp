@@ -30,11 +30,6 @@ std::vector<Completion> Worker::take_completions() {
   return out;
 }
 
-std::size_t Worker::pending() const {
-  std::lock_guard lock(mutex_);
-  return jobs_.size() + running_;
-}
-
 void Worker::run() {
   for (;;) {
     std::function<Completion()> job;
@@ -44,7 +39,6 @@ void Worker::run() {
       if (jobs_.empty()) return;  // stopping, and nothing left to run
       job = std::move(jobs_.front());
       jobs_.pop_front();
-      ++running_;
     }
     std::optional<Completion> c;
     try {
@@ -57,7 +51,6 @@ void Worker::run() {
     {
       std::lock_guard lock(mutex_);
       if (c) done_.push_back(std::move(*c));
-      --running_;
     }
     if (wake_) wake_();
   }

@@ -81,8 +81,6 @@ class Worker {
   void post(std::function<Completion()> job);
   /// Takes the finished jobs' completions (control thread).
   [[nodiscard]] std::vector<Completion> take_completions();
-  /// Jobs queued or running.
-  [[nodiscard]] std::size_t pending() const;
 
  private:
   void run();
@@ -92,7 +90,6 @@ class Worker {
   std::condition_variable cv_;
   std::deque<std::function<Completion()>> jobs_;
   std::vector<Completion> done_;
-  std::size_t running_ = 0;
   bool stop_ = false;
   std::thread thread_;  // last: started once the rest exists
 };

@@ -34,4 +34,19 @@ std::vector<std::string> ModeRegistry::names() const {
   return out;
 }
 
+std::vector<std::string> ModeRegistry::state_names() const {
+  std::vector<std::string> out = names();
+  out.emplace_back("estop");
+  out.emplace_back("fault");
+  return out;
+}
+
+std::vector<std::string> ModeRegistry::drive_names() const {
+  std::vector<std::string> out;
+  for (const auto& m : modes_) {
+    if (m->drive_policy() != DrivePolicy::none) out.emplace_back(m->name());
+  }
+  return out;
+}
+
 }  // namespace obms

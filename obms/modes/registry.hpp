@@ -21,6 +21,11 @@ class ModeRegistry {
   [[nodiscard]] Mode* find(std::string_view name) const noexcept;
   /// Every name, in registration order.
   [[nodiscard]] std::vector<std::string> names() const;
+  /// Every state the daemon can be in, as welcome.modes lists them: the
+  /// registered modes, then estop and fault.
+  [[nodiscard]] std::vector<std::string> state_names() const;
+  /// The modes that take drive commands (welcome.drive_modes).
+  [[nodiscard]] std::vector<std::string> drive_names() const;
 
  private:
   std::vector<std::unique_ptr<Mode>> modes_;

@@ -2,15 +2,12 @@
 
 #include <spdlog/spdlog.h>
 
+#include "proto/messages.hpp"
+#include "store/codec.hpp"
+
 namespace obms {
 
 namespace {
-
-std::string_view mode_view(const store::ModeName& m) {
-  std::size_t n = 0;
-  while (n < m.size() && m[n] != '\0') ++n;
-  return {m.data(), n};
-}
 
 // The replay_end event's reason for a mode change that ended the replay.
 const char* end_reason(ModeReason why) noexcept {
@@ -77,7 +74,9 @@ void ReplayMode::exit(ModeReason why) noexcept {
   replayer_.reset();
   has_shown_ = false;
   try {
-    if (announce_) announce_(proto::make_event("replay_end", proto::Json{{"session", session}, {"played", played}, {"reason", reason}}));
+    if (announce_) {
+      announce_(proto::to_json(proto::ReplayEndEvent{static_cast<std::uint64_t>(session), played, reason}));
+    }
   } catch (const std::exception& e) {
     spdlog::error("replay_end event: {}", e.what());
   }
@@ -97,7 +96,7 @@ void ReplayMode::annotate(Snapshot& snap) const noexcept {
   snap.replay.session = replayer_->session().id;
   snap.replay.tick = s.tick;
   snap.replay.t = s.frame.t;
-  snap.replay.mode.set(mode_view(s.mode));
+  snap.replay.mode.set(store::codec::mode_view(s.mode));
   snap.replay.rate = replayer_->rate();
   snap.replay.played = replayer_->played();
   snap.replay.samples = replayer_->session().sample_count;

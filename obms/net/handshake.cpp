@@ -9,6 +9,7 @@
 #include "obms/net/server.hpp"
 #include "obms/net/session.hpp"
 #include "proto/auth.hpp"
+#include "proto/messages.hpp"
 
 namespace obms {
 
@@ -65,7 +66,7 @@ void Server::handle_hello(const std::shared_ptr<Session>& s, const proto::Messag
   if (!token_for(*r).empty()) {
     s->nonce_ = proto::random_nonce_hex();
     s->phase_ = Session::Phase::auth;
-    s->send_json(Json{{"type", "challenge"}, {"nonce", s->nonce_}});
+    s->send_json(proto::to_json(proto::Challenge{s->nonce_}));
     return;
   }
   grant(s);
@@ -97,8 +98,7 @@ void Server::grant(const std::shared_ptr<Session>& s) {
     }
     if (it != sessions_.end()) {
       it->second->role_ = proto::Role::monitor;
-      it->second->send_json(proto::make_event(
-          "lease_lost", Json{{"reason", "taken_over"}, {"by", Json{{"client_id", s->id_}, {"name", s->name_}}}}));
+      it->second->send_json(proto::to_json(proto::LeaseLostEvent{"taken_over", proto::OperatorInfo{s->id_, s->name_}}));
     }
     took_over = true;
   }
@@ -112,39 +112,34 @@ void Server::grant(const std::shared_ptr<Session>& s) {
 }
 
 Json Server::welcome_object(const Session& s) const {
-  Json sonar_angles = Json::array();
-  Json sonar_min = Json::array();
-  Json sonar_max = Json::array();
+  proto::Welcome w;
+  w.version = proto::kVersion;
+  w.server = kServerName;
+  w.client_id = s.id_;
+  w.role = s.role_;
+  w.lease = holder_ == s.id_;
+  w.control_rate_hz = config_.control.rate_hz;
+  w.clock = to_string(config_.control.clock);
+  w.hal = info_.hal;
+  w.simulated = info_.simulated;
+  w.world = info_.world;
+  w.deadman_s = config_.safety.deadman_s;
+  w.max_line_bytes = config_.server.max_line_bytes;
+  w.modes = info_.modes;
+  w.drive_modes = info_.drive_modes;
+  w.sonar_count = info_.robot.sonars.size();
   for (const auto& sp : info_.robot.sonars) {
-    sonar_angles.push_back(sp.angle_deg);
-    sonar_min.push_back(sp.min_range_m);
-    sonar_max.push_back(sp.max_range_m);
+    w.sonar_angles_deg.push_back(sp.angle_deg);
+    w.sonar_min_m.push_back(sp.min_range_m);
+    w.sonar_max_m.push_back(sp.max_range_m);
   }
-  return Json{{"type", "welcome"},
-              {"version", proto::kVersion},
-              {"server", kServerName},
-              {"drive_modes", info_.drive_modes},
-              {"client_id", s.id_},
-              {"role", proto::to_string(s.role_)},
-              {"lease", holder_ == s.id_},
-              {"control_rate_hz", config_.control.rate_hz},
-              {"clock", to_string(config_.control.clock)},
-              {"hal", info_.hal},
-              {"simulated", info_.simulated},
-              {"world", info_.world ? Json(*info_.world) : Json(nullptr)},
-              {"deadman_s", config_.safety.deadman_s},
-              {"max_line_bytes", config_.server.max_line_bytes},
-              {"modes", info_.modes},
-              {"robot", Json{{"sonar_count", info_.robot.sonars.size()},
-                             {"sonar_angles_deg", sonar_angles},
-                             {"sonar_min_m", sonar_min},
-                             {"sonar_max_m", sonar_max},
-                             {"has_compass", info_.robot.has_compass},
-                             {"wheel_radius_m", info_.robot.wheel_radius_m},
-                             {"wheel_base_m", info_.robot.wheel_base_m},
-                             {"max_wheel_speed_rad_s", info_.robot.max_wheel_speed_rad_s}}},
-              {"limits", Json{{"max_wheel_speed_rad_s", info_.max_wheel_speed_rad_s},
-                              {"max_wheel_accel_rad_s2", info_.max_wheel_accel_rad_s2}}}};
+  w.has_compass = info_.robot.has_compass;
+  w.wheel_radius_m = info_.robot.wheel_radius_m;
+  w.wheel_base_m = info_.robot.wheel_base_m;
+  w.robot_max_wheel_speed_rad_s = info_.robot.max_wheel_speed_rad_s;
+  w.max_wheel_speed_rad_s = info_.max_wheel_speed_rad_s;
+  w.max_wheel_accel_rad_s2 = info_.max_wheel_accel_rad_s2;
+  return proto::to_json(w);
 }
 
 }  // namespace obms

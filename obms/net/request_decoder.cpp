@@ -17,31 +17,26 @@ common::Error bad_name(std::string_view where, const std::string& name) {
 
 Result<Command> decode_set_learning(const Json& b) {
   SetLearningCmd c;
-  auto on = proto::get_bool(b, "on", "set_learning");
-  if (!on) return on.error();
+  COMMON_TRY_VAR(on, proto::get_bool(b, "on", "set_learning"));
   c.on = *on;
   if (proto::has(b, "perturb_turn")) {
-    auto v = proto::get_number(b, "perturb_turn", 0.0, TeachingConfig::kMaxFraction, "set_learning");
-    if (!v) return v.error();
+    COMMON_TRY_VAR(v, proto::get_number(b, "perturb_turn", 0.0, TeachingConfig::kMaxFraction, "set_learning"));
     c.perturb_turn = *v;
   }
   if (proto::has(b, "perturb_tau_s")) {
-    auto v = proto::get_number(b, "perturb_tau_s", 0.0, TeachingConfig::kMaxTauS, "set_learning");
-    if (!v) return v.error();
+    COMMON_TRY_VAR(v, proto::get_number(b, "perturb_tau_s", 0.0, TeachingConfig::kMaxTauS, "set_learning"));
     if (!(*v > 0.0)) return common::Error{"bad_field", "set_learning.perturb_tau_s: must be > 0 s, got 0"};
     c.perturb_tau_s = *v;
   }
   if (b.contains("perturb_max")) {
     c.perturb_max_given = true;
     if (!b["perturb_max"].is_null()) {  // null: back to the default, 2.5 x perturb_turn (at most 0.5)
-      auto v = proto::get_number(b, "perturb_max", 0.0, TeachingConfig::kMaxFraction, "set_learning");
-      if (!v) return v.error();
+      COMMON_TRY_VAR(v, proto::get_number(b, "perturb_max", 0.0, TeachingConfig::kMaxFraction, "set_learning"));
       c.perturb_max = *v;
     }
   }
   if (proto::has(b, "perturb_seed")) {
-    auto v = proto::get_uint(b, "perturb_seed", proto::kMaxJsonInteger, "set_learning");
-    if (!v) return v.error();
+    COMMON_TRY_VAR(v, proto::get_uint(b, "perturb_seed", proto::kMaxJsonInteger, "set_learning"));
     c.perturb_seed = *v;
   }
   return Command{std::move(c)};
@@ -50,8 +45,7 @@ Result<Command> decode_set_learning(const Json& b) {
 Result<Command> decode_model_file(std::string_view type, const Json& b) {
   std::string name = "model.json";
   if (type == "model_load" || proto::has(b, "name")) {
-    auto n = proto::get_string(b, "name", 128, type);
-    if (!n) return n.error();
+    COMMON_TRY_VAR(n, proto::get_string(b, "name", 128, type));
     name = *n;
   }
   if (!valid_model_name(name)) return bad_name(type, name);
@@ -61,12 +55,9 @@ Result<Command> decode_model_file(std::string_view type, const Json& b) {
 
 Result<Command> decode_sim_place(const Json& b) {
   SimPlaceCmd c;
-  auto x = proto::get_number(b, "x", -1e6, 1e6, "sim_place");
-  if (!x) return x.error();
-  auto y = proto::get_number(b, "y", -1e6, 1e6, "sim_place");
-  if (!y) return y.error();
-  auto h = proto::get_number(b, "heading_deg", -1e6, 1e6, "sim_place");
-  if (!h) return h.error();
+  COMMON_TRY_VAR(x, proto::get_number(b, "x", -1e6, 1e6, "sim_place"));
+  COMMON_TRY_VAR(y, proto::get_number(b, "y", -1e6, 1e6, "sim_place"));
+  COMMON_TRY_VAR(h, proto::get_number(b, "heading_deg", -1e6, 1e6, "sim_place"));
   c.x_m = *x;
   c.y_m = *y;
   c.heading_deg = *h;
@@ -77,13 +68,11 @@ Result<Command> decode_session_start(const Json& b, const DecodeContext& ctx) {
   SessionStartCmd c;
   c.operator_name = ctx.client_name;
   if (proto::has(b, "operator")) {
-    auto o = proto::get_string(b, "operator", 64, "session_start");
-    if (!o) return o.error();
+    COMMON_TRY_VAR(o, proto::get_string(b, "operator", 64, "session_start"));
     c.operator_name = *o;
   }
   if (proto::has(b, "note")) {
-    auto n = proto::get_string(b, "note", 1024, "session_start");
-    if (!n) return n.error();
+    COMMON_TRY_VAR(n, proto::get_string(b, "note", 1024, "session_start"));
     c.note = *n;
   }
   return Command{std::move(c)};
@@ -91,12 +80,10 @@ Result<Command> decode_session_start(const Json& b, const DecodeContext& ctx) {
 
 Result<Command> decode_replay(const Json& b) {
   ReplayCmd c;
-  auto sid = proto::get_uint(b, "session", proto::kMaxJsonInteger, "replay");
-  if (!sid) return sid.error();
+  COMMON_TRY_VAR(sid, proto::get_uint(b, "session", proto::kMaxJsonInteger, "replay"));
   c.session = static_cast<std::int64_t>(*sid);
   if (proto::has(b, "rate")) {
-    auto x = proto::get_number(b, "rate", 0.0, 1000.0, "replay");
-    if (!x) return x.error();
+    COMMON_TRY_VAR(x, proto::get_number(b, "rate", 0.0, 1000.0, "replay"));
     c.rate = *x;
   }
   return Command{c};
@@ -117,8 +104,7 @@ Result<Command> decode_retrain(const Json& b) {
   }
   std::string preset;
   if (proto::has(b, "preset")) {
-    auto p = proto::get_string(b, "preset", 16, "retrain");
-    if (!p) return p.error();
+    COMMON_TRY_VAR(p, proto::get_string(b, "preset", 16, "retrain"));
     if (!learn::RanParams::preset(*p)) return common::Error{"bad_field", "retrain.preset: '" + *p + "' (paper, platt or teach)"};
     preset = *p;
   }
@@ -140,20 +126,17 @@ Result<Command> decode_retrain(const Json& b) {
   }
   req.consolidate = req.params && req.params->keep_samples > 0;
   if (proto::has(b, "consolidate")) {
-    auto k = proto::get_bool(b, "consolidate", "retrain");
-    if (!k) return k.error();
+    COMMON_TRY_VAR(k, proto::get_bool(b, "consolidate", "retrain"));
     req.consolidate = *k;
   }
   c.name = "retrain-" + std::to_string(req.sessions.front()) + ".json";
   if (proto::has(b, "name")) {
-    auto n = proto::get_string(b, "name", 128, "retrain");
-    if (!n) return n.error();
+    COMMON_TRY_VAR(n, proto::get_string(b, "name", 128, "retrain"));
     c.name = *n;
   }
   if (!valid_model_name(c.name)) return bad_name("retrain", c.name);
   if (proto::has(b, "load")) {
-    auto l = proto::get_bool(b, "load", "retrain");
-    if (!l) return l.error();
+    COMMON_TRY_VAR(l, proto::get_bool(b, "load", "retrain"));
     c.load = *l;
   }
   return Command{std::move(c)};
@@ -173,8 +156,7 @@ bool valid_model_name(std::string_view s) noexcept {
 
 Result<Command> decode_command(std::string_view t, const Json& b, const DecodeContext& ctx) {
   if (t == "set_mode") {
-    auto name = proto::get_string(b, "mode", 24, "set_mode");
-    if (!name) return name.error();
+    COMMON_TRY_VAR(name, proto::get_string(b, "mode", 24, "set_mode"));
     return Command{SetModeCmd{*name}};
   }
   if (t == "set_learning") return decode_set_learning(b);
@@ -185,19 +167,16 @@ Result<Command> decode_command(std::string_view t, const Json& b, const DecodeCo
   if (t == "model_reset") return Command{ModelResetCmd{}};
   if (t == "model_consolidate") return Command{ModelConsolidateCmd{}};
   if (t == "lockstep") {
-    auto en = proto::get_bool(b, "enable", "lockstep");
-    if (!en) return en.error();
+    COMMON_TRY_VAR(en, proto::get_bool(b, "enable", "lockstep"));
     return Command{LockstepCmd{*en}};
   }
   if (t == "sim_place") return decode_sim_place(b);
   if (t == "sim_noise") {
-    auto s = proto::get_number(b, "scale", 0.0, 100.0, "sim_noise");
-    if (!s) return s.error();
+    COMMON_TRY_VAR(s, proto::get_number(b, "scale", 0.0, 100.0, "sim_noise"));
     return Command{SimNoiseCmd{*s}};
   }
   if (t == "sim_reseed") {
-    auto s = proto::get_uint(b, "seed", proto::kMaxJsonInteger, "sim_reseed");
-    if (!s) return s.error();
+    COMMON_TRY_VAR(s, proto::get_uint(b, "seed", proto::kMaxJsonInteger, "sim_reseed"));
     return Command{SimReseedCmd{*s}};
   }
   if (t == "session_start") return decode_session_start(b, ctx);

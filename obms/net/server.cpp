@@ -7,8 +7,8 @@
 #include "obms/net/session.hpp"
 #include "obms/net/telemetry_encoder.hpp"
 #include "obms/control/request_table.hpp"
-#include "obms/daemon.hpp"
-#include "obms/learner.hpp"
+#include "obms/modes/registry.hpp"
+#include "common/diff_drive.hpp"
 
 #include <spdlog/spdlog.h>
 #include <sys/eventfd.h>
@@ -65,7 +65,10 @@ std::uint16_t Server::port() const {
   return ec ? 0 : ep.port();
 }
 
-void Server::set_modes(const ModeRegistry& modes) { obms::set_modes(info_, modes); }
+void Server::set_modes(const ModeRegistry& modes) {
+  info_.modes = modes.state_names();
+  info_.drive_modes = modes.drive_names();
+}
 
 void Server::start() {
   accept();
@@ -129,17 +132,16 @@ void Server::remove(std::uint64_t id) {
   }
 }
 
-Json Server::operator_json() const {
-  if (holder_ == 0) return nullptr;
-  const auto it = sessions_.find(holder_);
-  if (it == sessions_.end()) return nullptr;
-  return Json{{"client_id", holder_}, {"name", it->second->name_}};
+std::optional<proto::OperatorInfo> Server::holder_info() const {
+  const auto it = holder_ == 0 ? sessions_.end() : sessions_.find(holder_);
+  if (it == sessions_.end()) return std::nullopt;
+  return proto::OperatorInfo{holder_, it->second->name_};
 }
 
 void Server::set_holder(std::uint64_t id, const char* reason) {
   holder_ = id;
   board_.set_lease(id);
-  broadcast(proto::make_event("lease", Json{{"operator", operator_json()}, {"reason", reason}}));
+  broadcast(proto::to_json(proto::LeaseEvent{holder_info(), reason}));
   spdlog::info("operator lease: {} ({})", id == 0 ? std::string("none") : "client " + std::to_string(id), reason);
 }
 
@@ -164,7 +166,7 @@ Json Server::status_object() const {
   const Snapshot& n = snap_;
   return Json{{"mode", n.mode.view()},
               {"learning", n.learning},
-              {"operator", operator_json()},
+              {"operator", proto::to_json(holder_info())},
               {"units", n.units},
               {"estop", n.mode.view() == "estop" || n.frame.estop},
               {"fault", n.fault.empty() ? Json(nullptr) : Json(n.fault.view())},
@@ -271,7 +273,8 @@ void Server::handle_drive(const std::shared_ptr<Session>& s, const proto::Messag
     if (!v) return error(v.error().code, v.error().message);
     auto w = proto::get_number(m.body, "angular_rad_s", -kSane, kSane, "drive");
     if (!w) return error(w.error().code, w.error().message);
-    cmd = body_to_wheels(*v, *w, info_.robot.wheel_radius_m, info_.robot.wheel_base_m);
+    const auto wheels = common::diff_drive::wheel_speeds({*v, *w}, {info_.robot.wheel_radius_m, info_.robot.wheel_base_m});
+    cmd = {wheels[0], wheels[1]};
   }
   board_.latest(snap_);
   bool drive_mode = false;
@@ -293,18 +296,17 @@ void Server::on_wake() {
   board_.latest(snap_);
   if (snap_.mode_changes != last_mode_changes_) {
     last_mode_changes_ = snap_.mode_changes;
-    broadcast(proto::make_event("mode", Json{{"mode", snap_.mode.view()},
-                                             {"previous", snap_.previous_mode.view()},
-                                             {"reason", to_string(snap_.mode_reason)}}));
+    broadcast(proto::to_json(proto::ModeEvent{std::string(snap_.mode.view()), std::string(snap_.previous_mode.view()),
+                                               to_string(snap_.mode_reason)}));
   }
   if (snap_.faults != last_faults_) {
     last_faults_ = snap_.faults;
-    broadcast(proto::make_event("fault", Json{{"message", snap_.fault.view()}}));
+    broadcast(proto::to_json(proto::FaultEvent{std::string(snap_.fault.view())}));
   }
   if (snap_.deadman_trips != last_deadman_trips_) {
     last_deadman_trips_ = snap_.deadman_trips;
     const auto it = sessions_.find(holder_);
-    if (it != sessions_.end()) it->second->send_json(proto::make_event("deadman", Json{{"t", common::to_seconds(snap_.t)}}));
+    if (it != sessions_.end()) it->second->send_json(proto::to_json(proto::DeadmanEvent{common::to_seconds(snap_.t)}));
   }
   for (auto& reply : board_.take_replies()) {
     const auto it = sessions_.find(reply.client_id);
@@ -328,12 +330,7 @@ void Server::on_wake() {
     }
     s->last_sent_t_ = t_s;
     if (prefix.empty()) {
-      std::optional<proto::OperatorInfo> op;
-      if (holder_ != 0) {
-        const auto h = sessions_.find(holder_);
-        if (h != sessions_.end()) op = proto::OperatorInfo{holder_, h->second->name_};
-      }
-      prefix = encode_telemetry_prefix(snap_, op, static_cast<bool>(store_status_));
+      prefix = encode_telemetry_prefix(snap_, holder_info(), static_cast<bool>(store_status_));
       common_line = std::make_shared<const std::string>(prefix + ",\"dropped\":0}\n");
     }
     if (s->dropped_ == 0) {
@@ -350,7 +347,7 @@ void Server::shutdown(std::string reason, std::function<void()> done) {
   boost::system::error_code ec;
   acceptor_.close(ec);
   on_wake();  // last replies and the final mode change go out first
-  broadcast(proto::make_event("shutdown", Json{{"reason", reason}}));
+  broadcast(proto::to_json(proto::ShutdownEvent{reason}));
   shutdown_done_ = std::move(done);
   std::vector<std::shared_ptr<Session>> all;
   for (auto& [id, s] : sessions_) all.push_back(s);

@@ -22,6 +22,7 @@
 #include "obms/blackboard.hpp"
 #include "obms/config.hpp"
 #include "proto/codec.hpp"
+#include "proto/messages.hpp"
 
 namespace obms {
 
@@ -84,7 +85,8 @@ class Server {
   void broadcast(const proto::Json& message);
   [[nodiscard]] proto::Json status_object() const;
   [[nodiscard]] proto::Json welcome_object(const Session& s) const;
-  [[nodiscard]] proto::Json operator_json() const;
+  /// The lease holder as the wire shows it (none when nobody holds it).
+  [[nodiscard]] std::optional<proto::OperatorInfo> holder_info() const;
   [[nodiscard]] const std::string& token_for(proto::Role role) const;
 
   asio::io_context& io_;

@@ -40,14 +40,16 @@ proto::Telemetry telemetry_of(const Snapshot& snap, std::optional<proto::Operato
 
 std::string encode_telemetry_prefix(const Snapshot& snap, std::optional<proto::OperatorInfo> operator_info,
                                     bool with_session) {
-  Json j = proto::to_json(telemetry_of(snap, std::move(operator_info)));
-  j.erase("dropped");
-  if (snap.session_id != 0 || with_session) j["session"] = snap.session_id != 0 ? Json(snap.session_id) : Json(nullptr);
+  proto::Telemetry tm = telemetry_of(snap, std::move(operator_info));
+  tm.has_store = with_session;
+  if (snap.session_id != 0) tm.session_id = static_cast<std::uint64_t>(snap.session_id);
   if (snap.replay.active) {
     const auto& rp = snap.replay;
-    j["replay"] = Json{{"session", rp.session}, {"tick", rp.tick}, {"t", common::to_seconds(rp.t)},
-                       {"mode", rp.mode.view()}, {"rate", rp.rate}, {"played", rp.played}, {"samples", rp.samples}};
+    tm.replay = proto::ReplayInfo{static_cast<std::uint64_t>(rp.session), rp.tick, common::to_seconds(rp.t),
+                                  std::string(rp.mode.view()), rp.rate, rp.played, rp.samples};
   }
+  Json j = proto::to_json(tm);
+  j.erase("dropped");
   std::string prefix = j.dump(-1, ' ', false, Json::error_handler_t::replace);
   prefix.pop_back();  // the closing brace; "dropped" is per client
   return prefix;
