@@ -21,7 +21,7 @@ bool JoystickState::button_held_live(std::size_t index) const noexcept {
   return index < button.size() && button[index] && !button_from_init[index];
 }
 
-JoystickReader::JoystickReader(UniqueFd fd, std::string name)
+JoystickReader::JoystickReader(common::UniqueFd fd, std::string name)
     : fd_(std::move(fd)), name_(std::move(name)) {
   if (fd_.valid()) {
     const int flags = ::fcntl(fd_.get(), F_GETFL);
@@ -39,7 +39,7 @@ common::Result<JoystickReader> JoystickReader::open(const std::string& path) {
   if (fd < 0) {
     return common::fail("joystick", "cannot open joystick " + path + ": " + std::strerror(errno));
   }
-  UniqueFd owned(fd);
+  common::UniqueFd owned(fd);
   struct stat st {};
   if (::fstat(fd, &st) != 0) {
     return common::fail("joystick", "cannot stat joystick " + path + ": " + std::strerror(errno));

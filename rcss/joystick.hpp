@@ -18,7 +18,7 @@
 #include <string>
 
 #include "common/result.hpp"
-#include "rcss/unique_fd.hpp"
+#include "common/unique_fd.hpp"
 
 namespace rcss {
 
@@ -58,7 +58,7 @@ class JoystickReader {
  public:
   /// Takes `fd` and switches it to non-blocking reads. `name` is used in
   /// error messages (the device path).
-  JoystickReader(UniqueFd fd, std::string name);
+  JoystickReader(common::UniqueFd fd, std::string name);
   JoystickReader(const JoystickReader&) = delete;
   JoystickReader& operator=(const JoystickReader&) = delete;
   JoystickReader(JoystickReader&&) noexcept = default;
@@ -94,7 +94,7 @@ class JoystickReader {
 
  private:
   JoystickStatus read_impl(void (*on_event)(void*, const JoystickState&), void* ctx) noexcept;
-  UniqueFd fd_;
+  common::UniqueFd fd_;
   std::string name_;
   JoystickState state_;
   std::array<unsigned char, sizeof(js_event)> partial_{};

@@ -92,7 +92,7 @@ void RawTerminal::restore() noexcept { ::tcsetattr(fd_, TCSAFLUSH, &saved_); }
 
 void RawTerminal::reapply() noexcept { ::tcsetattr(fd_, TCSAFLUSH, &raw_); }
 
-SignalWatch::SignalWatch(UniqueFd read_end, UniqueFd write_end) noexcept
+SignalWatch::SignalWatch(common::UniqueFd read_end, common::UniqueFd write_end) noexcept
     : read_end_(std::move(read_end)), write_end_(std::move(write_end)) {}
 
 common::Result<std::unique_ptr<SignalWatch>> SignalWatch::install() {
@@ -100,7 +100,7 @@ common::Result<std::unique_ptr<SignalWatch>> SignalWatch::install() {
   if (::pipe2(fds, O_CLOEXEC | O_NONBLOCK) != 0) {
     return common::fail("signal", std::string("cannot create signal pipe: ") + std::strerror(errno));
   }
-  std::unique_ptr<SignalWatch> watch(new SignalWatch(UniqueFd(fds[0]), UniqueFd(fds[1])));
+  std::unique_ptr<SignalWatch> watch(new SignalWatch(common::UniqueFd(fds[0]), common::UniqueFd(fds[1])));
   g_signal_pipe.store(fds[1]);
   for (int i = 0; i < 5; ++i) install_handler(kWatched[i], &watch->previous_[i]);
   return watch;

@@ -13,7 +13,7 @@
 #include <memory>
 
 #include "common/result.hpp"
-#include "rcss/unique_fd.hpp"
+#include "common/unique_fd.hpp"
 
 namespace rcss {
 
@@ -69,9 +69,9 @@ class SignalWatch {
   void suspend_self() noexcept;
 
  private:
-  SignalWatch(UniqueFd read_end, UniqueFd write_end) noexcept;
-  UniqueFd read_end_;
-  UniqueFd write_end_;
+  SignalWatch(common::UniqueFd read_end, common::UniqueFd write_end) noexcept;
+  common::UniqueFd read_end_;
+  common::UniqueFd write_end_;
   struct sigaction previous_[5] = {};
 };
 

@@ -49,35 +49,19 @@ CanSocket CanSocket::adopt(int fd, std::string name) {
   return CanSocket(fd, std::move(name));
 }
 
-CanSocket::~CanSocket() {
-  if (fd_ >= 0) ::close(fd_);
-}
-
-CanSocket::CanSocket(CanSocket&& o) noexcept : fd_(o.fd_), name_(std::move(o.name_)) { o.fd_ = -1; }
-
-CanSocket& CanSocket::operator=(CanSocket&& o) noexcept {
-  if (this != &o) {
-    if (fd_ >= 0) ::close(fd_);
-    fd_ = o.fd_;
-    name_ = std::move(o.name_);
-    o.fd_ = -1;
-  }
-  return *this;
-}
-
 bool CanSocket::send(const can_frame& f) noexcept {
-  if (fd_ < 0) return false;
+  if (!fd_.valid()) return false;
   // MSG_NOSIGNAL: a closed peer (socketpair) must not kill the process.
-  return ::send(fd_, &f, sizeof f, MSG_NOSIGNAL) == static_cast<ssize_t>(sizeof f);
+  return ::send(fd_.get(), &f, sizeof f, MSG_NOSIGNAL) == static_cast<ssize_t>(sizeof f);
 }
 
 std::optional<can_frame> CanSocket::receive(int timeout_ms, bool& failed) noexcept {
   failed = false;
-  if (fd_ < 0) {
+  if (!fd_.valid()) {
     failed = true;
     return std::nullopt;
   }
-  pollfd p{fd_, POLLIN, 0};
+  pollfd p{fd_.get(), POLLIN, 0};
   const int r = ::poll(&p, 1, timeout_ms);
   if (r < 0) {
     failed = errno != EINTR;
@@ -89,7 +73,7 @@ std::optional<can_frame> CanSocket::receive(int timeout_ms, bool& failed) noexce
     return std::nullopt;
   }
   can_frame f{};
-  const ssize_t n = ::read(fd_, &f, sizeof f);
+  const ssize_t n = ::read(fd_.get(), &f, sizeof f);
   if (n == static_cast<ssize_t>(sizeof f)) return f;
   if (n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR)) failed = true;
   return std::nullopt;  // a short record is no frame: dropped

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "common/result.hpp"
+#include "common/unique_fd.hpp"
 
 namespace hal::can {
 
@@ -21,24 +22,19 @@ class CanSocket {
   /// Adopts an fd carrying struct can_frame records (tests, other transports).
   static CanSocket adopt(int fd, std::string name);
 
-  CanSocket() = default;
-  ~CanSocket();
-  CanSocket(const CanSocket&) = delete;
-  CanSocket& operator=(const CanSocket&) = delete;
-  CanSocket(CanSocket&& o) noexcept;
-  CanSocket& operator=(CanSocket&& o) noexcept;
+  CanSocket() = default;  // movable, not copyable: the fd has one owner
 
   /// Sends one frame; false when the queue is full or the socket failed.
   bool send(const can_frame& f) noexcept;
   /// Waits up to timeout_ms for one frame; nullopt on timeout. Sets `failed`
   /// when the other end is gone or the socket errored.
   std::optional<can_frame> receive(int timeout_ms, bool& failed) noexcept;
-  [[nodiscard]] int fd() const noexcept { return fd_; }
+  [[nodiscard]] int fd() const noexcept { return fd_.get(); }
   [[nodiscard]] const std::string& name() const noexcept { return name_; }
 
  private:
   CanSocket(int fd, std::string name) : fd_(fd), name_(std::move(name)) {}
-  int fd_ = -1;
+  common::UniqueFd fd_;
   std::string name_;
 };
 

@@ -23,8 +23,8 @@ std::size_t build_rdwr(std::uint8_t address, std::span<const std::uint8_t> send,
 }
 
 common::Result<std::unique_ptr<LinuxI2cBus>> LinuxI2cBus::open(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
-  if (fd < 0) {
+  common::UniqueFd fd(::open(path.c_str(), O_RDWR | O_CLOEXEC));
+  if (!fd.valid()) {
     const int e = errno;
     if (e == ENOENT) {
       return common::fail("no_device", "I2C bus " + path + " does not exist (modprobe i2c-dev; is the bus enabled?)");
@@ -32,14 +32,11 @@ common::Result<std::unique_ptr<LinuxI2cBus>> LinuxI2cBus::open(const std::string
     return common::fail("io", "cannot open I2C bus " + path + ": " + std::strerror(e));
   }
   unsigned long funcs = 0;
-  if (::ioctl(fd, I2C_FUNCS, &funcs) != 0 || (funcs & I2C_FUNC_I2C) == 0) {
-    ::close(fd);
+  if (::ioctl(fd.get(), I2C_FUNCS, &funcs) != 0 || (funcs & I2C_FUNC_I2C) == 0) {
     return common::fail("not_i2c", path + " is not an I2C adapter with combined transfers (I2C_FUNC_I2C)");
   }
-  return std::unique_ptr<LinuxI2cBus>(new LinuxI2cBus(fd, path));
+  return std::unique_ptr<LinuxI2cBus>(new LinuxI2cBus(std::move(fd), path));
 }
-
-LinuxI2cBus::~LinuxI2cBus() { ::close(fd_); }
 
 common::Result<void> LinuxI2cBus::transfer(std::uint8_t address, std::span<const std::uint8_t> send,
                                            std::span<std::uint8_t> recv) {
@@ -48,7 +45,7 @@ common::Result<void> LinuxI2cBus::transfer(std::uint8_t address, std::span<const
   const std::size_t n = build_rdwr(address, send, recv, msgs);
   if (n == 0) return {};
   i2c_rdwr_ioctl_data data{msgs.data(), static_cast<__u32>(n)};
-  if (::ioctl(fd_, I2C_RDWR, &data) < 0) {
+  if (::ioctl(fd_.get(), I2C_RDWR, &data) < 0) {
     const int e = errno;
     if (e == ENXIO || e == EREMOTEIO) return common::fail("nack", describe(*this, address) + ": no device answered");
     return common::fail("io", describe(*this, address) + ": I2C_RDWR failed: " + std::strerror(e));

@@ -8,6 +8,7 @@
 #include <array>
 #include <memory>
 
+#include "common/unique_fd.hpp"
 #include "hal/i2c/bus.hpp"
 
 namespace hal::i2c {
@@ -23,15 +24,14 @@ class LinuxI2cBus final : public Bus {
   /// Opens e.g. "/dev/i2c-1". Errors: "no_device" (path missing: is i2c-dev
   /// loaded?), "not_i2c" (no I2C_RDWR support), "io".
   static common::Result<std::unique_ptr<LinuxI2cBus>> open(const std::string& path);
-  ~LinuxI2cBus() override;
 
   common::Result<void> transfer(std::uint8_t address, std::span<const std::uint8_t> send,
                                 std::span<std::uint8_t> recv) override;
   [[nodiscard]] std::string name() const override { return path_; }
 
  private:
-  LinuxI2cBus(int fd, std::string path) : fd_(fd), path_(std::move(path)) {}
-  int fd_;
+  LinuxI2cBus(common::UniqueFd fd, std::string path) : fd_(std::move(fd)), path_(std::move(path)) {}
+  common::UniqueFd fd_;
   std::string path_;
 };
 

@@ -10,11 +10,6 @@
 
 namespace hal::serial {
 
-void Fd::reset() noexcept {
-  if (fd_ >= 0) ::close(fd_);
-  fd_ = -1;
-}
-
 namespace {
 
 speed_t speed_for(int baud) noexcept {

@@ -5,40 +5,12 @@
 #include <string>
 
 #include "common/result.hpp"
+#include "common/unique_fd.hpp"
 
 namespace hal::serial {
 
-/// Owns one file descriptor; closes it on destruction. Movable, not copyable.
-class Fd {
- public:
-  Fd() = default;
-  explicit Fd(int fd) noexcept : fd_(fd) {}
-  ~Fd() { reset(); }
-  Fd(const Fd&) = delete;
-  Fd& operator=(const Fd&) = delete;
-  Fd(Fd&& o) noexcept : fd_(o.release()) {}
-  Fd& operator=(Fd&& o) noexcept {
-    if (this != &o) {
-      reset();
-      fd_ = o.release();
-    }
-    return *this;
-  }
-  /// The descriptor, -1 when empty.
-  [[nodiscard]] int get() const noexcept { return fd_; }
-  [[nodiscard]] bool valid() const noexcept { return fd_ >= 0; }
-  /// Gives up ownership.
-  int release() noexcept {
-    const int f = fd_;
-    fd_ = -1;
-    return f;
-  }
-  /// Closes the descriptor now.
-  void reset() noexcept;
-
- private:
-  int fd_ = -1;
-};
+/// Owns one file descriptor (common/unique_fd.hpp).
+using Fd = common::UniqueFd;
 
 /// Opens `path` as a serial line: raw 8N1, no flow control, non-blocking,
 /// input flushed. Errors name the device: "no_device" when the path does not

@@ -67,7 +67,7 @@ struct JoystickPipe {
   }
   void put(const js_event& e) const { ASSERT_EQ(::write(write_end.get(), &e, sizeof e), static_cast<ssize_t>(sizeof e)); }
   int read_fd = -1;
-  rcss::UniqueFd write_end;
+  common::UniqueFd write_end;
 };
 
 TEST(DriveLoop, JoystickLossSendsStopAndSaysSo) {
@@ -75,7 +75,7 @@ TEST(DriveLoop, JoystickLossSendsStopAndSaysSo) {
   // Deadman held (live), stick full forward, then the device goes away: all
   // of it is already in the pipe when the loop starts.
   pipe.put(ev(JS_EVENT_BUTTON, 4, 1));
-  rcss::JoystickSource source(rcss::JoystickReader(rcss::UniqueFd(pipe.read_fd), "pipe"), rcss::JoystickBinding{},
+  rcss::JoystickSource source(rcss::JoystickReader(common::UniqueFd(pipe.read_fd), "pipe"), rcss::JoystickBinding{},
                               config());
   RecordingLink link;
   common::SteadyClock clock;
@@ -103,7 +103,7 @@ TEST(DriveLoop, JoystickLossSendsStopAndSaysSo) {
 TEST(DriveLoop, DeadmanReleaseSendsZero) {
   JoystickPipe pipe;
   pipe.put(ev(JS_EVENT_BUTTON, 4, 1));
-  rcss::JoystickSource source(rcss::JoystickReader(rcss::UniqueFd(pipe.read_fd), "pipe"), rcss::JoystickBinding{},
+  rcss::JoystickSource source(rcss::JoystickReader(common::UniqueFd(pipe.read_fd), "pipe"), rcss::JoystickBinding{},
                               config());
   RecordingLink link;
   common::SteadyClock clock;
@@ -130,7 +130,7 @@ TEST(DriveLoop, DeadmanReleaseSendsZero) {
 TEST(DriveLoop, DaemonDeadmanRequiresAFreshPress) {
   JoystickPipe pipe;
   pipe.put(ev(JS_EVENT_BUTTON, 4, 1));
-  rcss::JoystickSource source(rcss::JoystickReader(rcss::UniqueFd(pipe.read_fd), "pipe"), rcss::JoystickBinding{},
+  rcss::JoystickSource source(rcss::JoystickReader(common::UniqueFd(pipe.read_fd), "pipe"), rcss::JoystickBinding{},
                               config());
   RecordingLink link;
   link.deadman_after = 4;  // the daemon reports its deadman after 4 commands

@@ -13,7 +13,7 @@ namespace {
 
 using rcss::JoystickReader;
 using rcss::JoystickStatus;
-using rcss::UniqueFd;
+using common::UniqueFd;
 
 js_event record(std::uint8_t type, std::uint8_t number, std::int16_t value, std::uint32_t time_ms = 0) {
   js_event e{};

@@ -126,8 +126,8 @@ namespace {
 TEST(JoystickTeleopOrder, PressThenPushInOneReadArmsWhenObservedPerEvent) {
   int fds[2];
   ASSERT_EQ(::pipe(fds), 0);
-  rcss::UniqueFd write_end(fds[1]);
-  rcss::JoystickReader reader{rcss::UniqueFd(fds[0]), "pipe"};
+  common::UniqueFd write_end(fds[1]);
+  rcss::JoystickReader reader{common::UniqueFd(fds[0]), "pipe"};
   const js_event press = ev(JS_EVENT_BUTTON, 4, 1);
   const js_event push = ev(JS_EVENT_AXIS, 1, -32767);
   ASSERT_EQ(::write(write_end.get(), &press, sizeof press), static_cast<ssize_t>(sizeof press));

@@ -14,11 +14,11 @@
 #include <cstdlib>
 
 #include "rcss/terminal.hpp"
-#include "rcss/unique_fd.hpp"
+#include "common/unique_fd.hpp"
 
 namespace {
 
-using rcss::UniqueFd;
+using common::UniqueFd;
 
 struct Pty {
   UniqueFd master;

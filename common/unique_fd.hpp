@@ -6,7 +6,7 @@
 
 #include <utility>
 
-namespace rcss {
+namespace common {
 
 /// An owned POSIX file descriptor; -1 means none.
 class UniqueFd {
@@ -42,4 +42,4 @@ class UniqueFd {
   int fd_ = -1;
 };
 
-}  // namespace rcss
+}  // namespace common
