@@ -15,6 +15,18 @@ namespace {
 const char* kind_name(BoardKind k) { return k == BoardKind::mcm ? "MCM (motor board)" : "SCM (sensor board)"; }
 }  // namespace
 
+std::unique_ptr<BoardLink> BoardLink::on_serial(std::string name, BoardKind kind, const std::string& device,
+                                                int baud, std::chrono::milliseconds hello_timeout, Opener opener,
+                                                FrameSink on_frame, UpSink on_up) {
+  if (!opener) opener = [device, baud] { return open_serial_port(device, baud); };
+  LinkConfig lc;
+  lc.name = std::move(name);
+  lc.device = device;
+  lc.kind = kind;
+  lc.hello_timeout = hello_timeout;
+  return std::make_unique<BoardLink>(std::move(lc), std::move(opener), std::move(on_frame), std::move(on_up));
+}
+
 BoardLink::BoardLink(LinkConfig config, Opener opener, FrameSink on_frame, UpSink on_up)
     : config_(std::move(config)), opener_(std::move(opener)), on_frame_(std::move(on_frame)), on_up_(std::move(on_up)) {}
 

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -55,6 +56,11 @@ class BoardLink {
   using UpSink = std::function<void()>;
 
   BoardLink(LinkConfig config, Opener opener, FrameSink on_frame, UpSink on_up);
+  /// A board on a serial device: `opener` (tests), or when empty the device
+  /// opened at `baud`; the link config names the board for errors and logs.
+  static std::unique_ptr<BoardLink> on_serial(std::string name, BoardKind kind, const std::string& device, int baud,
+                                              std::chrono::milliseconds hello_timeout, Opener opener,
+                                              FrameSink on_frame, UpSink on_up);
   ~BoardLink();
   BoardLink(const BoardLink&) = delete;
   BoardLink& operator=(const BoardLink&) = delete;

@@ -30,16 +30,8 @@ bool McmState::fresh(common::Duration now, common::Duration timeout) const noexc
 }
 
 SerialMcm::SerialMcm(McmConfig config, BoardLink::Opener opener) : config_(std::move(config)) {
-  if (!opener) {
-    opener = [device = config_.device, baud = config_.baud] { return open_serial_port(device, baud); };
-  }
-  LinkConfig lc;
-  lc.name = "mcm";
-  lc.device = config_.device;
-  lc.kind = BoardKind::mcm;
-  lc.hello_timeout = config_.hello_timeout;
-  link_ = std::make_unique<BoardLink>(
-      lc, std::move(opener),
+  link_ = BoardLink::on_serial(
+      "mcm", BoardKind::mcm, config_.device, config_.baud, config_.hello_timeout, std::move(opener),
       [this](const Frame& f, common::Duration t) {
         std::lock_guard lock(mutex_);
         state_.on_frame(f, t);

@@ -80,16 +80,8 @@ class SerialScm::PassThroughBus final : public i2c::Bus {
 
 SerialScm::SerialScm(ScmConfig config, const RobotDescription& description, BoardLink::Opener opener)
     : config_(std::move(config)), description_(description) {
-  if (!opener) {
-    opener = [device = config_.device, baud = config_.baud] { return open_serial_port(device, baud); };
-  }
-  LinkConfig lc;
-  lc.name = "scm";
-  lc.device = config_.device;
-  lc.kind = BoardKind::scm;
-  lc.hello_timeout = config_.hello_timeout;
-  link_ = std::make_unique<BoardLink>(
-      lc, std::move(opener),
+  link_ = BoardLink::on_serial(
+      "scm", BoardKind::scm, config_.device, config_.baud, config_.hello_timeout, std::move(opener),
       [this](const Frame& f, common::Duration t) {
         if (auto r = parse_i2c_result(f)) {
           bus_->deliver(*r);
