@@ -1,3 +1,8 @@
+// Model files (learn/README.md): versioned JSON with base64 doubles, written
+// atomically. Over 500 lines because the encoder, the strict decoder (one
+// clear error per kind of bad file) and the reading of version 1 files must agree
+// field by field, and are checked against each other in one place.
+
 #include "learn/model.hpp"
 
 #include <fcntl.h>

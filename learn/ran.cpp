@@ -1,3 +1,9 @@
+// The resource-allocating network (Platt 1991; the paper's section 3) and
+// the teach options. Over 500 lines on purpose: allocation, the LMS/EKF
+// updates, pruning and consolidation all act on one packed state (ran.hpp),
+// and keeping them together is what lets each step be checked for zero
+// allocations and bit-exact continuation.
+
 #include "learn/ran.hpp"
 
 #include <Eigen/Dense>

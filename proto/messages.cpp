@@ -1,3 +1,7 @@
+// Typed server -> client messages (PROTOCOL.md sections 3, 4, 8, 9, 11):
+// one encoder and one strict decoder per message. About 500 lines because
+// each message's two directions stay next to each other so they cannot drift.
+
 #include "proto/messages.hpp"
 
 #include <algorithm>

@@ -1,6 +1,7 @@
 // rcss, the remote control and supervision client (issue 5, paper section 2.2).
 // Every error is one line on stderr and an exit status from exit_codes.hpp;
-// exceptions stop here.
+// exceptions stop here. Over 500 lines because it is the command line: one
+// small function per subcommand and their CLI11 wiring, read top to bottom.
 
 #include <unistd.h>
 

@@ -1,3 +1,8 @@
+// Store: the writer thread and everything it owns (sample ring, command
+// queue, transactions, health). Over 500 lines because the ring, the queue
+// and the transaction loop share one lock discipline and one set of
+// invariants (store.hpp); split, each piece would expose the others' state.
+
 #include "store/store.hpp"
 
 #include <spdlog/spdlog.h>

@@ -1,3 +1,9 @@
+// The paper's experiments (section 4) against a real obms over TCP: teach,
+// trial, judge, report. Over 500 lines because the protocol of a run (the
+// demonstrations, corrections, trials and their report) is one sequence;
+// the judge, the route tracking, the virtual operator and the daemon process
+// are already files of their own.
+
 #include "tools/experiment/experiment.hpp"
 
 #include <unistd.h>

@@ -1,3 +1,8 @@
+// The four world families' generators (corridor, sbend, obstacles, room)
+// and their parameter checks. Over 500 lines because each family is one
+// draw function plus its refusals, and they share the geometry helpers at
+// the top; one file keeps a family's rules next to the others'.
+
 #include "tools/worldgen/families.hpp"
 
 #include <algorithm>
