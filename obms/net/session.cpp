@@ -1,0 +1,136 @@
+// One client connection: the read loop (framing, decoding, handing lines to
+// the server) and the bounded write queue (obms/net/session.hpp).
+
+// GCC 12 reports a false -Wnull-dereference inside Boost 1.74's Asio.
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+
+#include "obms/net/session.hpp"
+
+#include <spdlog/spdlog.h>
+
+namespace obms {
+
+void Session::start() {
+  boost::system::error_code ec;
+  socket_.set_option(tcp::no_delay(true), ec);
+  socket_.set_option(asio::socket_base::keep_alive(true), ec);
+  if (server_.config_.server.send_buffer_bytes > 0) {
+    // A small kernel buffer makes a stalled reader's backlog sit in our
+    // bounded queue (where the oldest telemetry is dropped) instead.
+    socket_.set_option(asio::socket_base::send_buffer_size(static_cast<int>(server_.config_.server.send_buffer_bytes)), ec);
+  }
+  const auto ep = socket_.remote_endpoint(ec);
+  peer_ = ec ? std::string("?") : ep.address().to_string() + ":" + std::to_string(ep.port());
+  timer_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(server_.config_.server.handshake_timeout_s)));
+  timer_.async_wait([self = shared_from_this()](const boost::system::error_code& e) {
+    if (!e && self->phase_ != Phase::ready && self->phase_ != Phase::closing) {
+      self->fail_and_close(std::nullopt, proto::code::handshake_timeout, "no complete handshake in time");
+    }
+  });
+  read();
+}
+
+void Session::send(std::shared_ptr<const std::string> line, bool droppable) {
+  if (phase_ == Phase::closing) return;
+  if (droppable) {
+    std::size_t queued = 0;
+    for (std::size_t i = writing_ ? 1 : 0; i < queue_.size(); ++i) queued += queue_[i].droppable ? 1 : 0;
+    if (queued >= server_.config_.server.send_queue_telemetry) {
+      for (std::size_t i = writing_ ? 1 : 0; i < queue_.size(); ++i) {
+        if (queue_[i].droppable) {
+          queue_.erase(queue_.begin() + static_cast<std::ptrdiff_t>(i));
+          ++dropped_;
+          break;
+        }
+      }
+    }
+  } else if (++pending_important_ > server_.config_.server.send_queue_hard_max) {
+    spdlog::warn("client {} ({}) does not read its replies: dropped", id_, peer_);
+    queue_.clear();
+    writing_ = false;
+    close_now();
+    return;
+  }
+  queue_.push_back(Outgoing{std::move(line), droppable});
+  if (!writing_) write_next();
+}
+
+void Session::fail_and_close(std::optional<std::uint64_t> id, std::string_view code, std::string_view message) {
+  if (phase_ == Phase::closing) return;
+  send_json(proto::make_error(id, code, message));
+  close_after_flush();
+}
+
+void Session::close_after_flush() {
+  if (phase_ == Phase::closing) return;
+  phase_ = Phase::closing;
+  timer_.cancel();
+  if (!writing_) close_now();
+}
+
+void Session::close_now() {
+  if (closed_) return;
+  closed_ = true;
+  phase_ = Phase::closing;
+  boost::system::error_code ec;
+  socket_.shutdown(tcp::socket::shutdown_both, ec);
+  socket_.close(ec);
+  timer_.cancel();
+  // Deferred: the caller may be iterating over the server's sessions.
+  asio::post(socket_.get_executor(), [self = shared_from_this()] { self->server_.remove(self->id_); });
+}
+
+void Session::read() {
+  socket_.async_read_some(asio::buffer(buf_), [self = shared_from_this()](const boost::system::error_code& ec,
+                                                                         std::size_t n) {
+    if (ec) {
+      self->close_now();
+      return;
+    }
+    if (self->phase_ == Phase::closing) return;
+    self->inbox_.feed(std::string_view(self->buf_.data(), n));
+    while (self->phase_ != Phase::closing) {
+      auto line = self->inbox_.next_line();
+      if (!line) break;
+      auto m = proto::decode(*line);
+      if (!m) {
+        self->send_json(proto::make_error(std::nullopt, m.error().code, m.error().message));
+        continue;
+      }
+      self->server_.handle(self, std::move(*m));
+    }
+    if (self->inbox_.overflowed()) {
+      self->fail_and_close(std::nullopt, proto::code::line_too_long,
+                           "line longer than " + std::to_string(self->server_.config_.server.max_line_bytes) +
+                               " bytes: framing lost, closing this connection");
+      return;
+    }
+    if (self->phase_ != Phase::closing) self->read();
+  });
+}
+
+void Session::write_next() {
+  if (queue_.empty()) {
+    writing_ = false;
+    if (phase_ == Phase::closing) close_now();
+    return;
+  }
+  writing_ = true;
+  auto data = queue_.front().data;
+  asio::async_write(socket_, asio::buffer(*data),
+                    [self = shared_from_this(), data](const boost::system::error_code& ec, std::size_t) {
+                      if (self->closed_) return;
+                      if (ec) {
+                        self->queue_.clear();
+                        self->writing_ = false;
+                        self->close_now();
+                        return;
+                      }
+                      if (!self->queue_.front().droppable && self->pending_important_ > 0) --self->pending_important_;
+                      self->queue_.pop_front();
+                      self->write_next();
+                    });
+}
+
+}  // namespace obms
