@@ -10,9 +10,10 @@
 #include "hal/serial/mcm.hpp"
 #include "tests/hal_boards/emu_harness.hpp"
 #include "tests/hal_can/can_harness.hpp"
+#include "tests/support/eventually.hpp"
 
 using namespace std::chrono_literals;
-using test_boards::eventually;
+using obms_test::eventually;
 
 namespace {
 

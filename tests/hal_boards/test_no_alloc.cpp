@@ -1,28 +1,18 @@
 // The cyclic calls of the board robot never allocate: global operator new is
-// replaced by a counting one, counting only on the calling (control) thread,
+// replaced by the counting one of tests/support/alloc_counter, which counts
+// only on the calling (control) thread,
 // while read()/write() run against the emulator firmware over socketpairs.
 #include <gtest/gtest.h>
 
-#include <cstdlib>
-#include <new>
+#include <chrono>
+#include <thread>
 
 #include <toml++/toml.h>
 
 #include "hal/boards/board_robot.hpp"
 #include "tests/hal_boards/emu_harness.hpp"
-
-namespace {
-thread_local bool t_counting = false;
-thread_local std::size_t t_allocations = 0;
-}  // namespace
-
-void* operator new(std::size_t size) {
-  if (t_counting) ++t_allocations;
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#include "tests/support/alloc_counter.hpp"
+#include "tests/support/eventually.hpp"
 
 TEST(BoardRobotCyclic, ReadAndWriteDoNotAllocate) {
   test_boards::EmuHarness emu;
@@ -42,20 +32,18 @@ device = "emu:scm"
   ASSERT_TRUE(r.configure());
   ASSERT_TRUE(r.activate());
   hal::SensorFrame frame;
-  ASSERT_TRUE(test_boards::eventually([&] {
+  ASSERT_TRUE(obms_test::eventually([&] {
     (void)r.write(hal::WheelCommand{1.0, 1.0});
     return r.read(common::Duration{0}, frame) == hal::Status::ok && frame.wheel_speed_rad_s[0] > 0.9;
   }));
   // The counter sees allocations on this thread (the replacement is in effect).
-  t_counting = true;
+  obms_test::AllocCounter counter;
   static int* volatile sink = nullptr;  // volatile: the pair cannot be elided
   sink = new int(1);
   delete sink;
-  t_counting = false;
-  ASSERT_EQ(t_allocations, 1U);
+  ASSERT_EQ(counter.allocations(), 1U);
   std::size_t ok = 0;
-  t_allocations = 0;
-  t_counting = true;
+  counter.reset();
   for (int i = 0; i < 100; ++i) {
     ok += r.read(common::Duration{i}, frame) == hal::Status::ok ? 1 : 0;
     ok += r.write(hal::WheelCommand{1.0, 1.0}) == hal::Status::ok ? 1 : 0;
@@ -63,7 +51,6 @@ device = "emu:scm"
   }
   (void)r.emergency_stop();
   (void)r.reset_emergency_stop();
-  t_counting = false;
-  EXPECT_EQ(t_allocations, 0U);
+  EXPECT_EQ(counter.allocations(), 0U);
   EXPECT_EQ(ok, 200U);
 }

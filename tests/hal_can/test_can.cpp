@@ -8,6 +8,7 @@
 #include "hal/can/drive_emulator.hpp"
 #include "hal/can/protocol.hpp"
 #include "tests/hal_can/can_harness.hpp"
+#include "tests/support/eventually.hpp"
 
 using namespace hal::can;
 using namespace std::chrono_literals;
@@ -109,19 +110,19 @@ TEST(CanDrives, ConfigureActivateDriveAndDeactivateOverASocketpair) {
   ASSERT_TRUE(r) << r.error().message;
   ASSERT_TRUE(drives.activate());
   hal::SensorFrame frame;
-  ASSERT_TRUE(test_can::eventually([&] {
+  ASSERT_TRUE(obms_test::eventually([&] {
     (void)drives.write(hal::WheelCommand{1.0, -1.0});
     return drives.read(common::Duration{0}, frame) == hal::Status::ok && frame.wheel_speed_rad_s[0] > 0.95;
   }));
   EXPECT_LT(frame.wheel_speed_rad_s[1], -0.95);
-  EXPECT_TRUE(test_can::eventually([&] {
+  EXPECT_TRUE(obms_test::eventually([&] {
     (void)drives.write(hal::WheelCommand{1.0, -1.0});
     (void)drives.read(common::Duration{0}, frame);
     return frame.encoder_ticks[0] > 100 && frame.encoder_ticks[1] < -100;
   }));
   ASSERT_TRUE(drives.deactivate());
   bool stopped = false;
-  ASSERT_TRUE(test_can::eventually([&] {
+  ASSERT_TRUE(obms_test::eventually([&] {
     bus.with([&](DriveEmulator& l, DriveEmulator& rr) {
       stopped = l.state() == NodeState::stopped && rr.state() == NodeState::stopped;
     });
@@ -158,20 +159,20 @@ TEST(CanDrives, SilentDriveIsAFaultAndItsWatchdogStopsIt) {
   ASSERT_TRUE(drives.configure());
   ASSERT_TRUE(drives.activate());
   hal::SensorFrame frame;
-  ASSERT_TRUE(test_can::eventually([&] {
+  ASSERT_TRUE(obms_test::eventually([&] {
     (void)drives.write(hal::WheelCommand{2.0, 2.0});
     return drives.read(common::Duration{0}, frame) == hal::Status::ok && frame.wheel_speed_rad_s[0] > 1.9;
   }));
   // The left drive stops hearing and answering (a cut cable to it).
   bus.with([](DriveEmulator& l, DriveEmulator&) { l.set_silent(true); });
-  EXPECT_TRUE(test_can::eventually([&] {
+  EXPECT_TRUE(obms_test::eventually([&] {
     (void)drives.write(hal::WheelCommand{2.0, 2.0});
     return drives.read(common::Duration{0}, frame) == hal::Status::error;
   }));
   EXPECT_FALSE(drives.health().ok);
   // Without setpoints reaching it, the drive's own watchdog zeroes it.
   bool tripped = false;
-  EXPECT_TRUE(test_can::eventually([&] {
+  EXPECT_TRUE(obms_test::eventually([&] {
     bus.with([&](DriveEmulator& l, DriveEmulator&) { tripped = (l.fault_bits() & kFaultWatchdog) != 0; });
     return tripped;
   }));

@@ -23,6 +23,7 @@
 
 #include "hal/boards/board_robot.hpp"
 #include "hal/serial/mcm.hpp"
+#include "tests/support/eventually.hpp"
 
 extern char** environ;
 
@@ -69,12 +70,7 @@ class EmulatorProcess {
     out_fd_ = -1;
   }
   bool wait_ready(std::chrono::milliseconds limit = 5000ms) {
-    const auto end = std::chrono::steady_clock::now() + limit;
-    while (std::chrono::steady_clock::now() < end) {
-      if (!find("ready").empty()) return true;
-      std::this_thread::sleep_for(5ms);
-    }
-    return false;
+    return obms_test::eventually([this] { return !find("ready").empty(); }, limit);
   }
   /// First line starting with `prefix`, or "".
   std::string find(const std::string& prefix) {

@@ -17,21 +17,14 @@
 #include "hal/serial/mcm.hpp"
 #include "hal/serial/scm.hpp"
 #include "hal/serial/serial_port.hpp"
+#include "tests/support/eventually.hpp"
 #include "tools/board_emu/firmware.hpp"
 
 using namespace hal::serial;
 using namespace std::chrono_literals;
+using obms_test::eventually;
 
 namespace {
-
-bool eventually(const std::function<bool()>& cond, std::chrono::milliseconds limit = 3000ms) {
-  const auto end = std::chrono::steady_clock::now() + limit;
-  while (std::chrono::steady_clock::now() < end) {
-    if (cond()) return true;
-    std::this_thread::sleep_for(5ms);
-  }
-  return cond();
-}
 
 /// The far end of a socketpair running McmFirmware and (optionally) a feed of
 /// ENCODER_FEEDBACK every 20 ms. The test can cut the line (close the end)

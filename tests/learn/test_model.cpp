@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "learn/model.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace {
 
@@ -64,19 +65,12 @@ Model trained_model(RanParams p, int samples = 300) {
   return Model{net, Normalization::identity(3, 2), nlohmann::json{{"robot", "sim"}}, {}};
 }
 
-class TempDir : public ::testing::Test {
+// Each test gets a fresh directory, removed at its end.
+class ModelFile : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("obms_learn_test_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  fs::path dir_;
+  const obms_test::TempDir tmp_{"obms-learn-test"};
+  const fs::path dir_ = tmp_.dir();
 };
-
-using ModelFile = TempDir;
 
 TEST_F(ModelFile, SaveLoadRoundTripIsBitExact) {
   for (RanParams p : {RanParams::paper(), RanParams::platt()}) {

@@ -1,26 +1,13 @@
 // The control loop's learn()/predict() never touch the heap once storage is
-// reserved (STYLE.md: cyclic code never allocates). Counted with a global
-// operator new, so this lives in its own binary.
+// reserved (STYLE.md: cyclic code never allocates). Counted with the global
+// operator new of tests/support/alloc_counter, so this lives in its own binary.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
+#include <cmath>
 #include <random>
 
 #include "learn/ran.hpp"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#include "tests/support/alloc_counter.hpp"
 
 namespace {
 
@@ -34,7 +21,7 @@ TEST(RanNoAlloc, LearnAndPredictDoNotAllocateInSteadyStateOrWithinReserve) {
   double x[8];
   double y[2];
   double out[2];
-  const long before = g_allocations.load();
+  const obms_test::AllocCounter counter;  // learn/ is single-threaded: this thread sees every call
   std::size_t allocated = 0;
   for (int i = 0; i < 3000; ++i) {
     for (double& v : x) v = u(rng);
@@ -43,14 +30,14 @@ TEST(RanNoAlloc, LearnAndPredictDoNotAllocateInSteadyStateOrWithinReserve) {
     allocated += net.learn(x, y).allocated ? 1 : 0;
     net.predict(x, out);
   }
-  const long during = g_allocations.load() - before;
+  const long during = static_cast<long>(counter.allocations());
   EXPECT_GT(allocated, 10u);  // units were added, within the reserve
   EXPECT_LE(net.units(), 2000u);
   EXPECT_EQ(during, 0);
   // Sanity check that the counter counts.
-  const long mark = g_allocations.load();
+  const obms_test::AllocCounter probe_counter;
   auto* probe = new int(3);
-  EXPECT_EQ(g_allocations.load() - mark, 1);
+  EXPECT_EQ(probe_counter.allocations(), 1u);
   delete probe;
 }
 

@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "learn/model.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace {
 
@@ -41,10 +42,6 @@ CliRun run(const std::string& args) {
 class RanCli : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("obms_ran_cli_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
     std::mt19937 rng(2);
     std::uniform_real_distribution<double> u(-1.0, 1.0);
     for (int i = 0; i < 400; ++i) {
@@ -55,7 +52,6 @@ class RanCli : public ::testing::Test {
     write("first.csv", 0, 170);
     write("second.csv", 170, 400);
   }
-  void TearDown() override { fs::remove_all(dir_); }
 
   void write(const char* name, std::size_t from, std::size_t to) {
     std::ofstream f(dir_ / name);
@@ -68,7 +64,8 @@ class RanCli : public ::testing::Test {
   void write_text(const char* name, const std::string& text) { std::ofstream(dir_ / name) << text; }
   std::string p(const char* name) const { return (dir_ / name).string(); }
 
-  fs::path dir_;
+  const obms_test::TempDir tmp_{"obms-ran-cli"};
+  const fs::path dir_ = tmp_.dir();
   std::vector<std::vector<double>> rows_;
 };
 

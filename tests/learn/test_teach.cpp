@@ -19,6 +19,7 @@
 
 #include "learn/model.hpp"
 #include "tests/learn/paper_golden.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace {
 
@@ -81,14 +82,8 @@ void train_rows(Model& m, const std::vector<double>& rows, std::size_t from, std
 
 class TeachFiles : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("obms_teach_test_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  fs::path dir_;
+  const obms_test::TempDir tmp_{"obms-teach-test"};
+  const fs::path dir_ = tmp_.dir();
 };
 
 // ---- 1. Presets round-trip through a model file and continue exactly ----

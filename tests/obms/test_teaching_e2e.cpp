@@ -16,6 +16,7 @@
 
 #include "store/reader.hpp"
 #include "proto/client.hpp"
+#include "tests/support/temp_dir.hpp"
 #include "tools/experiment/daemon_process.hpp"
 
 namespace {
@@ -23,13 +24,6 @@ namespace {
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 using proto::Json;
-
-std::string fresh_dir(const std::string& name) {
-  const fs::path dir = fs::path(::testing::TempDir()) / (name + "-" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir.string();
-}
 
 std::string write_config(const std::string& dir, const std::string& teaching) {
   const std::string path = dir + "/obms.toml";
@@ -45,7 +39,8 @@ std::string write_config(const std::string& dir, const std::string& teaching) {
 std::string obms_binary() { return std::string(OBMS_BINARY_DIR) + "/bin/obms"; }
 
 TEST(TeachingEndToEnd, ExecutedCommandDiffersWhileTheStoredLabelIsTheOperatorsCommand) {
-  const std::string dir = fresh_dir("obms-teaching-e2e");
+  const obms_test::TempDir tmp("obms-teaching-e2e");
+  const std::string dir = tmp.dir().string();
   const std::string db = dir + "/run.sqlite";
   const std::string config = write_config(dir, "perturb_turn = 0.3\nperturb_tau_s = 0.3\nperturb_seed = 4\n");
   auto d = experiment::DaemonProcess::start(obms_binary(), {"--config", config, "--db", db}, dir + "/obms.log", 20s);
@@ -168,7 +163,8 @@ TEST(TeachingEndToEnd, ExecutedCommandDiffersWhileTheStoredLabelIsTheOperatorsCo
 }
 
 TEST(TeachingEndToEnd, BadTeachingValueStopsObmsAtStartUpNamingTheKey) {
-  const std::string dir = fresh_dir("obms-teaching-bad");
+  const obms_test::TempDir tmp("obms-teaching-bad");
+  const std::string dir = tmp.dir().string();
   for (const auto& [text, key] : std::vector<std::pair<std::string, std::string>>{
            {"perturb_turn = 0.8\n", "teaching.perturb_turn"},
            {"perturb_tau_s = 0\n", "teaching.perturb_tau_s"},

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "proto/client.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace {
 
@@ -134,39 +135,21 @@ class Child {
   std::string all_;
 };
 
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = ::testing::TempDir() + "/obms-serial-XXXXXX";
-    path_ = ::mkdtemp(tmpl.data()) != nullptr ? tmpl : std::string();
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  [[nodiscard]] const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-};
-
 std::string write_file(const std::string& path, const std::string& text) {
   std::ofstream(path) << text;
   return path;
 }
 
-std::string boards_config(const TempDir& dir, const std::string& backend, const std::string& mcm_device,
+std::string boards_config(const obms_test::TempDir& dir, const std::string& backend, const std::string& mcm_device,
                           const std::string& scm_device) {
   return "[hal]\nbackend = \"" + backend + "\"\n" +
          "[hal.boards.mcm]\nkind = \"serial_mcm\"\ndevice = \"" + mcm_device + "\"\n" +
          "[hal.boards.scm]\nkind = \"serial_scm\"\ndevice = \"" + scm_device + "\"\n" +
-         "[model]\ndir = \"" + dir.path() + "/models\"\n";
+         "[model]\ndir = \"" + dir.file("models") + "\"\n";
 }
 
-std::unique_ptr<Child> start_emulator(const TempDir& dir, std::vector<std::string> extra = {}) {
-  std::vector<std::string> args{kBin + "board-emu", "--world", kWorld, "--link", dir.path() + "/robot"};
+std::unique_ptr<Child> start_emulator(const obms_test::TempDir& dir, std::vector<std::string> extra = {}) {
+  std::vector<std::string> args{kBin + "board-emu", "--world", kWorld, "--link", dir.file("robot")};
   args.insert(args.end(), extra.begin(), extra.end());
   auto emu = Child::spawn(args);
   if (emu && !emu->wait_for("ready", 20s)) return nullptr;
@@ -244,11 +227,11 @@ class Driver {
 };
 
 TEST(ObmsSerial, OperatorDrivesTheEmulatedBoardsAndTelemetryShowsTheMotion) {
-  TempDir dir;
+  obms_test::TempDir dir("obms-serial");
   auto emu = start_emulator(dir);
   ASSERT_TRUE(emu) << "board-emu did not print ready";
-  const auto config = write_file(dir.path() + "/obms.toml",
-                                 boards_config(dir, "serial", dir.path() + "/robot.mcm", dir.path() + "/robot.scm"));
+  const auto config = write_file(dir.file("obms.toml"),
+                                 boards_config(dir, "serial", dir.file("robot.mcm"), dir.file("robot.scm")));
   auto obms = start_obms(config);
   ASSERT_TRUE(obms);
   const auto port = serving_port(*obms);
@@ -298,11 +281,11 @@ TEST(ObmsSerial, OperatorDrivesTheEmulatedBoardsAndTelemetryShowsTheMotion) {
 // wheels, tell both clients, and come back with a reset once the emulator
 // reports `back_event`.
 void fault_and_recover(const std::vector<std::string>& fault_args, const std::string& back_event) {
-  TempDir dir;
+  obms_test::TempDir dir("obms-serial");
   auto emu = start_emulator(dir, fault_args);
   ASSERT_TRUE(emu) << "board-emu did not print ready";
-  const auto config = write_file(dir.path() + "/obms.toml",
-                                 boards_config(dir, "boards", dir.path() + "/robot.mcm", dir.path() + "/robot.scm"));
+  const auto config = write_file(dir.file("obms.toml"),
+                                 boards_config(dir, "boards", dir.file("robot.mcm"), dir.file("robot.scm")));
   auto obms = start_obms(config);
   ASSERT_TRUE(obms);
   const auto port = serving_port(*obms);
@@ -390,9 +373,9 @@ bool one_line_names(const std::string& output, const std::vector<std::string>& w
 }
 
 TEST(ObmsSerialStartup, MissingDeviceNamesTheBoardAndPath) {
-  TempDir dir;
-  const std::string missing = dir.path() + "/no-such-tty";
-  const auto config = write_file(dir.path() + "/obms.toml", boards_config(dir, "serial", missing, missing + "2"));
+  obms_test::TempDir dir("obms-serial");
+  const std::string missing = dir.file("no-such-tty");
+  const auto config = write_file(dir.file("obms.toml"), boards_config(dir, "serial", missing, missing + "2"));
   const auto r = run_to_exit({kBin + "obms", "--config", config, "--listen", "127.0.0.1:0"});
   EXPECT_NE(r.status, 0) << r.output;
   EXPECT_NE(r.status, -1) << "obms did not exit";
@@ -400,8 +383,8 @@ TEST(ObmsSerialStartup, MissingDeviceNamesTheBoardAndPath) {
 }
 
 TEST(ObmsSerialStartup, DeviceThatIsNotASerialLineIsRefused) {
-  TempDir dir;
-  const auto config = write_file(dir.path() + "/obms.toml", boards_config(dir, "serial", "/dev/null", "/dev/null"));
+  obms_test::TempDir dir("obms-serial");
+  const auto config = write_file(dir.file("obms.toml"), boards_config(dir, "serial", "/dev/null", "/dev/null"));
   const auto r = run_to_exit({kBin + "obms", "--config", config, "--listen", "127.0.0.1:0"});
   EXPECT_NE(r.status, 0) << r.output;
   EXPECT_NE(r.status, -1) << "obms did not exit";
@@ -409,11 +392,11 @@ TEST(ObmsSerialStartup, DeviceThatIsNotASerialLineIsRefused) {
 }
 
 TEST(ObmsSerialStartup, WrongProtocolVersionNamesTheBoardAndDevice) {
-  TempDir dir;
+  obms_test::TempDir dir("obms-serial");
   auto emu = start_emulator(dir, {"--mcm-protocol-version", "9"});
   ASSERT_TRUE(emu);
-  const std::string mcm = dir.path() + "/robot.mcm";
-  const auto config = write_file(dir.path() + "/obms.toml", boards_config(dir, "serial", mcm, dir.path() + "/robot.scm"));
+  const std::string mcm = dir.file("robot.mcm");
+  const auto config = write_file(dir.file("obms.toml"), boards_config(dir, "serial", mcm, dir.file("robot.scm")));
   const auto r = run_to_exit({kBin + "obms", "--config", config, "--listen", "127.0.0.1:0"});
   EXPECT_NE(r.status, 0) << r.output;
   EXPECT_NE(r.status, -1) << "obms did not exit";
@@ -421,17 +404,17 @@ TEST(ObmsSerialStartup, WrongProtocolVersionNamesTheBoardAndDevice) {
 }
 
 TEST(ObmsSerialStartup, LockstepClockIsRefusedForRealBoards) {
-  TempDir dir;
-  const auto config = write_file(dir.path() + "/obms.toml",
-                                 boards_config(dir, "serial", dir.path() + "/a", dir.path() + "/b"));
+  obms_test::TempDir dir("obms-serial");
+  const auto config = write_file(dir.file("obms.toml"),
+                                 boards_config(dir, "serial", dir.file("a"), dir.file("b")));
   const auto r = run_to_exit({kBin + "obms", "--config", config, "--clock", "lockstep", "--listen", "127.0.0.1:0"});
   EXPECT_EQ(r.status, 2) << r.output;
   EXPECT_TRUE(one_line_names(r.output, {"control.clock", "lockstep", "serial"})) << r.output;
 }
 
 TEST(ObmsSerialStartup, BadBoardTableNamesTheKey) {
-  TempDir dir;
-  const auto config = write_file(dir.path() + "/obms.toml",
+  obms_test::TempDir dir("obms-serial");
+  const auto config = write_file(dir.file("obms.toml"),
                                  "[hal]\nbackend = \"serial\"\n[hal.boards.mcm]\nkind = \"serial_mcm\"\n");
   const auto r = run_to_exit({kBin + "obms", "--config", config, "--listen", "127.0.0.1:0"});
   EXPECT_EQ(r.status, 2) << r.output;
@@ -440,7 +423,7 @@ TEST(ObmsSerialStartup, BadBoardTableNamesTheKey) {
 
 // [hal.robot] and [hal.sim] reach the sim backend; typos stop start-up.
 TEST(ObmsHalConfig, TypoInRobotOrSimTableIsAStartupErrorNamingTheKey) {
-  TempDir dir;
+  obms_test::TempDir dir("obms-serial");
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"[hal.robot]\nwhel_radius_m = 0.1\n", "[hal.robot] unknown key 'whel_radius_m'"},
       {"[hal.sim]\nnoise_scael = 0\n", "[hal.sim] unknown key 'noise_scael'"},
@@ -452,7 +435,7 @@ TEST(ObmsHalConfig, TypoInRobotOrSimTableIsAStartupErrorNamingTheKey) {
       {"[hal.robot]\nwheel_radius_m = -1\n", "hal.robot.wheel_radius_m"},
   };
   for (const auto& [table, key] : cases) {
-    const auto config = write_file(dir.path() + "/obms.toml", "[hal]\nbackend = \"sim\"\nworld = \"" + kWorld + "\"\n" + table);
+    const auto config = write_file(dir.file("obms.toml"), "[hal]\nbackend = \"sim\"\nworld = \"" + kWorld + "\"\n" + table);
     const auto r = run_to_exit({kBin + "obms", "--config", config, "--listen", "127.0.0.1:0"});
     EXPECT_EQ(r.status, 2) << table << r.output;
     EXPECT_TRUE(one_line_names(r.output, {config, key})) << table << r.output;
@@ -460,8 +443,8 @@ TEST(ObmsHalConfig, TypoInRobotOrSimTableIsAStartupErrorNamingTheKey) {
 }
 
 TEST(ObmsHalConfig, RobotTableShapesTheSimulatedRobot) {
-  TempDir dir;
-  const auto config = write_file(dir.path() + "/obms.toml",
+  obms_test::TempDir dir("obms-serial");
+  const auto config = write_file(dir.file("obms.toml"),
                                  "[hal]\nbackend = \"sim\"\nworld = \"" + kWorld + "\"\n" +
                                      "[hal.robot]\nsonar_angles_deg = [-60, -30, 0, 30, 60]\nsonar_max_range_m = 2.0\n"
                                      "[hal.sim]\nnoise_scale = 0.0\n");

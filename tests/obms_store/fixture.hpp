@@ -7,9 +7,6 @@
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 
 #include <gtest/gtest.h>
-#include <stdlib.h>
-
-#include <filesystem>
 #include <memory>
 #include <stdexcept>
 #include <thread>
@@ -18,32 +15,12 @@
 #include "obms/daemon.hpp"
 #include "store/store.hpp"
 #include "proto/client.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace obms_store_test {
 
-/// A fresh directory, removed with its contents.
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "obms-rec-XXXXXX").string();
-    if (mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    path_ = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  [[nodiscard]] const std::filesystem::path& dir() const noexcept { return path_; }
-  [[nodiscard]] std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  std::filesystem::path path_;
-};
-
 /// Sim backend (corridor), lock-step clock paused without a stepper, models in `dir`.
-inline obms::Config sim_config(const TempDir& dir, std::uint64_t seed = 7) {
+inline obms::Config sim_config(const obms_test::TempDir& dir, std::uint64_t seed = 7) {
   obms::Config c;
   c.server.listen_port = 0;
   c.hal.backend = "sim";

@@ -15,10 +15,11 @@
 #include "store/sqlite.hpp"
 #include "store/store.hpp"
 #include "tests/obms_store/fixture.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace {
 
-using obms_store_test::TempDir;
+using obms_test::TempDir;
 
 struct ObmsRun {
   int exit_code = -1;

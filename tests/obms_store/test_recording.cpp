@@ -9,12 +9,13 @@
 
 #include "store/reader.hpp"
 #include "tests/obms_store/fixture.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace {
 
 using namespace std::chrono_literals;
 using obms_store_test::RecordingDaemon;
-using obms_store_test::TempDir;
+using obms_test::TempDir;
 using proto::Json;
 
 std::string code_of(const common::Result<Json>& r) { return r ? std::string("ok") : r.error().code; }

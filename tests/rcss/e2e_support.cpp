@@ -15,29 +15,13 @@
 #include <sstream>
 #include <thread>
 
+#include "tests/support/eventually.hpp"
+
 extern char** environ;
 
 namespace rcss_e2e {
 
 namespace fs = std::filesystem;
-
-TempDir::TempDir() {
-  char tmpl[] = "/tmp/rcss-e2e-XXXXXX";
-  const char* p = ::mkdtemp(tmpl);
-  path_ = p != nullptr ? p : "/tmp";
-}
-
-TempDir::~TempDir() {
-  std::error_code ec;
-  fs::remove_all(path_, ec);
-}
-
-std::string TempDir::write(const std::string& name, const std::string& text, unsigned mode) const {
-  const std::string p = path_ + "/" + name;
-  std::ofstream(p, std::ios::binary) << text;
-  ::chmod(p.c_str(), static_cast<mode_t>(mode));
-  return p;
-}
 
 std::string read_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -54,17 +38,10 @@ Child::~Child() {
 }
 
 bool Child::wait(std::chrono::milliseconds timeout) {
-  if (reaped_) return true;
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  for (;;) {
-    const pid_t r = ::waitpid(pid_, &status_, WNOHANG);
-    if (r == pid_) {
-      reaped_ = true;
-      return true;
-    }
-    if (std::chrono::steady_clock::now() >= end) return false;
-    std::this_thread::sleep_for(5ms);
-  }
+  return obms_test::eventually([&] {
+    if (!reaped_ && ::waitpid(pid_, &status_, WNOHANG) == pid_) reaped_ = true;
+    return reaped_;
+  }, timeout);
 }
 
 void Child::signal(int sig) const {
@@ -118,7 +95,7 @@ std::unique_ptr<Child> spawn(const Spawn& s) {
 }
 
 Daemon::Daemon(const TempDir& dir, std::uint16_t port, const std::string& tag, bool with_db) {
-  model_dir_ = dir.path() + "/models-" + tag;
+  model_dir_ = dir.file("models-" + tag);
   fs::create_directories(model_dir_);
   const std::string config = dir.write(tag + ".toml",
                                        "[server]\n"
@@ -135,24 +112,22 @@ Daemon::Daemon(const TempDir& dir, std::uint16_t port, const std::string& tag, b
             "127.0.0.1:" + std::to_string(port), "--clock", "real"};
   if (with_db) {
     s.argv.push_back("--db");
-    s.argv.push_back(dir.path() + "/" + tag + ".db");
+    s.argv.push_back(dir.file(tag + ".db"));
   }
-  s.dir = dir.path();
+  s.dir = dir.dir().string();
   s.tag = tag;
   child_ = spawn(s);
   // The log says where it serves: "obms serving on 127.0.0.1:PORT".
   const std::regex serving(R"(serving on 127\.0\.0\.1:(\d+))");
-  const auto end = std::chrono::steady_clock::now() + 15s;
-  while (std::chrono::steady_clock::now() < end) {
+  (void)obms_test::eventually([&] {
     std::smatch m;
     const std::string log = child_->err();
     if (std::regex_search(log, m, serving)) {
       port_ = static_cast<std::uint16_t>(std::stoi(m[1].str()));
-      return;
+      return true;
     }
-    if (!child_->running()) return;
-    std::this_thread::sleep_for(10ms);
-  }
+    return !child_->running();
+  }, 15s);
 }
 
 Daemon::~Daemon() { stop(); }
@@ -173,7 +148,7 @@ void Daemon::kill() {
 std::string rcss_binary() { return std::string(OBMS_BINARY_DIR) + "/bin/rcss"; }
 
 std::map<std::string, std::string> rcss_env(const TempDir& dir, const Daemon& daemon) {
-  const std::string home = dir.path() + "/home";
+  const std::string home = dir.file("home");
   fs::create_directories(home);
   return {{"HOME", home},
           {"RCSS_CONNECT", daemon.address()},
@@ -189,7 +164,7 @@ std::unique_ptr<Child> start_rcss(const TempDir& dir, const Daemon& daemon, std:
   s.env = rcss_env(dir, daemon);
   for (auto& [k, v] : extra_env) s.env[k] = v;
   s.stdin_fd = stdin_fd;
-  s.dir = dir.path();
+  s.dir = dir.dir().string();
   s.tag = "rcss";
   return spawn(s);
 }

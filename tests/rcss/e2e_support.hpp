@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "proto/client.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace rcss_e2e {
 
@@ -24,20 +25,8 @@ using namespace std::chrono_literals;
 inline const std::string kControlToken = "control-token-e2e";
 inline const std::string kMonitorToken = "monitor-token-e2e";
 
-/// A temporary directory removed with everything in it.
-class TempDir {
- public:
-  TempDir();
-  ~TempDir();
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  [[nodiscard]] const std::string& path() const { return path_; }
-  /// Writes `text` to `name` inside the directory with `mode`; returns the path.
-  std::string write(const std::string& name, const std::string& text, unsigned mode = 0600) const;
-
- private:
-  std::string path_;
-};
+/// The test's temporary directory (tests/support/temp_dir.hpp).
+using obms_test::TempDir;
 
 /// Reads a whole file ("" when missing).
 std::string read_file(const std::string& path);

@@ -11,10 +11,12 @@
 #include <map>
 
 #include "rcss/config.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
+using obms_test::TempDir;
 
 rcss::EnvLookup env_of(std::map<std::string, std::string> vars) {
   return [vars = std::move(vars)](const char* name) -> std::optional<std::string> {
@@ -29,21 +31,6 @@ std::string error_of(const std::string& text) {
   EXPECT_FALSE(r.ok()) << "accepted: " << text;
   return r.ok() ? std::string() : r.error().message;
 }
-
-struct TempDir {
-  TempDir() {
-    char tmpl[] = "/tmp/rcss-config-XXXXXX";
-    path = ::mkdtemp(tmpl);
-  }
-  ~TempDir() { fs::remove_all(path); }
-  std::string file(const std::string& name, const std::string& text, mode_t mode = 0600) const {
-    const std::string p = path + "/" + name;
-    std::ofstream(p) << text;
-    ::chmod(p.c_str(), mode);
-    return p;
-  }
-  std::string path;
-};
 
 TEST(Config, EmptyTextGivesDefaults) {
   auto r = rcss::parse_config("", "x");
@@ -205,22 +192,22 @@ TEST(HostPort, Forms) {
 }
 
 TEST(TokenFile, ReadsTheFirstLineTrimmed) {
-  TempDir dir;
-  auto r = rcss::read_token_file(dir.file("t", "  s3cret \nsecond line\n"));
+  TempDir dir("rcss-config");
+  auto r = rcss::read_token_file(dir.write("t", "  s3cret \nsecond line\n"));
   ASSERT_TRUE(r.ok()) << r.error().message;
   EXPECT_EQ(*r, "s3cret");
 }
 
 TEST(TokenFile, RefusesReadableByOthersEmptyAndMissing) {
-  TempDir dir;
-  const auto open_file = dir.file("open", "tok\n", 0644);
+  TempDir dir("rcss-config");
+  const auto open_file = dir.write("open", "tok\n", 0644);
   auto r = rcss::read_token_file(open_file);
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.error().message.find("chmod 600 " + open_file), std::string::npos);
-  r = rcss::read_token_file(dir.file("empty", "\n"));
+  r = rcss::read_token_file(dir.write("empty", "\n"));
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.error().message.find("is empty"), std::string::npos);
-  r = rcss::read_token_file(dir.path + "/missing");
+  r = rcss::read_token_file(dir.file("missing"));
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.error().message.find("missing"), std::string::npos);
 }

@@ -68,7 +68,7 @@ struct E2e : ::testing::Test {
     EXPECT_TRUE(t.has_value());
     return t.value_or(Telemetry{});
   }
-  TempDir dir;
+  TempDir dir{"rcss-e2e"};
   std::unique_ptr<Daemon> daemon;
   std::unique_ptr<proto::Client> monitor;
 };
@@ -478,7 +478,7 @@ void put(int fd, std::uint8_t type, std::uint8_t number, std::int16_t value) {
 }
 
 TEST_F(E2e, JoystickSessionThroughAFifoWithDeadmanReleaseAndDeviceLoss) {
-  const std::string fifo = dir.path() + "/js0";
+  const std::string fifo = dir.file("js0");
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   auto drive = start_rcss(dir, *daemon, {"drive", "--joystick", fifo});
   // Opening the write end waits for rcss to open the read end.
@@ -537,7 +537,7 @@ TEST_F(E2e, JoystickSessionThroughAFifoWithDeadmanReleaseAndDeviceLoss) {
 }
 
 TEST_F(E2e, JoystickSignalSendsStopAndReRaises) {
-  const std::string fifo = dir.path() + "/js1";
+  const std::string fifo = dir.file("js1");
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   auto drive = start_rcss(dir, *daemon, {"drive", "--joystick", fifo});
   const int js = ::open(fifo.c_str(), O_WRONLY);

@@ -1,43 +1,17 @@
 #pragma once
-// Shared by the store tests and the crash-test child: a temporary directory,
-// a deterministic sample for every tick (so a row read back can be checked
-// against what must have been written), and a field-by-field comparison.
-
-#include <stdlib.h>
+// Shared by the store tests and the crash-test child: a deterministic sample
+// for every tick (so a row read back can be checked against what must have
+// been written), and a field-by-field comparison. The tests' temporary
+// directories are tests/support/temp_dir.hpp.
 
 #include <cmath>
 #include <cstring>
-#include <filesystem>
-#include <stdexcept>
 #include <string>
 
 #include "store/codec.hpp"
 #include "store/sample.hpp"
 
 namespace store_test {
-
-/// A fresh directory under the system temp dir, removed with its contents.
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "obms-store-XXXXXX").string();
-    if (mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    path_ = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  /// The directory itself.
-  [[nodiscard]] const std::filesystem::path& dir() const noexcept { return path_; }
-  /// A file name inside the directory.
-  [[nodiscard]] std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  std::filesystem::path path_;
-};
 
 /// Control period of the generated samples [ns] (1 kHz).
 inline constexpr std::int64_t kPeriodNs = 1'000'000;

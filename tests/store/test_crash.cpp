@@ -17,6 +17,7 @@
 
 #include "store/reader.hpp"
 #include "support.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace {
 
@@ -81,7 +82,7 @@ Progress run_and_kill(const std::string& db, std::chrono::milliseconds kill_afte
 }
 
 TEST(StoreCrash, RepeatedKillNineLeavesAConsistentPrefix) {
-  store_test::TempDir dir;
+  obms_test::TempDir dir;
   const std::string db = dir.file("crash.db");
   std::mt19937 rng(std::random_device{}());
   std::uniform_int_distribution<int> around_first_commit_ms(0, 300);

@@ -13,12 +13,13 @@
 #include "store/reader.hpp"
 #include "store/store.hpp"
 #include "support.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace {
 
 using namespace std::chrono_literals;
 using store_test::make_sample;
-using store_test::TempDir;
+using obms_test::TempDir;
 
 void expect_names_file(const common::Error& e, const std::string& path) {
   EXPECT_NE(e.message.find(path), std::string::npos) << e.message;

@@ -12,12 +12,13 @@
 #include "store/robot_json.hpp"
 #include "store/store.hpp"
 #include "support.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace {
 
 using namespace std::chrono_literals;
 using store_test::make_sample;
-using store_test::TempDir;
+using obms_test::TempDir;
 
 hal::RobotDescription five_sonar_robot() {
   hal::RobotDescription d;

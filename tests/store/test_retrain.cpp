@@ -18,11 +18,12 @@
 #include "store/retrain.hpp"
 #include "store/store.hpp"
 #include "support.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace {
 
 using store_test::make_sample;
-using store_test::TempDir;
+using obms_test::TempDir;
 
 // The scaling obms uses: 7 sonars on [0.1, 3] m, wheels on +-8 rad/s.
 learn::Normalization robot_normalization(bool compass) {

@@ -7,10 +7,11 @@
 #include "store/schema.hpp"
 #include "store/store.hpp"
 #include "support.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace {
 
-using store_test::TempDir;
+using obms_test::TempDir;
 
 std::int64_t query(const std::string& path, const std::string& sql) {
   auto db = store::sql::Connection::open(path, store::sql::OpenMode::read_only, 100);

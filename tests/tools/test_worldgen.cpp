@@ -24,6 +24,7 @@
 #include "sim/world.hpp"
 #include "tools/worldgen/path.hpp"
 #include "tools/worldgen/rng.hpp"
+#include "tests/support/temp_dir.hpp"
 #include "tools/worldgen/worldgen.hpp"
 
 namespace {
@@ -57,25 +58,9 @@ std::string slurp(const fs::path& p) {
   return ss.str();
 }
 
-// A fresh folder under the build tree, removed at the end of the test.
-class TempDir {
- public:
-  explicit TempDir(const std::string& name)
-      : path_(fs::path(OBMS_BINARY_DIR) / "tests" / ("worldgen-" + name + "-" + std::to_string(::getpid()))) {
-    fs::remove_all(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  [[nodiscard]] const fs::path& path() const { return path_; }
-  [[nodiscard]] std::string str() const { return path_.string(); }
-
- private:
-  fs::path path_;
-};
+// The --out-dir of a run: a folder that does not exist yet (worldgen creates
+// it), inside a fresh temporary directory removed at the end of the test.
+fs::path out_dir(const obms_test::TempDir& tmp) { return tmp.dir() / "out"; }
 
 std::vector<fs::path> files_under(const fs::path& root) {
   std::vector<fs::path> out;
@@ -217,15 +202,16 @@ TEST(Worldgen, SameSeedSameBytesOtherSeedOtherWorlds) {
 }
 
 TEST(WorldgenCli, SameCommandWritesByteIdenticalFiles) {
-  TempDir one("bytes1"), two("bytes2");
-  for (const TempDir* d : {&one, &two}) {
-    const CliRun r = run("--family sbend --seed 3 --count 3 --split 0.5 --quiet --out-dir " + d->str());
+  const obms_test::TempDir tmp_one("worldgen-bytes1"), tmp_two("worldgen-bytes2");
+  const fs::path one = out_dir(tmp_one), two = out_dir(tmp_two);
+  for (const fs::path* d : {&one, &two}) {
+    const CliRun r = run("--family sbend --seed 3 --count 3 --split 0.5 --quiet --out-dir " + d->string());
     ASSERT_EQ(r.status, 0) << r.out;
   }
-  const auto files = files_under(one.path());
-  ASSERT_EQ(files, files_under(two.path()));
+  const auto files = files_under(one);
+  ASSERT_EQ(files, files_under(two));
   ASSERT_EQ(files.size(), 4u);  // 3 worlds and the manifest
-  for (const auto& f : files) EXPECT_EQ(slurp(one.path() / f), slurp(two.path() / f)) << f;
+  for (const auto& f : files) EXPECT_EQ(slurp(one / f), slurp(two / f)) << f;
 }
 
 TEST(Worldgen, TheCommittedSetIsWhatTheGeneratorWrites) {
@@ -258,13 +244,14 @@ TEST(Worldgen, TheCommittedSetIsWhatTheGeneratorWrites) {
 class FamilyWorlds : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(FamilyWorlds, LoadAndTheFollowerCompletesThemFromEveryStart) {
-  TempDir dir("drive-" + GetParam());
-  const CliRun r = run("--family " + GetParam() + " --seed 11 --count 2 --quiet --out-dir " + dir.str());
+  const obms_test::TempDir tmp("worldgen-drive-" + GetParam());
+  const fs::path out = out_dir(tmp);
+  const CliRun r = run("--family " + GetParam() + " --seed 11 --count 2 --quiet --out-dir " + out.string());
   ASSERT_EQ(r.status, 0) << r.out;
-  const json manifest = json::parse(slurp(dir.path() / "manifest.json"));
+  const json manifest = json::parse(slurp(out / "manifest.json"));
   ASSERT_EQ(manifest["worlds"].size(), 2u);
   for (const auto& entry : manifest["worlds"]) {
-    const std::string file = (dir.path() / entry["file"].get<std::string>()).string();
+    const std::string file = (out / entry["file"].get<std::string>()).string();
     auto w = sim::load_world(file);
     ASSERT_TRUE(w.ok()) << w.error().message;
     EXPECT_EQ(w->name, entry["name"].get<std::string>());
@@ -426,8 +413,9 @@ TEST(WorldgenRanges, RoomClutterAndLength) {
 // ---- impossible parameters: a clear error, nothing written ----
 
 TEST(WorldgenCli, ImpossibleParametersAreRefusedAndNothingIsWritten) {
-  TempDir dir("refused");
-  const std::string out = " --out-dir " + dir.str() + "/out";
+  const obms_test::TempDir tmp("worldgen-refused");
+  const fs::path dir = tmp.dir();
+  const std::string out = " --out-dir " + dir.string() + "/out";
   struct Case {
     std::string args;
     std::string message;
@@ -453,41 +441,43 @@ TEST(WorldgenCli, ImpossibleParametersAreRefusedAndNothingIsWritten) {
     const CliRun r = run(c.args + out);
     EXPECT_EQ(r.status, 2) << c.args << "\n" << r.out;
     EXPECT_NE(r.out.find("worldgen: " + c.message), std::string::npos) << c.args << "\n" << r.out;
-    EXPECT_FALSE(fs::exists(dir.path() / "out")) << c.args;
+    EXPECT_FALSE(fs::exists(dir / "out")) << c.args;
   }
   // An out-dir that cannot be created (a file is in the way).
-  fs::create_directories(dir.path());
-  std::ofstream(dir.path() / "file") << "x";
-  const CliRun r = run("--family corridor --count 1 --quiet --out-dir " + dir.str() + "/file/sub");
+  fs::create_directories(dir);
+  std::ofstream(dir / "file") << "x";
+  const CliRun r = run("--family corridor --count 1 --quiet --out-dir " + dir.string() + "/file/sub");
   EXPECT_EQ(r.status, 4) << r.out;
-  EXPECT_NE(r.out.find("--out-dir " + dir.str() + "/file/sub: cannot create the folder"), std::string::npos) << r.out;
-  EXPECT_EQ(files_under(dir.path()), std::vector<fs::path>{"file"});
+  EXPECT_NE(r.out.find("--out-dir " + dir.string() + "/file/sub: cannot create the folder"), std::string::npos) << r.out;
+  EXPECT_EQ(files_under(dir), std::vector<fs::path>{"file"});
 }
 
 TEST(WorldgenCli, AWorldThatNeverPassesWritesNothing) {
-  TempDir dir("never");
+  const obms_test::TempDir tmp("worldgen-never");
+  const fs::path out = out_dir(tmp);
   // Eight 0.8 m clutter circles never fit beside the route in a 5 m room:
   // every draw fails, and after the last nothing has been written.
   const CliRun r = run("--family room --count 2 --clutter-min 8 --clutter-max 8 --radius-min 0.8 --radius-max 0.8 "
-                       "--length-min 5 --length-max 5 --attempts 3 --quiet --out-dir " + dir.str());
+                       "--length-min 5 --length-max 5 --attempts 3 --quiet --out-dir " + out.string());
   EXPECT_EQ(r.status, 3) << r.out;
   EXPECT_NE(r.out.find("worldgen: room-s1-i0: no draw passed the checks in 3 attempts (--attempts); the last: "),
             std::string::npos) << r.out;
-  EXPECT_FALSE(fs::exists(dir.path()));
+  EXPECT_FALSE(fs::exists(out));
 }
 
 // ---- the split ----
 
 TEST(WorldgenCli, SplitWritesTheRightCountsAndTheManifest) {
-  TempDir dir("split");
-  const CliRun r = run("--family corridor --seed 2 --count 5 --split 0.5 --quiet --out-dir " + dir.str());
+  const obms_test::TempDir tmp("worldgen-split");
+  const fs::path out = out_dir(tmp);
+  const CliRun r = run("--family corridor --seed 2 --count 5 --split 0.5 --quiet --out-dir " + out.string());
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_NE(r.out.find("wrote 5 corridor worlds"), std::string::npos) << r.out;
   // round(0.5 * 5) = 3 (halves round up): i0..i2 train, i3 and i4 test.
   const std::vector<fs::path> want = {"manifest.json", "test/corridor-s2-i3.json", "test/corridor-s2-i4.json",
                                       "train/corridor-s2-i0.json", "train/corridor-s2-i1.json", "train/corridor-s2-i2.json"};
-  EXPECT_EQ(files_under(dir.path()), want);
-  const json m = json::parse(slurp(dir.path() / "manifest.json"));
+  EXPECT_EQ(files_under(out), want);
+  const json m = json::parse(slurp(out / "manifest.json"));
   EXPECT_EQ(m["family"], "corridor");
   EXPECT_EQ(m["seed"], 2);
   EXPECT_EQ(m["split"], 0.5);
@@ -505,15 +495,16 @@ TEST(WorldgenCli, SplitWritesTheRightCountsAndTheManifest) {
   }
   // The same split over an existing folder rewrites it unchanged, with no
   // temporary files left behind; split 0 puts everything in test/.
-  const std::string before = slurp(dir.path() / "manifest.json");
-  ASSERT_EQ(run("--family corridor --seed 2 --count 5 --split 0.5 --quiet --out-dir " + dir.str()).status, 0);
-  EXPECT_EQ(slurp(dir.path() / "manifest.json"), before);
-  EXPECT_EQ(files_under(dir.path()), want);
-  TempDir none("split0");
-  ASSERT_EQ(run("--family room --count 2 --split 0 --quiet --out-dir " + none.str()).status, 0);
-  EXPECT_EQ(files_under(none.path()),
+  const std::string before = slurp(out / "manifest.json");
+  ASSERT_EQ(run("--family corridor --seed 2 --count 5 --split 0.5 --quiet --out-dir " + out.string()).status, 0);
+  EXPECT_EQ(slurp(out / "manifest.json"), before);
+  EXPECT_EQ(files_under(out), want);
+  const obms_test::TempDir tmp_none("worldgen-split0");
+  const fs::path none = out_dir(tmp_none);
+  ASSERT_EQ(run("--family room --count 2 --split 0 --quiet --out-dir " + none.string()).status, 0);
+  EXPECT_EQ(files_under(none),
             (std::vector<fs::path>{"manifest.json", "test/room-s1-i0.json", "test/room-s1-i1.json"}));
-  EXPECT_TRUE(fs::is_directory(none.path() / "train"));
+  EXPECT_TRUE(fs::is_directory(none / "train"));
 }
 
 }  // namespace
