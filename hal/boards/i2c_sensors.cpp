@@ -81,8 +81,7 @@ I2cSensors::I2cSensors(std::string name, std::unique_ptr<i2c::Bus> owned_bus, i2
 common::Result<void> I2cSensors::configure() {
   if (auto r = poller_.probe(); !r) return r;
   stop_.store(false);
-  health_ = PartHealth{};
-  was_fresh_ = true;
+  health_.restart(steady_now());  // the first cycle's grace is snapshot_t_ below
   {
     std::lock_guard lock(mutex_);
     snapshot_t_ = steady_now();  // the first cycle has silence_timeout to deliver
@@ -144,10 +143,7 @@ Status I2cSensors::read(common::Duration /*now*/, SensorFrame& out) noexcept {
       }
     }
   }
-  if (was_fresh_ && !fresh) ++health_.timeouts;
-  was_fresh_ = fresh;
-  health_.ok = fresh;
-  health_.bad_frames = errors_.load();
+  health_.record(fresh, fresh, errors_.load());
   return fresh ? Status::ok : Status::error;
 }
 

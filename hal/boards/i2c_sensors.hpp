@@ -73,7 +73,7 @@ class I2cSensors final : public BoardPart {
   common::Result<void> configure() override;
   void shutdown() noexcept override;
   [[nodiscard]] Status read(common::Duration now, SensorFrame& out) noexcept override;
-  [[nodiscard]] PartHealth health() const noexcept override { return health_; }
+  [[nodiscard]] PartHealth health() const noexcept override { return health_.health(); }
 
  private:
   void run() noexcept;
@@ -90,8 +90,7 @@ class I2cSensors final : public BoardPart {
   std::thread thread_;
   std::atomic<bool> stop_{false};
   std::atomic<std::uint32_t> errors_{0};
-  PartHealth health_;
-  bool was_fresh_ = true;
+  HealthWatch health_;
 };
 
 }  // namespace hal::boards

@@ -21,6 +21,39 @@ struct PartHealth {
   std::uint32_t timeouts = 0;    ///< silences since configure
 };
 
+/// A part's health across reads, kept the same way by every board driver.
+/// A change from answering to silent counts one timeout: a board that stays
+/// silent for a minute is one silence, not one per control tick.
+class HealthWatch {
+ public:
+  /// Starts over (at configure): healthy, and with one grace period from
+  /// `now` in which a board that has sent nothing yet still counts as fresh.
+  void restart(common::Duration now) noexcept {
+    health_ = PartHealth{};
+    was_fresh_ = true;
+    restarted_at_ = now;
+  }
+  /// True while nothing was received since restart() and `grace` has not passed.
+  [[nodiscard]] bool in_grace(common::Duration now, common::Duration grace, bool received_any) const noexcept {
+    return !received_any && now - restarted_at_ <= grace;
+  }
+  /// One read's verdict: `fresh` = data within the silence timeout, `ok` =
+  /// fresh and free of faults, `bad_frames` = the link's running count.
+  void record(bool fresh, bool ok, std::uint32_t bad_frames) noexcept {
+    if (was_fresh_ && !fresh) ++health_.timeouts;
+    was_fresh_ = fresh;
+    health_.ok = ok;
+    health_.bad_frames = bad_frames;
+  }
+  [[nodiscard]] const PartHealth& health() const noexcept { return health_; }
+  [[nodiscard]] bool ok() const noexcept { return health_.ok; }
+
+ private:
+  PartHealth health_;
+  bool was_fresh_ = true;
+  common::Duration restarted_at_{0};  // steady time
+};
+
 class BoardPart {
  public:
   BoardPart() = default;

@@ -126,8 +126,7 @@ common::Result<void> CanDrives::configure() {
   stop_.store(false);
   socket_failed_.store(false);
   thread_ = std::thread([this] { run(); });
-  health_ = boards::PartHealth{};
-  was_fresh_ = true;
+  health_.restart(steady_now());
   return {};
 }
 
@@ -187,10 +186,9 @@ Status CanDrives::read(common::Duration /*now*/, SensorFrame& out) noexcept {
       }
     }
   }
-  if (was_fresh_ && !ok) ++health_.timeouts;
-  was_fresh_ = ok;
-  health_.ok = ok;
-  health_.bad_frames = bad_frames_.load();
+  // A drive that answers but is faulted counts as a silence too: either way
+  // the wheels are not under control.
+  health_.record(ok, ok, bad_frames_.load());
   return ok ? Status::ok : Status::error;
 }
 
@@ -198,7 +196,7 @@ Status CanDrives::write(const WheelCommand& cmd) noexcept {
   if (!powered_) return Status::error;
   const bool sent = send(make_setpoint(config_.left_node, cmd.left_rad_s)) &&
                     send(make_setpoint(config_.right_node, cmd.right_rad_s));
-  return sent && health_.ok ? Status::ok : Status::error;
+  return sent && health_.ok() ? Status::ok : Status::error;
 }
 
 Status CanDrives::emergency_stop() noexcept {

@@ -67,7 +67,7 @@ class CanDrives final : public boards::BoardPart {
   [[nodiscard]] Status write(const WheelCommand& cmd) noexcept override;
   [[nodiscard]] Status emergency_stop() noexcept override;
   [[nodiscard]] Status reset_emergency_stop() noexcept override;
-  [[nodiscard]] boards::PartHealth health() const noexcept override { return health_; }
+  [[nodiscard]] boards::PartHealth health() const noexcept override { return health_.health(); }
 
  private:
   void run() noexcept;
@@ -83,8 +83,7 @@ class CanDrives final : public boards::BoardPart {
   std::atomic<bool> stop_{false};
   std::atomic<bool> socket_failed_{false};
   std::atomic<std::uint32_t> bad_frames_{0};
-  boards::PartHealth health_;
-  bool was_fresh_ = true;
+  boards::HealthWatch health_;
   bool active_ = false;
   bool powered_ = false;
 };

@@ -62,9 +62,7 @@ std::uint16_t SerialMcm::fault_bits() const noexcept {
 common::Result<void> SerialMcm::configure() {
   auto r = link_->start();
   if (!r) return std::move(r).error();
-  health_ = boards::PartHealth{};
-  was_fresh_ = true;
-  configured_at_ = steady_now();
+  health_.restart(steady_now());
   return {};
 }
 
@@ -95,24 +93,21 @@ Status SerialMcm::read(common::Duration /*now*/, SensorFrame& out) noexcept {
     out.encoder_ticks = state_.ticks;
     out.wheel_speed_rad_s = state_.speed_rad_s;
     // Right after configure() the board has one timeout to send its first data.
-    const bool starting = !state_.have_feedback && t - configured_at_ <= config_.silence_timeout;
+    const bool starting = health_.in_grace(t, config_.silence_timeout, state_.have_feedback);
     fresh = up && (starting || state_.fresh(t, config_.silence_timeout));
   }
-  if (was_fresh_ && !fresh) ++health_.timeouts;
-  was_fresh_ = fresh;
   // An overcurrent is a board fault; a watchdog trip or a power cut by the
   // emergency stop are states the next setpoint or the reset clears.
-  health_.ok = fresh && (fault_bits() & kMcmOvercurrent) == 0;
-  health_.bad_frames = link_->stats().bad_frames;
+  health_.record(fresh, fresh && (fault_bits() & kMcmOvercurrent) == 0, link_->stats().bad_frames);
   // Configured means the line was up (HELLO answered): down now = unplugged.
   if (!up) return Status::deactivate;
-  return health_.ok ? Status::ok : Status::error;
+  return health_.ok() ? Status::ok : Status::error;
 }
 
 Status SerialMcm::write(const WheelCommand& cmd) noexcept {
   if (!powered_) return Status::error;
   const bool sent = link_->send(pack(WheelVelocity{cmd.left_rad_s, cmd.right_rad_s}));
-  return sent && health_.ok ? Status::ok : Status::error;
+  return sent && health_.ok() ? Status::ok : Status::error;
 }
 
 Status SerialMcm::emergency_stop() noexcept {

@@ -63,7 +63,7 @@ class SerialMcm final : public boards::BoardPart {
   [[nodiscard]] Status write(const WheelCommand& cmd) noexcept override;
   [[nodiscard]] Status emergency_stop() noexcept override;
   [[nodiscard]] Status reset_emergency_stop() noexcept override;
-  [[nodiscard]] boards::PartHealth health() const noexcept override { return health_; }
+  [[nodiscard]] boards::PartHealth health() const noexcept override { return health_.health(); }
 
   /// Line counters (tests, status pages).
   [[nodiscard]] LinkStats link_stats() const noexcept { return link_->stats(); }
@@ -75,9 +75,7 @@ class SerialMcm final : public boards::BoardPart {
   mutable std::mutex mutex_;  // guards state_ between the reader thread and read()
   McmState state_;
   std::unique_ptr<BoardLink> link_;
-  boards::PartHealth health_;
-  bool was_fresh_ = true;
-  common::Duration configured_at_{0};  // steady time; grace period for the first data
+  boards::HealthWatch health_;
   bool active_ = false;   // between activate() and deactivate()
   std::atomic<bool> powered_{false};  // active and no emergency stop (read by the reader thread)
 };

@@ -97,9 +97,7 @@ SerialScm::SerialScm(ScmConfig config, const RobotDescription& description, Boar
 common::Result<void> SerialScm::configure() {
   auto r = link_->start();
   if (!r) return std::move(r).error();
-  health_ = boards::PartHealth{};
-  was_fresh_ = true;
-  configured_at_ = steady_now();
+  health_.restart(steady_now());
   return {};
 }
 
@@ -112,7 +110,7 @@ Status SerialScm::read(common::Duration /*now*/, SensorFrame& out) noexcept {
   {
     std::lock_guard lock(mutex_);
     // Right after configure() the board has one timeout to send its first data.
-    const bool starting = !state_.have_data && t - configured_at_ <= config_.silence_timeout;
+    const bool starting = health_.in_grace(t, config_.silence_timeout, state_.have_data);
     fresh = up && (starting || state_.fresh(t, config_.silence_timeout));
     const std::size_t n = std::min(description_.sonars.size(), kMaxSonars);
     out.sonar_count = n;
@@ -131,13 +129,10 @@ Status SerialScm::read(common::Duration /*now*/, SensorFrame& out) noexcept {
     out.estop = out.estop || (state_.safety.estop_flags & kEstopLatched) != 0;
     fault_bits = state_.fault_bits;  // sonar, compass or I2C fault reported by the SCM
   }
-  if (was_fresh_ && !fresh) ++health_.timeouts;
-  was_fresh_ = fresh;
-  health_.ok = fresh && count_ok && fault_bits == 0;
-  health_.bad_frames = link_->stats().bad_frames;
+  health_.record(fresh, fresh && count_ok && fault_bits == 0, link_->stats().bad_frames);
   // Configured means the line was up (HELLO answered): down now = unplugged.
   if (!up) return Status::deactivate;
-  return health_.ok ? Status::ok : Status::error;
+  return health_.ok() ? Status::ok : Status::error;
 }
 
 Status SerialScm::emergency_stop() noexcept {

@@ -51,7 +51,7 @@ class SerialScm final : public boards::BoardPart {
   [[nodiscard]] Status read(common::Duration now, SensorFrame& out) noexcept override;
   [[nodiscard]] Status emergency_stop() noexcept override;
   [[nodiscard]] Status reset_emergency_stop() noexcept override;
-  [[nodiscard]] boards::PartHealth health() const noexcept override { return health_; }
+  [[nodiscard]] boards::PartHealth health() const noexcept override { return health_.health(); }
 
   /// The SCM's expansion I2C bus (valid for the SerialScm's lifetime).
   [[nodiscard]] i2c::Bus& i2c_bus() noexcept;
@@ -66,9 +66,7 @@ class SerialScm final : public boards::BoardPart {
   ScmState state_;
   std::unique_ptr<BoardLink> link_;
   std::unique_ptr<PassThroughBus> bus_;
-  boards::PartHealth health_;
-  bool was_fresh_ = true;
-  common::Duration configured_at_{0};  // steady time; grace period for the first data
+  boards::HealthWatch health_;
 };
 
 }  // namespace hal::serial

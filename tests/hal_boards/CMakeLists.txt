@@ -1,5 +1,5 @@
 obms_test(test_hal_boards
-  SOURCES test_factory.cpp test_board_robot.cpp
+  SOURCES test_factory.cpp test_board_robot.cpp test_health_watch.cpp
   DEPS obms_hal_boards obms_board_firmware)
 
 # Own binary: it links tests/support's counting global operator new.
