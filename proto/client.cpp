@@ -59,10 +59,7 @@ common::Error server_error(const Json& j) {
 
 Client::Client(ClientOptions options) : options_(std::move(options)), inbox_(options_.max_line_bytes) {}
 
-Client::~Client() {
-  close();
-  if (fd_ >= 0) ::close(fd_);
-}
+Client::~Client() { close(); }  // fd_ closes itself after the reader has joined
 
 common::Result<std::unique_ptr<Client>> Client::connect(ClientOptions options) {
   std::unique_ptr<Client> c(new Client(std::move(options)));
@@ -90,8 +87,9 @@ common::Result<void> Client::open() {
   std::string last_error = "no address";
   const auto deadline = Clock::now() + options_.timeout;
   for (addrinfo* a = list.get(); a != nullptr; a = a->ai_next) {
-    const int fd = ::socket(a->ai_family, a->ai_socktype | SOCK_CLOEXEC | SOCK_NONBLOCK, a->ai_protocol);
-    if (fd < 0) {
+    common::UniqueFd sock(::socket(a->ai_family, a->ai_socktype | SOCK_CLOEXEC | SOCK_NONBLOCK, a->ai_protocol));
+    const int fd = sock.get();
+    if (!sock.valid()) {
       last_error = std::strerror(errno);
       continue;
     }
@@ -115,20 +113,23 @@ common::Result<void> Client::open() {
       ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
       const int one = 1;
       ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-      fd_ = fd;
+      fd_ = std::move(sock);
       return {};
     }
     last_error = std::strerror(errno);
-    ::close(fd);
   }
   return err(code::connect_failed, "cannot connect to obms at " + where + ": " + last_error);
 }
 
 common::Result<void> Client::write_line(const std::string& line) {
   std::lock_guard lock(write_mutex_);
+  return send_locked(line);
+}
+
+common::Result<void> Client::send_locked(const std::string& line) {
   std::size_t done = 0;
   while (done < line.size()) {
-    const ssize_t n = ::send(fd_, line.data() + done, line.size() - done, MSG_NOSIGNAL);
+    const ssize_t n = ::send(fd_.get(), line.data() + done, line.size() - done, MSG_NOSIGNAL);
     if (n < 0) {
       if (errno == EINTR) continue;
       return err(code::disconnected, std::string("cannot send to obms: ") + std::strerror(errno));
@@ -147,11 +148,11 @@ common::Result<Json> Client::read_handshake_line(Clock::time_point deadline) {
       return std::move(m->body);
     }
     if (inbox_.overflowed()) return err(code::line_too_long, "the server sent a line longer than the limit");
-    pollfd p{fd_, POLLIN, 0};
+    pollfd p{fd_.get(), POLLIN, 0};
     const int rc = ::poll(&p, 1, remaining_ms(deadline));
     if (rc == 0) return err(code::timeout, "no answer from obms during the handshake");
     if (rc < 0 && errno == EINTR) continue;
-    const ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
+    const ssize_t n = ::recv(fd_.get(), buf, sizeof buf, 0);
     if (n == 0) return err(code::disconnected, "obms closed the connection during the handshake");
     if (n < 0) {
       if (errno == EINTR) continue;
@@ -202,7 +203,7 @@ void Client::reader_loop() {
     if (m) dispatch(std::move(*m));
   }
   for (;;) {
-    const ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
+    const ssize_t n = ::recv(fd_.get(), buf, sizeof buf, 0);
     if (n == 0) {
       mark_disconnected(err(code::disconnected, "obms closed the connection"));
       return;
@@ -326,19 +327,11 @@ common::Result<void> Client::send_raw(std::string_view line) {
 }
 
 common::Result<std::uint64_t> Client::drive(double left_rad_s, double right_rad_s) {
+  // One lock for numbering and sending: lines leave in seq order, which the
+  // server's "newer seq wins" rule relies on.
   std::lock_guard lock(write_mutex_);
   const std::uint64_t seq = next_seq_++;
-  const std::string line =
-      encode(Json{{"type", "drive"}, {"seq", seq}, {"left", left_rad_s}, {"right", right_rad_s}});
-  std::size_t done = 0;
-  while (done < line.size()) {
-    const ssize_t n = ::send(fd_, line.data() + done, line.size() - done, MSG_NOSIGNAL);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return err(code::disconnected, std::string("cannot send to obms: ") + std::strerror(errno));
-    }
-    done += static_cast<std::size_t>(n);
-  }
+  COMMON_TRY(send_locked(encode(Json{{"type", "drive"}, {"seq", seq}, {"left", left_rad_s}, {"right", right_rad_s}})));
   return seq;
 }
 
@@ -445,7 +438,7 @@ std::optional<common::Error> Client::disconnect_reason() const {
 }
 
 void Client::close() {
-  if (fd_ >= 0) ::shutdown(fd_, SHUT_RDWR);
+  if (fd_.valid()) ::shutdown(fd_.get(), SHUT_RDWR);
   if (reader_.joinable()) reader_.join();
   std::lock_guard lock(mutex_);
   connected_ = false;

@@ -21,6 +21,7 @@
 #include <thread>
 
 #include "common/result.hpp"
+#include "common/unique_fd.hpp"
 #include "proto/codec.hpp"
 #include "proto/messages.hpp"
 
@@ -135,12 +136,14 @@ class Client {
   common::Result<void> handshake();
   common::Result<Json> read_handshake_line(std::chrono::steady_clock::time_point deadline);
   common::Result<void> write_line(const std::string& line);
+  /// Sends all of `line`; the caller holds write_mutex_.
+  common::Result<void> send_locked(const std::string& line);
   void reader_loop();
   void dispatch(Message message);
   void mark_disconnected(common::Error why);
 
   ClientOptions options_;
-  int fd_ = -1;
+  common::UniqueFd fd_;
   LineBuffer inbox_;
   Welcome welcome_;
 

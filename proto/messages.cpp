@@ -519,5 +519,14 @@ common::Result<ServerEvent> event_from_json(const Json& j) {
   return common::fail(std::string(code::unknown_type), "event.event: no event '" + m + "' in PROTOCOL.md section 9");
 }
 
+common::Result<ServerEvent> Event::decode_event() const {
+  if (name == "error") return common::fail(std::string(code::unknown_type), "an error line is not an event; use decode_error");
+  return event_from_json(body);
+}
+
+common::Result<ErrorReply> Event::decode_error() const {
+  if (name != "error") return common::fail(std::string(code::unknown_type), "event '" + name + "' is not an error line");
+  return error_reply_from_json(body);
+}
 
 }  // namespace proto

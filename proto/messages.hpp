@@ -288,6 +288,12 @@ using ServerEvent = std::variant<ModeEvent, LeaseEvent, LeaseLostEvent, FaultEve
 struct Event {
   std::string name;  ///< the "event" field, or "error"
   Json body;         ///< the complete message
+
+  /// The server event, typed. unknown_type for an "error" line and for an
+  /// event this library does not know (a newer server's), which a client skips.
+  [[nodiscard]] common::Result<ServerEvent> decode_event() const;
+  /// The error line, typed (name "error" only; unknown_type otherwise).
+  [[nodiscard]] common::Result<ErrorReply> decode_error() const;
 };
 
 }  // namespace proto

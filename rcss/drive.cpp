@@ -28,32 +28,37 @@ common::Result<void> ClientDriveLink::send(const WheelCommand& c) {
 
 common::Result<void> ClientDriveLink::check(bool& restart_from_neutral) {
   while (auto event = client_.next_event(0ms)) {
-    const proto::Json& body = event->body;
-    if (event->name == "lease_lost") {
-      std::string by;
-      if (body.contains("by") && body["by"].is_object()) by = " by '" + field(body["by"], "name") + "'";
+    if (event->name == "error") {
+      auto e = event->decode_error();
+      if (!e) {  // a code newer than this library: still a refusal, passed on as sent
+        const proto::Json& b = event->body;
+        const proto::Json err = b.contains("error") && b["error"].is_object() ? b["error"] : proto::Json::object();
+        const std::string code = field(err, "code");
+        return common::fail(code.empty() ? "internal" : code, "obms refused a drive command: " + field(err, "message"));
+      }
+      if (e->code == proto::ErrorCode::stale_command) continue;  // one dropped duplicate; the next command follows
+      return common::fail(std::string(proto::to_string(e->code)), "obms refused a drive command: " + e->message);
+    }
+    auto typed = event->decode_event();
+    if (!typed) continue;  // an event this rcss does not know (a newer obms): not a reason to stop
+    if (const auto* lost = std::get_if<proto::LeaseLostEvent>(&*typed)) {
+      const std::string by = lost->by ? " by '" + lost->by->name + "'" : std::string();
       return common::fail("lease_lost", "the operator lease was taken" + by + "; the drive ended");
     }
-    if (event->name == "mode") {
-      const std::string mode = field(body, "mode");
-      if (!client_.welcome().takes_drive(mode)) {
+    if (const auto* mode = std::get_if<proto::ModeEvent>(&*typed)) {
+      if (!client_.welcome().takes_drive(mode->mode)) {
         std::string hint;
-        if (mode == "estop" || mode == "fault") hint = "; run: rcss reset";
-        return common::fail("robot_stopped", "obms switched to " + mode + " (reason " + field(body, "reason") +
+        if (mode->mode == "estop" || mode->mode == "fault") hint = "; run: rcss reset";
+        return common::fail("robot_stopped", "obms switched to " + mode->mode + " (reason " + mode->reason +
                                                  "); the drive ended" + hint);
       }
-    } else if (event->name == "deadman") {
+    } else if (std::holds_alternative<proto::DeadmanEvent>(*typed)) {
       restart_from_neutral = true;
-    } else if (event->name == "fault") {
-      return common::fail("robot_stopped", "obms reports a HAL fault: " + field(body, "message"));
-    } else if (event->name == "shutdown") {
-      return common::fail("disconnected", "obms is shutting down (" + field(body, "reason") +
+    } else if (const auto* fault = std::get_if<proto::FaultEvent>(&*typed)) {
+      return common::fail("robot_stopped", "obms reports a HAL fault: " + fault->message);
+    } else if (const auto* down = std::get_if<proto::ShutdownEvent>(&*typed)) {
+      return common::fail("disconnected", "obms is shutting down (" + down->reason +
                                               "); the drive ended (rcss does not reconnect a drive)");
-    } else if (event->name == "error") {
-      const proto::Json e = body.contains("error") && body["error"].is_object() ? body["error"] : proto::Json::object();
-      const std::string code = field(e, "code");
-      if (code == "stale_command") continue;  // one dropped duplicate; the next command follows
-      return common::fail(code.empty() ? "internal" : code, "obms refused a drive command: " + field(e, "message"));
     }
   }
   if (!client_.connected()) {

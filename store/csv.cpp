@@ -31,14 +31,10 @@ common::Result<std::uint64_t> export_csv(const std::string& path, SessionId id, 
   {
     auto cursor = reader->samples(id);
     if (!cursor) return std::move(cursor).error();
-    Sample s;
-    while (true) {
-      auto more = cursor->next(s);
-      if (!more) return std::move(more).error();
-      if (!*more) break;
+    COMMON_TRY(cursor->for_each([&](const Sample& s) {
       sonars = std::max(sonars, s.frame.sonar_count);
       extras = std::max(extras, s.frame.extra_count);
-    }
+    }));
   }
   out << "session,tick,t_s [s],mode,learning";
   for (std::size_t i = 0; i < sonars; ++i) out << ",sonar_" << i << " [m]";
@@ -49,12 +45,8 @@ common::Result<std::uint64_t> export_csv(const std::string& path, SessionId id, 
          "cmd_right [rad/s],learner_left [rad/s],learner_right [rad/s],units\n";
   auto cursor = reader->samples(id);
   if (!cursor) return std::move(cursor).error();
-  Sample s;
   std::uint64_t rows = 0;
-  while (true) {
-    auto more = cursor->next(s);
-    if (!more) return std::move(more).error();
-    if (!*more) break;
+  COMMON_TRY(cursor->for_each([&](const Sample& s) {
     const hal::SensorFrame& f = s.frame;
     out << id << ',' << s.tick << ',';
     put_double(out, common::to_seconds(f.t));
@@ -94,7 +86,7 @@ common::Result<std::uint64_t> export_csv(const std::string& path, SessionId id, 
     opt(s.learner_out_rad_s.has_value(), s.learner_out_rad_s ? (*s.learner_out_rad_s)[1] : 0.0);
     out << ',' << s.units << '\n';
     ++rows;
-  }
+  }));
   if (!out) return common::fail("io", "cannot write the CSV output (disk full or closed pipe?)");
   return rows;
 }

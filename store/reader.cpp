@@ -31,6 +31,14 @@ std::vector<T> json_list(const std::string& text) {
   return out;
 }
 
+// A lookup by id: its one row, or `missing_code` when there is none.
+template <class Row>
+common::Result<Row> first_row(common::Result<std::vector<Row>> rows, const char* missing_code, std::string missing) {
+  if (!rows) return std::move(rows).error();
+  if (rows->empty()) return common::fail(missing_code, std::move(missing));
+  return std::move(rows->front());
+}
+
 }  // namespace
 
 common::Result<bool> SampleCursor::next(Sample& out) {
@@ -98,10 +106,7 @@ common::Result<std::vector<SessionInfo>> Reader::query_sessions(const std::strin
 common::Result<std::vector<SessionInfo>> Reader::sessions() { return query_sessions("", 0); }
 
 common::Result<SessionInfo> Reader::session(SessionId id) {
-  auto rows = query_sessions("WHERE s.id = ?", id);
-  if (!rows) return std::move(rows).error();
-  if (rows->empty()) return common::fail("no_session", path() + ": no session " + std::to_string(id));
-  return std::move(rows->front());
+  return first_row(query_sessions("WHERE s.id = ?", id), "no_session", path() + ": no session " + std::to_string(id));
 }
 
 common::Result<SampleCursor> Reader::samples(SessionId id, bool learning_only) {
@@ -163,10 +168,7 @@ common::Result<std::vector<ModelInfo>> Reader::query_models(const std::string& w
 common::Result<std::vector<ModelInfo>> Reader::models() { return query_models("", 0); }
 
 common::Result<ModelInfo> Reader::model(ModelId id) {
-  auto rows = query_models("WHERE id = ?", id);
-  if (!rows) return std::move(rows).error();
-  if (rows->empty()) return common::fail("no_model", path() + ": no model " + std::to_string(id));
-  return std::move(rows->front());
+  return first_row(query_models("WHERE id = ?", id), "no_model", path() + ": no model " + std::to_string(id));
 }
 
 common::Result<std::vector<std::string>> Reader::integrity_check() {

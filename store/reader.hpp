@@ -8,6 +8,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "common/clock.hpp"
@@ -65,6 +66,23 @@ class SampleCursor {
  public:
   /// Fills `out` with the next sample; false at the end.
   common::Result<bool> next(Sample& out);
+  /// Calls `visit(const Sample&)` for every remaining sample in order. Stops
+  /// at the first read error, or at the first error `visit` returns when it
+  /// returns a common::Result<void>.
+  template <class Visit>
+  common::Result<void> for_each(Visit&& visit) {
+    Sample s;
+    for (;;) {
+      auto more = next(s);
+      if (!more) return std::move(more).error();
+      if (!*more) return {};
+      if constexpr (std::is_void_v<std::invoke_result_t<Visit&, const Sample&>>) {
+        visit(static_cast<const Sample&>(s));
+      } else {
+        if (auto r = visit(static_cast<const Sample&>(s)); !r) return r;
+      }
+    }
+  }
 
  private:
   friend class Reader;

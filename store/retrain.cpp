@@ -164,26 +164,23 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
 
     auto cursor = reader->samples(id, /*learning_only=*/true);
     if (!cursor) return std::move(cursor).error();
-    Sample s;
-    while (true) {
-      auto more = cursor->next(s);
-      if (!more) return std::move(more).error();
-      if (!*more) break;
-      if (auto r = apply_until(s.tick); !r) return std::move(r).error();
+    COMMON_TRY(cursor->for_each([&](const Sample& s) -> common::Result<void> {
+      COMMON_TRY(apply_until(s.tick));
       if (!s.operator_cmd ||
           physical_inputs_by_name(model->normalization, s.frame, phys) != phys.size() ||
           !model->normalization.encode_inputs(phys, x)) {
         ++skipped;
-        continue;
+        return {};
       }
       const std::array<double, 2> target{s.operator_cmd->left_rad_s, s.operator_cmd->right_rad_s};
       if (!model->normalization.encode_outputs(target, y)) {
         ++skipped;
-        continue;
+        return {};
       }
       (void)learn::train(*model, x, y);
       ++observations;
-    }
+      return {};
+    }));
     // Consolidations after the last learning sample of the session.
     if (auto r = apply_until(std::numeric_limits<std::uint64_t>::max()); !r) return std::move(r).error();
   }

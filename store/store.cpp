@@ -122,11 +122,24 @@ bool Store::enqueue(Command command) {
   {
     std::lock_guard lock(mutex_);
     if (commands_.size() >= options_.event_queue_capacity) return false;
-    commands_.push_back(std::move(command));
-    ++commands_queued_;
+    push_locked(std::move(command));
   }
   cv_.notify_one();
   return true;
+}
+
+void Store::push_locked(Command command) {
+  commands_.push_back(std::move(command));
+  ++commands_queued_;  // flush() waits until the writer has executed this many
+}
+
+Store::Command Store::end_session_command(SessionId id, common::Duration end_t) {
+  Command end;
+  end.kind = Command::Kind::end_session;
+  end.id = id;
+  end.t = end_t;
+  end.utc = utc_now_iso();
+  return end;
 }
 
 common::Result<SessionId> Store::start_session(SessionStart info) {
@@ -138,21 +151,13 @@ common::Result<SessionId> Store::start_session(SessionStart info) {
     }
     id = next_session_id_++;
     const SessionId previous = session_.load(std::memory_order_relaxed);
-    if (previous != 0) {
-      Command end;
-      end.kind = Command::Kind::end_session;
-      end.id = previous;
-      end.t = info.start_t;
-      end.utc = utc_now_iso();
-      commands_.push_back(std::move(end));
-    }
+    if (previous != 0) push_locked(end_session_command(previous, info.start_t));
     Command begin;
     begin.kind = Command::Kind::begin_session;
     begin.id = id;
     begin.utc = utc_now_iso();
     begin.session = std::move(info);
-    commands_.push_back(std::move(begin));
-    commands_queued_ += previous != 0 ? 2 : 1;
+    push_locked(std::move(begin));
     // Published under the lock so a session's begin is always queued before
     // any sample stamped with its id can be drained.
     session_.store(id, std::memory_order_release);
@@ -166,13 +171,7 @@ common::Result<void> Store::end_session(common::Duration end_t) {
     std::lock_guard lock(mutex_);
     const SessionId id = session_.load(std::memory_order_relaxed);
     if (id == 0) return common::fail("no_session", path_ + ": no session is being recorded");
-    Command end;
-    end.kind = Command::Kind::end_session;
-    end.id = id;
-    end.t = end_t;
-    end.utc = utc_now_iso();
-    commands_.push_back(std::move(end));
-    ++commands_queued_;
+    push_locked(end_session_command(id, end_t));
     session_.store(0, std::memory_order_release);
   }
   cv_.notify_one();
@@ -233,8 +232,7 @@ common::Result<ModelId> Store::save_model(ModelRecord model) {
     c.id = id;
     c.utc = utc_now_iso();
     c.model = std::move(model);
-    commands_.push_back(std::move(c));
-    ++commands_queued_;
+    push_locked(std::move(c));
   }
   cv_.notify_one();
   return id;

@@ -165,6 +165,9 @@ class Store final : public SampleSink {
 
   Store(std::string path, StoreOptions options, sql::Connection db);
   bool enqueue(Command command);
+  /// Queues one command; the caller holds mutex_ and has checked the capacity.
+  void push_locked(Command command);
+  static Command end_session_command(SessionId id, common::Duration end_t);
   void run() noexcept;
   void report_overflow();
   common::Result<void> execute(const Command& command);

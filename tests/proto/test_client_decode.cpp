@@ -121,17 +121,19 @@ TEST(ClientDecode, TelemetryDuringReplayKeepsSessionAndReplay) {
 
   auto e = (*client)->next_event(5s);
   ASSERT_TRUE(e);
-  auto typed = proto::event_from_json(e->body);
+  auto typed = e->decode_event();
   ASSERT_TRUE(typed) << typed.error().message;
   EXPECT_EQ(std::get<proto::ReplayEndEvent>(*typed), (proto::ReplayEndEvent{4, 2400, "finished"}));
+  EXPECT_EQ(e->decode_error().error().code, "unknown_type");  // an event is not an error line
 
   auto err = (*client)->next_event(5s);
   ASSERT_TRUE(err);
   EXPECT_EQ(err->name, "error");
-  auto typed_error = proto::error_reply_from_json(err->body);
+  auto typed_error = err->decode_error();
   ASSERT_TRUE(typed_error) << typed_error.error().message;
   EXPECT_EQ(typed_error->code, proto::ErrorCode::stale_command);
   EXPECT_FALSE(typed_error->id);
+  EXPECT_EQ(err->decode_event().error().code, "unknown_type");
   (*client)->close();
 }
 
