@@ -62,6 +62,22 @@ std::string render_frame(const MonitorFrame& f, bool ansi) {
     lines.push_back("wheels [rad/s]  commanded L " + fmt("%+.2f", t.wheel_cmd_rad_s[0]) + " R " +
                     fmt("%+.2f", t.wheel_cmd_rad_s[1]) + "   measured L " + fmt("%+.2f", t.wheel_meas_rad_s[0]) +
                     " R " + fmt("%+.2f", t.wheel_meas_rad_s[1]));
+    // What is being recorded, and what a replay is showing: a user watching
+    // a replay must not mistake the recorded sonar for the live robot.
+    std::string recording = "recording ";
+    if (!t.has_store) recording += "off (no database)";
+    else if (t.session_id) recording += "session " + std::to_string(*t.session_id);
+    else recording += "no open session";
+    if (t.lockstep) recording += "   LOCK-STEP (a client steps the clock)";
+    lines.push_back(recording);
+    if (t.replay) {
+      const proto::ReplayInfo& r = *t.replay;
+      const double done = r.samples > 0 ? 100.0 * static_cast<double>(r.played) / static_cast<double>(r.samples) : 100.0;
+      lines.push_back("REPLAY of session " + std::to_string(r.session) + "   sample " + std::to_string(r.played) + "/" +
+                      std::to_string(r.samples) + fmt(" (%.0f %%)", done) + "   recorded t " + fmt("%.2f s", r.t_s) +
+                      " tick " + std::to_string(r.tick) + " mode " + r.mode + "   rate " +
+                      (r.rate > 0.0 ? fmt("%gx", r.rate) : std::string("one sample per tick")));
+    }
     if (t.truth) {
       lines.push_back("pose (sim truth)  x " + fmt("%+.2f m", t.truth->x_m) + "  y " + fmt("%+.2f m", t.truth->y_m) +
                       "  heading " + fmt("%+.1f deg", t.truth->heading_deg));

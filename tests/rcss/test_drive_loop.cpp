@@ -259,6 +259,29 @@ TEST(MonitorView, FrameShowsEveryFieldAndRedrawsInPlace) {
   EXPECT_EQ(plain.find('\x1b'), std::string::npos);
 }
 
+TEST(MonitorView, ShowsTheRecordingSessionAndAReplayInProgress) {
+  rcss::MonitorFrame f;
+  f.address = "robot:7411";
+  f.link_up = true;
+  proto::Telemetry t;
+  t.mode = "replay";
+  f.telemetry = t;
+  EXPECT_NE(rcss::render_frame(f, false).find("recording off (no database)"), std::string::npos);
+  f.telemetry->has_store = true;
+  EXPECT_NE(rcss::render_frame(f, false).find("recording no open session"), std::string::npos);
+  f.telemetry->session_id = 12;
+  f.telemetry->replay = proto::ReplayInfo{4, 1203, 60.15, "teleop", 2.0, 1200, 2400};
+  const std::string s = rcss::render_frame(f, false);
+  EXPECT_NE(s.find("recording session 12"), std::string::npos) << s;
+  EXPECT_NE(s.find("REPLAY of session 4   sample 1200/2400 (50 %)   recorded t 60.15 s tick 1203 mode teleop   rate 2x"),
+            std::string::npos)
+      << s;
+  f.telemetry->replay->rate = 0.0;
+  EXPECT_NE(rcss::render_frame(f, false).find("rate one sample per tick"), std::string::npos);
+  f.telemetry->replay.reset();
+  EXPECT_EQ(rcss::render_frame(f, false).find("REPLAY"), std::string::npos);
+}
+
 TEST(MonitorView, LinkDownAndNoTelemetry) {
   rcss::MonitorFrame f;
   f.address = "robot:7411";
