@@ -106,19 +106,23 @@ void Supervisor::enter_safety(SafetyState state, ModeReason reason, std::string_
 void Supervisor::operator_lost() noexcept {
   zero_now();
   gate_.operator_lost(input_.seq);
+  // The clock goes back to its free run ([control] lockstep_free_run): a
+  // loop still waiting for the lost client's step would never tick again.
+  if (lockstep_client_ != 0) spdlog::info("lock-step off (client {} lost the lease)", lockstep_client_);
   lockstep_client_ = 0;
   if (machine_.safety() == SafetyState::normal && machine_.active().needs_operator()) {
     machine_.to_idle(ModeReason::operator_lost);
   }
 }
 
-void Supervisor::sync_lease(std::uint64_t epoch, std::uint64_t holder) noexcept {
+bool Supervisor::sync_lease(std::uint64_t epoch, std::uint64_t holder) noexcept {
   const std::uint64_t before = lease_.holder();
-  if (!lease_.update(epoch, holder)) return;
+  if (!lease_.update(epoch, holder)) return false;
   if (before != 0) operator_lost();
   gate_.new_lease();
   if (lockstep_client_ != lease_.holder()) lockstep_client_ = 0;
   if (recording_ != nullptr) recording_->on_lease_change(*this, lease_, snapshot_);
+  return true;
 }
 
 void Supervisor::stop_for_store_fault() noexcept {
@@ -225,11 +229,15 @@ void Supervisor::record_sample(const StepResult& out, const std::optional<hal::W
 void Supervisor::process_requests() {
   auto requests = board_.take_requests();
   auto completions = worker_->take_completions();
-  if (requests.empty() && completions.empty()) return;
+  // The lease is read after the requests, so it is at least as new as any of
+  // them. It is applied before the new holder's requests: otherwise the next
+  // tick would treat it as "operator lost" and undo, say, its set_mode. And
+  // it is applied even with nothing queued: between two ticks the loop may
+  // wait for a lock-step client's step, and a client that left while it was
+  // waited for must be seen now (issue 15), not at a tick that never comes.
   const auto [epoch, holder] = board_.lease();
-  // Apply a lease change before the new holder's requests: otherwise the
-  // next tick would treat it as "operator lost" and undo, say, its set_mode.
-  sync_lease(epoch, holder);
+  const bool lease_changed = sync_lease(epoch, holder);
+  if (requests.empty() && completions.empty() && !lease_changed) return;
   // Replies go out only after the state they report is published, so a
   // client acting on a reply (drive after set_mode teleop) never meets the
   // previous state in the io thread.

@@ -57,7 +57,9 @@ class Supervisor {
   /// Configures and activates the robot, loads [model] load_at_start, and
   /// publishes the first snapshot (mode idle). Errors name the device/file.
   [[nodiscard]] common::Result<void> start();
-  /// Executes every queued command and worker completion (replies go to the blackboard).
+  /// Applies a lease change (operator lost: wheels zeroed, lock-step off),
+  /// then executes every queued command and worker completion (replies go to
+  /// the blackboard). Cheap when nothing changed: the loop calls it while it waits.
   void process_requests();
   /// One control cycle at clock.now().
   void tick() noexcept;
@@ -115,7 +117,8 @@ class Supervisor {
 
   void enter_safety(SafetyState state, ModeReason reason, std::string_view fault) noexcept;
   void operator_lost() noexcept;
-  void sync_lease(std::uint64_t epoch, std::uint64_t holder) noexcept;
+  /// Applies the blackboard's lease; true when it changed hands.
+  bool sync_lease(std::uint64_t epoch, std::uint64_t holder) noexcept;
   void zero_now() noexcept;
   void refresh_snapshot_state() noexcept;
   void record_sample(const StepResult& out, const std::optional<hal::WheelCommand>& op_cmd,

@@ -1,6 +1,7 @@
 // Lock-step over the real TCP server: the loop waits for the client's step,
 // runs faster than real time, and the same seed gives the same trace.
 #include "tests/obms/daemon_fixture.hpp"
+#include "tests/support/eventually.hpp"
 
 namespace obms {
 namespace {
@@ -93,6 +94,95 @@ TEST(Lockstep, LoopWaitsForTheClientsStep) {
   EXPECT_EQ(t->tick, tick + 1);
   EXPECT_TRUE(t->lockstep);
 }
+
+// Issue 15, bug 1: the lock-step client is lost (it releases the lease or
+// disconnects) while the loop waits for its step. The daemon must go back
+// to its own clock and apply the operator-lost rule: wheels zero, teleop ->
+// idle (reason operator_lost), every client told; a monitor sees lock-step
+// off and the ticks running again.
+enum class Loss { release, disconnect };
+
+// The next event `name` whose field `key` is `value`, skipping earlier ones.
+std::optional<proto::Event> wait_event_with(proto::Client& c, std::string_view name, const std::string& key,
+                                            const std::string& value) {
+  for (int i = 0; i < 20; ++i) {
+    auto e = c.wait_event(name, 5s);
+    if (!e) return std::nullopt;
+    if (e->body.value(key, std::string()) == value) return e;
+  }
+  return std::nullopt;
+}
+
+void lose_the_stepping_client(Loss loss) {
+  Config config = testing::sim_lockstep_config(5);
+  config.control.lockstep_free_run = FreeRun::realtime;  // the daemon's own clock runs without a stepper
+  RunningDaemon d(config);
+  auto m = d.connect(proto::Role::monitor, "monitor");
+  ASSERT_TRUE(m) << m.error().message;
+  auto& mon = **m;
+  auto c = d.connect(proto::Role::control, "stepper");
+  ASSERT_TRUE(c) << c.error().message;
+  auto& cl = **c;
+  ASSERT_TRUE(cl.request("sim_place", {{"x", 0.8}, {"y", 0.6}, {"heading_deg", 90.0}}));
+  ASSERT_TRUE(cl.set_mode("teleop"));
+  auto ls = cl.request("lockstep", {{"enable", true}});
+  ASSERT_TRUE(ls);
+  std::uint64_t tick = (*ls)["tick"].get<std::uint64_t>();
+  ASSERT_TRUE(cl.drive(0.0, 0.0));
+  ASSERT_TRUE(cl.step(tick));
+  proto::Telemetry last;
+  for (int i = 0; i < 20; ++i) {
+    auto t = cl.telemetry_after(tick, 5s);
+    ASSERT_TRUE(t) << "no telemetry after tick " << tick;
+    tick = t->tick;
+    last = *t;
+    ASSERT_TRUE(cl.drive(3.0, 3.0));
+    ASSERT_TRUE(cl.step(tick));
+  }
+  auto t = cl.telemetry_after(tick, 5s);
+  ASSERT_TRUE(t);
+  tick = t->tick;
+  ASSERT_EQ(t->mode, "teleop");
+  ASSERT_TRUE(t->lockstep);
+  ASSERT_GT(t->wheel_cmd_rad_s[0], 0.5) << "the stepper drives before it is lost";
+  // Lost while the loop waits for its step of `tick`.
+  if (loss == Loss::release) {
+    ASSERT_TRUE(cl.request("release"));
+  } else {
+    c->reset();
+  }
+
+  auto lease = wait_event_with(mon, "lease", "reason", loss == Loss::release ? "released" : "disconnected");
+  ASSERT_TRUE(lease);
+  EXPECT_TRUE(lease->body["operator"].is_null());
+  auto mode = wait_event_with(mon, "mode", "mode", "idle");
+  ASSERT_TRUE(mode) << "the mode must leave teleop when the stepping operator is lost";
+  EXPECT_EQ(mode->body["previous"], "teleop");
+  EXPECT_EQ(mode->body["reason"], "operator_lost");
+  std::optional<proto::Json> st;
+  EXPECT_TRUE(obms_test::eventually([&] {
+    auto r = mon.request("status");
+    if (r) st = *r;
+    return st && (*st)["lockstep"] == false;
+  }, 5s)) << "status.lockstep stays true";
+  ASSERT_TRUE(st);
+  EXPECT_EQ((*st)["mode"], "idle");
+  EXPECT_TRUE((*st)["operator"].is_null());
+
+  // The clock runs on: a monitor (subscribed at any rate) receives ticks
+  // again, with the wheels held at zero.
+  ASSERT_TRUE(mon.subscribe(20.0));
+  auto after = mon.telemetry_after(tick + 3, 5s);
+  ASSERT_TRUE(after) << "no tick after " << tick << ": the clock stayed frozen";
+  EXPECT_FALSE(after->lockstep);
+  EXPECT_EQ(after->mode, "idle");
+  EXPECT_EQ(after->wheel_cmd_rad_s, (std::array<double, 2>{0.0, 0.0}));
+  EXPECT_FALSE(after->operator_info);
+}
+
+TEST(Lockstep, ReleasingTheLeaseEndsLockstepAndStopsTheRobot) { lose_the_stepping_client(Loss::release); }
+
+TEST(Lockstep, DisconnectingEndsLockstepAndStopsTheRobot) { lose_the_stepping_client(Loss::disconnect); }
 
 TEST(Lockstep, RefusedOnTheRealClock) {
   RunningDaemon d(testing::fake_config());
