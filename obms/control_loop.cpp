@@ -57,14 +57,15 @@ void ControlLoop::run_lockstep() {
   const auto period = common::from_seconds(supervisor_.period_s());
   const auto real_period =
       std::chrono::duration_cast<steady_clock::duration>(std::chrono::duration<double>(supervisor_.period_s()));
-  auto next_real = steady_clock::now();
+  RealTimePacer pacer(real_period, steady_clock::now());
+  bool paced = false;  // the real-time pacing released the coming tick
   auto last_beat = steady_clock::now();
   while (!board_.stop_requested()) {
     supervisor_.process_requests();
     supervisor_.tick();
     const auto done = supervisor_.ticks();
-    next_real += real_period;
-    if (steady_clock::now() > next_real + real_period) next_real = steady_clock::now();
+    pacer.after_tick(steady_clock::now(), paced);
+    paced = false;
     if (steady_clock::now() - last_beat > std::chrono::milliseconds(50)) {
       beat();
       last_beat = steady_clock::now();
@@ -84,8 +85,11 @@ void ControlLoop::run_lockstep() {
         board_.wait_for_input(std::chrono::milliseconds(100));
       } else {
         const auto now = steady_clock::now();
-        if (now >= next_real) break;
-        board_.wait_for_input(next_real - now);
+        if (now >= pacer.deadline()) {
+          paced = true;
+          break;
+        }
+        board_.wait_for_input(pacer.deadline() - now);
       }
       if (steady_clock::now() - last_beat > std::chrono::milliseconds(100)) {
         beat();

@@ -6,6 +6,7 @@
 // free-runs as [control] lockstep_free_run says.
 
 #include <atomic>
+#include <chrono>
 #include <functional>
 #include <thread>
 
@@ -15,6 +16,36 @@
 #include "obms/control/supervisor.hpp"
 
 namespace obms {
+
+/// When the lock-step clock's next free-running tick is due in wall time
+/// ([control] lockstep_free_run = "realtime"). Ticks this pacing released
+/// keep a steady cadence, one period apart. A tick released any other way (a
+/// lock-step client's step, "fast", the end of "pause") re-anchors the
+/// deadline one period after that tick: stepped ticks run at the client's
+/// speed, not the wall clock's, so a deadline carried over from them would be
+/// ahead of the wall clock (free run stalls after fast steps) or behind it
+/// (a catch-up burst after slow ones) (issue 15).
+class RealTimePacer {
+ public:
+  using Clock = std::chrono::steady_clock;
+
+  /// `period`: one control period of wall time; the first tick is due at `start`.
+  RealTimePacer(Clock::duration period, Clock::time_point start) noexcept : period_(period), deadline_(start) {}
+
+  /// A tick ran at `now`; `paced`: this pacing released it (its deadline had come).
+  void after_tick(Clock::time_point now, bool paced) noexcept {
+    deadline_ = paced ? deadline_ + period_ : now + period_;
+    // A whole period late already (a slow tick, a loaded machine): start
+    // again from now rather than catch up with a burst of ticks.
+    if (deadline_ <= now) deadline_ = now + period_;
+  }
+  /// When the next free-running tick is due.
+  [[nodiscard]] Clock::time_point deadline() const noexcept { return deadline_; }
+
+ private:
+  Clock::duration period_;
+  Clock::time_point deadline_;
+};
 
 class ControlLoop {
  public:

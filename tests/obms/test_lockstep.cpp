@@ -184,6 +184,56 @@ TEST(Lockstep, ReleasingTheLeaseEndsLockstepAndStopsTheRobot) { lose_the_steppin
 
 TEST(Lockstep, DisconnectingEndsLockstepAndStopsTheRobot) { lose_the_stepping_client(Loss::disconnect); }
 
+// Issue 15, bug 2: after lock-step steps that ran far ahead of the wall
+// clock (here 200 ticks, 10 s of simulated time, stepped in well under
+// that), `lockstep {enable:false}` must hand the clock back to its real-time
+// free run at once: the free run used to wait until the wall clock caught
+// up with the stepped time (a stall of seconds). The bound below is
+// generous but far below that stall.
+TEST(Lockstep, FreeRunResumesAtOnceAfterFastSteps) {
+  Config config = testing::sim_lockstep_config(6);
+  config.control.lockstep_free_run = FreeRun::realtime;
+  RunningDaemon d(config);
+  auto c = d.connect(proto::Role::control, "stepper");
+  ASSERT_TRUE(c) << c.error().message;
+  auto& cl = **c;
+  ASSERT_TRUE(cl.subscribe(config.control.rate_hz));  // every free-running tick too
+  auto ls = cl.request("lockstep", {{"enable", true}});
+  ASSERT_TRUE(ls);
+  std::uint64_t tick = (*ls)["tick"].get<std::uint64_t>();
+  constexpr int kSteps = 200;  // 10 s of simulated time at 20 Hz
+  const auto stepping_began = std::chrono::steady_clock::now();
+  for (int i = 0; i < kSteps; ++i) {
+    ASSERT_TRUE(cl.step(tick));
+    auto t = cl.telemetry_after(tick, 5s);
+    ASSERT_TRUE(t);
+    tick = t->tick;
+  }
+  const double stepped_s = kSteps / config.control.rate_hz;
+  const double stepping_wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - stepping_began).count();
+  if (stepping_wall_s > stepped_s / 2) GTEST_SKIP() << "stepping took " << stepping_wall_s << " s: too slow a machine to show a stall";
+
+  auto off = cl.request("lockstep", {{"enable", false}});
+  ASSERT_TRUE(off);
+  const auto resumed_at = std::chrono::steady_clock::now();
+  const std::uint64_t off_tick = (*off)["tick"].get<std::uint64_t>();
+  auto first = cl.telemetry_after(off_tick, std::chrono::milliseconds(static_cast<int>(1000 * (stepped_s - stepping_wall_s) / 2)));
+  ASSERT_TRUE(first) << "no free-running tick: the clock stalls after lock-step";
+  EXPECT_FALSE(first->lockstep);
+  // No catch-up burst either: 10 more free-running ticks take at least
+  // about 10 periods of wall time (a burst would deliver them back to back).
+  // A loaded machine only makes them slower, so this bound cannot flake.
+  std::uint64_t last = first->tick;
+  while (last < first->tick + 10) {
+    auto t = cl.telemetry_after(last, 5s);
+    ASSERT_TRUE(t);
+    last = t->tick;
+  }
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - resumed_at).count();
+  EXPECT_GE(wall_s, (last - first->tick - 2) / config.control.rate_hz) << (last - first->tick) << " ticks in " << wall_s << " s";
+}
+
 TEST(Lockstep, RefusedOnTheRealClock) {
   RunningDaemon d(testing::fake_config());
   auto c = d.connect(proto::Role::control, "runner");
