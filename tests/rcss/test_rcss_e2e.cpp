@@ -461,6 +461,44 @@ TEST_F(E2eStore, SessionStartStopListAndRetrain) {
   expect_one_error_line(r, "NAME=NUMBER");
 }
 
+// Issue 15, bug 4: `rcss replay` sends replay right after welcome, here
+// also right after the previous operator (rcss session stop) left. The
+// replay must play the whole recorded session to every client and end
+// "finished", never at once with "operator_lost" and nothing played.
+TEST_F(E2eStore, ReplayRightAfterWelcomePlaysTheWholeSession) {
+  auto r = rcss({"session", "start", "--note", "to replay"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  operator_gone();
+  r = rcss({"drive", "--left", "2", "--right", "2", "--for", "0.6"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  operator_gone();
+  r = rcss({"session", "list", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = rcss({"session", "stop"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // No operator_gone() here: the replay's hello follows the last client's exit.
+  auto replay = start_rcss(dir, *daemon, {"replay", "2", "--rate", "4"});
+  // Every client sees the recorded session as live telemetry.
+  monitor->clear_telemetry();
+  auto shown = wait_for(*monitor, [](const Telemetry& t) { return t.mode == "replay" && t.replay && t.replay->played > 0; }, 10s);
+  ASSERT_TRUE(shown) << "no replayed telemetry; obms log:\n" << daemon->log();
+  EXPECT_EQ(shown->replay->session, 2u);
+  const std::uint64_t samples = shown->replay->samples;
+  EXPECT_GT(samples, 5u);
+  ASSERT_TRUE(replay->wait(30s)) << replay->err();
+  EXPECT_EQ(replay->exit_code(), 0) << replay->out() << replay->err();
+  EXPECT_EQ(replay->out(), "replay of session 2 ended: finished, " + std::to_string(samples) + " samples played\n")
+      << replay->err();
+
+  // Again, back to back: each replay connects right after the last one left.
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    SCOPED_TRACE("attempt " + std::to_string(attempt));
+    r = rcss({"replay", "2", "--rate", "4"}, 30s);
+    EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+    EXPECT_EQ(r.out, "replay of session 2 ended: finished, " + std::to_string(samples) + " samples played\n") << r.err;
+  }
+}
+
 TEST_F(E2e, SessionRequestsWithoutADatabaseAreRefused) {
   const auto r = rcss({"session", "list"});
   EXPECT_EQ(r.exit_code, 6);
