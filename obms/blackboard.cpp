@@ -83,11 +83,23 @@ std::pair<std::uint64_t, std::uint64_t> Blackboard::lease() const {
   return {input_.lease_epoch, input_.holder};
 }
 
-bool Blackboard::post_drive(std::uint64_t client_id, std::uint64_t seq, const hal::WheelCommand& cmd,
-                            common::Duration t, bool neutral) {
+DriveVerdict Blackboard::post_drive(std::uint64_t client_id, std::uint64_t seq, const hal::WheelCommand& cmd,
+                                    common::Duration t, bool neutral) {
   std::lock_guard lock(mutex_);
-  if (client_id == 0 || client_id != input_.holder) return false;
-  if (input_.has_command && seq <= input_.seq) return false;
+  if (client_id == 0 || client_id != input_.holder) return DriveVerdict::not_holder;
+  if (input_.has_command && seq <= input_.seq) return DriveVerdict::stale;
+  if (!neutral) {
+    // An acknowledged command that is never applied would lie to the
+    // operator (issue 15), so the operator gate's rule is applied here too,
+    // to its latch as last published. A lease the control thread has not
+    // seen yet will be latched when it does (every lease starts latched:
+    // the operator changed), and all of its seq numbers follow that stop.
+    const bool seen = snapshot_.neutral_lease_epoch == input_.lease_epoch;
+    const bool latched = !seen || snapshot_.neutral_required;
+    const std::uint64_t first = seen ? snapshot_.neutral_first_seq : 0;
+    const bool neutral_since_stop = input_.neutral_seen && input_.neutral_seq >= first;
+    if (latched && !neutral_since_stop) return DriveVerdict::neutral_required;
+  }
   input_.has_command = true;
   input_.command = cmd;
   input_.seq = seq;
@@ -96,7 +108,7 @@ bool Blackboard::post_drive(std::uint64_t client_id, std::uint64_t seq, const ha
     input_.neutral_seen = true;
     input_.neutral_seq = seq;
   }
-  return true;
+  return DriveVerdict::accepted;
 }
 
 void Blackboard::operator_input(OperatorInput& out) const noexcept {

@@ -62,6 +62,8 @@ struct Snapshot {
   bool deadman = false;                   ///< deadman has zeroed the wheels
   std::uint64_t deadman_trips = 0;        ///< counts deadman trips
   bool neutral_required = false;          ///< waiting for a neutral command
+  std::uint64_t neutral_lease_epoch = 0;  ///< the lease the neutral latch refers to (OperatorGate::lease_epoch)
+  std::uint64_t neutral_first_seq = 0;    ///< while latched: a neutral command with this seq or later clears it
   bool intervention = false;              ///< operator overriding the network
   std::optional<std::uint64_t> last_applied_seq;  ///< seq of the last applied command
   FixedString<160> fault;                 ///< HAL fault message, empty when none
@@ -131,6 +133,14 @@ struct LoopReply {
   bool send = true;             ///< false: nothing to send
 };
 
+/// What Blackboard::post_drive() did with a drive command.
+enum class DriveVerdict : std::uint8_t {
+  accepted,          ///< stored: the operator's command from the next tick on
+  not_holder,        ///< the client does not hold the lease: ignored
+  stale,             ///< seq not greater than the last accepted one on this lease: dropped
+  neutral_required,  ///< not neutral while the neutral latch is set: refused, nothing stored
+};
+
 class Blackboard {
  public:
   /// Called (from the control thread) after publish() and push_reply(), to
@@ -152,12 +162,13 @@ class Blackboard {
   void set_lease(std::uint64_t holder);
   /// The current lease epoch and holder.
   [[nodiscard]] std::pair<std::uint64_t, std::uint64_t> lease() const;
-  /// Stores a drive command from `client_id` received at control time t.
-  /// Returns false when it is stale (seq not greater than the last one on
-  /// this lease) or the client does not hold the lease.
+  /// Stores a drive command from `client_id` received at control time t,
+  /// unless it is refused (DriveVerdict): a refused command changes nothing.
   /// `neutral`: the command is within the neutral band (both wheels ~ 0).
-  bool post_drive(std::uint64_t client_id, std::uint64_t seq, const hal::WheelCommand& cmd, common::Duration t,
-                  bool neutral);
+  /// A command is refused with neutral_required exactly when the operator
+  /// gate, as last published, would not apply it (PROTOCOL.md section 6).
+  [[nodiscard]] DriveVerdict post_drive(std::uint64_t client_id, std::uint64_t seq, const hal::WheelCommand& cmd,
+                                        common::Duration t, bool neutral);
   /// Copies the operator's side out (control thread).
   void operator_input(OperatorInput& out) const noexcept;
   /// Queues a request for the control loop and wakes it.

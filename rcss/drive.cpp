@@ -53,6 +53,12 @@ common::Result<void> ClientDriveLink::check(bool& restart_from_neutral) {
       const proto::Json e = body.contains("error") && body["error"].is_object() ? body["error"] : proto::Json::object();
       const std::string code = field(e, "code");
       if (code == "stale_command") continue;  // one dropped duplicate; the next command follows
+      if (code == "neutral_required") {
+        // obms latched a stop (deadman, say) before this command arrived:
+        // it was refused, not applied. Start again from neutral.
+        restart_from_neutral = true;
+        continue;
+      }
       return common::fail(code.empty() ? "internal" : code, "obms refused a drive command: " + field(e, "message"));
     }
   }

@@ -2,15 +2,21 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+
 namespace obms {
 
-void OperatorGate::require_neutral(std::uint64_t current_seq) noexcept {
+void OperatorGate::require_neutral(const OperatorInput& latest) noexcept {
   need_neutral_ = true;
-  stop_seq_ = current_seq;
+  // Between ticks the supervisor's copy of the input may predate a lease
+  // change: the previous holder's seq numbers say nothing about the new
+  // holder's commands (issue 15: a new operator's seq 1.. never counted).
+  if (latest.lease_epoch != lease_epoch_ || !latest.has_command) return;
+  first_counting_seq_ = std::max(first_counting_seq_, latest.seq + 1);
 }
 
-void OperatorGate::operator_lost(std::uint64_t current_seq) noexcept {
-  require_neutral(current_seq);
+void OperatorGate::operator_lost(const OperatorInput& latest) noexcept {
+  require_neutral(latest);
   had_fresh_command_ = false;
 }
 
@@ -30,7 +36,7 @@ GateDecision OperatorGate::decide(common::Duration now, const OperatorInput& in,
       // drives and goes silent is a deadman stop.
       if (policy == DrivePolicy::operator_drives) {
         ++deadman_trips_;
-        require_neutral(in.seq);
+        require_neutral(in);
         d.deadman_stop = true;
         spdlog::warn("deadman: no drive command for {:.3f} s, wheels zeroed", deadman_s_);
       }
@@ -38,10 +44,12 @@ GateDecision OperatorGate::decide(common::Duration now, const OperatorInput& in,
     d.deadman = policy == DrivePolicy::operator_drives;
     return d;
   }
-  if (in.seq > stop_seq_ || !need_neutral_) {
+  const bool this_lease = in.lease_epoch == lease_epoch_;
+  if ((this_lease && in.seq >= first_counting_seq_) || !need_neutral_) {
     // A neutral command newer than the stop counts even if a later one has
     // already replaced it in the mailbox (the operator moved on quickly).
-    if (need_neutral_ && in.neutral_seq > stop_seq_ && in.neutral_seen) need_neutral_ = false;
+    // Blackboard::post_drive() makes the same decision when it answers a drive.
+    if (need_neutral_ && this_lease && in.neutral_seen && in.neutral_seq >= first_counting_seq_) need_neutral_ = false;
     if (!need_neutral_) {
       d.command = in.command;
       had_fresh_command_ = true;

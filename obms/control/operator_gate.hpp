@@ -4,7 +4,9 @@
 // and nothing else sets their state:
 //   - stale: a command older than deadman_s is not in force (deadman);
 //   - neutral latch: after any stop, commands count again only once a
-//     neutral one newer than the stop has arrived;
+//     neutral one newer than the stop has arrived. "Newer" is within one
+//     lease: seq numbers are per lease (PROTOCOL.md section 6), so a stop
+//     remembers the lease it belongs to and a new lease starts afresh;
 //   - the deadman stop itself, counted in deadman_trips().
 // Control thread only.
 
@@ -32,21 +34,34 @@ class OperatorGate {
   /// The command in force at `now` in a mode with `policy`; `drives` is
   /// false when no mode may take commands now (stopped).
   GateDecision decide(common::Duration now, const OperatorInput& input, DrivePolicy policy, bool drives) noexcept;
-  /// Latches the neutral rule: commands up to `current_seq` no longer count.
-  void require_neutral(std::uint64_t current_seq) noexcept;
+  /// Latches the neutral rule: the commands in `latest` (the operator's side
+  /// as last copied from the blackboard) no longer count. A copy from an
+  /// earlier lease than the gate's names another holder's seq numbers and
+  /// only latches.
+  void require_neutral(const OperatorInput& latest) noexcept;
   /// The operator left: latch, and the next deadman is not a trip.
-  void operator_lost(std::uint64_t current_seq) noexcept;
-  /// A new lease: seq numbers start again.
-  void new_lease() noexcept { stop_seq_ = 0; }
+  void operator_lost(const OperatorInput& latest) noexcept;
+  /// A new lease (OperatorInput::lease_epoch): its seq numbers start again,
+  /// and every command on it is newer than any stop before it.
+  void new_lease(std::uint64_t epoch) noexcept {
+    lease_epoch_ = epoch;
+    first_counting_seq_ = 0;
+  }
 
   [[nodiscard]] bool neutral_required() const noexcept { return need_neutral_; }
   [[nodiscard]] std::uint64_t deadman_trips() const noexcept { return deadman_trips_; }
   [[nodiscard]] std::optional<std::uint64_t> last_applied_seq() const noexcept { return last_applied_seq_; }
+  /// The lease the latch refers to (OperatorInput::lease_epoch).
+  [[nodiscard]] std::uint64_t lease_epoch() const noexcept { return lease_epoch_; }
+  /// While latched: the lowest seq of lease_epoch() that is newer than the
+  /// stop (a neutral command from it on clears the latch).
+  [[nodiscard]] std::uint64_t first_counting_seq() const noexcept { return first_counting_seq_; }
 
  private:
   double deadman_s_;
   bool need_neutral_ = true;
-  std::uint64_t stop_seq_ = 0;  // seq in force at the last stop; clearing needs a newer one
+  std::uint64_t lease_epoch_ = 0;         // the lease whose seq numbers first_counting_seq_ compares with
+  std::uint64_t first_counting_seq_ = 0;  // commands below it were received before the last stop
   bool had_fresh_command_ = false;
   std::uint64_t deadman_trips_ = 0;
   std::optional<std::uint64_t> last_applied_seq_;

@@ -69,6 +69,8 @@ void Supervisor::refresh_snapshot_state() noexcept {
   snapshot_.mode_changes = machine_.changes();
   snapshot_.learning = learning_;
   snapshot_.neutral_required = gate_.neutral_required();
+  snapshot_.neutral_lease_epoch = gate_.lease_epoch();
+  snapshot_.neutral_first_seq = gate_.first_counting_seq();
   snapshot_.deadman_trips = gate_.deadman_trips();
   snapshot_.last_applied_seq = gate_.last_applied_seq();
   snapshot_.units = static_cast<std::uint32_t>(learner_.units());
@@ -95,7 +97,7 @@ void Supervisor::enter_safety(SafetyState state, ModeReason reason, std::string_
   machine_.stop(state, reason);
   (void)robot_.emergency_stop();
   zero_now();
-  gate_.require_neutral(input_.seq);
+  gate_.require_neutral(input_);
   if (state == SafetyState::fault) {
     snapshot_.fault.set(fault);
     ++snapshot_.faults;
@@ -105,7 +107,7 @@ void Supervisor::enter_safety(SafetyState state, ModeReason reason, std::string_
 
 void Supervisor::operator_lost() noexcept {
   zero_now();
-  gate_.operator_lost(input_.seq);
+  gate_.operator_lost(input_);
   lockstep_client_ = 0;
   if (machine_.safety() == SafetyState::normal && machine_.active().needs_operator()) {
     machine_.to_idle(ModeReason::operator_lost);
@@ -116,7 +118,7 @@ void Supervisor::sync_lease(std::uint64_t epoch, std::uint64_t holder) noexcept 
   const std::uint64_t before = lease_.holder();
   if (!lease_.update(epoch, holder)) return;
   if (before != 0) operator_lost();
-  gate_.new_lease();
+  gate_.new_lease(lease_.epoch());
   if (lockstep_client_ != lease_.holder()) lockstep_client_ = 0;
   if (recording_ != nullptr) recording_->on_lease_change(*this, lease_, snapshot_);
 }
@@ -124,7 +126,7 @@ void Supervisor::sync_lease(std::uint64_t epoch, std::uint64_t holder) noexcept 
 void Supervisor::stop_for_store_fault() noexcept {
   if (!machine_.moving()) return;
   zero_now();
-  gate_.require_neutral(input_.seq);
+  gate_.require_neutral(input_);
   machine_.to_idle(ModeReason::store_fault);
   snapshot_.wheel_cmd = {};
   refresh_snapshot_state();

@@ -84,7 +84,7 @@ Outcome Supervisor::run(const SetModeCmd& c) {
     if (auto e = next->enter(learner_); !e) return fail(e.error().code, e.error().message);
     // Into a mode where the operator drives, or one that holds still: the
     // next command must start from neutral.
-    if (next->drive_policy() == DrivePolicy::operator_drives || !next->moves()) gate_.require_neutral(input_.seq);
+    if (next->drive_policy() == DrivePolicy::operator_drives || !next->moves()) gate_.require_neutral(input_);
     if (!next->moves()) zero_now();
     machine_.switch_to(*next, ModeReason::request);
   }
@@ -146,7 +146,7 @@ Outcome Supervisor::run(const ResetCmd&) {
     return ok(Json{{"mode", std::string(machine_.name())}});
   }
   machine_.clear();
-  gate_.require_neutral(input_.seq);
+  gate_.require_neutral(input_);
   limiter_.reset();
   return ok(Json{{"mode", "idle"}});
 }

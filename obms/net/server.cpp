@@ -285,9 +285,19 @@ void Server::handle_drive(const std::shared_ptr<Session>& s, const proto::Messag
   }
   const double eps = config_.safety.neutral_rad_s;
   const bool neutral = std::fabs(cmd.left_rad_s) <= eps && std::fabs(cmd.right_rad_s) <= eps;
-  if (!board_.post_drive(s->id_, *seq, cmd, clock_.now(), neutral)) {
-    return error(proto::code::stale_command,
-                 "drive.seq " + std::to_string(*seq) + " is not newer than the last command: dropped");
+  switch (board_.post_drive(s->id_, *seq, cmd, clock_.now(), neutral)) {
+    case DriveVerdict::accepted:
+      break;
+    case DriveVerdict::stale:
+      return error(proto::code::stale_command, "drive.seq " + std::to_string(*seq) +
+                                                   " is not newer than the last command of this lease: dropped");
+    case DriveVerdict::not_holder:
+      return error(proto::code::forbidden, "drive needs the operator lease, which this client does not hold");
+    case DriveVerdict::neutral_required:
+      return error(proto::code::neutral_required,
+                   fmt::format("drive.seq {}: not applied: after a stop, a neutral command (both wheels within {} rad/s "
+                               "of zero) must come first",
+                               *seq, eps));
   }
   if (m.id) s->send_json(proto::make_reply(*m.id, Json{{"seq", *seq}}));
 }

@@ -52,10 +52,15 @@ struct Harness {
     auto replies = board.take_replies();
     return replies.empty() ? proto::Json() : replies.back().message;
   }
-  bool drive(std::uint64_t client, std::uint64_t seq, double l, double r) {
+  /// Posts a drive command as the io thread does; what the blackboard made of it.
+  DriveVerdict post(std::uint64_t client, std::uint64_t seq, double l, double r) {
     const double eps = config.safety.neutral_rad_s;
     return board.post_drive(client, seq, hal::WheelCommand{l, r}, clock.now(),
                             std::fabs(l) <= eps && std::fabs(r) <= eps);
+  }
+  /// True when the command was accepted.
+  bool drive(std::uint64_t client, std::uint64_t seq, double l, double r) {
+    return post(client, seq, l, r) == DriveVerdict::accepted;
   }
   [[nodiscard]] hal::WheelCommand last() const { return robot.last_command(); }
 

@@ -72,7 +72,8 @@ TEST(Safety, AfterDeadmanMotionResumesOnlyFromNeutral) {
   ASSERT_TRUE(h.drive(kOperator, 2, 0.6, 0.6));
   h.ticks(12);  // deadman tripped
   ASSERT_EQ(h.last().left_rad_s, 0.0);
-  ASSERT_TRUE(h.drive(kOperator, 3, 2.0, 2.0));  // a fresh but non-neutral command
+  // A fresh but non-neutral command is refused (not stored, so never applied).
+  EXPECT_EQ(h.post(kOperator, 3, 2.0, 2.0), DriveVerdict::neutral_required);
   h.ticks(3);
   EXPECT_EQ(h.last().left_rad_s, 0.0);
   EXPECT_TRUE(h.supervisor->snapshot().neutral_required);
@@ -100,7 +101,7 @@ TEST(Safety, EnteringTeleopNeedsNeutralFirst) {
   h.board.set_lease(kOperator);
   h.tick();
   ASSERT_EQ(h.request(kOperator, "set_mode", {{"mode", "teleop"}})["type"], "reply");
-  ASSERT_TRUE(h.drive(kOperator, 1, 2.0, 2.0));
+  EXPECT_EQ(h.post(kOperator, 1, 2.0, 2.0), DriveVerdict::neutral_required);
   h.ticks(3);
   EXPECT_EQ(h.last().left_rad_s, 0.0);
   EXPECT_TRUE(h.supervisor->snapshot().neutral_required);
