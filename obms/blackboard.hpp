@@ -127,6 +127,8 @@ struct LoopRequest {
 };
 
 /// What the control loop sends back: a reply/error line for one client.
+/// Every LoopRequest is answered by exactly one LoopReply to its client
+/// (send = false when there is nothing to say); client 0 = an event for all.
 struct LoopReply {
   std::uint64_t client_id = 0;  ///< recipient
   proto::Json message;          ///< reply or error (not sent when the request had no id and succeeded)

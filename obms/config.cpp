@@ -79,13 +79,15 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   {
     OBMS_SECTION(t, top, "server");
     COMMON_TRY(t.only({"listen", "max_line_bytes", "send_queue_telemetry", "send_queue_hard_max", "handshake_timeout_s",
-                     "max_clients", "allow_takeover", "monitor_may_estop", "send_buffer_bytes"}));
+                     "max_clients", "allow_takeover", "monitor_may_estop", "send_buffer_bytes",
+                     "max_requests_in_flight"}));
     std::string listen;
     COMMON_TRY(t.get("listen", listen));
     if (!listen.empty()) COMMON_TRY(apply_listen(c, listen));
     COMMON_TRY(t.get("max_line_bytes", c.server.max_line_bytes));
     COMMON_TRY(t.get("send_queue_telemetry", c.server.send_queue_telemetry));
     COMMON_TRY(t.get("send_queue_hard_max", c.server.send_queue_hard_max));
+    COMMON_TRY(t.get("max_requests_in_flight", c.server.max_requests_in_flight));
     COMMON_TRY(t.get("handshake_timeout_s", c.server.handshake_timeout_s));
     COMMON_TRY(t.get("max_clients", c.server.max_clients));
     COMMON_TRY(t.get("allow_takeover", c.server.allow_takeover));
@@ -308,6 +310,11 @@ common::Result<void> validate(const Config& c) {
   }
   if (c.server.send_queue_telemetry < 1) return bad(s, "server.send_queue_telemetry", "must be >= 1");
   if (c.server.send_queue_hard_max < 16) return bad(s, "server.send_queue_hard_max", "must be >= 16");
+  // Below the hard bound, so that a client's own replies alone can never
+  // overflow its queue: only events sent to a client that does not read can.
+  if (c.server.max_requests_in_flight < 1 || c.server.max_requests_in_flight >= c.server.send_queue_hard_max) {
+    return bad(s, "server.max_requests_in_flight", "must be >= 1 and less than server.send_queue_hard_max");
+  }
   if (!(c.server.handshake_timeout_s > 0.0)) return bad(s, "server.handshake_timeout_s", "must be > 0");
   if (c.server.max_clients < 1) return bad(s, "server.max_clients", "must be >= 1");
   if (c.server.send_buffer_bytes != 0 && (c.server.send_buffer_bytes < 1024 || c.server.send_buffer_bytes > (64u << 20))) {

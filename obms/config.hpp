@@ -28,6 +28,9 @@ struct ServerConfig {
   std::size_t max_line_bytes = 65536;      ///< framing limit [bytes]
   std::size_t send_queue_telemetry = 64;   ///< queued telemetry per client before the oldest is lost
   std::size_t send_queue_hard_max = 1024;  ///< queued replies/events per client before it is dropped
+  /// A client's requests pending (unanswered by the control loop, or their
+  /// replies unsent) beyond which its connection is no longer read.
+  std::size_t max_requests_in_flight = 256;
   double handshake_timeout_s = 10.0;       ///< [s] real time to finish hello/auth
   std::size_t max_clients = 256;           ///< connections beyond are refused
   bool allow_takeover = true;              ///< hello.takeover may take the lease

@@ -257,7 +257,9 @@ void Supervisor::answer(const ReplyTo& to, const common::Result<proto::Json>& re
   } else if (to.id) {
     reply.message = proto::make_reply(*to.id, *result);
   } else {
-    return;  // no id and it worked: nothing to say
+    // No id and it worked: nothing to send, but the io thread still learns
+    // that the request is done (it counts each client's requests in flight).
+    reply.send = false;
   }
   replies_.push_back(std::move(reply));
 }

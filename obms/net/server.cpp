@@ -251,6 +251,7 @@ void Server::handle_request(const std::shared_ptr<Session>& s, const proto::Mess
   r.lease_holder = holder;
   r.id = m.id;
   r.command = std::move(*command);
+  s->loop_posted();  // pending until the control loop answers (back-pressure, obms/net/session.hpp)
   board_.push_request(std::move(r));
 }
 
@@ -319,9 +320,14 @@ void Server::on_wake() {
     if (it != sessions_.end()) it->second->send_json(proto::to_json(proto::DeadmanEvent{common::to_seconds(snap_.t)}));
   }
   for (auto& reply : board_.take_replies()) {
+    if (reply.client_id == 0) {
+      if (reply.send) broadcast(reply.message);  // an event for everyone (recording)
+      continue;
+    }
     const auto it = sessions_.find(reply.client_id);
-    if (reply.client_id == 0 && reply.send) broadcast(reply.message);  // an event for everyone (recording)
-    if (it != sessions_.end() && reply.send) it->second->send_json(reply.message);
+    if (it == sessions_.end()) continue;
+    if (reply.send) it->second->send_json(reply.message);
+    it->second->loop_answered();
   }
   if (snap_.tick == last_tick_) return;
   last_tick_ = snap_.tick;

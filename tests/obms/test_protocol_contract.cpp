@@ -4,7 +4,13 @@
 // the daemon used to disagree. Lock-step (simulated clock) wherever time
 // matters, so nothing here depends on the machine's speed.
 
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include "tests/obms/daemon_fixture.hpp"
+#include "tests/support/eventually.hpp"
 
 namespace obms {
 namespace {
@@ -22,6 +28,68 @@ proto::Telemetry step_once(proto::Client& c, std::uint64_t& tick) {
   tick = t->tick;
   return *t;
 }
+
+// A client that speaks the protocol by hand: it can pipeline, and stop reading.
+class RawClient {
+ public:
+  explicit RawClient(std::uint16_t port, int rcvbuf_bytes = 0) {
+    fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    // Before connect, so the advertised window is small from the start.
+    if (rcvbuf_bytes > 0) ::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf_bytes, sizeof rcvbuf_bytes);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    a.sin_port = htons(port);
+    ok_ = ::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+  }
+  ~RawClient() { ::close(fd_); }
+  RawClient(const RawClient&) = delete;
+  RawClient& operator=(const RawClient&) = delete;
+
+  [[nodiscard]] bool ok() const { return ok_; }
+  /// Writes all of `bytes` (blocking).
+  bool write_all(const std::string& bytes) {
+    std::size_t done = 0;
+    while (done < bytes.size()) {
+      const ssize_t n = ::send(fd_, bytes.data() + done, bytes.size() - done, MSG_NOSIGNAL);
+      if (n <= 0) return false;
+      done += static_cast<std::size_t>(n);
+    }
+    return true;
+  }
+  /// Next line, waiting up to timeout; "" on timeout, EOF or error
+  /// (eof() / reset() tell which).
+  std::string line(std::chrono::milliseconds timeout) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    for (;;) {
+      if (auto l = buf_.next_line()) return *l;
+      const auto left =
+          std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count();
+      if (left <= 0 || eof_ || reset_) return "";
+      pollfd p{fd_, POLLIN, 0};
+      if (::poll(&p, 1, static_cast<int>(left)) <= 0) continue;
+      char b[8192];
+      const ssize_t n = ::recv(fd_, b, sizeof b, 0);
+      if (n == 0) eof_ = true;
+      if (n < 0) reset_ = true;
+      if (n <= 0) return "";
+      buf_.feed(std::string_view(b, static_cast<std::size_t>(n)));
+    }
+  }
+  proto::Json json(std::chrono::milliseconds timeout) {
+    const auto l = line(timeout);
+    return l.empty() ? proto::Json() : proto::Json::parse(l);
+  }
+  [[nodiscard]] bool eof() const { return eof_; }
+  [[nodiscard]] bool reset() const { return reset_; }
+
+ private:
+  int fd_ = -1;
+  bool ok_ = false;
+  bool eof_ = false;
+  bool reset_ = false;
+  proto::LineBuffer buf_{1 << 20};
+};
 
 // Enables lock-step for `c`; returns the current tick.
 std::uint64_t start_lockstep(proto::Client& c) {
@@ -112,6 +180,109 @@ TEST(ProtocolContract, DriveWhileNeutralIsRequiredIsRefusedAndNoOperatorCommandI
   EXPECT_EQ(t.seq, 2u);
 }
 
+
+// Issue 15, bug 5: 1100 requests pipelined in one write used to get 2
+// replies and then EOF (the queue's hard bound closed the connection without
+// a word). With back-pressure every request gets its one reply.
+TEST(ProtocolContract, PipelinedRequestsInOneWriteAllGetTheirReplies) {
+  RunningDaemon d(testing::fake_config());
+  RawClient c(d.port());
+  ASSERT_TRUE(c.ok());
+  ASSERT_TRUE(c.write_all(R"({"type":"hello","version":1,"role":"monitor","name":"pipeliner"})" "\n"));
+  ASSERT_EQ(c.json(5s)["type"], "welcome");
+  // Every third one is answered by the control loop ([loop]), the others by
+  // the io thread: both kinds count as in flight.
+  constexpr int kRequests = 1100;
+  std::string batch;
+  for (int id = 1; id <= kRequests; ++id) {
+    batch += std::string(R"({"type":")") + (id % 3 == 0 ? "model_info" : "ping") + R"(","id":)" + std::to_string(id) +
+             "}\n";
+  }
+  // One write (about 30 KB, far less than the socket buffers hold), then read.
+  ASSERT_TRUE(c.write_all(batch));
+  std::vector<int> seen(kRequests + 1, 0);
+  int replies = 0;
+  int last_ping = 0;
+  while (replies < kRequests) {
+    const auto m = c.json(10s);
+    ASSERT_FALSE(m.is_null()) << "after " << replies << " replies: " << (c.eof() ? "EOF" : c.reset() ? "reset" : "timeout");
+    if (m["type"] == "event") continue;
+    ASSERT_EQ(m["type"], "reply") << m.dump();
+    const int id = m["id"].get<int>();
+    ASSERT_GE(id, 1);
+    ASSERT_LE(id, kRequests);
+    EXPECT_EQ(++seen[id], 1) << "reply " << id << " twice";
+    if (id % 3 != 0) {
+      EXPECT_GT(id, last_ping) << "io replies come in request order";
+      last_ping = id;
+    }
+    ++replies;
+  }
+  // The connection is still served.
+  ASSERT_TRUE(c.write_all(R"({"type":"ping","id":5000})" "\n"));
+  auto m = c.json(5s);
+  while (!m.is_null() && m["type"] == "event") m = c.json(5s);
+  EXPECT_EQ(m["id"], 5000);
+}
+
+// Issue 15, bug 5: a client that never reads used to be reset without the
+// send_queue_overflow line. Its own requests are no longer read beyond the
+// in-flight limit; events push it over the hard bound, and then it gets the
+// documented last line and an orderly end of stream, while a monitor is not
+// disturbed.
+TEST(ProtocolContract, ClientThatNeverReadsGetsOverflowLineThenEndOfStreamAndMonitorsAreUndisturbed) {
+  auto cfg = testing::fake_config();
+  cfg.server.send_queue_hard_max = 64;
+  cfg.server.max_requests_in_flight = 16;
+  cfg.server.send_buffer_bytes = 4096;
+  RunningDaemon d(cfg);
+  auto monitor = d.connect(proto::Role::monitor, "watcher");
+  ASSERT_TRUE(monitor);
+  ASSERT_TRUE((*monitor)->subscribe(20.0));
+  auto op = d.connect(proto::Role::control, "op");
+  ASSERT_TRUE(op);
+
+  RawClient stuck(d.port(), 2048);
+  ASSERT_TRUE(stuck.ok());
+  ASSERT_TRUE(stuck.write_all(R"({"type":"hello","version":1,"role":"monitor","name":"stuck"})" "\n"));
+  // Far more status requests (about 1.5 KB of reply each) than its buffers
+  // and the in-flight limit hold; it reads nothing from here on.
+  std::string batch;
+  for (int id = 1; id <= 300; ++id) batch += R"({"type":"status","id":)" + std::to_string(id) + "}\n";
+  ASSERT_TRUE(stuck.write_all(batch));
+  auto monitors = [&] {
+    auto st = (*monitor)->request("status");
+    return st ? (*st)["clients"]["monitor"].get<int>() : -1;
+  };
+  ASSERT_TRUE(obms_test::eventually([&] { return monitors() == 2; }, 10s));
+  // Mode events go to every client, the one that does not read included.
+  bool gone = false;
+  for (int i = 0; i < 2000 && !gone; ++i) {
+    ASSERT_TRUE((*op)->set_mode(i % 2 == 0 ? "teleop" : "idle"));
+    gone = monitors() == 1;
+  }
+  ASSERT_TRUE(gone) << "the client that does not read was never dropped";
+  // The monitor kept its service throughout.
+  (*monitor)->clear_telemetry();
+  ASSERT_TRUE((*monitor)->next_telemetry(5s));
+  EXPECT_TRUE((*monitor)->ping());
+
+  // Now it reads: what was in transit, then the overflow line, then EOF.
+  proto::Json last;
+  int lines = 0;
+  for (;;) {
+    const auto m = stuck.json(5s);
+    if (m.is_null()) break;
+    last = m;
+    ++lines;
+  }
+  EXPECT_TRUE(stuck.eof()) << "the connection must end with an orderly EOF, not a reset or silence";
+  EXPECT_FALSE(stuck.reset());
+  ASSERT_FALSE(last.is_null()) << "nothing arrived";
+  EXPECT_EQ(last["type"], "error") << last.dump();
+  EXPECT_EQ(last["error"]["code"], "send_queue_overflow") << "after " << lines << " lines";
+  EXPECT_TRUE(last["id"].is_null());
+}
 
 }  // namespace
 }  // namespace obms
