@@ -71,6 +71,10 @@ struct Snapshot {
   std::uint32_t units = 0;                ///< network size
   std::uint64_t observations = 0;         ///< samples the network has seen
   std::uint32_t network_inputs = 0;       ///< network input dimension
+  std::uint64_t samples_used = 0;         ///< observations that trained the network (status.model)
+  std::uint64_t kept_samples = 0;         ///< samples kept for model_consolidate
+  bool mirror = false;                    ///< each observation is also learned mirrored
+  FixedString<16> input_kind;             ///< "sonar" or "sonar+compass" (Learner::input_kind)
   FixedString<128> model_name;            ///< last saved/loaded model name
   std::uint64_t lockstep_client = 0;      ///< client id lock-stepping the loop, 0 = none
   std::int64_t session_id = 0;            ///< recording session open, 0 = none (obms/recording.hpp)

@@ -56,7 +56,9 @@ std::optional<std::string> LineBuffer::next_line() {
       buffer_.clear();
       start_ = 0;
     }
-    if (!line.empty()) return line;
+    // Blank lines are skipped, whitespace-only ones too (PROTOCOL.md section
+    // 1): JSON's own whitespace between messages is not an error.
+    if (line.find_first_not_of(" \t\r") != std::string::npos) return line;
   }
   return std::nullopt;
 }

@@ -26,7 +26,7 @@ class LineBuffer {
   /// Appends received bytes.
   void feed(std::string_view bytes);
   /// Next complete line without its "\n" (and "\r"), or nullopt when none is
-  /// complete yet. Empty lines are skipped. Once overflowed() is true, no
+  /// complete yet. Empty lines and lines of only spaces, tabs and CRs are skipped. Once overflowed() is true, no
   /// more lines come out: framing is lost.
   std::optional<std::string> next_line();
   /// True when a line longer than the limit arrived (complete or not).

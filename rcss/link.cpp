@@ -29,7 +29,9 @@ common::Result<std::unique_ptr<proto::Client>> open_link(const LinkSettings& s, 
   options.port = hp->port;
   options.role = s.role == Role::control ? proto::Role::control : proto::Role::monitor;
   options.name = s.name.empty() ? default_client_name(env) : s.name;
-  options.takeover = s.takeover;
+  // obms refuses a monitor's hello with takeover (bad_field): the global
+  // --takeover flag only concerns the commands that drive.
+  options.takeover = s.takeover && s.role == Role::control;
   options.timeout = s.timeout;
   if (!s.token_file.empty()) {
     auto token = read_token_file(s.token_file);

@@ -187,6 +187,14 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
     // Consolidations after the last learning sample of the session.
     if (auto r = apply_until(std::numeric_limits<std::uint64_t>::max()); !r) return std::move(r).error();
   }
+  if (observations == 0) {
+    // Writing the starting network back as "retrained" would pass an
+    // untrained (or merely copied) network off as a result.
+    std::string ids;
+    for (const SessionId id : request.sessions) ids += (ids.empty() ? "" : ", ") + std::to_string(id);
+    return common::fail("no_samples", path + ": session(s) " + ids + " hold no sample with learning on that can be trained (" +
+                                          std::to_string(skipped) + " skipped): nothing to retrain");
+  }
   if (request.consolidate) {
     if (auto c = model->network.consolidate(); !c) return std::move(c).error();
     ++consolidated;

@@ -58,7 +58,8 @@ struct RetrainResult {
 };
 
 /// Retrains from the database at `path`. Errors name the file and session:
-/// no_session, no_learner (learner_json missing or not a model), bad_model,
+/// no_session, no_samples (no learning sample could be trained: no model),
+/// no_learner (learner_json missing or not a model), bad_model,
 /// bad_param, bad_channel (an input name retrain does not know), db_*.
 common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequest& request);
 

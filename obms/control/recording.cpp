@@ -200,7 +200,9 @@ Outcome Recording::retrain(Supervisor& sup, const LoopRequest& r, const RetrainC
     auto result = store::retrain(store.path(), c.request);
     if (!result) {
       const auto& code = result.error().code;
-      const std::string wire = code == "no_session" ? "no_session" : code.rfind("db_", 0) == 0 ? "store_fault" : "retrain_failed";
+      const std::string wire = code == "no_session" || code == "no_samples" ? code
+                               : code.rfind("db_", 0) == 0                 ? "store_fault"
+                                                                           : "retrain_failed";
       return AnswerReady{to, Error{wire, result.error().message}};
     }
     std::error_code ec;

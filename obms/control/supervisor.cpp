@@ -76,6 +76,11 @@ void Supervisor::refresh_snapshot_state() noexcept {
   snapshot_.units = static_cast<std::uint32_t>(learner_.units());
   snapshot_.observations = learner_.observations();
   snapshot_.network_inputs = static_cast<std::uint32_t>(learner_.network_inputs());
+  // status.model is the model object of model_info (PROTOCOL.md section 7).
+  snapshot_.samples_used = learner_.samples_used();
+  snapshot_.kept_samples = learner_.model().network.kept_samples();
+  snapshot_.mirror = learner_.model().mirror.enabled();
+  snapshot_.input_kind.set(learner_.input_kind());
   snapshot_.model_name.set(model_name_);
   snapshot_.lockstep_client = lockstep_client_;
   const TeachingConfig& tc = teaching_.settings();

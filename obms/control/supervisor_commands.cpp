@@ -70,9 +70,13 @@ Outcome Supervisor::run(const SetModeCmd& c) {
   }
   Mode* next = machine_.registry().find(c.mode);
   if (next == nullptr) {
-    std::string known;
-    for (const auto& n : machine_.registry().names()) known += (known.empty() ? "" : ", ") + n;
-    return fail("bad_field", "set_mode.mode: unknown mode '" + c.mode + "' (known: " + known + ")");
+    // What set_mode can enter: not estop/fault, nor replay (its own request).
+    std::string accepted;
+    for (const auto& n : machine_.registry().names()) {
+      const Mode* m = machine_.registry().find(n);
+      if (m != nullptr && m->selectable()) accepted += (accepted.empty() ? "" : ", ") + n;
+    }
+    return fail("bad_field", "set_mode.mode: unknown mode '" + c.mode + "' (set_mode accepts: " + accepted + ")");
   }
   if (machine_.safety() != SafetyState::normal) {
     return fail("illegal_transition", previous + " -> " + c.mode + " is not allowed: send reset first");

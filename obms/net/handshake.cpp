@@ -59,6 +59,12 @@ void Server::handle_hello(const std::shared_ptr<Session>& s, const proto::Messag
   if (proto::has(m.body, "takeover")) {
     auto t = proto::get_bool(m.body, "takeover", "hello");
     if (!t) return s->fail_and_close(m.id, t.error().code, t.error().message);
+    // A monitor cannot hold the lease: asking to take it is a mistake the
+    // client should hear about, not a flag silently dropped (issue 15).
+    if (*t && *r == proto::Role::monitor) {
+      return s->fail_and_close(m.id, proto::code::bad_field,
+                               "hello.takeover: a monitor cannot take the operator lease (connect as control)");
+    }
     s->takeover_ = *t;
   }
   s->role_ = *r;

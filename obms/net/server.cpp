@@ -178,10 +178,16 @@ Json Server::status_object() const {
               {"neutral_required", n.neutral_required},
               {"teaching", teaching_json(n)},
               {"clients", Json{{"control", controls}, {"monitor", monitors}}},
+              // The same fields as model_info's model object (Supervisor::model_object).
               {"model", Json{{"units", n.units},
                              {"inputs", n.network_inputs},
                              {"outputs", 2},
                              {"observations", n.observations},
+                             {"samples_used", n.samples_used},
+                             {"kept_samples", n.kept_samples},
+                             {"preset", config_.learning.preset},
+                             {"mirror", n.mirror},
+                             {"input_kind", n.input_kind.view()},
                              {"name", n.model_name.empty() ? Json(nullptr) : Json(n.model_name.view())}}},
               {"session", n.session_id != 0 ? Json(n.session_id) : Json(nullptr)},
               {"store", store_status_ ? store_status_() : Json(nullptr)}};
@@ -261,18 +267,31 @@ void Server::handle_drive(const std::shared_ptr<Session>& s, const proto::Messag
   };
   auto seq = proto::get_uint(m.body, "seq", proto::kMaxJsonInteger, "drive");
   if (!seq) return error(seq.error().code, seq.error().message);
-  constexpr double kSane = 1000.0;  // beyond any robot; the limits clip the rest
+  // Each velocity field is in [-kFieldMax, kFieldMax] (its own unit): beyond
+  // any robot, so a number out of it is a client bug; within it, the motion
+  // limits clip the wheel speeds (PROTOCOL.md section 7).
+  constexpr double kFieldMax = 1000.0;
+  const bool wheel_fields = proto::has(m.body, "left") || proto::has(m.body, "right");
+  const bool body_fields = proto::has(m.body, "linear_m_s") || proto::has(m.body, "angular_rad_s");
+  if (wheel_fields && body_fields) {
+    return error(proto::code::bad_field,
+                 "drive: give either left/right [rad/s] or linear_m_s/angular_rad_s [m/s, rad/s], not both");
+  }
+  if (!wheel_fields && !body_fields) {
+    return error(proto::code::missing_field,
+                 "drive.left: required (drive needs left and right [rad/s], or linear_m_s and angular_rad_s)");
+  }
   hal::WheelCommand cmd;
-  if (proto::has(m.body, "left") || proto::has(m.body, "right") || !proto::has(m.body, "linear_m_s")) {
-    auto l = proto::get_number(m.body, "left", -kSane, kSane, "drive");
+  if (wheel_fields) {
+    auto l = proto::get_number(m.body, "left", -kFieldMax, kFieldMax, "drive");
     if (!l) return error(l.error().code, l.error().message);
-    auto r = proto::get_number(m.body, "right", -kSane, kSane, "drive");
+    auto r = proto::get_number(m.body, "right", -kFieldMax, kFieldMax, "drive");
     if (!r) return error(r.error().code, r.error().message);
     cmd = {*l, *r};
   } else {
-    auto v = proto::get_number(m.body, "linear_m_s", -kSane, kSane, "drive");
+    auto v = proto::get_number(m.body, "linear_m_s", -kFieldMax, kFieldMax, "drive");
     if (!v) return error(v.error().code, v.error().message);
-    auto w = proto::get_number(m.body, "angular_rad_s", -kSane, kSane, "drive");
+    auto w = proto::get_number(m.body, "angular_rad_s", -kFieldMax, kFieldMax, "drive");
     if (!w) return error(w.error().code, w.error().message);
     const auto wheels = common::diff_drive::wheel_speeds({*v, *w}, {info_.robot.wheel_radius_m, info_.robot.wheel_base_m});
     cmd = {wheels[0], wheels[1]};

@@ -9,5 +9,5 @@ obms_test(test_obms_teaching SOURCES test_teaching.cpp DEPS obms_daemon obms_hal
 obms_test(test_obms_teaching_e2e SOURCES test_teaching_e2e.cpp DEPS obms_experiment obms_store)
 add_dependencies(test_obms_teaching_e2e obms)
 obms_test(test_obms_user_mode SOURCES test_user_mode.cpp DEPS obms_daemon obms_proto)
-# Issue 15: what PROTOCOL.md promises, over TCP.
-obms_test(test_obms_protocol_contract SOURCES test_protocol_contract.cpp DEPS obms_daemon obms_proto)
+# Issue 15: what PROTOCOL.md promises, over TCP (a database for the recording parts).
+obms_test(test_obms_protocol_contract SOURCES test_protocol_contract.cpp DEPS obms_daemon obms_proto obms_store)

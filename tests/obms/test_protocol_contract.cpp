@@ -9,8 +9,12 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <set>
+
 #include "tests/obms/daemon_fixture.hpp"
+#include "tests/obms_store/fixture.hpp"
 #include "tests/support/eventually.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace obms {
 namespace {
@@ -282,6 +286,183 @@ TEST(ProtocolContract, ClientThatNeverReadsGetsOverflowLineThenEndOfStreamAndMon
   EXPECT_EQ(last["type"], "error") << last.dump();
   EXPECT_EQ(last["error"]["code"], "send_queue_overflow") << "after " << lines << " lines";
   EXPECT_TRUE(last["id"].is_null());
+}
+
+// Issue 15, bug 6 (code fixed): status.model is the whole model object of
+// model_info, input_kind included.
+TEST(ProtocolContract, StatusModelHasEveryFieldOfTheModelObject) {
+  RunningDaemon d(testing::fake_config());
+  auto c = d.connect(proto::Role::monitor, "m");
+  ASSERT_TRUE(c);
+  auto info = (*c)->request("model_info");
+  ASSERT_TRUE(info) << info.error().message;
+  auto st = (*c)->request("status");
+  ASSERT_TRUE(st);
+  const auto& model = (*st)["model"];
+  std::set<std::string> info_keys;
+  std::set<std::string> status_keys;
+  for (const auto& [k, v] : info->items()) info_keys.insert(k);
+  for (const auto& [k, v] : model.items()) status_keys.insert(k);
+  EXPECT_EQ(status_keys, info_keys);
+  EXPECT_EQ(model["input_kind"], (*info)["input_kind"]);
+  EXPECT_TRUE(model["input_kind"] == "sonar" || model["input_kind"] == "sonar+compass") << model.dump();
+  EXPECT_EQ(model["preset"], (*info)["preset"]);
+  EXPECT_EQ(model["mirror"], (*info)["mirror"]);
+}
+
+// Issue 15, bug 6 (spec fixed): without a database telemetry has no
+// `session` field, and status says `session: null`.
+TEST(ProtocolContract, WithoutADatabaseTelemetryHasNoSessionFieldAndStatusSaysNull) {
+  RunningDaemon d(testing::fake_config());
+  RawClient c(d.port());
+  ASSERT_TRUE(c.write_all(R"({"type":"hello","version":1,"role":"monitor","name":"m"})" "\n"));
+  ASSERT_EQ(c.json(5s)["type"], "welcome");
+  ASSERT_TRUE(c.write_all(R"({"type":"status","id":1})" "\n" R"({"type":"subscribe","rate_hz":20})" "\n"));
+  bool status_seen = false;
+  bool telemetry_seen = false;
+  while (!status_seen || !telemetry_seen) {
+    const auto m = c.json(5s);
+    ASSERT_FALSE(m.is_null());
+    if (m["type"] == "reply" && m["id"] == 1) {
+      status_seen = true;
+      ASSERT_TRUE(m["result"].contains("session"));
+      EXPECT_TRUE(m["result"]["session"].is_null());
+      EXPECT_TRUE(m["result"]["store"].is_null());
+    } else if (m["type"] == "telemetry") {
+      telemetry_seen = true;
+      EXPECT_FALSE(m.contains("session")) << m.dump();
+    }
+  }
+}
+
+// ... and with one, telemetry carries it (the open session's id).
+TEST(ProtocolContract, WithADatabaseTelemetryCarriesTheSession) {
+  obms_test::TempDir dir;
+  obms_store_test::RecordingDaemon d(obms_store_test::sim_config(dir));
+  auto c = d.connect(proto::Role::control, "op");
+  std::uint64_t tick = start_lockstep(*c);
+  const auto t = step_once(*c, tick);
+  EXPECT_TRUE(t.has_store);
+  EXPECT_TRUE(t.session_id) << "auto_session opened one at start-up";
+}
+
+// Issue 15, bug 6 (spec made explicit): hello or auth after the handshake is
+// bad_message with the request's id, and the connection survives.
+TEST(ProtocolContract, AuthAfterTheHandshakeIsBadMessage) {
+  RunningDaemon d(testing::fake_config());
+  RawClient c(d.port());
+  ASSERT_TRUE(c.write_all(R"({"type":"hello","version":1,"role":"monitor","name":"m"})" "\n"));
+  ASSERT_EQ(c.json(5s)["type"], "welcome");
+  ASSERT_TRUE(c.write_all(R"({"type":"auth","id":7,"hmac":"00"})" "\n"));
+  const auto e = c.json(5s);
+  EXPECT_EQ(e["error"]["code"], "bad_message") << e.dump();
+  EXPECT_EQ(e["id"], 7);
+  ASSERT_TRUE(c.write_all(R"({"type":"ping","id":8})" "\n"));
+  EXPECT_EQ(c.json(5s)["id"], 8);
+}
+
+// Issue 15, bug 6 (code fixed): a whitespace-only line is ignored like an
+// empty one, not answered bad_json.
+TEST(ProtocolContract, WhitespaceOnlyLinesAreIgnored) {
+  RunningDaemon d(testing::fake_config());
+  RawClient c(d.port());
+  ASSERT_TRUE(c.write_all("  \t \r\n" R"({"type":"hello","version":1,"role":"monitor","name":"m"})" "\n"));
+  ASSERT_EQ(c.json(5s)["type"], "welcome");
+  ASSERT_TRUE(c.write_all("\n   \n\t\r\n \r\n" R"({"type":"ping","id":1})" "\n"));
+  const auto m = c.json(5s);
+  EXPECT_EQ(m["type"], "reply") << m.dump();
+  EXPECT_EQ(m["id"], 1);
+}
+
+// Issue 15, bug 6 (code fixed): an unknown mode's error lists the modes
+// set_mode accepts (not estop/fault, which it refuses).
+TEST(ProtocolContract, UnknownModeErrorListsTheModesSetModeAccepts) {
+  RunningDaemon d(testing::fake_config());
+  auto c = d.connect(proto::Role::control, "op");
+  ASSERT_TRUE(c);
+  auto r = (*c)->set_mode("warp");
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "bad_field");
+  EXPECT_EQ(r.error().message, "set_mode.mode: unknown mode 'warp' (set_mode accepts: idle, teleop, autonomous)");
+  // Each one listed is accepted.
+  for (const char* mode : {"teleop", "autonomous", "idle"}) {
+    auto m = (*c)->set_mode(mode);
+    EXPECT_TRUE(m || m.error().code == "no_model") << mode << ": " << m.error().code;
+  }
+}
+
+// Issue 15, bug 6 (code fixed): a monitor's takeover: true is refused, not
+// silently ignored.
+TEST(ProtocolContract, MonitorAskingForTakeoverIsRefused) {
+  RunningDaemon d(testing::fake_config());
+  auto op = d.connect(proto::Role::control, "op");
+  ASSERT_TRUE(op);
+  auto m = d.connect(proto::Role::monitor, "m", {}, /*takeover=*/true);
+  ASSERT_FALSE(m);
+  EXPECT_EQ(m.error().code, "bad_field");
+  EXPECT_NE(m.error().message.find("hello.takeover"), std::string::npos) << m.error().message;
+  // takeover: false is fine for a monitor, and the lease did not move.
+  RawClient raw(d.port());
+  ASSERT_TRUE(raw.write_all(R"({"type":"hello","version":1,"role":"monitor","name":"m2","takeover":false})" "\n"));
+  const auto w = raw.json(5s);
+  EXPECT_EQ(w["type"], "welcome");
+  EXPECT_EQ(w["lease"], false);
+  auto st = (*op)->request("status");
+  ASSERT_TRUE(st);
+  EXPECT_EQ((*st)["operator"]["name"], "op");
+}
+
+// Issue 15, bug 6 (specified): wheel and body velocities together are
+// bad_field; each field lies in -1000..1000; half a pair is missing_field.
+TEST(ProtocolContract, DriveFieldsAreEitherWheelOrBodyVelocitiesWithinPlusMinus1000) {
+  // Lock-step, never stepped: no tick runs, so no deadman can latch between requests.
+  RunningDaemon d(testing::sim_lockstep_config(6));
+  auto c = d.connect(proto::Role::control, "op");
+  ASSERT_TRUE(c);
+  ASSERT_TRUE((*c)->set_mode("teleop"));
+  auto drive = [&](proto::Json fields) { return (*c)->request("drive", std::move(fields)); };
+  auto code = [](const common::Result<proto::Json>& r) { return r ? std::string("ok") : r.error().code; };
+  std::uint64_t seq = 1;
+  ASSERT_EQ(code(drive({{"seq", seq++}, {"left", 0.0}, {"right", 0.0}})), "ok");  // neutral first
+  EXPECT_EQ(code(drive({{"seq", seq}, {"left", 1.0}, {"right", 1.0}, {"linear_m_s", 0.1}, {"angular_rad_s", 0.0}})),
+            "bad_field");
+  EXPECT_EQ(code(drive({{"seq", seq}, {"left", 1.0}, {"angular_rad_s", 0.0}})), "bad_field");
+  EXPECT_EQ(code(drive({{"seq", seq}})), "missing_field");
+  auto half = drive({{"seq", seq}, {"angular_rad_s", 0.5}});
+  ASSERT_FALSE(half);
+  EXPECT_EQ(half.error().code, "missing_field");
+  EXPECT_NE(half.error().message.find("drive.linear_m_s"), std::string::npos) << half.error().message;
+  EXPECT_EQ(code(drive({{"seq", seq}, {"left", 1000.5}, {"right", 0.0}})), "bad_field");
+  EXPECT_EQ(code(drive({{"seq", seq}, {"left", 0.0}, {"right", -1001.0}})), "bad_field");
+  EXPECT_EQ(code(drive({{"seq", seq}, {"linear_m_s", 1000.01}, {"angular_rad_s", 0.0}})), "bad_field");
+  EXPECT_EQ(code(drive({{"seq", seq}, {"linear_m_s", 0.0}, {"angular_rad_s", -1000.01}})), "bad_field");
+  // The bounds themselves are accepted (the limits clip them).
+  EXPECT_EQ(code(drive({{"seq", seq++}, {"left", 1000.0}, {"right", -1000.0}})), "ok");
+  EXPECT_EQ(code(drive({{"seq", seq++}, {"linear_m_s", -1000.0}, {"angular_rad_s", 1000.0}})), "ok");
+}
+
+// Issue 15, bug 6 (specified): retraining sessions without a single sample
+// with learning on is no_samples, and no model is written.
+TEST(ProtocolContract, RetrainOfASessionWithoutLearningSamplesIsNoSamples) {
+  obms_test::TempDir dir;
+  auto cfg = obms_store_test::sim_config(dir);
+  cfg.learning.on_at_start = false;
+  obms_store_test::RecordingDaemon d(cfg);
+  auto c = d.connect(proto::Role::control, "op");
+  std::uint64_t tick = start_lockstep(*c);
+  for (int i = 0; i < 10; ++i) step_once(*c, tick);  // idle: recorded, nothing learned
+  auto stopped = c->request("session_stop");
+  ASSERT_TRUE(stopped) << stopped.error().message;
+  const auto session = (*stopped)["session"].get<std::int64_t>();
+  auto list = c->request("session_list");
+  ASSERT_TRUE(list);
+  ASSERT_FALSE((*list)["sessions"].empty());
+  EXPECT_GT((*list)["sessions"].back()["samples"].get<int>(), 0);
+  EXPECT_EQ((*list)["sessions"].back()["learning_samples"], 0);
+  auto r = c->request("retrain", {{"sessions", {session}}, {"name", "empty.json"}}, 20s);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "no_samples") << r.error().message;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("models") + "/empty.json"));
 }
 
 }  // namespace
