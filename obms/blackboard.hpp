@@ -62,6 +62,8 @@ struct Snapshot {
   bool deadman = false;                   ///< deadman has zeroed the wheels
   std::uint64_t deadman_trips = 0;        ///< counts deadman trips
   bool neutral_required = false;          ///< waiting for a neutral command
+  std::uint64_t neutral_lease_epoch = 0;  ///< the lease the neutral latch refers to (OperatorGate::lease_epoch)
+  std::uint64_t neutral_first_seq = 0;    ///< while latched: a neutral command with this seq or later clears it
   bool intervention = false;              ///< operator overriding the network
   std::optional<std::uint64_t> last_applied_seq;  ///< seq of the last applied command
   FixedString<160> fault;                 ///< HAL fault message, empty when none
@@ -69,6 +71,10 @@ struct Snapshot {
   std::uint32_t units = 0;                ///< network size
   std::uint64_t observations = 0;         ///< samples the network has seen
   std::uint32_t network_inputs = 0;       ///< network input dimension
+  std::uint64_t samples_used = 0;         ///< observations that trained the network (status.model)
+  std::uint64_t kept_samples = 0;         ///< samples kept for model_consolidate
+  bool mirror = false;                    ///< each observation is also learned mirrored
+  FixedString<16> input_kind;             ///< "sonar" or "sonar+compass" (Learner::input_kind)
   FixedString<128> model_name;            ///< last saved/loaded model name
   std::uint64_t lockstep_client = 0;      ///< client id lock-stepping the loop, 0 = none
   std::int64_t session_id = 0;            ///< recording session open, 0 = none (obms/recording.hpp)
@@ -125,10 +131,20 @@ struct LoopRequest {
 };
 
 /// What the control loop sends back: a reply/error line for one client.
+/// Every LoopRequest is answered by exactly one LoopReply to its client
+/// (send = false when there is nothing to say); client 0 = an event for all.
 struct LoopReply {
   std::uint64_t client_id = 0;  ///< recipient
   proto::Json message;          ///< reply or error (not sent when the request had no id and succeeded)
   bool send = true;             ///< false: nothing to send
+};
+
+/// What Blackboard::post_drive() did with a drive command.
+enum class DriveVerdict : std::uint8_t {
+  accepted,          ///< stored: the operator's command from the next tick on
+  not_holder,        ///< the client does not hold the lease: ignored
+  stale,             ///< seq not greater than the last accepted one on this lease: dropped
+  neutral_required,  ///< not neutral while the neutral latch is set: refused, nothing stored
 };
 
 class Blackboard {
@@ -152,12 +168,13 @@ class Blackboard {
   void set_lease(std::uint64_t holder);
   /// The current lease epoch and holder.
   [[nodiscard]] std::pair<std::uint64_t, std::uint64_t> lease() const;
-  /// Stores a drive command from `client_id` received at control time t.
-  /// Returns false when it is stale (seq not greater than the last one on
-  /// this lease) or the client does not hold the lease.
+  /// Stores a drive command from `client_id` received at control time t,
+  /// unless it is refused (DriveVerdict): a refused command changes nothing.
   /// `neutral`: the command is within the neutral band (both wheels ~ 0).
-  bool post_drive(std::uint64_t client_id, std::uint64_t seq, const hal::WheelCommand& cmd, common::Duration t,
-                  bool neutral);
+  /// A command is refused with neutral_required exactly when the operator
+  /// gate, as last published, would not apply it (PROTOCOL.md section 6).
+  [[nodiscard]] DriveVerdict post_drive(std::uint64_t client_id, std::uint64_t seq, const hal::WheelCommand& cmd,
+                                        common::Duration t, bool neutral);
   /// Copies the operator's side out (control thread).
   void operator_input(OperatorInput& out) const noexcept;
   /// Queues a request for the control loop and wakes it.

@@ -37,6 +37,12 @@ common::Result<void> ClientDriveLink::check(bool& restart_from_neutral) {
         return common::fail(code.empty() ? "internal" : code, "obms refused a drive command: " + field(err, "message"));
       }
       if (e->code == proto::ErrorCode::stale_command) continue;  // one dropped duplicate; the next command follows
+      if (e->code == proto::ErrorCode::neutral_required) {
+        // obms latched a stop (deadman, say) before this command arrived:
+        // it was refused, not applied. Start again from neutral.
+        restart_from_neutral = true;
+        continue;
+      }
       return common::fail(std::string(proto::to_string(e->code)), "obms refused a drive command: " + e->message);
     }
     auto typed = event->decode_event();

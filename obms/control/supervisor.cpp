@@ -69,11 +69,18 @@ void Supervisor::refresh_snapshot_state() noexcept {
   snapshot_.mode_changes = machine_.changes();
   snapshot_.learning = learning_;
   snapshot_.neutral_required = gate_.neutral_required();
+  snapshot_.neutral_lease_epoch = gate_.lease_epoch();
+  snapshot_.neutral_first_seq = gate_.first_counting_seq();
   snapshot_.deadman_trips = gate_.deadman_trips();
   snapshot_.last_applied_seq = gate_.last_applied_seq();
   snapshot_.units = static_cast<std::uint32_t>(learner_.units());
   snapshot_.observations = learner_.observations();
   snapshot_.network_inputs = static_cast<std::uint32_t>(learner_.network_inputs());
+  // status.model is the model object of model_info (PROTOCOL.md section 7).
+  snapshot_.samples_used = learner_.samples_used();
+  snapshot_.kept_samples = learner_.model().network.kept_samples();
+  snapshot_.mirror = learner_.model().mirror.enabled();
+  snapshot_.input_kind.set(learner_.input_kind());
   snapshot_.model_name.set(model_name_);
   snapshot_.lockstep_client = lockstep_client_;
   const TeachingConfig& tc = teaching_.settings();
@@ -95,7 +102,7 @@ void Supervisor::enter_safety(SafetyState state, ModeReason reason, std::string_
   machine_.stop(state, reason);
   (void)robot_.emergency_stop();
   zero_now();
-  gate_.require_neutral(input_.seq);
+  gate_.require_neutral(input_);
   if (state == SafetyState::fault) {
     snapshot_.fault.set(fault);
     ++snapshot_.faults;
@@ -105,7 +112,7 @@ void Supervisor::enter_safety(SafetyState state, ModeReason reason, std::string_
 
 void Supervisor::operator_lost() noexcept {
   zero_now();
-  gate_.operator_lost(input_.seq);
+  gate_.operator_lost(input_);
   // The clock goes back to its free run ([control] lockstep_free_run): a
   // loop still waiting for the lost client's step would never tick again.
   if (lockstep_client_ != 0) spdlog::info("lock-step off (client {} lost the lease)", lockstep_client_);
@@ -119,7 +126,7 @@ bool Supervisor::sync_lease(std::uint64_t epoch, std::uint64_t holder) noexcept 
   const std::uint64_t before = lease_.holder();
   if (!lease_.update(epoch, holder)) return false;
   if (before != 0) operator_lost();
-  gate_.new_lease();
+  gate_.new_lease(lease_.epoch());
   if (lockstep_client_ != lease_.holder()) lockstep_client_ = 0;
   if (recording_ != nullptr) recording_->on_lease_change(*this, lease_, snapshot_);
   return true;
@@ -128,7 +135,7 @@ bool Supervisor::sync_lease(std::uint64_t epoch, std::uint64_t holder) noexcept 
 void Supervisor::stop_for_store_fault() noexcept {
   if (!machine_.moving()) return;
   zero_now();
-  gate_.require_neutral(input_.seq);
+  gate_.require_neutral(input_);
   machine_.to_idle(ModeReason::store_fault);
   snapshot_.wheel_cmd = {};
   refresh_snapshot_state();
@@ -263,7 +270,9 @@ void Supervisor::answer(const ReplyTo& to, const common::Result<proto::Json>& re
   } else if (to.id) {
     reply.message = proto::make_reply(*to.id, *result);
   } else {
-    return;  // no id and it worked: nothing to say
+    // No id and it worked: nothing to send, but the io thread still learns
+    // that the request is done (it counts each client's requests in flight).
+    reply.send = false;
   }
   replies_.push_back(std::move(reply));
 }

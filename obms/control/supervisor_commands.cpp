@@ -70,9 +70,13 @@ Outcome Supervisor::run(const SetModeCmd& c) {
   }
   Mode* next = machine_.registry().find(c.mode);
   if (next == nullptr) {
-    std::string known;
-    for (const auto& n : machine_.registry().names()) known += (known.empty() ? "" : ", ") + n;
-    return fail("bad_field", "set_mode.mode: unknown mode '" + c.mode + "' (known: " + known + ")");
+    // What set_mode can enter: not estop/fault, nor replay (its own request).
+    std::string accepted;
+    for (const auto& n : machine_.registry().names()) {
+      const Mode* m = machine_.registry().find(n);
+      if (m != nullptr && m->selectable()) accepted += (accepted.empty() ? "" : ", ") + n;
+    }
+    return fail("bad_field", "set_mode.mode: unknown mode '" + c.mode + "' (set_mode accepts: " + accepted + ")");
   }
   if (machine_.safety() != SafetyState::normal) {
     return fail("illegal_transition", previous + " -> " + c.mode + " is not allowed: send reset first");
@@ -84,7 +88,7 @@ Outcome Supervisor::run(const SetModeCmd& c) {
     if (auto e = next->enter(learner_); !e) return fail(e.error().code, e.error().message);
     // Into a mode where the operator drives, or one that holds still: the
     // next command must start from neutral.
-    if (next->drive_policy() == DrivePolicy::operator_drives || !next->moves()) gate_.require_neutral(input_.seq);
+    if (next->drive_policy() == DrivePolicy::operator_drives || !next->moves()) gate_.require_neutral(input_);
     if (!next->moves()) zero_now();
     machine_.switch_to(*next, ModeReason::request);
   }
@@ -146,7 +150,7 @@ Outcome Supervisor::run(const ResetCmd&) {
     return ok(Json{{"mode", std::string(machine_.name())}});
   }
   machine_.clear();
-  gate_.require_neutral(input_.seq);
+  gate_.require_neutral(input_);
   limiter_.reset();
   return ok(Json{{"mode", "idle"}});
 }
