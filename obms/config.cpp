@@ -109,13 +109,14 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   }
   {
     OBMS_SECTION(t, top, "control");
-    COMMON_TRY(t.only({"rate_hz", "clock", "lockstep_free_run", "watchdog_s"}));
+    COMMON_TRY(t.only({"rate_hz", "clock", "lockstep_free_run", "watchdog_s", "max_command_age_s"}));
     std::string clock;
     std::string free_run;
     COMMON_TRY(t.get("rate_hz", c.control.rate_hz));
     COMMON_TRY(t.get("clock", clock));
     COMMON_TRY(t.get("lockstep_free_run", free_run));
     COMMON_TRY(t.get("watchdog_s", c.control.watchdog_s));
+    COMMON_TRY(t.get("max_command_age_s", c.control.max_command_age_s));
     if (clock == "real") c.control.clock = ClockKind::real;
     else if (clock == "lockstep") c.control.clock = ClockKind::lockstep;
     else if (!clock.empty()) return t.error("clock", "must be \"real\" or \"lockstep\", got \"" + clock + "\"");
@@ -316,6 +317,9 @@ common::Result<void> validate(const Config& c) {
   if (c.control.clock == ClockKind::lockstep && c.hal.backend != "sim" && c.hal.backend != "fake") {
     return bad(s, "control.clock", "lockstep needs a simulated backend (hal.backend = \"sim\"), not \"" + c.hal.backend +
                                        "\": real boards run on the real clock");
+  }
+  if (!(c.control.max_command_age_s >= 0.0 && c.control.max_command_age_s <= 10.0)) {
+    return bad(s, "control.max_command_age_s", "must be in [0, 10] (0 = off)");
   }
   if (c.model.dir.empty()) return bad(s, "model.dir", "must not be empty");
   return {};

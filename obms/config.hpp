@@ -47,6 +47,10 @@ struct ControlConfig {
   ClockKind clock = ClockKind::real;       ///< real or lockstep (simulated backends only)
   FreeRun lockstep_free_run = FreeRun::realtime;  ///< lock-step clock without a lock-step client
   double watchdog_s = 0.0;                 ///< [s] WATCHDOG=1 interval; 0 = from WATCHDOG_USEC or 1 s
+  /// [s] real time: a drive stamped with sent_ms that spent longer than this
+  /// on the link (beyond its fastest recent trip) is refused as late_command
+  /// (obms/control/transit_delay.hpp); 0 = never refused.
+  double max_command_age_s = 0.3;
 };
 
 /// [safety]

@@ -329,7 +329,7 @@ common::Result<std::uint64_t> Client::drive(double left_rad_s, double right_rad_
   std::lock_guard lock(write_mutex_);
   const std::uint64_t seq = next_seq_++;
   const std::string line =
-      encode(Json{{"type", "drive"}, {"seq", seq}, {"left", left_rad_s}, {"right", right_rad_s}});
+      encode(Json{{"type", "drive"}, {"seq", seq}, {"left", left_rad_s}, {"right", right_rad_s}, {"sent_ms", sent_ms()}});
   std::size_t done = 0;
   while (done < line.size()) {
     const ssize_t n = ::send(fd_, line.data() + done, line.size() - done, MSG_NOSIGNAL);
@@ -348,9 +348,17 @@ common::Result<std::uint64_t> Client::drive_velocity(double linear_m_s, double a
     std::lock_guard lock(write_mutex_);
     seq = next_seq_++;
   }
-  auto r = write_line(encode(Json{{"type", "drive"}, {"seq", seq}, {"linear_m_s", linear_m_s}, {"angular_rad_s", angular_rad_s}}));
+  auto r = write_line(encode(Json{{"type", "drive"},
+                                  {"seq", seq},
+                                  {"linear_m_s", linear_m_s},
+                                  {"angular_rad_s", angular_rad_s},
+                                  {"sent_ms", sent_ms()}}));
   if (!r) return std::move(r).error();
   return seq;
+}
+
+std::uint64_t Client::sent_ms() const noexcept {
+  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - epoch_).count());
 }
 
 std::uint64_t Client::next_seq() const noexcept {
@@ -362,7 +370,7 @@ common::Result<void> Client::step(std::uint64_t tick) { return send("step", Json
 
 common::Result<double> Client::ping() {
   const auto start = Clock::now();
-  auto r = request("ping");
+  auto r = request("ping", Json{{"sent_ms", sent_ms()}});
   if (!r) return std::move(r).error();
   return std::chrono::duration<double>(Clock::now() - start).count();
 }

@@ -79,15 +79,17 @@ class Client {
   /// Sends one raw line as is (tests of malformed input); a "\n" is appended.
   common::Result<void> send_raw(std::string_view line);
 
-  /// Sends `drive` {seq, left, right} [rad/s] without id; returns the seq used.
+  /// Sends `drive` {seq, left, right} [rad/s] without id, stamped with
+  /// sent_ms (obms refuses it as late_command if the link held it too long);
+  /// returns the seq used.
   common::Result<std::uint64_t> drive(double left_rad_s, double right_rad_s);
-  /// Sends `drive` {seq, linear_m_s, angular_rad_s} without id.
+  /// Sends `drive` {seq, linear_m_s, angular_rad_s, sent_ms} without id.
   common::Result<std::uint64_t> drive_velocity(double linear_m_s, double angular_rad_s);
   /// Next seq drive() will use (seq numbers start at 1 and increase by one).
   [[nodiscard]] std::uint64_t next_seq() const noexcept;
   /// Lock-step acknowledgement of tick `tick` (no id).
   common::Result<void> step(std::uint64_t tick);
-  /// Round trip of a `ping` request [s].
+  /// Round trip of a `ping` request (stamped with sent_ms) [s].
   common::Result<double> ping();
   /// Asks for telemetry at rate_hz (0 stops); returns the effective rate.
   common::Result<double> subscribe(double rate_hz);
@@ -138,8 +140,12 @@ class Client {
   void reader_loop();
   void dispatch(Message message);
   void mark_disconnected(common::Error why);
+  /// The `sent_ms` stamp of a drive or ping: [ms] on the steady clock since
+  /// this Client was made (PROTOCOL.md section 6, "Late commands").
+  [[nodiscard]] std::uint64_t sent_ms() const noexcept;
 
   ClientOptions options_;
+  const std::chrono::steady_clock::time_point epoch_ = std::chrono::steady_clock::now();
   int fd_ = -1;
   LineBuffer inbox_;
   Welcome welcome_;

@@ -19,7 +19,7 @@ namespace proto {
   X(bad_json) X(bad_message) X(unknown_type) X(missing_field) X(bad_field) X(line_too_long)     \
   X(not_ready) X(bad_version) X(auth_failed) X(handshake_timeout) X(lease_held)                 \
   X(too_many_clients) X(shutting_down) X(send_queue_overflow) X(forbidden) X(illegal_transition) \
-  X(wrong_mode) X(stale_command) X(no_model) X(bumper_pressed) X(hal_fault) X(not_simulated)    \
+  X(wrong_mode) X(stale_command) X(late_command) X(no_model) X(bumper_pressed) X(hal_fault) X(not_simulated)    \
   X(not_lockstep) X(bad_tick) X(model_io) X(bad_model) X(no_samples) X(ill_conditioned)         \
   X(no_store) X(no_session) X(store_fault) X(busy) X(retrain_failed) X(internal)
 
@@ -56,7 +56,7 @@ inline constexpr std::array kAllErrorCodes = {
 /// Header-only (constexpr) so every target that compiles proto's sources
 /// directly, such as the fuzzer, gets it without another source file.
 [[nodiscard]] constexpr std::optional<ErrorCode> error_code_from_string(std::string_view wire) noexcept {
-  // A linear scan over 34 short strings: errors are rare, and a lookup built
+  // A linear scan over 35 short strings: errors are rare, and a lookup built
   // on to_string() cannot disagree with it.
   for (const ErrorCode c : kAllErrorCodes) {
     if (to_string(c) == wire) return c;

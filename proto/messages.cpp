@@ -223,6 +223,7 @@ Json to_json(const Welcome& w) {
          {"limits", Json{{"max_wheel_speed_rad_s", w.max_wheel_speed_rad_s},
                          {"max_wheel_accel_rad_s2", w.max_wheel_accel_rad_s2}}}};
   if (w.drive_modes) j["drive_modes"] = *w.drive_modes;
+  if (w.max_command_age_s) j["max_command_age_s"] = *w.max_command_age_s;
   return j;
 }
 
@@ -261,6 +262,10 @@ common::Result<Welcome> welcome_from_json(const Json& j) {
   if (has(j, "drive_modes")) {
     COMMON_TRY_VAR(drive_modes, get_strings(j, "drive_modes", m));
     w.drive_modes = std::move(*drive_modes);
+  }
+  if (has(j, "max_command_age_s")) {
+    COMMON_TRY_VAR(age, get_number(j, "max_command_age_s", 0.0, kBig, m));
+    w.max_command_age_s = *age;
   }
 
   constexpr std::string_view rm = "welcome.robot";

@@ -95,6 +95,10 @@ struct Welcome {
   /// servers that do not send it yet (then nullopt, and a client assumes
   /// teleop and autonomous).
   std::optional<std::vector<std::string>> drive_modes;
+  /// [s] a stamped drive longer than this on the link is refused as
+  /// late_command (section 6; 0 = never). Optional on the wire: absent from
+  /// older servers, which do not check.
+  std::optional<double> max_command_age_s;
   // welcome.robot
   std::size_t sonar_count = 0;                ///< robot.sonar_count
   std::vector<double> sonar_angles_deg;       ///< robot.sonar_angles_deg [deg], one per sonar

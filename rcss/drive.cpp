@@ -53,6 +53,9 @@ common::Result<void> ClientDriveLink::check(bool& restart_from_neutral) {
       const proto::Json e = body.contains("error") && body["error"].is_object() ? body["error"] : proto::Json::object();
       const std::string code = field(e, "code");
       if (code == "stale_command") continue;  // one dropped duplicate; the next command follows
+      // One command the link held too long (issue 15): dropped, and the
+      // next one, 50 ms later, is fresh; the deadman covers a longer hold-up.
+      if (code == "late_command") continue;
       return common::fail(code.empty() ? "internal" : code, "obms refused a drive command: " + field(e, "message"));
     }
   }

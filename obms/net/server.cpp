@@ -197,6 +197,7 @@ void Server::handle_request(const std::shared_ptr<Session>& s, const proto::Mess
   };
   const bool holder = holder_ == s->id_;
   if (t == "ping") {
+    if (!accept_transit(s, m)) return;
     board_.latest(snap_);
     return reply(Json{{"t", common::to_seconds(clock_.now())}});
   }
@@ -258,6 +259,7 @@ void Server::handle_drive(const std::shared_ptr<Session>& s, const proto::Messag
   auto error = [&](std::string_view code, std::string_view message) {
     s->send_json(proto::make_error(m.id, code, message));
   };
+  if (!accept_transit(s, m)) return;  // late: dropped before it can reach the wheels
   auto seq = proto::get_uint(m.body, "seq", proto::kMaxJsonInteger, "drive");
   if (!seq) return error(seq.error().code, seq.error().message);
   constexpr double kSane = 1000.0;  // beyond any robot; the limits clip the rest

@@ -81,6 +81,10 @@ class Server {
   void grant(const std::shared_ptr<Session>& s);
   void handle_request(const std::shared_ptr<Session>& s, const proto::Message& m);
   void handle_drive(const std::shared_ptr<Session>& s, const proto::Message& m);
+  /// Reads the optional `sent_ms` of a ping or drive and learns the link's
+  /// delay from it; false (the error is sent) when it is malformed or the
+  /// drive is late (obms/net/link_rules.cpp).
+  [[nodiscard]] bool accept_transit(const std::shared_ptr<Session>& s, const proto::Message& m);
   void set_holder(std::uint64_t id, const char* reason);
   void broadcast(const proto::Json& message);
   [[nodiscard]] proto::Json status_object() const;
@@ -93,6 +97,9 @@ class Server {
   const Config& config_;
   Blackboard& board_;
   common::Clock& clock_;
+  // Real time for what happens on the links (transit delay, silence), even
+  // when the control clock is simulated: a network delays in real time.
+  common::SteadyClock link_clock_;
   ServerInfo info_;
   asio::ip::tcp::acceptor acceptor_;
   int wake_fd_ = -1;

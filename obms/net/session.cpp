@@ -89,6 +89,7 @@ void Session::read() {
       return;
     }
     if (self->phase_ == Phase::closing) return;
+    self->heard_at_ = self->server_.link_clock_.now();
     self->inbox_.feed(std::string_view(self->buf_.data(), n));
     while (self->phase_ != Phase::closing) {
       auto line = self->inbox_.next_line();

@@ -10,6 +10,7 @@
 #include <optional>
 #include <string>
 
+#include "obms/control/transit_delay.hpp"
 #include "obms/net/server.hpp"
 #include "proto/codec.hpp"
 
@@ -60,6 +61,8 @@ class Session : public std::enable_shared_from_this<Session> {
   double rate_hz_ = 0.0;
   double last_sent_t_ = -1e300;
   std::uint64_t dropped_ = 0;
+  common::Duration heard_at_{0};  ///< [ns] link clock when bytes from this client last arrived
+  TransitDelay transit_;          ///< learns this client's clock offset from sent_ms
 
  private:
   struct Outgoing {

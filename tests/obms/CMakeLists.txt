@@ -9,3 +9,5 @@ obms_test(test_obms_teaching SOURCES test_teaching.cpp DEPS obms_daemon obms_hal
 obms_test(test_obms_teaching_e2e SOURCES test_teaching_e2e.cpp DEPS obms_experiment obms_store)
 add_dependencies(test_obms_teaching_e2e obms)
 obms_test(test_obms_user_mode SOURCES test_user_mode.cpp DEPS obms_daemon obms_proto)
+# Bad links (issue 15): late commands and silent lease holders, through a TCP proxy.
+obms_test(test_obms_link SOURCES test_link.cpp test_link_rules.cpp DEPS obms_daemon obms_proto obms_test_tcp_proxy)

@@ -123,6 +123,7 @@ TEST(ErrorCode, StringConstantsNameTheirOwnEnumerator) {
       {proto::code::illegal_transition, ErrorCode::illegal_transition},
       {proto::code::wrong_mode, ErrorCode::wrong_mode},
       {proto::code::stale_command, ErrorCode::stale_command},
+      {proto::code::late_command, ErrorCode::late_command},
       {proto::code::no_model, ErrorCode::no_model},
       {proto::code::bumper_pressed, ErrorCode::bumper_pressed},
       {proto::code::hal_fault, ErrorCode::hal_fault},

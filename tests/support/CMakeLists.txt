@@ -7,3 +7,8 @@ target_link_libraries(obms_test_alloc_counter PRIVATE obms_warnings)
 
 # The helpers' own tests (their own binary: the counting operator new).
 obms_test(test_support SOURCES test_support.cpp DEPS obms_test_alloc_counter)
+
+# A TCP proxy that delays or black-holes a link (issue 15), for the link tests.
+add_library(obms_test_tcp_proxy STATIC tcp_proxy.cpp)
+target_include_directories(obms_test_tcp_proxy PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(obms_test_tcp_proxy PUBLIC obms_asio PRIVATE obms_warnings)
