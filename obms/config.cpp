@@ -109,7 +109,8 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   }
   {
     OBMS_SECTION(t, top, "control");
-    COMMON_TRY(t.only({"rate_hz", "clock", "lockstep_free_run", "watchdog_s", "max_command_age_s"}));
+    COMMON_TRY(t.only({"rate_hz", "clock", "lockstep_free_run", "watchdog_s", "max_command_age_s",
+                       "holder_silence_timeout_s"}));
     std::string clock;
     std::string free_run;
     COMMON_TRY(t.get("rate_hz", c.control.rate_hz));
@@ -117,6 +118,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.get("lockstep_free_run", free_run));
     COMMON_TRY(t.get("watchdog_s", c.control.watchdog_s));
     COMMON_TRY(t.get("max_command_age_s", c.control.max_command_age_s));
+    COMMON_TRY(t.get("holder_silence_timeout_s", c.control.holder_silence_timeout_s));
     if (clock == "real") c.control.clock = ClockKind::real;
     else if (clock == "lockstep") c.control.clock = ClockKind::lockstep;
     else if (!clock.empty()) return t.error("clock", "must be \"real\" or \"lockstep\", got \"" + clock + "\"");
@@ -320,6 +322,11 @@ common::Result<void> validate(const Config& c) {
   }
   if (!(c.control.max_command_age_s >= 0.0 && c.control.max_command_age_s <= 10.0)) {
     return bad(s, "control.max_command_age_s", "must be in [0, 10] (0 = off)");
+  }
+  const double silence_s = c.control.holder_silence_timeout_s;
+  // Below 0.5 s a client's heartbeat (a third of it) would flood the link.
+  if (!(silence_s == 0.0 || (silence_s >= 0.5 && silence_s <= 3600.0))) {
+    return bad(s, "control.holder_silence_timeout_s", "must be 0 (off) or in [0.5, 3600]");
   }
   if (c.model.dir.empty()) return bad(s, "model.dir", "must not be empty");
   return {};

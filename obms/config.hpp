@@ -51,6 +51,10 @@ struct ControlConfig {
   /// on the link (beyond its fastest recent trip) is refused as late_command
   /// (obms/control/transit_delay.hpp); 0 = never refused.
   double max_command_age_s = 0.3;
+  /// [s] real time: a lease holder from which nothing arrived this long
+  /// loses the lease, "timed_out" (obms/control/holder_liveness.hpp); 0 =
+  /// never (a half-open link then keeps the lease until TCP gives up).
+  double holder_silence_timeout_s = 3.0;
 };
 
 /// [safety]

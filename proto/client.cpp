@@ -7,6 +7,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <fcntl.h>
@@ -73,6 +74,14 @@ common::Result<std::unique_ptr<Client>> Client::connect(ClientOptions options) {
     c->connected_ = true;
   }
   c->reader_ = std::thread([raw = c.get()] { raw->reader_loop(); });
+  // A third of the server's silence timeout leaves two heartbeats of margin.
+  auto every = c->options_.heartbeat;
+  if (const auto& t = c->welcome_.holder_silence_timeout_s; t && *t > 0.0) {
+    every = std::min(every, std::chrono::milliseconds(static_cast<std::int64_t>(*t * 1000.0 / 3.0)));
+  }
+  if (every > std::chrono::milliseconds::zero()) {
+    c->heartbeat_ = std::thread([raw = c.get(), every] { raw->heartbeat_loop(every); });
+  }
   return c;
 }
 
@@ -135,6 +144,7 @@ common::Result<void> Client::write_line(const std::string& line) {
     }
     done += static_cast<std::size_t>(n);
   }
+  last_write_ms_.store(sent_ms());
   return {};
 }
 
@@ -274,6 +284,23 @@ void Client::dispatch(Message message) {
   }
 }
 
+void Client::heartbeat_loop(std::chrono::milliseconds every) {
+  std::unique_lock lock(mutex_);
+  for (;;) {
+    if (stopping_ || !connected_) return;
+    const auto idle = std::chrono::milliseconds(static_cast<std::int64_t>(sent_ms() - last_write_ms_.load()));
+    if (idle < every) {
+      cv_.wait_for(lock, every - idle);
+      continue;
+    }
+    lock.unlock();
+    // Without id: a ping that succeeds gets no reply, so idle costs one short line.
+    const bool sent = static_cast<bool>(send("ping", Json{{"sent_ms", sent_ms()}}));
+    lock.lock();
+    if (!sent) return;  // the link is gone; the reader reports it
+  }
+}
+
 void Client::mark_disconnected(common::Error why) {
   std::lock_guard lock(mutex_);
   connected_ = false;
@@ -339,6 +366,7 @@ common::Result<std::uint64_t> Client::drive(double left_rad_s, double right_rad_
     }
     done += static_cast<std::size_t>(n);
   }
+  last_write_ms_.store(sent_ms());
   return seq;
 }
 
@@ -453,7 +481,14 @@ std::optional<common::Error> Client::disconnect_reason() const {
 }
 
 void Client::close() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+  }
+  cv_.notify_all();
+  // Shut down first: it also ends a heartbeat blocked in send().
   if (fd_ >= 0) ::shutdown(fd_, SHUT_RDWR);
+  if (heartbeat_.joinable()) heartbeat_.join();
   if (reader_.joinable()) reader_.join();
   std::lock_guard lock(mutex_);
   connected_ = false;

@@ -8,6 +8,7 @@
 //
 // Knows nothing of obms internals: only what PROTOCOL.md says.
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -37,6 +38,10 @@ struct ClientOptions {
   std::chrono::milliseconds timeout{5000};  ///< connect, handshake and default request timeout
   std::size_t telemetry_queue_max = 4096;   ///< queued telemetry kept; oldest lost beyond
   std::size_t max_line_bytes = kDefaultMaxLineBytes;  ///< longest line accepted from the server
+  /// A `ping` (no id, stamped) goes out when nothing was sent for this long,
+  /// so that obms knows the link is alive (PROTOCOL.md section 4,
+  /// "Liveness"); at most a third of welcome.holder_silence_timeout_s. 0 = none.
+  std::chrono::milliseconds heartbeat{1000};
 };
 
 /// The teaching perturbation fields of `set_learning` (PROTOCOL.md section
@@ -140,6 +145,8 @@ class Client {
   void reader_loop();
   void dispatch(Message message);
   void mark_disconnected(common::Error why);
+  /// Sends the heartbeat ping whenever nothing was written for `every`.
+  void heartbeat_loop(std::chrono::milliseconds every);
   /// The `sent_ms` stamp of a drive or ping: [ms] on the steady clock since
   /// this Client was made (PROTOCOL.md section 6, "Late commands").
   [[nodiscard]] std::uint64_t sent_ms() const noexcept;
@@ -166,6 +173,9 @@ class Client {
   bool connected_ = false;
   std::optional<common::Error> disconnect_reason_;
   std::thread reader_;
+  bool stopping_ = false;  // close() was called: the heartbeat ends
+  std::atomic<std::uint64_t> last_write_ms_{0};  // sent_ms() of the last complete write
+  std::thread heartbeat_;
 };
 
 }  // namespace proto

@@ -224,6 +224,7 @@ Json to_json(const Welcome& w) {
                          {"max_wheel_accel_rad_s2", w.max_wheel_accel_rad_s2}}}};
   if (w.drive_modes) j["drive_modes"] = *w.drive_modes;
   if (w.max_command_age_s) j["max_command_age_s"] = *w.max_command_age_s;
+  if (w.holder_silence_timeout_s) j["holder_silence_timeout_s"] = *w.holder_silence_timeout_s;
   return j;
 }
 
@@ -266,6 +267,10 @@ common::Result<Welcome> welcome_from_json(const Json& j) {
   if (has(j, "max_command_age_s")) {
     COMMON_TRY_VAR(age, get_number(j, "max_command_age_s", 0.0, kBig, m));
     w.max_command_age_s = *age;
+  }
+  if (has(j, "holder_silence_timeout_s")) {
+    COMMON_TRY_VAR(silence, get_number(j, "holder_silence_timeout_s", 0.0, kBig, m));
+    w.holder_silence_timeout_s = *silence;
   }
 
   constexpr std::string_view rm = "welcome.robot";

@@ -99,6 +99,10 @@ struct Welcome {
   /// late_command (section 6; 0 = never). Optional on the wire: absent from
   /// older servers, which do not check.
   std::optional<double> max_command_age_s;
+  /// [s] a lease holder from which nothing arrives this long loses the lease
+  /// (section 4, "Liveness"; 0 = never). Optional on the wire: absent from
+  /// older servers.
+  std::optional<double> holder_silence_timeout_s;
   // welcome.robot
   std::size_t sonar_count = 0;                ///< robot.sonar_count
   std::vector<double> sonar_angles_deg;       ///< robot.sonar_angles_deg [deg], one per sonar
@@ -208,14 +212,14 @@ struct ModeEvent {
 struct LeaseEvent {
   static constexpr std::string_view kName = "lease";
   std::optional<OperatorInfo> operator_info;  ///< new holder (wire key "operator"), null = none
-  std::string reason;                         ///< granted, released, disconnected, taken_over
+  std::string reason;                         ///< granted, released, disconnected, taken_over, timed_out
   friend bool operator==(const LeaseEvent&, const LeaseEvent&) = default;
 };
 
 /// To the previous holder only: its lease was taken.
 struct LeaseLostEvent {
   static constexpr std::string_view kName = "lease_lost";
-  std::string reason;             ///< taken_over
+  std::string reason;             ///< taken_over, timed_out (this client was silent)
   std::optional<OperatorInfo> by; ///< who took it, or null
   friend bool operator==(const LeaseLostEvent&, const LeaseLostEvent&) = default;
 };

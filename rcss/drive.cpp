@@ -30,6 +30,10 @@ common::Result<void> ClientDriveLink::check(bool& restart_from_neutral) {
   while (auto event = client_.next_event(0ms)) {
     const proto::Json& body = event->body;
     if (event->name == "lease_lost") {
+      if (field(body, "reason") == "timed_out") {
+        return common::fail("lease_lost", "obms released the operator lease: nothing from rcss reached it for "
+                                          "holder_silence_timeout_s (the link stalled); the drive ended");
+      }
       std::string by;
       if (body.contains("by") && body["by"].is_object()) by = " by '" + field(body["by"], "name") + "'";
       return common::fail("lease_lost", "the operator lease was taken" + by + "; the drive ended");

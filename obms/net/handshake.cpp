@@ -128,6 +128,7 @@ Json Server::welcome_object(const Session& s) const {
   w.modes = info_.modes;
   w.drive_modes = info_.drive_modes;
   w.max_command_age_s = config_.control.max_command_age_s;
+  w.holder_silence_timeout_s = config_.control.holder_silence_timeout_s;
   w.sonar_count = info_.robot.sonars.size();
   for (const auto& sp : info_.robot.sonars) {
     w.sonar_angles_deg.push_back(sp.angle_deg);

@@ -141,6 +141,7 @@ std::optional<proto::OperatorInfo> Server::holder_info() const {
 void Server::set_holder(std::uint64_t id, const char* reason) {
   holder_ = id;
   board_.set_lease(id);
+  watch_holder();
   broadcast(proto::to_json(proto::LeaseEvent{holder_info(), reason}));
   spdlog::info("operator lease: {} ({})", id == 0 ? std::string("none") : "client " + std::to_string(id), reason);
 }

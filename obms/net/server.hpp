@@ -85,6 +85,11 @@ class Server {
   /// delay from it; false (the error is sent) when it is malformed or the
   /// drive is late (obms/net/link_rules.cpp).
   [[nodiscard]] bool accept_transit(const std::shared_ptr<Session>& s, const proto::Message& m);
+  /// (Re)arms the timer that takes the lease from a silent holder, or stops
+  /// it when nobody holds the lease (obms/net/link_rules.cpp).
+  void watch_holder();
+  /// The timer fired for `watched`: releases its lease if it is still silent.
+  void check_holder(std::uint64_t watched);
   void set_holder(std::uint64_t id, const char* reason);
   void broadcast(const proto::Json& message);
   [[nodiscard]] proto::Json status_object() const;
@@ -117,6 +122,7 @@ class Server {
   std::function<void()> shutdown_done_;
   std::function<proto::Json()> store_status_;
   std::unique_ptr<asio::steady_timer> shutdown_timer_;
+  asio::steady_timer holder_timer_{io_};  ///< due when the lease holder becomes silent
 };
 
 }  // namespace obms

@@ -108,5 +108,84 @@ TEST(LateCommands, DrivesHeldUpOnTheLinkAreRefusedAndDoNotMoveTheRobot) {
   EXPECT_TRUE(drive_until(driver, watcher, 2.0, moving));
 }
 
+// The lease holder (connected through `link`) and a monitor connected
+// directly, on a daemon whose silence timeout is `silence_s`.
+struct HolderAndWatcher {
+  explicit HolderAndWatcher(double silence_s) : daemon(config(silence_s)), link(daemon.port()) {}
+  static Config config(double silence_s) {
+    auto c = testing::fake_config();
+    c.control.holder_silence_timeout_s = silence_s;
+    return c;
+  }
+  RunningDaemon daemon;
+  obms_test::TcpProxy link;
+};
+
+std::string holder_name(proto::Client& watcher) {
+  auto st = watcher.request("status");
+  if (!st || !(*st)["operator"].is_object()) return "";
+  return (*st)["operator"]["name"].get<std::string>();
+}
+
+// Bug 8, the other half: a holder that is idle but alive is heard through
+// the client library's heartbeat and keeps the lease over many timeouts.
+TEST(SilentHolder, AnIdleHolderKeepsTheLeaseByItsHeartbeat) {
+  HolderAndWatcher h(2.0);
+  auto w = h.daemon.connect(proto::Role::monitor, "watcher");
+  ASSERT_TRUE(w) << w.error().message;
+  auto& watcher = **w;
+  auto a = connect_to(h.link.port(), proto::Role::control, "alice");
+  ASSERT_TRUE(a) << a.error().message;
+  ASSERT_TRUE((*a)->welcome().holder_silence_timeout_s);
+  EXPECT_DOUBLE_EQ(*(*a)->welcome().holder_silence_timeout_s, 2.0);
+  auto granted = watcher.wait_event("lease", 5s);
+  ASSERT_TRUE(granted);
+  EXPECT_EQ(granted->body["reason"], "granted");
+  // Alice sends nothing herself for three timeouts: the lease does not change.
+  EXPECT_FALSE(watcher.wait_event("lease", 6s)) << "the heartbeat did not keep the lease";
+  EXPECT_EQ(holder_name(watcher), "alice");
+}
+
+// Bug 8: the holder's link dies without a FIN. Before, the lease stayed with
+// it until TCP gave up (minutes); now it is released after the timeout and a
+// second client takes it without takeover.
+TEST(SilentHolder, ABlackHoledHolderLosesTheLeaseAndAnotherClientTakesItWithoutTakeover) {
+  HolderAndWatcher h(1.0);
+  auto w = h.daemon.connect(proto::Role::monitor, "watcher");
+  ASSERT_TRUE(w) << w.error().message;
+  auto& watcher = **w;
+  auto a = connect_to(h.link.port(), proto::Role::control, "alice");
+  ASSERT_TRUE(a) << a.error().message;
+  ASSERT_TRUE((*a)->set_mode("teleop"));
+  ASSERT_TRUE(watcher.wait_event("lease", 5s));  // granted to alice
+  ASSERT_EQ(holder_name(watcher), "alice");
+
+  // Both of the proxy's sockets stay open; nothing goes through any more.
+  h.link.black_hole(true);
+  auto lost = watcher.wait_event("lease", 20s);
+  ASSERT_TRUE(lost) << "the silent holder kept the lease";
+  EXPECT_EQ(lost->body["reason"], "timed_out");
+  EXPECT_TRUE(lost->body["operator"].is_null());
+  // The lease ending is an operator loss: teleop falls back to idle.
+  auto mode = watcher.wait_event("mode", 5s);
+  ASSERT_TRUE(mode);
+  EXPECT_EQ(mode->body["mode"], "idle");
+  EXPECT_EQ(mode->body["reason"], "operator_lost");
+  // Alice was not disconnected (no FIN came): she is a monitor now.
+  auto st = watcher.request("status");
+  ASSERT_TRUE(st);
+  EXPECT_EQ((*st)["clients"]["control"], 0);
+  EXPECT_EQ((*st)["clients"]["monitor"], 2);
+
+  // A second operator gets the lease with a plain hello, no takeover.
+  auto b = h.daemon.connect(proto::Role::control, "bob", {}, /*takeover=*/false);
+  ASSERT_TRUE(b) << b.error().message;
+  EXPECT_TRUE((*b)->welcome().lease);
+  auto granted = watcher.wait_event("lease", 5s);
+  ASSERT_TRUE(granted);
+  EXPECT_EQ(granted->body["reason"], "granted");
+  EXPECT_EQ(holder_name(watcher), "bob");
+}
+
 }  // namespace
 }  // namespace obms

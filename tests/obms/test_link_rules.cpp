@@ -6,6 +6,7 @@
 #include <algorithm>
 
 #include "obms/config.hpp"
+#include "obms/control/holder_liveness.hpp"
 #include "obms/control/transit_delay.hpp"
 
 namespace obms {
@@ -65,6 +66,30 @@ TEST(LinkConfig, MaxCommandAgeIsReadAndChecked) {
   auto typo = parse_config("[control]\nmax_command_age = 0.25\n", "obms.toml");
   ASSERT_FALSE(typo);
   EXPECT_NE(typo.error().message.find("max_command_age"), std::string::npos) << typo.error().message;
+}
+
+TEST(HolderLiveness, SilentOnlyOnceTheTimeoutPassedSinceTheLastBytes) {
+  const HolderLiveness rule(3.0);
+  ASSERT_TRUE(rule.enabled());
+  EXPECT_EQ(rule.silent_at(at_ms(1000.0)), at_ms(4000.0));
+  EXPECT_FALSE(rule.silent(at_ms(1000.0), at_ms(3999.0)));
+  EXPECT_TRUE(rule.silent(at_ms(1000.0), at_ms(4000.0)));
+  // Off: a holder is never silent.
+  const HolderLiveness off(0.0);
+  EXPECT_FALSE(off.enabled());
+  EXPECT_FALSE(off.silent(at_ms(0.0), at_ms(1e9)));
+}
+
+TEST(LinkConfig, HolderSilenceTimeoutIsReadAndChecked) {
+  EXPECT_DOUBLE_EQ(Config{}.control.holder_silence_timeout_s, 3.0);
+  auto c = parse_config("[control]\nholder_silence_timeout_s = 0\n", "obms.toml");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_DOUBLE_EQ(c->control.holder_silence_timeout_s, 0.0);
+  EXPECT_TRUE(validate(*c));
+  c->control.holder_silence_timeout_s = 0.1;  // the heartbeat would have to run at 30 Hz
+  auto bad = validate(*c);
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("control.holder_silence_timeout_s"), std::string::npos) << bad.error().message;
 }
 
 }  // namespace
