@@ -7,6 +7,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <fcntl.h>
@@ -70,6 +71,14 @@ common::Result<std::unique_ptr<Client>> Client::connect(ClientOptions options) {
     c->connected_ = true;
   }
   c->reader_ = std::thread([raw = c.get()] { raw->reader_loop(); });
+  // A third of the server's silence timeout leaves two heartbeats of margin.
+  auto every = c->options_.heartbeat;
+  if (const auto& t = c->welcome_.holder_silence_timeout_s; t && *t > 0.0) {
+    every = std::min(every, std::chrono::milliseconds(static_cast<std::int64_t>(*t * 1000.0 / 3.0)));
+  }
+  if (every > std::chrono::milliseconds::zero()) {
+    c->heartbeat_ = std::thread([raw = c.get(), every] { raw->heartbeat_loop(every); });
+  }
   return c;
 }
 
@@ -136,6 +145,7 @@ common::Result<void> Client::send_locked(const std::string& line) {
     }
     done += static_cast<std::size_t>(n);
   }
+  last_write_ms_.store(sent_ms());
   return {};
 }
 
@@ -275,6 +285,23 @@ void Client::dispatch(Message message) {
   }
 }
 
+void Client::heartbeat_loop(std::chrono::milliseconds every) {
+  std::unique_lock lock(mutex_);
+  for (;;) {
+    if (stopping_ || !connected_) return;
+    const auto idle = std::chrono::milliseconds(static_cast<std::int64_t>(sent_ms() - last_write_ms_.load()));
+    if (idle < every) {
+      cv_.wait_for(lock, every - idle);
+      continue;
+    }
+    lock.unlock();
+    // Without id: a ping that succeeds gets no reply, so idle costs one short line.
+    const bool sent = static_cast<bool>(send("ping", Json{{"sent_ms", sent_ms()}}));
+    lock.lock();
+    if (!sent) return;  // the link is gone; the reader reports it
+  }
+}
+
 void Client::mark_disconnected(common::Error why) {
   std::lock_guard lock(mutex_);
   connected_ = false;
@@ -331,7 +358,8 @@ common::Result<std::uint64_t> Client::drive(double left_rad_s, double right_rad_
   // server's "newer seq wins" rule relies on.
   std::lock_guard lock(write_mutex_);
   const std::uint64_t seq = next_seq_++;
-  COMMON_TRY(send_locked(encode(Json{{"type", "drive"}, {"seq", seq}, {"left", left_rad_s}, {"right", right_rad_s}})));
+  COMMON_TRY(send_locked(
+      encode(Json{{"type", "drive"}, {"seq", seq}, {"left", left_rad_s}, {"right", right_rad_s}, {"sent_ms", sent_ms()}})));
   return seq;
 }
 
@@ -341,9 +369,17 @@ common::Result<std::uint64_t> Client::drive_velocity(double linear_m_s, double a
     std::lock_guard lock(write_mutex_);
     seq = next_seq_++;
   }
-  auto r = write_line(encode(Json{{"type", "drive"}, {"seq", seq}, {"linear_m_s", linear_m_s}, {"angular_rad_s", angular_rad_s}}));
+  auto r = write_line(encode(Json{{"type", "drive"},
+                                  {"seq", seq},
+                                  {"linear_m_s", linear_m_s},
+                                  {"angular_rad_s", angular_rad_s},
+                                  {"sent_ms", sent_ms()}}));
   if (!r) return std::move(r).error();
   return seq;
+}
+
+std::uint64_t Client::sent_ms() const noexcept {
+  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - epoch_).count());
 }
 
 std::uint64_t Client::next_seq() const noexcept {
@@ -355,7 +391,7 @@ common::Result<void> Client::step(std::uint64_t tick) { return send("step", Json
 
 common::Result<double> Client::ping() {
   const auto start = Clock::now();
-  auto r = request("ping");
+  auto r = request("ping", Json{{"sent_ms", sent_ms()}});
   if (!r) return std::move(r).error();
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
@@ -438,7 +474,14 @@ std::optional<common::Error> Client::disconnect_reason() const {
 }
 
 void Client::close() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+  }
+  cv_.notify_all();
+  // Shut down first: it also ends a heartbeat blocked in send().
   if (fd_.valid()) ::shutdown(fd_.get(), SHUT_RDWR);
+  if (heartbeat_.joinable()) heartbeat_.join();
   if (reader_.joinable()) reader_.join();
   std::lock_guard lock(mutex_);
   connected_ = false;

@@ -8,6 +8,7 @@
 //
 // Knows nothing of obms internals: only what PROTOCOL.md says.
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -38,6 +39,10 @@ struct ClientOptions {
   std::chrono::milliseconds timeout{5000};  ///< connect, handshake and default request timeout
   std::size_t telemetry_queue_max = 4096;   ///< queued telemetry kept; oldest lost beyond
   std::size_t max_line_bytes = kDefaultMaxLineBytes;  ///< longest line accepted from the server
+  /// A `ping` (no id, stamped) goes out when nothing was sent for this long,
+  /// so that obms knows the link is alive (PROTOCOL.md section 4,
+  /// "Liveness"); at most a third of welcome.holder_silence_timeout_s. 0 = none.
+  std::chrono::milliseconds heartbeat{1000};
 };
 
 /// The teaching perturbation fields of `set_learning` (PROTOCOL.md section
@@ -80,15 +85,17 @@ class Client {
   /// Sends one raw line as is (tests of malformed input); a "\n" is appended.
   common::Result<void> send_raw(std::string_view line);
 
-  /// Sends `drive` {seq, left, right} [rad/s] without id; returns the seq used.
+  /// Sends `drive` {seq, left, right} [rad/s] without id, stamped with
+  /// sent_ms (obms refuses it as late_command if the link held it too long);
+  /// returns the seq used.
   common::Result<std::uint64_t> drive(double left_rad_s, double right_rad_s);
-  /// Sends `drive` {seq, linear_m_s, angular_rad_s} without id.
+  /// Sends `drive` {seq, linear_m_s, angular_rad_s, sent_ms} without id.
   common::Result<std::uint64_t> drive_velocity(double linear_m_s, double angular_rad_s);
   /// Next seq drive() will use (seq numbers start at 1 and increase by one).
   [[nodiscard]] std::uint64_t next_seq() const noexcept;
   /// Lock-step acknowledgement of tick `tick` (no id).
   common::Result<void> step(std::uint64_t tick);
-  /// Round trip of a `ping` request [s].
+  /// Round trip of a `ping` request (stamped with sent_ms) [s].
   common::Result<double> ping();
   /// Asks for telemetry at rate_hz (0 stops); returns the effective rate.
   common::Result<double> subscribe(double rate_hz);
@@ -141,8 +148,14 @@ class Client {
   void reader_loop();
   void dispatch(Message message);
   void mark_disconnected(common::Error why);
+  /// Sends the heartbeat ping whenever nothing was written for `every`.
+  void heartbeat_loop(std::chrono::milliseconds every);
+  /// The `sent_ms` stamp of a drive or ping: [ms] on the steady clock since
+  /// this Client was made (PROTOCOL.md section 6, "Late commands").
+  [[nodiscard]] std::uint64_t sent_ms() const noexcept;
 
   ClientOptions options_;
+  const std::chrono::steady_clock::time_point epoch_ = std::chrono::steady_clock::now();
   common::UniqueFd fd_;
   LineBuffer inbox_;
   Welcome welcome_;
@@ -163,6 +176,9 @@ class Client {
   bool connected_ = false;
   std::optional<common::Error> disconnect_reason_;
   std::thread reader_;
+  bool stopping_ = false;  // close() was called: the heartbeat ends
+  std::atomic<std::uint64_t> last_write_ms_{0};  // sent_ms() of the last complete write
+  std::thread heartbeat_;
 };
 
 }  // namespace proto

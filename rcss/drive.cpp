@@ -37,6 +37,9 @@ common::Result<void> ClientDriveLink::check(bool& restart_from_neutral) {
         return common::fail(code.empty() ? "internal" : code, "obms refused a drive command: " + field(err, "message"));
       }
       if (e->code == proto::ErrorCode::stale_command) continue;  // one dropped duplicate; the next command follows
+      // One command the link held too long: dropped, and the next one, 50 ms
+      // later, is fresh; the deadman covers a longer hold-up.
+      if (e->code == proto::ErrorCode::late_command) continue;
       if (e->code == proto::ErrorCode::neutral_required) {
         // obms latched a stop (deadman, say) before this command arrived:
         // it was refused, not applied. Start again from neutral.
@@ -48,6 +51,10 @@ common::Result<void> ClientDriveLink::check(bool& restart_from_neutral) {
     auto typed = event->decode_event();
     if (!typed) continue;  // an event this rcss does not know (a newer obms): not a reason to stop
     if (const auto* lost = std::get_if<proto::LeaseLostEvent>(&*typed)) {
+      if (lost->reason == "timed_out") {
+        return common::fail("lease_lost", "obms released the operator lease: nothing from rcss reached it for "
+                                          "holder_silence_timeout_s (the link stalled); the drive ended");
+      }
       const std::string by = lost->by ? " by '" + lost->by->name + "'" : std::string();
       return common::fail("lease_lost", "the operator lease was taken" + by + "; the drive ended");
     }

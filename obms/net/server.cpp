@@ -141,6 +141,7 @@ std::optional<proto::OperatorInfo> Server::holder_info() const {
 void Server::set_holder(std::uint64_t id, const char* reason) {
   holder_ = id;
   board_.set_lease(id);
+  watch_holder();
   broadcast(proto::to_json(proto::LeaseEvent{holder_info(), reason}));
   spdlog::info("operator lease: {} ({})", id == 0 ? std::string("none") : "client " + std::to_string(id), reason);
 }
@@ -203,6 +204,7 @@ void Server::handle_request(const std::shared_ptr<Session>& s, const proto::Mess
   };
   const bool holder = holder_ == s->id_;
   if (t == "ping") {
+    if (!accept_transit(s, m)) return;
     board_.latest(snap_);
     return reply(Json{{"t", common::to_seconds(clock_.now())}});
   }
@@ -265,6 +267,7 @@ void Server::handle_drive(const std::shared_ptr<Session>& s, const proto::Messag
   auto error = [&](std::string_view code, std::string_view message) {
     s->send_json(proto::make_error(m.id, code, message));
   };
+  if (!accept_transit(s, m)) return;  // late: dropped before it can reach the wheels
   auto seq = proto::get_uint(m.body, "seq", proto::kMaxJsonInteger, "drive");
   if (!seq) return error(seq.error().code, seq.error().message);
   // Each velocity field is in [-kFieldMax, kFieldMax] (its own unit): beyond

@@ -140,6 +140,7 @@ void Session::read() {
       return;
     }
     if (self->phase_ == Phase::closing) return;
+    self->heard_at_ = self->server_.link_clock_.now();
     self->inbox_.feed(std::string_view(self->buf_.data(), n));
     self->process_input();
   });

@@ -11,3 +11,5 @@ add_dependencies(test_obms_teaching_e2e obms)
 obms_test(test_obms_user_mode SOURCES test_user_mode.cpp DEPS obms_daemon obms_proto)
 # Issue 15: what PROTOCOL.md promises, over TCP (a database for the recording parts).
 obms_test(test_obms_protocol_contract SOURCES test_protocol_contract.cpp DEPS obms_daemon obms_proto obms_store)
+# Bad links (issue 15): late commands and silent lease holders, through a TCP proxy.
+obms_test(test_obms_link SOURCES test_link.cpp test_link_rules.cpp DEPS obms_daemon obms_proto obms_test_tcp_proxy)

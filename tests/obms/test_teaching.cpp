@@ -341,8 +341,9 @@ TEST(TeachingSupervisor, DeadmanAndOperatorLostGiveExactlyZero) {
     EXPECT_EQ(h.last().right_rad_s, 0.0);
     h.tick();
   }
-  // A non-neutral command after the stop: still zero (neutral first), unperturbed.
-  ASSERT_TRUE(h.drive(kOperator, seq++, 2.0, 2.0));
+  // A non-neutral command after the stop is refused (neutral first): still
+  // zero, unperturbed.
+  EXPECT_EQ(h.post(kOperator, seq++, 2.0, 2.0), DriveVerdict::neutral_required);
   h.tick();
   EXPECT_TRUE(h.supervisor->snapshot().neutral_required);
   EXPECT_FALSE(h.supervisor->snapshot().perturbation);
