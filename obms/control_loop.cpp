@@ -61,7 +61,11 @@ void ControlLoop::run_lockstep() {
   bool paced = false;  // the real-time pacing released the coming tick
   auto last_beat = steady_clock::now();
   while (!board_.stop_requested()) {
-    supervisor_.process_requests();
+    // Requests are executed only in the wait phase below, never between its
+    // end and the tick: a `lockstep` enabled there would otherwise be
+    // answered with tick k while tick k+1 then ran without the client's
+    // step (issue 15). The first tick therefore runs before any request, so
+    // a client enabling lock-step always gets a tick that has been done.
     supervisor_.tick();
     const auto done = supervisor_.ticks();
     pacer.after_tick(steady_clock::now(), paced);
