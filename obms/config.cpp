@@ -56,6 +56,35 @@ common::Result<void> parse_teaching(const TomlTable& t, TeachingConfig& out) {
   return {};
 }
 
+// [control] cpu_affinity: an array of distinct CPU numbers. Checked here
+// against what a cpu_set_t can hold; whether this machine has them is
+// check_cpu_affinity's job at start-up (obms/realtime.hpp).
+common::Result<void> parse_cpu_affinity(const TomlTable& t, std::vector<int>& out) {
+  auto array = t.array("cpu_affinity");
+  if (!array) return std::move(array).error();
+  if (*array == nullptr) return {};
+  std::vector<int> cpus;
+  std::set<int> seen;
+  for (std::size_t i = 0; i < (*array)->size(); ++i) {
+    const toml::node& n = *(*array)->get(i);
+    const std::string where = "element " + std::to_string(i) + ": ";
+    if (!n.is_integer()) {
+      return t.error("cpu_affinity", where + "expected an integer CPU number, got " + common::toml_type_name(n));
+    }
+    const std::int64_t cpu = n.value<std::int64_t>().value_or(-1);
+    if (cpu < 0 || cpu > ControlConfig::kMaxCpu) {
+      return t.error("cpu_affinity", where + "expected a CPU number in 0.." + std::to_string(ControlConfig::kMaxCpu) +
+                                         ", got " + std::to_string(cpu));
+    }
+    if (!seen.insert(static_cast<int>(cpu)).second) {
+      return t.error("cpu_affinity", where + "CPU " + std::to_string(cpu) + " is listed twice");
+    }
+    cpus.push_back(static_cast<int>(cpu));
+  }
+  out = std::move(cpus);
+  return {};
+}
+
 // A section of the root table: absent = empty, not a table = error.
 #define OBMS_SECTION(var, parent, key) \
   auto var##_r = (parent).table(key);  \
@@ -112,7 +141,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   {
     OBMS_SECTION(t, top, "control");
     COMMON_TRY(t.only({"rate_hz", "clock", "lockstep_free_run", "watchdog_s", "max_command_age_s",
-                       "holder_silence_timeout_s"}));
+                       "holder_silence_timeout_s", "realtime_priority", "lock_memory", "cpu_affinity"}));
     std::string clock;
     std::string free_run;
     COMMON_TRY(t.get("rate_hz", c.control.rate_hz));
@@ -121,6 +150,9 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.get("watchdog_s", c.control.watchdog_s));
     COMMON_TRY(t.get("max_command_age_s", c.control.max_command_age_s));
     COMMON_TRY(t.get("holder_silence_timeout_s", c.control.holder_silence_timeout_s));
+    COMMON_TRY(t.get("realtime_priority", c.control.realtime_priority, 0, ControlConfig::kMaxRealtimePriority));
+    COMMON_TRY(t.get("lock_memory", c.control.lock_memory));
+    COMMON_TRY(parse_cpu_affinity(t, c.control.cpu_affinity));
     if (clock == "real") c.control.clock = ClockKind::real;
     else if (clock == "lockstep") c.control.clock = ClockKind::lockstep;
     else if (!clock.empty()) return t.error("clock", "must be \"real\" or \"lockstep\", got \"" + clock + "\"");

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <toml++/toml.h>
 
@@ -58,6 +59,19 @@ struct ControlConfig {
   /// loses the lease, "timed_out" (obms/control/holder_liveness.hpp); 0 =
   /// never (a half-open link then keeps the lease until TCP gives up).
   double holder_silence_timeout_s = 3.0;
+  /// Real-time setup of the control thread (obms/realtime.hpp), real clock
+  /// only; a privilege that is missing is logged and the loop runs without.
+  /// SCHED_FIFO priority of the control thread, 1..kMaxRealtimePriority; 0 =
+  /// normal scheduling (SCHED_OTHER).
+  int realtime_priority = 0;
+  /// mlockall(MCL_CURRENT | MCL_FUTURE) at start: no page of obms is ever
+  /// paged out (a page fault to disk inside a tick would cost milliseconds).
+  bool lock_memory = false;
+  /// CPU numbers (0-based, as in /proc/cpuinfo) the control thread may run
+  /// on; empty = any CPU.
+  std::vector<int> cpu_affinity;
+  static constexpr int kMaxRealtimePriority = 99;  ///< SCHED_FIFO's highest priority on Linux
+  static constexpr int kMaxCpu = 1023;             ///< CPU_SETSIZE - 1: the highest CPU a cpu_set_t holds
 };
 
 /// [safety]

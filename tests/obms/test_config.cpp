@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <vector>
 
 #include "obms/config.hpp"
 
@@ -59,6 +60,45 @@ TEST(ObmsConfig, WrongTypesAndRangesNameTheDottedKey) {
   EXPECT_EQ(error_of("[server]\nmax_clients = -3\n").rfind("obms.toml: server.max_clients: expected an integer in 0..", 0),
             0u);
   EXPECT_EQ(error_of("log = 3\n"), "obms.toml: log: expected a table, got an integer");
+}
+
+// Issue 15: the control thread's real-time setup in [control].
+TEST(ObmsConfig, RealtimeSetupIsOffByDefault) {
+  auto c = parse_config("", "obms.toml");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_EQ(c->control.realtime_priority, 0);
+  EXPECT_FALSE(c->control.lock_memory);
+  EXPECT_TRUE(c->control.cpu_affinity.empty());
+}
+
+TEST(ObmsConfig, RealtimeSetupIsRead) {
+  auto c = parse_config("[control]\nrealtime_priority = 80\nlock_memory = true\ncpu_affinity = [1, 0]\n", "obms.toml");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_EQ(c->control.realtime_priority, 80);
+  EXPECT_TRUE(c->control.lock_memory);
+  EXPECT_EQ(c->control.cpu_affinity, (std::vector<int>{1, 0}));
+  EXPECT_TRUE(validate(*c));
+}
+
+TEST(ObmsConfig, RealtimeSetupValuesAreCheckedNamingTheKey) {
+  EXPECT_EQ(error_of("[control]\nrealtime_priority = 100\n"),
+            "obms.toml: control.realtime_priority: expected an integer in 0..99, got 100");
+  EXPECT_EQ(error_of("[control]\nrealtime_priority = -1\n"),
+            "obms.toml: control.realtime_priority: expected an integer in 0..99, got -1");
+  EXPECT_EQ(error_of("[control]\nrealtime_priority = 50.5\n"),
+            "obms.toml: control.realtime_priority: expected an integer, got a number");
+  EXPECT_EQ(error_of("[control]\nlock_memory = 1\n"), "obms.toml: control.lock_memory: expected true or false, got an integer");
+  EXPECT_EQ(error_of("[control]\ncpu_affinity = 1\n"), "obms.toml: control.cpu_affinity: expected an array, got an integer");
+  EXPECT_EQ(error_of("[control]\ncpu_affinity = [0, \"1\"]\n"),
+            "obms.toml: control.cpu_affinity: element 1: expected an integer CPU number, got a string");
+  EXPECT_EQ(error_of("[control]\ncpu_affinity = [-1]\n"),
+            "obms.toml: control.cpu_affinity: element 0: expected a CPU number in 0..1023, got -1");
+  EXPECT_EQ(error_of("[control]\ncpu_affinity = [1024]\n"),
+            "obms.toml: control.cpu_affinity: element 0: expected a CPU number in 0..1023, got 1024");
+  EXPECT_EQ(error_of("[control]\ncpu_affinity = [0, 1, 0]\n"),
+            "obms.toml: control.cpu_affinity: element 2: CPU 0 is listed twice");
+  EXPECT_EQ(error_of("[control]\nrealtime_prio = 10\n").rfind("obms.toml: [control] unknown key 'realtime_prio' (known: ", 0),
+            0u);
 }
 
 }  // namespace
