@@ -2,7 +2,7 @@
 # management and supervision (control/), execution (modes/), the blackboard
 # between them; the software interface is hal/ and the database store/.
 obms_library(obms_daemon
-  SOURCES config.cpp blackboard.cpp learner.cpp control_loop.cpp backends.cpp notify.cpp daemon.cpp
+  SOURCES config.cpp blackboard.cpp learner.cpp control_loop.cpp realtime.cpp backends.cpp notify.cpp daemon.cpp
           net/server.cpp net/session.cpp net/handshake.cpp net/link_rules.cpp net/request_decoder.cpp net/telemetry_encoder.cpp
           control/request_table.cpp control/supervisor.cpp control/supervisor_commands.cpp control/mode_machine.cpp
           control/operator_gate.cpp control/transit_delay.cpp control/limits.cpp control/worker.cpp control/recording.cpp
