@@ -169,4 +169,10 @@ void Blackboard::wait_for_input(std::chrono::nanoseconds timeout) {
   input_pending_ = false;
 }
 
+void Blackboard::wait_for_input_until(std::chrono::steady_clock::time_point deadline) {
+  std::unique_lock lock(mutex_);
+  control_cv_.wait_until(lock, deadline, [&] { return input_pending_ || stop_; });
+  input_pending_ = false;
+}
+
 }  // namespace obms

@@ -194,6 +194,12 @@ class Blackboard {
   /// Control thread: waits until a request, an ack or a stop arrives, or
   /// until `timeout` of real time passed. Returns at once if one is pending.
   void wait_for_input(std::chrono::nanoseconds timeout);
+  /// As wait_for_input, until the absolute time `deadline` of the steady
+  /// clock. libstdc++ waits with pthread_cond_clockwait(CLOCK_MONOTONIC) on
+  /// the absolute time itself (a futex with an absolute hrtimer, like
+  /// clock_nanosleep(TIMER_ABSTIME)), so the wake-up is not shifted by the
+  /// time spent computing a relative timeout (issue 15).
+  void wait_for_input_until(std::chrono::steady_clock::time_point deadline);
 
  private:
   void wake_io() noexcept;

@@ -8,11 +8,23 @@ namespace obms {
 
 ControlLoop::ControlLoop(Supervisor& supervisor, Blackboard& board, const Config& config, common::SimClock* sim_clock,
                          std::function<void()> heartbeat)
-    : supervisor_(supervisor), board_(board), config_(config), sim_clock_(sim_clock), heartbeat_(std::move(heartbeat)) {}
+    : supervisor_(supervisor),
+      board_(board),
+      config_(config),
+      sim_clock_(sim_clock),
+      heartbeat_(std::move(heartbeat)),
+      period_s_(supervisor.period_s()) {}
 
 ControlLoop::~ControlLoop() { stop(); }
 
 void ControlLoop::start() {
+  const auto& c = config_.control;
+  if (sim_clock_ != nullptr && (c.realtime_priority > 0 || c.lock_memory || !c.cpu_affinity.empty())) {
+    // A lock-step clock free-running "fast" ticks back to back: at SCHED_FIFO
+    // it would keep a core from every other thread of the machine.
+    spdlog::info("[control] realtime_priority, lock_memory and cpu_affinity apply to the real clock only: "
+                 "ignored with the lock-step clock");
+  }
   thread_ = std::thread([this] { sim_clock_ != nullptr ? run_lockstep() : run_real(); });
 }
 
@@ -24,32 +36,73 @@ void ControlLoop::stop() {
   supervisor_.stop();
 }
 
+LoopStatus ControlLoop::status() const {
+  LoopStatus s;
+  s.period_s = period_s_;
+  s.overruns = overruns_.load();
+  s.worst_late_s = worst_late_s_.load();
+  std::lock_guard lock(realtime_mutex_);
+  s.realtime = realtime_;
+  return s;
+}
+
 void ControlLoop::beat() {
   if (heartbeat_) heartbeat_();
 }
 
+void ControlLoop::setup_realtime() {
+  const auto& c = config_.control;
+  if (c.realtime_priority == 0 && !c.lock_memory && c.cpu_affinity.empty()) return;
+  RealtimeState state = apply_realtime(c, RealtimeCalls::system());
+  for (const auto& w : state.warnings) spdlog::warn("{}", w);
+  std::string cpus;
+  for (const int cpu : state.cpus) cpus += (cpus.empty() ? "" : ",") + std::to_string(cpu);
+  spdlog::info("control thread: {}, memory {}, CPUs {}",
+               state.priority > 0 ? "SCHED_FIFO priority " + std::to_string(state.priority) : std::string("normal priority"),
+               state.memory_locked ? "locked" : "not locked", cpus.empty() ? std::string("any") : cpus);
+  state.warnings.clear();
+  std::lock_guard lock(realtime_mutex_);
+  realtime_ = std::move(state);
+}
+
 void ControlLoop::run_real() {
   using std::chrono::steady_clock;
-  const auto period = std::chrono::duration_cast<steady_clock::duration>(std::chrono::duration<double>(supervisor_.period_s()));
-  auto next = steady_clock::now();
+  setup_realtime();
+  const auto period = std::chrono::duration_cast<steady_clock::duration>(std::chrono::duration<double>(period_s_));
+  const auto ms = [](steady_clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); };
+  TickSchedule schedule(period, steady_clock::now());
+  // Overruns are logged at once the first time, then at most once per
+  // kOverrunReport, so that a machine that is overloaded for minutes does
+  // not also fill the journal (status.loop.overruns has the exact count).
+  constexpr auto kOverrunReport = std::chrono::seconds(10);
+  std::uint64_t overruns_reported = 0;
+  steady_clock::time_point last_report{};
   while (!board_.stop_requested()) {
+    const auto now = steady_clock::now();
+    const TickSchedule::Start start = schedule.start_tick(now);
+    overruns_.store(schedule.overruns());
+    worst_late_s_.store(std::chrono::duration<double>(schedule.worst_late()).count());
+    if (start.overrun && (overruns_reported == 0 || now - last_report >= kOverrunReport)) {
+      spdlog::warn("control loop overrun: tick {} started {:.1f} ms after its deadline (period {:.1f} ms); {} overrun(s) "
+                   "since the last report, {} in all (status.loop.overruns)",
+                   schedule.ticks(), ms(start.late), ms(period), schedule.overruns() - overruns_reported,
+                   schedule.overruns());
+      overruns_reported = schedule.overruns();
+      last_report = now;
+    }
     supervisor_.process_requests();
     supervisor_.tick();
     beat();
-    next += period;
-    auto now = steady_clock::now();
-    if (now > next) {
-      const double late = std::chrono::duration<double>(now - next).count();
-      if (late > worst_overrun_s_.load()) worst_overrun_s_.store(late);
-      // More than a whole period late: do not try to catch up with a burst.
-      if (now > next + period) next = now;
-    }
-    // Between ticks, requests are executed as they come.
-    while ((now = steady_clock::now()) < next && !board_.stop_requested()) {
-      board_.wait_for_input(next - now);
+    // Between ticks, requests are executed as they come; the wait ends at
+    // the next tick's absolute deadline (TickSchedule).
+    const auto deadline = schedule.deadline();
+    while (steady_clock::now() < deadline && !board_.stop_requested()) {
+      board_.wait_for_input_until(deadline);
       supervisor_.process_requests();
     }
   }
+  spdlog::info("control loop stopped: {} ticks, {} overrun(s), worst lateness {:.2f} ms", schedule.ticks(),
+               schedule.overruns(), ms(schedule.worst_late()));
 }
 
 void ControlLoop::run_lockstep() {

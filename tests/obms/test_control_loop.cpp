@@ -55,3 +55,78 @@ TEST(RealTimePacer, ASlowTickStartsAgainFromNow) {
 
 }  // namespace
 }  // namespace obms
+
+// The real clock's absolute deadlines and overrun counting (issue 15):
+// TickSchedule on made-up time points.
+namespace obms {
+namespace {
+
+using namespace std::chrono_literals;
+using Schedule = TickSchedule;
+const Schedule::Clock::time_point s0{};
+
+TEST(TickSchedule, DeadlinesAreAbsoluteSoLatenessDoesNotAccumulate) {
+  Schedule s(50ms, s0);
+  EXPECT_EQ(s.deadline(), s0);
+  // Each tick wakes 3 ms late: every deadline stays on the 50 ms grid (a
+  // relative sleep of one period would put tick 10 at 530 ms).
+  for (int k = 0; k < 10; ++k) {
+    const auto start = s.start_tick(s0 + k * 50ms + 3ms);
+    EXPECT_EQ(start.late, 3ms);
+    EXPECT_FALSE(start.overrun);
+  }
+  EXPECT_EQ(s.deadline(), s0 + 500ms);
+  EXPECT_EQ(s.overruns(), 0u);
+  EXPECT_EQ(s.worst_late(), 3ms);
+  EXPECT_EQ(s.ticks(), 10u);
+}
+
+TEST(TickSchedule, AnEarlyStartIsNotLate) {
+  Schedule s(50ms, s0);
+  const auto start = s.start_tick(s0 - 1ms);
+  EXPECT_EQ(start.late, 0ms);
+  EXPECT_EQ(s.deadline(), s0 + 50ms);
+}
+
+// Late by exactly one period is the limit: the tick still ran before the
+// next deadline had passed, so nothing was lost.
+TEST(TickSchedule, LateByAtMostOnePeriodIsNotAnOverrun) {
+  Schedule s(50ms, s0);
+  const auto start = s.start_tick(s0 + 50ms);
+  EXPECT_FALSE(start.overrun);
+  EXPECT_EQ(start.late, 50ms);
+  EXPECT_EQ(s.overruns(), 0u);
+  // The cadence is kept: the next tick is due at once.
+  EXPECT_EQ(s.deadline(), s0 + 50ms);
+}
+
+TEST(TickSchedule, LateByMoreThanAPeriodIsCountedAndStartsAgainFromThatTick) {
+  Schedule s(50ms, s0);
+  (void)s.start_tick(s0);
+  // Due at 50 ms, started at 181 ms: an overrun, and the next tick is due a
+  // period after it, not at once (no burst for the lost ones at 100, 150 ms).
+  const auto start = s.start_tick(s0 + 181ms);
+  EXPECT_TRUE(start.overrun);
+  EXPECT_EQ(start.late, 131ms);
+  EXPECT_EQ(s.overruns(), 1u);
+  EXPECT_EQ(s.deadline(), s0 + 231ms);
+  // Back on time from there: no further overrun.
+  EXPECT_FALSE(s.start_tick(s0 + 231ms).overrun);
+  EXPECT_EQ(s.deadline(), s0 + 281ms);
+  EXPECT_EQ(s.overruns(), 1u);
+  EXPECT_EQ(s.worst_late(), 131ms);
+}
+
+TEST(TickSchedule, EveryOverrunIsCounted) {
+  Schedule s(10ms, s0);
+  auto now = s0;
+  for (int k = 0; k < 5; ++k) {
+    now = s.deadline() + 25ms;  // each tick 25 ms late at a 10 ms period
+    EXPECT_TRUE(s.start_tick(now).overrun);
+  }
+  EXPECT_EQ(s.overruns(), 5u);
+  EXPECT_EQ(s.deadline(), now + 10ms);
+}
+
+}  // namespace
+}  // namespace obms
