@@ -69,6 +69,15 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
   board_.set_waker([s = server_.get()] { s->wake(); });
   supervisor_->on_mode_change([this](std::string_view mode) { notifier_.status("mode: " + std::string(mode)); });
   loop_ = std::make_unique<ControlLoop>(*supervisor_, board_, config_, sim_clock_, [this] { notifier_.heartbeat(); });
+  server_->set_loop_status([l = loop_.get()] {
+    const LoopStatus s = l->status();
+    return proto::Json{{"period_ms", 1e3 * s.period_s},
+                       {"overruns", s.overruns},
+                       {"worst_late_ms", 1e3 * s.worst_late_s},
+                       {"realtime", proto::Json{{"priority", s.realtime.priority},
+                                                {"memory_locked", s.realtime.memory_locked},
+                                                {"cpus", s.realtime.cpus}}}};
+  });
 }
 
 Daemon::~Daemon() {
@@ -91,6 +100,7 @@ common::Result<void> Daemon::start() {
   // A mirror that this robot's sensors cannot support is a start-up error,
   // not a silently unmirrored teaching session.
   if (auto m = Learner::mirror_for(backend_.robot->description(), config_.learning); !m) return m.error();
+  if (auto c = check_cpu_affinity(config_.control.cpu_affinity, allowed_cpus(), config_.source); !c) return c.error();
   if (auto r = supervisor_->start(); !r) return r;
   if (auto r = server_->listen(); !r) {
     supervisor_->stop();

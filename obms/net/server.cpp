@@ -191,7 +191,8 @@ Json Server::status_object() const {
                              {"input_kind", n.input_kind.view()},
                              {"name", n.model_name.empty() ? Json(nullptr) : Json(n.model_name.view())}}},
               {"session", n.session_id != 0 ? Json(n.session_id) : Json(nullptr)},
-              {"store", store_status_ ? store_status_() : Json(nullptr)}};
+              {"store", store_status_ ? store_status_() : Json(nullptr)},
+              {"loop", loop_status_ ? loop_status_() : Json(nullptr)}};
 }
 
 void Server::handle_request(const std::shared_ptr<Session>& s, const proto::Message& m) {

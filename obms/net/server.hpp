@@ -64,6 +64,8 @@ class Server {
   void shutdown(std::string reason, std::function<void()> done);
   /// The status object's "store" member (obms/recording.hpp); unset = no database. Before start().
   void set_store_status(std::function<proto::Json()> f) { store_status_ = std::move(f); }
+  /// status.loop (the control loop's timekeeping, PROTOCOL.md section 7); null when unset.
+  void set_loop_status(std::function<proto::Json()> f) { loop_status_ = std::move(f); }
   /// The mode names welcome announces (before start()).
   void set_modes(const ModeRegistry& modes);
   /// Connected sessions (io thread).
@@ -121,6 +123,7 @@ class Server {
   bool shutting_down_ = false;
   std::function<void()> shutdown_done_;
   std::function<proto::Json()> store_status_;
+  std::function<proto::Json()> loop_status_;
   std::unique_ptr<asio::steady_timer> shutdown_timer_;
   asio::steady_timer holder_timer_{io_};  ///< due when the lease holder becomes silent
 };

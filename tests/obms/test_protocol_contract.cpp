@@ -11,6 +11,7 @@
 
 #include <set>
 
+#include "obms/realtime.hpp"
 #include "tests/obms/daemon_fixture.hpp"
 #include "tests/obms_store/fixture.hpp"
 #include "tests/support/eventually.hpp"
@@ -286,6 +287,55 @@ TEST(ProtocolContract, ClientThatNeverReadsGetsOverflowLineThenEndOfStreamAndMon
   EXPECT_EQ(last["type"], "error") << last.dump();
   EXPECT_EQ(last["error"]["code"], "send_queue_overflow") << "after " << lines << " lines";
   EXPECT_TRUE(last["id"].is_null());
+}
+
+// Issue 15: status.loop is the loop object of PROTOCOL.md section 7, and
+// reports the real-time setup in force (none by default).
+TEST(ProtocolContract, StatusLoopHasTheDocumentedFields) {
+  RunningDaemon d(testing::fake_config());
+  auto c = d.connect(proto::Role::monitor, "m");
+  ASSERT_TRUE(c);
+  auto st = (*c)->request("status");
+  ASSERT_TRUE(st) << st.error().message;
+  const auto& loop = (*st)["loop"];
+  ASSERT_TRUE(loop.is_object()) << st->dump();
+  std::set<std::string> keys;
+  for (const auto& [k, v] : loop.items()) keys.insert(k);
+  EXPECT_EQ(keys, (std::set<std::string>{"period_ms", "overruns", "worst_late_ms", "realtime"}));
+  EXPECT_DOUBLE_EQ(loop["period_ms"].get<double>(), 1000.0 / Config{}.control.rate_hz);
+  EXPECT_TRUE(loop["overruns"].is_number_unsigned()) << loop.dump();
+  EXPECT_GE(loop["worst_late_ms"].get<double>(), 0.0);
+  EXPECT_EQ(loop["realtime"], proto::Json::parse(R"({"priority":0,"memory_locked":false,"cpus":[]})"));
+}
+
+// cpu_affinity end to end: the control thread is pinned where asked (a CPU
+// this process may use), and status says so. A CPU it cannot use stops
+// start-up naming the key.
+TEST(ProtocolContract, StatusLoopShowsTheControlThreadsAffinity) {
+  const int cpu = allowed_cpus().back();
+  Config config = testing::fake_config();
+  config.control.cpu_affinity = {cpu};
+  RunningDaemon d(config);
+  auto c = d.connect(proto::Role::monitor, "m");
+  ASSERT_TRUE(c);
+  const proto::Json want = proto::Json::array({cpu});
+  proto::Json cpus;
+  // The thread applies it as it starts, perhaps after the first status.
+  EXPECT_TRUE(obms_test::eventually([&] {
+    auto st = (*c)->request("status");
+    if (st) cpus = (*st)["loop"]["realtime"]["cpus"];
+    return cpus == want;
+  })) << cpus.dump();
+
+  Config bad = testing::fake_config();
+  bad.control.cpu_affinity = {ControlConfig::kMaxCpu};
+  try {
+    RunningDaemon refused(bad);
+    ADD_FAILURE() << "started with cpu_affinity = [" << ControlConfig::kMaxCpu << "]";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("control.cpu_affinity: CPU 1023 is not available to obms"), std::string::npos)
+        << e.what();
+  }
 }
 
 // Issue 15, bug 6 (code fixed): status.model is the whole model object of
