@@ -5,6 +5,10 @@
 //   in the same run; CPU share of obms's two threads (io + control).
 // The daemon is the real one (TCP server, supervisor, control loop) on a
 // timestamping HAL backend.
+// --load N spins N busy threads at normal priority during the measured phase
+// (a camera driver or a planner beside obms; issue 15); --realtime-priority,
+// --lock-memory and --cpu-affinity set [control]'s real-time setup, so that
+// jitter and overruns are compared with and without it in one build.
 
 // GCC 12 reports a false -Wnull-dereference inside Boost 1.74's Asio.
 #pragma GCC diagnostic ignored "-Wnull-dereference"
@@ -169,6 +173,19 @@ int main(int argc, char** argv) {
                  "(0 = no saves); preload libobms_slow_fsync.so for a slow disk")
       ->check(CLI::Range(0, 20000));
   app.add_option("--save-every", save_every_s, "seconds between model_save requests")->check(CLI::Range(0.05, 60.0));
+  int load_threads = 0;
+  int realtime_priority = 0;
+  bool lock_memory = false;
+  std::vector<int> cpu_affinity;
+  app.add_option("--load", load_threads, "busy threads spinning at normal priority while measuring (CPU hogs)")
+      ->check(CLI::Range(0, 256));
+  app.add_option("--realtime-priority", realtime_priority,
+                 "[control] realtime_priority: SCHED_FIFO priority of the control thread (0 = normal scheduling)")
+      ->check(CLI::Range(0, obms::ControlConfig::kMaxRealtimePriority));
+  app.add_flag("--lock-memory", lock_memory, "[control] lock_memory: mlockall at start");
+  app.add_option("--cpu-affinity", cpu_affinity, "[control] cpu_affinity: CPUs the control thread is pinned to")
+      ->check(CLI::Range(0, obms::ControlConfig::kMaxCpu))
+      ->delimiter(',');
   CLI11_PARSE(app, argc, argv);
   common::setup_logging("warn");
 
@@ -178,6 +195,9 @@ int main(int argc, char** argv) {
   config.safety.limits_enabled = false;  // commanded value == written value, to match them up
   config.safety.max_wheel_speed_rad_s = 8.0;
   config.hal.backend = "bench";
+  config.control.realtime_priority = realtime_priority;
+  config.control.lock_memory = lock_memory;
+  config.control.cpu_affinity = cpu_affinity;
   const auto model_dir = std::filesystem::temp_directory_path() / ("bench_obms-" + std::to_string(::getpid()));
   config.model.dir = model_dir.string();
   auto robot_owner = std::make_unique<TimestampRobot>();
@@ -266,6 +286,19 @@ int main(int argc, char** argv) {
     ::setsockopt(echo_fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
   }
 
+  // CPU hogs: plain busy loops at the default (normal) priority, started
+  // just before the measured phase and stopped after it.
+  std::atomic<bool> hogs_stop{false};
+  std::vector<std::thread> hogs;
+  for (int i = 0; i < load_threads; ++i) {
+    hogs.emplace_back([&hogs_stop] {
+      std::uint64_t spins = 0;
+      while (!hogs_stop.load(std::memory_order_relaxed)) ++spins;
+      volatile std::uint64_t sink = spins;  // keeps the loop from being optimised away
+      (void)sink;
+    });
+  }
+
   // Measured phase.
   const auto t0 = Clock::now();
   const double cpu0 = thread_cpu_s(io_tid) + thread_cpu_s(robot->control_tid_);
@@ -306,6 +339,11 @@ int main(int argc, char** argv) {
   }
   const auto t1 = Clock::now();
   const double cpu1 = thread_cpu_s(io_tid) + thread_cpu_s(robot->control_tid_);
+  hogs_stop = true;
+  for (auto& h : hogs) h.join();
+  // The loop's own view (status.loop): overruns and the real-time setup in force.
+  proto::Json loop_status;
+  if (auto st = cl.request("status")) loop_status = st->value("loop", proto::Json());
   ::close(echo_fd);
 
   // Period jitter from the tick start times inside the window.
@@ -335,6 +373,12 @@ int main(int argc, char** argv) {
   const std::uint64_t tele = telemetry_received.load();
   std::printf("bench_obms: %d monitors at %.0f Hz asked (effective %.0f Hz), control %.0f Hz, %.1f s measured\n",
               monitors, monitor_rate_hz, std::min(monitor_rate_hz, rate_hz), rate_hz, wall);
+  std::printf("load: %d busy threads; control thread: %s\n", load_threads,
+              loop_status.is_object() ? loop_status["realtime"].dump().c_str() : "(no status)");
+  if (loop_status.is_object()) {
+    std::printf("status.loop: overruns %s  worst_late_ms %.3f (whole run, set-up included)\n",
+                loop_status["overruns"].dump().c_str(), loop_status["worst_late_ms"].get<double>());
+  }
   std::printf("control period [ms]: p50 %.3f  p99 %.3f  max %.3f  (n=%zu)\n", percentile(period_ms, 0.5),
               percentile(period_ms, 0.99), *std::max_element(period_ms.begin(), period_ms.end()), period_ms.size());
   std::printf("period jitter |period-%.1f| [ms]: p50 %.3f  p99 %.3f  max %.3f\n", 1000.0 / rate_hz,
