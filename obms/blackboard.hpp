@@ -56,6 +56,7 @@ struct Snapshot {
   std::uint64_t mode_changes = 0;         ///< counts mode changes (io emits events on change)
   bool learning = false;                  ///< learning flag
   hal::SensorFrame frame;                 ///< the frame read this tick
+  std::optional<hal::Pose2D> pose;        ///< odometry (obms/control/odometry.hpp), once a frame was read
   hal::WheelCommand wheel_cmd;            ///< [rad/s] written this tick
   std::optional<hal::WheelCommand> operator_cmd;  ///< [rad/s] operator command in force
   std::optional<std::array<double, 2>> learner_out;  ///< [rad/s] network output this tick

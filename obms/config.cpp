@@ -75,7 +75,8 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   c.source = std::string(source);
 
   const TomlTable top(root, origin, "");
-  COMMON_TRY(top.only({"server", "auth", "control", "safety", "learning", "teaching", "model", "hal", "store", "log"}));
+  COMMON_TRY(top.only(
+      {"server", "auth", "control", "safety", "learning", "teaching", "odometry", "model", "hal", "store", "log"}));
   {
     OBMS_SECTION(t, top, "server");
     COMMON_TRY(t.only({"listen", "max_line_bytes", "send_queue_telemetry", "send_queue_hard_max", "handshake_timeout_s",
@@ -182,6 +183,15 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   {
     OBMS_SECTION(t, top, "teaching");
     COMMON_TRY(parse_teaching(t, c.teaching));
+  }
+  {
+    OBMS_SECTION(t, top, "odometry");
+    COMMON_TRY(t.only({"fuse_compass", "compass_time_constant_s"}));
+    COMMON_TRY(t.get("fuse_compass", c.odometry.fuse_compass));
+    // Above 0 (a gain of 1 would make the heading the raw compass); an hour
+    // is already "encoders alone" for any drive.
+    COMMON_TRY(t.get("compass_time_constant_s", c.odometry.compass_time_constant_s,
+                     common::NumberRange::above_up_to(0.0, 3600.0)));
   }
   {
     OBMS_SECTION(t, top, "model");

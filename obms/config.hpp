@@ -12,6 +12,7 @@
 #include "common/result.hpp"
 #include "hal/robot.hpp"
 #include "learn/ran.hpp"
+#include "obms/control/odometry.hpp"
 #include "sim/simulation.hpp"
 
 namespace obms {
@@ -134,6 +135,7 @@ struct Config {
   SafetyConfig safety;
   LearningConfig learning;
   TeachingConfig teaching;
+  OdometryOptions odometry;  ///< [odometry]
   ModelConfig model;
   HalConfig hal;
   StoreConfig store;

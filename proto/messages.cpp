@@ -311,6 +311,21 @@ common::Result<Welcome> welcome_from_json(const Json& j) {
 // ---------------------------------------------------------------------------
 // Telemetry
 
+namespace {
+
+Json planar_pose_json(const PlanarPose& p) { return Json{{"x", p.x_m}, {"y", p.y_m}, {"heading_deg", p.heading_deg}}; }
+
+// `key` of `j` as a pose object; errors name `context` and the field.
+common::Result<PlanarPose> planar_pose_from_json(const Json& j, std::string_view key, std::string_view context) {
+  COMMON_TRY_VAR(obj, get_object(j, key, "telemetry"));
+  COMMON_TRY_VAR(x, get_number(**obj, "x", -kBig, kBig, context));
+  COMMON_TRY_VAR(y, get_number(**obj, "y", -kBig, kBig, context));
+  COMMON_TRY_VAR(h, get_number(**obj, "heading_deg", -kBig, kBig, context));
+  return PlanarPose{*x, *y, *h};
+}
+
+}  // namespace
+
 Json to_json(const Telemetry& t) {
   Json j{{"type", "telemetry"}};
   j["t"] = t.t_s;
@@ -335,7 +350,8 @@ Json to_json(const Telemetry& t) {
   j["units"] = t.units;
   j["operator"] = to_json(t.operator_info);
   j["lockstep"] = t.lockstep;
-  if (t.truth) j["truth"] = Json{{"x", t.truth->x_m}, {"y", t.truth->y_m}, {"heading_deg", t.truth->heading_deg}};
+  if (t.pose) j["pose"] = planar_pose_json(*t.pose);
+  if (t.truth) j["truth"] = planar_pose_json(*t.truth);
   // An open session implies a database, whatever has_store says.
   if (t.has_store || t.session_id) j["session"] = opt_json(t.session_id);
   if (t.replay) {
@@ -403,13 +419,13 @@ common::Result<Telemetry> telemetry_from_json(const Json& j) {
     COMMON_TRY_VAR(ls, get_bool(j, "lockstep", m));
     t.lockstep = *ls;
   }
+  if (has(j, "pose")) {
+    COMMON_TRY_VAR(pose, planar_pose_from_json(j, "pose", "telemetry.pose"));
+    t.pose = *pose;
+  }
   if (has(j, "truth")) {
-    constexpr std::string_view tm = "telemetry.truth";
-    COMMON_TRY_VAR(tr, get_object(j, "truth", m));
-    COMMON_TRY_VAR(x, get_number(**tr, "x", -kBig, kBig, tm));
-    COMMON_TRY_VAR(y, get_number(**tr, "y", -kBig, kBig, tm));
-    COMMON_TRY_VAR(h, get_number(**tr, "heading_deg", -kBig, kBig, tm));
-    t.truth = TruthPose{*x, *y, *h};
+    COMMON_TRY_VAR(truth, planar_pose_from_json(j, "truth", "telemetry.truth"));
+    t.truth = *truth;
   }
   // "session": absent = no database, null = no session open (section 11.3).
   t.has_store = j.contains("session");

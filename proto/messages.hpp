@@ -132,12 +132,13 @@ struct Welcome {
 // ---------------------------------------------------------------------------
 // Telemetry (sections 8, 11.2, 11.3)
 
-/// Ground-truth pose (simulated backends only).
-struct TruthPose {
+/// A pose on the floor: telemetry's `pose` (the daemon's odometry) and
+/// `truth` (ground truth, simulated backends only).
+struct PlanarPose {
   double x_m = 0.0;          ///< [m] wire key "x"
   double y_m = 0.0;          ///< [m] wire key "y"
   double heading_deg = 0.0;  ///< [deg]
-  friend bool operator==(const TruthPose&, const TruthPose&) = default;
+  friend bool operator==(const PlanarPose&, const PlanarPose&) = default;
 };
 
 /// The `replay` object of telemetry during a replay: what the shown
@@ -177,7 +178,8 @@ struct Telemetry {
   std::uint32_t units = 0;               ///< network size
   std::optional<OperatorInfo> operator_info;  ///< lease holder (wire key "operator")
   bool lockstep = false;                 ///< a client lock-steps the loop
-  std::optional<TruthPose> truth;        ///< ground truth (simulated only; absent otherwise)
+  std::optional<PlanarPose> pose;         ///< odometry: the daemon's own estimate (absent from older servers)
+  std::optional<PlanarPose> truth;        ///< ground truth (simulated only; absent otherwise)
   /// The daemon records (it has a database): then `session` is on the wire,
   /// as the open session's id or null. Without a database it is absent,
   /// which is why this is separate from session_id.

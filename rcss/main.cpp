@@ -205,6 +205,14 @@ class App {
     return 0;
   }
 
+  int odometry_reset(double x_m, double y_m, double heading_deg) {
+    auto client = connect(Role::control);
+    const Json r = must(client->request("odometry_reset", Json{{"x", x_m}, {"y", y_m}, {"heading_deg", heading_deg}}));
+    std::printf("odometry: x %s m, y %s m, heading %s deg\n", text_of(r.value("x", Json())).c_str(),
+                text_of(r.value("y", Json())).c_str(), text_of(r.value("heading_deg", Json())).c_str());
+    return 0;
+  }
+
   static void print_model(const Json& m) {
     std::printf("units %s  inputs %s  outputs %s  observations %s  input_kind %s  name %s\n",
                 text_of(m.value("units", Json())).c_str(), text_of(m.value("inputs", Json())).c_str(),
@@ -526,6 +534,17 @@ int run(int argc, char** argv) {
 
   std::string session_note;
   bool session_json = false;
+  auto* odometry = cli.add_subcommand("odometry", "the daemon's pose estimate (telemetry pose)");
+  odometry->require_subcommand(1);
+  auto* odometry_reset = odometry->add_subcommand("reset", "set the pose estimate (default: the origin, heading 0)");
+  double odo_x_m = 0.0;
+  double odo_y_m = 0.0;
+  double odo_heading_deg = 0.0;
+  odometry_reset->add_option("--x", odo_x_m, "[m] world x")->check(CLI::Range(-1e6, 1e6));
+  odometry_reset->add_option("--y", odo_y_m, "[m] world y")->check(CLI::Range(-1e6, 1e6));
+  odometry_reset->add_option("--heading-deg", odo_heading_deg, "[deg] 0 along +x, counter-clockwise positive")
+      ->check(CLI::Range(-1e6, 1e6));
+
   auto* session = cli.add_subcommand("session", "recorded sessions: start, stop, list (obms with a database)");
   session->require_subcommand(1);
   auto* session_start = session->add_subcommand("start", "start recording a new session (ends the open one)");
@@ -588,6 +607,7 @@ int run(int argc, char** argv) {
       const std::string action = *session_start ? "start" : *session_stop ? "stop" : "list";
       return app.session(action, session_note, session_json);
     }
+    if (*odometry_reset) return app.odometry_reset(odo_x_m, odo_y_m, odo_heading_deg);
     if (*replay) return app.replay(replay_session, replay_rate);
     if (*retrain) {
       return app.retrain(retrain_sessions, retrain_preset, retrain_sets, retrain_name, retrain_load, retrain_json,

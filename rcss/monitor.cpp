@@ -78,6 +78,10 @@ std::string render_frame(const MonitorFrame& f, bool ansi) {
                       " tick " + std::to_string(r.tick) + " mode " + r.mode + "   rate " +
                       (r.rate > 0.0 ? fmt("%gx", r.rate) : std::string("one sample per tick")));
     }
+    if (t.pose) {
+      lines.push_back("pose (odometry)   x " + fmt("%+.2f m", t.pose->x_m) + "  y " + fmt("%+.2f m", t.pose->y_m) +
+                      "  heading " + fmt("%+.1f deg", t.pose->heading_deg));
+    }
     if (t.truth) {
       lines.push_back("pose (sim truth)  x " + fmt("%+.2f m", t.truth->x_m) + "  y " + fmt("%+.2f m", t.truth->y_m) +
                       "  heading " + fmt("%+.1f deg", t.truth->heading_deg));

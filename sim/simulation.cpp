@@ -97,6 +97,15 @@ common::Result<void> validate(const BodySpec& b, const SimOptions& o) {
   OBMS_CHECK(need_nonneg("sim.noise.compass_sigma_deg", o.noise.compass_sigma_deg));
   OBMS_CHECK(need_nonneg("sim.noise.caster_sigma_deg", o.noise.caster_sigma_deg));
   OBMS_CHECK(need_nonneg("sim.noise_scale", o.noise_scale));
+  // Within +-20 %: beyond that it is another robot, not a calibration error
+  // (and a radius of 0 would stop the physics).
+  for (const auto& [name, value] : {std::pair{"sim.wheel_error.left_radius_fraction", o.wheel_error.left_radius_fraction},
+                                    std::pair{"sim.wheel_error.right_radius_fraction", o.wheel_error.right_radius_fraction},
+                                    std::pair{"sim.wheel_error.base_fraction", o.wheel_error.base_fraction}}) {
+    if (!std::isfinite(value) || std::abs(value) > 0.2) return bad(name, "must be within -0.2 .. 0.2, got " + fmt(value));
+  }
+  if (b.wheel_base_m * (1.0 + o.wheel_error.base_fraction) > 2.0 * b.body_radius_m)
+    return bad("sim.wheel_error.base_fraction", "the true wheel base must fit inside the body");
   OBMS_CHECK(need_pos("sim.body_inertia_kg_m2", o.body_inertia_kg_m2));
   OBMS_CHECK(need_nonneg("sim.rolling_resistance", o.rolling_resistance));
   OBMS_CHECK(need_nonneg("sim.caster_offset_m", o.caster_offset_m));
@@ -239,8 +248,21 @@ void Simulation::reseed(std::uint64_t seed) noexcept {
   uniform_.reset();
 }
 
+std::array<double, 2> Simulation::true_wheel_radius_m() const noexcept {
+  return {body_.wheel_radius_m * (1.0 + options_.wheel_error.left_radius_fraction),
+          body_.wheel_radius_m * (1.0 + options_.wheel_error.right_radius_fraction)};
+}
+
+double Simulation::true_wheel_base_m() const noexcept {
+  return body_.wheel_base_m * (1.0 + options_.wheel_error.base_fraction);
+}
+
 std::array<double, 2> Simulation::true_wheel_speed_rad_s() const noexcept {
-  return common::diff_drive::wheel_speeds({v_m_s_, w_rad_s_}, {body_.wheel_radius_m, body_.wheel_base_m});
+  // Per wheel, with the true geometry: a wheel of another radius turns at
+  // another rate for the same ground speed, which is what the encoders count.
+  const auto r = true_wheel_radius_m();
+  const double half_base = true_wheel_base_m() / 2.0;
+  return {(v_m_s_ - w_rad_s_ * half_base) / r[0], (v_m_s_ + w_rad_s_ * half_base) / r[1]};
 }
 
 double Simulation::gaussian(double sigma) noexcept { return sigma * normal_(rng_); }
@@ -310,8 +332,8 @@ void Simulation::move_body(double dt) noexcept {
 
 void Simulation::step() noexcept {
   const double dt = dt_s_;
-  const double r_w = body_.wheel_radius_m;
-  const double half_base = body_.wheel_base_m / 2.0;
+  const auto r_w = true_wheel_radius_m();
+  const double half_base = true_wheel_base_m() / 2.0;
   const bool driven = power_ && !sensors_.estop;
 
   // MCM: measure each wheel from its encoder over the window, run the PID.
@@ -357,16 +379,18 @@ void Simulation::step() noexcept {
   // are the body's forward speed and turn rate in other coordinates.
   const auto wheel = true_wheel_speed_rad_s();
   const MotorOptions& m = options_.motor;
-  const double rr_torque = options_.rolling_resistance * body_.mass_kg * kGravity_m_s2 / 2.0 * r_w;
   std::array<double, 2> force_n{};
+  double rotor_mass_kg = 0.0;  // the rotors' inertia as mass at the contact points
   for (std::size_t i = 0; i < 2; ++i) {
+    const double rr_torque = options_.rolling_resistance * body_.mass_kg * kGravity_m_s2 / 2.0 * r_w[i];
     const double motor = std::clamp(m.stall_torque_nm * (duty_[i] - wheel[i] / m.no_load_speed_rad_s), -m.max_torque_nm,
                                     m.max_torque_nm);
     const double friction = rr_torque * std::tanh(wheel[i] / kFrictionSmoothing_rad_s);
-    force_n[i] = (motor - friction) / r_w;
+    force_n[i] = (motor - friction) / r_w[i];
+    rotor_mass_kg += m.rotor_inertia_kg_m2 / (r_w[i] * r_w[i]);
   }
-  const double mass_eff = body_.mass_kg + 2.0 * m.rotor_inertia_kg_m2 / (r_w * r_w);
-  const double inertia_eff = options_.body_inertia_kg_m2 + 2.0 * m.rotor_inertia_kg_m2 * half_base * half_base / (r_w * r_w);
+  const double mass_eff = body_.mass_kg + rotor_mass_kg;
+  const double inertia_eff = options_.body_inertia_kg_m2 + rotor_mass_kg * half_base * half_base;
   v_m_s_ += (force_n[kLeft] + force_n[kRight]) / mass_eff * dt;
   w_rad_s_ += (force_n[kRight] - force_n[kLeft]) * half_base / inertia_eff * dt;
 

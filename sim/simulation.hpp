@@ -87,12 +87,26 @@ struct NoiseOptions {
   double caster_sigma_deg = 0.5;          ///< [deg] Gaussian caster angle sensor noise
 };
 
+/// How the real wheels differ from the nominal geometry in BodySpec (and so
+/// in the robot description obms computes odometry with): the two classic
+/// systematic odometry errors (Borenstein and Feng's UMBmark: unequal wheel
+/// diameters, an uncertain effective wheel base). Fractions of the nominal
+/// value, e.g. 0.005 = 0.5 % larger. Not scaled by noise_scale: they are
+/// calibration errors, not noise. All 0 (the default) = the wheels are
+/// exactly as described, so encoder odometry errs only by tick quantisation.
+struct WheelErrorOptions {
+  double left_radius_fraction = 0.0;   ///< [1] true left radius = nominal * (1 + this)
+  double right_radius_fraction = 0.0;  ///< [1] true right radius = nominal * (1 + this)
+  double base_fraction = 0.0;          ///< [1] true wheel base = nominal * (1 + this)
+};
+
 /// Everything about the simulation that is not the body or the world.
 struct SimOptions {
   double physics_rate_hz = 1000.0;   ///< [Hz] fixed substep rate
   MotorOptions motor;  ///< both drive motors
   PidOptions pid;      ///< both MCM wheel loops
   NoiseOptions noise;  ///< sensor noise at scale 1
+  WheelErrorOptions wheel_error;  ///< the real wheels against the nominal geometry
   double noise_scale = 1.0;          ///< multiplies every noise; 0 = exact
   double body_inertia_kg_m2 = 1.25;  ///< [kg m^2] about the vertical axis (uniform 40 kg disc of 0.25 m)
   double rolling_resistance = 0.015; ///< [1] rolling resistance coefficient (force / weight)
@@ -169,6 +183,9 @@ class Simulation {
   [[nodiscard]] double angular_speed_rad_s() const noexcept { return w_rad_s_; }
   /// Ground-truth wheel angular velocities [rad/s] (left, right).
   [[nodiscard]] std::array<double, 2> true_wheel_speed_rad_s() const noexcept;
+  /// [m] the wheels' real radii {left, right} and base (WheelErrorOptions).
+  [[nodiscard]] std::array<double, 2> true_wheel_radius_m() const noexcept;
+  [[nodiscard]] double true_wheel_base_m() const noexcept;
   /// Current (clamped) setpoints [rad/s] (left, right).
   [[nodiscard]] std::array<double, 2> setpoints_rad_s() const noexcept { return setpoint_rad_s_; }
   /// Why the estop latched last (none when clear).

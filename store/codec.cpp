@@ -141,14 +141,27 @@ int bind_sample(sqlite3_stmt* s, std::int64_t session_id, const Sample& sample, 
   opt_double(27, learner, learner ? (*sample.learner_out_rad_s)[0] : 0.0);
   opt_double(28, learner, learner ? (*sample.learner_out_rad_s)[1] : 0.0);
   chk(sqlite3_bind_int64(s, 29, sample.units));
+  // Schema 3 added the odometry; an insert prepared for an older layout (a
+  // tool writing a version-1 file) has 29 parameters and stores no pose.
+  if (sqlite3_bind_parameter_count(s) >= 32) {
+    const bool pose = sample.pose.has_value();
+    opt_double(30, pose, pose ? sample.pose->x_m : 0.0);
+    opt_double(31, pose, pose ? sample.pose->y_m : 0.0);
+    opt_double(32, pose, pose ? sample.pose->heading_rad : 0.0);
+  }
   return rc;
 }
 
-const char* const kSampleColumns =
-    "tick, t_ns, mode, learning, sonar_m, compass_deg, caster_deg, enc_left_ticks, enc_right_ticks,"
-    " wheel_meas_left_rad_s, wheel_meas_right_rad_s, bumper_bits, estop, motor_board_ok, sensor_board_ok,"
-    " bad_frames, timeouts, extra, truth_x_m, truth_y_m, truth_heading_rad, op_left_rad_s, op_right_rad_s,"
-    " cmd_left_rad_s, cmd_right_rad_s, learner_left_rad_s, learner_right_rad_s, units";
+std::string sample_columns(int schema_version) {
+  std::string cols =
+      "tick, t_ns, mode, learning, sonar_m, compass_deg, caster_deg, enc_left_ticks, enc_right_ticks,"
+      " wheel_meas_left_rad_s, wheel_meas_right_rad_s, bumper_bits, estop, motor_board_ok, sensor_board_ok,"
+      " bad_frames, timeouts, extra, truth_x_m, truth_y_m, truth_heading_rad, op_left_rad_s, op_right_rad_s,"
+      " cmd_left_rad_s, cmd_right_rad_s, learner_left_rad_s, learner_right_rad_s, units";
+  // Files older than schema 3 have no odometry: read as "no pose".
+  cols += schema_version >= 3 ? ", pose_x_m, pose_y_m, pose_heading_rad" : ", NULL, NULL, NULL";
+  return cols;
+}
 
 common::Result<void> read_sample(sqlite3_stmt* s, int c, Sample& out) {
   out = Sample{};
@@ -200,6 +213,11 @@ common::Result<void> read_sample(sqlite3_stmt* s, int c, Sample& out) {
     out.learner_out_rad_s = std::array<double, 2>{column_double_or_nan(s, c + 25), column_double_or_nan(s, c + 26)};
   }
   out.units = static_cast<std::uint32_t>(sqlite3_column_int64(s, c + 27));
+  if (sqlite3_column_type(s, c + 28) != SQLITE_NULL || sqlite3_column_type(s, c + 29) != SQLITE_NULL ||
+      sqlite3_column_type(s, c + 30) != SQLITE_NULL) {
+    out.pose = hal::Pose2D{column_double_or_nan(s, c + 28), column_double_or_nan(s, c + 29),
+                           column_double_or_nan(s, c + 30)};
+  }
   return {};
 }
 

@@ -35,15 +35,17 @@ struct RowText {
   char extra[kMaxArrayText];
 };
 
-/// Binds every column of `s` (an insert prepared from kInsertSampleSql).
+/// Binds every column of `s` (an insert prepared from kInsertSampleSql; one
+/// prepared for the version-1/2 layout, without the pose, works too).
 /// Text is bound without a copy: `sample` and `text` must outlive the step.
 /// Never allocates; returns the first non-OK sqlite3_bind_* code.
 int bind_sample(sqlite3_stmt* s, std::int64_t session_id, const Sample& sample, RowText& text) noexcept;
 
-/// The column list that read_sample() expects, for SELECT statements.
-extern const char* const kSampleColumns;
+/// The column list that read_sample() expects, for SELECT statements on a
+/// file of `schema_version` (older files read NULL for newer columns).
+[[nodiscard]] std::string sample_columns(int schema_version);
 
-/// Fills `out` from the current row of a SELECT of kSampleColumns starting
+/// Fills `out` from the current row of a SELECT of sample_columns() starting
 /// at column `first`; fails on malformed array text or NULL where a value is
 /// required, naming the session and tick.
 common::Result<void> read_sample(sqlite3_stmt* s, int first, Sample& out);

@@ -42,7 +42,8 @@ common::Result<std::uint64_t> export_csv(const std::string& path, SessionId id, 
          "wheel_meas_right [rad/s],bumper_bits,estop,motor_board_ok,sensor_board_ok,bad_frames,timeouts";
   for (std::size_t i = 0; i < extras; ++i) out << ",extra_" << i;
   out << ",truth_x [m],truth_y [m],truth_heading [rad],op_left [rad/s],op_right [rad/s],cmd_left [rad/s],"
-         "cmd_right [rad/s],learner_left [rad/s],learner_right [rad/s],units\n";
+         "cmd_right [rad/s],learner_left [rad/s],learner_right [rad/s],units,pose_x [m],pose_y [m],"
+         "pose_heading [rad]\n";
   auto cursor = reader->samples(id);
   if (!cursor) return std::move(cursor).error();
   std::uint64_t rows = 0;
@@ -84,7 +85,11 @@ common::Result<std::uint64_t> export_csv(const std::string& path, SessionId id, 
     opt(true, s.wheel_cmd.right_rad_s);
     opt(s.learner_out_rad_s.has_value(), s.learner_out_rad_s ? (*s.learner_out_rad_s)[0] : 0.0);
     opt(s.learner_out_rad_s.has_value(), s.learner_out_rad_s ? (*s.learner_out_rad_s)[1] : 0.0);
-    out << ',' << s.units << '\n';
+    out << ',' << s.units;
+    opt(s.pose.has_value(), s.pose ? s.pose->x_m : 0.0);
+    opt(s.pose.has_value(), s.pose ? s.pose->y_m : 0.0);
+    opt(s.pose.has_value(), s.pose ? s.pose->heading_rad : 0.0);
+    out << '\n';
     ++rows;
   }));
   if (!out) return common::fail("io", "cannot write the CSV output (disk full or closed pipe?)");

@@ -110,7 +110,7 @@ common::Result<SessionInfo> Reader::session(SessionId id) {
 }
 
 common::Result<SampleCursor> Reader::samples(SessionId id, bool learning_only) {
-  const std::string text = std::string("SELECT ") + codec::kSampleColumns +
+  const std::string text = "SELECT " + codec::sample_columns(version_) +
                            " FROM samples WHERE session_id = ?" + (learning_only ? " AND learning = 1" : "") +
                            " ORDER BY tick";
   auto stmt = db_->prepare(text);

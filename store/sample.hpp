@@ -21,6 +21,7 @@ struct Sample {
   ModeName mode{};                            ///< mode that produced the command
   bool learning = false;                      ///< the learner was trained on this tick
   hal::SensorFrame frame;                     ///< everything read this tick (frame.t = tick time)
+  std::optional<hal::Pose2D> pose;            ///< the daemon's odometry this tick (schema 3; absent before)
   std::optional<hal::WheelCommand> operator_cmd;  ///< the operator's command, when one was in force
   hal::WheelCommand wheel_cmd;                ///< what was written to the HAL (after limits)
   std::optional<std::array<double, 2>> learner_out_rad_s;  ///< network output [rad/s], when evaluated

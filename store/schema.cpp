@@ -84,8 +84,17 @@ ALTER TABLE sessions ADD COLUMN initial_model_id INTEGER REFERENCES models(id);
 PRAGMA user_version = 2;
 )sql";
 
+// Version 2 -> 3: the daemon's odometry (issue 13), NULL for older rows
+// and for samples without an estimate.
+constexpr const char* kMigrate2To3 = R"sql(
+ALTER TABLE samples ADD COLUMN pose_x_m REAL;
+ALTER TABLE samples ADD COLUMN pose_y_m REAL;
+ALTER TABLE samples ADD COLUMN pose_heading_rad REAL;
+PRAGMA user_version = 3;
+)sql";
+
 // Index i holds the step from version i+1 to i+2.
-constexpr const char* kMigrations[] = {kMigrate1To2};
+constexpr const char* kMigrations[] = {kMigrate1To2, kMigrate2To3};
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == kCurrentVersion - 1);
 
 common::Error too_new(const sql::Connection& db, std::int64_t v) {
@@ -101,7 +110,7 @@ const char* const kInsertSampleSql =
     " enc_left_ticks, enc_right_ticks, wheel_meas_left_rad_s, wheel_meas_right_rad_s, bumper_bits, estop,"
     " motor_board_ok, sensor_board_ok, bad_frames, timeouts, extra, truth_x_m, truth_y_m, truth_heading_rad,"
     " op_left_rad_s, op_right_rad_s, cmd_left_rad_s, cmd_right_rad_s, learner_left_rad_s, learner_right_rad_s,"
-    " units) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)";
+    " units, pose_x_m, pose_y_m, pose_heading_rad) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)";
 
 common::Result<void> configure_writer(sql::Connection& db) {
   // WAL: readers never block the writer and a crash leaves the last commit

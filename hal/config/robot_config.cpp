@@ -24,7 +24,7 @@ const std::vector<std::string_view> kRobotKeys = {
 const std::vector<std::string_view> kSimKeys = {
     "world", "seed", "start", "physics_rate_hz", "noise_scale", "body_inertia_kg_m2", "rolling_resistance",
     "caster_offset_m", "caster_trail_m", "scm_sample_period_s", "bumper_count", "contact_margin_m",
-    "motor", "pid", "noise"};
+    "motor", "pid", "noise", "wheel_error"};
 
 
 // Maps sim::validate's field names ("robot.x", "sim.x") onto the caller's
@@ -163,6 +163,13 @@ common::Result<SimSettings> parse_sim(const toml::table& table, std::string_view
     COMMON_TRY(s.get("sonar_dropout_probability", o.noise.sonar_dropout_probability));
     COMMON_TRY(s.get("compass_sigma_deg", o.noise.compass_sigma_deg));
     COMMON_TRY(s.get("caster_sigma_deg", o.noise.caster_sigma_deg));
+    return {};
+  }));
+  COMMON_TRY(section("wheel_error", {"left_radius_fraction", "right_radius_fraction", "base_fraction"},
+                     [&](const TomlTable& s) -> common::Result<void> {
+    COMMON_TRY(s.get("left_radius_fraction", o.wheel_error.left_radius_fraction));
+    COMMON_TRY(s.get("right_radius_fraction", o.wheel_error.right_radius_fraction));
+    COMMON_TRY(s.get("base_fraction", o.wheel_error.base_fraction));
     return {};
   }));
   if (auto v = sim::validate(to_body_spec(description), o); !v) return checked(v.error(), source, "robot", prefix);

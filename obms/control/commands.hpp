@@ -44,6 +44,8 @@ struct ModelConsolidateCmd {
   static constexpr const char* kType = "model_consolidate";};
 struct LockstepCmd {
   static constexpr const char* kType = "lockstep"; bool enable = false; };
+struct OdometryResetCmd {
+  static constexpr const char* kType = "odometry_reset"; double x_m = 0, y_m = 0, heading_deg = 0; };
 struct SimPlaceCmd {
   static constexpr const char* kType = "sim_place"; double x_m = 0, y_m = 0, heading_deg = 0; };
 struct SimNoiseCmd {
@@ -69,7 +71,7 @@ struct RetrainCmd {
 
 /// Every request the control thread executes.
 using Command = std::variant<SetModeCmd, SetLearningCmd, EstopCmd, ResetCmd, ModelInfoCmd, ModelSaveCmd, ModelLoadCmd,
-                             ModelResetCmd, ModelConsolidateCmd, LockstepCmd, SimPlaceCmd, SimNoiseCmd, SimReseedCmd,
+                             ModelResetCmd, ModelConsolidateCmd, LockstepCmd, OdometryResetCmd, SimPlaceCmd, SimNoiseCmd, SimReseedCmd,
                              SessionStartCmd, SessionStopCmd, SessionListCmd, ReplayCmd, ReplayStopCmd, RetrainCmd>;
 
 /// The wire name of a command (its request type).

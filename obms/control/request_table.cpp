@@ -6,7 +6,7 @@ namespace obms {
 
 namespace {
 
-constexpr std::array<RequestRule, 27> kRequests{{
+constexpr std::array<RequestRule, 28> kRequests{{
     {"ping", Access::anyone, Answerer::io, false},
     {"status", Access::anyone, Answerer::io, false},
     {"subscribe", Access::anyone, Answerer::io, false},
@@ -23,6 +23,7 @@ constexpr std::array<RequestRule, 27> kRequests{{
     {"model_reset", Access::holder, Answerer::control, false},
     {"model_consolidate", Access::holder, Answerer::control, false},
     {"lockstep", Access::holder, Answerer::control, false},
+    {"odometry_reset", Access::holder, Answerer::control, false},
     {"sim_place", Access::holder, Answerer::control, true},
     {"sim_noise", Access::holder, Answerer::control, true},
     {"sim_reseed", Access::holder, Answerer::control, true},

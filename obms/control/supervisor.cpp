@@ -25,6 +25,7 @@ Supervisor::Supervisor(hal::Robot& robot, hal::SimControl* sim, common::Clock& c
       gate_(config.safety.deadman_s),
       limiter_(config.safety.limits_enabled, config.safety.max_wheel_speed_rad_s, config.safety.max_wheel_accel_rad_s2,
                robot.description().max_wheel_speed_rad_s),
+      odometry_(robot.description(), config.odometry),
       teaching_(config.teaching,
                 std::min(config.safety.max_wheel_speed_rad_s, robot.description().max_wheel_speed_rad_s),
                 config.safety.neutral_rad_s),
@@ -165,6 +166,8 @@ void Supervisor::tick() noexcept {
   } else if (machine_.safety() == SafetyState::normal && (frame_.bumper_bits != 0 || frame_.estop)) {
     enter_safety(SafetyState::estop, frame_.bumper_bits != 0 ? ModeReason::bumper : ModeReason::board_estop, {});
   }
+  // Only a frame that was read counts: a failed read's encoders are stale.
+  if (rs == hal::Status::ok) odometry_.update(frame_);
 
   // The operator's command in force (fresh, after neutral), per the mode's policy.
   Mode& mode = machine_.active();
@@ -200,6 +203,7 @@ void Supervisor::tick() noexcept {
   snapshot_.tick += 1;
   snapshot_.t = now;
   snapshot_.frame = frame_;
+  snapshot_.pose = odometry_.started() ? std::optional<hal::Pose2D>(to_hal_pose(odometry_.pose())) : std::nullopt;
   snapshot_.wheel_cmd = cmd;
   snapshot_.operator_cmd = op_cmd;
   snapshot_.learner_out = out.learner_out;
@@ -226,6 +230,7 @@ void Supervisor::record_sample(const StepResult& out, const std::optional<hal::W
   sample_.mode = store::codec::make_mode(snapshot_.mode.view());
   sample_.learning = out.learned;
   sample_.frame = frame_;
+  sample_.pose = snapshot_.pose;
   sample_.operator_cmd = op_cmd;
   sample_.wheel_cmd = cmd;
   sample_.learner_out_rad_s = out.learner_out;

@@ -26,6 +26,7 @@
 #include "obms/blackboard.hpp"
 #include "obms/config.hpp"
 #include "obms/control/limits.hpp"
+#include "obms/control/odometry.hpp"
 #include "obms/control/mode_machine.hpp"
 #include "obms/control/operator_gate.hpp"
 #include "obms/control/operator_lease.hpp"
@@ -108,6 +109,7 @@ class Supervisor {
   Outcome run(const ModelResetCmd& c);
   Outcome run(const ModelConsolidateCmd& c);
   Outcome run(const LockstepCmd& c, const LoopRequest& r);
+  Outcome run(const OdometryResetCmd& c);
   Outcome run(const SimPlaceCmd& c);
   Outcome run(const SimNoiseCmd& c);
   Outcome run(const SimReseedCmd& c);
@@ -136,6 +138,7 @@ class Supervisor {
   OperatorGate gate_;
   OperatorLease lease_;
   MotionLimiter limiter_;
+  Odometry odometry_;  // the pose estimate (telemetry pose), updated every tick the robot is read
   TeachingPerturbation teaching_;  ///< DART-style perturbation while teaching (teleop)
   bool learning_ = false;
   std::vector<LoopReply> replies_;  ///< replies of one process_requests(), sent after publish

@@ -223,6 +223,16 @@ Outcome Supervisor::run(const LockstepCmd& c, const LoopRequest& r) {
   return ok(Json{{"enabled", c.enable}, {"tick", snapshot_.tick}});
 }
 
+Outcome Supervisor::run(const OdometryResetCmd& c) {
+  // Allowed in every mode: resetting at a known landmark while driving is
+  // what a user does; only the estimate changes, never the wheels.
+  odometry_.reset({c.x_m, c.y_m, c.heading_deg * M_PI / 180.0});
+  snapshot_.pose = to_hal_pose(odometry_.pose());
+  spdlog::info("odometry reset to x {:.3f} m, y {:.3f} m, heading {:.1f} deg", c.x_m, c.y_m, c.heading_deg);
+  const auto& p = odometry_.pose();
+  return ok(Json{{"x", p.x_m}, {"y", p.y_m}, {"heading_deg", p.heading_rad * 180.0 / M_PI}});
+}
+
 Outcome Supervisor::run(const SimPlaceCmd& c) {
   if (sim_ == nullptr) return fail("not_simulated", "sim_place needs a simulated backend (this robot is real)");
   // In estop this is the simulated equivalent of a person lifting the robot

@@ -87,6 +87,7 @@ void ReplayMode::annotate(Snapshot& snap) const noexcept {
   const store::Sample& s = shown_;
   snap.learning = s.learning;
   snap.frame = s.frame;
+  snap.pose = s.pose;  // the recorded estimate, not the live robot's
   snap.wheel_cmd = s.wheel_cmd;
   snap.operator_cmd = s.operator_cmd;
   snap.learner_out = s.learner_out_rad_s;

@@ -64,6 +64,21 @@ Result<Command> decode_sim_place(const Json& b) {
   return Command{c};
 }
 
+// Every field optional (default 0): `odometry_reset {}` is "this is the origin".
+Result<Command> decode_odometry_reset(const Json& b) {
+  OdometryResetCmd c;
+  auto field = [&b](const char* key, double& out) -> Result<void> {
+    if (!proto::has(b, key)) return {};
+    COMMON_TRY_VAR(v, proto::get_number(b, key, -1e6, 1e6, "odometry_reset"));
+    out = *v;
+    return {};
+  };
+  COMMON_TRY(field("x", c.x_m));
+  COMMON_TRY(field("y", c.y_m));
+  COMMON_TRY(field("heading_deg", c.heading_deg));
+  return Command{c};
+}
+
 Result<Command> decode_session_start(const Json& b, const DecodeContext& ctx) {
   SessionStartCmd c;
   c.operator_name = ctx.client_name;
@@ -170,6 +185,7 @@ Result<Command> decode_command(std::string_view t, const Json& b, const DecodeCo
     COMMON_TRY_VAR(en, proto::get_bool(b, "enable", "lockstep"));
     return Command{LockstepCmd{*en}};
   }
+  if (t == "odometry_reset") return decode_odometry_reset(b);
   if (t == "sim_place") return decode_sim_place(b);
   if (t == "sim_noise") {
     COMMON_TRY_VAR(s, proto::get_number(b, "scale", 0.0, 100.0, "sim_noise"));

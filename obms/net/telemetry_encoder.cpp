@@ -32,8 +32,9 @@ proto::Telemetry telemetry_of(const Snapshot& snap, std::optional<proto::Operato
   tm.units = snap.units;
   tm.operator_info = std::move(operator_info);
   tm.lockstep = snap.lockstep_client != 0;
+  if (snap.pose) tm.pose = proto::PlanarPose{snap.pose->x_m, snap.pose->y_m, snap.pose->heading_rad * 180.0 / M_PI};
   if (snap.frame.truth) {
-    tm.truth = proto::TruthPose{snap.frame.truth->x_m, snap.frame.truth->y_m, snap.frame.truth->heading_rad * 180.0 / M_PI};
+    tm.truth = proto::PlanarPose{snap.frame.truth->x_m, snap.frame.truth->y_m, snap.frame.truth->heading_rad * 180.0 / M_PI};
   }
   return tm;
 }

@@ -13,3 +13,5 @@ obms_test(test_obms_user_mode SOURCES test_user_mode.cpp DEPS obms_daemon obms_p
 obms_test(test_obms_protocol_contract SOURCES test_protocol_contract.cpp DEPS obms_daemon obms_proto obms_store)
 # Bad links (issue 15): late commands and silent lease holders, through a TCP proxy.
 obms_test(test_obms_link SOURCES test_link.cpp test_link_rules.cpp DEPS obms_daemon obms_proto obms_test_tcp_proxy)
+# Odometry (issue 13): the estimator, and pose/odometry_reset over TCP.
+obms_test(test_obms_odometry SOURCES test_odometry.cpp test_odometry_e2e.cpp DEPS obms_daemon obms_proto)

@@ -54,7 +54,8 @@ proto::Telemetry sample() {
   t.units = 35;
   t.operator_info = proto::OperatorInfo{3, "rcss"};
   t.lockstep = true;
-  t.truth = proto::TruthPose{1.2, -0.35, -12.0};
+  t.pose = proto::PlanarPose{1.18, -0.36, -12.4};
+  t.truth = proto::PlanarPose{1.2, -0.35, -12.0};
   t.dropped = 2;
   return t;
 }
@@ -103,6 +104,7 @@ TEST(Telemetry, NullsAndAbsentTruthDecode) {
   auto t = sample();
   t.operator_info.reset();
   t.truth.reset();
+  t.pose.reset();
   t.seq.reset();
   t.operator_cmd_rad_s.reset();
   t.learner_out_rad_s.reset();
@@ -112,6 +114,7 @@ TEST(Telemetry, NullsAndAbsentTruthDecode) {
   EXPECT_TRUE(j["operator"].is_null());
   EXPECT_TRUE(j["perturb_rad_s"].is_null());
   EXPECT_FALSE(j.contains("truth"));
+  EXPECT_FALSE(j.contains("pose"));
   EXPECT_FALSE(j.contains("replay"));
   auto back = proto::telemetry_from_json(j);
   ASSERT_TRUE(back) << back.error().message;
@@ -127,7 +130,7 @@ constexpr const char* kDocTelemetry =
     R"("bumpers":0,"estop":false,"fault":null,"deadman":false,"neutral_required":false,)"
     R"("intervention":false,"seq":1042,"units":35,)"
     R"("operator":{"client_id":3,"name":"rcss@laptop"},"lockstep":false,)"
-    R"("truth":{"x":1.20,"y":-0.35,"heading_deg":-12.0},"dropped":0})";
+    R"("pose":{"x":1.18,"y":-0.36,"heading_deg":-12.4},"truth":{"x":1.20,"y":-0.35,"heading_deg":-12.0},"dropped":0})";
 
 TEST(Telemetry, DecodesTheProtocolExample) {
   auto t = proto::telemetry_from_json(Json::parse(kDocTelemetry));
@@ -145,6 +148,8 @@ TEST(Telemetry, DecodesTheProtocolExample) {
   EXPECT_EQ(t->operator_info->name, "rcss@laptop");
   ASSERT_TRUE(t->truth);
   EXPECT_DOUBLE_EQ(t->truth->x_m, 1.20);
+  ASSERT_TRUE(t->pose);
+  EXPECT_DOUBLE_EQ(t->pose->heading_deg, -12.4);
   EXPECT_FALSE(t->has_store);
   EXPECT_FALSE(t->replay);
   // Nothing in the line is lost: encoding the decoded message gives it back.

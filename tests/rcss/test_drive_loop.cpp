@@ -243,7 +243,7 @@ TEST(MonitorView, FrameShowsEveryFieldAndRedrawsInPlace) {
   t.wheel_meas_rad_s = {1.98, 2.37};
   t.estop = false;
   t.operator_info = proto::OperatorInfo{3, "rcss:op@laptop"};
-  t.truth = proto::TruthPose{1.2, -0.35, -12.0};
+  t.truth = proto::PlanarPose{1.2, -0.35, -12.0};
   f.telemetry = t;
   const std::string s = rcss::render_frame(f, true);
   EXPECT_EQ(s.rfind("\x1b[H", 0), 0u);  // cursor home: redraw in place

@@ -355,7 +355,7 @@ TEST_F(E2e, MonitorViewShowsTheFields) {
   const auto r = rcss({"monitor", "--count", "3", "--rate", "20"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   for (const char* field : {"link up", "latency", "mode idle", "learning off", "units 0", "EMERGENCY STOP no",
-                            "operator none", "commanded L", "measured L", "sonar [m]", "pose (sim truth)"}) {
+                            "operator none", "commanded L", "measured L", "sonar [m]", "pose (odometry)", "pose (sim truth)"}) {
     EXPECT_NE(r.out.find(field), std::string::npos) << field << "\n" << r.out;
   }
   EXPECT_NE(r.out.find("  -90 deg"), std::string::npos) << r.out;

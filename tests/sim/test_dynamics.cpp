@@ -63,6 +63,54 @@ TEST(Dynamics, ArcRadiusFromTheWheelSpeeds) {
   EXPECT_NEAR(s.angular_speed_rad_s(), 0.4, 0.005);
 }
 
+// [hal.sim.wheel_error] (issue 13): the real wheels differ from the nominal
+// geometry. The PID holds each wheel's angular speed (its encoder), so a
+// larger left wheel covers more ground at the same setpoint and the robot
+// curves clockwise although both encoders count alike.
+TEST(WheelError, ALargerLeftWheelCurvesTheRobotAtEqualEncoderRates) {
+  sim::SimOptions o = simtest::exact();
+  o.wheel_error.left_radius_fraction = 0.02;
+  auto s = make(simtest::room({-8, 0, 0}), o);
+  s.set_motor_power(true);
+  s.set_wheel_setpoints(5.0, 5.0);
+  s.advance_to(at_s(3.0));
+  const auto ticks_before = s.sensors().encoder_ticks;
+  s.advance_to(at_s(5.0));
+  const auto ticks_after = s.sensors().encoder_ticks;
+  // Left 5 x 0.0816 = 0.408 m/s, right 5 x 0.08 = 0.400 m/s, base 0.40 m:
+  // w = (0.400 - 0.408) / 0.40 = -0.02 rad/s.
+  EXPECT_NEAR(s.angular_speed_rad_s(), -0.02, 0.002);
+  EXPECT_NEAR(s.linear_speed_m_s(), 0.404, 0.005);
+  EXPECT_NEAR(static_cast<double>(ticks_after[0] - ticks_before[0]),
+              static_cast<double>(ticks_after[1] - ticks_before[1]), 3.0);
+}
+
+TEST(WheelError, AWiderTrueBaseTurnsSlowerThanTheNominalOneSays) {
+  sim::SimOptions o = simtest::exact();
+  o.wheel_error.base_fraction = 0.1;
+  auto s = make(simtest::room(), o);
+  s.set_motor_power(true);
+  s.set_wheel_setpoints(-3.0, 3.0);  // nominal 1.2 rad/s; true base 0.44 m: 6 x 0.08 / 0.44
+  s.advance_to(at_s(3.0));
+  EXPECT_NEAR(s.angular_speed_rad_s(), 6.0 * 0.08 / 0.44, 0.01);
+}
+
+TEST(WheelError, OutOfRangeErrorsNameTheField) {
+  sim::SimOptions o;
+  o.wheel_error.right_radius_fraction = -0.5;
+  auto r = sim::Simulation::create(simtest::room(), sim::BodySpec{}, o, 1);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().message.rfind("sim.wheel_error.right_radius_fraction:", 0), 0u) << r.error().message;
+  sim::SimOptions wide;
+  wide.wheel_error.base_fraction = 0.2;  // 0.48 m fits the 0.5 m body
+  EXPECT_TRUE(sim::Simulation::create(simtest::room(), sim::BodySpec{}, wide, 1).ok());
+  sim::BodySpec b;
+  b.wheel_base_m = 0.46;
+  auto too_wide = sim::Simulation::create(simtest::room(), b, wide, 1);  // 0.552 m does not
+  ASSERT_FALSE(too_wide.ok());
+  EXPECT_EQ(too_wide.error().message.rfind("sim.wheel_error.base_fraction:", 0), 0u) << too_wide.error().message;
+}
+
 TEST(MotorControl, PidStepResponseSettlesAndMeasuredLagsCommanded) {
   auto s = make(simtest::room({-8, 0, 0}));
   s.set_motor_power(true);

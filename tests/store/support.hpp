@@ -46,6 +46,7 @@ inline store::Sample make_sample(std::uint64_t tick) {
   s.wheel_cmd = {std::sin(k / 5.0) * 2.9, std::cos(k / 5.0) * 2.9};
   if (tick % 3 == 1) s.learner_out_rad_s = std::array<double, 2>{k / 1000.0, -k / 1000.0};
   s.units = static_cast<std::uint32_t>(tick / 10);
+  if (tick % 4 != 1) s.pose = hal::Pose2D{k * 0.0011, k * 0.0007 - 0.5, std::fmod(k / 90.0, 6.28) - 3.1};
   return s;
 }
 
@@ -102,6 +103,11 @@ inline std::string sample_difference(const store::Sample& a, const store::Sample
     return d("learner_out");
   }
   if (a.units != b.units) return d("units");
+  if (a.pose.has_value() != b.pose.has_value()) return d("pose presence");
+  if (a.pose && (!same_bits(a.pose->x_m, b.pose->x_m) || !same_bits(a.pose->y_m, b.pose->y_m) ||
+                 !same_bits(a.pose->heading_rad, b.pose->heading_rad))) {
+    return d("pose");
+  }
   return {};
 }
 

@@ -1,4 +1,4 @@
-// Schema creation, the v1 -> v2 migration on a real v1 file, and refusal of
+// Schema creation, the migrations (v1 -> v2 -> v3) on a real v1 file, and refusal of
 // files this build cannot interpret.
 
 #include <gtest/gtest.h>
@@ -20,6 +20,14 @@ std::int64_t query(const std::string& path, const std::string& sql) {
   EXPECT_TRUE(v.ok()) << v.error().message;
   return v.ok() ? *v : -1;
 }
+
+// The sample insert of schema versions 1 and 2 (before the odometry columns).
+constexpr const char* kInsertVersion1Sample =
+    "INSERT INTO samples (session_id, tick, t_ns, mode, learning, sonar_m, compass_deg, caster_deg,"
+    " enc_left_ticks, enc_right_ticks, wheel_meas_left_rad_s, wheel_meas_right_rad_s, bumper_bits, estop,"
+    " motor_board_ok, sensor_board_ok, bad_frames, timeouts, extra, truth_x_m, truth_y_m, truth_heading_rad,"
+    " op_left_rad_s, op_right_rad_s, cmd_left_rad_s, cmd_right_rad_s, learner_left_rad_s, learner_right_rad_s,"
+    " units) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)";
 
 TEST(Schema, NewFileGetsCurrentVersionInWalMode) {
   TempDir dir;
@@ -48,8 +56,9 @@ TEST(Schema, MigratesAVersion1FileKeepingItsData) {
                          "VALUES (1, '2026-01-01T00:00:00.000Z', 0, 'ana', 'v1 run')",
                          "seed")
                     .ok());
-    auto ins = db->prepare(store::schema::kInsertSampleSql);
-    ASSERT_TRUE(ins.ok());
+    // The insert a version-1 writer used: no odometry columns (schema 3).
+    auto ins = db->prepare(kInsertVersion1Sample);
+    ASSERT_TRUE(ins.ok()) << ins.error().message;
     for (std::uint64_t tick = 0; tick < 20; ++tick) {
       store::codec::RowText text;
       const store::Sample sample = store_test::make_sample(tick);  // bound without copy: must outlive the step
@@ -81,7 +90,7 @@ TEST(Schema, MigratesAVersion1FileKeepingItsData) {
     EXPECT_EQ(*id, 2);  // ids continue after the migrated rows
     ASSERT_TRUE((*s)->flush().ok());
   }
-  EXPECT_EQ(query(path, "PRAGMA user_version"), 2);
+  EXPECT_EQ(query(path, "PRAGMA user_version"), store::schema::kCurrentVersion);
   auto r = store::Reader::open(path);
   ASSERT_TRUE(r.ok());
   auto old = r->session(1);
@@ -96,13 +105,47 @@ TEST(Schema, MigratesAVersion1FileKeepingItsData) {
   for (std::uint64_t tick = 0; tick < 20; ++tick) {
     auto more = cursor->next(got);
     ASSERT_TRUE(more.ok() && *more);
-    EXPECT_EQ(store_test::sample_difference(got, store_test::make_sample(tick)), "") << "tick " << tick;
+    store::Sample want = store_test::make_sample(tick);
+    want.pose.reset();  // a version-1 row has no odometry
+    EXPECT_EQ(store_test::sample_difference(got, want), "") << "tick " << tick;
   }
   auto models = r->models();
   ASSERT_TRUE(models.ok());
   ASSERT_EQ(models->size(), 1u);
   EXPECT_EQ(models->front().name, "after migration");
   EXPECT_EQ(models->front().trained_on, std::vector<store::SessionId>{1});
+}
+
+// Schema 3 (issue 13): the odometry of new samples is stored and read back
+// after a migration; the old rows read as "no pose".
+TEST(Schema, MigratedFileStoresTheOdometryOfNewSamples) {
+  TempDir dir;
+  const std::string path = dir.file("v1pose.db");
+  {
+    auto db = store::sql::Connection::open(path, store::sql::OpenMode::read_write_create, 100);
+    ASSERT_TRUE(db.ok());
+    ASSERT_TRUE(store::schema::create_version_1(*db).ok());
+  }
+  store::Sample with_pose = store_test::make_sample(4);
+  ASSERT_TRUE(with_pose.pose.has_value());
+  {
+    auto s = store::Store::open(path);
+    ASSERT_TRUE(s.ok()) << s.error().message;
+    auto id = (*s)->start_session({});
+    ASSERT_TRUE(id.ok());
+    ASSERT_TRUE((*s)->offer(with_pose));
+    ASSERT_TRUE((*s)->flush().ok());
+  }
+  EXPECT_EQ(query(path, "PRAGMA user_version"), 3);
+  EXPECT_EQ(query(path, "SELECT COUNT(*) FROM samples WHERE pose_x_m IS NOT NULL"), 1);
+  auto r = store::Reader::open(path);
+  ASSERT_TRUE(r.ok());
+  auto cursor = r->samples(1);
+  ASSERT_TRUE(cursor.ok());
+  store::Sample got;
+  auto more = cursor->next(got);
+  ASSERT_TRUE(more.ok() && *more);
+  EXPECT_EQ(store_test::sample_difference(got, with_pose), "");
 }
 
 TEST(Schema, RefusesAFileOfANewerVersion) {
