@@ -50,6 +50,13 @@ std::string type_name(const json& j) {
   return "an object";
 }
 
+// Largest magnitude of any number in a world file (metres or degrees): far
+// beyond any arena, small enough that squared distances stay exact-ish and
+// finite.
+constexpr double kMaxMagnitude = 1e6;
+
+std::string fmt(double v);
+
 // Reads a list of exactly `n` finite numbers described by `shape`
 // (e.g. "[x1,y1,x2,y2]") into out.
 common::Result<void> numbers(const Errors& e, const std::string& field, const json& j, std::size_t n,
@@ -64,6 +71,12 @@ common::Result<void> numbers(const Errors& e, const std::string& field, const js
       return e.at(field + "[" + std::to_string(i) + "]", "expected a number, got " + type_name(v));
     const double d = v.get<double>();
     if (!std::isfinite(d)) return e.at(field + "[" + std::to_string(i) + "]", "number is not finite");
+    // Finite is not enough: the geometry squares differences of coordinates
+    // and converts degrees with a multiplication, so values near the double
+    // range overflow to inf/NaN, and a NaN distance passes the body check
+    // below (found by tools/fuzz_world).
+    if (std::abs(d) > kMaxMagnitude)
+      return e.at(field + "[" + std::to_string(i) + "]", "out of range: |value| must be <= 1e6, got " + fmt(d));
     out[i] = d;
   }
   return {};

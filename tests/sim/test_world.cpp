@@ -102,6 +102,18 @@ TEST(WorldParse, NonFiniteNumber) {
   EXPECT_NE(msg.find("1e999"), std::string::npos) << msg;
 }
 
+TEST(WorldParse, HugeFiniteNumbersAreOutOfRange) {
+  // Found by tools/fuzz_world: a heading of 1.7e308 degrees became an
+  // infinite heading in radians, and a wall reaching +-1e308 made every
+  // distance to it NaN, so a start lying on it passed the body check.
+  std::string msg = error_of(valid_with("starts", R"("starts": [[1,1,1.7e308]])"));
+  EXPECT_EQ(msg, "x.json: starts[0][2]: out of range: |value| must be <= 1e6, got 1.7e+308");
+  msg = error_of(valid_with("walls", R"("walls": [[-1e308,1,1e308,1]])"));
+  EXPECT_EQ(msg, "x.json: walls[0][0]: out of range: |value| must be <= 1e6, got -1e+308");
+  // The bound itself is accepted.
+  EXPECT_TRUE(sim::parse_world(valid_with("walls", R"("walls": [[0,0,1e6,0]])"), "x.json").ok());
+}
+
 TEST(WorldParse, StartInsideAnObstacle) {
   // (2, 2.4) is 0.1 m from the edge of the 0.3 m disc at (2, 2): a 0.25 m body overlaps it.
   const std::string msg = error_of(valid_with("starts", R"("starts": [[1,1,0],[2,2.4,0]])"));
