@@ -91,7 +91,9 @@ std::string_view mode_view(const ModeName& mode) noexcept {
 
 ModeName make_mode(std::string_view name) noexcept {
   ModeName m{};
-  std::memcpy(m.data(), name.data(), std::min(name.size(), m.size() - 1));
+  // A NULL mode column reads as an empty view whose data() is null, and
+  // memcpy from null is undefined even for 0 bytes (found by fuzz_store).
+  if (!name.empty()) std::memcpy(m.data(), name.data(), std::min(name.size(), m.size() - 1));
   return m;
 }
 

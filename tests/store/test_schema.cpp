@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include "store/codec.hpp"
 #include "store/reader.hpp"
 #include "store/schema.hpp"
 #include "store/store.hpp"
@@ -136,6 +137,28 @@ TEST(Schema, RefusesADatabaseThatIsNotAnObmsStore) {
   EXPECT_EQ(s.error().code, "db_version");
   EXPECT_NE(s.error().message.find("not an obms"), std::string::npos);
   EXPECT_EQ(query(path, "SELECT count(*) FROM sqlite_master WHERE name = 'samples'"), 0);  // untouched
+}
+
+}  // namespace
+
+namespace {
+
+TEST(Codec, NullModeColumnReadsAsAnEmptyMode) {
+  // Found by tools/fuzz_store: a NULL mode (a damaged file) reached
+  // memcpy(dst, nullptr, 0), which is undefined behaviour (UBSan reports it).
+  auto db = store::sql::Connection::open(":memory:", store::sql::OpenMode::read_write_create, 0);
+  ASSERT_TRUE(db.ok()) << db.error().message;
+  auto s = db->prepare(
+      "SELECT 5, 0, NULL, 0, '[]', NULL, NULL, 0, 0, NULL, NULL, 0, 0, 1, 1, 0, 0, '[]',"
+      " NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, 0");
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  ASSERT_EQ(sqlite3_step(s->get()), SQLITE_ROW);
+  store::Sample out;
+  auto r = store::codec::read_sample(s->get(), 0, out);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(out.tick, 5u);
+  EXPECT_EQ(store::codec::mode_view(out.mode), "");
+  EXPECT_EQ(store::codec::mode_view(store::codec::make_mode({})), "");
 }
 
 }  // namespace
