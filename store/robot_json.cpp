@@ -5,6 +5,8 @@
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 #include <nlohmann/json.hpp>
 
+#include <limits>
+
 namespace store {
 
 std::string robot_to_json(const hal::RobotDescription& d) {
@@ -48,7 +50,19 @@ common::Result<hal::RobotDescription> robot_from_json(const std::string& text) {
     get("wheel_radius_m", d.wheel_radius_m);
     get("wheel_base_m", d.wheel_base_m);
     get("max_wheel_speed_rad_s", d.max_wheel_speed_rad_s);
-    get("encoder_ticks_per_rev", d.encoder_ticks_per_rev);
+    // nlohmann converts a double or a negative number to uint32_t with a
+    // plain cast, which is undefined for 1e300 (found by fuzz_store): only
+    // an unsigned integer that fits is a tick count.
+    key = "encoder_ticks_per_rev";
+    if (j.contains(key)) {
+      const auto& v = j.at(key);
+      if (!v.is_number_unsigned() || v.get<std::uint64_t>() > std::numeric_limits<std::uint32_t>::max()) {
+        return common::fail("bad_robot_json", "robot_json: key \"encoder_ticks_per_rev\": expected an integer in [0, " +
+                                                  std::to_string(std::numeric_limits<std::uint32_t>::max()) + "], got " +
+                                                  v.dump());
+      }
+      d.encoder_ticks_per_rev = static_cast<std::uint32_t>(v.get<std::uint64_t>());
+    }
     get("sonar_ping_interval_s", d.sonar_ping_interval_s);
     get("has_compass", d.has_compass);
     get("has_caster_sensor", d.has_caster_sensor);
@@ -72,6 +86,12 @@ common::Result<hal::RobotDescription> robot_from_json(const std::string& text) {
     if (j.contains("extra_sensors")) {
       for (const auto& e : j.at("extra_sensors")) {
         d.extra_sensors.push_back({e.value("name", std::string{}), e.value("unit", std::string{})});
+      }
+      // A SensorFrame holds at most kMaxExtraSensors values; a replay of a
+      // longer list would describe sensors that no frame can carry.
+      if (d.extra_sensors.size() > hal::kMaxExtraSensors) {
+        return common::fail("bad_robot_json", "robot_json: " + std::to_string(d.extra_sensors.size()) +
+                                                  " extra sensors, at most " + std::to_string(hal::kMaxExtraSensors));
       }
     }
   } catch (const nlohmann::json::exception& e) {

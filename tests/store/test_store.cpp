@@ -218,3 +218,28 @@ TEST(Store, OverflowIsCountedAndRecordedAsAnEvent) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(RobotJson, RefusesValuesADescriptionCannotHold) {
+  // Found by tools/fuzz_store: 1e300 ticks per revolution was cast to
+  // uint32_t (undefined behaviour), and 20 extra sensors were accepted
+  // although a SensorFrame carries at most 16.
+  auto r = store::robot_from_json(R"({"encoder_ticks_per_rev": 1e300})");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, "bad_robot_json");
+  EXPECT_EQ(r.error().message,
+            "robot_json: key \"encoder_ticks_per_rev\": expected an integer in [0, 4294967295], got 1e+300");
+  r = store::robot_from_json(R"({"encoder_ticks_per_rev": -1})");
+  ASSERT_FALSE(r.ok());
+  std::string many = R"({"extra_sensors": [)";
+  for (int i = 0; i < 17; ++i) many += std::string(i ? "," : "") + R"({"name": "e", "unit": "m"})";
+  r = store::robot_from_json(many + "]}");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().message, "robot_json: 17 extra sensors, at most 16");
+  auto ok = store::robot_from_json(R"({"encoder_ticks_per_rev": 4096})");
+  ASSERT_TRUE(ok.ok());
+  EXPECT_EQ(ok->encoder_ticks_per_rev, 4096u);
+}
+
+}  // namespace
