@@ -83,7 +83,11 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
                      "max_requests_in_flight"}));
     std::string listen;
     COMMON_TRY(t.get("listen", listen));
-    if (!listen.empty()) COMMON_TRY(apply_listen(c, listen));
+    // apply_listen() also serves --listen, so its message names no file;
+    // from a file the error must say which file and key (found by fuzz_config).
+    if (!listen.empty()) {
+      if (auto r = apply_listen(c, listen); !r) return bad(source, "server.listen", r.error().message);
+    }
     COMMON_TRY(t.get("max_line_bytes", c.server.max_line_bytes));
     COMMON_TRY(t.get("send_queue_telemetry", c.server.send_queue_telemetry));
     COMMON_TRY(t.get("send_queue_hard_max", c.server.send_queue_hard_max));

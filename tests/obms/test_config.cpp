@@ -28,6 +28,14 @@ TEST(ObmsConfig, UnknownKeyInEachTableNamesFileTableAndKey) {
   EXPECT_EQ(error_of("[servr]\n").rfind("obms.toml: unknown key 'servr' (known: server, ", 0), 0u);
 }
 
+TEST(ObmsConfig, BadListenAddressNamesFileAndKey) {
+  // Found by tools/fuzz_config: the message named neither file nor key.
+  EXPECT_EQ(error_of("[server]\nlisten = \"[::1:99999\"\n"),
+            "obms.toml: server.listen: listen address '[::1:99999': expected [IPV6]:PORT");
+  EXPECT_EQ(error_of("[server]\nlisten = \"host:70000\"\n"),
+            "obms.toml: server.listen: listen address 'host:70000': port must be 0..65535");
+}
+
 TEST(ObmsConfig, UnknownKeyInTheHalRobotTableIsRefused) {
   EXPECT_EQ(error_of("[hal.robot]\nwheel_radius = 0.1\n").rfind("obms.toml: [hal.robot] unknown key 'wheel_radius'", 0),
             0u);
