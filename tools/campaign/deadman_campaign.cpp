@@ -232,6 +232,13 @@ class Watch {
     }
     return best;
   }
+  // The control-clock time of tick `tick`, if the monitor saw it.
+  std::optional<double> t_of(std::uint64_t tick) {
+    std::lock_guard lock(mutex_);
+    for (const auto& s : seen_)
+      if (s.tick == tick) return s.t_s;
+    return std::nullopt;
+  }
   [[nodiscard]] std::uint64_t gaps() {
     std::lock_guard lock(mutex_);
     return gaps_;
@@ -251,6 +258,7 @@ struct Loss {
   std::string kind;
   double latency_s = NAN;        // loss -> first zero wheel command (daemon clock)
   double lease_s = NAN;          // halfopen: loss -> lease event timed_out (arrival)
+  double tick_gap_s = NAN;       // t of the zero tick minus t of the tick before it: > one period = a late tick
   std::string failure;           // empty = within bounds
 };
 
@@ -287,17 +295,20 @@ struct Campaign {
     }
   }
 
-  // Latency from `loss` to the first zero wheel command.
-  common::Result<double> time_to_zero(Clock::time_point loss) {
+  // Latency from `loss` to the first zero wheel command; also notes how
+  // long after its predecessor that tick ran (a loaded machine runs ticks late).
+  common::Result<double> time_to_zero(Clock::time_point loss, double* tick_gap_s = nullptr) {
     const auto offset = watch->offset_s(epoch, loss);
     if (!offset) return common::fail("no_telemetry", "no telemetry before the loss");
     auto zero = watch->wait(loss, 10s, stopped);
     if (!zero) return common::fail("never_zero", "no zero wheel command within 10 s of the loss");
+    if (tick_gap_s && zero->tick > 0)
+      if (auto before = watch->t_of(zero->tick - 1)) *tick_gap_s = zero->t_s - *before;
     return zero->t_s - (seconds_since(epoch, loss) - *offset);
   }
 
   Loss run(const std::string& kind, int index) {
-    Loss out{kind, NAN, NAN, {}};
+    Loss out{kind, NAN, NAN, NAN, {}};
     auto bad = [&](const common::Error& e) {
       out.failure = e.code + ": " + e.message;
       return out;
@@ -326,7 +337,7 @@ struct Campaign {
       std::this_thread::sleep_for(std::chrono::milliseconds(std::uniform_int_distribution<int>(0, 200)(rng)));
       const auto loss = Clock::now();
       ::kill(pid, SIGKILL);
-      auto latency = time_to_zero(loss);
+      auto latency = time_to_zero(loss, &out.tick_gap_s);
       ::waitpid(pid, nullptr, 0);
       if (!latency) return bad(latency.error());
       out.latency_s = *latency;
@@ -359,7 +370,7 @@ struct Campaign {
           (void)driver.drive(1.5, -1.5);
         }
       });
-      auto latency = time_to_zero(lost);
+      auto latency = time_to_zero(lost, &out.tick_gap_s);
       std::optional<Clock::time_point> released;
       const auto deadline = lost + std::chrono::duration_cast<Clock::duration>(
                                        std::chrono::duration<double>(silence_s + 5.0));
@@ -375,7 +386,7 @@ struct Campaign {
       out.lease_s = seconds_since(lost, *released);
       return out;
     }
-    auto latency = time_to_zero(lost);
+    auto latency = time_to_zero(lost, &out.tick_gap_s);
     if (!latency) return bad(latency.error());
     out.latency_s = *latency;
     return out;
@@ -406,7 +417,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> kinds{"rst", "fin", "stall", "sigkill", "halfopen"};
   app.add_option("--losses", losses, "operator losses, the kinds in equal shares, shuffled")->check(CLI::Range(1, 100000));
   app.add_option("--seed", seed, "shuffle and timing seed");
-  app.add_option("--csv", csv, "one line per loss: index,kind,latency_ms,lease_ms,failure");
+  app.add_option("--csv", csv, "one line per loss: index,kind,latency_ms,lease_ms,zero_tick_gap_ms,failure");
   app.add_option("--obms", obms, "obms binary");
   app.add_option("--rcss", rcss, "rcss binary (the sigkill kind)");
   app.add_option("--world", world, "world file for the simulator");
@@ -462,7 +473,7 @@ int main(int argc, char** argv) {
   std::fflush(stdout);
 
   std::FILE* out = csv.empty() ? nullptr : std::fopen(csv.c_str(), "w");
-  if (out) std::fprintf(out, "index,kind,latency_ms,lease_ms,failure\n");
+  if (out) std::fprintf(out, "index,kind,latency_ms,lease_ms,zero_tick_gap_ms,failure\n");
   std::map<std::string, std::vector<Loss>> by_kind;
   const auto started = Clock::now();
   int failures = 0;
@@ -477,11 +488,12 @@ int main(int argc, char** argv) {
       l.failure = "lease kept beyond holder_silence_timeout_s + 0.5 s";
     if (!l.failure.empty()) {
       ++failures;
-      std::printf("loss %d (%s): FAIL %s (latency %.1f ms)\n", i, l.kind.c_str(), l.failure.c_str(), l.latency_s * 1000);
+      std::printf("loss %d (%s): FAIL %s (latency %.1f ms; the zero tick ran %.1f ms after the one before)\n", i,
+                  l.kind.c_str(), l.failure.c_str(), l.latency_s * 1000, l.tick_gap_s * 1000);
     }
     if (out)
-      std::fprintf(out, "%d,%s,%.1f,%.1f,%s\n", i, l.kind.c_str(), l.latency_s * 1000, l.lease_s * 1000,
-                   l.failure.c_str());
+      std::fprintf(out, "%d,%s,%.1f,%.1f,%.1f,%s\n", i, l.kind.c_str(), l.latency_s * 1000, l.lease_s * 1000,
+                   l.tick_gap_s * 1000, l.failure.c_str());
     by_kind[l.kind].push_back(l);
     if ((i + 1) % 50 == 0) {
       std::printf("  %d/%d losses, %.0f s\n", i + 1, losses, seconds_since(started, Clock::now()));
