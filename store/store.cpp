@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <ctime>
+#include <thread>
 #include <nlohmann/json.hpp>
 
 #include "store/codec.hpp"
@@ -102,6 +103,8 @@ Store::Store(std::string path, StoreOptions options, sql::Connection db)
   const std::size_t cap = round_up_pow2(std::max<std::size_t>(options_.queue_capacity, 2));
   ring_.resize(cap);
   mask_ = cap - 1;
+  // Reserved once, so the writer does not allocate per sample in steady state.
+  batch_samples_.reserve(std::min(options_.max_batch_samples, cap));
 }
 
 Store::~Store() {
@@ -265,6 +268,7 @@ StoreStats Store::stats() const noexcept {
   s.events_dropped = events_dropped_.load(std::memory_order_relaxed);
   s.commits = commits_.load(std::memory_order_relaxed);
   s.failed_commits = failed_commits_.load(std::memory_order_relaxed);
+  s.batch_retries = batch_retries_.load(std::memory_order_relaxed);
   const std::int64_t tick = last_committed_tick_.load(std::memory_order_acquire);
   if (tick >= 0) s.last_committed_tick = static_cast<std::uint64_t>(tick);
   s.writing_ok = writing_ok_.load(std::memory_order_acquire);
@@ -388,46 +392,102 @@ common::Result<void> Store::insert_sample(const Slot& slot) {
   std::vector<std::string>& seen = modes_seen_[slot.session];
   if (std::find(seen.begin(), seen.end(), mode) == seen.end()) {
     seen.emplace_back(mode);
-    const std::string modes = nlohmann::json(seen).dump();
-    sqlite3_stmt* u = stmts_->update_modes.get();
-    sql::bind_text_static(u, 1, modes);
-    sqlite3_bind_int64(u, 2, slot.session);
-    rc = sqlite3_step(u);
-    sqlite3_reset(u);
-    if (rc != SQLITE_DONE) return sql::make_error(db_.get(), path_, rc, "cannot record the modes of a session");
+    // A replay finds the mode already known, so it rewrites the modes of
+    // these sessions explicitly (the UPDATE was rolled back with the batch).
+    batch_new_modes_.push_back(slot.session);
+    return write_modes(slot.session);
   }
   return {};
 }
 
-bool Store::commit() {
-  if (auto r = db_.exec("COMMIT", "cannot commit a batch of samples"); !r) {
-    fail_transaction(std::move(r).error());
-    return false;
-  }
+common::Result<void> Store::write_modes(SessionId session) {
+  const auto seen = modes_seen_.find(session);
+  if (seen == modes_seen_.end()) return {};
+  const std::string modes = nlohmann::json(seen->second).dump();
+  sqlite3_stmt* u = stmts_->update_modes.get();
+  sql::bind_text_static(u, 1, modes);
+  sqlite3_bind_int64(u, 2, session);
+  const int rc = sqlite3_step(u);
+  sqlite3_reset(u);
+  sqlite3_clear_bindings(u);
+  if (rc != SQLITE_DONE) return sql::make_error(db_.get(), path_, rc, "cannot record the modes of a session");
+  return {};
+}
+
+common::Result<void> Store::commit() {
+  if (auto r = db_.exec("COMMIT", "cannot commit a batch of samples"); !r) return r;
   in_txn_ = false;
   commits_.fetch_add(1, std::memory_order_relaxed);
   if (!writing_ok_.load(std::memory_order_relaxed)) {
     spdlog::info("store: {}: writing again after a failure", path_);
   }
   writing_ok_.store(true, std::memory_order_release);
-  return true;
+  return {};
 }
 
-void Store::fail_transaction(common::Error error) {
-  if (in_txn_) {
-    // A failed COMMIT can leave the transaction open; end it either way.
-    if (sqlite3_get_autocommit(db_.get()) == 0) (void)db_.exec("ROLLBACK", "rollback");
-    in_txn_ = false;
+void Store::rollback() noexcept {
+  // A failed statement or COMMIT can leave the transaction open, and a failed
+  // BEGIN leaves none: end it only when SQLite says one is open.
+  if (sqlite3_get_autocommit(db_.get()) == 0) (void)db_.exec("ROLLBACK", "rollback");
+  in_txn_ = false;
+}
+
+common::Result<void> Store::replay_batch() {
+  if (auto r = begin(); !r) return r;
+  // Commands first, then samples: the order the writer normally uses within
+  // one pass. Samples never depend on a command of their own batch (a
+  // session's samples may even be drained before its begin command).
+  for (const Command& c : batch_commands_) {
+    if (auto r = execute(c); !r) return r;
   }
+  for (const Slot& slot : batch_samples_) {
+    if (auto r = insert_sample(slot); !r) return r;
+  }
+  for (const SessionId session : batch_new_modes_) {
+    if (auto r = write_modes(session); !r) return r;
+  }
+  return commit();
+}
+
+int Store::retry_batch(common::Error& error) {
+  const auto max_backoff = std::chrono::milliseconds(std::max(options_.retry_max_backoff_ms, 0));
+  auto backoff = std::min(std::chrono::milliseconds(std::max(options_.retry_initial_backoff_ms, 0)), max_backoff);
+  for (int attempt = 1; attempt <= options_.retry_attempts; ++attempt) {
+    // Only a lock held elsewhere goes away by itself; a full disk, a
+    // read-only file or corruption would fail the same way again.
+    if (error.code != "db_locked") return -(attempt - 1);
+    spdlog::warn("store: {}; replaying the batch in {} ms (attempt {} of {})", error.message, backoff.count(),
+                 attempt, options_.retry_attempts);
+    if (options_.retry_sleep) {
+      options_.retry_sleep(backoff);
+    } else {
+      std::this_thread::sleep_for(backoff);
+    }
+    backoff = std::min(backoff * 2, max_backoff);
+    batch_retries_.fetch_add(1, std::memory_order_relaxed);
+    auto r = replay_batch();
+    if (r) {
+      spdlog::info("store: {}: batch of {} samples written on attempt {}", path_, batch_samples_.size(), attempt);
+      return attempt;
+    }
+    error = std::move(r).error();
+    rollback();
+  }
+  return -options_.retry_attempts;
+}
+
+void Store::fail_transaction(common::Error error, int retries) {
+  rollback();
   failed_commits_.fetch_add(1, std::memory_order_relaxed);
   if (writing_ok_.exchange(false, std::memory_order_acq_rel)) {
-    spdlog::error("store: {} (the batch is lost; writing continues with the next one)", error.message);
+    spdlog::error("store: {} (the batch is lost after {} retries; writing continues with the next one)",
+                  error.message, retries);
   }
   std::lock_guard lock(mutex_);
   last_error_ = std::move(error);
 }
 
-void Store::report_overflow() {
+void Store::report_overflow(std::optional<common::Error>& batch_error) {
   const std::uint64_t dropped = dropped_full_.load(std::memory_order_relaxed);
   if (dropped == reported_overflow_) return;
   const auto now = std::chrono::steady_clock::now();
@@ -443,7 +503,12 @@ void Store::report_overflow() {
   c.kind = Command::Kind::event;
   if (s != 0) c.event_session = s;
   c.event = std::move(e);
-  (void)execute(c);
+  // Written with the batch (and replayed with it), not counted as a queued
+  // command: flush() does not wait for it.
+  batch_commands_.push_back(std::move(c));
+  if (!batch_error) {
+    if (auto r = execute(batch_commands_.back()); !r) batch_error = std::move(r).error();
+  }
   reported_overflow_ = dropped;
   overflow_reported_at_ = now;
 }
@@ -451,20 +516,35 @@ void Store::report_overflow() {
 void Store::run() noexcept {
   std::vector<Command> commands;
   std::uint64_t tail = tail_.load(std::memory_order_relaxed);
-  std::uint64_t taken_in_txn = 0;
-  std::uint64_t commands_in_txn = 0;
-  std::int64_t newest_tick = -1;  // tick of the newest sample in the batch
-  bool failed = false;  // the open transaction already failed and was rolled back
+  std::uint64_t commands_in_txn = 0;  // queued commands in the batch (flush() counts them)
+  // The first failure of the open batch; the batch stops writing at once
+  // and is rolled back, then retried or given up in finish_txn.
+  std::optional<common::Error> batch_error;
 
-  // Ends the current batch: commit it (unless it already failed), then
-  // account for every sample and command it held and wake flush().
+  // Ends the current batch: commit it (unless it already failed), retry it
+  // on a lock, then account for every sample and command it held and wake
+  // flush(). Samples are counted lost only when the batch is given up.
   auto finish_txn = [&] {
-    if (in_txn_ && !failed && !commit()) failed = true;
-    if (failed) {
-      write_failed_.fetch_add(taken_in_txn, std::memory_order_relaxed);
+    if (in_txn_ && !batch_error) {
+      if (auto r = commit(); !r) batch_error = std::move(r).error();
+    }
+    int retries = 0;
+    if (batch_error) {
+      rollback();
+      const int outcome = retry_batch(*batch_error);
+      if (outcome > 0) batch_error.reset();
+      retries = -outcome;
+    }
+    const auto taken = static_cast<std::uint64_t>(batch_samples_.size());
+    if (batch_error) {
+      fail_transaction(std::move(*batch_error), retries);
+      write_failed_.fetch_add(taken, std::memory_order_relaxed);
     } else {
-      committed_.fetch_add(taken_in_txn, std::memory_order_release);
-      if (newest_tick >= 0) last_committed_tick_.store(newest_tick, std::memory_order_release);
+      committed_.fetch_add(taken, std::memory_order_release);
+      if (!batch_samples_.empty()) {
+        last_committed_tick_.store(static_cast<std::int64_t>(batch_samples_.back().sample.tick),
+                                   std::memory_order_release);
+      }
     }
     done_.store(tail, std::memory_order_release);
     {
@@ -472,10 +552,11 @@ void Store::run() noexcept {
       commands_done_ += commands_in_txn;
     }
     done_cv_.notify_all();
-    taken_in_txn = 0;
     commands_in_txn = 0;
-    newest_tick = -1;
-    failed = false;
+    batch_samples_.clear();
+    batch_commands_.clear();
+    batch_new_modes_.clear();
+    batch_error.reset();
   };
 
   for (;;) {
@@ -488,40 +569,35 @@ void Store::run() noexcept {
       flush = flush_requested_;
     }
     bool worked = !commands.empty();
-    for (const Command& c : commands) {
+    for (Command& c : commands) {
       ++commands_in_txn;
-      if (failed) continue;
-      if (auto r = execute(c); !r) {
-        fail_transaction(std::move(r).error());
-        failed = true;
-      }
+      // Kept even after a failure: a retry replays the whole batch.
+      batch_commands_.push_back(std::move(c));
+      if (batch_error) continue;
+      if (auto r = execute(batch_commands_.back()); !r) batch_error = std::move(r).error();
     }
     commands.clear();
 
     const std::uint64_t head = head_.load(std::memory_order_acquire);
-    while (tail < head && taken_in_txn < options_.max_batch_samples) {
-      const Slot& slot = ring_[tail & mask_];
-      if (!failed) {
-        if (auto r = insert_sample(slot); !r) {
-          fail_transaction(std::move(r).error());
-          failed = true;
-        } else {
-          newest_tick = static_cast<std::int64_t>(slot.sample.tick);
-        }
+    while (tail < head && batch_samples_.size() < options_.max_batch_samples) {
+      // Copied before the slot is handed back to the producer, so that a
+      // batch rolled back on a lock can be replayed.
+      batch_samples_.push_back(ring_[tail & mask_]);
+      if (!batch_error) {
+        if (auto r = insert_sample(batch_samples_.back()); !r) batch_error = std::move(r).error();
       }
       ++tail;
-      ++taken_in_txn;
       if ((tail & 63) == 0) tail_.store(tail, std::memory_order_release);
       worked = true;
     }
     tail_.store(tail, std::memory_order_release);
-    report_overflow();
+    report_overflow(batch_error);
 
     const bool ring_empty = tail == head_.load(std::memory_order_acquire);
-    const bool due = taken_in_txn >= options_.max_batch_samples ||
+    const bool due = batch_samples_.size() >= options_.max_batch_samples ||
                      std::chrono::steady_clock::now() - txn_started_ >= options_.commit_interval;
-    if (failed || (in_txn_ && (due || flush || stopping)) ||
-        (!in_txn_ && (commands_in_txn > 0 || taken_in_txn > 0))) {
+    const bool batch_open = commands_in_txn > 0 || !batch_samples_.empty() || !batch_commands_.empty();
+    if (batch_error || (in_txn_ && (due || flush || stopping)) || (!in_txn_ && batch_open)) {
       finish_txn();
     }
     if (flush && ring_empty) {

@@ -11,9 +11,15 @@
 // commit_interval of samples) and leaves a consistent file.
 //
 // Failures never throw into the caller: a full queue is counted (and logged
-// and recorded as a "store_overflow" event), a failed transaction is counted
-// and its error kept readable through stats()/last_error(), so obms can tell
-// clients and keep the robot safe. Ids of sessions and models are assigned
+// and recorded as a "store_overflow" event). A batch that fails because
+// another connection holds the lock (SQLITE_BUSY / SQLITE_LOCKED, code
+// db_locked) is rolled back and replayed from the writer's own copy with
+// bounded exponential backoff (StoreOptions::retry_*); only when the retries
+// are exhausted, or at once for any other failure, is the batch counted as
+// lost and its error kept readable through stats()/last_error(), so obms can
+// tell clients and keep the robot safe. The writer retries on its own
+// thread: offer() stays wait-free meanwhile, samples keep queuing in the
+// ring, and once the ring is full they are refused and counted as overflow. Ids of sessions and models are assigned
 // by the Store at the call, so no call waits for the writer; one Store per
 // file at a time (readers may run beside it, see reader.hpp).
 
@@ -21,6 +27,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -50,6 +57,16 @@ struct StoreOptions {
   int busy_timeout_ms = 1000;  ///< how long to wait for a lock held by another process [ms]
   std::int64_t max_page_count = 0;  ///< PRAGMA max_page_count: a size cap in pages, 0 = none
   std::size_t event_queue_capacity = 4096;  ///< pending commands/events before log_event() refuses
+  /// Replays of a batch that failed on a lock (db_locked) before it is given
+  /// up and reported; 0 = report the first failure. Each attempt may also
+  /// wait up to busy_timeout_ms inside SQLite.
+  int retry_attempts = 4;
+  int retry_initial_backoff_ms = 100;  ///< wait before the first replay [ms]; doubled per attempt
+  int retry_max_backoff_ms = 2000;     ///< cap of the doubled wait [ms]
+  /// How the writer waits between replays; empty = std::this_thread::sleep_for.
+  /// Tests inject one that releases a lock at a chosen attempt instead of
+  /// racing a real timer.
+  std::function<void(std::chrono::milliseconds)> retry_sleep;
 };
 
 /// What a new session records about itself (sessions table).
@@ -91,7 +108,8 @@ struct StoreStats {
   std::uint64_t write_failed = 0;    ///< samples lost with a failed transaction
   std::uint64_t events_dropped = 0;  ///< log_event() refused: command queue full
   std::uint64_t commits = 0;         ///< transactions committed
-  std::uint64_t failed_commits = 0;  ///< transactions that failed
+  std::uint64_t failed_commits = 0;  ///< batches given up (lost) after their last attempt
+  std::uint64_t batch_retries = 0;   ///< replays of batches that had failed on a lock
   std::optional<std::uint64_t> last_committed_tick;  ///< tick of the newest committed sample
   bool writing_ok = true;            ///< false while the last transaction failed
 };
@@ -169,12 +187,27 @@ class Store final : public SampleSink {
   void push_locked(Command command);
   static Command end_session_command(SessionId id, common::Duration end_t);
   void run() noexcept;
-  void report_overflow();
+  /// Records a "store_overflow" event into the batch; a write error goes to `batch_error`.
+  void report_overflow(std::optional<common::Error>& batch_error);
   common::Result<void> execute(const Command& command);
   common::Result<void> insert_sample(const Slot& slot);
   common::Result<void> begin();
-  bool commit();
-  void fail_transaction(common::Error error);
+  /// COMMIT; on failure the transaction may still be open (rollback() ends it).
+  common::Result<void> commit();
+  /// Ends an open transaction without writing it.
+  void rollback() noexcept;
+  /// Writes the batch's modes_seen for `session` (after a replay).
+  common::Result<void> write_modes(SessionId session);
+  /// Replays the writer's copy of the batch (commands, samples, modes) in a
+  /// fresh transaction and commits it.
+  common::Result<void> replay_batch();
+  /// Retries a batch that failed with `error` while the error is a lock and
+  /// attempts remain. Returns the attempt (> 0) whose replay committed, or
+  /// minus the number of failed replays (<= 0); then `error` is the last one.
+  int retry_batch(common::Error& error);
+  /// Counts a batch as lost after `retries` replays and keeps its error for
+  /// stats()/last_error().
+  void fail_transaction(common::Error error, int retries);
 
   const std::string path_;
   const StoreOptions options_;
@@ -191,7 +224,7 @@ class Store final : public SampleSink {
 
   // Counters.
   std::atomic<std::uint64_t> dropped_full_{0}, dropped_no_session_{0}, committed_{0}, write_failed_{0},
-      events_dropped_{0}, commits_{0}, failed_commits_{0}, done_{0};
+      events_dropped_{0}, commits_{0}, failed_commits_{0}, batch_retries_{0}, done_{0};
   std::atomic<std::int64_t> last_committed_tick_{-1};
   std::atomic<bool> writing_ok_{true};
 
@@ -216,6 +249,12 @@ class Store final : public SampleSink {
   /// queue separately, so samples of a session may come before its begin
   /// command or after the next session's.
   std::map<SessionId, std::vector<std::string>> modes_seen_;
+  // The open batch, copied so that a batch rolled back on a lock can be
+  // replayed: the ring slots are handed back to the producer as they are
+  // drained, and the commands are moved out of the queue.
+  std::vector<Slot> batch_samples_;
+  std::vector<Command> batch_commands_;
+  std::vector<SessionId> batch_new_modes_;  // sessions whose modes_seen changed in the batch
 
   std::thread writer_;  // last: started after everything above exists
 };

@@ -8,7 +8,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <fstream>
+#include <vector>
 
 #include "store/reader.hpp"
 #include "store/store.hpp"
@@ -41,11 +43,14 @@ TEST(StoreErrors, LockedDatabaseIsRefusedAtOpen) {
   EXPECT_NE(s.error().message.find("lock"), std::string::npos);
 }
 
-TEST(StoreErrors, LockTakenMidSessionIsReportedAndWritingResumes) {
+// With retries switched off the first lock failure is reported at once
+// (the behaviour before issue 15, still available as retry_attempts = 0).
+TEST(StoreErrors, LockTakenMidSessionWithoutRetriesIsReportedAndWritingResumes) {
   TempDir dir;
   const std::string path = dir.file("midlock.db");
   store::StoreOptions opt;
   opt.busy_timeout_ms = 20;
+  opt.retry_attempts = 0;
   auto s = store::Store::open(path, opt);
   ASSERT_TRUE(s.ok());
   ASSERT_TRUE((*s)->start_session({}).ok());
@@ -62,6 +67,7 @@ TEST(StoreErrors, LockTakenMidSessionIsReportedAndWritingResumes) {
   EXPECT_FALSE(st.writing_ok);
   EXPECT_EQ(st.write_failed, 100u);
   EXPECT_GE(st.failed_commits, 1u);
+  EXPECT_EQ(st.batch_retries, 0u);
   ASSERT_TRUE((*s)->last_error().has_value());
   ASSERT_TRUE(other->exec("COMMIT", "unlock").ok());
   for (std::uint64_t tick = 100; tick < 150; ++tick) EXPECT_TRUE((*s)->offer(make_sample(tick)));
@@ -71,6 +77,120 @@ TEST(StoreErrors, LockTakenMidSessionIsReportedAndWritingResumes) {
   EXPECT_EQ(st.committed, 50u);
   EXPECT_EQ(st.last_committed_tick, 149u);
   EXPECT_TRUE((*s)->last_error().has_value());  // kept for the log after recovery
+}
+
+// Issue 15: another connection holds the write lock (BEGIN EXCLUSIVE) while
+// a session starts, samples arrive and an event is logged. The writer's batch
+// fails on the lock, is rolled back and replayed; the lock is released during
+// the second wait (the injected sleep does it, so nothing depends on timing).
+// Everything lands: the session row with its modes, every sample bit for
+// bit, the event; nothing is counted lost and no fault is reported.
+TEST(StoreErrors, BatchFailedOnALockIsRetriedAndLandsWhenTheLockIsReleased) {
+  TempDir dir;
+  const std::string path = dir.file("retry.db");
+  auto other = store::sql::Connection::open(path, store::sql::OpenMode::read_write_create, 100);
+  ASSERT_TRUE(other.ok());
+  std::vector<std::chrono::milliseconds> waits;  // written by the writer thread, read after flush()
+  store::StoreOptions opt;
+  opt.busy_timeout_ms = 0;  // no wait inside SQLite: the lock fails at once, the retry loop waits
+  opt.retry_attempts = 4;
+  opt.retry_initial_backoff_ms = 10;
+  opt.retry_max_backoff_ms = 1000;
+  opt.retry_sleep = [&](std::chrono::milliseconds wait) {
+    waits.push_back(wait);
+    if (waits.size() == 2) {
+      EXPECT_TRUE(other->exec("COMMIT", "unlock").ok());
+    }
+  };
+  auto s = store::Store::open(path, opt);
+  ASSERT_TRUE(s.ok()) << s.error().message;
+  ASSERT_TRUE((*s)->flush().ok());  // the writer is idle, outside any transaction
+  ASSERT_TRUE(other->exec("BEGIN EXCLUSIVE", "lock").ok());
+  auto id = (*s)->start_session({});
+  ASSERT_TRUE(id.ok());
+  constexpr std::uint64_t kCount = 200;  // ticks 0-99 teleop, 100-199 autonomous
+  for (std::uint64_t tick = 0; tick < kCount; ++tick) EXPECT_TRUE((*s)->offer(make_sample(tick)));
+  EXPECT_TRUE((*s)->log_event({"note", 1s, 5u, R"({"text": "written through a lock"})"}));
+  auto flushed = (*s)->flush();
+  ASSERT_TRUE(flushed.ok()) << flushed.error().message;
+
+  const auto st = (*s)->stats();
+  EXPECT_TRUE(st.writing_ok);
+  EXPECT_EQ(st.committed, kCount);
+  EXPECT_EQ(st.write_failed, 0u);
+  EXPECT_EQ(st.failed_commits, 0u);
+  EXPECT_EQ(st.batch_retries, 2u);
+  EXPECT_EQ(st.last_committed_tick, kCount - 1);
+  EXPECT_FALSE((*s)->last_error().has_value());
+  ASSERT_EQ(waits.size(), 2u);
+  EXPECT_EQ(waits[0], 10ms);
+  EXPECT_EQ(waits[1], 20ms);  // doubled
+  s = common::Error{};
+
+  auto r = store::Reader::open(path);
+  ASSERT_TRUE(r.ok());
+  auto session = r->session(*id);
+  ASSERT_TRUE(session.ok()) << session.error().message;
+  EXPECT_EQ(session->modes_seen, (std::vector<std::string>{"teleop", "autonomous"}));
+  auto cursor = r->samples(*id);
+  ASSERT_TRUE(cursor.ok());
+  store::Sample got;
+  for (std::uint64_t tick = 0; tick < kCount; ++tick) {
+    auto more = cursor->next(got);
+    ASSERT_TRUE(more.ok()) << more.error().message;
+    ASSERT_TRUE(*more) << "missing tick " << tick;
+    ASSERT_EQ(store_test::sample_difference(got, make_sample(tick)), "") << "tick " << tick;
+  }
+  auto end = cursor->next(got);
+  ASSERT_TRUE(end.ok());
+  EXPECT_FALSE(*end);
+  auto events = r->events(*id);
+  ASSERT_TRUE(events.ok());
+  const auto note = std::find_if(events->begin(), events->end(), [](const auto& e) { return e.kind == "note"; });
+  EXPECT_NE(note, events->end());
+}
+
+// A lock held past every retry: the waits double up to the cap, then the
+// batch is given up and the fault reported as without retries (db_locked,
+// naming the file, samples counted lost); writing resumes once it is free.
+TEST(StoreErrors, LockHeldPastAllRetriesIsReportedAfterTheLastAttempt) {
+  TempDir dir;
+  const std::string path = dir.file("stuck.db");
+  std::vector<std::chrono::milliseconds> waits;
+  store::StoreOptions opt;
+  opt.busy_timeout_ms = 0;
+  opt.retry_attempts = 3;
+  opt.retry_initial_backoff_ms = 10;
+  opt.retry_max_backoff_ms = 25;
+  opt.retry_sleep = [&](std::chrono::milliseconds wait) { waits.push_back(wait); };
+  auto s = store::Store::open(path, opt);
+  ASSERT_TRUE(s.ok());
+  ASSERT_TRUE((*s)->start_session({}).ok());
+  ASSERT_TRUE((*s)->flush().ok());
+  ASSERT_TRUE(waits.empty());
+  auto other = store::sql::Connection::open(path, store::sql::OpenMode::read_write, 100);
+  ASSERT_TRUE(other.ok());
+  ASSERT_TRUE(other->exec("BEGIN EXCLUSIVE", "lock").ok());
+  for (std::uint64_t tick = 0; tick < 100; ++tick) EXPECT_TRUE((*s)->offer(make_sample(tick)));
+  auto failed = (*s)->flush();
+  ASSERT_FALSE(failed.ok());
+  EXPECT_EQ(failed.error().code, "db_locked");
+  expect_names_file(failed.error(), path);
+  auto st = (*s)->stats();
+  EXPECT_FALSE(st.writing_ok);
+  EXPECT_EQ(st.write_failed, 100u);
+  EXPECT_EQ(st.committed, 0u);
+  EXPECT_EQ(st.failed_commits, 1u);
+  EXPECT_EQ(st.batch_retries, 3u);
+  EXPECT_EQ(waits, (std::vector<std::chrono::milliseconds>{10ms, 20ms, 25ms}));  // doubled, capped
+
+  ASSERT_TRUE(other->exec("COMMIT", "unlock").ok());
+  for (std::uint64_t tick = 100; tick < 150; ++tick) EXPECT_TRUE((*s)->offer(make_sample(tick)));
+  ASSERT_TRUE((*s)->flush().ok());
+  st = (*s)->stats();
+  EXPECT_TRUE(st.writing_ok);
+  EXPECT_EQ(st.committed, 50u);
+  EXPECT_EQ(st.last_committed_tick, 149u);
 }
 
 // Root ignores file permissions, so when the test runs as root the open is
@@ -131,6 +251,7 @@ TEST(StoreErrors, FullDatabaseIsReportedAndNeverCrashes) {
   const auto st = (*s)->stats();
   EXPECT_FALSE(st.writing_ok);
   EXPECT_GT(st.write_failed, 0u);
+  EXPECT_EQ(st.batch_retries, 0u);  // a full disk does not go away by waiting: no retry
   EXPECT_EQ(st.committed + st.write_failed, st.offered);
   s = common::Error{};  // destroying the store with a full file must be clean
   auto reader = store::Reader::open(path);
