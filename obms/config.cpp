@@ -224,10 +224,20 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   }
   {
     OBMS_SECTION(t, top, "store");
-    COMMON_TRY(t.only({"db", "auto_session", "max_page_count"}));
+    COMMON_TRY(t.only({"db", "auto_session", "max_page_count", "retry_attempts", "retry_initial_backoff_ms",
+                       "retry_max_backoff_ms"}));
     COMMON_TRY(t.get("db", c.store.db));
     COMMON_TRY(t.get("auto_session", c.store.auto_session));
     COMMON_TRY(t.get("max_page_count", c.store.max_page_count, 0));
+    // Bounded so a typo cannot stall the writer for hours behind a lock.
+    COMMON_TRY(t.get("retry_attempts", c.store.retry_attempts, 0, 20));
+    COMMON_TRY(t.get("retry_initial_backoff_ms", c.store.retry_initial_backoff_ms, 1, 60000));
+    COMMON_TRY(t.get("retry_max_backoff_ms", c.store.retry_max_backoff_ms, 1, 60000));
+    if (c.store.retry_max_backoff_ms < c.store.retry_initial_backoff_ms) {
+      return t.error("retry_max_backoff_ms", std::to_string(c.store.retry_max_backoff_ms) +
+                                                 ": must be at least retry_initial_backoff_ms (" +
+                                                 std::to_string(c.store.retry_initial_backoff_ms) + ")");
+    }
   }
   {
     OBMS_SECTION(t, top, "log");

@@ -124,6 +124,9 @@ struct StoreConfig {
   std::string db;  ///< SQLite file; "" = no recording
   bool auto_session = true;  ///< open a session at start-up (else only on session_start)
   std::int64_t max_page_count = 0;  ///< size cap in SQLite pages, 0 = none (a test/limit setting)
+  int retry_attempts = 4;             ///< replays of a batch that failed on a lock before store_fault
+  int retry_initial_backoff_ms = 100; ///< [ms] wait before the first replay, doubled per attempt
+  int retry_max_backoff_ms = 2000;    ///< [ms] cap of that wait
 };
 
 /// Everything.

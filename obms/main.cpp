@@ -85,6 +85,9 @@ int run(int argc, char** argv) {
     // here with one line naming the file and the problem (PROTOCOL.md 11.4).
     store::StoreOptions options;
     options.max_page_count = config.store.max_page_count;
+    options.retry_attempts = config.store.retry_attempts;
+    options.retry_initial_backoff_ms = config.store.retry_initial_backoff_ms;
+    options.retry_max_backoff_ms = config.store.retry_max_backoff_ms;
     auto s = store::Store::open(config.store.db, options);
     if (!s) {
       spdlog::error("cannot use the database: {} ({})", s.error().message, s.error().code);

@@ -22,7 +22,8 @@ TEST(ObmsConfig, UnknownKeyInEachTableNamesFileTableAndKey) {
                                                                   0),
             0u);
   EXPECT_EQ(error_of("[store]\ndatabase = \"x.db\"\n"),
-            "obms.toml: [store] unknown key 'database' (known: db, auto_session, max_page_count)");
+            "obms.toml: [store] unknown key 'database' (known: db, auto_session, max_page_count, "
+            "retry_attempts, retry_initial_backoff_ms, retry_max_backoff_ms)");
   EXPECT_EQ(error_of("[log]\nlevl = \"debug\"\n"), "obms.toml: [log] unknown key 'levl' (known: level)");
   EXPECT_EQ(error_of("[hal]\nbackned = \"sim\"\n").rfind("obms.toml: [hal] unknown key 'backned'", 0), 0u);
   EXPECT_EQ(error_of("[servr]\n").rfind("obms.toml: unknown key 'servr' (known: server, ", 0), 0u);
@@ -59,6 +60,21 @@ TEST(ObmsConfig, WrongTypesAndRangesNameTheDottedKey) {
   EXPECT_EQ(error_of("[server]\nmax_clients = -3\n").rfind("obms.toml: server.max_clients: expected an integer in 0..", 0),
             0u);
   EXPECT_EQ(error_of("log = 3\n"), "obms.toml: log: expected a table, got an integer");
+}
+
+// Issue 15: the store's lock retries come from [store], bounded.
+TEST(ObmsConfig, StoreRetryKeysAreReadAndBounded) {
+  auto good = parse_config("[store]\nretry_attempts = 2\nretry_initial_backoff_ms = 5\nretry_max_backoff_ms = 50\n",
+                           "obms.toml");
+  ASSERT_TRUE(good) << good.error().message;
+  EXPECT_EQ(good->store.retry_attempts, 2);
+  EXPECT_EQ(good->store.retry_initial_backoff_ms, 5);
+  EXPECT_EQ(good->store.retry_max_backoff_ms, 50);
+  EXPECT_EQ(error_of("[store]\nretry_attempts = 100\n"),
+            "obms.toml: store.retry_attempts: expected an integer in 0..20, got 100");
+  EXPECT_EQ(error_of("[store]\nretry_initial_backoff_ms = 500\nretry_max_backoff_ms = 100\n")
+                .find("retry_max_backoff_ms"),
+            std::string("obms.toml: store.").size());
 }
 
 }  // namespace

@@ -40,6 +40,9 @@ class RecordingDaemon {
     if (!config.store.db.empty()) {
       store::StoreOptions o;
       o.max_page_count = config.store.max_page_count;
+      o.retry_attempts = config.store.retry_attempts;
+      o.retry_initial_backoff_ms = config.store.retry_initial_backoff_ms;
+      o.retry_max_backoff_ms = config.store.retry_max_backoff_ms;
       auto s = store::Store::open(config.store.db, o);
       if (!s) throw std::runtime_error(s.error().message);
       store_ = std::move(*s);
