@@ -9,6 +9,7 @@
 
 #include <cstdint>
 
+#include "rcss/evdev.hpp"
 #include "rcss/joystick.hpp"
 #include "rcss/teleop_mapping.hpp"
 
@@ -24,6 +25,29 @@ struct JoystickBinding {
   bool invert_angular = true;        ///< stick left reads negative: invert so left = CCW
   std::uint8_t deadman_button = 4;   ///< must be held for motion
 };
+
+/// Which reader a joystick path needs: the js API (/dev/input/jsN) or evdev
+/// (/dev/input/eventN).
+enum class JoystickApi : std::uint8_t { js, evdev };
+
+/// Which evdev controls mean what, by event code (linux/input-event-codes.h).
+/// Defaults fit a common gamepad: left stick ABS_X (0) / ABS_Y (1), both
+/// negative towards up and left; BTN_TL (310) = left shoulder.
+struct EvdevBinding {
+  std::uint16_t linear_axis = ABS_Y;       ///< ABS_* code giving forward/backward
+  std::uint16_t angular_axis = ABS_X;      ///< ABS_* code giving the turn
+  bool invert_linear = true;               ///< up reads negative: invert so up = forward
+  bool invert_angular = true;              ///< left reads negative: invert so left = CCW
+  std::uint16_t deadman_button = BTN_TL;   ///< BTN_*/KEY_* code that must be held for motion
+};
+
+/// Checks the codes (axes below ABS_CNT and distinct, button below KEY_CNT);
+/// the error names the field and value.
+[[nodiscard]] common::Result<void> validate(const EvdevBinding& binding);
+
+/// Reads the bound controls out of an evdev state. `deadman` is true only for
+/// a live press while the state is in sync (not after SYN_DROPPED).
+[[nodiscard]] StickState stick_from_evdev(const EvdevState& state, const EvdevBinding& binding) noexcept;
 
 /// Reads the bound controls out of a joystick state. `deadman` is true only
 /// for a live press (see JoystickState::button_held_live).
@@ -68,6 +92,30 @@ class JoystickTeleop {
 
  private:
   JoystickBinding binding_;
+  TeleopMapping mapping_;
+  DeadmanGate gate_;
+};
+
+/// evdev state to wheel command: binding, the same deadman gate, mapping.
+class EvdevTeleop {
+ public:
+  EvdevTeleop(const EvdevBinding& binding, const TeleopConfig& config) noexcept
+      : binding_(binding), mapping_(config) {}
+
+  /// Feeds one frame's state to the deadman gate (call it after every frame,
+  /// see EvdevReader::read_available(on_frame)). A frame out of sync
+  /// (SYN_DROPPED) also requires a fresh press.
+  void observe(const EvdevState& state) noexcept;
+  /// observe(state), then the wheel command for it (zero when the gate is
+  /// closed or the state is out of sync). Never allocates or throws.
+  [[nodiscard]] WheelCommand update(const EvdevState& state) noexcept;
+  /// See DeadmanGate::require_fresh_press().
+  void require_fresh_press() noexcept { gate_.require_fresh_press(); }
+  /// True while motion is allowed.
+  [[nodiscard]] bool armed() const noexcept { return gate_.armed(); }
+
+ private:
+  EvdevBinding binding_;
   TeleopMapping mapping_;
   DeadmanGate gate_;
 };

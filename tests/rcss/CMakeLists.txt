@@ -1,7 +1,7 @@
 # rcss: input library (joystick through a pipe, mapping, scheduler, keyboard,
 # terminal on a real pty, config).
 obms_test(test_rcss_input
-  SOURCES test_joystick.cpp test_teleop_mapping.cpp test_joystick_teleop.cpp
+  SOURCES test_joystick.cpp test_evdev.cpp test_teleop_mapping.cpp test_joystick_teleop.cpp
           test_command_scheduler.cpp test_keyboard.cpp test_terminal.cpp test_config.cpp
   DEPS obms_rcss_input)
 
