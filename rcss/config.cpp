@@ -48,9 +48,19 @@ common::Result<void> read_root(const toml::table& root, const std::string& origi
   if (!joystick) return std::move(joystick).error();
   {
     const TomlTable& r = *joystick;
-    COMMON_TRY(r.only({"device", "linear_axis", "angular_axis", "invert_linear", "invert_angular", "deadman_button"}));
+    COMMON_TRY(r.only({"device", "api", "linear_axis", "angular_axis", "invert_linear", "invert_angular",
+                       "deadman_button", "evdev"}));
     auto& j = c.joystick;
     COMMON_TRY(r.get("device", j.device));
+    std::string api = "auto";
+    COMMON_TRY(r.get("api", api));
+    if (api == "js") {
+      j.api = JoystickApi::js;
+    } else if (api == "evdev") {
+      j.api = JoystickApi::evdev;
+    } else if (api != "auto") {
+      return r.error("api", "must be \"auto\", \"js\" or \"evdev\", got \"" + api + "\"");
+    }
     COMMON_TRY(r.get("linear_axis", j.binding.linear_axis));
     COMMON_TRY(r.get("angular_axis", j.binding.angular_axis));
     COMMON_TRY(r.get("invert_linear", j.binding.invert_linear));
@@ -58,6 +68,26 @@ common::Result<void> read_root(const toml::table& root, const std::string& origi
     COMMON_TRY(r.get("deadman_button", j.binding.deadman_button));
     if (j.binding.linear_axis == j.binding.angular_axis) {
       return r.error("angular_axis", std::to_string(j.binding.angular_axis) + ": must differ from linear_axis");
+    }
+    auto evdev = r.table("evdev");
+    if (!evdev) return std::move(evdev).error();
+    const TomlTable& e = *evdev;
+    COMMON_TRY(e.only({"linear_axis", "angular_axis", "invert_linear", "invert_angular", "deadman_button", "axis_min",
+                       "axis_max", "axis_flat"}));
+    COMMON_TRY(e.get("linear_axis", j.evdev.linear_axis, 0, ABS_MAX));
+    COMMON_TRY(e.get("angular_axis", j.evdev.angular_axis, 0, ABS_MAX));
+    COMMON_TRY(e.get("invert_linear", j.evdev.invert_linear));
+    COMMON_TRY(e.get("invert_angular", j.evdev.invert_angular));
+    COMMON_TRY(e.get("deadman_button", j.evdev.deadman_button, 0, KEY_MAX));
+    if (j.evdev.linear_axis == j.evdev.angular_axis) {
+      return e.error("angular_axis", std::to_string(j.evdev.angular_axis) + ": must differ from linear_axis");
+    }
+    EvdevAxisRange& range = j.evdev_options.default_axis_range;
+    COMMON_TRY(e.get("axis_min", range.min));
+    COMMON_TRY(e.get("axis_max", range.max));
+    COMMON_TRY(e.get("axis_flat", range.flat, 0));
+    if (range.min >= range.max) {
+      return e.error("axis_max", std::to_string(range.max) + ": must be above axis_min (" + std::to_string(range.min) + ")");
     }
   }
   auto teleop = top.table("teleop");

@@ -27,7 +27,12 @@ enum class Role : std::uint8_t { control, monitor };
 /// Joystick device and control assignment ([joystick]).
 struct JoystickSettings {
   std::string device = "/dev/input/js0";  ///< any path: device node, FIFO
-  JoystickBinding binding;
+  /// "js" / "evdev" forces the reader; unset ("auto") picks it by the path
+  /// (eventN / jsN) or by probing the node (choose_joystick_api).
+  std::optional<JoystickApi> api;
+  JoystickBinding binding;       ///< js API: axis and button numbers
+  EvdevBinding evdev;            ///< evdev ([joystick.evdev]): ABS_* and BTN_* codes
+  EvdevOptions evdev_options;    ///< evdev axis range for a pipe/FIFO (a device reports its own)
 };
 
 /// Keyboard teleoperation ([keyboard]).

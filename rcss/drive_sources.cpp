@@ -1,11 +1,15 @@
 #include "rcss/drive_sources.hpp"
 
+#include <fcntl.h>
 #include <poll.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <chrono>
+#include <cstring>
 
 namespace rcss {
 
@@ -18,6 +22,40 @@ WheelCommand JoystickSource::desired(common::Duration /*now*/) { return teleop_.
 
 std::string JoystickSource::loss_reason() const {
   return "joystick " + reader_.name() + " lost: " + reader_.loss_reason();
+}
+
+SourceStatus EvdevSource::service(common::Duration /*now*/) {
+  auto observe = [this](const EvdevState& state) { teleop_.observe(state); };
+  return reader_.read_available(observe) == JoystickStatus::ok ? SourceStatus::running : SourceStatus::device_lost;
+}
+
+std::string EvdevSource::loss_reason() const {
+  return "evdev joystick " + reader_.name() + " lost: " + reader_.loss_reason();
+}
+
+JoystickApi choose_joystick_api(const std::string& path, std::optional<JoystickApi> forced) {
+  if (forced) return *forced;
+  const std::size_t slash = path.find_last_of('/');
+  const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
+  auto numbered = [&](const char* prefix) {
+    const std::size_t n = std::strlen(prefix);
+    if (base.size() <= n || base.compare(0, n, prefix) != 0) return false;
+    return std::all_of(base.begin() + static_cast<std::ptrdiff_t>(n), base.end(),
+                       [](char c) { return c >= '0' && c <= '9'; });
+  };
+  if (numbered("event")) return JoystickApi::evdev;
+  if (numbered("js")) return JoystickApi::js;
+  // By-id/by-path links (…-event-joystick) and other names: ask the node.
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && S_ISCHR(st.st_mode)) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
+    if (fd >= 0) {
+      const bool evdev = EvdevReader::is_evdev(fd);
+      ::close(fd);
+      if (evdev) return JoystickApi::evdev;
+    }
+  }
+  return JoystickApi::js;
 }
 
 std::unique_ptr<KeyboardSource> KeyboardSource::open(std::unique_ptr<RawTerminal> term, std::FILE* out,

@@ -4,9 +4,12 @@
 
 #include <cstdio>
 #include <memory>
+#include <optional>
+#include <string>
 
 #include "rcss/config.hpp"
 #include "rcss/drive.hpp"
+#include "rcss/evdev.hpp"
 #include "rcss/joystick.hpp"
 #include "rcss/joystick_teleop.hpp"
 #include "rcss/keyboard.hpp"
@@ -32,6 +35,31 @@ class JoystickSource final : public CommandSource {
   JoystickReader reader_;
   JoystickTeleop teleop_;
 };
+
+/// evdev device -> binding -> deadman gate -> TeleopMapping.
+class EvdevSource final : public CommandSource {
+ public:
+  EvdevSource(EvdevReader reader, const EvdevBinding& binding, const TeleopConfig& config) noexcept
+      : reader_(std::move(reader)), teleop_(binding, config) {}
+  [[nodiscard]] int fd() const noexcept override { return reader_.fd(); }
+  SourceStatus service(common::Duration now) override;
+  [[nodiscard]] WheelCommand desired(common::Duration /*now*/) override { return teleop_.update(reader_.state()); }
+  /// Motion needs a release, neutral stick and a fresh deadman press.
+  void require_fresh_input() override { teleop_.require_fresh_press(); }
+  [[nodiscard]] std::string loss_reason() const override;
+  /// The reader (tests inspect what it saw).
+  [[nodiscard]] const EvdevReader& reader() const noexcept { return reader_; }
+
+ private:
+  EvdevReader reader_;
+  EvdevTeleop teleop_;
+};
+
+/// Picks the API for `path`: a file named eventN is evdev, jsN the joystick
+/// API; any other name is evdev when it is a character device answering
+/// EVIOCGVERSION, else the joystick API (a FIFO named otherwise keeps the
+/// historical js behaviour). `forced` (config joystick.api) wins when set.
+[[nodiscard]] JoystickApi choose_joystick_api(const std::string& path, std::optional<JoystickApi> forced);
 
 /// Keys of the terminal on `tty_fd` (in raw mode for the source's lifetime);
 /// a status line goes to `out`.

@@ -384,12 +384,19 @@ class App {
     // Open the input first: a missing joystick or terminal must not take the
     // lease, and keys typed while connecting are dropped, not replayed.
     std::optional<rcss::JoystickReader> joystick;
+    std::optional<rcss::EvdevReader> evdev;
     std::unique_ptr<rcss::RawTerminal> raw_terminal;
     if (a.joystick_given) {
       const std::string path = a.joystick.empty() ? config_.joystick.device : a.joystick;
-      auto r = rcss::JoystickReader::open(path);
-      if (!r) throw Failure{r.error()};
-      joystick.emplace(std::move(*r));
+      if (rcss::choose_joystick_api(path, config_.joystick.api) == rcss::JoystickApi::evdev) {
+        auto r = rcss::EvdevReader::open(path, config_.joystick.evdev_options);
+        if (!r) throw Failure{r.error()};
+        evdev.emplace(std::move(*r));
+      } else {
+        auto r = rcss::JoystickReader::open(path);
+        if (!r) throw Failure{r.error()};
+        joystick.emplace(std::move(*r));
+      }
     } else if (!(wheels || body)) {
       if (::isatty(STDIN_FILENO) == 0) {
         throw Failure{{"terminal", "drive: keyboard teleoperation needs a terminal on stdin "
@@ -415,6 +422,8 @@ class App {
       source = std::make_unique<rcss::ScriptedSource>(c, common::from_seconds(*a.for_s));
     } else if (joystick) {
       source = std::make_unique<rcss::JoystickSource>(std::move(*joystick), config_.joystick.binding, teleop);
+    } else if (evdev) {
+      source = std::make_unique<rcss::EvdevSource>(std::move(*evdev), config_.joystick.evdev, teleop);
     } else {
       source = rcss::KeyboardSource::open(std::move(raw_terminal), stdout, teleop, config_.keyboard);
     }
@@ -491,7 +500,7 @@ int run(int argc, char** argv) {
 
   App::DriveArgs d;
   auto* drive = cli.add_subcommand("drive", "drive: keyboard by default, --joystick, or scripted --for");
-  auto* js_opt = drive->add_option("--joystick", d.joystick, "joystick device (default: config joystick.device)")
+  auto* js_opt = drive->add_option("--joystick", d.joystick, "joystick device, /dev/input/jsN or /dev/input/eventN (evdev) (default: config joystick.device)")
                      ->expected(0, 1);
   drive->add_option("--left", d.left, "scripted: left wheel [rad/s]");
   drive->add_option("--right", d.right, "scripted: right wheel [rad/s]");

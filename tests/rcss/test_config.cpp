@@ -56,6 +56,15 @@ TEST(Config, DocumentedExampleParsesAndStatesTheDefaults) {
   EXPECT_EQ(r->joystick.binding.invert_linear, d.joystick.binding.invert_linear);
   EXPECT_EQ(r->joystick.binding.invert_angular, d.joystick.binding.invert_angular);
   EXPECT_EQ(r->joystick.binding.deadman_button, d.joystick.binding.deadman_button);
+  EXPECT_EQ(r->joystick.api, d.joystick.api);
+  EXPECT_EQ(r->joystick.evdev.linear_axis, d.joystick.evdev.linear_axis);
+  EXPECT_EQ(r->joystick.evdev.angular_axis, d.joystick.evdev.angular_axis);
+  EXPECT_EQ(r->joystick.evdev.invert_linear, d.joystick.evdev.invert_linear);
+  EXPECT_EQ(r->joystick.evdev.invert_angular, d.joystick.evdev.invert_angular);
+  EXPECT_EQ(r->joystick.evdev.deadman_button, d.joystick.evdev.deadman_button);
+  EXPECT_EQ(r->joystick.evdev_options.default_axis_range.min, d.joystick.evdev_options.default_axis_range.min);
+  EXPECT_EQ(r->joystick.evdev_options.default_axis_range.max, d.joystick.evdev_options.default_axis_range.max);
+  EXPECT_EQ(r->joystick.evdev_options.default_axis_range.flat, d.joystick.evdev_options.default_axis_range.flat);
   EXPECT_EQ(r->teleop.shaping.deadzone, d.teleop.shaping.deadzone);
   EXPECT_EQ(r->teleop.shaping.expo, d.teleop.shaping.expo);
   EXPECT_EQ(r->teleop.limits.max_linear_m_s, d.teleop.limits.max_linear_m_s);
@@ -66,6 +75,42 @@ TEST(Config, DocumentedExampleParsesAndStatesTheDefaults) {
   EXPECT_EQ(r->monitor.telemetry_hz, d.monitor.telemetry_hz);
   EXPECT_EQ(r->monitor.reconnect_initial_s, d.monitor.reconnect_initial_s);
   EXPECT_EQ(r->monitor.reconnect_max_s, d.monitor.reconnect_max_s);
+}
+
+// Issue 15: evdev mapping by event code, the API choice and a FIFO's range.
+TEST(Config, EvdevKeysAreReadAndCheckedByName) {
+  auto r = rcss::parse_config(R"(
+[joystick]
+device = "/dev/input/event5"
+api = "evdev"
+[joystick.evdev]
+linear_axis = 4
+angular_axis = 3
+invert_angular = false
+deadman_button = 304
+axis_min = 0
+axis_max = 255
+axis_flat = 8
+)",
+                              "rcss.toml");
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->joystick.api, rcss::JoystickApi::evdev);
+  EXPECT_EQ(r->joystick.evdev.linear_axis, 4);
+  EXPECT_EQ(r->joystick.evdev.angular_axis, 3);
+  EXPECT_FALSE(r->joystick.evdev.invert_angular);
+  EXPECT_EQ(r->joystick.evdev.deadman_button, 304);
+  EXPECT_EQ(r->joystick.evdev_options.default_axis_range.max, 255);
+  EXPECT_EQ(r->joystick.evdev_options.default_axis_range.flat, 8);
+  EXPECT_EQ(error_of("[joystick]\napi = \"hid\"\n"),
+            "rcss.toml: joystick.api: must be \"auto\", \"js\" or \"evdev\", got \"hid\"");
+  EXPECT_EQ(error_of("[joystick.evdev]\ndeadman_button = 800\n"),
+            "rcss.toml: joystick.evdev.deadman_button: expected an integer in 0..767, got 800");
+  EXPECT_EQ(error_of("[joystick.evdev]\nlinear_axis = 0\n"),
+            "rcss.toml: joystick.evdev.angular_axis: 0: must differ from linear_axis");
+  EXPECT_EQ(error_of("[joystick.evdev]\naxis_min = 5\naxis_max = 5\n"),
+            "rcss.toml: joystick.evdev.axis_max: 5: must be above axis_min (5)");
+  EXPECT_EQ(error_of("[joystick.evdev]\nbutton = 1\n").rfind("rcss.toml: [joystick.evdev] unknown key 'button'", 0),
+            0u);
 }
 
 TEST(Config, ValuesAreRead) {
@@ -113,8 +158,8 @@ TEST(Config, SyntaxErrorNamesFileAndLine) {
 TEST(Config, UnknownKeysAreErrors) {
   // The one message of common::TomlTable: file, table, key, and what is known.
   EXPECT_EQ(error_of("[joystick]\ndeadman = 4\n"),
-            "rcss.toml: [joystick] unknown key 'deadman' (known: device, linear_axis, angular_axis, invert_linear, "
-            "invert_angular, deadman_button)");
+            "rcss.toml: [joystick] unknown key 'deadman' (known: device, api, linear_axis, angular_axis, invert_linear, "
+            "invert_angular, deadman_button, evdev)");
   EXPECT_EQ(error_of("colour = 1\n").rfind("rcss.toml: unknown key 'colour' (known: connect, ", 0), 0u);
   EXPECT_EQ(error_of("[monitor]\nrate_hz = 4\n").rfind("rcss.toml: [monitor] unknown key 'rate_hz'", 0), 0u);
 }

@@ -127,6 +127,131 @@ TEST(DriveLoop, DeadmanReleaseSendsZero) {
   for (std::size_t i = last_moving + 1; i < link.sent.size(); ++i) EXPECT_TRUE(link.sent[i].is_zero());
 }
 
+// ---- evdev (issue 15): the same loop, struct input_event frames ----
+
+struct EvdevPipe {
+  EvdevPipe() {
+    int fds[2];
+    EXPECT_EQ(::pipe(fds), 0);
+    read_fd = fds[0];
+    write_end.reset(fds[1]);
+  }
+  void put(std::uint16_t type, std::uint16_t code, std::int32_t value) const {
+    input_event e{};
+    e.type = type;
+    e.code = code;
+    e.value = value;
+    ASSERT_EQ(::write(write_end.get(), &e, sizeof e), static_cast<ssize_t>(sizeof e));
+  }
+  void frame(std::uint16_t type, std::uint16_t code, std::int32_t value) const {
+    put(type, code, value);
+    put(EV_SYN, SYN_REPORT, 0);
+  }
+  int read_fd = -1;
+  common::UniqueFd write_end;
+};
+
+rcss::EvdevSource evdev_source(const EvdevPipe& pipe) {
+  return rcss::EvdevSource(rcss::EvdevReader(common::UniqueFd(pipe.read_fd), "pipe"), rcss::EvdevBinding{}, config());
+}
+
+TEST(DriveLoop, EvdevDeadmanReleaseSendsZeroAndDeviceLossStops) {
+  EvdevPipe pipe;
+  pipe.frame(EV_KEY, BTN_TL, 1);
+  auto source = evdev_source(pipe);
+  RecordingLink link;
+  common::SteadyClock clock;
+  std::thread writer([&] {
+    std::this_thread::sleep_for(50ms);
+    pipe.frame(EV_ABS, ABS_Y, -32768);  // full travel of the default range
+    std::this_thread::sleep_for(150ms);
+    pipe.frame(EV_KEY, BTN_TL, 0);  // released, stick still pushed
+    std::this_thread::sleep_for(150ms);
+    pipe.write_end.reset();
+  });
+  const auto out = rcss::run_drive(source, link, clock, {}, nullptr);
+  writer.join();
+  ASSERT_TRUE(out.error);
+  EXPECT_EQ(out.error->code, "joystick");
+  EXPECT_EQ(out.error->message, "evdev joystick pipe lost: end of file; stop sent");
+  EXPECT_EQ(rcss::exit_code_for(*out.error), rcss::ExitCode::device_lost);
+  ASSERT_FALSE(link.sent.empty());
+  EXPECT_TRUE(link.sent.front().is_zero());  // neutral first
+  std::size_t last_moving = 0;
+  for (std::size_t i = 0; i < link.sent.size(); ++i) {
+    if (!link.sent[i].is_zero()) last_moving = i;
+  }
+  ASSERT_GT(last_moving, 0u);
+  EXPECT_EQ(link.sent[last_moving].left_rad_s, 6.25);
+  ASSERT_GT(link.sent.size(), last_moving + 2);  // zero was resent while released
+  for (std::size_t i = last_moving + 1; i < link.sent.size(); ++i) EXPECT_TRUE(link.sent[i].is_zero());
+  EXPECT_TRUE(out.stop_sent);
+}
+
+TEST(DriveLoop, EvdevGarbageWhileDrivingStopsWithAClearError) {
+  EvdevPipe pipe;
+  pipe.frame(EV_KEY, BTN_TL, 1);
+  auto source = evdev_source(pipe);
+  RecordingLink link;
+  common::SteadyClock clock;
+  std::thread writer([&] {
+    std::this_thread::sleep_for(50ms);
+    pipe.frame(EV_ABS, ABS_Y, -32768);  // full travel of the default range
+    std::this_thread::sleep_for(150ms);
+    pipe.put(0x1d, 0, 0);  // not an event type: a broken device or the wrong file
+  });
+  const auto out = rcss::run_drive(source, link, clock, {}, nullptr);
+  writer.join();
+  ASSERT_TRUE(out.error);
+  EXPECT_EQ(out.error->code, "joystick");
+  EXPECT_EQ(out.error->message,
+            "evdev joystick pipe lost: garbage record 5 (unknown event type: type 29 code 0 value 0), "
+            "not a working evdev device; stop sent");
+  bool moved = false;
+  for (const auto& c : link.sent) moved = moved || c.left_rad_s == 6.25;
+  EXPECT_TRUE(moved);
+  ASSERT_FALSE(link.sent.empty());
+  EXPECT_TRUE(link.sent.back().is_zero());
+  EXPECT_TRUE(out.stop_sent);
+}
+
+TEST(DriveLoop, EvdevSynDroppedWhileDrivingSendsZero) {
+  EvdevPipe pipe;
+  pipe.frame(EV_KEY, BTN_TL, 1);
+  auto source = evdev_source(pipe);
+  RecordingLink link;
+  common::SteadyClock clock;
+  std::thread writer([&] {
+    std::this_thread::sleep_for(50ms);
+    pipe.frame(EV_ABS, ABS_Y, -32768);  // full travel of the default range
+    std::this_thread::sleep_for(150ms);
+    pipe.put(EV_SYN, SYN_DROPPED, 0);
+    pipe.put(EV_SYN, SYN_REPORT, 0);  // resynced; the stale press does not count
+    std::this_thread::sleep_for(150ms);
+    pipe.write_end.reset();
+  });
+  const auto out = rcss::run_drive(source, link, clock, {}, nullptr);
+  writer.join();
+  std::size_t last_moving = 0;
+  for (std::size_t i = 0; i < link.sent.size(); ++i) {
+    if (!link.sent[i].is_zero()) last_moving = i;
+  }
+  ASSERT_GT(last_moving, 0u);
+  ASSERT_GT(link.sent.size(), last_moving + 2);  // zero resent while the stale press is held
+  for (std::size_t i = last_moving + 1; i < link.sent.size(); ++i) EXPECT_TRUE(link.sent[i].is_zero());
+  ASSERT_TRUE(out.error);  // then the device went away
+}
+
+TEST(JoystickApi, PickedByTheDeviceName) {
+  EXPECT_EQ(rcss::choose_joystick_api("/dev/input/event5", std::nullopt), rcss::JoystickApi::evdev);
+  EXPECT_EQ(rcss::choose_joystick_api("/dev/input/js0", std::nullopt), rcss::JoystickApi::js);
+  EXPECT_EQ(rcss::choose_joystick_api("/tmp/pipes/event12", std::nullopt), rcss::JoystickApi::evdev);
+  // Neither name: a node that is not evdev (here /dev/null) keeps the js API.
+  EXPECT_EQ(rcss::choose_joystick_api("/dev/null", std::nullopt), rcss::JoystickApi::js);
+  EXPECT_EQ(rcss::choose_joystick_api("/tmp/eventful", std::nullopt), rcss::JoystickApi::js);
+  EXPECT_EQ(rcss::choose_joystick_api("/dev/input/js0", rcss::JoystickApi::evdev), rcss::JoystickApi::evdev);
+}
+
 TEST(DriveLoop, DaemonDeadmanRequiresAFreshPress) {
   JoystickPipe pipe;
   pipe.put(ev(JS_EVENT_BUTTON, 4, 1));
