@@ -2,6 +2,7 @@
 // simulated backend, through the real TCP server, each test with its own
 // daemon on an ephemeral port.
 #include <fcntl.h>
+#include <linux/input.h>
 #include <linux/joystick.h>
 #include <sys/stat.h>
 #include <termios.h>
@@ -590,6 +591,67 @@ TEST_F(E2e, JoystickSignalSendsStopAndReRaises) {
   EXPECT_EQ(drive->term_signal(), SIGINT);
   ::close(js);
   EXPECT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.wheel_cmd_rad_s[0] == 0.0; }, 3s));
+}
+
+// ---- evdev joystick through a FIFO named like /dev/input/eventN (issue 15) ----
+
+void put_input(int fd, std::uint16_t type, std::uint16_t code, std::int32_t value) {
+  input_event e{};
+  e.type = type;
+  e.code = code;
+  e.value = value;
+  ASSERT_EQ(::write(fd, &e, sizeof e), static_cast<ssize_t>(sizeof e));
+}
+void put_frame(int fd, std::uint16_t type, std::uint16_t code, std::int32_t value) {
+  put_input(fd, type, code, value);
+  put_input(fd, EV_SYN, SYN_REPORT, 0);
+}
+
+// rcss picks evdev by the name, reads frames with the default binding
+// (ABS_Y forward, BTN_TL deadman, range -32768..32767 for a FIFO), keeps the
+// deadman rules and stops the robot on garbage with one clear line.
+TEST_F(E2e, EvdevJoystickThroughAFifoDrivesWithTheDeadmanAndStopsOnGarbage) {
+  const std::string fifo = dir.file("event5");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  auto drive = start_rcss(dir, *daemon, {"drive", "--joystick", fifo});
+  const int ev = ::open(fifo.c_str(), O_WRONLY);
+  ASSERT_GE(ev, 0);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.mode == "teleop" && t.operator_info; }, 5s));
+
+  // Pushed without the deadman: nothing.
+  put_frame(ev, EV_ABS, ABS_Y, -32767);
+  const auto idle_until = std::chrono::steady_clock::now() + 400ms;
+  while (std::chrono::steady_clock::now() < idle_until) {
+    if (auto t = monitor->next_telemetry(100ms)) {
+      ASSERT_EQ(t->wheel_cmd_rad_s[0], 0.0);
+    }
+  }
+  // Centre, press, push: it drives.
+  put_frame(ev, EV_ABS, ABS_Y, 0);
+  put_frame(ev, EV_KEY, BTN_TL, 1);
+  std::this_thread::sleep_for(100ms);
+  put_input(ev, EV_MSC, MSC_SCAN, 0x90005);  // ignored
+  put_frame(ev, EV_ABS, ABS_Y, -32767);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.wheel_cmd_rad_s[0] > 3.0; }, 3s));
+  // Released: zero by command.
+  put_frame(ev, EV_KEY, BTN_TL, 0);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& m) {
+    return m.operator_cmd_rad_s && (*m.operator_cmd_rad_s)[0] == 0.0;
+  }, 2s));
+  // Fresh press from neutral, drive, then garbage.
+  put_frame(ev, EV_ABS, ABS_Y, 0);
+  put_frame(ev, EV_KEY, BTN_TL, 1);
+  std::this_thread::sleep_for(100ms);
+  put_frame(ev, EV_ABS, ABS_Y, -20000);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.wheel_cmd_rad_s[0] > 1.0; }, 3s));
+  put_input(ev, 0x1d, 0, 0);
+  ASSERT_TRUE(drive->wait(5s));
+  ::close(ev);
+  EXPECT_EQ(drive->exit_code(), 8);
+  EXPECT_NE(drive->err().find("evdev joystick " + fifo + " lost: garbage record"), std::string::npos) << drive->err();
+  EXPECT_NE(drive->err().find("stop sent"), std::string::npos) << drive->err();
+  EXPECT_EQ(line_count(drive->err()), 1u) << drive->err();
+  EXPECT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.wheel_cmd_rad_s[0] == 0.0 && !m.operator_info; }, 3s));
 }
 
 // ---- keyboard on a real pseudo-terminal ----
