@@ -15,6 +15,9 @@ set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 
 option(OBMS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# ThreadSanitizer cannot be combined with ASan in one binary, hence a separate
+# option and a separate build tree (CI: build-tsan, the threaded suites only).
+option(OBMS_SANITIZE_THREAD "Build with ThreadSanitizer" OFF)
 option(OBMS_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 option(OBMS_BENCHMARKS "Build the Google Benchmark tools" ON)
 
@@ -47,6 +50,21 @@ if(OBMS_SANITIZE)
   # (malloc/free inside them) as mismatched new/delete.
   add_compile_options(-Wno-maybe-uninitialized -Wno-mismatched-new-delete)
   add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(OBMS_SANITIZE_THREAD)
+  if(OBMS_SANITIZE)
+    message(FATAL_ERROR "OBMS_SANITIZE_THREAD and OBMS_SANITIZE are mutually exclusive: "
+                        "TSan and ASan cannot share a process; use two build trees")
+  endif()
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  # Same false maybe-uninitialized warnings in libstdc++ as under ASan.
+  # -Wtsan: g++ warns that TSan does not model std::atomic_thread_fence, which
+  # Boost.Asio's fenced_block puts around every handler. Our code uses no
+  # fences; Asio hands handlers between threads under its scheduler mutex,
+  # which TSan does see, so the fence adds nothing TSan needs to know.
+  add_compile_options(-Wno-maybe-uninitialized -Wno-tsan)
+  add_link_options(-fsanitize=thread)
 endif()
 
 enable_testing()
