@@ -30,11 +30,21 @@ function(obms_executable name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} obms_warnings)
 endfunction()
 
-# obms_test(NAME SOURCES... [DEPS ...] [LABELS ...]): one GoogleTest binary,
-# each TEST registered with CTest at test time (no run during the build).
+# obms_test(NAME SOURCES... [DEPS ...] [LABELS ...] [THREADED]): one GoogleTest
+# binary, each TEST registered with CTest at test time (no run during the build).
+# THREADED marks a suite that exercises the product's threads (the daemon, the
+# store writer, the serial board link, the protocol client): its tests get the
+# label "threaded" and its binary joins the target threaded_tests, so the
+# ThreadSanitizer stage of CI builds and runs exactly those
+# (cmake --build --target threaded_tests; ctest -L threaded).
 include(GoogleTest)
+add_custom_target(threaded_tests)
 function(obms_test name)
-  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "THREADED" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  if(ARG_THREADED)
+    list(APPEND ARG_LABELS threaded)
+    add_dependencies(threaded_tests ${name})
+  endif()
   add_executable(${name} ${ARG_SOURCES})
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})

@@ -11,6 +11,6 @@ obms_test(test_rcss_drive SOURCES test_drive_loop.cpp DEPS obms_rcss)
 # End to end: the rcss binary against the real obms binary (sim backend,
 # real TCP). Both binaries must be built first.
 if(TARGET obms AND TARGET rcss)
-  obms_test(test_rcss_e2e SOURCES test_rcss_e2e.cpp e2e_support.cpp DEPS obms_proto TIMEOUT 120)
+  obms_test(test_rcss_e2e SOURCES test_rcss_e2e.cpp e2e_support.cpp DEPS obms_proto TIMEOUT 120 THREADED)
   add_dependencies(test_rcss_e2e obms rcss)
 endif()

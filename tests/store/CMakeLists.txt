@@ -7,9 +7,9 @@ target_link_libraries(store_crash_writer PRIVATE obms_store obms_warnings)
 
 obms_test(test_store
   SOURCES test_schema.cpp test_store.cpp test_errors.cpp test_crash.cpp test_replay.cpp
-  DEPS obms_store obms_store_replay)
+  DEPS obms_store obms_store_replay THREADED)
 target_compile_definitions(test_store PRIVATE STORE_CRASH_WRITER="$<TARGET_FILE:store_crash_writer>")
 add_dependencies(test_store store_crash_writer)
 
-obms_test(test_store_retrain SOURCES test_retrain.cpp DEPS obms_store_retrain)
+obms_test(test_store_retrain SOURCES test_retrain.cpp DEPS obms_store_retrain THREADED)
 add_dependencies(test_store_retrain obms-store)  # StoreTool tests run build/bin/obms-store
