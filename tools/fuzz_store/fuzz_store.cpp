@@ -1,13 +1,13 @@
 // libFuzzer target for the store's replay decoding. The input is text:
 //
-//   one line per column of codec::kSampleColumns, in order (missing lines
+//   one line per column of codec::sample_columns(), in order (missing lines
 //   are NULL), each a type letter and the value as SQLite would hold it:
 //     i<int64>   r<double>   t<text>   x<hex bytes> (a blob)   n (NULL)
 //   then, optionally, a line "@robot" and the rest of the input: the
 //   sessions.robot_json text.
 //
 // SQLite keeps any type in any column of a damaged (or hand-edited) file, so
-// the values are bound straight into "SELECT ?1, ..., ?28" and decoded with
+// the values are bound straight into "SELECT ?1, ..., ?31" and decoded with
 // codec::read_sample as SampleCursor would. Oracles (abort on violation):
 //  - a row that cannot be decoded fails with "db_corrupt", naming the tick;
 //  - a decoded sample, stored with codec::bind_sample into a real samples
@@ -33,7 +33,7 @@
 namespace {
 
 using fuzz::require;
-constexpr int kColumns = 28;
+constexpr int kColumns = 31;  // schema 3: ... units, pose_x_m, pose_y_m, pose_heading_rad
 
 bool same(double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); }
 
@@ -50,7 +50,7 @@ bool same_sample(const store::Sample& a, const store::Sample& b) {
             f.health.bad_frames == g.health.bad_frames && f.health.timeouts == g.health.timeouts &&
             same(a.wheel_cmd.left_rad_s, b.wheel_cmd.left_rad_s) && same(a.wheel_cmd.right_rad_s, b.wheel_cmd.right_rad_s) &&
             f.truth.has_value() == g.truth.has_value() && a.operator_cmd.has_value() == b.operator_cmd.has_value() &&
-            a.learner_out_rad_s.has_value() == b.learner_out_rad_s.has_value();
+            a.learner_out_rad_s.has_value() == b.learner_out_rad_s.has_value() && a.pose.has_value() == b.pose.has_value();
   if (!ok) return false;
   for (std::size_t i = 0; i < f.sonar_count && i < f.sonar_range_m.size(); ++i)
     ok = ok && same(f.sonar_range_m[i], g.sonar_range_m[i]);
@@ -58,6 +58,10 @@ bool same_sample(const store::Sample& a, const store::Sample& b) {
   if (f.truth) {
     ok = ok && same(f.truth->x_m, g.truth->x_m) && same(f.truth->y_m, g.truth->y_m) &&
          same(f.truth->heading_rad, g.truth->heading_rad);
+  }
+  if (a.pose) {
+    ok = ok && same(a.pose->x_m, b.pose->x_m) && same(a.pose->y_m, b.pose->y_m) &&
+         same(a.pose->heading_rad, b.pose->heading_rad);
   }
   if (a.operator_cmd) {
     ok = ok && same(a.operator_cmd->left_rad_s, b.operator_cmd->left_rad_s) &&
@@ -72,9 +76,9 @@ bool same_sample(const store::Sample& a, const store::Sample& b) {
 // cost more than the decoding under test.
 struct Db {
   store::sql::Connection conn;
-  store::sql::StmtHandle select_params;  // SELECT ?1, ..., ?28
+  store::sql::StmtHandle select_params;  // SELECT ?1, ..., ?31
   store::sql::StmtHandle insert;         // schema::kInsertSampleSql
-  store::sql::StmtHandle select_row;     // SELECT kSampleColumns FROM samples
+  store::sql::StmtHandle select_row;     // SELECT sample_columns() FROM samples
   store::sql::StmtHandle clear;          // DELETE FROM samples
 
   static Db make() {
@@ -87,7 +91,7 @@ struct Db {
     for (int i = 2; i <= kColumns; ++i) params += ", ?" + std::to_string(i);
     auto p = c->prepare(params);
     auto ins = c->prepare(store::schema::kInsertSampleSql);
-    auto sel = c->prepare(std::string("SELECT ") + store::codec::kSampleColumns + " FROM samples");
+    auto sel = c->prepare("SELECT " + store::codec::sample_columns(store::schema::kCurrentVersion) + " FROM samples");
     auto del = c->prepare("DELETE FROM samples");
     require(p && ins && sel && del, "statements prepare");
     return Db{std::move(c).value(), std::move(p).value(), std::move(ins).value(), std::move(sel).value(),
