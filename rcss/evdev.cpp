@@ -1,4 +1,5 @@
 #include "rcss/evdev.hpp"
+#include "rcss/record_reader.hpp"
 
 #include <fcntl.h>
 #include <sys/ioctl.h>
@@ -222,35 +223,21 @@ bool EvdevReader::apply(const input_event& e, void (*on_frame)(void*, const Evde
 
 JoystickStatus EvdevReader::read_impl(void (*on_frame)(void*, const EvdevState&), void* ctx) noexcept {
   if (lost_) return JoystickStatus::device_lost;
-  // A stack buffer of whole records: no allocation in the drive loop.
-  std::array<unsigned char, 64 * sizeof(input_event)> buffer{};
-  for (;;) {
-    std::memcpy(buffer.data(), partial_.data(), partial_len_);
-    const ssize_t n = ::read(fd_.get(), buffer.data() + partial_len_, buffer.size() - partial_len_);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      if (errno == EAGAIN || errno == EWOULDBLOCK) return JoystickStatus::ok;
-      return lose(errno);  // ENODEV when unplugged
-    }
-    if (n == 0) {
+  const RecordReadEnd end = read_records<input_event>(
+      fd_.get(), partial_, partial_len_, [&](const input_event& e) { return apply(e, on_frame, ctx); });
+  switch (end.kind) {
+    case RecordReadEnd::Kind::drained: return JoystickStatus::ok;
+    case RecordReadEnd::Kind::error: return lose(end.error_number);
+    case RecordReadEnd::Kind::refused: return lose(0);
+    case RecordReadEnd::Kind::end_of_file:
       if (partial_len_ != 0) {
         std::snprintf(garbage_.data(), garbage_.size(),
                       "end of file inside a record (%zu of %zu bytes after %llu records)", partial_len_,
                       sizeof(input_event), static_cast<unsigned long long>(records_));
       }
       return lose(0);
-    }
-    const std::size_t total = partial_len_ + static_cast<std::size_t>(n);
-    std::size_t offset = 0;
-    for (; offset + sizeof(input_event) <= total; offset += sizeof(input_event)) {
-      input_event event{};
-      std::memcpy(&event, buffer.data() + offset, sizeof(event));
-      if (!apply(event, on_frame, ctx)) return lose(0);
-    }
-    // A pipe may split a record across reads (a device never does).
-    partial_len_ = total - offset;
-    std::memcpy(partial_.data(), buffer.data() + offset, partial_len_);
   }
+  return lose(0);
 }
 
 }  // namespace rcss

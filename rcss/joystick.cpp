@@ -1,4 +1,5 @@
 #include "rcss/joystick.hpp"
+#include "rcss/record_reader.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -78,34 +79,15 @@ std::string JoystickReader::loss_reason() const {
 
 JoystickStatus JoystickReader::read_impl(void (*on_event)(void*, const JoystickState&), void* ctx) noexcept {
   if (lost_) return JoystickStatus::device_lost;
-  // A stack buffer of whole records: no allocation in the drive loop.
-  std::array<unsigned char, 64 * sizeof(js_event)> buffer{};
-  for (;;) {
-    std::memcpy(buffer.data(), partial_.data(), partial_len_);
-    const ssize_t n = ::read(fd_.get(), buffer.data() + partial_len_, buffer.size() - partial_len_);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      if (errno == EAGAIN || errno == EWOULDBLOCK) return JoystickStatus::ok;
-      lost_ = true;
-      loss_errno_ = errno;  // ENODEV when unplugged
-      return JoystickStatus::device_lost;
-    }
-    if (n == 0) {
-      lost_ = true;
-      loss_errno_ = 0;
-      return JoystickStatus::device_lost;
-    }
-    const std::size_t total = partial_len_ + static_cast<std::size_t>(n);
-    std::size_t offset = 0;
-    for (; offset + sizeof(js_event) <= total; offset += sizeof(js_event)) {
-      js_event event{};
-      std::memcpy(&event, buffer.data() + offset, sizeof(event));
-      apply(state_, event);
-      if (on_event != nullptr) on_event(ctx, state_);
-    }
-    partial_len_ = total - offset;
-    std::memcpy(partial_.data(), buffer.data() + offset, partial_len_);
-  }
+  const RecordReadEnd end = read_records<js_event>(fd_.get(), partial_, partial_len_, [&](const js_event& e) {
+    apply(state_, e);
+    if (on_event != nullptr) on_event(ctx, state_);
+    return true;
+  });
+  if (end.kind == RecordReadEnd::Kind::drained) return JoystickStatus::ok;
+  lost_ = true;
+  loss_errno_ = end.error_number;  // 0 = end of file
+  return JoystickStatus::device_lost;
 }
 
 }  // namespace rcss

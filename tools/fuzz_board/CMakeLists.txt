@@ -4,7 +4,7 @@
 #                     build-fuzz/bin/fuzz-board tools/fuzz_board/corpus -max_total_time=60
 #   replay build (any compiler, run by ctest): fuzz-board-replay <corpus dirs/files>
 obms_executable(fuzz-board-replay
-  SOURCES replay_main.cpp fuzz_decoder.cpp
+  SOURCES ${PROJECT_SOURCE_DIR}/tools/fuzz_common/replay_main.cpp fuzz_decoder.cpp
   DEPS obms_hal_serial_codec)
 
 if(OBMS_FUZZ)

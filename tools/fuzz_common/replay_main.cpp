@@ -1,8 +1,8 @@
 // Runs LLVMFuzzerTestOneInput over every file given (or every file in the
 // directories given), without libFuzzer, so a fuzz target's corpus is also a
 // regression test that g++ builds in the normal tree (ctest runs it). Shared
-// by the file-format targets (fuzz_world, fuzz_model, fuzz_config,
-// fuzz_store); a failed invariant aborts, which ctest reports as a failure.
+// by every fuzz target (fuzz_proto, fuzz-board and the file-format ones);
+// a failed invariant aborts, which ctest reports as a failure.
 // Exit status 0 = every input passed.
 #include <cstdint>
 #include <cstdio>

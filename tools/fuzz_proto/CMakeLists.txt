@@ -2,7 +2,7 @@
 # builds the libFuzzer binary (build/bin/fuzz_proto CORPUS_DIR); the replay
 # binary (build/bin/fuzz_proto_replay FILES...) is always built and runs the
 # seed corpus in the test suite.
-obms_executable(fuzz_proto_replay SOURCES fuzz_proto.cpp replay_main.cpp DEPS obms_proto)
+obms_executable(fuzz_proto_replay SOURCES fuzz_proto.cpp ${PROJECT_SOURCE_DIR}/tools/fuzz_common/replay_main.cpp DEPS obms_proto)
 if(OBMS_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "OBMS_FUZZ=ON needs clang++ (libFuzzer); configure with -DCMAKE_CXX_COMPILER=clang++-14")
