@@ -644,4 +644,26 @@ common::Result<void> save_model(const Model& model, const std::filesystem::path&
   return {};
 }
 
+common::Result<std::vector<std::filesystem::path>> remove_stale_temporaries(const std::filesystem::path& dir,
+                                                                         std::chrono::seconds min_age) {
+  namespace fs = std::filesystem;
+  std::vector<fs::path> removed;
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return removed;
+  const auto now = fs::file_time_type::clock::now();
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    // save_model's template: "." + target name + ".tmp-" + six mkstemp characters.
+    const auto mark = name.rfind(".tmp-");
+    if (name.size() < 2 || name.front() != '.' || mark == std::string::npos || mark < 2 ||
+        name.size() - mark != 11 || !it->is_regular_file(ec))
+      continue;
+    const auto mtime = fs::last_write_time(it->path(), ec);
+    if (ec || now - mtime < min_age) continue;
+    if (fs::remove(it->path(), ec)) removed.push_back(it->path());
+  }
+  if (ec) return fail("io", dir.string() + ": cannot list the model directory: " + ec.message());
+  return removed;
+}
+
 }  // namespace learn

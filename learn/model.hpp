@@ -3,7 +3,9 @@
 // format (learn/README.md, "Model file format"): versioned JSON, arrays as
 // base64 of little-endian IEEE-754 doubles, so a round trip is bit-exact.
 
+#include <chrono>
 #include <filesystem>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -69,5 +71,13 @@ common::Result<Model> load_model(const std::filesystem::path& path);
 /// Write atomically: temporary file in the same directory, fsync, rename over
 /// `path`, fsync the directory. On error the old file is untouched.
 common::Result<void> save_model(const Model& model, const std::filesystem::path& path);
+
+/// The temporary files save_model leaves behind when the process dies
+/// between creating and renaming one (`.NAME.tmp-XXXXXX` in `dir`), last
+/// modified at least `min_age` ago. The age keeps a save in progress in
+/// another process (experiment, ran) safe: a save takes milliseconds.
+/// Removes them and returns their paths; a missing `dir` is no error.
+common::Result<std::vector<std::filesystem::path>> remove_stale_temporaries(
+    const std::filesystem::path& dir, std::chrono::seconds min_age = std::chrono::seconds(60));
 
 }  // namespace learn

@@ -263,7 +263,21 @@ class App {
       const Json r = must(client->request("session_stop"));
       std::printf("session %s ended\n", text_of(r.value("session", Json())).c_str());
     } else {
-      const Json r = must(client->request("session_list"));
+      // Pages back from the newest until obms says there are no more (a
+      // long-lived robot has thousands of sessions; one reply holds at most
+      // a line's worth, PROTOCOL.md 11.1).
+      Json r = must(client->request("session_list", Json{{"limit", 1000}}));
+      Json all = r.value("sessions", Json::array());
+      while (r.value("more", false) && r.contains("next_before") && r["next_before"].is_number_integer()) {
+        r = must(client->request("session_list", Json{{"limit", 1000}, {"before", r["next_before"]}}));
+        Json older = r.value("sessions", Json::array());
+        if (older.empty()) break;
+        older.insert(older.end(), all.begin(), all.end());
+        all = std::move(older);
+      }
+      r["sessions"] = std::move(all);
+      r.erase("more");
+      r.erase("next_before");
       if (json) {
         std::printf("%s\n", r.dump().c_str());
         return 0;

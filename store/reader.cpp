@@ -1,5 +1,8 @@
 #include "store/reader.hpp"
 
+#include <algorithm>
+#include <iterator>
+
 #include <nlohmann/json.hpp>
 
 #include "store/codec.hpp"
@@ -59,7 +62,8 @@ common::Result<Reader> Reader::open(const std::string& path, int busy_timeout_ms
   return Reader(std::make_shared<sql::Connection>(std::move(db).value()), *version);
 }
 
-common::Result<std::vector<SessionInfo>> Reader::query_sessions(const std::string& where, std::int64_t id) {
+common::Result<std::vector<SessionInfo>> Reader::query_sessions(const std::string& tail,
+                                                                const std::vector<std::int64_t>& binds) {
   const std::string v2_cols = version_ >= 2 ? "s.learner_json, s.initial_model_id" : "'{}', NULL";
   const std::string text =
       "SELECT s.id, s.start_utc, s.end_utc, s.start_t_ns, s.end_t_ns, s.operator, s.note, s.modes_seen,"
@@ -70,11 +74,11 @@ common::Result<std::vector<SessionInfo>> Reader::query_sessions(const std::strin
       " (SELECT max(tick) FROM samples WHERE session_id = s.id),"
       " (SELECT t_ns FROM samples WHERE session_id = s.id ORDER BY tick ASC LIMIT 1),"
       " (SELECT t_ns FROM samples WHERE session_id = s.id ORDER BY tick DESC LIMIT 1)"
-      " FROM sessions s " + where + " ORDER BY s.id";
+      " FROM sessions s " + tail;
   auto stmt = db_->prepare(text);
   if (!stmt) return std::move(stmt).error();
   sqlite3_stmt* s = stmt->get();
-  if (!where.empty()) sqlite3_bind_int64(s, 1, id);
+  for (std::size_t i = 0; i < binds.size(); ++i) sqlite3_bind_int64(s, static_cast<int>(i + 1), binds[i]);
   std::vector<SessionInfo> out;
   int rc = 0;
   while ((rc = sqlite3_step(s)) == SQLITE_ROW) {
@@ -103,10 +107,24 @@ common::Result<std::vector<SessionInfo>> Reader::query_sessions(const std::strin
   return out;
 }
 
-common::Result<std::vector<SessionInfo>> Reader::sessions() { return query_sessions("", 0); }
+common::Result<std::vector<SessionInfo>> Reader::sessions() { return query_sessions("ORDER BY s.id", {}); }
+
+common::Result<Reader::SessionPage> Reader::sessions_page(std::optional<SessionId> before, std::size_t limit) {
+  // Newest first with one row more than asked, so the extra row says
+  // whether older sessions remain without a second count query.
+  const auto want = static_cast<std::int64_t>(std::min<std::size_t>(limit, 1u << 30)) + 1;
+  auto rows = before ? query_sessions("WHERE s.id < ? ORDER BY s.id DESC LIMIT ?", {*before, want})
+                     : query_sessions("ORDER BY s.id DESC LIMIT ?", {want});
+  if (!rows) return std::move(rows).error();
+  SessionPage page;
+  page.more = rows->size() > limit;
+  if (page.more) rows->pop_back();
+  page.sessions.assign(std::make_move_iterator(rows->rbegin()), std::make_move_iterator(rows->rend()));
+  return page;
+}
 
 common::Result<SessionInfo> Reader::session(SessionId id) {
-  return first_row(query_sessions("WHERE s.id = ?", id), "no_session", path() + ": no session " + std::to_string(id));
+  return first_row(query_sessions("WHERE s.id = ? ORDER BY s.id", {id}), "no_session", path() + ": no session " + std::to_string(id));
 }
 
 common::Result<SampleCursor> Reader::samples(SessionId id, bool learning_only) {

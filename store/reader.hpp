@@ -100,6 +100,14 @@ class Reader {
 
   /// All sessions, oldest first.
   common::Result<std::vector<SessionInfo>> sessions();
+  /// One page of sessions: the `limit` newest with an id below `before`
+  /// (all ids when unset), oldest first. `more` tells whether older ones
+  /// remain, so a caller pages back with before = the page's first id.
+  struct SessionPage {
+    std::vector<SessionInfo> sessions;
+    bool more = false;
+  };
+  common::Result<SessionPage> sessions_page(std::optional<SessionId> before, std::size_t limit);
   /// One session; "no_session" when there is none with that id.
   common::Result<SessionInfo> session(SessionId id);
   /// The samples of a session in tick order (only learning = 1 ones when asked).
@@ -119,7 +127,8 @@ class Reader {
 
  private:
   Reader(std::shared_ptr<sql::Connection> db, int version) : db_(std::move(db)), version_(version) {}
-  common::Result<std::vector<SessionInfo>> query_sessions(const std::string& where, std::int64_t id);
+  /// `tail` is the WHERE/ORDER BY/LIMIT part, `binds` its ? parameters in order.
+  common::Result<std::vector<SessionInfo>> query_sessions(const std::string& tail, const std::vector<std::int64_t>& binds);
   common::Result<std::vector<ModelInfo>> query_models(const std::string& where, std::int64_t id);
   std::shared_ptr<sql::Connection> db_;
   int version_;

@@ -6,6 +6,7 @@
 // lease, the teaching settings in force) is checked where it is executed.
 // PROTOCOL.md section 7 is the wire form of each; kType is its request type.
 
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -57,7 +58,12 @@ struct SessionStartCmd {
 struct SessionStopCmd {
   static constexpr const char* kType = "session_stop";};
 struct SessionListCmd {
-  static constexpr const char* kType = "session_list";};
+  static constexpr const char* kType = "session_list";
+  static constexpr std::size_t kDefaultLimit = 100;
+  static constexpr std::size_t kMaxLimit = 1000;
+  std::optional<std::int64_t> before;  ///< only sessions with a smaller id (paging back)
+  std::size_t limit = kDefaultLimit;   ///< at most this many, the newest of those
+};
 struct ReplayCmd {
   static constexpr const char* kType = "replay"; std::int64_t session = 0; double rate = 1.0; };
 struct ReplayStopCmd {

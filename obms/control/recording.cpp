@@ -108,16 +108,40 @@ common::Result<void> Recording::on_start(Supervisor& sup, Snapshot& snap) {
 
 Outcome Recording::execute(Supervisor& sup, const LoopRequest& r) {
   const ReplyTo to{r.client_id, r.id};
-  if (std::holds_alternative<SessionListCmd>(r.command)) {
-    sup.worker().post([&store = store_, to, current = store_.current_session()]() -> Completion {
+  if (const auto* c = std::get_if<SessionListCmd>(&r.command)) {
+    // The reply must fit in one line of at most max_line_bytes (clients drop
+    // longer ones, PROTOCOL.md section 1); 512 bytes are kept for the reply's
+    // envelope (type, id, current, more, next_before).
+    const std::size_t budget = config_.server.max_line_bytes - 512;
+    sup.worker().post([&store = store_, to, cmd = *c, budget, current = store_.current_session()]() -> Completion {
       (void)store.flush(std::chrono::seconds(5));  // the rows queued so far, e.g. a session just started
       auto reader = store::Reader::open(store.path());
       if (!reader) return AnswerReady{to, Error{"store_fault", reader.error().message}};
-      auto sessions = reader->sessions();
-      if (!sessions) return AnswerReady{to, Error{"store_fault", sessions.error().message}};
+      auto page = reader->sessions_page(cmd.before, cmd.limit);
+      if (!page) return AnswerReady{to, Error{"store_fault", page.error().message}};
+      // Newest first into the budget; the oldest that do not fit are left for
+      // the next page (a session object with a 1024-byte note of escapes can
+      // take several kB, so the count alone cannot bound the line).
+      std::vector<Json> kept;
+      std::size_t bytes = 0;
+      bool more = page->more;
+      for (auto it = page->sessions.rbegin(); it != page->sessions.rend(); ++it) {
+        Json j = session_json(*it);
+        const std::size_t size = j.dump().size() + 1;  // and its comma
+        if (bytes + size > budget && !kept.empty()) {  // one always goes, or paging would stall
+          more = true;
+          break;
+        }
+        bytes += size;
+        kept.push_back(std::move(j));
+      }
       Json list = Json::array();
-      for (const auto& s : *sessions) list.push_back(session_json(s));
-      return AnswerReady{to, Json{{"sessions", std::move(list)}, {"current", or_null(current)}}};
+      for (auto it = kept.rbegin(); it != kept.rend(); ++it) list.push_back(std::move(*it));
+      const Json next_before = more ? list.front()["id"] : Json();
+      return AnswerReady{to, Json{{"sessions", std::move(list)},
+                                  {"current", or_null(current)},
+                                  {"more", more},
+                                  {"next_before", next_before}}};
     });
     return std::nullopt;
   }

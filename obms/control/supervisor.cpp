@@ -46,6 +46,13 @@ common::Result<void> Supervisor::start() {
   if (robot_.state() == hal::State::inactive) {
     if (auto r = robot_.activate(); !r) return r;
   }
+  // A save cut short by a crash or power loss leaves its temporary file;
+  // the model it would have replaced is intact (save_model renames last).
+  if (auto stale = learn::remove_stale_temporaries(config_.model.dir); !stale) {
+    spdlog::warn("{}", stale.error().message);
+  } else {
+    for (const auto& p : *stale) spdlog::info("removed {} (a model save interrupted before it completed)", p.string());
+  }
   if (!config_.model.load_at_start.empty()) {
     // Before the loop runs: reading the file here delays nothing.
     const auto path = std::filesystem::path(config_.model.dir) / config_.model.load_at_start;

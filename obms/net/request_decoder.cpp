@@ -104,6 +104,20 @@ Result<Command> decode_replay(const Json& b) {
   return Command{c};
 }
 
+Result<Command> decode_session_list(const Json& b) {
+  SessionListCmd c;
+  if (proto::has(b, "before")) {
+    COMMON_TRY_VAR(v, proto::get_uint(b, "before", proto::kMaxJsonInteger, "session_list"));
+    c.before = static_cast<std::int64_t>(*v);
+  }
+  if (proto::has(b, "limit")) {
+    COMMON_TRY_VAR(v, proto::get_uint(b, "limit", SessionListCmd::kMaxLimit, "session_list"));
+    if (*v < 1) return common::Error{"bad_field", "session_list.limit: must be in [1, 1000], got 0"};
+    c.limit = static_cast<std::size_t>(*v);
+  }
+  return Command{c};
+}
+
 Result<Command> decode_retrain(const Json& b) {
   RetrainCmd c;
   auto& req = c.request;
@@ -197,7 +211,7 @@ Result<Command> decode_command(std::string_view t, const Json& b, const DecodeCo
   }
   if (t == "session_start") return decode_session_start(b, ctx);
   if (t == "session_stop") return Command{SessionStopCmd{}};
-  if (t == "session_list") return Command{SessionListCmd{}};
+  if (t == "session_list") return decode_session_list(b);
   if (t == "replay") return decode_replay(b);
   if (t == "replay_stop") return Command{ReplayStopCmd{}};
   if (t == "retrain") return decode_retrain(b);

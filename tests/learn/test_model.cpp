@@ -2,6 +2,7 @@
 // every kind of bad file (learn/README.md, "Model file format").
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -162,6 +163,35 @@ TEST_F(ModelFile, SaveIsAtomicAndLeavesNoTemporaryFiles) {
   auto back = learn::load_model(dir_ / "m.json");
   ASSERT_TRUE(back.ok());
   EXPECT_EQ(back->network.observations(), 200u);
+}
+
+// A save killed between mkstemp and rename leaves ".NAME.tmp-XXXXXX"; obms
+// removes such leftovers at start-up, but not a save in progress elsewhere
+// (a fresh file) nor anything that merely looks similar.
+TEST_F(ModelFile, StaleTemporariesAreRemovedAndNothingElse) {
+  const Model a = trained_model(RanParams::paper(), 50);
+  ASSERT_TRUE(learn::save_model(a, dir_ / "m.json").ok());
+  auto touch = [&](const std::string& name, std::chrono::seconds age) {
+    std::ofstream(dir_ / name) << "{\"partial";
+    fs::last_write_time(dir_ / name, fs::file_time_type::clock::now() - age);
+  };
+  touch(".m.json.tmp-AbC123", std::chrono::seconds(3600));   // stale: removed
+  touch(".x.json.tmp-zzzzzz", std::chrono::seconds(120));    // stale: removed
+  touch(".m.json.tmp-Fresh1", std::chrono::seconds(0));      // a save in progress: kept
+  touch("notes.tmp-abcdef", std::chrono::seconds(3600));     // not a dot file: kept
+  touch(".m.json.tmp-toolong", std::chrono::seconds(3600));  // not mkstemp's six: kept
+  auto removed = learn::remove_stale_temporaries(dir_);
+  ASSERT_TRUE(removed.ok()) << removed.error().message;
+  EXPECT_EQ(removed->size(), 2u);
+  EXPECT_FALSE(fs::exists(dir_ / ".m.json.tmp-AbC123"));
+  EXPECT_FALSE(fs::exists(dir_ / ".x.json.tmp-zzzzzz"));
+  EXPECT_TRUE(fs::exists(dir_ / ".m.json.tmp-Fresh1"));
+  EXPECT_TRUE(fs::exists(dir_ / "notes.tmp-abcdef"));
+  EXPECT_TRUE(fs::exists(dir_ / ".m.json.tmp-toolong"));
+  EXPECT_TRUE(learn::load_model(dir_ / "m.json").ok());
+  auto none = learn::remove_stale_temporaries(dir_ / "missing");
+  ASSERT_TRUE(none.ok());
+  EXPECT_TRUE(none->empty());
 }
 
 TEST_F(ModelFile, SaveIntoMissingDirectoryFailsCleanly) {

@@ -5,7 +5,9 @@
 
 #include <cmath>
 #include <fstream>
+#include <algorithm>
 #include <map>
+#include <numeric>
 
 #include "store/reader.hpp"
 #include "tests/obms_store/fixture.hpp"
@@ -156,6 +158,70 @@ TEST(ObmsSessions, StartStopListOverTheProtocol) {
   EXPECT_EQ(info->sample_count, 5u);
   EXPECT_TRUE(info->end_t.has_value());
   EXPECT_NE(info->learner_json.find("obms-ran-model"), std::string::npos);
+}
+
+// A robot that has run for months has thousands of sessions: the list pages
+// back from the newest, and no reply is longer than the line limit (the soak
+// found a single reply past 64 KiB after about 280 sessions).
+TEST(ObmsSessions, ListPagesBackFromTheNewestAndEveryReplyFitsOneLine) {
+  TempDir dir;
+  auto config = obms_store_test::sim_config(dir);
+  config.server.max_line_bytes = 4096;  // a few sessions already fill a line
+  RecordingDaemon d(config);
+  auto alice = d.connect(proto::Role::control, "alice");
+  auto mon = d.connect(proto::Role::monitor, "mon");
+  const std::string note(300, 'n');
+  for (int i = 0; i < 30; ++i) ASSERT_TRUE(alice->request("session_start", {{"note", note}}));  // sessions 2..31
+
+  auto fits = [&](const Json& result) { return result.dump().size() + 512 <= config.server.max_line_bytes; };
+  // No limit: the newest that fit, and the rest announced.
+  auto first = mon->request("session_list");
+  ASSERT_TRUE(first) << first.error().message;
+  EXPECT_TRUE(fits(*first));
+  EXPECT_EQ((*first)["more"], true);
+  EXPECT_EQ((*first)["current"], 31);
+  ASSERT_FALSE((*first)["sessions"].empty());
+  EXPECT_LT((*first)["sessions"].size(), 30u);
+  EXPECT_EQ((*first)["sessions"].back()["id"], 31);
+  EXPECT_EQ((*first)["next_before"], (*first)["sessions"][0]["id"]);
+
+  // Paging with a limit visits every session once, oldest first within a page.
+  std::vector<std::int64_t> ids;
+  Json before;
+  int pages = 0;
+  for (;; ++pages) {
+    Json body{{"limit", 4}};
+    if (!before.is_null()) body["before"] = before;
+    auto page = mon->request("session_list", body);
+    ASSERT_TRUE(page) << page.error().message;
+    EXPECT_TRUE(fits(*page));
+    const Json& list = (*page)["sessions"];
+    ASSERT_LE(list.size(), 4u);
+    std::vector<std::int64_t> these;
+    for (const auto& s : list) these.push_back(s["id"].get<std::int64_t>());
+    EXPECT_TRUE(std::is_sorted(these.begin(), these.end()));
+    ids.insert(ids.begin(), these.begin(), these.end());
+    if (!(*page)["more"].get<bool>()) {
+      EXPECT_TRUE((*page)["next_before"].is_null());
+      break;
+    }
+    before = (*page)["next_before"];
+    ASSERT_EQ(before, list[0]["id"]);
+    ASSERT_LT(pages, 40) << "paging does not end";
+  }
+  std::vector<std::int64_t> want(31);
+  std::iota(want.begin(), want.end(), 1);
+  EXPECT_EQ(ids, want);
+  EXPECT_GE(pages, 7);
+
+  auto older = mon->request("session_list", {{"before", 3}});
+  ASSERT_TRUE(older);
+  ASSERT_EQ((*older)["sessions"].size(), 2u);
+  EXPECT_EQ((*older)["more"], false);
+  EXPECT_EQ(code_of(mon->request("session_list", {{"limit", 0}})), "bad_field");
+  EXPECT_EQ(code_of(mon->request("session_list", {{"limit", 1001}})), "bad_field");
+  EXPECT_EQ(code_of(mon->request("session_list", {{"before", -1}})), "bad_field");
+  EXPECT_EQ(code_of(mon->request("session_list", {{"limit", "5"}})), "bad_field");
 }
 
 TEST(ObmsSessions, NoDatabaseMeansNoStore) {
