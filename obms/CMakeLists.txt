@@ -3,7 +3,7 @@
 # between them; the software interface is hal/ and the database store/.
 obms_library(obms_daemon
   SOURCES config.cpp blackboard.cpp learner.cpp control_loop.cpp realtime.cpp backends.cpp notify.cpp daemon.cpp
-          net/server.cpp net/session.cpp net/handshake.cpp net/link_rules.cpp net/request_decoder.cpp net/telemetry_encoder.cpp
+          net/server.cpp net/session.cpp net/handshake.cpp net/link_rules.cpp net/request_decoder.cpp net/telemetry_encoder.cpp net/foxglove_channels.cpp net/foxglove_ops.cpp net/foxglove_bridge.cpp
           control/request_table.cpp control/supervisor.cpp control/supervisor_commands.cpp control/mode_machine.cpp
           control/operator_gate.cpp control/odometry.cpp control/transit_delay.cpp control/limits.cpp control/worker.cpp control/recording.cpp
           modes/teleop_mode.cpp modes/autonomous_mode.cpp modes/replay_mode.cpp modes/registry.cpp modes/perturbation.cpp

@@ -105,7 +105,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
 
   const TomlTable top(root, origin, "");
   COMMON_TRY(top.only(
-      {"server", "auth", "control", "safety", "learning", "teaching", "odometry", "model", "hal", "store", "log"}));
+      {"server", "foxglove", "auth", "control", "safety", "learning", "teaching", "odometry", "model", "hal", "store", "log"}));
   {
     OBMS_SECTION(t, top, "server");
     COMMON_TRY(t.only({"listen", "max_line_bytes", "send_queue_telemetry", "send_queue_hard_max", "handshake_timeout_s",
@@ -127,6 +127,25 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.get("allow_takeover", c.server.allow_takeover));
     COMMON_TRY(t.get("monitor_may_estop", c.server.monitor_may_estop));
     COMMON_TRY(t.get("send_buffer_bytes", c.server.send_buffer_bytes));
+  }
+  {
+    OBMS_SECTION(t, top, "foxglove");
+    COMMON_TRY(t.only({"enabled", "listen", "rate_hz", "queue_messages", "max_clients", "max_message_bytes",
+                       "send_buffer_bytes"}));
+    COMMON_TRY(t.get("enabled", c.foxglove.enabled));
+    std::string listen;
+    COMMON_TRY(t.get("listen", listen));
+    if (!listen.empty()) {
+      auto hp = split_host_port(listen);
+      if (!hp) return bad(source, "foxglove.listen", hp.error().message);
+      c.foxglove.listen_host = hp->first;
+      c.foxglove.listen_port = hp->second;
+    }
+    COMMON_TRY(t.get("rate_hz", c.foxglove.rate_hz));
+    COMMON_TRY(t.get("queue_messages", c.foxglove.queue_messages));
+    COMMON_TRY(t.get("max_clients", c.foxglove.max_clients));
+    COMMON_TRY(t.get("max_message_bytes", c.foxglove.max_message_bytes));
+    COMMON_TRY(t.get("send_buffer_bytes", c.foxglove.send_buffer_bytes));
   }
   {
     OBMS_SECTION(t, top, "auth");
@@ -177,7 +196,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   }
   {
     OBMS_SECTION(t, top, "learning");
-    COMMON_TRY(t.only({"on_at_start", "inputs", "compass_encoding", "reserve_units", "mirror", "ran"}));
+    COMMON_TRY(t.only({"on_at_start", "inputs", "compass_encoding", "reserve_units", "mirror", "sonar_horizon_m", "ran"}));
     std::string inputs;
     std::string compass;
     COMMON_TRY(t.get("on_at_start", c.learning.on_at_start));
@@ -185,6 +204,9 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.get("compass_encoding", compass));
     COMMON_TRY(t.get("reserve_units", c.learning.reserve_units));
     COMMON_TRY(t.get("mirror", c.learning.mirror));
+    COMMON_TRY(t.get("sonar_horizon_m", c.learning.sonar_horizon_m));
+    if (!(c.learning.sonar_horizon_m == 0.0 || (c.learning.sonar_horizon_m > 0.0 && c.learning.sonar_horizon_m <= 100.0)))
+      return t.error("sonar_horizon_m", "must be 0 (the sonars' max range) or in (0, 100] m");
     OBMS_SECTION(ran, t, "ran");
     if (inputs == "sonar") c.learning.compass = false;
     else if (inputs == "sonar+compass") c.learning.compass = true;
@@ -301,7 +323,7 @@ common::Result<Config> load_config(const std::string& path) {
   return parse_config(ss.str(), path);
 }
 
-common::Result<void> apply_listen(Config& config, std::string_view host_port) {
+common::Result<std::pair<std::string, std::uint16_t>> split_host_port(std::string_view host_port) {
   const std::string text(host_port);
   std::string host;
   std::string port;
@@ -324,8 +346,23 @@ common::Result<void> apply_listen(Config& config, std::string_view host_port) {
   if (port.empty() || *end != '\0' || p < 0 || p > 65535) {
     return common::fail("bad_config", "listen address '" + text + "': port must be 0..65535");
   }
-  config.server.listen_host = host;
-  config.server.listen_port = static_cast<std::uint16_t>(p);
+  return std::pair{host, static_cast<std::uint16_t>(p)};
+}
+
+common::Result<void> apply_listen(Config& config, std::string_view host_port) {
+  auto hp = split_host_port(host_port);
+  if (!hp) return hp.error();
+  config.server.listen_host = hp->first;
+  config.server.listen_port = hp->second;
+  return {};
+}
+
+common::Result<void> apply_foxglove_listen(Config& config, std::string_view host_port) {
+  auto hp = split_host_port(host_port);
+  if (!hp) return hp.error();
+  config.foxglove.enabled = true;
+  config.foxglove.listen_host = hp->first;
+  config.foxglove.listen_port = hp->second;
   return {};
 }
 
@@ -364,6 +401,16 @@ common::Result<void> validate(const Config& c) {
   if (!(c.safety.neutral_rad_s > 0.0)) return bad(s, "safety.neutral_rad_s", "must be > 0");
   if (!(c.safety.max_wheel_speed_rad_s > 0.0)) return bad(s, "safety.max_wheel_speed_rad_s", "must be > 0");
   if (!(c.safety.max_wheel_accel_rad_s2 > 0.0)) return bad(s, "safety.max_wheel_accel_rad_s2", "must be > 0");
+  if (!(std::isfinite(c.foxglove.rate_hz) && c.foxglove.rate_hz >= 0.0 && c.foxglove.rate_hz <= 1000.0))
+    return bad(s, "foxglove.rate_hz", "must be in [0, 1000] (0 = every tick)");
+  if (c.foxglove.queue_messages < 1 || c.foxglove.queue_messages > 65536)
+    return bad(s, "foxglove.queue_messages", "must be in [1, 65536]");
+  if (c.foxglove.max_clients < 1 || c.foxglove.max_clients > 4096)
+    return bad(s, "foxglove.max_clients", "must be in [1, 4096]");
+  if (c.foxglove.max_message_bytes < 1024 || c.foxglove.max_message_bytes > (16u << 20))
+    return bad(s, "foxglove.max_message_bytes", "must be in [1024, 16777216]");
+  if (c.foxglove.send_buffer_bytes > (64u << 20))
+    return bad(s, "foxglove.send_buffer_bytes", "must be in [0, 67108864] (0 = kernel default)");
   if (c.server.max_line_bytes < 1024 || c.server.max_line_bytes > (16u << 20)) {
     return bad(s, "server.max_line_bytes", "must be in [1024, 16777216]");
   }

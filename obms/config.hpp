@@ -40,6 +40,21 @@ struct ServerConfig {
   std::size_t send_buffer_bytes = 65536;   ///< SO_SNDBUF of each client socket [bytes]; 0 = kernel default (autotuned)
 };
 
+/// [foxglove]: the Foxglove WebSocket bridge (proto/FOXGLOVE.md), monitor-only.
+struct FoxgloveConfig {
+  bool enabled = false;                    ///< serve it (also `obms --foxglove HOST:PORT`)
+  std::string listen_host = "127.0.0.1";   ///< address to bind; beyond loopback exposes telemetry unauthenticated
+  std::uint16_t listen_port = 8765;        ///< Foxglove's default port (0 = ephemeral, tests)
+  double rate_hz = 0.0;                    ///< messages per channel per second; 0 = every tick
+  std::size_t queue_messages = 256;        ///< queued messages per client before the oldest data is lost
+  std::size_t max_clients = 64;            ///< connections beyond are refused
+  std::size_t max_message_bytes = 65536;   ///< a larger client frame closes that connection (1009)
+  /// SO_SNDBUF of each client socket [bytes]; 0 = kernel default. Small, so
+  /// a slow client's backlog waits in the queue that drops the oldest, not
+  /// in megabytes of kernel buffer that deliver stale data late.
+  std::size_t send_buffer_bytes = 65536;
+};
+
 /// [auth]
 struct AuthConfig {
   std::string control_token;  ///< empty = control clients need no token
@@ -91,6 +106,9 @@ struct LearningConfig {
   bool compass_sincos = false;             ///< compass as sin/cos instead of the paper's raw angle
   std::size_t reserve_units = 4096;        ///< units preallocated so learning does not allocate
   bool mirror = false;                     ///< also learn each observation mirrored left-right (symmetric sonar ring)
+  /// [m] sonar inputs are scaled over [min_range_m, this] and read as "far"
+  /// beyond it; 0 = each sonar's max_range_m (the paper's scaling)
+  double sonar_horizon_m = 0.0;
   std::string preset = "paper";            ///< [learning.ran] preset the values start from (paper, platt, teach)
   learn::RanParams ran = learn::RanParams::paper();  ///< [learning.ran] parameters
 };
@@ -147,6 +165,7 @@ struct StoreConfig {
 /// Everything.
 struct Config {
   ServerConfig server;
+  FoxgloveConfig foxglove;
   AuthConfig auth;
   ControlConfig control;
   SafetyConfig safety;
@@ -168,7 +187,11 @@ struct Config {
 /// Reads and parses a file ("io" when it cannot be read).
 [[nodiscard]] common::Result<Config> load_config(const std::string& path);
 /// Splits "HOST:PORT" ("[::1]:7411" for IPv6); errors name the text.
+[[nodiscard]] common::Result<std::pair<std::string, std::uint16_t>> split_host_port(std::string_view host_port);
+/// [server] listen from "HOST:PORT" (split_host_port).
 [[nodiscard]] common::Result<void> apply_listen(Config& config, std::string_view host_port);
+/// [foxglove] listen from "HOST:PORT", and enables the bridge.
+[[nodiscard]] common::Result<void> apply_foxglove_listen(Config& config, std::string_view host_port);
 /// Final cross-field checks (rates > 0, lockstep needs the sim backend, ...).
 [[nodiscard]] common::Result<void> validate(const Config& config);
 /// "real"/"lockstep".

@@ -67,6 +67,19 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
   supervisor_ = std::make_unique<Supervisor>(*backend_.robot, backend_.sim, *clock_, board_, config_, modes_, *learner_, sink);
   server_ = std::make_unique<Server>(io_, config_, board_, *clock_, make_info(config_, backend_, modes_, limits));
   board_.set_waker([s = server_.get()] { s->wake(); });
+  if (config_.foxglove.enabled) {
+    foxglove::BridgeFacts facts;
+    facts.robot = desc;
+    if (backend_.sim != nullptr && !config_.hal.world.empty()) {
+      // The scene shows the world's walls; the backend already read this
+      // file, so a failure here only costs the walls in the picture.
+      auto w = sim::load_world(config_.hal.world, sim::WorldCheck{0.0});
+      if (w) facts.world = std::move(*w);
+      else spdlog::warn("foxglove bridge: no walls in the scene: {}", w.error().message);
+    }
+    bridge_ = std::make_unique<FoxgloveBridge>(io_, config_.foxglove, std::move(facts), config_.control.rate_hz);
+    server_->set_bridge(bridge_.get());
+  }
   supervisor_->on_mode_change([this](std::string_view mode) { notifier_.status("mode: " + std::string(mode)); });
   loop_ = std::make_unique<ControlLoop>(*supervisor_, board_, config_, sim_clock_, [this] { notifier_.heartbeat(); });
   server_->set_loop_status([l = loop_.get()] {
@@ -106,7 +119,14 @@ common::Result<void> Daemon::start() {
     supervisor_->stop();
     return r;
   }
+  if (bridge_) {
+    if (auto r = bridge_->listen(); !r) {
+      supervisor_->stop();
+      return r;
+    }
+  }
   server_->start();
+  if (bridge_) bridge_->start();
   loop_->start();
   spdlog::info("obms serving on {}:{} (hal {}, clock {}, {} Hz)", config_.server.listen_host, server_->port(),
                backend_.name, to_string(config_.control.clock), config_.control.rate_hz);
@@ -139,6 +159,7 @@ void Daemon::shutdown_now(const std::string& reason) {
   boost::system::error_code ec;
   signals_.cancel(ec);
   server_->shutdown(reason, [this] { io_.stop(); });
+  if (bridge_) bridge_->stop();  // after the server's last events went to it
 }
 
 }  // namespace obms

@@ -17,6 +17,7 @@
 #include "obms/control_loop.hpp"
 #include "obms/learner.hpp"
 #include "obms/modes/registry.hpp"
+#include "obms/net/foxglove_bridge.hpp"
 #include "obms/notify.hpp"
 #include "obms/control/recording.hpp"
 #include "obms/net/server.hpp"
@@ -47,6 +48,8 @@ class Daemon {
   void request_shutdown(std::string reason);
   /// The bound TCP port (after start()).
   [[nodiscard]] std::uint16_t port() const { return server_->port(); }
+  /// The Foxglove bridge's port (after start()); 0 when it is off.
+  [[nodiscard]] std::uint16_t foxglove_port() const { return bridge_ ? bridge_->port() : 0; }
   /// The configuration in force (after loopback enforcement).
   [[nodiscard]] const Config& config() const noexcept { return config_; }
   /// Called after the wheels were zeroed at shutdown, before clients are
@@ -69,6 +72,7 @@ class Daemon {
   std::unique_ptr<Supervisor> supervisor_;
   boost::asio::io_context io_;
   std::unique_ptr<Server> server_;
+  std::unique_ptr<FoxgloveBridge> bridge_;
   SystemdNotifier notifier_;
   std::unique_ptr<ControlLoop> loop_;
   boost::asio::signal_set signals_;

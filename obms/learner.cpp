@@ -2,6 +2,7 @@
 
 #include "common/diff_drive.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace obms {
@@ -32,8 +33,13 @@ learn::Normalization Learner::make_normalization(const hal::RobotDescription& ro
   learn::Normalization n;
   for (std::size_t i = 0; i < robot.sonars.size() && i < hal::kMaxSonars; ++i) {
     const auto& s = robot.sonars[i];
+    // A horizon below the sonar's reach scales the near ranges finer and
+    // reads everything beyond as "far": how far the next wall is past the
+    // horizon differs from world to world and says nothing about what to do.
+    double far = s.max_range_m;
+    if (config.sonar_horizon_m > 0.0) far = std::min(far, std::max(config.sonar_horizon_m, s.min_range_m + 0.05));
     (void)n.add_input(learn::InputChannel{"sonar_" + std::to_string(i) + "_m", learn::Encoding::linear,
-                                          learn::Range{s.min_range_m, s.max_range_m}});
+                                          learn::Range{s.min_range_m, far}});
   }
   if (config.compass) {
     (void)n.add_input(learn::InputChannel{

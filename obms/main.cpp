@@ -31,6 +31,10 @@ int run(int argc, char** argv) {
   app.add_option("--config", config_file, "settings file (etc/obms.toml documents every key)");
   app.add_option("--hal", hal, std::string("backend: ") + obms::known_backends());
   app.add_option("--world", world, "world file for the sim backend");
+  std::string foxglove;
+  app.add_option("--foxglove", foxglove,
+                 "serve the Foxglove WebSocket bridge on HOST:PORT (monitor-only; [foxglove] listen, default "
+                 "127.0.0.1:8765; beyond loopback it shows telemetry to anyone who can connect)");
   app.add_option("--listen", listen, "HOST:PORT to serve on (default 127.0.0.1:7411)");
   app.add_option("--db", db, "SQLite file recording every tick (none: no recording)");
   app.add_option("--clock", clock, "control clock: real or lockstep (sim only)")->check(CLI::IsMember({"real", "lockstep"}));
@@ -57,6 +61,12 @@ int run(int argc, char** argv) {
   }
   if (!hal.empty()) config.hal.backend = hal;
   if (!world.empty()) config.hal.world = world;
+  if (!foxglove.empty()) {
+    if (auto r = obms::apply_foxglove_listen(config, foxglove); !r) {
+      spdlog::error("--foxglove: {}", r.error().message);
+      return 2;
+    }
+  }
   if (!db.empty()) config.store.db = db;
   if (!model_dir.empty()) config.model.dir = model_dir;
   if (seed) config.hal.seed = *seed;

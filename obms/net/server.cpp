@@ -3,6 +3,7 @@
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 
 #include "obms/net/server.hpp"
+#include "obms/net/foxglove_bridge.hpp"
 #include "obms/net/request_decoder.hpp"
 #include "obms/net/session.hpp"
 #include "obms/net/telemetry_encoder.hpp"
@@ -147,6 +148,7 @@ void Server::set_holder(std::uint64_t id, const char* reason) {
 }
 
 void Server::broadcast(const Json& message) {
+  if (bridge_ != nullptr) bridge_->on_event(message);
   auto line = std::make_shared<const std::string>(proto::encode(message));
   for (auto& [id, s] : sessions_) {
     if (s->phase_ == Session::Phase::ready) s->send(line, false);
@@ -354,6 +356,11 @@ void Server::on_wake() {
   }
   if (snap_.tick == last_tick_) return;
   last_tick_ = snap_.tick;
+  if (bridge_ != nullptr) {
+    proto::Telemetry t = telemetry_of(snap_, holder_info());
+    t.has_store = static_cast<bool>(store_status_);
+    bridge_->on_tick(t);
+  }
 
   // One encoding per tick, shared by every client with nothing dropped.
   std::string prefix;

@@ -42,6 +42,7 @@ struct ServerInfo {
 
 class Session;
 class ModeRegistry;
+class FoxgloveBridge;
 
 class Server {
  public:
@@ -66,6 +67,9 @@ class Server {
   void set_store_status(std::function<proto::Json()> f) { store_status_ = std::move(f); }
   /// status.loop (the control loop's timekeeping, PROTOCOL.md section 7); null when unset.
   void set_loop_status(std::function<proto::Json()> f) { loop_status_ = std::move(f); }
+  /// Every tick's telemetry and every broadcast event also go to this bridge
+  /// (io thread; it outlives the server's use of it). Before start().
+  void set_bridge(FoxgloveBridge* bridge) { bridge_ = bridge; }
   /// The mode names welcome announces (before start()).
   void set_modes(const ModeRegistry& modes);
   /// Connected sessions (io thread).
@@ -125,6 +129,7 @@ class Server {
   std::function<proto::Json()> store_status_;
   std::function<proto::Json()> loop_status_;
   std::unique_ptr<asio::steady_timer> shutdown_timer_;
+  FoxgloveBridge* bridge_ = nullptr;
   asio::steady_timer holder_timer_{io_};  ///< due when the lease holder becomes silent
 };
 

@@ -32,6 +32,29 @@ obms_install_deps() {
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
 }
 
+# Node and npm for the interop tests with published clients (the Foxglove
+# bridge's, tests/foxglove): Debian's nodejs and npm unless a node with npm
+# is already installed (e.g. from NodeSource), then the pinned packages of
+# each tests/*/package-lock.json (npm ci; again only when the lock changed).
+obms_install_node() {
+  if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+    echo "installing: nodejs npm"
+    local sudo=""
+    [ "$(id -u)" -eq 0 ] || sudo="sudo"
+    $sudo apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends nodejs npm
+  fi
+  local root; root="$(obms_root)"
+  local lock
+  for lock in "$root"/tests/*/package-lock.json; do
+    [ -f "$lock" ] || continue
+    local dir; dir="$(dirname "$lock")"
+    if [ ! -f "$dir/node_modules/.package-lock.json" ] || [ "$lock" -nt "$dir/node_modules/.package-lock.json" ]; then
+      (cd "$dir" && npm ci --no-audit --no-fund --loglevel=error)
+    fi
+  done
+}
+
 # obms_build BUILD_DIR [extra cmake args...]: configure (once) and build.
 obms_build() {
   local dir="$1"; shift

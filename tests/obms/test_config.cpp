@@ -125,5 +125,46 @@ TEST(ObmsConfig, StoreRetryKeysAreReadAndBounded) {
             std::string("obms.toml: store.").size());
 }
 
+TEST(ObmsConfig, FoxgloveBridgeIsOffByDefaultAndRead) {
+  auto d = parse_config("", "obms.toml");
+  ASSERT_TRUE(d);
+  EXPECT_FALSE(d->foxglove.enabled);
+  EXPECT_EQ(d->foxglove.listen_host, "127.0.0.1");
+  EXPECT_EQ(d->foxglove.listen_port, 8765);
+  auto c = parse_config("[foxglove]\nenabled = true\nlisten = \"[::1]:9000\"\nrate_hz = 10.0\nqueue_messages = 8\n", "obms.toml");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_TRUE(c->foxglove.enabled);
+  EXPECT_EQ(c->foxglove.listen_host, "::1");
+  EXPECT_EQ(c->foxglove.listen_port, 9000);
+  EXPECT_EQ(c->foxglove.rate_hz, 10.0);
+  EXPECT_EQ(c->foxglove.queue_messages, 8u);
+  Config flag;
+  ASSERT_TRUE(apply_foxglove_listen(flag, "0.0.0.0:8766"));
+  EXPECT_TRUE(flag.foxglove.enabled);
+  EXPECT_EQ(flag.foxglove.listen_host, "0.0.0.0");
+  EXPECT_FALSE(apply_foxglove_listen(flag, "nohost"));
+}
+
+TEST(ObmsConfig, FoxgloveBridgeValuesAreCheckedNamingTheKey) {
+  EXPECT_EQ(error_of("[foxglove]\nlistn = \"x\"\n").rfind("obms.toml: [foxglove] unknown key 'listn' (known: enabled, listen", 0),
+            0u);
+  EXPECT_EQ(error_of("[foxglove]\nlisten = \"host:99999\"\n"),
+            "obms.toml: foxglove.listen: listen address 'host:99999': port must be 0..65535");
+  // Ranges are validate()'s (obms checks them at start-up, after the flags).
+  auto invalid = [](const std::string& text) {
+    auto c = parse_config(text, "obms.toml");
+    EXPECT_TRUE(c) << c.error().message;
+    if (!c) return std::string();
+    auto v = validate(*c);
+    EXPECT_FALSE(v) << "accepted: " << text;
+    return v ? std::string() : v.error().message;
+  };
+  EXPECT_NE(invalid("[foxglove]\nrate_hz = -1.0\n").find("foxglove.rate_hz"), std::string::npos);
+  EXPECT_NE(invalid("[foxglove]\nqueue_messages = 0\n").find("foxglove.queue_messages"), std::string::npos);
+  EXPECT_NE(invalid("[foxglove]\nmax_message_bytes = 10\n").find("foxglove.max_message_bytes"), std::string::npos);
+  EXPECT_NE(error_of("[learning]\nsonar_horizon_m = -2.0\n").find("sonar_horizon_m"), std::string::npos);
+  EXPECT_NE(error_of("[foxglove]\nenabled = 1\n").find("foxglove"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace obms

@@ -339,6 +339,7 @@ common::Result<RunRecord> Runner::run_one(const std::string& kind, int round, in
   op.reset(start, mix_seed(run_seed, 7, 0, 0));
   JudgeOptions judge_options = config_.judge_options;
   judge_options.time_limit_s = time_limit_for(start);
+  if ((demo || correction) && config_.demo_finish_m >= 0.0) judge_options.finish_tolerance_m = config_.demo_finish_m;
   TrialJudge judge(track_, world_.goal, judge_options);
   judge.reset(start, last_.t_s);
   StrayMonitor stray(track_, config_.stray_options, op_options.period_s);
@@ -437,12 +438,15 @@ common::Result<Report> Runner::run() {
   report_.preset = config_.preset;
   report_.ran_set = config_.ran_set;
   report_.mirror = config_.mirror;
+  report_.sonar_horizon_m = config_.sonar_horizon_m;
   report_.perturb_turn = config_.perturb_turn;
   report_.perturb_tau_s = config_.perturb_tau_s;
   report_.rate_hz = config_.rate_hz;
   report_.seed = config_.seed;
   report_.noise = config_.noise;
   report_.demo_noise = config_.demo_noise;
+  report_.demo_finish_m =
+      config_.demo_finish_m >= 0.0 ? config_.demo_finish_m : config_.judge_options.finish_tolerance_m;
 
   if (auto s = start_daemon(""); !s) return s.error();
   const double sim0 = last_.t_s;
@@ -538,7 +542,8 @@ std::string obms_config_text(const ExperimentConfig& config, const std::string& 
       << "[safety]\ndeadman_s = 0.2\n"
       << "[learning]\ninputs = " << toml_string(config.inputs)
       << "\ncompass_encoding = " << toml_string(config.compass_encoding)
-      << "\nmirror = " << (config.mirror ? "true" : "false") << "\n";
+      << "\nmirror = " << (config.mirror ? "true" : "false") << "\nsonar_horizon_m = " << config.sonar_horizon_m
+      << "\n";
   if (!config.preset.empty() || !config.ran_set.empty()) {
     out << "[learning.ran]\n";
     // The preset first: the single values after it override it.
@@ -595,6 +600,8 @@ common::Result<void> validate(const ExperimentConfig& c) {
   if (!(o.lookahead_m > 0.0 && o.lookahead_m <= 5.0)) return bad_argument("--lookahead: must be in (0, 5] m");
   if (!(c.time_limit_s >= 0.0)) return bad_argument("--time-limit: must be >= 0 s (0 = automatic)");
   if (!(c.demo_seconds >= 0.0)) return bad_argument("--demo-seconds: must be >= 0 s (0 = whole route)");
+  if (!(c.demo_finish_m < 0.0 || c.demo_finish_m <= 1.0))
+    return bad_argument("--demo-finish: must be in [0, 1] m (how far before the route's end a demonstration stops)");
   return {};
 }
 
@@ -691,7 +698,9 @@ Json to_json(const Report& r) {
               {"compass_encoding", r.compass_encoding},
               {"learner", r.ran_set.empty() ? Json(r.preset.empty() ? "paper" : r.preset) : Json(r.ran_set)},
               {"preset", r.preset.empty() ? Json(nullptr) : Json(r.preset)},
-              {"teaching", Json{{"perturb_turn", r.perturb_turn}, {"perturb_tau_s", r.perturb_tau_s}}},
+              {"teaching", Json{{"perturb_turn", r.perturb_turn},
+                                {"perturb_tau_s", r.perturb_tau_s},
+                                {"demo_finish_m", r.demo_finish_m}}},
               {"rate_hz", r.rate_hz},
               {"seed", r.seed},
               {"noise", r.noise},
@@ -702,6 +711,7 @@ Json to_json(const Report& r) {
               {"samples_used_after_demos", r.samples_used_after_demos},
               {"consolidations", r.consolidations},
               {"mirror", r.mirror},
+              {"sonar_horizon_m", r.sonar_horizon_m},
               {"success_rate", last.success_rate},
               {"mean_progress", std::round(last.mean_progress * 1000.0) / 1000.0},
               {"trials", std::move(trials)},

@@ -46,6 +46,9 @@ struct ExperimentConfig {
   double noise = 1.0;                 ///< sensor noise scale in the trials (1 = the simulator's default)
   double demo_noise = 1.0;            ///< sensor noise scale in demonstrations and corrections
   double demo_seconds = 0.0;          ///< > 0: each demonstration stops after this long (weak teaching, tests)
+  /// [m] a demonstration ends this far (arc length) before the route's end,
+  /// inside the goal; < 0: the trials' judge_options.finish_tolerance_m
+  double demo_finish_m = -1.0;
   double start_jitter_m = 0.15;       ///< [m] trial starts: world start +- this in x and y
   double start_jitter_deg = 10.0;     ///< [deg] trial starts: heading +- this
   double time_limit_s = 0.0;          ///< [s] per run; 0 = TrialJudge::default_time_limit_s
@@ -53,6 +56,7 @@ struct ExperimentConfig {
   std::string preset = "teach";       ///< [learning.ran] preset = "NAME" (written before ran_set); "" = none (obms's own default, the paper's)
   std::vector<std::string> ran_set;   ///< "NAME=VALUE" overrides of the preset ([learning.ran])
   bool mirror = false;                ///< [learning] mirror: also learn each demonstration mirrored left-right
+  double sonar_horizon_m = 0.0;       ///< [learning] sonar_horizon_m (0 = the sonars' max range)
   bool consolidate = true;            ///< refit the output layer after the demonstrations and each correction round (when the preset keeps samples)
   double perturb_turn = 0.0;          ///< [teaching] perturb_turn: DART perturbation while teaching (0 = off)
   double perturb_tau_s = 0.3;         ///< [s] [teaching] perturb_tau_s
@@ -112,6 +116,7 @@ struct Report {
   std::string preset;                 ///< learner preset ("" = none given)
   std::vector<std::string> ran_set;   ///< learner overrides ("" = the paper's preset)
   double perturb_turn = 0.0;          ///< teaching perturbation sigma (fraction of max wheel speed; 0 = off)
+  double demo_finish_m = 0.25;        ///< [m] demonstrations ended this far before the route's end
   double perturb_tau_s = 0.3;         ///< [s] its time constant
   double rate_hz = 20.0;              ///< control (and learning) rate [Hz]
   std::uint64_t seed = 0;
@@ -122,6 +127,7 @@ struct Report {
   std::uint64_t samples_used_after_demos = 0;  ///< of those, the ones the network trained on (sample selection)
   int consolidations = 0;                 ///< model_consolidate refits applied
   bool mirror = false;
+  double sonar_horizon_m = 0.0;
   std::string model_path;                 ///< where obms saved the model ("" when the work dir was temporary)
   std::vector<RoundResult> rounds;        ///< rounds[0] after the demonstrations, then one per correction round
   std::vector<RunRecord> runs;            ///< every run in order

@@ -51,12 +51,21 @@ int run(int argc, char** argv) {
                  "so --preset paper teaches as the paper did)");
   auto* tau_opt = app.add_option("--perturb-tau", config.perturb_tau_s,
                                  "DART: time constant of that perturbation [s] (default 0.45 with the teach preset, else 0.3)");
+  auto* finish_opt = app.add_option(
+      "--demo-finish", config.demo_finish_m,
+      "a demonstration ends this far before the route's end [m], inside the goal (default 0.05 with the teach "
+      "preset: the operator drives into the goal, so the approach to it is taught; otherwise 0.25, where a trial "
+      "counts as arrived, as the paper's runs ended)");
   app.add_option("--report", report_path, "write the JSON report here");
   app.add_option("--db", config.db_path, "obms --db: record every tick in this SQLite file");
   app.add_option("--obms", config.obms_binary, "the obms binary (default: next to this one)");
   app.add_option("--work-dir", config.work_dir, "keep obms's config, log and models here (default: temporary)");
   bool no_paths = false;
   app.add_flag("--no-paths", no_paths, "leave trajectories out of the report");
+  auto* horizon_opt = app.add_option(
+      "--sonar-horizon", config.sonar_horizon_m,
+      "[learning] sonar_horizon_m: sonar inputs scaled up to this range, farther reads as far [m] (0 = the sonars' "
+      "max range, the paper's scaling)");
   app.add_flag("--mirror", config.mirror, "also learn every demonstration mirrored left-right ([learning] mirror)");
   app.add_flag("--consolidate,!--no-consolidate", config.consolidate,
                "refit the output layer after the demonstrations and each correction round (default on; "
@@ -67,6 +76,8 @@ int run(int argc, char** argv) {
   // without a perturbation unless asked.
   if (perturb_opt->count() == 0) config.perturb_turn = config.preset == "teach" ? 0.45 : 0.0;
   if (tau_opt->count() == 0 && config.preset == "teach") config.perturb_tau_s = 0.45;
+  (void)horizon_opt;
+  if (finish_opt->count() == 0) config.demo_finish_m = config.preset == "teach" ? 0.05 : -1.0;
   config.record_paths = !no_paths;
   const auto split = [](const std::string& text, std::vector<std::string>& out) {
     for (std::size_t pos = 0; pos < text.size();) {

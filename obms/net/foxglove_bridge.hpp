@@ -1,0 +1,81 @@
+#pragma once
+// The Foxglove WebSocket bridge (proto/FOXGLOVE.md): a monitor-only server of
+// the Foxglove WebSocket protocol (subprotocol foxglove.websocket.v1) with
+// Boost.Beast, on the same io thread as the TCP server, fed by it once per
+// tick. It never accepts a command, so it needs no token; binding it beyond
+// loopback shows the robot's telemetry to anyone who can reach the port.
+//
+// Like a TCP monitor, each client has a bounded queue that loses its oldest
+// data messages: a client that never reads disturbs no one. A client frame
+// that is not a known JSON operation gets a status message; one larger than
+// [foxglove] max_message_bytes closes that connection (1009).
+//
+// An HTTP GET on the port (not an upgrade) is answered with a short text
+// page; a request without the subprotocol is refused with 400.
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+
+#include <boost/asio.hpp>
+
+#include "common/result.hpp"
+#include "obms/config.hpp"
+#include "obms/net/foxglove_channels.hpp"
+#include "proto/messages.hpp"
+
+namespace obms {
+
+class FoxgloveBridge {
+ public:
+  /// Serves on `io`; `tick_rate_hz` is the control rate ([foxglove] rate_hz 0 = every tick).
+  FoxgloveBridge(boost::asio::io_context& io, const FoxgloveConfig& config, foxglove::BridgeFacts facts,
+                 double tick_rate_hz);
+  ~FoxgloveBridge();
+  FoxgloveBridge(const FoxgloveBridge&) = delete;
+  FoxgloveBridge& operator=(const FoxgloveBridge&) = delete;
+
+  /// Binds [foxglove] listen. Errors name the address.
+  [[nodiscard]] common::Result<void> listen();
+  /// The bound port (after listen()).
+  [[nodiscard]] std::uint16_t port() const;
+  /// Starts accepting (io thread runs it).
+  void start();
+  /// Closes the acceptor and every client (going away, 1001).
+  void stop();
+
+  /// One control tick's telemetry (io thread).
+  void on_tick(const proto::Telemetry& t);
+  /// One protocol event, published on /obms/log (io thread).
+  void on_event(const proto::Json& event);
+
+  /// Clients with a finished WebSocket handshake.
+  [[nodiscard]] std::size_t client_count() const noexcept;
+
+  class Client;
+
+ private:
+  friend class Client;
+  void accept();
+  void remove(std::uint64_t id);
+  void publish(foxglove::Channel channel, const proto::Json& message, double t_s);
+  [[nodiscard]] std::string server_info_text() const;
+  [[nodiscard]] std::string advertise_text() const;
+
+  boost::asio::io_context& io_;
+  const FoxgloveConfig& config_;
+  foxglove::BridgeFacts facts_;
+  std::vector<foxglove::ChannelSpec> channels_;
+  double tick_rate_hz_;
+  boost::asio::ip::tcp::acceptor acceptor_;
+  std::map<std::uint64_t, std::shared_ptr<Client>> clients_;
+  std::uint64_t next_id_ = 1;
+  std::map<foxglove::Channel, double> last_sent_t_;  ///< rate limiting per channel
+  double last_world_t_ = -1e9;                       ///< the scene's world entity goes out once a second
+  double last_t_s_ = 0.0;                            ///< the latest tick's time (events are stamped with it)
+  std::string session_id_;
+  bool stopped_ = false;
+};
+
+}  // namespace obms

@@ -1,0 +1,306 @@
+// GCC 12 reports a false -Wnull-dereference inside nlohmann::json's array
+// construction (detail/conversions/to_json.hpp) once inlined here.
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+
+#include "obms/net/foxglove_channels.hpp"
+
+#include <cmath>
+#include <numbers>
+
+namespace obms::foxglove {
+
+using proto::Json;
+
+namespace {
+
+// ---- JSON Schema helpers: the well-known Foxglove types are built from the
+// same few pieces, so they are composed here rather than written out.
+Json number() { return Json{{"type", "number"}}; }
+Json integer() { return Json{{"type", "integer"}}; }
+Json string() { return Json{{"type", "string"}}; }
+Json boolean() { return Json{{"type", "boolean"}}; }
+Json array_of(Json items) { return Json{{"type", "array"}, {"items", std::move(items)}}; }
+Json object(Json properties, std::string title = {}) {
+  Json required = Json::array();
+  for (const auto& [k, v] : properties.items()) required.push_back(k);
+  Json o{{"type", "object"}, {"properties", std::move(properties)}, {"required", std::move(required)}};
+  if (!title.empty()) o["title"] = std::move(title);
+  return o;
+}
+Json time_schema() { return object({{"sec", integer()}, {"nsec", integer()}}, "time"); }
+Json vector3() { return object({{"x", number()}, {"y", number()}, {"z", number()}}); }
+Json quaternion() { return object({{"x", number()}, {"y", number()}, {"z", number()}, {"w", number()}}); }
+Json pose_schema() { return object({{"position", vector3()}, {"orientation", quaternion()}}); }
+Json color() { return object({{"r", number()}, {"g", number()}, {"b", number()}, {"a", number()}}); }
+
+Json pose_in_frame_schema() {
+  return object({{"timestamp", time_schema()}, {"frame_id", string()}, {"pose", pose_schema()}}, "foxglove.PoseInFrame");
+}
+Json frame_transform_schema() {
+  return object({{"timestamp", time_schema()},
+                 {"parent_frame_id", string()},
+                 {"child_frame_id", string()},
+                 {"translation", vector3()},
+                 {"rotation", quaternion()}},
+                "foxglove.FrameTransform");
+}
+Json log_schema() {
+  Json level = integer();
+  level["description"] = "0 unknown, 1 debug, 2 info, 3 warning, 4 error, 5 fatal";
+  return object({{"timestamp", time_schema()},
+                 {"level", level},
+                 {"message", string()},
+                 {"name", string()},
+                 {"file", string()},
+                 {"line", integer()}},
+                "foxglove.Log");
+}
+Json scene_update_schema() {
+  const Json cylinder = object(
+      {{"pose", pose_schema()}, {"size", vector3()}, {"bottom_scale", number()}, {"top_scale", number()}, {"color", color()}});
+  const Json line = object({{"type", integer()},
+                            {"pose", pose_schema()},
+                            {"thickness", number()},
+                            {"scale_invariant", boolean()},
+                            {"points", array_of(vector3())},
+                            {"color", color()},
+                            {"colors", array_of(color())},
+                            {"indices", array_of(integer())}});
+  const Json triangles = object({{"pose", pose_schema()},
+                                 {"points", array_of(vector3())},
+                                 {"color", color()},
+                                 {"colors", array_of(color())},
+                                 {"indices", array_of(integer())}});
+  const Json any = Json{{"type", "array"}};
+  const Json entity = object({{"timestamp", time_schema()},
+                              {"frame_id", string()},
+                              {"id", string()},
+                              {"lifetime", time_schema()},
+                              {"frame_locked", boolean()},
+                              {"metadata", array_of(object({{"key", string()}, {"value", string()}}))},
+                              {"arrows", any},
+                              {"cubes", any},
+                              {"spheres", any},
+                              {"cylinders", array_of(cylinder)},
+                              {"lines", array_of(line)},
+                              {"triangles", array_of(triangles)},
+                              {"texts", any},
+                              {"models", any}});
+  const Json deletion = object({{"timestamp", time_schema()}, {"type", integer()}, {"id", string()}});
+  return object({{"deletions", array_of(deletion)}, {"entities", array_of(entity)}}, "foxglove.SceneUpdate");
+}
+Json sonar_schema() {
+  return object({{"timestamp", time_schema()},
+                 {"ranges_m", array_of(number())},
+                 {"angles_deg", array_of(number())},
+                 {"min_range_m", array_of(number())},
+                 {"max_range_m", array_of(number())}},
+                "obms.SonarRanges");
+}
+Json learner_schema() {
+  Json out = array_of(number());
+  Json nullable_out{{"type", Json::array({"array", "null"})}, {"items", number()}};
+  return object({{"timestamp", time_schema()},
+                 {"units", integer()},
+                 {"learning", boolean()},
+                 {"mode", string()},
+                 {"learner_out_rad_s", nullable_out},
+                 {"wheel_cmd_rad_s", out},
+                 {"wheel_meas_rad_s", out}},
+                "obms.Learner");
+}
+Json telemetry_schema() {
+  // The TCP telemetry object; PROTOCOL.md section 8 is the full reference.
+  // Optional members (operator_cmd_rad_s, pose, truth, session, replay...)
+  // are described but not required.
+  Json s = object({{"type", string()},
+                   {"t", number()},
+                   {"tick", integer()},
+                   {"mode", string()},
+                   {"learning", boolean()},
+                   {"sonar_m", array_of(number())},
+                   {"heading_deg", number()},
+                   {"wheel_cmd_rad_s", array_of(number())},
+                   {"wheel_meas_rad_s", array_of(number())},
+                   {"units", integer()}},
+                  "obms.Telemetry");
+  s["properties"]["pose"] = Json{{"type", Json::array({"object", "null"})}};
+  s["properties"]["truth"] = Json{{"type", Json::array({"object", "null"})}};
+  return s;
+}
+
+Json vec3(double x, double y, double z = 0.0) { return Json{{"x", x}, {"y", y}, {"z", z}}; }
+Json yaw_quaternion(double yaw_rad) {
+  return Json{{"x", 0.0}, {"y", 0.0}, {"z", std::sin(yaw_rad / 2.0)}, {"w", std::cos(yaw_rad / 2.0)}};
+}
+Json identity_pose() { return Json{{"position", vec3(0, 0)}, {"orientation", yaw_quaternion(0.0)}}; }
+Json rgba(double r, double g, double b, double a) { return Json{{"r", r}, {"g", g}, {"b", b}, {"a", a}}; }
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+
+Json planar_pose(const proto::PlanarPose& p) {
+  return Json{{"position", vec3(p.x_m, p.y_m)}, {"orientation", yaw_quaternion(p.heading_deg * kDegToRad)}};
+}
+
+Json entity(double t_s, std::string frame, std::string id, bool frame_locked) {
+  return Json{{"timestamp", time_json(t_s)},
+              {"frame_id", std::move(frame)},
+              {"id", std::move(id)},
+              {"lifetime", Json{{"sec", 0}, {"nsec", 0}}},  // until replaced
+              {"frame_locked", frame_locked},
+              {"metadata", Json::array()},
+              {"arrows", Json::array()},
+              {"cubes", Json::array()},
+              {"spheres", Json::array()},
+              {"cylinders", Json::array()},
+              {"lines", Json::array()},
+              {"triangles", Json::array()},
+              {"texts", Json::array()},
+              {"models", Json::array()}};
+}
+
+// The robot in its own frame: the body as a flat cylinder, each sonar beam
+// as a fan of triangles out to its current reading.
+Json robot_entity(const proto::Telemetry& t, const BridgeFacts& f) {
+  Json e = entity(t.t_s, "base_link", "robot", true);
+  const double d = 2.0 * f.robot.body_radius_m;
+  e["cylinders"].push_back(Json{{"pose", identity_pose()},
+                                {"size", vec3(d, d, 0.2)},
+                                {"bottom_scale", 1.0},
+                                {"top_scale", 1.0},
+                                {"color", rgba(0.2, 0.45, 0.9, 0.9)}});
+  Json points = Json::array();
+  for (std::size_t i = 0; i < f.robot.sonars.size() && i < t.sonar_m.size(); ++i) {
+    const auto& s = f.robot.sonars[i];
+    const double r = t.sonar_m[i];
+    const double a = s.angle_deg * kDegToRad;
+    const double h = s.half_angle_deg * kDegToRad;
+    const double ox = f.robot.body_radius_m * std::cos(a);
+    const double oy = f.robot.body_radius_m * std::sin(a);
+    points.push_back(vec3(ox, oy, 0.1));
+    points.push_back(vec3(ox + r * std::cos(a - h), oy + r * std::sin(a - h), 0.1));
+    points.push_back(vec3(ox + r * std::cos(a + h), oy + r * std::sin(a + h), 0.1));
+  }
+  e["triangles"].push_back(Json{{"pose", identity_pose()},
+                                {"points", std::move(points)},
+                                {"color", rgba(1.0, 0.75, 0.1, 0.25)},
+                                {"colors", Json::array()},
+                                {"indices", Json::array()}});
+  return e;
+}
+
+Json world_entity(double t_s, const sim::World& w) {
+  Json e = entity(t_s, "world", "world", false);
+  Json points = Json::array();
+  for (const auto& s : w.walls) {
+    points.push_back(vec3(s.a.x, s.a.y));
+    points.push_back(vec3(s.b.x, s.b.y));
+  }
+  e["lines"].push_back(Json{{"type", 2},  // LINE_LIST: one segment per pair of points
+                            {"pose", identity_pose()},
+                            {"thickness", 0.05},
+                            {"scale_invariant", false},
+                            {"points", std::move(points)},
+                            {"color", rgba(0.85, 0.85, 0.85, 1.0)},
+                            {"colors", Json::array()},
+                            {"indices", Json::array()}});
+  for (const auto& c : w.circles) {
+    const double d = 2.0 * c.radius_m;
+    e["cylinders"].push_back(Json{{"pose", Json{{"position", vec3(c.centre.x, c.centre.y, 0.15)}, {"orientation", yaw_quaternion(0)}}},
+                                  {"size", vec3(d, d, 0.3)},
+                                  {"bottom_scale", 1.0},
+                                  {"top_scale", 1.0},
+                                  {"color", rgba(0.8, 0.3, 0.3, 1.0)}});
+  }
+  return e;
+}
+
+}  // namespace
+
+std::uint64_t to_ns(double t_s) noexcept {
+  if (!(t_s > 0.0)) return 0;
+  return static_cast<std::uint64_t>(std::llround(t_s * 1e9));
+}
+
+Json time_json(double t_s) {
+  const std::uint64_t ns = to_ns(t_s);
+  return Json{{"sec", ns / 1000000000u}, {"nsec", ns % 1000000000u}};
+}
+
+std::vector<ChannelSpec> channels(const BridgeFacts& facts) {
+  std::vector<ChannelSpec> out;
+  out.push_back({Channel::telemetry, "/obms/telemetry", "obms.Telemetry", telemetry_schema().dump()});
+  out.push_back({Channel::sonar, "/obms/sonar", "obms.SonarRanges", sonar_schema().dump()});
+  out.push_back({Channel::pose, "/obms/pose", "foxglove.PoseInFrame", pose_in_frame_schema().dump()});
+  if (facts.world) out.push_back({Channel::truth, "/obms/truth", "foxglove.PoseInFrame", pose_in_frame_schema().dump()});
+  out.push_back({Channel::tf, "/tf", "foxglove.FrameTransform", frame_transform_schema().dump()});
+  out.push_back({Channel::scene, "/obms/scene", "foxglove.SceneUpdate", scene_update_schema().dump()});
+  out.push_back({Channel::log, "/obms/log", "foxglove.Log", log_schema().dump()});
+  out.push_back({Channel::learner, "/obms/learner", "obms.Learner", learner_schema().dump()});
+  return out;
+}
+
+Json tick_message(Channel channel, const proto::Telemetry& t, const BridgeFacts& facts, bool with_world) {
+  switch (channel) {
+    case Channel::telemetry:
+      return proto::to_json(t);
+    case Channel::sonar: {
+      Json angles = Json::array(), lo = Json::array(), hi = Json::array();
+      for (const auto& s : facts.robot.sonars) {
+        angles.push_back(s.angle_deg);
+        lo.push_back(s.min_range_m);
+        hi.push_back(s.max_range_m);
+      }
+      return Json{{"timestamp", time_json(t.t_s)},
+                  {"ranges_m", t.sonar_m},
+                  {"angles_deg", std::move(angles)},
+                  {"min_range_m", std::move(lo)},
+                  {"max_range_m", std::move(hi)}};
+    }
+    case Channel::pose:
+      if (!t.pose) return Json();
+      return Json{{"timestamp", time_json(t.t_s)}, {"frame_id", "odom"}, {"pose", planar_pose(*t.pose)}};
+    case Channel::truth:
+      if (!t.truth) return Json();
+      return Json{{"timestamp", time_json(t.t_s)}, {"frame_id", "world"}, {"pose", planar_pose(*t.truth)}};
+    case Channel::tf:
+      if (!t.pose) return Json();
+      return Json{{"timestamp", time_json(t.t_s)},
+                  {"parent_frame_id", "odom"},
+                  {"child_frame_id", "base_link"},
+                  {"translation", vec3(t.pose->x_m, t.pose->y_m)},
+                  {"rotation", yaw_quaternion(t.pose->heading_deg * kDegToRad)}};
+    case Channel::scene: {
+      Json entities = Json::array({robot_entity(t, facts)});
+      if (with_world && facts.world) entities.push_back(world_entity(t.t_s, *facts.world));
+      return Json{{"deletions", Json::array()}, {"entities", std::move(entities)}};
+    }
+    case Channel::learner:
+      return Json{{"timestamp", time_json(t.t_s)},
+                  {"units", t.units},
+                  {"learning", t.learning},
+                  {"mode", t.mode},
+                  {"learner_out_rad_s", t.learner_out_rad_s ? Json(*t.learner_out_rad_s) : Json()},
+                  {"wheel_cmd_rad_s", t.wheel_cmd_rad_s},
+                  {"wheel_meas_rad_s", t.wheel_meas_rad_s}};
+    case Channel::log:
+      return Json();
+  }
+  return Json();
+}
+
+Json log_message(const Json& event, double t_s) {
+  const std::string kind = event.value("event", event.value("type", std::string("event")));
+  // Faults and emergency stops are what a watcher must not miss.
+  int level = 2;
+  if (kind == "fault" || kind == "store_fault") level = 4;
+  if (kind == "estop" || kind == "deadman" || kind == "shutdown") level = 3;
+  if (kind == "mode" && event.value("mode", std::string()) == "estop") level = 3;
+  return Json{{"timestamp", time_json(t_s)},
+              {"level", level},
+              {"message", event.dump()},
+              {"name", "obms." + kind},
+              {"file", ""},
+              {"line", 0}};
+}
+
+}  // namespace obms::foxglove

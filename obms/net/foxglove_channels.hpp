@@ -1,0 +1,64 @@
+#pragma once
+// What the Foxglove bridge publishes (proto/FOXGLOVE.md): the channels, their
+// JSON Schemas, and the JSON message of each channel built from one tick's
+// telemetry. Pure functions of their arguments, so the live bridge and a
+// future MCAP export write the same messages, and tests can check them
+// without a socket.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "hal/robot.hpp"
+#include "proto/codec.hpp"
+#include "proto/messages.hpp"
+#include "sim/world.hpp"
+
+namespace obms::foxglove {
+
+/// The channel ids the bridge advertises (stable: clients may cache them).
+enum class Channel : std::uint32_t {
+  telemetry = 1,  ///< /obms/telemetry: the TCP telemetry object (PROTOCOL.md section 8)
+  sonar = 2,      ///< /obms/sonar: ranges with their mounting angles
+  pose = 3,       ///< /obms/pose: foxglove.PoseInFrame, odometry in frame "odom"
+  truth = 4,      ///< /obms/truth: foxglove.PoseInFrame, ground truth in frame "world" (simulated only)
+  tf = 5,         ///< /tf: foxglove.FrameTransform odom -> base_link
+  scene = 6,      ///< /obms/scene: foxglove.SceneUpdate (robot, sonar cones, the world's walls and circles)
+  log = 7,        ///< /obms/log: foxglove.Log, one per event
+  learner = 8,    ///< /obms/learner: units, outputs, learning flag
+};
+
+/// One advertised channel.
+struct ChannelSpec {
+  Channel id;
+  std::string topic;
+  std::string schema_name;
+  std::string schema;  ///< JSON Schema text (schemaEncoding "jsonschema")
+};
+
+/// The static facts the messages need.
+struct BridgeFacts {
+  hal::RobotDescription robot;
+  std::optional<sim::World> world;  ///< the simulated world, if any
+};
+
+/// The channels for these facts (truth only with a simulated world).
+[[nodiscard]] std::vector<ChannelSpec> channels(const BridgeFacts& facts);
+
+/// Control-clock seconds -> nanoseconds (the message log time).
+[[nodiscard]] std::uint64_t to_ns(double t_s) noexcept;
+
+/// foxglove.Time {sec, nsec}.
+[[nodiscard]] proto::Json time_json(double t_s);
+
+/// The message of `channel` for one tick, or null when the tick has nothing
+/// for it (no pose yet; truth when not simulated). `with_world`: the scene
+/// also carries the world entity (sent once a second and on subscription).
+[[nodiscard]] proto::Json tick_message(Channel channel, const proto::Telemetry& t, const BridgeFacts& facts,
+                                       bool with_world);
+
+/// foxglove.Log for one protocol event (a `{"type":"event",...}` object).
+[[nodiscard]] proto::Json log_message(const proto::Json& event, double t_s);
+
+}  // namespace obms::foxglove

@@ -1,0 +1,349 @@
+// Interop test of obms's Foxglove WebSocket bridge (proto/FOXGLOVE.md) with
+// the published client, @foxglove/ws-protocol over ws, and ajv for the JSON
+// Schemas. Starts a real obms on the simulator (corridor world) with the
+// bridge and its TCP server on ephemeral ports, then checks:
+//   - serverInfo and the advertised channels (topics, schema names, schemas
+//     that compile);
+//   - every subscribed channel's messages validate against its schema, and
+//     the values equal TCP telemetry of the same tick;
+//   - events reach /obms/log;
+//   - bad input (malformed JSON, unknown op, binary frames, unknown channel,
+//     an oversize frame, no subprotocol) gets a status or a close, and a
+//     client that stops reading disturbs no other client.
+// Usage: node bridge_test.js OBMS_BINARY REPO_ROOT
+"use strict";
+
+const { spawn } = require("child_process");
+const net = require("net");
+const path = require("path");
+let FoxgloveClient, WebSocket, Ajv;
+try {
+  ({ FoxgloveClient } = require("@foxglove/ws-protocol"));
+  WebSocket = require("ws");
+  Ajv = require("ajv");
+} catch (e) {
+  console.error(`FAIL the npm packages are missing (${e.message}): run \`npm ci\` in tests/foxglove (scripts/test does)`);
+  process.exit(1);
+}
+
+const [obmsBin, root] = process.argv.slice(2);
+if (!obmsBin || !root) {
+  console.error("usage: node bridge_test.js OBMS_BINARY REPO_ROOT");
+  process.exit(2);
+}
+
+let failures = 0;
+function check(cond, what) {
+  if (cond) {
+    console.log(`ok   ${what}`);
+  } else {
+    failures += 1;
+    console.log(`FAIL ${what}`);
+  }
+}
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+function withTimeout(promise, ms, what) {
+  return Promise.race([promise, new Promise((_, rej) => setTimeout(() => rej(new Error(`timeout: ${what}`)), ms))]);
+}
+
+// ---- obms ----
+function startObms() {
+  return new Promise((resolve, reject) => {
+    const proc = spawn(obmsBin, [
+      "--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"),
+      "--listen", "127.0.0.1:0", "--foxglove", "127.0.0.1:0", "--clock", "real", "--log-level", "info",
+    ]);
+    let tcp = 0, fox = 0, log = "";
+    const onData = (d) => {
+      log += d.toString();
+      const t = /obms serving on [^:]+:(\d+)/.exec(log);
+      const f = /foxglove bridge on ws:\/\/[^:]+:(\d+)/.exec(log);
+      if (t) tcp = Number(t[1]);
+      if (f) fox = Number(f[1]);
+      if (tcp && fox) resolve({ proc, tcp, fox, log: () => log });
+    };
+    proc.stdout.on("data", onData);
+    proc.stderr.on("data", onData);
+    proc.on("exit", (code) => reject(new Error(`obms exited (${code}) before serving:\n${log}`)));
+  });
+}
+
+// A TCP monitor (PROTOCOL.md): hello, subscribe at the control rate, and
+// every telemetry line kept by tick.
+function tcpMonitor(port) {
+  return new Promise((resolve, reject) => {
+    const sock = net.connect(port, "127.0.0.1");
+    const byTick = new Map();
+    let buf = "";
+    let ready = false;
+    sock.on("data", (d) => {
+      buf += d.toString();
+      let nl;
+      while ((nl = buf.indexOf("\n")) >= 0) {
+        const line = buf.slice(0, nl);
+        buf = buf.slice(nl + 1);
+        if (!line.trim()) continue;
+        const m = JSON.parse(line);
+        if (m.type === "welcome") {
+          sock.write(JSON.stringify({ type: "subscribe", id: 1, rate_hz: 1000 }) + "\n");
+        } else if (m.type === "reply" && m.id === 1 && !ready) {
+          ready = true;
+          resolve({ sock, byTick });
+        } else if (m.type === "telemetry") {
+          byTick.set(m.tick, m);
+        }
+      }
+    });
+    sock.on("error", reject);
+    sock.write(JSON.stringify({ type: "hello", version: 1, role: "monitor", name: "fox-test" }) + "\n");
+  });
+}
+
+function tcpRequest(mon, body) {
+  mon.sock.write(JSON.stringify(body) + "\n");
+}
+
+// A Foxglove client with everything it receives recorded.
+function foxClient(port) {
+  const ws = new WebSocket(`ws://127.0.0.1:${port}`, [FoxgloveClient.SUPPORTED_SUBPROTOCOL]);
+  const client = new FoxgloveClient({ ws });
+  const rec = { ws, client, channels: [], messages: new Map(), statuses: [], serverInfo: null, closed: null };
+  rec.ready = new Promise((resolve) => {
+    client.on("serverInfo", (info) => { rec.serverInfo = info; });
+    client.on("advertise", (channels) => { rec.channels.push(...channels); resolve(rec); });
+  });
+  client.on("status", (s) => rec.statuses.push(s));
+  client.on("message", ({ subscriptionId, timestamp, data }) => {
+    const text = new TextDecoder().decode(data);
+    if (!rec.messages.has(subscriptionId)) rec.messages.set(subscriptionId, []);
+    rec.messages.get(subscriptionId).push({ timestamp, json: JSON.parse(text) });
+  });
+  client.on("close", (e) => { rec.closed = e; });
+  client.on("error", () => {});
+  return rec;
+}
+
+const close = (a, b, eps = 1e-9) => Math.abs(a - b) <= eps;
+const toNs = (tS) => BigInt(Math.round(tS * 1e9));
+const stampNs = (ts) => BigInt(ts.sec) * 1000000000n + BigInt(ts.nsec);
+
+async function main() {
+  const obms = await withTimeout(startObms(), 20000, "obms start");
+  try {
+    const mon = await withTimeout(tcpMonitor(obms.tcp), 5000, "TCP monitor");
+    const fox = await withTimeout(foxClient(obms.fox).ready, 5000, "serverInfo/advertise");
+
+    // ---- serverInfo and channels ----
+    check(fox.serverInfo && fox.serverInfo.name === "obms", "serverInfo names the server obms");
+    check(fox.serverInfo && Array.isArray(fox.serverInfo.capabilities) && fox.serverInfo.capabilities.length === 0,
+          "no capabilities: monitor-only (no clientPublish, no services)");
+    const byTopic = new Map(fox.channels.map((c) => [c.topic, c]));
+    const want = {
+      "/obms/telemetry": "obms.Telemetry", "/obms/sonar": "obms.SonarRanges", "/obms/pose": "foxglove.PoseInFrame",
+      "/obms/truth": "foxglove.PoseInFrame", "/tf": "foxglove.FrameTransform", "/obms/scene": "foxglove.SceneUpdate",
+      "/obms/log": "foxglove.Log", "/obms/learner": "obms.Learner",
+    };
+    for (const [topic, schemaName] of Object.entries(want)) {
+      const c = byTopic.get(topic);
+      check(c && c.schemaName === schemaName && c.encoding === "json" && c.schemaEncoding === "jsonschema",
+            `channel ${topic} advertised as ${schemaName}, json / jsonschema`);
+    }
+    const ajv = new Ajv({ strict: false, allErrors: true });
+    const validators = new Map();
+    for (const c of fox.channels) {
+      let ok = true;
+      try { validators.set(c.id, ajv.compile(JSON.parse(c.schema))); } catch (e) { ok = false; }
+      check(ok, `schema of ${c.topic} is a JSON Schema that compiles`);
+    }
+
+    // ---- subscribe to everything; an event on the way ----
+    const subs = new Map();  // subscription id -> channel
+    for (const c of fox.channels) subs.set(fox.client.subscribe(c.id), c);
+    await sleep(1500);
+    tcpRequest(mon, { type: "status", id: 2 });
+    // An event: a mode change by a control client (idle -> idle is not one;
+    // a lease grant is): connect a control client and leave.
+    const ctl = net.connect(obms.tcp, "127.0.0.1");
+    ctl.write(JSON.stringify({ type: "hello", version: 1, role: "control", name: "fox-ctl" }) + "\n");
+    await sleep(500);
+    ctl.destroy();
+    await sleep(1000);
+
+    const got = (topic) => {
+      for (const [sub, c] of subs) if (c.topic === topic) return fox.messages.get(sub) || [];
+      return [];
+    };
+    for (const c of fox.channels) {
+      const msgs = got(c.topic);
+      if (c.topic !== "/obms/log") check(msgs.length >= 20, `${c.topic}: ${msgs.length} messages in 3 s (>= 20)`);
+      const v = validators.get(c.id);
+      const bad = msgs.filter((m) => v && !v(m.json));
+      check(msgs.length > 0 && bad.length === 0,
+            `${c.topic}: every message validates against its schema` +
+            (bad.length ? ` (${bad.length} do not: ${ajv.errorsText(v.errors)})` : ""));
+    }
+
+    // ---- the values equal TCP telemetry of the same tick ----
+    let compared = 0, mismatches = 0;
+    for (const m of got("/obms/telemetry")) {
+      const t = mon.byTick.get(m.json.tick);
+      if (!t) continue;
+      compared += 1;
+      const same = t.t === m.json.t && JSON.stringify(t.sonar_m) === JSON.stringify(m.json.sonar_m) &&
+                   t.mode === m.json.mode && JSON.stringify(t.pose) === JSON.stringify(m.json.pose) &&
+                   JSON.stringify(t.truth) === JSON.stringify(m.json.truth) && m.timestamp === toNs(t.t);
+      if (!same) mismatches += 1;
+    }
+    check(compared >= 20 && mismatches === 0, `/obms/telemetry equals TCP telemetry tick by tick (${compared} ticks, ${mismatches} differ)`);
+    const tcpByT = new Map([...mon.byTick.values()].map((t) => [toNs(t.t), t]));
+    let sonarCompared = 0, sonarBad = 0;
+    for (const m of got("/obms/sonar")) {
+      const t = tcpByT.get(stampNs(m.json.timestamp));
+      if (!t) continue;
+      sonarCompared += 1;
+      if (JSON.stringify(t.sonar_m) !== JSON.stringify(m.json.ranges_m) || m.json.angles_deg.length !== t.sonar_m.length) sonarBad += 1;
+    }
+    check(sonarCompared >= 20 && sonarBad === 0, `/obms/sonar ranges equal TCP sonar_m (${sonarCompared} ticks, ${sonarBad} differ)`);
+    let poseCompared = 0, poseBad = 0;
+    for (const m of got("/obms/pose")) {
+      const t = tcpByT.get(stampNs(m.json.timestamp));
+      if (!t || !t.pose) continue;
+      poseCompared += 1;
+      const q = m.json.pose.orientation;
+      const yawDeg = (2 * Math.atan2(q.z, q.w) * 180) / Math.PI;
+      const dh = ((yawDeg - t.pose.heading_deg + 540) % 360) - 180;
+      if (m.json.frame_id !== "odom" || !close(m.json.pose.position.x, t.pose.x) || !close(m.json.pose.position.y, t.pose.y) ||
+          Math.abs(dh) > 1e-6) poseBad += 1;
+    }
+    check(poseCompared >= 20 && poseBad === 0, `/obms/pose equals TCP pose (${poseCompared} ticks, ${poseBad} differ)`);
+    let truthCompared = 0, truthBad = 0;
+    for (const m of got("/obms/truth")) {
+      const t = tcpByT.get(stampNs(m.json.timestamp));
+      if (!t || !t.truth) continue;
+      truthCompared += 1;
+      if (m.json.frame_id !== "world" || !close(m.json.pose.position.x, t.truth.x) || !close(m.json.pose.position.y, t.truth.y)) truthBad += 1;
+    }
+    check(truthCompared >= 20 && truthBad === 0, `/obms/truth equals TCP truth (${truthCompared} ticks, ${truthBad} differ)`);
+    const tf = got("/tf");
+    check(tf.length > 0 && tf.every((m) => m.json.parent_frame_id === "odom" && m.json.child_frame_id === "base_link"),
+          "/tf: odom -> base_link");
+    const scenes = got("/obms/scene");
+    const withWorld = scenes.filter((m) => m.json.entities.some((e) => e.id === "world"));
+    check(withWorld.length >= 1 && withWorld[0].json.entities.find((e) => e.id === "world").lines[0].points.length >= 2,
+          `/obms/scene carries the world's walls (${withWorld.length} of ${scenes.length} messages)`);
+    check(scenes.every((m) => m.json.entities.some((e) => e.id === "robot" && e.frame_id === "base_link")),
+          "/obms/scene carries the robot in base_link every message");
+    let learnerBad = 0, learnerCompared = 0;
+    for (const m of got("/obms/learner")) {
+      const t = tcpByT.get(stampNs(m.json.timestamp));
+      if (!t) continue;
+      learnerCompared += 1;
+      if (m.json.units !== t.units || m.json.mode !== t.mode || JSON.stringify(m.json.wheel_cmd_rad_s) !== JSON.stringify(t.wheel_cmd_rad_s)) learnerBad += 1;
+    }
+    check(learnerCompared >= 20 && learnerBad === 0, `/obms/learner equals TCP units, mode, wheel_cmd (${learnerCompared} ticks)`);
+    const logs = got("/obms/log");
+    check(logs.some((m) => m.json.name === "obms.lease" && m.json.level === 2 && JSON.parse(m.json.message).event === "lease"),
+          `/obms/log carries the lease events (${logs.length} log messages)`);
+
+    // ---- unsubscribe stops a channel ----
+    const [telSub] = [...subs].find(([, c]) => c.topic === "/obms/telemetry");
+    fox.client.unsubscribe(telSub);
+    await sleep(300);
+    const before = got("/obms/telemetry").length;
+    await sleep(600);
+    check(got("/obms/telemetry").length === before, "unsubscribe stops that channel's messages");
+
+    // ---- bad input: a status each, the connection survives ----
+    const bad = foxClient(obms.fox);
+    await withTimeout(bad.ready, 5000, "second client");
+    bad.ws.send("{not json");
+    bad.ws.send(JSON.stringify({ op: "advertise", channels: [] }));
+    bad.ws.send(JSON.stringify({ op: "subscribe", subscriptions: [{ id: 1, channelId: 999 }] }));
+    bad.ws.send(JSON.stringify({ op: "subscribe", subscriptions: [{ id: "x", channelId: 1 }] }));
+    bad.ws.send(JSON.stringify({ noop: 1 }));
+    bad.ws.send(Buffer.from([1, 0, 0, 0, 0, 1, 2, 3]));
+    await sleep(500);
+    const errors = bad.statuses.filter((s) => s.level === 2);
+    check(errors.length === 6, `six bad messages, six error statuses (${bad.statuses.map((s) => s.message).join(" | ")})`);
+    check(errors.some((s) => /not supported/.test(s.message)) && errors.some((s) => /not advertised/.test(s.message)),
+          "the statuses say what is wrong");
+    check(bad.closed === null, "the connection survives bad messages");
+    const sub = bad.client.subscribe(fox.channels.find((c) => c.topic === "/obms/learner").id);
+    await sleep(400);
+    check((bad.messages.get(sub) || []).length > 0, "and still works after them");
+
+    // ---- oversize frame: closed with 1009; others undisturbed ----
+    const big = foxClient(obms.fox);
+    await withTimeout(big.ready, 5000, "third client");
+    big.ws.send("x".repeat(70000));
+    await sleep(500);
+    check(big.closed !== null && big.closed.code === 1009, `an oversize frame closes that connection with 1009 (got ${big.closed && big.closed.code})`);
+
+    // ---- a client that stops reading disturbs no one ----
+    const stall = foxClient(obms.fox);
+    await withTimeout(stall.ready, 5000, "stalling client");
+    // Forty subscriptions of the scene (a few kB each per tick) outgrow the
+    // socket buffers within the stall, so obms's queue for it must drop.
+    const sceneId = stall.channels.find((c) => c.topic === "/obms/scene").id;
+    for (let i = 0; i < 40; i += 1) stall.client.subscribe(sceneId);
+    await sleep(200);
+    stall.ws._socket.pause();  // stops reading: the server's queue for it fills
+    const learnerSub = sub;
+    const n0 = (bad.messages.get(learnerSub) || []).length;
+    const ticks0 = mon.byTick.size;
+    await sleep(3000);
+    const n1 = (bad.messages.get(learnerSub) || []).length;
+    const ticks1 = mon.byTick.size;
+    check(n1 - n0 >= 50, `another Foxglove client kept receiving (${n1 - n0} messages in 3 s at 20 Hz)`);
+    check(ticks1 - ticks0 >= 50, `the TCP monitor kept receiving (${ticks1 - ticks0} telemetry lines in 3 s)`);
+    stall.ws.terminate();
+    await sleep(300);
+    const dropped = /foxglove client \d+ \([^)]*\) disconnected \((\d+) messages dropped\)/g;
+    let most = 0;
+    for (const m of obms.log().matchAll(dropped)) most = Math.max(most, Number(m[1]));
+    if (most === 0) console.log(obms.log().split("\n").filter((l) => /foxglove/.test(l)).join("\n"));
+    check(most > 0, `the stalled client's queue lost its oldest messages (${most} dropped), nothing else did`);
+
+    // ---- no subprotocol: refused ----
+    const plain = new WebSocket(`ws://127.0.0.1:${obms.fox}`);
+    const refused = await new Promise((resolve) => {
+      plain.on("unexpected-response", (_req, res) => resolve(res.statusCode));
+      plain.on("open", () => resolve("open"));
+      plain.on("error", () => resolve("error"));
+    });
+    check(refused === 400, `a WebSocket without foxglove.websocket.v1 is refused with 400 (got ${refused})`);
+    // A plain GET is answered.
+    const page = await new Promise((resolve) => {
+      require("http").get(`http://127.0.0.1:${obms.fox}/`, (res) => {
+        let body = "";
+        res.on("data", (d) => (body += d));
+        res.on("end", () => resolve({ code: res.statusCode, body }));
+      }).on("error", () => resolve({ code: 0, body: "" }));
+    });
+    check(page.code === 200, `GET / is answered (${page.code})`);
+
+    // ---- obms still serves, and says goodbye to bridge clients on SIGTERM ----
+    const stillThere = mon.byTick.size;
+    await sleep(300);
+    check(mon.byTick.size > stillThere, "obms still runs after all of it");
+    for (const c of [fox, bad]) c.closed = null;
+    obms.proc.kill("SIGTERM");
+    const code = await new Promise((resolve) => obms.proc.on("exit", resolve));
+    await sleep(200);
+    check(code === 0, `obms exits 0 on SIGTERM (${code})`);
+    check(bad.closed !== null, "bridge clients are closed at shutdown");
+    mon.sock.destroy();
+  } catch (e) {
+    failures += 1;
+    console.log(`FAIL ${e.message}`);
+    console.log(obms.log().split("\n").slice(-20).join("\n"));
+    obms.proc.kill("SIGKILL");
+  }
+  console.log(failures === 0 ? "all checks passed" : `${failures} check(s) failed`);
+  process.exit(failures === 0 ? 0 : 1);
+}
+
+main().catch((e) => {
+  console.log(`FAIL ${e.stack || e}`);
+  process.exit(1);
+});
