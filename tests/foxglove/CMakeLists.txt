@@ -1,14 +1,19 @@
-# Interop with the published Foxglove client (@foxglove/ws-protocol over ws,
-# ajv for the schemas): a node script against a real obms. scripts/test
-# installs node and runs `npm ci` here; without them this test fails and
-# says so rather than passing unseen.
+# Interop with published Foxglove parts: the WebSocket client
+# (@foxglove/ws-protocol over ws, ajv for the schemas) against a real obms,
+# and the MCAP reader (@mcap/core) on obms-store's export of a real
+# session. scripts/test installs node and runs `npm ci` here; without node
+# these tests fail and say so rather than passing unseen.
 find_program(OBMS_NODE node)
 if(OBMS_NODE)
   add_test(NAME foxglove_bridge_interop
            COMMAND ${OBMS_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/bridge_test.js $<TARGET_FILE:obms> ${PROJECT_SOURCE_DIR})
+  add_test(NAME foxglove_mcap_export
+           COMMAND ${OBMS_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/mcap_test.js $<TARGET_FILE:obms> $<TARGET_FILE:obms-store>
+                   ${PROJECT_SOURCE_DIR})
 else()
-  add_test(NAME foxglove_bridge_interop
-           COMMAND ${CMAKE_COMMAND} -E echo "node is not installed: scripts/test installs it (nodejs, npm)")
-  set_tests_properties(foxglove_bridge_interop PROPERTIES WILL_FAIL FALSE PASS_REGULAR_EXPRESSION "^$")
+  foreach(name foxglove_bridge_interop foxglove_mcap_export)
+    add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} -E false)
+    message(WARNING "node is not installed: ${name} will fail (scripts/test installs nodejs and npm)")
+  endforeach()
 endif()
-set_tests_properties(foxglove_bridge_interop PROPERTIES LABELS "interop" TIMEOUT 120)
+set_tests_properties(foxglove_bridge_interop foxglove_mcap_export PROPERTIES LABELS "interop" TIMEOUT 120)

@@ -5,6 +5,9 @@
 //   in the same run; CPU share of obms's two threads (io + control).
 // The daemon is the real one (TCP server, supervisor, control loop) on a
 // timestamping HAL backend.
+// --foxglove-clients N connects N Foxglove WebSocket clients to the bridge
+// (proto/FOXGLOVE.md), each subscribed to every channel, so that jitter with
+// and without them is compared in one build (issue 13).
 // --load N spins N busy threads at normal priority during the measured phase
 // (a camera driver or a planner beside obms; issue 15); --realtime-priority,
 // --lock-memory and --cpu-affinity set [control]'s real-time setup, so that
@@ -31,6 +34,9 @@
 #include <sstream>
 #include <thread>
 #include <vector>
+
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
 
 #include "common/logging.hpp"
 #include "obms/daemon.hpp"
@@ -152,6 +158,45 @@ class EchoServer {
   std::thread thread_;
 };
 
+// One Foxglove client on its own thread: handshake with the subprotocol,
+// subscribe to every advertised channel, then read until obms closes it.
+void foxglove_client(std::uint16_t port, std::atomic<std::uint64_t>& messages, std::atomic<std::uint64_t>& bytes,
+                     std::atomic<int>& ready) {
+  namespace beast = boost::beast;
+  namespace websocket = beast::websocket;
+  try {
+    boost::asio::io_context io;
+    boost::asio::ip::tcp::socket sock(io);
+    sock.connect({boost::asio::ip::make_address("127.0.0.1"), port});
+    websocket::stream<boost::asio::ip::tcp::socket> ws(std::move(sock));
+    ws.set_option(websocket::stream_base::decorator([](websocket::request_type& req) {
+      req.set(boost::beast::http::field::sec_websocket_protocol, "foxglove.websocket.v1");
+    }));
+    ws.handshake("127.0.0.1", "/");
+    beast::flat_buffer buf;
+    for (int i = 0; i < 2; ++i) {  // serverInfo, advertise
+      ws.read(buf);
+      const auto j = nlohmann::json::parse(beast::buffers_to_string(buf.data()), nullptr, false);
+      buf.consume(buf.size());
+      if (j.is_object() && j.value("op", "") == "advertise") {
+        nlohmann::json subs = nlohmann::json::array();
+        for (const auto& c : j["channels"]) subs.push_back({{"id", subs.size()}, {"channelId", c["id"]}});
+        ws.text(true);
+        ws.write(boost::asio::buffer(nlohmann::json{{"op", "subscribe"}, {"subscriptions", subs}}.dump()));
+      }
+    }
+    ready.fetch_add(1);
+    for (;;) {
+      const std::size_t n = ws.read(buf);
+      buf.consume(buf.size());
+      messages.fetch_add(1, std::memory_order_relaxed);
+      bytes.fetch_add(n, std::memory_order_relaxed);
+    }
+  } catch (const std::exception&) {
+    // obms closed the connection at shutdown: the client's work is done.
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -163,6 +208,10 @@ int main(int argc, char** argv) {
   double drive_hz = 20.0;
   app.add_option("--monitors", monitors, "monitor clients")->check(CLI::Range(0, 1000));
   app.add_option("--monitor-rate", monitor_rate_hz, "telemetry rate each monitor asks for [Hz]");
+  int foxglove_clients = 0;
+  app.add_option("--foxglove-clients", foxglove_clients,
+                 "Foxglove WebSocket clients on the bridge, each subscribed to every channel")
+      ->check(CLI::Range(0, 1000));
   app.add_option("--rate", rate_hz, "control loop rate [Hz]");
   app.add_option("--duration", duration_s, "measured time [s]")->check(CLI::Range(1.0, 600.0));
   app.add_option("--drive-rate", drive_hz, "drive commands per second from the control client");
@@ -198,6 +247,11 @@ int main(int argc, char** argv) {
   config.control.realtime_priority = realtime_priority;
   config.control.lock_memory = lock_memory;
   config.control.cpu_affinity = cpu_affinity;
+  if (foxglove_clients > 0) {
+    config.foxglove.enabled = true;
+    config.foxglove.listen_port = 0;
+    config.foxglove.max_clients = static_cast<std::size_t>(foxglove_clients) + 1;
+  }
   const auto model_dir = std::filesystem::temp_directory_path() / ("bench_obms-" + std::to_string(::getpid()));
   config.model.dir = model_dir.string();
   auto robot_owner = std::make_unique<TimestampRobot>();
@@ -231,6 +285,19 @@ int main(int argc, char** argv) {
     (*c)->on_telemetry([&](const proto::Telemetry&) { telemetry_received.fetch_add(1); });
     if (!(*c)->subscribe(monitor_rate_hz)) return 1;
     mons.push_back(std::move(*c));
+  }
+  std::atomic<std::uint64_t> fox_messages{0};
+  std::atomic<std::uint64_t> fox_bytes{0};
+  std::atomic<int> fox_ready{0};
+  std::vector<std::thread> fox;
+  for (int i = 0; i < foxglove_clients; ++i) {
+    fox.emplace_back(foxglove_client, daemon.foxglove_port(), std::ref(fox_messages), std::ref(fox_bytes),
+                     std::ref(fox_ready));
+  }
+  for (int i = 0; i < 100 && fox_ready.load() < foxglove_clients; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  if (fox_ready.load() < foxglove_clients) {
+    std::fprintf(stderr, "bench_obms: only %d of %d Foxglove clients subscribed\n", fox_ready.load(), foxglove_clients);
+    return 1;
   }
   proto::ClientOptions co = mo;
   co.role = proto::Role::control;
@@ -301,7 +368,10 @@ int main(int argc, char** argv) {
 
   // Measured phase.
   const auto t0 = Clock::now();
+  const std::uint64_t fox_messages0 = fox_messages.load();
+  const std::uint64_t fox_bytes0 = fox_bytes.load();
   const double cpu0 = thread_cpu_s(io_tid) + thread_cpu_s(robot->control_tid_);
+  const double io_cpu0 = thread_cpu_s(io_tid);
   std::vector<std::pair<Clock::time_point, double>> sent;  // send time, commanded left value
   std::vector<double> raw_rtt_s;
   std::vector<double> ping_rtt_s;
@@ -339,6 +409,9 @@ int main(int argc, char** argv) {
   }
   const auto t1 = Clock::now();
   const double cpu1 = thread_cpu_s(io_tid) + thread_cpu_s(robot->control_tid_);
+  const double io_cpu1 = thread_cpu_s(io_tid);
+  const std::uint64_t fox_messages1 = fox_messages.load();
+  const std::uint64_t fox_bytes1 = fox_bytes.load();
   hogs_stop = true;
   for (auto& h : hogs) h.join();
   // The loop's own view (status.loop): overruns and the real-time setup in force.
@@ -390,7 +463,14 @@ int main(int argc, char** argv) {
               1e3 * percentile(ping_rtt_s, 0.99));
   std::printf("telemetry delivered: %llu lines (%.0f lines/s)\n", static_cast<unsigned long long>(tele),
               static_cast<double>(tele) / wall);
-  std::printf("obms CPU (io + control threads): %.1f %% of one core\n", 100.0 * (cpu1 - cpu0) / wall);
+  std::printf("obms CPU (io + control threads): %.1f %% of one core (io thread %.1f %%)\n", 100.0 * (cpu1 - cpu0) / wall,
+              100.0 * (io_cpu1 - io_cpu0) / wall);
+  if (foxglove_clients > 0) {
+    std::printf("foxglove: %d clients, every channel: %.0f messages/s (%.0f per client), %.2f MB/s\n",
+                foxglove_clients, static_cast<double>(fox_messages1 - fox_messages0) / wall,
+                static_cast<double>(fox_messages1 - fox_messages0) / wall / foxglove_clients,
+                static_cast<double>(fox_bytes1 - fox_bytes0) / wall / 1e6);
+  }
   if (save_units > 0) {
     const char* slow = std::getenv("OBMS_SLOW_FSYNC_MS");
     const bool preloaded = std::getenv("LD_PRELOAD") != nullptr;
@@ -404,5 +484,6 @@ int main(int argc, char** argv) {
   ctl->reset();
   daemon.request_shutdown("bench done");
   io.join();
+  for (auto& t : fox) t.join();  // obms closed them at shutdown
   return 0;
 }

@@ -2,6 +2,7 @@
 // database (store/SCHEMA.md).
 //   obms-store list    --db FILE [--models]
 //   obms-store export  SESSION --db FILE -o OUT.csv     (-o - for stdout)
+//   obms-store export  SESSION --db FILE --format mcap -o OUT.mcap   (Foxglove's channels)
 //   obms-store check   --db FILE
 //   obms-store migrate --db FILE
 //   obms-store retrain --db FILE --session N [--session M ...] [--preset paper|platt|teach]
@@ -23,6 +24,7 @@
 #include "common/logging.hpp"
 #include "learn/model.hpp"
 #include "store/csv.hpp"
+#include "tools/store_tool/mcap_export.hpp"
 #include "store/reader.hpp"
 #include "store/retrain.hpp"
 #include "store/schema.hpp"
@@ -69,6 +71,35 @@ int list(const std::string& db, bool models) {
                 static_cast<unsigned long long>(s.sample_count), static_cast<unsigned long long>(s.learning_samples),
                 seconds_text(s.first_t, s.last_t).c_str(), modes.empty() ? "-" : modes.c_str(), s.note.c_str());
   }
+  return 0;
+}
+
+int export_mcap_file(const std::string& db, store::SessionId id, const std::string& out_path, std::size_t chunk_bytes) {
+  auto mcap = store_tool::export_mcap(db, id, chunk_bytes);
+  if (!mcap) return report(mcap.error());
+  if (out_path == "-") {
+    std::cout.write(mcap->bytes.data(), static_cast<std::streamsize>(mcap->bytes.size()));
+    return std::cout ? 0 : report(common::fail("io", "cannot write to stdout"));
+  }
+  // Beside the target, then renamed: a failed export leaves no half file.
+  const std::string tmp = out_path + ".part";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out.write(mcap->bytes.data(), static_cast<std::streamsize>(mcap->bytes.size()));
+    out.flush();
+    if (!out) {
+      std::remove(tmp.c_str());
+      return report(common::fail("io", "cannot write " + tmp));
+    }
+  }
+  if (std::rename(tmp.c_str(), out_path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    return report(common::fail("io", "cannot rename to " + out_path));
+  }
+  std::cerr << "obms-store: session " << id << ": " << mcap->samples << " samples and " << mcap->events
+            << " events written to " << out_path << " (MCAP, " << mcap->bytes.size() << " bytes):";
+  for (const auto& [topic, n] : mcap->per_topic) std::cerr << " " << topic << " " << n;
+  std::cerr << "\n";
   return 0;
 }
 
@@ -202,10 +233,16 @@ int main(int argc, char** argv) {
 
     store::SessionId export_id = 0;
     std::string export_out;
-    auto* export_cmd = app.add_subcommand("export", "write one session's samples as CSV");
+    std::string export_format = "csv";
+    auto* export_cmd = app.add_subcommand("export", "write one session as CSV (samples) or MCAP (Foxglove's channels)");
+    export_cmd->add_option("--format", export_format, "csv (samples) or mcap (the Foxglove bridge's channels, proto/FOXGLOVE.md)")
+        ->check(CLI::IsMember({"csv", "mcap"}));
+    std::size_t chunk_bytes = 1 << 20;
+    export_cmd->add_option("--chunk-bytes", chunk_bytes, "mcap: uncompressed chunk size [bytes] (default 1048576)")
+        ->check(CLI::Range(std::size_t{1024}, std::size_t{1} << 30));
     export_cmd->add_option("SESSION", export_id, "session id (see list)")->required();
     export_cmd->add_option("--db", db, "database file")->required();
-    export_cmd->add_option("-o,--output", export_out, "CSV file, or - for stdout")->required();
+    export_cmd->add_option("-o,--output", export_out, "output file, or - for stdout")->required();
 
     auto* check_cmd = app.add_subcommand("check", "integrity check and per-session summary");
     check_cmd->add_option("--db", db, "database file")->required();
@@ -229,7 +266,9 @@ int main(int argc, char** argv) {
 
     CLI11_PARSE(app, argc, argv);
     if (list_cmd->parsed()) return list(db, models);
-    if (export_cmd->parsed()) return export_session(db, export_id, export_out);
+    if (export_cmd->parsed()) {
+      return export_format == "mcap" ? export_mcap_file(db, export_id, export_out, chunk_bytes) : export_session(db, export_id, export_out);
+    }
     if (check_cmd->parsed()) return check(db);
     if (migrate_cmd->parsed()) return migrate(db);
     if (retrain_cmd->parsed()) return retrain(ra);

@@ -1,0 +1,163 @@
+// Interop test of `obms-store export --format mcap` with the published MCAP
+// reader, @mcap/core: a session recorded by a real obms (simulator, corridor)
+// is exported as MCAP and as CSV; the MCAP file must open with its summary
+// and chunk indexes, pass every CRC, hold per channel as many messages as the
+// session has samples (events: as many log messages), carry the bridge's
+// channels and schemas, and its values must equal the database's (via the
+// CSV export). A truncated and a damaged copy must be detected.
+// Usage: node mcap_test.js OBMS OBMS_STORE REPO_ROOT
+"use strict";
+
+const { spawn, execFileSync } = require("child_process");
+const fs = require("fs");
+const os = require("os");
+const path = require("path");
+let McapIndexedReader, McapStreamReader;
+try {
+  ({ McapIndexedReader, McapStreamReader } = require("@mcap/core"));
+} catch (e) {
+  console.error(`FAIL the npm packages are missing (${e.message}): run \`npm ci\` in tests/foxglove (scripts/test does)`);
+  process.exit(1);
+}
+
+const [obmsBin, storeBin, root] = process.argv.slice(2);
+let failures = 0;
+function check(cond, what) {
+  console.log(`${cond ? "ok  " : "FAIL"} ${what}`);
+  if (!cond) failures += 1;
+}
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+function bufferReadable(buf) {
+  return {
+    size: async () => BigInt(buf.length),
+    read: async (offset, length) => {
+      const o = Number(offset), n = Number(length);
+      if (o + n > buf.length) throw new Error(`read past the end (${o}+${n} > ${buf.length})`);
+      return new Uint8Array(buf.buffer, buf.byteOffset + o, n);
+    },
+  };
+}
+
+async function record(dir) {
+  const db = path.join(dir, "obms.db");
+  const proc = spawn(obmsBin, ["--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"), "--listen", "127.0.0.1:0",
+                               "--db", db, "--model-dir", path.join(dir, "models"), "--clock", "real"]);
+  let log = "";
+  proc.stderr.on("data", (d) => (log += d));
+  proc.stdout.on("data", (d) => (log += d));
+  await sleep(2500);
+  proc.kill("SIGTERM");
+  const code = await new Promise((r) => proc.on("exit", r));
+  if (code !== 0) throw new Error(`obms exited ${code}:\n${log}`);
+  return db;
+}
+
+function csvRows(text) {
+  const [head, ...lines] = text.trim().split("\n");
+  const cols = head.split(",");
+  return lines.map((l) => Object.fromEntries(l.split(",").map((v, i) => [cols[i], v])));
+}
+
+async function main() {
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), "obms-mcap-"));
+  try {
+    const db = await record(dir);
+    const file = path.join(dir, "s1.mcap");
+    execFileSync(storeBin, ["export", "1", "--db", db, "--format", "mcap", "--chunk-bytes", "32768", "-o", file], { stdio: "pipe" });
+    const csv = csvRows(execFileSync(storeBin, ["export", "1", "--db", db, "-o", "-"], { stdio: ["ignore", "pipe", "pipe"] }).toString());
+    check(csv.length >= 20, `the session has ${csv.length} samples`);
+    check(!fs.existsSync(file + ".part"), "no .part file is left");
+    const bytes = fs.readFileSync(file);
+
+    const reader = await McapIndexedReader.Initialize({ readable: bufferReadable(bytes) });
+    check(reader.chunkIndexes.length >= 4, `chunk indexes in the summary (${reader.chunkIndexes.length} chunks of 32 KiB)`);
+    check(reader.statistics != null, "statistics in the summary");
+    const topics = new Map([...reader.channelsById.values()].map((c) => [c.topic, c]));
+    const names = {
+      "/obms/telemetry": "obms.Telemetry", "/obms/sonar": "obms.SonarRanges", "/obms/pose": "foxglove.PoseInFrame",
+      "/obms/truth": "foxglove.PoseInFrame", "/tf": "foxglove.FrameTransform", "/obms/scene": "foxglove.SceneUpdate",
+      "/obms/log": "foxglove.Log", "/obms/learner": "obms.Learner",
+    };
+    for (const [topic, schemaName] of Object.entries(names)) {
+      const c = topics.get(topic);
+      const s = c && reader.schemasById.get(c.schemaId);
+      check(c && c.messageEncoding === "json" && s && s.name === schemaName && s.encoding === "jsonschema",
+            `${topic}: json, schema ${schemaName} (jsonschema)`);
+    }
+    const byTopic = new Map();
+    for await (const m of reader.readMessages({ validateCrcs: true })) {
+      const topic = reader.channelsById.get(m.channelId).topic;
+      if (!byTopic.has(topic)) byTopic.set(topic, []);
+      byTopic.get(topic).push({ logTime: m.logTime, json: JSON.parse(new TextDecoder().decode(m.data)) });
+    }
+    for (const topic of ["/obms/telemetry", "/obms/sonar", "/obms/pose", "/tf", "/obms/scene", "/obms/learner", "/obms/truth"]) {
+      const n = (byTopic.get(topic) || []).length;
+      check(n === csv.length, `${topic}: ${n} messages, one per sample (${csv.length})`);
+      const stat = reader.statistics.channelMessageCounts.get(topics.get(topic).id);
+      check(Number(stat) === n, `${topic}: statistics count ${stat} equals the messages read`);
+    }
+    const events = Number(execFileSync("sqlite3", [db, "SELECT count(*) FROM events WHERE session_id = 1"]).toString());
+    check((byTopic.get("/obms/log") || []).length === events, `/obms/log: ${events} events of the session`);
+
+    // Values equal the database's, tick by tick (CSV export of the same session).
+    const tele = new Map(byTopic.get("/obms/telemetry").map((m) => [m.json.tick, m]));
+    let compared = 0, bad = 0;
+    for (const row of csv) {
+      const m = tele.get(Number(row.tick));
+      if (!m) { bad += 1; continue; }
+      compared += 1;
+      for (let i = 0; i < 7; i += 1) if (Math.abs(m.json.sonar_m[i] - Number(row[`sonar_${i} [m]`])) > 1e-12) bad += 1;
+      if (Math.abs(m.json.t - Number(row["t_s [s]"])) > 1e-9) bad += 1;
+      if (m.json.mode !== row.mode) bad += 1;
+      if (Math.abs(m.json.truth.x - Number(row["truth_x [m]"])) > 1e-9) bad += 1;
+      if (m.logTime !== BigInt(Math.round(Number(row["t_s [s]"]) * 1e9)) && Math.abs(Number(m.logTime) / 1e9 - Number(row["t_s [s]"])) > 1e-8) bad += 1;
+    }
+    check(compared === csv.length && bad === 0, `telemetry equals the database for every tick (${compared} ticks, ${bad} differences)`);
+    const sonar = byTopic.get("/obms/sonar");
+    check(sonar.every((m, i) => JSON.stringify(m.json.ranges_m) === JSON.stringify(byTopic.get("/obms/telemetry")[i].json.sonar_m)),
+          "/obms/sonar equals telemetry's sonar_m");
+    const world = byTopic.get("/obms/scene").filter((m) => m.json.entities.some((e) => e.id === "world"));
+    check(world.length >= 1, `the scene carries the world (${world.length} times)`);
+
+    // A truncated file is detected: no footer/summary for the indexed reader,
+    // an incomplete stream for the streaming reader.
+    const cut = bytes.subarray(0, Math.floor(bytes.length * 0.6));
+    let indexedRefused = false;
+    try { await McapIndexedReader.Initialize({ readable: bufferReadable(cut) }); } catch (e) { indexedRefused = true; }
+    check(indexedRefused, "a truncated export is refused by the indexed reader");
+    const stream = new McapStreamReader({ validateCrcs: true });
+    stream.append(cut);
+    let rec, sawFooter = false, streamError = false;
+    try {
+      while ((rec = stream.nextRecord()) !== undefined) if (rec.type === "Footer") sawFooter = true;
+    } catch (e) { streamError = true; }
+    check(!sawFooter && (streamError || !stream.done()), "and the streaming reader sees it end early");
+    // A damaged byte inside a chunk fails its CRC.
+    const damaged = Buffer.from(bytes);
+    const chunk = reader.chunkIndexes[0];
+    damaged[Number(chunk.chunkStartOffset) + Number(chunk.chunkLength) - 20] ^= 0xff;
+    let crcCaught = false;
+    try {
+      const r2 = await McapIndexedReader.Initialize({ readable: bufferReadable(damaged) });
+      for await (const m of r2.readMessages({ validateCrcs: true })) void m;
+    } catch (e) { crcCaught = /crc/i.test(e.message); }
+    check(crcCaught, "a damaged chunk fails its CRC");
+
+    // A session that does not exist: a clear error, no file.
+    let err = "";
+    try {
+      execFileSync(storeBin, ["export", "99", "--db", db, "--format", "mcap", "-o", path.join(dir, "none.mcap")], { stdio: "pipe" });
+    } catch (e) { err = e.stderr.toString(); }
+    check(/99/.test(err) && !fs.existsSync(path.join(dir, "none.mcap")), `a missing session is an error naming it (${err.trim()})`);
+  } catch (e) {
+    failures += 1;
+    console.log(`FAIL ${e.stack || e}`);
+  } finally {
+    fs.rmSync(dir, { recursive: true, force: true });
+  }
+  console.log(failures === 0 ? "all checks passed" : `${failures} check(s) failed`);
+  process.exit(failures === 0 ? 0 : 1);
+}
+
+main();
