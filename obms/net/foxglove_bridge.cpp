@@ -5,6 +5,7 @@
 #include "obms/net/foxglove_bridge.hpp"
 
 #include "obms/net/foxglove_ops.hpp"
+#include "obms/net/web/monitor_page.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -151,9 +152,11 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
     if (req.method() != http::verb::get && req.method() != http::verb::head) {
       return respond(http::status::method_not_allowed, "text/plain", "only GET\n", req.version());
     }
-    if (req.target() != "/") return respond(http::status::not_found, "text/plain", "not found\n", req.version());
-    respond(http::status::ok, "text/plain",
-            "obms Foxglove bridge: connect Foxglove or Lichtblick to ws://HOST:PORT (foxglove.websocket.v1)\n",
+    if (req.target() == "/" || req.target() == "/index.html") {
+      return respond(http::status::ok, "text/html; charset=utf-8", kMonitorPage, req.version());
+    }
+    respond(http::status::not_found, "text/plain",
+            "not found: the monitor page is at /, and Foxglove connects to ws://HOST:PORT/ (foxglove.websocket.v1)\n",
             req.version());
   }
 

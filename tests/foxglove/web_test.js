@@ -1,0 +1,174 @@
+// The built-in web monitor (GET / on the Foxglove bridge's port) in headless
+// Chromium: the page is served by obms alone, renders, and the values it
+// shows equal TCP telemetry of the tick it shows. Also renders at a phone's
+// size. Usage: node web_test.js OBMS REPO_ROOT [SCREENSHOT.png]
+//   (with SCREENSHOT, also writes the desktop screenshot there)
+"use strict";
+
+const { spawn, execFile } = require("child_process");
+const fs = require("fs");
+const http = require("http");
+const net = require("net");
+const os = require("os");
+const path = require("path");
+
+const [obmsBin, root, shotOut] = process.argv.slice(2);
+let failures = 0;
+function check(cond, what) {
+  console.log(`${cond ? "ok  " : "FAIL"} ${what}`);
+  if (!cond) failures += 1;
+}
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+const chromium = ["chromium", "chromium-browser"].find((c) => {
+  try { require("child_process").execFileSync("which", [c], { stdio: "ignore" }); return true; } catch (e) { return false; }
+});
+
+function startObms() {
+  return new Promise((resolve, reject) => {
+    const proc = spawn(obmsBin, ["--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"), "--listen", "127.0.0.1:0",
+                                 "--foxglove", "127.0.0.1:0", "--clock", "real"]);
+    let log = "", tcp = 0, fox = 0;
+    const on = (d) => {
+      log += d;
+      const t = /obms serving on [^:]+:(\d+)/.exec(log), f = /foxglove bridge on ws:\/\/[^:]+:(\d+)/.exec(log);
+      if (t) tcp = Number(t[1]);
+      if (f) fox = Number(f[1]);
+      if (tcp && fox) resolve({ proc, tcp, fox });
+    };
+    proc.stdout.on("data", on);
+    proc.stderr.on("data", on);
+    proc.on("exit", (c) => reject(new Error(`obms exited ${c}: ${log}`)));
+  });
+}
+
+function monitor(port) {
+  return new Promise((resolve) => {
+    const sock = net.connect(port, "127.0.0.1");
+    const byTick = new Map();
+    let buf = "";
+    sock.on("data", (d) => {
+      buf += d;
+      let nl;
+      while ((nl = buf.indexOf("\n")) >= 0) {
+        const m = JSON.parse(buf.slice(0, nl));
+        buf = buf.slice(nl + 1);
+        if (m.type === "welcome") sock.write('{"type":"subscribe","id":1,"rate_hz":1000}\n');
+        if (m.type === "reply") resolve({ sock, byTick });
+        if (m.type === "telemetry") byTick.set(m.tick, m);
+      }
+    });
+    sock.write('{"type":"hello","version":1,"role":"monitor","name":"web-test"}\n');
+  });
+}
+
+function run(cmd, args) {
+  return new Promise((resolve) => {
+    execFile(cmd, args, { maxBuffer: 16 << 20, timeout: 60000 }, (err, stdout, stderr) => resolve({ err, stdout, stderr }));
+  });
+}
+
+// (A fresh --user-data-dir makes Chromium's first run skip the page's
+// WebSocket within the virtual time budget, so the default profile is used.)
+const chromeArgs = () => ["--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars", "--virtual-time-budget=10000"];
+const text = (dom, id) => {
+  const m = new RegExp(`id="${id}"[^>]*>([^<]*)<`).exec(dom);
+  return m ? m[1] : null;
+};
+
+// An operator driving the robot up the corridor with learning on, so the
+// values the page shows change every tick (and the network grows).
+function driver(port) {
+  const sock = net.connect(port, "127.0.0.1");
+  let seq = 0, timer = null, buf = "";
+  sock.on("data", (d) => {
+    buf += d;
+    let nl;
+    while ((nl = buf.indexOf("\n")) >= 0) {
+      const m = JSON.parse(buf.slice(0, nl));
+      buf = buf.slice(nl + 1);
+      if (m.type === "welcome") {
+        sock.write('{"type":"set_learning","id":1,"on":true}\n{"type":"set_mode","id":2,"mode":"teleop"}\n');
+      }
+      if (m.type === "reply" && m.id === 2 && !timer) {
+        timer = setInterval(() => {
+          seq += 1;
+          const v = seq === 1 ? 0 : 2.5;  // neutral first (PROTOCOL.md: a mode change wants it)
+          sock.write(JSON.stringify({ type: "drive", seq, left: v, right: v }) + "\n");
+        }, 100);
+      }
+    }
+  });
+  sock.on("error", () => {});
+  sock.write('{"type":"hello","version":1,"role":"control","name":"web-test-driver"}\n');
+  return { stop: () => { clearInterval(timer); sock.destroy(); } };
+}
+
+async function main() {
+  if (!chromium) {
+    console.log("FAIL chromium is not installed (scripts/test installs Debian's chromium)");
+    process.exit(1);
+  }
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), "obms-web-"));
+  const obms = await startObms();
+  try {
+    const mon = await monitor(obms.tcp);
+    const page = await new Promise((resolve) => {
+      http.get(`http://127.0.0.1:${obms.fox}/`, (res) => {
+        let body = "";
+        res.on("data", (d) => (body += d));
+        res.on("end", () => resolve({ type: res.headers["content-type"], body }));
+      });
+    });
+    check(/text\/html/.test(page.type) && page.body.includes("<title>obms monitor</title>"), "GET / serves the monitor page (text/html)");
+    check(!/<script[^>]+src=|<link[^>]+href=["']?https?:/.test(page.body), "the page loads nothing from elsewhere (no CDN, no external script)");
+
+    const drive = driver(obms.tcp);
+    await sleep(2500);
+    const url = `http://127.0.0.1:${obms.fox}/`;
+    // The page connects in real time; a slow first start of Chromium may use
+    // up the budget before data arrives, so up to three tries.
+    let dom = "", tickShown = null;
+    for (let i = 0; i < 3 && tickShown === null; i += 1) {
+      dom = (await run(chromium, [...chromeArgs(), "--dump-dom", url])).stdout;
+      tickShown = /data-tick="(\d+)"/.exec(dom);
+    }
+    check(tickShown !== null, `the page shows live telemetry (tick ${tickShown && tickShown[1]})`);
+    const t = tickShown && mon.byTick.get(Number(tickShown[1]));
+    check(Boolean(t), "that tick is one TCP telemetry also carried");
+    if (t) {
+      const f = (v, d = 2) => Number(v).toFixed(d);
+      check(text(dom, "mode") === t.mode, `mode shown ${text(dom, "mode")} = telemetry ${t.mode}`);
+      check(text(dom, "tick") === String(t.tick), "tick shown = telemetry");
+      check(text(dom, "units") === String(t.units), `units shown ${text(dom, "units")} = telemetry ${t.units}`);
+      check(text(dom, "sonar") === t.sonar_m.map((r) => f(r)).join(" "), `sonar shown "${text(dom, "sonar")}" = telemetry`);
+      check(text(dom, "pose") === `${f(t.pose.x)}, ${f(t.pose.y)} m, ${f(t.pose.heading_deg, 1)} deg`, `pose shown "${text(dom, "pose")}" = telemetry`);
+      check(text(dom, "cmd-left") === f(t.wheel_cmd_rad_s[0]) && text(dom, "meas-right") === f(t.wheel_meas_rad_s[1]),
+            "wheel speeds shown = telemetry");
+      check(text(dom, "estop") === (t.estop ? "STOPPED" : "no") && text(dom, "operator") === `web-test-driver (client ${t.operator.client_id})`,
+            `estop and lease holder shown (${text(dom, "operator")})`);
+      check(t.mode === "teleop" && t.wheel_meas_rad_s[0] > 0.5 && t.units > 0, `the robot was moving and learning then (units ${t.units})`);
+      check(text(dom, "learning") === (t.learning ? "on" : "off"), "learning flag shown");
+    }
+    check(text(dom, "link") === "live", "the page says it is live");
+
+    const desktop = path.join(dir, "desktop.png"), phone = path.join(dir, "phone.png");
+    await run(chromium, [...chromeArgs(), "--window-size=1200,800", `--screenshot=${desktop}`, url]);
+    await run(chromium, [...chromeArgs(), "--window-size=390,844", `--screenshot=${phone}`, url]);
+    const png = (f) => fs.existsSync(f) && fs.readFileSync(f).subarray(1, 4).toString() === "PNG" && fs.statSync(f).size > 5000;
+    check(png(desktop), "it renders at 1200 x 800 (screenshot)");
+    check(png(phone), "and at a phone's 390 x 844");
+    if (shotOut && png(desktop)) fs.copyFileSync(desktop, shotOut);
+    drive.stop();
+    mon.sock.destroy();
+  } catch (e) {
+    failures += 1;
+    console.log(`FAIL ${e.stack || e}`);
+  } finally {
+    obms.proc.kill("SIGTERM");
+    fs.rmSync(dir, { recursive: true, force: true });
+  }
+  console.log(failures === 0 ? "all checks passed" : `${failures} check(s) failed`);
+  process.exit(failures === 0 ? 0 : 1);
+}
+
+main();
