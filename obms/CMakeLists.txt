@@ -20,12 +20,12 @@ configure_file(${CMAKE_CURRENT_BINARY_DIR}/monitor_page.cpp.new ${CMAKE_CURRENT_
 
 obms_library(obms_daemon
   SOURCES config.cpp blackboard.cpp learner.cpp control_loop.cpp realtime.cpp backends.cpp notify.cpp daemon.cpp
-          net/server.cpp net/session.cpp net/handshake.cpp net/link_rules.cpp net/request_decoder.cpp net/telemetry_encoder.cpp net/foxglove_ops.cpp net/foxglove_bridge.cpp
+          net/server.cpp net/session.cpp net/handshake.cpp net/link_rules.cpp net/request_decoder.cpp net/telemetry_encoder.cpp net/foxglove_ops.cpp net/foxglove_bridge.cpp net/mqtt_publisher.cpp
           ${CMAKE_CURRENT_BINARY_DIR}/monitor_page.cpp
           control/request_table.cpp control/supervisor.cpp control/supervisor_commands.cpp control/mode_machine.cpp
           control/operator_gate.cpp control/odometry.cpp control/transit_delay.cpp control/limits.cpp control/worker.cpp control/recording.cpp
           modes/teleop_mode.cpp modes/autonomous_mode.cpp modes/replay_mode.cpp modes/registry.cpp modes/perturbation.cpp
   DEPS obms_foxglove obms_proto obms_store_retrain obms_store obms_hal obms_hal_sim obms_hal_config obms_hal_boards obms_learn obms_common obms_asio spdlog::spdlog
-       tomlplusplus::tomlplusplus PkgConfig::SYSTEMD Threads::Threads)
+       tomlplusplus::tomlplusplus PkgConfig::SYSTEMD PkgConfig::MOSQUITTO Threads::Threads)
 
 obms_executable(obms SOURCES main.cpp DEPS obms_daemon obms_store CLI11::CLI11)

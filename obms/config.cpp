@@ -4,6 +4,8 @@
 #include "hal/boards/board_robot.hpp"
 #include "hal/config/robot_config.hpp"
 
+#include <sys/stat.h>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -105,7 +107,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
 
   const TomlTable top(root, origin, "");
   COMMON_TRY(top.only(
-      {"server", "foxglove", "auth", "control", "safety", "learning", "teaching", "odometry", "model", "hal", "store", "log"}));
+      {"server", "foxglove", "mqtt", "auth", "control", "safety", "learning", "teaching", "odometry", "model", "hal", "store", "log"}));
   {
     OBMS_SECTION(t, top, "server");
     COMMON_TRY(t.only({"listen", "max_line_bytes", "send_queue_telemetry", "send_queue_hard_max", "handshake_timeout_s",
@@ -146,6 +148,40 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.get("max_clients", c.foxglove.max_clients));
     COMMON_TRY(t.get("max_message_bytes", c.foxglove.max_message_bytes));
     COMMON_TRY(t.get("send_buffer_bytes", c.foxglove.send_buffer_bytes));
+  }
+  {
+    OBMS_SECTION(t, top, "mqtt");
+    COMMON_TRY(t.only({"enabled", "broker", "name", "topic_prefix", "telemetry_rate_hz", "status_interval_s",
+                       "keepalive_s", "reconnect_min_s", "reconnect_max_s", "event_queue", "tls_ca_file",
+                       "tls_cert_file", "tls_key_file", "username", "password_file"}));
+    COMMON_TRY(t.get("enabled", c.mqtt.enabled));
+    std::string broker;
+    COMMON_TRY(t.get("broker", broker));
+    if (!broker.empty()) {
+      auto hp = split_host_port(broker);
+      if (!hp) return bad(source, "mqtt.broker", hp.error().message);
+      c.mqtt.broker_host = hp->first;
+      c.mqtt.broker_port = hp->second;
+    }
+    COMMON_TRY(t.get("name", c.mqtt.name));
+    COMMON_TRY(t.get("topic_prefix", c.mqtt.topic_prefix));
+    COMMON_TRY(t.get("telemetry_rate_hz", c.mqtt.telemetry_rate_hz));
+    COMMON_TRY(t.get("status_interval_s", c.mqtt.status_interval_s));
+    COMMON_TRY(t.get("keepalive_s", c.mqtt.keepalive_s));
+    COMMON_TRY(t.get("reconnect_min_s", c.mqtt.reconnect_min_s));
+    COMMON_TRY(t.get("reconnect_max_s", c.mqtt.reconnect_max_s));
+    COMMON_TRY(t.get("event_queue", c.mqtt.event_queue));
+    COMMON_TRY(t.get("tls_ca_file", c.mqtt.tls_ca_file));
+    COMMON_TRY(t.get("tls_cert_file", c.mqtt.tls_cert_file));
+    COMMON_TRY(t.get("tls_key_file", c.mqtt.tls_key_file));
+    COMMON_TRY(t.get("username", c.mqtt.username));
+    std::string password_file;
+    COMMON_TRY(t.get("password_file", password_file));
+    if (!password_file.empty()) {
+      auto p = read_private_file(password_file, "mqtt.password_file");
+      if (!p) return common::fail("bad_config", std::string(source) + ": " + p.error().message);
+      c.mqtt.password = *p;
+    }
   }
   {
     OBMS_SECTION(t, top, "auth");
@@ -357,6 +393,33 @@ common::Result<void> apply_listen(Config& config, std::string_view host_port) {
   return {};
 }
 
+common::Result<void> apply_mqtt_broker(Config& config, std::string_view host_port) {
+  auto hp = split_host_port(host_port);
+  if (!hp) return hp.error();
+  config.mqtt.enabled = true;
+  config.mqtt.broker_host = hp->first;
+  config.mqtt.broker_port = hp->second;
+  return {};
+}
+
+common::Result<std::string> read_private_file(const std::string& path, std::string_view key) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return common::fail("bad_config", std::string(key) + ": cannot read " + path);
+  if ((st.st_mode & (S_IRGRP | S_IROTH)) != 0) {
+    return common::fail("bad_config", std::string(key) + ": " + path +
+                                          " is readable by others (mode " + std::to_string((st.st_mode >> 6) & 7) +
+                                          std::to_string((st.st_mode >> 3) & 7) + std::to_string(st.st_mode & 7) +
+                                          "); chmod 600 it");
+  }
+  std::ifstream in(path);
+  if (!in) return common::fail("bad_config", std::string(key) + ": cannot read " + path);
+  std::string s;
+  std::getline(in, s);
+  while (!s.empty() && (s.back() == '\r' || s.back() == ' ' || s.back() == '\t')) s.pop_back();
+  if (s.empty()) return common::fail("bad_config", std::string(key) + ": " + path + " is empty");
+  return s;
+}
+
 common::Result<void> apply_foxglove_listen(Config& config, std::string_view host_port) {
   auto hp = split_host_port(host_port);
   if (!hp) return hp.error();
@@ -409,6 +472,24 @@ common::Result<void> validate(const Config& c) {
     return bad(s, "foxglove.max_clients", "must be in [1, 4096]");
   if (c.foxglove.max_message_bytes < 1024 || c.foxglove.max_message_bytes > (16u << 20))
     return bad(s, "foxglove.max_message_bytes", "must be in [1024, 16777216]");
+  {
+    const auto& m = c.mqtt;
+    auto in = [](double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; };
+    if (!in(m.telemetry_rate_hz, 0.0, 100.0)) return bad(s, "mqtt.telemetry_rate_hz", "must be in [0, 100] (0 = none)");
+    if (!in(m.status_interval_s, 0.1, 3600.0)) return bad(s, "mqtt.status_interval_s", "must be in [0.1, 3600] s");
+    if (!in(m.keepalive_s, 5.0, 3600.0)) return bad(s, "mqtt.keepalive_s", "must be in [5, 3600] s (libmosquitto's least)");
+    if (!in(m.reconnect_min_s, 0.05, 3600.0) || !in(m.reconnect_max_s, m.reconnect_min_s, 3600.0))
+      return bad(s, "mqtt.reconnect_min_s", "reconnect delays must satisfy 0.05 <= min <= max <= 3600 s");
+    if (m.event_queue < 1 || m.event_queue > 1000000) return bad(s, "mqtt.event_queue", "must be in [1, 1000000]");
+    if (m.topic_prefix.empty() || m.topic_prefix.find_first_of("+#") != std::string::npos)
+      return bad(s, "mqtt.topic_prefix", "must be non-empty, without MQTT wildcards + or #");
+    if (m.name.find_first_of("/+#") != std::string::npos)
+      return bad(s, "mqtt.name", "must not contain '/', '+' or '#' (it is one topic level)");
+    if (m.tls_cert_file.empty() != m.tls_key_file.empty())
+      return bad(s, "mqtt.tls_cert_file", "a client certificate needs both tls_cert_file and tls_key_file");
+    if (!m.tls_cert_file.empty() && m.tls_ca_file.empty())
+      return bad(s, "mqtt.tls_ca_file", "a client certificate needs TLS: set tls_ca_file");
+  }
   if (c.foxglove.send_buffer_bytes > (64u << 20))
     return bad(s, "foxglove.send_buffer_bytes", "must be in [0, 67108864] (0 = kernel default)");
   if (c.server.max_line_bytes < 1024 || c.server.max_line_bytes > (16u << 20)) {

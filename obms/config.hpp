@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <toml++/toml.h>
@@ -53,6 +54,27 @@ struct FoxgloveConfig {
   /// a slow client's backlog waits in the queue that drops the oldest, not
   /// in megabytes of kernel buffer that deliver stale data late.
   std::size_t send_buffer_bytes = 65536;
+};
+
+/// [mqtt]: publishing to a fleet broker (proto/MQTT.md). Never on the control
+/// thread's path; control never goes through the broker.
+struct MqttConfig {
+  bool enabled = false;                    ///< publish (also `obms --mqtt HOST:PORT`)
+  std::string broker_host = "127.0.0.1";   ///< broker address
+  std::uint16_t broker_port = 1883;        ///< 1883 plain, usually 8883 with TLS
+  std::string name;                        ///< the robot's name in topics; "" = the hostname
+  std::string topic_prefix = "obms";       ///< topics are <prefix>/<name>/{status,telemetry,events}
+  double telemetry_rate_hz = 5.0;          ///< telemetry decimated to this rate (0 = none)
+  double status_interval_s = 5.0;          ///< status is published on change and this often
+  double keepalive_s = 10.0;               ///< MQTT keepalive; the broker sends the last will after 1.5 x this
+  double reconnect_min_s = 0.5;            ///< first reconnect delay; doubles up to reconnect_max_s
+  double reconnect_max_s = 30.0;
+  std::size_t event_queue = 1024;          ///< events kept while the broker is away; overflow is counted
+  std::string tls_ca_file;                 ///< TLS on when set (server verified against it)
+  std::string tls_cert_file;               ///< client certificate (optional, with tls_key_file)
+  std::string tls_key_file;
+  std::string username;                    ///< "" = anonymous
+  std::string password;                    ///< read from password_file (refused when others can read it)
 };
 
 /// [auth]
@@ -166,6 +188,7 @@ struct StoreConfig {
 struct Config {
   ServerConfig server;
   FoxgloveConfig foxglove;
+  MqttConfig mqtt;
   AuthConfig auth;
   ControlConfig control;
   SafetyConfig safety;
@@ -190,6 +213,11 @@ struct Config {
 [[nodiscard]] common::Result<std::pair<std::string, std::uint16_t>> split_host_port(std::string_view host_port);
 /// [server] listen from "HOST:PORT" (split_host_port).
 [[nodiscard]] common::Result<void> apply_listen(Config& config, std::string_view host_port);
+/// [mqtt] broker from "HOST:PORT", and enables publishing.
+[[nodiscard]] common::Result<void> apply_mqtt_broker(Config& config, std::string_view host_port);
+/// A secret file that only its owner may read: its first line, trailing
+/// whitespace stripped. Errors ("bad_config") name `key` and the file.
+[[nodiscard]] common::Result<std::string> read_private_file(const std::string& path, std::string_view key);
 /// [foxglove] listen from "HOST:PORT", and enables the bridge.
 [[nodiscard]] common::Result<void> apply_foxglove_listen(Config& config, std::string_view host_port);
 /// Final cross-field checks (rates > 0, lockstep needs the sim backend, ...).

@@ -80,6 +80,11 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
     bridge_ = std::make_unique<FoxgloveBridge>(io_, config_.foxglove, std::move(facts), config_.control.rate_hz);
     server_->set_bridge(bridge_.get());
   }
+  if (config_.mqtt.enabled) {
+    proto::Json facts{{"hal", backend_.name}, {"world", backend_.world ? proto::Json(*backend_.world) : proto::Json()}};
+    mqtt_ = std::make_unique<MqttPublisher>(config_.mqtt, std::move(facts), config_.control.rate_hz);
+    server_->set_mqtt(mqtt_.get());
+  }
   supervisor_->on_mode_change([this](std::string_view mode) { notifier_.status("mode: " + std::string(mode)); });
   loop_ = std::make_unique<ControlLoop>(*supervisor_, board_, config_, sim_clock_, [this] { notifier_.heartbeat(); });
   server_->set_loop_status([l = loop_.get()] {
@@ -125,6 +130,13 @@ common::Result<void> Daemon::start() {
       return r;
     }
   }
+  if (mqtt_) {
+    // A broker that is down is no reason not to start: it is retried.
+    if (auto r = mqtt_->start(); !r) {
+      supervisor_->stop();
+      return r;
+    }
+  }
   server_->start();
   if (bridge_) bridge_->start();
   loop_->start();
@@ -158,8 +170,17 @@ void Daemon::shutdown_now(const std::string& reason) {
   if (on_stopped_) on_stopped_();
   boost::system::error_code ec;
   signals_.cancel(ec);
-  server_->shutdown(reason, [this] { io_.stop(); });
-  if (bridge_) bridge_->stop();  // after the server's last events went to it
+  // The TCP clients are told and flushed, then the bridge's clients get
+  // their close (the server's last events went to them first), then the
+  // io thread stops.
+  server_->shutdown(reason, [this] {
+    if (bridge_) {
+      bridge_->stop([this] { io_.stop(); });
+    } else {
+      io_.stop();
+    }
+  });
+  if (mqtt_) mqtt_->stop();  // status "offline" (shutdown), then disconnect
 }
 
 }  // namespace obms

@@ -18,6 +18,7 @@
 #include "obms/learner.hpp"
 #include "obms/modes/registry.hpp"
 #include "obms/net/foxglove_bridge.hpp"
+#include "obms/net/mqtt_publisher.hpp"
 #include "obms/notify.hpp"
 #include "obms/control/recording.hpp"
 #include "obms/net/server.hpp"
@@ -73,6 +74,7 @@ class Daemon {
   boost::asio::io_context io_;
   std::unique_ptr<Server> server_;
   std::unique_ptr<FoxgloveBridge> bridge_;
+  std::unique_ptr<MqttPublisher> mqtt_;
   SystemdNotifier notifier_;
   std::unique_ptr<ControlLoop> loop_;
   boost::asio::signal_set signals_;

@@ -31,6 +31,10 @@ int run(int argc, char** argv) {
   app.add_option("--config", config_file, "settings file (etc/obms.toml documents every key)");
   app.add_option("--hal", hal, std::string("backend: ") + obms::known_backends());
   app.add_option("--world", world, "world file for the sim backend");
+  std::string mqtt_broker;
+  std::string robot_name;
+  app.add_option("--mqtt", mqtt_broker, "publish status, telemetry and events to the MQTT broker at HOST:PORT ([mqtt], proto/MQTT.md)");
+  app.add_option("--name", robot_name, "the robot's name in MQTT topics ([mqtt] name; default the hostname)");
   std::string foxglove;
   app.add_option("--foxglove", foxglove,
                  "serve the Foxglove WebSocket bridge on HOST:PORT (monitor-only; [foxglove] listen, default "
@@ -61,6 +65,13 @@ int run(int argc, char** argv) {
   }
   if (!hal.empty()) config.hal.backend = hal;
   if (!world.empty()) config.hal.world = world;
+  if (!mqtt_broker.empty()) {
+    if (auto r = obms::apply_mqtt_broker(config, mqtt_broker); !r) {
+      spdlog::error("--mqtt: {}", r.error().message);
+      return 2;
+    }
+  }
+  if (!robot_name.empty()) config.mqtt.name = robot_name;
   if (!foxglove.empty()) {
     if (auto r = obms::apply_foxglove_listen(config, foxglove); !r) {
       spdlog::error("--foxglove: {}", r.error().message);

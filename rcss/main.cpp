@@ -21,6 +21,7 @@
 #include "rcss/config.hpp"
 #include "rcss/drive.hpp"
 #include "rcss/drive_sources.hpp"
+#include "rcss/fleet.hpp"
 #include "rcss/exit_codes.hpp"
 #include "rcss/link.hpp"
 #include "rcss/monitor.hpp"
@@ -602,6 +603,21 @@ int run(int argc, char** argv) {
   retrain->add_flag("--load", retrain_load, "load the result as the live network (idle only)");
   retrain->add_flag("--json", retrain_json, "print the result as JSON");
 
+  auto* fleet = cli.add_subcommand("fleet", "every robot publishing to an MQTT broker (proto/MQTT.md): mode, units, operator, last seen");
+  std::string fleet_broker = "127.0.0.1:1883";
+  bool fleet_json = false;
+  double fleet_wait_s = 1.0;
+  rcss::BrokerOptions broker;
+  fleet->add_option("--broker", fleet_broker, "the broker, HOST:PORT (default 127.0.0.1:1883)");
+  fleet->add_flag("--json", fleet_json, "print the robots' status messages as a JSON array");
+  fleet->add_option("--wait", fleet_wait_s, "seconds to collect status messages")->check(CLI::Range(0.1, 60.0));
+  fleet->add_option("--prefix", broker.topic_prefix, "topic prefix (default obms)");
+  fleet->add_option("--username", broker.username, "broker user name");
+  fleet->add_option("--password-file", broker.password_file, "file holding the broker password (mode 600)");
+  fleet->add_option("--tls-ca", broker.tls_ca_file, "CA file: connect with TLS");
+  fleet->add_option("--tls-cert", broker.tls_cert_file, "client certificate (with --tls-key)");
+  fleet->add_option("--tls-key", broker.tls_key_file, "client key");
+
   try {
     cli.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
@@ -615,6 +631,34 @@ int run(int argc, char** argv) {
     return rcss::to_int(ExitCode::usage);
   }
   d.joystick_given = js_opt->count() > 0;
+
+  if (*fleet) {
+    const auto colon = fleet_broker.rfind(':');
+    const char* port_text = colon == std::string::npos ? "" : fleet_broker.c_str() + colon + 1;
+    char* end = nullptr;
+    const long port = std::strtol(port_text, &end, 10);
+    if (colon == std::string::npos || colon == 0 || end == port_text || *end != '\0' || port < 1 || port > 65535) {
+      std::fprintf(stderr, "rcss: --broker '%s': expected HOST:PORT\n", fleet_broker.c_str());
+      return rcss::to_int(ExitCode::usage);
+    }
+    broker.host = fleet_broker.substr(0, colon);
+    broker.port = static_cast<std::uint16_t>(port);
+    auto robots = rcss::read_fleet(broker, fleet_wait_s);
+    if (!robots) return report(robots.error());
+    if (fleet_json) {
+      proto::Json all = proto::Json::array();
+      for (const auto& r : *robots) {
+        proto::Json s = r.status;
+        s["name"] = r.name;
+        s["seen_ago_s"] = r.seen_ago_s >= 0 ? proto::Json(r.seen_ago_s) : proto::Json();
+        all.push_back(std::move(s));
+      }
+      std::printf("%s\n", all.dump().c_str());
+    } else {
+      std::fputs(rcss::fleet_table(*robots).c_str(), stdout);
+    }
+    return 0;
+  }
 
   App app(rcss::process_env());
   try {

@@ -100,6 +100,14 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
 
   void send_text(std::string text) { enqueue(Out{std::make_shared<const std::string>(std::move(text)), false, false}); }
 
+  /// The socket closed outright (a client that did not answer the close).
+  void abort() {
+    closing_ = true;
+    finished_ = true;
+    boost::system::error_code ec;
+    beast::get_lowest_layer(ws_).socket().close(ec);
+  }
+
   /// Going away (1001) after what is queued.
   void close() {
     if (closing_) return;
@@ -359,13 +367,27 @@ void FoxgloveBridge::accept() {
   });
 }
 
-void FoxgloveBridge::stop() {
+void FoxgloveBridge::stop(std::function<void()> done, std::chrono::milliseconds grace) {
   stopped_ = true;
   boost::system::error_code ec;
   acceptor_.close(ec);
   std::vector<std::shared_ptr<Client>> all;
   for (auto& [id, c] : clients_) all.push_back(c);
   for (auto& c : all) c->close();
+  if (clients_.empty() || !done) {
+    if (done) done();
+    return;
+  }
+  stopped_done_ = std::move(done);
+  stop_timer_ = std::make_unique<asio::steady_timer>(io_, grace);
+  stop_timer_->async_wait([this](const boost::system::error_code& e) {
+    if (e) return;
+    std::vector<std::shared_ptr<Client>> rest;
+    for (auto& [id, c] : clients_) rest.push_back(c);
+    for (auto& c : rest) c->abort();  // no close reply in time: the socket goes
+    clients_.clear();
+    if (auto d = std::move(stopped_done_)) d();
+  });
 }
 
 void FoxgloveBridge::remove(std::uint64_t id) {
@@ -375,6 +397,12 @@ void FoxgloveBridge::remove(std::uint64_t id) {
   auto keep = it->second;
   clients_.erase(it);
   asio::post(io_, [keep] {});
+  if (stopped_ && clients_.empty() && stopped_done_) {
+    if (stop_timer_) stop_timer_->cancel();
+    auto d = std::move(stopped_done_);
+    stopped_done_ = nullptr;
+    d();
+  }
 }
 
 std::size_t FoxgloveBridge::client_count() const noexcept {

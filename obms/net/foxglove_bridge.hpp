@@ -13,7 +13,9 @@
 // An HTTP GET on the port (not an upgrade) is answered with a short text
 // page; a request without the subprotocol is refused with 400.
 
+#include <chrono>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -42,8 +44,10 @@ class FoxgloveBridge {
   [[nodiscard]] std::uint16_t port() const;
   /// Starts accepting (io thread runs it).
   void start();
-  /// Closes the acceptor and every client (going away, 1001).
-  void stop();
+  /// Closes the acceptor and every client (going away, 1001); `done` runs
+  /// once every client has gone, or after `grace` when some do not answer
+  /// (their sockets are then closed outright).
+  void stop(std::function<void()> done = nullptr, std::chrono::milliseconds grace = std::chrono::milliseconds(500));
 
   /// One control tick's telemetry (io thread).
   void on_tick(const proto::Telemetry& t);
@@ -76,6 +80,8 @@ class FoxgloveBridge {
   double last_t_s_ = 0.0;                            ///< the latest tick's time (events are stamped with it)
   std::string session_id_;
   bool stopped_ = false;
+  std::function<void()> stopped_done_;
+  std::unique_ptr<boost::asio::steady_timer> stop_timer_;
 };
 
 }  // namespace obms

@@ -4,6 +4,7 @@
 
 #include "obms/net/server.hpp"
 #include "obms/net/foxglove_bridge.hpp"
+#include "obms/net/mqtt_publisher.hpp"
 #include "obms/net/request_decoder.hpp"
 #include "obms/net/session.hpp"
 #include "obms/net/telemetry_encoder.hpp"
@@ -149,6 +150,7 @@ void Server::set_holder(std::uint64_t id, const char* reason) {
 
 void Server::broadcast(const Json& message) {
   if (bridge_ != nullptr) bridge_->on_event(message);
+  if (mqtt_ != nullptr) mqtt_->on_event(message);
   auto line = std::make_shared<const std::string>(proto::encode(message));
   for (auto& [id, s] : sessions_) {
     if (s->phase_ == Session::Phase::ready) s->send(line, false);
@@ -194,6 +196,7 @@ Json Server::status_object() const {
                              {"name", n.model_name.empty() ? Json(nullptr) : Json(n.model_name.view())}}},
               {"session", n.session_id != 0 ? Json(n.session_id) : Json(nullptr)},
               {"store", store_status_ ? store_status_() : Json(nullptr)},
+              {"mqtt", mqtt_ != nullptr ? mqtt_->status_json() : Json(nullptr)},
               {"loop", loop_status_ ? loop_status_() : Json(nullptr)}};
 }
 
@@ -356,10 +359,11 @@ void Server::on_wake() {
   }
   if (snap_.tick == last_tick_) return;
   last_tick_ = snap_.tick;
-  if (bridge_ != nullptr) {
+  if (bridge_ != nullptr || mqtt_ != nullptr) {
     proto::Telemetry t = telemetry_of(snap_, holder_info());
     t.has_store = static_cast<bool>(store_status_);
-    bridge_->on_tick(t);
+    if (bridge_ != nullptr) bridge_->on_tick(t);
+    if (mqtt_ != nullptr) mqtt_->on_tick(t);
   }
 
   // One encoding per tick, shared by every client with nothing dropped.

@@ -43,6 +43,7 @@ struct ServerInfo {
 class Session;
 class ModeRegistry;
 class FoxgloveBridge;
+class MqttPublisher;
 
 class Server {
  public:
@@ -70,6 +71,8 @@ class Server {
   /// Every tick's telemetry and every broadcast event also go to this bridge
   /// (io thread; it outlives the server's use of it). Before start().
   void set_bridge(FoxgloveBridge* bridge) { bridge_ = bridge; }
+  /// The same for the fleet broker's publisher; status.mqtt reports it. Before start().
+  void set_mqtt(MqttPublisher* mqtt) { mqtt_ = mqtt; }
   /// The mode names welcome announces (before start()).
   void set_modes(const ModeRegistry& modes);
   /// Connected sessions (io thread).
@@ -130,6 +133,7 @@ class Server {
   std::function<proto::Json()> loop_status_;
   std::unique_ptr<asio::steady_timer> shutdown_timer_;
   FoxgloveBridge* bridge_ = nullptr;
+  MqttPublisher* mqtt_ = nullptr;
   asio::steady_timer holder_timer_{io_};  ///< due when the lease holder becomes silent
 };
 

@@ -5,6 +5,10 @@
 #include <string>
 #include <vector>
 
+#include <sys/stat.h>
+
+#include <cstdio>
+
 #include "obms/config.hpp"
 
 namespace obms {
@@ -164,6 +168,56 @@ TEST(ObmsConfig, FoxgloveBridgeValuesAreCheckedNamingTheKey) {
   EXPECT_NE(invalid("[foxglove]\nmax_message_bytes = 10\n").find("foxglove.max_message_bytes"), std::string::npos);
   EXPECT_NE(error_of("[learning]\nsonar_horizon_m = -2.0\n").find("sonar_horizon_m"), std::string::npos);
   EXPECT_NE(error_of("[foxglove]\nenabled = 1\n").find("foxglove"), std::string::npos);
+}
+
+TEST(ObmsConfig, MqttIsOffByDefaultAndRead) {
+  auto d = parse_config("", "obms.toml");
+  ASSERT_TRUE(d);
+  EXPECT_FALSE(d->mqtt.enabled);
+  auto c = parse_config("[mqtt]\nenabled = true\nbroker = \"broker.lab:8883\"\nname = \"r7\"\ntelemetry_rate_hz = 2.0\n", "obms.toml");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_EQ(c->mqtt.broker_host, "broker.lab");
+  EXPECT_EQ(c->mqtt.broker_port, 8883);
+  EXPECT_EQ(c->mqtt.name, "r7");
+  EXPECT_TRUE(validate(*c)) << validate(*c).error().message;
+  Config flag;
+  ASSERT_TRUE(apply_mqtt_broker(flag, "[::1]:1883"));
+  EXPECT_TRUE(flag.mqtt.enabled);
+  EXPECT_EQ(flag.mqtt.broker_host, "::1");
+}
+
+TEST(ObmsConfig, MqttValuesAndPasswordFileAreChecked) {
+  EXPECT_EQ(error_of("[mqtt]\nbrokr = \"x:1\"\n").rfind("obms.toml: [mqtt] unknown key 'brokr' (known: enabled, broker", 0), 0u);
+  auto invalid = [](const std::string& text) {
+    auto c = parse_config(text, "obms.toml");
+    EXPECT_TRUE(c) << c.error().message;
+    if (!c) return std::string();
+    auto v = validate(*c);
+    EXPECT_FALSE(v) << "accepted: " << text;
+    return v ? std::string() : v.error().message;
+  };
+  EXPECT_NE(invalid("[mqtt]\nname = \"a/b\"\n").find("mqtt.name"), std::string::npos);
+  EXPECT_NE(invalid("[mqtt]\ntopic_prefix = \"obms/#\"\n").find("mqtt.topic_prefix"), std::string::npos);
+  EXPECT_NE(invalid("[mqtt]\nkeepalive_s = 1.0\n").find("mqtt.keepalive_s"), std::string::npos);
+  EXPECT_NE(invalid("[mqtt]\ntls_cert_file = \"c.pem\"\n").find("mqtt.tls_cert_file"), std::string::npos);
+  EXPECT_NE(invalid("[mqtt]\nreconnect_min_s = 5.0\nreconnect_max_s = 1.0\n").find("mqtt.reconnect_min_s"), std::string::npos);
+  // The password file: readable by others is refused, 0600 is read.
+  const std::string dir = ::testing::TempDir();
+  const std::string open = dir + "/obms-mqtt-open.pw", closed = dir + "/obms-mqtt-closed.pw";
+  for (const auto& f : {open, closed}) {
+    FILE* out = std::fopen(f.c_str(), "w");
+    ASSERT_NE(out, nullptr);
+    std::fputs("s3cret\n", out);
+    std::fclose(out);
+  }
+  ASSERT_EQ(::chmod(open.c_str(), 0644), 0);
+  ASSERT_EQ(::chmod(closed.c_str(), 0600), 0);
+  EXPECT_NE(error_of("[mqtt]\nusername = \"u\"\npassword_file = \"" + open + "\"\n").find("readable by others"), std::string::npos);
+  auto ok = parse_config("[mqtt]\nusername = \"u\"\npassword_file = \"" + closed + "\"\n", "obms.toml");
+  ASSERT_TRUE(ok) << ok.error().message;
+  EXPECT_EQ(ok->mqtt.password, "s3cret");
+  std::remove(open.c_str());
+  std::remove(closed.c_str());
 }
 
 }  // namespace

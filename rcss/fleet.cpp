@@ -1,0 +1,153 @@
+#include "rcss/fleet.hpp"
+
+#include <mosquitto.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstring>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <thread>
+
+namespace rcss {
+
+using proto::Json;
+
+namespace {
+
+struct Collected {
+  std::mutex mutex;
+  std::map<std::string, Json> status;  // by robot name
+  std::atomic<int> connack{-1};
+  std::string prefix;
+};
+
+void on_connect(mosquitto* m, void* obj, int rc) {
+  auto* c = static_cast<Collected*>(obj);
+  c->connack = rc;
+  if (rc == 0) mosquitto_subscribe(m, nullptr, (c->prefix + "/+/status").c_str(), 1);
+}
+
+void on_message(mosquitto*, void* obj, const mosquitto_message* msg) {
+  auto* c = static_cast<Collected*>(obj);
+  const std::string topic = msg->topic;
+  // <prefix>/<name>/status
+  const auto first = c->prefix.size() + 1;
+  const auto last = topic.rfind('/');
+  if (topic.size() <= first || last == std::string::npos || last <= first) return;
+  const std::string name = topic.substr(first, last - first);
+  const auto j = Json::parse(std::string(static_cast<const char*>(msg->payload), static_cast<std::size_t>(msg->payloadlen)),
+                             nullptr, false);
+  if (!j.is_object()) return;  // not ours: ignored
+  std::lock_guard lock(c->mutex);
+  c->status[name] = j;
+}
+
+common::Result<std::string> read_password(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return common::fail("usage", "--password-file: cannot read " + path);
+  if ((st.st_mode & (S_IRGRP | S_IROTH)) != 0)
+    return common::fail("usage", "--password-file: " + path + " is readable by others; chmod 600 it");
+  std::ifstream in(path);
+  std::string s;
+  std::getline(in, s);
+  while (!s.empty() && (s.back() == '\r' || s.back() == ' ' || s.back() == '\t')) s.pop_back();
+  if (s.empty()) return common::fail("usage", "--password-file: " + path + " is empty");
+  return s;
+}
+
+struct Library {
+  Library() { mosquitto_lib_init(); }
+  ~Library() { mosquitto_lib_cleanup(); }
+};
+
+}  // namespace
+
+common::Result<std::vector<FleetEntry>> read_fleet(const BrokerOptions& o, double wait_s) {
+  static Library library;
+  const std::string broker = o.host + ":" + std::to_string(o.port);
+  Collected c;
+  c.prefix = o.topic_prefix;
+  mosquitto* m = mosquitto_new(nullptr, true, &c);
+  if (m == nullptr) return common::fail("internal", "cannot create an MQTT client");
+  struct Guard {
+    mosquitto* m;
+    ~Guard() { mosquitto_destroy(m); }
+  } guard{m};
+  mosquitto_connect_callback_set(m, on_connect);
+  mosquitto_message_callback_set(m, on_message);
+  if (!o.username.empty()) {
+    std::string password;
+    if (!o.password_file.empty()) {
+      auto p = read_password(o.password_file);
+      if (!p) return p.error();
+      password = *p;
+    }
+    mosquitto_username_pw_set(m, o.username.c_str(), password.empty() ? nullptr : password.c_str());
+  }
+  if (!o.tls_ca_file.empty()) {
+    const int rc = mosquitto_tls_set(m, o.tls_ca_file.c_str(), nullptr, o.tls_cert_file.empty() ? nullptr : o.tls_cert_file.c_str(),
+                                     o.tls_key_file.empty() ? nullptr : o.tls_key_file.c_str(), nullptr);
+    if (rc != MOSQ_ERR_SUCCESS) return common::fail("usage", std::string("--tls-ca: ") + mosquitto_strerror(rc));
+  }
+  int rc = mosquitto_connect(m, o.host.c_str(), o.port, 10);
+  if (rc != MOSQ_ERR_SUCCESS) {
+    return common::fail("connect_failed", "cannot reach the broker " + broker + ": " +
+                                              (rc == MOSQ_ERR_ERRNO ? std::string(std::strerror(errno)) : mosquitto_strerror(rc)));
+  }
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(wait_s);
+  while (std::chrono::steady_clock::now() < until) {
+    rc = mosquitto_loop(m, 50, 1);
+    if (c.connack > 0) {
+      return common::fail("connect_failed", "the broker " + broker + " refused: " + mosquitto_connack_string(c.connack));
+    }
+    if (rc != MOSQ_ERR_SUCCESS && rc != MOSQ_ERR_NO_CONN) {
+      return common::fail("connect_failed", "lost the broker " + broker + ": " + mosquitto_strerror(rc));
+    }
+  }
+  mosquitto_disconnect(m);
+  if (c.connack != 0) return common::fail("connect_failed", "the broker " + broker + " did not answer within " + std::to_string(wait_s) + " s");
+  const auto now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+  std::vector<FleetEntry> out;
+  std::lock_guard lock(c.mutex);
+  for (auto& [name, s] : c.status) {
+    FleetEntry e{name, s, -1.0};
+    if (s.contains("sent_unix_ms") && s["sent_unix_ms"].is_number()) e.seen_ago_s = (now_ms - s["sent_unix_ms"].get<double>()) / 1e3;
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+std::string fleet_table(const std::vector<FleetEntry>& fleet) {
+  auto text = [](const Json& s, const char* k) -> std::string {
+    if (!s.contains(k) || s[k].is_null()) return "-";
+    if (s[k].is_string()) return s[k].get<std::string>();
+    if (s[k].is_boolean()) return s[k].get<bool>() ? "on" : "off";
+    return s[k].dump();
+  };
+  std::string out;
+  char line[512];
+  std::snprintf(line, sizeof line, "%-20s %-8s %-11s %-8s %6s %-20s %7s %s\n", "robot", "state", "mode", "learning", "units",
+                "operator", "session", "last seen");
+  out += line;
+  for (const auto& e : fleet) {
+    const bool offline = e.status.value("state", std::string()) != "online";
+    char seen[64] = "-";
+    if (e.seen_ago_s >= 0) std::snprintf(seen, sizeof seen, "%.1f s ago", e.seen_ago_s);
+    std::string state = offline ? "OFFLINE" : "online";
+    if (offline && e.status.contains("reason")) state += " (" + text(e.status, "reason") + ")";
+    std::snprintf(line, sizeof line, "%-20s %-8s %-11s %-8s %6s %-20s %7s %s\n", e.name.c_str(), state.c_str(),
+                  offline ? "-" : text(e.status, "mode").c_str(), offline ? "-" : text(e.status, "learning").c_str(),
+                  offline ? "-" : text(e.status, "units").c_str(), offline ? "-" : text(e.status, "operator").c_str(),
+                  offline ? "-" : text(e.status, "session").c_str(), seen);
+    out += line;
+  }
+  return out;
+}
+
+}  // namespace rcss
