@@ -12,7 +12,11 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <csignal>
 #include <thread>
+
+#include "proto/messages.hpp"
+#include "rcss/monitor.hpp"
 
 namespace rcss {
 
@@ -121,6 +125,137 @@ common::Result<std::vector<FleetEntry>> read_fleet(const BrokerOptions& o, doubl
     out.push_back(std::move(e));
   }
   return out;
+}
+
+namespace {
+
+struct Feed {
+  std::mutex mutex;
+  std::string prefix, robot;
+  std::vector<std::string> telemetry;  // payloads not yet shown
+  Json status;
+  std::atomic<int> connack{-1};
+};
+
+void feed_connect(mosquitto* m, void* obj, int rc) {
+  auto* f = static_cast<Feed*>(obj);
+  f->connack = rc;
+  if (rc != 0) return;
+  mosquitto_subscribe(m, nullptr, (f->prefix + "/" + f->robot + "/telemetry").c_str(), 0);
+  mosquitto_subscribe(m, nullptr, (f->prefix + "/" + f->robot + "/status").c_str(), 1);
+}
+
+void feed_message(mosquitto*, void* obj, const mosquitto_message* msg) {
+  auto* f = static_cast<Feed*>(obj);
+  const std::string topic = msg->topic;
+  std::string payload(static_cast<const char*>(msg->payload), static_cast<std::size_t>(msg->payloadlen));
+  std::lock_guard lock(f->mutex);
+  if (topic.size() > 10 && topic.compare(topic.size() - 10, 10, "/telemetry") == 0) {
+    f->telemetry.push_back(std::move(payload));
+  } else {
+    auto j = Json::parse(payload, nullptr, false);
+    if (j.is_object()) f->status = std::move(j);
+  }
+}
+
+}  // namespace
+
+common::Result<void> run_broker_monitor(const BrokerOptions& o, const std::string& robot, bool json,
+                                        std::optional<std::uint64_t> count, std::FILE* out, int& signal_out) {
+  static Library library;
+  signal_out = 0;
+  const std::string broker = o.host + ":" + std::to_string(o.port);
+  Feed f;
+  f.prefix = o.topic_prefix;
+  f.robot = robot;
+  mosquitto* m = mosquitto_new(nullptr, true, &f);
+  if (m == nullptr) return common::fail("internal", "cannot create an MQTT client");
+  struct Guard {
+    mosquitto* m;
+    ~Guard() { mosquitto_destroy(m); }
+  } guard{m};
+  mosquitto_connect_callback_set(m, feed_connect);
+  mosquitto_message_callback_set(m, feed_message);
+  if (!o.username.empty()) {
+    std::string password;
+    if (!o.password_file.empty()) {
+      auto p = read_password(o.password_file);
+      if (!p) return p.error();
+      password = *p;
+    }
+    mosquitto_username_pw_set(m, o.username.c_str(), password.empty() ? nullptr : password.c_str());
+  }
+  if (!o.tls_ca_file.empty()) {
+    const int rc = mosquitto_tls_set(m, o.tls_ca_file.c_str(), nullptr, o.tls_cert_file.empty() ? nullptr : o.tls_cert_file.c_str(),
+                                     o.tls_key_file.empty() ? nullptr : o.tls_key_file.c_str(), nullptr);
+    if (rc != MOSQ_ERR_SUCCESS) return common::fail("usage", std::string("--tls-ca: ") + mosquitto_strerror(rc));
+  }
+  if (const int rc = mosquitto_connect(m, o.host.c_str(), o.port, 10); rc != MOSQ_ERR_SUCCESS) {
+    return common::fail("connect_failed", "cannot reach the broker " + broker + ": " +
+                                              (rc == MOSQ_ERR_ERRNO ? std::string(std::strerror(errno)) : mosquitto_strerror(rc)));
+  }
+  // The terminal view of rcss monitor, fed from the broker; Ctrl-C ends it.
+  static std::atomic<int> caught{0};
+  auto on_signal = +[](int s) { caught = s; };
+  caught = 0;
+  auto old_int = std::signal(SIGINT, on_signal);
+  auto old_term = std::signal(SIGTERM, on_signal);
+  const bool ansi = !json && ::isatty(::fileno(out)) != 0;
+  MonitorFrame frame;
+  frame.address = "mqtt://" + broker + " " + o.topic_prefix + "/" + robot;
+  if (ansi) std::fputs("\x1b[2J", out);
+  std::uint64_t shown = 0;
+  common::Result<void> result;
+  while (caught == 0 && (!count || shown < *count)) {
+    const int rc = mosquitto_loop(m, 100, 1);
+    if (f.connack > 0) {
+      result = common::fail("connect_failed", "the broker " + broker + " refused: " + mosquitto_connack_string(f.connack));
+      break;
+    }
+    if (rc != MOSQ_ERR_SUCCESS) {
+      frame.link_up = false;
+      frame.link_note = std::string("broker: ") + mosquitto_strerror(rc) + ", reconnecting";
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+      mosquitto_reconnect(m);
+    }
+    std::vector<std::string> batch;
+    Json status;
+    {
+      std::lock_guard lock(f.mutex);
+      batch.swap(f.telemetry);
+      status = f.status;
+    }
+    const bool online = status.is_object() && status.value("state", std::string()) == "online";
+    frame.link_up = rc == MOSQ_ERR_SUCCESS && online;
+    if (rc == MOSQ_ERR_SUCCESS) frame.link_note = online ? "" : status.is_object() ? "robot offline (" + status.value("reason", std::string("?")) + ")" : "waiting for the robot's status";
+    for (const auto& text : batch) {
+      if (count && shown >= *count) break;
+      if (json) {
+        std::fprintf(out, "%s\n", text.c_str());
+        ++shown;
+        continue;
+      }
+      auto j = Json::parse(text, nullptr, false);
+      if (!j.is_object()) continue;
+      auto t = proto::telemetry_from_json(j);
+      if (!t) continue;
+      frame.telemetry = std::move(*t);
+      frame.received += 1;
+      ++shown;
+    }
+    if (json) {
+      std::fflush(out);
+    } else if (!batch.empty() || frame.received == 0) {
+      std::fputs(render_frame(frame, ansi).c_str(), out);
+      if (!ansi) std::fputs("\n", out);
+      std::fflush(out);
+    }
+  }
+  std::signal(SIGINT, old_int);
+  std::signal(SIGTERM, old_term);
+  signal_out = caught;
+  mosquitto_disconnect(m);
+  return result;
 }
 
 std::string fleet_table(const std::vector<FleetEntry>& fleet) {

@@ -5,6 +5,8 @@
 // are marked. Read-only: nothing is ever published.
 
 #include <cstdint>
+#include <cstdio>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -35,6 +37,13 @@ struct FleetEntry {
 /// `wait_s` seconds, and returns them sorted by name. Errors: "connect_failed"
 /// (broker unreachable or refused, naming it and why), "usage" (credentials).
 [[nodiscard]] common::Result<std::vector<FleetEntry>> read_fleet(const BrokerOptions& options, double wait_s);
+
+/// rcss monitor --broker --robot: the live view (rcss/monitor.hpp's frame)
+/// or, with `json`, the telemetry as NDJSON, fed from `<prefix>/<robot>/telemetry`
+/// and its status; until `count` telemetry messages (none: until a signal,
+/// reported in `signal_out`).
+[[nodiscard]] common::Result<void> run_broker_monitor(const BrokerOptions& options, const std::string& robot, bool json,
+                                                      std::optional<std::uint64_t> count, std::FILE* out, int& signal_out);
 
 /// The table rcss fleet prints (one line per robot, a header first).
 [[nodiscard]] std::string fleet_table(const std::vector<FleetEntry>& fleet);

@@ -539,6 +539,17 @@ int run(int argc, char** argv) {
   monitor->add_flag("--json", monitor_json, "print telemetry as NDJSON instead of the view");
   monitor->add_option("--count", count, "stop after N telemetry messages")->check(CLI::PositiveNumber);
   monitor->add_option("--rate", rate, "telemetry rate [Hz] (config: monitor.telemetry_hz)");
+  std::string monitor_broker;
+  std::string monitor_robot;
+  rcss::BrokerOptions monitor_broker_options;
+  monitor->add_option("--broker", monitor_broker, "watch through an MQTT broker HOST:PORT instead (proto/MQTT.md; with --robot)");
+  monitor->add_option("--robot", monitor_robot, "the robot's name on the broker");
+  monitor->add_option("--prefix", monitor_broker_options.topic_prefix, "topic prefix (default obms)");
+  monitor->add_option("--username", monitor_broker_options.username, "broker user name");
+  monitor->add_option("--password-file", monitor_broker_options.password_file, "file holding the broker password (mode 600)");
+  monitor->add_option("--tls-ca", monitor_broker_options.tls_ca_file, "CA file: connect with TLS");
+  monitor->add_option("--tls-cert", monitor_broker_options.tls_cert_file, "client certificate (with --tls-key)");
+  monitor->add_option("--tls-key", monitor_broker_options.tls_key_file, "client key");
 
   std::string model_name;
   bool model_json = false;
@@ -632,6 +643,35 @@ int run(int argc, char** argv) {
   }
   d.joystick_given = js_opt->count() > 0;
 
+  // HOST:PORT of a broker; false (and the message printed) when malformed.
+  auto parse_broker = [](const std::string& text, rcss::BrokerOptions& out) {
+    const auto colon = text.rfind(':');
+    const char* port_text = colon == std::string::npos ? "" : text.c_str() + colon + 1;
+    char* end = nullptr;
+    const long port = std::strtol(port_text, &end, 10);
+    if (colon == std::string::npos || colon == 0 || end == port_text || *end != '\0' || port < 1 || port > 65535) {
+      std::fprintf(stderr, "rcss: --broker '%s': expected HOST:PORT\n", text.c_str());
+      return false;
+    }
+    out.host = text.substr(0, colon);
+    out.port = static_cast<std::uint16_t>(port);
+    return true;
+  };
+  if (*monitor && !monitor_broker.empty()) {
+    if (monitor_robot.empty()) {
+      std::fprintf(stderr, "rcss: monitor --broker needs --robot NAME (rcss fleet lists them)\n");
+      return rcss::to_int(ExitCode::usage);
+    }
+    if (!parse_broker(monitor_broker, monitor_broker_options)) return rcss::to_int(ExitCode::usage);
+    if (monitor_robot.find_first_of("/+#") != std::string::npos) {
+      std::fprintf(stderr, "rcss: --robot '%s': a robot name has no '/', '+' or '#'\n", monitor_robot.c_str());
+      return rcss::to_int(ExitCode::usage);
+    }
+    int sig = 0;
+    auto r = rcss::run_broker_monitor(monitor_broker_options, monitor_robot, monitor_json, count, stdout, sig);
+    if (!r) return report(r.error());
+    return sig != 0 ? 128 + sig : 0;
+  }
   if (*fleet) {
     const auto colon = fleet_broker.rfind(':');
     const char* port_text = colon == std::string::npos ? "" : fleet_broker.c_str() + colon + 1;

@@ -153,6 +153,14 @@ async function main() {
   check(json.length === 3 && json.every((r) => r.state === "online" && r.seen_ago_s !== null && r.seen_ago_s < 5),
         "rcss fleet --json: three online, seen within the status interval");
 
+  // rcss monitor through the broker: the same telemetry, as NDJSON and as the view.
+  const lines = execFileSync(rcssBin, ["monitor", "--broker", `127.0.0.1:${port}`, "--robot", "r2", "--json", "--count", "3"],
+                             { timeout: 10000 }).toString().trim().split("\n").map((l) => JSON.parse(l));
+  check(lines.length === 3 && lines.every((t) => t.type === "telemetry" && t.robot === "r2" && Array.isArray(t.sonar_m)),
+        "rcss monitor --broker --robot r2 --json: its telemetry lines");
+  const view = execFileSync(rcssBin, ["monitor", "--broker", `127.0.0.1:${port}`, "--robot", "r2", "--count", "2"], { timeout: 10000 }).toString();
+  check(/obms\/r2/.test(view) && /idle/.test(view), "and the live view of r2 from the broker");
+
   // Last will: r3 dies without a goodbye; the broker says it is offline.
   robots[2].kill("SIGKILL");
   // The broker gives up on it after 1.5 x the keepalive (5 s).
