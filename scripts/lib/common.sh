@@ -9,7 +9,7 @@ OBMS_PACKAGES=(
   nlohmann-json3-dev libcli11-dev libtomlplusplus-dev libssl-dev libsystemd-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-14 libclang-rt-14-dev python3-matplotlib
-  chromium mosquitto mosquitto-clients libmosquitto-dev
+  chromium mosquitto mosquitto-clients libmosquitto-dev openssl
 )
 
 obms_root() { cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd; }

@@ -221,6 +221,27 @@ async function main() {
   try { await startObms("r5", securePort, `username = "fleet"\npassword_file = "${open}"\n`); } catch (e) { refused = e.message; }
   check(/readable by others/.test(refused), "a password file readable by others is refused");
 
+  // TLS: a broker with a certificate of a test CA; obms verifies it against
+  // tls_ca_file, rcss fleet too. A robot that trusts another CA is refused.
+  const tlsPort = await freePort();
+  const sh = (cmd, args) => execFileSync(cmd, args, { cwd: dir, stdio: "pipe" });
+  sh("openssl", ["req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", "ca.key", "-out", "ca.crt", "-days", "2", "-subj", "/CN=obms-test-ca"]);
+  sh("openssl", ["req", "-newkey", "rsa:2048", "-nodes", "-keyout", "server.key", "-out", "server.csr", "-subj", "/CN=127.0.0.1"]);
+  fs.writeFileSync(path.join(dir, "ext"), "subjectAltName=IP:127.0.0.1\n");
+  sh("openssl", ["x509", "-req", "-in", "server.csr", "-CA", "ca.crt", "-CAkey", "ca.key", "-CAcreateserial", "-out", "server.crt",
+                 "-days", "2", "-extfile", "ext"]);
+  sh("openssl", ["req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", "other.key", "-out", "other.crt", "-days", "2", "-subj", "/CN=other-ca"]);
+  fs.chmodSync(path.join(dir, "server.key"), 0o644);  // for the broker's dropped user
+  startBroker(tlsPort, `allow_anonymous true\ncafile ${dir}/ca.crt\ncertfile ${dir}/server.crt\nkeyfile ${dir}/server.key\n`);
+  await sleep(300);
+  const r6 = await startObms("r6", tlsPort, `tls_ca_file = "${dir}/ca.crt"\n`);
+  check(await until(() => /mqtt: connected/.test(r6.log()), 5000), "obms connects to a TLS broker it verifies with tls_ca_file");
+  const tlsTable = execFileSync(rcssBin, ["fleet", "--broker", `127.0.0.1:${tlsPort}`, "--tls-ca", `${dir}/ca.crt`]).toString();
+  check(/^r6\s+online/m.test(tlsTable), "rcss fleet --tls-ca reads it");
+  const r7 = await startObms("r7", tlsPort, `tls_ca_file = "${dir}/other.crt"\n`);
+  await sleep(2000);
+  check(!/mqtt: connected/.test(r7.log()), "a broker certificate from another CA is not accepted");
+
   // Graceful stop: status offline, reason shutdown.
   robots[1].kill("SIGTERM");
   const bye = await until(() => seen.status.get("r2").state === "offline", 3000) && seen.status.get("r2").reason === "shutdown";
