@@ -125,7 +125,8 @@ async function main() {
   });
   sub.on("error", () => {});
 
-  const robots = await Promise.all(["r1", "r2", "r3"].map((n) => startObms(n, port)));
+  // r1 keeps at most 3 events through an outage (the overflow check below).
+  const robots = await Promise.all(["r1", "r2", "r3"].map((n) => startObms(n, port, n === "r1" ? "event_queue = 3\n" : "")));
   const online = () => ["r1", "r2", "r3"].every((n) => seen.status.get(n) && seen.status.get(n).state === "online");
   check(await until(online, 5000), "three robots publish status online (retained)");
   const s1 = seen.status.get("r1");
@@ -174,19 +175,27 @@ async function main() {
   broker.kill("SIGTERM");
   await new Promise((r) => broker.on("exit", r));
   const ticksBefore = mon.ticks;
-  const op2 = await tcpClient(robots[0].tcp, "control", "bob");  // lease events while the broker is down
-  await sleep(300);
-  op2.sock.destroy();
-  await sleep(1500);
+  // Six lease events while the broker is down (granted/disconnected for
+  // three operators): the queue keeps the newest 3 and counts 3 lost.
+  for (const who of ["bob1", "bob2", "bob3"]) {
+    const op2 = await tcpClient(robots[0].tcp, "control", who);
+    await sleep(150);
+    op2.sock.destroy();
+    await sleep(150);
+  }
+  await sleep(900);
   check(mon.ticks - ticksBefore >= 25, `obms keeps its loop and TCP clients without the broker (${mon.ticks - ticksBefore} telemetry lines in 1.8 s)`);
   const st = await request(mon, 10, { type: "status" });
-  check(st && st.result && st.result.mqtt && st.result.mqtt.connected === false && st.result.mqtt.events_queued >= 2,
-        `status.mqtt reports the outage and the queued events (${JSON.stringify(st && st.result && st.result.mqtt)})`);
+  check(st && st.result && st.result.mqtt && st.result.mqtt.connected === false && st.result.mqtt.events_queued === 3 &&
+        st.result.mqtt.events_overflow === 3,
+        `status.mqtt reports the outage, 3 events queued and 3 lost to the bounded queue (${JSON.stringify(st && st.result && st.result.mqtt)})`);
   check(/lost the broker/.test(robots[0].log()), "the loss is logged");
-  const eventsBefore = seen.events.filter((e) => e.robot === "r1" && e.operator && e.operator.name === "bob").length;
   broker = startBroker(port);
-  check(await until(() => seen.events.filter((e) => e.robot === "r1" && e.operator && e.operator.name === "bob").length > eventsBefore, 8000),
+  const got = () => seen.events.filter((e) => e.robot === "r1" && e.event === "lease" && e.operator && /^bob/.test(e.operator.name));
+  check(await until(() => got().some((e) => e.operator.name === "bob3"), 8000),
         "after the broker returns, obms reconnects and the events queued meanwhile arrive");
+  await sleep(300);
+  check(!got().some((e) => e.operator.name === "bob1"), `the oldest were the ones lost (${got().map((e) => e.operator.name).join(",")})`);
   const st2 = await request(mon, 11, { type: "status" });
   check(st2.result.mqtt.connected === true && st2.result.mqtt.connects >= 2 && st2.result.mqtt.events_queued === 0,
         `reconnected (connects ${st2.result.mqtt.connects}), queue empty`);
