@@ -1,10 +1,9 @@
 #include "obms/config.hpp"
 
+#include "common/private_file.hpp"
 #include "common/toml_reader.hpp"
 #include "hal/boards/board_robot.hpp"
 #include "hal/config/robot_config.hpp"
-
-#include <sys/stat.h>
 
 #include <cmath>
 #include <cstdio>
@@ -24,6 +23,20 @@ common::Error bad(std::string_view source, std::string_view key, std::string_vie
 }
 
 using common::TomlTable;
+
+// An address key (HOST:PORT) of a table, if present, into host and port;
+// errors name the file and the dotted key.
+common::Result<void> get_address(const TomlTable& t, const char* key, std::string_view source, std::string_view dotted,
+                                 std::string& host, std::uint16_t& port) {
+  std::string text;
+  COMMON_TRY(t.get(key, text));
+  if (text.empty()) return {};
+  auto hp = split_host_port(text);
+  if (!hp) return bad(source, dotted, hp.error().message);
+  host = hp->first;
+  port = hp->second;
+  return {};
+}
 
 std::string read_token_file(const std::string& path, std::string_view source, std::string_view key,
                             std::optional<common::Error>& error) {
@@ -135,14 +148,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.only({"enabled", "listen", "rate_hz", "queue_messages", "max_clients", "max_message_bytes",
                        "send_buffer_bytes"}));
     COMMON_TRY(t.get("enabled", c.foxglove.enabled));
-    std::string listen;
-    COMMON_TRY(t.get("listen", listen));
-    if (!listen.empty()) {
-      auto hp = split_host_port(listen);
-      if (!hp) return bad(source, "foxglove.listen", hp.error().message);
-      c.foxglove.listen_host = hp->first;
-      c.foxglove.listen_port = hp->second;
-    }
+    COMMON_TRY(get_address(t, "listen", source, "foxglove.listen", c.foxglove.listen_host, c.foxglove.listen_port));
     COMMON_TRY(t.get("rate_hz", c.foxglove.rate_hz));
     COMMON_TRY(t.get("queue_messages", c.foxglove.queue_messages));
     COMMON_TRY(t.get("max_clients", c.foxglove.max_clients));
@@ -155,14 +161,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
                        "keepalive_s", "reconnect_min_s", "reconnect_max_s", "event_queue", "tls_ca_file",
                        "tls_cert_file", "tls_key_file", "username", "password_file"}));
     COMMON_TRY(t.get("enabled", c.mqtt.enabled));
-    std::string broker;
-    COMMON_TRY(t.get("broker", broker));
-    if (!broker.empty()) {
-      auto hp = split_host_port(broker);
-      if (!hp) return bad(source, "mqtt.broker", hp.error().message);
-      c.mqtt.broker_host = hp->first;
-      c.mqtt.broker_port = hp->second;
-    }
+    COMMON_TRY(get_address(t, "broker", source, "mqtt.broker", c.mqtt.broker_host, c.mqtt.broker_port));
     COMMON_TRY(t.get("name", c.mqtt.name));
     COMMON_TRY(t.get("topic_prefix", c.mqtt.topic_prefix));
     COMMON_TRY(t.get("telemetry_rate_hz", c.mqtt.telemetry_rate_hz));
@@ -178,7 +177,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     std::string password_file;
     COMMON_TRY(t.get("password_file", password_file));
     if (!password_file.empty()) {
-      auto p = read_private_file(password_file, "mqtt.password_file");
+      auto p = common::read_private_file(password_file, "mqtt.password_file", "bad_config");
       if (!p) return common::fail("bad_config", std::string(source) + ": " + p.error().message);
       c.mqtt.password = *p;
     }
@@ -385,47 +384,31 @@ common::Result<std::pair<std::string, std::uint16_t>> split_host_port(std::strin
   return std::pair{host, static_cast<std::uint16_t>(p)};
 }
 
-common::Result<void> apply_listen(Config& config, std::string_view host_port) {
+namespace {
+
+common::Result<void> assign_address(std::string_view host_port, std::string& host, std::uint16_t& port) {
   auto hp = split_host_port(host_port);
   if (!hp) return hp.error();
-  config.server.listen_host = hp->first;
-  config.server.listen_port = hp->second;
+  host = hp->first;
+  port = hp->second;
   return {};
+}
+
+}  // namespace
+
+common::Result<void> apply_listen(Config& config, std::string_view host_port) {
+  return assign_address(host_port, config.server.listen_host, config.server.listen_port);
 }
 
 common::Result<void> apply_mqtt_broker(Config& config, std::string_view host_port) {
-  auto hp = split_host_port(host_port);
-  if (!hp) return hp.error();
+  COMMON_TRY(assign_address(host_port, config.mqtt.broker_host, config.mqtt.broker_port));
   config.mqtt.enabled = true;
-  config.mqtt.broker_host = hp->first;
-  config.mqtt.broker_port = hp->second;
   return {};
 }
 
-common::Result<std::string> read_private_file(const std::string& path, std::string_view key) {
-  struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) return common::fail("bad_config", std::string(key) + ": cannot read " + path);
-  if ((st.st_mode & (S_IRGRP | S_IROTH)) != 0) {
-    return common::fail("bad_config", std::string(key) + ": " + path +
-                                          " is readable by others (mode " + std::to_string((st.st_mode >> 6) & 7) +
-                                          std::to_string((st.st_mode >> 3) & 7) + std::to_string(st.st_mode & 7) +
-                                          "); chmod 600 it");
-  }
-  std::ifstream in(path);
-  if (!in) return common::fail("bad_config", std::string(key) + ": cannot read " + path);
-  std::string s;
-  std::getline(in, s);
-  while (!s.empty() && (s.back() == '\r' || s.back() == ' ' || s.back() == '\t')) s.pop_back();
-  if (s.empty()) return common::fail("bad_config", std::string(key) + ": " + path + " is empty");
-  return s;
-}
-
 common::Result<void> apply_foxglove_listen(Config& config, std::string_view host_port) {
-  auto hp = split_host_port(host_port);
-  if (!hp) return hp.error();
+  COMMON_TRY(assign_address(host_port, config.foxglove.listen_host, config.foxglove.listen_port));
   config.foxglove.enabled = true;
-  config.foxglove.listen_host = hp->first;
-  config.foxglove.listen_port = hp->second;
   return {};
 }
 

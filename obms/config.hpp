@@ -215,9 +215,6 @@ struct Config {
 [[nodiscard]] common::Result<void> apply_listen(Config& config, std::string_view host_port);
 /// [mqtt] broker from "HOST:PORT", and enables publishing.
 [[nodiscard]] common::Result<void> apply_mqtt_broker(Config& config, std::string_view host_port);
-/// A secret file that only its owner may read: its first line, trailing
-/// whitespace stripped. Errors ("bad_config") name `key` and the file.
-[[nodiscard]] common::Result<std::string> read_private_file(const std::string& path, std::string_view key);
 /// [foxglove] listen from "HOST:PORT", and enables the bridge.
 [[nodiscard]] common::Result<void> apply_foxglove_listen(Config& config, std::string_view host_port);
 /// Final cross-field checks (rates > 0, lockstep needs the sim backend, ...).

@@ -1,7 +1,6 @@
 #include "rcss/fleet.hpp"
 
 #include <mosquitto.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -9,12 +8,13 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
-#include <fstream>
+#include <memory>
 #include <map>
 #include <mutex>
 #include <csignal>
 #include <thread>
 
+#include "common/private_file.hpp"
 #include "proto/messages.hpp"
 #include "rcss/monitor.hpp"
 
@@ -23,6 +23,8 @@ namespace rcss {
 using proto::Json;
 
 namespace {
+
+std::string broker_address(const BrokerOptions& o) { return o.host + ":" + std::to_string(o.port); }
 
 struct Collected {
   std::mutex mutex;
@@ -52,58 +54,58 @@ void on_message(mosquitto*, void* obj, const mosquitto_message* msg) {
   c->status[name] = j;
 }
 
-common::Result<std::string> read_password(const std::string& path) {
-  struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) return common::fail("usage", "--password-file: cannot read " + path);
-  if ((st.st_mode & (S_IRGRP | S_IROTH)) != 0)
-    return common::fail("usage", "--password-file: " + path + " is readable by others; chmod 600 it");
-  std::ifstream in(path);
-  std::string s;
-  std::getline(in, s);
-  while (!s.empty() && (s.back() == '\r' || s.back() == ' ' || s.back() == '\t')) s.pop_back();
-  if (s.empty()) return common::fail("usage", "--password-file: " + path + " is empty");
-  return s;
-}
-
 struct Library {
   Library() { mosquitto_lib_init(); }
   ~Library() { mosquitto_lib_cleanup(); }
 };
 
-}  // namespace
+struct ClientDeleter {
+  void operator()(mosquitto* m) const noexcept { mosquitto_destroy(m); }
+};
+using ClientPtr = std::unique_ptr<mosquitto, ClientDeleter>;
 
-common::Result<std::vector<FleetEntry>> read_fleet(const BrokerOptions& o, double wait_s) {
+// A client of the broker in `o` with credentials and TLS set, connected
+// (blocking), its callbacks given `obj`. Shared by fleet and monitor.
+common::Result<ClientPtr> connect_client(const BrokerOptions& o, void* obj,
+                                         void (*on_connect)(mosquitto*, void*, int),
+                                         void (*on_message)(mosquitto*, void*, const mosquitto_message*)) {
   static Library library;
-  const std::string broker = o.host + ":" + std::to_string(o.port);
-  Collected c;
-  c.prefix = o.topic_prefix;
-  mosquitto* m = mosquitto_new(nullptr, true, &c);
-  if (m == nullptr) return common::fail("internal", "cannot create an MQTT client");
-  struct Guard {
-    mosquitto* m;
-    ~Guard() { mosquitto_destroy(m); }
-  } guard{m};
-  mosquitto_connect_callback_set(m, on_connect);
-  mosquitto_message_callback_set(m, on_message);
+  ClientPtr m(mosquitto_new(nullptr, true, obj));
+  if (!m) return common::fail("internal", "cannot create an MQTT client");
+  mosquitto_connect_callback_set(m.get(), on_connect);
+  mosquitto_message_callback_set(m.get(), on_message);
   if (!o.username.empty()) {
     std::string password;
     if (!o.password_file.empty()) {
-      auto p = read_password(o.password_file);
+      auto p = common::read_private_file(o.password_file, "--password-file", "usage");
       if (!p) return p.error();
       password = *p;
     }
-    mosquitto_username_pw_set(m, o.username.c_str(), password.empty() ? nullptr : password.c_str());
+    mosquitto_username_pw_set(m.get(), o.username.c_str(), password.empty() ? nullptr : password.c_str());
   }
   if (!o.tls_ca_file.empty()) {
-    const int rc = mosquitto_tls_set(m, o.tls_ca_file.c_str(), nullptr, o.tls_cert_file.empty() ? nullptr : o.tls_cert_file.c_str(),
+    const int rc = mosquitto_tls_set(m.get(), o.tls_ca_file.c_str(), nullptr,
+                                     o.tls_cert_file.empty() ? nullptr : o.tls_cert_file.c_str(),
                                      o.tls_key_file.empty() ? nullptr : o.tls_key_file.c_str(), nullptr);
     if (rc != MOSQ_ERR_SUCCESS) return common::fail("usage", std::string("--tls-ca: ") + mosquitto_strerror(rc));
   }
-  int rc = mosquitto_connect(m, o.host.c_str(), o.port, 10);
-  if (rc != MOSQ_ERR_SUCCESS) {
-    return common::fail("connect_failed", "cannot reach the broker " + broker + ": " +
+  if (const int rc = mosquitto_connect(m.get(), o.host.c_str(), o.port, 10); rc != MOSQ_ERR_SUCCESS) {
+    return common::fail("connect_failed", "cannot reach the broker " + broker_address(o) + ": " +
                                               (rc == MOSQ_ERR_ERRNO ? std::string(std::strerror(errno)) : mosquitto_strerror(rc)));
   }
+  return m;
+}
+
+}  // namespace
+
+common::Result<std::vector<FleetEntry>> read_fleet(const BrokerOptions& o, double wait_s) {
+  const std::string broker = broker_address(o);
+  Collected c;
+  c.prefix = o.topic_prefix;
+  auto client = connect_client(o, &c, on_connect, on_message);
+  if (!client) return client.error();
+  mosquitto* m = client->get();
+  int rc = MOSQ_ERR_SUCCESS;
   const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(wait_s);
   while (std::chrono::steady_clock::now() < until) {
     rc = mosquitto_loop(m, 50, 1);
@@ -162,38 +164,14 @@ void feed_message(mosquitto*, void* obj, const mosquitto_message* msg) {
 
 common::Result<void> run_broker_monitor(const BrokerOptions& o, const std::string& robot, bool json,
                                         std::optional<std::uint64_t> count, std::FILE* out, int& signal_out) {
-  static Library library;
   signal_out = 0;
-  const std::string broker = o.host + ":" + std::to_string(o.port);
+  const std::string broker = broker_address(o);
   Feed f;
   f.prefix = o.topic_prefix;
   f.robot = robot;
-  mosquitto* m = mosquitto_new(nullptr, true, &f);
-  if (m == nullptr) return common::fail("internal", "cannot create an MQTT client");
-  struct Guard {
-    mosquitto* m;
-    ~Guard() { mosquitto_destroy(m); }
-  } guard{m};
-  mosquitto_connect_callback_set(m, feed_connect);
-  mosquitto_message_callback_set(m, feed_message);
-  if (!o.username.empty()) {
-    std::string password;
-    if (!o.password_file.empty()) {
-      auto p = read_password(o.password_file);
-      if (!p) return p.error();
-      password = *p;
-    }
-    mosquitto_username_pw_set(m, o.username.c_str(), password.empty() ? nullptr : password.c_str());
-  }
-  if (!o.tls_ca_file.empty()) {
-    const int rc = mosquitto_tls_set(m, o.tls_ca_file.c_str(), nullptr, o.tls_cert_file.empty() ? nullptr : o.tls_cert_file.c_str(),
-                                     o.tls_key_file.empty() ? nullptr : o.tls_key_file.c_str(), nullptr);
-    if (rc != MOSQ_ERR_SUCCESS) return common::fail("usage", std::string("--tls-ca: ") + mosquitto_strerror(rc));
-  }
-  if (const int rc = mosquitto_connect(m, o.host.c_str(), o.port, 10); rc != MOSQ_ERR_SUCCESS) {
-    return common::fail("connect_failed", "cannot reach the broker " + broker + ": " +
-                                              (rc == MOSQ_ERR_ERRNO ? std::string(std::strerror(errno)) : mosquitto_strerror(rc)));
-  }
+  auto client = connect_client(o, &f, feed_connect, feed_message);
+  if (!client) return client.error();
+  mosquitto* m = client->get();
   // The terminal view of rcss monitor, fed from the broker; Ctrl-C ends it.
   static std::atomic<int> caught{0};
   auto on_signal = +[](int s) { caught = s; };

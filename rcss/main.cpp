@@ -673,16 +673,7 @@ int run(int argc, char** argv) {
     return sig != 0 ? 128 + sig : 0;
   }
   if (*fleet) {
-    const auto colon = fleet_broker.rfind(':');
-    const char* port_text = colon == std::string::npos ? "" : fleet_broker.c_str() + colon + 1;
-    char* end = nullptr;
-    const long port = std::strtol(port_text, &end, 10);
-    if (colon == std::string::npos || colon == 0 || end == port_text || *end != '\0' || port < 1 || port > 65535) {
-      std::fprintf(stderr, "rcss: --broker '%s': expected HOST:PORT\n", fleet_broker.c_str());
-      return rcss::to_int(ExitCode::usage);
-    }
-    broker.host = fleet_broker.substr(0, colon);
-    broker.port = static_cast<std::uint16_t>(port);
+    if (!parse_broker(fleet_broker, broker)) return rcss::to_int(ExitCode::usage);
     auto robots = rcss::read_fleet(broker, fleet_wait_s);
     if (!robots) return report(robots.error());
     if (fleet_json) {

@@ -359,14 +359,13 @@ void Server::on_wake() {
   }
   if (snap_.tick == last_tick_) return;
   last_tick_ = snap_.tick;
-  if (bridge_ != nullptr || mqtt_ != nullptr) {
-    proto::Telemetry t = telemetry_of(snap_, holder_info());
-    t.has_store = static_cast<bool>(store_status_);
-    if (bridge_ != nullptr) bridge_->on_tick(t);
-    if (mqtt_ != nullptr) mqtt_->on_tick(t);
-  }
+  // One telemetry message per tick for every consumer (TCP clients, the
+  // bridge, the broker), and one encoding shared by every TCP client with
+  // nothing dropped.
+  const proto::Telemetry telemetry = telemetry_of(snap_, holder_info(), static_cast<bool>(store_status_));
+  if (bridge_ != nullptr) bridge_->on_tick(telemetry);
+  if (mqtt_ != nullptr) mqtt_->on_tick(telemetry);
 
-  // One encoding per tick, shared by every client with nothing dropped.
   std::string prefix;
   std::shared_ptr<const std::string> common_line;
   const double t_s = common::to_seconds(snap_.t);
@@ -380,7 +379,7 @@ void Server::on_wake() {
     }
     s->last_sent_t_ = t_s;
     if (prefix.empty()) {
-      prefix = encode_telemetry_prefix(snap_, holder_info(), static_cast<bool>(store_status_));
+      prefix = encode_telemetry_prefix(telemetry);
       common_line = std::make_shared<const std::string>(prefix + ",\"dropped\":0}\n");
     }
     if (s->dropped_ == 0) {

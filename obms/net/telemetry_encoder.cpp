@@ -7,7 +7,8 @@ namespace obms {
 
 using proto::Json;
 
-proto::Telemetry telemetry_of(const Snapshot& snap, std::optional<proto::OperatorInfo> operator_info) {
+proto::Telemetry telemetry_of(const Snapshot& snap, std::optional<proto::OperatorInfo> operator_info,
+                              bool with_session) {
   proto::Telemetry tm;
   tm.t_s = common::to_seconds(snap.t);
   tm.tick = snap.tick;
@@ -36,12 +37,6 @@ proto::Telemetry telemetry_of(const Snapshot& snap, std::optional<proto::Operato
   if (snap.frame.truth) {
     tm.truth = proto::PlanarPose{snap.frame.truth->x_m, snap.frame.truth->y_m, snap.frame.truth->heading_rad * 180.0 / M_PI};
   }
-  return tm;
-}
-
-std::string encode_telemetry_prefix(const Snapshot& snap, std::optional<proto::OperatorInfo> operator_info,
-                                    bool with_session) {
-  proto::Telemetry tm = telemetry_of(snap, std::move(operator_info));
   tm.has_store = with_session;
   if (snap.session_id != 0) tm.session_id = static_cast<std::uint64_t>(snap.session_id);
   if (snap.replay.active) {
@@ -49,7 +44,11 @@ std::string encode_telemetry_prefix(const Snapshot& snap, std::optional<proto::O
     tm.replay = proto::ReplayInfo{static_cast<std::uint64_t>(rp.session), rp.tick, common::to_seconds(rp.t),
                                   std::string(rp.mode.view()), rp.rate, rp.played, rp.samples};
   }
-  Json j = proto::to_json(tm);
+  return tm;
+}
+
+std::string encode_telemetry_prefix(const proto::Telemetry& telemetry) {
+  Json j = proto::to_json(telemetry);
   j.erase("dropped");
   std::string prefix = j.dump(-1, ' ', false, Json::error_handler_t::replace);
   prefix.pop_back();  // the closing brace; "dropped" is per client

@@ -11,13 +11,15 @@
 
 namespace obms {
 
-/// The typed telemetry message of a snapshot (`dropped` left at 0).
-[[nodiscard]] proto::Telemetry telemetry_of(const Snapshot& snap, std::optional<proto::OperatorInfo> operator_info);
+/// The typed telemetry message of a snapshot (`dropped` left at 0), as
+/// every client sees it: TCP, the Foxglove bridge and the MQTT publisher.
+/// `with_session`: the daemon records (it has a database), so `session` is
+/// sent (null when none is open); a replay in progress fills `replay`.
+[[nodiscard]] proto::Telemetry telemetry_of(const Snapshot& snap, std::optional<proto::OperatorInfo> operator_info,
+                                            bool with_session);
 
 /// The encoded telemetry line without its closing brace, so that each client's
-/// own `"dropped":N}` can be appended. `with_session`: the daemon records to a
-/// database, so `session` is sent (null when none is open).
-[[nodiscard]] std::string encode_telemetry_prefix(const Snapshot& snap, std::optional<proto::OperatorInfo> operator_info,
-                                                  bool with_session);
+/// own `"dropped":N}` can be appended.
+[[nodiscard]] std::string encode_telemetry_prefix(const proto::Telemetry& telemetry);
 
 }  // namespace obms

@@ -9,6 +9,9 @@
 "use strict";
 
 const { spawn, execFileSync } = require("child_process");
+const interop = require("../support/interop");
+
+const { check, fail, finish, sleep, until, freePort } = interop;
 const fs = require("fs");
 const net = require("net");
 const os = require("os");
@@ -22,29 +25,6 @@ try {
 }
 
 const [obmsBin, rcssBin, root] = process.argv.slice(2);
-let failures = 0;
-function check(cond, what) {
-  console.log(`${cond ? "ok  " : "FAIL"} ${what}`);
-  if (!cond) failures += 1;
-}
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
-async function until(cond, ms, step = 50) {
-  const end = Date.now() + ms;
-  while (Date.now() < end) {
-    if (cond()) return true;
-    await sleep(step);
-  }
-  return cond();
-}
-function freePort() {
-  return new Promise((resolve) => {
-    const s = net.createServer().listen(0, "127.0.0.1", () => {
-      const p = s.address().port;
-      s.close(() => resolve(p));
-    });
-  });
-}
-
 const dir = fs.mkdtempSync(path.join(os.tmpdir(), "obms-fleet-"));
 fs.chmodSync(dir, 0o755);  // mosquitto started as root reads its files as user mosquitto
 const procs = [];
@@ -64,21 +44,10 @@ function startObms(name, brokerPort, extraToml = "") {
   const conf = path.join(dir, `${name}.toml`);
   fs.writeFileSync(conf, `[mqtt]\nenabled = true\nbroker = "127.0.0.1:${brokerPort}"\nname = "${name}"\n` +
                          `telemetry_rate_hz = 5.0\nstatus_interval_s = 1.0\nkeepalive_s = 5.0\nreconnect_min_s = 1.0\nreconnect_max_s = 2.0\n${extraToml}`);
-  return new Promise((resolve, reject) => {
-    const p = spawn(obmsBin, ["--config", conf, "--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"),
-                              "--listen", "127.0.0.1:0", "--clock", "real"]);
-    procs.push(p);
-    let log = "";
-    const on = (d) => {
-      log += d;
-      const m = /obms serving on [^:]+:(\d+)/.exec(log);
-      if (m && !p.tcp) { p.tcp = Number(m[1]); resolve(p); }
-    };
-    p.log = () => log;
-    p.stdout.on("data", on);
-    p.stderr.on("data", on);
-    p.on("exit", (c) => { p.exited = c; if (!p.tcp) reject(new Error(`obms ${name} exited ${c}: ${log}`)); });
-  });
+  const p = interop.startObms(obmsBin, ["--config", conf, "--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"),
+                                         "--listen", "127.0.0.1:0", "--clock", "real"]);
+  p.then((proc) => procs.push(proc), () => {});
+  return p;
 }
 
 // A TCP client of obms (PROTOCOL.md): counts telemetry, sends requests.
@@ -261,10 +230,9 @@ async function main() {
 }
 
 main()
-  .catch((e) => { failures += 1; console.log(`FAIL ${e.stack || e}`); })
+  .catch((e) => fail(e.stack || e))
   .finally(() => {
     for (const p of procs) if (p.exitCode === null) p.kill("SIGKILL");
     fs.rmSync(dir, { recursive: true, force: true });
-    console.log(failures === 0 ? "all checks passed" : `${failures} check(s) failed`);
-    process.exit(failures === 0 ? 0 : 1);
+    finish();
   });

@@ -13,7 +13,9 @@
 // Usage: node bridge_test.js OBMS_BINARY REPO_ROOT
 "use strict";
 
-const { spawn } = require("child_process");
+const interop = require("../support/interop");
+
+const { check, fail, finish, sleep } = interop;
 const net = require("net");
 const path = require("path");
 let FoxgloveClient, WebSocket, Ajv;
@@ -32,40 +34,17 @@ if (!obmsBin || !root) {
   process.exit(2);
 }
 
-let failures = 0;
-function check(cond, what) {
-  if (cond) {
-    console.log(`ok   ${what}`);
-  } else {
-    failures += 1;
-    console.log(`FAIL ${what}`);
-  }
-}
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 function withTimeout(promise, ms, what) {
   return Promise.race([promise, new Promise((_, rej) => setTimeout(() => rej(new Error(`timeout: ${what}`)), ms))]);
 }
 
 // ---- obms ----
-function startObms() {
-  return new Promise((resolve, reject) => {
-    const proc = spawn(obmsBin, [
-      "--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"),
-      "--listen", "127.0.0.1:0", "--foxglove", "127.0.0.1:0", "--clock", "real", "--log-level", "info",
-    ]);
-    let tcp = 0, fox = 0, log = "";
-    const onData = (d) => {
-      log += d.toString();
-      const t = /obms serving on [^:]+:(\d+)/.exec(log);
-      const f = /foxglove bridge on ws:\/\/[^:]+:(\d+)/.exec(log);
-      if (t) tcp = Number(t[1]);
-      if (f) fox = Number(f[1]);
-      if (tcp && fox) resolve({ proc, tcp, fox, log: () => log });
-    };
-    proc.stdout.on("data", onData);
-    proc.stderr.on("data", onData);
-    proc.on("exit", (code) => reject(new Error(`obms exited (${code}) before serving:\n${log}`)));
-  });
+async function startObms() {
+  const proc = await interop.startObms(obmsBin, [
+    "--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"),
+    "--listen", "127.0.0.1:0", "--foxglove", "127.0.0.1:0", "--clock", "real", "--log-level", "info",
+  ], { foxglove: true });
+  return { proc, tcp: proc.tcp, fox: proc.fox, log: proc.log };
 }
 
 // A TCP monitor (PROTOCOL.md): hello, subscribe at the control rate, and
@@ -334,13 +313,11 @@ async function main() {
     check(bad.closed !== null, "bridge clients are closed at shutdown");
     mon.sock.destroy();
   } catch (e) {
-    failures += 1;
-    console.log(`FAIL ${e.message}`);
+    fail(e.message);
     console.log(obms.log().split("\n").slice(-20).join("\n"));
     obms.proc.kill("SIGKILL");
   }
-  console.log(failures === 0 ? "all checks passed" : `${failures} check(s) failed`);
-  process.exit(failures === 0 ? 0 : 1);
+  finish();
 }
 
 main().catch((e) => {

@@ -9,6 +9,7 @@
 "use strict";
 
 const { spawn, execFileSync } = require("child_process");
+const { check, fail, finish, sleep } = require("../support/interop");
 const fs = require("fs");
 const os = require("os");
 const path = require("path");
@@ -21,13 +22,6 @@ try {
 }
 
 const [obmsBin, storeBin, root] = process.argv.slice(2);
-let failures = 0;
-function check(cond, what) {
-  console.log(`${cond ? "ok  " : "FAIL"} ${what}`);
-  if (!cond) failures += 1;
-}
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
-
 function bufferReadable(buf) {
   return {
     size: async () => BigInt(buf.length),
@@ -151,13 +145,11 @@ async function main() {
     } catch (e) { err = e.stderr.toString(); }
     check(/99/.test(err) && !fs.existsSync(path.join(dir, "none.mcap")), `a missing session is an error naming it (${err.trim()})`);
   } catch (e) {
-    failures += 1;
-    console.log(`FAIL ${e.stack || e}`);
+    fail(e.stack || e);
   } finally {
     fs.rmSync(dir, { recursive: true, force: true });
   }
-  console.log(failures === 0 ? "all checks passed" : `${failures} check(s) failed`);
-  process.exit(failures === 0 ? 0 : 1);
+  finish();
 }
 
 main();

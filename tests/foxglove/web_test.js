@@ -5,7 +5,10 @@
 //   (with SCREENSHOT, also writes the desktop screenshot there)
 "use strict";
 
-const { spawn, execFile } = require("child_process");
+const { execFile } = require("child_process");
+const interop = require("../support/interop");
+
+const { check, fail, finish, sleep } = interop;
 const fs = require("fs");
 const http = require("http");
 const net = require("net");
@@ -13,32 +16,15 @@ const os = require("os");
 const path = require("path");
 
 const [obmsBin, root, shotOut] = process.argv.slice(2);
-let failures = 0;
-function check(cond, what) {
-  console.log(`${cond ? "ok  " : "FAIL"} ${what}`);
-  if (!cond) failures += 1;
-}
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 const chromium = ["chromium", "chromium-browser"].find((c) => {
   try { require("child_process").execFileSync("which", [c], { stdio: "ignore" }); return true; } catch (e) { return false; }
 });
 
-function startObms() {
-  return new Promise((resolve, reject) => {
-    const proc = spawn(obmsBin, ["--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"), "--listen", "127.0.0.1:0",
-                                 "--foxglove", "127.0.0.1:0", "--clock", "real"]);
-    let log = "", tcp = 0, fox = 0;
-    const on = (d) => {
-      log += d;
-      const t = /obms serving on [^:]+:(\d+)/.exec(log), f = /foxglove bridge on ws:\/\/[^:]+:(\d+)/.exec(log);
-      if (t) tcp = Number(t[1]);
-      if (f) fox = Number(f[1]);
-      if (tcp && fox) resolve({ proc, tcp, fox });
-    };
-    proc.stdout.on("data", on);
-    proc.stderr.on("data", on);
-    proc.on("exit", (c) => reject(new Error(`obms exited ${c}: ${log}`)));
-  });
+async function startObms() {
+  const proc = await interop.startObms(obmsBin, ["--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"),
+                                                 "--listen", "127.0.0.1:0", "--foxglove", "127.0.0.1:0", "--clock", "real"],
+                                       { foxglove: true });
+  return { proc, tcp: proc.tcp, fox: proc.fox };
 }
 
 function monitor(port) {
@@ -161,14 +147,12 @@ async function main() {
     drive.stop();
     mon.sock.destroy();
   } catch (e) {
-    failures += 1;
-    console.log(`FAIL ${e.stack || e}`);
+    fail(e.stack || e);
   } finally {
     obms.proc.kill("SIGTERM");
     fs.rmSync(dir, { recursive: true, force: true });
   }
-  console.log(failures === 0 ? "all checks passed" : `${failures} check(s) failed`);
-  process.exit(failures === 0 ? 0 : 1);
+  finish();
 }
 
 main();

@@ -22,6 +22,17 @@ std::string error_of(const std::string& text) {
   return r.error().message;
 }
 
+// Ranges are validate()'s (obms checks them at start-up, after the flags):
+// `text` parses, and validate() refuses it; the message.
+std::string invalid_of(const std::string& text) {
+  auto c = parse_config(text, "obms.toml");
+  EXPECT_TRUE(c) << c.error().message;
+  if (!c) return {};
+  auto v = validate(*c);
+  EXPECT_FALSE(v) << "accepted: " << text;
+  return v ? std::string() : v.error().message;
+}
+
 TEST(ObmsConfig, UnknownKeyInEachTableNamesFileTableAndKey) {
   EXPECT_EQ(error_of("[server]\nlisen = \"127.0.0.1:7411\"\n").rfind("obms.toml: [server] unknown key 'lisen' (known: listen, ",
                                                                   0),
@@ -154,18 +165,9 @@ TEST(ObmsConfig, FoxgloveBridgeValuesAreCheckedNamingTheKey) {
             0u);
   EXPECT_EQ(error_of("[foxglove]\nlisten = \"host:99999\"\n"),
             "obms.toml: foxglove.listen: listen address 'host:99999': port must be 0..65535");
-  // Ranges are validate()'s (obms checks them at start-up, after the flags).
-  auto invalid = [](const std::string& text) {
-    auto c = parse_config(text, "obms.toml");
-    EXPECT_TRUE(c) << c.error().message;
-    if (!c) return std::string();
-    auto v = validate(*c);
-    EXPECT_FALSE(v) << "accepted: " << text;
-    return v ? std::string() : v.error().message;
-  };
-  EXPECT_NE(invalid("[foxglove]\nrate_hz = -1.0\n").find("foxglove.rate_hz"), std::string::npos);
-  EXPECT_NE(invalid("[foxglove]\nqueue_messages = 0\n").find("foxglove.queue_messages"), std::string::npos);
-  EXPECT_NE(invalid("[foxglove]\nmax_message_bytes = 10\n").find("foxglove.max_message_bytes"), std::string::npos);
+  EXPECT_NE(invalid_of("[foxglove]\nrate_hz = -1.0\n").find("foxglove.rate_hz"), std::string::npos);
+  EXPECT_NE(invalid_of("[foxglove]\nqueue_messages = 0\n").find("foxglove.queue_messages"), std::string::npos);
+  EXPECT_NE(invalid_of("[foxglove]\nmax_message_bytes = 10\n").find("foxglove.max_message_bytes"), std::string::npos);
   EXPECT_NE(error_of("[learning]\nsonar_horizon_m = -2.0\n").find("sonar_horizon_m"), std::string::npos);
   EXPECT_NE(error_of("[foxglove]\nenabled = 1\n").find("foxglove"), std::string::npos);
 }
@@ -188,19 +190,11 @@ TEST(ObmsConfig, MqttIsOffByDefaultAndRead) {
 
 TEST(ObmsConfig, MqttValuesAndPasswordFileAreChecked) {
   EXPECT_EQ(error_of("[mqtt]\nbrokr = \"x:1\"\n").rfind("obms.toml: [mqtt] unknown key 'brokr' (known: enabled, broker", 0), 0u);
-  auto invalid = [](const std::string& text) {
-    auto c = parse_config(text, "obms.toml");
-    EXPECT_TRUE(c) << c.error().message;
-    if (!c) return std::string();
-    auto v = validate(*c);
-    EXPECT_FALSE(v) << "accepted: " << text;
-    return v ? std::string() : v.error().message;
-  };
-  EXPECT_NE(invalid("[mqtt]\nname = \"a/b\"\n").find("mqtt.name"), std::string::npos);
-  EXPECT_NE(invalid("[mqtt]\ntopic_prefix = \"obms/#\"\n").find("mqtt.topic_prefix"), std::string::npos);
-  EXPECT_NE(invalid("[mqtt]\nkeepalive_s = 1.0\n").find("mqtt.keepalive_s"), std::string::npos);
-  EXPECT_NE(invalid("[mqtt]\ntls_cert_file = \"c.pem\"\n").find("mqtt.tls_cert_file"), std::string::npos);
-  EXPECT_NE(invalid("[mqtt]\nreconnect_min_s = 5.0\nreconnect_max_s = 1.0\n").find("mqtt.reconnect_min_s"), std::string::npos);
+  EXPECT_NE(invalid_of("[mqtt]\nname = \"a/b\"\n").find("mqtt.name"), std::string::npos);
+  EXPECT_NE(invalid_of("[mqtt]\ntopic_prefix = \"obms/#\"\n").find("mqtt.topic_prefix"), std::string::npos);
+  EXPECT_NE(invalid_of("[mqtt]\nkeepalive_s = 1.0\n").find("mqtt.keepalive_s"), std::string::npos);
+  EXPECT_NE(invalid_of("[mqtt]\ntls_cert_file = \"c.pem\"\n").find("mqtt.tls_cert_file"), std::string::npos);
+  EXPECT_NE(invalid_of("[mqtt]\nreconnect_min_s = 5.0\nreconnect_max_s = 1.0\n").find("mqtt.reconnect_min_s"), std::string::npos);
   // The password file: readable by others is refused, 0600 is read.
   const std::string dir = ::testing::TempDir();
   const std::string open = dir + "/obms-mqtt-open.pw", closed = dir + "/obms-mqtt-closed.pw";
