@@ -16,7 +16,7 @@ constexpr double kGravity_m_s2 = 9.81;
 // the sign change so a robot at rest stays at rest without chatter.
 constexpr double kFrictionSmoothing_rad_s = 0.05;
 
-std::string fmt(double v) {
+std::string value_text(double v) {
   std::ostringstream o;
   o << v;
   return o.str();
@@ -35,11 +35,11 @@ bool non_negative(double v) { return std::isfinite(v) && v >= 0.0; }
 
 common::Result<void> validate(const BodySpec& b, const SimOptions& o) {
   const auto need_pos = [](const char* f, double v) -> common::Result<void> {
-    if (!positive(v)) return bad(f, "must be a finite number > 0, got " + fmt(v));
+    if (!positive(v)) return bad(f, "must be a finite number > 0, got " + value_text(v));
     return {};
   };
   const auto need_nonneg = [](const char* f, double v) -> common::Result<void> {
-    if (!non_negative(v)) return bad(f, "must be a finite number >= 0, got " + fmt(v));
+    if (!non_negative(v)) return bad(f, "must be a finite number >= 0, got " + value_text(v));
     return {};
   };
   common::Result<void> r;
@@ -50,7 +50,7 @@ common::Result<void> validate(const BodySpec& b, const SimOptions& o) {
   OBMS_CHECK(need_pos("robot.wheel_radius_m", b.wheel_radius_m));
   OBMS_CHECK(need_pos("robot.wheel_base_m", b.wheel_base_m));
   if (b.wheel_base_m > 2.0 * b.body_radius_m)
-    return bad("robot.wheel_base_m", "wheels must fit inside the body: " + fmt(b.wheel_base_m) + " > 2 * body_radius_m");
+    return bad("robot.wheel_base_m", "wheels must fit inside the body: " + value_text(b.wheel_base_m) + " > 2 * body_radius_m");
   OBMS_CHECK(need_pos("robot.max_wheel_speed_rad_s", b.max_wheel_speed_rad_s));
   if (b.encoder_ticks_per_rev == 0) return bad("robot.encoder_ticks_per_rev", "must be >= 1");
   OBMS_CHECK(need_pos("robot.sonar_ping_interval_s", b.sonar_ping_interval_s));
@@ -61,30 +61,30 @@ common::Result<void> validate(const BodySpec& b, const SimOptions& o) {
     const std::string f = "robot.sonars[" + std::to_string(i) + "]";
     if (!std::isfinite(s.angle_deg)) return bad(f + ".angle_deg", "must be finite");
     if (!(std::isfinite(s.half_angle_deg) && s.half_angle_deg > 0.0 && s.half_angle_deg < 90.0))
-      return bad(f + ".half_angle_deg", "must be in (0, 90), got " + fmt(s.half_angle_deg));
-    if (!non_negative(s.min_range_m)) return bad(f + ".min_range_m", "must be >= 0, got " + fmt(s.min_range_m));
+      return bad(f + ".half_angle_deg", "must be in (0, 90), got " + value_text(s.half_angle_deg));
+    if (!non_negative(s.min_range_m)) return bad(f + ".min_range_m", "must be >= 0, got " + value_text(s.min_range_m));
     if (!(std::isfinite(s.max_range_m) && s.max_range_m > s.min_range_m))
-      return bad(f + ".max_range_m", "must be > min_range_m (" + fmt(s.min_range_m) + "), got " + fmt(s.max_range_m));
+      return bad(f + ".max_range_m", "must be > min_range_m (" + value_text(s.min_range_m) + "), got " + value_text(s.max_range_m));
   }
 
   OBMS_CHECK(need_pos("sim.physics_rate_hz", o.physics_rate_hz));
-  if (o.physics_rate_hz > 1e6) return bad("sim.physics_rate_hz", "must be <= 1e6, got " + fmt(o.physics_rate_hz));
+  if (o.physics_rate_hz > 1e6) return bad("sim.physics_rate_hz", "must be <= 1e6, got " + value_text(o.physics_rate_hz));
   OBMS_CHECK(need_pos("sim.pid.rate_hz", o.pid.rate_hz));
   {
     const double ratio = o.physics_rate_hz / o.pid.rate_hz;
     if (ratio < 1.0 - 1e-9 || std::abs(ratio - std::round(ratio)) > 1e-6)
-      return bad("sim.pid.rate_hz", "physics_rate_hz (" + fmt(o.physics_rate_hz) + ") must be a whole multiple of it, got " +
-                                        fmt(o.pid.rate_hz));
+      return bad("sim.pid.rate_hz", "physics_rate_hz (" + value_text(o.physics_rate_hz) + ") must be a whole multiple of it, got " +
+                                        value_text(o.pid.rate_hz));
   }
   OBMS_CHECK(need_nonneg("sim.pid.kp", o.pid.kp));
   OBMS_CHECK(need_nonneg("sim.pid.ki", o.pid.ki));
   OBMS_CHECK(need_nonneg("sim.pid.kd", o.pid.kd));
   OBMS_CHECK(need_pos("sim.pid.speed_window_s", o.pid.speed_window_s));
   if (o.pid.speed_window_s * o.pid.rate_hz < 1.0 - 1e-9 || o.pid.speed_window_s > 1.0)
-    return bad("sim.pid.speed_window_s", "must be between one PID period and 1 s, got " + fmt(o.pid.speed_window_s));
+    return bad("sim.pid.speed_window_s", "must be between one PID period and 1 s, got " + value_text(o.pid.speed_window_s));
   if (b.sonar_ping_interval_s * o.physics_rate_hz < 1.0 - 1e-9)
-    return bad("robot.sonar_ping_interval_s", "must be at least one physics substep (" + fmt(1.0 / o.physics_rate_hz) +
-                                                  " s), got " + fmt(b.sonar_ping_interval_s));
+    return bad("robot.sonar_ping_interval_s", "must be at least one physics substep (" + value_text(1.0 / o.physics_rate_hz) +
+                                                  " s), got " + value_text(b.sonar_ping_interval_s));
   OBMS_CHECK(need_pos("sim.motor.stall_torque_nm", o.motor.stall_torque_nm));
   OBMS_CHECK(need_pos("sim.motor.no_load_speed_rad_s", o.motor.no_load_speed_rad_s));
   OBMS_CHECK(need_pos("sim.motor.max_torque_nm", o.motor.max_torque_nm));
@@ -93,7 +93,7 @@ common::Result<void> validate(const BodySpec& b, const SimOptions& o) {
   OBMS_CHECK(need_nonneg("sim.noise.sonar_sigma_fraction", o.noise.sonar_sigma_fraction));
   OBMS_CHECK(need_nonneg("sim.noise.sonar_dropout_probability", o.noise.sonar_dropout_probability));
   if (o.noise.sonar_dropout_probability > 1.0)
-    return bad("sim.noise.sonar_dropout_probability", "must be <= 1, got " + fmt(o.noise.sonar_dropout_probability));
+    return bad("sim.noise.sonar_dropout_probability", "must be <= 1, got " + value_text(o.noise.sonar_dropout_probability));
   OBMS_CHECK(need_nonneg("sim.noise.compass_sigma_deg", o.noise.compass_sigma_deg));
   OBMS_CHECK(need_nonneg("sim.noise.caster_sigma_deg", o.noise.caster_sigma_deg));
   OBMS_CHECK(need_nonneg("sim.noise_scale", o.noise_scale));
@@ -102,7 +102,7 @@ common::Result<void> validate(const BodySpec& b, const SimOptions& o) {
   for (const auto& [name, value] : {std::pair{"sim.wheel_error.left_radius_fraction", o.wheel_error.left_radius_fraction},
                                     std::pair{"sim.wheel_error.right_radius_fraction", o.wheel_error.right_radius_fraction},
                                     std::pair{"sim.wheel_error.base_fraction", o.wheel_error.base_fraction}}) {
-    if (!std::isfinite(value) || std::abs(value) > 0.2) return bad(name, "must be within -0.2 .. 0.2, got " + fmt(value));
+    if (!std::isfinite(value) || std::abs(value) > 0.2) return bad(name, "must be within -0.2 .. 0.2, got " + value_text(value));
   }
   if (b.wheel_base_m * (1.0 + o.wheel_error.base_fraction) > 2.0 * b.body_radius_m)
     return bad("sim.wheel_error.base_fraction", "the true wheel base must fit inside the body");
@@ -112,7 +112,7 @@ common::Result<void> validate(const BodySpec& b, const SimOptions& o) {
   OBMS_CHECK(need_pos("sim.caster_trail_m", o.caster_trail_m));
   OBMS_CHECK(need_pos("sim.scm_sample_period_s", o.scm_sample_period_s));
   if (o.scm_sample_period_s * o.physics_rate_hz < 1.0 - 1e-9)
-    return bad("sim.scm_sample_period_s", "must be at least one physics substep, got " + fmt(o.scm_sample_period_s));
+    return bad("sim.scm_sample_period_s", "must be at least one physics substep, got " + value_text(o.scm_sample_period_s));
   if (o.bumper_count < 1 || o.bumper_count > 8)
     return bad("sim.bumper_count", "must be 1..8, got " + std::to_string(o.bumper_count));
   OBMS_CHECK(need_nonneg("sim.contact_margin_m", o.contact_margin_m));
@@ -188,8 +188,8 @@ common::Result<void> Simulation::place(const Pose& pose) {
     return common::fail("bad_pose", "pose must be finite");
   const Vec2 c{pose.x_m, pose.y_m};
   if (world_.overlaps(c, body_.body_radius_m))
-    return common::fail("collision", "a body of radius " + fmt(body_.body_radius_m) + " m at (" + fmt(pose.x_m) + ", " +
-                                         fmt(pose.y_m) + ") overlaps an obstacle in world '" + world_.name + "'");
+    return common::fail("collision", "a body of radius " + value_text(body_.body_radius_m) + " m at (" + value_text(pose.x_m) + ", " +
+                                         value_text(pose.y_m) + ") overlaps an obstacle in world '" + world_.name + "'");
   pose_ = Pose{pose.x_m, pose.y_m, wrap_rad(pose.heading_rad)};
   v_m_s_ = 0.0;
   w_rad_s_ = 0.0;

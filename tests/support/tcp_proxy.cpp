@@ -17,7 +17,9 @@ namespace asio = boost::asio;
 using tcp = asio::ip::tcp;
 using SteadyTime = std::chrono::steady_clock::time_point;
 
-namespace {
+// Named, not anonymous: TcpProxy::Impl (external linkage) holds these types,
+// which a unity build (CI's sanitizer trees) would flag as subobject-linkage.
+namespace proxy_detail {
 
 // One direction of one connection: reads `from`, holds each chunk until it
 // is due, writes it to `to`. One write in flight; chunks stay in order.
@@ -94,7 +96,10 @@ struct Pipe {
   tcp::socket server;
 };
 
-}  // namespace
+}  // namespace proxy_detail
+
+using proxy_detail::Direction;
+using proxy_detail::Pipe;
 
 struct TcpProxy::Impl {
   explicit Impl(std::uint16_t target) : acceptor(io, tcp::endpoint(asio::ip::address_v4::loopback(), 0)), target_port(target) {}

@@ -13,7 +13,6 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <numbers>
 #include <random>
 #include <sstream>
 
@@ -26,7 +25,6 @@ namespace {
 namespace fs = std::filesystem;
 using proto::Json;
 
-constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 constexpr std::chrono::milliseconds kTickTimeout{20000};
 
 common::Error bad_argument(const std::string& what) { return common::fail("bad_argument", what); }
@@ -109,7 +107,7 @@ std::string default_obms_binary() {
 
 sim::Pose truth_pose(const proto::Telemetry& t) {
   if (!t.truth) return {};
-  return {t.truth->x_m, t.truth->y_m, t.truth->heading_deg / kDegPerRad};
+  return {t.truth->x_m, t.truth->y_m, sim::deg_to_rad(t.truth->heading_deg)};
 }
 
 class Runner {
@@ -288,7 +286,7 @@ common::Result<RunRecord> Runner::run_one(const std::string& kind, int round, in
   const bool evaluation = kind == "trial" || kind == "test";
   if (auto r = request("sim_noise", Json{{"scale", evaluation ? config_.noise : config_.demo_noise}}); !r)
     return r.error();
-  if (auto r = request("sim_place", Json{{"x", start.x_m}, {"y", start.y_m}, {"heading_deg", start.heading_rad * kDegPerRad}});
+  if (auto r = request("sim_place", Json{{"x", start.x_m}, {"y", start.y_m}, {"heading_deg", sim::rad_to_deg(start.heading_rad)}});
       !r)
     return r.error();
   if (auto r = request("set_learning", Json{{"on", false}}); !r) return r.error();
@@ -519,7 +517,7 @@ common::Result<Report> Runner::run() {
 
 Json pose_json(const sim::Pose& p) {
   auto r3 = [](double v) { return std::round(v * 1000.0) / 1000.0; };
-  return Json::array({r3(p.x_m), r3(p.y_m), r3(p.heading_rad * kDegPerRad)});
+  return Json::array({r3(p.x_m), r3(p.y_m), r3(sim::rad_to_deg(p.heading_rad))});
 }
 
 Json trial_json(const RunRecord& r) {
@@ -618,7 +616,7 @@ std::vector<sim::Pose> perturbed_starts(const sim::World& world, int count, doub
       if (attempt > 0 && attempt % 50 == 0) scale *= 0.5;  // a tight spot: smaller offsets
       p.x_m = base.x_m + scale * jitter_m * unit(rng);
       p.y_m = base.y_m + scale * jitter_m * unit(rng);
-      p.heading_rad = base.heading_rad + scale * jitter_deg / kDegPerRad * unit(rng);
+      p.heading_rad = base.heading_rad + scale * sim::deg_to_rad(jitter_deg) * unit(rng);
       bool reused = false;
       for (const auto& a : avoid) {
         reused = reused || (std::abs(a.x_m - p.x_m) < 1e-3 && std::abs(a.y_m - p.y_m) < 1e-3 &&
