@@ -13,6 +13,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <random>
 #include <sstream>
 
@@ -107,7 +108,7 @@ std::string default_obms_binary() {
 
 sim::Pose truth_pose(const proto::Telemetry& t) {
   if (!t.truth) return {};
-  return {t.truth->x_m, t.truth->y_m, sim::deg_to_rad(t.truth->heading_deg)};
+  return {t.truth->x_m, t.truth->y_m, t.truth->heading_deg / kDegPerRad};
 }
 
 class Runner {
@@ -286,7 +287,7 @@ common::Result<RunRecord> Runner::run_one(const std::string& kind, int round, in
   const bool evaluation = kind == "trial" || kind == "test";
   if (auto r = request("sim_noise", Json{{"scale", evaluation ? config_.noise : config_.demo_noise}}); !r)
     return r.error();
-  if (auto r = request("sim_place", Json{{"x", start.x_m}, {"y", start.y_m}, {"heading_deg", sim::rad_to_deg(start.heading_rad)}});
+  if (auto r = request("sim_place", Json{{"x", start.x_m}, {"y", start.y_m}, {"heading_deg", start.heading_rad * kDegPerRad}});
       !r)
     return r.error();
   if (auto r = request("set_learning", Json{{"on", false}}); !r) return r.error();
@@ -517,7 +518,7 @@ common::Result<Report> Runner::run() {
 
 Json pose_json(const sim::Pose& p) {
   auto r3 = [](double v) { return std::round(v * 1000.0) / 1000.0; };
-  return Json::array({r3(p.x_m), r3(p.y_m), r3(sim::rad_to_deg(p.heading_rad))});
+  return Json::array({r3(p.x_m), r3(p.y_m), r3(p.heading_rad * kDegPerRad)});
 }
 
 Json trial_json(const RunRecord& r) {
@@ -616,7 +617,7 @@ std::vector<sim::Pose> perturbed_starts(const sim::World& world, int count, doub
       if (attempt > 0 && attempt % 50 == 0) scale *= 0.5;  // a tight spot: smaller offsets
       p.x_m = base.x_m + scale * jitter_m * unit(rng);
       p.y_m = base.y_m + scale * jitter_m * unit(rng);
-      p.heading_rad = base.heading_rad + scale * sim::deg_to_rad(jitter_deg) * unit(rng);
+      p.heading_rad = base.heading_rad + scale * jitter_deg / kDegPerRad * unit(rng);
       bool reused = false;
       for (const auto& a : avoid) {
         reused = reused || (std::abs(a.x_m - p.x_m) < 1e-3 && std::abs(a.y_m - p.y_m) < 1e-3 &&

@@ -137,7 +137,7 @@ bool StrayMonitor::update(const sim::Pose& truth, std::span<const double> sonar_
                           std::span<const double> sonar_angles_deg) noexcept {
   const Projection p = track_->project({truth.x_m, truth.y_m}, s_m_ - 0.2, s_m_ + 1.5);
   s_m_ = std::max(s_m_ - 0.2, p.s_m);
-  const double heading_error_deg = sim::rad_to_deg(std::abs(wrap_pi(truth.heading_rad - track_->heading_at(s_m_))));
+  const double heading_error_deg = std::abs(wrap_pi(truth.heading_rad - track_->heading_at(s_m_))) * kDegPerRad;
   double front_m = 1e9;
   for (std::size_t i = 0; i < sonar_m.size() && i < sonar_angles_deg.size(); ++i) {
     if (std::abs(sonar_angles_deg[i]) <= 30.0) front_m = std::min(front_m, sonar_m[i]);

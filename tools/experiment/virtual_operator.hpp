@@ -15,6 +15,7 @@
 // the tick period it was constructed for; no allocation after reset().
 
 #include <cstdint>
+#include <numbers>
 #include <random>
 #include <span>
 #include <vector>
@@ -24,6 +25,12 @@
 #include "tools/experiment/route_track.hpp"
 
 namespace experiment {
+
+/// [deg/rad]. One definition for the tool's sources (a unity build joins
+/// them); every report since the tool began converts with it, so keep the
+/// arithmetic (x / kDegPerRad, x * kDegPerRad) as it is: trials are chaotic
+/// enough that a different rounding of a start heading changes results.
+inline constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 
 /// How the virtual operator drives.
 struct OperatorOptions {
