@@ -407,6 +407,21 @@ TEST(WorldgenRanges, RoomClutterAndLength) {
       EXPECT_GE(t["turn_deg"].get<double>(), 15.0);
       EXPECT_LE(t["turn_deg"].get<double>(), 35.0);
     }
+    // The route merges from an off-centre start onto the centre line, so
+    // the side it turns to first is the side with more room (the geometry
+    // decides it, not a coin flip): start at least 0.5 m off the middle,
+    // goal on the middle, first turn towards it, second turn back.
+    const double middle = gw.drawn["room_width_m"].get<double>() / 2.0;
+    const double off = w->route.front().y - middle;
+    EXPECT_GE(std::abs(off), 0.5 - 0.005) << gw.name;
+    EXPECT_NEAR(std::abs(off), gw.drawn["merge_m"].get<double>(), 0.006) << gw.name;
+    EXPECT_NEAR(w->route.back().y, middle, 0.006) << gw.name;
+    EXPECT_NEAR(w->goal.centre.y, middle, 0.006) << gw.name;
+    const auto& turns = gw.drawn["turns"];
+    ASSERT_EQ(turns.size(), 2u) << gw.name;
+    EXPECT_EQ(turns[0]["side"], off < 0 ? "left" : "right") << gw.name;
+    EXPECT_NE(turns[0]["side"], turns[1]["side"]) << gw.name;
+    EXPECT_EQ(gw.drawn["merge_side"], turns[0]["side"]) << gw.name;
   }
 }
 

@@ -41,6 +41,10 @@ constexpr double kObstacleOffsetM = 0.40;  // obstacles: centre at most this far
 constexpr double kObstacleMinOffsetM = 0.25;
 constexpr Range kObstacleRoomWidth{3.8, 4.2};
 constexpr Range kClutterRoomWidth{4.0, 5.0};
+// room: the start is at least this far off the centre line, so the side the
+// route merges to is plain to the side sonars (a 4 - 5 m room puts the
+// nearer long wall 0.5 m or more closer than the farther).
+constexpr double kRoomMinMergeM = 0.5;
 
 std::string num(double v) {
   char buf[32];
@@ -293,77 +297,46 @@ common::Result<Candidate> draw_obstacles(const Params& p, const std::string& nam
   return cand;
 }
 
-// ---- room: clutter off a route with gentle turns ----
+// ---- room: clutter off a route that merges to the room's middle ----
 
 common::Result<Candidate> draw_room(const Params& p, const std::string& name, Rng& rng) {
   const double c = p.clearance_m;
   const double length = rng.quantized(p.length_m.min, p.length_m.max, 0.05);
   const double width = rng.quantized(kClutterRoomWidth.min, kClutterRoomWidth.max, 0.05);
-  const int turns = rng.integer(1, 2);
-  struct Turn {
-    double deg;
-    int side;
-    double radius;
-  };
-  std::vector<Turn> turn(static_cast<std::size_t>(turns));
-  for (auto& t : turn) {
-    t.deg = rng.quantized(p.turn_deg.min, p.turn_deg.max, 1.0);
-    t.side = rng.sign();
-    t.radius = rng.quantized(1.0, 2.0, 0.05);
-  }
-  // Two turns the same way add up; past 50 deg the second turns back instead.
-  if (turns == 2 && turn[0].side == turn[1].side && turn[0].deg + turn[1].deg > 50.0) turn[1].side = -turn[0].side;
+  // The route starts off the room's centre line and merges onto it: a turn
+  // towards the middle, a straight, the same turn back, then straight on
+  // along the centre line to the goal. Where it turns is the geometry's
+  // (the robot starts nearer one long wall, which the side sonars see), not
+  // a coin flip: a route turning to a side drawn at random would ask two
+  // worlds that look alike to the robot for opposite turns, and no policy
+  // taught in one could be driven in the other (etc/worlds/README.md).
+  const double deg = rng.quantized(p.turn_deg.min, p.turn_deg.max, 1.0);
+  const int merge_side = rng.sign();  // +1: the start is south of the middle and the route turns left (north) first
+  const double r1 = rng.quantized(1.0, 2.0, 0.05);
+  const double r2 = rng.quantized(1.0, 2.0, 0.05);
   const double between = rng.quantized(0.5, 1.5, 0.05);
-  const double goal_x = length - kRoomGoalFromWallM;
-  // The route for a first straight of `first` m starting at height y0: the
-  // turns, then straight on to x = goal_x.
-  auto build = [&](double first, double y0) {
-    Path path({kRoomStartXM, y0}, 0.0);
-    path.straight(first);
-    for (std::size_t i = 0; i < turn.size(); ++i) {
-      if (i > 0) path.straight(between);
-      path.arc(turn[i].radius, turn[i].side * sim::deg_to_rad(turn[i].deg));
-    }
-    path.straight((goal_x - path.end().x) / std::cos(path.end_heading()));
-    return path;
-  };
-  auto height = [&](double first) {  // [m] how far the route climbs or falls
-    const Path path = build(first, 0.0);
-    double ymin = 0.0, ymax = 0.0;
-    for (const auto& q : path.sample(0.0, path.length(), kRouteStepM, kArcStepRad)) {
-      ymin = std::min(ymin, q.y);
-      ymax = std::max(ymax, q.y);
-    }
-    return std::pair{ymin, ymax};
-  };
+  const double theta = sim::deg_to_rad(deg);
+  const double merge = (r1 + r2) * (1.0 - std::cos(theta)) + between * std::sin(theta);  // [m] y gained
+  const double merge_dx = (r1 + r2) * std::sin(theta) + between * std::cos(theta);      // [m] x it takes
+  if (merge < kRoomMinMergeM)
+    return no_draw("the merge to the middle is " + num2(merge) + " m, less than " + num(kRoomMinMergeM) + " m");
   const double band_lo = kBodyRadiusM + c + kDesignMarginM;
-  const double band = width - 2.0 * band_lo;
-  // The first straight: at least 1 m, short enough to leave 0.8 m of
-  // straight before the goal, long enough for the route to fit across the
-  // room (a later turn climbs less). Drawn uniformly in what is left.
+  const double y0 = width / 2.0 - merge_side * merge;
+  if (y0 < band_lo || y0 > width - band_lo) return no_draw("the merge does not fit across the room");
+  // The first straight: at least 1 m, leaving at least 0.8 m of straight on
+  // the centre line before the goal. Drawn uniformly in between.
   constexpr double kFirstMin = 1.0;
   constexpr double kLastMin = 0.8;
-  const Path shortest = build(kFirstMin, 0.0);
-  const double first_max = kFirstMin + (shortest.pieces().back().length_m - kLastMin) * std::cos(shortest.end_heading());
-  if (shortest.pieces().back().radius_m != 0.0 || first_max < kFirstMin)
-    return no_draw("the turns leave no straight run to the goal");
-  auto fits = [&](double first) {
-    const auto [lo, hi] = height(first);
-    return hi - lo <= band;
-  };
-  if (!fits(first_max)) return no_draw("the route does not fit across the room");
-  double first_min = kFirstMin;
-  if (!fits(first_min)) {
-    double bad = first_min, good = first_max;  // the climb shrinks as the turns move on
-    for (int i = 0; i < 40; ++i) (fits((bad + good) / 2.0) ? good : bad) = (bad + good) / 2.0;
-    first_min = std::ceil(good * 100.0) / 100.0;
-    if (first_min > first_max) return no_draw("the route does not fit across the room");
-  }
-  const double first = rng.quantized(first_min, first_max, 0.01);
-  const auto [ymin, ymax] = height(first);
-  if (ymax - ymin > band) return no_draw("the route does not fit across the room");
-  const double y0 = rng.quantized(band_lo - ymin, width - band_lo - ymax, 0.01);
-  const Path path = build(first, y0);
+  const double goal_x = length - kRoomGoalFromWallM;
+  const double first_max = goal_x - kRoomStartXM - merge_dx - kLastMin;
+  if (first_max < kFirstMin) return no_draw("the merge leaves no straight run to the goal");
+  const double first = rng.quantized(kFirstMin, first_max, 0.01);
+  Path path({kRoomStartXM, std::round(y0 * 100.0) / 100.0}, 0.0);
+  path.straight(first);
+  path.arc(r1, merge_side * theta);
+  path.straight(between);
+  path.arc(r2, -merge_side * theta);
+  path.straight(goal_x - path.end().x);
 
   Candidate cand;
   sim::World& w = cand.world;
@@ -433,13 +406,15 @@ common::Result<Candidate> draw_room(const Params& p, const std::string& name, Rn
   cand.drawn["room_length_m"] = length;
   cand.drawn["room_width_m"] = width;
   cand.drawn["first_straight_m"] = first;
-  if (turns == 2) cand.drawn["between_m"] = between;
+  cand.drawn["between_m"] = between;
+  cand.drawn["merge_m"] = std::round(merge * 1000.0) / 1000.0;
+  cand.drawn["merge_side"] = side_name(merge_side);
   auto tj = nlohmann::ordered_json::array();
-  for (const auto& t : turn) {
+  for (const auto& [r, sd] : {std::pair{r1, merge_side}, std::pair{r2, -merge_side}}) {
     nlohmann::ordered_json j;
-    j["turn_deg"] = t.deg;
-    j["side"] = side_name(t.side);
-    j["radius_m"] = t.radius;
+    j["turn_deg"] = deg;
+    j["side"] = side_name(sd);
+    j["radius_m"] = r;
     tj.push_back(j);
   }
   cand.drawn["turns"] = tj;
