@@ -44,7 +44,7 @@ TEST_P(RouteRun, EveryStartReachesTheGoalWithoutCollision) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Worlds, RouteRun, ::testing::Values("corridor", "obstacle", "figure8"));
+INSTANTIATE_TEST_SUITE_P(Worlds, RouteRun, ::testing::Values("corridor", "obstacle", "figure8", "figure8-open"));
 
 TEST(RunProgress, NeedsTheWaypointsInOrderThenTheGoal) {
   sim::World w;

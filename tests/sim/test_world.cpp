@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "sim/simulation.hpp"
 #include "sim/world.hpp"
 
 namespace {
@@ -175,7 +176,7 @@ TEST_P(ShippedWorld, LoadsWithStartsRouteAndGoalClearOfObstacles) {
   EXPECT_TRUE(w->in_goal(w->route.back()));
 }
 
-INSTANTIATE_TEST_SUITE_P(Worlds, ShippedWorld, ::testing::Values("corridor", "obstacle", "figure8"));
+INSTANTIATE_TEST_SUITE_P(Worlds, ShippedWorld, ::testing::Values("corridor", "obstacle", "figure8", "figure8-open"));
 
 TEST(ShippedWorlds, Figure8RouteCrossesItselfAtTheMiddle) {
   auto w = sim::load_world(kWorlds + "figure8.json");
@@ -187,6 +188,27 @@ TEST(ShippedWorlds, Figure8RouteCrossesItselfAtTheMiddle) {
     if (sim::norm(p - centre) < 1e-9) ++visits;
   EXPECT_EQ(visits, 3);  // start, the crossing half-way, the end
   EXPECT_EQ(w->circles.size(), 2u);
+}
+
+// figure8-open exists for its perceptual aliasing (etc/worlds/README.md):
+// from anywhere on the route the walls are out of the sonars' range, and at
+// the crossing so are both obstacles, so the only thing a sonar can see is
+// the obstacle being circled.
+TEST(ShippedWorlds, Figure8OpenKeepsEverythingButTheCircledObstacleOutOfSonarRange) {
+  auto w = sim::load_world(kWorlds + "figure8-open.json");
+  ASSERT_TRUE(w.ok()) << w.error().message;
+  const double range = sim::SonarSpec{}.max_range_m;  // the shipped robot's sonars
+  ASSERT_EQ(w->circles.size(), 2u);
+  for (std::size_t i = 0; i + 1 < w->route.size(); ++i) {
+    const sim::Vec2 a = w->route[i];
+    const sim::Vec2 b = w->route[i + 1];
+    for (int k = 0; k <= 20; ++k) {
+      const sim::Vec2 p = a + (k / 20.0) * (b - a);
+      for (const auto& wall : w->walls) EXPECT_GT(sim::distance(p, wall), range) << p.x << "," << p.y;
+    }
+  }
+  const sim::Vec2 crossing = w->route.front();
+  for (const auto& c : w->circles) EXPECT_GT(sim::distance(crossing, c), range);
 }
 
 }  // namespace

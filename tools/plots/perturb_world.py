@@ -6,9 +6,15 @@ written as world files (etc/worlds/README.md format).
                               that angle (the base world is 1.6 m, 90 deg)
   obstacle DX_M DY_M RADIUS_M the obstacle world with the obstacle moved by
                               (dx, dy) and of that radius (base 0, 0, 0.4)
+  figure8 SPACING_M MARGIN_M  the figure-8 (two obstacles, r 0.4 m, loops of
+                              radius 1.1 m) with the obstacles SPACING_M apart
+                              and the walls MARGIN_M beyond the loops (4 and
+                              1.4 give the base world's room, obstacles, loops
+                              and legs, with denser waypoints)
 
 usage: perturb_world.py corridor 1.2 90 -o FILE.json
        perturb_world.py obstacle 0.5 0 0.4 -o FILE.json
+       perturb_world.py figure8 8 3.9 --name figure8-open -o etc/worlds/figure8-open.json
 """
 import argparse
 import json
@@ -109,20 +115,81 @@ def obstacle(dx, dy, radius):
             "route": route, "goal": [6.5, 2.0, 0.4], "laps": 1}
 
 
+def figure8(spacing, margin):
+    """The figure-8 of etc/worlds/figure8.json drawn again: obstacles (r 0.4)
+    `spacing` apart on a horizontal line, the route loops round each at radius
+    1.1 m, clockwise round the right one and counter-clockwise round the left,
+    and its straight legs are the tangents from the crossing midway between
+    them. The room's walls stand `margin` beyond the loops on every side.
+    With spacing 8 and margin 3.9 nothing but the obstacle being circled is
+    within the sonars' 3 m when a loop must be left (etc/worlds/README.md,
+    figure8-open)."""
+    loop = 1.1
+    if not 2 * loop + 1.0 <= spacing <= 20:
+        fail(f"obstacle spacing {spacing} m: must be in [{2 * loop + 1.0:g}, 20] (the loops must not touch)")
+    if not 0.8 <= margin <= 10:
+        fail(f"wall margin {margin} m: must be in [0.8, 10]")
+    d = spacing / 2
+    width, height = 2 * (d + loop + margin), 2 * (loop + margin)
+    cx, cy = width / 2, height / 2
+    alpha = math.asin(loop / d)              # a leg's angle to the line of the obstacles
+    leg = math.sqrt(d * d - loop * loop)
+    route = [[r3(cx), r3(cy)]]
+
+    def straight(a, b):                      # waypoints about every 0.8 m, a excluded
+        n = max(1, math.ceil(math.dist(a, b) / 0.8))
+        for i in range(1, n + 1):
+            route.append([r3(a[0] + (b[0] - a[0]) * i / n), r3(a[1] + (b[1] - a[1]) * i / n)])
+
+    def arc(o, a0, sweep):                   # every 10 degrees at most, start excluded
+        n = max(1, math.ceil(abs(math.degrees(sweep)) / 10))
+        for i in range(1, n + 1):
+            a = a0 + sweep * i / n
+            route.append([r3(o[0] + loop * math.cos(a)), r3(o[1] + loop * math.sin(a))])
+
+    for side in (1, -1):                     # right loop clockwise, then left loop counter-clockwise
+        o = (cx + side * d, cy)
+        t_out = (cx + side * leg * math.cos(alpha), cy + leg * math.sin(alpha))
+        t_back = (t_out[0], cy - (t_out[1] - cy))
+        straight((cx, cy), t_out)
+        a_out = math.atan2(t_out[1] - o[1], t_out[0] - o[0])
+        a_back = math.atan2(t_back[1] - o[1], t_back[0] - o[0])
+        # Round the far side: clockwise (negative sweep) on the right.
+        sweep = (a_back - a_out) % (2 * math.pi) if side < 0 else -((a_out - a_back) % (2 * math.pi))
+        arc(o, a_out, sweep)
+        straight(t_back, (cx, cy))
+    heading = math.degrees(alpha)
+    back = (cx - 0.7 * math.cos(alpha), cy - 0.7 * math.sin(alpha))
+    starts = [[r3(cx), r3(cy), r3(heading)], [r3(cx + d + loop), r3(cy), -90], [r3(cx - d - loop), r3(cy), -90],
+              [r3(back[0]), r3(back[1]), r3(heading)]]
+    walls = [[0, 0, r3(width), 0], [r3(width), 0, r3(width), r3(height)], [r3(width), r3(height), 0, r3(height)],
+             [0, r3(height), 0, 0]]
+    return {"name": f"figure8-d{spacing:g}-m{margin:g}", "walls": walls,
+            "circles": [[r3(cx - d), r3(cy), 0.4], [r3(cx + d), r3(cy), 0.4]], "starts": starts,
+            "route": route, "goal": [r3(cx), r3(cy), 0.4], "laps": 1}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("kind", choices=["corridor", "obstacle"])
+    ap.add_argument("kind", choices=["corridor", "obstacle", "figure8"])
     ap.add_argument("values", nargs="+", type=float)
     ap.add_argument("-o", "--output", required=True)
+    ap.add_argument("--name", help="the world's name (default: the kind and values)")
     args = ap.parse_args()
     if args.kind == "corridor":
         if len(args.values) != 2:
             fail("corridor needs WIDTH_M TURN_DEG")
         world = corridor(*args.values)
+    elif args.kind == "figure8":
+        if len(args.values) != 2:
+            fail("figure8 needs SPACING_M MARGIN_M")
+        world = figure8(*args.values)
     else:
         if len(args.values) != 3:
             fail("obstacle needs DX_M DY_M RADIUS_M")
         world = obstacle(*args.values)
+    if args.name:
+        world["name"] = args.name
     with open(args.output, "w") as f:
         json.dump(world, f, indent=1)
         f.write("\n")
