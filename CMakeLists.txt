@@ -27,6 +27,10 @@ option(OBMS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer
 # option and a separate build tree (CI: build-tsan, the threaded suites only).
 option(OBMS_SANITIZE_THREAD "Build with ThreadSanitizer" OFF)
 option(OBMS_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+# The file-format fuzz targets (tools/fuzz_common/fuzz.cmake) with ASan (ON,
+# what CI builds) or with UBSan only (OFF): about 2.5 times the executions
+# per second, for long runs (tools/README.md, "Fuzz targets").
+option(OBMS_FUZZ_ASAN "File-format fuzz targets with AddressSanitizer (OFF: fuzzer+UBSan only)" ON)
 option(OBMS_BENCHMARKS "Build the Google Benchmark tools" ON)
 
 find_program(CCACHE_PROGRAM ccache)

@@ -18,8 +18,17 @@ function(obms_fuzz_target name)
     if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
       message(FATAL_ERROR "OBMS_FUZZ=ON needs clang++ (libFuzzer); configure with -DCMAKE_CXX_COMPILER=clang++-14")
     endif()
+    # OBMS_FUZZ_ASAN=OFF drops AddressSanitizer, for long runs, which it makes
+    # about 2.5 times faster: UBSan, the oracles, and libFuzzer's timeout, rss
+    # and malloc limits stay, but out-of-bounds accesses, use-after-free and
+    # leaks go undetected. CI keeps the default, ON.
+    if(OBMS_FUZZ_ASAN)
+      set(sanitizers fuzzer,address,undefined)
+    else()
+      set(sanitizers fuzzer,undefined)
+    endif()
     obms_executable(${name} SOURCES ${ARG_SOURCES} ${ARG_INSTRUMENT} DEPS ${ARG_DEPS})
-    target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
-    target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_compile_options(${name} PRIVATE -fsanitize=${sanitizers} -fno-sanitize-recover=undefined)
+    target_link_options(${name} PRIVATE -fsanitize=${sanitizers})
   endif()
 endfunction()
