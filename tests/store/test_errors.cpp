@@ -180,9 +180,14 @@ TEST(StoreErrors, LockHeldPastAllRetriesIsReportedAfterTheLastAttempt) {
   EXPECT_FALSE(st.writing_ok);
   EXPECT_EQ(st.write_failed, 100u);
   EXPECT_EQ(st.committed, 0u);
-  EXPECT_EQ(st.failed_commits, 1u);
-  EXPECT_EQ(st.batch_retries, 3u);
-  EXPECT_EQ(waits, (std::vector<std::chrono::milliseconds>{10ms, 20ms, 25ms}));  // doubled, capped
+  // The writer thread may cut the 100 samples into more than one batch
+  // (it commits whatever has arrived; under a sanitizer it starts sooner),
+  // and every batch gets the same three retries: waits doubled, capped.
+  ASSERT_GE(st.failed_commits, 1u);
+  EXPECT_EQ(st.batch_retries, 3u * st.failed_commits);
+  std::vector<std::chrono::milliseconds> expected;
+  for (std::uint64_t b = 0; b < st.failed_commits; ++b) expected.insert(expected.end(), {10ms, 20ms, 25ms});
+  EXPECT_EQ(waits, expected);
 
   ASSERT_TRUE(other->exec("COMMIT", "unlock").ok());
   for (std::uint64_t tick = 100; tick < 150; ++tick) EXPECT_TRUE((*s)->offer(make_sample(tick)));
