@@ -13,7 +13,6 @@ const interop = require("../support/interop");
 
 const { check, fail, finish, sleep, until, freePort } = interop;
 const fs = require("fs");
-const net = require("net");
 const os = require("os");
 const path = require("path");
 let mqtt;
@@ -53,20 +52,13 @@ function startObms(name, brokerPort, extraToml = "") {
 // A TCP client of obms (PROTOCOL.md): counts telemetry, sends requests.
 function tcpClient(port, role, name) {
   return new Promise((resolve) => {
-    const sock = net.connect(port, "127.0.0.1");
-    const c = { sock, ticks: 0, replies: new Map() };
-    let buf = "";
-    sock.on("data", (d) => {
-      buf += d;
-      let nl;
-      while ((nl = buf.indexOf("\n")) >= 0) {
-        const m = JSON.parse(buf.slice(0, nl));
-        buf = buf.slice(nl + 1);
-        if (m.type === "welcome") { sock.write('{"type":"subscribe","id":1,"rate_hz":20}\n'); resolve(c); }
-        if (m.type === "telemetry") c.ticks += 1;
-        if (m.type === "reply" || m.type === "error") c.replies.set(m.id, m);
-      }
+    const c = { sock: null, ticks: 0, replies: new Map() };
+    const sock = interop.obmsConnection(port, (m) => {
+      if (m.type === "welcome") { sock.write('{"type":"subscribe","id":1,"rate_hz":20}\n'); resolve(c); }
+      if (m.type === "telemetry") c.ticks += 1;
+      if (m.type === "reply" || m.type === "error") c.replies.set(m.id, m);
     });
+    c.sock = sock;
     sock.on("error", () => {});
     sock.write(JSON.stringify({ type: "hello", version: 1, role, name }) + "\n");
   });

@@ -51,26 +51,16 @@ async function startObms() {
 // every telemetry line kept by tick.
 function tcpMonitor(port) {
   return new Promise((resolve, reject) => {
-    const sock = net.connect(port, "127.0.0.1");
     const byTick = new Map();
-    let buf = "";
     let ready = false;
-    sock.on("data", (d) => {
-      buf += d.toString();
-      let nl;
-      while ((nl = buf.indexOf("\n")) >= 0) {
-        const line = buf.slice(0, nl);
-        buf = buf.slice(nl + 1);
-        if (!line.trim()) continue;
-        const m = JSON.parse(line);
-        if (m.type === "welcome") {
-          sock.write(JSON.stringify({ type: "subscribe", id: 1, rate_hz: 1000 }) + "\n");
-        } else if (m.type === "reply" && m.id === 1 && !ready) {
-          ready = true;
-          resolve({ sock, byTick });
-        } else if (m.type === "telemetry") {
-          byTick.set(m.tick, m);
-        }
+    const sock = interop.obmsConnection(port, (m) => {
+      if (m.type === "welcome") {
+        sock.write(JSON.stringify({ type: "subscribe", id: 1, rate_hz: 1000 }) + "\n");
+      } else if (m.type === "reply" && m.id === 1 && !ready) {
+        ready = true;
+        resolve({ sock, byTick });
+      } else if (m.type === "telemetry") {
+        byTick.set(m.tick, m);
       }
     });
     sock.on("error", reject);

@@ -11,7 +11,6 @@ const interop = require("../support/interop");
 const { check, fail, finish, sleep } = interop;
 const fs = require("fs");
 const http = require("http");
-const net = require("net");
 const os = require("os");
 const path = require("path");
 
@@ -29,19 +28,11 @@ async function startObms() {
 
 function monitor(port) {
   return new Promise((resolve) => {
-    const sock = net.connect(port, "127.0.0.1");
     const byTick = new Map();
-    let buf = "";
-    sock.on("data", (d) => {
-      buf += d;
-      let nl;
-      while ((nl = buf.indexOf("\n")) >= 0) {
-        const m = JSON.parse(buf.slice(0, nl));
-        buf = buf.slice(nl + 1);
-        if (m.type === "welcome") sock.write('{"type":"subscribe","id":1,"rate_hz":1000}\n');
-        if (m.type === "reply") resolve({ sock, byTick });
-        if (m.type === "telemetry") byTick.set(m.tick, m);
-      }
+    const sock = interop.obmsConnection(port, (m) => {
+      if (m.type === "welcome") sock.write('{"type":"subscribe","id":1,"rate_hz":1000}\n');
+      if (m.type === "reply") resolve({ sock, byTick });
+      if (m.type === "telemetry") byTick.set(m.tick, m);
     });
     sock.write('{"type":"hello","version":1,"role":"monitor","name":"web-test"}\n');
   });
@@ -64,24 +55,17 @@ const text = (dom, id) => {
 // An operator driving the robot up the corridor with learning on, so the
 // values the page shows change every tick (and the network grows).
 function driver(port) {
-  const sock = net.connect(port, "127.0.0.1");
-  let seq = 0, timer = null, buf = "";
-  sock.on("data", (d) => {
-    buf += d;
-    let nl;
-    while ((nl = buf.indexOf("\n")) >= 0) {
-      const m = JSON.parse(buf.slice(0, nl));
-      buf = buf.slice(nl + 1);
-      if (m.type === "welcome") {
-        sock.write('{"type":"set_learning","id":1,"on":true}\n{"type":"set_mode","id":2,"mode":"teleop"}\n');
-      }
-      if (m.type === "reply" && m.id === 2 && !timer) {
-        timer = setInterval(() => {
-          seq += 1;
-          const v = seq === 1 ? 0 : 2.5;  // neutral first (PROTOCOL.md: a mode change wants it)
-          sock.write(JSON.stringify({ type: "drive", seq, left: v, right: v }) + "\n");
-        }, 100);
-      }
+  let seq = 0, timer = null;
+  const sock = interop.obmsConnection(port, (m) => {
+    if (m.type === "welcome") {
+      sock.write('{"type":"set_learning","id":1,"on":true}\n{"type":"set_mode","id":2,"mode":"teleop"}\n');
+    }
+    if (m.type === "reply" && m.id === 2 && !timer) {
+      timer = setInterval(() => {
+        seq += 1;
+        const v = seq === 1 ? 0 : 2.5;  // neutral first (PROTOCOL.md: a mode change wants it)
+        sock.write(JSON.stringify({ type: "drive", seq, left: v, right: v }) + "\n");
+      }, 100);
     }
   });
   sock.on("error", () => {});

@@ -1,6 +1,7 @@
 // Shared by the node interop tests (tests/foxglove, tests/fleet): the
-// ok/FAIL report, waits, a free loopback port, and starting a real obms
-// whose ports are read from its log. Plain node: no npm package needed.
+// ok/FAIL report, waits, a free loopback port, starting a real obms whose
+// ports are read from its log, and a connection to its TCP protocol. Plain
+// node: no npm package needed.
 "use strict";
 
 const net = require("net");
@@ -71,4 +72,25 @@ function startObms(bin, args, { foxglove = false } = {}) {
   });
 }
 
-module.exports = { check, fail, finish, sleep, until, freePort, startObms };
+/**
+ * A connection to obms's TCP port (PROTOCOL.md: one JSON object per line):
+ * splits the stream into lines, skips blank ones, and calls
+ * `onMessage(message, sock)` with each parsed object. Returns the socket;
+ * the caller writes hello and handles errors.
+ */
+function obmsConnection(port, onMessage) {
+  const sock = net.connect(port, "127.0.0.1");
+  let buf = "";
+  sock.on("data", (d) => {
+    buf += d.toString();
+    let nl;
+    while ((nl = buf.indexOf("\n")) >= 0) {
+      const line = buf.slice(0, nl);
+      buf = buf.slice(nl + 1);
+      if (line.trim()) onMessage(JSON.parse(line), sock);
+    }
+  });
+  return sock;
+}
+
+module.exports = { check, fail, finish, sleep, until, freePort, startObms, obmsConnection };
