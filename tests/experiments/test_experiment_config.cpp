@@ -67,6 +67,23 @@ TEST(ExperimentConfigText, BadPerturbationAndPresetFlagsAreNamed) {
   EXPECT_NE(r.error().message.find("--preset"), std::string::npos);
 }
 
+// "a.json,,b.json" or a trailing comma leaves an empty name in a world
+// list: named as the flag's mistake, not met later as a missing file "".
+TEST(ExperimentConfigText, EmptyNamesInWorldListsAreNamedByTheirFlag) {
+  ExperimentConfig c = base();
+  EXPECT_TRUE(validate(c));
+  c.teach_worlds = {"etc/worlds/obstacle.json", ""};
+  auto r = validate(c);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "bad_argument");
+  EXPECT_NE(r.error().message.find("--teach-world"), std::string::npos) << r.error().message;
+  c = base();
+  c.test_worlds = {""};
+  r = validate(c);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("--test-world"), std::string::npos) << r.error().message;
+}
+
 TEST(ExperimentConfigText, ReportAndSummaryNameThePerturbationAndPreset) {
   Report r;
   r.world = "corridor";

@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "tools/experiment/experiment.hpp"
 
@@ -166,6 +167,55 @@ TEST(ExperimentEndToEnd, BadArgumentsNameTheFlag) {
   r = run_experiment(c);
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("--set"), std::string::npos);
+}
+
+// Teaching in several worlds: the demonstrations of --teach-world run in
+// that world, the network taught in the first one is carried into it (the
+// model file holds the units and the kept samples), and the trials run in
+// the first world again.
+TEST(ExperimentEndToEnd, TeachWorldsCarryOneNetworkAndTheTrialsRunInTheFirstWorld) {
+  ExperimentConfig c = small_corridor();
+  c.demos = 1;
+  c.trials = 1;
+  c.teach_worlds = {std::string(OBMS_SOURCE_DIR) + "/etc/worlds/perturbed/corridor-w1.4-t90.json"};
+  auto r = run_experiment(c);
+  ASSERT_TRUE(r) << r.error().code << ": " << r.error().message;
+  std::vector<const RunRecord*> demos;
+  for (const auto& run : r->runs) {
+    if (run.kind == "demo") demos.push_back(&run);
+    if (run.kind == "trial") {
+      EXPECT_EQ(run.world, "corridor");
+    }
+  }
+  ASSERT_EQ(demos.size(), 2u);
+  EXPECT_EQ(demos[0]->world, "corridor");
+  EXPECT_EQ(demos[1]->world, "corridor-w1.4-t90");
+  EXPECT_TRUE(demos[1]->verdict.success) << demos[1]->verdict.reason;
+  EXPECT_NE(demos[0]->index, demos[1]->index);  // each has its own seed
+  // Carried, not restarted: the network after both drives has trained on
+  // more samples than the second drive alone taught.
+  const std::uint64_t second_only = r->samples_after_demos - demos[0]->samples_after;
+  EXPECT_GT(r->samples_used_after_demos, second_only);
+  EXPECT_GE(demos[1]->units_after, demos[0]->units_after);
+  EXPECT_EQ(r->units_after_demos, demos[1]->units_after);
+  const nlohmann::json j = to_json(*r);
+  EXPECT_EQ(j["teach_worlds"], nlohmann::json::array({"corridor-w1.4-t90"}));
+  EXPECT_NE(summary_line(*r).find("demos=1 (in 2 worlds)"), std::string::npos) << summary_line(*r);
+}
+
+TEST(ExperimentEndToEnd, BadTeachWorldIsAClearErrorNamingTheFile) {
+  ExperimentConfig c = small_corridor();
+  c.demos = 1;
+  c.trials = 0;
+  c.teach_worlds = {"/nonexistent/room.json"};
+  auto r = run_experiment(c);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("/nonexistent/room.json"), std::string::npos) << r.error().message;
+  c.teach_worlds = {""};
+  r = run_experiment(c);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "bad_argument");
+  EXPECT_NE(r.error().message.find("--teach-world"), std::string::npos) << r.error().message;
 }
 
 }  // namespace

@@ -131,6 +131,8 @@ class Runner {
   common::Result<RunRecord> run_one(const std::string& kind, int round, int index, const sim::Pose& start);
   common::Result<RoundResult> evaluate(int round, const std::vector<sim::Pose>& starts, const std::string& kind);
   common::Result<void> test_in(const std::string& world_file, const std::vector<sim::Pose>& demo_starts);
+  common::Result<void> switch_world(sim::World world, const std::string& world_file);
+  common::Result<void> teach_in(const std::string& world_file, int world_index);
   double time_limit_for(const sim::Pose& start) const;
 
   const ExperimentConfig& config_;
@@ -408,14 +410,41 @@ common::Result<RoundResult> Runner::evaluate(int round, const std::vector<sim::P
   return res;
 }
 
-common::Result<void> Runner::test_in(const std::string& world_file, const std::vector<sim::Pose>& demo_starts) {
-  auto world = sim::load_world(world_file);
-  if (!world) return world.error();
-  world_ = std::move(*world);
+// Runs obms again in another world with the network taught so far: the
+// model file carries the units, the weights and the kept samples, so
+// teaching, consolidation and trials go on where they stopped.
+common::Result<void> Runner::switch_world(sim::World world, const std::string& world_file) {
+  if (last_.units > 0) {
+    if (auto r = ensure_idle(); !r) return r.error();
+    if (auto saved = request("model_save", Json{{"name", "carried.json"}}); !saved) return saved.error();
+  }
+  world_ = std::move(world);
   world_path_ = world_file;
   track_ = RouteTrack::from_world(world_);
   ++restarts_;
-  if (auto s = start_daemon(last_.units > 0 ? "trained.json" : ""); !s) return s.error();
+  return start_daemon(last_.units > 0 ? "carried.json" : "");
+}
+
+common::Result<void> Runner::teach_in(const std::string& world_file, int world_index) {
+  auto world = sim::load_world(world_file);
+  if (!world) return world.error();
+  if (auto s = switch_world(std::move(*world), world_file); !s) return s.error();
+  report_.teach_worlds.push_back(world_.name);
+  for (int k = 0; k < config_.demos; ++k) {
+    const sim::Pose start = world_.starts[static_cast<std::size_t>(k) % world_.starts.size()];
+    // Demonstration indices go on from the previous world's, so every
+    // demonstration has its own simulator and perturbation seed.
+    auto rec = run_one("demo", 0, world_index * config_.demos + k, start);
+    if (!rec) return rec.error();
+    report_.runs.push_back(std::move(*rec));
+  }
+  return {};
+}
+
+common::Result<void> Runner::test_in(const std::string& world_file, const std::vector<sim::Pose>& demo_starts) {
+  auto world = sim::load_world(world_file);
+  if (!world) return world.error();
+  if (auto s = switch_world(std::move(*world), world_file); !s) return s.error();
   const auto starts = perturbed_starts(world_, config_.trials, config_.start_jitter_m, config_.start_jitter_deg,
                                        mix_seed(config_.seed, 11, 0, 0), demo_starts);
   const int round = report_.rounds.empty() ? 0 : report_.rounds.back().round;
@@ -457,6 +486,13 @@ common::Result<Report> Runner::run() {
     auto rec = run_one("demo", 0, k, start);
     if (!rec) return rec.error();
     report_.runs.push_back(std::move(*rec));
+  }
+  if (!config_.teach_worlds.empty()) {
+    const sim::World home = world_;
+    for (std::size_t w = 0; w < config_.teach_worlds.size(); ++w) {
+      if (auto t = teach_in(config_.teach_worlds[w], static_cast<int>(w) + 1); !t) return t.error();
+    }
+    if (auto s = switch_world(home, config_.world_path); !s) return s.error();
   }
   if (auto c = consolidate(); !c) return c.error();
   report_.units_after_demos = last_.units;
@@ -500,9 +536,6 @@ common::Result<Report> Runner::run() {
   }
 
   if (!config_.test_worlds.empty()) {
-    if (last_.units > 0) {
-      if (auto saved = request("model_save", Json{{"name", "trained.json"}}); !saved) return saved.error();
-    }
     for (const auto& file : config_.test_worlds) {
       if (auto t = test_in(file, demo_starts); !t) return t.error();
     }
@@ -565,6 +598,12 @@ std::string obms_config_text(const ExperimentConfig& config, const std::string& 
 
 common::Result<void> validate(const ExperimentConfig& c) {
   if (c.world_path.empty()) return bad_argument("--world: a world file is required");
+  for (const auto& w : c.teach_worlds) {
+    if (w.empty()) return bad_argument("--teach-world: an empty file name in the list (FILE[,FILE...])");
+  }
+  for (const auto& w : c.test_worlds) {
+    if (w.empty()) return bad_argument("--test-world: an empty file name in the list (FILE[,FILE...])");
+  }
   if (c.demos < 0) return bad_argument("--demos " + std::to_string(c.demos) + ": must be >= 0");
   if (c.trials < 0) return bad_argument("--trials " + std::to_string(c.trials) + ": must be >= 0");
   if (c.interventions < 0) return bad_argument("--interventions " + std::to_string(c.interventions) + ": must be >= 0");
@@ -717,6 +756,7 @@ Json to_json(const Report& r) {
               {"rounds", std::move(rounds)},
               {"runs", std::move(runs)},
               {"tests", std::move(tests)},
+              {"teach_worlds", r.teach_worlds},
               {"growth", std::move(growth)},
               {"model_path", r.model_path},
               {"timing", Json{{"wall_s", std::round(r.wall_s * 1000.0) / 1000.0},
@@ -731,6 +771,7 @@ std::string summary_line(const Report& r) {
   out << r.world << " inputs=" << r.inputs;
   if (r.inputs != "sonar") out << "(" << r.compass_encoding << ")";
   out << " demos=" << r.demos;
+  if (!r.teach_worlds.empty()) out << " (in " << (r.teach_worlds.size() + 1) << " worlds)";
   if (!r.preset.empty()) out << " preset=" << r.preset;
   if (r.perturb_turn > 0.0) out << " perturb=" << r.perturb_turn << "/tau=" << r.perturb_tau_s << "s";
   if (!r.ran_set.empty()) {

@@ -64,6 +64,10 @@ struct ExperimentConfig {
   std::string work_dir;               ///< model dir and obms log; "" = a temporary directory, removed after
   std::string db_path;                ///< obms --db (SQLite recording); "" = none
   std::vector<std::string> test_worlds;  ///< after training, N trials in each of these worlds too (the trained model, reloaded)
+  /// after the K demonstrations in the world, K more in each of these
+  /// worlds, one network carried from world to world (teaching in several
+  /// rooms); the trials and corrections then run in the world again
+  std::vector<std::string> teach_worlds;
   bool record_paths = true;           ///< keep each run's trajectory in the report
   OperatorOptions operator_options;   ///< the virtual operator
   StrayOptions stray_options;         ///< when it intervenes
@@ -132,6 +136,7 @@ struct Report {
   std::vector<RoundResult> rounds;        ///< rounds[0] after the demonstrations, then one per correction round
   std::vector<RunRecord> runs;            ///< every run in order
   std::vector<TestResult> tests;          ///< one per test world
+  std::vector<std::string> teach_worlds;  ///< names of the further worlds taught in, in order
   std::vector<std::array<double, 2>> growth;  ///< (observations, units) after every learned tick
   double wall_s = 0.0;                    ///< [s] wall-clock time of the whole experiment
   double sim_s = 0.0;                     ///< [s] simulated time of the whole experiment

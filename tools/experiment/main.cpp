@@ -39,6 +39,11 @@ int run(int argc, char** argv) {
   app.add_option("--rate", config.rate_hz, "control rate [Hz]");
   std::string ran_set;
   std::string test_worlds;
+  std::string teach_worlds;
+  app.add_option("--teach-world", teach_worlds,
+                 "after the demonstrations in --world, --demos more in each of these worlds, one network carried "
+                 "from world to world; trials and corrections then run in --world (FILE[,FILE...]; teaching in "
+                 "several rooms)");
   app.add_option("--test-world", test_worlds,
                  "after training, N trials in each of these worlds too (FILE[,FILE...]; generalisation)");
   app.add_option("--set", ran_set,
@@ -88,6 +93,7 @@ int run(int argc, char** argv) {
   };
   split(ran_set, config.ran_set);
   split(test_worlds, config.test_worlds);
+  split(teach_worlds, config.teach_worlds);
 
   auto report = experiment::run_experiment(config);
   if (!report) {
