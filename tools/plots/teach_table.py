@@ -3,8 +3,9 @@
 listed in a manifest written by scripts/generalisation. Each manifest line is
 tab-separated: SECTION, CONDITION, REPORT.json, WHICH, where WHICH is "first"
 (the trials after the demonstrations), "final" (after the last correction
-round) or a test-world index (the report's N trials in that test world: the
-cross-world test). Lines with the same SECTION and CONDITION are pooled (one
+round), a test-world index (the report's N trials in that test world: the
+cross-world test) or "tests" (the trials of all its test worlds together, so
+that "per report" below is per seed). Lines with the same SECTION and CONDITION are pooled (one
 report per seed, or per world and seed) into one row:
 
 - success: successes / trials over the pooled reports, with the Wilson 95 %
@@ -48,9 +49,18 @@ def evaluation(report, which):
         r = report["rounds"][0 if which == "first" else -1]
         trials = [x for x in report["runs"] if x["kind"] == "trial" and x["round"] == r["round"]]
         units = r["units"]
+    elif which == "tests":
+        tests = report.get("tests", [])
+        if not tests:
+            fail(f"report {report.get('world')} has no test worlds")
+        trials = [t for test in tests for t in test["trials"]]
+        units = max(test["units"] for test in tests)
     else:
         tests = report.get("tests", [])
-        i = int(which)
+        try:
+            i = int(which)
+        except ValueError:
+            fail(f"unknown evaluation '{which}' (first, final, tests or a test-world index)")
         if i >= len(tests):
             fail(f"report {report.get('world')} has {len(tests)} test worlds, not {i + 1}")
         trials = tests[i]["trials"]
