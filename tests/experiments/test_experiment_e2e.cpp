@@ -203,14 +203,23 @@ TEST(ExperimentEndToEnd, TeachWorldsCarryOneNetworkAndTheTrialsRunInTheFirstWorl
   EXPECT_NE(summary_line(*r).find("demos=1 (in 2 worlds)"), std::string::npos) << summary_line(*r);
 }
 
-TEST(ExperimentEndToEnd, BadTeachWorldIsAClearErrorNamingTheFile) {
+// Read before anything runs: with no obms binary at all the error is still
+// the world file's.
+TEST(ExperimentEndToEnd, BadTeachOrTestWorldIsAClearErrorBeforeTeaching) {
   ExperimentConfig c = small_corridor();
   c.demos = 1;
   c.trials = 0;
   c.teach_worlds = {"/nonexistent/room.json"};
+  c.obms_binary = "/nonexistent/obms";  // refused before obms would start
   auto r = run_experiment(c);
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("/nonexistent/room.json"), std::string::npos) << r.error().message;
+  c.teach_worlds = {};
+  c.test_worlds = {"/nonexistent/other.json"};
+  r = run_experiment(c);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("/nonexistent/other.json"), std::string::npos) << r.error().message;
+  c = small_corridor();
   c.teach_worlds = {""};
   r = run_experiment(c);
   ASSERT_FALSE(r);

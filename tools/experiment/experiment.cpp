@@ -673,6 +673,13 @@ common::Result<Report> run_experiment(const ExperimentConfig& config) {
   if (auto v = validate(config); !v) return v.error();
   auto world = sim::load_world(config.world_path);
   if (!world) return world.error();
+  // Every other world is read now too, so that a typo in the last name of
+  // a list is reported before minutes of teaching, not after them.
+  for (const auto* list : {&config.teach_worlds, &config.test_worlds}) {
+    for (const auto& file : *list) {
+      if (auto w = sim::load_world(file); !w) return w.error();
+    }
+  }
   auto dir = WorkDir::make(config.work_dir);
   if (!dir) return dir.error();
   Runner runner(config, std::move(*world), *dir);
