@@ -111,12 +111,24 @@ sim::Pose truth_pose(const proto::Telemetry& t) {
   return {t.truth->x_m, t.truth->y_m, t.truth->heading_deg / kDegPerRad};
 }
 
+/// A world and the file it was read from (obms is given the file).
+struct WorldFile {
+  sim::World world;
+  std::string path;
+};
+
 class Runner {
  public:
-  Runner(const ExperimentConfig& config, sim::World world, WorkDir& dir)
+  /// Every world is read before the run (run_experiment), so a bad file is
+  /// reported before any teaching.
+  Runner(const ExperimentConfig& config, WorldFile home, std::vector<WorldFile> teach_worlds,
+         std::vector<WorldFile> test_worlds, WorkDir& dir)
       : config_(config),
-        world_(std::move(world)),
-        world_path_(config.world_path),
+        home_(std::move(home)),
+        teach_worlds_(std::move(teach_worlds)),
+        test_worlds_(std::move(test_worlds)),
+        world_(home_.world),
+        world_path_(home_.path),
         dir_(dir),
         track_(RouteTrack::from_world(world_)) {}
 
@@ -130,13 +142,17 @@ class Runner {
   common::Result<void> consolidate();
   common::Result<RunRecord> run_one(const std::string& kind, int round, int index, const sim::Pose& start);
   common::Result<RoundResult> evaluate(int round, const std::vector<sim::Pose>& starts, const std::string& kind);
-  common::Result<void> test_in(const std::string& world_file, const std::vector<sim::Pose>& demo_starts);
-  common::Result<void> switch_world(sim::World world, const std::string& world_file);
-  common::Result<void> teach_in(const std::string& world_file, int world_index);
+  common::Result<std::vector<sim::Pose>> demonstrate(int first_index);
+  common::Result<void> save_carried();
+  common::Result<void> enter(const WorldFile& next);
+  common::Result<void> test_in(const WorldFile& test, const std::vector<sim::Pose>& demo_starts);
   double time_limit_for(const sim::Pose& start) const;
 
   const ExperimentConfig& config_;
-  sim::World world_;
+  const WorldFile home_;
+  const std::vector<WorldFile> teach_worlds_;
+  const std::vector<WorldFile> test_worlds_;
+  sim::World world_;  // the world obms runs now
   std::string world_path_;  // the world obms runs now
   WorkDir& dir_;
   RouteTrack track_;
@@ -410,41 +426,42 @@ common::Result<RoundResult> Runner::evaluate(int round, const std::vector<sim::P
   return res;
 }
 
-// Runs obms again in another world with the network taught so far: the
-// model file carries the units, the weights and the kept samples, so
-// teaching, consolidation and trials go on where they stopped.
-common::Result<void> Runner::switch_world(sim::World world, const std::string& world_file) {
-  if (last_.units > 0) {
-    if (auto r = ensure_idle(); !r) return r.error();
-    if (auto saved = request("model_save", Json{{"name", "carried.json"}}); !saved) return saved.error();
+// K demonstrations in the world obms runs now, from its starts in order
+// (cycled). Their indices start at first_index, so that demonstrations in
+// several worlds each have their own simulator and perturbation seed.
+common::Result<std::vector<sim::Pose>> Runner::demonstrate(int first_index) {
+  std::vector<sim::Pose> starts;
+  for (int k = 0; k < config_.demos; ++k) {
+    const sim::Pose start = world_.starts[static_cast<std::size_t>(k) % world_.starts.size()];
+    starts.push_back(start);
+    auto rec = run_one("demo", 0, first_index + k, start);
+    if (!rec) return rec.error();
+    report_.runs.push_back(std::move(*rec));
   }
-  world_ = std::move(world);
-  world_path_ = world_file;
+  return starts;
+}
+
+// The network taught so far, for enter(): the model file carries the units,
+// the weights and the kept samples, so teaching, consolidation and trials go
+// on where they stopped. Saved once per change of the network, not per world.
+common::Result<void> Runner::save_carried() {
+  if (last_.units == 0) return {};
+  if (auto r = ensure_idle(); !r) return r.error();
+  if (auto saved = request("model_save", Json{{"name", "carried.json"}}); !saved) return saved.error();
+  return {};
+}
+
+// Runs obms again in another world with the network of the last save_carried().
+common::Result<void> Runner::enter(const WorldFile& next) {
+  world_ = next.world;
+  world_path_ = next.path;
   track_ = RouteTrack::from_world(world_);
   ++restarts_;
   return start_daemon(last_.units > 0 ? "carried.json" : "");
 }
 
-common::Result<void> Runner::teach_in(const std::string& world_file, int world_index) {
-  auto world = sim::load_world(world_file);
-  if (!world) return world.error();
-  if (auto s = switch_world(std::move(*world), world_file); !s) return s.error();
-  report_.teach_worlds.push_back(world_.name);
-  for (int k = 0; k < config_.demos; ++k) {
-    const sim::Pose start = world_.starts[static_cast<std::size_t>(k) % world_.starts.size()];
-    // Demonstration indices go on from the previous world's, so every
-    // demonstration has its own simulator and perturbation seed.
-    auto rec = run_one("demo", 0, world_index * config_.demos + k, start);
-    if (!rec) return rec.error();
-    report_.runs.push_back(std::move(*rec));
-  }
-  return {};
-}
-
-common::Result<void> Runner::test_in(const std::string& world_file, const std::vector<sim::Pose>& demo_starts) {
-  auto world = sim::load_world(world_file);
-  if (!world) return world.error();
-  if (auto s = switch_world(std::move(*world), world_file); !s) return s.error();
+common::Result<void> Runner::test_in(const WorldFile& test, const std::vector<sim::Pose>& demo_starts) {
+  if (auto s = enter(test); !s) return s.error();
   const auto starts = perturbed_starts(world_, config_.trials, config_.start_jitter_m, config_.start_jitter_deg,
                                        mix_seed(config_.seed, 11, 0, 0), demo_starts);
   const int round = report_.rounds.empty() ? 0 : report_.rounds.back().round;
@@ -452,7 +469,7 @@ common::Result<void> Runner::test_in(const std::string& world_file, const std::v
   auto res = evaluate(round, starts, "test");
   if (!res) return res.error();
   for (std::size_t i = first_run; i < report_.runs.size(); ++i) report_.runs[i].test = static_cast<int>(report_.tests.size());
-  report_.tests.push_back(TestResult{world_.name, world_file, *res});
+  report_.tests.push_back(TestResult{world_.name, test.path, *res});
   return {};
 }
 
@@ -477,22 +494,19 @@ common::Result<Report> Runner::run() {
       config_.demo_finish_m >= 0.0 ? config_.demo_finish_m : config_.judge_options.finish_tolerance_m;
 
   if (auto s = start_daemon(""); !s) return s.error();
-  const double sim0 = last_.t_s;
 
-  std::vector<sim::Pose> demo_starts;
-  for (int k = 0; k < config_.demos; ++k) {
-    const sim::Pose start = world_.starts[static_cast<std::size_t>(k) % world_.starts.size()];
-    demo_starts.push_back(start);
-    auto rec = run_one("demo", 0, k, start);
-    if (!rec) return rec.error();
-    report_.runs.push_back(std::move(*rec));
+  auto home_demos = demonstrate(0);
+  if (!home_demos) return home_demos.error();
+  const std::vector<sim::Pose> demo_starts = std::move(*home_demos);
+  for (std::size_t w = 0; w < teach_worlds_.size(); ++w) {
+    if (auto s = save_carried(); !s) return s.error();
+    if (auto s = enter(teach_worlds_[w]); !s) return s.error();
+    report_.teach_worlds.push_back(world_.name);
+    if (auto d = demonstrate(static_cast<int>(w + 1) * config_.demos); !d) return d.error();
   }
-  if (!config_.teach_worlds.empty()) {
-    const sim::World home = world_;
-    for (std::size_t w = 0; w < config_.teach_worlds.size(); ++w) {
-      if (auto t = teach_in(config_.teach_worlds[w], static_cast<int>(w) + 1); !t) return t.error();
-    }
-    if (auto s = switch_world(home, config_.world_path); !s) return s.error();
+  if (!teach_worlds_.empty()) {
+    if (auto s = save_carried(); !s) return s.error();
+    if (auto s = enter(home_); !s) return s.error();
   }
   if (auto c = consolidate(); !c) return c.error();
   report_.units_after_demos = last_.units;
@@ -535,12 +549,13 @@ common::Result<Report> Runner::run() {
     report_.rounds.push_back(*res);
   }
 
-  if (!config_.test_worlds.empty()) {
-    for (const auto& file : config_.test_worlds) {
-      if (auto t = test_in(file, demo_starts); !t) return t.error();
+  if (!test_worlds_.empty()) {
+    // Trials do not learn: one save serves every test world.
+    if (auto s = save_carried(); !s) return s.error();
+    for (const auto& test : test_worlds_) {
+      if (auto t = test_in(test, demo_starts); !t) return t.error();
     }
   }
-  (void)sim0;
   report_.sim_s = sim_s_;
   report_.ticks = ticks_;
   client_.reset();
@@ -671,18 +686,27 @@ std::vector<sim::Pose> perturbed_starts(const sim::World& world, int count, doub
 
 common::Result<Report> run_experiment(const ExperimentConfig& config) {
   if (auto v = validate(config); !v) return v.error();
-  auto world = sim::load_world(config.world_path);
-  if (!world) return world.error();
-  // Every other world is read now too, so that a typo in the last name of
-  // a list is reported before minutes of teaching, not after them.
-  for (const auto* list : {&config.teach_worlds, &config.test_worlds}) {
-    for (const auto& file : *list) {
-      if (auto w = sim::load_world(file); !w) return w.error();
+  // Every world is read now, so that a typo in the last name of a list is
+  // reported before minutes of teaching, not after them.
+  auto read = [](const std::string& file) -> common::Result<WorldFile> {
+    auto w = sim::load_world(file);
+    if (!w) return w.error();
+    return WorldFile{std::move(*w), file};
+  };
+  auto home = read(config.world_path);
+  if (!home) return home.error();
+  std::vector<WorldFile> teach_worlds, test_worlds;
+  for (const auto& [files, into] :
+       {std::pair{&config.teach_worlds, &teach_worlds}, std::pair{&config.test_worlds, &test_worlds}}) {
+    for (const auto& file : *files) {
+      auto w = read(file);
+      if (!w) return w.error();
+      into->push_back(std::move(*w));
     }
   }
   auto dir = WorkDir::make(config.work_dir);
   if (!dir) return dir.error();
-  Runner runner(config, std::move(*world), *dir);
+  Runner runner(config, std::move(*home), std::move(teach_worlds), std::move(test_worlds), *dir);
   return runner.run();
 }
 

@@ -45,18 +45,17 @@ def wilson(k, n, z=1.959964):
 
 def evaluation(report, which):
     """(successes, trials, units) of one evaluation in a report."""
+    tests = report.get("tests", [])
     if which in ("first", "final"):
         r = report["rounds"][0 if which == "first" else -1]
         trials = [x for x in report["runs"] if x["kind"] == "trial" and x["round"] == r["round"]]
         units = r["units"]
     elif which == "tests":
-        tests = report.get("tests", [])
         if not tests:
             fail(f"report {report.get('world')} has no test worlds")
         trials = [t for test in tests for t in test["trials"]]
         units = max(test["units"] for test in tests)
     else:
-        tests = report.get("tests", [])
         try:
             i = int(which)
         except ValueError:
