@@ -16,6 +16,13 @@ report per seed, or per world and seed) into one row:
 - units: the mean and largest network size during those trials;
 - samples: the mean number of samples that trained the network (sample
   selection) and of samples taught, after the demonstrations;
+- failures: where the failed trials ended, by how they ended (collided,
+  stuck, timed out): "on the way" before the last 10 % of the route,
+  "at the goal" within it (progress >= 0.9: the route was driven but the
+  robot did not arrive inside the goal). Reactive sonar policies fail in
+  different places for different reasons: a collision on the way is an
+  obstacle or turn not learned; a robot stuck at the goal passed every
+  obstacle and then steered away from the goal or stopped short of it;
 - wall: the mean wall-clock seconds of one experiment (teaching, trials and
   any cross-world tests together).
 
@@ -43,8 +50,12 @@ def wilson(k, n, z=1.959964):
     return max(0.0, c - h), min(1.0, c + h)
 
 
+# Progress from which a failed trial counts as failed at the goal.
+AT_GOAL_PROGRESS = 0.9
+
+
 def evaluation(report, which):
-    """(successes, trials, units) of one evaluation in a report."""
+    """(successes, trials, units, failed trials) of one evaluation in a report."""
     tests = report.get("tests", [])
     if which in ("first", "final"):
         r = report["rounds"][0 if which == "first" else -1]
@@ -64,7 +75,22 @@ def evaluation(report, which):
             fail(f"report {report.get('world')} has {len(tests)} test worlds, not {i + 1}")
         trials = tests[i]["trials"]
         units = tests[i]["units"]
-    return sum(1 for t in trials if t["success"]), len(trials), units
+    return sum(1 for t in trials if t["success"]), len(trials), units, [t for t in trials if not t["success"]]
+
+
+def failures(failed):
+    """The failures column: counts by place and by how the trials ended."""
+    if not failed:
+        return "none"
+    words = {"collision": "collided", "stuck": "stuck", "timeout": "timed out"}
+    parts = []
+    for place, chosen in (("on the way", [t for t in failed if t["progress"] < AT_GOAL_PROGRESS]),
+                          ("at the goal", [t for t in failed if t["progress"] >= AT_GOAL_PROGRESS])):
+        if not chosen:
+            continue
+        by_reason = collections.Counter(t["reason"] for t in chosen)
+        parts.append(f"{place}: " + ", ".join(f"{n} {words.get(r, r)}" for r, n in sorted(by_reason.items())))
+    return "; ".join(parts)
 
 
 def main():
@@ -95,13 +121,14 @@ def main():
     for section, conditions in rows.items():
         out += [f"### {section}", "",
                 "| condition | reports | trials | success [95 % CI] | per report min - max | units mean (max) "
-                "| samples used / taught | wall s |",
-                "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+                "| samples used / taught | failures | wall s |",
+                "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
         for condition, items in conditions.items():
             k = n = 0
-            rates, units, used, taught, wall = [], [], [], [], []
+            rates, units, used, taught, wall, failed = [], [], [], [], [], []
             for report, which in items:
-                s, t, u = evaluation(report, which)
+                s, t, u, f = evaluation(report, which)
+                failed += f
                 k += s
                 n += t
                 rates.append(s / t if t else 0.0)
@@ -114,7 +141,7 @@ def main():
             out.append(
                 f"| {condition} | {len(items)} | {n} | {100 * k / max(n, 1):.1f} % [{100 * lo:.0f}, {100 * hi:.0f}] "
                 f"| {100 * min(rates):.0f} - {100 * max(rates):.0f} % | {mean(units):.0f} ({max(units)}) "
-                f"| {mean(used):.0f} / {mean(taught):.0f} | {mean(wall):.1f} |")
+                f"| {mean(used):.0f} / {mean(taught):.0f} | {failures(failed)} | {mean(wall):.1f} |")
         out.append("")
     with open(args.output, "w") as f:
         f.write("\n".join(out))
