@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <string>
 
 #include "tools/experiment/experiment.hpp"
@@ -65,6 +67,31 @@ TEST(ExperimentConfigText, BadPerturbationAndPresetFlagsAreNamed) {
   r = validate(c);
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("--preset"), std::string::npos);
+}
+
+TEST(ExperimentConfigText, FinishSlowdownOutOfRangeIsNamed) {
+  ExperimentConfig c = base();
+  c.operator_options.finish_slowdown_m = 1.5;
+  EXPECT_TRUE(validate(c));
+  for (double bad : {-0.1, 5.5, std::nan("")}) {
+    c.operator_options.finish_slowdown_m = bad;
+    auto r = validate(c);
+    ASSERT_FALSE(r) << bad;
+    EXPECT_EQ(r.error().code, "bad_argument");
+    EXPECT_NE(r.error().message.find("--finish-slowdown"), std::string::npos) << r.error().message;
+  }
+}
+
+TEST(ExperimentConfigText, ReportAndSummaryNameTheFinishSlowdown) {
+  Report r;
+  r.world = "obstacle";
+  r.finish_slowdown_m = 1.5;
+  EXPECT_EQ(to_json(r)["teaching"]["finish_slowdown_m"], 1.5);
+  EXPECT_NE(summary_line(r).find("slowdown=1.50m"), std::string::npos) << summary_line(r);
+  Report plain;
+  plain.world = "obstacle";
+  EXPECT_EQ(to_json(plain)["teaching"]["finish_slowdown_m"], 0.0);
+  EXPECT_EQ(summary_line(plain).find("slowdown"), std::string::npos);
 }
 
 // "a.json,,b.json" or a trailing comma leaves an empty name in a world

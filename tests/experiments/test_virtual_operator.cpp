@@ -78,6 +78,35 @@ TEST(VirtualOperator, DrivesAtAboutItsCruiseSpeedOnAStraightLine) {
   EXPECT_NEAR(static_cast<double>(d.poses.size()), 400.0, 12.0);
 }
 
+// finish_slowdown_m: a person slowing down as they reach the goal. Over the
+// last metre the speed falls linearly to 30 % of cruise; before it, and
+// with the option off, the operator drives at cruise speed to the end.
+TEST(VirtualOperator, FinishSlowdownSlowsLinearlyToThirtyPercentAtTheEnd) {
+  OperatorOptions o;
+  o.speed_variation = 0.0;
+  o.stick_noise = 0.0;
+  const rcss::TeleopMapping m = mapping();
+  auto speed_at = [&](const Drive& d, double x_m) {
+    for (std::size_t i = 1; i < d.poses.size(); ++i) {
+      if (d.poses[i].x_m >= x_m) return (d.poses[i].x_m - d.poses[i - 1].x_m) / kPeriod;
+    }
+    return -1.0;
+  };
+  const Drive through = drive(kStraight, o, {0.0, 0.0, 0.0}, 3, 4000);
+  o.finish_slowdown_m = 1.0;
+  const Drive slowing = drive(kStraight, o, {0.0, 0.0, 0.0}, 3, 4000);
+  ASSERT_TRUE(through.finished);
+  ASSERT_TRUE(slowing.finished);
+  const double cruise = speed_at(through, 3.0);
+  EXPECT_NEAR(cruise, 0.30, 0.02);
+  EXPECT_NEAR(speed_at(through, 5.8), cruise, 0.02);     // off: no slowing at the end
+  EXPECT_NEAR(speed_at(slowing, 3.0), cruise, 0.02);     // on, 3 m before the end: cruise
+  EXPECT_NEAR(speed_at(slowing, 5.5), 0.5 * cruise, 0.03);  // half-way into the last metre
+  EXPECT_NEAR(speed_at(slowing, 5.9), 0.3 * cruise, 0.02);  // the floor
+  EXPECT_GT(slowing.poses.size(), through.poses.size());
+  (void)m;
+}
+
 TEST(VirtualOperator, FollowsATurnWithinAFewCentimetres) {
   // An L with a right-angle turn: 3 m north, then 3 m east (a right turn).
   const RouteTrack l({{0, 0}, {0, 3}, {3, 3}}, 1);

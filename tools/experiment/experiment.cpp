@@ -492,6 +492,7 @@ common::Result<Report> Runner::run() {
   report_.demo_noise = config_.demo_noise;
   report_.demo_finish_m =
       config_.demo_finish_m >= 0.0 ? config_.demo_finish_m : config_.judge_options.finish_tolerance_m;
+  report_.finish_slowdown_m = config_.operator_options.finish_slowdown_m;
 
   if (auto s = start_daemon(""); !s) return s.error();
 
@@ -651,6 +652,9 @@ common::Result<void> validate(const ExperimentConfig& c) {
   if (!(o.stick_noise_tau_s > 0.0)) return bad_argument("--stick-noise-tau: must be > 0 s");
   if (!(o.reaction_delay_s >= 0.0 && o.reaction_delay_s <= 2.0)) return bad_argument("--reaction-delay: must be in [0, 2] s");
   if (!(o.lookahead_m > 0.0 && o.lookahead_m <= 5.0)) return bad_argument("--lookahead: must be in (0, 5] m");
+  if (!(o.finish_slowdown_m >= 0.0 && o.finish_slowdown_m <= 5.0)) {
+    return bad_argument("--finish-slowdown: must be in [0, 5] m (0 = the operator drives through the goal)");
+  }
   if (!(c.time_limit_s >= 0.0)) return bad_argument("--time-limit: must be >= 0 s (0 = automatic)");
   if (!(c.demo_seconds >= 0.0)) return bad_argument("--demo-seconds: must be >= 0 s (0 = whole route)");
   if (!(c.demo_finish_m < 0.0 || c.demo_finish_m <= 1.0))
@@ -769,7 +773,8 @@ Json to_json(const Report& r) {
               {"preset", r.preset.empty() ? Json(nullptr) : Json(r.preset)},
               {"teaching", Json{{"perturb_turn", r.perturb_turn},
                                 {"perturb_tau_s", r.perturb_tau_s},
-                                {"demo_finish_m", r.demo_finish_m}}},
+                                {"demo_finish_m", r.demo_finish_m},
+                                {"finish_slowdown_m", r.finish_slowdown_m}}},
               {"rate_hz", r.rate_hz},
               {"seed", r.seed},
               {"noise", r.noise},
@@ -805,6 +810,7 @@ std::string summary_line(const Report& r) {
   if (!r.teach_worlds.empty()) out << " (in " << (r.teach_worlds.size() + 1) << " worlds)";
   if (!r.preset.empty()) out << " preset=" << r.preset;
   if (r.perturb_turn > 0.0) out << " perturb=" << r.perturb_turn << "/tau=" << r.perturb_tau_s << "s";
+  if (r.finish_slowdown_m > 0.0) out << " slowdown=" << r.finish_slowdown_m << "m";
   if (!r.ran_set.empty()) {
     out << " learner=";
     for (const auto& kv : r.ran_set) out << kv << (&kv == &r.ran_set.back() ? "" : ",");

@@ -121,6 +121,7 @@ struct Report {
   std::vector<std::string> ran_set;   ///< learner overrides ("" = the paper's preset)
   double perturb_turn = 0.0;          ///< teaching perturbation sigma (fraction of max wheel speed; 0 = off)
   double demo_finish_m = 0.25;        ///< [m] demonstrations ended this far before the route's end
+  double finish_slowdown_m = 0.0;     ///< [m] the operator slowed down over this distance before the end (0 = not)
   double perturb_tau_s = 0.3;         ///< [s] its time constant
   double rate_hz = 20.0;              ///< control (and learning) rate [Hz]
   std::uint64_t seed = 0;

@@ -37,6 +37,9 @@ int run(int argc, char** argv) {
   app.add_option("--reaction-delay", config.operator_options.reaction_delay_s, "the operator's reaction delay [s]");
   app.add_option("--lookahead", config.operator_options.lookahead_m, "the operator's pure-pursuit lookahead [m]");
   app.add_option("--rate", config.rate_hz, "control rate [Hz]");
+  app.add_option("--finish-slowdown", config.operator_options.finish_slowdown_m,
+                 "the operator slows down linearly over this distance before the route's end, to 30 % of its "
+                 "speed at the goal, as a person stopping there [m] (0 = drives through the goal at cruise speed)");
   std::string ran_set;
   std::string test_worlds;
   std::string teach_worlds;
