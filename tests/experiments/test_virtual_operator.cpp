@@ -85,7 +85,6 @@ TEST(VirtualOperator, FinishSlowdownSlowsLinearlyToThirtyPercentAtTheEnd) {
   OperatorOptions o;
   o.speed_variation = 0.0;
   o.stick_noise = 0.0;
-  const rcss::TeleopMapping m = mapping();
   auto speed_at = [&](const Drive& d, double x_m) {
     for (std::size_t i = 1; i < d.poses.size(); ++i) {
       if (d.poses[i].x_m >= x_m) return (d.poses[i].x_m - d.poses[i - 1].x_m) / kPeriod;
@@ -104,7 +103,6 @@ TEST(VirtualOperator, FinishSlowdownSlowsLinearlyToThirtyPercentAtTheEnd) {
   EXPECT_NEAR(speed_at(slowing, 5.5), 0.5 * cruise, 0.03);  // half-way into the last metre
   EXPECT_NEAR(speed_at(slowing, 5.9), 0.3 * cruise, 0.02);  // the floor
   EXPECT_GT(slowing.poses.size(), through.poses.size());
-  (void)m;
 }
 
 TEST(VirtualOperator, FollowsATurnWithinAFewCentimetres) {

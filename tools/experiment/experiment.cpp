@@ -127,10 +127,12 @@ class Runner {
         home_(std::move(home)),
         teach_worlds_(std::move(teach_worlds)),
         test_worlds_(std::move(test_worlds)),
-        world_(home_.world),
-        world_path_(home_.path),
+        here_(&home_),
         dir_(dir),
-        track_(RouteTrack::from_world(world_)) {}
+        track_(RouteTrack::from_world(home_.world)) {}
+  // here_ points into this object's own worlds.
+  Runner(const Runner&) = delete;
+  Runner& operator=(const Runner&) = delete;
 
   common::Result<Report> run();
 
@@ -152,8 +154,7 @@ class Runner {
   const WorldFile home_;
   const std::vector<WorldFile> teach_worlds_;
   const std::vector<WorldFile> test_worlds_;
-  sim::World world_;  // the world obms runs now
-  std::string world_path_;  // the world obms runs now
+  const WorldFile* here_;  // the world obms runs now: home_ or one of the lists
   WorkDir& dir_;
   RouteTrack track_;
   std::unique_ptr<DaemonProcess> daemon_;
@@ -174,7 +175,7 @@ common::Result<void> Runner::start_daemon(const std::string& load_model) {
   const std::string config_path = dir_.path() + "/obms.toml";
   {
     std::ofstream out(config_path);
-    out << obms_config_text(config_, dir_.path() + "/models", load_model, fs::absolute(world_path_).string());
+    out << obms_config_text(config_, dir_.path() + "/models", load_model, fs::absolute(here_->path).string());
     if (!out) return common::fail("io", "cannot write " + config_path);
   }
   std::error_code ec;
@@ -293,7 +294,7 @@ double Runner::time_limit_for(const sim::Pose& start) const {
 common::Result<RunRecord> Runner::run_one(const std::string& kind, int round, int index, const sim::Pose& start) {
   RunRecord rec;
   rec.kind = kind;
-  rec.world = world_.name;
+  rec.world = here_->world.name;
   rec.round = round;
   rec.index = index;
   rec.start = start;
@@ -318,7 +319,7 @@ common::Result<RunRecord> Runner::run_one(const std::string& kind, int round, in
       // An empty network cannot drive: the robot stays where it is.
       auto t = step(std::nullopt);
       if (!t) return t.error();
-      TrialJudge judge(track_, world_.goal, config_.judge_options);
+      TrialJudge judge(track_, here_->world.goal, config_.judge_options);
       judge.reset(start, last_.t_s);
       rec.verdict = judge.update(last_.t_s, truth_pose(last_), false);
       rec.verdict.done = true;
@@ -357,7 +358,7 @@ common::Result<RunRecord> Runner::run_one(const std::string& kind, int round, in
   JudgeOptions judge_options = config_.judge_options;
   judge_options.time_limit_s = time_limit_for(start);
   if ((demo || correction) && config_.demo_finish_m >= 0.0) judge_options.finish_tolerance_m = config_.demo_finish_m;
-  TrialJudge judge(track_, world_.goal, judge_options);
+  TrialJudge judge(track_, here_->world.goal, judge_options);
   judge.reset(start, last_.t_s);
   StrayMonitor stray(track_, config_.stray_options, op_options.period_s);
   stray.reset(judge.start_s_m());
@@ -432,7 +433,7 @@ common::Result<RoundResult> Runner::evaluate(int round, const std::vector<sim::P
 common::Result<std::vector<sim::Pose>> Runner::demonstrate(int first_index) {
   std::vector<sim::Pose> starts;
   for (int k = 0; k < config_.demos; ++k) {
-    const sim::Pose start = world_.starts[static_cast<std::size_t>(k) % world_.starts.size()];
+    const sim::Pose start = here_->world.starts[static_cast<std::size_t>(k) % here_->world.starts.size()];
     starts.push_back(start);
     auto rec = run_one("demo", 0, first_index + k, start);
     if (!rec) return rec.error();
@@ -453,29 +454,28 @@ common::Result<void> Runner::save_carried() {
 
 // Runs obms again in another world with the network of the last save_carried().
 common::Result<void> Runner::enter(const WorldFile& next) {
-  world_ = next.world;
-  world_path_ = next.path;
-  track_ = RouteTrack::from_world(world_);
+  here_ = &next;
+  track_ = RouteTrack::from_world(here_->world);
   ++restarts_;
   return start_daemon(last_.units > 0 ? "carried.json" : "");
 }
 
 common::Result<void> Runner::test_in(const WorldFile& test, const std::vector<sim::Pose>& demo_starts) {
   if (auto s = enter(test); !s) return s.error();
-  const auto starts = perturbed_starts(world_, config_.trials, config_.start_jitter_m, config_.start_jitter_deg,
+  const auto starts = perturbed_starts(here_->world, config_.trials, config_.start_jitter_m, config_.start_jitter_deg,
                                        mix_seed(config_.seed, 11, 0, 0), demo_starts);
   const int round = report_.rounds.empty() ? 0 : report_.rounds.back().round;
   const std::size_t first_run = report_.runs.size();
   auto res = evaluate(round, starts, "test");
   if (!res) return res.error();
   for (std::size_t i = first_run; i < report_.runs.size(); ++i) report_.runs[i].test = static_cast<int>(report_.tests.size());
-  report_.tests.push_back(TestResult{world_.name, test.path, *res});
+  report_.tests.push_back(TestResult{here_->world.name, test.path, *res});
   return {};
 }
 
 common::Result<Report> Runner::run() {
   const auto wall0 = std::chrono::steady_clock::now();
-  report_.world = world_.name;
+  report_.world = here_->world.name;
   report_.world_file = config_.world_path;
   report_.demos = config_.demos;
   report_.inputs = config_.inputs;
@@ -502,7 +502,7 @@ common::Result<Report> Runner::run() {
   for (std::size_t w = 0; w < teach_worlds_.size(); ++w) {
     if (auto s = save_carried(); !s) return s.error();
     if (auto s = enter(teach_worlds_[w]); !s) return s.error();
-    report_.teach_worlds.push_back(world_.name);
+    report_.teach_worlds.push_back(here_->world.name);
     if (auto d = demonstrate(static_cast<int>(w + 1) * config_.demos); !d) return d.error();
   }
   if (!teach_worlds_.empty()) {
@@ -516,12 +516,12 @@ common::Result<Report> Runner::run() {
     report_.samples_used_after_demos = (*info)["samples_used"].get<std::uint64_t>();
   }
   if (last_.units > 0) {
-    auto saved = request("model_save", Json{{"name", world_.name + ".json"}});
+    auto saved = request("model_save", Json{{"name", here_->world.name + ".json"}});
     if (!saved) return saved.error();
     if (!dir_.owned()) report_.model_path = (*saved)["path"].get<std::string>();
   }
 
-  const auto trial_starts = perturbed_starts(world_, config_.trials, config_.start_jitter_m, config_.start_jitter_deg,
+  const auto trial_starts = perturbed_starts(here_->world, config_.trials, config_.start_jitter_m, config_.start_jitter_deg,
                                              mix_seed(config_.seed, 11, 0, 0), demo_starts);
   auto first = evaluate(0, trial_starts, "trial");
   if (!first) return first.error();
@@ -532,7 +532,7 @@ common::Result<Report> Runner::run() {
     // Corrections from other perturbed starts than the evaluation's, so the
     // evaluation stays held out.
     const auto correction_starts =
-        perturbed_starts(world_, std::max(config_.trials, 1), config_.start_jitter_m, config_.start_jitter_deg,
+        perturbed_starts(here_->world, std::max(config_.trials, 1), config_.start_jitter_m, config_.start_jitter_deg,
                          mix_seed(config_.seed, 13, static_cast<std::uint64_t>(round), 0), demo_starts);
     for (std::size_t i = 0; i < correction_starts.size(); ++i) {
       auto rec = run_one("correction", round, static_cast<int>(i), correction_starts[i]);
@@ -541,7 +541,7 @@ common::Result<Report> Runner::run() {
     }
     if (auto c = consolidate(); !c) return c.error();
     if (last_.units > 0 && !dir_.owned()) {
-      auto saved = request("model_save", Json{{"name", world_.name + "-round" + std::to_string(round) + ".json"}});
+      auto saved = request("model_save", Json{{"name", here_->world.name + "-round" + std::to_string(round) + ".json"}});
       if (!saved) return saved.error();
       report_.model_path = (*saved)["path"].get<std::string>();
     }
@@ -614,11 +614,10 @@ std::string obms_config_text(const ExperimentConfig& config, const std::string& 
 
 common::Result<void> validate(const ExperimentConfig& c) {
   if (c.world_path.empty()) return bad_argument("--world: a world file is required");
-  for (const auto& w : c.teach_worlds) {
-    if (w.empty()) return bad_argument("--teach-world: an empty file name in the list (FILE[,FILE...])");
-  }
-  for (const auto& w : c.test_worlds) {
-    if (w.empty()) return bad_argument("--test-world: an empty file name in the list (FILE[,FILE...])");
+  for (const auto& [flag, files] : {std::pair{"--teach-world", &c.teach_worlds}, std::pair{"--test-world", &c.test_worlds}}) {
+    for (const auto& w : *files) {
+      if (w.empty()) return bad_argument(std::string(flag) + ": an empty file name in the list (FILE[,FILE...])");
+    }
   }
   if (c.demos < 0) return bad_argument("--demos " + std::to_string(c.demos) + ": must be >= 0");
   if (c.trials < 0) return bad_argument("--trials " + std::to_string(c.trials) + ": must be >= 0");

@@ -55,7 +55,7 @@ AT_GOAL_PROGRESS = 0.9
 
 
 def evaluation(report, which):
-    """(successes, trials, units, failed trials) of one evaluation in a report."""
+    """(trials, units) of one evaluation in a report."""
     tests = report.get("tests", [])
     if which in ("first", "final"):
         r = report["rounds"][0 if which == "first" else -1]
@@ -75,7 +75,7 @@ def evaluation(report, which):
             fail(f"report {report.get('world')} has {len(tests)} test worlds, not {i + 1}")
         trials = tests[i]["trials"]
         units = tests[i]["units"]
-    return sum(1 for t in trials if t["success"]), len(trials), units, [t for t in trials if not t["success"]]
+    return trials, units
 
 
 def failures(failed):
@@ -127,11 +127,12 @@ def main():
             k = n = 0
             rates, units, used, taught, wall, failed = [], [], [], [], [], []
             for report, which in items:
-                s, t, u, f = evaluation(report, which)
-                failed += f
+                trials, u = evaluation(report, which)
+                s = sum(1 for t in trials if t["success"])
+                failed += [t for t in trials if not t["success"]]
                 k += s
-                n += t
-                rates.append(s / t if t else 0.0)
+                n += len(trials)
+                rates.append(s / len(trials) if trials else 0.0)
                 units.append(u)
                 used.append(report.get("samples_used_after_demos", 0))
                 taught.append(report.get("samples_after_demos", 0))
