@@ -52,8 +52,11 @@ const text = (dom, id) => {
   return m ? m[1] : null;
 };
 
-// An operator driving the robot up the corridor with learning on, so the
-// values the page shows change every tick (and the network grows).
+// An operator turning the robot on the spot with learning on, so the values
+// the page shows change every tick (and the network grows). On the spot, not
+// up the corridor: Chromium may take tens of seconds to start on a loaded
+// machine, and a robot driven straight for that long reaches the corridor's
+// end wall and is stopped there, so the page would rightly show it still.
 function driver(port) {
   let seq = 0, timer = null;
   const sock = interop.obmsConnection(port, (m) => {
@@ -64,7 +67,7 @@ function driver(port) {
       timer = setInterval(() => {
         seq += 1;
         const v = seq === 1 ? 0 : 2.5;  // neutral first (PROTOCOL.md: a mode change wants it)
-        sock.write(JSON.stringify({ type: "drive", seq, left: v, right: v }) + "\n");
+        sock.write(JSON.stringify({ type: "drive", seq, left: v, right: -v }) + "\n");
       }, 100);
     }
   });
@@ -116,7 +119,7 @@ async function main() {
             "wheel speeds shown = telemetry");
       check(text(dom, "estop") === (t.estop ? "STOPPED" : "no") && text(dom, "operator") === `web-test-driver (client ${t.operator.client_id})`,
             `estop and lease holder shown (${text(dom, "operator")})`);
-      check(t.mode === "teleop" && t.wheel_meas_rad_s[0] > 0.5 && t.units > 0, `the robot was moving and learning then (units ${t.units})`);
+      check(t.mode === "teleop" && t.wheel_meas_rad_s[0] > 0.5 && t.units > 0, `the robot was moving and learning then (mode ${t.mode}, left wheel ${t.wheel_meas_rad_s[0]} rad/s, units ${t.units})`);
       check(text(dom, "learning") === (t.learning ? "on" : "off"), "learning flag shown");
     }
     check(text(dom, "link") === "live", "the page says it is live");
