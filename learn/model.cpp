@@ -349,7 +349,24 @@ common::Result<void> validate_mirror(const Mirror& mirror, std::size_t inputs, s
     return {};
   };
   if (auto r = check(mirror.inputs, inputs, "inputs"); !r) return r;
-  return check(mirror.outputs, outputs, "outputs");
+  if (auto r = check(mirror.outputs, outputs, "outputs"); !r) return r;
+  for (std::size_t k = 0; k < mirror.negate_inputs.size(); ++k) {
+    const std::uint32_t i = mirror.negate_inputs[k];
+    if (i >= inputs) {
+      return field_error("mirror.negate_inputs", "entry " + std::to_string(k) + " (" + std::to_string(i) +
+                                                      ") is not a network input (" + std::to_string(inputs) +
+                                                      " inputs)");
+    }
+    if (k > 0 && i <= mirror.negate_inputs[k - 1]) {
+      return field_error("mirror.negate_inputs", "entries must be strictly increasing (entry " + std::to_string(k) + ")");
+    }
+    // A negated input that the permutation also moved would not come back
+    // when mirrored twice (x_i -> -x_j -> ...).
+    if (mirror.inputs[i] != i) {
+      return field_error("mirror.negate_inputs", "input " + std::to_string(i) + " is also moved by mirror.inputs");
+    }
+  }
+  return {};
 }
 
 StepInfo train(Model& model, std::span<const double> x, std::span<const double> y,
@@ -364,6 +381,7 @@ StepInfo train(Model& model, std::span<const double> x, std::span<const double> 
   std::array<double, 64> mx{};
   std::array<double, 64> my{};
   for (std::size_t i = 0; i < x.size(); ++i) mx[i] = x[m.inputs[i]];
+  for (const std::uint32_t i : m.negate_inputs) mx[i] = -mx[i];
   for (std::size_t j = 0; j < y.size(); ++j) my[j] = y[m.outputs[j]];
   const StepInfo mirrored = model.network.learn_companion(std::span<const double>(mx.data(), x.size()),
                                                           std::span<const double>(my.data(), y.size()));
@@ -407,7 +425,11 @@ common::Result<nlohmann::json> model_to_json(const Model& model) {
     doc["input_mean"] = encode_doubles(s.input_mean);
     doc["input_m2"] = encode_doubles(s.input_m2);
   }
-  if (model.mirror.enabled()) doc["mirror"] = json{{"inputs", model.mirror.inputs}, {"outputs", model.mirror.outputs}};
+  if (model.mirror.enabled()) {
+    doc["mirror"] = json{{"inputs", model.mirror.inputs}, {"outputs", model.mirror.outputs}};
+    // Written only when used, so a sonar-only mirror's file is as before.
+    if (!model.mirror.negate_inputs.empty()) doc["mirror"]["negate_inputs"] = model.mirror.negate_inputs;
+  }
   if (net.params().keep_samples > 0) {
     doc["kept_samples"] = s.samples.size() / (s.input_dim + s.output_dim);
     doc["samples"] = encode_doubles(s.samples);
@@ -532,11 +554,14 @@ common::Result<Model> model_from_json(const nlohmann::json& doc) {
   }
   Mirror mirror;
   if (auto it = doc.find("mirror"); it != doc.end()) {
-    for (const char* side : {"inputs", "outputs"}) {
+    for (const char* side : {"inputs", "outputs", "negate_inputs"}) {
+      const bool optional = std::string_view(side) == "negate_inputs";
+      if (optional && it->is_object() && !it->contains(side)) continue;
       auto arr = member(*it, side, "mirror");
       if (!arr) return arr.error();
       if (!(*arr)->is_array()) return field_error(std::string("mirror.") + side, "not an array");
-      auto& dst = std::string_view(side) == "inputs" ? mirror.inputs : mirror.outputs;
+      auto& dst = optional ? mirror.negate_inputs
+                           : (std::string_view(side) == "inputs" ? mirror.inputs : mirror.outputs);
       for (const auto& v : **arr) {
         if (!v.is_number_unsigned() || v.get<std::uint64_t>() > 65535) {
           return field_error(std::string("mirror.") + side, "entries must be channel indices");

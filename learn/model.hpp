@@ -22,11 +22,17 @@ inline constexpr int kModelVersion = 2;  // 2: the teach options (version 1 file
 /// Mirrored demonstrations: every training observation is also learned
 /// reflected left-right, network input i taking the value of input
 /// inputs[i] and output j of outputs[j] (a sonar ring symmetric about the
-/// robot's axis: sonar i <-> sonar D-1-i, left wheel <-> right wheel).
-/// Empty = off. Each map is a permutation that is its own inverse.
+/// robot's axis: sonar i <-> sonar D-1-i, left wheel <-> right wheel), and
+/// then the inputs listed in negate_inputs changing sign (a compass: the
+/// world reflected about its x axis turns heading a into -a, so the raw
+/// angle and the sine change sign and the cosine does not).
+/// Empty = off. Each map is a permutation that is its own inverse, and a
+/// negated input is one the permutation keeps in place, so that mirroring
+/// twice gives the observation back.
 struct Mirror {
   std::vector<std::uint32_t> inputs;   ///< size D or empty
   std::vector<std::uint32_t> outputs;  ///< size K or empty
+  std::vector<std::uint32_t> negate_inputs;  ///< strictly increasing network input indices, each with inputs[i] == i
   [[nodiscard]] bool enabled() const noexcept { return !inputs.empty(); }
   friend bool operator==(const Mirror&, const Mirror&) = default;
 };

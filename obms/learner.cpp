@@ -52,10 +52,6 @@ learn::Normalization Learner::make_normalization(const hal::RobotDescription& ro
 
 common::Result<learn::Mirror> Learner::mirror_for(const hal::RobotDescription& robot, const LearningConfig& config) {
   if (!config.mirror) return learn::Mirror{};
-  if (config.compass) {
-    return common::fail("bad_config", "learning.mirror: a compass input cannot be mirrored (a reflected world has "
-                                      "another heading); use inputs = \"sonar\" or mirror = false");
-  }
   learn::Mirror m;
   const std::size_t n = std::min(robot.sonars.size(), hal::kMaxSonars);
   for (std::size_t i = 0; i < n; ++i) {
@@ -75,6 +71,16 @@ common::Result<learn::Mirror> Learner::mirror_for(const hal::RobotDescription& r
                                             "sonar ring is not symmetric, so demonstrations cannot be mirrored");
     }
     m.inputs.push_back(static_cast<std::uint32_t>(partner));
+  }
+  if (config.compass) {
+    // The mirrored demonstration is the one driven in the world reflected
+    // about its x axis, where heading a reads -a: the raw angle and the sine
+    // change sign, the cosine stays (learn/README.md, "Mirrored
+    // demonstrations"). The compass inputs follow the sonars.
+    const auto compass = static_cast<std::uint32_t>(n);
+    m.inputs.push_back(compass);
+    if (config.compass_sincos) m.inputs.push_back(compass + 1);
+    m.negate_inputs = {compass};
   }
   m.outputs = {1, 0};  // left wheel <-> right wheel
   return m;

@@ -69,7 +69,10 @@ Model make_model(const RanParams& p, learn::Mirror mirror = {}, std::size_t d = 
   return Model{Ran(d, k, p), Normalization::identity(d, k), nlohmann::json::object(), std::move(mirror)};
 }
 
-learn::Mirror reversal_mirror() { return learn::Mirror{{6, 5, 4, 3, 2, 1, 0}, {1, 0}}; }
+learn::Mirror reversal_mirror() { return learn::Mirror{{6, 5, 4, 3, 2, 1, 0}, {1, 0}, {}}; }
+// Six sonars reversed and a raw compass angle (input 6) that changes sign:
+// obms's mirror for a six-sonar ring with inputs = "sonar+compass".
+learn::Mirror compass_mirror() { return learn::Mirror{{5, 4, 3, 2, 1, 0, 6}, {1, 0}, {6}}; }
 
 // Rows [from, to) of a paper_golden::stream through learn::train.
 void train_rows(Model& m, const std::vector<double>& rows, std::size_t from, std::size_t to) {
@@ -103,6 +106,7 @@ std::vector<PresetCase> preset_cases() {
           {"teach", RanParams::teach(), {}},
           {"teach_input_std", std_metric, {}},
           {"teach_mirror", RanParams::teach(), reversal_mirror()},
+          {"teach_mirror_compass", RanParams::teach(), compass_mirror()},
           {"teach_small_ring", small_ring, {}}};
 }
 
@@ -914,6 +918,22 @@ TEST(TeachModelFile, BadVersion2FieldsAreRefusedByName) {
   doc = good;
   doc["mirror"]["inputs"] = {2, 1, 0};  // wrong size
   expect_bad_model(doc, "mirror.inputs");
+  doc = good;
+  doc["mirror"]["negate_inputs"] = {7u};  // out of range
+  expect_bad_model(doc, "mirror.negate_inputs");
+  doc = good;
+  doc["mirror"]["negate_inputs"] = {2u};  // 2 <-> 4: negating it would not come back when mirrored twice
+  expect_bad_model(doc, "mirror.negate_inputs");
+  doc = good;
+  doc["mirror"]["inputs"] = {5u, 4u, 3u, 2u, 1u, 0u, 6u};
+  doc["mirror"]["negate_inputs"] = {6u, 6u};  // not strictly increasing
+  expect_bad_model(doc, "mirror.negate_inputs");
+  doc["mirror"]["negate_inputs"] = "6";
+  expect_bad_model(doc, "mirror.negate_inputs");
+  doc["mirror"]["negate_inputs"] = {-1};
+  expect_bad_model(doc, "mirror.negate_inputs");
+  doc["mirror"]["negate_inputs"] = {6u};
+  ASSERT_TRUE(learn::model_from_json(doc).ok());  // the compass mirror itself is fine
 
   doc = good;
   doc.erase("linear");  // params.linear is true
@@ -1017,6 +1037,33 @@ TEST(TeachMirror, TrainLearnsTheObservationThenItsMirror) {
     EXPECT_TRUE(learn::train(m, bad, y).rejected);
     EXPECT_EQ(m.network.observations(), before.observations);
   }
+}
+
+TEST(TeachMirror, ACompassMirrorNegatesTheHeadingOfTheMirroredCopy) {
+  RanParams no_gate = RanParams::teach();
+  no_gate.select_distance = 0;
+  Model m = make_model(no_gate, compass_mirror());
+  learn::Mirror unsigned_mirror = compass_mirror();
+  unsigned_mirror.negate_inputs.clear();
+  Model without_sign = make_model(no_gate, unsigned_mirror);
+  Ran by_hand(kD, kK, no_gate);
+  const auto rows = paper_golden::stream(120, 19u);
+  for (std::size_t r = 0; r < 120; ++r) {
+    const double* x = rows.data() + r * 9;
+    const double* y = x + kD;
+    (void)learn::train(m, std::span<const double>(x, kD), std::span<const double>(y, kK));
+    (void)learn::train(without_sign, std::span<const double>(x, kD), std::span<const double>(y, kK));
+    (void)by_hand.learn(std::span<const double>(x, kD), std::span<const double>(y, kK));
+    double mx[kD], my[kK] = {y[1], y[0]};
+    for (std::size_t i = 0; i < 6; ++i) mx[i] = x[5 - i];
+    mx[6] = -x[6];  // the world reflected about its x axis: heading a reads -a
+    (void)by_hand.learn(mx, my);
+  }
+  expect_same_network(m.network, by_hand);
+  // The sign is what made the difference: without it the copies differ.
+  EXPECT_FALSE(bit_equal(m.network.state().centres, without_sign.network.state().centres));
+  // Mirroring twice gives the observation back, so the map is valid as stored.
+  EXPECT_TRUE(learn::validate_mirror(compass_mirror(), kD, kK).ok());
 }
 
 TEST(TeachMirror, TheSelectionGateStillSkipsRepeatsWithAMirror) {

@@ -302,16 +302,30 @@ TEST(Config, PresetFirstThenSingleValuesWhateverTheirOrder) {
   EXPECT_NE(bad.error().message.find("learning.ran.preset"), std::string::npos) << bad.error().message;
   EXPECT_NE(bad.error().message.find("teach"), std::string::npos) << bad.error().message;
   auto mirror_compass = parse_config("[learning]\nmirror = true\ninputs = \"sonar+compass\"\n", "t");
-  ASSERT_TRUE(mirror_compass);  // parses; refused at start-up by Learner::mirror_for
+  ASSERT_TRUE(mirror_compass) << mirror_compass.error().message;
   hal::RobotDescription robot;
+  // With a compass the mirror is the world reflected about its x axis: the
+  // sonars swap as without it, the raw angle (input 7) keeps its place and
+  // changes sign.
   auto m = Learner::mirror_for(robot, mirror_compass->learning);
-  ASSERT_FALSE(m);
-  EXPECT_NE(m.error().message.find("compass"), std::string::npos);
+  ASSERT_TRUE(m) << m.error().message;
+  EXPECT_EQ(m->inputs, (std::vector<std::uint32_t>{6, 5, 4, 3, 2, 1, 0, 7}));
+  EXPECT_EQ(m->negate_inputs, (std::vector<std::uint32_t>{7}));
+  EXPECT_TRUE(learn::validate_mirror(*m, 8, 2).ok());
+  // As sin/cos (inputs 7 and 8): the sine changes sign, the cosine does not.
+  mirror_compass->learning.compass_sincos = true;
+  auto sincos = Learner::mirror_for(robot, mirror_compass->learning);
+  ASSERT_TRUE(sincos) << sincos.error().message;
+  EXPECT_EQ(sincos->inputs, (std::vector<std::uint32_t>{6, 5, 4, 3, 2, 1, 0, 7, 8}));
+  EXPECT_EQ(sincos->negate_inputs, (std::vector<std::uint32_t>{7}));
+  EXPECT_TRUE(learn::validate_mirror(*sincos, 9, 2).ok());
   mirror_compass->learning.compass = false;
+  mirror_compass->learning.compass_sincos = false;
   auto ok = Learner::mirror_for(robot, mirror_compass->learning);
   ASSERT_TRUE(ok) << ok.error().message;
   EXPECT_EQ(ok->inputs, (std::vector<std::uint32_t>{6, 5, 4, 3, 2, 1, 0}));
   EXPECT_EQ(ok->outputs, (std::vector<std::uint32_t>{1, 0}));
+  EXPECT_TRUE(ok->negate_inputs.empty());
   robot.sonars[0].angle_deg = -80;  // no partner at +80
   auto asym = Learner::mirror_for(robot, mirror_compass->learning);
   ASSERT_FALSE(asym);

@@ -205,10 +205,14 @@ void expect_same_state(const learn::Ran& a, const learn::Ran& b) {
   EXPECT_TRUE(same_doubles(sa.samples, sb.samples)) << "samples";
 }
 
-learn::Mirror sonar_mirror() { return learn::Mirror{{6, 5, 4, 3, 2, 1, 0}, {1, 0}}; }
+learn::Mirror sonar_mirror() { return learn::Mirror{{6, 5, 4, 3, 2, 1, 0}, {1, 0}, {}}; }
+
+// With the compass as sin/cos (inputs 7, 8): the world reflected about its
+// x axis, the sine changing sign (obms::Learner::mirror_for).
+learn::Mirror compass_mirror() { return learn::Mirror{{6, 5, 4, 3, 2, 1, 0, 7, 8}, {1, 0}, {7}}; }
 
 learn::Model teach_model(const learn::RanParams& params, learn::Mirror mirror = {}) {
-  learn::Model m = fresh_model(params, false);
+  learn::Model m = fresh_model(params, mirror.inputs.size() == 9);
   m.mirror = std::move(mirror);
   return m;
 }
@@ -337,31 +341,34 @@ TEST(RetrainTeach, RecordedConsolidationsMidAndEndOfSessionReplayBitForBit) {
 }
 
 TEST(RetrainTeach, ARecordedMirrorIsReplayedBitForBit) {
-  TempDir dir;
-  const std::string path = dir.file("mirror.db");
-  learn::Model online = teach_model(learn::RanParams::teach(), sonar_mirror());
-  store::SessionId first = 0;
-  store::SessionId second = 0;
-  learn::Model after_first = online;
-  {
-    auto s = store::Store::open(path);
-    ASSERT_TRUE(s.ok());
-    first = record_teach(**s, online, 1600, {{801, OnlineAction::consolidate, {}}}, true);
-    after_first = online;
-    second = record_teach(**s, online, 1000, {}, true);  // the network carries over
+  for (const learn::Mirror& mirror : {sonar_mirror(), compass_mirror()}) {
+    SCOPED_TRACE(mirror.negate_inputs.empty() ? "sonar mirror" : "mirror with the compass");
+    TempDir dir;
+    const std::string path = dir.file("mirror.db");
+    learn::Model online = teach_model(learn::RanParams::teach(), mirror);
+    store::SessionId first = 0;
+    store::SessionId second = 0;
+    learn::Model after_first = online;
+    {
+      auto s = store::Store::open(path);
+      ASSERT_TRUE(s.ok());
+      first = record_teach(**s, online, 1600, {{801, OnlineAction::consolidate, {}}}, true);
+      after_first = online;
+      second = record_teach(**s, online, 1000, {}, true);  // the network carries over
+    }
+    ASSERT_GT(online.network.units(), 3u);
+    auto r = store::retrain(path, {{first}, std::nullopt, false});
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    EXPECT_EQ(r->model.mirror, mirror);
+    EXPECT_EQ(r->observations, 800u);
+    EXPECT_GT(r->model.network.observations(), 800u);  // mirrored copies learned too
+    EXPECT_EQ(r->consolidations, 2u);
+    expect_same_state(r->model.network, after_first.network);
+    auto both = store::retrain(path, {{first, second}, std::nullopt, false});
+    ASSERT_TRUE(both.ok()) << both.error().message;
+    EXPECT_EQ(both->consolidations, 3u);
+    expect_same_state(both->model.network, online.network);
   }
-  ASSERT_GT(online.network.units(), 3u);
-  auto r = store::retrain(path, {{first}, std::nullopt, false});
-  ASSERT_TRUE(r.ok()) << r.error().message;
-  EXPECT_EQ(r->model.mirror, sonar_mirror());
-  EXPECT_EQ(r->observations, 800u);
-  EXPECT_GT(r->model.network.observations(), 800u);  // mirrored copies learned too
-  EXPECT_EQ(r->consolidations, 2u);
-  expect_same_state(r->model.network, after_first.network);
-  auto both = store::retrain(path, {{first, second}, std::nullopt, false});
-  ASSERT_TRUE(both.ok()) << both.error().message;
-  EXPECT_EQ(both->consolidations, 3u);
-  expect_same_state(both->model.network, online.network);
 }
 
 TEST(RetrainTeach, ALoadedModelBringsItsOwnMirror) {
