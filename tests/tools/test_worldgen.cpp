@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <set>
 #include <sstream>
 #include <string>
@@ -198,6 +199,56 @@ TEST(Worldgen, SameSeedSameBytesOtherSeedOtherWorlds) {
     ASSERT_TRUE(again.ok());
     EXPECT_EQ(again->manifest_text, a->manifest_text) << family;
     for (int i = 0; i < 3; ++i) EXPECT_EQ(again->worlds[i].text, a->worlds[i].text) << family << " " << i;
+  }
+}
+
+TEST(Worldgen, ATurnedFamilyIsTheSameDrawsTurnedAboutTheOrigin) {
+  for (const auto& family : worldgen::kFamilies) {
+    SCOPED_TRACE(family);
+    auto plain = worldgen::generate(params(family, 11, 2));
+    worldgen::Params turned_params = params(family, 11, 2);
+    turned_params.rotate_deg = 90.0;
+    auto turned = worldgen::generate(turned_params);
+    ASSERT_TRUE(plain.ok()) << plain.error().message;
+    ASSERT_TRUE(turned.ok()) << turned.error().message;
+    EXPECT_NE(turned->manifest_text.find("\"rotate_deg\": 90.0"), std::string::npos);
+    EXPECT_EQ(plain->manifest_text.find("rotate_deg"), std::string::npos);  // unturned manifests as before
+    for (int i = 0; i < 2; ++i) {
+      const auto& a = plain->worlds[i];
+      const auto& b = turned->worlds[i];
+      EXPECT_EQ(b.name, a.name + "-r90");
+      EXPECT_EQ(b.drawn, a.drawn);  // the same draw
+      auto wa = sim::parse_world(a.text, a.name);
+      auto wb = sim::parse_world(b.text, b.name);
+      ASSERT_TRUE(wa.ok() && wb.ok());
+      // Turned by +90 deg: (x, y) -> (-y, x), to the file's millimetre.
+      auto turned_by_90 = [](sim::Vec2 p) { return sim::Vec2{-p.y, p.x}; };
+      auto near = [](sim::Vec2 p, sim::Vec2 q) { return std::abs(p.x - q.x) < 2e-3 && std::abs(p.y - q.y) < 2e-3; };
+      ASSERT_EQ(wb->walls.size(), wa->walls.size());
+      for (std::size_t k = 0; k < wa->walls.size(); ++k) {
+        EXPECT_TRUE(near(wb->walls[k].a, turned_by_90(wa->walls[k].a)) && near(wb->walls[k].b, turned_by_90(wa->walls[k].b)))
+            << "wall " << k;
+      }
+      ASSERT_EQ(wb->circles.size(), wa->circles.size());
+      for (std::size_t k = 0; k < wa->circles.size(); ++k) {
+        EXPECT_TRUE(near(wb->circles[k].centre, turned_by_90(wa->circles[k].centre))) << "circle " << k;
+        EXPECT_EQ(wb->circles[k].radius_m, wa->circles[k].radius_m);
+      }
+      ASSERT_EQ(wb->starts.size(), wa->starts.size());
+      for (std::size_t k = 0; k < wa->starts.size(); ++k) {
+        EXPECT_TRUE(near({wb->starts[k].x_m, wb->starts[k].y_m}, turned_by_90({wa->starts[k].x_m, wa->starts[k].y_m})));
+        EXPECT_NEAR(std::remainder(wb->starts[k].heading_rad - wa->starts[k].heading_rad - std::numbers::pi / 2,
+                                   2 * std::numbers::pi),
+                    0.0, 1e-3)
+            << "start " << k;
+      }
+      ASSERT_EQ(wb->route.size(), wa->route.size());
+      for (std::size_t k = 0; k < wa->route.size(); ++k) EXPECT_TRUE(near(wb->route[k], turned_by_90(wa->route[k])));
+      EXPECT_TRUE(near(wb->goal.centre, turned_by_90(wa->goal.centre)));
+      // And it passed the same checks: the follower drives it as before.
+      ASSERT_FALSE(b.report.runs.empty());
+      EXPECT_NEAR(b.report.runs.front().min_clearance_m, a.report.runs.front().min_clearance_m, 0.02);
+    }
   }
 }
 
@@ -451,6 +502,8 @@ TEST(WorldgenCli, ImpossibleParametersAreRefusedAndNothingIsWritten) {
       {"--family room --split 1.5", "--split 1.5: must be a fraction in [0, 1]"},
       {"--family room --seed -3", "--seed -3: expected a whole number"},
       {"--family room --clearance 0.1", "--clearance 0.1 m: must be in [0.25, 1]"},
+      {"--family obstacles --rotate-deg 400", "--rotate-deg 400: must be an angle in [-360, 360] deg"},
+      {"--family obstacles --rotate-deg nan", "--rotate-deg nan: must be an angle in [-360, 360] deg"},
   };
   for (const auto& c : cases) {
     const CliRun r = run(c.args + out);

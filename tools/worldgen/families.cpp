@@ -484,6 +484,8 @@ common::Result<void> validate(const Params& p) {
   if (p.count < 1) return bad("--count " + std::to_string(p.count) + ": must be at least 1");
   if (p.count > 100000) return bad("--count " + std::to_string(p.count) + ": at most 100000 worlds");
   if (p.attempts < 1) return bad("--attempts " + std::to_string(p.attempts) + ": must be at least 1");
+  if (!(p.rotate_deg >= -360.0 && p.rotate_deg <= 360.0))
+    return bad("--rotate-deg " + num(p.rotate_deg) + ": must be an angle in [-360, 360] deg");
   if (p.split && !(*p.split >= 0.0 && *p.split <= 1.0))
     return bad("--split " + num(*p.split) + ": must be a fraction in [0, 1] (the share of worlds in train/)");
   if (!(p.clearance_m >= 0.25 && p.clearance_m <= 1.0))

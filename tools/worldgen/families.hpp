@@ -47,6 +47,7 @@ struct Params {
   std::optional<double> split;  ///< fraction of worlds in train/ (the rest in test/), in [0, 1]
   double clearance_m = 0.4;     ///< [m] between the robot's edge and any obstacle, along the route
   int attempts = 100;           ///< draws per world before giving up
+  double rotate_deg = 0.0;      ///< [deg] every world turned by this about the origin, CCW (same draws)
   Range width_m{1.3, 2.0};      ///< [m] corridor width (corridor, sbend)
   Range turn_deg{45, 135};      ///< [deg] turn angle (corridor, sbend, room)
   Range obstacles{1, 3};        ///< number of obstacles (obstacles)

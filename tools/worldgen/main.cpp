@@ -45,6 +45,7 @@ int main(int argc, char** argv) {
   double split = 0.0;
   double clearance = 0.4;
   int attempts = 100;
+  double rotate_deg = 0.0;
   bool quiet = false;
   std::string families;
   for (const auto& f : worldgen::kFamilies) families += (families.empty() ? "" : ", ") + f;
@@ -55,6 +56,10 @@ int main(int argc, char** argv) {
   auto* split_opt = app.add_option("--split", split, "fraction of the worlds written to train/, the rest to test/");
   app.add_option("--clearance", clearance, "[m] between the robot's edge and any obstacle along the route")->capture_default_str();
   app.add_option("--attempts", attempts, "draws per world before giving up")->capture_default_str();
+  app.add_option("--rotate-deg", rotate_deg,
+                 "[deg] turn every world about the origin, counter-clockwise: the same draws, another heading "
+                 "(names end -rDEG)")
+      ->capture_default_str();
   app.add_flag("--quiet", quiet, "no progress lines");
   std::vector<RangeFlags> ranges = {{"width"}, {"turn"}, {"obstacles"}, {"radius"}, {"length"}, {"clutter"}};
   const std::vector<std::string> help = {"corridor width [m]", "turn angle [deg]", "number of obstacles",
@@ -114,6 +119,7 @@ int main(int argc, char** argv) {
     if (split_opt->count() > 0) p.split = split;
     p.clearance_m = clearance;
     p.attempts = attempts;
+    p.rotate_deg = rotate_deg;
     // Family-dependent ranges: a flag the family does not use is a mistake.
     for (auto& r : ranges) {
       const auto users = worldgen::families_using(r.name);

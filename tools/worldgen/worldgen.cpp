@@ -7,6 +7,7 @@
 #include <tuple>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <system_error>
 
 namespace worldgen {
@@ -71,6 +72,29 @@ common::Result<void> write_atomically(const fs::path& path, const std::string& t
   return {};
 }
 
+// w turned by `deg` about the origin, counter-clockwise: every point, and
+// every start's heading. Distances, clearances and turn radii are unchanged,
+// so a world passes the same checks turned (up to the file's rounding).
+void rotate(sim::World& w, double deg) {
+  const double rad = deg * (std::numbers::pi / 180.0);
+  const double c = std::cos(rad), s = std::sin(rad);
+  auto turn = [&](sim::Vec2& v) { v = {c * v.x - s * v.y, s * v.x + c * v.y}; };
+  for (auto& seg : w.walls) {
+    turn(seg.a);
+    turn(seg.b);
+  }
+  for (auto& circle : w.circles) turn(circle.centre);
+  for (auto& start : w.starts) {
+    sim::Vec2 at{start.x_m, start.y_m};
+    turn(at);
+    start.x_m = at.x;
+    start.y_m = at.y;
+    start.heading_rad += rad;
+  }
+  for (auto& point : w.route) turn(point);
+  turn(w.goal.centre);
+}
+
 }  // namespace
 
 std::string world_json_text(const sim::World& w) {
@@ -92,7 +116,10 @@ std::string world_json_text(const sim::World& w) {
 }
 
 std::string world_name(const Params& p, int index) {
-  return p.family + "-s" + std::to_string(p.seed) + "-i" + std::to_string(index);
+  std::string name = p.family + "-s" + std::to_string(p.seed) + "-i" + std::to_string(index);
+  // A turned world keeps its draw's name and says by how much it is turned.
+  if (p.rotate_deg != 0.0) name += "-r" + rounded(p.rotate_deg, 2).dump();
+  return name;
 }
 
 common::Result<Generated> generate(const Params& p, const std::function<void(const std::string&)>& progress) {
@@ -119,6 +146,7 @@ common::Result<Generated> generate(const Params& p, const std::function<void(con
         last_reason = cand.error().message;
         continue;
       }
+      if (p.rotate_deg != 0.0) rotate(cand->world, p.rotate_deg);
       std::string text = world_json_text(cand->world);
       auto report = check_world_text(text, gw.file, check);
       if (!report) {
@@ -156,6 +184,7 @@ common::Result<Generated> generate(const Params& p, const std::function<void(con
     params[std::string(flag) + unit] = whole ? ojson::array({static_cast<long long>(r.min), static_cast<long long>(r.max)}) : range(r);
   }
   params["attempts"] = p.attempts;
+  if (p.rotate_deg != 0.0) params["rotate_deg"] = p.rotate_deg;  // absent when not turned: older manifests unchanged
   m["parameters"] = params;
   ojson checks;
   checks["body_radius_m"] = check.body_radius_m;
