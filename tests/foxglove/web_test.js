@@ -76,6 +76,26 @@ function driver(port) {
   return { stop: () => { clearInterval(timer); sock.destroy(); } };
 }
 
+// A robot whose clock is paused (lock-step clock, free run "pause", nobody
+// stepping) sends no telemetry at all: the page, connected, must not claim
+// to be live, and shows no tick.
+async function withoutTelemetry() {
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), "obms-web-paused-"));
+  const config = path.join(dir, "paused.toml");
+  fs.writeFileSync(config, '[control]\nlockstep_free_run = "pause"\n');
+  const proc = await interop.startObms(obmsBin, ["--config", config, "--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"),
+                                                 "--listen", "127.0.0.1:0", "--foxglove", "127.0.0.1:0", "--clock", "lockstep"],
+                                       { foxglove: true });
+  try {
+    const dom = (await run(chromium, [...chromeArgs(), "--dump-dom", `http://127.0.0.1:${proc.fox}/`])).stdout;
+    check(dom.includes('id="link"') && text(dom, "link") !== "live" && !/data-tick=/.test(dom),
+          `without telemetry the page is not live and shows no tick (link "${text(dom, "link")}")`);
+  } finally {
+    proc.kill("SIGTERM");
+    fs.rmSync(dir, { recursive: true, force: true });
+  }
+}
+
 async function main() {
   if (!chromium) {
     console.log("FAIL chromium is not installed (scripts/test installs Debian's chromium)");
@@ -98,14 +118,19 @@ async function main() {
     const drive = driver(obms.tcp);
     await sleep(2500);
     const url = `http://127.0.0.1:${obms.fox}/`;
-    // The page connects in real time; a slow first start of Chromium may use
-    // up the budget before data arrives, so up to three tries.
+    // The page connects in real time, but Chromium's clock is virtual: on a
+    // loaded machine the budget can run out after the socket opened and
+    // before the bridge's first message, so up to five tries. Each try that
+    // came too early must say so ("connected, waiting for telemetry"), never
+    // "live" without data.
     let dom = "", tickShown = null;
-    for (let i = 0; i < 3 && tickShown === null; i += 1) {
+    const early = [];
+    for (let i = 0; i < 5 && tickShown === null; i += 1) {
       dom = (await run(chromium, [...chromeArgs(), "--dump-dom", url])).stdout;
       tickShown = /data-tick="(\d+)"/.exec(dom);
+      if (tickShown === null) early.push(text(dom, "link"));
     }
-    check(tickShown !== null, `the page shows live telemetry (tick ${tickShown && tickShown[1]})`);
+    check(tickShown !== null, `the page shows live telemetry (tick ${tickShown && tickShown[1]}; earlier tries: ${JSON.stringify(early)})`);
     const t = tickShown && mon.byTick.get(Number(tickShown[1]));
     check(Boolean(t), "that tick is one TCP telemetry also carried");
     if (t) {
@@ -139,6 +164,7 @@ async function main() {
     obms.proc.kill("SIGTERM");
     fs.rmSync(dir, { recursive: true, force: true });
   }
+  await withoutTelemetry();
   finish();
 }
 
