@@ -403,7 +403,7 @@ common::Result<nlohmann::json> model_to_json(const Model& model) {
   }
   const RanState s = net.state();
   json doc{{"format", std::string(kModelFormat)},
-           {"version", kModelVersion},
+           {"version", model.mirror.negate_inputs.empty() ? 2 : kModelVersion},
            {"algorithm", "ran"},
            {"params", params_to_json(net.params())},
            {"input_dim", s.input_dim},
@@ -557,6 +557,7 @@ common::Result<Model> model_from_json(const nlohmann::json& doc) {
     for (const char* side : {"inputs", "outputs", "negate_inputs"}) {
       const bool optional = std::string_view(side) == "negate_inputs";
       if (optional && it->is_object() && !it->contains(side)) continue;
+      if (optional && *version < 3) return field_error("mirror.negate_inputs", "needs a version 3 file");
       auto arr = member(*it, side, "mirror");
       if (!arr) return arr.error();
       if (!(*arr)->is_array()) return field_error(std::string("mirror.") + side, "not an array");

@@ -17,7 +17,11 @@ namespace learn {
 
 /// Name and version written into every model file.
 inline constexpr std::string_view kModelFormat = "obms-ran-model";
-inline constexpr int kModelVersion = 2;  // 2: the teach options (version 1 files still load)
+/// The highest version read and written. 2: the teach options; 3: a mirror
+/// with negate_inputs (a compass), written only then, so that a reader of
+/// version 2 refuses such a file instead of mirroring it without the signs.
+/// Versions 1 and 2 still load.
+inline constexpr int kModelVersion = 3;
 
 /// Mirrored demonstrations: every training observation is also learned
 /// reflected left-right, network input i taking the value of input

@@ -246,10 +246,10 @@ TEST(BadModel, NotJson) {
 
 TEST(BadModel, WrongVersionAndFormat) {
   auto doc = good_doc();
-  doc["version"] = 3;  // version 2 is current (the teach options); 1 still loads
+  doc["version"] = 4;  // version 3 is the newest (a mirror with signs); 1 and 2 still load
   const std::string e = error_of(doc);
   EXPECT_NE(e.find("bad_version"), std::string::npos);
-  EXPECT_NE(e.find("version 3"), std::string::npos);
+  EXPECT_NE(e.find("version 4"), std::string::npos);
   doc = good_doc();
   doc["format"] = "something-else";
   EXPECT_NE(error_of(doc).find("format"), std::string::npos);

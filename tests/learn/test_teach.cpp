@@ -884,6 +884,22 @@ TEST(TeachModelFile, Version2WritesEveryNewFieldAndReadsItBack) {
   EXPECT_EQ(back->mirror, m.mirror);
 }
 
+TEST(TeachModelFile, ACompassMirrorIsWrittenAsVersion3AndReadBack) {
+  Model m = make_model(RanParams::teach(), compass_mirror());
+  const auto rows = paper_golden::stream(200, 23u);
+  train_rows(m, rows, 0, 200);
+  auto doc = learn::model_to_json(m);
+  ASSERT_TRUE(doc.ok());
+  // Version 3 only for the signs: a reader of version 2 refuses the file
+  // instead of mirroring the heading without them.
+  EXPECT_EQ((*doc)["version"], 3);
+  EXPECT_EQ((*doc)["mirror"]["negate_inputs"], nlohmann::json({6}));
+  auto back = learn::model_from_json(*doc);
+  ASSERT_TRUE(back.ok()) << back.error().message;
+  EXPECT_EQ(back->mirror, m.mirror);
+  expect_same_network(back->network, m.network);
+}
+
 TEST(TeachModelFile, BadVersion2FieldsAreRefusedByName) {
   const Model m = trained_teach_model(learn::Metric::input_std);
   const nlohmann::json good = *learn::model_to_json(m);
@@ -918,13 +934,13 @@ TEST(TeachModelFile, BadVersion2FieldsAreRefusedByName) {
   doc = good;
   doc["mirror"]["inputs"] = {2, 1, 0};  // wrong size
   expect_bad_model(doc, "mirror.inputs");
+  // negate_inputs (a compass mirror) comes with version 3 ...
   doc = good;
+  doc["version"] = 3;
   doc["mirror"]["negate_inputs"] = {7u};  // out of range
   expect_bad_model(doc, "mirror.negate_inputs");
-  doc = good;
   doc["mirror"]["negate_inputs"] = {2u};  // 2 <-> 4: negating it would not come back when mirrored twice
   expect_bad_model(doc, "mirror.negate_inputs");
-  doc = good;
   doc["mirror"]["inputs"] = {5u, 4u, 3u, 2u, 1u, 0u, 6u};
   doc["mirror"]["negate_inputs"] = {6u, 6u};  // not strictly increasing
   expect_bad_model(doc, "mirror.negate_inputs");
@@ -934,6 +950,9 @@ TEST(TeachModelFile, BadVersion2FieldsAreRefusedByName) {
   expect_bad_model(doc, "mirror.negate_inputs");
   doc["mirror"]["negate_inputs"] = {6u};
   ASSERT_TRUE(learn::model_from_json(doc).ok());  // the compass mirror itself is fine
+  // ... and a version 2 file cannot carry it.
+  doc["version"] = 2;
+  expect_bad_model(doc, "mirror.negate_inputs");
 
   doc = good;
   doc.erase("linear");  // params.linear is true
