@@ -211,8 +211,10 @@ learn::Mirror sonar_mirror() { return learn::Mirror{{6, 5, 4, 3, 2, 1, 0}, {1, 0
 // x axis, the sine changing sign (obms::Learner::mirror_for).
 learn::Mirror compass_mirror() { return learn::Mirror{{6, 5, 4, 3, 2, 1, 0, 7, 8}, {1, 0}, {7}}; }
 
+// A fresh teach model with `mirror`; with the compass (as sin/cos) when the
+// mirror has signs, as obms builds it.
 learn::Model teach_model(const learn::RanParams& params, learn::Mirror mirror = {}) {
-  learn::Model m = fresh_model(params, mirror.inputs.size() == 9);
+  learn::Model m = fresh_model(params, !mirror.negate_inputs.empty());
   m.mirror = std::move(mirror);
   return m;
 }
