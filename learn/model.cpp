@@ -333,7 +333,10 @@ common::Result<Normalization> normalization_from_json(const json& doc) {
 }  // namespace
 
 common::Result<void> validate_mirror(const Mirror& mirror, std::size_t inputs, std::size_t outputs) {
-  if (mirror.inputs.empty() && mirror.outputs.empty()) return {};
+  if (mirror.inputs.empty() && mirror.outputs.empty()) {
+    if (!mirror.negate_inputs.empty()) return field_error("mirror.negate_inputs", "given without mirror.inputs");
+    return {};
+  }
   auto check = [](const std::vector<std::uint32_t>& map, std::size_t n, const char* what) -> common::Result<void> {
     if (map.size() != n) {
       return field_error(std::string("mirror.") + what,
@@ -380,9 +383,14 @@ StepInfo train(Model& model, std::span<const double> x, std::span<const double> 
   if (!m.enabled() || info.rejected || !info.selected || x.size() > 64 || y.size() > 64) return info;
   std::array<double, 64> mx{};
   std::array<double, 64> my{};
-  for (std::size_t i = 0; i < x.size(); ++i) mx[i] = x[m.inputs[i]];
-  for (const std::uint32_t i : m.negate_inputs) mx[i] = -mx[i];
-  for (std::size_t j = 0; j < y.size(); ++j) my[j] = y[m.outputs[j]];
+  // Loaded and built mirrors are validated (validate_mirror); this guard
+  // keeps an unchecked one from reading or writing out of range.
+  if (m.inputs.size() != x.size() || m.outputs.size() != y.size()) return info;
+  for (std::size_t i = 0; i < x.size(); ++i) mx[i] = m.inputs[i] < x.size() ? x[m.inputs[i]] : 0.0;
+  for (const std::uint32_t i : m.negate_inputs) {
+    if (i < x.size()) mx[i] = -mx[i];
+  }
+  for (std::size_t j = 0; j < y.size(); ++j) my[j] = m.outputs[j] < y.size() ? y[m.outputs[j]] : 0.0;
   const StepInfo mirrored = model.network.learn_companion(std::span<const double>(mx.data(), x.size()),
                                                           std::span<const double>(my.data(), y.size()));
   info.allocated = info.allocated || mirrored.allocated;
@@ -401,9 +409,13 @@ common::Result<nlohmann::json> model_to_json(const Model& model) {
                                  " outputs, network has " + std::to_string(net.input_dim()) + " and " +
                                  std::to_string(net.output_dim()));
   }
+  // Never write a file that would not load again.
+  if (auto r = validate_mirror(model.mirror, net.input_dim(), net.output_dim()); !r) return r.error();
   const RanState s = net.state();
   json doc{{"format", std::string(kModelFormat)},
-           {"version", model.mirror.negate_inputs.empty() ? 2 : kModelVersion},
+           // Version 3 only when the file carries the signs (see kModelVersion).
+           {"version", model.mirror.enabled() && !model.mirror.negate_inputs.empty() ? kModelVersion
+                                                                                    : kModelVersionWithoutSigns},
            {"algorithm", "ran"},
            {"params", params_to_json(net.params())},
            {"input_dim", s.input_dim},

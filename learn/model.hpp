@@ -22,6 +22,8 @@ inline constexpr std::string_view kModelFormat = "obms-ran-model";
 /// version 2 refuses such a file instead of mirroring it without the signs.
 /// Versions 1 and 2 still load.
 inline constexpr int kModelVersion = 3;
+/// What a model without mirror signs is written as: every version 2 reader loads it.
+inline constexpr int kModelVersionWithoutSigns = 2;
 
 /// Mirrored demonstrations: every training observation is also learned
 /// reflected left-right, network input i taking the value of input
@@ -64,8 +66,9 @@ common::Result<void> validate_mirror(const Mirror& mirror, std::size_t inputs, s
 StepInfo train(Model& model, std::span<const double> x, std::span<const double> y,
                std::span<double> prediction = {}) noexcept;
 
-/// Model -> JSON document (the file contents). Fails only if the
-/// normalisation does not match the network's dimensions.
+/// Model -> JSON document (the file contents). Fails ("bad_model") only if
+/// the normalisation does not match the network's dimensions or the mirror
+/// is not valid for them (validate_mirror), so what it writes loads again.
 common::Result<nlohmann::json> model_to_json(const Model& model);
 /// JSON document -> Model; every field checked, errors "bad_model" name the
 /// field. Nothing half-loaded: either a complete Model or an error.

@@ -87,9 +87,17 @@ async function withoutTelemetry() {
                                                  "--listen", "127.0.0.1:0", "--foxglove", "127.0.0.1:0", "--clock", "lockstep"],
                                        { foxglove: true });
   try {
-    const dom = (await run(chromium, [...chromeArgs(), "--dump-dom", `http://127.0.0.1:${proc.fox}/`])).stdout;
-    check(dom.includes('id="link"') && text(dom, "link") !== "live" && !/data-tick=/.test(dom),
-          `without telemetry the page is not live and shows no tick (link "${text(dom, "link")}")`);
+    // Connected (up to three tries for the socket to open within the
+    // budget), never live, no tick.
+    const shown = [];
+    let ticked = false;
+    for (let i = 0; i < 3 && !shown.includes("connected, waiting for telemetry"); i += 1) {
+      const dom = (await run(chromium, [...chromeArgs(), "--dump-dom", `http://127.0.0.1:${proc.fox}/`])).stdout;
+      shown.push(text(dom, "link"));
+      ticked = ticked || /data-tick=/.test(dom);
+    }
+    check(shown.includes("connected, waiting for telemetry") && !shown.includes("live") && !ticked,
+          `without telemetry the page says it is connected and waiting, never live, and shows no tick (${JSON.stringify(shown)})`);
   } finally {
     proc.kill("SIGTERM");
     fs.rmSync(dir, { recursive: true, force: true });
@@ -120,9 +128,8 @@ async function main() {
     const url = `http://127.0.0.1:${obms.fox}/`;
     // The page connects in real time, but Chromium's clock is virtual: on a
     // loaded machine the budget can run out after the socket opened and
-    // before the bridge's first message, so up to five tries. Each try that
-    // came too early must say so ("connected, waiting for telemetry"), never
-    // "live" without data.
+    // before the bridge's first message, so up to five tries (what an early
+    // try showed is printed; withoutTelemetry() checks that state itself).
     let dom = "", tickShown = null;
     const early = [];
     for (let i = 0; i < 5 && tickShown === null; i += 1) {

@@ -1083,6 +1083,17 @@ TEST(TeachMirror, ACompassMirrorNegatesTheHeadingOfTheMirroredCopy) {
   EXPECT_FALSE(bit_equal(m.network.state().centres, without_sign.network.state().centres));
   // Mirroring twice gives the observation back, so the map is valid as stored.
   EXPECT_TRUE(learn::validate_mirror(compass_mirror(), kD, kK).ok());
+  // Signs without a permutation are refused, and never saved.
+  const learn::Mirror signs_only{{}, {}, {6}};
+  auto e = learn::validate_mirror(signs_only, kD, kK);
+  ASSERT_FALSE(e.ok());
+  EXPECT_NE(e.error().message.find("mirror.negate_inputs"), std::string::npos) << e.error().message;
+  EXPECT_FALSE(learn::model_to_json(make_model(no_gate, signs_only)).ok());
+  learn::Mirror moved = compass_mirror();
+  moved.negate_inputs = {2};  // 2 <-> 3
+  auto bad = learn::model_to_json(make_model(no_gate, moved));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().message.find("mirror.negate_inputs"), std::string::npos) << bad.error().message;
 }
 
 TEST(TeachMirror, TheSelectionGateStillSkipsRepeatsWithAMirror) {

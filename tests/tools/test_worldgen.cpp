@@ -252,6 +252,27 @@ TEST(Worldgen, ATurnedFamilyIsTheSameDrawsTurnedAboutTheOrigin) {
   }
 }
 
+TEST(Worldgen, ATurnedWorldsNameSaysTheAngleExactly) {
+  worldgen::Params p = params("corridor", 3, 1);
+  p.rotate_deg = -22.5;
+  EXPECT_EQ(worldgen::world_name(p, 0), "corridor-s3-i0-rm22.5");
+  p.rotate_deg = 0.25;
+  EXPECT_EQ(worldgen::world_name(p, 0), "corridor-s3-i0-r0.25");
+  p.rotate_deg = 0.0;
+  EXPECT_EQ(worldgen::world_name(p, 0), "corridor-s3-i0");
+  // Turned the other way, the same draw: -90 deg is (x, y) -> (y, -x).
+  worldgen::Params minus = params("corridor", 3, 1);
+  minus.rotate_deg = -90.0;
+  auto a = worldgen::generate(params("corridor", 3, 1));
+  auto b = worldgen::generate(minus);
+  ASSERT_TRUE(a.ok() && b.ok());
+  auto wa = sim::parse_world(a->worlds[0].text, "a");
+  auto wb = sim::parse_world(b->worlds[0].text, "b");
+  ASSERT_TRUE(wa.ok() && wb.ok());
+  EXPECT_NEAR(wb->goal.centre.x, wa->goal.centre.y, 2e-3);
+  EXPECT_NEAR(wb->goal.centre.y, -wa->goal.centre.x, 2e-3);
+}
+
 TEST(WorldgenCli, SameCommandWritesByteIdenticalFiles) {
   const obms_test::TempDir tmp_one("worldgen-bytes1"), tmp_two("worldgen-bytes2");
   const fs::path one = out_dir(tmp_one), two = out_dir(tmp_two);
@@ -504,6 +525,7 @@ TEST(WorldgenCli, ImpossibleParametersAreRefusedAndNothingIsWritten) {
       {"--family room --clearance 0.1", "--clearance 0.1 m: must be in [0.25, 1]"},
       {"--family obstacles --rotate-deg 400", "--rotate-deg 400: must be an angle in [-360, 360] deg"},
       {"--family obstacles --rotate-deg nan", "--rotate-deg nan: must be an angle in [-360, 360] deg"},
+      {"--family obstacles --rotate-deg 0.001", "--rotate-deg 0.001: at most two decimals"},
   };
   for (const auto& c : cases) {
     const CliRun r = run(c.args + out);

@@ -486,6 +486,9 @@ common::Result<void> validate(const Params& p) {
   if (p.attempts < 1) return bad("--attempts " + std::to_string(p.attempts) + ": must be at least 1");
   if (!(p.rotate_deg >= -360.0 && p.rotate_deg <= 360.0))
     return bad("--rotate-deg " + num(p.rotate_deg) + ": must be an angle in [-360, 360] deg");
+  // Hundredths at most, so the world names (-r<A>) say the angle exactly.
+  if (std::abs(p.rotate_deg * 100.0 - std::round(p.rotate_deg * 100.0)) > 1e-6)
+    return bad("--rotate-deg " + num(p.rotate_deg) + ": at most two decimals (hundredths of a degree)");
   if (p.split && !(*p.split >= 0.0 && *p.split <= 1.0))
     return bad("--split " + num(*p.split) + ": must be a fraction in [0, 1] (the share of worlds in train/)");
   if (!(p.clearance_m >= 0.25 && p.clearance_m <= 1.0))

@@ -117,8 +117,12 @@ std::string world_json_text(const sim::World& w) {
 
 std::string world_name(const Params& p, int index) {
   std::string name = p.family + "-s" + std::to_string(p.seed) + "-i" + std::to_string(index);
-  // A turned world keeps its draw's name and says by how much it is turned.
-  if (p.rotate_deg != 0.0) name += "-r" + rounded(p.rotate_deg, 2).dump();
+  // A turned world keeps its draw's name and says by how much it is turned
+  // ("m" for minus; validate() allows at most two decimals, so the name is exact).
+  if (p.rotate_deg != 0.0) {
+    const std::string deg = rounded(std::abs(p.rotate_deg), 2).dump();
+    name += (p.rotate_deg < 0.0 ? "-rm" : "-r") + deg;
+  }
   return name;
 }
 
@@ -146,12 +150,24 @@ common::Result<Generated> generate(const Params& p, const std::function<void(con
         last_reason = cand.error().message;
         continue;
       }
-      if (p.rotate_deg != 0.0) rotate(cand->world, p.rotate_deg);
       std::string text = world_json_text(cand->world);
       auto report = check_world_text(text, gw.file, check);
       if (!report) {
         last_reason = report.error().message;
         continue;
+      }
+      if (p.rotate_deg != 0.0) {
+        // The draw is chosen unturned, so world i stays world i of the
+        // unturned family; its turned copy must then pass the same checks
+        // (the file's rounding and the follower's noise could differ).
+        rotate(cand->world, p.rotate_deg);
+        text = world_json_text(cand->world);
+        auto turned = check_world_text(text, gw.file, check);
+        if (!turned)
+          return common::fail("no_world", gw.name + ": draw " + std::to_string(attempt) +
+                                              " passes its checks but not turned by " + rounded(p.rotate_deg, 2).dump() +
+                                              " deg: " + turned.error().message);
+        report = std::move(turned);
       }
       gw.draws = attempt;
       gw.text = std::move(text);
