@@ -19,9 +19,10 @@ const chromium = ["chromium", "chromium-browser"].find((c) => {
   try { require("child_process").execFileSync("which", [c], { stdio: "ignore" }); return true; } catch (e) { return false; }
 });
 
-async function startObms() {
-  const proc = await interop.startObms(obmsBin, ["--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"),
-                                                 "--listen", "127.0.0.1:0", "--foxglove", "127.0.0.1:0", "--clock", "real"],
+// obms on the corridor with the Foxglove bridge, on the given clock.
+async function startObms(clock = "real", extra = []) {
+  const proc = await interop.startObms(obmsBin, [...extra, "--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"),
+                                                 "--listen", "127.0.0.1:0", "--foxglove", "127.0.0.1:0", "--clock", clock],
                                        { foxglove: true });
   return { proc, tcp: proc.tcp, fox: proc.fox };
 }
@@ -83,16 +84,14 @@ async function withoutTelemetry() {
   const dir = fs.mkdtempSync(path.join(os.tmpdir(), "obms-web-paused-"));
   const config = path.join(dir, "paused.toml");
   fs.writeFileSync(config, '[control]\nlockstep_free_run = "pause"\n');
-  const proc = await interop.startObms(obmsBin, ["--config", config, "--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"),
-                                                 "--listen", "127.0.0.1:0", "--foxglove", "127.0.0.1:0", "--clock", "lockstep"],
-                                       { foxglove: true });
+  const { proc, fox } = await startObms("lockstep", ["--config", config]);
   try {
     // Connected (up to three tries for the socket to open within the
     // budget), never live, no tick.
     const shown = [];
     let ticked = false;
     for (let i = 0; i < 3 && !shown.includes("connected, waiting for telemetry"); i += 1) {
-      const dom = (await run(chromium, [...chromeArgs(), "--dump-dom", `http://127.0.0.1:${proc.fox}/`])).stdout;
+      const dom = (await run(chromium, [...chromeArgs(), "--dump-dom", `http://127.0.0.1:${fox}/`])).stdout;
       shown.push(text(dom, "link"));
       ticked = ticked || /data-tick=/.test(dom);
     }

@@ -1,5 +1,7 @@
 #include "tools/worldgen/worldgen.hpp"
 
+#include "sim/geometry.hpp"
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -7,7 +9,6 @@
 #include <tuple>
 #include <filesystem>
 #include <fstream>
-#include <numbers>
 #include <system_error>
 
 namespace worldgen {
@@ -76,7 +77,7 @@ common::Result<void> write_atomically(const fs::path& path, const std::string& t
 // every start's heading. Distances, clearances and turn radii are unchanged,
 // so a world passes the same checks turned (up to the file's rounding).
 void rotate(sim::World& w, double deg) {
-  const double rad = deg * (std::numbers::pi / 180.0);
+  const double rad = sim::deg_to_rad(deg);
   const double c = std::cos(rad), s = std::sin(rad);
   auto turn = [&](sim::Vec2& v) { v = {c * v.x - s * v.y, s * v.x + c * v.y}; };
   for (auto& seg : w.walls) {
