@@ -231,12 +231,14 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   }
   {
     OBMS_SECTION(t, top, "learning");
-    COMMON_TRY(t.only({"on_at_start", "inputs", "compass_encoding", "reserve_units", "mirror", "sonar_horizon_m", "ran"}));
+    COMMON_TRY(t.only({"on_at_start", "inputs", "compass_encoding", "compass_reference", "reserve_units", "mirror", "sonar_horizon_m", "ran"}));
     std::string inputs;
     std::string compass;
+    std::string reference;
     COMMON_TRY(t.get("on_at_start", c.learning.on_at_start));
     COMMON_TRY(t.get("inputs", inputs));
     COMMON_TRY(t.get("compass_encoding", compass));
+    COMMON_TRY(t.get("compass_reference", reference));
     COMMON_TRY(t.get("reserve_units", c.learning.reserve_units));
     COMMON_TRY(t.get("mirror", c.learning.mirror));
     COMMON_TRY(t.get("sonar_horizon_m", c.learning.sonar_horizon_m));
@@ -249,6 +251,13 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     if (compass == "raw") c.learning.compass_sincos = false;
     else if (compass == "sincos") c.learning.compass_sincos = true;
     else if (!compass.empty()) return t.error("compass_encoding", "must be \"raw\" or \"sincos\", got \"" + compass + "\"");
+    if (reference == "world") c.learning.compass_from_start = false;
+    else if (reference == "start") c.learning.compass_from_start = true;
+    else if (!reference.empty())
+      return t.error("compass_reference", "must be \"world\" or \"start\", got \"" + reference + "\"");
+    if (c.learning.compass_from_start && !c.learning.compass)
+      return t.error("compass_reference", "\"start\" measures the compass input, but inputs is \"sonar\" (set inputs = "
+                                          "\"sonar+compass\")");
     // The preset first (whatever its place in the table), then single values.
     // The other keys are learn::RanParams's own: set() refuses unknown ones.
     if (ran.contains("preset")) {

@@ -126,6 +126,10 @@ struct LearningConfig {
   bool on_at_start = false;                ///< learning flag at start
   bool compass = false;                    ///< network inputs: sonars (+ compass)
   bool compass_sincos = false;             ///< compass as sin/cos instead of the paper's raw angle
+  /// The compass input measured from the heading at the start of each run
+  /// (entering teleop or autonomous from a mode that holds still) instead
+  /// of from the world's north: a room turned as a whole then reads the same.
+  bool compass_from_start = false;
   std::size_t reserve_units = 4096;        ///< units preallocated so learning does not allocate
   bool mirror = false;                     ///< also learn each observation mirrored left-right (symmetric sonar ring)
   /// [m] sonar inputs are scaled over [min_range_m, this] and read as "far"

@@ -7,13 +7,18 @@
 
 namespace obms {
 
-std::size_t physical_inputs(const hal::SensorFrame& frame, bool with_compass, std::span<double> out) noexcept {
+std::size_t physical_inputs(const hal::SensorFrame& frame, bool with_compass, std::span<double> out,
+                            double compass_reference_deg) noexcept {
   std::size_t n = 0;
   for (std::size_t i = 0; i < frame.sonar_count && i < hal::kMaxSonars && n < out.size(); ++i) {
     out[n++] = frame.sonar_range_m[i];
   }
-  if (with_compass && n < out.size()) out[n++] = frame.compass_heading_deg;
+  if (with_compass && n < out.size()) out[n++] = frame.compass_heading_deg - compass_reference_deg;
   return n;
+}
+
+const char* compass_channel_name(bool from_start) noexcept {
+  return from_start ? "compass_from_start_deg" : "compass_deg";
 }
 
 hal::WheelCommand body_to_wheels(double linear_m_s, double angular_rad_s, double wheel_radius_m,
@@ -43,7 +48,7 @@ learn::Normalization Learner::make_normalization(const hal::RobotDescription& ro
   }
   if (config.compass) {
     (void)n.add_input(learn::InputChannel{
-        "compass_deg", config.compass_sincos ? learn::Encoding::angle_sincos : learn::Encoding::angle_raw, {}});
+        compass_channel_name(config.compass_from_start), config.compass_sincos ? learn::Encoding::angle_sincos : learn::Encoding::angle_raw, {}});
   }
   (void)n.add_output(learn::OutputChannel{"wheel_left_rad_s", {-max_wheel_speed_rad_s, max_wheel_speed_rad_s}});
   (void)n.add_output(learn::OutputChannel{"wheel_right_rad_s", {-max_wheel_speed_rad_s, max_wheel_speed_rad_s}});
@@ -88,6 +93,7 @@ common::Result<learn::Mirror> Learner::mirror_for(const hal::RobotDescription& r
 
 Learner::Learner(const hal::RobotDescription& robot, const LearningConfig& config, double max_wheel_speed_rad_s)
     : with_compass_(config.compass),
+      compass_from_start_(config.compass && config.compass_from_start),
       params_(config.ran),
       reserve_units_(config.reserve_units),
       normalization_(make_normalization(robot, config, max_wheel_speed_rad_s)),
@@ -107,9 +113,22 @@ learn::Model Learner::fresh() const {
   return m;
 }
 
+void Learner::latch_reference(const hal::SensorFrame& frame) noexcept {
+  // A non-finite heading cannot be a reference: the next frame tries again
+  // (this one is refused by normalised_inputs anyway).
+  if (!reference_pending_ || !std::isfinite(frame.compass_heading_deg)) return;
+  reference_deg_ = frame.compass_heading_deg;
+  reference_pending_ = false;
+  ++references_;
+}
+
 std::size_t Learner::normalised_inputs(const hal::SensorFrame& frame, std::span<double> out) const noexcept {
   std::array<double, kMaxInputs> phys{};
-  const std::size_t n = physical_inputs(frame, with_compass_, phys);
+  // A run that has begun without its reference yet reads this frame as its
+  // start (heading 0), as predict()/learn() will.
+  const double reference_deg =
+      reference_pending_ && std::isfinite(frame.compass_heading_deg) ? frame.compass_heading_deg : reference_deg_;
+  const std::size_t n = physical_inputs(frame, with_compass_, phys, reference_deg);
   if (n != normalization_.physical_input_dim() || out.size() < normalization_.network_input_dim()) return 0;
   if (!normalization_.encode_inputs(std::span<const double>(phys.data(), n),
                                     out.first(normalization_.network_input_dim()))) {
@@ -121,6 +140,7 @@ std::size_t Learner::normalised_inputs(const hal::SensorFrame& frame, std::span<
 bool Learner::predict(const hal::SensorFrame& frame, std::array<double, 2>& out_rad_s) noexcept {
   std::array<double, kMaxInputs + 1> x{};
   out_rad_s = {0.0, 0.0};
+  latch_reference(frame);
   const std::size_t d = normalised_inputs(frame, x);
   if (d == 0) return false;
   std::array<double, 2> y{};
@@ -133,6 +153,7 @@ bool Learner::predict(const hal::SensorFrame& frame, std::array<double, 2>& out_
 
 bool Learner::learn(const hal::SensorFrame& frame, const hal::WheelCommand& target, learn::StepInfo& info) noexcept {
   std::array<double, kMaxInputs + 1> x{};
+  latch_reference(frame);
   const std::size_t d = normalised_inputs(frame, x);
   if (d == 0) return false;
   const std::array<double, 2> phys{target.left_rad_s, target.right_rad_s};

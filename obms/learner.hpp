@@ -19,8 +19,15 @@ namespace obms {
 inline constexpr std::size_t kMaxInputs = hal::kMaxSonars + 2;
 
 /// Physical input vector of a frame: sonar ranges [m] in description order,
-/// then (with_compass) the compass heading [deg]. Returns its length.
-std::size_t physical_inputs(const hal::SensorFrame& frame, bool with_compass, std::span<double> out) noexcept;
+/// then (with_compass) the compass heading [deg] minus compass_reference_deg
+/// (the normalisation wraps it to (-180, 180]). Returns its length.
+std::size_t physical_inputs(const hal::SensorFrame& frame, bool with_compass, std::span<double> out,
+                            double compass_reference_deg = 0.0) noexcept;
+
+/// Name of the compass input channel: "compass_deg" (from the world's
+/// north, the paper's) or "compass_from_start_deg" (from the heading where
+/// the run began, [learning] compass_reference = "start").
+[[nodiscard]] const char* compass_channel_name(bool from_start) noexcept;
 
 /// Diff drive: body velocities [m/s, rad/s] -> wheel angular velocities [rad/s].
 [[nodiscard]] hal::WheelCommand body_to_wheels(double linear_m_s, double angular_rad_s, double wheel_radius_m,
@@ -53,6 +60,18 @@ class Learner {
   [[nodiscard]] static common::Result<learn::Mirror> mirror_for(const hal::RobotDescription& robot,
                                                                 const LearningConfig& config);
 
+  /// A run begins (the robot leaves a mode that holds still for teleop or
+  /// autonomous): with compass_reference = "start" the next frame that is
+  /// predicted or learned from sets the heading the compass input is
+  /// measured from. Without it this does nothing.
+  void begin_run() noexcept { reference_pending_ = compass_from_start_; }
+  /// [deg] the heading the compass input is measured from (0 unless
+  /// compass_reference = "start").
+  [[nodiscard]] double compass_reference_deg() const noexcept { return reference_deg_; }
+  /// Counts the references set so far, so the store records each one
+  /// (obms/control/recording.cpp) and retraining measures from the same.
+  [[nodiscard]] std::uint64_t compass_references() const noexcept { return references_; }
+
   /// Forgets everything (fresh network, same scaling).
   void reset();
   /// Writes the model (atomically) to path.
@@ -81,8 +100,14 @@ class Learner {
   static learn::Normalization make_normalization(const hal::RobotDescription& robot, const LearningConfig& config,
                                                  double max_wheel_speed_rad_s);
   learn::Model fresh() const;
+  /// Takes this frame's heading as the reference when a run has just begun.
+  void latch_reference(const hal::SensorFrame& frame) noexcept;
 
   bool with_compass_;
+  bool compass_from_start_;
+  bool reference_pending_ = false;
+  double reference_deg_ = 0.0;
+  std::uint64_t references_ = 0;
   learn::RanParams params_;
   std::size_t reserve_units_;
   learn::Normalization normalization_;

@@ -3,6 +3,7 @@
 #include <array>
 #include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <limits>
 
 #include "store/reader.hpp"
@@ -49,13 +50,16 @@ common::Result<learn::Ran> starting_network(const learn::Model& recorded, const 
 }  // namespace
 
 std::size_t physical_inputs_by_name(const learn::Normalization& normalization, const hal::SensorFrame& frame,
-                                    std::span<double> out) noexcept {
+                                    std::span<double> out, double compass_reference_deg) noexcept {
   const auto& inputs = normalization.inputs();
   if (inputs.size() > out.size()) return 0;
   for (std::size_t c = 0; c < inputs.size(); ++c) {
     const std::string_view name = inputs[c].name;
     if (name == "compass_deg") {
       out[c] = frame.compass_heading_deg;
+    } else if (name == "compass_from_start_deg") {
+      // As obms::physical_inputs: the normalisation wraps the difference.
+      out[c] = frame.compass_heading_deg - compass_reference_deg;
     } else if (name == "caster_deg") {
       out[c] = frame.caster_angle_deg;
     } else if (const int s = channel_index(name, "sonar_", "_m"); s >= 0) {
@@ -124,11 +128,21 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
     if (!events) return std::move(events).error();
     std::vector<std::pair<std::uint64_t, learn::Model>> replacements;
     std::vector<std::uint64_t> consolidations;
+    std::vector<std::pair<std::uint64_t, double>> references;
     for (const EventRow& e : *events) {
       if (e.kind != "model" || !e.tick) continue;
       const auto detail = nlohmann::json::parse(e.detail_json, nullptr, false);
       if (detail.is_object() && detail.value("action", "") == "consolidate") {
         consolidations.push_back(*e.tick);
+        continue;
+      }
+      if (detail.is_object() && detail.value("action", "") == "compass_reference") {
+        const auto h = detail.find("heading_deg");
+        if (h == detail.end() || !h->is_number() || !std::isfinite(h->get<double>())) {
+          return common::fail("bad_event", where + ": event " + std::to_string(e.id) +
+                                               ": a compass_reference without a finite heading_deg");
+        }
+        references.emplace_back(*e.tick, h->get<double>());
         continue;
       }
       if (!detail.is_object() || !detail.contains("learner")) continue;
@@ -139,9 +153,16 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
     std::stable_sort(replacements.begin(), replacements.end(),
                      [](const auto& a, const auto& b) { return a.first < b.first; });
     std::sort(consolidations.begin(), consolidations.end());
+    std::stable_sort(references.begin(), references.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
     std::size_t next_replacement = 0;
     std::size_t next_consolidation = 0;
+    std::size_t next_reference = 0;
+    double reference_deg = 0.0;
     auto apply_until = [&](std::uint64_t tick) -> common::Result<void> {
+      while (next_reference < references.size() && references[next_reference].first <= tick) {
+        reference_deg = references[next_reference++].second;
+      }
       while (next_consolidation < consolidations.size() && consolidations[next_consolidation] <= tick) {
         ++next_consolidation;
         // A network that keeps no samples (other parameters) has nothing to refit.
@@ -167,7 +188,7 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
     COMMON_TRY(cursor->for_each([&](const Sample& s) -> common::Result<void> {
       COMMON_TRY(apply_until(s.tick));
       if (!s.operator_cmd ||
-          physical_inputs_by_name(model->normalization, s.frame, phys) != phys.size() ||
+          physical_inputs_by_name(model->normalization, s.frame, phys, reference_deg) != phys.size() ||
           !model->normalization.encode_inputs(phys, x)) {
         ++skipped;
         return {};

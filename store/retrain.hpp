@@ -6,8 +6,9 @@
 //   x = normalization.encode_inputs(physical inputs of sample.frame)
 //   y = normalization.encode_outputs(sample.operator_cmd)
 // where the physical inputs are taken by the model's input channel names
-// ("sonar_<i>_m" -> frame.sonar_range_m[i], "compass_deg", "caster_deg",
-// "extra_<i>"), and a sample whose encoding fails (a non-finite reading, or
+// ("sonar_<i>_m" -> frame.sonar_range_m[i], "compass_deg",
+// "compass_from_start_deg" -> the compass minus the session's current
+// reference heading, "caster_deg", "extra_<i>"), and a sample whose encoding fails (a non-finite reading, or
 // no operator command) is skipped, as the online learner skips it.
 //
 // Where it starts: sessions.learner_json of the first session holds the
@@ -28,6 +29,10 @@
 // parameters this reproduces the online network bit for bit. Every sample is
 // learned through learn::train, so a recorded mirror map applies too; a
 // recorded load or reset brings its own model's mirror map, as it did online.
+// An event of kind "model" with detail {"action": "compass_reference",
+// "heading_deg": h} makes h the heading "compass_from_start_deg" is measured
+// from, from the sample of its tick on (obms records one at every run start
+// and at the session's start); each session starts measuring from 0.
 
 #include <cstdint>
 #include <optional>
@@ -66,6 +71,6 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
 /// The physical inputs of `frame` for `normalization`'s input channels, by
 /// name (see above). Returns the count, or 0 for an unknown channel name.
 std::size_t physical_inputs_by_name(const learn::Normalization& normalization, const hal::SensorFrame& frame,
-                                    std::span<double> out) noexcept;
+                                    std::span<double> out, double compass_reference_deg = 0.0) noexcept;
 
 }  // namespace store

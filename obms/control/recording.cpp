@@ -200,6 +200,10 @@ common::Result<Json> Recording::complete(Supervisor& sup, SessionOpened& c, Snap
   logged_teaching_changes_ = snap.teaching.changes;
   log_teaching(sup, snap, "session_start", snap.tick + 1);
   logged_units_ = snap.units;  // units are counted from the session's start on
+  // A run that began before the session measures its compass from a
+  // heading the session must carry, or retraining would measure from 0.
+  logged_compass_references_ = sup.learner().compass_references();
+  if (logged_compass_references_ > 0) log_compass_reference(sup, snap.tick + 1, sup.now());
   spdlog::info("recording session {} in {}", id, store_.path());
   return Json{{"session", id}, {"ended", or_null(c.ended)}};
 }
@@ -257,6 +261,12 @@ void Recording::log_model(Supervisor& sup, const Snapshot& snap, const char* act
   log("model", snap.tick + 1, sup.now(), Json{{"action", action}, {"learner", *text}});
 }
 
+void Recording::log_compass_reference(Supervisor& sup, std::uint64_t tick, common::Duration t) {
+  // The sample of `tick` is the first one measured from this heading
+  // (store/retrain.hpp applies it from there on).
+  log("model", tick, t, Json{{"action", "compass_reference"}, {"heading_deg", sup.learner().compass_reference_deg()}});
+}
+
 void Recording::model_replaced(Supervisor& sup, const Snapshot& snap) { log_model(sup, snap, "load"); }
 
 void Recording::log_teaching(Supervisor& sup, const Snapshot& snap, const char* cause, std::uint64_t tick) {
@@ -299,6 +309,11 @@ void Recording::on_tick(Supervisor& sup, Snapshot& snap) noexcept {
     const std::string mode(snap.mode.view());
     log(mode == "estop" ? "estop" : "mode", tick, now,
         Json{{"mode", mode}, {"previous", std::string(snap.previous_mode.view())}, {"reason", to_string(snap.mode_reason)}});
+  }
+  if (const auto refs = sup.learner().compass_references(); refs != logged_compass_references_) {
+    // Set by this tick's step (Learner::begin_run, then predict or learn).
+    logged_compass_references_ = refs;
+    log_compass_reference(sup, tick, now);
   }
   if (snap.faults != logged_faults_) {
     logged_faults_ = snap.faults;

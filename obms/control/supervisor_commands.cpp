@@ -90,6 +90,10 @@ Outcome Supervisor::run(const SetModeCmd& c) {
     // next command must start from neutral.
     if (next->drive_policy() == DrivePolicy::operator_drives || !next->moves()) gate_.require_neutral(input_);
     if (!next->moves()) zero_now();
+    // Leaving a mode that holds still starts a run: a compass measured from
+    // the start (Learner::begin_run) takes its reference from the first
+    // frame. Teleop <-> autonomous (a correction) continues the run.
+    if (next->moves() && !machine_.active().moves()) learner_.begin_run();
     machine_.switch_to(*next, ModeReason::request);
   }
   return ok(Json{{"mode", std::string(machine_.name())}, {"previous", previous}});

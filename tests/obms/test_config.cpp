@@ -86,6 +86,19 @@ TEST(ObmsConfig, WrongTypesAndRangesNameTheDottedKey) {
   EXPECT_EQ(error_of("log = 3\n"), "obms.toml: log: expected a table, got an integer");
 }
 
+// [learning] compass_reference: the world's (default) or each run's start.
+TEST(ObmsConfig, CompassReferenceIsReadAndChecked) {
+  auto world = parse_config("[learning]\ninputs = \"sonar+compass\"\n", "obms.toml");
+  ASSERT_TRUE(world) << world.error().message;
+  EXPECT_FALSE(world->learning.compass_from_start);
+  auto start = parse_config("[learning]\ninputs = \"sonar+compass\"\ncompass_reference = \"start\"\n", "obms.toml");
+  ASSERT_TRUE(start) << start.error().message;
+  EXPECT_TRUE(start->learning.compass_from_start);
+  EXPECT_EQ(error_of("[learning]\ninputs = \"sonar+compass\"\ncompass_reference = \"north\"\n"),
+            "obms.toml: learning.compass_reference: must be \"world\" or \"start\", got \"north\"");
+  EXPECT_NE(error_of("[learning]\ncompass_reference = \"start\"\n").find("inputs is \"sonar\""), std::string::npos);
+}
+
 // Issue 15: the control thread's real-time setup in [control].
 TEST(ObmsConfig, RealtimeSetupIsOffByDefault) {
   auto c = parse_config("", "obms.toml");

@@ -332,6 +332,74 @@ TEST(Config, PresetFirstThenSingleValuesWhateverTheirOrder) {
   EXPECT_NE(asym.error().message.find("not symmetric"), std::string::npos) << asym.error().message;
 }
 
+// [learning] compass_reference = "start": the compass input is the heading
+// minus the heading of the run's first frame. A run starts when the robot
+// leaves idle; teleop <-> autonomous (a correction) goes on measuring from
+// the same heading.
+TEST(Learning, TheCompassFromTheStartIsMeasuredFromEachRunsFirstFrame) {
+  Config c;
+  c.learning.compass = true;  // raw angle: the input is the wrapped difference / 180
+  c.learning.compass_from_start = true;
+  Harness h(c);
+  ASSERT_TRUE(h.started);
+  const auto compass_input = [&] {
+    std::array<double, kMaxInputs + 1> x{};
+    const std::size_t d = h.learner->normalised_inputs(h.robot.next_frame, x);
+    EXPECT_EQ(d, h.learner->network_inputs());
+    return d == 0 ? 99.0 : x[d - 1] * 180.0;
+  };
+  EXPECT_EQ(std::string(h.learner->model().normalization.inputs().back().name), "compass_from_start_deg");
+  h.robot.next_frame.compass_heading_deg = 100.0;
+  drive_ready(h);  // idle -> teleop at heading 100
+  ASSERT_EQ(h.request(kOperator, "set_learning", {{"on", true}})["result"]["learning"], true);
+  std::uint64_t seq = 2;
+  for (int i = 0; i < 20; ++i) {
+    h.robot.next_frame.sonar_range_m[3] = i % 2 == 0 ? 0.5 : 2.5;
+    ASSERT_TRUE(h.drive(kOperator, seq++, i % 2 == 0 ? 1.0 : 3.0, i % 2 == 0 ? 3.0 : 1.0));
+    h.tick();
+  }
+  EXPECT_EQ(h.learner->compass_reference_deg(), 100.0);
+  EXPECT_EQ(h.learner->compass_references(), 1u);
+  h.robot.next_frame.compass_heading_deg = 130.0;
+  EXPECT_NEAR(compass_input(), 30.0, 1e-9);
+  h.robot.next_frame.compass_heading_deg = -170.0;  // 90 deg further round: wrapped, not -270
+  EXPECT_NEAR(compass_input(), 90.0, 1e-9);
+
+  // teleop -> autonomous continues the run.
+  ASSERT_GT(h.learner->units(), 0u);
+  ASSERT_EQ(h.request(kOperator, "set_mode", {{"mode", "autonomous"}})["result"]["mode"], "autonomous");
+  h.ticks(3);
+  EXPECT_EQ(h.learner->compass_reference_deg(), 100.0);
+  EXPECT_EQ(h.learner->compass_references(), 1u);
+
+  // Back to idle and out again: a new run, measured from its own start.
+  ASSERT_EQ(h.request(kOperator, "set_mode", {{"mode", "idle"}})["result"]["mode"], "idle");
+  h.tick();
+  h.robot.next_frame.compass_heading_deg = -170.0;
+  ASSERT_EQ(h.request(kOperator, "set_mode", {{"mode", "autonomous"}})["result"]["mode"], "autonomous");
+  h.tick();
+  EXPECT_EQ(h.learner->compass_reference_deg(), -170.0);
+  EXPECT_EQ(h.learner->compass_references(), 2u);
+  EXPECT_NEAR(compass_input(), 0.0, 1e-9);
+  h.robot.next_frame.compass_heading_deg = 150.0;
+  EXPECT_NEAR(compass_input(), -40.0, 1e-9);
+
+  // The paper's reference is the world's: the input is the compass itself.
+  LearningConfig world_reference;
+  world_reference.compass = true;
+  Learner plain(h.robot.description(), world_reference, 6.0);
+  plain.begin_run();
+  std::array<double, 2> out{};
+  h.robot.next_frame.compass_heading_deg = 130.0;
+  (void)plain.predict(h.robot.next_frame, out);
+  EXPECT_EQ(plain.compass_references(), 0u);
+  std::array<double, kMaxInputs + 1> x{};
+  const std::size_t d = plain.normalised_inputs(h.robot.next_frame, x);
+  ASSERT_GT(d, 0u);
+  EXPECT_NEAR(x[d - 1] * 180.0, 130.0, 1e-9);
+  EXPECT_EQ(std::string(plain.model().normalization.inputs().back().name), "compass_deg");
+}
+
 TEST(Supervisor, NewHoldersRequestsAreNotUndoneByTheLeaseChange) {
   Harness h;
   drive_ready(h);

@@ -431,6 +431,60 @@ TEST(ObmsRetrain, RetrainingARecordedSessionGivesTheOnlineNetwork) {
   EXPECT_EQ(models->front().trained_on, std::vector<store::SessionId>{session});
 }
 
+// [learning] compass_reference = "start": each run's reference heading is
+// recorded (a run that began before the session opens it), so retraining
+// measures the compass from the same headings and gives the online network.
+TEST(ObmsRetrain, TheCompassFromTheStartIsRecordedSoRetrainingGivesTheOnlineNetwork) {
+  TempDir dir;
+  auto config = obms_store_test::sim_config(dir);
+  config.store.auto_session = false;
+  config.learning.compass = true;
+  config.learning.compass_sincos = true;
+  config.learning.compass_from_start = true;
+  config.learning.mirror = true;
+  RecordingDaemon d(config);
+  auto op = d.connect(proto::Role::control, "teacher");
+  ASSERT_TRUE(op->request("sim_place", {{"x", 0.8}, {"y", 0.6}, {"heading_deg", 90.0}}));
+  ASSERT_TRUE(op->set_learning(true));
+  set_mode(*op, "teleop");
+  Stepper stepper(*op);
+  ASSERT_EQ(stepper.run(10, operator_cmd).size(), 10u);  // the run begins before the session
+  auto sid = op->request("session_start");
+  ASSERT_TRUE(sid) << sid.error().message;
+  const auto session = (*sid)["session"].get<std::int64_t>();
+  ASSERT_EQ(stepper.run(40, operator_cmd).size(), 40u);
+  ASSERT_TRUE(op->set_mode("idle"));
+  ASSERT_TRUE(op->request("sim_place", {{"x", 0.8}, {"y", 0.6}, {"heading_deg", 65.0}}));
+  set_mode(*op, "teleop");  // a second run, from another heading
+  ASSERT_EQ(stepper.run(40, operator_cmd).size(), 40u);
+  ASSERT_TRUE(op->set_mode("idle"));
+  auto online = op->request("model_save", {{"name", "online.json"}});
+  ASSERT_TRUE(online) << online.error().message;
+
+  ASSERT_TRUE(d.store().flush().ok());
+  auto events = store::Reader::open(d.db())->events(session);
+  ASSERT_TRUE(events);
+  std::vector<double> references;
+  for (const auto& e : *events) {
+    const Json detail = Json::parse(e.detail_json);
+    if (e.kind == "model" && detail.value("action", "") == "compass_reference") {
+      references.push_back(detail["heading_deg"].get<double>());
+    }
+  }
+  ASSERT_EQ(references.size(), 2u);
+  EXPECT_NEAR(references[0], 90.0, 5.0);  // compass noise on the first frame
+  EXPECT_NEAR(references[1], 65.0, 5.0);
+
+  auto re = op->request("retrain", {{"sessions", {session}}, {"name", "offline.json"}}, 30s);
+  ASSERT_TRUE(re) << re.error().message;
+  Json a = read_json((*online)["path"].get<std::string>());
+  Json b = read_json((*re)["path"].get<std::string>());
+  EXPECT_EQ(a["normalization"]["inputs"][7]["name"], "compass_from_start_deg") << a["normalization"].dump();
+  a.erase("meta");
+  b.erase("meta");
+  EXPECT_EQ(a, b);  // measured from 0 instead, every compass input would differ by about 90 or 65 deg
+}
+
 TEST(ObmsStoreFault, AFullDatabaseStopsTheRobotAndEveryClientIsTold) {
   TempDir dir;
   auto config = obms_store_test::sim_config(dir);
