@@ -3,7 +3,8 @@
 # obms binary over TCP (small: corridor, a few demos and trials).
 obms_test(test_experiment_units
   SOURCES test_route_track.cpp test_virtual_operator.cpp test_trial_judge.cpp test_experiment_config.cpp
-  DEPS obms_experiment)
+  # obms_daemon: the generated obms.toml is parsed by obms's own reader.
+  DEPS obms_experiment obms_daemon)
 
 obms_test(test_experiment_e2e
   SOURCES test_experiment_e2e.cpp

@@ -7,6 +7,7 @@
 
 #include <string>
 
+#include "obms/config.hpp"
 #include "tools/experiment/experiment.hpp"
 
 namespace experiment {
@@ -67,6 +68,30 @@ TEST(ExperimentConfigText, BadPerturbationAndPresetFlagsAreNamed) {
   r = validate(c);
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("--preset"), std::string::npos);
+}
+
+// --compass-reference reaches obms as [learning] compass_reference, and it
+// is refused where it would change nothing.
+TEST(ExperimentConfigText, TheCompassReferenceReachesObmsAndIsChecked) {
+  ExperimentConfig c = base();
+  c.inputs = "sonar+compass";
+  c.compass_reference = "start";
+  ASSERT_TRUE(validate(c));
+  const std::string text = obms_config_text(c, "/m", "", "/w.json");
+  EXPECT_NE(text.find("\ncompass_reference = \"start\"\n"), std::string::npos) << text;
+  // The parsed text is obms's own config (what the daemon will run with).
+  auto parsed = obms::parse_config(text, "experiment.toml");
+  ASSERT_TRUE(parsed) << parsed.error().message;
+  EXPECT_TRUE(parsed->learning.compass_from_start);
+  c.compass_reference = "north";
+  auto r = validate(c);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("--compass-reference 'north'"), std::string::npos) << r.error().message;
+  c = base();
+  c.compass_reference = "start";  // sonar only: nothing to measure
+  r = validate(c);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("needs --inputs sonar+compass"), std::string::npos) << r.error().message;
 }
 
 TEST(ExperimentConfigText, FinishSlowdownOutOfRangeIsNamed) {

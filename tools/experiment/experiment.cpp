@@ -480,6 +480,7 @@ common::Result<Report> Runner::run() {
   report_.demos = config_.demos;
   report_.inputs = config_.inputs;
   report_.compass_encoding = config_.compass_encoding;
+  report_.compass_reference = config_.compass_reference;
   report_.preset = config_.preset;
   report_.ran_set = config_.ran_set;
   report_.mirror = config_.mirror;
@@ -590,6 +591,7 @@ std::string obms_config_text(const ExperimentConfig& config, const std::string& 
       << "[safety]\ndeadman_s = 0.2\n"
       << "[learning]\ninputs = " << toml_string(config.inputs)
       << "\ncompass_encoding = " << toml_string(config.compass_encoding)
+      << "\ncompass_reference = " << toml_string(config.compass_reference)
       << "\nmirror = " << (config.mirror ? "true" : "false") << "\nsonar_horizon_m = " << config.sonar_horizon_m
       << "\n";
   if (!config.preset.empty() || !config.ran_set.empty()) {
@@ -626,6 +628,10 @@ common::Result<void> validate(const ExperimentConfig& c) {
     return bad_argument("--inputs '" + c.inputs + "': must be sonar or sonar+compass");
   if (c.compass_encoding != "raw" && c.compass_encoding != "sincos")
     return bad_argument("--compass '" + c.compass_encoding + "': must be raw or sincos");
+  if (c.compass_reference != "world" && c.compass_reference != "start")
+    return bad_argument("--compass-reference '" + c.compass_reference + "': must be world or start");
+  if (c.compass_reference != "world" && c.inputs == "sonar")
+    return bad_argument("--compass-reference " + c.compass_reference + ": needs --inputs sonar+compass");
   if (!(c.noise >= 0.0 && c.noise <= 100.0)) return bad_argument("--noise: must be in [0, 100]");
   if (!(c.demo_noise >= 0.0 && c.demo_noise <= 100.0)) return bad_argument("--demo-noise: must be in [0, 100]");
   if (!(c.rate_hz > 0.0 && c.rate_hz <= 1000.0)) return bad_argument("--rate: must be in (0, 1000] Hz");
@@ -768,6 +774,7 @@ Json to_json(const Report& r) {
               {"demos", r.demos},
               {"inputs", r.inputs},
               {"compass_encoding", r.compass_encoding},
+              {"compass_reference", r.compass_reference},
               {"learner", r.ran_set.empty() ? Json(r.preset.empty() ? "paper" : r.preset) : Json(r.ran_set)},
               {"preset", r.preset.empty() ? Json(nullptr) : Json(r.preset)},
               {"teaching", Json{{"perturb_turn", r.perturb_turn},
@@ -804,7 +811,9 @@ std::string summary_line(const Report& r) {
   out.setf(std::ios::fixed);
   out.precision(2);
   out << r.world << " inputs=" << r.inputs;
-  if (r.inputs != "sonar") out << "(" << r.compass_encoding << ")";
+  if (r.inputs != "sonar") {
+    out << "(" << r.compass_encoding << (r.compass_reference == "start" ? ", from start" : "") << ")";
+  }
   out << " demos=" << r.demos;
   if (!r.teach_worlds.empty()) out << " (in " << (r.teach_worlds.size() + 1) << " worlds)";
   if (!r.preset.empty()) out << " preset=" << r.preset;

@@ -41,6 +41,9 @@ struct ExperimentConfig {
   int trials = 10;                    ///< N autonomous trials per evaluation
   std::string inputs = "sonar";       ///< "sonar" or "sonar+compass"
   std::string compass_encoding = "raw";  ///< "raw" (the paper's, default: measured no worse here) or "sincos"
+  /// "world" (the paper's: from the world's +x) or "start" (from the
+  /// heading where each demonstration or trial began)
+  std::string compass_reference = "world";
   std::uint64_t seed = 1;             ///< seeds the simulator, operator and start perturbations
   int interventions = 0;              ///< R correction rounds
   double noise = 1.0;                 ///< sensor noise scale in the trials (1 = the simulator's default)
@@ -117,6 +120,7 @@ struct Report {
   int demos = 0;
   std::string inputs;
   std::string compass_encoding;
+  std::string compass_reference;
   std::string preset;                 ///< learner preset ("" = none given)
   std::vector<std::string> ran_set;   ///< learner overrides ("" = the paper's preset)
   double perturb_turn = 0.0;          ///< teaching perturbation sigma (fraction of max wheel speed; 0 = off)

@@ -22,6 +22,9 @@ int run(int argc, char** argv) {
   app.add_option("--trials", config.trials, "N autonomous trials from perturbed, held-out starts");
   app.add_option("--inputs", config.inputs, "network inputs: sonar or sonar+compass");
   app.add_option("--compass", config.compass_encoding, "compass encoding with sonar+compass: raw (paper) or sincos");
+  app.add_option("--compass-reference", config.compass_reference,
+                 "with sonar+compass, the heading is measured from: world (paper: the world's +x) or start (the "
+                 "heading where each demonstration or trial began, so turned rooms read the same)");
   app.add_option("--seed", config.seed, "seed of the simulator, the operator and the start perturbations");
   app.add_option("--interventions", config.interventions,
                  "R rounds of corrections (operator takes over when the robot strays) and re-evaluation");
