@@ -21,6 +21,11 @@ const char* compass_channel_name(bool from_start) noexcept {
   return from_start ? "compass_from_start_deg" : "compass_deg";
 }
 
+const char* compass_reference_name(const LearningConfig& config) noexcept {
+  if (!config.compass) return nullptr;
+  return config.compass_from_start ? "start" : "world";
+}
+
 hal::WheelCommand body_to_wheels(double linear_m_s, double angular_rad_s, double wheel_radius_m,
                                  double wheel_base_m) noexcept {
   const auto w = common::diff_drive::wheel_speeds({linear_m_s, angular_rad_s}, {wheel_radius_m, wheel_base_m});
@@ -186,7 +191,10 @@ common::Result<void> Learner::adopt(learn::Model model, const std::string& where
                                          std::to_string(model.normalization.physical_input_dim()) +
                                          " inputs) do not match this robot's learner (" +
                                          std::to_string(normalization_.physical_input_dim()) + " inputs, " +
-                                         input_kind() + "); check [learning] inputs and the sonar ranges");
+                                         input_kind() + ", compass input \"" +
+                                         (with_compass_ ? compass_channel_name(compass_from_start_) : "none") +
+                                         "\"); check [learning] inputs, compass_encoding, compass_reference and the "
+                                         "sonar ranges");
   }
   model_ = std::move(model);
   model_.network.reserve(reserve_units_);

@@ -20,7 +20,7 @@ inline constexpr std::size_t kMaxInputs = hal::kMaxSonars + 2;
 
 /// Physical input vector of a frame: sonar ranges [m] in description order,
 /// then (with_compass) the compass heading [deg] minus compass_reference_deg
-/// (the normalisation wraps it to (-180, 180]). Returns its length.
+/// (the normalisation wraps it to [-180, 180)). Returns its length.
 std::size_t physical_inputs(const hal::SensorFrame& frame, bool with_compass, std::span<double> out,
                             double compass_reference_deg = 0.0) noexcept;
 
@@ -28,6 +28,10 @@ std::size_t physical_inputs(const hal::SensorFrame& frame, bool with_compass, st
 /// north, the paper's) or "compass_from_start_deg" (from the heading where
 /// the run began, [learning] compass_reference = "start").
 [[nodiscard]] const char* compass_channel_name(bool from_start) noexcept;
+
+/// "world" or "start" ([learning] compass_reference) with a compass input,
+/// nullptr without one (model_info's compass_reference).
+[[nodiscard]] const char* compass_reference_name(const LearningConfig& config) noexcept;
 
 /// Diff drive: body velocities [m/s, rad/s] -> wheel angular velocities [rad/s].
 [[nodiscard]] hal::WheelCommand body_to_wheels(double linear_m_s, double angular_rad_s, double wheel_radius_m,
@@ -61,10 +65,15 @@ class Learner {
                                                                 const LearningConfig& config);
 
   /// A run begins (the robot leaves a mode that holds still for teleop or
-  /// autonomous): with compass_reference = "start" the next frame that is
-  /// predicted or learned from sets the heading the compass input is
-  /// measured from. Without it this does nothing.
+  /// autonomous): with compass_reference = "start" the run's first frame
+  /// (run_frame()) sets the heading the compass input is measured from.
+  /// Without it this does nothing.
   void begin_run() noexcept { reference_pending_ = compass_from_start_; }
+  /// Every frame read while a moving mode runs, before the mode's step (the
+  /// supervisor): the first one after begin_run() with a finite heading
+  /// becomes the reference. predict() and learn() do the same, for a
+  /// learner used without a supervisor.
+  void run_frame(const hal::SensorFrame& frame) noexcept { latch_reference(frame); }
   /// [deg] the heading the compass input is measured from (0 unless
   /// compass_reference = "start").
   [[nodiscard]] double compass_reference_deg() const noexcept { return reference_deg_; }

@@ -25,6 +25,21 @@ int channel_index(std::string_view name, std::string_view prefix, std::string_vi
   return i;
 }
 
+// A model event's action, "" when there is none or it is not a string
+// (json::value would throw on another type).
+std::string action_of(const nlohmann::json& detail) {
+  if (!detail.is_object()) return {};
+  const auto a = detail.find("action");
+  return a != detail.end() && a->is_string() ? a->get<std::string>() : std::string();
+}
+
+bool has_channel(const learn::Normalization& n, std::string_view name) {
+  for (const auto& ch : n.inputs()) {
+    if (ch.name == name) return true;
+  }
+  return false;
+}
+
 common::Result<learn::Model> parse_learner(const nlohmann::json& doc, const std::string& where) {
   auto m = doc.is_string() ? learn::model_from_string(doc.get<std::string>()) : learn::model_from_json(doc);
   if (!m) return common::fail(m.error().code, where + ": " + m.error().message);
@@ -122,6 +137,21 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
       }
       phys.resize(model->normalization.physical_input_dim());
       x.resize(model->normalization.network_input_dim());
+    } else {
+      // Samples are encoded by the first session's inputs: a later session
+      // recorded with other inputs (another compass reference, say) would
+      // be trained on readings that mean something else.
+      const auto doc = nlohmann::json::parse(info->learner_json, nullptr, false);
+      if (doc.is_object() && !doc.empty()) {
+        auto recorded = parse_learner(doc, where + ": learner_json");
+        if (!recorded) return std::move(recorded).error();
+        if (!(recorded->normalization == model->normalization)) {
+          return common::fail("bad_model", where + ": recorded with other learner inputs than session " +
+                                               std::to_string(request.sessions.front()) +
+                                               " (check [learning] inputs, compass_encoding, compass_reference and "
+                                               "the sonar ranges); retrain them separately");
+        }
+      }
     }
     // Network replacements recorded during the session, in tick order.
     auto events = reader->events(id);
@@ -132,11 +162,12 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
     for (const EventRow& e : *events) {
       if (e.kind != "model" || !e.tick) continue;
       const auto detail = nlohmann::json::parse(e.detail_json, nullptr, false);
-      if (detail.is_object() && detail.value("action", "") == "consolidate") {
+      const std::string action = action_of(detail);
+      if (action == "consolidate") {
         consolidations.push_back(*e.tick);
         continue;
       }
-      if (detail.is_object() && detail.value("action", "") == "compass_reference") {
+      if (action == "compass_reference") {
         const auto h = detail.find("heading_deg");
         if (h == detail.end() || !h->is_number() || !std::isfinite(h->get<double>())) {
           return common::fail("bad_event", where + ": event " + std::to_string(e.id) +
@@ -159,9 +190,12 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
     std::size_t next_consolidation = 0;
     std::size_t next_reference = 0;
     double reference_deg = 0.0;
+    bool reference_known = false;
+    const bool from_start = has_channel(model->normalization, "compass_from_start_deg");
     auto apply_until = [&](std::uint64_t tick) -> common::Result<void> {
       while (next_reference < references.size() && references[next_reference].first <= tick) {
         reference_deg = references[next_reference++].second;
+        reference_known = true;
       }
       while (next_consolidation < consolidations.size() && consolidations[next_consolidation] <= tick) {
         ++next_consolidation;
@@ -187,6 +221,13 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
     if (!cursor) return std::move(cursor).error();
     COMMON_TRY(cursor->for_each([&](const Sample& s) -> common::Result<void> {
       COMMON_TRY(apply_until(s.tick));
+      if (from_start && !reference_known) {
+        // obms records a reference before any sample measured from one; a
+        // session without (events lost, another writer) cannot be replayed.
+        return common::fail("no_reference", where + ": the learning sample of tick " + std::to_string(s.tick) +
+                                                " has no compass_reference event before it, so the heading its "
+                                                "compass_from_start_deg input was measured from is unknown");
+      }
       if (!s.operator_cmd ||
           physical_inputs_by_name(model->normalization, s.frame, phys, reference_deg) != phys.size() ||
           !model->normalization.encode_inputs(phys, x)) {

@@ -31,8 +31,11 @@
 // recorded load or reset brings its own model's mirror map, as it did online.
 // An event of kind "model" with detail {"action": "compass_reference",
 // "heading_deg": h} makes h the heading "compass_from_start_deg" is measured
-// from, from the sample of its tick on (obms records one at every run start
-// and at the session's start); each session starts measuring from 0.
+// from, from the sample of its tick on (obms records one at every run's
+// first frame, and one when a session opens while a reference is in
+// force). An event applies before every sample whose tick is >= its own. A
+// learning sample of a model with that input and no such event before it
+// in its session is an error (no_reference), not a guess.
 
 #include <cstdint>
 #include <optional>
@@ -64,8 +67,11 @@ struct RetrainResult {
 
 /// Retrains from the database at `path`. Errors name the file and session:
 /// no_session, no_samples (no learning sample could be trained: no model),
-/// no_learner (learner_json missing or not a model), bad_model,
-/// bad_param, bad_channel (an input name retrain does not know), db_*.
+/// no_learner (learner_json missing or not a model), bad_model (also: a
+/// later session recorded with other inputs than the first), bad_param,
+/// bad_channel (an input name retrain does not know), bad_event (a
+/// compass_reference without a finite heading_deg), no_reference (a sample
+/// measured from the run's start with no compass_reference before it), db_*.
 common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequest& request);
 
 /// The physical inputs of `frame` for `normalization`'s input channels, by

@@ -200,10 +200,6 @@ common::Result<Json> Recording::complete(Supervisor& sup, SessionOpened& c, Snap
   logged_teaching_changes_ = snap.teaching.changes;
   log_teaching(sup, snap, "session_start", snap.tick + 1);
   logged_units_ = snap.units;  // units are counted from the session's start on
-  // A run that began before the session measures its compass from a
-  // heading the session must carry, or retraining would measure from 0.
-  logged_compass_references_ = sup.learner().compass_references();
-  if (logged_compass_references_ > 0) log_compass_reference(sup, snap.tick + 1, sup.now());
   spdlog::info("recording session {} in {}", id, store_.path());
   return Json{{"session", id}, {"ended", or_null(c.ended)}};
 }
@@ -261,10 +257,14 @@ void Recording::log_model(Supervisor& sup, const Snapshot& snap, const char* act
   log("model", snap.tick + 1, sup.now(), Json{{"action", action}, {"learner", *text}});
 }
 
-void Recording::log_compass_reference(Supervisor& sup, std::uint64_t tick, common::Duration t) {
+void Recording::log_compass_reference(double heading_deg, std::uint64_t tick, common::Duration t) noexcept {
   // The sample of `tick` is the first one measured from this heading
   // (store/retrain.hpp applies it from there on).
-  log("model", tick, t, Json{{"action", "compass_reference"}, {"heading_deg", sup.learner().compass_reference_deg()}});
+  try {
+    log("model", tick, t, Json{{"action", "compass_reference"}, {"heading_deg", heading_deg}});
+  } catch (const std::exception& e) {
+    spdlog::error("store: cannot log the compass reference: {}", e.what());
+  }
 }
 
 void Recording::model_replaced(Supervisor& sup, const Snapshot& snap) { log_model(sup, snap, "load"); }
@@ -310,10 +310,22 @@ void Recording::on_tick(Supervisor& sup, Snapshot& snap) noexcept {
     log(mode == "estop" ? "estop" : "mode", tick, now,
         Json{{"mode", mode}, {"previous", std::string(snap.previous_mode.view())}, {"reason", to_string(snap.mode_reason)}});
   }
+  if (const store::SessionId session = store_.current_session().value_or(0); session != reference_session_) {
+    // A session that opens while a reference is in force must carry it, or
+    // retraining would measure its samples from 0. The worker opens the
+    // session while this thread ticks, so the sample of the tick before
+    // this one may already be in it (samples are stamped when offered,
+    // after on_tick): the reference of that tick, dated one tick back.
+    reference_session_ = session;
+    if (session != 0 && logged_compass_references_ > 0) {
+      log_compass_reference(reference_in_force_deg_, tick > 0 ? tick - 1 : 0, now);
+    }
+  }
   if (const auto refs = sup.learner().compass_references(); refs != logged_compass_references_) {
-    // Set by this tick's step (Learner::begin_run, then predict or learn).
+    // Set by this tick's first frame (Learner::begin_run, then run_frame).
     logged_compass_references_ = refs;
-    log_compass_reference(sup, tick, now);
+    reference_in_force_deg_ = sup.learner().compass_reference_deg();
+    log_compass_reference(reference_in_force_deg_, tick, now);
   }
   if (snap.faults != logged_faults_) {
     logged_faults_ = snap.faults;

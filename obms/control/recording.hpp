@@ -61,7 +61,7 @@ class Recording {
   void log(std::string kind, std::uint64_t tick, common::Duration t, proto::Json detail) noexcept;
   void log_teaching(Supervisor& sup, const Snapshot& snap, const char* cause, std::uint64_t tick);
   void log_model(Supervisor& sup, const Snapshot& snap, const char* action);
-  void log_compass_reference(Supervisor& sup, std::uint64_t tick, common::Duration t);
+  void log_compass_reference(double heading_deg, std::uint64_t tick, common::Duration t) noexcept;
   std::optional<common::Result<proto::Json>> retrain(Supervisor& sup, const LoopRequest& r, const RetrainCmd& c);
   void check_health(Supervisor& sup) noexcept;
 
@@ -76,6 +76,8 @@ class Recording {
   std::uint32_t logged_units_ = 0;
   std::uint64_t logged_teaching_changes_ = 0;
   std::uint64_t logged_compass_references_ = 0;
+  store::SessionId reference_session_ = 0;  // the session on_tick last saw (compass references)
+  double reference_in_force_deg_ = 0.0;     // the compass reference of the last tick
   std::uint64_t health_countdown_ = 0;
   bool store_fault_ = false;
   std::uint64_t seen_write_failed_ = 0;

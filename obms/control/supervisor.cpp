@@ -186,6 +186,9 @@ void Supervisor::tick() noexcept {
   StepResult out;
   hal::WheelCommand cmd{};
   if (machine_.safety() == SafetyState::normal) {
+    // A run's first frame is what a compass measured from the start is
+    // measured from (Learner::begin_run), whatever the mode then does with it.
+    if (rs == hal::Status::ok && mode.moves()) learner_.run_frame(frame_);
     TickContext ctx{frame_, robot_.description(), common::to_seconds(now), period_s_, op_cmd, learning_, learner_,
                     &teaching_, now};
     mode.step(ctx, out);

@@ -9,6 +9,7 @@
 #include "obms/net/session.hpp"
 #include "obms/net/telemetry_encoder.hpp"
 #include "obms/control/request_table.hpp"
+#include "obms/learner.hpp"
 #include "obms/modes/registry.hpp"
 #include "common/diff_drive.hpp"
 
@@ -193,6 +194,9 @@ Json Server::status_object() const {
                              {"preset", config_.learning.preset},
                              {"mirror", n.mirror},
                              {"input_kind", n.input_kind.view()},
+                             {"compass_reference", compass_reference_name(config_.learning) != nullptr
+                                                       ? Json(compass_reference_name(config_.learning))
+                                                       : Json(nullptr)},
                              {"name", n.model_name.empty() ? Json(nullptr) : Json(n.model_name.view())}}},
               {"session", n.session_id != 0 ? Json(n.session_id) : Json(nullptr)},
               {"store", store_status_ ? store_status_() : Json(nullptr)},

@@ -351,6 +351,10 @@ TEST(Learning, TheCompassFromTheStartIsMeasuredFromEachRunsFirstFrame) {
   EXPECT_EQ(std::string(h.learner->model().normalization.inputs().back().name), "compass_from_start_deg");
   h.robot.next_frame.compass_heading_deg = 100.0;
   drive_ready(h);  // idle -> teleop at heading 100
+  // The run's first frame, though nothing has been learned or predicted yet.
+  EXPECT_EQ(h.learner->compass_references(), 1u);
+  EXPECT_EQ(h.learner->compass_reference_deg(), 100.0);
+  h.robot.next_frame.compass_heading_deg = 115.0;  // turned before learning is switched on
   ASSERT_EQ(h.request(kOperator, "set_learning", {{"on", true}})["result"]["learning"], true);
   std::uint64_t seq = 2;
   for (int i = 0; i < 20; ++i) {

@@ -460,6 +460,10 @@ TEST(ObmsRetrain, TheCompassFromTheStartIsRecordedSoRetrainingGivesTheOnlineNetw
   ASSERT_TRUE(op->set_mode("idle"));
   auto online = op->request("model_save", {{"name", "online.json"}});
   ASSERT_TRUE(online) << online.error().message;
+  auto info = op->request("model_info");
+  ASSERT_TRUE(info);
+  EXPECT_EQ((*info)["input_kind"], "sonar+compass");
+  EXPECT_EQ((*info)["compass_reference"], "start");
 
   ASSERT_TRUE(d.store().flush().ok());
   auto events = store::Reader::open(d.db())->events(session);

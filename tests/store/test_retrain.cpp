@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <numbers>
 #include <optional>
 
 #include "learn/model.hpp"
@@ -397,6 +398,136 @@ TEST(RetrainTeach, ALoadedModelBringsItsOwnMirror) {
   EXPECT_EQ(r->resets, 1u);
   EXPECT_EQ(r->model.mirror, online.mirror);
   expect_same_state(r->model.network, online.network);
+}
+
+// ---- The compass measured from the run's start ([learning] compass_reference = "start") ----
+
+// obms's scaling with the compass from the run's start, as sin/cos.
+learn::Model from_start_model() {
+  learn::Normalization n = robot_normalization(false);
+  learn::Normalization with;
+  for (const auto& ch : n.inputs()) EXPECT_TRUE(with.add_input(ch).ok());
+  EXPECT_TRUE(with.add_input({"compass_from_start_deg", learn::Encoding::angle_sincos, {}}).ok());
+  for (const auto& ch : n.outputs()) EXPECT_TRUE(with.add_output(ch).ok());
+  return learn::Model{learn::Ran(with.network_input_dim(), 2, learn::RanParams::teach()), with,
+                      nlohmann::json::object(), {}};
+}
+
+// The teach sample with a heading that swings through +-180 deg.
+store::Sample heading_sample(std::uint64_t tick) {
+  store::Sample s = teach_sample(tick);
+  s.frame.compass_heading_deg = std::remainder(150.0 + 60.0 * std::sin(static_cast<double>(tick) / 40.0), 360.0);
+  return s;
+}
+
+// Records ticks [0, count): at each reference's tick the online learner
+// starts measuring from it and (log_references) the event is logged as
+// obms/control/recording.cpp logs it. Returns the session.
+store::SessionId record_from_start(store::Store& store, learn::Model& online, std::uint64_t count,
+                                   const std::vector<std::pair<std::uint64_t, double>>& references,
+                                   bool log_references = true) {
+  store::SessionStart info;
+  info.operator_name = "ana";
+  info.learner_json = *learn::model_to_string(online);
+  auto id = store.start_session(info);
+  EXPECT_TRUE(id.ok());
+  double reference_deg = 0.0;
+  std::vector<double> phys(online.normalization.physical_input_dim());
+  std::vector<double> x(online.normalization.network_input_dim());
+  for (std::uint64_t tick = 0; tick < count; ++tick) {
+    for (const auto& [at, heading] : references) {
+      if (at != tick) continue;
+      reference_deg = heading;
+      if (!log_references) continue;
+      store::Event e{"model", make_sample(tick).frame.t, tick, ""};
+      e.detail_json = nlohmann::json{{"action", "compass_reference"}, {"heading_deg", heading}}.dump();
+      EXPECT_TRUE(store.log_event(e));
+    }
+    store::Sample s = heading_sample(tick);
+    if (s.learning) {
+      EXPECT_EQ(store::physical_inputs_by_name(online.normalization, s.frame, phys, reference_deg), phys.size());
+      EXPECT_TRUE(online.normalization.encode_inputs(phys, x));
+      std::array<double, 2> y{};
+      EXPECT_TRUE(online.normalization.encode_outputs(
+          std::array<double, 2>{s.operator_cmd->left_rad_s, s.operator_cmd->right_rad_s}, y));
+      (void)learn::train(online, x, y);
+    }
+    s.units = static_cast<std::uint32_t>(online.network.units());
+    while (!store.offer(s)) std::this_thread::yield();
+  }
+  EXPECT_TRUE(store.flush().ok());
+  return *id;
+}
+
+TEST(RetrainCompassFromStart, TheInputIsTheHeadingMinusTheReferenceTheEncodingWraps) {
+  learn::Model m = from_start_model();
+  store::Sample s = heading_sample(0);
+  s.frame.compass_heading_deg = 170.0;
+  std::vector<double> phys(m.normalization.physical_input_dim());
+  std::vector<double> x(m.normalization.network_input_dim());
+  ASSERT_EQ(store::physical_inputs_by_name(m.normalization, s.frame, phys, -170.0), phys.size());
+  EXPECT_EQ(phys.back(), 340.0);
+  ASSERT_TRUE(m.normalization.encode_inputs(phys, x));
+  EXPECT_NEAR(x[7], std::sin(-20.0 * std::numbers::pi / 180.0), 1e-12);  // 340 deg is -20 deg
+  EXPECT_NEAR(x[8], std::cos(-20.0 * std::numbers::pi / 180.0), 1e-12);
+}
+
+TEST(RetrainCompassFromStart, RecordedReferencesAreReplayedBitForBitAndAMissingOneIsAnError) {
+  TempDir dir;
+  const std::string path = dir.file("start.db");
+  learn::Model online = from_start_model();
+  learn::Model unlogged = from_start_model();
+  store::SessionId id = 0;
+  store::SessionId without = 0;
+  {
+    auto s = store::Store::open(path);
+    ASSERT_TRUE(s.ok());
+    // Two runs, from 150 deg and then from -120 deg (the second one mid-session).
+    id = record_from_start(**s, online, 1200, {{0, 150.0}, {600, -120.0}});
+    without = record_from_start(**s, unlogged, 200, {{0, 150.0}}, /*log_references=*/false);
+  }
+  ASSERT_GT(online.network.units(), 3u);
+  auto r = store::retrain(path, {{id}, std::nullopt, false});
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  expect_same_state(r->model.network, online.network);
+
+  auto missing = store::retrain(path, {{without}, std::nullopt, false});
+  ASSERT_FALSE(missing.ok());
+  EXPECT_EQ(missing.error().code, "no_reference");
+  EXPECT_NE(missing.error().message.find("session " + std::to_string(without)), std::string::npos)
+      << missing.error().message;
+}
+
+TEST(RetrainCompassFromStart, AReferenceWithoutAFiniteHeadingAndMixedInputsAreRefused) {
+  TempDir dir;
+  const std::string path = dir.file("bad.db");
+  learn::Model online = from_start_model();
+  learn::Model world = teach_model(learn::RanParams::teach(), compass_mirror());  // compass_deg
+  store::SessionId bad = 0;
+  store::SessionId good = 0;
+  store::SessionId other = 0;
+  {
+    auto s = store::Store::open(path);
+    ASSERT_TRUE(s.ok());
+    bad = record_from_start(**s, online, 100, {{0, 10.0}});
+    store::Event e{"model", make_sample(50).frame.t, 50, ""};
+    e.detail_json = R"({"action": "compass_reference", "heading_deg": "north"})";
+    ASSERT_TRUE((*s)->log_event(e));
+    ASSERT_TRUE((*s)->flush().ok());
+    good = record_from_start(**s, online, 100, {{0, 10.0}});
+    other = record_teach(**s, world, 100, {}, false);
+  }
+  auto r = store::retrain(path, {{bad}, std::nullopt, false});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, "bad_event");
+  EXPECT_NE(r.error().message.find("heading_deg"), std::string::npos) << r.error().message;
+  // A later session recorded with the world's compass cannot continue a
+  // network measured from the start: its readings mean something else.
+  auto mixed = store::retrain(path, {{good, other}, std::nullopt, false});
+  ASSERT_FALSE(mixed.ok());
+  EXPECT_EQ(mixed.error().code, "bad_model");
+  EXPECT_NE(mixed.error().message.find("compass_reference"), std::string::npos) << mixed.error().message;
+  EXPECT_TRUE(store::retrain(path, {{good}, std::nullopt, false}).ok());
 }
 
 }  // namespace
