@@ -91,7 +91,12 @@ RanParams RanParams::teach() {
   // Every value is explained, with the measurement behind it, in
   // learn/README.md ("The teach preset").
   RanParams p;
-  p.allocation = Allocation::distance;
+  // Platt's joint test with a small error gate: a scene farther than eps
+  // from every centre gets a unit unless the network already answers it
+  // within e_min (5 % of the wheel-speed range, as the error's norm).
+  p.allocation = Allocation::error_and_distance;
+  p.criterion = Criterion::error_norm;
+  p.e_min = 0.05;
   p.eps_max = 0.8;
   p.eps_min = 0.8;
   p.width_rule = WidthRule::shared;

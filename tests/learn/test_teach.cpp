@@ -616,6 +616,7 @@ TEST(TeachOptions, ConsolidationLowersTrainingErrorKeepsCentresAndNeedsSamples) 
 
 TEST(TeachOptions, ConsolidationRidgeScalesWithTheSampleCountAndLeavesTheBiasFree) {
   RanParams p = RanParams::teach();
+  p.allocation = learn::Allocation::distance;  // units wherever the input is new: the constant target needs none
   p.keep_samples = 600;
   p.ridge_lambda = 10.0;  // a heavy penalty, to see what it applies to
   Ran net(3, 2, p);
