@@ -93,7 +93,7 @@ RanParams RanParams::teach() {
   RanParams p;
   // Platt's joint test with a small error gate: a scene farther than eps
   // from every centre gets a unit unless the network already answers it
-  // within e_min (5 % of the wheel-speed range, as the error's norm).
+  // within e_min (the error's norm; 5 % of the maximum wheel speed).
   p.allocation = Allocation::error_and_distance;
   p.criterion = Criterion::error_norm;
   p.e_min = 0.05;

@@ -33,7 +33,7 @@ enum class Update {
 
 /// What decides that an observation gets a new unit.
 enum class Allocation {
-  error_and_distance,  ///< the paper: a novel error AND a distant nearest centre
+  error_and_distance,  ///< the paper (and the teach preset): a novel error AND a distant nearest centre
   distance,            ///< distance only: any input farther than eps from every centre (coverage)
 };
 
