@@ -21,7 +21,7 @@ const char* compass_channel_name(bool from_start) noexcept {
   return from_start ? "compass_from_start_deg" : "compass_deg";
 }
 
-const char* compass_reference_name(const LearningConfig& config) noexcept {
+nlohmann::json compass_reference_json(const LearningConfig& config) {
   if (!config.compass) return nullptr;
   return config.compass_from_start ? "start" : "world";
 }

@@ -29,9 +29,9 @@ std::size_t physical_inputs(const hal::SensorFrame& frame, bool with_compass, st
 /// the run began, [learning] compass_reference = "start").
 [[nodiscard]] const char* compass_channel_name(bool from_start) noexcept;
 
-/// "world" or "start" ([learning] compass_reference) with a compass input,
-/// nullptr without one (model_info's compass_reference).
-[[nodiscard]] const char* compass_reference_name(const LearningConfig& config) noexcept;
+/// The model object's compass_reference ([learning] compass_reference):
+/// "world" or "start" with a compass input, null without one.
+[[nodiscard]] nlohmann::json compass_reference_json(const LearningConfig& config);
 
 /// Diff drive: body velocities [m/s, rad/s] -> wheel angular velocities [rad/s].
 [[nodiscard]] hal::WheelCommand body_to_wheels(double linear_m_s, double angular_rad_s, double wheel_radius_m,

@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "store/reader.hpp"
 
@@ -38,6 +39,14 @@ bool has_channel(const learn::Normalization& n, std::string_view name) {
     if (ch.name == name) return true;
   }
   return false;
+}
+
+// The learner document a session recorded, or none (empty, not JSON or
+// not an object: sessions of older files, or of a daemon without a learner).
+std::optional<nlohmann::json> learner_doc(const std::string& learner_json) {
+  auto doc = nlohmann::json::parse(learner_json, nullptr, false);
+  if (doc.is_discarded() || !doc.is_object() || doc.empty()) return std::nullopt;
+  return doc;
 }
 
 common::Result<learn::Model> parse_learner(const nlohmann::json& doc, const std::string& where) {
@@ -108,12 +117,12 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
     auto info = reader->session(id);
     if (!info) return std::move(info).error();
     if (!model) {
-      const auto doc = nlohmann::json::parse(info->learner_json, nullptr, false);
-      if (doc.is_discarded() || !doc.is_object() || doc.empty()) {
+      const auto doc = learner_doc(info->learner_json);
+      if (!doc) {
         return common::fail("no_learner", where + ": no learner was recorded with it (learner_json is \"" +
                                               info->learner_json.substr(0, 40) + "\"), so it cannot be retrained");
       }
-      auto recorded = parse_learner(doc, where + ": learner_json");
+      auto recorded = parse_learner(*doc, where + ": learner_json");
       if (!recorded) return std::move(recorded).error();
       auto net = starting_network(*recorded, request, where);
       if (!net) return std::move(net).error();
@@ -141,9 +150,8 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
       // Samples are encoded by the first session's inputs: a later session
       // recorded with other inputs (another compass reference, say) would
       // be trained on readings that mean something else.
-      const auto doc = nlohmann::json::parse(info->learner_json, nullptr, false);
-      if (doc.is_object() && !doc.empty()) {
-        auto recorded = parse_learner(doc, where + ": learner_json");
+      if (const auto doc = learner_doc(info->learner_json)) {
+        auto recorded = parse_learner(*doc, where + ": learner_json");
         if (!recorded) return std::move(recorded).error();
         if (!(recorded->normalization == model->normalization)) {
           return common::fail("bad_model", where + ": recorded with other learner inputs than session " +

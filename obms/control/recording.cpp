@@ -310,7 +310,8 @@ void Recording::on_tick(Supervisor& sup, Snapshot& snap) noexcept {
     log(mode == "estop" ? "estop" : "mode", tick, now,
         Json{{"mode", mode}, {"previous", std::string(snap.previous_mode.view())}, {"reason", to_string(snap.mode_reason)}});
   }
-  if (const store::SessionId session = store_.current_session().value_or(0); session != reference_session_) {
+  const store::SessionId session = store_.current_session().value_or(0);
+  if (session != reference_session_) {
     // A session that opens while a reference is in force must carry it, or
     // retraining would measure its samples from 0. The worker opens the
     // session while this thread ticks, so the sample of the tick before
@@ -336,7 +337,7 @@ void Recording::on_tick(Supervisor& sup, Snapshot& snap) noexcept {
     if (live_units > logged_units_) log("unit", tick, now, Json{{"units", live_units}, {"added", live_units - logged_units_}});
     logged_units_ = live_units;
   }
-  snap.session_id = store_.current_session().value_or(0);
+  snap.session_id = session;
   check_health(sup);
 }
 

@@ -351,9 +351,7 @@ Json Supervisor::model_object() const {
               {"preset", config_.learning.preset},
               {"mirror", learner_.model().mirror.enabled()},
               {"input_kind", learner_.input_kind()},
-              {"compass_reference", compass_reference_name(config_.learning) != nullptr
-                                        ? Json(compass_reference_name(config_.learning))
-                                        : Json(nullptr)},
+              {"compass_reference", compass_reference_json(config_.learning)},
               {"name", model_name_.empty() ? Json(nullptr) : Json(model_name_)}};
 }
 

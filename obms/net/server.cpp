@@ -194,9 +194,7 @@ Json Server::status_object() const {
                              {"preset", config_.learning.preset},
                              {"mirror", n.mirror},
                              {"input_kind", n.input_kind.view()},
-                             {"compass_reference", compass_reference_name(config_.learning) != nullptr
-                                                       ? Json(compass_reference_name(config_.learning))
-                                                       : Json(nullptr)},
+                             {"compass_reference", compass_reference_json(config_.learning)},
                              {"name", n.model_name.empty() ? Json(nullptr) : Json(n.model_name.view())}}},
               {"session", n.session_id != 0 ? Json(n.session_id) : Json(nullptr)},
               {"store", store_status_ ? store_status_() : Json(nullptr)},
