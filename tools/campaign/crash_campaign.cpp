@@ -246,7 +246,7 @@ Run one_kill(const Options& o, int k, const fs::path& dir, std::mt19937_64& rng)
         // The sessions this run closed (session_start's "ended"): a retrain
         // of seconds, not of the whole file. (Not session_list: its one reply
         // line outgrows the client's line limit once the file holds a few
-        // hundred sessions; see the campaign's notes in README.md.)
+        // hundred sessions; see the campaign's notes in docs/campaigns.md.)
         if (ended.empty()) continue;
         proto::Json ids = proto::Json::array();
         for (auto id : ended) ids.push_back(id);
