@@ -65,7 +65,7 @@ std::deque<LoopReply> Blackboard::take_replies() {
   return out;
 }
 
-void Blackboard::set_lease(std::uint64_t holder) {
+std::uint64_t Blackboard::set_lease(std::uint64_t holder) {
   std::lock_guard lock(mutex_);
   ++input_.lease_epoch;
   input_.holder = holder;
@@ -76,6 +76,7 @@ void Blackboard::set_lease(std::uint64_t holder) {
   input_.neutral_seq = 0;
   input_pending_ = true;
   control_cv_.notify_all();
+  return input_.lease_epoch;
 }
 
 std::pair<std::uint64_t, std::uint64_t> Blackboard::lease() const {
@@ -118,7 +119,7 @@ void Blackboard::operator_input(OperatorInput& out) const noexcept {
 
 void Blackboard::push_request(LoopRequest request) {
   std::lock_guard lock(mutex_);
-  requests_.push_back(std::move(request));
+  requests_.emplace_back(std::move(request));
   input_pending_ = true;
   control_cv_.notify_all();
 }
@@ -126,17 +127,35 @@ void Blackboard::push_request(LoopRequest request) {
 std::deque<LoopRequest> Blackboard::take_requests() {
   std::lock_guard lock(mutex_);
   std::deque<LoopRequest> out;
-  out.swap(requests_);
+  // Up to the first step acknowledgement, which then counts: the requests
+  // sent before a step run before the tick it releases, those after it
+  // after that tick (PROTOCOL.md section 10).
+  while (!requests_.empty()) {
+    if (auto* ack = std::get_if<StepAck>(&requests_.front())) {
+      apply_ack(*ack);
+      requests_.pop_front();
+      break;
+    }
+    out.push_back(std::move(std::get<LoopRequest>(requests_.front())));
+    requests_.pop_front();
+  }
+  if (!requests_.empty()) input_pending_ = true;  // the rest: after the tick
   return out;
+}
+
+void Blackboard::apply_ack(const StepAck& ack) {
+  if (ack_client_ != ack.client_id) {
+    ack_client_ = ack.client_id;
+    acked_tick_ = 0;
+  }
+  if (ack.tick > acked_tick_) acked_tick_ = ack.tick;
 }
 
 void Blackboard::ack_tick(std::uint64_t client_id, std::uint64_t tick) {
   std::lock_guard lock(mutex_);
-  if (ack_client_ != client_id) {
-    ack_client_ = client_id;
-    acked_tick_ = 0;
-  }
-  if (tick > acked_tick_) acked_tick_ = tick;
+  // Queued with the requests, so that it counts only once those sent
+  // before it have been taken, and before those sent after it.
+  requests_.emplace_back(StepAck{client_id, tick});
   input_pending_ = true;
   control_cv_.notify_all();
 }

@@ -17,6 +17,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <variant>
 
 #include "hal/robot.hpp"
 #include "obms/control/commands.hpp"
@@ -78,6 +79,9 @@ struct Snapshot {
   FixedString<16> input_kind;             ///< "sonar" or "sonar+compass" (Learner::input_kind)
   FixedString<128> model_name;            ///< last saved/loaded model name
   std::uint64_t lockstep_client = 0;      ///< client id lock-stepping the loop, 0 = none
+  /// The lease epoch the control thread has applied (operator-lost rule
+  /// and all): a new holder's requests wait for it (obms/net/session.hpp).
+  std::uint64_t lease_epoch = 0;
   std::int64_t session_id = 0;            ///< recording session open, 0 = none (obms/recording.hpp)
   /// [rad/s] teaching perturbation added to the target this tick (before the
   /// limits), if any (obms/modes/perturbation.hpp).
@@ -166,7 +170,8 @@ class Blackboard {
 
   // --- io -> control
   /// A new lease (holder 0 = none). Forgets the previous holder's command.
-  void set_lease(std::uint64_t holder);
+  /// Returns its epoch (Snapshot::lease_epoch shows when control applied it).
+  std::uint64_t set_lease(std::uint64_t holder);
   /// The current lease epoch and holder.
   [[nodiscard]] std::pair<std::uint64_t, std::uint64_t> lease() const;
   /// Stores a drive command from `client_id` received at control time t,
@@ -180,7 +185,8 @@ class Blackboard {
   void operator_input(OperatorInput& out) const noexcept;
   /// Queues a request for the control loop and wakes it.
   void push_request(LoopRequest request);
-  /// Takes every queued request (control thread).
+  /// Takes the queued requests up to the first queued lock-step
+  /// acknowledgement, which then counts (control thread).
   std::deque<LoopRequest> take_requests();
   /// Lock-step acknowledgement: the client is done with `tick`.
   void ack_tick(std::uint64_t client_id, std::uint64_t tick);
@@ -210,7 +216,13 @@ class Blackboard {
   Snapshot snapshot_;
   std::deque<LoopReply> replies_;
   OperatorInput input_;
-  std::deque<LoopRequest> requests_;
+  /// A lock-step acknowledgement queued behind the requests sent before it.
+  struct StepAck {
+    std::uint64_t client_id = 0;
+    std::uint64_t tick = 0;
+  };
+  void apply_ack(const StepAck& ack);
+  std::deque<std::variant<LoopRequest, StepAck>> requests_;
   std::uint64_t ack_client_ = 0;
   std::uint64_t acked_tick_ = 0;
   bool input_pending_ = false;

@@ -125,7 +125,8 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     OBMS_SECTION(t, top, "server");
     COMMON_TRY(t.only({"listen", "max_line_bytes", "send_queue_telemetry", "send_queue_hard_max", "handshake_timeout_s",
                      "max_clients", "allow_takeover", "monitor_may_estop", "send_buffer_bytes",
-                     "max_requests_in_flight"}));
+                     "max_requests_in_flight", "max_unauthenticated", "max_unauthenticated_per_address",
+                     "handshake_timeout_busy_s"}));
     std::string listen;
     COMMON_TRY(t.get("listen", listen));
     // apply_listen() also serves --listen, so its message names no file;
@@ -139,6 +140,9 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.get("max_requests_in_flight", c.server.max_requests_in_flight));
     COMMON_TRY(t.get("handshake_timeout_s", c.server.handshake_timeout_s));
     COMMON_TRY(t.get("max_clients", c.server.max_clients));
+    COMMON_TRY(t.get("max_unauthenticated", c.server.max_unauthenticated));
+    COMMON_TRY(t.get("max_unauthenticated_per_address", c.server.max_unauthenticated_per_address));
+    COMMON_TRY(t.get("handshake_timeout_busy_s", c.server.handshake_timeout_busy_s));
     COMMON_TRY(t.get("allow_takeover", c.server.allow_takeover));
     COMMON_TRY(t.get("monitor_may_estop", c.server.monitor_may_estop));
     COMMON_TRY(t.get("send_buffer_bytes", c.server.send_buffer_bytes));
@@ -496,6 +500,11 @@ common::Result<void> validate(const Config& c) {
   }
   if (!(c.server.handshake_timeout_s > 0.0)) return bad(s, "server.handshake_timeout_s", "must be > 0");
   if (c.server.max_clients < 1) return bad(s, "server.max_clients", "must be >= 1");
+  if (c.server.max_unauthenticated < 1) return bad(s, "server.max_unauthenticated", "must be >= 1");
+  if (c.server.max_unauthenticated_per_address < 1) {
+    return bad(s, "server.max_unauthenticated_per_address", "must be >= 1");
+  }
+  if (!(c.server.handshake_timeout_busy_s > 0.0)) return bad(s, "server.handshake_timeout_busy_s", "must be > 0");
   if (c.server.send_buffer_bytes != 0 && (c.server.send_buffer_bytes < 1024 || c.server.send_buffer_bytes > (64u << 20))) {
     return bad(s, "server.send_buffer_bytes", "must be 0 (kernel default) or in [1024, 67108864]");
   }

@@ -36,6 +36,14 @@ struct ServerConfig {
   std::size_t max_requests_in_flight = 256;
   double handshake_timeout_s = 10.0;       ///< [s] real time to finish hello/auth
   std::size_t max_clients = 256;           ///< connections beyond are refused
+  /// Connections that have not finished hello/auth, in all and from one
+  /// address; one more closes the oldest unfinished one of the address with
+  /// the most (obms/net/session_manager.hpp).
+  std::size_t max_unauthenticated = 64;
+  std::size_t max_unauthenticated_per_address = 16;
+  /// [s] the handshake timeout for new connections while half of
+  /// max_unauthenticated or more are unfinished (a flood).
+  double handshake_timeout_busy_s = 2.0;
   bool allow_takeover = true;              ///< hello.takeover may take the lease
   bool monitor_may_estop = false;          ///< monitors may send estop
   std::size_t send_buffer_bytes = 65536;   ///< SO_SNDBUF of each client socket [bytes]; 0 = kernel default (autotuned)

@@ -13,15 +13,19 @@
 
 namespace obms {
 
-bool enforce_loopback_without_tokens(Config& config) {
-  if (!config.auth.control_token.empty() || !config.auth.monitor_token.empty()) return false;
-  const std::string& h = config.server.listen_host;
+bool is_loopback_host(const std::string& h) {
   boost::system::error_code ec;
   const auto a = boost::asio::ip::make_address(h, ec);
-  const bool loopback = h == "localhost" || (!ec && a.is_loopback());
-  if (loopback) return false;
-  config.server.listen_host = "127.0.0.1";
-  return true;
+  return h == "localhost" || (!ec && a.is_loopback());
+}
+
+ListenVerdict listen_verdict(const Config& config) {
+  if (!config.auth.control_token.empty() || is_loopback_host(config.server.listen_host)) return ListenVerdict::serve;
+  // Beyond loopback without a control token. With no token at all this is
+  // the default set-up pointed at the network by mistake: loopback, loudly.
+  // A monitor token shows that someone configured authentication and forgot
+  // the half that matters: refusing is clearer than serving half of it.
+  return config.auth.monitor_token.empty() ? ListenVerdict::loopback_fallback : ListenVerdict::refuse;
 }
 
 namespace {
@@ -47,9 +51,11 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
       modes_(std::move(modes)),
       notifier_(config_.control.watchdog_s),
       signals_(io_) {
-  if (enforce_loopback_without_tokens(config_)) {
-    spdlog::warn("no auth tokens configured: listening on loopback only (127.0.0.1), not on the configured address; "
-                 "set [auth] control_token/monitor_token to serve the network");
+  if (listen_verdict(config_) == ListenVerdict::loopback_fallback) {
+    spdlog::warn("no auth tokens configured: listening on loopback only (127.0.0.1), not on the configured address {}; "
+                 "set [auth] control_token (and monitor_token) to serve the network",
+                 config_.server.listen_host);
+    config_.server.listen_host = "127.0.0.1";
   } else if (config_.auth.control_token.empty() && config_.auth.monitor_token.empty()) {
     spdlog::info("no auth tokens configured: serving loopback only");
   }
@@ -115,21 +121,26 @@ void Daemon::attach_store(store::Store& store, std::string world_json) {
 }
 
 common::Result<void> Daemon::start() {
+  if (listen_verdict(config_) == ListenVerdict::refuse) {
+    return common::fail("bad_config",
+                        config_.source + ": [auth] control_token is not set while [server] listen is " +
+                            config_.server.listen_host + ", beyond loopback, and [auth] monitor_token is set: anyone "
+                            "who reaches the port could take the operator lease and drive the robot. Set [auth] "
+                            "control_token (or control_token_file), or listen on 127.0.0.1");
+  }
   // A mirror that this robot's sensors cannot support is a start-up error,
   // not a silently unmirrored teaching session.
   if (auto m = Learner::mirror_for(backend_.robot->description(), config_.learning); !m) return m.error();
   if (auto c = check_cpu_affinity(config_.control.cpu_affinity, allowed_cpus(), config_.source); !c) return c.error();
-  if (auto r = supervisor_->start(); !r) return r;
-  if (auto r = server_->listen(); !r) {
-    supervisor_->stop();
-    return r;
-  }
+  // The ports first: a port in use must fail before the supervisor
+  // activates the robot or the recording opens a session (issue 26: an
+  // empty session was left in the database). Nothing is accepted until
+  // server_->start(); a client meanwhile waits in the listen backlog.
+  if (auto r = server_->listen(); !r) return r;
   if (bridge_) {
-    if (auto r = bridge_->listen(); !r) {
-      supervisor_->stop();
-      return r;
-    }
+    if (auto r = bridge_->listen(); !r) return r;
   }
+  if (auto r = supervisor_->start(); !r) return r;
   if (mqtt_) {
     // A broker that is down is no reason not to start: it is retried.
     if (auto r = mqtt_->start(); !r) {

@@ -26,9 +26,18 @@
 
 namespace obms {
 
-/// No token configured and a non-loopback address: rewrites the listen host
-/// to 127.0.0.1 and returns true (the caller logs it).
-bool enforce_loopback_without_tokens(Config& config);
+/// What the control port's exposure and the tokens allow (issue 27): the
+/// control port reachable beyond loopback without a control token would let
+/// anyone who reaches it drive the robot, whatever else is set.
+enum class ListenVerdict : std::uint8_t {
+  serve,              ///< as configured
+  loopback_fallback,  ///< no token at all and a non-loopback address: served on 127.0.0.1 instead (logged loudly)
+  refuse,             ///< a monitor token but no control token, beyond loopback: obms does not start
+};
+/// Decides for `config` ([server] listen_host, [auth] tokens). Pure.
+[[nodiscard]] ListenVerdict listen_verdict(const Config& config);
+/// Whether `host` (an address or "localhost") is a loopback address.
+[[nodiscard]] bool is_loopback_host(const std::string& host);
 
 class Daemon {
  public:

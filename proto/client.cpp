@@ -264,9 +264,11 @@ void Client::dispatch(Message message) {
     return;
   }
   std::lock_guard lock(mutex_);
+  ++lines_seen_;
   if ((message.type == "reply" || message.type == "error") && message.id) {
     const auto it = pending_.find(*message.id);
     if (it != pending_.end()) {
+      last_reply_seq_ = lines_seen_;
       it->second = std::move(message.body);
       cv_.notify_all();
       return;
@@ -280,6 +282,7 @@ void Client::dispatch(Message message) {
                  : "";
     if (message.type == "error") disconnect_reason_ = server_error(message.body);
     e.body = std::move(message.body);
+    e.seq = lines_seen_;
     events_.push_back(std::move(e));
     cv_.notify_all();
   }
@@ -450,6 +453,11 @@ std::optional<common::Error> Client::last_telemetry_error() const {
 void Client::on_telemetry(std::function<void(const Telemetry&)> callback) {
   std::lock_guard lock(mutex_);
   telemetry_callback_ = std::move(callback);
+}
+
+std::uint64_t Client::last_reply_seq() const {
+  std::lock_guard lock(mutex_);
+  return last_reply_seq_;
 }
 
 std::optional<Event> Client::next_event(std::chrono::milliseconds timeout) {

@@ -124,6 +124,10 @@ class Client {
   /// queue; pass nullptr to go back to the queue.
   void on_telemetry(std::function<void(const Telemetry&)> callback);
 
+  /// The place (Event::seq numbering) of the latest reply a request() got.
+  /// Events with a smaller seq were sent before that reply: a mode event
+  /// older than the reply to `set_mode` describes the state before it.
+  [[nodiscard]] std::uint64_t last_reply_seq() const;
   /// Next event (server events, and errors without id as name "error").
   /// Decode its body with event_from_json or error_reply_from_json.
   std::optional<Event> next_event(std::chrono::milliseconds timeout);
@@ -173,6 +177,8 @@ class Client {
   std::optional<common::Error> last_telemetry_error_;
   std::function<void(const Telemetry&)> telemetry_callback_;
   std::deque<Event> events_;
+  std::uint64_t lines_seen_ = 0;     // replies, errors and events read, in order
+  std::uint64_t last_reply_seq_ = 0; // lines_seen_ when the latest reply to request() arrived
   bool connected_ = false;
   std::optional<common::Error> disconnect_reason_;
   std::thread reader_;

@@ -298,6 +298,10 @@ using ServerEvent = std::variant<ModeEvent, LeaseEvent, LeaseLostEvent, FaultEve
 struct Event {
   std::string name;  ///< the "event" field, or "error"
   Json body;         ///< the complete message
+  /// Where it came in the stream of replies and events the server sent this
+  /// connection (1, 2, ...): compare with Client::last_reply_seq() to tell an
+  /// event sent before a reply from one sent after it.
+  std::uint64_t seq = 0;
 
   /// The server event, typed. unknown_type for an "error" line and for an
   /// event this library does not know (a newer server's), which a client skips.

@@ -20,6 +20,8 @@ std::string field(const proto::Json& j, const char* key) {
 
 }  // namespace
 
+ClientDriveLink::ClientDriveLink(proto::Client& client) : client_(client), mode_news_after_(client.last_reply_seq()) {}
+
 common::Result<void> ClientDriveLink::send(const WheelCommand& c) {
   auto r = client_.drive(c.left_rad_s, c.right_rad_s);
   if (!r) return std::move(r).error();
@@ -59,6 +61,7 @@ common::Result<void> ClientDriveLink::check(bool& restart_from_neutral) {
       return common::fail("lease_lost", "the operator lease was taken" + by + "; the drive ended");
     }
     if (const auto* mode = std::get_if<proto::ModeEvent>(&*typed)) {
+      if (event->seq <= mode_news_after_) continue;  // before the reply that set the mode: history
       if (!client_.welcome().takes_drive(mode->mode)) {
         std::string hint;
         if (mode->mode == "estop" || mode->mode == "fault") hint = "; run: rcss reset";

@@ -43,12 +43,18 @@ class DriveLink {
 /// driving mode, estop, fault and lease_lost end the drive.
 class ClientDriveLink final : public DriveLink {
  public:
-  explicit ClientDriveLink(proto::Client& client) noexcept : client_(client) {}
+  /// Mode events the server sent before the latest reply this client got
+  /// (the `status` or `set_mode` that put the robot in the drive mode) are
+  /// history, not news: a takeover's own "teleop -> idle (operator_lost)"
+  /// arrives before the new holder's `set_mode teleop` is answered, and must
+  /// not end the drive it starts (issue 26, bug 1).
+  explicit ClientDriveLink(proto::Client& client);
   common::Result<void> send(const WheelCommand& command) override;
   common::Result<void> check(bool& restart_from_neutral) override;
 
  private:
   proto::Client& client_;
+  std::uint64_t mode_news_after_;
 };
 
 /// Outcome of a source's service() call.

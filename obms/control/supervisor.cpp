@@ -135,6 +135,7 @@ bool Supervisor::sync_lease(std::uint64_t epoch, std::uint64_t holder) noexcept 
   if (!lease_.update(epoch, holder)) return false;
   if (before != 0) operator_lost();
   gate_.new_lease(lease_.epoch());
+  snapshot_.lease_epoch = lease_.epoch();
   if (lockstep_client_ != lease_.holder()) lockstep_client_ = 0;
   if (recording_ != nullptr) recording_->on_lease_change(*this, lease_, snapshot_);
   return true;

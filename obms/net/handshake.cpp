@@ -19,8 +19,8 @@ namespace {
 constexpr const char* kServerName = "obms/0.1.0";
 }  // namespace
 
-void Server::handle(const std::shared_ptr<Session>& s, proto::Message m) {
-  switch (s->phase_) {
+void Server::on_message(const std::shared_ptr<Session>& s, proto::Message m) {
+  switch (s->phase()) {
     case Session::Phase::hello:
       if (m.type == "hello") {
         handle_hello(s, m);
@@ -56,6 +56,7 @@ void Server::handle_hello(const std::shared_ptr<Session>& s, const proto::Messag
   if (!r) return s->fail_and_close(m.id, proto::code::bad_field, "hello.role: '" + *role + "' is not control or monitor");
   auto name = proto::get_string(m.body, "name", 64, "hello");
   if (!name) return s->fail_and_close(m.id, name.error().code, name.error().message);
+  bool takeover = false;
   if (proto::has(m.body, "takeover")) {
     auto t = proto::get_bool(m.body, "takeover", "hello");
     if (!t) return s->fail_and_close(m.id, t.error().code, t.error().message);
@@ -65,14 +66,12 @@ void Server::handle_hello(const std::shared_ptr<Session>& s, const proto::Messag
       return s->fail_and_close(m.id, proto::code::bad_field,
                                "hello.takeover: a monitor cannot take the operator lease (connect as control)");
     }
-    s->takeover_ = *t;
+    takeover = *t;
   }
-  s->role_ = *r;
-  s->name_ = *name;
+  s->identify(*r, *name, takeover);
   if (!token_for(*r).empty()) {
-    s->nonce_ = proto::random_nonce_hex();
-    s->phase_ = Session::Phase::auth;
-    s->send_json(proto::to_json(proto::Challenge{s->nonce_}));
+    s->challenged(proto::random_nonce_hex());
+    s->send_json(proto::to_json(proto::Challenge{s->nonce()}));
     return;
   }
   grant(s);
@@ -81,49 +80,44 @@ void Server::handle_hello(const std::shared_ptr<Session>& s, const proto::Messag
 void Server::handle_auth(const std::shared_ptr<Session>& s, const proto::Message& m) {
   auto mac = proto::get_string(m.body, "hmac", 128, "auth");
   if (!mac) return s->fail_and_close(m.id, mac.error().code, mac.error().message);
-  const std::string expected = proto::auth_response(token_for(s->role_), s->role_, s->nonce_);
+  const std::string expected = proto::auth_response(token_for(s->role()), s->role(), s->nonce());
   if (!proto::constant_time_equal(*mac, expected)) {
-    spdlog::warn("client {} ({}) failed authentication as {}", s->id_, s->peer_, proto::to_string(s->role_));
+    spdlog::warn("client {} ({}) failed authentication as {}", s->id(), s->peer(), proto::to_string(s->role()));
     return s->fail_and_close(m.id, proto::code::auth_failed,
-                             "wrong token for role " + std::string(proto::to_string(s->role_)));
+                             "wrong token for role " + std::string(proto::to_string(s->role())));
   }
   grant(s);
 }
 
 void Server::grant(const std::shared_ptr<Session>& s) {
   if (shutting_down_) return s->fail_and_close(std::nullopt, proto::code::shutting_down, "obms is stopping");
-  bool took_over = false;
-  if (s->role_ == proto::Role::control && holder_ != 0 && holder_ != s->id_) {
-    const auto it = sessions_.find(holder_);
-    const std::string holder_name = it != sessions_.end() ? it->second->name_ : "?";
-    if (!s->takeover_ || !config_.server.allow_takeover) {
+  std::optional<LeaseChange> change;
+  if (s->role() == proto::Role::control) {
+    const LeaseAdmission a = lease_.admit(s->id(), s->wants_takeover());
+    if (!a.admitted()) {
+      const auto holder = sessions_.find(a.holder);
+      const std::string holder_name = holder ? holder->name() : "?";
       return s->fail_and_close(
           std::nullopt, proto::code::lease_held,
-          "the operator lease is held by '" + holder_name + "' (client " + std::to_string(holder_) + ")" +
-              (config_.server.allow_takeover ? "; connect with takeover to take it" : "; takeover is disabled"));
+          "the operator lease is held by '" + holder_name + "' (client " + std::to_string(a.holder) + ")" +
+              (a.verdict == LeaseAdmission::Verdict::held ? "; connect with takeover to take it"
+                                                          : "; takeover is disabled"));
     }
-    if (it != sessions_.end()) {
-      it->second->role_ = proto::Role::monitor;
-      it->second->send_json(proto::to_json(proto::LeaseLostEvent{"taken_over", proto::OperatorInfo{s->id_, s->name_}}));
-    }
-    took_over = true;
+    change = a.change;
   }
-  s->phase_ = Session::Phase::ready;
-  s->timer_.cancel();
-  const bool control = s->role_ == proto::Role::control;
-  if (control) holder_ = s->id_;  // before welcome, so welcome says lease: true
-  s->send_json(welcome_object(*s));
-  spdlog::info("client {} '{}' ({}) welcomed as {}", s->id_, s->name_, s->peer_, proto::to_string(s->role_));
-  if (control) set_holder(s->id_, took_over ? "taken_over" : "granted");
+  s->welcomed();
+  s->send_json(welcome_object(*s));  // after the admission, so welcome says lease: true
+  spdlog::info("client {} '{}' ({}) welcomed as {}", s->id(), s->name(), s->peer(), proto::to_string(s->role()));
+  if (change) apply(*change);
 }
 
 Json Server::welcome_object(const Session& s) const {
   proto::Welcome w;
   w.version = proto::kVersion;
   w.server = kServerName;
-  w.client_id = s.id_;
-  w.role = s.role_;
-  w.lease = holder_ == s.id_;
+  w.client_id = s.id();
+  w.role = s.role();
+  w.lease = lease_.held_by(s.id());
   w.control_rate_hz = config_.control.rate_hz;
   w.clock = to_string(config_.control.clock);
   w.hal = info_.hal;

@@ -171,7 +171,57 @@ Result<Command> decode_retrain(const Json& b) {
   return Command{std::move(c)};
 }
 
+Result<std::optional<double>> decode_sent_ms(const Json& b, std::string_view type) {
+  if (!proto::has(b, "sent_ms")) return std::optional<double>{};  // optional: older clients do not stamp
+  COMMON_TRY_VAR(v, proto::get_number(b, "sent_ms", 0.0, static_cast<double>(proto::kMaxJsonInteger), type));
+  return std::optional<double>{*v};
+}
+
+Result<IoRequest> decode_drive(const Json& b) {
+  DriveRequest d;
+  COMMON_TRY_VAR(sent, decode_sent_ms(b, "drive"));
+  d.sent_ms = *sent;
+  COMMON_TRY_VAR(seq, proto::get_uint(b, "seq", proto::kMaxJsonInteger, "drive"));
+  d.seq = *seq;
+  const bool wheel_fields = proto::has(b, "left") || proto::has(b, "right");
+  const bool body_fields = proto::has(b, "linear_m_s") || proto::has(b, "angular_rad_s");
+  if (wheel_fields && body_fields) {
+    return common::Error{"bad_field",
+                         "drive: give either left/right [rad/s] or linear_m_s/angular_rad_s [m/s, rad/s], not both"};
+  }
+  if (!wheel_fields && !body_fields) {
+    return common::Error{"missing_field",
+                         "drive.left: required (drive needs left and right [rad/s], or linear_m_s and angular_rad_s)"};
+  }
+  constexpr double m = DriveRequest::kFieldMax;
+  d.body = body_fields;
+  COMMON_TRY_VAR(a, proto::get_number(b, d.body ? "linear_m_s" : "left", -m, m, "drive"));
+  COMMON_TRY_VAR(c, proto::get_number(b, d.body ? "angular_rad_s" : "right", -m, m, "drive"));
+  d.left_rad_s = *a;
+  d.right_rad_s = *c;
+  return IoRequest{d};
+}
+
 }  // namespace
+
+Result<IoRequest> decode_io_request(std::string_view t, const Json& b) {
+  if (t == "ping") {
+    COMMON_TRY_VAR(sent, decode_sent_ms(b, "ping"));
+    return IoRequest{PingRequest{*sent}};
+  }
+  if (t == "status") return IoRequest{StatusRequest{}};
+  if (t == "subscribe") {
+    COMMON_TRY_VAR(rate, proto::get_number(b, "rate_hz", 0.0, 1000.0, "subscribe"));
+    return IoRequest{SubscribeRequest{*rate}};
+  }
+  if (t == "drive") return decode_drive(b);
+  if (t == "release") return IoRequest{ReleaseRequest{}};
+  if (t == "step") {
+    COMMON_TRY_VAR(tick, proto::get_uint(b, "tick", proto::kMaxJsonInteger, "step"));
+    return IoRequest{StepRequest{*tick}};
+  }
+  return common::Error{"unknown_type", "no request '" + std::string(t) + "' (PROTOCOL.md section 7)"};
+}
 
 bool valid_model_name(std::string_view s) noexcept {
   if (s.empty() || s.size() > 128 || s.front() == '.') return false;

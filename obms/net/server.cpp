@@ -5,28 +5,34 @@
 #include "obms/net/server.hpp"
 #include "obms/net/foxglove_bridge.hpp"
 #include "obms/net/mqtt_publisher.hpp"
-#include "obms/net/request_decoder.hpp"
 #include "obms/net/session.hpp"
 #include "obms/net/telemetry_encoder.hpp"
-#include "obms/control/request_table.hpp"
 #include "obms/learner.hpp"
 #include "obms/modes/registry.hpp"
 #include "common/diff_drive.hpp"
 
+#include <boost/asio/post.hpp>
 #include <spdlog/spdlog.h>
+#include <fcntl.h>
 #include <sys/eventfd.h>
 #include <unistd.h>
 
 #include <array>
 #include <cmath>
 
-#include "proto/auth.hpp"
 #include "proto/messages.hpp"
 
 namespace obms {
 
 using proto::Json;
 
+namespace {
+constexpr std::chrono::milliseconds kAcceptBackoffMin{50};
+constexpr std::chrono::milliseconds kAcceptBackoffMax{1000};
+constexpr std::chrono::seconds kAcceptErrorLogEvery{10};
+
+int open_reserve_fd() noexcept { return ::open("/dev/null", O_RDONLY | O_CLOEXEC); }
+}  // namespace
 
 Server::Server(asio::io_context& io, const Config& config, Blackboard& board, common::Clock& clock, ServerInfo info)
     : io_(io),
@@ -36,13 +42,18 @@ Server::Server(asio::io_context& io, const Config& config, Blackboard& board, co
       info_(std::move(info)),
       acceptor_(io),
       wake_fd_(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC)),
-      wake_(io) {
+      wake_(io),
+      sessions_(config.server),
+      lease_(config.server.allow_takeover),
+      router_(info_.simulated, config.server.monitor_may_estop),
+      reserve_fd_(open_reserve_fd()) {
   if (wake_fd_ >= 0) wake_.assign(wake_fd_);
 }
 
 Server::~Server() {
   boost::system::error_code ec;
   wake_.close(ec);
+  if (reserve_fd_ >= 0) ::close(reserve_fd_);
 }
 
 common::Result<void> Server::listen() {
@@ -53,9 +64,9 @@ common::Result<void> Server::listen() {
                                                                                           : config_.server.listen_host,
                                               ec);
   if (ec) return common::fail("bad_config", "listen address " + where + ": not an IP address (" + ec.message() + ")");
-  const tcp::endpoint ep(address, config_.server.listen_port);
+  const asio::ip::tcp::endpoint ep(address, config_.server.listen_port);
   acceptor_.open(ep.protocol(), ec);
-  if (!ec) acceptor_.set_option(tcp::acceptor::reuse_address(true), ec);
+  if (!ec) acceptor_.set_option(asio::ip::tcp::acceptor::reuse_address(true), ec);
   if (!ec) acceptor_.bind(ep, ec);
   if (!ec) acceptor_.listen(asio::socket_base::max_listen_connections, ec);
   if (ec) return common::fail("io", "cannot listen on " + where + ": " + ec.message());
@@ -84,28 +95,73 @@ void Server::wake() noexcept {
   [[maybe_unused]] const auto n = ::write(wake_fd_, &one, sizeof one);
 }
 
+std::chrono::steady_clock::duration Server::handshake_timeout() const {
+  double s = config_.server.handshake_timeout_s;
+  // Many unfinished handshakes look like a flood: the newcomers get less
+  // time, so the slots turn over quickly (an honest client answers in ms).
+  if (2 * sessions_.unauthenticated() >= config_.server.max_unauthenticated) {
+    s = std::min(s, config_.server.handshake_timeout_busy_s);
+  }
+  return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
+}
+
 void Server::accept() {
-  acceptor_.async_accept([this](const boost::system::error_code& ec, tcp::socket socket) {
+  acceptor_.async_accept([this](const boost::system::error_code& ec, asio::ip::tcp::socket socket) {
     if (ec) {
-      if (ec != asio::error::operation_aborted && !shutting_down_) {
-        spdlog::warn("accept failed: {}", ec.message());
-        accept();
-      }
+      if (ec != asio::error::operation_aborted && !shutting_down_) accept_failed(ec);
       return;
     }
-    const std::uint64_t id = next_id_++;
-    auto s = std::make_shared<Session>(*this, std::move(socket), id);
-    if (sessions_.size() >= config_.server.max_clients) {
-      sessions_.emplace(id, s);
-      s->start();
-      s->fail_and_close(std::nullopt, "too_many_clients",
+    accept_backoff_ = std::chrono::milliseconds(0);
+    const auto timeout = handshake_timeout();
+    auto admitted = sessions_.admit(*this, std::move(socket), 1.0 / config_.control.rate_hz);
+    auto& s = admitted.session;
+    s->start(timeout);
+    if (admitted.full) {
+      s->fail_and_close(std::nullopt, proto::code::too_many_clients,
                         "obms serves at most " + std::to_string(config_.server.max_clients) + " clients");
     } else {
-      sessions_.emplace(id, s);
-      s->start();
-      spdlog::debug("client {} connected from {}", id, s->peer_);
+      spdlog::debug("client {} connected from {}", s->id(), s->peer());
     }
     accept();
+  });
+}
+
+void Server::accept_failed(const boost::system::error_code& ec) {
+  ++accept_errors_;
+  const auto now = std::chrono::steady_clock::now();
+  if (accept_errors_logged_ == 0 || now - accept_error_logged_at_ >= kAcceptErrorLogEvery) {
+    spdlog::warn("accept failed: {} ({} failure(s) since the last report; backing off, unfinished handshakes are "
+                 "closed to make room)",
+                 ec.message(), accept_errors_ - accept_errors_logged_);
+    accept_errors_logged_ = accept_errors_;
+    accept_error_logged_at_ = now;
+  }
+  const bool out_of_fds = ec == asio::error::no_descriptors || ec.value() == ENFILE || ec.value() == ENOBUFS ||
+                          ec.value() == ENOMEM;
+  if (out_of_fds) {
+    // A descriptor held by a connection that never said hello is worth less
+    // than one for whoever waits in the backlog (perhaps the operator).
+    if (sessions_.evict_oldest_unauthenticated()) {
+      accept();
+      return;
+    }
+    // Nothing to evict: the reserve descriptor makes room to take the
+    // oldest waiting connection off the backlog and close it, so the
+    // backlog moves instead of stalling.
+    if (reserve_fd_ >= 0) {
+      ::close(reserve_fd_);
+      reserve_fd_ = -1;
+      boost::system::error_code e2;
+      asio::ip::tcp::socket shed(io_);
+      acceptor_.accept(shed, e2);
+      if (!e2) shed.close(e2);
+      reserve_fd_ = open_reserve_fd();
+    }
+  }
+  accept_backoff_ = std::clamp(accept_backoff_ * 2, kAcceptBackoffMin, kAcceptBackoffMax);
+  accept_timer_.expires_after(accept_backoff_);
+  accept_timer_.async_wait([this](const boost::system::error_code& e) {
+    if (!e && !shutting_down_) accept();
   });
 }
 
@@ -118,15 +174,15 @@ void Server::read_wake() {
                         });
 }
 
-void Server::remove(std::uint64_t id) {
-  const auto it = sessions_.find(id);
-  if (it == sessions_.end()) return;
-  auto keep = it->second;  // the session may be running the caller
-  sessions_.erase(it);
-  if (keep->phase_ == Session::Phase::closing && !keep->name_.empty()) {
-    spdlog::info("client {} ({}, {}) disconnected", id, keep->name_, keep->peer_);
+bool Server::answered_on_io(std::string_view type) const { return RequestRouter::answered_on_io(type); }
+
+void Server::on_closed(std::uint64_t id) {
+  auto gone = sessions_.remove(id);
+  if (!gone) return;
+  if (!gone->name().empty()) {
+    spdlog::info("client {} ({}, {}) disconnected", id, gone->name(), gone->peer());
   }
-  if (holder_ == id) set_holder(0, "disconnected");
+  if (auto change = lease_.disconnected(id)) apply(*change);
   if (shutting_down_ && sessions_.empty() && shutdown_done_) {
     auto done = std::move(shutdown_done_);
     shutdown_done_ = nullptr;
@@ -136,26 +192,35 @@ void Server::remove(std::uint64_t id) {
 }
 
 std::optional<proto::OperatorInfo> Server::holder_info() const {
-  const auto it = holder_ == 0 ? sessions_.end() : sessions_.find(holder_);
-  if (it == sessions_.end()) return std::nullopt;
-  return proto::OperatorInfo{holder_, it->second->name_};
+  const auto s = sessions_.find(lease_.holder());
+  if (!s) return std::nullopt;
+  return proto::OperatorInfo{s->id(), s->name()};
 }
 
-void Server::set_holder(std::uint64_t id, const char* reason) {
-  holder_ = id;
-  board_.set_lease(id);
+void Server::apply(const LeaseChange& change) {
+  const std::uint64_t epoch = board_.set_lease(change.holder);
+  if (auto holder = sessions_.find(change.holder)) holder->await_lease_epoch(epoch);
+  if (change.previous != 0 && change.previous != change.holder) {
+    if (auto old = sessions_.find(change.previous)) {
+      old->demote();
+      if (change.reason == LeaseReason::taken_over) {
+        old->send_json(proto::to_json(proto::LeaseLostEvent{"taken_over", holder_info()}));
+      } else if (change.reason == LeaseReason::timed_out) {
+        old->send_json(proto::to_json(proto::LeaseLostEvent{"timed_out", std::nullopt}));
+      }
+    }
+  }
   watch_holder();
-  broadcast(proto::to_json(proto::LeaseEvent{holder_info(), reason}));
-  spdlog::info("operator lease: {} ({})", id == 0 ? std::string("none") : "client " + std::to_string(id), reason);
+  broadcast(proto::to_json(proto::LeaseEvent{holder_info(), to_string(change.reason)}));
+  spdlog::info("operator lease: {} ({})",
+               change.holder == 0 ? std::string("none") : "client " + std::to_string(change.holder),
+               to_string(change.reason));
 }
 
 void Server::broadcast(const Json& message) {
   if (bridge_ != nullptr) bridge_->on_event(message);
   if (mqtt_ != nullptr) mqtt_->on_event(message);
-  auto line = std::make_shared<const std::string>(proto::encode(message));
-  for (auto& [id, s] : sessions_) {
-    if (s->phase_ == Session::Phase::ready) s->send(line, false);
-  }
+  sessions_.broadcast(std::make_shared<const std::string>(proto::encode(message)));
 }
 
 const std::string& Server::token_for(proto::Role role) const {
@@ -163,12 +228,7 @@ const std::string& Server::token_for(proto::Role role) const {
 }
 
 Json Server::status_object() const {
-  std::size_t controls = 0;
-  std::size_t monitors = 0;
-  for (const auto& [id, s] : sessions_) {
-    if (s->phase_ != Session::Phase::ready) continue;
-    (s->role_ == proto::Role::control ? controls : monitors) += 1;
-  }
+  const auto counts = sessions_.counts();
   const Snapshot& n = snap_;
   return Json{{"mode", n.mode.view()},
               {"learning", n.learning},
@@ -183,7 +243,10 @@ Json Server::status_object() const {
               {"deadman", n.deadman},
               {"neutral_required", n.neutral_required},
               {"teaching", teaching_json(n)},
-              {"clients", Json{{"control", controls}, {"monitor", monitors}}},
+              {"clients", Json{{"control", counts.control},
+                               {"monitor", counts.monitor},
+                               {"unauthenticated", sessions_.unauthenticated()},
+                               {"evicted", sessions_.evicted()}}},
               // The same fields as model_info's model object (Supervisor::model_object).
               {"model", Json{{"units", n.units},
                              {"inputs", n.network_inputs},
@@ -203,108 +266,67 @@ Json Server::status_object() const {
 }
 
 void Server::handle_request(const std::shared_ptr<Session>& s, const proto::Message& m) {
-  const auto& t = m.type;
-  auto reply = [&](Json result) {
-    if (m.id) s->send_json(proto::make_reply(*m.id, std::move(result)));
-  };
-  auto error = [&](std::string_view code, std::string_view message) {
-    s->send_json(proto::make_error(m.id, code, message));
-  };
-  const bool holder = holder_ == s->id_;
-  if (t == "ping") {
-    if (!accept_transit(s, m)) return;
-    board_.latest(snap_);
-    return reply(Json{{"t", common::to_seconds(clock_.now())}});
+  Routed routed = router_.route(m, Asker{s->role(), lease_.held_by(s->id()), s->name()});
+  if (auto* refused = std::get_if<RouteError>(&routed)) {
+    s->send_json(proto::make_error(m.id, refused->code, refused->message));
+    return;
   }
-  if (t == "status") {
-    board_.latest(snap_);
-    return reply(status_object());
-  }
-  if (t == "subscribe") {
-    auto rate = proto::get_number(m.body, "rate_hz", 0.0, 1000.0, "subscribe");
-    if (!rate) return error(rate.error().code, rate.error().message);
-    s->rate_hz_ = std::min(*rate, config_.control.rate_hz);
-    s->last_sent_t_ = -1e300;
-    return reply(Json{{"rate_hz", s->rate_hz_}});
-  }
-  if (t == "hello" || t == "auth") return error(proto::code::bad_message, t + ": the handshake is already done");
-
-  const auto rule = find_request(t);
-  if (!rule) return error(proto::code::unknown_type, "no request '" + t + "' (PROTOCOL.md section 7)");
-  const bool monitor = s->role_ == proto::Role::monitor;
-  if (!allowed(*rule, monitor, holder, config_.server.monitor_may_estop)) {
-    if (monitor) return error(proto::code::forbidden, "monitors are read-only: '" + t + "' needs a control client with the lease");
-    return error(proto::code::forbidden, "'" + t + "' needs the operator lease, which this client does not hold");
-  }
-  if (t == "drive") return handle_drive(s, m);
-  if (t == "release") {
-    set_holder(0, "released");
-    s->role_ = proto::Role::monitor;
-    return reply(Json::object());
-  }
-  if (t == "step") {
-    auto tick = proto::get_uint(m.body, "tick", proto::kMaxJsonInteger, "step");
-    if (!tick) return error(tick.error().code, tick.error().message);
-    board_.latest(snap_);
-    if (config_.control.clock != ClockKind::lockstep) {
-      return error(proto::code::not_lockstep, "step needs the lock-step clock (obms --clock lockstep)");
-    }
-    if (*tick > snap_.tick) {
-      return error(proto::code::bad_tick, "step.tick " + std::to_string(*tick) + " is ahead of the current tick " +
-                                              std::to_string(snap_.tick));
-    }
-    board_.ack_tick(s->id_, *tick);
-    return reply(Json{{"tick", *tick}});
+  if (auto* io = std::get_if<IoRequest>(&routed)) {
+    std::visit([&](const auto& r) { answer(*s, m, r); }, *io);
+    return;
   }
   // Everything else runs on the control thread, as a typed command.
-  if (rule->simulated_only && !info_.simulated) {
-    return error(proto::code::not_simulated, t + " needs a simulated backend (this robot is real)");
-  }
-  auto command = decode_command(t, m.body, DecodeContext{s->name_});
-  if (!command) return error(command.error().code, command.error().message);
   LoopRequest r;
-  r.client_id = s->id_;
-  r.lease_holder = holder;
+  r.client_id = s->id();
+  r.lease_holder = lease_.held_by(s->id());
   r.id = m.id;
-  r.command = std::move(*command);
-  s->loop_posted();  // pending until the control loop answers (back-pressure, obms/net/session.hpp)
+  r.command = std::move(std::get<Command>(routed));
+  s->loop_posted();  // pending until the control loop answers (back-pressure, ordering: obms/net/session.hpp)
   board_.push_request(std::move(r));
 }
 
-void Server::handle_drive(const std::shared_ptr<Session>& s, const proto::Message& m) {
-  auto error = [&](std::string_view code, std::string_view message) {
-    s->send_json(proto::make_error(m.id, code, message));
-  };
-  if (!accept_transit(s, m)) return;  // late: dropped before it can reach the wheels
-  auto seq = proto::get_uint(m.body, "seq", proto::kMaxJsonInteger, "drive");
-  if (!seq) return error(seq.error().code, seq.error().message);
-  // Each velocity field is in [-kFieldMax, kFieldMax] (its own unit): beyond
-  // any robot, so a number out of it is a client bug; within it, the motion
-  // limits clip the wheel speeds (PROTOCOL.md section 7).
-  constexpr double kFieldMax = 1000.0;
-  const bool wheel_fields = proto::has(m.body, "left") || proto::has(m.body, "right");
-  const bool body_fields = proto::has(m.body, "linear_m_s") || proto::has(m.body, "angular_rad_s");
-  if (wheel_fields && body_fields) {
-    return error(proto::code::bad_field,
-                 "drive: give either left/right [rad/s] or linear_m_s/angular_rad_s [m/s, rad/s], not both");
+void Server::answer(Session& s, const proto::Message& m, const PingRequest& r) {
+  if (!accept_transit(s, m, r.sent_ms)) return;
+  if (m.id) s.send_json(proto::make_reply(*m.id, Json{{"t", common::to_seconds(clock_.now())}}));
+}
+
+void Server::answer(Session& s, const proto::Message& m, const StatusRequest&) {
+  board_.latest(snap_);
+  if (m.id) s.send_json(proto::make_reply(*m.id, status_object()));
+}
+
+void Server::answer(Session& s, const proto::Message& m, const SubscribeRequest& r) {
+  s.subscribe(std::min(r.rate_hz, config_.control.rate_hz));
+  if (m.id) s.send_json(proto::make_reply(*m.id, Json{{"rate_hz", s.rate_hz()}}));
+}
+
+void Server::answer(Session& s, const proto::Message& m, const ReleaseRequest&) {
+  if (auto change = lease_.release(s.id())) apply(*change);
+  s.demote();
+  if (m.id) s.send_json(proto::make_reply(*m.id, Json::object()));
+}
+
+void Server::answer(Session& s, const proto::Message& m, const StepRequest& r) {
+  auto error = [&](std::string_view code, std::string_view message) { s.send_json(proto::make_error(m.id, code, message)); };
+  board_.latest(snap_);
+  if (config_.control.clock != ClockKind::lockstep) {
+    return error(proto::code::not_lockstep, "step needs the lock-step clock (obms --clock lockstep)");
   }
-  if (!wheel_fields && !body_fields) {
-    return error(proto::code::missing_field,
-                 "drive.left: required (drive needs left and right [rad/s], or linear_m_s and angular_rad_s)");
+  if (r.tick > snap_.tick) {
+    return error(proto::code::bad_tick, "step.tick " + std::to_string(r.tick) + " is ahead of the current tick " +
+                                            std::to_string(snap_.tick));
   }
-  hal::WheelCommand cmd;
-  if (wheel_fields) {
-    auto l = proto::get_number(m.body, "left", -kFieldMax, kFieldMax, "drive");
-    if (!l) return error(l.error().code, l.error().message);
-    auto r = proto::get_number(m.body, "right", -kFieldMax, kFieldMax, "drive");
-    if (!r) return error(r.error().code, r.error().message);
-    cmd = {*l, *r};
-  } else {
-    auto v = proto::get_number(m.body, "linear_m_s", -kFieldMax, kFieldMax, "drive");
-    if (!v) return error(v.error().code, v.error().message);
-    auto w = proto::get_number(m.body, "angular_rad_s", -kFieldMax, kFieldMax, "drive");
-    if (!w) return error(w.error().code, w.error().message);
-    const auto wheels = common::diff_drive::wheel_speeds({*v, *w}, {info_.robot.wheel_radius_m, info_.robot.wheel_base_m});
+  board_.ack_tick(s.id(), r.tick);
+  if (m.id) s.send_json(proto::make_reply(*m.id, Json{{"tick", r.tick}}));
+}
+
+void Server::answer(Session& s, const proto::Message& m, const DriveRequest& r) {
+  auto error = [&](std::string_view code, std::string_view message) { s.send_json(proto::make_error(m.id, code, message)); };
+  if (!accept_transit(s, m, r.sent_ms)) return;  // late: dropped before it can reach the wheels
+  hal::WheelCommand cmd{r.left_rad_s, r.right_rad_s};
+  if (r.body) {
+    const auto wheels = common::diff_drive::wheel_speeds({r.left_rad_s, r.right_rad_s},
+                                                         {info_.robot.wheel_radius_m, info_.robot.wheel_base_m});
     cmd = {wheels[0], wheels[1]};
   }
   board_.latest(snap_);
@@ -316,11 +338,11 @@ void Server::handle_drive(const std::shared_ptr<Session>& s, const proto::Messag
   }
   const double eps = config_.safety.neutral_rad_s;
   const bool neutral = std::fabs(cmd.left_rad_s) <= eps && std::fabs(cmd.right_rad_s) <= eps;
-  switch (board_.post_drive(s->id_, *seq, cmd, clock_.now(), neutral)) {
+  switch (board_.post_drive(s.id(), r.seq, cmd, clock_.now(), neutral)) {
     case DriveVerdict::accepted:
       break;
     case DriveVerdict::stale:
-      return error(proto::code::stale_command, "drive.seq " + std::to_string(*seq) +
+      return error(proto::code::stale_command, "drive.seq " + std::to_string(r.seq) +
                                                    " is not newer than the last command of this lease: dropped");
     case DriveVerdict::not_holder:
       return error(proto::code::forbidden, "drive needs the operator lease, which this client does not hold");
@@ -328,9 +350,9 @@ void Server::handle_drive(const std::shared_ptr<Session>& s, const proto::Messag
       return error(proto::code::neutral_required,
                    fmt::format("drive.seq {}: not applied: after a stop, a neutral command (both wheels within {} rad/s "
                                "of zero) must come first",
-                               *seq, eps));
+                               r.seq, eps));
   }
-  if (m.id) s->send_json(proto::make_reply(*m.id, Json{{"seq", *seq}}));
+  if (m.id) s.send_json(proto::make_reply(*m.id, Json{{"seq", r.seq}}));
 }
 
 void Server::on_wake() {
@@ -346,18 +368,23 @@ void Server::on_wake() {
   }
   if (snap_.deadman_trips != last_deadman_trips_) {
     last_deadman_trips_ = snap_.deadman_trips;
-    const auto it = sessions_.find(holder_);
-    if (it != sessions_.end()) it->second->send_json(proto::to_json(proto::DeadmanEvent{common::to_seconds(snap_.t)}));
+    if (auto holder = sessions_.find(lease_.holder())) {
+      holder->send_json(proto::to_json(proto::DeadmanEvent{common::to_seconds(snap_.t)}));
+    }
   }
+  // Every session, not only the holder: one that held the lease for an
+  // epoch the control thread skipped over (two takeovers between its
+  // looks) waits no longer either.
+  sessions_.for_each([&](Session& s) { s.lease_applied(snap_.lease_epoch); });
   for (auto& reply : board_.take_replies()) {
     if (reply.client_id == 0) {
       if (reply.send) broadcast(reply.message);  // an event for everyone (recording)
       continue;
     }
-    const auto it = sessions_.find(reply.client_id);
-    if (it == sessions_.end()) continue;
-    if (reply.send) it->second->send_json(reply.message);
-    it->second->loop_answered();
+    auto s = sessions_.find(reply.client_id);
+    if (!s) continue;
+    if (reply.send) s->send_json(reply.message);
+    s->loop_answered();
   }
   if (snap_.tick == last_tick_) return;
   last_tick_ = snap_.tick;
@@ -371,38 +398,32 @@ void Server::on_wake() {
   std::string prefix;
   std::shared_ptr<const std::string> common_line;
   const double t_s = common::to_seconds(snap_.t);
-  const double period = 1.0 / config_.control.rate_hz;
-  for (auto& [id, s] : sessions_) {
-    if (s->phase_ != Session::Phase::ready) continue;
-    const bool lockstepper = snap_.lockstep_client == id;
-    if (!lockstepper) {
-      if (s->rate_hz_ <= 0.0) continue;
-      if (t_s - s->last_sent_t_ < 1.0 / s->rate_hz_ - 0.5 * period) continue;
-    }
-    s->last_sent_t_ = t_s;
+  sessions_.for_each([&](Session& s) {
+    if (!s.ready()) return;
+    const bool lockstepper = snap_.lockstep_client == s.id();
+    if (!s.telemetry_due(t_s, lockstepper)) return;
     if (prefix.empty()) {
       prefix = encode_telemetry_prefix(telemetry);
       common_line = std::make_shared<const std::string>(prefix + ",\"dropped\":0}\n");
     }
-    if (s->dropped_ == 0) {
-      s->send(common_line, !lockstepper);
+    if (s.dropped() == 0) {
+      s.send(common_line, !lockstepper);
     } else {
-      s->send(std::make_shared<const std::string>(prefix + ",\"dropped\":" + std::to_string(s->dropped_) + "}\n"),
-              !lockstepper);
+      s.send(std::make_shared<const std::string>(prefix + ",\"dropped\":" + std::to_string(s.dropped()) + "}\n"),
+             !lockstepper);
     }
-  }
+  });
 }
 
 void Server::shutdown(std::string reason, std::function<void()> done) {
   shutting_down_ = true;
   boost::system::error_code ec;
   acceptor_.close(ec);
+  accept_timer_.cancel();
   on_wake();  // last replies and the final mode change go out first
   broadcast(proto::to_json(proto::ShutdownEvent{reason}));
   shutdown_done_ = std::move(done);
-  std::vector<std::shared_ptr<Session>> all;
-  for (auto& [id, s] : sessions_) all.push_back(s);
-  for (auto& s : all) s->close_after_flush();
+  for (auto& s : sessions_.all()) s->close_after_flush();
   if (sessions_.empty()) {
     if (shutdown_done_) {
       auto d = std::move(shutdown_done_);
@@ -414,9 +435,7 @@ void Server::shutdown(std::string reason, std::function<void()> done) {
   shutdown_timer_ = std::make_unique<asio::steady_timer>(io_, std::chrono::seconds(1));
   shutdown_timer_->async_wait([this](const boost::system::error_code& e) {
     if (e) return;
-    std::vector<std::shared_ptr<Session>> rest;
-    for (auto& [id, s] : sessions_) rest.push_back(s);
-    for (auto& s : rest) s->close_now();
+    for (auto& s : sessions_.all()) s->close_now();
   });
 }
 

@@ -15,12 +15,18 @@
 #include <string>
 #include <vector>
 
-#include <boost/asio.hpp>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/posix/stream_descriptor.hpp>
+#include <boost/asio/steady_timer.hpp>
 
 #include "common/clock.hpp"
 #include "hal/robot.hpp"
 #include "obms/blackboard.hpp"
 #include "obms/config.hpp"
+#include "obms/net/lease_keeper.hpp"
+#include "obms/net/request_router.hpp"
+#include "obms/net/session_manager.hpp"
 #include "proto/codec.hpp"
 #include "proto/messages.hpp"
 
@@ -40,12 +46,21 @@ struct ServerInfo {
   std::vector<std::string> drive_modes; ///< modes accepting drive commands
 };
 
-class Session;
 class ModeRegistry;
 class FoxgloveBridge;
 class MqttPublisher;
 
-class Server {
+/// The TCP side of the communication level, after Asio's http server: the
+/// acceptor and the control loop's wake-up are here, and each concern has
+/// one owner it delegates to:
+///   the sessions, their fan-out and the pre-handshake caps -> SessionManager
+///   where a request goes, decoded and typed              -> RequestRouter
+///   who holds the operator lease                         -> LeaseKeeper
+///   one connection's reading, ordering and send queue    -> Session
+/// What is left here is the glue: the handshake (handshake.cpp), the
+/// requests answered on the io thread, the link rules (link_rules.cpp), and
+/// the control loop's replies and telemetry going out.
+class Server final : public SessionHost {
  public:
   /// Serves on `io` (call listen() then start()).
   Server(asio::io_context& io, const Config& config, Blackboard& board, common::Clock& clock, ServerInfo info);
@@ -69,7 +84,7 @@ class Server {
   /// status.loop (the control loop's timekeeping, PROTOCOL.md section 7); null when unset.
   void set_loop_status(std::function<proto::Json()> f) { loop_status_ = std::move(f); }
   /// Every tick's telemetry and every broadcast event also go to this bridge
-  /// (io thread; it outlives the server's use of it). Before start().
+  /// (it outlives the server's use of it). Before start().
   void set_bridge(FoxgloveBridge* bridge) { bridge_ = bridge; }
   /// The same for the fleet broker's publisher; status.mqtt reports it. Before start().
   void set_mqtt(MqttPublisher* mqtt) { mqtt_ = mqtt; }
@@ -78,34 +93,49 @@ class Server {
   /// Connected sessions (io thread).
   [[nodiscard]] std::size_t session_count() const noexcept { return sessions_.size(); }
 
+  // SessionHost
+  void on_message(const std::shared_ptr<Session>& s, proto::Message m) override;
+  void on_closed(std::uint64_t id) override;
+  [[nodiscard]] bool answered_on_io(std::string_view type) const override;
+  [[nodiscard]] bool stopping() const override { return shutting_down_; }
+  [[nodiscard]] common::Duration link_now() const override { return link_clock_.now(); }
+
  private:
-  friend class Session;
   void accept();
+  /// accept() failed with `ec`: free a descriptor or back off, then accept again.
+  void accept_failed(const boost::system::error_code& ec);
   void read_wake();
   void on_wake();
-  void remove(std::uint64_t id);
-  void handle(const std::shared_ptr<Session>& s, proto::Message m);
   void handle_hello(const std::shared_ptr<Session>& s, const proto::Message& m);
   void handle_auth(const std::shared_ptr<Session>& s, const proto::Message& m);
   void grant(const std::shared_ptr<Session>& s);
   void handle_request(const std::shared_ptr<Session>& s, const proto::Message& m);
-  void handle_drive(const std::shared_ptr<Session>& s, const proto::Message& m);
-  /// Reads the optional `sent_ms` of a ping or drive and learns the link's
-  /// delay from it; false (the error is sent) when it is malformed or the
-  /// drive is late (obms/net/link_rules.cpp).
-  [[nodiscard]] bool accept_transit(const std::shared_ptr<Session>& s, const proto::Message& m);
+  // The requests the io thread answers (the request table's Answerer io).
+  void answer(Session& s, const proto::Message& m, const PingRequest& r);
+  void answer(Session& s, const proto::Message& m, const StatusRequest& r);
+  void answer(Session& s, const proto::Message& m, const SubscribeRequest& r);
+  void answer(Session& s, const proto::Message& m, const DriveRequest& r);
+  void answer(Session& s, const proto::Message& m, const ReleaseRequest& r);
+  void answer(Session& s, const proto::Message& m, const StepRequest& r);
+  /// Learns the link's delay from a ping's or drive's `sent_ms`; false (the
+  /// error is sent) when the drive is late (obms/net/link_rules.cpp).
+  [[nodiscard]] bool accept_transit(Session& s, const proto::Message& m, std::optional<double> sent_ms);
   /// (Re)arms the timer that takes the lease from a silent holder, or stops
   /// it when nobody holds the lease (obms/net/link_rules.cpp).
   void watch_holder();
   /// The timer fired for `watched`: releases its lease if it is still silent.
   void check_holder(std::uint64_t watched);
-  void set_holder(std::uint64_t id, const char* reason);
+  /// Carries out a change the LeaseKeeper decided: the blackboard, the
+  /// previous holder told and demoted, every client told, the silence timer.
+  void apply(const LeaseChange& change);
   void broadcast(const proto::Json& message);
   [[nodiscard]] proto::Json status_object() const;
   [[nodiscard]] proto::Json welcome_object(const Session& s) const;
   /// The lease holder as the wire shows it (none when nobody holds it).
   [[nodiscard]] std::optional<proto::OperatorInfo> holder_info() const;
   [[nodiscard]] const std::string& token_for(proto::Role role) const;
+  /// The handshake timeout for a new connection: shorter while many are unfinished.
+  [[nodiscard]] std::chrono::steady_clock::duration handshake_timeout() const;
 
   asio::io_context& io_;
   const Config& config_;
@@ -119,9 +149,9 @@ class Server {
   int wake_fd_ = -1;
   asio::posix::stream_descriptor wake_;
   std::uint64_t wake_buffer_ = 0;
-  std::map<std::uint64_t, std::shared_ptr<Session>> sessions_;
-  std::uint64_t next_id_ = 1;
-  std::uint64_t holder_ = 0;
+  SessionManager sessions_;
+  LeaseKeeper lease_;
+  RequestRouter router_;
   Snapshot snap_;
   std::uint64_t last_tick_ = 0;
   std::uint64_t last_mode_changes_ = 0;
@@ -135,6 +165,14 @@ class Server {
   FoxgloveBridge* bridge_ = nullptr;
   MqttPublisher* mqtt_ = nullptr;
   asio::steady_timer holder_timer_{io_};  ///< due when the lease holder becomes silent
+  asio::steady_timer accept_timer_{io_};  ///< backing off after accept errors
+  std::chrono::milliseconds accept_backoff_{0};
+  std::uint64_t accept_errors_ = 0;         ///< accept() failures (logged rate-limited)
+  std::uint64_t accept_errors_logged_ = 0;
+  std::chrono::steady_clock::time_point accept_error_logged_at_{};
+  /// Held open so that, out of descriptors, one can be freed to accept and
+  /// close a connection instead of leaving it in the backlog (EMFILE).
+  int reserve_fd_ = -1;
 };
 
 }  // namespace obms

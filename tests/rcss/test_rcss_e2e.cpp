@@ -263,6 +263,20 @@ TEST_F(E2e, SecondOperatorIsRefusedWhileTheLeaseIsHeld) {
   EXPECT_NE(holder->err().find("lease was taken by 'second-operator'"), std::string::npos) << holder->err();
 }
 
+// Issue 26, bug 1: alice holds teleop; bob takes over and drives. The
+// takeover's own "teleop -> idle (operator_lost)" event reaches bob before
+// the reply to his set_mode teleop, and alice's rcss exits on lease_lost:
+// neither may end bob's drive.
+TEST_F(E2e, ATakeoverDriveSurvivesTheOldHoldersExit) {
+  auto alice = start_rcss(dir, *daemon, {"--name", "alice", "mode", "teleop", "--hold", "20"});
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.operator_info && t.mode == "teleop"; }, 5s));
+  const auto r = rcss({"--name", "bob", "--takeover", "drive", "--linear", "0.1", "--angular", "0", "--for", "1.5"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_TRUE(alice->wait(5s));
+  EXPECT_EQ(alice->exit_code(), 5);
+  EXPECT_NE(alice->err().find("lease was taken by 'bob'"), std::string::npos) << alice->err();
+}
+
 TEST_F(E2e, MonitorMayEstopWhileSomeoneElseDrives) {
   auto drive = start_rcss(dir, *daemon, {"drive", "--left", "1", "--right", "1", "--for", "20"});
   ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.operator_info && t.wheel_cmd_rad_s[0] > 0.5; }, 5s));

@@ -1,0 +1,255 @@
+// The io side over real TCP (issue 26's bugs, issue 27's flood): each test
+// fails on the code before the LeaseKeeper / ordering / admission changes.
+#include "tests/obms/daemon_fixture.hpp"
+#include "tests/support/eventually.hpp"
+
+#include <sys/socket.h>
+#include <netinet/in.h>
+#include <arpa/inet.h>
+#include <unistd.h>
+
+#include "obms/daemon.hpp"
+
+namespace obms {
+namespace {
+
+using namespace std::chrono_literals;
+using testing::RunningDaemon;
+using proto::Json;
+
+// Bug 1: alice holds the lease in teleop; bob takes it over and drives;
+// alice's client then exits. Bob must keep the lease and teleop.
+TEST(IoContract, TheOldHolderLeavingDoesNotEndATakenOverLease) {
+  RunningDaemon d(testing::fake_config());
+  auto alice = d.connect(proto::Role::control, "alice");
+  ASSERT_TRUE(alice) << alice.error().message;
+  ASSERT_TRUE((*alice)->set_mode("teleop"));
+  auto bob = d.connect(proto::Role::control, "bob", {}, /*takeover=*/true);
+  ASSERT_TRUE(bob) << bob.error().message;
+  EXPECT_TRUE((*bob)->welcome().lease);
+  ASSERT_TRUE((*alice)->wait_event("lease_lost", 2s));
+  ASSERT_TRUE((*bob)->set_mode("teleop"));
+  ASSERT_TRUE((*bob)->request("drive", {{"seq", 1}, {"left", 0.0}, {"right", 0.0}}));
+  (*alice)->close();
+  auto watcher = d.connect(proto::Role::monitor, "watcher");
+  ASSERT_TRUE(watcher);
+  // Alice's disconnect has been handled once the server counts one client
+  // fewer than bob + the watcher + alice.
+  ASSERT_TRUE(obms_test::eventually([&] {
+    auto st = (*watcher)->request("status");
+    return st && (*st)["clients"]["control"].get<int>() + (*st)["clients"]["monitor"].get<int>() == 2;
+  }));
+  auto st = (*bob)->request("status");
+  ASSERT_TRUE(st);
+  EXPECT_EQ((*st)["mode"], "teleop");
+  ASSERT_TRUE((*st)["operator"].is_object());
+  EXPECT_EQ((*st)["operator"]["name"], "bob");
+  auto drive = (*bob)->request("drive", {{"seq", 2}, {"left", 1.0}, {"right", 1.0}});
+  EXPECT_TRUE(drive) << drive.error().code << ": " << drive.error().message;
+}
+
+// Bug 2: under lock-step, `set_mode teleop` and `drive` sent back to back
+// before `step`: the drive is judged after the set_mode, in the order sent.
+TEST(IoContract, ADriveAfterSetModeInOneBatchIsJudgedInOrder) {
+  RunningDaemon d(testing::sim_lockstep_config(3));
+  auto c = d.connect(proto::Role::control, "batch");
+  ASSERT_TRUE(c) << c.error().message;
+  auto& cl = **c;
+  auto ls = cl.request("lockstep", {{"enable", true}});
+  ASSERT_TRUE(ls);
+  std::uint64_t tick = (*ls)["tick"].get<std::uint64_t>();
+  for (int round = 0; round < 20; ++round) {
+    // One write: set_mode, a neutral drive (the neutral-first rule), a
+    // drive, step, nothing waited for in between.
+    const std::string batch =
+        Json{{"type", "set_mode"}, {"mode", "teleop"}}.dump() + "\n" +
+        Json{{"type", "drive"}, {"seq", 1 + 2 * round}, {"left", 0.0}, {"right", 0.0}}.dump() + "\n" +
+        Json{{"type", "drive"}, {"seq", 2 + 2 * round}, {"left", 1.0}, {"right", 1.0}}.dump() + "\n" +
+        Json{{"type", "step"}, {"tick", tick}}.dump();
+    ASSERT_TRUE(cl.send_raw(batch));
+    auto t = cl.telemetry_after(tick, 5s);
+    ASSERT_TRUE(t) << "round " << round;
+    tick = t->tick;
+    ASSERT_TRUE(t->operator_cmd_rad_s) << "round " << round << ": the drive did not reach tick " << tick;
+    EXPECT_DOUBLE_EQ((*t->operator_cmd_rad_s)[0], 1.0);
+    while (auto e = cl.next_event(0ms)) EXPECT_NE(e->name, "error") << "round " << round << ": " << e->body.dump();
+    // Back to idle for the next round (answered before the step goes).
+    ASSERT_TRUE(cl.set_mode("idle"));
+  }
+}
+
+// Bug 3: a `sim_place` sent right after a reply takes effect at the very
+// next tick, every time (the step never overtakes the requests before it).
+TEST(IoContract, ARequestBeforeTheStepAlwaysAppliesToTheNextTick) {
+  RunningDaemon d(testing::sim_lockstep_config(5));
+  auto c = d.connect(proto::Role::control, "placer");
+  ASSERT_TRUE(c) << c.error().message;
+  auto& cl = **c;
+  auto ls = cl.request("lockstep", {{"enable", true}});
+  ASSERT_TRUE(ls);
+  std::uint64_t tick = (*ls)["tick"].get<std::uint64_t>();
+  for (int round = 0; round < 60; ++round) {
+    ASSERT_TRUE(cl.request("model_info"));
+    const double x = 0.6 + 0.01 * (round % 10);
+    ASSERT_TRUE(cl.send("sim_place", {{"x", x}, {"y", 0.6}, {"heading_deg", 90.0}}));
+    ASSERT_TRUE(cl.step(tick));
+    auto t = cl.telemetry_after(tick, 5s);
+    ASSERT_TRUE(t);
+    tick = t->tick;
+    ASSERT_TRUE(t->truth);
+    EXPECT_NEAR(t->truth->x_m, x, 1e-9) << "round " << round << ": sim_place applied late";
+  }
+}
+
+// Bug 4: while the loop waits for a step, [loop] requests are answered at
+// once: a client may wait for model_info's reply before stepping.
+TEST(IoContract, LoopRequestsAreAnsweredWhileTheLoopWaitsForAStep) {
+  RunningDaemon d(testing::sim_lockstep_config(7));
+  auto c = d.connect(proto::Role::control, "thinker");
+  ASSERT_TRUE(c) << c.error().message;
+  auto& cl = **c;
+  auto ls = cl.request("lockstep", {{"enable", true}});
+  ASSERT_TRUE(ls);
+  const std::uint64_t tick = (*ls)["tick"].get<std::uint64_t>();
+  for (int i = 0; i < 5; ++i) {
+    auto info = cl.request("model_info", Json::object(), 2000ms);
+    ASSERT_TRUE(info) << info.error().code;
+    ASSERT_TRUE(cl.request("set_learning", {{"on", i % 2 == 0}}, 2000ms));
+  }
+  auto st = cl.request("status");
+  ASSERT_TRUE(st);
+  EXPECT_EQ((*st)["tick"].get<std::uint64_t>(), tick);  // and still no tick ran
+}
+
+int raw_connect(std::uint16_t port, const char* source = nullptr) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return -1;
+  if (source != nullptr) {
+    sockaddr_in local{};
+    local.sin_family = AF_INET;
+    ::inet_pton(AF_INET, source, &local.sin_addr);
+    if (::bind(fd, reinterpret_cast<sockaddr*>(&local), sizeof local) != 0) {
+      ::close(fd);
+      return -1;
+    }
+  }
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(port);
+  ::inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+// Issue 27: connections that never say hello fill every slot; an operator
+// connecting from another address is still welcomed, and the flood's
+// connections are the ones closed.
+TEST(IoContract, AFloodOfSilentConnectionsDoesNotLockTheOperatorOut) {
+  Config config = testing::fake_config();
+  config.server.max_clients = 40;
+  config.server.max_unauthenticated = 20;
+  config.server.max_unauthenticated_per_address = 20;
+  RunningDaemon d(config);
+  std::vector<int> flood;
+  for (int i = 0; i < 100; ++i) {
+    const int fd = raw_connect(d.port(), "127.0.0.2");
+    ASSERT_GE(fd, 0) << "connect " << i;
+    flood.push_back(fd);
+  }
+  auto op = d.connect(proto::Role::control, "operator");
+  ASSERT_TRUE(op) << op.error().code << ": " << op.error().message;
+  auto st = (*op)->request("status");
+  ASSERT_TRUE(st);
+  EXPECT_LE((*st)["clients"]["unauthenticated"].get<int>(), 20);
+  EXPECT_GE((*st)["clients"]["evicted"].get<int>(), 80);
+  for (const int fd : flood) ::close(fd);
+}
+
+// Issue 27: one address cannot hold more than its share of unfinished
+// handshakes; its newest connections push out its own oldest.
+TEST(IoContract, OneAddressKeepsAtMostItsShareOfUnfinishedHandshakes) {
+  Config config = testing::fake_config();
+  config.server.max_unauthenticated = 30;
+  config.server.max_unauthenticated_per_address = 5;
+  RunningDaemon d(config);
+  std::vector<int> flood;
+  for (int i = 0; i < 12; ++i) flood.push_back(raw_connect(d.port(), "127.0.0.3"));
+  auto m = d.connect(proto::Role::monitor, "watcher");
+  ASSERT_TRUE(m);
+  ASSERT_TRUE(obms_test::eventually([&] {
+    auto st = (*m)->request("status");
+    return st && (*st)["clients"]["unauthenticated"].get<int>() == 5 && (*st)["clients"]["evicted"].get<int>() == 7;
+  }));
+  for (const int fd : flood) ::close(fd);
+}
+
+// Issue 27: a monitor token without a control token must not open the
+// control port to the network.
+TEST(ListenVerdict, ControlBeyondLoopbackNeedsAControlToken) {
+  struct Case {
+    const char* host;
+    bool control_token;
+    bool monitor_token;
+    ListenVerdict expected;
+  };
+  const Case cases[] = {
+      {"127.0.0.1", false, false, ListenVerdict::serve},
+      {"127.0.0.1", false, true, ListenVerdict::serve},
+      {"127.0.0.1", true, false, ListenVerdict::serve},
+      {"127.0.0.1", true, true, ListenVerdict::serve},
+      {"localhost", false, true, ListenVerdict::serve},
+      {"::1", false, true, ListenVerdict::serve},
+      {"0.0.0.0", false, false, ListenVerdict::loopback_fallback},
+      {"0.0.0.0", false, true, ListenVerdict::refuse},
+      {"0.0.0.0", true, false, ListenVerdict::serve},
+      {"0.0.0.0", true, true, ListenVerdict::serve},
+      {"192.168.1.20", false, false, ListenVerdict::loopback_fallback},
+      {"192.168.1.20", false, true, ListenVerdict::refuse},
+      {"192.168.1.20", true, false, ListenVerdict::serve},
+      {"::", false, true, ListenVerdict::refuse},
+  };
+  for (const auto& c : cases) {
+    Config config;
+    config.server.listen_host = c.host;
+    if (c.control_token) config.auth.control_token = "c-secret";
+    if (c.monitor_token) config.auth.monitor_token = "m-secret";
+    EXPECT_EQ(listen_verdict(config), c.expected)
+        << c.host << " control_token=" << c.control_token << " monitor_token=" << c.monitor_token;
+  }
+}
+
+TEST(ListenVerdict, TheDaemonRefusesToStartWithOnlyAMonitorToken) {
+  Config config = testing::fake_config();
+  config.server.listen_host = "0.0.0.0";
+  config.auth.monitor_token = "m-secret";
+  auto backend = make_backend(config);
+  ASSERT_TRUE(backend);
+  Daemon daemon(config, std::move(*backend), nullptr, ModeRegistry::with_builtins());
+  auto r = daemon.start();
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "bad_config");
+  EXPECT_NE(r.error().message.find("control_token"), std::string::npos) << r.error().message;
+}
+
+TEST(ListenVerdict, NoTokenAtAllFallsBackToLoopback) {
+  Config config = testing::fake_config();
+  config.server.listen_host = "0.0.0.0";
+  RunningDaemon d(config);
+  // Served on 127.0.0.1 ...
+  auto c = d.connect(proto::Role::control, "local");
+  EXPECT_TRUE(c);
+  // ... and not on another local address.
+  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(d.port());
+  ::inet_pton(AF_INET, "127.0.0.2", &a.sin_addr);
+  EXPECT_NE(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  ::close(fd);
+}
+
+}  // namespace
+}  // namespace obms
