@@ -40,6 +40,10 @@ common::Result<void> get_address(const TomlTable& t, const char* key, std::strin
 
 std::string read_token_file(const std::string& path, std::string_view source, std::string_view key,
                             std::optional<common::Error>& error) {
+  if (auto r = common::check_private_file(path, key, "bad_config"); !r) {
+    error = common::fail("bad_config", std::string(source) + ": " + r.error().message);
+    return {};
+  }
   std::ifstream in(path);
   if (!in) {
     error = bad(source, key, "cannot read token file " + path);
@@ -173,6 +177,11 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.get("tls_ca_file", c.mqtt.tls_ca_file));
     COMMON_TRY(t.get("tls_cert_file", c.mqtt.tls_cert_file));
     COMMON_TRY(t.get("tls_key_file", c.mqtt.tls_key_file));
+    if (!c.mqtt.tls_key_file.empty()) {
+      if (auto r = common::check_private_file(c.mqtt.tls_key_file, "mqtt.tls_key_file", "bad_config"); !r) {
+        return common::fail("bad_config", std::string(source) + ": " + r.error().message);
+      }
+    }
     COMMON_TRY(t.get("username", c.mqtt.username));
     std::string password_file;
     COMMON_TRY(t.get("password_file", password_file));

@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 
+#include "common/private_file.hpp"
 #include "common/toml_reader.hpp"
 
 #include <cerrno>
@@ -228,9 +229,7 @@ common::Result<std::string> read_token_file(const std::string& path) {
     return fail("token", "cannot read token file " + path + ": " + std::strerror(errno));
   }
   if (!S_ISREG(st.st_mode)) return fail("token", "token file " + path + " is not a regular file");
-  if ((st.st_mode & (S_IRWXG | S_IRWXO)) != 0) {
-    return fail("token", "token file " + path + " is accessible by group or others; run: chmod 600 " + path);
-  }
+  COMMON_TRY(common::check_private_file(path, "token file", "token"));
   std::ifstream in(path);
   if (!in) return fail("token", "cannot read token file " + path + ": " + std::strerror(errno));
   std::string line;

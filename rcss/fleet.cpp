@@ -83,6 +83,7 @@ common::Result<ClientPtr> connect_client(const BrokerOptions& o, void* obj,
     }
     mosquitto_username_pw_set(m.get(), o.username.c_str(), password.empty() ? nullptr : password.c_str());
   }
+  if (!o.tls_key_file.empty()) COMMON_TRY(common::check_private_file(o.tls_key_file, "--tls-key", "usage"));
   if (!o.tls_ca_file.empty()) {
     const int rc = mosquitto_tls_set(m.get(), o.tls_ca_file.c_str(), nullptr,
                                      o.tls_cert_file.empty() ? nullptr : o.tls_cert_file.c_str(),

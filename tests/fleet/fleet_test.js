@@ -189,7 +189,7 @@ async function main() {
   fs.chmodSync(open, 0o644);
   let refused = "";
   try { await startObms("r5", securePort, `username = "fleet"\npassword_file = "${open}"\n`); } catch (e) { refused = e.message; }
-  check(/readable by others/.test(refused), "a password file readable by others is refused");
+  check(/readable by group or others/.test(refused), "a password file readable by others is refused");
 
   // TLS: a broker with a certificate of a test CA; obms verifies it against
   // tls_ca_file, rcss fleet too. A robot that trusts another CA is refused.

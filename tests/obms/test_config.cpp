@@ -10,6 +10,7 @@
 #include <cstdio>
 
 #include "obms/config.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace obms {
 namespace {
@@ -219,12 +220,43 @@ TEST(ObmsConfig, MqttValuesAndPasswordFileAreChecked) {
   }
   ASSERT_EQ(::chmod(open.c_str(), 0644), 0);
   ASSERT_EQ(::chmod(closed.c_str(), 0600), 0);
-  EXPECT_NE(error_of("[mqtt]\nusername = \"u\"\npassword_file = \"" + open + "\"\n").find("readable by others"), std::string::npos);
+  EXPECT_NE(error_of("[mqtt]\nusername = \"u\"\npassword_file = \"" + open + "\"\n")
+                .find("readable by group or others (mode 0644); run: chmod 600 " + open),
+            std::string::npos);
   auto ok = parse_config("[mqtt]\nusername = \"u\"\npassword_file = \"" + closed + "\"\n", "obms.toml");
   ASSERT_TRUE(ok) << ok.error().message;
   EXPECT_EQ(ok->mqtt.password, "s3cret");
   std::remove(open.c_str());
   std::remove(closed.c_str());
+}
+
+// Issue 27: a token file others could read was accepted while the MQTT
+// password file in the same mode was refused. Every secret is checked alike.
+TEST(ObmsConfig, TokenFilesReadableByOthersAreRefused) {
+  obms_test::TempDir dir("obms-config");
+  const std::string open = dir.write("open.token", "s3cret\n", 0644);
+  const std::string closed = dir.write("closed.token", "s3cret\n", 0600);
+  for (const char* key : {"control_token_file", "monitor_token_file"}) {
+    EXPECT_EQ(error_of(std::string("[auth]\n") + key + " = \"" + open + "\"\n"),
+              "obms.toml: auth." + std::string(key) + ": " + open +
+                  " is readable by group or others (mode 0644); run: chmod 600 " + open);
+    auto ok = parse_config(std::string("[auth]\n") + key + " = \"" + closed + "\"\n", "obms.toml");
+    ASSERT_TRUE(ok) << ok.error().message;
+  }
+  auto ok = parse_config("[auth]\ncontrol_token_file = \"" + closed + "\"\n", "obms.toml");
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(ok->auth.control_token, "s3cret");
+}
+
+TEST(ObmsConfig, TlsKeyReadableByOthersIsRefused) {
+  obms_test::TempDir dir("obms-config");
+  const std::string open = dir.write("client.key", "key\n", 0640);
+  const std::string closed = dir.write("closed.key", "key\n", 0600);
+  EXPECT_EQ(error_of("[mqtt]\ntls_ca_file = \"ca.pem\"\ntls_cert_file = \"c.pem\"\ntls_key_file = \"" + open + "\"\n"),
+            "obms.toml: mqtt.tls_key_file: " + open + " is readable by group or others (mode 0640); run: chmod 600 " + open);
+  auto ok = parse_config("[mqtt]\ntls_ca_file = \"ca.pem\"\ntls_cert_file = \"c.pem\"\ntls_key_file = \"" + closed + "\"\n",
+                         "obms.toml");
+  EXPECT_TRUE(ok) << ok.error().message;
 }
 
 }  // namespace

@@ -248,7 +248,9 @@ TEST(TokenFile, RefusesReadableByOthersEmptyAndMissing) {
   const auto open_file = dir.write("open", "tok\n", 0644);
   auto r = rcss::read_token_file(open_file);
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.error().message.find("chmod 600 " + open_file), std::string::npos);
+  EXPECT_EQ(r.error().code, "token");
+  EXPECT_EQ(r.error().message,
+            "token file: " + open_file + " is readable by group or others (mode 0644); run: chmod 600 " + open_file);
   r = rcss::read_token_file(dir.write("empty", "\n"));
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.error().message.find("is empty"), std::string::npos);
