@@ -7,6 +7,13 @@
 
 namespace common {
 
+/// The level names, as messages list them.
+inline constexpr std::string_view kLogLevelNames = "trace, debug, info, warn, error, off";
+
+/// True for a level name setup_logging knows (those of kLogLevelNames, and
+/// spdlog's spellings "warning", "err", "critical").
+[[nodiscard]] bool is_log_level(std::string_view level);
+
 /// Sets spdlog's default logger to a colour-less stderr logger with the given
 /// level ("trace", "debug", "info", "warn", "error", "off"). Returns false and
 /// leaves "info" when the level name is unknown.

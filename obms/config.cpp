@@ -1,5 +1,6 @@
 #include "obms/config.hpp"
 
+#include "common/logging.hpp"
 #include "common/private_file.hpp"
 #include "common/toml_reader.hpp"
 #include "hal/boards/board_robot.hpp"
@@ -364,6 +365,9 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     OBMS_SECTION(t, top, "log");
     COMMON_TRY(t.only({"level"}));
     COMMON_TRY(t.get("level", c.log_level));
+    if (!common::is_log_level(c.log_level)) {
+      return t.error("level", "'" + c.log_level + "' is not one of " + std::string(common::kLogLevelNames));
+    }
   }
   return c;
 }

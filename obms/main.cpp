@@ -48,6 +48,11 @@ int run(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error, off");
   CLI11_PARSE(app, argc, argv);
 
+  if (!log_level.empty() && !common::is_log_level(log_level)) {
+    common::setup_logging("info");
+    spdlog::error("--log-level: '{}' is not one of {}", log_level, common::kLogLevelNames);
+    return 2;
+  }
   common::setup_logging(log_level.empty() ? "info" : log_level);
   obms::Config config;
   if (!config_file.empty()) {
@@ -59,10 +64,8 @@ int run(int argc, char** argv) {
     config = std::move(*c);
   }
   if (!log_level.empty()) config.log_level = log_level;
-  if (!common::setup_logging(config.log_level)) {
-    spdlog::error("unknown log level '{}' (trace, debug, info, warn, error, off)", config.log_level);
-    return 2;
-  }
+  // Both sources were checked above (the file's by parse_config).
+  common::setup_logging(config.log_level);
   if (!hal.empty()) config.hal.backend = hal;
   if (!world.empty()) config.hal.world = world;
   if (!mqtt_broker.empty()) {

@@ -259,5 +259,14 @@ TEST(ObmsConfig, TlsKeyReadableByOthersIsRefused) {
   EXPECT_TRUE(ok) << ok.error().message;
 }
 
+// Issue 27: a bad level was reported by main() naming neither file nor key.
+TEST(ObmsConfig, BadLogLevelNamesFileKeyAndTheLevels) {
+  EXPECT_EQ(error_of("[log]\nlevel = \"verbose\"\n"),
+            "obms.toml: log.level: 'verbose' is not one of trace, debug, info, warn, error, off");
+  auto ok = parse_config("[log]\nlevel = \"debug\"\n", "obms.toml");
+  ASSERT_TRUE(ok) << ok.error().message;
+  EXPECT_EQ(ok->log_level, "debug");
+}
+
 }  // namespace
 }  // namespace obms
