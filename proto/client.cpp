@@ -154,16 +154,21 @@ common::Result<Json> Client::read_handshake_line(Clock::time_point deadline) {
   for (;;) {
     if (auto line = inbox_.next_line()) {
       auto m = decode(*line);
-      if (!m) return err(code::bad_message, "the server sent an invalid line: " + m.error().message);
+      if (!m) {
+        // Quoted (shortened and escaped by whoever prints it) so the user sees what answered.
+        const std::string start(line->substr(0, 40));
+        return err(code::bad_message, "it sent '" + start + (line->size() > 40 ? "...'" : "'") +
+                                          " where a JSON line was expected: " + m.error().message);
+      }
       return std::move(m->body);
     }
-    if (inbox_.overflowed()) return err(code::line_too_long, "the server sent a line longer than the limit");
+    if (inbox_.overflowed()) return err(code::line_too_long, "it sent a line longer than the limit");
     pollfd p{fd_.get(), POLLIN, 0};
     const int rc = ::poll(&p, 1, remaining_ms(deadline));
     if (rc == 0) return err(code::timeout, "no answer from obms during the handshake");
     if (rc < 0 && errno == EINTR) continue;
     const ssize_t n = ::recv(fd_.get(), buf, sizeof buf, 0);
-    if (n == 0) return err(code::disconnected, "obms closed the connection during the handshake");
+    if (n == 0) return err(code::disconnected, "it closed the connection before welcome");
     if (n < 0) {
       if (errno == EINTR) continue;
       return err(code::disconnected, std::string("cannot read from obms: ") + std::strerror(errno));
@@ -173,6 +178,20 @@ common::Result<Json> Client::read_handshake_line(Clock::time_point deadline) {
 }
 
 common::Result<void> Client::handshake() {
+  auto r = exchange_hello();
+  if (r) return r;
+  // Until welcome, anything but the protocol's own lines means the peer is
+  // something else (a web server, another service, a port that just
+  // closes): say so, instead of reporting a lost link.
+  const std::string_view c = r.error().code;
+  if (c == code::disconnected || c == code::bad_message || c == code::line_too_long) {
+    return err(code::not_obms, "the peer at " + options_.host + ":" + std::to_string(options_.port) +
+                                   " does not speak the obms protocol (" + r.error().message + ")");
+  }
+  return r;
+}
+
+common::Result<void> Client::exchange_hello() {
   const auto deadline = Clock::now() + options_.timeout;
   Json hello{{"type", "hello"}, {"version", kVersion}, {"role", to_string(options_.role)}, {"name", options_.name}};
   if (options_.takeover) hello["takeover"] = true;
@@ -184,7 +203,7 @@ common::Result<void> Client::handshake() {
     if (type == "error") return server_error(*j);
     if (type == "challenge") {
       auto challenge = challenge_from_json(*j);
-      if (!challenge) return err(code::bad_message, "the server's challenge is malformed: " + challenge.error().message);
+      if (!challenge) return err(code::bad_message, "its challenge is malformed: " + challenge.error().message);
       if (options_.token.empty()) {
         return err(code::auth_failed, std::string("obms asks for a token for role ") +
                                           std::string(to_string(options_.role)) + " and none was given");
@@ -196,12 +215,15 @@ common::Result<void> Client::handshake() {
     }
     if (type == "welcome") {
       auto w = welcome_from_json(*j);
+      // A welcome that fails to decode keeps its field error (missing_field,
+      // bad_field naming welcome.<field>): that is an obms of another
+      // version, not a stranger.
       if (!w) return std::move(w).error();
       welcome_ = std::move(*w);
       return {};
     }
     // Events (e.g. lease) may not precede welcome; anything else is a protocol error.
-    return err(code::bad_message, "unexpected '" + type + "' from obms during the handshake");
+    return err(code::bad_message, "it sent '" + type + "' before welcome");
   }
 }
 

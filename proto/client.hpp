@@ -61,7 +61,9 @@ struct TeachingSettings {
 class Client {
  public:
   /// Connects and completes the handshake. Errors: connect_failed, timeout,
-  /// disconnected, or the server's error (auth_failed, lease_held, bad_version, ...).
+  /// not_obms (the peer sent something other than the protocol, or closed
+  /// before welcome; the message names HOST:PORT and what it did), or the
+  /// server's error (auth_failed, lease_held, bad_version, ...).
   static common::Result<std::unique_ptr<Client>> connect(ClientOptions options);
 
   ~Client();
@@ -141,6 +143,7 @@ class Client {
   explicit Client(ClientOptions options);
   common::Result<void> open();
   common::Result<void> handshake();
+  common::Result<void> exchange_hello();  ///< handshake() without the not_obms translation
   common::Result<Json> read_handshake_line(std::chrono::steady_clock::time_point deadline);
   common::Result<void> write_line(const std::string& line);
   /// Sends all of `line`; the caller holds write_mutex_.

@@ -31,6 +31,9 @@ PROTO_ERROR_CODES(PROTO_ERROR_CONSTANT)
 inline constexpr std::string_view connect_failed = "connect_failed";
 inline constexpr std::string_view timeout = "timeout";
 inline constexpr std::string_view disconnected = "disconnected";
+/// The peer answered hello with something other than the protocol (an HTTP
+/// reply, garbage, a malformed welcome) or closed before welcome.
+inline constexpr std::string_view not_obms = "not_obms";
 }  // namespace code
 
 /// Client roles.

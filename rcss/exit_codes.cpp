@@ -5,7 +5,8 @@ namespace rcss {
 ExitCode exit_code_for(const common::Error& error) noexcept {
   const std::string_view c = error.code;
   if (c == "usage" || c == "config" || c == "terminal") return ExitCode::usage;
-  if (c == "connect_failed" || c == "timeout" || c == "handshake_timeout" || c == "too_many_clients") {
+  if (c == "connect_failed" || c == "timeout" || c == "handshake_timeout" || c == "too_many_clients" ||
+      c == "not_obms") {
     return ExitCode::connect_failed;
   }
   if (c == "auth_failed" || c == "token" || c == "bad_version") return ExitCode::auth_refused;

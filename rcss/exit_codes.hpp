@@ -13,7 +13,7 @@ enum class ExitCode : int {
   ok = 0,                ///< done
   internal = 1,          ///< unexpected failure (a bug, or the daemon's "internal")
   usage = 2,             ///< bad command line, config file or environment
-  connect_failed = 3,    ///< cannot reach obms (resolve, connect, handshake timeout)
+  connect_failed = 3,    ///< cannot reach obms (resolve, connect, handshake timeout, a peer that is not obms)
   auth_refused = 4,      ///< token missing, unreadable or refused; protocol version refused
   lease_held = 5,        ///< another operator holds the lease, or it was taken from us
   refused = 6,           ///< the daemon refused the request (illegal mode change, wrong mode, ...)

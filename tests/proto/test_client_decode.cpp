@@ -150,4 +150,26 @@ TEST(ClientDecode, MalformedWelcomeFailsTheConnectNamingTheField) {
   EXPECT_NE(client.error().message.find("welcome.robot.wheel_base_m"), std::string::npos) << client.error().message;
 }
 
+// Issue 27: a peer that answers hello with another protocol is not_obms
+// (rcss: exit 3), naming the address and what came back, not a lost link.
+TEST(ClientDecode, PeerSpeakingAnotherProtocolIsNotObms) {
+  for (const std::vector<std::string>& reply :
+       {std::vector<std::string>{"HTTP/1.1 400 Bad Request\r", "Content-Length: 0\r", "\r"},
+        std::vector<std::string>{R"({"type":"greeting"})"}}) {
+    ScriptedServer server(reply);
+    proto::ClientOptions o;
+    o.host = "127.0.0.1";
+    o.port = server.port();
+    o.timeout = 5s;
+    auto client = proto::Client::connect(o);
+    ASSERT_FALSE(client);
+    EXPECT_EQ(client.error().code, "not_obms");
+    EXPECT_EQ(client.error().message.rfind("the peer at 127.0.0.1:" + std::to_string(server.port()) +
+                                               " does not speak the obms protocol (it sent '",
+                                           0),
+              0u)
+        << client.error().message;
+  }
+}
+
 }  // namespace

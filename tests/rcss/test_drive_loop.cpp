@@ -344,6 +344,8 @@ TEST(ExitCodes, ErrorsMapToDocumentedStatuses) {
   EXPECT_EQ(code("illegal_transition"), ExitCode::refused);
   EXPECT_EQ(code("wrong_mode"), ExitCode::refused);
   EXPECT_EQ(code("disconnected"), ExitCode::link_lost);
+  // A peer that is not obms fails the handshake: README says 3, not 7.
+  EXPECT_EQ(code("not_obms"), ExitCode::connect_failed);
   EXPECT_EQ(code("joystick"), ExitCode::device_lost);
   EXPECT_EQ(code("robot_stopped"), ExitCode::robot_stopped);
   EXPECT_EQ(code("usage"), ExitCode::usage);

@@ -2,6 +2,8 @@
 // simulated backend, through the real TCP server, each test with its own
 // daemon on an ephemeral port.
 #include <fcntl.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <linux/input.h>
 #include <linux/joystick.h>
 #include <sys/stat.h>
@@ -16,6 +18,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
+#include <functional>
 
 #include "e2e_support.hpp"
 
@@ -96,6 +99,83 @@ TEST_F(E2e, CannotConnectIsExitThree) {
   const auto r = rcss({"--connect", "127.0.0.1:1", "status"});
   EXPECT_EQ(r.exit_code, 3);
   expect_one_error_line(r, "cannot connect");
+}
+
+// A TCP server on an ephemeral loopback port that is not obms: for each
+// connection it reads what the client sends first (hello) and answers with
+// `answer(hello)`, then closes (with `keep_open`, it answers each further
+// read with `answer` until the client leaves). Serves `connections` clients.
+class FakePeer {
+ public:
+  FakePeer(int connections, std::function<std::string(const std::string&)> answer, bool keep_open = false)
+      : answer_(std::move(answer)), keep_open_(keep_open) {
+    fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    a.sin_port = 0;
+    EXPECT_EQ(::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    EXPECT_EQ(::listen(fd_, 4), 0);
+    socklen_t len = sizeof a;
+    ::getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &len);
+    port_ = ntohs(a.sin_port);
+    thread_ = std::thread([this, connections] {
+      for (int i = 0; i < connections; ++i) {
+        const int c = ::accept(fd_, nullptr, nullptr);
+        if (c < 0) return;
+        std::string got;
+        char buf[4096];
+        // Up to the first newline: the client's hello.
+        while (got.find('\n') == std::string::npos) {
+          const ssize_t n = ::recv(c, buf, sizeof buf, 0);
+          if (n <= 0) break;
+          got.append(buf, static_cast<std::size_t>(n));
+        }
+        const std::string reply = answer_(got);
+        if (!reply.empty()) (void)::send(c, reply.data(), reply.size(), MSG_NOSIGNAL);
+        if (keep_open_) {
+          // Answer every further request line with the same function, until the client leaves.
+          for (;;) {
+            const ssize_t n = ::recv(c, buf, sizeof buf, 0);
+            if (n <= 0) break;
+            const std::string more = answer_(std::string(buf, static_cast<std::size_t>(n)));
+            if (!more.empty()) (void)::send(c, more.data(), more.size(), MSG_NOSIGNAL);
+          }
+        }
+        ::close(c);
+      }
+    });
+  }
+  ~FakePeer() {
+    ::shutdown(fd_, SHUT_RDWR);
+    ::close(fd_);
+    if (thread_.joinable()) thread_.join();
+  }
+  [[nodiscard]] std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
+
+ private:
+  int fd_ = -1;
+  std::uint16_t port_ = 0;
+  std::function<std::string(const std::string&)> answer_;
+  bool keep_open_ = false;
+  std::thread thread_;
+};
+
+// Issue 27: rcss pointed at a port where something else listens exited 7
+// ("link lost"); README's table says a failed handshake is 3.
+TEST_F(E2e, PeerThatIsNotObmsIsAHandshakeFailureExitThree) {
+  const std::vector<std::pair<std::string, std::string>> peers = {
+      {"an HTTP reply", "HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\nConnection: close\r\n\r\n"},
+      {"garbage without a newline", std::string("\x16\x03\x01\x00\xa5garbage", 12)},
+      {"a close before welcome", ""},
+      {"JSON of another protocol", "{\"type\":\"greeting\",\"server\":\"other\"}\n"}};
+  for (const auto& [what, reply] : peers) {
+    FakePeer peer(1, [reply = reply](const std::string&) { return reply; });
+    const auto r = rcss({"--connect", peer.address(), "status"});
+    EXPECT_EQ(r.exit_code, 3) << what << ": " << r.err;
+    expect_one_error_line(r, "the peer at " + peer.address() + " does not speak the obms protocol");
+    EXPECT_EQ(r.err.find('\x16'), std::string::npos) << "the peer's bytes are escaped: " << r.err;
+  }
 }
 
 TEST_F(E2e, RefusedTokenIsExitFour) {
