@@ -82,6 +82,15 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
   }
   if (config_.mqtt.enabled) {
     proto::Json facts{{"hal", backend_.name}, {"world", backend_.world ? proto::Json(*backend_.world) : proto::Json()}};
+    // The sonar geometry, as welcome.robot gives it to TCP clients: without
+    // it a broker-fed view cannot say which way each sonar points.
+    proto::Json angles = proto::Json::array();
+    proto::Json max_m = proto::Json::array();
+    for (const auto& sonar : desc.sonars) {
+      angles.push_back(sonar.angle_deg);
+      max_m.push_back(sonar.max_range_m);
+    }
+    facts["robot"] = {{"sonar_angles_deg", std::move(angles)}, {"sonar_max_m", std::move(max_m)}};
     mqtt_ = std::make_unique<MqttPublisher>(config_.mqtt, std::move(facts), config_.control.rate_hz);
     server_->set_mqtt(mqtt_.get());
   }

@@ -204,6 +204,7 @@ common::Result<void> run_broker_monitor(const BrokerOptions& o, const std::strin
       batch.swap(f.telemetry);
       status = f.status;
     }
+    if (status.is_object()) apply_robot_geometry(status, frame);
     const bool online = status.is_object() && status.value("state", std::string()) == "online";
     frame.link_up = rc == MOSQ_ERR_SUCCESS && online;
     if (rc == MOSQ_ERR_SUCCESS) frame.link_note = online ? "" : status.is_object() ? "robot offline (" + status.value("reason", std::string("?")) + ")" : "waiting for the robot's status";
@@ -235,6 +236,23 @@ common::Result<void> run_broker_monitor(const BrokerOptions& o, const std::strin
   signal_out = caught;
   mosquitto_disconnect(m);
   return result;
+}
+
+void apply_robot_geometry(const Json& status, MonitorFrame& frame) {
+  const auto numbers = [&](const char* key) -> std::optional<std::vector<double>> {
+    if (!status.contains("robot") || !status["robot"].is_object()) return std::nullopt;
+    const Json& robot = status["robot"];
+    if (!robot.contains(key) || !robot[key].is_array()) return std::nullopt;
+    std::vector<double> out;
+    for (const auto& v : robot[key]) {
+      if (!v.is_number()) return std::nullopt;
+      out.push_back(v.get<double>());
+    }
+    return out;
+  };
+  // An offline status has no robot facts: keep what the online one said.
+  if (auto angles = numbers("sonar_angles_deg")) frame.sonar_angles_deg = std::move(*angles);
+  if (auto max = numbers("sonar_max_m")) frame.sonar_max_m = std::move(*max);
 }
 
 std::string fleet_table(const std::vector<FleetEntry>& fleet) {

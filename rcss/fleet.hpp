@@ -12,6 +12,7 @@
 
 #include "common/result.hpp"
 #include "proto/codec.hpp"
+#include "rcss/monitor.hpp"
 
 namespace rcss {
 
@@ -44,6 +45,12 @@ struct FleetEntry {
 /// reported in `signal_out`).
 [[nodiscard]] common::Result<void> run_broker_monitor(const BrokerOptions& options, const std::string& robot, bool json,
                                                       std::optional<std::uint64_t> count, std::FILE* out, int& signal_out);
+
+/// The sonar geometry of a robot's MQTT status (`robot.sonar_angles_deg`,
+/// `robot.sonar_max_m`, proto/MQTT.md) into the monitor frame, so the
+/// broker's view labels each sonar with its angle as the TCP view does.
+/// A status without them (offline, or an older obms) leaves the frame as it was.
+void apply_robot_geometry(const proto::Json& status, MonitorFrame& frame);
 
 /// The table rcss fleet prints (one line per robot, a header first).
 [[nodiscard]] std::string fleet_table(const std::vector<FleetEntry>& fleet);

@@ -88,10 +88,10 @@ std::string render_frame(const MonitorFrame& f, bool ansi) {
     }
     lines.push_back("sonar [m]");
     for (std::size_t i = 0; i < t.sonar_m.size(); ++i) {
-      const double angle = i < f.sonar_angles_deg.size() ? f.sonar_angles_deg[i] : 0.0;
+      // An angle nobody told us is shown as unknown, never as a made-up +0.
+      const std::string angle = i < f.sonar_angles_deg.size() ? fmt("  %+5.0f deg ", f.sonar_angles_deg[i]) : "      ? deg ";
       const double max = i < f.sonar_max_m.size() ? f.sonar_max_m[i] : 3.0;
-      lines.push_back(fmt("  %+5.0f deg ", angle) + fmt("%5.2f |", t.sonar_m[i]) + sonar_bar(t.sonar_m[i], max, 30) +
-                      "|");
+      lines.push_back(angle + fmt("%5.2f |", t.sonar_m[i]) + sonar_bar(t.sonar_m[i], max, 30) + "|");
     }
   }
   std::string out;

@@ -122,6 +122,12 @@ async function main() {
         "rcss monitor --broker --robot r2 --json: its telemetry lines");
   const view = execFileSync(rcssBin, ["monitor", "--broker", `127.0.0.1:${port}`, "--robot", "r2", "--count", "2"], { timeout: 10000 }).toString();
   check(/obms\/r2/.test(view) && /idle/.test(view), "and the live view of r2 from the broker");
+  // Issue 27: every sonar was labelled +0 deg; the status now carries the geometry.
+  const geometry = seen.status.get("r2").robot;
+  check(geometry && JSON.stringify(geometry.sonar_angles_deg) === "[-90,-60,-30,0,30,60,90]" && geometry.sonar_max_m.length === 7,
+        `status carries the sonar geometry (${JSON.stringify(geometry)})`);
+  check(["-90", "-60", "-30", "+0", "+30", "+60", "+90"].every((a) => view.includes(`${a} deg`)),
+        "the broker's view labels the sonars -90..+90 deg like the TCP view");
 
   // Last will: r3 dies without a goodbye; the broker says it is offline.
   robots[2].kill("SIGKILL");

@@ -12,6 +12,7 @@
 #include "rcss/drive.hpp"
 #include "rcss/drive_sources.hpp"
 #include "rcss/exit_codes.hpp"
+#include "rcss/fleet.hpp"
 #include "rcss/monitor.hpp"
 #include "rcss/terminal.hpp"
 
@@ -416,6 +417,39 @@ TEST(MonitorView, LinkDownAndNoTelemetry) {
   const std::string s = rcss::render_frame(f, false);
   EXPECT_NE(s.find("link DOWN  (connection refused; retry in 2.0 s)"), std::string::npos) << s;
   EXPECT_NE(s.find("waiting for telemetry"), std::string::npos);
+}
+
+// rcss monitor --broker labelled every sonar "+0 deg": the MQTT status
+// carried no sonar geometry and the frame defaulted missing angles to 0.
+TEST(BrokerMonitor, SonarAnglesComeFromTheRobotsStatus) {
+  // The status obms publishes (proto/MQTT.md), the paper's 7 front sonars.
+  const auto status = proto::Json::parse(R"({"name":"r1","state":"online","mode":"idle",
+      "robot":{"sonar_angles_deg":[-90,-60,-30,0,30,60,90],"sonar_max_m":[3,3,3,3,3,3,2]}})");
+  rcss::MonitorFrame f;
+  f.link_up = true;
+  proto::Telemetry t;
+  t.mode = "idle";
+  t.sonar_m = {1, 1, 1, 1, 1, 1, 1};
+  f.telemetry = t;
+  rcss::apply_robot_geometry(status, f);
+  ASSERT_EQ(f.sonar_angles_deg.size(), 7u);
+  const std::string s = rcss::render_frame(f, false);
+  for (const char* label : {"  -90 deg  1.00 |##########", "  -30 deg ", "   +0 deg ", "  +60 deg ", "  +90 deg  1.00 |###############"}) {
+    EXPECT_NE(s.find(label), std::string::npos) << label << "\n" << s;
+  }
+  // The offline status has no geometry: what the online one said stays.
+  rcss::apply_robot_geometry(proto::Json::parse(R"({"name":"r1","state":"offline","reason":"lost"})"), f);
+  EXPECT_EQ(f.sonar_angles_deg.size(), 7u);
+}
+
+TEST(BrokerMonitor, UnknownSonarAnglesAreNotShownAsZero) {
+  rcss::MonitorFrame f;
+  proto::Telemetry t;
+  t.sonar_m = {1, 2};
+  f.telemetry = t;
+  const std::string s = rcss::render_frame(f, false);
+  EXPECT_EQ(s.find("+0 deg"), std::string::npos) << s;
+  EXPECT_NE(s.find("      ? deg  1.00 |"), std::string::npos) << s;
 }
 
 TEST(Backoff, DoublesUpToTheCapAndResets) {
