@@ -15,7 +15,9 @@ inline constexpr std::string_view kLogLevelNames = "trace, debug, info, warn, er
 [[nodiscard]] bool is_log_level(std::string_view level);
 
 /// Sets spdlog's default logger to a colour-less stderr logger with the given
-/// level ("trace", "debug", "info", "warn", "error", "off"). Returns false and
+/// level. Every line's message is passed through common::escape_text
+/// (common/text.hpp), so text a peer supplied cannot add lines or terminal
+/// control sequences to the log. Level ("trace", "debug", "info", "warn", "error", "off"). Returns false and
 /// leaves "info" when the level name is unknown.
 bool setup_logging(std::string_view level);
 

@@ -15,7 +15,9 @@
 #include <thread>
 
 #include "common/private_file.hpp"
+#include "common/text.hpp"
 #include "proto/messages.hpp"
+#include "proto/text.hpp"
 #include "rcss/monitor.hpp"
 
 namespace rcss {
@@ -210,13 +212,15 @@ common::Result<void> run_broker_monitor(const BrokerOptions& o, const std::strin
     if (rc == MOSQ_ERR_SUCCESS) frame.link_note = online ? "" : status.is_object() ? "robot offline (" + status.value("reason", std::string("?")) + ")" : "waiting for the robot's status";
     for (const auto& text : batch) {
       if (count && shown >= *count) break;
+      auto j = Json::parse(text, nullptr, false);
+      if (!j.is_object()) continue;  // not telemetry: a broker passes on whatever anyone published
       if (json) {
-        std::fprintf(out, "%s\n", text.c_str());
+        // Re-encoded rather than passed through: the payload's bytes are
+        // the broker's, and must not reach the terminal raw.
+        std::fprintf(out, "%s\n", proto::printable_json(j).c_str());
         ++shown;
         continue;
       }
-      auto j = Json::parse(text, nullptr, false);
-      if (!j.is_object()) continue;
       auto t = proto::telemetry_from_json(j);
       if (!t) continue;
       frame.telemetry = std::move(*t);
@@ -256,11 +260,13 @@ void apply_robot_geometry(const Json& status, MonitorFrame& frame) {
 }
 
 std::string fleet_table(const std::vector<FleetEntry>& fleet) {
+  // Every field is the broker's (any client may publish under the prefix):
+  // escaped, so a payload cannot put control sequences on the terminal.
   auto text = [](const Json& s, const char* k) -> std::string {
     if (!s.contains(k) || s[k].is_null()) return "-";
-    if (s[k].is_string()) return s[k].get<std::string>();
+    if (s[k].is_string()) return common::escape_text(s[k].get<std::string>());
     if (s[k].is_boolean()) return s[k].get<bool>() ? "on" : "off";
-    return s[k].dump();
+    return proto::printable_json(s[k]);
   };
   std::string out;
   char line[512];
@@ -273,7 +279,7 @@ std::string fleet_table(const std::vector<FleetEntry>& fleet) {
     if (e.seen_ago_s >= 0) std::snprintf(seen, sizeof seen, "%.1f s ago", e.seen_ago_s);
     std::string state = offline ? "OFFLINE" : "online";
     if (offline && e.status.contains("reason")) state += " (" + text(e.status, "reason") + ")";
-    std::snprintf(line, sizeof line, "%-20s %-8s %-11s %-8s %6s %-20s %7s %s\n", e.name.c_str(), state.c_str(),
+    std::snprintf(line, sizeof line, "%-20s %-8s %-11s %-8s %6s %-20s %7s %s\n", common::escape_text(e.name).c_str(), state.c_str(),
                   offline ? "-" : text(e.status, "mode").c_str(), offline ? "-" : text(e.status, "learning").c_str(),
                   offline ? "-" : text(e.status, "units").c_str(), offline ? "-" : text(e.status, "operator").c_str(),
                   offline ? "-" : text(e.status, "session").c_str(), seen);

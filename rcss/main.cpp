@@ -17,7 +17,9 @@
 #include <thread>
 #include <vector>
 
+#include "common/text.hpp"
 #include "proto/client.hpp"
+#include "proto/text.hpp"
 #include "rcss/config.hpp"
 #include "rcss/drive.hpp"
 #include "rcss/drive_sources.hpp"
@@ -39,16 +41,20 @@ struct Failure {
   common::Error error;
 };
 
+// Messages often quote what obms sent (a holder's name, a server's error):
+// escaped, so no peer can put control sequences on the user's terminal.
 int report(const common::Error& e) {
-  std::fprintf(stderr, "rcss: %s\n", e.message.c_str());
+  std::fprintf(stderr, "rcss: %s\n", common::escape_text(e.message).c_str());
   return rcss::to_int(rcss::exit_code_for(e));
 }
 
+// A value from the wire as the tables print it; strings are escaped
+// (common/text.hpp), so a name or note cannot act on the terminal.
 std::string text_of(const Json& v) {
-  if (v.is_string()) return v.get<std::string>();
+  if (v.is_string()) return common::escape_text(v.get<std::string>());
   if (v.is_null()) return "none";
   if (v.is_boolean()) return v.get<bool>() ? "yes" : "no";
-  return v.dump();
+  return proto::printable_json(v);
 }
 
 // Command-line values; empty/unset = take from the environment or config.
@@ -121,7 +127,7 @@ class App {
     auto client = connect(Role::monitor);
     const Json s = must(client->request("status"));
     if (json) {
-      std::printf("%s\n", s.dump().c_str());
+      std::printf("%s\n", proto::printable_json(s).c_str());
       return 0;
     }
     for (const auto& [key, value] : s.items()) {
@@ -130,12 +136,12 @@ class App {
                     text_of(value.value("client_id", Json())).c_str());
       } else if (value.is_object()) {
         std::string line;
-        for (const auto& [k, v] : value.items()) line += k + " " + text_of(v) + "  ";
-        std::printf("%-18s %s\n", key.c_str(), line.c_str());
+        for (const auto& [k, v] : value.items()) line += common::escape_text(k) + " " + text_of(v) + "  ";
+        std::printf("%-18s %s\n", common::escape_text(key).c_str(), line.c_str());
       } else if (key == "learning" && value.is_boolean()) {
         std::printf("%-18s %s\n", key.c_str(), value.get<bool>() ? "on" : "off");
       } else {
-        std::printf("%-18s %s\n", key.c_str(), text_of(value).c_str());
+        std::printf("%-18s %s\n", common::escape_text(key).c_str(), text_of(value).c_str());
       }
     }
     return 0;
@@ -238,7 +244,7 @@ class App {
       r = must(client->request("model_reset"));
     }
     if (json) {
-      std::printf("%s\n", r.dump().c_str());
+      std::printf("%s\n", proto::printable_json(r).c_str());
     } else if (action == "save") {
       std::printf("saved %s units to %s\n", text_of(r.value("units", Json())).c_str(),
                   text_of(r.value("path", Json())).c_str());
@@ -280,7 +286,7 @@ class App {
       r.erase("more");
       r.erase("next_before");
       if (json) {
-        std::printf("%s\n", r.dump().c_str());
+        std::printf("%s\n", proto::printable_json(r).c_str());
         return 0;
       }
       std::printf("%-6s %-24s %-24s %9s %9s  %-20s %s\n", "id", "start_utc", "end_utc", "samples", "learning",
@@ -368,7 +374,7 @@ class App {
     auto result = client->request("retrain", fields, std::chrono::minutes(10));
     const Json r = must(std::move(result));
     if (json) {
-      std::printf("%s\n", r.dump().c_str());
+      std::printf("%s\n", proto::printable_json(r).c_str());
     } else {
       std::printf("retrained %s units on %s observations (%s skipped) -> %s%s\n",
                   text_of(r.value("units", Json())).c_str(), text_of(r.value("observations", Json())).c_str(),
@@ -684,7 +690,7 @@ int run(int argc, char** argv) {
         s["seen_ago_s"] = r.seen_ago_s >= 0 ? proto::Json(r.seen_ago_s) : proto::Json();
         all.push_back(std::move(s));
       }
-      std::printf("%s\n", all.dump().c_str());
+      std::printf("%s\n", proto::printable_json(all).c_str());
     } else {
       std::fputs(rcss::fleet_table(*robots).c_str(), stdout);
     }

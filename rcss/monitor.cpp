@@ -9,6 +9,8 @@
 #include <cstdio>
 #include <thread>
 
+#include "common/text.hpp"
+#include "proto/text.hpp"
 #include "rcss/terminal.hpp"
 
 namespace rcss {
@@ -97,7 +99,9 @@ std::string render_frame(const MonitorFrame& f, bool ansi) {
   std::string out;
   if (ansi) out += "\x1b[H";
   for (const auto& line : lines) {
-    out += line;
+    // The lines quote obms (mode, operator name, fault, error messages):
+    // escaped here, once, so none of it can move the cursor or clear the screen.
+    out += common::escape_text(line);
     if (ansi) out += "\x1b[K";
     out += '\n';
   }
@@ -153,7 +157,7 @@ common::Result<void> run_monitor(const MonitorOptions& o, const EnvLookup& env, 
       const common::Duration wait = backoff.next();
       frame.link_up = false;
       frame.link_note = link.error().message + "; retry in " + fmt("%.1f s", common::to_seconds(wait));
-      if (o.json) std::fprintf(stderr, "rcss: link down: %s\n", frame.link_note.c_str());
+      if (o.json) std::fprintf(stderr, "rcss: link down: %s\n", common::escape_text(frame.link_note).c_str());
       show();
       if (interrupted_wait(wait)) return {};
       continue;
@@ -190,7 +194,7 @@ common::Result<void> run_monitor(const MonitorOptions& o, const EnvLookup& env, 
       if (!t) continue;
       ++frame.received;
       if (o.json) {
-        std::fputs(proto::to_json(*t).dump().c_str(), out);
+        std::fputs(proto::printable_json(proto::to_json(*t)).c_str(), out);
         std::fputc('\n', out);
         std::fflush(out);
       }
@@ -201,7 +205,7 @@ common::Result<void> run_monitor(const MonitorOptions& o, const EnvLookup& env, 
     const auto why = client.disconnect_reason();
     frame.link_up = false;
     frame.link_note = why ? why->message : "connection lost";
-    if (o.json) std::fprintf(stderr, "rcss: link down: %s; reconnecting\n", frame.link_note.c_str());
+    if (o.json) std::fprintf(stderr, "rcss: link down: %s; reconnecting\n", common::escape_text(frame.link_note).c_str());
     show();
     if (interrupted_wait(backoff.next())) return {};
   }

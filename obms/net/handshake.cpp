@@ -10,6 +10,7 @@
 #include "obms/net/session.hpp"
 #include "proto/auth.hpp"
 #include "proto/messages.hpp"
+#include "proto/text.hpp"
 
 namespace obms {
 
@@ -54,7 +55,7 @@ void Server::handle_hello(const std::shared_ptr<Session>& s, const proto::Messag
   if (!role) return s->fail_and_close(m.id, role.error().code, role.error().message);
   const auto r = proto::parse_role(*role);
   if (!r) return s->fail_and_close(m.id, proto::code::bad_field, "hello.role: '" + *role + "' is not control or monitor");
-  auto name = proto::get_string(m.body, "name", 64, "hello");
+  auto name = proto::get_text(m.body, "name", 64, "hello");
   if (!name) return s->fail_and_close(m.id, name.error().code, name.error().message);
   if (proto::has(m.body, "takeover")) {
     auto t = proto::get_bool(m.body, "takeover", "hello");

@@ -2,6 +2,7 @@
 
 #include "learn/ran.hpp"
 #include "obms/config.hpp"
+#include "proto/text.hpp"
 
 namespace obms {
 
@@ -83,11 +84,11 @@ Result<Command> decode_session_start(const Json& b, const DecodeContext& ctx) {
   SessionStartCmd c;
   c.operator_name = ctx.client_name;
   if (proto::has(b, "operator")) {
-    COMMON_TRY_VAR(o, proto::get_string(b, "operator", 64, "session_start"));
+    COMMON_TRY_VAR(o, proto::get_text(b, "operator", 64, "session_start"));
     c.operator_name = *o;
   }
   if (proto::has(b, "note")) {
-    COMMON_TRY_VAR(n, proto::get_string(b, "note", 1024, "session_start"));
+    COMMON_TRY_VAR(n, proto::get_text(b, "note", 1024, "session_start"));
     c.note = *n;
   }
   return Command{std::move(c)};

@@ -517,3 +517,61 @@ TEST(ProtocolContract, RetrainOfASessionWithoutLearningSamplesIsNoSamples) {
 
 }  // namespace
 }  // namespace obms
+
+namespace obms {
+namespace {
+
+// Issue 27: a name or note with an ESC sequence or a newline reached rcss's
+// views and the daemon's log raw. hello refuses it (bad_field naming the
+// field and the byte, connection closed, as for any bad hello) ...
+TEST(ProtocolContract, HelloNameWithControlCharactersIsRefused) {
+  RunningDaemon d(testing::fake_config());
+  auto bystander = d.connect(proto::Role::monitor, "bystander");
+  ASSERT_TRUE(bystander);
+  struct Case {
+    const char* name_json;
+    const char* message;
+  };
+  for (const Case& k : {Case{R"("eve\u001b[2J")", "hello.name: control character U+001B at byte 3"},
+                        Case{R"("eve\n2026 info [obms] forged")", "hello.name: control character U+000A at byte 3"},
+                        Case{R"("x\u009b2J")", "hello.name: control character U+009B at byte 1"},
+                        Case{R"("\u007f")", "hello.name: control character U+007F at byte 0"}}) {
+    RawClient c(d.port());
+    ASSERT_TRUE(c.write_all(std::string(R"({"type":"hello","id":1,"version":1,"role":"monitor","name":)") + k.name_json +
+                            "}\n"));
+    const auto e = c.json(5s);
+    EXPECT_EQ(e["error"]["code"], "bad_field") << e.dump();
+    EXPECT_EQ(e["id"], 1);
+    EXPECT_EQ(e["error"]["message"].get<std::string>().rfind(k.message, 0), 0u) << e.dump();
+    c.line(5s);
+    EXPECT_TRUE(c.eof() || c.reset()) << "a bad hello closes the connection";
+  }
+  // Printable UTF-8 is a fine name.
+  RawClient ok(d.port());
+  ASSERT_TRUE(ok.write_all(R"({"type":"hello","version":1,"role":"monitor","name":"Jürgen — 東京"})" "\n"));
+  EXPECT_EQ(ok.json(5s)["type"], "welcome");
+  EXPECT_TRUE((*bystander)->ping());
+}
+
+// ... and so does session_start for its note and operator (bad_field, the
+// connection survives).
+TEST(ProtocolContract, SessionNoteWithControlCharactersIsRefused) {
+  obms_test::TempDir dir;
+  obms_store_test::RecordingDaemon d(obms_store_test::sim_config(dir));
+  auto c = d.connect(proto::Role::control, "op");
+  ASSERT_TRUE(c);
+  auto r = c->request("session_start", {{"note", "lap 1\r\x1b[1A\x1b[2Kforged"}});
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, "bad_field");
+  EXPECT_EQ(r.error().message.rfind("session_start.note: control character U+000D at byte 5", 0), 0u)
+      << r.error().message;
+  r = c->request("session_start", {{"operator", "op\nx"}});
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().message.rfind("session_start.operator: control character U+000A at byte 2", 0), 0u)
+      << r.error().message;
+  r = c->request("session_start", {{"note", "lap 1, clockwise — ok"}});
+  EXPECT_TRUE(r) << r.error().message;
+}
+
+}  // namespace
+}  // namespace obms

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <csignal>
 #include <thread>
 #include <vector>
@@ -15,6 +16,7 @@
 #include "rcss/fleet.hpp"
 #include "rcss/monitor.hpp"
 #include "rcss/terminal.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace {
 
@@ -419,6 +421,43 @@ TEST(MonitorView, LinkDownAndNoTelemetry) {
   EXPECT_NE(s.find("waiting for telemetry"), std::string::npos);
 }
 
+// Issue 27: what obms (or anyone on the broker) sends is shown escaped;
+// the only control sequences in a frame are the view's own.
+TEST(MonitorView, PeerTextIsEscaped) {
+  rcss::MonitorFrame f;
+  f.address = "robot:7411";
+  f.link_up = true;
+  f.link_note = "obms said \x1b]0;owned\x07";
+  proto::Telemetry t;
+  t.mode = "teleop\x1b[2J";
+  t.fault = "board\nFORGED line";
+  t.operator_info = proto::OperatorInfo{3, "eve\x1b[31m"};
+  f.telemetry = t;
+  const std::string s = rcss::render_frame(f, true);
+  std::string stripped = s;
+  for (const char* own : {"\x1b[H", "\x1b[K", "\x1b[J"}) {
+    for (auto at = stripped.find(own); at != std::string::npos; at = stripped.find(own)) stripped.erase(at, 3);
+  }
+  EXPECT_EQ(stripped.find('\x1b'), std::string::npos) << s;
+  EXPECT_EQ(stripped.find('\x07'), std::string::npos) << s;
+  for (const char* shown : {"mode teleop\\x1b[2J", "FAULT board\\nFORGED line", "operator eve\\x1b[31m (client 3)",
+                            "(obms said \\x1b]0;owned\\x07)"}) {
+    EXPECT_NE(s.find(shown), std::string::npos) << shown << "\n" << s;
+  }
+}
+
+TEST(FleetTable, BrokerTextIsEscaped) {
+  std::vector<rcss::FleetEntry> fleet;
+  fleet.push_back({"r1\x1b[2J", proto::Json{{"state", "online"}, {"mode", "idle\r"}, {"operator", "eve\n"}}, 1.0});
+  const std::string table = rcss::fleet_table(fleet);
+  EXPECT_EQ(table.find('\x1b'), std::string::npos) << table;
+  EXPECT_EQ(table.find('\r'), std::string::npos) << table;
+  EXPECT_NE(table.find("r1\\x1b[2J"), std::string::npos) << table;
+  EXPECT_NE(table.find("idle\\r"), std::string::npos) << table;
+  EXPECT_NE(table.find("eve\\n"), std::string::npos) << table;
+  EXPECT_EQ(std::count(table.begin(), table.end(), '\n'), 2) << "a header and one robot";
+}
+
 // rcss monitor --broker labelled every sonar "+0 deg": the MQTT status
 // carried no sonar geometry and the frame defaulted missing angles to 0.
 TEST(BrokerMonitor, SonarAnglesComeFromTheRobotsStatus) {
@@ -450,6 +489,21 @@ TEST(BrokerMonitor, UnknownSonarAnglesAreNotShownAsZero) {
   const std::string s = rcss::render_frame(f, false);
   EXPECT_EQ(s.find("+0 deg"), std::string::npos) << s;
   EXPECT_NE(s.find("      ? deg  1.00 |"), std::string::npos) << s;
+}
+
+// Issue 27: rcss's --tls-key is a secret like the others.
+TEST(BrokerMonitor, TlsKeyReadableByOthersIsRefusedBeforeConnecting) {
+  obms_test::TempDir dir("rcss-fleet");
+  rcss::BrokerOptions o;
+  o.port = 1;  // never reached
+  o.tls_ca_file = dir.write("ca.pem", "x\n");
+  o.tls_cert_file = dir.write("c.pem", "x\n");
+  o.tls_key_file = dir.write("c.key", "x\n", 0644);
+  auto r = rcss::read_fleet(o, 0.1);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, "usage");
+  EXPECT_EQ(r.error().message, "--tls-key: " + o.tls_key_file + " is readable by group or others (mode 0644); run: chmod 600 " +
+                                   o.tls_key_file);
 }
 
 TEST(Backoff, DoublesUpToTheCapAndResets) {

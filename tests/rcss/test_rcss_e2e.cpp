@@ -178,6 +178,41 @@ TEST_F(E2e, PeerThatIsNotObmsIsAHandshakeFailureExitThree) {
   }
 }
 
+// Issue 27: text from the wire is escaped in rcss's output. A fake obms (it
+// replays the real daemon's welcome) answers status with a name and a mode
+// full of terminal control sequences.
+TEST_F(E2e, StatusEscapesTextFromTheWire) {
+  const std::string welcome = monitor->welcome().raw.dump() + "\n";
+  FakePeer peer(1, [welcome](const std::string& got) -> std::string {
+    if (got.find("\"hello\"") != std::string::npos) return welcome;
+    auto req = nlohmann::json::parse(got.substr(0, got.find('\n')), nullptr, false);
+    if (!req.is_object() || !req.contains("id")) return {};
+    nlohmann::json result{{"mode", "idle\x1b[2J\x1b]0;pwned\x07"},
+                          {"operator", {{"client_id", 3}, {"name", "eve\nrcss: forged line"}}},
+                          {"hal", "sim\xc2\x9b" "31m"}};
+    return nlohmann::json{{"type", "reply"}, {"id", req["id"]}, {"result", result}}.dump() + "\n";
+  }, /*keep_open=*/true);
+  const auto r = rcss({"--connect", peer.address(), "status"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out.find('\x1b'), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find('\x07'), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("\xc2\x9b"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("idle\\x1b[2J\\x1b]0;pwned\\x07"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("eve\\nrcss: forged line (client 3)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("sim\\u009b31m"), std::string::npos) << r.out;
+  EXPECT_EQ(line_count(r.out), 3u) << r.out;
+  // --json is ASCII-only JSON: the C1 control cannot reach the terminal either.
+  FakePeer again(1, [welcome](const std::string& got) -> std::string {
+    if (got.find("\"hello\"") != std::string::npos) return welcome;
+    auto req = nlohmann::json::parse(got.substr(0, got.find('\n')), nullptr, false);
+    if (!req.is_object() || !req.contains("id")) return {};
+    return nlohmann::json{{"type", "reply"}, {"id", req["id"]}, {"result", {{"hal", "sim\xc2\x9b" "31m"}}}}.dump() + "\n";
+  }, /*keep_open=*/true);
+  const auto j = rcss({"--connect", again.address(), "status", "--json"});
+  ASSERT_EQ(j.exit_code, 0) << j.err;
+  EXPECT_EQ(j.out, "{\"hal\":\"sim\\u009b31m\"}\n");
+}
+
 TEST_F(E2e, RefusedTokenIsExitFour) {
   const std::string wrong = dir.write("wrong.token", "not-the-token\n");
   auto r = rcss({"--token-file", wrong, "learn", "on"});
