@@ -146,8 +146,10 @@ void feed_connect(mosquitto* m, void* obj, int rc) {
   auto* f = static_cast<Feed*>(obj);
   f->connack = rc;
   if (rc != 0) return;
-  mosquitto_subscribe(m, nullptr, (f->prefix + "/" + f->robot + "/telemetry").c_str(), 0);
+  // Status first: the broker sends its retained copy (with the sonar
+  // geometry) before any telemetry, so the first frame already has the angles.
   mosquitto_subscribe(m, nullptr, (f->prefix + "/" + f->robot + "/status").c_str(), 1);
+  mosquitto_subscribe(m, nullptr, (f->prefix + "/" + f->robot + "/telemetry").c_str(), 0);
 }
 
 void feed_message(mosquitto*, void* obj, const mosquitto_message* msg) {
