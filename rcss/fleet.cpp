@@ -15,7 +15,9 @@
 #include <thread>
 
 #include "common/private_file.hpp"
+#include "common/text.hpp"
 #include "proto/messages.hpp"
+#include "proto/text.hpp"
 #include "rcss/monitor.hpp"
 
 namespace rcss {
@@ -83,6 +85,7 @@ common::Result<ClientPtr> connect_client(const BrokerOptions& o, void* obj,
     }
     mosquitto_username_pw_set(m.get(), o.username.c_str(), password.empty() ? nullptr : password.c_str());
   }
+  if (!o.tls_key_file.empty()) COMMON_TRY(common::check_private_file(o.tls_key_file, "--tls-key", "usage"));
   if (!o.tls_ca_file.empty()) {
     const int rc = mosquitto_tls_set(m.get(), o.tls_ca_file.c_str(), nullptr,
                                      o.tls_cert_file.empty() ? nullptr : o.tls_cert_file.c_str(),
@@ -143,8 +146,10 @@ void feed_connect(mosquitto* m, void* obj, int rc) {
   auto* f = static_cast<Feed*>(obj);
   f->connack = rc;
   if (rc != 0) return;
-  mosquitto_subscribe(m, nullptr, (f->prefix + "/" + f->robot + "/telemetry").c_str(), 0);
+  // Status first: the broker sends its retained copy (with the sonar
+  // geometry) before any telemetry, so the first frame already has the angles.
   mosquitto_subscribe(m, nullptr, (f->prefix + "/" + f->robot + "/status").c_str(), 1);
+  mosquitto_subscribe(m, nullptr, (f->prefix + "/" + f->robot + "/telemetry").c_str(), 0);
 }
 
 void feed_message(mosquitto*, void* obj, const mosquitto_message* msg) {
@@ -203,18 +208,21 @@ common::Result<void> run_broker_monitor(const BrokerOptions& o, const std::strin
       batch.swap(f.telemetry);
       status = f.status;
     }
+    if (status.is_object()) apply_robot_geometry(status, frame);
     const bool online = status.is_object() && status.value("state", std::string()) == "online";
     frame.link_up = rc == MOSQ_ERR_SUCCESS && online;
     if (rc == MOSQ_ERR_SUCCESS) frame.link_note = online ? "" : status.is_object() ? "robot offline (" + status.value("reason", std::string("?")) + ")" : "waiting for the robot's status";
     for (const auto& text : batch) {
       if (count && shown >= *count) break;
+      auto j = Json::parse(text, nullptr, false);
+      if (!j.is_object()) continue;  // not telemetry: a broker passes on whatever anyone published
       if (json) {
-        std::fprintf(out, "%s\n", text.c_str());
+        // Re-encoded rather than passed through: the payload's bytes are
+        // the broker's, and must not reach the terminal raw.
+        std::fprintf(out, "%s\n", proto::printable_json(j).c_str());
         ++shown;
         continue;
       }
-      auto j = Json::parse(text, nullptr, false);
-      if (!j.is_object()) continue;
       auto t = proto::telemetry_from_json(j);
       if (!t) continue;
       frame.telemetry = std::move(*t);
@@ -236,12 +244,31 @@ common::Result<void> run_broker_monitor(const BrokerOptions& o, const std::strin
   return result;
 }
 
+void apply_robot_geometry(const Json& status, MonitorFrame& frame) {
+  const auto numbers = [&](const char* key) -> std::optional<std::vector<double>> {
+    if (!status.contains("robot") || !status["robot"].is_object()) return std::nullopt;
+    const Json& robot = status["robot"];
+    if (!robot.contains(key) || !robot[key].is_array()) return std::nullopt;
+    std::vector<double> out;
+    for (const auto& v : robot[key]) {
+      if (!v.is_number()) return std::nullopt;
+      out.push_back(v.get<double>());
+    }
+    return out;
+  };
+  // An offline status has no robot facts: keep what the online one said.
+  if (auto angles = numbers("sonar_angles_deg")) frame.sonar_angles_deg = std::move(*angles);
+  if (auto max = numbers("sonar_max_m")) frame.sonar_max_m = std::move(*max);
+}
+
 std::string fleet_table(const std::vector<FleetEntry>& fleet) {
+  // Every field is the broker's (any client may publish under the prefix):
+  // escaped, so a payload cannot put control sequences on the terminal.
   auto text = [](const Json& s, const char* k) -> std::string {
     if (!s.contains(k) || s[k].is_null()) return "-";
-    if (s[k].is_string()) return s[k].get<std::string>();
+    if (s[k].is_string()) return common::escape_text(s[k].get<std::string>());
     if (s[k].is_boolean()) return s[k].get<bool>() ? "on" : "off";
-    return s[k].dump();
+    return proto::printable_json(s[k]);
   };
   std::string out;
   char line[512];
@@ -254,7 +281,7 @@ std::string fleet_table(const std::vector<FleetEntry>& fleet) {
     if (e.seen_ago_s >= 0) std::snprintf(seen, sizeof seen, "%.1f s ago", e.seen_ago_s);
     std::string state = offline ? "OFFLINE" : "online";
     if (offline && e.status.contains("reason")) state += " (" + text(e.status, "reason") + ")";
-    std::snprintf(line, sizeof line, "%-20s %-8s %-11s %-8s %6s %-20s %7s %s\n", e.name.c_str(), state.c_str(),
+    std::snprintf(line, sizeof line, "%-20s %-8s %-11s %-8s %6s %-20s %7s %s\n", common::escape_text(e.name).c_str(), state.c_str(),
                   offline ? "-" : text(e.status, "mode").c_str(), offline ? "-" : text(e.status, "learning").c_str(),
                   offline ? "-" : text(e.status, "units").c_str(), offline ? "-" : text(e.status, "operator").c_str(),
                   offline ? "-" : text(e.status, "session").c_str(), seen);

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <csignal>
 #include <thread>
 #include <vector>
@@ -12,8 +13,10 @@
 #include "rcss/drive.hpp"
 #include "rcss/drive_sources.hpp"
 #include "rcss/exit_codes.hpp"
+#include "rcss/fleet.hpp"
 #include "rcss/monitor.hpp"
 #include "rcss/terminal.hpp"
+#include "tests/support/temp_dir.hpp"
 
 namespace {
 
@@ -344,6 +347,8 @@ TEST(ExitCodes, ErrorsMapToDocumentedStatuses) {
   EXPECT_EQ(code("illegal_transition"), ExitCode::refused);
   EXPECT_EQ(code("wrong_mode"), ExitCode::refused);
   EXPECT_EQ(code("disconnected"), ExitCode::link_lost);
+  // A peer that is not obms fails the handshake: README says 3, not 7.
+  EXPECT_EQ(code("not_obms"), ExitCode::connect_failed);
   EXPECT_EQ(code("joystick"), ExitCode::device_lost);
   EXPECT_EQ(code("robot_stopped"), ExitCode::robot_stopped);
   EXPECT_EQ(code("usage"), ExitCode::usage);
@@ -414,6 +419,91 @@ TEST(MonitorView, LinkDownAndNoTelemetry) {
   const std::string s = rcss::render_frame(f, false);
   EXPECT_NE(s.find("link DOWN  (connection refused; retry in 2.0 s)"), std::string::npos) << s;
   EXPECT_NE(s.find("waiting for telemetry"), std::string::npos);
+}
+
+// Issue 27: what obms (or anyone on the broker) sends is shown escaped;
+// the only control sequences in a frame are the view's own.
+TEST(MonitorView, PeerTextIsEscaped) {
+  rcss::MonitorFrame f;
+  f.address = "robot:7411";
+  f.link_up = true;
+  f.link_note = "obms said \x1b]0;owned\x07";
+  proto::Telemetry t;
+  t.mode = "teleop\x1b[2J";
+  t.fault = "board\nFORGED line";
+  t.operator_info = proto::OperatorInfo{3, "eve\x1b[31m"};
+  f.telemetry = t;
+  const std::string s = rcss::render_frame(f, true);
+  std::string stripped = s;
+  for (const char* own : {"\x1b[H", "\x1b[K", "\x1b[J"}) {
+    for (auto at = stripped.find(own); at != std::string::npos; at = stripped.find(own)) stripped.erase(at, 3);
+  }
+  EXPECT_EQ(stripped.find('\x1b'), std::string::npos) << s;
+  EXPECT_EQ(stripped.find('\x07'), std::string::npos) << s;
+  for (const char* shown : {"mode teleop\\x1b[2J", "FAULT board\\nFORGED line", "operator eve\\x1b[31m (client 3)",
+                            "(obms said \\x1b]0;owned\\x07)"}) {
+    EXPECT_NE(s.find(shown), std::string::npos) << shown << "\n" << s;
+  }
+}
+
+TEST(FleetTable, BrokerTextIsEscaped) {
+  std::vector<rcss::FleetEntry> fleet;
+  fleet.push_back({"r1\x1b[2J", proto::Json{{"state", "online"}, {"mode", "idle\r"}, {"operator", "eve\n"}}, 1.0});
+  const std::string table = rcss::fleet_table(fleet);
+  EXPECT_EQ(table.find('\x1b'), std::string::npos) << table;
+  EXPECT_EQ(table.find('\r'), std::string::npos) << table;
+  EXPECT_NE(table.find("r1\\x1b[2J"), std::string::npos) << table;
+  EXPECT_NE(table.find("idle\\r"), std::string::npos) << table;
+  EXPECT_NE(table.find("eve\\n"), std::string::npos) << table;
+  EXPECT_EQ(std::count(table.begin(), table.end(), '\n'), 2) << "a header and one robot";
+}
+
+// rcss monitor --broker labelled every sonar "+0 deg": the MQTT status
+// carried no sonar geometry and the frame defaulted missing angles to 0.
+TEST(BrokerMonitor, SonarAnglesComeFromTheRobotsStatus) {
+  // The status obms publishes (proto/MQTT.md), the paper's 7 front sonars.
+  const auto status = proto::Json::parse(R"({"name":"r1","state":"online","mode":"idle",
+      "robot":{"sonar_angles_deg":[-90,-60,-30,0,30,60,90],"sonar_max_m":[3,3,3,3,3,3,2]}})");
+  rcss::MonitorFrame f;
+  f.link_up = true;
+  proto::Telemetry t;
+  t.mode = "idle";
+  t.sonar_m = {1, 1, 1, 1, 1, 1, 1};
+  f.telemetry = t;
+  rcss::apply_robot_geometry(status, f);
+  ASSERT_EQ(f.sonar_angles_deg.size(), 7u);
+  const std::string s = rcss::render_frame(f, false);
+  for (const char* label : {"  -90 deg  1.00 |##########", "  -30 deg ", "   +0 deg ", "  +60 deg ", "  +90 deg  1.00 |###############"}) {
+    EXPECT_NE(s.find(label), std::string::npos) << label << "\n" << s;
+  }
+  // The offline status has no geometry: what the online one said stays.
+  rcss::apply_robot_geometry(proto::Json::parse(R"({"name":"r1","state":"offline","reason":"lost"})"), f);
+  EXPECT_EQ(f.sonar_angles_deg.size(), 7u);
+}
+
+TEST(BrokerMonitor, UnknownSonarAnglesAreNotShownAsZero) {
+  rcss::MonitorFrame f;
+  proto::Telemetry t;
+  t.sonar_m = {1, 2};
+  f.telemetry = t;
+  const std::string s = rcss::render_frame(f, false);
+  EXPECT_EQ(s.find("+0 deg"), std::string::npos) << s;
+  EXPECT_NE(s.find("      ? deg  1.00 |"), std::string::npos) << s;
+}
+
+// Issue 27: rcss's --tls-key is a secret like the others.
+TEST(BrokerMonitor, TlsKeyReadableByOthersIsRefusedBeforeConnecting) {
+  obms_test::TempDir dir("rcss-fleet");
+  rcss::BrokerOptions o;
+  o.port = 1;  // never reached
+  o.tls_ca_file = dir.write("ca.pem", "x\n");
+  o.tls_cert_file = dir.write("c.pem", "x\n");
+  o.tls_key_file = dir.write("c.key", "x\n", 0644);
+  auto r = rcss::read_fleet(o, 0.1);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, "usage");
+  EXPECT_EQ(r.error().message, "--tls-key: " + o.tls_key_file + " is readable by group or others (mode 0644); run: chmod 600 " +
+                                   o.tls_key_file);
 }
 
 TEST(Backoff, DoublesUpToTheCapAndResets) {

@@ -2,6 +2,8 @@
 // simulated backend, through the real TCP server, each test with its own
 // daemon on an ephemeral port.
 #include <fcntl.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <linux/input.h>
 #include <linux/joystick.h>
 #include <sys/stat.h>
@@ -16,6 +18,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
+#include <functional>
 
 #include "e2e_support.hpp"
 
@@ -96,6 +99,118 @@ TEST_F(E2e, CannotConnectIsExitThree) {
   const auto r = rcss({"--connect", "127.0.0.1:1", "status"});
   EXPECT_EQ(r.exit_code, 3);
   expect_one_error_line(r, "cannot connect");
+}
+
+// A TCP server on an ephemeral loopback port that is not obms: for each
+// connection it reads what the client sends first (hello) and answers with
+// `answer(hello)`, then closes (with `keep_open`, it answers each further
+// read with `answer` until the client leaves). Serves `connections` clients.
+class FakePeer {
+ public:
+  FakePeer(int connections, std::function<std::string(const std::string&)> answer, bool keep_open = false)
+      : answer_(std::move(answer)), keep_open_(keep_open) {
+    fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    a.sin_port = 0;
+    EXPECT_EQ(::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    EXPECT_EQ(::listen(fd_, 4), 0);
+    socklen_t len = sizeof a;
+    ::getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &len);
+    port_ = ntohs(a.sin_port);
+    thread_ = std::thread([this, connections] {
+      for (int i = 0; i < connections; ++i) {
+        const int c = ::accept(fd_, nullptr, nullptr);
+        if (c < 0) return;
+        std::string got;
+        char buf[4096];
+        // Up to the first newline: the client's hello.
+        while (got.find('\n') == std::string::npos) {
+          const ssize_t n = ::recv(c, buf, sizeof buf, 0);
+          if (n <= 0) break;
+          got.append(buf, static_cast<std::size_t>(n));
+        }
+        const std::string reply = answer_(got);
+        if (!reply.empty()) (void)::send(c, reply.data(), reply.size(), MSG_NOSIGNAL);
+        if (keep_open_) {
+          // Answer every further request line with the same function, until the client leaves.
+          for (;;) {
+            const ssize_t n = ::recv(c, buf, sizeof buf, 0);
+            if (n <= 0) break;
+            const std::string more = answer_(std::string(buf, static_cast<std::size_t>(n)));
+            if (!more.empty()) (void)::send(c, more.data(), more.size(), MSG_NOSIGNAL);
+          }
+        }
+        ::close(c);
+      }
+    });
+  }
+  ~FakePeer() {
+    ::shutdown(fd_, SHUT_RDWR);
+    ::close(fd_);
+    if (thread_.joinable()) thread_.join();
+  }
+  [[nodiscard]] std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
+
+ private:
+  int fd_ = -1;
+  std::uint16_t port_ = 0;
+  std::function<std::string(const std::string&)> answer_;
+  bool keep_open_ = false;
+  std::thread thread_;
+};
+
+// Issue 27: rcss pointed at a port where something else listens exited 7
+// ("link lost"); README's table says a failed handshake is 3.
+TEST_F(E2e, PeerThatIsNotObmsIsAHandshakeFailureExitThree) {
+  const std::vector<std::pair<std::string, std::string>> peers = {
+      {"an HTTP reply", "HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\nConnection: close\r\n\r\n"},
+      {"garbage without a newline", std::string("\x16\x03\x01\x00\xa5garbage", 12)},
+      {"a close before welcome", ""},
+      {"JSON of another protocol", "{\"type\":\"greeting\",\"server\":\"other\"}\n"}};
+  for (const auto& [what, reply] : peers) {
+    FakePeer peer(1, [reply = reply](const std::string&) { return reply; });
+    const auto r = rcss({"--connect", peer.address(), "status"});
+    EXPECT_EQ(r.exit_code, 3) << what << ": " << r.err;
+    expect_one_error_line(r, "the peer at " + peer.address() + " does not speak the obms protocol");
+    EXPECT_EQ(r.err.find('\x16'), std::string::npos) << "the peer's bytes are escaped: " << r.err;
+  }
+}
+
+// Issue 27: text from the wire is escaped in rcss's output. A fake obms (it
+// replays the real daemon's welcome) answers status with a name and a mode
+// full of terminal control sequences.
+TEST_F(E2e, StatusEscapesTextFromTheWire) {
+  const std::string welcome = monitor->welcome().raw.dump() + "\n";
+  FakePeer peer(1, [welcome](const std::string& got) -> std::string {
+    if (got.find("\"hello\"") != std::string::npos) return welcome;
+    auto req = nlohmann::json::parse(got.substr(0, got.find('\n')), nullptr, false);
+    if (!req.is_object() || !req.contains("id")) return {};
+    nlohmann::json result{{"mode", "idle\x1b[2J\x1b]0;pwned\x07"},
+                          {"operator", {{"client_id", 3}, {"name", "eve\nrcss: forged line"}}},
+                          {"hal", "sim\xc2\x9b" "31m"}};
+    return nlohmann::json{{"type", "reply"}, {"id", req["id"]}, {"result", result}}.dump() + "\n";
+  }, /*keep_open=*/true);
+  const auto r = rcss({"--connect", peer.address(), "status"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out.find('\x1b'), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find('\x07'), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("\xc2\x9b"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("idle\\x1b[2J\\x1b]0;pwned\\x07"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("eve\\nrcss: forged line (client 3)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("sim\\u009b31m"), std::string::npos) << r.out;
+  EXPECT_EQ(line_count(r.out), 3u) << r.out;
+  // --json is ASCII-only JSON: the C1 control cannot reach the terminal either.
+  FakePeer again(1, [welcome](const std::string& got) -> std::string {
+    if (got.find("\"hello\"") != std::string::npos) return welcome;
+    auto req = nlohmann::json::parse(got.substr(0, got.find('\n')), nullptr, false);
+    if (!req.is_object() || !req.contains("id")) return {};
+    return nlohmann::json{{"type", "reply"}, {"id", req["id"]}, {"result", {{"hal", "sim\xc2\x9b" "31m"}}}}.dump() + "\n";
+  }, /*keep_open=*/true);
+  const auto j = rcss({"--connect", again.address(), "status", "--json"});
+  ASSERT_EQ(j.exit_code, 0) << j.err;
+  EXPECT_EQ(j.out, "{\"hal\":\"sim\\u009b31m\"}\n");
 }
 
 TEST_F(E2e, RefusedTokenIsExitFour) {
