@@ -1,5 +1,7 @@
 #include "obms/blackboard.hpp"
 
+#include "obms/control/operator_gate.hpp"  // the neutral rule
+
 namespace obms {
 
 const char* to_string(ModeReason r) noexcept {
@@ -94,11 +96,11 @@ DriveVerdict Blackboard::post_drive(std::uint64_t client_id, std::uint64_t seq, 
     // to its latch as last published. A lease the control thread has not
     // seen yet will be latched when it does (every lease starts latched:
     // the operator changed), and all of its seq numbers follow that stop.
-    const bool seen = snapshot_.neutral_lease_epoch == input_.lease_epoch;
-    const bool latched = !seen || snapshot_.neutral_required;
-    const std::uint64_t first = seen ? snapshot_.neutral_first_seq : 0;
-    const bool neutral_since_stop = input_.neutral_seen && input_.neutral_seq >= first;
-    if (latched && !neutral_since_stop) return DriveVerdict::neutral_required;
+    const NeutralLatch latch = snapshot_.neutral_lease_epoch == input_.lease_epoch
+                                   ? NeutralLatch{snapshot_.neutral_required, snapshot_.neutral_lease_epoch,
+                                                  snapshot_.neutral_first_seq}
+                                   : NeutralLatch::fresh(input_.lease_epoch);
+    if (!neutral_latch_admits(latch, input_)) return DriveVerdict::neutral_required;
   }
   input_.has_command = true;
   input_.command = cmd;

@@ -20,6 +20,7 @@
 
 #include "hal/robot.hpp"
 #include "obms/control/commands.hpp"
+#include "obms/control/safety_state.hpp"
 #include "proto/codec.hpp"
 
 namespace obms {
@@ -50,7 +51,9 @@ struct FixedString {
 struct Snapshot {
   std::uint64_t tick = 0;                 ///< ticks completed
   common::Duration t{0};                  ///< [ns] control-clock time of the tick
-  FixedString<24> mode;                   ///< current mode name
+  FixedString<24> mode;                   ///< current state's wire name (for display and the wire only)
+  SafetyState safety = SafetyState::normal;  ///< estop/fault: stopped, whatever the mode (ModeMachine::safety)
+  ModeFlags mode_flags;                   ///< what the active mode declares, as it applies now (ModeMachine::flags)
   FixedString<24> previous_mode;          ///< mode before the last change
   ModeReason mode_reason = ModeReason::start;  ///< why it last changed
   std::uint64_t mode_changes = 0;         ///< counts mode changes (io emits events on change)

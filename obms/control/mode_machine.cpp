@@ -6,14 +6,19 @@
 
 namespace obms {
 
-ModeMachine::ModeMachine(ModeRegistry& modes) : modes_(modes), idle_(modes.find("idle")), mode_(idle_) {
+ModeMachine::ModeMachine(ModeRegistry& modes) : modes_(modes), idle_(modes.idle()), mode_(idle_) {
   if (idle_ == nullptr) throw std::invalid_argument("the mode registry has no idle mode");
+  previous_ = std::string(idle_->name());
 }
 
 std::string_view ModeMachine::name() const noexcept {
-  if (safety_ == SafetyState::estop) return "estop";
-  if (safety_ == SafetyState::fault) return "fault";
+  if (safety_ != SafetyState::normal) return to_string(safety_);
   return mode_->name();
+}
+
+ModeFlags ModeMachine::flags() const noexcept {
+  if (safety_ != SafetyState::normal) return {};
+  return ModeFlags{mode_->drive_policy(), mode_->moves(), mode_->needs_operator()};
 }
 
 void ModeMachine::record(std::string_view before, ModeReason reason, bool warn) {

@@ -10,21 +10,21 @@
 #include <string_view>
 
 #include "obms/blackboard.hpp"
+#include "obms/control/safety_state.hpp"
 #include "obms/modes/registry.hpp"
 
 namespace obms {
 
-/// Safety states that override every mode.
-enum class SafetyState : std::uint8_t { normal, estop, fault };
-
 class ModeMachine {
  public:
-  /// Starts in the registry's idle mode (the registry must have one).
+  /// Starts in the registry's idle mode (ModeRegistry::idle; the registry must have one).
   explicit ModeMachine(ModeRegistry& modes);
 
   /// The mode that steps (idle while stopped).
   [[nodiscard]] Mode& active() const noexcept { return *mode_; }
   [[nodiscard]] SafetyState safety() const noexcept { return safety_; }
+  /// The active mode's declarations as they apply now (all off while stopped).
+  [[nodiscard]] ModeFlags flags() const noexcept;
   /// The wire name of the state: estop, fault, or the active mode's name.
   [[nodiscard]] std::string_view name() const noexcept;
   /// Normal and in the idle mode.
@@ -62,7 +62,7 @@ class ModeMachine {
   Mode* idle_;
   Mode* mode_;
   SafetyState safety_ = SafetyState::normal;
-  std::string previous_ = "idle";
+  std::string previous_;  // the idle mode at start
   ModeReason reason_ = ModeReason::start;
   std::uint64_t changes_ = 0;
   std::function<void(std::string_view)> callback_;

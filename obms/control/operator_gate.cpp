@@ -6,6 +6,14 @@
 
 namespace obms {
 
+bool neutral_latch_admits(const NeutralLatch& latch, const OperatorInput& in) noexcept {
+  if (!latch.latched) return true;
+  // seq numbers are per lease: another lease's say nothing about this stop.
+  const bool this_lease = in.lease_epoch == latch.lease_epoch;
+  return this_lease && in.seq >= latch.first_counting_seq && in.neutral_seen &&
+         in.neutral_seq >= latch.first_counting_seq;
+}
+
 void OperatorGate::require_neutral(const OperatorInput& latest) noexcept {
   need_neutral_ = true;
   // Between ticks the supervisor's copy of the input may predate a lease
@@ -44,17 +52,12 @@ GateDecision OperatorGate::decide(common::Duration now, const OperatorInput& in,
     d.deadman = policy == DrivePolicy::operator_drives;
     return d;
   }
-  const bool this_lease = in.lease_epoch == lease_epoch_;
-  if ((this_lease && in.seq >= first_counting_seq_) || !need_neutral_) {
-    // A neutral command newer than the stop counts even if a later one has
-    // already replaced it in the mailbox (the operator moved on quickly).
-    // Blackboard::post_drive() makes the same decision when it answers a drive.
-    if (need_neutral_ && this_lease && in.neutral_seen && in.neutral_seq >= first_counting_seq_) need_neutral_ = false;
-    if (!need_neutral_) {
-      d.command = in.command;
-      had_fresh_command_ = true;
-      last_applied_seq_ = in.seq;
-    }
+  // Blackboard::post_drive() makes the same decision when it answers a drive.
+  if (neutral_latch_admits(latch(), in)) {
+    need_neutral_ = false;
+    d.command = in.command;
+    had_fresh_command_ = true;
+    last_applied_seq_ = in.seq;
   }
   return d;
 }

@@ -20,6 +20,26 @@
 
 namespace obms {
 
+/// The neutral latch's state, as the gate holds it and the Snapshot publishes
+/// it (neutral_required, neutral_lease_epoch, neutral_first_seq).
+struct NeutralLatch {
+  bool latched = true;                  ///< a neutral command is required before commands count
+  std::uint64_t lease_epoch = 0;        ///< the lease whose seq numbers first_counting_seq refers to
+  std::uint64_t first_counting_seq = 0; ///< a neutral command with this seq or later (on that lease) clears it
+  /// The latch a lease starts with: every lease starts latched (the operator
+  /// changed), and all of its seq numbers follow that stop.
+  [[nodiscard]] static NeutralLatch fresh(std::uint64_t epoch) noexcept { return {true, epoch, 0}; }
+  friend bool operator==(const NeutralLatch&, const NeutralLatch&) = default;
+};
+
+/// The neutral rule (PROTOCOL.md section 6), the one copy the gate and
+/// Blackboard::post_drive() both apply: whether the operator's commands in
+/// `input` count under `latch`. They do when it is not latched, or when a
+/// neutral command newer than the stop arrived on the latch's lease (even
+/// if a later command has already replaced it in the mailbox: the operator
+/// moved on quickly). Pure.
+[[nodiscard]] bool neutral_latch_admits(const NeutralLatch& latch, const OperatorInput& input) noexcept;
+
 /// What the gate decided for one tick.
 struct GateDecision {
   std::optional<hal::WheelCommand> command;  ///< [rad/s] the operator's command in force
@@ -49,6 +69,8 @@ class OperatorGate {
   }
 
   [[nodiscard]] bool neutral_required() const noexcept { return need_neutral_; }
+  /// The latch as it stands (what the Snapshot publishes).
+  [[nodiscard]] NeutralLatch latch() const noexcept { return {need_neutral_, lease_epoch_, first_counting_seq_}; }
   [[nodiscard]] std::uint64_t deadman_trips() const noexcept { return deadman_trips_; }
   [[nodiscard]] std::optional<std::uint64_t> last_applied_seq() const noexcept { return last_applied_seq_; }
   /// The lease the latch refers to (OperatorInput::lease_epoch).

@@ -307,7 +307,7 @@ void Recording::on_tick(Supervisor& sup, Snapshot& snap) noexcept {
   if (snap.mode_changes != logged_mode_changes_) {
     logged_mode_changes_ = snap.mode_changes;
     const std::string mode(snap.mode.view());
-    log(mode == "estop" ? "estop" : "mode", tick, now,
+    log(snap.safety == SafetyState::estop ? "estop" : "mode", tick, now,
         Json{{"mode", mode}, {"previous", std::string(snap.previous_mode.view())}, {"reason", to_string(snap.mode_reason)}});
   }
   const store::SessionId session = store_.current_session().value_or(0);

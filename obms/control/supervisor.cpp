@@ -72,6 +72,8 @@ common::Result<void> Supervisor::start() {
 
 void Supervisor::refresh_snapshot_state() noexcept {
   snapshot_.mode.set(machine_.name());
+  snapshot_.safety = machine_.safety();
+  snapshot_.mode_flags = machine_.flags();
   snapshot_.previous_mode.set(machine_.previous());
   snapshot_.mode_reason = machine_.reason();
   snapshot_.mode_changes = machine_.changes();

@@ -61,14 +61,14 @@ Outcome Supervisor::execute(const LoopRequest& r, bool is_holder) {
 
 Outcome Supervisor::run(const SetModeCmd& c) {
   const std::string previous(machine_.name());
-  if (c.mode == "estop" || c.mode == "fault") {
+  if (safety_of_state_name(c.mode) != SafetyState::normal) {
     return fail("illegal_transition", "set_mode cannot enter " + c.mode + " (use the estop request)");
   }
-  if (machine_.safety() == SafetyState::normal && !machine_.active().selectable() && c.mode != "idle") {
+  Mode* next = machine_.registry().find(c.mode);
+  if (machine_.safety() == SafetyState::normal && !machine_.active().selectable() && next != machine_.registry().idle()) {
     return fail("illegal_transition", previous + " -> " + c.mode + " is not allowed: set idle first (it ends the " +
                                           previous + ")");
   }
-  Mode* next = machine_.registry().find(c.mode);
   if (next == nullptr) {
     // What set_mode can enter: not estop/fault, nor replay (its own request).
     std::string accepted;
@@ -128,7 +128,7 @@ Outcome Supervisor::run(const EstopCmd&, const LoopRequest& r, bool is_holder) {
     return fail("forbidden", "estop needs the operator lease");
   }
   if (machine_.safety() != SafetyState::estop) enter_safety(SafetyState::estop, ModeReason::estop_request, {});
-  return ok(Json{{"mode", "estop"}});
+  return ok(Json{{"mode", std::string(machine_.name())}});
 }
 
 Outcome Supervisor::run(const ResetCmd&) {
@@ -156,7 +156,7 @@ Outcome Supervisor::run(const ResetCmd&) {
   machine_.clear();
   gate_.require_neutral(input_);
   limiter_.reset();
-  return ok(Json{{"mode", "idle"}});
+  return ok(Json{{"mode", std::string(machine_.name())}});
 }
 
 Outcome Supervisor::run(const ModelSaveCmd& c, const LoopRequest& r) {

@@ -17,18 +17,12 @@
 #include "common/result.hpp"
 #include "hal/robot.hpp"
 #include "obms/blackboard.hpp"
+#include "obms/control/safety_state.hpp"  // DrivePolicy
 #include "obms/learner.hpp"
 
 namespace obms {
 
 class TeachingPerturbation;  // obms/modes/perturbation.hpp
-
-/// How a mode takes the operator's drive commands (PROTOCOL.md section 6).
-enum class DrivePolicy : std::uint8_t {
-  none,                ///< drive is refused (wrong_mode)
-  operator_drives,     ///< the operator drives: no fresh command is a deadman stop (teleop)
-  operator_overrides,  ///< the mode drives; a fresh command overrides it, and its end simply hands back (autonomous)
-};
 
 /// What a mode sees on each tick.
 struct TickContext {

@@ -13,13 +13,15 @@ ModeRegistry ModeRegistry::with_builtins() {
 }
 
 bool ModeRegistry::add(std::unique_ptr<Mode> mode) {
-  if (!mode || find(mode->name()) != nullptr || mode->name() == "estop" || mode->name() == "fault" ||
+  if (!mode || find(mode->name()) != nullptr || safety_of_state_name(mode->name()) != SafetyState::normal ||
       mode->name().empty() || mode->name().size() > 23) {
     return false;
   }
   modes_.push_back(std::move(mode));
   return true;
 }
+
+Mode* ModeRegistry::idle() const noexcept { return find("idle"); }
 
 Mode* ModeRegistry::find(std::string_view name) const noexcept {
   for (const auto& m : modes_) {
@@ -36,8 +38,8 @@ std::vector<std::string> ModeRegistry::names() const {
 
 std::vector<std::string> ModeRegistry::state_names() const {
   std::vector<std::string> out = names();
-  out.emplace_back("estop");
-  out.emplace_back("fault");
+  out.emplace_back(to_string(SafetyState::estop));
+  out.emplace_back(to_string(SafetyState::fault));
   return out;
 }
 

@@ -17,6 +17,9 @@ class ModeRegistry {
   static ModeRegistry with_builtins();
   /// Adds a mode; false when the name is taken or reserved (estop, fault).
   bool add(std::unique_ptr<Mode> mode);
+  /// The idle mode (the built-in "idle": the start mode and the fallback
+  /// after any stop), or nullptr when it was not registered.
+  [[nodiscard]] Mode* idle() const noexcept;
   /// The mode called `name`, or nullptr.
   [[nodiscard]] Mode* find(std::string_view name) const noexcept;
   /// Every name, in registration order.

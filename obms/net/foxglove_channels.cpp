@@ -7,6 +7,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "obms/control/safety_state.hpp"
+
 namespace obms::foxglove {
 
 using proto::Json;
@@ -294,7 +296,7 @@ Json log_message(const Json& event, double t_s) {
   int level = 2;
   if (kind == "fault" || kind == "store_fault") level = 4;
   if (kind == "estop" || kind == "deadman" || kind == "shutdown") level = 3;
-  if (kind == "mode" && event.value("mode", std::string()) == "estop") level = 3;
+  if (kind == "mode" && safety_of_state_name(event.value("mode", std::string())) == SafetyState::estop) level = 3;
   return Json{{"timestamp", time_json(t_s)},
               {"level", level},
               {"message", event.dump()},

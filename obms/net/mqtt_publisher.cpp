@@ -227,7 +227,7 @@ void MqttPublisher::on_tick(const proto::Telemetry& t) {
   s["units"] = t.units;
   s["operator"] = t.operator_info ? Json(t.operator_info->name) : Json();
   s["session"] = t.session_id ? Json(*t.session_id) : Json();
-  s["estop"] = t.estop || t.mode == "estop";
+  s["estop"] = t.estop;  // telemetry's estop already includes the estop state
   s["fault"] = t.fault ? Json(*t.fault) : Json();
   bool changed = false;
   {

@@ -174,7 +174,7 @@ Json Server::status_object() const {
               {"learning", n.learning},
               {"operator", proto::to_json(holder_info())},
               {"units", n.units},
-              {"estop", n.mode.view() == "estop" || n.frame.estop},
+              {"estop", n.safety == SafetyState::estop || n.frame.estop},
               {"fault", n.fault.empty() ? Json(nullptr) : Json(n.fault.view())},
               {"tick", n.tick},
               {"t", common::to_seconds(n.t)},
@@ -308,9 +308,7 @@ void Server::handle_drive(const std::shared_ptr<Session>& s, const proto::Messag
     cmd = {wheels[0], wheels[1]};
   }
   board_.latest(snap_);
-  bool drive_mode = false;
-  for (const auto& name : info_.drive_modes) drive_mode = drive_mode || name == snap_.mode.view();
-  if (!drive_mode) {
+  if (snap_.mode_flags.drive_policy == DrivePolicy::none) {
     return error(proto::code::wrong_mode, "drive is not accepted in mode " + std::string(snap_.mode.view()) +
                                               " (set_mode teleop or autonomous first)");
   }

@@ -24,7 +24,7 @@ proto::Telemetry telemetry_of(const Snapshot& snap, std::optional<proto::Operato
   tm.learner_out_rad_s = snap.learner_out;
   if (snap.perturbation) tm.perturb_rad_s = std::array<double, 2>{snap.perturbation->left_rad_s, snap.perturbation->right_rad_s};
   tm.bumpers = snap.frame.bumper_bits;
-  tm.estop = snap.frame.estop || snap.mode.view() == "estop";
+  tm.estop = snap.frame.estop || snap.safety == SafetyState::estop;
   if (!snap.fault.empty()) tm.fault = std::string(snap.fault.view());
   tm.deadman = snap.deadman;
   tm.neutral_required = snap.neutral_required;
