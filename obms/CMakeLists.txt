@@ -7,6 +7,12 @@ obms_library(obms_foxglove
   SOURCES net/foxglove_channels.cpp
   DEPS obms_proto obms_sim obms_hal)
 
+# One tick's telemetry from what a Snapshot and a stored sample both keep,
+# shared by the live encoder and obms-store's MCAP export.
+obms_library(obms_tick_telemetry
+  SOURCES net/tick_telemetry.cpp
+  DEPS obms_proto obms_store obms_hal obms_common)
+
 # The web monitor page, embedded as a raw string (re-generated when the HTML
 # changes; copied only if different, so an unchanged page recompiles nothing).
 set(monitor_page ${CMAKE_CURRENT_SOURCE_DIR}/net/web/monitor.html)
@@ -25,7 +31,7 @@ obms_library(obms_daemon
           control/request_table.cpp control/supervisor.cpp control/supervisor_commands.cpp control/mode_machine.cpp
           control/operator_gate.cpp control/odometry.cpp control/transit_delay.cpp control/limits.cpp control/worker.cpp control/recording.cpp
           modes/teleop_mode.cpp modes/autonomous_mode.cpp modes/replay_mode.cpp modes/registry.cpp modes/perturbation.cpp
-  DEPS obms_foxglove obms_proto obms_store_retrain obms_store obms_hal obms_hal_sim obms_hal_config obms_hal_boards obms_learn obms_common obms_asio spdlog::spdlog
+  DEPS obms_foxglove obms_tick_telemetry obms_proto obms_store_retrain obms_store obms_hal obms_hal_sim obms_hal_config obms_hal_boards obms_learn obms_common obms_asio spdlog::spdlog
        tomlplusplus::tomlplusplus PkgConfig::SYSTEMD PkgConfig::MOSQUITTO Threads::Threads)
 
 obms_executable(obms SOURCES main.cpp DEPS obms_daemon obms_store CLI11::CLI11)

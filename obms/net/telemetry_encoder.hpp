@@ -7,12 +7,19 @@
 #include <string>
 
 #include "obms/blackboard.hpp"
+#include "obms/net/tick_telemetry.hpp"
 #include "proto/messages.hpp"
 
 namespace obms {
 
+/// The part of a snapshot a stored sample also keeps (tick_telemetry's input).
+/// `mode` points into `snap`, which must outlive the record.
+[[nodiscard]] TickRecord tick_record_of(const Snapshot& snap) noexcept;
+
 /// The typed telemetry message of a snapshot (`dropped` left at 0), as
 /// every client sees it: TCP, the Foxglove bridge and the MQTT publisher.
+/// tick_telemetry (the builder obms-store's MCAP export shares) plus what
+/// only the live daemon knows.
 /// `with_session`: the daemon records (it has a database), so `session` is
 /// sent (null when none is open); a replay in progress fills `replay`.
 [[nodiscard]] proto::Telemetry telemetry_of(const Snapshot& snap, std::optional<proto::OperatorInfo> operator_info,

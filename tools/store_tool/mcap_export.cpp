@@ -1,12 +1,11 @@
 #include "tools/store_tool/mcap_export.hpp"
 
-#include <cmath>
 #include <filesystem>
-#include <numbers>
 
 #include <nlohmann/json.hpp>
 
 #include "obms/net/foxglove_channels.hpp"
+#include "obms/net/tick_telemetry.hpp"
 #include "store/codec.hpp"
 #include "store/mcap_writer.hpp"
 #include "store/reader.hpp"
@@ -17,32 +16,6 @@ namespace store_tool {
 namespace {
 
 using obms::foxglove::Channel;
-constexpr double kRadToDeg = 180.0 / std::numbers::pi;
-
-proto::PlanarPose planar(const hal::Pose2D& p) { return {p.x_m, p.y_m, p.heading_rad * kRadToDeg}; }
-
-// The telemetry a live client saw for this tick, from what the store keeps
-// (PROTOCOL.md section 8 fields the samples table has; the rest default).
-proto::Telemetry telemetry_of(const store::Sample& s) {
-  proto::Telemetry t;
-  t.t_s = common::to_seconds(s.frame.t);
-  t.tick = s.tick;
-  t.mode = std::string(store::codec::mode_view(s.mode));
-  t.learning = s.learning;
-  t.sonar_m.assign(s.frame.sonar_range_m.begin(), s.frame.sonar_range_m.begin() + static_cast<long>(s.frame.sonar_count));
-  t.heading_deg = s.frame.compass_heading_deg;
-  t.caster_deg = s.frame.caster_angle_deg;
-  t.wheel_cmd_rad_s = {s.wheel_cmd.left_rad_s, s.wheel_cmd.right_rad_s};
-  t.wheel_meas_rad_s = {s.frame.wheel_speed_rad_s[0], s.frame.wheel_speed_rad_s[1]};
-  if (s.operator_cmd) t.operator_cmd_rad_s = std::array<double, 2>{s.operator_cmd->left_rad_s, s.operator_cmd->right_rad_s};
-  t.learner_out_rad_s = s.learner_out_rad_s;
-  t.bumpers = s.frame.bumper_bits;
-  t.estop = s.frame.estop;
-  t.units = s.units;
-  if (s.pose) t.pose = planar(*s.pose);
-  if (s.frame.truth) t.truth = planar(*s.frame.truth);
-  return t;
-}
 
 // The world of a session, when its file can still be read (the session
 // keeps the file's path and name, not its contents).
@@ -81,7 +54,9 @@ common::Result<McapExport> export_mcap(const std::string& db, store::SessionId i
   if (!samples) return samples.error();
   double last_world_t = -1e9;
   auto visited = samples->for_each([&](const store::Sample& s) {
-    const proto::Telemetry t = telemetry_of(s);
+    // The telemetry a live client saw for this tick, from what the store
+    // keeps (the live encoder's builder; the fields a sample lacks default).
+    const proto::Telemetry t = obms::tick_telemetry(obms::tick_record_of(s));
     const bool with_world = t.t_s - last_world_t >= 1.0;  // as the bridge: once a second
     if (with_world) last_world_t = t.t_s;
     for (const auto& [channel, channel_id] : ids) {
