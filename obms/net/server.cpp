@@ -234,7 +234,7 @@ Json Server::status_object() const {
               {"learning", n.learning},
               {"operator", proto::to_json(holder_info())},
               {"units", n.units},
-              {"estop", n.mode.view() == "estop" || n.frame.estop},
+              {"estop", n.safety == SafetyState::estop || n.frame.estop},
               {"fault", n.fault.empty() ? Json(nullptr) : Json(n.fault.view())},
               {"tick", n.tick},
               {"t", common::to_seconds(n.t)},
@@ -330,9 +330,7 @@ void Server::answer(Session& s, const proto::Message& m, const DriveRequest& r) 
     cmd = {wheels[0], wheels[1]};
   }
   board_.latest(snap_);
-  bool drive_mode = false;
-  for (const auto& name : info_.drive_modes) drive_mode = drive_mode || name == snap_.mode.view();
-  if (!drive_mode) {
+  if (snap_.mode_flags.drive_policy == DrivePolicy::none) {
     return error(proto::code::wrong_mode, "drive is not accepted in mode " + std::string(snap_.mode.view()) +
                                               " (set_mode teleop or autonomous first)");
   }

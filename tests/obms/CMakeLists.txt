@@ -1,4 +1,4 @@
-obms_test(test_obms_unit SOURCES test_supervisor.cpp test_config.cpp test_control_loop.cpp test_realtime.cpp DEPS obms_daemon obms_hal THREADED)
+obms_test(test_obms_unit SOURCES test_supervisor.cpp test_safety_state.cpp test_config.cpp test_control_loop.cpp test_realtime.cpp DEPS obms_daemon obms_hal THREADED)
 obms_test(test_obms_lockstep SOURCES test_lockstep.cpp DEPS obms_daemon obms_proto THREADED)
 obms_test(test_obms_server SOURCES test_server.cpp DEPS obms_daemon obms_proto THREADED)
 obms_test(test_obms_service SOURCES test_service.cpp DEPS obms_proto THREADED)
@@ -16,3 +16,5 @@ obms_test(test_obms_link SOURCES test_link.cpp test_link_rules.cpp DEPS obms_dae
 # Odometry (issue 13): the estimator, and pose/odometry_reset over TCP.
 obms_test(test_obms_odometry SOURCES test_odometry.cpp test_odometry_e2e.cpp DEPS obms_daemon obms_proto THREADED)
 add_subdirectory(net)
+# Issue 26: the live telemetry and obms-store's MCAP export agree field by field (a real SQLite file between).
+obms_test(test_obms_tick_telemetry SOURCES test_tick_telemetry.cpp DEPS obms_daemon obms_store obms_proto)
