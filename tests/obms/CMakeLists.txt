@@ -15,3 +15,5 @@ obms_test(test_obms_protocol_contract SOURCES test_protocol_contract.cpp DEPS ob
 obms_test(test_obms_link SOURCES test_link.cpp test_link_rules.cpp DEPS obms_daemon obms_proto obms_test_tcp_proxy THREADED)
 # Odometry (issue 13): the estimator, and pose/odometry_reset over TCP.
 obms_test(test_obms_odometry SOURCES test_odometry.cpp test_odometry_e2e.cpp DEPS obms_daemon obms_proto THREADED)
+# The parts of obms/control on their own.
+add_subdirectory(control)
