@@ -1,1 +1,7 @@
 obms_test(test_hal_fake SOURCES test_lifecycle.cpp DEPS obms_hal)
+# Each backend's tests in the folder of the backend (hal/<backend>).
+add_subdirectory(boards)
+add_subdirectory(can)
+add_subdirectory(i2c)
+add_subdirectory(serial)
+add_subdirectory(sim)

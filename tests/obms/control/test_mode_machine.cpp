@@ -1,6 +1,6 @@
 // ModeMachine on its own (issue 26): the one place a mode change is recorded
 // (DESIGN.md, PROTOCOL.md section 5). The machine does not judge set_mode
-// requests (the supervisor refuses illegal ones, tests/obms test_supervisor);
+// requests (the supervisor refuses illegal ones: tests/obms/control/test_supervisor.cpp);
 // what it owns is tested here: estop and fault override every mode, the
 // active mode exits with the reason of the change, idle is what runs under a
 // stop and after reset, and only a real change is counted and announced.

@@ -7,7 +7,7 @@
 #include "hal/can/can_drives.hpp"
 #include "hal/can/drive_emulator.hpp"
 #include "hal/can/protocol.hpp"
-#include "tests/hal_can/can_harness.hpp"
+#include "tests/hal/can/can_harness.hpp"
 #include "tests/support/eventually.hpp"
 
 using namespace hal::can;

@@ -10,7 +10,7 @@
 #include <toml++/toml.h>
 
 #include "hal/boards/board_robot.hpp"
-#include "tests/hal_boards/emu_harness.hpp"
+#include "tests/hal/boards/emu_harness.hpp"
 #include "tests/support/alloc_counter.hpp"
 #include "tests/support/eventually.hpp"
 

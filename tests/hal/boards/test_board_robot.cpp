@@ -8,8 +8,8 @@
 
 #include "hal/boards/board_robot.hpp"
 #include "hal/serial/mcm.hpp"
-#include "tests/hal_boards/emu_harness.hpp"
-#include "tests/hal_can/can_harness.hpp"
+#include "tests/hal/boards/emu_harness.hpp"
+#include "tests/hal/can/can_harness.hpp"
 #include "tests/support/eventually.hpp"
 
 using namespace std::chrono_literals;
