@@ -41,6 +41,7 @@
 #include "common/logging.hpp"
 #include "obms/daemon.hpp"
 #include "proto/client.hpp"
+#include "tools/campaign/proc_stats.hpp"
 
 namespace {
 
@@ -104,21 +105,7 @@ double percentile(std::vector<double> v, double p) {
 }
 
 // utime + stime of one thread [s].
-double thread_cpu_s(int tid) {
-  std::ifstream in("/proc/self/task/" + std::to_string(tid) + "/stat");
-  std::string s((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const auto close = s.rfind(')');
-  if (close == std::string::npos) return 0.0;
-  std::istringstream rest(s.substr(close + 2));
-  std::string field;
-  double ut = 0;
-  double st = 0;
-  for (int i = 3; i <= 15 && rest >> field; ++i) {
-    if (i == 14) ut = std::stod(field);
-    if (i == 15) st = std::stod(field);
-  }
-  return (ut + st) / static_cast<double>(::sysconf(_SC_CLK_TCK));
-}
+double thread_cpu_s(int tid) { return campaign::cpu_seconds("/proc/self/task/" + std::to_string(tid) + "/stat"); }
 
 // A one-thread TCP echo server on loopback: the raw round trip baseline.
 class EchoServer {

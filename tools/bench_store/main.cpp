@@ -32,19 +32,12 @@
 #include "store/replay.hpp"
 #include "store/schema.hpp"
 #include "store/store.hpp"
+#include "tools/campaign/proc_stats.hpp"
 
 namespace {
 
-// Resident set size of this process [kB] (/proc/self/statm, in pages).
-long resident_kb() {
-  std::FILE* f = std::fopen("/proc/self/statm", "r");
-  if (f == nullptr) return -1;
-  long pages_total = 0;
-  long pages_resident = 0;
-  const int n = std::fscanf(f, "%ld %ld", &pages_total, &pages_resident);
-  std::fclose(f);
-  return n == 2 ? pages_resident * (sysconf(_SC_PAGESIZE) / 1024) : -1;
-}
+// Resident set size of this process [kB].
+long resident_kb() { return campaign::resident_kb(0); }
 
 using Clock = std::chrono::steady_clock;
 

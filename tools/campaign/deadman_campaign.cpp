@@ -48,7 +48,6 @@
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
-#include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
@@ -78,6 +77,7 @@
 
 #include "proto/client.hpp"
 #include "tests/support/tcp_proxy.hpp"
+#include "tools/campaign/raw_driver.hpp"
 #include "tools/experiment/daemon_process.hpp"
 
 namespace {
@@ -89,96 +89,7 @@ double seconds_since(Clock::time_point epoch, Clock::time_point t) {
   return std::chrono::duration<double>(t - epoch).count();
 }
 
-// A driver written against PROTOCOL.md on a plain socket, so that the
-// campaign controls exactly what reaches the kernel (RST, FIN, silence).
-class RawDriver {
- public:
-  ~RawDriver() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  // Connects, says hello (control, takeover), waits for welcome, enters teleop.
-  common::Result<void> start(std::uint16_t port, const std::string& name) {
-    fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    if (fd_ < 0) return common::fail("socket", std::strerror(errno));
-    const int one = 1;
-    ::setsockopt(fd_, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_port = htons(port);
-    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    if (::connect(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0)
-      return common::fail("connect", std::strerror(errno));
-    if (auto r = write_line(proto::Json{{"type", "hello"}, {"version", 1}, {"role", "control"}, {"name", name},
-                                        {"takeover", true}}.dump());
-        !r)
-      return r;
-    auto welcome = read_until([](const proto::Json& j) { return j.value("type", "") == "welcome"; });
-    if (!welcome) return welcome.error();
-    client_id_ = (*welcome).value("client_id", std::uint64_t{0});
-    if (auto r = write_line(R"({"type":"set_mode","id":1,"mode":"teleop"})"); !r) return r;
-    auto reply = read_until([](const proto::Json& j) { return j.contains("id") && j["id"] == 1; });
-    if (!reply) return reply.error();
-    if ((*reply).value("type", "") != "reply") return common::fail("set_mode", (*reply).dump());
-    return {};
-  }
-  common::Result<void> drive(double left, double right) {
-    return write_line(
-        proto::Json{{"type", "drive"}, {"seq", ++seq_}, {"left", left}, {"right", right}}.dump());
-  }
-  // SO_LINGER 0 then close: the kernel discards what is queued and sends RST.
-  void reset() {
-    const linger l{1, 0};
-    ::setsockopt(fd_, SOL_SOCKET, SO_LINGER, &l, sizeof l);
-    ::close(fd_);
-    fd_ = -1;
-  }
-  // An orderly FIN. (close() with unread bytes in the receive queue would
-  // send RST instead, so the campaign half-closes and closes later.)
-  void finish() { ::shutdown(fd_, SHUT_WR); }
-  [[nodiscard]] std::uint64_t client_id() const noexcept { return client_id_; }
-
- private:
-  common::Result<void> write_line(std::string line) {
-    line += '\n';
-    std::size_t done = 0;
-    while (done < line.size()) {
-      const ssize_t n = ::send(fd_, line.data() + done, line.size() - done, MSG_NOSIGNAL);
-      if (n < 0) {
-        if (errno == EINTR) continue;
-        return common::fail("send", std::strerror(errno));
-      }
-      done += static_cast<std::size_t>(n);
-    }
-    return {};
-  }
-  template <class Pred>
-  common::Result<proto::Json> read_until(Pred pred) {
-    const auto deadline = Clock::now() + 10s;
-    for (;;) {
-      for (auto nl = buffer_.find('\n'); nl != std::string::npos; nl = buffer_.find('\n')) {
-        const std::string line = buffer_.substr(0, nl);
-        buffer_.erase(0, nl + 1);
-        auto j = proto::Json::parse(line, nullptr, false);
-        if (j.is_discarded()) continue;
-        if (j.value("type", "") == "error" && (j["id"].is_null() || pred(j))) return common::fail("error", line);
-        if (pred(j)) return j;
-      }
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
-      if (left <= 0) return common::fail("timeout", "no answer from obms within 10 s");
-      pollfd p{fd_, POLLIN, 0};
-      if (::poll(&p, 1, static_cast<int>(left)) <= 0) continue;
-      char chunk[4096];
-      const ssize_t n = ::recv(fd_, chunk, sizeof chunk, 0);
-      if (n <= 0) return common::fail("disconnected", "obms closed the connection");
-      buffer_.append(chunk, static_cast<std::size_t>(n));
-    }
-  }
-
-  int fd_ = -1;
-  std::string buffer_;
-  std::uint64_t seq_ = 0;
-  std::uint64_t client_id_ = 0;
-};
+using campaign::RawDriver;
 
 // What the monitor saw of one tick.
 struct Seen {
