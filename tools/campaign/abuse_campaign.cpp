@@ -7,7 +7,7 @@
 //   monitor   a proto::Client (monitor role) subscribed at 20 Hz before the
 //             attack starts: telemetry lines, the largest gap between two
 //             lines, deadman trips (telemetry `deadman` going false -> true
-//             in teleop);
+//             in teleop, counted from the operator's first answered drive);
 //   attack    starts, and runs for a ramp (so that the operator meets it in
 //             force) and then for the whole measured window;
 //   operator  connects during the attack (control, takeover), retrying every
@@ -303,15 +303,22 @@ class Monitor {
       if (last_) max_gap_ = std::max(max_gap_, seconds_since(*last_, now) * 1000.0);
       last_ = now;
       ++lines_;
-      if (t.mode == "teleop" && t.deadman && !last_deadman_) ++trips_;
+      if (armed_ && t.mode == "teleop" && t.deadman && !last_deadman_) ++trips_;
       last_deadman_ = t.deadman;
     });
     if (auto r = client_->subscribe(20.0); !r) return r.error();
     return {};
   }
+  /// From now on a deadman trip counts: the operator's first drive was
+  /// answered (before it, teleop may show the deadman of "no command yet").
+  void arm() {
+    std::lock_guard lock(mutex_);
+    armed_ = true;
+  }
   void open_window() {
     std::lock_guard lock(mutex_);
     open_ = true;
+    armed_ = false;
     last_.reset();
     lines_ = 0;
     trips_ = 0;
@@ -336,6 +343,7 @@ class Monitor {
   std::unique_ptr<proto::Client> client_;
   std::mutex mutex_;
   bool open_ = false;
+  bool armed_ = false;
   std::optional<Clock::time_point> last_;
   std::uint64_t lines_ = 0;
   int trips_ = 0;
@@ -381,8 +389,11 @@ void operate(std::uint16_t port, double seconds, Monitor& monitor, Figures& f) {
         const auto sent = Clock::now();
         auto r = op->request("drive", Json{{"seq", seq}, {"left", neutral ? 0.0 : -1.0}, {"right", neutral ? 0.0 : 1.0}}, 1000ms);
         f.drive_reply_max_ms = std::max(f.drive_reply_max_ms, seconds_since(sent) * 1000.0);
-        if (r) ++f.drive_replies;
-        else ++f.drive_errors[r.error().code];
+        if (r) {
+          if (f.drive_replies++ == 0) monitor.arm();
+        } else {
+          ++f.drive_errors[r.error().code];
+        }
         next += 50ms;
         if (next < Clock::now()) next = Clock::now();
         std::this_thread::sleep_until(std::min(next, end));
