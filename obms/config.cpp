@@ -18,6 +18,37 @@ namespace obms {
 
 namespace {
 
+// What makes `text` unfit for an MQTT UTF-8 string (a topic level, the
+// client id, the user name), or "": invalid UTF-8, or a control character
+// (U+0000..U+001F, U+007F..U+009F, which MQTT and libmosquitto refuse).
+std::string mqtt_text_problem(std::string_view text) {
+  char hex[8];
+  for (std::size_t i = 0; i < text.size();) {
+    const auto b = static_cast<unsigned char>(text[i]);
+    std::size_t len = b < 0x80 ? 1 : (b >> 5) == 0x6 ? 2 : (b >> 4) == 0xe ? 3 : (b >> 3) == 0x1e ? 4 : 0;
+    std::uint32_t cp = len == 1 ? b : len == 2 ? (b & 0x1fu) : len == 3 ? (b & 0x0fu) : (b & 0x07u);
+    bool ok = len != 0 && i + len <= text.size();
+    for (std::size_t k = 1; ok && k < len; ++k) {
+      const auto c = static_cast<unsigned char>(text[i + k]);
+      ok = (c & 0xc0u) == 0x80u;
+      cp = (cp << 6) | (c & 0x3fu);
+    }
+    // Overlong forms, surrogates and code points beyond U+10FFFF are not UTF-8.
+    if (ok) ok = !((len == 2 && cp < 0x80) || (len == 3 && cp < 0x800) || (len == 4 && cp < 0x10000) ||
+                   (cp >= 0xd800 && cp <= 0xdfff) || cp > 0x10ffff);
+    if (!ok) {
+      std::snprintf(hex, sizeof hex, "0x%02x", b);
+      return "is not valid UTF-8 (byte " + std::string(hex) + " at offset " + std::to_string(i) + ")";
+    }
+    if (cp < 0x20 || (cp >= 0x7f && cp <= 0x9f)) {
+      std::snprintf(hex, sizeof hex, "%04X", static_cast<unsigned>(cp));
+      return "must not contain control characters (U+" + std::string(hex) + " at offset " + std::to_string(i) + ")";
+    }
+    i += len;
+  }
+  return "";
+}
+
 common::Error bad(std::string_view source, std::string_view key, std::string_view what) {
   return common::fail("bad_config", std::string(source) + ": " + std::string(key) + ": " + std::string(what));
 }
@@ -146,7 +177,8 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   {
     OBMS_SECTION(t, top, "foxglove");
     COMMON_TRY(t.only({"enabled", "listen", "rate_hz", "queue_messages", "max_clients", "max_message_bytes",
-                       "send_buffer_bytes"}));
+                       "send_buffer_bytes", "max_subscriptions", "max_subscriptions_per_op", "tick_messages_per_client",
+                       "tick_bytes_per_client", "tick_budget_ms", "idle_timeout_s"}));
     COMMON_TRY(t.get("enabled", c.foxglove.enabled));
     COMMON_TRY(get_address(t, "listen", source, "foxglove.listen", c.foxglove.listen_host, c.foxglove.listen_port));
     COMMON_TRY(t.get("rate_hz", c.foxglove.rate_hz));
@@ -154,6 +186,12 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.get("max_clients", c.foxglove.max_clients));
     COMMON_TRY(t.get("max_message_bytes", c.foxglove.max_message_bytes));
     COMMON_TRY(t.get("send_buffer_bytes", c.foxglove.send_buffer_bytes));
+    COMMON_TRY(t.get("max_subscriptions", c.foxglove.max_subscriptions));
+    COMMON_TRY(t.get("max_subscriptions_per_op", c.foxglove.max_subscriptions_per_op));
+    COMMON_TRY(t.get("tick_messages_per_client", c.foxglove.tick_messages_per_client));
+    COMMON_TRY(t.get("tick_bytes_per_client", c.foxglove.tick_bytes_per_client));
+    COMMON_TRY(t.get("tick_budget_ms", c.foxglove.tick_budget_ms));
+    COMMON_TRY(t.get("idle_timeout_s", c.foxglove.idle_timeout_s));
   }
   {
     OBMS_SECTION(t, top, "mqtt");
@@ -464,6 +502,18 @@ common::Result<void> validate(const Config& c) {
     return bad(s, "foxglove.max_clients", "must be in [1, 4096]");
   if (c.foxglove.max_message_bytes < 1024 || c.foxglove.max_message_bytes > (16u << 20))
     return bad(s, "foxglove.max_message_bytes", "must be in [1024, 16777216]");
+  if (c.foxglove.max_subscriptions < 1 || c.foxglove.max_subscriptions > 65536)
+    return bad(s, "foxglove.max_subscriptions", "must be in [1, 65536]");
+  if (c.foxglove.max_subscriptions_per_op < 1 || c.foxglove.max_subscriptions_per_op > 65536)
+    return bad(s, "foxglove.max_subscriptions_per_op", "must be in [1, 65536]");
+  if (c.foxglove.tick_messages_per_client < 1 || c.foxglove.tick_messages_per_client > 65536)
+    return bad(s, "foxglove.tick_messages_per_client", "must be in [1, 65536]");
+  if (c.foxglove.tick_bytes_per_client < 4096 || c.foxglove.tick_bytes_per_client > (64u << 20))
+    return bad(s, "foxglove.tick_bytes_per_client", "must be in [4096, 67108864]");
+  if (!(std::isfinite(c.foxglove.tick_budget_ms) && c.foxglove.tick_budget_ms >= 0.1 && c.foxglove.tick_budget_ms <= 1000.0))
+    return bad(s, "foxglove.tick_budget_ms", "must be in [0.1, 1000] ms");
+  if (!(std::isfinite(c.foxglove.idle_timeout_s) && c.foxglove.idle_timeout_s >= 0.5 && c.foxglove.idle_timeout_s <= 3600.0))
+    return bad(s, "foxglove.idle_timeout_s", "must be in [0.5, 3600] s");
   {
     const auto& m = c.mqtt;
     auto in = [](double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; };
@@ -473,6 +523,13 @@ common::Result<void> validate(const Config& c) {
     if (!in(m.reconnect_min_s, 0.05, 3600.0) || !in(m.reconnect_max_s, m.reconnect_min_s, 3600.0))
       return bad(s, "mqtt.reconnect_min_s", "reconnect delays must satisfy 0.05 <= min <= max <= 3600 s");
     if (m.event_queue < 1 || m.event_queue > 1000000) return bad(s, "mqtt.event_queue", "must be in [1, 1000000]");
+    // Topic levels, the client id and the user name go to the broker as
+    // MQTT UTF-8 strings, which may hold no control character.
+    for (const auto& [key, text] : {std::pair<const char*, const std::string*>{"mqtt.name", &m.name},
+                                    {"mqtt.topic_prefix", &m.topic_prefix},
+                                    {"mqtt.username", &m.username}}) {
+      if (const std::string problem = mqtt_text_problem(*text); !problem.empty()) return bad(s, key, problem);
+    }
     if (m.topic_prefix.empty() || m.topic_prefix.find_first_of("+#") != std::string::npos)
       return bad(s, "mqtt.topic_prefix", "must be non-empty, without MQTT wildcards + or #");
     if (m.name.find_first_of("/+#") != std::string::npos)

@@ -54,6 +54,13 @@ struct FoxgloveConfig {
   /// a slow client's backlog waits in the queue that drops the oldest, not
   /// in megabytes of kernel buffer that deliver stale data late.
   std::size_t send_buffer_bytes = 65536;
+  // What one client can make the bridge do (proto/FOXGLOVE.md, "Limits"):
+  std::size_t max_subscriptions = 256;          ///< subscriptions per connection; more are refused (status)
+  std::size_t max_subscriptions_per_op = 256;   ///< entries in one subscribe; a larger one is refused whole (status)
+  std::size_t tick_messages_per_client = 64;    ///< data messages per tick per connection; the rest of the tick's are dropped
+  std::size_t tick_bytes_per_client = 262144;   ///< data bytes per tick per connection; the rest of the tick's are dropped
+  double tick_budget_ms = 10.0;                 ///< [ms] fan-out time per tick; clients left over go first next tick
+  double idle_timeout_s = 30.0;                 ///< [s] a client that answers no ping for this long is closed
 };
 
 /// [mqtt]: publishing to a fleet broker (proto/MQTT.md). Never on the control

@@ -77,13 +77,28 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
       if (w) facts.world = std::move(*w);
       else spdlog::warn("foxglove bridge: no walls in the scene: {}", w.error().message);
     }
-    bridge_ = std::make_unique<FoxgloveBridge>(io_, config_.foxglove, std::move(facts), config_.control.rate_hz);
-    server_->set_bridge(bridge_.get());
+    // On the watchers' own io_context and thread: no watcher can take the
+    // TCP clients' time (issue 27).
+    bridge_ = std::make_unique<FoxgloveBridge>(watchers_io_, config_.foxglove, std::move(facts), config_.control.rate_hz);
   }
   if (config_.mqtt.enabled) {
     proto::Json facts{{"hal", backend_.name}, {"world", backend_.world ? proto::Json(*backend_.world) : proto::Json()}};
     mqtt_ = std::make_unique<MqttPublisher>(config_.mqtt, std::move(facts), config_.control.rate_hz);
     server_->set_mqtt(mqtt_.get());
+  }
+  if (bridge_ || mqtt_) {
+    std::vector<WatcherFeed::Sink> sinks;
+    if (bridge_) {
+      sinks.push_back({[b = bridge_.get()](const proto::Telemetry& t) { b->on_tick(t); },
+                       [b = bridge_.get()](const proto::Json& e) { b->on_event(e); }});
+    }
+    if (mqtt_) {
+      sinks.push_back({[m = mqtt_.get()](const proto::Telemetry& t) { m->on_tick(t); },
+                       [m = mqtt_.get()](const proto::Json& e) { m->on_event(e); }});
+    }
+    feed_ = std::make_unique<WatcherFeed>([this](std::function<void()> f) { boost::asio::post(watchers_io_, std::move(f)); },
+                                          std::move(sinks));
+    server_->set_watchers(feed_.get());
   }
   supervisor_->on_mode_change([this](std::string_view mode) { notifier_.status("mode: " + std::string(mode)); });
   loop_ = std::make_unique<ControlLoop>(*supervisor_, board_, config_, sim_clock_, [this] { notifier_.heartbeat(); });
@@ -100,6 +115,14 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
 
 Daemon::~Daemon() {
   loop_->stop();
+  stop_watchers();
+}
+
+void Daemon::stop_watchers() {
+  if (!watchers_thread_.joinable()) return;
+  watchers_work_.reset();
+  watchers_io_.stop();
+  watchers_thread_.join();
 }
 
 void Daemon::attach_store(store::Store& store, std::string world_json) {
@@ -139,6 +162,10 @@ common::Result<void> Daemon::start() {
   }
   server_->start();
   if (bridge_) bridge_->start();
+  if (bridge_ || mqtt_) {
+    watchers_work_.emplace(watchers_io_.get_executor());
+    watchers_thread_ = std::thread([this] { watchers_io_.run(); });
+  }
   loop_->start();
   spdlog::info("obms serving on {}:{} (hal {}, clock {}, {} Hz)", config_.server.listen_host, server_->port(),
                backend_.name, to_string(config_.control.clock), config_.control.rate_hz);
@@ -155,6 +182,7 @@ void Daemon::run(bool handle_signals) {
   }
   notifier_.ready("mode: idle, serving on " + config_.server.listen_host + ":" + std::to_string(server_->port()));
   io_.run();
+  stop_watchers();
 }
 
 void Daemon::request_shutdown(std::string reason) {
@@ -171,11 +199,14 @@ void Daemon::shutdown_now(const std::string& reason) {
   boost::system::error_code ec;
   signals_.cancel(ec);
   // The TCP clients are told and flushed, then the bridge's clients get
-  // their close (the server's last events went to them first), then the
-  // io thread stops.
+  // their close on the watchers' thread (the server's last events were
+  // posted there before it, so they go first), then the io thread stops;
+  // run() joins the watchers' thread.
   server_->shutdown(reason, [this] {
-    if (bridge_) {
-      bridge_->stop([this] { io_.stop(); });
+    if (bridge_ && watchers_thread_.joinable()) {
+      boost::asio::post(watchers_io_, [this] {
+        bridge_->stop([this] { boost::asio::post(io_, [this] { io_.stop(); }); });
+      });
     } else {
       io_.stop();
     }

@@ -3,10 +3,14 @@
 // (or in a test), it owns the clock, blackboard, learner, supervisor, control
 // thread and TCP server. run() serves on the calling thread (the io thread)
 // until SIGTERM/SIGINT or request_shutdown(): then the wheels are zeroed,
-// clients are told, and run() returns.
+// clients are told, and run() returns. The watchers (Foxglove bridge, MQTT
+// publisher) run on a thread of their own, fed by the server through a
+// WatcherFeed, so that they cannot take the TCP clients' time.
 
 #include <memory>
+#include <optional>
 #include <string>
+#include <thread>
 
 #include <boost/asio.hpp>
 
@@ -19,6 +23,7 @@
 #include "obms/modes/registry.hpp"
 #include "obms/net/foxglove_bridge.hpp"
 #include "obms/net/mqtt_publisher.hpp"
+#include "obms/net/watcher_feed.hpp"
 #include "obms/notify.hpp"
 #include "obms/control/recording.hpp"
 #include "obms/net/server.hpp"
@@ -62,6 +67,7 @@ class Daemon {
 
  private:
   void shutdown_now(const std::string& reason);
+  void stop_watchers();  ///< ends and joins the watchers' thread (idempotent)
 
   Config config_;
   Backend backend_;
@@ -72,9 +78,14 @@ class Daemon {
   std::unique_ptr<Learner> learner_;
   std::unique_ptr<Supervisor> supervisor_;
   boost::asio::io_context io_;
+  // Declared before the watchers: their sockets and handlers go first.
+  boost::asio::io_context watchers_io_;
+  std::optional<boost::asio::executor_work_guard<boost::asio::io_context::executor_type>> watchers_work_;
+  std::thread watchers_thread_;
   std::unique_ptr<Server> server_;
   std::unique_ptr<FoxgloveBridge> bridge_;
   std::unique_ptr<MqttPublisher> mqtt_;
+  std::unique_ptr<WatcherFeed> feed_;
   SystemdNotifier notifier_;
   std::unique_ptr<ControlLoop> loop_;
   boost::asio::signal_set signals_;

@@ -9,6 +9,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstring>
 #include <deque>
@@ -33,6 +35,12 @@ namespace {
 constexpr const char* kSubprotocol = "foxglove.websocket.v1";
 constexpr std::uint8_t kMessageDataOpcode = 1;  // server binary opcode: message data
 constexpr std::size_t kExtraControlMessages = 64;  // status/advertise lines queued beyond the data bound
+// Connections beyond [foxglove] max_clients WebSocket clients that may still
+// be served the page (GET /): a full set of watchers never hides it.
+constexpr std::size_t kPageSlots = 4;
+// Statuses sent for one client operation; the rest are summed up in one.
+constexpr std::size_t kStatusesPerOp = 8;
+constexpr std::size_t kChannelSlots = 16;  // channel ids are small (foxglove_channels.hpp)
 
 bool offers_subprotocol(const http::request<http::string_body>& req) {
   const auto header = req[http::field::sec_websocket_protocol];
@@ -76,29 +84,67 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
   }
 
   [[nodiscard]] bool ready() const noexcept { return ready_ && !closing_; }
+  [[nodiscard]] std::uint64_t id() const noexcept { return id_; }
+  /// Upgraded to a WebSocket (it holds one of the max_clients slots).
+  [[nodiscard]] bool upgraded() const noexcept { return upgraded_; }
 
   /// True when some subscription of this client is on `channel`.
   [[nodiscard]] bool subscribes(Channel channel) const noexcept {
-    for (const auto& [sub, ch] : subscriptions_)
-      if (ch == channel) return true;
-    return false;
+    const auto slot = static_cast<std::size_t>(channel);
+    return slot < kChannelSlots && !by_channel_[slot].empty();
   }
 
-  /// A message of `channel`: one binary frame per subscription on it.
-  void send_data(Channel channel, const std::string& payload, std::uint64_t t_ns) {
-    for (const auto& [sub, ch] : subscriptions_) {
-      if (ch != channel) continue;
-      auto frame = std::make_shared<std::string>(13 + payload.size(), '\0');
-      char* p = frame->data();
+  /// A new tick: this client's per-tick allowance starts afresh.
+  void begin_tick() noexcept {
+    tick_messages_ = 0;
+    tick_bytes_ = 0;
+  }
+
+  /// A message of `channel`: one binary frame per subscription on it (the
+  /// payload is shared, each frame has its own 13-byte header), within this
+  /// client's per-tick allowance of messages and bytes.
+  void send_data(Channel channel, const std::shared_ptr<const std::string>& payload, std::uint64_t t_ns) {
+    const auto slot = static_cast<std::size_t>(channel);
+    if (slot >= kChannelSlots) return;
+    for (const std::uint32_t sub : by_channel_[slot]) {
+      if (tick_messages_ >= bridge_.config_.tick_messages_per_client ||
+          tick_bytes_ + payload->size() > bridge_.config_.tick_bytes_per_client) {
+        ++dropped_;
+        ++limited_;
+        if (!limit_told_) {
+          limit_told_ = true;
+          send_text(foxglove::status_text(
+              {1, "message data limited: at most " + std::to_string(bridge_.config_.tick_messages_per_client) +
+                      " messages and " + std::to_string(bridge_.config_.tick_bytes_per_client) +
+                      " bytes per tick per connection ([foxglove] tick_messages_per_client, tick_bytes_per_client); "
+                      "the rest of a tick's data for this connection is dropped"}));
+        }
+        continue;
+      }
+      ++tick_messages_;
+      tick_bytes_ += payload->size();
+      Out out;
+      out.data = payload;
+      out.binary = true;
+      out.droppable = true;
+      out.has_header = true;
+      char* p = out.header.data();
       p[0] = static_cast<char>(kMessageDataOpcode);
       for (int i = 0; i < 4; ++i) p[1 + i] = static_cast<char>((sub >> (8 * i)) & 0xffu);
       for (int i = 0; i < 8; ++i) p[5 + i] = static_cast<char>((t_ns >> (8 * i)) & 0xffu);
-      std::memcpy(p + 13, payload.data(), payload.size());
-      enqueue(Out{std::move(frame), true, true});
+      enqueue(std::move(out));
     }
   }
 
-  void send_text(std::string text) { enqueue(Out{std::make_shared<const std::string>(std::move(text)), false, false}); }
+  /// Data this client missed because the bridge's time for a tick ran out
+  /// before its turn (counted with the queue's losses).
+  void missed_tick() noexcept { ++dropped_; }
+
+  void send_text(std::string text) {
+    Out out;
+    out.data = std::make_shared<const std::string>(std::move(text));
+    enqueue(std::move(out));
+  }
 
   /// The socket closed outright (a client that did not answer the close).
   void abort() {
@@ -127,6 +173,8 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
  private:
   struct Out {
     std::shared_ptr<const std::string> data;
+    std::array<char, 13> header{};  // message data: opcode, subscription id, log time (before data)
+    bool has_header = false;
     bool binary = false;
     bool droppable = false;  // message data: the oldest is lost when the queue is full
   };
@@ -145,8 +193,23 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
                      "obms Foxglove bridge: the WebSocket subprotocol foxglove.websocket.v1 is required\n",
                      req.version());
     }
+    if (bridge_.upgraded_count() >= bridge_.config_.max_clients) {
+      bridge_.log_refusal();
+      return respond(http::status::service_unavailable, "text/plain",
+                     "obms Foxglove bridge: all " + std::to_string(bridge_.config_.max_clients) +
+                         " WebSocket slots are in use ([foxglove] max_clients)\n",
+                     req.version());
+    }
+    upgraded_ = true;
     beast::get_lowest_layer(ws_).expires_never();
-    ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+    // A client that answers no ping for idle_timeout_s (one that neither
+    // reads nor writes) is closed: silent sockets do not keep their slots.
+    websocket::stream_base::timeout timeouts{};
+    timeouts.handshake_timeout = std::chrono::seconds(10);
+    timeouts.idle_timeout = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+        std::chrono::duration<double>(bridge_.config_.idle_timeout_s));
+    timeouts.keep_alive_pings = true;
+    ws_.set_option(timeouts);
     ws_.set_option(websocket::stream_base::decorator([](websocket::response_type& res) {
       res.set(http::field::sec_websocket_protocol, kSubprotocol);
       res.set(http::field::server, "obms");
@@ -200,6 +263,9 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
       if (ec == websocket::error::message_too_big) {
         spdlog::warn("foxglove client {} ({}): a message over {} bytes, closed (1009)", id_, peer_,
                      bridge_.config_.max_message_bytes);
+      } else if (ec == beast::error::timeout) {
+        spdlog::info("foxglove client {} ({}): no answer to a ping for {} s ([foxglove] idle_timeout_s), closed", id_,
+                     peer_, bridge_.config_.idle_timeout_s);
       }
       return finish();
     }
@@ -216,17 +282,51 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
 
   void handle(const std::string& text) {
     const foxglove::ClientOp op = foxglove::parse_client_text(text, bridge_.channels_);
-    for (const auto& st : op.statuses) send_text(foxglove::status_text(st));
-    for (const auto& [sub, channel] : op.subscribe) {
-      if (!subscriptions_.emplace(sub, channel).second) {
-        send_text(foxglove::status_text({2, "subscribe: subscription id " + std::to_string(sub) + " is in use"}));
-        continue;
+    std::vector<foxglove::StatusReply> statuses = op.statuses;
+    const std::size_t per_op = bridge_.config_.max_subscriptions_per_op;
+    const std::size_t per_client = bridge_.config_.max_subscriptions;
+    if (op.subscribe.size() > per_op) {
+      // Refused whole: a client finds out at once, not after half of it.
+      statuses.push_back({2, "subscribe: too many subscriptions in one operation: at most " + std::to_string(per_op) +
+                                 " ([foxglove] max_subscriptions_per_op), got " + std::to_string(op.subscribe.size()) +
+                                 "; none taken"});
+    } else {
+      std::size_t refused = 0;
+      for (const auto& [sub, channel] : op.subscribe) {
+        if (subscriptions_.count(sub) != 0) {
+          statuses.push_back({2, "subscribe: subscription id " + std::to_string(sub) + " is in use"});
+          continue;
+        }
+        if (subscriptions_.size() >= per_client) {
+          ++refused;
+          continue;
+        }
+        subscriptions_.emplace(sub, channel);
+        const auto slot = static_cast<std::size_t>(channel);
+        if (slot < kChannelSlots) by_channel_[slot].push_back(sub);
+        if (channel == Channel::scene) bridge_.last_world_t_ = -1e9;  // the world goes out on the next tick
       }
-      if (channel == Channel::scene) bridge_.last_world_t_ = -1e9;  // the world goes out on the next tick
+      if (refused > 0) {
+        statuses.push_back({2, "subscribe: too many subscriptions: at most " + std::to_string(per_client) +
+                                   " per connection ([foxglove] max_subscriptions); " + std::to_string(refused) +
+                                   " of this operation refused"});
+      }
     }
     for (const auto sub : op.unsubscribe) {
-      if (subscriptions_.erase(sub) == 0)
-        send_text(foxglove::status_text({1, "unsubscribe: no subscription " + std::to_string(sub)}));
+      const auto it = subscriptions_.find(sub);
+      if (it == subscriptions_.end()) {
+        statuses.push_back({1, "unsubscribe: no subscription " + std::to_string(sub)});
+        continue;
+      }
+      const auto slot = static_cast<std::size_t>(it->second);
+      if (slot < kChannelSlots) std::erase(by_channel_[slot], sub);
+      subscriptions_.erase(it);
+    }
+    // One op of many bad entries gets a few statuses, not thousands.
+    for (std::size_t i = 0; i < statuses.size() && i < kStatusesPerOp; ++i) send_text(foxglove::status_text(statuses[i]));
+    if (statuses.size() > kStatusesPerOp) {
+      send_text(foxglove::status_text(
+          {2, "... and " + std::to_string(statuses.size() - kStatusesPerOp) + " more problems in this operation"}));
     }
   }
 
@@ -234,19 +334,19 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
     if (closing_ || !ready_) return;
     const std::size_t limit = bridge_.config_.queue_messages;
     if (out.droppable) {
-      std::size_t data = 0;
-      for (const auto& o : out_) data += o.droppable ? 1 : 0;
-      if (data >= limit) {
-        // The oldest data message not being written goes (a slow client
-        // sees the newest state, late; the control loop never waits).
-        for (auto it = out_.begin() + (writing_ ? 1 : 0); it != out_.end(); ++it) {
+      if (queued_data_ >= limit) {
+        // The oldest queued data message goes (a slow client sees the
+        // newest state, late; the control loop never waits).
+        for (auto it = out_.begin(); it != out_.end(); ++it) {
           if (it->droppable) {
             out_.erase(it);
+            --queued_data_;
             ++dropped_;
             break;
           }
         }
       }
+      ++queued_data_;
     } else if (out_.size() >= limit + kExtraControlMessages) {
       spdlog::warn("foxglove client {} ({}) does not read: closed", id_, peer_);
       closing_ = true;
@@ -260,10 +360,14 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
 
   void write() {
     writing_ = true;
-    const Out& front = out_.front();
-    ws_.binary(front.binary);
-    ws_.async_write(asio::buffer(*front.data), [self = shared_from_this()](beast::error_code ec, std::size_t) {
-      self->out_.pop_front();
+    // The message being written leaves the queue: dropping the oldest never
+    // touches the buffers of a write in flight.
+    in_flight_ = std::move(out_.front());
+    out_.pop_front();
+    if (in_flight_.droppable) --queued_data_;
+    ws_.binary(in_flight_.binary);
+    auto done = [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      self->in_flight_ = Out{};
       if (ec) {
         self->writing_ = false;
         return self->finish();
@@ -278,7 +382,13 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
         return;
       }
       self->write();
-    });
+    };
+    if (in_flight_.has_header) {
+      const std::array<asio::const_buffer, 2> frame{asio::buffer(in_flight_.header), asio::buffer(*in_flight_.data)};
+      ws_.async_write(frame, std::move(done));
+    } else {
+      ws_.async_write(asio::buffer(*in_flight_.data), std::move(done));
+    }
   }
 
   void finish() {
@@ -287,7 +397,10 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
     closing_ = true;
     boost::system::error_code ec;
     beast::get_lowest_layer(ws_).socket().close(ec);
-    if (ready_) spdlog::info("foxglove client {} ({}) disconnected ({} messages dropped)", id_, peer_, dropped_);
+    if (ready_) {
+      spdlog::info("foxglove client {} ({}) disconnected ({} messages dropped, {} of them beyond the per-tick limit)",
+                   id_, peer_, dropped_, limited_);
+    }
     bridge_.remove(id_);
   }
 
@@ -299,7 +412,15 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
   std::optional<http::request_parser<http::string_body>> parser_;
   beast::flat_buffer rbuf_;
   std::map<std::uint32_t, Channel> subscriptions_;
+  std::array<std::vector<std::uint32_t>, kChannelSlots> by_channel_;  ///< subscription ids per channel id
   std::deque<Out> out_;
+  Out in_flight_;
+  std::size_t queued_data_ = 0;  ///< droppable messages in out_
+  std::size_t tick_messages_ = 0;
+  std::size_t tick_bytes_ = 0;
+  bool limit_told_ = false;
+  std::uint64_t limited_ = 0;
+  bool upgraded_ = false;
   bool writing_ = false;
   bool ready_ = false;
   bool closing_ = false;
@@ -315,7 +436,8 @@ FoxgloveBridge::FoxgloveBridge(asio::io_context& io, const FoxgloveConfig& confi
       facts_(std::move(facts)),
       channels_(foxglove::channels(facts_)),
       tick_rate_hz_(tick_rate_hz),
-      acceptor_(io) {
+      acceptor_(io),
+      accept_timer_(io) {
   std::random_device rd;
   session_id_ = std::to_string(rd()) + std::to_string(rd());
 }
@@ -333,14 +455,12 @@ common::Result<void> FoxgloveBridge::listen() {
   if (!ec) acceptor_.bind(ep, ec);
   if (!ec) acceptor_.listen(asio::socket_base::max_listen_connections, ec);
   if (ec) return common::fail("io", "foxglove bridge cannot listen on " + where + ": " + ec.message());
+  const auto bound = acceptor_.local_endpoint(ec);
+  port_ = ec ? 0 : bound.port();
   return {};
 }
 
-std::uint16_t FoxgloveBridge::port() const {
-  boost::system::error_code ec;
-  const auto ep = acceptor_.local_endpoint(ec);
-  return ec ? 0 : ep.port();
-}
+std::uint16_t FoxgloveBridge::port() const { return port_; }
 
 void FoxgloveBridge::start() {
   spdlog::info("foxglove bridge on ws://{}:{} (monitor-only)", config_.listen_host, port());
@@ -349,16 +469,31 @@ void FoxgloveBridge::start() {
 
 void FoxgloveBridge::accept() {
   acceptor_.async_accept([this](boost::system::error_code ec, tcp::socket socket) {
+    if (stopped_ || ec == asio::error::operation_aborted) return;
     if (ec) {
-      if (ec != asio::error::operation_aborted && !stopped_) accept();
+      // Out of descriptors (EMFILE, ENFILE) or buffers: accepting again at
+      // once would fail again at once and spin. Wait a little, log rarely.
+      ++accept_errors_;
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last_accept_log_ >= std::chrono::seconds(10)) {
+        spdlog::warn("foxglove bridge: accept failed: {} ({} failures since the last report); retrying in 100 ms",
+                     ec.message(), accept_errors_);
+        accept_errors_ = 0;
+        last_accept_log_ = now;
+      }
+      accept_timer_.expires_after(std::chrono::milliseconds(100));
+      accept_timer_.async_wait([this](const boost::system::error_code& e) {
+        if (!e && !stopped_) accept();
+      });
       return;
     }
-    if (stopped_) return;
-    if (clients_.size() >= config_.max_clients) {
-      spdlog::warn("foxglove bridge: {} clients already, a new connection is refused", clients_.size());
+    if (clients_.size() >= config_.max_clients + kPageSlots) {
+      log_refusal();
       boost::system::error_code e;
       socket.close(e);
     } else {
+      // Beyond max_clients WebSocket clients a connection may still get the
+      // page; its upgrade is refused (503) in Client::on_request.
       auto c = std::make_shared<Client>(*this, next_id_++, std::move(socket));
       clients_[next_id_ - 1] = c;
       c->start();
@@ -367,10 +502,27 @@ void FoxgloveBridge::accept() {
   });
 }
 
+std::size_t FoxgloveBridge::upgraded_count() const noexcept {
+  std::size_t n = 0;
+  for (const auto& [id, c] : clients_) n += c->upgraded() ? 1 : 0;
+  return n;
+}
+
+void FoxgloveBridge::log_refusal() {
+  ++refusals_;
+  const auto now = std::chrono::steady_clock::now();
+  if (now - last_refusal_log_ < std::chrono::seconds(10)) return;
+  spdlog::warn("foxglove bridge: {} WebSocket clients ([foxglove] max_clients), {} connection(s) refused since the last "
+               "report", upgraded_count(), refusals_);
+  refusals_ = 0;
+  last_refusal_log_ = now;
+}
+
 void FoxgloveBridge::stop(std::function<void()> done, std::chrono::milliseconds grace) {
   stopped_ = true;
   boost::system::error_code ec;
   acceptor_.close(ec);
+  accept_timer_.cancel();
   std::vector<std::shared_ptr<Client>> all;
   for (auto& [id, c] : clients_) all.push_back(c);
   for (auto& c : all) c->close();
@@ -439,10 +591,10 @@ std::string FoxgloveBridge::advertise_text() const {
 
 void FoxgloveBridge::publish(Channel channel, const Json& message, double t_s) {
   if (message.is_null()) return;
-  std::string payload;
+  std::shared_ptr<const std::string> payload;
   for (auto& [id, c] : clients_) {
     if (!c->ready() || !c->subscribes(channel)) continue;
-    if (payload.empty()) payload = message.dump();  // encoded once, for the first subscriber
+    if (!payload) payload = std::make_shared<const std::string>(message.dump());  // encoded once
     c->send_data(channel, payload, foxglove::to_ns(t_s));
   }
 }
@@ -450,7 +602,10 @@ void FoxgloveBridge::publish(Channel channel, const Json& message, double t_s) {
 void FoxgloveBridge::on_tick(const proto::Telemetry& t) {
   last_t_s_ = t.t_s;
   if (clients_.empty()) return;
+  for (auto& [id, c] : clients_) c->begin_tick();
+  // Each wanted channel's message is encoded once for everyone.
   const double tick_period = tick_rate_hz_ > 0.0 ? 1.0 / tick_rate_hz_ : 0.0;
+  std::vector<std::pair<Channel, std::shared_ptr<const std::string>>> messages;
   for (const auto& spec : channels_) {
     if (spec.id == Channel::log) continue;
     bool wanted = false;
@@ -466,7 +621,40 @@ void FoxgloveBridge::on_tick(const proto::Telemetry& t) {
       with_world = true;
       last_world_t_ = t.t_s;
     }
-    publish(spec.id, foxglove::tick_message(spec.id, t, facts_, with_world), t.t_s);
+    const Json m = foxglove::tick_message(spec.id, t, facts_, with_world);
+    if (!m.is_null()) messages.emplace_back(spec.id, std::make_shared<const std::string>(m.dump()));
+  }
+  if (messages.empty()) return;
+  // Client by client, starting after the last one served, until the tick's
+  // time budget is spent; whoever is left misses this tick and is first on
+  // the next one (every client gets its turn, none can take all the time).
+  const std::uint64_t t_ns = foxglove::to_ns(t.t_s);
+  const auto start = std::chrono::steady_clock::now();
+  const auto budget = std::chrono::duration<double, std::milli>(config_.tick_budget_ms);
+  std::vector<std::shared_ptr<Client>> order;
+  order.reserve(clients_.size());
+  for (auto it = clients_.upper_bound(fanout_cursor_); it != clients_.end(); ++it) order.push_back(it->second);
+  for (auto it = clients_.begin(); it != clients_.end() && it->first <= fanout_cursor_; ++it) order.push_back(it->second);
+  std::size_t served = 0;
+  for (const auto& c : order) {
+    if (served > 0 && std::chrono::steady_clock::now() - start > budget) break;
+    ++served;
+    fanout_cursor_ = c->id();
+    if (!c->ready()) continue;
+    for (const auto& [channel, payload] : messages)
+      if (c->subscribes(channel)) c->send_data(channel, payload, t_ns);
+  }
+  if (served < order.size()) {
+    ++budget_exhausted_;
+    for (std::size_t i = served; i < order.size(); ++i) order[i]->missed_tick();
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_budget_log_ >= std::chrono::seconds(10)) {
+      spdlog::warn("foxglove bridge: a tick's fan-out took over {} ms ([foxglove] tick_budget_ms): {} of {} clients "
+                   "wait for the next tick ({} such ticks since the last report)",
+                   config_.tick_budget_ms, order.size() - served, order.size(), budget_exhausted_);
+      budget_exhausted_ = 0;
+      last_budget_log_ = now;
+    }
   }
 }
 

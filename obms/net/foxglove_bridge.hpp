@@ -1,14 +1,22 @@
 #pragma once
 // The Foxglove WebSocket bridge (proto/FOXGLOVE.md): a monitor-only server of
 // the Foxglove WebSocket protocol (subprotocol foxglove.websocket.v1) with
-// Boost.Beast, on the same io thread as the TCP server, fed by it once per
-// tick. It never accepts a command, so it needs no token; binding it beyond
-// loopback shows the robot's telemetry to anyone who can reach the port.
+// Boost.Beast, on the watchers' io thread (not the TCP server's), fed once
+// per tick through a WatcherFeed. It never accepts a command, so it needs no
+// token; binding it beyond loopback shows the robot's telemetry to anyone
+// who can reach the port.
+//
+// Threads: every member function runs on the thread of the io_context given
+// to the constructor (listen(), port() and start() before that thread runs).
 //
 // Like a TCP monitor, each client has a bounded queue that loses its oldest
-// data messages: a client that never reads disturbs no one. A client frame
-// that is not a known JSON operation gets a status message; one larger than
-// [foxglove] max_message_bytes closes that connection (1009).
+// data messages: a client that never reads disturbs no one. What one client
+// can cause is bounded ([foxglove] max_subscriptions, ..._per_op,
+// tick_messages_per_client, tick_bytes_per_client), the fan-out of a tick
+// stops after tick_budget_ms (the clients left go first on the next tick),
+// and a client that answers no ping for idle_timeout_s is closed. A client
+// frame that is not a known JSON operation gets a status message; one larger
+// than [foxglove] max_message_bytes closes that connection (1009).
 //
 // An HTTP GET on the port (not an upgrade) is answered with a short text
 // page; a request without the subprotocol is refused with 400.
@@ -40,7 +48,7 @@ class FoxgloveBridge {
 
   /// Binds [foxglove] listen. Errors name the address.
   [[nodiscard]] common::Result<void> listen();
-  /// The bound port (after listen()).
+  /// The bound port (after listen(); any thread).
   [[nodiscard]] std::uint16_t port() const;
   /// Starts accepting (io thread runs it).
   void start();
@@ -49,9 +57,9 @@ class FoxgloveBridge {
   /// (their sockets are then closed outright).
   void stop(std::function<void()> done = nullptr, std::chrono::milliseconds grace = std::chrono::milliseconds(500));
 
-  /// One control tick's telemetry (io thread).
+  /// One control tick's telemetry (the bridge's thread).
   void on_tick(const proto::Telemetry& t);
-  /// One protocol event, published on /obms/log (io thread).
+  /// One protocol event, published on /obms/log (the bridge's thread).
   void on_event(const proto::Json& event);
 
   /// Clients with a finished WebSocket handshake.
@@ -63,6 +71,8 @@ class FoxgloveBridge {
   friend class Client;
   void accept();
   void remove(std::uint64_t id);
+  [[nodiscard]] std::size_t upgraded_count() const noexcept;  ///< connections holding a WebSocket slot
+  void log_refusal();                                          ///< a refused connection, logged at most every 10 s
   void publish(foxglove::Channel channel, const proto::Json& message, double t_s);
   [[nodiscard]] std::string server_info_text() const;
   [[nodiscard]] std::string advertise_text() const;
@@ -73,6 +83,15 @@ class FoxgloveBridge {
   std::vector<foxglove::ChannelSpec> channels_;
   double tick_rate_hz_;
   boost::asio::ip::tcp::acceptor acceptor_;
+  boost::asio::steady_timer accept_timer_;  ///< the pause after an accept error (EMFILE...)
+  std::uint16_t port_ = 0;
+  std::uint64_t accept_errors_ = 0;
+  std::chrono::steady_clock::time_point last_accept_log_{};
+  std::uint64_t refusals_ = 0;
+  std::chrono::steady_clock::time_point last_refusal_log_{};
+  std::uint64_t fanout_cursor_ = 0;  ///< the last client served by a tick's fan-out
+  std::uint64_t budget_exhausted_ = 0;
+  std::chrono::steady_clock::time_point last_budget_log_{};
   std::map<std::uint64_t, std::shared_ptr<Client>> clients_;
   std::uint64_t next_id_ = 1;
   std::map<foxglove::Channel, double> last_sent_t_;  ///< rate limiting per channel

@@ -15,6 +15,11 @@ using proto::Json;
 namespace {
 
 constexpr std::size_t kMaxInFlight = 64;  // QoS 1 events awaiting PUBACK at once
+// A connection up this long was a success: the backoff starts again from
+// reconnect_min_s. One dropped sooner counts as a failed attempt.
+constexpr auto kHealthyConnection = std::chrono::seconds(10);
+// At most one connection-failure line per this interval (after the first).
+constexpr auto kFailureLogInterval = std::chrono::seconds(30);
 
 std::string hostname() {
   char buf[256] = {};
@@ -78,10 +83,9 @@ common::Result<void> MqttPublisher::start() {
     if (rc != MOSQ_ERR_SUCCESS)
       return common::fail("bad_config", "mqtt.tls_ca_file: cannot use the TLS files: " + std::string(mosquitto_strerror(rc)));
   }
-  // After a first connection libmosquitto's loop reconnects by itself
-  // (with this backoff); before one, run() retries the connect.
-  const auto secs = [](double v) { return static_cast<unsigned>(std::max(1.0, std::round(v))); };
-  mosquitto_reconnect_delay_set(mosq_, secs(config_.reconnect_min_s), secs(config_.reconnect_max_s), true);
+  // run() connects and reconnects itself (not libmosquitto's loop_forever,
+  // whose own backoff restarts at every connection that the broker accepts
+  // and then drops), so the configured backoff holds whatever the failure.
   started_ = true;
   stopping_ = false;
   thread_ = std::thread([this] { run(); });
@@ -91,33 +95,78 @@ common::Result<void> MqttPublisher::start() {
 
 void MqttPublisher::run() {
   double backoff = config_.reconnect_min_s;
-  bool warned = false;
   while (!stopping_) {
+    {
+      std::lock_guard lock(mutex_);
+      connack_ = false;
+      refused_ = false;
+    }
     const int rc = mosquitto_connect(mosq_, config_.broker_host.c_str(), config_.broker_port,
                                      static_cast<int>(std::lround(config_.keepalive_s)));
+    std::string why;
+    Failure kind = Failure::unreachable;
     if (rc == MOSQ_ERR_SUCCESS) {
-      backoff = config_.reconnect_min_s;
-      warned = false;
-      // Returns on a fatal error or at stop(); reconnects after losses itself.
-      const int end = mosquitto_loop_forever(mosq_, -1, 1);
+      // Until the link fails or stop(); publishes from other threads wake it.
+      int end = MOSQ_ERR_SUCCESS;
+      while (!stopping_ && end == MOSQ_ERR_SUCCESS) end = mosquitto_loop(mosq_, -1, 1);
       if (stopping_) break;
+      if (connected_.exchange(false)) disconnects_.fetch_add(1);
       std::lock_guard lock(mutex_);
-      last_error_ = std::string("loop: ") + mosquitto_strerror(end);
+      // A connection that stayed up a while was a success: the backoff
+      // starts again from its least. One accepted and dropped at once
+      // (or answered with garbage) is a failure like any other.
+      if (connack_ && std::chrono::steady_clock::now() - connack_at_ >= kHealthyConnection) {
+        backoff = config_.reconnect_min_s;
+        failures_logged_ = false;  // the loss of a good link is always logged
+      }
+      kind = connack_ ? Failure::lost : Failure::dropped;
+      if (!refused_) last_error_ = std::string(connack_ ? "lost: " : "connect: ") + mosquitto_strerror(end);
+      why = last_error_;
     } else {
-      const std::string why = rc == MOSQ_ERR_ERRNO ? std::string(std::strerror(errno)) : mosquitto_strerror(rc);
-      {
-        std::lock_guard lock(mutex_);
-        last_error_ = "connect: " + why;
-      }
-      if (!warned) {
-        spdlog::warn("mqtt: broker {} not reachable ({}), retrying every {}-{} s", broker_text(config_), why,
-                     config_.reconnect_min_s, config_.reconnect_max_s);
-        warned = true;
-      }
+      why = rc == MOSQ_ERR_ERRNO ? std::string(std::strerror(errno)) : mosquitto_strerror(rc);
+      std::lock_guard lock(mutex_);
+      last_error_ = "connect: " + why;
     }
+    report_failure(why, kind, backoff);
     std::unique_lock lock(mutex_);
     wake_.wait_for(lock, std::chrono::duration<double>(backoff), [this] { return stopping_.load(); });
     backoff = std::min(2.0 * backoff, config_.reconnect_max_s);
+  }
+}
+
+void MqttPublisher::report_failure(const std::string& why, Failure kind, double delay_s) {
+  // A broker that fails every few seconds must not fill the journal: the
+  // first failure is logged, then at most one line per kFailureLogInterval
+  // with the count of those not logged.
+  std::uint64_t unlogged = 0;
+  bool refused = false;
+  {
+    std::lock_guard lock(mutex_);
+    refused = refused_;
+    const auto now = std::chrono::steady_clock::now();
+    if (failures_logged_ && now - last_failure_log_ < kFailureLogInterval) {
+      ++failures_unlogged_;
+      return;
+    }
+    failures_logged_ = true;
+    last_failure_log_ = now;
+    unlogged = failures_unlogged_;
+    failures_unlogged_ = 0;
+  }
+  const auto colon = why.find(": ");
+  const std::string detail = colon == std::string::npos ? why : why.substr(colon + 2);
+  const std::string more = unlogged > 0 ? " (" + std::to_string(unlogged) + " failures not logged since the last report)" : "";
+  if (refused) {
+    spdlog::error("mqtt: broker {} refused the connection: {} (check [mqtt] username/password_file); retrying in {:.1f} s{}",
+                  broker_text(config_), detail, delay_s, more);
+  } else if (kind == Failure::lost) {
+    spdlog::warn("mqtt: lost the broker {} ({}), reconnecting in {:.1f} s{}", broker_text(config_), detail, delay_s, more);
+  } else if (kind == Failure::dropped) {
+    spdlog::warn("mqtt: broker {} closed the connection before accepting it ({}), retrying in {:.1f} s{}",
+                 broker_text(config_), detail, delay_s, more);
+  } else {
+    spdlog::warn("mqtt: broker {} not reachable ({}), retrying in {:.1f} s (backoff {}-{} s){}", broker_text(config_), detail,
+                 delay_s, config_.reconnect_min_s, config_.reconnect_max_s, more);
   }
 }
 
@@ -137,7 +186,7 @@ void MqttPublisher::stop() {
     }
   }
   stopping_ = true;
-  mosquitto_disconnect(mosq_);  // ends loop_forever
+  mosquitto_disconnect(mosq_);  // ends the network loop
   wake_.notify_all();
   if (thread_.joinable()) thread_.join();
 }
@@ -146,19 +195,18 @@ void MqttPublisher::on_connect_cb(mosquitto*, void* self, int rc) {
   auto* p = static_cast<MqttPublisher*>(self);
   if (rc != 0) {
     // The broker answered and refused (bad credentials, not authorised...):
-    // retried with backoff, obms runs on.
-    {
-      std::lock_guard lock(p->mutex_);
-      p->last_error_ = std::string("refused: ") + mosquitto_connack_string(rc);
-    }
-    spdlog::error("mqtt: broker {} refused the connection: {} (check [mqtt] username/password_file); retrying",
-                  broker_text(p->config_), mosquitto_connack_string(rc));
+    // run() logs it and retries with backoff, obms runs on.
+    std::lock_guard lock(p->mutex_);
+    p->refused_ = true;
+    p->last_error_ = std::string("refused: ") + mosquitto_connack_string(rc);
     return;
   }
   p->connected_ = true;
   p->connects_.fetch_add(1);
   {
     std::lock_guard lock(p->mutex_);
+    p->connack_ = true;
+    p->connack_at_ = std::chrono::steady_clock::now();
     p->last_error_.clear();
     p->in_flight_ = 0;  // the library resends its own unacknowledged messages
   }
@@ -172,11 +220,10 @@ void MqttPublisher::on_disconnect_cb(mosquitto*, void* self, int rc) {
   const bool was = p->connected_.exchange(false);
   if (rc == 0) return;  // our own disconnect at stop()
   p->disconnects_.fetch_add(was ? 1 : 0);
-  if (was) {  // (after a refusal the refusal's reason is the one to keep)
+  if (was) {  // (after a refusal the refusal's reason is the one to keep); run() logs it
     std::lock_guard lock(p->mutex_);
     p->last_error_ = std::string("lost: ") + mosquitto_strerror(rc);
   }
-  if (was) spdlog::warn("mqtt: lost the broker {} ({}), reconnecting with backoff", broker_text(p->config_), mosquitto_strerror(rc));
 }
 
 void MqttPublisher::on_publish_cb(mosquitto*, void* self, int) {

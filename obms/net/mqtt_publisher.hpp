@@ -4,9 +4,11 @@
 // offline), telemetry (QoS 0, decimated) and events (QoS 1, kept in a
 // bounded queue while the broker is away).
 //
-// Threads: the io thread calls on_tick()/on_event() (from the TCP server,
-// once per tick and per event); libmosquitto's own network thread connects,
-// reconnects with exponential backoff and runs the callbacks. Nothing here
+// Threads: the watchers' thread calls on_tick()/on_event() (handed over by
+// the TCP server through a WatcherFeed, once per tick and per event); the
+// publisher's own network thread connects, reconnects with exponential
+// backoff (whatever the failure: unreachable, refused, dropped, garbage)
+// and runs libmosquitto's callbacks. Nothing here
 // is on the control thread's path: a slow or absent broker changes nothing
 // in the control loop. Control never goes through the broker.
 
@@ -45,9 +47,9 @@ class MqttPublisher {
   /// disconnects and stops the network thread.
   void stop();
 
-  /// One tick's telemetry (io thread).
+  /// One tick's telemetry (one thread at a time: the watchers').
   void on_tick(const proto::Telemetry& t);
-  /// One protocol event (io thread).
+  /// One protocol event (any thread).
   void on_event(const proto::Json& event);
 
   /// The robot's name in topics (config or hostname).
@@ -59,7 +61,9 @@ class MqttPublisher {
   static void on_connect_cb(mosquitto*, void* self, int rc);
   static void on_disconnect_cb(mosquitto*, void* self, int rc);
   static void on_publish_cb(mosquitto*, void* self, int mid);
-  void run();                               ///< the network thread: connect (retried), then libmosquitto's loop
+  enum class Failure { unreachable, dropped, lost };  ///< no TCP link; dropped before CONNACK; lost after it
+  void run();                               ///< the network thread: connect, loop, back off, again
+  void report_failure(const std::string& why, Failure kind, double delay_s);  ///< rate-limited log
   void pump_events();                       ///< moves queued events to the library while connected (any thread)
   void publish_status();                    ///< io thread or connect callback
   [[nodiscard]] std::string topic(const char* leaf) const;
@@ -82,6 +86,12 @@ class MqttPublisher {
   proto::Json status_;                      ///< the last status content (without time)
   std::string status_text_;
   std::chrono::steady_clock::time_point status_sent_{};
+  bool connack_ = false;                    ///< this connection was accepted (CONNACK 0)
+  bool refused_ = false;                    ///< this connection was refused (CONNACK != 0)
+  std::chrono::steady_clock::time_point connack_at_{};
+  bool failures_logged_ = false;            ///< a failure was logged (at last_failure_log_)
+  std::chrono::steady_clock::time_point last_failure_log_{};
+  std::uint64_t failures_unlogged_ = 0;
   double last_telemetry_t_ = -1e9;
   double tick_period_s_ = 0.05;
 };

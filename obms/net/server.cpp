@@ -3,8 +3,8 @@
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 
 #include "obms/net/server.hpp"
-#include "obms/net/foxglove_bridge.hpp"
 #include "obms/net/mqtt_publisher.hpp"
+#include "obms/net/watcher_feed.hpp"
 #include "obms/net/request_decoder.hpp"
 #include "obms/net/session.hpp"
 #include "obms/net/telemetry_encoder.hpp"
@@ -150,8 +150,7 @@ void Server::set_holder(std::uint64_t id, const char* reason) {
 }
 
 void Server::broadcast(const Json& message) {
-  if (bridge_ != nullptr) bridge_->on_event(message);
-  if (mqtt_ != nullptr) mqtt_->on_event(message);
+  if (watchers_ != nullptr) watchers_->event(message);  // a copy posted to the watchers' thread
   auto line = std::make_shared<const std::string>(proto::encode(message));
   for (auto& [id, s] : sessions_) {
     if (s->phase_ == Session::Phase::ready) s->send(line, false);
@@ -365,8 +364,7 @@ void Server::on_wake() {
   // bridge, the broker), and one encoding shared by every TCP client with
   // nothing dropped.
   const proto::Telemetry telemetry = telemetry_of(snap_, holder_info(), static_cast<bool>(store_status_));
-  if (bridge_ != nullptr) bridge_->on_tick(telemetry);
-  if (mqtt_ != nullptr) mqtt_->on_tick(telemetry);
+  if (watchers_ != nullptr) watchers_->tick(telemetry);  // a copy posted to the watchers' thread
 
   std::string prefix;
   std::shared_ptr<const std::string> common_line;

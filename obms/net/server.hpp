@@ -42,8 +42,8 @@ struct ServerInfo {
 
 class Session;
 class ModeRegistry;
-class FoxgloveBridge;
 class MqttPublisher;
+class WatcherFeed;
 
 class Server {
  public:
@@ -68,10 +68,12 @@ class Server {
   void set_store_status(std::function<proto::Json()> f) { store_status_ = std::move(f); }
   /// status.loop (the control loop's timekeeping, PROTOCOL.md section 7); null when unset.
   void set_loop_status(std::function<proto::Json()> f) { loop_status_ = std::move(f); }
-  /// Every tick's telemetry and every broadcast event also go to this bridge
-  /// (io thread; it outlives the server's use of it). Before start().
-  void set_bridge(FoxgloveBridge* bridge) { bridge_ = bridge; }
-  /// The same for the fleet broker's publisher; status.mqtt reports it. Before start().
+  /// Every tick's telemetry and every broadcast event are also handed to
+  /// the watchers (the Foxglove bridge, the MQTT publisher) through this
+  /// feed, which posts copies to their own thread and never waits (it
+  /// outlives the server's use of it). Before start().
+  void set_watchers(WatcherFeed* feed) { watchers_ = feed; }
+  /// The fleet broker's publisher, for status.mqtt (thread-safe). Before start().
   void set_mqtt(MqttPublisher* mqtt) { mqtt_ = mqtt; }
   /// The mode names welcome announces (before start()).
   void set_modes(const ModeRegistry& modes);
@@ -132,7 +134,7 @@ class Server {
   std::function<proto::Json()> store_status_;
   std::function<proto::Json()> loop_status_;
   std::unique_ptr<asio::steady_timer> shutdown_timer_;
-  FoxgloveBridge* bridge_ = nullptr;
+  WatcherFeed* watchers_ = nullptr;
   MqttPublisher* mqtt_ = nullptr;
   asio::steady_timer holder_timer_{io_};  ///< due when the lease holder becomes silent
 };
