@@ -59,7 +59,7 @@ struct FoxgloveConfig {
   std::size_t max_subscriptions_per_op = 256;   ///< entries in one subscribe; a larger one is refused whole (status)
   std::size_t tick_messages_per_client = 64;    ///< data messages per tick per connection; the rest of the tick's are dropped
   std::size_t tick_bytes_per_client = 262144;   ///< data bytes per tick per connection; the rest of the tick's are dropped
-  double tick_budget_ms = 10.0;                 ///< [ms] fan-out time per tick; clients left over go first next tick
+  double tick_budget_ms = 10.0;                 ///< [ms] fan-out CPU time per tick; clients left over go first next tick
   double idle_timeout_s = 30.0;                 ///< [s] a client that answers no ping for this long is closed
 };
 

@@ -16,6 +16,8 @@
 #include <deque>
 #include <random>
 
+#include <time.h>
+
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
@@ -56,6 +58,13 @@ bool offers_subprotocol(const http::request<http::string_body>& req) {
     pos = comma + 1;
   }
   return false;
+}
+
+// CPU time of the calling thread [ms].
+double thread_cpu_ms() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
 }
 
 }  // namespace
@@ -398,8 +407,8 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
     boost::system::error_code ec;
     beast::get_lowest_layer(ws_).socket().close(ec);
     if (ready_) {
-      spdlog::info("foxglove client {} ({}) disconnected ({} messages dropped, {} of them beyond the per-tick limit)",
-                   id_, peer_, dropped_, limited_);
+      spdlog::info("foxglove client {} ({}) disconnected ({} messages dropped){}", id_, peer_, dropped_,
+                   limited_ > 0 ? ", " + std::to_string(limited_) + " of them at the per-tick limit" : std::string());
     }
     bridge_.remove(id_);
   }
@@ -629,15 +638,17 @@ void FoxgloveBridge::on_tick(const proto::Telemetry& t) {
   // time budget is spent; whoever is left misses this tick and is first on
   // the next one (every client gets its turn, none can take all the time).
   const std::uint64_t t_ns = foxglove::to_ns(t.t_s);
-  const auto start = std::chrono::steady_clock::now();
-  const auto budget = std::chrono::duration<double, std::milli>(config_.tick_budget_ms);
+  // The bridge's own CPU time, not wall time: a thread preempted by others
+  // on a busy machine has not spent the budget.
+  const double start_ms = thread_cpu_ms();
+  const double budget_ms = config_.tick_budget_ms;
   std::vector<std::shared_ptr<Client>> order;
   order.reserve(clients_.size());
   for (auto it = clients_.upper_bound(fanout_cursor_); it != clients_.end(); ++it) order.push_back(it->second);
   for (auto it = clients_.begin(); it != clients_.end() && it->first <= fanout_cursor_; ++it) order.push_back(it->second);
   std::size_t served = 0;
   for (const auto& c : order) {
-    if (served > 0 && std::chrono::steady_clock::now() - start > budget) break;
+    if (served > 0 && thread_cpu_ms() - start_ms > budget_ms) break;
     ++served;
     fanout_cursor_ = c->id();
     if (!c->ready()) continue;
@@ -649,7 +660,7 @@ void FoxgloveBridge::on_tick(const proto::Telemetry& t) {
     for (std::size_t i = served; i < order.size(); ++i) order[i]->missed_tick();
     const auto now = std::chrono::steady_clock::now();
     if (now - last_budget_log_ >= std::chrono::seconds(10)) {
-      spdlog::warn("foxglove bridge: a tick's fan-out took over {} ms ([foxglove] tick_budget_ms): {} of {} clients "
+      spdlog::warn("foxglove bridge: a tick's fan-out took over {} ms of CPU ([foxglove] tick_budget_ms): {} of {} clients "
                    "wait for the next tick ({} such ticks since the last report)",
                    config_.tick_budget_ms, order.size() - served, order.size(), budget_exhausted_);
       budget_exhausted_ = 0;

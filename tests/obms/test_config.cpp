@@ -185,6 +185,61 @@ TEST(ObmsConfig, FoxgloveBridgeValuesAreCheckedNamingTheKey) {
   EXPECT_NE(error_of("[foxglove]\nenabled = 1\n").find("foxglove"), std::string::npos);
 }
 
+// What one watcher may make the bridge do (issue 27): read, and bounded.
+TEST(ObmsConfig, FoxgloveLimitsAreReadAndChecked) {
+  auto d = parse_config("", "obms.toml");
+  ASSERT_TRUE(d);
+  EXPECT_EQ(d->foxglove.max_subscriptions, 256u);
+  EXPECT_EQ(d->foxglove.max_subscriptions_per_op, 256u);
+  EXPECT_EQ(d->foxglove.tick_messages_per_client, 64u);
+  EXPECT_EQ(d->foxglove.tick_bytes_per_client, 262144u);
+  EXPECT_EQ(d->foxglove.tick_budget_ms, 10.0);
+  EXPECT_EQ(d->foxglove.idle_timeout_s, 30.0);
+  auto c = parse_config("[foxglove]\nmax_subscriptions = 8\nmax_subscriptions_per_op = 4\ntick_messages_per_client = 2\n"
+                        "tick_bytes_per_client = 8192\ntick_budget_ms = 2.5\nidle_timeout_s = 1.0\n",
+                        "obms.toml");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_EQ(c->foxglove.max_subscriptions, 8u);
+  EXPECT_EQ(c->foxglove.max_subscriptions_per_op, 4u);
+  EXPECT_EQ(c->foxglove.tick_messages_per_client, 2u);
+  EXPECT_EQ(c->foxglove.tick_bytes_per_client, 8192u);
+  EXPECT_EQ(c->foxglove.tick_budget_ms, 2.5);
+  EXPECT_EQ(c->foxglove.idle_timeout_s, 1.0);
+  EXPECT_TRUE(validate(*c));
+  EXPECT_EQ(invalid_of("[foxglove]\nmax_subscriptions = 0\n"), "obms.toml: foxglove.max_subscriptions: must be in [1, 65536]");
+  EXPECT_NE(invalid_of("[foxglove]\nmax_subscriptions_per_op = 70000\n").find("foxglove.max_subscriptions_per_op"),
+            std::string::npos);
+  EXPECT_NE(invalid_of("[foxglove]\ntick_messages_per_client = 0\n").find("foxglove.tick_messages_per_client"),
+            std::string::npos);
+  EXPECT_NE(invalid_of("[foxglove]\ntick_bytes_per_client = 100\n").find("foxglove.tick_bytes_per_client"),
+            std::string::npos);
+  EXPECT_EQ(invalid_of("[foxglove]\ntick_budget_ms = 0.0\n"), "obms.toml: foxglove.tick_budget_ms: must be in [0.1, 1000] ms");
+  EXPECT_NE(invalid_of("[foxglove]\nidle_timeout_s = 0.1\n").find("foxglove.idle_timeout_s"), std::string::npos);
+}
+
+// MQTT strings (topic levels, client id, user name) with a control
+// character or invalid UTF-8 used to fail later as "cannot create a client
+// (libmosquitto)"; now the configuration names the key and the problem.
+TEST(ObmsConfig, MqttStringsMustBeUtf8WithoutControlCharacters) {
+  EXPECT_EQ(invalid_of("[mqtt]\nname = \"r\\tx\"\n"),
+            "obms.toml: mqtt.name: must not contain control characters (U+0009 at offset 1)");
+  EXPECT_EQ(invalid_of("[mqtt]\ntopic_prefix = \"fleet\\u0000\"\n"),
+            "obms.toml: mqtt.topic_prefix: must not contain control characters (U+0000 at offset 5)");
+  EXPECT_EQ(invalid_of("[mqtt]\nusername = \"a\\u0085\"\n"),
+            "obms.toml: mqtt.username: must not contain control characters (U+0085 at offset 1)");
+  // Invalid UTF-8 cannot be written in TOML; `--name` (or any caller) can.
+  auto c = parse_config("", "obms.toml");
+  ASSERT_TRUE(c);
+  for (const char* bad : {"\xff", "r\xc3", "\xc0\xafx", "\xed\xa0\x80"}) {
+    c->mqtt.name = bad;
+    auto v = validate(*c);
+    ASSERT_FALSE(v) << "accepted: " << bad;
+    EXPECT_NE(v.error().message.find("mqtt.name: is not valid UTF-8 (byte 0x"), std::string::npos) << v.error().message;
+  }
+  c->mqtt.name = "robot-\xc3\xa9t\xc3\xa9";  // UTF-8 beyond ASCII is fine
+  EXPECT_TRUE(validate(*c));
+}
+
 TEST(ObmsConfig, MqttIsOffByDefaultAndRead) {
   auto d = parse_config("", "obms.toml");
   ASSERT_TRUE(d);
