@@ -8,7 +8,7 @@
 const { execFile } = require("child_process");
 const interop = require("../support/interop");
 
-const { check, fail, finish, sleep } = interop;
+const { check, fail, finish, sleep, until } = interop;
 const fs = require("fs");
 const http = require("http");
 const os = require("os");
@@ -137,6 +137,9 @@ async function main() {
       if (tickShown === null) early.push(text(dom, "link"));
     }
     check(tickShown !== null, `the page shows live telemetry (tick ${tickShown && tickShown[1]}; earlier tries: ${JSON.stringify(early)})`);
+    // The bridge runs on its own thread: the page may show a tick a moment
+    // before the TCP monitor's line for it has been read here.
+    if (tickShown) await until(() => mon.byTick.has(Number(tickShown[1])), 2000);
     const t = tickShown && mon.byTick.get(Number(tickShown[1]));
     check(Boolean(t), "that tick is one TCP telemetry also carried");
     if (t) {
