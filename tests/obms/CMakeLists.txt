@@ -1,4 +1,4 @@
-obms_test(test_obms_unit SOURCES test_supervisor.cpp test_config.cpp test_control_loop.cpp test_realtime.cpp DEPS obms_daemon obms_hal THREADED)
+obms_test(test_obms_unit SOURCES test_supervisor.cpp test_config.cpp test_control_loop.cpp test_realtime.cpp test_watcher_feed.cpp DEPS obms_daemon obms_hal THREADED)
 obms_test(test_obms_lockstep SOURCES test_lockstep.cpp DEPS obms_daemon obms_proto THREADED)
 obms_test(test_obms_server SOURCES test_server.cpp DEPS obms_daemon obms_proto THREADED)
 obms_test(test_obms_service SOURCES test_service.cpp DEPS obms_proto THREADED)
