@@ -301,6 +301,11 @@ async function main() {
     await sleep(200);
     check(code === 0, `obms exits 0 on SIGTERM (${code})`);
     check(bad.closed !== null, "bridge clients are closed at shutdown");
+    // The bridge has its own thread: the server's last event still reaches
+    // its clients before their close (1001, going away).
+    const shutdownLogs = got("/obms/log").filter((m) => m.json.name === "obms.shutdown");
+    check(shutdownLogs.length === 1 && fox.closed !== null && fox.closed.code === 1001,
+          `the shutdown event reaches /obms/log, then the close 1001 (${shutdownLogs.length} event(s), close ${fox.closed && fox.closed.code})`);
     mon.sock.destroy();
   } catch (e) {
     fail(e.message);
