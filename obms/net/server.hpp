@@ -47,8 +47,8 @@ struct ServerInfo {
 };
 
 class ModeRegistry;
-class FoxgloveBridge;
 class MqttPublisher;
+class WatcherFeed;
 
 /// The TCP side of the communication level, after Asio's http server: the
 /// acceptor and the control loop's wake-up are here, and each concern has
@@ -83,10 +83,12 @@ class Server final : public SessionHost {
   void set_store_status(std::function<proto::Json()> f) { store_status_ = std::move(f); }
   /// status.loop (the control loop's timekeeping, PROTOCOL.md section 7); null when unset.
   void set_loop_status(std::function<proto::Json()> f) { loop_status_ = std::move(f); }
-  /// Every tick's telemetry and every broadcast event also go to this bridge
-  /// (it outlives the server's use of it). Before start().
-  void set_bridge(FoxgloveBridge* bridge) { bridge_ = bridge; }
-  /// The same for the fleet broker's publisher; status.mqtt reports it. Before start().
+  /// Every tick's telemetry and every broadcast event are also handed to
+  /// the watchers (the Foxglove bridge, the MQTT publisher) through this
+  /// feed, which posts copies to their own thread and never waits (it
+  /// outlives the server's use of it). Before start().
+  void set_watchers(WatcherFeed* feed) { watchers_ = feed; }
+  /// The fleet broker's publisher, for status.mqtt (thread-safe). Before start().
   void set_mqtt(MqttPublisher* mqtt) { mqtt_ = mqtt; }
   /// The mode names welcome announces (before start()).
   void set_modes(const ModeRegistry& modes);
@@ -162,7 +164,7 @@ class Server final : public SessionHost {
   std::function<proto::Json()> store_status_;
   std::function<proto::Json()> loop_status_;
   std::unique_ptr<asio::steady_timer> shutdown_timer_;
-  FoxgloveBridge* bridge_ = nullptr;
+  WatcherFeed* watchers_ = nullptr;
   MqttPublisher* mqtt_ = nullptr;
   asio::steady_timer holder_timer_{io_};  ///< due when the lease holder becomes silent
   asio::steady_timer accept_timer_{io_};  ///< backing off after accept errors
