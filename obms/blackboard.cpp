@@ -21,6 +21,20 @@ const char* to_string(ModeReason r) noexcept {
   return "unknown";
 }
 
+proto::Json model_json(const Snapshot& n, std::string_view preset, const proto::Json& compass_reference) {
+  return proto::Json{{"units", n.units},
+                     {"inputs", n.network_inputs},
+                     {"outputs", 2},
+                     {"observations", n.observations},
+                     {"samples_used", n.samples_used},
+                     {"kept_samples", n.kept_samples},
+                     {"preset", preset},
+                     {"mirror", n.mirror},
+                     {"input_kind", n.input_kind.view()},
+                     {"compass_reference", compass_reference},
+                     {"name", n.model_name.empty() ? proto::Json(nullptr) : proto::Json(n.model_name.view())}};
+}
+
 proto::Json teaching_json(const Snapshot& s) {
   const auto& t = s.teaching;
   return proto::Json{{"perturb_turn", t.perturb_turn},

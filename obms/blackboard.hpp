@@ -80,7 +80,7 @@ struct Snapshot {
   std::uint64_t kept_samples = 0;         ///< samples kept for model_consolidate
   bool mirror = false;                    ///< each observation is also learned mirrored
   FixedString<16> input_kind;             ///< "sonar" or "sonar+compass" (Learner::input_kind)
-  FixedString<128> model_name;            ///< last saved/loaded model name
+  FixedString<129> model_name;            ///< last saved/loaded model name (at most 128 bytes)
   std::uint64_t lockstep_client = 0;      ///< client id lock-stepping the loop, 0 = none
   /// The lease epoch the control thread has applied (operator-lost rule
   /// and all): a new holder's requests wait for it (obms/net/session.hpp).
@@ -116,6 +116,12 @@ struct Snapshot {
 /// events (PROTOCOL.md section 7): settings, sigma/bound in rad/s, and whether
 /// a perturbation was added on the last tick.
 [[nodiscard]] proto::Json teaching_json(const Snapshot& s);
+
+/// The model object (PROTOCOL.md section 7: model_info's result, status.model,
+/// and the replies of the model requests) of a snapshot: one builder, so the
+/// two places that show it cannot drift apart. `preset` is [learning.ran]
+/// preset, `compass_reference` its compass_reference_json().
+[[nodiscard]] proto::Json model_json(const Snapshot& s, std::string_view preset, const proto::Json& compass_reference);
 
 /// The operator's side, written by io, read by control.
 struct OperatorInput {

@@ -115,7 +115,7 @@ class Supervisor {
   Outcome run(const SimReseedCmd& c);
   void complete(Completion& c);
   void answer(const ReplyTo& to, const common::Result<proto::Json>& result);
-  [[nodiscard]] proto::Json model_object() const;
+  [[nodiscard]] proto::Json model_object();
 
   void enter_safety(SafetyState state, ModeReason reason, std::string_view fault) noexcept;
   void operator_lost() noexcept;

@@ -341,18 +341,10 @@ void Supervisor::complete(Completion& completion) {
              completion);
 }
 
-Json Supervisor::model_object() const {
-  return Json{{"units", learner_.units()},
-              {"inputs", learner_.network_inputs()},
-              {"outputs", 2},
-              {"observations", learner_.observations()},
-              {"samples_used", learner_.samples_used()},
-              {"kept_samples", learner_.model().network.kept_samples()},
-              {"preset", config_.learning.preset},
-              {"mirror", learner_.model().mirror.enabled()},
-              {"input_kind", learner_.input_kind()},
-              {"compass_reference", compass_reference_json(config_.learning)},
-              {"name", model_name_.empty() ? Json(nullptr) : Json(model_name_)}};
+Json Supervisor::model_object() {
+  // From the snapshot, refreshed first: the object status.model shows.
+  refresh_snapshot_state();
+  return model_json(snapshot_, config_.learning.preset, compass_reference_json(config_.learning));
 }
 
 }  // namespace obms

@@ -621,9 +621,8 @@ void FoxgloveBridge::on_tick(const proto::Telemetry& t) {
     for (auto& [id, c] : clients_) wanted = wanted || (c->ready() && c->subscribes(spec.id));
     if (!wanted) continue;
     if (config_.rate_hz > 0.0) {
-      auto& last = last_sent_t_[spec.id];
-      if (t.t_s - last < 1.0 / config_.rate_hz - 0.5 * tick_period) continue;
-      last = t.t_s;
+      auto& decimator = decimators_.try_emplace(spec.id, config_.rate_hz, tick_period).first->second;
+      if (!decimator.take(t.t_s)) continue;
     }
     bool with_world = false;
     if (spec.id == Channel::scene && t.t_s - last_world_t_ >= 1.0) {

@@ -32,6 +32,7 @@
 
 #include "common/result.hpp"
 #include "obms/config.hpp"
+#include "obms/net/fanout.hpp"
 #include "obms/net/foxglove_channels.hpp"
 #include "proto/messages.hpp"
 
@@ -94,7 +95,7 @@ class FoxgloveBridge {
   std::chrono::steady_clock::time_point last_budget_log_{};
   std::map<std::uint64_t, std::shared_ptr<Client>> clients_;
   std::uint64_t next_id_ = 1;
-  std::map<foxglove::Channel, double> last_sent_t_;  ///< rate limiting per channel
+  std::map<foxglove::Channel, RateDecimator> decimators_;  ///< [foxglove] rate_hz per channel
   double last_world_t_ = -1e9;                       ///< the scene's world entity goes out once a second
   double last_t_s_ = 0.0;                            ///< the latest tick's time (events are stamped with it)
   std::string session_id_;

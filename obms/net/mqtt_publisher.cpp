@@ -43,7 +43,7 @@ MqttPublisher::MqttPublisher(const MqttConfig& config, Json facts, double tick_r
     : config_(config),
       facts_(std::move(facts)),
       name_(config.name.empty() ? hostname() : config.name),
-      tick_period_s_(tick_rate_hz > 0.0 ? 1.0 / tick_rate_hz : 0.0) {
+      telemetry_decimator_(config.telemetry_rate_hz, tick_rate_hz > 0.0 ? 1.0 / tick_rate_hz : 0.0) {
   static LibraryInit init;  // once per process, torn down at exit
 }
 
@@ -291,9 +291,7 @@ void MqttPublisher::on_tick(const proto::Telemetry& t) {
   if (changed || due) publish_status();
 
   if (config_.telemetry_rate_hz <= 0.0) return;
-  // Half a tick of slack: ticks jitter, and 5 Hz of a 20 Hz loop is every 4th.
-  if (t.t_s - last_telemetry_t_ < 1.0 / config_.telemetry_rate_hz - 0.5 * tick_period_s_) return;
-  last_telemetry_t_ = t.t_s;
+  if (!telemetry_decimator_.take(t.t_s)) return;
   if (!connected_) {
     telemetry_dropped_.fetch_add(1);  // not worth keeping: the next one is newer
     return;

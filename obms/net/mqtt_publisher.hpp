@@ -23,6 +23,7 @@
 
 #include "common/result.hpp"
 #include "obms/config.hpp"
+#include "obms/net/fanout.hpp"
 #include "proto/codec.hpp"
 #include "proto/messages.hpp"
 
@@ -92,8 +93,7 @@ class MqttPublisher {
   bool failures_logged_ = false;            ///< a failure was logged (at last_failure_log_)
   std::chrono::steady_clock::time_point last_failure_log_{};
   std::uint64_t failures_unlogged_ = 0;
-  double last_telemetry_t_ = -1e9;
-  double tick_period_s_ = 0.05;
+  RateDecimator telemetry_decimator_;  ///< [mqtt] telemetry_rate_hz out of the control rate
 };
 
 }  // namespace obms

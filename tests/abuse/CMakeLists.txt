@@ -9,9 +9,13 @@
 # their failure is reported as xfail and does not fail the test.
 # Take an attack off the list once its fix is merged (the run then prints
 # XPASS for it); the test then fails if the attack hurts obms again.
-set(OBMS_ABUSE_EXPECT_FAIL "accept-flood,pre-hello-flood,token-matrix,name-injection,silent-websocket"
+# All of them are fixed (issue 27): the list is empty, so every attack must pass.
+set(OBMS_ABUSE_EXPECT_FAIL ""
     CACHE STRING "abuse attacks expected to fail (comma-separated; empty = all must pass)")
+# bridge-flood: scripts/bench-bridge-flood's attacker (60 WebSocket clients x
+# 10,000 subscriptions that never read) against the campaign's obms.
 add_test(NAME abuse_short
          COMMAND ${PROJECT_SOURCE_DIR}/scripts/abuse --short --build ${CMAKE_BINARY_DIR} --obms $<TARGET_FILE:obms>
-                 --expect-fail "${OBMS_ABUSE_EXPECT_FAIL}")
+                 --expect-fail "${OBMS_ABUSE_EXPECT_FAIL}"
+                 --bridge-flood-cmd "${PROJECT_SOURCE_DIR}/scripts/bench-bridge-flood --attacker $OBMS_ABUSE_FOXGLOVE_PORT 60 10000")
 set_tests_properties(abuse_short PROPERTIES LABELS "abuse" TIMEOUT 300 RUN_SERIAL TRUE)
