@@ -61,7 +61,10 @@ common::Result<void> ClientDriveLink::check(bool& restart_from_neutral) {
       return common::fail("lease_lost", "the operator lease was taken" + by + "; the drive ended");
     }
     if (const auto* mode = std::get_if<proto::ModeEvent>(&*typed)) {
-      if (event->seq <= mode_news_after_) continue;  // before the reply that set the mode: history
+      // Sent before the reply that set the mode: history, unless it is a
+      // stop (obms may fold "teleop, then estop" into one event sent before
+      // that reply; an estop before set_mode would have refused it).
+      if (event->seq <= mode_news_after_ && mode->mode != "estop" && mode->mode != "fault") continue;
       if (!client_.welcome().takes_drive(mode->mode)) {
         std::string hint;
         if (mode->mode == "estop" || mode->mode == "fault") hint = "; run: rcss reset";

@@ -14,6 +14,7 @@
 #include <boost/asio/post.hpp>
 #include <spdlog/spdlog.h>
 #include <fcntl.h>
+#include <poll.h>
 #include <sys/eventfd.h>
 #include <unistd.h>
 
@@ -30,6 +31,8 @@ namespace {
 constexpr std::chrono::milliseconds kAcceptBackoffMin{50};
 constexpr std::chrono::milliseconds kAcceptBackoffMax{1000};
 constexpr std::chrono::seconds kAcceptErrorLogEvery{10};
+
+constexpr std::chrono::milliseconds kEvictMinAge{250};
 
 int open_reserve_fd() noexcept { return ::open("/dev/null", O_RDONLY | O_CLOEXEC); }
 }  // namespace
@@ -69,6 +72,10 @@ common::Result<void> Server::listen() {
   if (!ec) acceptor_.set_option(asio::ip::tcp::acceptor::reuse_address(true), ec);
   if (!ec) acceptor_.bind(ep, ec);
   if (!ec) acceptor_.listen(asio::socket_base::max_listen_connections, ec);
+  // Synchronous accepts (shedding a waiting connection when out of
+  // descriptors) must never block the io thread; Asio's own async_accept
+  // works either way.
+  if (!ec) acceptor_.non_blocking(true, ec);
   if (ec) return common::fail("io", "cannot listen on " + where + ": " + ec.message());
   return {};
 }
@@ -112,6 +119,8 @@ void Server::accept() {
       return;
     }
     accept_backoff_ = std::chrono::milliseconds(0);
+    // Lost to another thread's open() while it was lent out: take it back.
+    if (reserve_fd_ < 0) reserve_fd_ = open_reserve_fd();
     const auto timeout = handshake_timeout();
     auto admitted = sessions_.admit(*this, std::move(socket), 1.0 / config_.control.rate_hz);
     auto& s = admitted.session;
@@ -136,12 +145,15 @@ void Server::accept_failed(const boost::system::error_code& ec) {
     accept_errors_logged_ = accept_errors_;
     accept_error_logged_at_ = now;
   }
-  const bool out_of_fds = ec == asio::error::no_descriptors || ec.value() == ENFILE || ec.value() == ENOBUFS ||
-                          ec.value() == ENOMEM;
-  if (out_of_fds) {
-    // A descriptor held by a connection that never said hello is worth less
-    // than one for whoever waits in the backlog (perhaps the operator).
-    if (sessions_.evict_oldest_unauthenticated()) {
+  const bool out_of_process_fds = ec == asio::error::no_descriptors;  // EMFILE: this process's limit
+  const bool out_of_fds = out_of_process_fds || ec.value() == ENFILE || ec.value() == ENOBUFS || ec.value() == ENOMEM;
+  // Only when someone waits in the backlog (Linux reports EMFILE with
+  // nobody waiting too): then a descriptor held by a connection that never
+  // said hello is worth less than one for the newcomer, perhaps the
+  // operator. Connections younger than kEvictMinAge are spared, so an
+  // operator who has just connected is not closed before its hello is read.
+  if (out_of_fds && backlog_waiting()) {
+    if (out_of_process_fds && sessions_.evict_oldest_unauthenticated(kEvictMinAge)) {
       accept();
       return;
     }
@@ -153,7 +165,7 @@ void Server::accept_failed(const boost::system::error_code& ec) {
       reserve_fd_ = -1;
       boost::system::error_code e2;
       asio::ip::tcp::socket shed(io_);
-      acceptor_.accept(shed, e2);
+      acceptor_.accept(shed, e2);  // non-blocking acceptor: would_block when the connection went
       if (!e2) shed.close(e2);
       reserve_fd_ = open_reserve_fd();
     }
@@ -165,6 +177,11 @@ void Server::accept_failed(const boost::system::error_code& ec) {
   });
 }
 
+bool Server::backlog_waiting() {
+  pollfd p{acceptor_.native_handle(), POLLIN, 0};
+  return ::poll(&p, 1, 0) > 0 && (p.revents & POLLIN) != 0;
+}
+
 void Server::read_wake() {
   wake_.async_read_some(asio::buffer(&wake_buffer_, sizeof wake_buffer_),
                         [this](const boost::system::error_code& ec, std::size_t) {
@@ -173,8 +190,6 @@ void Server::read_wake() {
                           read_wake();
                         });
 }
-
-bool Server::answered_on_io(std::string_view type) const { return RequestRouter::answered_on_io(type); }
 
 void Server::on_closed(std::uint64_t id) {
   auto gone = sessions_.remove(id);
@@ -256,6 +271,15 @@ Json Server::status_object() const {
 
 void Server::handle_request(const std::shared_ptr<Session>& s, const proto::Message& m) {
   Routed routed = router_.route(m, Asker{s->role(), lease_.held_by(s->id()), s->name()});
+  // In the order sent (PROTOCOL.md section 2): what the io thread would
+  // answer at once, a refusal included, waits while the same client's
+  // earlier requests are still being carried out; it is routed again then
+  // (the lease may have changed meanwhile). Commands queue behind them on
+  // the blackboard in order anyway.
+  if (s->busy() && !std::holds_alternative<Command>(routed)) {
+    s->hold(m);
+    return;
+  }
   if (auto* refused = std::get_if<RouteError>(&routed)) {
     s->send_json(proto::make_error(m.id, refused->code, refused->message));
     return;
@@ -306,6 +330,9 @@ void Server::answer(Session& s, const proto::Message& m, const StepRequest& r) {
                                             std::to_string(snap_.tick));
   }
   board_.ack_tick(s.id(), r.tick);
+  // What this client sends next waits until the tick runs: a drive after
+  // the step is for the tick after it, deterministically.
+  if (snap_.lockstep_client == s.id() && r.tick == snap_.tick) s.await_tick(r.tick + 1);
   if (m.id) s.send_json(proto::make_reply(*m.id, Json{{"tick", r.tick}}));
 }
 
@@ -362,7 +389,10 @@ void Server::on_wake() {
   // Every session, not only the holder: one that held the lease for an
   // epoch the control thread skipped over (two takeovers between its
   // looks) waits no longer either.
-  sessions_.for_each([&](Session& s) { s.lease_applied(snap_.lease_epoch); });
+  sessions_.for_each([&](Session& s) {
+    s.lease_applied(snap_.lease_epoch);
+    s.tick_done(snap_.tick, snap_.lockstep_client == s.id());
+  });
   for (auto& reply : board_.take_replies()) {
     if (reply.client_id == 0) {
       if (reply.send) broadcast(reply.message);  // an event for everyone (recording)

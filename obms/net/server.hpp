@@ -98,7 +98,6 @@ class Server final : public SessionHost {
   // SessionHost
   void on_message(const std::shared_ptr<Session>& s, proto::Message m) override;
   void on_closed(std::uint64_t id) override;
-  [[nodiscard]] bool answered_on_io(std::string_view type) const override;
   [[nodiscard]] bool stopping() const override { return shutting_down_; }
   [[nodiscard]] common::Duration link_now() const override { return link_clock_.now(); }
 
@@ -106,6 +105,8 @@ class Server final : public SessionHost {
   void accept();
   /// accept() failed with `ec`: free a descriptor or back off, then accept again.
   void accept_failed(const boost::system::error_code& ec);
+  /// A connection waits in the listen backlog (poll, no wait).
+  [[nodiscard]] bool backlog_waiting();
   void read_wake();
   void on_wake();
   void handle_hello(const std::shared_ptr<Session>& s, const proto::Message& m);

@@ -72,8 +72,12 @@ bool Session::telemetry_due(double t_s, bool every_tick) noexcept {
 }
 
 void Session::hear_unread_bytes() {
+  // Only bytes that came since the last look: a dead link's last bytes,
+  // unread behind a paused session, must not keep its lease for ever.
   boost::system::error_code ec;
-  if (socket_.available(ec) > 0 && !ec) heard_at_ = host_.link_now();
+  const std::size_t waiting = socket_.available(ec);
+  if (!ec && waiting > unread_bytes_seen_) heard_at_ = host_.link_now();
+  unread_bytes_seen_ = ec ? 0 : waiting;
 }
 
 void Session::send(std::shared_ptr<const std::string> line, bool droppable) {
@@ -180,6 +184,17 @@ bool Session::must_pause() const noexcept {
   return in_flight() >= config_.max_requests_in_flight || (waiting_ && loop_busy());
 }
 
+void Session::hold(proto::Message m) {
+  waiting_ = std::move(m);
+  paused_ = true;  // process_input() stops after the line that is being handled
+}
+
+void Session::tick_done(std::uint64_t tick, bool stepping) {
+  if (awaited_tick_ == 0 || (stepping && tick < awaited_tick_)) return;
+  awaited_tick_ = 0;
+  resume_if_paused();
+}
+
 void Session::lease_applied(std::uint64_t epoch) {
   if (awaited_epoch_ == 0 || epoch < awaited_epoch_) return;
   awaited_epoch_ = 0;
@@ -206,10 +221,6 @@ void Session::process_input() {
     auto m = proto::decode(*line);
     if (!m) {
       send_json(proto::make_error(std::nullopt, m.error().code, m.error().message));
-      continue;
-    }
-    if (phase_ == Phase::ready && loop_busy() && host_.answered_on_io(m->type)) {
-      waiting_ = std::move(*m);  // after the loop's answers (ordering)
       continue;
     }
     host_.on_message(shared_from_this(), std::move(*m));

@@ -44,9 +44,6 @@ class SessionHost {
   virtual void on_message(const std::shared_ptr<Session>& s, proto::Message m) = 0;
   /// `id`'s socket is closed: forget it (called once, deferred).
   virtual void on_closed(std::uint64_t id) = 0;
-  /// Whether a request of this type is answered by the io thread, and so
-  /// must wait for the same client's requests pending on the control loop.
-  [[nodiscard]] virtual bool answered_on_io(std::string_view type) const = 0;
   /// The daemon is stopping: closing sessions do not linger.
   [[nodiscard]] virtual bool stopping() const = 0;
   /// Real time for the link (transit delay, silence), even under lock-step.
@@ -96,6 +93,8 @@ class Session : public std::enable_shared_from_this<Session> {
   /// The peer's address alone (no port): unauthenticated connections are counted per address.
   [[nodiscard]] const std::string& peer_address() const noexcept { return peer_address_; }
   [[nodiscard]] Phase phase() const noexcept { return phase_; }
+  /// When the connection was accepted (steady clock).
+  [[nodiscard]] std::chrono::steady_clock::time_point connected_at() const noexcept { return connected_at_; }
   [[nodiscard]] bool ready() const noexcept { return phase_ == Phase::ready; }
   /// Not yet welcomed and not closing: counts against the pre-handshake caps.
   [[nodiscard]] bool unauthenticated() const noexcept { return phase_ == Phase::hello || phase_ == Phase::auth; }
@@ -118,6 +117,19 @@ class Session : public std::enable_shared_from_this<Session> {
   void await_lease_epoch(std::uint64_t epoch) noexcept { awaited_epoch_ = epoch; }
   /// The control thread has applied lease epochs up to `epoch`.
   void lease_applied(std::uint64_t epoch);
+  /// This client lock-steps the loop and released tick `tick` with a step:
+  /// what it sends next waits until that tick has run (PROTOCOL.md section
+  /// 10: what is sent after a step takes effect from the tick after it).
+  void await_tick(std::uint64_t tick) noexcept { awaited_tick_ = tick; }
+  /// Tick `tick` is done; `stepping`: this client still lock-steps the loop
+  /// (when it no longer does, nothing it waits for is coming).
+  void tick_done(std::uint64_t tick, bool stepping);
+  /// Whether the same client's earlier requests are still being carried
+  /// out (loop requests unanswered, its new lease or its step not applied
+  /// yet): a request that would be answered at once must wait (hold()).
+  [[nodiscard]] bool busy() const noexcept { return loop_busy(); }
+  /// Keeps `m` to be handled again once busy() is false; reading pauses.
+  void hold(proto::Message m);
 
   // --- telemetry
   /// subscribe: telemetry at `rate_hz` from the next tick on.
@@ -168,6 +180,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::string peer_;
   std::string peer_address_;
   Phase phase_ = Phase::hello;
+  std::chrono::steady_clock::time_point connected_at_ = std::chrono::steady_clock::now();
   proto::Role role_ = proto::Role::monitor;
   std::string name_;
   bool takeover_ = false;
@@ -186,7 +199,11 @@ class Session : public std::enable_shared_from_this<Session> {
   bool draining_ = false;       // closing: input is read and discarded until EOF
   std::size_t loop_pending_ = 0;  // requests the control loop has not answered yet
   std::uint64_t awaited_epoch_ = 0;  // the lease epoch this client waits to see applied, 0 = none
-  [[nodiscard]] bool loop_busy() const noexcept { return loop_pending_ > 0 || awaited_epoch_ != 0; }
+  std::uint64_t awaited_tick_ = 0;   // the tick this client's step released, until it has run; 0 = none
+  std::size_t unread_bytes_seen_ = 0;  // what hear_unread_bytes() found waiting last time
+  [[nodiscard]] bool loop_busy() const noexcept {
+    return loop_pending_ > 0 || awaited_epoch_ != 0 || awaited_tick_ != 0;
+  }
 };
 
 }  // namespace obms

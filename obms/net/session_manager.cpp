@@ -48,17 +48,22 @@ SessionManager::Admitted SessionManager::admit(SessionHost& host, Session::tcp::
   }
   // Closing sessions still hold a slot until they are gone; a room full of
   // welcomed and closing clients refuses the newcomer.
-  const bool full = sessions_.size() >= config_.max_clients && !evict_oldest_unauthenticated();
+  // Sessions already closing (one just evicted above included) are on
+  // their way out and do not count, so one newcomer closes at most one.
+  std::size_t live = 0;
+  for (const auto& [id, s] : sessions_) live += s->phase() == Session::Phase::closing ? 0 : 1;
+  const bool full = live >= config_.max_clients && !evict_oldest_unauthenticated();
   const std::uint64_t id = next_id_++;
   auto s = std::make_shared<Session>(host, config_, std::move(socket), id, tick_period_s);
   sessions_.emplace(id, s);
   return Admitted{std::move(s), full};
 }
 
-bool SessionManager::evict_oldest_unauthenticated() {
+bool SessionManager::evict_oldest_unauthenticated(std::chrono::steady_clock::duration min_age) {
+  const auto now = std::chrono::steady_clock::now();
   std::vector<PendingConnection> pending;
   for (const auto& [id, s] : sessions_) {
-    if (s->unauthenticated()) pending.push_back({id, s->peer_address()});
+    if (s->unauthenticated() && now - s->connected_at() >= min_age) pending.push_back({id, s->peer_address()});
   }
   if (pending.empty()) return false;
   // Zero caps: the choice is the oldest of the address with the most.

@@ -47,9 +47,10 @@ class SessionManager {
     bool full = false;
   };
   [[nodiscard]] Admitted admit(SessionHost& host, Session::tcp::socket socket, double tick_period_s);
-  /// Closes the oldest unfinished connection, if any (to free a file
-  /// descriptor when accept() runs out of them); true when one was closed.
-  bool evict_oldest_unauthenticated();
+  /// Closes the oldest unfinished connection at least `min_age` old, if any
+  /// (to free a file descriptor when accept() runs out of them, or a slot
+  /// when the room is full); true when one was closed.
+  bool evict_oldest_unauthenticated(std::chrono::steady_clock::duration min_age = {});
   /// Forgets `id`; the session (kept alive for the caller), or null.
   std::shared_ptr<Session> remove(std::uint64_t id);
 

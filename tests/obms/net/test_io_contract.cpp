@@ -251,5 +251,101 @@ TEST(ListenVerdict, NoTokenAtAllFallsBackToLoopback) {
   ::close(fd);
 }
 
+
+// Review of issue 26: a drive sent after `step` is for the tick after the
+// one the step released (PROTOCOL.md section 10), every time.
+TEST(IoContract, ADriveAfterTheStepTakesEffectOneTickLater) {
+  RunningDaemon d(testing::sim_lockstep_config(11));
+  auto c = d.connect(proto::Role::control, "stepper");
+  ASSERT_TRUE(c) << c.error().message;
+  auto& cl = **c;
+  ASSERT_TRUE(cl.set_mode("teleop"));
+  auto ls = cl.request("lockstep", {{"enable", true}});
+  ASSERT_TRUE(ls);
+  std::uint64_t tick = (*ls)["tick"].get<std::uint64_t>();
+  std::uint64_t seq = 1;
+  ASSERT_TRUE(cl.send("drive", {{"seq", seq++}, {"left", 0.0}, {"right", 0.0}}));
+  double wanted = 0.0;
+  for (int round = 0; round < 30; ++round) {
+    const double next = round % 2 == 0 ? 1.0 : 0.5;
+    // step first, then the drive: the drive must not reach tick + 1.
+    const std::string batch = Json{{"type", "step"}, {"tick", tick}}.dump() + "\n" +
+                              Json{{"type", "drive"}, {"seq", seq++}, {"left", next}, {"right", next}}.dump();
+    ASSERT_TRUE(cl.send_raw(batch));
+    auto t = cl.telemetry_after(tick, 5s);
+    ASSERT_TRUE(t) << "round " << round;
+    tick = t->tick;
+    ASSERT_TRUE(t->operator_cmd_rad_s) << "round " << round;
+    EXPECT_DOUBLE_EQ((*t->operator_cmd_rad_s)[0], wanted) << "round " << round << ": a drive sent after the step ran early";
+    wanted = next;
+  }
+}
+
+/// A line-level client: what the server sends, in the order it sends it.
+class RawLines {
+ public:
+  explicit RawLines(std::uint16_t port) : fd_(raw_connect(port)) {}
+  ~RawLines() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  RawLines(const RawLines&) = delete;
+  RawLines& operator=(const RawLines&) = delete;
+  bool send(const std::string& text) {
+    const std::string line = text + "\n";
+    return fd_ >= 0 && ::write(fd_, line.data(), line.size()) == static_cast<ssize_t>(line.size());
+  }
+  /// The next line that is not telemetry or an event.
+  std::optional<Json> next_answer() {
+    for (;;) {
+      auto line = next_line();
+      if (!line) return std::nullopt;
+      Json j = Json::parse(*line, nullptr, false);
+      if (j.is_object() && j.value("type", "") != "telemetry" && j.value("type", "") != "event") return j;
+    }
+  }
+
+ private:
+  std::optional<std::string> next_line() {
+    for (;;) {
+      const auto nl = buffer_.find('\n');
+      if (nl != std::string::npos) {
+        std::string line = buffer_.substr(0, nl);
+        buffer_.erase(0, nl + 1);
+        return line;
+      }
+      char chunk[4096];
+      timeval tv{5, 0};
+      ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+      const ssize_t n = ::read(fd_, chunk, sizeof chunk);
+      if (n <= 0) return std::nullopt;
+      buffer_.append(chunk, static_cast<std::size_t>(n));
+    }
+  }
+  int fd_;
+  std::string buffer_;
+};
+
+// Review of issue 26: a refusal the io thread could send at once still
+// comes after the replies to the requests before it (PROTOCOL.md section 2).
+TEST(IoContract, ARefusalDoesNotOvertakeEarlierReplies) {
+  RunningDaemon d(testing::fake_config());
+  RawLines raw(d.port());
+  ASSERT_TRUE(raw.send(Json{{"type", "hello"}, {"version", 1}, {"role", "control"}, {"name", "raw"}}.dump()));
+  auto welcome = raw.next_answer();
+  ASSERT_TRUE(welcome);
+  ASSERT_EQ((*welcome)["type"], "welcome") << welcome->dump();
+  for (int round = 0; round < 20; ++round) {
+    const int first = 100 + 3 * round;
+    ASSERT_TRUE(raw.send(Json{{"type", "set_learning"}, {"id", first}, {"on", round % 2 == 0}}.dump() + "\n" +
+                         Json{{"type", "set_mode"}, {"id", first + 1}, {"mode", 5}}.dump() + "\n" +
+                         Json{{"type", "fly"}, {"id", first + 2}}.dump()));
+    for (int k = 0; k < 3; ++k) {
+      auto a = raw.next_answer();
+      ASSERT_TRUE(a) << "round " << round;
+      EXPECT_EQ((*a)["id"], first + k) << "round " << round << ": " << a->dump();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace obms
