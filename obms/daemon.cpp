@@ -13,6 +13,12 @@
 
 namespace obms {
 
+std::string listen_refusal(const Config& config) {
+  return config.source + ": [auth] control_token is not set while [server] listen is " + config.server.listen_host +
+         ", beyond loopback, and [auth] monitor_token is set: anyone who reaches the port could take the operator "
+         "lease and drive the robot. Set [auth] control_token (or control_token_file), or listen on 127.0.0.1";
+}
+
 bool is_loopback_host(const std::string& h) {
   boost::system::error_code ec;
   const auto a = boost::asio::ip::make_address(h, ec);
@@ -154,11 +160,7 @@ void Daemon::attach_store(store::Store& store, std::string world_json) {
 
 common::Result<void> Daemon::start() {
   if (listen_verdict(config_) == ListenVerdict::refuse) {
-    return common::fail("bad_config",
-                        config_.source + ": [auth] control_token is not set while [server] listen is " +
-                            config_.server.listen_host + ", beyond loopback, and [auth] monitor_token is set: anyone "
-                            "who reaches the port could take the operator lease and drive the robot. Set [auth] "
-                            "control_token (or control_token_file), or listen on 127.0.0.1");
+    return common::fail("bad_config", listen_refusal(config_));
   }
   // A mirror that this robot's sensors cannot support is a start-up error,
   // not a silently unmirrored teaching session.

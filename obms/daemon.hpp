@@ -41,6 +41,8 @@ enum class ListenVerdict : std::uint8_t {
 };
 /// Decides for `config` ([server] listen_host, [auth] tokens). Pure.
 [[nodiscard]] ListenVerdict listen_verdict(const Config& config);
+/// Why obms refuses to start under ListenVerdict::refuse (names the file and keys).
+[[nodiscard]] std::string listen_refusal(const Config& config);
 /// Whether `host` (an address or "localhost") is a loopback address.
 [[nodiscard]] bool is_loopback_host(const std::string& host);
 

@@ -97,6 +97,12 @@ int run(int argc, char** argv) {
     spdlog::error("{}", r.error().message);
     return 2;
   }
+  // Before the database or the robot is touched (Daemon::start checks it
+  // again for in-process users).
+  if (obms::listen_verdict(config) == obms::ListenVerdict::refuse) {
+    spdlog::error("{}", obms::listen_refusal(config));
+    return 2;
+  }
 
   auto backend = obms::make_backend(config);
   if (!backend) {

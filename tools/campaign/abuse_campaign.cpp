@@ -39,8 +39,7 @@
 //   token-matrix      {no token, monitor_token only, control_token only, both}
 //                     x {listen 127.0.0.1, listen 0.0.0.0}, eight obms starts.
 //                     Each cell: does obms start, where does it serve, did it
-//                     warn; the "other address" (the first non-127/8 IPv4
-//                     address of this machine, else 127.0.0.2 - reachable only
+//                     warn; the "other address" (127.0.0.2, reachable only
 //                     when obms binds 0.0.0.0) is probed with a control hello
 //                     without token; on 127.0.0.1 a control hello without
 //                     token answered with a wrong HMAC when challenged, and one
@@ -89,7 +88,6 @@
 #pragma GCC diagnostic ignored "-Wnull-dereference"
 
 #include <arpa/inet.h>
-#include <ifaddrs.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
@@ -1004,23 +1002,13 @@ class BridgeFlood final : public Attack {
 
 // ---------------------------------------------------------------- token matrix
 
-/// The first IPv4 address of this machine outside 127/8, else 127.0.0.2 (which
-/// reaches obms only when it binds 0.0.0.0).
-std::string other_address() {
-  ifaddrs* list = nullptr;
-  std::string found;
-  if (::getifaddrs(&list) == 0) {
-    for (ifaddrs* i = list; i != nullptr && found.empty(); i = i->ifa_next) {
-      if (i->ifa_addr == nullptr || i->ifa_addr->sa_family != AF_INET) continue;
-      const auto* a = reinterpret_cast<const sockaddr_in*>(i->ifa_addr);
-      if ((ntohl(a->sin_addr.s_addr) >> 24) == 127) continue;
-      char buf[INET_ADDRSTRLEN];
-      if (::inet_ntop(AF_INET, &a->sin_addr, buf, sizeof buf) != nullptr) found = buf;
-    }
-    ::freeifaddrs(list);
-  }
-  return found.empty() ? "127.0.0.2" : found;
-}
+/// The "other address" a client beyond 127.0.0.1 comes from: 127.0.0.2. It
+/// reaches obms only when obms binds 0.0.0.0, and obms decides what a
+/// tokenless control client may do by its listen address, not by the
+/// peer's, so this exercises the same rule as a remote host would. Campaign
+/// traffic stays on loopback (127.0.0.0/8): the machine's own interface
+/// addresses are not used as targets.
+std::string other_address() { return "127.0.0.2"; }
 
 /// A control hello without token at host:port: "welcome", "challenge",
 /// "error:<code>" or "unreachable: ...".
