@@ -13,7 +13,7 @@ namespace {
 
 using testing::Harness;
 
-constexpr std::uint64_t kOperator = 7;
+constexpr std::uint64_t kSafetyOperator = 7;
 
 TEST(SafetyState, WireNamesReadBackToTheirState) {
   EXPECT_EQ(to_string(SafetyState::estop), "estop");
@@ -51,9 +51,9 @@ TEST(SafetyState, TheSnapshotCarriesTheStateAndTheActiveModesFlags) {
   EXPECT_EQ(s.safety, SafetyState::normal);
   EXPECT_EQ(s.mode_flags, (ModeFlags{DrivePolicy::none, false, false}));
 
-  h.board.set_lease(kOperator);
+  h.board.set_lease(kSafetyOperator);
   h.tick();
-  ASSERT_EQ(h.request(kOperator, "set_mode", {{"mode", "teleop"}})["type"], "reply");
+  ASSERT_EQ(h.request(kSafetyOperator, "set_mode", {{"mode", "teleop"}})["type"], "reply");
   h.tick();
   EXPECT_EQ(s.safety, SafetyState::normal);
   EXPECT_EQ(s.mode_flags, (ModeFlags{DrivePolicy::operator_drives, true, true}));
@@ -71,7 +71,7 @@ TEST(SafetyState, TheSnapshotCarriesTheStateAndTheActiveModesFlags) {
   h.robot.next_frame.bumper_bits = 0;
   h.tick();
   EXPECT_EQ(s.safety, SafetyState::estop);  // latched until reset
-  EXPECT_EQ(h.request(kOperator, "reset")["result"]["mode"], "idle");
+  EXPECT_EQ(h.request(kSafetyOperator, "reset")["result"]["mode"], "idle");
   h.tick();
   EXPECT_EQ(s.safety, SafetyState::normal);
 
@@ -101,13 +101,13 @@ TEST(SafetyState, TheMachinesFlagsAreTheActiveModesUnlessStopped) {
 
 TEST(SafetyState, SetModeRefusesTheSafetyStatesByName) {
   Harness h;
-  h.board.set_lease(kOperator);
+  h.board.set_lease(kSafetyOperator);
   h.tick();
   for (const char* state : {"estop", "fault"}) {
-    const auto reply = h.request(kOperator, "set_mode", {{"mode", state}});
+    const auto reply = h.request(kSafetyOperator, "set_mode", {{"mode", state}});
     EXPECT_EQ(reply["error"]["code"], "illegal_transition") << state;
   }
-  EXPECT_EQ(h.request(kOperator, "estop")["result"]["mode"], "estop");
+  EXPECT_EQ(h.request(kSafetyOperator, "estop")["result"]["mode"], "estop");
 }
 
 // --- The neutral latch (PROTOCOL.md section 6).
@@ -115,7 +115,7 @@ TEST(SafetyState, SetModeRefusesTheSafetyStatesByName) {
 OperatorInput input_on(std::uint64_t epoch, std::uint64_t seq, std::optional<std::uint64_t> neutral_seq) {
   OperatorInput in;
   in.lease_epoch = epoch;
-  in.holder = kOperator;
+  in.holder = kSafetyOperator;
   in.has_command = true;
   in.seq = seq;
   in.neutral_seen = neutral_seq.has_value();
@@ -164,13 +164,13 @@ TEST(NeutralLatch, TheBlackboardAndTheGateDecideAlike) {
   };
   for (std::size_t i = 0; i < scripts.size(); ++i) {
     Harness h;
-    h.board.set_lease(kOperator);
+    h.board.set_lease(kSafetyOperator);
     h.tick();
-    ASSERT_EQ(h.request(kOperator, "set_mode", {{"mode", "teleop"}})["type"], "reply");
+    ASSERT_EQ(h.request(kSafetyOperator, "set_mode", {{"mode", "teleop"}})["type"], "reply");
     h.tick();
     std::uint64_t seq = 0;
     for (const Step& c : scripts[i]) {
-      const DriveVerdict v = h.post(kOperator, ++seq, c.l, c.r);
+      const DriveVerdict v = h.post(kSafetyOperator, ++seq, c.l, c.r);
       h.tick();
       const bool applied = h.supervisor->snapshot().last_applied_seq == seq;
       EXPECT_EQ(v == DriveVerdict::accepted, applied) << "script " << i << " seq " << seq;
