@@ -181,7 +181,7 @@ void Session::read() {
 }
 
 bool Session::must_pause() const noexcept {
-  return in_flight() >= config_.max_requests_in_flight || (waiting_ && loop_busy());
+  return in_flight() >= config_.max_requests_in_flight || (waiting_ && busy());
 }
 
 void Session::hold(proto::Message m) {

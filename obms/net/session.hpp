@@ -10,10 +10,11 @@
 // that never reads over send_queue_hard_max (PROTOCOL.md section 2).
 //
 // A client's requests take effect in the order sent (PROTOCOL.md section 2,
-// "Order"): while one of its requests is with the control loop, a request
-// the io thread answers itself (drive, step, status, ...) waits for it, so
-// `set_mode teleop` then `drive` is never judged against the old mode, and a
-// `step` never overtakes the requests before it.
+// "Order"): while the session is busy() (requests with the control loop,
+// its new lease or its step not applied yet), the server hold()s what it
+// would answer at once (drive, step, status, a refusal ...), so `set_mode
+// teleop` then `drive` is never judged against the old mode, and a `step`
+// never overtakes the requests before it.
 //
 // The session knows nothing of the lease, the robot or the other clients:
 // what it reads goes to its SessionHost (the server), which decides.
@@ -127,7 +128,9 @@ class Session : public std::enable_shared_from_this<Session> {
   /// Whether the same client's earlier requests are still being carried
   /// out (loop requests unanswered, its new lease or its step not applied
   /// yet): a request that would be answered at once must wait (hold()).
-  [[nodiscard]] bool busy() const noexcept { return loop_busy(); }
+  [[nodiscard]] bool busy() const noexcept {
+    return loop_pending_ > 0 || awaited_epoch_ != 0 || awaited_tick_ != 0;
+  }
   /// Keeps `m` to be handled again once busy() is false; reading pauses.
   void hold(proto::Message m);
 
@@ -201,9 +204,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::uint64_t awaited_epoch_ = 0;  // the lease epoch this client waits to see applied, 0 = none
   std::uint64_t awaited_tick_ = 0;   // the tick this client's step released, until it has run; 0 = none
   std::size_t unread_bytes_seen_ = 0;  // what hear_unread_bytes() found waiting last time
-  [[nodiscard]] bool loop_busy() const noexcept {
-    return loop_pending_ > 0 || awaited_epoch_ != 0 || awaited_tick_ != 0;
-  }
+
 };
 
 }  // namespace obms

@@ -34,14 +34,20 @@ std::optional<std::uint64_t> choose_eviction(std::span<const PendingConnection> 
   return oldest_of(worst);
 }
 
+std::vector<PendingConnection> SessionManager::unfinished(std::chrono::steady_clock::duration min_age) const {
+  const auto now = std::chrono::steady_clock::now();
+  std::vector<PendingConnection> pending;
+  for (const auto& [id, s] : sessions_) {
+    if (s->unauthenticated() && now - s->connected_at() >= min_age) pending.push_back({id, s->peer_address()});
+  }
+  return pending;
+}
+
 SessionManager::Admitted SessionManager::admit(SessionHost& host, Session::tcp::socket socket, double tick_period_s) {
   boost::system::error_code ec;
   const auto ep = socket.remote_endpoint(ec);
   const std::string address = ec ? std::string("?") : ep.address().to_string();
-  std::vector<PendingConnection> pending;
-  for (const auto& [id, s] : sessions_) {
-    if (s->unauthenticated()) pending.push_back({id, s->peer_address()});
-  }
+  const auto pending = unfinished({});
   if (auto victim = choose_eviction(pending, address, config_.max_unauthenticated,
                                     config_.max_unauthenticated_per_address)) {
     evict(*victim, "too many unfinished handshakes");
@@ -60,11 +66,7 @@ SessionManager::Admitted SessionManager::admit(SessionHost& host, Session::tcp::
 }
 
 bool SessionManager::evict_oldest_unauthenticated(std::chrono::steady_clock::duration min_age) {
-  const auto now = std::chrono::steady_clock::now();
-  std::vector<PendingConnection> pending;
-  for (const auto& [id, s] : sessions_) {
-    if (s->unauthenticated() && now - s->connected_at() >= min_age) pending.push_back({id, s->peer_address()});
-  }
+  const auto pending = unfinished(min_age);
   if (pending.empty()) return false;
   // Zero caps: the choice is the oldest of the address with the most.
   const auto victim = choose_eviction(pending, "", 0, 0);

@@ -16,6 +16,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "obms/config.hpp"
 #include "obms/net/session.hpp"
@@ -77,6 +78,9 @@ class SessionManager {
 
  private:
   void evict(std::uint64_t id, const char* why);
+  /// The connections that have not finished their handshake and are at
+  /// least `min_age` old, oldest first (ids ascend with age).
+  [[nodiscard]] std::vector<PendingConnection> unfinished(std::chrono::steady_clock::duration min_age) const;
 
   const ServerConfig& config_;
   std::map<std::uint64_t, std::shared_ptr<Session>> sessions_;

@@ -17,6 +17,14 @@ using namespace std::chrono_literals;
 using testing::RunningDaemon;
 using proto::Json;
 
+/// Enables lock-step for `cl`; the tick the loop now waits to be stepped
+/// past (0 and a test failure when refused).
+std::uint64_t enable_lockstep(proto::Client& cl) {
+  auto ls = cl.request("lockstep", {{"enable", true}});
+  EXPECT_TRUE(ls) << ls.error().code << ": " << ls.error().message;
+  return ls ? (*ls)["tick"].get<std::uint64_t>() : 0;
+}
+
 // Bug 1: alice holds the lease in teleop; bob takes it over and drives;
 // alice's client then exits. Bob must keep the lease and teleop.
 TEST(IoContract, TheOldHolderLeavingDoesNotEndATakenOverLease) {
@@ -55,9 +63,8 @@ TEST(IoContract, ADriveAfterSetModeInOneBatchIsJudgedInOrder) {
   auto c = d.connect(proto::Role::control, "batch");
   ASSERT_TRUE(c) << c.error().message;
   auto& cl = **c;
-  auto ls = cl.request("lockstep", {{"enable", true}});
-  ASSERT_TRUE(ls);
-  std::uint64_t tick = (*ls)["tick"].get<std::uint64_t>();
+  std::uint64_t tick = enable_lockstep(cl);
+  ASSERT_NE(tick, 0u);
   for (int round = 0; round < 20; ++round) {
     // One write: set_mode, a neutral drive (the neutral-first rule), a
     // drive, step, nothing waited for in between.
@@ -85,9 +92,8 @@ TEST(IoContract, ARequestBeforeTheStepAlwaysAppliesToTheNextTick) {
   auto c = d.connect(proto::Role::control, "placer");
   ASSERT_TRUE(c) << c.error().message;
   auto& cl = **c;
-  auto ls = cl.request("lockstep", {{"enable", true}});
-  ASSERT_TRUE(ls);
-  std::uint64_t tick = (*ls)["tick"].get<std::uint64_t>();
+  std::uint64_t tick = enable_lockstep(cl);
+  ASSERT_NE(tick, 0u);
   for (int round = 0; round < 60; ++round) {
     ASSERT_TRUE(cl.request("model_info"));
     const double x = 0.6 + 0.01 * (round % 10);
@@ -108,9 +114,8 @@ TEST(IoContract, LoopRequestsAreAnsweredWhileTheLoopWaitsForAStep) {
   auto c = d.connect(proto::Role::control, "thinker");
   ASSERT_TRUE(c) << c.error().message;
   auto& cl = **c;
-  auto ls = cl.request("lockstep", {{"enable", true}});
-  ASSERT_TRUE(ls);
-  const std::uint64_t tick = (*ls)["tick"].get<std::uint64_t>();
+  const std::uint64_t tick = enable_lockstep(cl);
+  ASSERT_NE(tick, 0u);
   for (int i = 0; i < 5; ++i) {
     auto info = cl.request("model_info", Json::object(), 2000ms);
     ASSERT_TRUE(info) << info.error().code;
@@ -121,7 +126,7 @@ TEST(IoContract, LoopRequestsAreAnsweredWhileTheLoopWaitsForAStep) {
   EXPECT_EQ((*st)["tick"].get<std::uint64_t>(), tick);  // and still no tick ran
 }
 
-int raw_connect(std::uint16_t port, const char* source = nullptr) {
+int raw_connect(std::uint16_t port, const char* source = nullptr, const char* target = "127.0.0.1") {
   const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (fd < 0) return -1;
   if (source != nullptr) {
@@ -136,7 +141,7 @@ int raw_connect(std::uint16_t port, const char* source = nullptr) {
   sockaddr_in a{};
   a.sin_family = AF_INET;
   a.sin_port = htons(port);
-  ::inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+  ::inet_pton(AF_INET, target, &a.sin_addr);
   if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
     ::close(fd);
     return -1;
@@ -242,13 +247,9 @@ TEST(ListenVerdict, NoTokenAtAllFallsBackToLoopback) {
   auto c = d.connect(proto::Role::control, "local");
   EXPECT_TRUE(c);
   // ... and not on another local address.
-  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_port = htons(d.port());
-  ::inet_pton(AF_INET, "127.0.0.2", &a.sin_addr);
-  EXPECT_NE(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
-  ::close(fd);
+  const int fd = raw_connect(d.port(), nullptr, "127.0.0.2");
+  EXPECT_LT(fd, 0);
+  if (fd >= 0) ::close(fd);
 }
 
 
@@ -260,9 +261,8 @@ TEST(IoContract, ADriveAfterTheStepTakesEffectOneTickLater) {
   ASSERT_TRUE(c) << c.error().message;
   auto& cl = **c;
   ASSERT_TRUE(cl.set_mode("teleop"));
-  auto ls = cl.request("lockstep", {{"enable", true}});
-  ASSERT_TRUE(ls);
-  std::uint64_t tick = (*ls)["tick"].get<std::uint64_t>();
+  std::uint64_t tick = enable_lockstep(cl);
+  ASSERT_NE(tick, 0u);
   std::uint64_t seq = 1;
   ASSERT_TRUE(cl.send("drive", {{"seq", seq++}, {"left", 0.0}, {"right", 0.0}}));
   double wanted = 0.0;
