@@ -382,6 +382,9 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
         return self->finish();
       }
       if (self->close_after_write_) {
+        // Going away after what is queued: the last events (the shutdown's
+        // among them) reach the client before its close.
+        if (!self->out_.empty()) return self->write();
         self->writing_ = false;
         self->close_after_write_ = false;
         return self->send_close();
