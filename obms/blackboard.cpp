@@ -21,22 +21,20 @@ const char* to_string(ModeReason r) noexcept {
   return "unknown";
 }
 
-proto::Json model_json(const Snapshot& n, std::string_view preset, const proto::Json& compass_reference) {
-  return proto::Json{{"units", n.units},
-                     {"inputs", n.network_inputs},
-                     {"outputs", 2},
-                     {"observations", n.observations},
-                     {"samples_used", n.samples_used},
-                     {"kept_samples", n.kept_samples},
-                     {"preset", preset},
-                     {"mirror", n.mirror},
-                     {"input_kind", n.input_kind.view()},
-                     {"compass_reference", compass_reference},
-                     {"name", n.model_name.empty() ? proto::Json(nullptr) : proto::Json(n.model_name.view())}};
+ModelSummary model_summary(const Snapshot& n) {
+  ModelSummary m;
+  m.units = n.units;
+  m.inputs = n.network_inputs;
+  m.observations = n.observations;
+  m.samples_used = n.samples_used;
+  m.kept_samples = n.kept_samples;
+  m.mirror = n.mirror;
+  m.input_kind = std::string(n.input_kind.view());
+  m.name = std::string(n.model_name.view());
+  return m;
 }
 
-proto::Json teaching_json(const Snapshot& s) {
-  const auto& t = s.teaching;
+proto::Json teaching_json(const TeachingSettings& t, bool active) {
   return proto::Json{{"perturb_turn", t.perturb_turn},
                      {"perturb_tau_s", t.perturb_tau_s},
                      {"perturb_max", t.perturb_max},
@@ -46,7 +44,7 @@ proto::Json teaching_json(const Snapshot& s) {
                      {"sigma_rad_s", t.perturb_turn * t.scale_rad_s},
                      {"bound_rad_s", t.perturb_max * t.scale_rad_s},
                      {"enabled", t.perturb_turn > 0.0 && t.perturb_max > 0.0},
-                     {"active", s.perturbation.has_value()}};
+                     {"active", active}};
 }
 
 void Blackboard::wake_io() noexcept {

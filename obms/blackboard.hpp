@@ -21,8 +21,10 @@
 
 #include "hal/robot.hpp"
 #include "obms/control/commands.hpp"
+#include "obms/control/replies.hpp"
 #include "obms/control/safety_state.hpp"
 #include "proto/codec.hpp"
+#include "proto/messages.hpp"
 
 namespace obms {
 
@@ -90,15 +92,7 @@ struct Snapshot {
   /// limits), if any (obms/modes/perturbation.hpp).
   std::optional<hal::WheelCommand> perturbation;
   /// The teaching perturbation's settings in force ([teaching], set_learning).
-  struct Teaching {
-    double perturb_turn = 0.0;            ///< sigma, fraction of scale_rad_s
-    double perturb_tau_s = 0.3;           ///< [s] OU time constant
-    double perturb_max = 0.0;             ///< bound on |d| in force, fraction of scale_rad_s
-    bool perturb_max_default = true;      ///< perturb_max is the default (2.5 x perturb_turn, at most 0.5)
-    std::uint64_t perturb_seed = 1;       ///< RNG seed
-    double scale_rad_s = 0.0;             ///< [rad/s] maximum wheel speed the fractions refer to
-    std::uint64_t changes = 0;            ///< counts set_learning requests that (re)configured it
-  } teaching;
+  TeachingSettings teaching;
   /// A replay in progress (PROTOCOL.md section 11.2): what the shown sample was.
   struct Replay {
     bool active = false;                  ///< telemetry shows a logged session
@@ -115,13 +109,14 @@ struct Snapshot {
 /// The `teaching` object of status, set_learning and the store's `teaching`
 /// events (PROTOCOL.md section 7): settings, sigma/bound in rad/s, and whether
 /// a perturbation was added on the last tick.
-[[nodiscard]] proto::Json teaching_json(const Snapshot& s);
+[[nodiscard]] proto::Json teaching_json(const TeachingSettings& t, bool active);
+[[nodiscard]] inline proto::Json teaching_json(const Snapshot& s) {
+  return teaching_json(s.teaching, s.perturbation.has_value());
+}
 
-/// The model object (PROTOCOL.md section 7: model_info's result, status.model,
-/// and the replies of the model requests) of a snapshot: one builder, so the
-/// two places that show it cannot drift apart. `preset` is [learning.ran]
-/// preset, `compass_reference` its compass_reference_json().
-[[nodiscard]] proto::Json model_json(const Snapshot& s, std::string_view preset, const proto::Json& compass_reference);
+/// The network as a snapshot shows it: one builder for status.model and
+/// the model requests' results, so the two cannot drift apart.
+[[nodiscard]] ModelSummary model_summary(const Snapshot& s);
 
 /// The operator's side, written by io, read by control.
 struct OperatorInput {
@@ -144,13 +139,14 @@ struct LoopRequest {
   Command command;                        ///< what to do
 };
 
-/// What the control loop sends back: a reply/error line for one client.
-/// Every LoopRequest is answered by exactly one LoopReply to its client
-/// (send = false when there is nothing to say); client 0 = an event for all.
+/// What the control loop sends back: the answer to one request, or an event
+/// for every client. Every LoopRequest is answered by exactly one LoopReply
+/// to its client; the io thread encodes it (obms/net/reply_encoder.hpp) and
+/// sends nothing when the request had no id and succeeded.
 struct LoopReply {
-  std::uint64_t client_id = 0;  ///< recipient
-  proto::Json message;          ///< reply or error (not sent when the request had no id and succeeded)
-  bool send = true;             ///< false: nothing to send
+  std::uint64_t client_id = 0;      ///< recipient; 0 = an event for every client
+  std::optional<std::uint64_t> id;  ///< the request id to echo
+  std::variant<Answer, proto::ServerEvent> body;
 };
 
 /// What Blackboard::post_drive() did with a drive command.

@@ -150,7 +150,10 @@ void Daemon::attach_store(store::Store& store, std::string world_json) {
   recording_ = std::make_unique<Recording>(store, board_, config_, store::robot_to_json(backend_.robot->description()),
                                            std::move(world_json));
   // Replay is a mode like the others; it exists only with a database.
-  auto replay = std::make_unique<ReplayMode>([r = recording_.get()](proto::Json event) { r->broadcast(std::move(event)); });
+  // Its end is an event for every client (the server sends client 0's lines to all).
+  auto replay = std::make_unique<ReplayMode>([&board = board_](proto::ServerEvent event) {
+    board.push_reply(LoopReply{0, std::nullopt, std::move(event)});
+  });
   ReplayMode* replay_mode = replay.get();
   if (!modes_.add(std::move(replay))) replay_mode = nullptr;  // a user mode already took the name
   supervisor_->set_recording(recording_.get(), replay_mode);

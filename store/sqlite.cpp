@@ -52,6 +52,14 @@ const char* error_code_for(int sqlite_rc) noexcept {
   }
 }
 
+bool is_database_error(const common::Error& e) noexcept {
+  for (const char* code : {"db_locked", "db_readonly", "db_full", "db_corrupt", "db_cantopen", "db_io", "db_error",
+                           "db_version"}) {
+    if (e.code == code) return true;
+  }
+  return false;
+}
+
 common::Error make_error(sqlite3* db, const std::string& path, int rc, std::string_view what) {
   std::string msg = path;
   msg += ": ";

@@ -37,6 +37,11 @@ enum class OpenMode : std::uint8_t {
 /// "db_readonly", "db_full", "db_corrupt", "db_cantopen", "db_io", "db_error".
 [[nodiscard]] const char* error_code_for(int sqlite_rc) noexcept;
 
+/// True for the codes of the database file itself: error_code_for()'s, and
+/// "db_version" (a file of another schema). The daemon reports them as a
+/// store fault, whatever the operation was.
+[[nodiscard]] bool is_database_error(const common::Error& e) noexcept;
+
 /// Builds the Error for a failed call: code from error_code_for(rc), message
 /// "<path>: <what>: <sqlite message> (<hint>)".
 [[nodiscard]] common::Error make_error(sqlite3* db, const std::string& path, int rc, std::string_view what);

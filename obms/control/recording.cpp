@@ -6,7 +6,7 @@
 
 #include "learn/model.hpp"
 #include "proto/messages.hpp"
-#include "obms/control/supervisor.hpp"
+#include "obms/learner.hpp"
 #include "store/reader.hpp"
 #include "store/retrain.hpp"
 
@@ -14,30 +14,14 @@ namespace obms {
 
 namespace {
 
+template <class T>
+proto::Json or_null(const std::optional<T>& v) {
+  return v ? proto::Json(*v) : proto::Json(nullptr);
+}
+
 using proto::Json;
 using common::Error;
-using Outcome = std::optional<common::Result<Json>>;
-
-template <class T>
-Json or_null(const std::optional<T>& v) {
-  return v ? Json(*v) : Json(nullptr);
-}
-
-Json session_json(const store::SessionInfo& s) {
-  Json end_t = s.end_t ? Json(common::to_seconds(*s.end_t)) : Json(nullptr);
-  return Json{{"id", s.id},
-              {"start_utc", s.start_utc},
-              {"end_utc", or_null(s.end_utc)},
-              {"start_t", common::to_seconds(s.start_t)},
-              {"end_t", end_t},
-              {"operator", s.operator_name},
-              {"note", s.note},
-              {"modes", s.modes_seen},
-              {"samples", s.sample_count},
-              {"learning_samples", s.learning_samples},
-              {"first_tick", or_null(s.first_tick)},
-              {"last_tick", or_null(s.last_tick)}};
-}
+using Code = proto::ErrorCode;
 
 // Serialises the learner and queues the session row (worker, or start-up).
 common::Result<store::SessionId> open_session(store::Store& store, const learn::Model& model, store::SessionStart info) {
@@ -62,14 +46,12 @@ Recording::Recording(store::Store& store, Blackboard& board, const Config& confi
 bool Recording::handles(const Command& c) noexcept {
   return std::holds_alternative<SessionStartCmd>(c) || std::holds_alternative<SessionStopCmd>(c) ||
          std::holds_alternative<SessionListCmd>(c) || std::holds_alternative<ReplayCmd>(c) ||
-         std::holds_alternative<ReplayStopCmd>(c) || std::holds_alternative<RetrainCmd>(c);
+         std::holds_alternative<RetrainCmd>(c);
 }
 
-void Recording::broadcast(Json event) {
-  LoopReply reply;
-  reply.client_id = 0;  // the server sends client 0's lines to everyone
-  reply.message = std::move(event);
-  board_.push_reply(std::move(reply));
+void Recording::broadcast(proto::ServerEvent event) {
+  // The server sends client 0's lines to everyone.
+  board_.push_reply(LoopReply{0, std::nullopt, std::move(event)});
 }
 
 void Recording::log(std::string kind, std::uint64_t tick, common::Duration t, Json detail) noexcept {
@@ -85,7 +67,7 @@ void Recording::log(std::string kind, std::uint64_t tick, common::Duration t, Js
   }
 }
 
-common::Result<void> Recording::on_start(Supervisor& sup, Snapshot& snap) {
+common::Result<void> Recording::on_start(const ControlView& view, Snapshot& snap) {
   logged_mode_changes_ = snap.mode_changes;
   logged_faults_ = snap.faults;
   if (!config_.store.auto_session) {
@@ -98,50 +80,34 @@ common::Result<void> Recording::on_start(Supervisor& sup, Snapshot& snap) {
   info.note = "obms started";
   info.robot_json = robot_json_;
   info.world_json = world_json_;
-  info.start_t = sup.now();
-  auto id = open_session(store_, sup.learner().model(), std::move(info));
+  info.start_t = view.now;
+  auto id = open_session(store_, view.learner.model(), std::move(info));
   if (!id) return id.error();
   SessionOpened opened{ReplyTo{}, *id, std::nullopt};
-  if (auto c = complete(sup, opened, snap); !c) return c.error();
+  (void)session_opened(view, opened, snap);  // cannot fail: the id is there
   return {};
 }
 
-Outcome Recording::execute(Supervisor& sup, const LoopRequest& r) {
+std::optional<Answer> Recording::execute(const ControlView& view, const LoopRequest& r, Snapshot& snap) {
   const ReplyTo to{r.client_id, r.id};
   if (const auto* c = std::get_if<SessionListCmd>(&r.command)) {
-    // The reply must fit in one line of at most max_line_bytes (clients drop
-    // longer ones, PROTOCOL.md section 1); 512 bytes are kept for the reply's
-    // envelope (type, id, current, more, next_before).
-    const std::size_t budget = config_.server.max_line_bytes - 512;
-    sup.worker().post([&store = store_, to, cmd = *c, budget, current = store_.current_session()]() -> Completion {
+    worker_->post([&store = store_, to, cmd = *c, current = store_.current_session()]() -> Completion {
       (void)store.flush(std::chrono::seconds(5));  // the rows queued so far, e.g. a session just started
       auto reader = store::Reader::open(store.path());
-      if (!reader) return AnswerReady{to, Error{"store_fault", reader.error().message}};
+      if (!reader) return AnswerReady{to, reply_error(reader.error(), Code::store_fault)};
       auto page = reader->sessions_page(cmd.before, cmd.limit);
-      if (!page) return AnswerReady{to, Error{"store_fault", page.error().message}};
-      // Newest first into the budget; the oldest that do not fit are left for
-      // the next page (a session object with a 1024-byte note of escapes can
-      // take several kB, so the count alone cannot bound the line).
-      std::vector<Json> kept;
-      std::size_t bytes = 0;
-      bool more = page->more;
-      for (auto it = page->sessions.rbegin(); it != page->sessions.rend(); ++it) {
-        Json j = session_json(*it);
-        const std::size_t size = j.dump().size() + 1;  // and its comma
-        if (bytes + size > budget && !kept.empty()) {  // one always goes, or paging would stall
-          more = true;
-          break;
-        }
-        bytes += size;
-        kept.push_back(std::move(j));
+      if (!page) return AnswerReady{to, reply_error(page.error(), Code::store_fault)};
+      SessionListResult list;
+      list.sessions = std::move(page->sessions);
+      // The list shows none of a session's JSON columns: they stay here.
+      for (auto& session : list.sessions) {
+        session.robot_json.clear();
+        session.world_json.clear();
+        session.learner_json.clear();
       }
-      Json list = Json::array();
-      for (auto it = kept.rbegin(); it != kept.rend(); ++it) list.push_back(std::move(*it));
-      const Json next_before = more ? list.front()["id"] : Json();
-      return AnswerReady{to, Json{{"sessions", std::move(list)},
-                                  {"current", or_null(current)},
-                                  {"more", more},
-                                  {"next_before", next_before}}};
+      list.current = current;
+      list.more = page->more;
+      return AnswerReady{to, std::move(list)};
     });
     return std::nullopt;
   }
@@ -151,9 +117,9 @@ Outcome Recording::execute(Supervisor& sup, const LoopRequest& r) {
     info.note = c->note;
     info.robot_json = robot_json_;
     info.world_json = world_json_;
-    info.start_t = sup.now();
+    info.start_t = view.now;
     // The network is copied here and serialised on the worker.
-    sup.worker().post([&store = store_, to, model = sup.learner().model(), info = std::move(info)]() mutable -> Completion {
+    worker_->post([&store = store_, to, model = view.learner.model(), info = std::move(info)]() mutable -> Completion {
       const auto before = store.current_session();
       return SessionOpened{to, open_session(store, model, std::move(info)), before};
     });
@@ -161,60 +127,46 @@ Outcome Recording::execute(Supervisor& sup, const LoopRequest& r) {
   }
   if (std::holds_alternative<SessionStopCmd>(r.command)) {
     const auto id = store_.current_session();
-    if (!id) return common::Result<Json>(Error{"no_session", "no session is open (send session_start)"});
-    if (auto e = store_.end_session(sup.now()); !e) return common::Result<Json>(Error{"store_fault", e.error().message});
-    sup.set_session(0);
+    if (!id) return refuse(Code::no_session, "no session is open (send session_start)");
+    if (auto e = store_.end_session(view.now); !e) return reply_error(e.error(), Code::store_fault);
+    snap.session_id = 0;
     spdlog::info("recording session {} ended", *id);
-    return common::Result<Json>(Json{{"session", *id}});
+    return SessionStoppedResult{*id};
   }
   if (const auto* c = std::get_if<ReplayCmd>(&r.command)) {
-    if (!sup.modes().idle()) {
-      return common::Result<Json>(
-          Error{"wrong_mode", "replay is only allowed in idle (mode is " + std::string(sup.modes().name()) + ")"});
-    }
     // Committed first, so a session that just ended is complete in the file.
-    sup.worker().post([&store = store_, to, session = c->session, rate = c->rate]() -> Completion {
+    // The Supervisor enters the replay when the session is open.
+    worker_->post([&store = store_, to, session = c->session, rate = c->rate]() -> Completion {
       (void)store.flush(std::chrono::seconds(10));
       auto replayer = store::Replayer::open(store.path(), session, rate);
-      if (!replayer) {
-        const auto& code = replayer.error().code;
-        return ReplayOpened{to, Error{code == "no_session" ? "no_session" : "store_fault", replayer.error().message}};
-      }
+      if (!replayer) return ReplayOpened{to, reply_error(replayer.error(), Code::store_fault, {Code::no_session})};
       if (replayer->session().sample_count == 0) {
-        return ReplayOpened{to, Error{"no_session", "session " + std::to_string(session) + " has no samples to replay"}};
+        return ReplayOpened{to, ReplyError{Code::no_session, "session " + std::to_string(session) + " has no samples to replay"}};
       }
       return ReplayOpened{to, std::make_shared<store::Replayer>(std::move(replayer).value())};
     });
     return std::nullopt;
   }
-  if (std::holds_alternative<ReplayStopCmd>(r.command)) return sup.end_replay();
-  if (const auto* c = std::get_if<RetrainCmd>(&r.command)) return retrain(sup, r, *c);
-  return common::Result<Json>(Error{"internal", "not a recording request"});
+  if (const auto* c = std::get_if<RetrainCmd>(&r.command)) return retrain(r, *c);
+  return refuse(Code::internal, "not a recording request");
 }
 
-common::Result<Json> Recording::complete(Supervisor& sup, SessionOpened& c, Snapshot& snap) {
-  if (!c.session) return c.session.error();
+Answer Recording::session_opened(const ControlView& view, SessionOpened& c, Snapshot& snap) {
+  if (!c.session) return reply_error(c.session.error(), Code::store_fault, {Code::internal});
   const auto id = *c.session;
   snap.session_id = id;
   // Which sessions were taught with a perturbation: its settings open every session.
   logged_teaching_changes_ = snap.teaching.changes;
-  log_teaching(sup, snap, "session_start", snap.tick + 1);
+  log_teaching(view, snap, "session_start", snap.tick + 1);
   logged_units_ = snap.units;  // units are counted from the session's start on
   spdlog::info("recording session {} in {}", id, store_.path());
-  return Json{{"session", id}, {"ended", or_null(c.ended)}};
+  return SessionStartedResult{id, c.ended};
 }
 
-common::Result<Json> Recording::complete(Supervisor& sup, ReplayOpened& c) {
-  if (!c.replayer) return c.replayer.error();
-  return sup.begin_replay(std::move(*c.replayer));  // checks the mode again: it may have changed meanwhile
-}
-
-Outcome Recording::retrain(Supervisor& sup, const LoopRequest& r, const RetrainCmd& c) {
-  if (retrain_running_->exchange(true)) {
-    return common::Result<Json>(Error{"busy", "a retrain is already running; wait for its reply"});
-  }
+std::optional<Answer> Recording::retrain(const LoopRequest& r, const RetrainCmd& c) {
+  if (retrain_running_->exchange(true)) return refuse(Code::busy, "a retrain is already running; wait for its reply");
   const auto path = std::filesystem::absolute(std::filesystem::path(config_.model.dir) / c.name);
-  sup.worker().post([&store = store_, to = ReplyTo{r.client_id, r.id}, c, path, running = retrain_running_]() -> Completion {
+  worker_->post([&store = store_, to = ReplyTo{r.client_id, r.id}, c, path, running = retrain_running_]() -> Completion {
     // The flag is cleared before any answer, so a client's next retrain is not "busy".
     struct Clear {
       std::atomic<bool>& flag;
@@ -223,25 +175,24 @@ Outcome Recording::retrain(Supervisor& sup, const LoopRequest& r, const RetrainC
     (void)store.flush(std::chrono::seconds(10));
     auto result = store::retrain(store.path(), c.request);
     if (!result) {
-      const auto& code = result.error().code;
-      const std::string wire = code == "no_session" || code == "no_samples" ? code
-                               : code.rfind("db_", 0) == 0                 ? "store_fault"
-                                                                           : "retrain_failed";
-      return AnswerReady{to, Error{wire, result.error().message}};
+      // The store's own failures are the store's fault; what the sessions
+      // hold (none, no samples) keeps its code; the rest is the retrain's.
+      const auto& e = result.error();
+      return AnswerReady{to, store::sql::is_database_error(e) ? ReplyError{Code::store_fault, e.message}
+                                                         : reply_error(e, Code::retrain_failed, {Code::no_session, Code::no_samples})};
     }
     std::error_code ec;
     std::filesystem::create_directories(path.parent_path(), ec);
-    if (auto w = learn::save_model(result->model, path); !w) return AnswerReady{to, Error{"model_io", w.error().message}};
+    if (auto w = learn::save_model(result->model, path); !w) return AnswerReady{to, ReplyError{Code::model_io, w.error().message}};
     auto text = learn::model_to_string(result->model);
-    if (!text) return AnswerReady{to, Error{"internal", text.error().message}};
+    if (!text) return AnswerReady{to, ReplyError{Code::internal, text.error().message}};
     const auto units = static_cast<std::uint32_t>(result->model.network.units());
     auto mid = store.save_model({c.name, *text, units, c.request.sessions, store.current_session()});
-    if (!mid) return AnswerReady{to, Error{"store_fault", mid.error().message}};
+    if (!mid) return AnswerReady{to, ReplyError{Code::store_fault, mid.error().message}};
     spdlog::info("retrained from {} session(s): {} observations, {} units -> {}", c.request.sessions.size(),
                  result->observations, units, path.string());
-    Json out{{"path", path.string()},   {"model_id", *mid},          {"units", units},
-             {"observations", result->observations}, {"skipped", result->skipped},
-             {"trained_on", c.request.sessions}, {"loaded", false}};
+    RetrainResult out{path.string(), *mid, units, result->observations, result->skipped,
+                      std::vector<std::int64_t>(c.request.sessions.begin(), c.request.sessions.end()), false};
     if (!c.load) return AnswerReady{to, std::move(out)};
     // Loading is the control thread's (idle only, with the lease): it gets
     // the trained network in memory, not a file to read.
@@ -250,11 +201,11 @@ Outcome Recording::retrain(Supervisor& sup, const LoopRequest& r, const RetrainC
   return std::nullopt;
 }
 
-void Recording::log_model(Supervisor& sup, const Snapshot& snap, const char* action) {
-  auto text = learn::model_to_string(sup.learner().model());
+void Recording::log_model(const ControlView& view, const Snapshot& snap, const char* action) {
+  auto text = learn::model_to_string(view.learner.model());
   if (!text) return;
   // The next sample (tick + 1) is the first one the new network sees.
-  log("model", snap.tick + 1, sup.now(), Json{{"action", action}, {"learner", *text}});
+  log("model", snap.tick + 1, view.now, Json{{"action", action}, {"learner", *text}});
 }
 
 void Recording::log_compass_reference(double heading_deg, std::uint64_t tick, common::Duration t) noexcept {
@@ -267,40 +218,40 @@ void Recording::log_compass_reference(double heading_deg, std::uint64_t tick, co
   }
 }
 
-void Recording::model_replaced(Supervisor& sup, const Snapshot& snap) { log_model(sup, snap, "load"); }
+void Recording::model_replaced(const ControlView& view, const Snapshot& snap) { log_model(view, snap, "load"); }
 
-void Recording::log_teaching(Supervisor& sup, const Snapshot& snap, const char* cause, std::uint64_t tick) {
+void Recording::log_teaching(const ControlView& view, const Snapshot& snap, const char* cause, std::uint64_t tick) {
   try {
     Json detail = teaching_json(snap);
     detail.erase("active");
     detail["cause"] = cause;
-    log("teaching", tick, sup.now(), std::move(detail));
+    log("teaching", tick, view.now, std::move(detail));
   } catch (const std::exception& e) {
     spdlog::error("store: cannot log the teaching settings: {}", e.what());
   }
 }
 
-void Recording::after_command(Supervisor& sup, const Command& c, bool ok, Snapshot& snap) {
+void Recording::after_command(const ControlView& view, const Command& c, bool ok, Snapshot& snap) {
   if (!ok) return;
-  if (std::holds_alternative<ModelResetCmd>(c)) log_model(sup, snap, "reset");
+  if (std::holds_alternative<ModelResetCmd>(c)) log_model(view, snap, "reset");
   if (std::holds_alternative<ModelConsolidateCmd>(c)) {
     // No learner text: retraining reproduces the refit by consolidating its
     // own network at this tick (store/retrain.hpp), under any parameters.
-    log("model", snap.tick + 1, sup.now(), Json{{"action", "consolidate"}});
+    log("model", snap.tick + 1, view.now, Json{{"action", "consolidate"}});
   }
   if (std::holds_alternative<SetLearningCmd>(c) && snap.teaching.changes != logged_teaching_changes_) {
     // perturb_* fields (re)configured the perturbation (and restarted its RNG);
     // the next sample (tick + 1) is the first one with the new settings.
     logged_teaching_changes_ = snap.teaching.changes;
-    log_teaching(sup, snap, "set_learning", snap.tick + 1);
+    log_teaching(view, snap, "set_learning", snap.tick + 1);
   }
 }
 
-void Recording::on_lease_change(Supervisor& sup, const OperatorLease& lease, const Snapshot& snap) noexcept {
-  log("connection", snap.tick, sup.now(), Json{{"lease_holder", lease.holder()}, {"lease_epoch", lease.epoch()}});
+void Recording::on_lease_change(const ControlView& view, const OperatorLease& lease, const Snapshot& snap) noexcept {
+  log("connection", snap.tick, view.now, Json{{"lease_holder", lease.holder()}, {"lease_epoch", lease.epoch()}});
 }
 
-void Recording::on_tick(Supervisor& sup, Snapshot& snap) noexcept {
+StoreHealthChange Recording::on_tick(const ControlView& view, Snapshot& snap) noexcept {
   const common::Duration now = snap.t;
   // Events for the database (the live state, never the replayed one).
   const std::uint64_t tick = snap.tick;
@@ -322,30 +273,30 @@ void Recording::on_tick(Supervisor& sup, Snapshot& snap) noexcept {
       log_compass_reference(reference_in_force_deg_, tick > 0 ? tick - 1 : 0, now);
     }
   }
-  if (const auto refs = sup.learner().compass_references(); refs != logged_compass_references_) {
+  if (const auto refs = view.learner.compass_references(); refs != logged_compass_references_) {
     // Set by this tick's first frame (Learner::begin_run, then run_frame).
     logged_compass_references_ = refs;
-    reference_in_force_deg_ = sup.learner().compass_reference_deg();
+    reference_in_force_deg_ = view.learner.compass_reference_deg();
     log_compass_reference(reference_in_force_deg_, tick, now);
   }
   if (snap.faults != logged_faults_) {
     logged_faults_ = snap.faults;
     log("fault", tick, now, Json{{"message", std::string(snap.fault.view())}});
   }
-  const auto live_units = static_cast<std::uint32_t>(sup.learner().units());
+  const auto live_units = static_cast<std::uint32_t>(view.learner.units());
   if (live_units != logged_units_) {
     if (live_units > logged_units_) log("unit", tick, now, Json{{"units", live_units}, {"added", live_units - logged_units_}});
     logged_units_ = live_units;
   }
   snap.session_id = session;
-  check_health(sup);
+  return check_health();
 }
 
-void Recording::check_health(Supervisor& sup) noexcept {
+StoreHealthChange Recording::check_health() noexcept {
   // About once a second of control time.
   if (health_countdown_ > 0) {
     --health_countdown_;
-    return;
+    return StoreHealthChange::none;
   }
   health_countdown_ = static_cast<std::uint64_t>(config_.control.rate_hz > 1.0 ? config_.control.rate_hz : 1.0);
   const store::StoreStats st = store_.stats();
@@ -362,22 +313,24 @@ void Recording::check_health(Supervisor& sup) noexcept {
     if (auto e = store_.last_error()) message = e->message;
     spdlog::error("store fault: {} (recording is off)", message);
     try {
-      broadcast(proto::to_json(proto::StoreFaultEvent{message}));
+      broadcast(proto::StoreFaultEvent{message});
     } catch (const std::exception& e) {
       spdlog::error("store_fault event: {}", e.what());
     }
     // Safety rule (PROTOCOL.md 11.3): a robot moving without its record stops.
-    sup.stop_for_store_fault();
+    return StoreHealthChange::failed;
   } else if (!failing && store_fault_ && st.writing_ok) {
     store_fault_ = false;
     fault_flag_ = false;
     spdlog::info("store: writing works again");
     try {
-      broadcast(proto::to_json(proto::StoreOkEvent{}));
+      broadcast(proto::StoreOkEvent{});
     } catch (const std::exception& e) {
       spdlog::error("store_ok event: {}", e.what());
     }
+    return StoreHealthChange::recovered;
   }
+  return StoreHealthChange::none;
 }
 
 Json Recording::status_json() const {

@@ -5,10 +5,14 @@
 // logged sessions, and store health. Replay is a mode of its own
 // (obms/modes/replay_mode.hpp); this object opens the session for it.
 //
-// Threads: the Supervisor calls every member on the control thread. Work on
-// the file (session_list, opening a replay, retrain, serialising the learner
-// for a new session) is posted to the Supervisor's worker, whose typed
-// completions come back through Supervisor::process_requests().
+// Threads: the Supervisor calls every member on the control thread, with a
+// ControlView (obms/control/recording_view.hpp): the learner, read only, and
+// the time. Work on the file (session_list, opening a replay, retrain,
+// serialising the learner for a new session) is posted to the worker; each
+// completion goes to its owner: a session opened comes back here
+// (session_opened), a replay opened goes to the Supervisor, which owns the
+// modes. Answers are typed (obms/control/replies.hpp); the store's own
+// events are JSON, the store's format (SCHEMA.md).
 
 #include <atomic>
 #include <cstdint>
@@ -19,13 +23,13 @@
 #include "obms/config.hpp"
 #include "obms/control/commands.hpp"
 #include "obms/control/operator_lease.hpp"
+#include "obms/control/recording_view.hpp"
+#include "obms/control/replies.hpp"
 #include "obms/control/worker.hpp"
 #include "proto/codec.hpp"
 #include "store/store.hpp"
 
 namespace obms {
-
-class Supervisor;
 
 class Recording {
  public:
@@ -35,41 +39,46 @@ class Recording {
   Recording(const Recording&) = delete;
   Recording& operator=(const Recording&) = delete;
 
-  /// True for the commands this object answers (session_*, replay*, retrain).
+  /// The worker that runs the file work (Supervisor::set_recording); before on_start().
+  void attach(Worker& worker) noexcept { worker_ = &worker; }
+  /// True for the commands this object answers: session_*, replay (it opens
+  /// the session to play; the Supervisor enters the mode) and retrain.
   [[nodiscard]] static bool handles(const Command& c) noexcept;
-  /// One of those commands (the lease was checked by the Supervisor).
-  [[nodiscard]] std::optional<common::Result<proto::Json>> execute(Supervisor& sup, const LoopRequest& r);
+  /// One of those commands (the lease and, for replay, the mode were
+  /// checked by the Supervisor). Nothing yet when the worker answers later.
+  [[nodiscard]] std::optional<Answer> execute(const ControlView& view, const LoopRequest& r, Snapshot& snap);
   /// From Supervisor::start(): opens the start-up session when [store] auto_session is set.
-  common::Result<void> on_start(Supervisor& sup, Snapshot& snap);
-  /// Every tick before publishing: events to log, store health (about once a second).
-  void on_tick(Supervisor& sup, Snapshot& snap) noexcept;
+  common::Result<void> on_start(const ControlView& view, Snapshot& snap);
+  /// Every tick before publishing: events to log, store health (about once a
+  /// second); `failed` asks the Supervisor to stop a moving robot.
+  [[nodiscard]] StoreHealthChange on_tick(const ControlView& view, Snapshot& snap) noexcept;
   /// The lease changed hands (a control client came, left or took over).
-  void on_lease_change(Supervisor& sup, const OperatorLease& lease, const Snapshot& snap) noexcept;
+  void on_lease_change(const ControlView& view, const OperatorLease& lease, const Snapshot& snap) noexcept;
   /// After a command ran: logs model resets and refits, new teaching settings.
-  void after_command(Supervisor& sup, const Command& c, bool ok, Snapshot& snap);
+  void after_command(const ControlView& view, const Command& c, bool ok, Snapshot& snap);
   /// The network was replaced by a loaded one (model_load, retrain ... load).
-  void model_replaced(Supervisor& sup, const Snapshot& snap);
-  /// Completions of the jobs posted by execute().
-  [[nodiscard]] common::Result<proto::Json> complete(Supervisor& sup, SessionOpened& c, Snapshot& snap);
-  [[nodiscard]] common::Result<proto::Json> complete(Supervisor& sup, ReplayOpened& c);
+  void model_replaced(const ControlView& view, const Snapshot& snap);
+  /// The worker opened a session (session_start, or the start-up one).
+  [[nodiscard]] Answer session_opened(const ControlView& view, SessionOpened& c, Snapshot& snap);
   /// The status object's "store" member (any thread).
   [[nodiscard]] proto::Json status_json() const;
-  /// Broadcasts an event line to every client (replay_end, store_fault, ...).
-  void broadcast(proto::Json event);
 
  private:
   void log(std::string kind, std::uint64_t tick, common::Duration t, proto::Json detail) noexcept;
-  void log_teaching(Supervisor& sup, const Snapshot& snap, const char* cause, std::uint64_t tick);
-  void log_model(Supervisor& sup, const Snapshot& snap, const char* action);
+  void log_teaching(const ControlView& view, const Snapshot& snap, const char* cause, std::uint64_t tick);
+  void log_model(const ControlView& view, const Snapshot& snap, const char* action);
   void log_compass_reference(double heading_deg, std::uint64_t tick, common::Duration t) noexcept;
-  std::optional<common::Result<proto::Json>> retrain(Supervisor& sup, const LoopRequest& r, const RetrainCmd& c);
-  void check_health(Supervisor& sup) noexcept;
+  [[nodiscard]] std::optional<Answer> retrain(const LoopRequest& r, const RetrainCmd& c);
+  [[nodiscard]] StoreHealthChange check_health() noexcept;
+  /// An event line to every client (store_fault, store_ok).
+  void broadcast(proto::ServerEvent event);
 
   store::Store& store_;
   Blackboard& board_;
   const Config& config_;
   const std::string robot_json_;
   const std::string world_json_;
+  Worker* worker_ = nullptr;
   // Control-thread state.
   std::uint64_t logged_mode_changes_ = 0;
   std::uint64_t logged_faults_ = 0;

@@ -37,6 +37,7 @@ Supervisor::~Supervisor() = default;
 void Supervisor::set_recording(Recording* recording, ReplayMode* replay) noexcept {
   recording_ = recording;
   replay_ = replay;
+  if (recording_ != nullptr) recording_->attach(*worker_);
 }
 
 common::Result<void> Supervisor::start() {
@@ -62,7 +63,7 @@ common::Result<void> Supervisor::start() {
   }
   refresh_snapshot_state();  // the start-up session records the settings in force
   if (recording_ != nullptr) {
-    if (auto r = recording_->on_start(*this, snapshot_); !r) return r;
+    if (auto r = recording_->on_start(recording_view(), snapshot_); !r) return r;
   }
   snapshot_.t = clock_.now();
   refresh_snapshot_state();
@@ -139,7 +140,7 @@ bool Supervisor::sync_lease(std::uint64_t epoch, std::uint64_t holder) noexcept 
   gate_.new_lease(lease_.epoch());
   snapshot_.lease_epoch = lease_.epoch();
   if (lockstep_client_ != lease_.holder()) lockstep_client_ = 0;
-  if (recording_ != nullptr) recording_->on_lease_change(*this, lease_, snapshot_);
+  if (recording_ != nullptr) recording_->on_lease_change(recording_view(), lease_, snapshot_);
   return true;
 }
 
@@ -231,7 +232,9 @@ void Supervisor::tick() noexcept {
   // The mode has the last word on what is shown (replay: the recorded sample).
   snapshot_.replay = {};
   if (machine_.safety() == SafetyState::normal) machine_.active().annotate(snapshot_);
-  if (recording_ != nullptr) recording_->on_tick(*this, snapshot_);
+  if (recording_ != nullptr && recording_->on_tick(recording_view(), snapshot_) == StoreHealthChange::failed) {
+    stop_for_store_fault();
+  }
   board_.publish(snapshot_);
   record_sample(out, op_cmd, cmd);
 }
@@ -271,28 +274,19 @@ void Supervisor::process_requests() {
   for (auto& r : requests) {
     Outcome result = execute(r, lease_.held_by(r.client_id));
     if (!result) continue;  // the worker answers later
-    if (recording_ != nullptr) recording_->after_command(*this, r.command, result->ok(), snapshot_);
-    answer(ReplyTo{r.client_id, r.id}, *result);
+    if (recording_ != nullptr) recording_->after_command(recording_view(), r.command, !is_error(*result), snapshot_);
+    answer(ReplyTo{r.client_id, r.id}, std::move(*result));
   }
   refresh_snapshot_state();
   board_.publish(snapshot_);
   for (auto& reply : replies_) board_.push_reply(std::move(reply));
 }
 
-void Supervisor::answer(const ReplyTo& to, const common::Result<proto::Json>& result) {
-  if (to.client_id == 0) return;
-  LoopReply reply;
-  reply.client_id = to.client_id;
-  if (!result) {
-    reply.message = proto::make_error(to.id, result.error().code, result.error().message);
-  } else if (to.id) {
-    reply.message = proto::make_reply(*to.id, *result);
-  } else {
-    // No id and it worked: nothing to send, but the io thread still learns
-    // that the request is done (it counts each client's requests in flight).
-    reply.send = false;
-  }
-  replies_.push_back(std::move(reply));
+void Supervisor::answer(const ReplyTo& to, Answer answer) {
+  if (to.client_id == 0) return;  // an internal job (the start-up session)
+  // Encoded on the io thread; it also learns there that the request is done
+  // (it counts each client's requests in flight), even when nothing is sent.
+  replies_.push_back(LoopReply{to.client_id, to.id, std::move(answer)});
 }
 
 void Supervisor::stop() noexcept {

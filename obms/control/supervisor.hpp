@@ -30,6 +30,7 @@
 #include "obms/control/mode_machine.hpp"
 #include "obms/control/operator_gate.hpp"
 #include "obms/control/operator_lease.hpp"
+#include "obms/control/recording_view.hpp"
 #include "obms/control/worker.hpp"
 #include "obms/learner.hpp"
 #include "obms/modes/perturbation.hpp"
@@ -43,7 +44,7 @@ class ReplayMode;
 
 /// What executing a command gave: a result or error to send now, or nothing
 /// yet (the worker answers later, through a completion).
-using Outcome = std::optional<common::Result<proto::Json>>;
+using Outcome = std::optional<Answer>;
 
 class Supervisor {
  public:
@@ -81,21 +82,8 @@ class Supervisor {
   /// mode; before start(). Null = no database.
   void set_recording(Recording* recording, ReplayMode* replay) noexcept;
 
-  // --- for Recording (control thread)
-  [[nodiscard]] const Learner& learner() const noexcept { return learner_; }
-  [[nodiscard]] common::Duration now() const { return clock_.now(); }
-  [[nodiscard]] Worker& worker() noexcept { return *worker_; }
-  [[nodiscard]] const ModeMachine& modes() const noexcept { return machine_; }
-  /// The store stopped recording: a moving robot stops (PROTOCOL.md 11.3).
-  void stop_for_store_fault() noexcept;
-  /// Enters replay with an opened session (idle only).
-  [[nodiscard]] common::Result<proto::Json> begin_replay(std::shared_ptr<store::Replayer> replayer);
-  /// Ends a replay in progress (replay_stop); the replayed count, or an error.
-  [[nodiscard]] common::Result<proto::Json> end_replay();
   /// Adopts a model read by the worker (model_load, retrain ... load).
   [[nodiscard]] common::Result<void> adopt_model(learn::Model model, const std::string& name, const std::string& path);
-  /// Sets the session id shown in status and telemetry.
-  void set_session(std::int64_t id) noexcept { snapshot_.session_id = id; }
 
  private:
   // obms/control/supervisor_commands.cpp: one function per command.
@@ -114,8 +102,16 @@ class Supervisor {
   Outcome run(const SimNoiseCmd& c);
   Outcome run(const SimReseedCmd& c);
   void complete(Completion& c);
-  void answer(const ReplyTo& to, const common::Result<proto::Json>& result);
-  [[nodiscard]] proto::Json model_object();
+  /// What the Recording may read of this thread's state (recording.hpp).
+  [[nodiscard]] ControlView recording_view() const { return ControlView{learner_, clock_.now()}; }
+  /// The store stopped recording: a moving robot stops (PROTOCOL.md 11.3).
+  void stop_for_store_fault() noexcept;
+  /// Enters replay with an opened session (idle only).
+  [[nodiscard]] Answer begin_replay(std::shared_ptr<store::Replayer> replayer);
+  /// Ends a replay in progress (replay_stop); the replayed count, or an error.
+  [[nodiscard]] Answer end_replay();
+  void answer(const ReplyTo& to, Answer answer);
+  [[nodiscard]] ModelResult model_object();
 
   void enter_safety(SafetyState state, ModeReason reason, std::string_view fault) noexcept;
   void operator_lost() noexcept;

@@ -23,7 +23,7 @@
 
 #include "common/result.hpp"
 #include "learn/model.hpp"
-#include "proto/codec.hpp"
+#include "obms/control/replies.hpp"
 #include "store/replay.hpp"
 
 namespace obms {
@@ -37,13 +37,13 @@ struct ReplyTo {
 /// The job's answer is final: send it (session_list, retrain without load).
 struct AnswerReady {
   ReplyTo to;
-  common::Result<proto::Json> result;
+  Answer answer;
 };
 /// model_save finished (the file is written and synced, or not).
 struct ModelWritten {
   ReplyTo to;
   std::string name;                    ///< model name, on success the daemon's current one
-  common::Result<proto::Json> result;  ///< {"path","units"} or the error
+  Answer answer;                       ///< a ModelSavedResult or the error
 };
 /// A model file was read and parsed (model_load, retrain with load).
 struct ModelRead {
@@ -51,7 +51,7 @@ struct ModelRead {
   std::string name;
   std::string path;
   common::Result<learn::Model> model;
-  std::optional<proto::Json> retrain;  ///< retrain's reply, for "retrain ... load"
+  std::optional<RetrainResult> retrain;  ///< retrain's result, for "retrain ... load"
 };
 /// session_start: the learner was serialised and the session queued.
 struct SessionOpened {
@@ -59,10 +59,10 @@ struct SessionOpened {
   common::Result<std::int64_t> session;
   std::optional<std::int64_t> ended;   ///< the session this one ended
 };
-/// replay: the session is open for playback.
+/// replay: the session is open for playback, or why not.
 struct ReplayOpened {
   ReplyTo to;
-  common::Result<std::shared_ptr<store::Replayer>> replayer;
+  std::variant<ReplyError, std::shared_ptr<store::Replayer>> replayer;
 };
 
 using Completion = std::variant<AnswerReady, ModelWritten, ModelRead, SessionOpened, ReplayOpened>;

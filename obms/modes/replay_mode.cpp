@@ -75,7 +75,7 @@ void ReplayMode::exit(ModeReason why) noexcept {
   has_shown_ = false;
   try {
     if (announce_) {
-      announce_(proto::to_json(proto::ReplayEndEvent{static_cast<std::uint64_t>(session), played, reason}));
+      announce_(proto::ReplayEndEvent{static_cast<std::uint64_t>(session), played, reason});
     }
   } catch (const std::exception& e) {
     spdlog::error("replay_end event: {}", e.what());

@@ -13,6 +13,7 @@
 #include <memory>
 
 #include "obms/modes/mode.hpp"
+#include "proto/messages.hpp"
 #include "store/replay.hpp"
 
 namespace obms {
@@ -20,7 +21,7 @@ namespace obms {
 class ReplayMode final : public Mode {
  public:
   /// `announce` receives the replay_end event (called on the control thread).
-  explicit ReplayMode(std::function<void(proto::Json)> announce) : announce_(std::move(announce)) {}
+  explicit ReplayMode(std::function<void(proto::ServerEvent)> announce) : announce_(std::move(announce)) {}
 
   /// The session to play on the next enter() (control thread).
   void prepare(std::shared_ptr<store::Replayer> replayer) noexcept { prepared_ = std::move(replayer); }
@@ -40,7 +41,7 @@ class ReplayMode final : public Mode {
   void annotate(Snapshot& snapshot) const noexcept override;
 
  private:
-  std::function<void(proto::Json)> announce_;
+  std::function<void(proto::ServerEvent)> announce_;
   std::shared_ptr<store::Replayer> prepared_;
   std::shared_ptr<store::Replayer> replayer_;
   store::Sample shown_;        // the sample on screen

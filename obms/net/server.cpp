@@ -5,6 +5,7 @@
 #include "obms/net/server.hpp"
 #include "obms/net/mqtt_publisher.hpp"
 #include "obms/net/watcher_feed.hpp"
+#include "obms/net/reply_encoder.hpp"
 #include "obms/net/session.hpp"
 #include "obms/net/telemetry_encoder.hpp"
 #include "obms/learner.hpp"
@@ -43,6 +44,7 @@ Server::Server(asio::io_context& io, const Config& config, Blackboard& board, co
       board_(board),
       clock_(clock),
       info_(std::move(info)),
+      reply_context_{config.learning.preset, compass_reference_json(config.learning), config.server.max_line_bytes},
       acceptor_(io),
       wake_fd_(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC)),
       wake_(io),
@@ -261,8 +263,8 @@ Json Server::status_object() const {
                                {"monitor", counts.monitor},
                                {"unauthenticated", sessions_.unauthenticated()},
                                {"evicted", sessions_.evicted()}}},
-              // The same object as model_info's (obms/blackboard.hpp model_json).
-              {"model", model_json(n, config_.learning.preset, compass_reference_json(config_.learning))},
+              // The same object as model_info's (obms/net/reply_encoder.hpp).
+              {"model", model_json(model_summary(n), reply_context_)},
               {"session", n.session_id != 0 ? Json(n.session_id) : Json(nullptr)},
               {"store", store_status_ ? store_status_() : Json(nullptr)},
               {"mqtt", mqtt_ != nullptr ? mqtt_->status_json() : Json(nullptr)},
@@ -395,12 +397,12 @@ void Server::on_wake() {
   });
   for (auto& reply : board_.take_replies()) {
     if (reply.client_id == 0) {
-      if (reply.send) broadcast(reply.message);  // an event for everyone (recording)
+      if (auto line = encode_reply(reply, reply_context_)) broadcast(*line);  // an event for everyone (recording)
       continue;
     }
     auto s = sessions_.find(reply.client_id);
     if (!s) continue;
-    if (reply.send) s->send_json(reply.message);
+    if (auto line = encode_reply(reply, reply_context_)) s->send_json(*line);
     s->loop_answered();
   }
   if (snap_.tick == last_tick_) return;

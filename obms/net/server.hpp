@@ -25,6 +25,7 @@
 #include "obms/blackboard.hpp"
 #include "obms/config.hpp"
 #include "obms/net/lease_keeper.hpp"
+#include "obms/net/reply_encoder.hpp"
 #include "obms/net/request_router.hpp"
 #include "obms/net/session_manager.hpp"
 #include "proto/codec.hpp"
@@ -148,6 +149,7 @@ class Server final : public SessionHost {
   // when the control clock is simulated: a network delays in real time.
   common::SteadyClock link_clock_;
   ServerInfo info_;
+  ReplyContext reply_context_;  ///< what the reply encoder needs of the config (obms/net/reply_encoder.hpp)
   asio::ip::tcp::acceptor acceptor_;
   int wake_fd_ = -1;
   asio::posix::stream_descriptor wake_;

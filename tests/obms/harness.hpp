@@ -11,6 +11,7 @@
 #include "obms/config.hpp"
 #include "obms/learner.hpp"
 #include "obms/modes/registry.hpp"
+#include "obms/net/reply_encoder.hpp"
 #include "obms/net/request_decoder.hpp"
 #include "obms/control/supervisor.hpp"
 
@@ -50,7 +51,11 @@ struct Harness {
     board.push_request(std::move(r));
     supervisor->process_requests();
     auto replies = board.take_replies();
-    return replies.empty() ? proto::Json() : replies.back().message;
+    if (replies.empty()) return proto::Json();
+    // Encoded as the io thread does (obms/net/reply_encoder.hpp).
+    const ReplyContext context{config.learning.preset, compass_reference_json(config.learning),
+                               config.server.max_line_bytes};
+    return encode_reply(replies.back(), context).value_or(proto::Json());
   }
   /// Posts a drive command as the io thread does; what the blackboard made of it.
   DriveVerdict post(std::uint64_t client, std::uint64_t seq, double l, double r) {

@@ -245,11 +245,20 @@ TEST(StoreErrors, FullDatabaseIsReportedAndNeverCrashes) {
   auto s = store::Store::open(path, opt);
   ASSERT_TRUE(s.ok()) << s.error().message;
   ASSERT_TRUE((*s)->start_session({}).ok());
-  for (std::uint64_t tick = 0; tick < 5000; ++tick) {
+  std::uint64_t tick = 0;
+  for (; tick < 5000; ++tick) {
     EXPECT_TRUE((*s)->offer(make_sample(tick)) || (*s)->stats().dropped_full > 0);
     if (tick % 1000 == 999) (void)(*s)->flush();
   }
+  // The writer thread makes its batches as samples come, so after a large
+  // batch failed a smaller one may still fit in the pages the rollback
+  // freed, and the last flush may succeed (seen under load). A full file
+  // must refuse the next ones: write until a flush fails, then look.
   auto r = (*s)->flush();
+  for (int round = 0; r.ok() && round < 200; ++round) {
+    for (int i = 0; i < 50; ++i) (void)(*s)->offer(make_sample(tick++));
+    r = (*s)->flush();
+  }
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.error().code, "db_full");
   expect_names_file(r.error(), path);

@@ -73,7 +73,7 @@ class Gate {
   std::once_flag opened_;
 };
 
-Completion answer(std::uint64_t client) { return AnswerReady{ReplyTo{client, std::nullopt}, proto::Json::object()}; }
+Completion answer(std::uint64_t client) { return AnswerReady{ReplyTo{client, std::nullopt}, NoiseResult{}}; }
 
 std::vector<std::uint64_t> clients(const std::vector<Completion>& done) {
   std::vector<std::uint64_t> out;

@@ -1,0 +1,127 @@
+#include "obms/net/reply_encoder.hpp"
+
+#include <utility>
+#include <vector>
+
+namespace obms {
+
+namespace {
+
+using proto::Json;
+
+template <class T>
+Json or_null(const std::optional<T>& v) {
+  return v ? Json(*v) : Json(nullptr);
+}
+
+template <class... F>
+struct Overloaded : F... { using F::operator()...; };
+template <class... F>
+Overloaded(F...) -> Overloaded<F...>;
+
+Json session_json(const store::SessionInfo& s) {
+  Json end_t = s.end_t ? Json(common::to_seconds(*s.end_t)) : Json(nullptr);
+  return Json{{"id", s.id},
+              {"start_utc", s.start_utc},
+              {"end_utc", or_null(s.end_utc)},
+              {"start_t", common::to_seconds(s.start_t)},
+              {"end_t", end_t},
+              {"operator", s.operator_name},
+              {"note", s.note},
+              {"modes", s.modes_seen},
+              {"samples", s.sample_count},
+              {"learning_samples", s.learning_samples},
+              {"first_tick", or_null(s.first_tick)},
+              {"last_tick", or_null(s.last_tick)}};
+}
+
+Json session_list_json(const SessionListResult& r, std::size_t max_line_bytes) {
+  // The reply must fit in one line of at most max_line_bytes (clients drop
+  // longer ones, PROTOCOL.md section 1); 512 bytes are kept for the reply's
+  // envelope (type, id, current, more, next_before). Newest first into the
+  // budget; the oldest that do not fit are left for the next page (a
+  // session object with a 1024-byte note of escapes can take several kB, so
+  // the count alone cannot bound the line).
+  const std::size_t budget = max_line_bytes > 1024 ? max_line_bytes - 512 : 512;
+  std::vector<Json> kept;
+  std::size_t bytes = 0;
+  bool more = r.more;
+  for (auto it = r.sessions.rbegin(); it != r.sessions.rend(); ++it) {
+    Json j = session_json(*it);
+    const std::size_t size = j.dump().size() + 1;  // and its comma
+    if (bytes + size > budget && !kept.empty()) {  // one always goes, or paging would stall
+      more = true;
+      break;
+    }
+    bytes += size;
+    kept.push_back(std::move(j));
+  }
+  Json list = Json::array();
+  for (auto it = kept.rbegin(); it != kept.rend(); ++it) list.push_back(std::move(*it));
+  const Json next_before = more && !list.empty() ? list.front()["id"] : Json();
+  return Json{{"sessions", std::move(list)}, {"current", or_null(r.current)}, {"more", more}, {"next_before", next_before}};
+}
+
+}  // namespace
+
+Json model_json(const ModelSummary& m, const ReplyContext& ctx) {
+  return Json{{"units", m.units},
+              {"inputs", m.inputs},
+              {"outputs", 2},
+              {"observations", m.observations},
+              {"samples_used", m.samples_used},
+              {"kept_samples", m.kept_samples},
+              {"preset", ctx.preset},
+              {"mirror", m.mirror},
+              {"input_kind", m.input_kind},
+              {"compass_reference", ctx.compass_reference},
+              {"name", m.name.empty() ? Json(nullptr) : Json(m.name)}};
+}
+
+Json result_json(const Answer& a, const ReplyContext& ctx) {
+  return std::visit(
+      Overloaded{
+          [](const ReplyError& e) { return Json{{"code", to_string(e.code)}, {"message", e.message}}; },
+          [](const ModeResult& r) {
+            Json j{{"mode", r.mode}};
+            if (r.previous) j["previous"] = *r.previous;
+            return j;
+          },
+          [](const LearningResult& r) {
+            return Json{{"learning", r.learning}, {"teaching", teaching_json(r.teaching, r.perturbation_active)}};
+          },
+          [&](const ModelResult& r) { return model_json(r.model, ctx); },
+          [](const ModelSavedResult& r) { return Json{{"path", r.path}, {"units", r.units}}; },
+          [](const ConsolidatedResult& r) {
+            return Json{{"units", r.units},           {"samples", r.samples}, {"rmse_before", r.rmse_before},
+                        {"rmse_after", r.rmse_after}, {"width", r.width},     {"duration_ms", r.duration_ms}};
+          },
+          [](const LockstepResult& r) { return Json{{"enabled", r.enabled}, {"tick", r.tick}}; },
+          [](const PoseResult& r) { return Json{{"x", r.x_m}, {"y", r.y_m}, {"heading_deg", r.heading_deg}}; },
+          [](const NoiseResult& r) { return Json{{"scale", r.scale}}; },
+          [](const SeedResult& r) { return Json{{"seed", r.seed}}; },
+          [](const SessionStartedResult& r) { return Json{{"session", r.session}, {"ended", or_null(r.ended)}}; },
+          [](const SessionStoppedResult& r) { return Json{{"session", r.session}}; },
+          [&](const SessionListResult& r) { return session_list_json(r, ctx.max_line_bytes); },
+          [](const ReplayStartedResult& r) {
+            return Json{{"session", r.session}, {"rate", r.rate}, {"samples", r.samples}};
+          },
+          [](const ReplayStoppedResult& r) { return Json{{"session", r.session}, {"played", r.played}}; },
+          [](const RetrainResult& r) {
+            return Json{{"path", r.path},         {"model_id", r.model_id},         {"units", r.units},
+                        {"observations", r.observations}, {"skipped", r.skipped}, {"trained_on", r.trained_on},
+                        {"loaded", r.loaded}};
+          },
+      },
+      a);
+}
+
+std::optional<Json> encode_reply(const LoopReply& r, const ReplyContext& ctx) {
+  if (const auto* event = std::get_if<proto::ServerEvent>(&r.body)) return proto::to_json(*event);
+  const Answer& a = std::get<Answer>(r.body);
+  if (const auto* e = std::get_if<ReplyError>(&a)) return proto::make_error(r.id, e->code, e->message);
+  if (!r.id) return std::nullopt;  // no id and it worked: nothing to say
+  return proto::make_reply(*r.id, result_json(a, ctx));
+}
+
+}  // namespace obms
