@@ -108,7 +108,7 @@ std::optional<Answer> Recording::execute(const ControlView& view, const LoopRequ
       list.current = current;
       list.more = page->more;
       return AnswerReady{to, std::move(list)};
-    });
+    }, to);
     return std::nullopt;
   }
   if (const auto* c = std::get_if<SessionStartCmd>(&r.command)) {
@@ -122,7 +122,7 @@ std::optional<Answer> Recording::execute(const ControlView& view, const LoopRequ
     worker_->post([&store = store_, to, model = view.learner.model(), info = std::move(info)]() mutable -> Completion {
       const auto before = store.current_session();
       return SessionOpened{to, open_session(store, model, std::move(info)), before};
-    });
+    }, to);
     return std::nullopt;
   }
   if (std::holds_alternative<SessionStopCmd>(r.command)) {
@@ -144,7 +144,7 @@ std::optional<Answer> Recording::execute(const ControlView& view, const LoopRequ
         return ReplayOpened{to, ReplyError{Code::no_session, "session " + std::to_string(session) + " has no samples to replay"}};
       }
       return ReplayOpened{to, std::make_shared<store::Replayer>(std::move(replayer).value())};
-    });
+    }, to);
     return std::nullopt;
   }
   if (const auto* c = std::get_if<RetrainCmd>(&r.command)) return retrain(r, *c);
@@ -197,7 +197,7 @@ std::optional<Answer> Recording::retrain(const LoopRequest& r, const RetrainCmd&
     // Loading is the control thread's (idle only, with the lease): it gets
     // the trained network in memory, not a file to read.
     return ModelRead{to, c.name, path.string(), std::move(result->model), std::move(out)};
-  });
+  }, ReplyTo{r.client_id, r.id});
   return std::nullopt;
 }
 

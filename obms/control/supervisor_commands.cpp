@@ -186,7 +186,7 @@ Outcome Supervisor::run(const ModelSaveCmd& c, const LoopRequest& r) {
     }
     if (auto s = learn::save_model(model, path); !s) return ModelWritten{to, name, ReplyError{Code::model_io, s.error().message}};
     return ModelWritten{to, name, ModelSavedResult{path.string(), model.network.units()}};
-  });
+  }, ReplyTo{r.client_id, r.id});
   return std::nullopt;
 }
 
@@ -198,7 +198,7 @@ Outcome Supervisor::run(const ModelLoadCmd& c, const LoopRequest& r) {
   const auto path = std::filesystem::absolute(std::filesystem::path(config_.model.dir) / c.name);
   worker_->post([to = ReplyTo{r.client_id, r.id}, name = c.name, path]() -> Completion {
     return ModelRead{to, name, path.string(), Learner::read_model(path), std::nullopt};
-  });
+  }, ReplyTo{r.client_id, r.id});
   return std::nullopt;
 }
 

@@ -15,10 +15,10 @@ Worker::~Worker() {
   thread_.join();
 }
 
-void Worker::post(std::function<Completion()> job) {
+void Worker::post(std::function<Completion()> job, ReplyTo to) {
   {
     std::lock_guard lock(mutex_);
-    jobs_.push_back(std::move(job));
+    jobs_.push_back(Job{std::move(job), to});
   }
   cv_.notify_one();
 }
@@ -32,7 +32,7 @@ std::vector<Completion> Worker::take_completions() {
 
 void Worker::run() {
   for (;;) {
-    std::function<Completion()> job;
+    Job job;
     {
       std::unique_lock lock(mutex_);
       cv_.wait(lock, [this] { return stop_ || !jobs_.empty(); });
@@ -42,11 +42,15 @@ void Worker::run() {
     }
     std::optional<Completion> c;
     try {
-      c = job();
+      c = job.run();
     } catch (const std::exception& e) {
-      // A job must answer; one that throws (out of memory, a bug) still
-      // answers nobody rather than taking the daemon down.
+      // A job must answer: one that throws (out of memory, a bug) answers
+      // its client with an internal error rather than taking the daemon
+      // down or leaving the request without a reply.
       spdlog::error("worker job failed: {}", e.what());
+      if (job.to.client_id != 0) {
+        c = AnswerReady{job.to, ReplyError{proto::ErrorCode::internal, std::string("the request failed: ") + e.what()}};
+      }
     }
     {
       std::lock_guard lock(mutex_);

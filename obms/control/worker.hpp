@@ -77,8 +77,10 @@ class Worker {
   Worker(const Worker&) = delete;
   Worker& operator=(const Worker&) = delete;
 
-  /// Queues a job (any thread).
-  void post(std::function<Completion()> job);
+  /// Queues a job (any thread). `to` is whom it answers: a job that throws
+  /// (out of memory, a bug) answers them with an `internal` error, so no
+  /// acknowledged request is left without its reply.
+  void post(std::function<Completion()> job, ReplyTo to = {});
   /// Takes the finished jobs' completions (control thread).
   [[nodiscard]] std::vector<Completion> take_completions();
 
@@ -88,7 +90,11 @@ class Worker {
   std::function<void()> wake_;
   mutable std::mutex mutex_;
   std::condition_variable cv_;
-  std::deque<std::function<Completion()>> jobs_;
+  struct Job {
+    std::function<Completion()> run;
+    ReplyTo to;
+  };
+  std::deque<Job> jobs_;
   std::vector<Completion> done_;
   bool stop_ = false;
   std::thread thread_;  // last: started once the rest exists

@@ -179,14 +179,23 @@ TEST(Worker, EachCompletionIsReadyWhenItsWakeUpComes) {
   EXPECT_EQ(ready_at_wake, (std::vector<std::size_t>{1, 1, 1}));
 }
 
-TEST(Worker, AJobThatThrowsAnswersNobodyAndTheNextStillRuns) {
+TEST(Worker, AJobThatThrowsAnswersItsClientWithAnInternalErrorAndTheNextStillRuns) {
   Waker waker;
   Worker worker([&] { waker.wake(); });
-  worker.post([]() -> Completion { throw std::runtime_error("disk gone"); });
+  worker.post([]() -> Completion { throw std::runtime_error("disk gone"); }, ReplyTo{1, 41});
+  worker.post([]() -> Completion { throw std::runtime_error("internal job"); });  // answers nobody
   worker.post([] { return answer(2); });
-  // Both wake the control thread: the failed one too, with nothing to take.
-  ASSERT_TRUE(waker.wait_for(2));
-  EXPECT_EQ(clients(worker.take_completions()), std::vector<std::uint64_t>{2});
+  ASSERT_TRUE(waker.wait_for(3));
+  const auto done = worker.take_completions();
+  // The request is answered, not left pending for ever (its client would
+  // wait behind it); the internal job, which has no client, is not.
+  EXPECT_EQ(clients(done), (std::vector<std::uint64_t>{1, 2}));
+  const auto& failed = std::get<AnswerReady>(done.front());
+  EXPECT_EQ(failed.to.id, 41u);
+  const auto* e = std::get_if<ReplyError>(&failed.answer);
+  ASSERT_NE(e, nullptr);
+  EXPECT_EQ(e->code, proto::ErrorCode::internal);
+  EXPECT_NE(e->message.find("disk gone"), std::string::npos) << e->message;
 }
 
 TEST(Worker, DestructionRunsWhatIsStillQueued) {
