@@ -1,6 +1,7 @@
 #include "sim/simulation.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <sstream>
 #include <string>
@@ -15,6 +16,11 @@ constexpr double kGravity_m_s2 = 9.81;
 // Rolling resistance is Coulomb-like; tanh over this speed [rad/s] smooths
 // the sign change so a robot at rest stays at rest without chatter.
 constexpr double kFrictionSmoothing_rad_s = 0.05;
+// [m/s] in air at about 20 C: converts the ping interval into the distance
+// a neighbour's echo has already travelled (cross-talk).
+constexpr double kSpeedOfSound_m_s = 343.0;
+// [m] two wall ends closer than this are one vertex (a corner).
+constexpr double kVertexTolerance_m = 1e-6;
 
 std::string value_text(double v) {
   std::ostringstream o;
@@ -106,6 +112,23 @@ common::Result<void> validate(const BodySpec& b, const SimOptions& o) {
   }
   if (b.wheel_base_m * (1.0 + o.wheel_error.base_fraction) > 2.0 * b.body_radius_m)
     return bad("sim.wheel_error.base_fraction", "the true wheel base must fit inside the body");
+  for (std::size_t i = 0; i < b.sonars.size(); ++i) {
+    const double c = b.sonars[i].critical_angle_deg;
+    if (!(std::isfinite(c) && c >= 0.0 && c < 90.0))
+      return bad("robot.sonars[" + std::to_string(i) + "].critical_angle_deg", "must be in [0, 90) (0 = the model's default), got " + value_text(c));
+  }
+  if (!(std::isfinite(o.echo.critical_angle_deg) && o.echo.critical_angle_deg > 0.0 && o.echo.critical_angle_deg < 90.0))
+    return bad("sim.echo.critical_angle_deg", "must be in (0, 90), got " + value_text(o.echo.critical_angle_deg));
+  OBMS_CHECK(need_nonneg("sim.echo.edge_range_m", o.echo.edge_range_m));
+  if (!(o.echo.crosstalk_probability >= 0.0 && o.echo.crosstalk_probability <= 1.0))
+    return bad("sim.echo.crosstalk_probability", "must be in [0, 1], got " + value_text(o.echo.crosstalk_probability));
+  if (!(o.traction.friction_coefficient >= 0.0 && o.traction.friction_coefficient <= 2.0))
+    return bad("sim.traction.friction_coefficient", "must be in [0, 2] (0 = no traction limit), got " + value_text(o.traction.friction_coefficient));
+  if (!(o.traction.drive_load_fraction > 0.0 && o.traction.drive_load_fraction <= 1.0))
+    return bad("sim.traction.drive_load_fraction", "must be in (0, 1], got " + value_text(o.traction.drive_load_fraction));
+  // A slipping wheel turns by its own inertia: without one it would spin up instantly.
+  if (o.traction.friction_coefficient > 0.0 && !(o.motor.rotor_inertia_kg_m2 > 0.0))
+    return bad("sim.motor.rotor_inertia_kg_m2", "must be > 0 with a traction limit (sim.traction.friction_coefficient)");
   OBMS_CHECK(need_pos("sim.body_inertia_kg_m2", o.body_inertia_kg_m2));
   OBMS_CHECK(need_nonneg("sim.rolling_resistance", o.rolling_resistance));
   OBMS_CHECK(need_nonneg("sim.caster_offset_m", o.caster_offset_m));
@@ -128,6 +151,111 @@ double exact_sonar_range(const World& world, const Pose& pose, double body_radiu
   double d = kNoHit;
   for (const auto& w : world.walls) d = std::min(d, cone_distance(cone, w));
   for (const auto& c : world.circles) d = std::min(d, cone_distance(cone, c));
+  if (d > spec.max_range_m) return spec.max_range_m;
+  if (d < spec.min_range_m) return spec.min_range_m;
+  return d;
+}
+
+void make_realistic(SimOptions& options) noexcept {
+  options.echo.enabled = true;
+  options.echo.crosstalk_probability = kRealisticCrosstalkProbability;
+  if (options.traction.friction_coefficient == 0.0) options.traction.friction_coefficient = kRealisticFrictionCoefficient;
+}
+
+namespace {
+
+// True when nothing blocks the straight path of length d from p along the
+// unit vector u: sound reaches a reflector only in line of sight.
+bool clear_path(const World& world, Vec2 p, Vec2 u, double d) noexcept {
+  const double limit = d - 1e-6;
+  for (const auto& s : world.walls)
+    if (ray_distance(p, u, s) < limit) return false;
+  for (const auto& c : world.circles)
+    if (ray_distance(p, u, c) < limit) return false;
+  return true;
+}
+
+// What a wall end at v (the wall's other end a) is for a listener at p: a
+// concave corner (a retro-reflector), an edge (diffracts), or nothing (the
+// wall continues straight on through another wall).
+enum class Vertex { edge, corner, straight };
+
+Vertex classify(const World& world, std::size_t wall, Vec2 v, Vec2 a, Vec2 p) noexcept {
+  Vertex kind = Vertex::edge;
+  for (std::size_t j = 0; j < world.walls.size(); ++j) {
+    if (j == wall) continue;
+    const Segment& s = world.walls[j];
+    Vec2 b;
+    if (norm(s.a - v) < kVertexTolerance_m) b = s.b;
+    else if (norm(s.b - v) < kVertexTolerance_m) b = s.a;
+    else continue;
+    const Vec2 va = a - v;
+    const Vec2 vb = b - v;
+    const Vec2 vp = p - v;
+    const double turn = cross(va, vb);
+    if (std::abs(turn) <= 1e-12 * norm(va) * norm(vb)) {
+      if (dot(va, vb) < 0.0 && kind == Vertex::edge) kind = Vertex::straight;
+      continue;
+    }
+    // p inside the wedge a-v-b (less than 180 deg): it looks into the corner.
+    const bool inside = turn > 0.0 ? (cross(va, vp) > 0.0 && cross(vp, vb) > 0.0)
+                                   : (cross(va, vp) < 0.0 && cross(vp, vb) < 0.0);
+    if (inside) return Vertex::corner;
+  }
+  return kind;
+}
+
+}  // namespace
+
+double echo_sonar_range(const World& world, const Pose& pose, double body_radius_m, const SonarSpec& spec,
+                        const EchoOptions& echo) noexcept {
+  const double axis_rad = pose.heading_rad + deg_to_rad(spec.angle_deg);
+  const Vec2 centre{pose.x_m, pose.y_m};
+  const Cone cone = Cone::make(centre + body_radius_m * unit(axis_rad), axis_rad, deg_to_rad(spec.half_angle_deg));
+  const double critical_deg = spec.critical_angle_deg > 0.0 ? spec.critical_angle_deg : echo.critical_angle_deg;
+  const double cos_critical = std::cos(deg_to_rad(critical_deg));
+  const Vec2 p = cone.apex;
+  double d = kNoHit;
+  // Flat walls reflect like mirrors: the only sound that comes back left
+  // along the normal from the sensor to the wall's line, so the wall
+  // echoes when that normal meets the wall itself and lies within the
+  // critical angle of the beam's axis; the reading is its length.
+  for (const auto& s : world.walls) {
+    const Vec2 ab = s.b - s.a;
+    const double t = dot(p - s.a, ab) / dot(ab, ab);
+    if (t <= 0.0 || t >= 1.0) continue;  // the normal misses the wall: only its ends can echo (below)
+    const Vec2 foot = s.a + t * ab;
+    const double dist = norm(foot - p);
+    if (dist <= 0.0) return spec.min_range_m;
+    const Vec2 u = (1.0 / dist) * (foot - p);
+    if (dot(u, cone.axis) < cos_critical || dist >= d) continue;
+    if (clear_path(world, p, u, dist)) d = dist;
+  }
+  // A cylinder always has a normal towards the sensor, through its centre.
+  for (const auto& c : world.circles) {
+    const Vec2 w = c.centre - p;
+    const double dc = norm(w);
+    if (dc <= c.radius_m) return spec.min_range_m;
+    const Vec2 u = (1.0 / dc) * w;
+    const double dist = dc - c.radius_m;
+    if (dot(u, cone.axis) < cos_critical || dist >= d) continue;
+    if (clear_path(world, p, u, dist)) d = dist;
+  }
+  // Wall ends in the cone: a concave corner sends the sound back whatever
+  // the angle (two mirrors at a right angle retro-reflect); a free end or a
+  // convex corner scatters a weak echo heard only within edge_range_m.
+  for (std::size_t i = 0; i < world.walls.size(); ++i) {
+    const Segment& s = world.walls[i];
+    for (const auto& [v, a] : {std::pair{s.a, s.b}, std::pair{s.b, s.a}}) {
+      if (!in_cone(cone, v)) continue;
+      const double dist = norm(v - p);
+      if (dist >= d) continue;
+      const Vertex kind = classify(world, i, v, a, p);
+      if (kind == Vertex::straight || (kind == Vertex::edge && dist > echo.edge_range_m)) continue;
+      if (dist <= 0.0) return spec.min_range_m;
+      if (clear_path(world, p, (1.0 / dist) * (v - p), dist)) d = dist;
+    }
+  }
   if (d > spec.max_range_m) return spec.max_range_m;
   if (d < spec.min_range_m) return spec.min_range_m;
   return d;
@@ -163,6 +291,8 @@ std::uint8_t bumper_bits(const World& world, const Pose& pose, double radius_m, 
 
 common::Result<Simulation> Simulation::create(World world, BodySpec body, SimOptions options, std::uint64_t seed) {
   if (auto r = validate(body, options); !r) return std::move(r).error();
+  if ((world.friction_coefficient > 0.0 || !world.floors.empty()) && !(options.motor.rotor_inertia_kg_m2 > 0.0))
+    return bad("sim.motor.rotor_inertia_kg_m2", "must be > 0 in world '" + world.name + "', which limits traction (friction, floors)");
   Simulation s(std::move(world), std::move(body), options, seed);
   if (auto r = s.place(s.world_.starts.front()); !r) return std::move(r).error();
   return s;
@@ -181,6 +311,7 @@ Simulation::Simulation(World world, BodySpec body, SimOptions options, std::uint
   tick_history_.assign(window + 1, std::array<std::int64_t, 2>{});
   sensors_.sonar_count = body_.sonars.size();
   options_.noise_scale = std::max(0.0, options_.noise_scale);
+  traction_limited_ = options_.traction.friction_coefficient > 0.0 || world_.friction_coefficient > 0.0 || !world_.floors.empty();
 }
 
 common::Result<void> Simulation::place(const Pose& pose) {
@@ -204,6 +335,9 @@ common::Result<void> Simulation::place(const Pose& pose) {
   sensors_.estop = false;
   sensors_.wheel_speed_rad_s = {0.0, 0.0};
   sensors_.motor_power = power_;
+  wheel_rad_s_ = {0.0, 0.0};
+  slipping_ = {false, false};
+  last_pinged_ = kMaxSonars;
   for (std::size_t i = 0; i < body_.sonars.size(); ++i) fire_sonar(i);
   next_sonar_ = 0;
   sample_scm();
@@ -258,6 +392,8 @@ double Simulation::true_wheel_base_m() const noexcept {
 }
 
 std::array<double, 2> Simulation::true_wheel_speed_rad_s() const noexcept {
+  // With a traction limit the wheels turn on their own and may slip.
+  if (traction_limited_) return wheel_rad_s_;
   // Per wheel, with the true geometry: a wheel of another radius turns at
   // another rate for the same ground speed, which is what the encoders count.
   const auto r = true_wheel_radius_m();
@@ -269,12 +405,16 @@ double Simulation::gaussian(double sigma) noexcept { return sigma * normal_(rng_
 
 void Simulation::fire_sonar(std::size_t i) noexcept {
   const SonarSpec& spec = body_.sonars[i];
-  const double exact = exact_sonar_range(world_, pose_, body_.body_radius_m, spec);
   const double scale = options_.noise_scale;
-  // Always the same two draws per ping, so the noise stream does not depend
-  // on the geometry.
+  const bool echo_model = options_.echo.enabled && scale > 0.0;
+  const double exact = echo_model ? echo_sonar_range(world_, pose_, body_.body_radius_m, spec, options_.echo)
+                                  : exact_sonar_range(world_, pose_, body_.body_radius_m, spec);
+  // Always the same draws per ping (two, three with cross-talk on), so the
+  // noise stream does not depend on the geometry.
   const double u = uniform_(rng_);
   const double n = normal_(rng_);
+  const bool crosstalk_on = echo_model && options_.echo.crosstalk_probability > 0.0;
+  const double crosstalk_u = crosstalk_on ? uniform_(rng_) : 1.0;
   double reading = exact;
   if (exact < spec.max_range_m) {
     if (u < options_.noise.sonar_dropout_probability * scale) {
@@ -284,13 +424,27 @@ void Simulation::fire_sonar(std::size_t i) noexcept {
       reading = std::clamp(exact + sigma * n, spec.min_range_m, spec.max_range_m);
     }
   }
+  // Cross-talk: the sonar fired one interval earlier still has its echo on
+  // the way; if this one hears it, the echo has already covered c x interval
+  // of its path, so it reads that much short of the neighbour's distance.
+  if (crosstalk_on && crosstalk_u < options_.echo.crosstalk_probability * scale && last_pinged_ != i &&
+      last_pinged_ < kMaxSonars) {
+    const double heard = last_echo_m_ - kSpeedOfSound_m_s * body_.sonar_ping_interval_s / 2.0;
+    if (heard > spec.min_range_m && heard < reading) reading = heard;
+  }
+  last_pinged_ = i;
+  last_echo_m_ = exact < spec.max_range_m ? exact : 0.0;  // 0: no echo to overhear
   sensors_.sonar_range_m[i] = reading;
   ++sensors_.sonar_pings[i];
 }
 
 void Simulation::sample_scm() noexcept {
   const double scale = options_.noise_scale;
-  sensors_.compass_heading_deg = wrap_deg(rad_to_deg(pose_.heading_rad) + gaussian(scale * options_.noise.compass_sigma_deg));
+  // Steel nearby bends the field: the world's magnetic zones add their
+  // offset here (a property of the place, not noise: not scaled).
+  const double disturbance = world_.magnetic_zones.empty() ? 0.0 : world_.magnetic_offset_deg({pose_.x_m, pose_.y_m});
+  sensors_.compass_heading_deg =
+      wrap_deg(rad_to_deg(pose_.heading_rad) + disturbance + gaussian(scale * options_.noise.compass_sigma_deg));
   sensors_.caster_angle_deg = wrap_deg(rad_to_deg(caster_rad_) + gaussian(scale * options_.noise.caster_sigma_deg));
 }
 
@@ -375,6 +529,9 @@ void Simulation::step() noexcept {
   }
   if (!driven) duty_ = {0.0, 0.0};
 
+  if (traction_limited_) {
+    step_with_traction(r_w, half_base, dt);
+  } else {
   // Motors and body: wheels roll without slipping, so the two wheel speeds
   // are the body's forward speed and turn rate in other coordinates.
   const auto wheel = true_wheel_speed_rad_s();
@@ -395,6 +552,7 @@ void Simulation::step() noexcept {
   w_rad_s_ += (force_n[kRight] - force_n[kLeft]) * half_base / inertia_eff * dt;
 
   move_body(dt);
+  }
 
   // Encoders count the wheels' actual rotation.
   const auto turned = true_wheel_speed_rad_s();
@@ -422,6 +580,88 @@ void Simulation::step() noexcept {
     fire_sonar(next_sonar_);
     next_sonar_ = (next_sonar_ + 1) % body_.sonars.size();
   }
+}
+
+void Simulation::step_with_traction(const std::array<double, 2>& r_w, double half_base, double dt) noexcept {
+  // Each wheel turns by its own inertia J: J dw_i/dt = T_i - r_i F_i, where
+  // F_i is the floor's push on the body at the wheel. A gripping wheel's F
+  // is whatever keeps its rim moving with the floor (two linear equations
+  // with the body's M dv/dt = F_L + F_R, I dw/dt = (F_R - F_L) h); when that
+  // exceeds friction x load the wheel slips and F is the sliding friction,
+  // against the slip, until the slip reverses and it grips again.
+  const MotorOptions& m = options_.motor;
+  const double J = m.rotor_inertia_kg_m2;
+  const double M = body_.mass_kg;
+  const double I = options_.body_inertia_kg_m2;
+  const double h = half_base;
+  const double load_n = options_.traction.drive_load_fraction * M * kGravity_m_s2 / 2.0;
+  const Vec2 centre{pose_.x_m, pose_.y_m};
+  const Vec2 left_dir = unit(pose_.heading_rad + kPi / 2.0);
+  const std::array<Vec2, 2> contact{centre + h * left_dir, centre - h * left_dir};
+  std::array<double, 2> limit{};
+  for (std::size_t i = 0; i < 2; ++i) {
+    const double mu = world_.friction_at(contact[i], options_.traction.friction_coefficient);
+    limit[i] = mu > 0.0 ? mu * load_n : std::numeric_limits<double>::infinity();
+  }
+  std::array<double, 2> torque{};
+  for (std::size_t i = 0; i < 2; ++i) {
+    const double rr_torque = options_.rolling_resistance * M * kGravity_m_s2 / 2.0 * r_w[i];
+    const double motor = std::clamp(m.stall_torque_nm * (duty_[i] - wheel_rad_s_[i] / m.no_load_speed_rad_s),
+                                    -m.max_torque_nm, m.max_torque_nm);
+    torque[i] = motor - rr_torque * std::tanh(wheel_rad_s_[i] / kFrictionSmoothing_rad_s);
+  }
+  const std::array<double, 2> ground{v_m_s_ - w_rad_s_ * h, v_m_s_ + w_rad_s_ * h};  // rim speed the floor asks for
+  const double k1 = 1.0 / M + h * h / I;
+  const double k2 = 1.0 / M - h * h / I;
+  std::array<double, 2> a{r_w[0] * r_w[0] / J, r_w[1] * r_w[1] / J};
+  std::array<double, 2> rhs{r_w[0] * torque[0] / J, r_w[1] * torque[1] / J};
+  std::array<double, 2> force{};
+  std::array<double, 2> slip_sign{};
+  for (std::size_t i = 0; i < 2; ++i) {
+    const double s = r_w[i] * wheel_rad_s_[i] - ground[i];
+    slip_sign[i] = s > 0.0 ? 1.0 : (s < 0.0 ? -1.0 : 0.0);
+  }
+  // At most three rounds: each can only move a wheel from gripping to slipping.
+  for (int round = 0; round < 3; ++round) {
+    for (std::size_t i = 0; i < 2; ++i)
+      if (slipping_[i]) force[i] = limit[i] * slip_sign[i];
+    if (!slipping_[0] && !slipping_[1]) {
+      const double det = (a[0] + k1) * (a[1] + k1) - k2 * k2;
+      force[0] = (rhs[0] * (a[1] + k1) - k2 * rhs[1]) / det;
+      force[1] = ((a[0] + k1) * rhs[1] - k2 * rhs[0]) / det;
+    } else {
+      for (std::size_t i = 0; i < 2; ++i)
+        if (!slipping_[i]) force[i] = (rhs[i] - k2 * force[1 - i]) / (a[i] + k1);
+    }
+    bool changed = false;
+    for (std::size_t i = 0; i < 2; ++i) {
+      if (!slipping_[i] && std::abs(force[i]) > limit[i]) {
+        slipping_[i] = true;
+        slip_sign[i] = force[i] > 0.0 ? 1.0 : -1.0;
+        changed = true;
+      }
+    }
+    if (!changed) break;
+  }
+  for (std::size_t i = 0; i < 2; ++i) wheel_rad_s_[i] += (torque[i] - r_w[i] * force[i]) / J * dt;
+  v_m_s_ += (force[0] + force[1]) / M * dt;
+  w_rad_s_ += (force[1] - force[0]) * h / I * dt;
+  const auto collisions_before = collisions_;
+  move_body(dt);
+  const std::array<double, 2> after{v_m_s_ - w_rad_s_ * h, v_m_s_ + w_rad_s_ * h};
+  bool slipped = false;
+  for (std::size_t i = 0; i < 2; ++i) {
+    // A gripping wheel's rim moves with the floor exactly (no drift of the
+    // constraint); a slipping one grips again when its slip changes sign,
+    // and so does a wheel whose body was stopped by an obstacle (as in the
+    // no-slip model, the stall stops the wheels with the body).
+    const double s = r_w[i] * wheel_rad_s_[i] - after[i];
+    if (slipping_[i] && s * slip_sign[i] <= 0.0) slipping_[i] = false;
+    if (collisions_ != collisions_before) slipping_[i] = false;
+    if (!slipping_[i]) wheel_rad_s_[i] = after[i] / r_w[i];
+    slipped = slipped || slipping_[i];
+  }
+  if (slipped) ++slip_substeps_;
 }
 
 void Simulation::advance_to(common::Duration t) noexcept {

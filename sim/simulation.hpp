@@ -44,6 +44,10 @@ struct SonarSpec {
   double half_angle_deg = 15.0;  ///< [deg] half of the beam cone, in (0, 90)
   double min_range_m = 0.10;     ///< [m] closer echoes read as this
   double max_range_m = 3.00;     ///< [m] no echo reads as this
+  /// [deg] a flat surface struck farther than this from its normal sends
+  /// the echo away (reads max) under the echo model (EchoOptions); 0 = the
+  /// sensor model's default, EchoOptions::critical_angle_deg.
+  double critical_angle_deg = 0.0;
 };
 
 /// The body and its sensor layout (hal::RobotDescription maps onto this).
@@ -100,6 +104,43 @@ struct WheelErrorOptions {
   double base_fraction = 0.0;          ///< [1] true wheel base = nominal * (1 + this)
 };
 
+/// How a sonar's echo depends on what it strikes (sim/README.md, "Echoes").
+/// Off by default: the sonar reads the nearest point in its cone whatever
+/// the surface's angle. On: a flat wall echoes only when the beam meets it
+/// within the critical angle of its normal (the sound that returns travels
+/// along the normal) and then reads the perpendicular distance; a concave
+/// corner (two walls meeting) returns sound from any angle, so it echoes
+/// when it lies in the cone; a free wall end or a convex corner diffracts a
+/// weak echo heard only within edge_range_m. Off whenever noise_scale is 0.
+struct EchoOptions {
+  bool enabled = false;              ///< the angle-dependent model instead of the nearest point in the cone
+  /// [deg] SRF08 default: half the 55 deg width of its beam at -6 dB (the
+  /// maker's beam pattern), the farthest off-axis a normal can lie and
+  /// still carry a detectable echo back.
+  double critical_angle_deg = 27.5;
+  double edge_range_m = 1.0;         ///< [m] diffracted echoes from edges are heard only this close
+  /// [1] chance per ping that the sonar hears the previous sonar's echo
+  /// (fired one ping interval earlier) when that arrives before its own;
+  /// it then reads short by the distance sound travels in that interval.
+  double crosstalk_probability = 0.0;
+};
+
+/// The tyres' grip on the floor. Each drive wheel pushes the body with at
+/// most friction x its share of the weight; a motor torque beyond that
+/// spins (or locks) the wheel, the wheel slips, and the encoders count
+/// rotation the body did not make. A world's "friction" and "floors" keys
+/// override friction_coefficient where they apply.
+struct TractionOptions {
+  double friction_coefficient = 0.0;  ///< [1] 0 = no limit: wheels roll without slip (the default)
+  double drive_load_fraction = 0.75;  ///< [1] share of the weight on the two drive wheels (the rest on the caster)
+};
+
+/// The "realistic sensors" setting ([hal.sim] realistic = true): the echo
+/// model with cross-talk and a traction limit at these documented values.
+/// A world's own friction and magnetic zones apply with or without it.
+inline constexpr double kRealisticCrosstalkProbability = 0.05;
+inline constexpr double kRealisticFrictionCoefficient = 0.2;
+
 /// Everything about the simulation that is not the body or the world.
 struct SimOptions {
   double physics_rate_hz = 1000.0;   ///< [Hz] fixed substep rate
@@ -107,6 +148,8 @@ struct SimOptions {
   PidOptions pid;      ///< both MCM wheel loops
   NoiseOptions noise;  ///< sensor noise at scale 1
   WheelErrorOptions wheel_error;  ///< the real wheels against the nominal geometry
+  EchoOptions echo;               ///< angle-dependent sonar echoes, cross-talk
+  TractionOptions traction;       ///< wheel slip
   double noise_scale = 1.0;          ///< multiplies every noise; 0 = exact
   double body_inertia_kg_m2 = 1.25;  ///< [kg m^2] about the vertical axis (uniform 40 kg disc of 0.25 m)
   double rolling_resistance = 0.015; ///< [1] rolling resistance coefficient (force / weight)
@@ -116,6 +159,12 @@ struct SimOptions {
   std::uint8_t bumper_count = 8;     ///< 1..8 equal bumper segments around the body, bit 0 centred ahead, CCW
   double contact_margin_m = 0.002;   ///< [m] a bumper reads pressed within this gap of an obstacle
 };
+
+/// Turns on every "realistic sensors" effect at its documented default:
+/// the echo model (critical angle 27.5 deg, edges within 1 m), cross-talk
+/// (kRealisticCrosstalkProbability) and the traction limit
+/// (kRealisticFrictionCoefficient). Leaves the noise and the rest alone.
+void make_realistic(SimOptions& options) noexcept;
 
 /// The sensor board's and motor board's view, as of the last substep.
 struct SensorState {
@@ -190,6 +239,8 @@ class Simulation {
   [[nodiscard]] std::array<double, 2> setpoints_rad_s() const noexcept { return setpoint_rad_s_; }
   /// Why the estop latched last (none when clear).
   [[nodiscard]] EstopCause estop_cause() const noexcept { return estop_cause_; }
+  /// Substeps in which a wheel slipped on the floor (traction limit).
+  [[nodiscard]] std::uint64_t slip_substeps() const noexcept { return slip_substeps_; }
   /// Number of substeps in which the body was blocked by an obstacle.
   [[nodiscard]] std::uint64_t collision_count() const noexcept { return collisions_; }
 
@@ -214,6 +265,7 @@ class Simulation {
   void update_bumpers() noexcept;
   void move_body(double dt) noexcept;
   double gaussian(double sigma) noexcept;
+  void step_with_traction(const std::array<double, 2>& r_w, double half_base, double dt) noexcept;
 
   World world_;
   BodySpec body_;
@@ -246,6 +298,16 @@ class Simulation {
   std::size_t history_pos_ = 0;
   std::size_t history_filled_ = 0;
 
+  // Traction limit: the wheels' own angular speeds (true rotation) and
+  // whether each is gripping; unused (the no-slip model) without a limit.
+  bool traction_limited_ = false;
+  std::array<double, 2> wheel_rad_s_{};
+  std::array<bool, 2> slipping_{};
+  std::uint64_t slip_substeps_ = 0;
+  // Cross-talk: the previous ping's sonar and its echo distance.
+  std::size_t last_pinged_ = kMaxSonars;
+  double last_echo_m_ = 0.0;
+
   bool power_ = false;
   EstopCause estop_cause_ = EstopCause::none;
   std::uint64_t collisions_ = 0;
@@ -257,6 +319,11 @@ class Simulation {
 /// clipped to [min, max] (max when nothing is in range).
 [[nodiscard]] double exact_sonar_range(const World& world, const Pose& pose, double body_radius_m,
                                        const SonarSpec& spec) noexcept;
+/// The angle-dependent echo (EchoOptions, no noise): what sonar `spec`
+/// hears at `pose`, clipped to [min, max]. Its critical angle is
+/// spec.critical_angle_deg, or echo.critical_angle_deg when that is 0.
+[[nodiscard]] double echo_sonar_range(const World& world, const Pose& pose, double body_radius_m, const SonarSpec& spec,
+                                      const EchoOptions& echo) noexcept;
 /// Bumper bits for a body of `radius_m` at `pose` (segments within `margin_m`
 /// of an obstacle), `count` equal segments, bit 0 centred ahead, CCW.
 [[nodiscard]] std::uint8_t bumper_bits(const World& world, const Pose& pose, double radius_m, double margin_m,

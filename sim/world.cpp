@@ -28,6 +28,22 @@ bool World::overlaps(Vec2 centre, double radius_m) const noexcept {
 
 bool World::in_goal(Vec2 p) const noexcept { return norm(p - goal.centre) <= goal.radius_m; }
 
+double World::friction_at(Vec2 p, double fallback) const noexcept {
+  for (auto it = floors.rbegin(); it != floors.rend(); ++it) {
+    if (p.x >= it->min.x && p.x <= it->max.x && p.y >= it->min.y && p.y <= it->max.y) return it->friction_coefficient;
+  }
+  return friction_coefficient > 0.0 ? friction_coefficient : fallback;
+}
+
+double World::magnetic_offset_deg(Vec2 p) const noexcept {
+  double sum = 0.0;
+  for (const auto& z : magnetic_zones) {
+    const double q = norm(p - z.centre) / z.radius_m;
+    sum += z.offset_deg / (1.0 + q * q * q);
+  }
+  return sum;
+}
+
 namespace {
 
 using json = nlohmann::json;
@@ -123,10 +139,12 @@ common::Result<World> parse_world(std::string_view json_text, std::string_view s
   }
   if (!root.is_object()) return e.at("(top level)", "expected an object, got " + type_name(root));
 
-  static const std::set<std::string> known = {"name", "walls", "circles", "starts", "route", "goal", "laps"};
+  static const std::set<std::string> known = {"name", "walls", "circles", "starts", "route", "goal", "laps",
+                                              "friction", "floors", "magnetic_zones"};
   for (const auto& item : root.items()) {
     if (!known.count(item.key()))
-      return e.at(item.key(), "unknown key (known: name, walls, circles, starts, route, goal, laps)");
+      return e.at(item.key(),
+                  "unknown key (known: name, walls, circles, starts, route, goal, laps, friction, floors, magnetic_zones)");
   }
 
   World w;
@@ -189,6 +207,37 @@ common::Result<World> parse_world(std::string_view json_text, std::string_view s
     if (laps < 1 || laps > 1000) return e.at("laps", "expected an integer in 1..1000, got " + std::to_string(laps));
     w.laps = static_cast<int>(laps);
   }
+
+  // A tyre on a floor: above 2 is no floor (rubber on dry concrete is
+  // about 1); 0 would mean no grip at all, which the physics cannot drive on.
+  const auto friction_ok = [](double mu) { return mu > 0.0 && mu <= 2.0; };
+  if (root.contains("friction")) {
+    const json& f = root["friction"];
+    if (!f.is_number()) return e.at("friction", "expected a number, got " + type_name(f));
+    const double mu = f.get<double>();
+    if (!friction_ok(mu)) return e.at("friction", "tyre friction coefficient must be in (0, 2], got " + fmt(mu));
+    w.friction_coefficient = mu;
+  }
+  r = each_entry(e, root, "floors", false, 0, [&](const std::string& field, const json& j) -> common::Result<void> {
+    double v[5];
+    auto n = numbers(e, field, j, 5, "[x1,y1,x2,y2,friction]", v);
+    if (!n) return n;
+    if (!(v[2] > v[0] && v[3] > v[1])) return e.at(field, "expected x1 < x2 and y1 < y2 (the lower-left corner first)");
+    if (!friction_ok(v[4])) return e.at(field + "[4]", "tyre friction coefficient must be in (0, 2], got " + fmt(v[4]));
+    w.floors.push_back(FloorPatch{{v[0], v[1]}, {v[2], v[3]}, v[4]});
+    return {};
+  });
+  if (!r) return std::move(r).error();
+  r = each_entry(e, root, "magnetic_zones", false, 0, [&](const std::string& field, const json& j) -> common::Result<void> {
+    double v[4];
+    auto n = numbers(e, field, j, 4, "[x,y,offset_deg,radius_m]", v);
+    if (!n) return n;
+    if (std::abs(v[2]) > 180.0) return e.at(field + "[2]", "offset must be within -180 .. 180 deg, got " + fmt(v[2]));
+    if (!(v[3] > 0.0)) return e.at(field + "[3]", "radius must be > 0, got " + fmt(v[3]));
+    w.magnetic_zones.push_back(MagneticZone{{v[0], v[1]}, v[2], v[3]});
+    return {};
+  });
+  if (!r) return std::move(r).error();
 
   // Places the robot must be able to stand on.
   const double body = std::max(0.0, check.body_radius_m);

@@ -25,6 +25,25 @@ struct Goal {
   double radius_m = 0.0;  ///< [m] > 0
 };
 
+/// A floor patch with its own tyre friction: the axis-aligned rectangle
+/// [x1, x2] x [y1, y2]. A wheel whose contact point lies inside uses its
+/// coefficient; the last patch listed wins where patches overlap.
+struct FloorPatch {
+  Vec2 min;                        ///< [m] lower-left corner
+  Vec2 max;                        ///< [m] upper-right corner
+  double friction_coefficient = 0; ///< [1] > 0, tyre on this floor
+};
+
+/// A magnetic disturbance (steel furniture, a motor, rebar): near it the
+/// compass reads `offset_deg` more than the true heading, fading with the
+/// distance d from the centre as offset / (1 + (d / radius)^3) (the cube of
+/// a dipole's field; half the offset at d = radius).
+struct MagneticZone {
+  Vec2 centre;             ///< [m]
+  double offset_deg = 0;   ///< [deg] the compass error at the centre, CCW positive
+  double radius_m = 0;     ///< [m] > 0, where the error has fallen to half
+};
+
 /// The contents of a world file, validated.
 struct World {
   std::string name;               ///< "name"
@@ -34,6 +53,15 @@ struct World {
   std::vector<Vec2> route;        ///< "route", ordered waypoints; at least 2
   Goal goal;                      ///< "goal"
   int laps = 1;                   ///< "laps" >= 1
+  double friction_coefficient = 0;   ///< "friction": tyre friction on the floor; 0 = not given (the simulator's setting applies)
+  std::vector<FloorPatch> floors;    ///< "floors": patches with their own friction
+  std::vector<MagneticZone> magnetic_zones;  ///< "magnetic_zones"
+
+  /// [1] the tyre friction at p: the last floor patch containing p, else
+  /// the world's friction, else `fallback` (0 = no traction limit).
+  [[nodiscard]] double friction_at(Vec2 p, double fallback) const noexcept;
+  /// [deg] the compass error at p: the sum of every zone's faded offset.
+  [[nodiscard]] double magnetic_offset_deg(Vec2 p) const noexcept;
 
   /// Distance from p to the nearest obstacle surface [m] (negative inside a
   /// circle); +infinity in an empty world.

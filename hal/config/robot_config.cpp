@@ -24,7 +24,7 @@ const std::vector<std::string_view> kRobotKeys = {
 const std::vector<std::string_view> kSimKeys = {
     "world", "seed", "start", "physics_rate_hz", "noise_scale", "body_inertia_kg_m2", "rolling_resistance",
     "caster_offset_m", "caster_trail_m", "scm_sample_period_s", "bumper_count", "contact_margin_m",
-    "motor", "pid", "noise", "wheel_error"};
+    "motor", "pid", "noise", "wheel_error", "realistic", "echo", "traction"};
 
 
 // Maps sim::validate's field names ("robot.x", "sim.x") onto the caller's
@@ -131,6 +131,11 @@ common::Result<SimSettings> parse_sim(const toml::table& table, std::string_view
   COMMON_TRY(r.get("scm_sample_period_s", o.scm_sample_period_s));
   COMMON_TRY(r.get("bumper_count", o.bumper_count, 1, 8));
   COMMON_TRY(r.get("contact_margin_m", o.contact_margin_m));
+  // The "realistic sensors" switch sets its defaults first, so that the
+  // [echo] and [traction] values below override single settings of it.
+  bool realistic = false;
+  COMMON_TRY(r.get("realistic", realistic));
+  if (realistic) sim::make_realistic(o);
 
   const auto section = [&](const char* key, std::initializer_list<std::string_view> keys,
                            auto&& read) -> common::Result<void> {
@@ -170,6 +175,20 @@ common::Result<SimSettings> parse_sim(const toml::table& table, std::string_view
     COMMON_TRY(s.get("left_radius_fraction", o.wheel_error.left_radius_fraction));
     COMMON_TRY(s.get("right_radius_fraction", o.wheel_error.right_radius_fraction));
     COMMON_TRY(s.get("base_fraction", o.wheel_error.base_fraction));
+    return {};
+  }));
+  COMMON_TRY(section("echo", {"enabled", "critical_angle_deg", "edge_range_m", "crosstalk_probability"},
+                     [&](const TomlTable& s) -> common::Result<void> {
+    COMMON_TRY(s.get("enabled", o.echo.enabled));
+    COMMON_TRY(s.get("critical_angle_deg", o.echo.critical_angle_deg));
+    COMMON_TRY(s.get("edge_range_m", o.echo.edge_range_m));
+    COMMON_TRY(s.get("crosstalk_probability", o.echo.crosstalk_probability));
+    return {};
+  }));
+  COMMON_TRY(section("traction", {"friction_coefficient", "drive_load_fraction"},
+                     [&](const TomlTable& s) -> common::Result<void> {
+    COMMON_TRY(s.get("friction_coefficient", o.traction.friction_coefficient));
+    COMMON_TRY(s.get("drive_load_fraction", o.traction.drive_load_fraction));
     return {};
   }));
   if (auto v = sim::validate(to_body_spec(description), o); !v) return checked(v.error(), source, "robot", prefix);

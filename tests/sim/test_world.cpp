@@ -92,7 +92,7 @@ TEST(WorldParse, NegativeRadius) {
 
 TEST(WorldParse, UnknownKeyIsALikelyTypo) {
   const std::string msg = error_of(valid_with("laps", R"("lapz": 2)"));
-  EXPECT_EQ(msg, "x.json: lapz: unknown key (known: name, walls, circles, starts, route, goal, laps)");
+  EXPECT_EQ(msg, "x.json: lapz: unknown key (known: name, walls, circles, starts, route, goal, laps, friction, floors, magnetic_zones)");
 }
 
 TEST(WorldParse, NonFiniteNumber) {
