@@ -12,7 +12,11 @@
 // odometry errs only by tick quantisation, which says nothing about a real
 // robot; the defaults (+0.2 % / -0.2 % radii, +1 % base) are a plain,
 // uncalibrated robot.
+// With --friction MU the wheels also slip beyond the traction limit
+// (sim/README.md, "Wheels that slip"): two more rows with that floor, and
+// the share of the time a wheel slipped.
 //   bench-odometry                                  # figure-8, one lap, then 100 m
+//   bench-odometry --friction 0.2 --speed 0.6       # slip on a smooth floor, driven faster
 //   bench-odometry --world etc/worlds/figure8.json --distance-m 100 --max-drift-percent 2
 
 // g++ 12 reports a false "potential null pointer dereference" inside
@@ -54,6 +58,7 @@ struct RunResult {
   bool finished = false;
   Drift encoders;
   Drift fused;
+  double slip_fraction = 0.0;  // share of the physics substeps with a wheel slipping
 };
 
 double heading_error_deg(double a_rad, double b_rad) {
@@ -69,7 +74,7 @@ void track(Drift& d, const obms::Odometry& odo, const hal::Pose2D& truth) {
 }
 
 RunResult run(sim::World world, const sim::SimOptions& options, std::uint64_t seed, double distance_m,
-              double tau_s) {
+              double tau_s, double speed_m_s) {
   RunResult out;
   const hal::RobotDescription description;
   const double rate_hz = 20.0;
@@ -104,7 +109,9 @@ RunResult run(sim::World world, const sim::SimOptions& options, std::uint64_t se
   // place (PROTOCOL.md odometry_reset): the drift is what accrues after.
   for (obms::Odometry* o : {&odo_encoders, &odo_fused}) o->reset({start.x_m, start.y_m, start.heading_rad});
 
-  sim::RouteFollower follower(world);
+  sim::FollowerOptions follow;
+  follow.speed_m_s = speed_m_s;
+  sim::RouteFollower follower(world, follow);
   follower.reset(start);
   common::SimClock clock;
   const common::Duration period = common::from_seconds(1.0 / rate_hz);
@@ -142,6 +149,8 @@ RunResult run(sim::World world, const sim::SimOptions& options, std::uint64_t se
     clock.advance(period);
   }
   out.seconds = common::to_seconds(frame.t);
+  if (const sim::Simulation* s = robot.simulation(); s != nullptr && s->time().count() > 0)
+    out.slip_fraction = static_cast<double>(s->slip_substeps()) * common::to_seconds(s->substep()) / common::to_seconds(s->time());
   out.ok = true;
   return out;
 }
@@ -152,6 +161,7 @@ void print_row(const char* label, const RunResult& r) {
               r.distance_m, r.seconds, r.encoders.final_m, pct(r.encoders.final_m), pct(r.encoders.worst_m),
               r.encoders.final_heading_deg, r.fused.final_m, pct(r.fused.final_m), pct(r.fused.worst_m),
               r.fused.final_heading_deg);
+  if (r.slip_fraction > 0.0) std::printf("  (a wheel slipped %.2f %% of the time)\n", 100.0 * r.slip_fraction);
 }
 
 }  // namespace
@@ -167,6 +177,8 @@ int main(int argc, char** argv) {
   double tau_s = 2.0;
   double max_drift_percent = 0.0;
   std::string noise = "on";
+  double friction = 0.0;
+  double speed_m_s = 0.35;
   app.add_option("--world", world_path, "world file; its route is driven (default etc/worlds/figure8.json)");
   app.add_option("--distance-m", distance_m, "after the world's own laps, a second run of at least this many metres "
                                               "(0 = only the world's laps)")
@@ -181,6 +193,10 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--noise", noise, "sensor noise on|off (compass noise 1 deg at on)")
       ->check(CLI::IsMember({"on", "off"}));
+  app.add_option("--friction", friction,
+                 "tyre friction coefficient of the floor for two more rows with wheel slip (0 = none; realistic: 0.2)")
+      ->check(CLI::Range(0.0, 2.0));
+  app.add_option("--speed", speed_m_s, "the operator's cruise speed [m/s] (default 0.35)")->check(CLI::Range(0.05, 0.8));
   app.add_option("--max-drift-percent", max_drift_percent,
                  "exit 1 when the fused final drift of any run exceeds this percentage of the distance (0 = report only)")
       ->check(CLI::NonNegativeNumber);
@@ -197,11 +213,14 @@ int main(int argc, char** argv) {
   options.wheel_error = {left_error, right_error, base_error};
   sim::SimOptions exact = options;
   exact.wheel_error = {};
+  sim::SimOptions slip = options;
+  slip.traction.friction_coefficient = friction;
 
   std::printf("world '%s', seed %llu, noise %s, compass tau %.1f s; wheel error: left %+.2f %%, right %+.2f %%, "
-              "base %+.2f %%\n\n",
+              "base %+.2f %%; speed %.2f m/s; floor friction %s\n\n",
               world->name.c_str(), static_cast<unsigned long long>(seed), noise.c_str(), tau_s, 100.0 * left_error,
-              100.0 * right_error, 100.0 * base_error);
+              100.0 * right_error, 100.0 * base_error, speed_m_s,
+              friction > 0.0 ? std::to_string(friction).substr(0, 4).c_str() : "unlimited (no slip)");
   std::printf("%-26s %4s %8s %7s | %-29s | %-29s\n", "", "", "", "", "encoders alone", "encoders + compass");
   std::printf("%-26s %4s %8s %7s | %8s %6s %6s %6s | %8s %6s %6s %6s\n", "run", "laps", "dist[m]", "t[s]", "final[m]",
               "final%", "worst%", "hd[deg]", "final[m]", "final%", "worst%", "hd[deg]");
@@ -211,13 +230,15 @@ int main(int argc, char** argv) {
     double distance_m;
   };
   std::vector<Case> cases = {{"world laps, wheel error", &options, 0.0}, {"world laps, exact wheels", &exact, 0.0}};
+  if (friction > 0.0) cases.push_back({"world laps, error + slip", &slip, 0.0});
   if (distance_m > 0.0) {
     cases.push_back({"distance, wheel error", &options, distance_m});
     cases.push_back({"distance, exact wheels", &exact, distance_m});
+    if (friction > 0.0) cases.push_back({"distance, error + slip", &slip, distance_m});
   }
   bool failed = false;
   for (const Case& c : cases) {
-    const RunResult r = run(*world, *c.opts, seed, c.distance_m, tau_s);
+    const RunResult r = run(*world, *c.opts, seed, c.distance_m, tau_s, speed_m_s);
     if (!r.ok) {
       std::fprintf(stderr, "bench-odometry: %s: %s\n", c.label, r.error.c_str());
       return 1;

@@ -484,6 +484,7 @@ common::Result<Report> Runner::run() {
   report_.preset = config_.preset;
   report_.ran_set = config_.ran_set;
   report_.mirror = config_.mirror;
+  report_.realistic = config_.realistic;
   report_.sonar_horizon_m = config_.sonar_horizon_m;
   report_.perturb_turn = config_.perturb_turn;
   report_.perturb_tau_s = config_.perturb_tau_s;
@@ -610,6 +611,7 @@ std::string obms_config_text(const ExperimentConfig& config, const std::string& 
   out << "[model]\ndir = " << toml_string(model_dir) << "\nload_at_start = " << toml_string(load_model) << "\n"
       << "[hal]\nbackend = \"sim\"\nworld = " << toml_string(world_file)
       << "\nseed = " << (config.seed & proto::kMaxJsonInteger) << "\n"
+      << (config.realistic ? "[hal.sim]\nrealistic = true\n" : "")
       << "[log]\nlevel = \"info\"\n";
   return out.str();
 }
@@ -791,6 +793,7 @@ Json to_json(const Report& r) {
               {"samples_used_after_demos", r.samples_used_after_demos},
               {"consolidations", r.consolidations},
               {"mirror", r.mirror},
+              {"realistic", r.realistic},
               {"sonar_horizon_m", r.sonar_horizon_m},
               {"success_rate", last.success_rate},
               {"mean_progress", std::round(last.mean_progress * 1000.0) / 1000.0},
@@ -825,6 +828,7 @@ std::string summary_line(const Report& r) {
   }
   if (r.rate_hz != 20.0) out << " rate=" << r.rate_hz << "Hz";
   if (r.mirror) out << " mirror";
+  if (r.realistic) out << " realistic";
   out << " units=" << r.units_after_demos << " samples=" << r.samples_used_after_demos << "/" << r.samples_after_demos;
   for (const auto& rr : r.rounds) {
     out << " | round " << rr.round << ": units=" << rr.units << " success=" << rr.success_rate

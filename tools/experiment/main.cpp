@@ -30,6 +30,9 @@ int run(int argc, char** argv) {
                  "R rounds of corrections (operator takes over when the robot strays) and re-evaluation");
   app.add_option("--noise", config.noise, "sensor noise scale in the trials (1 = simulator default, 0 = exact)");
   app.add_option("--demo-noise", config.demo_noise, "sensor noise scale while teaching");
+  app.add_flag("--realistic", config.realistic,
+               "realistic sensors in the simulator ([hal.sim] realistic: sonar echoes by the angle of incidence, "
+               "cross-talk, wheel slip; sim/README.md)");
   app.add_option("--demo-seconds", config.demo_seconds, "cut each demonstration after this long (0 = whole route)");
   app.add_option("--jitter-m", config.start_jitter_m, "trial start position perturbation +- [m]");
   app.add_option("--jitter-deg", config.start_jitter_deg, "trial start heading perturbation +- [deg]");

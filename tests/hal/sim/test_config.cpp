@@ -135,4 +135,32 @@ TEST(SimConfig, ErrorsNameTheKey) {
   EXPECT_EQ(sim_error("world = 3"), "obms.toml: sim.world: expected a string, got an integer");
 }
 
+TEST(SimConfig, RealisticSwitchesOnEveryEffectAtItsDefaultsAndTablesOverrideIt) {
+  auto off = hal::config::parse_sim(toml::table{}, "obms.toml");
+  ASSERT_TRUE(off.ok());
+  EXPECT_FALSE(off->options.echo.enabled);  // the committed figures' model
+  EXPECT_EQ(off->options.traction.friction_coefficient, 0.0);
+  auto on = hal::config::parse_sim(parse("realistic = true"), "obms.toml");
+  ASSERT_TRUE(on.ok()) << on.error().message;
+  EXPECT_TRUE(on->options.echo.enabled);
+  EXPECT_EQ(on->options.echo.critical_angle_deg, 27.5);
+  EXPECT_EQ(on->options.echo.crosstalk_probability, sim::kRealisticCrosstalkProbability);
+  EXPECT_EQ(on->options.traction.friction_coefficient, sim::kRealisticFrictionCoefficient);
+  auto mixed = hal::config::parse_sim(parse("realistic = true\n[echo]\ncrosstalk_probability = 0\n[traction]\nfriction_coefficient = 0.7"),
+                                      "obms.toml");
+  ASSERT_TRUE(mixed.ok()) << mixed.error().message;
+  EXPECT_TRUE(mixed->options.echo.enabled);
+  EXPECT_EQ(mixed->options.echo.crosstalk_probability, 0.0);
+  EXPECT_EQ(mixed->options.traction.friction_coefficient, 0.7);
+}
+
+TEST(SimConfig, EchoAndTractionErrorsNameTheKey) {
+  EXPECT_EQ(sim_error("[echo]\ncritical_angl_deg = 20"),
+            "obms.toml: [sim.echo] unknown key 'critical_angl_deg' (known: enabled, critical_angle_deg, edge_range_m, "
+            "crosstalk_probability)");
+  EXPECT_EQ(sim_error("[traction]\nfriction_coefficient = 3"),
+            "obms.toml: sim.traction.friction_coefficient: must be in [0, 2] (0 = no traction limit), got 3");
+  EXPECT_EQ(sim_error("realistic = 1"), "obms.toml: sim.realistic: expected true or false, got an integer");
+}
+
 }  // namespace
