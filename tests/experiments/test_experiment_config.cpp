@@ -7,6 +7,7 @@
 
 #include <string>
 
+#include "hal/config/robot_config.hpp"
 #include "obms/config.hpp"
 #include "tools/experiment/experiment.hpp"
 
@@ -17,6 +18,30 @@ ExperimentConfig base() {
   ExperimentConfig c;
   c.world_path = "w.json";
   return c;
+}
+
+TEST(ExperimentConfigText, RealisticAndSimSetLandInHalSimAndObmsReadsThem) {
+  // Off by default: no [hal.sim] at all, the committed figures' simulator.
+  EXPECT_EQ(obms_config_text(base(), "/m", "", "/w.json").find("[hal.sim"), std::string::npos);
+  ExperimentConfig c = base();
+  c.realistic = true;
+  c.sim_set = {"echo.crosstalk_probability=0", "traction.friction_coefficient=0.1", "echo.critical_angle_deg=40"};
+  ASSERT_TRUE(validate(c));
+  const std::string text = obms_config_text(c, "/m", "", "/w.json");
+  auto parsed = obms::parse_config(text, "experiment.toml");
+  ASSERT_TRUE(parsed) << parsed.error().message << "\n" << text;
+  auto sim = hal::config::parse_sim(parsed->hal.sim, "experiment.toml", hal::RobotDescription{}, "hal.sim");
+  ASSERT_TRUE(sim) << sim.error().message;
+  EXPECT_TRUE(sim->options.echo.enabled);
+  EXPECT_EQ(sim->options.echo.crosstalk_probability, 0.0);
+  EXPECT_EQ(sim->options.echo.critical_angle_deg, 40.0);
+  EXPECT_EQ(sim->options.traction.friction_coefficient, 0.1);
+  c.sim_set = {"echo.crosstalk=0.1x"};
+  auto r = validate(c);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("--sim-set 'echo.crosstalk=0.1x'"), std::string::npos) << r.error().message;
+  c.sim_set = {"noise.sonar_sigma_m=0"};
+  EXPECT_FALSE(validate(c));
 }
 
 TEST(ExperimentConfigText, TeachingTableCarriesThePerturbationFlags) {

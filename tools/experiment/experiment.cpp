@@ -87,6 +87,28 @@ std::optional<std::pair<std::string, std::string>> parse_ran_setting(const std::
   return std::make_pair(name, toml_string(value));
 }
 
+// "echo.name=value" / "traction.name=value" -> (table, name, TOML value):
+// a number or true/false; obms checks the name and the value.
+struct SimSetting {
+  std::string table;
+  std::string name;
+  std::string value;
+};
+std::optional<SimSetting> parse_sim_setting(const std::string& kv) {
+  const auto eq = kv.find('=');
+  const auto dot = kv.find('.');
+  if (eq == std::string::npos || dot == std::string::npos || dot > eq || eq + 1 == kv.size()) return std::nullopt;
+  SimSetting out{kv.substr(0, dot), kv.substr(dot + 1, eq - dot - 1), kv.substr(eq + 1)};
+  if (out.table != "echo" && out.table != "traction") return std::nullopt;
+  if (out.name.empty() || out.name.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_") != std::string::npos)
+    return std::nullopt;
+  if (out.value == "true" || out.value == "false") return out;
+  char* end = nullptr;
+  (void)std::strtod(out.value.c_str(), &end);
+  if (end == nullptr || *end != '\0') return std::nullopt;
+  return out;
+}
+
 std::uint64_t mix_seed(std::uint64_t seed, std::uint64_t a, std::uint64_t b, std::uint64_t c) {
   // splitmix64 over the parts: independent streams per run.
   std::uint64_t z = seed;
@@ -485,6 +507,7 @@ common::Result<Report> Runner::run() {
   report_.ran_set = config_.ran_set;
   report_.mirror = config_.mirror;
   report_.realistic = config_.realistic;
+  report_.sim_set = config_.sim_set;
   report_.sonar_horizon_m = config_.sonar_horizon_m;
   report_.perturb_turn = config_.perturb_turn;
   report_.perturb_tau_s = config_.perturb_tau_s;
@@ -611,8 +634,18 @@ std::string obms_config_text(const ExperimentConfig& config, const std::string& 
   out << "[model]\ndir = " << toml_string(model_dir) << "\nload_at_start = " << toml_string(load_model) << "\n"
       << "[hal]\nbackend = \"sim\"\nworld = " << toml_string(world_file)
       << "\nseed = " << (config.seed & proto::kMaxJsonInteger) << "\n"
-      << (config.realistic ? "[hal.sim]\nrealistic = true\n" : "")
-      << "[log]\nlevel = \"info\"\n";
+      << (config.realistic ? "[hal.sim]\nrealistic = true\n" : "");
+  for (const char* table : {"echo", "traction"}) {
+    bool opened = false;
+    for (const auto& kv : config.sim_set) {
+      const auto s = parse_sim_setting(kv);  // validate() checked it
+      if (!s || s->table != table) continue;
+      if (!opened) out << "[hal.sim." << table << "]\n";
+      opened = true;
+      out << s->name << " = " << s->value << "\n";
+    }
+  }
+  out << "[log]\nlevel = \"info\"\n";
   return out.str();
 }
 
@@ -637,6 +670,12 @@ common::Result<void> validate(const ExperimentConfig& c) {
   if (!(c.noise >= 0.0 && c.noise <= 100.0)) return bad_argument("--noise: must be in [0, 100]");
   if (!(c.demo_noise >= 0.0 && c.demo_noise <= 100.0)) return bad_argument("--demo-noise: must be in [0, 100]");
   if (!(c.rate_hz > 0.0 && c.rate_hz <= 1000.0)) return bad_argument("--rate: must be in (0, 1000] Hz");
+  for (const auto& kv : c.sim_set) {
+    if (!parse_sim_setting(kv)) {
+      return bad_argument("--sim-set '" + kv + "': expected echo.NAME=VALUE or traction.NAME=VALUE with a number or "
+                          "true/false (e.g. echo.crosstalk_probability=0); obms checks the name and the value");
+    }
+  }
   for (const auto& kv : c.ran_set) {
     if (!parse_ran_setting(kv)) {
       return bad_argument("--set '" + kv + "': expected NAME=VALUE, NAME a learn::RanParams field (e.g. eta=0.05, "
@@ -794,6 +833,7 @@ Json to_json(const Report& r) {
               {"consolidations", r.consolidations},
               {"mirror", r.mirror},
               {"realistic", r.realistic},
+              {"sim_set", r.sim_set},
               {"sonar_horizon_m", r.sonar_horizon_m},
               {"success_rate", last.success_rate},
               {"mean_progress", std::round(last.mean_progress * 1000.0) / 1000.0},
@@ -829,6 +869,7 @@ std::string summary_line(const Report& r) {
   if (r.rate_hz != 20.0) out << " rate=" << r.rate_hz << "Hz";
   if (r.mirror) out << " mirror";
   if (r.realistic) out << " realistic";
+  for (const auto& kv : r.sim_set) out << " " << kv;
   out << " units=" << r.units_after_demos << " samples=" << r.samples_used_after_demos << "/" << r.samples_after_demos;
   for (const auto& rr : r.rounds) {
     out << " | round " << rr.round << ": units=" << rr.units << " success=" << rr.success_rate

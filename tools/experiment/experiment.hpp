@@ -60,6 +60,9 @@ struct ExperimentConfig {
   std::vector<std::string> ran_set;   ///< "NAME=VALUE" overrides of the preset ([learning.ran])
   bool mirror = false;                ///< [learning] mirror: also learn each demonstration mirrored left-right
   bool realistic = false;             ///< [hal.sim] realistic: angle-dependent echoes, cross-talk, wheel slip (sim/README.md)
+  /// "echo.NAME=VALUE" / "traction.NAME=VALUE" overrides ([hal.sim.echo],
+  /// [hal.sim.traction]; after --realistic, which they override)
+  std::vector<std::string> sim_set;
   double sonar_horizon_m = 0.0;       ///< [learning] sonar_horizon_m (0 = the sonars' max range)
   bool consolidate = true;            ///< refit the output layer after the demonstrations and each correction round (when the preset keeps samples)
   double perturb_turn = 0.0;          ///< [teaching] perturb_turn: DART perturbation while teaching (0 = off)
@@ -138,6 +141,7 @@ struct Report {
   int consolidations = 0;                 ///< model_consolidate refits applied
   bool mirror = false;
   bool realistic = false;
+  std::vector<std::string> sim_set;
   double sonar_horizon_m = 0.0;
   std::string model_path;                 ///< where obms saved the model ("" when the work dir was temporary)
   std::vector<RoundResult> rounds;        ///< rounds[0] after the demonstrations, then one per correction round

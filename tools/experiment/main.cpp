@@ -47,6 +47,10 @@ int run(int argc, char** argv) {
                  "the operator slows down linearly over this distance before the route's end, to 30 % of its "
                  "speed at the goal, as a person stopping there [m] (0 = drives through the goal at cruise speed)");
   std::string ran_set;
+  std::string sim_set;
+  app.add_option("--sim-set", sim_set,
+                 "simulator overrides echo.NAME=VALUE or traction.NAME=VALUE[,...] ([hal.sim.echo], [hal.sim.traction]; "
+                 "over --realistic), e.g. echo.crosstalk_probability=0");
   std::string test_worlds;
   std::string teach_worlds;
   app.add_option("--teach-world", teach_worlds,
@@ -101,6 +105,7 @@ int run(int argc, char** argv) {
     }
   };
   split(ran_set, config.ran_set);
+  split(sim_set, config.sim_set);
   split(test_worlds, config.test_worlds);
   split(teach_worlds, config.teach_worlds);
 

@@ -49,6 +49,13 @@ void check_promises(const sim::World& w) {
   require(finite(w.goal.centre) && std::isfinite(w.goal.radius_m) && w.goal.radius_m > 0, "goal finite, r > 0");
   for (const auto& s : w.walls) require(finite(s.a) && finite(s.b), "walls finite");
   for (const auto& c : w.circles) require(finite(c.centre) && std::isfinite(c.radius_m) && c.radius_m > 0, "circles");
+  require(w.friction_coefficient == 0.0 || (w.friction_coefficient > 0.0 && w.friction_coefficient <= 2.0), "friction in (0, 2]");
+  for (const auto& f : w.floors)
+    require(finite(f.min) && finite(f.max) && f.min.x < f.max.x && f.min.y < f.max.y && f.friction_coefficient > 0.0 &&
+                f.friction_coefficient <= 2.0,
+            "floors: a patch with its corners in order, friction in (0, 2]");
+  for (const auto& z : w.magnetic_zones)
+    require(finite(z.centre) && std::abs(z.offset_deg) <= 180.0 && z.radius_m > 0.0, "magnetic zones: |offset| <= 180, r > 0");
   for (const auto& p : w.starts) {
     require(std::isfinite(p.x_m) && std::isfinite(p.y_m) && std::isfinite(p.heading_rad), "starts finite");
     require_room(w, {p.x_m, p.y_m}, "every start leaves room for the body");
@@ -74,6 +81,11 @@ std::string to_text(const sim::World& w) {
   for (const auto& p : w.route) j["route"].push_back({p.x, p.y});
   j["goal"] = {w.goal.centre.x, w.goal.centre.y, w.goal.radius_m};
   j["laps"] = w.laps;
+  if (w.friction_coefficient > 0.0) j["friction"] = w.friction_coefficient;
+  j["floors"] = json::array();
+  for (const auto& f : w.floors) j["floors"].push_back({f.min.x, f.min.y, f.max.x, f.max.y, f.friction_coefficient});
+  j["magnetic_zones"] = json::array();
+  for (const auto& z : w.magnetic_zones) j["magnetic_zones"].push_back({z.centre.x, z.centre.y, z.offset_deg, z.radius_m});
   return j.dump();
 }
 
@@ -96,6 +108,18 @@ void check_round_trip(const sim::World& a, const sim::World& b) {
   }
   for (std::size_t i = 0; i < a.route.size(); ++i) require(same_point(a.route[i], b.route[i]), "route exact");
   require(same_point(a.goal.centre, b.goal.centre) && a.goal.radius_m == b.goal.radius_m, "goal exact");
+  require(a.friction_coefficient == b.friction_coefficient, "friction exact");
+  require(a.floors.size() == b.floors.size() && a.magnetic_zones.size() == b.magnetic_zones.size(),
+          "floors and zones survive a round trip");
+  for (std::size_t i = 0; i < a.floors.size(); ++i)
+    require(same_point(a.floors[i].min, b.floors[i].min) && same_point(a.floors[i].max, b.floors[i].max) &&
+                a.floors[i].friction_coefficient == b.floors[i].friction_coefficient,
+            "floors exact");
+  for (std::size_t i = 0; i < a.magnetic_zones.size(); ++i)
+    require(same_point(a.magnetic_zones[i].centre, b.magnetic_zones[i].centre) &&
+                a.magnetic_zones[i].offset_deg == b.magnetic_zones[i].offset_deg &&
+                a.magnetic_zones[i].radius_m == b.magnetic_zones[i].radius_m,
+            "magnetic zones exact");
 }
 
 }  // namespace

@@ -7,6 +7,8 @@
 // once the robot has left the zone instead of running away.
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -62,6 +64,9 @@ Drift drive(sim::World world) {
     clock.advance(common::from_seconds(0.05));
   }
   EXPECT_TRUE(follower.finished());
+  if (std::getenv("OBMS_PRINT_DRIFT") != nullptr)
+    std::printf("distance %.2f m, final %.3f m, worst %.3f m, heading final %.2f worst %.2f deg\n", out.distance_m, out.final_m,
+                out.worst_m, out.final_heading_deg, out.worst_heading_deg);
   return out;
 }
 
