@@ -1,5 +1,6 @@
 // The command-line tools, run as a user runs them: sim-probe's JSON, and
-// sim-drive's run down the corridor; bad input exits non-zero with a message.
+// sim-drive's run down the corridor, sonar-compare's table; bad input exits
+// non-zero with a message.
 
 #include <sys/wait.h>
 
@@ -90,6 +91,33 @@ TEST(SimDrive, DrivesTheCorridorToItsGoal) {
   EXPECT_NE(r.out.find("goal reached"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("collisions 0, estop never"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("s -90"), std::string::npos);  // the sonar table header
+}
+
+// sonar-compare on a small file in the real data's format: its table has
+// the real column from the file (here every US1 reading at 5 m, every other
+// one at 1 m), and a malformed line is refused naming the line.
+TEST(SonarCompare, ReadsTheRealFormatAndNamesABadLine) {
+  const std::string data = std::string(::testing::TempDir()) + "sonar_compare_data.txt";
+  {
+    std::ofstream f(data);
+    for (int line = 0; line < 3; ++line) {
+      f << "5.000";
+      for (int k = 1; k < 24; ++k) f << ",1.000";
+      f << ",Move-Forward\n";
+    }
+  }
+  const ToolRun r = run(kBin + "sonar-compare --data " + data + " --seconds 20");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("| US1 | 0 | 100.0 |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| US2 | 15 | 0.0 |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| all | | 4.2 |"), std::string::npos) << r.out;
+  {
+    std::ofstream f(data, std::ios::app);
+    f << "1.0,2.0,oops\n";
+  }
+  const ToolRun bad = run(kBin + "sonar-compare --data " + data + " --seconds 20");
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.out.find(data + ":4: reading 3 is not a number: 'oops'"), std::string::npos) << bad.out;
 }
 
 }  // namespace
