@@ -30,6 +30,9 @@ int run(int argc, char** argv) {
                  "R rounds of corrections (operator takes over when the robot strays) and re-evaluation");
   app.add_option("--noise", config.noise, "sensor noise scale in the trials (1 = simulator default, 0 = exact)");
   app.add_option("--demo-noise", config.demo_noise, "sensor noise scale while teaching");
+  app.add_flag("--realistic", config.realistic,
+               "realistic sensors in the simulator ([hal.sim] realistic: sonar echoes by the angle of incidence, "
+               "cross-talk, wheel slip; sim/README.md)");
   app.add_option("--demo-seconds", config.demo_seconds, "cut each demonstration after this long (0 = whole route)");
   app.add_option("--jitter-m", config.start_jitter_m, "trial start position perturbation +- [m]");
   app.add_option("--jitter-deg", config.start_jitter_deg, "trial start heading perturbation +- [deg]");
@@ -44,6 +47,10 @@ int run(int argc, char** argv) {
                  "the operator slows down linearly over this distance before the route's end, to 30 % of its "
                  "speed at the goal, as a person stopping there [m] (0 = drives through the goal at cruise speed)");
   std::string ran_set;
+  std::string sim_set;
+  app.add_option("--sim-set", sim_set,
+                 "simulator overrides echo.NAME=VALUE or traction.NAME=VALUE[,...] ([hal.sim.echo], [hal.sim.traction]; "
+                 "over --realistic), e.g. echo.crosstalk_probability=0");
   std::string test_worlds;
   std::string teach_worlds;
   app.add_option("--teach-world", teach_worlds,
@@ -98,6 +105,7 @@ int run(int argc, char** argv) {
     }
   };
   split(ran_set, config.ran_set);
+  split(sim_set, config.sim_set);
   split(test_worlds, config.test_worlds);
   split(teach_worlds, config.teach_worlds);
 
