@@ -1,7 +1,7 @@
 // bench_obms: the daemon under load, all on loopback, for a bounded time.
 //   control-loop period jitter (p50/p99/max) at the configured rate with N
 //   monitors subscribed at R Hz; drive-command-to-HAL latency (p50/p99) from
-//   a control client, next to a raw TCP round trip and an obms ping measured
+//   a control client (each drive sent at a random point of its period), next to a raw TCP round trip and an obms ping measured
 //   in the same run; CPU share of obms's two threads (io + control).
 // The daemon is the real one (TCP server, supervisor, control loop) on a
 // timestamping HAL backend.
@@ -202,6 +202,10 @@ int main(int argc, char** argv) {
   app.add_option("--rate", rate_hz, "control loop rate [Hz]");
   app.add_option("--duration", duration_s, "measured time [s]")->check(CLI::Range(1.0, 600.0));
   app.add_option("--drive-rate", drive_hz, "drive commands per second from the control client");
+  bool drive_phase_locked = false;
+  app.add_flag("--drive-phase-locked", drive_phase_locked,
+               "send the drives at a fixed cadence (by default each is sent at a random point of its period, so "
+               "that a drive rate equal to the control rate cannot lock on to one phase of the tick)");
   std::size_t save_units = 0;
   double save_every_s = 1.0;
   app.add_option("--save-units", save_units,
@@ -364,6 +368,13 @@ int main(int argc, char** argv) {
   std::vector<double> ping_rtt_s;
   const auto drive_period = std::chrono::duration<double>(1.0 / drive_hz);
   auto next = t0;
+  // Each drive at a random point of its own period (seeded: the same
+  // schedule every run). At a fixed cadence equal to the control rate the
+  // drives keep one phase relative to the ticks, and the latency measured is
+  // that phase, whatever it happens to be in a run, not the waiting time a
+  // joystick's commands meet.
+  std::mt19937_64 phase_rng(33);
+  std::uniform_real_distribution<double> phase(0.0, 1.0);
   int k = 0;
   const std::string probe = "{\"type\":\"ping\"}\n";
   std::size_t saves_sent = 0;
@@ -392,7 +403,8 @@ int main(int argc, char** argv) {
       if (cl.send("model_save", {{"name", "saved.json"}})) ++saves_sent;
     }
     next += std::chrono::duration_cast<Clock::duration>(drive_period);
-    std::this_thread::sleep_until(next);
+    const double at = drive_phase_locked ? 0.0 : phase(phase_rng);
+    std::this_thread::sleep_until(next + std::chrono::duration_cast<Clock::duration>(drive_period * at));
   }
   const auto t1 = Clock::now();
   const double cpu1 = thread_cpu_s(io_tid) + thread_cpu_s(robot->control_tid_);
@@ -443,7 +455,7 @@ int main(int argc, char** argv) {
               percentile(period_ms, 0.99), *std::max_element(period_ms.begin(), period_ms.end()), period_ms.size());
   std::printf("period jitter |period-%.1f| [ms]: p50 %.3f  p99 %.3f  max %.3f\n", 1000.0 / rate_hz,
               percentile(dev_ms, 0.5), percentile(dev_ms, 0.99), *std::max_element(dev_ms.begin(), dev_ms.end()));
-  std::printf("drive->HAL write latency [ms]: p50 %.3f  p99 %.3f  (n=%zu of %zu commands; a command waits for the next tick)\n",
+  std::printf("drive->HAL write latency [ms]: p50 %.3f  p99 %.3f  (n=%zu of %zu commands; from the send to the first HAL write carrying it)\n",
               percentile(lat_ms, 0.5), percentile(lat_ms, 0.99), lat_ms.size(), sent.size());
   std::printf("raw TCP round trip [ms]: p50 %.3f  p99 %.3f   obms ping round trip [ms]: p50 %.3f  p99 %.3f\n",
               1e3 * percentile(raw_rtt_s, 0.5), 1e3 * percentile(raw_rtt_s, 0.99), 1e3 * percentile(ping_rtt_s, 0.5),
