@@ -125,12 +125,31 @@ DriveVerdict Blackboard::post_drive(std::uint64_t client_id, std::uint64_t seq, 
     input_.neutral_seen = true;
     input_.neutral_seq = seq;
   }
+  // One wake-up per pending change: a flood of drives between two looks of
+  // the control thread costs it one wake-up, and it writes the latest.
+  if (wake_on_drive_ && !drive_arrived_) {
+    drive_arrived_ = true;
+    control_cv_.notify_all();
+  }
   return DriveVerdict::accepted;
 }
 
 void Blackboard::operator_input(OperatorInput& out) const noexcept {
   std::lock_guard lock(mutex_);
   out = input_;
+}
+
+void Blackboard::set_wake_on_drive(bool on) noexcept {
+  std::lock_guard lock(mutex_);
+  wake_on_drive_ = on;
+  if (!on) drive_arrived_ = false;
+}
+
+bool Blackboard::take_drive_arrival() noexcept {
+  std::lock_guard lock(mutex_);
+  const bool arrived = drive_arrived_;
+  drive_arrived_ = false;
+  return arrived;
 }
 
 void Blackboard::push_request(LoopRequest request) {
@@ -200,13 +219,13 @@ void Blackboard::wake_control() noexcept {
 
 void Blackboard::wait_for_input(std::chrono::nanoseconds timeout) {
   std::unique_lock lock(mutex_);
-  control_cv_.wait_for(lock, timeout, [&] { return input_pending_ || stop_; });
+  control_cv_.wait_for(lock, timeout, [&] { return input_pending_ || drive_arrived_ || stop_; });
   input_pending_ = false;
 }
 
 void Blackboard::wait_for_input_until(std::chrono::steady_clock::time_point deadline) {
   std::unique_lock lock(mutex_);
-  control_cv_.wait_until(lock, deadline, [&] { return input_pending_ || stop_; });
+  control_cv_.wait_until(lock, deadline, [&] { return input_pending_ || drive_arrived_ || stop_; });
   input_pending_ = false;
 }
 

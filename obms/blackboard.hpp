@@ -61,7 +61,12 @@ struct Snapshot {
   bool learning = false;                  ///< learning flag
   hal::SensorFrame frame;                 ///< the frame read this tick
   std::optional<hal::Pose2D> pose;        ///< odometry (obms/control/odometry.hpp), once a frame was read
-  hal::WheelCommand wheel_cmd;            ///< [rad/s] written this tick
+  hal::WheelCommand wheel_cmd;            ///< [rad/s] last written to the wheels (by this tick, or since it between ticks)
+  /// [ns] control-clock time wheel_cmd was first written: at this tick, or
+  /// earlier when a drive's arrival or the operator's loss wrote it between
+  /// ticks (or earlier ticks wrote the same); telemetry wheel_cmd_t. None
+  /// before the first write.
+  std::optional<common::Duration> wheel_cmd_t;
   std::optional<hal::WheelCommand> operator_cmd;  ///< [rad/s] operator command in force
   std::optional<std::array<double, 2>> learner_out;  ///< [rad/s] network output this tick
   bool deadman = false;                   ///< deadman has zeroed the wheels
@@ -155,7 +160,7 @@ struct LoopReply {
 
 /// What Blackboard::post_drive() did with a drive command.
 enum class DriveVerdict : std::uint8_t {
-  accepted,          ///< stored: the operator's command from the next tick on
+  accepted,          ///< stored: the operator's command from now on (written on arrival with the real clock, else at the next tick)
   not_holder,        ///< the client does not hold the lease: ignored
   stale,             ///< seq not greater than the last accepted one on this lease: dropped
   neutral_required,  ///< not neutral while the neutral latch is set: refused, nothing stored
@@ -192,6 +197,14 @@ class Blackboard {
                                         common::Duration t, bool neutral);
   /// Copies the operator's side out (control thread).
   void operator_input(OperatorInput& out) const noexcept;
+  /// Whether an accepted drive wakes the control thread (the real clock's
+  /// loop writes it on arrival; the lock-step loop takes it at the next tick
+  /// and is not woken for it). Off until the loop turns it on.
+  void set_wake_on_drive(bool on) noexcept;
+  /// Control thread: true once if a drive was accepted since the last call
+  /// (with wake_on_drive on). Drives accepted while one is pending coalesce
+  /// into this one flag and one wake-up: the mailbox holds only the latest.
+  [[nodiscard]] bool take_drive_arrival() noexcept;
   /// Queues a request for the control loop and wakes it.
   void push_request(LoopRequest request);
   /// Takes the queued requests up to the first queued lock-step
@@ -207,8 +220,10 @@ class Blackboard {
   void request_stop();
   /// True once request_stop() was called.
   [[nodiscard]] bool stop_requested() const;
-  /// Control thread: waits until a request, an ack or a stop arrives, or
-  /// until `timeout` of real time passed. Returns at once if one is pending.
+  /// Control thread: waits until a request, an ack, a lease change, a stop
+  /// or (with wake_on_drive) a drive arrives, or until `timeout` of real
+  /// time passed. Returns at once if one is pending. A pending drive arrival
+  /// stays pending until take_drive_arrival().
   void wait_for_input(std::chrono::nanoseconds timeout);
   /// As wait_for_input, until the absolute time `deadline` of the steady
   /// clock. libstdc++ waits with pthread_cond_clockwait(CLOCK_MONOTONIC) on
@@ -235,6 +250,8 @@ class Blackboard {
   std::uint64_t ack_client_ = 0;
   std::uint64_t acked_tick_ = 0;
   bool input_pending_ = false;
+  bool wake_on_drive_ = false;
+  bool drive_arrived_ = false;  // an accepted drive the control thread has not taken (coalesced)
   bool stop_ = false;
   std::function<void()> waker_;
 };

@@ -2,7 +2,9 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
+#include <optional>
 
 namespace obms {
 
@@ -68,6 +70,9 @@ void ControlLoop::setup_realtime() {
 void ControlLoop::run_real() {
   using std::chrono::steady_clock;
   setup_realtime();
+  // With the real clock a drive is written when it arrives (PROTOCOL.md
+  // section 6), so an accepted drive wakes this thread.
+  board_.set_wake_on_drive(true);
   const auto period = std::chrono::duration_cast<steady_clock::duration>(std::chrono::duration<double>(period_s_));
   const auto ms = [](steady_clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); };
   TickSchedule schedule(period, steady_clock::now());
@@ -93,12 +98,19 @@ void ControlLoop::run_real() {
     supervisor_.process_requests();
     supervisor_.tick();
     beat();
-    // Between ticks, requests are executed as they come; the wait ends at
-    // the next tick's absolute deadline (TickSchedule).
+    // Between ticks, requests are executed as they come, and a new drive is
+    // written to the wheels when it arrives (a lost operator's zero is
+    // written by process_requests); the wait ends at the next tick's
+    // absolute deadline (TickSchedule), which none of this moves.
     const auto deadline = schedule.deadline();
+    std::optional<steady_clock::time_point> arrival_due;  // a drive waits out the write-rate bound
     while (steady_clock::now() < deadline && !board_.stop_requested()) {
-      board_.wait_for_input_until(deadline);
+      board_.wait_for_input_until(arrival_due ? std::min(*arrival_due, deadline) : deadline);
       supervisor_.process_requests();
+      const bool arrived = board_.take_drive_arrival();
+      if (!arrived && !(arrival_due && steady_clock::now() >= *arrival_due)) continue;
+      arrival_due.reset();
+      if (const auto wait = supervisor_.write_on_arrival()) arrival_due = steady_clock::now() + *wait;
     }
   }
   spdlog::info("control loop stopped: {} ticks, {} overrun(s), worst lateness {:.2f} ms", schedule.ticks(),

@@ -336,6 +336,7 @@ Json to_json(const Telemetry& t) {
   j["heading_deg"] = t.heading_deg;
   j["caster_deg"] = t.caster_deg;
   j["wheel_cmd_rad_s"] = pair_json(t.wheel_cmd_rad_s);
+  if (t.wheel_cmd_t_s) j["wheel_cmd_t"] = *t.wheel_cmd_t_s;
   j["wheel_meas_rad_s"] = pair_json(t.wheel_meas_rad_s);
   j["operator_cmd_rad_s"] = t.operator_cmd_rad_s ? pair_json(*t.operator_cmd_rad_s) : Json(nullptr);
   j["learner_out_rad_s"] = t.learner_out_rad_s ? pair_json(*t.learner_out_rad_s) : Json(nullptr);
@@ -387,6 +388,10 @@ common::Result<Telemetry> telemetry_from_json(const Json& j) {
   }
   COMMON_TRY_VAR(cmd, get_pair(j, "wheel_cmd_rad_s", m));
   t.wheel_cmd_rad_s = *cmd;
+  if (has(j, "wheel_cmd_t")) {
+    COMMON_TRY_VAR(cmd_t, get_number(j, "wheel_cmd_t", -kBig, kBig, m));
+    t.wheel_cmd_t_s = *cmd_t;
+  }
   COMMON_TRY_VAR(meas, get_pair(j, "wheel_meas_rad_s", m));
   t.wheel_meas_rad_s = *meas;
   COMMON_TRY_VAR(op_cmd, get_opt_pair(j, "operator_cmd_rad_s", m));

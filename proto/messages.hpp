@@ -164,6 +164,9 @@ struct Telemetry {
   double heading_deg = 0.0;              ///< [deg] compass
   double caster_deg = 0.0;               ///< [deg] caster angle
   std::array<double, 2> wheel_cmd_rad_s{};   ///< [rad/s] written to the wheels
+  /// [s] control-clock time wheel_cmd_rad_s was first written to the wheels
+  /// (wire key "wheel_cmd_t"; absent from older servers and MCAP exports).
+  std::optional<double> wheel_cmd_t_s;
   std::array<double, 2> wheel_meas_rad_s{};  ///< [rad/s] measured
   std::optional<std::array<double, 2>> operator_cmd_rad_s;  ///< [rad/s] operator command in force
   std::optional<std::array<double, 2>> learner_out_rad_s;   ///< [rad/s] network output this tick

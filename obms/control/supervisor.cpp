@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include "obms/control/recording.hpp"
@@ -105,7 +106,28 @@ void Supervisor::refresh_snapshot_state() noexcept {
 void Supervisor::zero_now() noexcept {
   limiter_.reset();
   snapshot_.wheel_cmd = {};
-  if (robot_.state() == hal::State::active) (void)robot_.write(hal::WheelCommand{});
+  // Between ticks too (operator lost, a stop request): written now, and
+  // stamped now, so telemetry tells when the wheels got the zero.
+  if (robot_.state() == hal::State::active) (void)write_wheels(hal::WheelCommand{}, clock_.now());
+  snapshot_.wheel_cmd_t = written_since_;
+}
+
+hal::Status Supervisor::write_wheels(const hal::WheelCommand& cmd, common::Duration now) noexcept {
+  const hal::Status st = robot_.write(cmd);
+  if (st != hal::Status::ok) return st;  // nothing reached the wheels
+  if (cmd.left_rad_s != written_.left_rad_s || cmd.right_rad_s != written_.right_rad_s) written_since_ = now;
+  written_ = cmd;
+  written_t_ = now;
+  wrote_between_ticks_ = false;
+  return st;
+}
+
+double Supervisor::slew_time_s(common::Duration now, bool at_tick) const noexcept {
+  // A tick after a tick's write: one period (the ticks' own rate, as ever:
+  // lock-step results do not change). A tick after an arrival write, and an
+  // arrival write after any write: only the time since that write counts.
+  if (at_tick && !wrote_between_ticks_) return period_s_;
+  return std::clamp(common::to_seconds(now - written_t_), 0.0, period_s_);
 }
 
 void Supervisor::enter_safety(SafetyState state, ModeReason reason, std::string_view fault) noexcept {
@@ -202,22 +224,27 @@ void Supervisor::tick() noexcept {
       out.perturbation.reset();
     } else {
       // A teaching perturbation is already in out.target: it is limited like any command.
-      cmd = limiter_.apply(out.target, period_s_);
+      cmd = limiter_.apply(out.target, slew_time_s(now, true));
     }
-    if (robot_.write(cmd) != hal::Status::ok) {
+    if (write_wheels(cmd, now) != hal::Status::ok) {
       enter_safety(SafetyState::fault, ModeReason::hal_fault, "HAL write failed: the motor board refused the command");
       cmd = {};
       out.perturbation.reset();
     }
   } else if (machine_.safety() == SafetyState::estop && robot_.state() == hal::State::active) {
-    (void)robot_.write(hal::WheelCommand{});
+    (void)write_wheels(hal::WheelCommand{}, now);
   }
+  // What an arrival write must not repeat: the operator's command this tick applied.
+  written_epoch_ = op_cmd ? input_.lease_epoch : 0;
+  written_seq_ = op_cmd ? input_.seq : 0;
+  tick_mode_ = &mode;
 
   snapshot_.tick += 1;
   snapshot_.t = now;
   snapshot_.frame = frame_;
   snapshot_.pose = odometry_.started() ? std::optional<hal::Pose2D>(to_hal_pose(odometry_.pose())) : std::nullopt;
   snapshot_.wheel_cmd = cmd;
+  snapshot_.wheel_cmd_t = written_since_;
   snapshot_.operator_cmd = op_cmd;
   snapshot_.learner_out = out.learner_out;
   snapshot_.intervention = out.intervention;
@@ -234,6 +261,56 @@ void Supervisor::tick() noexcept {
   if (recording_ != nullptr) recording_->on_tick(*this, snapshot_);
   board_.publish(snapshot_);
   record_sample(out, op_cmd, cmd);
+}
+
+std::optional<common::Duration> Supervisor::write_on_arrival() noexcept {
+  const common::Duration now = clock_.now();
+  board_.operator_input(input_);
+  // A lease this thread has not applied yet is process_requests()' to apply
+  // first (the change woke the loop as well); only the holder's commands count.
+  if (input_.lease_epoch != lease_.epoch() || lease_.holder() == 0 || !input_.has_command) return std::nullopt;
+  if (input_.lease_epoch == written_epoch_ && input_.seq == written_seq_) return std::nullopt;  // written already
+  if (machine_.safety() != SafetyState::normal || robot_.state() != hal::State::active) return std::nullopt;
+  Mode& mode = machine_.active();
+  if (mode.drive_policy() == DrivePolicy::none || !mode.moves()) return std::nullopt;
+  if (now - written_t_ < kMinWriteGap) return kMinWriteGap - (now - written_t_);
+
+  const GateDecision gate = gate_.decide(now, input_, mode.drive_policy(), true);
+  hal::WheelCommand cmd{};
+  if (gate.deadman_stop) {
+    limiter_.reset();  // as at a tick: zero at once, not slewed down
+  } else if (gate.command) {
+    hal::WheelCommand target = *gate.command;
+    // The tick's teaching perturbation stays on until the next tick draws
+    // the next one (it is a per-tick process); never on a neutral command.
+    const double eps = config_.safety.neutral_rad_s;
+    const bool neutral = std::abs(target.left_rad_s) <= eps && std::abs(target.right_rad_s) <= eps;
+    if (tick_mode_ == &mode && snapshot_.perturbation && !neutral) {
+      target.left_rad_s += snapshot_.perturbation->left_rad_s;
+      target.right_rad_s += snapshot_.perturbation->right_rad_s;
+    }
+    cmd = limiter_.apply(target, slew_time_s(now, false));
+  } else {
+    return std::nullopt;  // not in force (the neutral latch): the wheels keep what they have
+  }
+  written_epoch_ = input_.lease_epoch;
+  written_seq_ = input_.seq;
+  if (cmd.left_rad_s == written_.left_rad_s && cmd.right_rad_s == written_.right_rad_s) {
+    // The wheels have it already: no second write. The gate may have
+    // changed (a neutral command cleared the latch): published below.
+    snapshot_.operator_cmd = gate.command;
+  } else if (write_wheels(cmd, now) != hal::Status::ok) {
+    enter_safety(SafetyState::fault, ModeReason::hal_fault, "HAL write failed: the motor board refused the command");
+  } else {
+    wrote_between_ticks_ = true;
+    snapshot_.wheel_cmd = cmd;
+    snapshot_.wheel_cmd_t = written_since_;
+    snapshot_.operator_cmd = gate.command;
+  }
+  snapshot_.deadman = gate.deadman;
+  refresh_snapshot_state();
+  board_.publish(snapshot_);
+  return std::nullopt;
 }
 
 void Supervisor::record_sample(const StepResult& out, const std::optional<hal::WheelCommand>& op_cmd,

@@ -64,6 +64,22 @@ class Supervisor {
   void process_requests();
   /// One control cycle at clock.now().
   void tick() noexcept;
+  /// Between ticks, with the real clock only (ControlLoop::run_real; the
+  /// lock-step loop never calls it, so a step's commands still apply at the
+  /// step's tick): writes the operator's newest drive to the wheels at once,
+  /// under the tick's rules (the gate's deadman, neutral latch and stale
+  /// rules, the mode's drive policy, the speed clip, the slew over the time
+  /// really elapsed since the last write). Nothing is written when the
+  /// command is not new (its seq was written already), when the mode takes
+  /// no operator commands, or when the robot is stopped. Learning, the
+  /// mode's step and the sample stay with the tick. Returns how long to wait
+  /// before calling again when the write rate bound (kMinWriteGap after any
+  /// HAL write) held the write back; nullopt when done.
+  [[nodiscard]] std::optional<common::Duration> write_on_arrival() noexcept;
+  /// The least time between a HAL write and an arrival write after it: a
+  /// flood of drives gives at most one write per gap (500 per second), so
+  /// that a serial or CAN motor board's link is never flooded.
+  static constexpr common::Duration kMinWriteGap = std::chrono::milliseconds(2);
   /// Wheels to zero, robot deactivated (shutdown).
   void stop() noexcept;
 
@@ -122,6 +138,14 @@ class Supervisor {
   /// Applies the blackboard's lease; true when it changed hands.
   bool sync_lease(std::uint64_t epoch, std::uint64_t holder) noexcept;
   void zero_now() noexcept;
+  /// Writes cmd to the robot at `now` and notes it (written_, wheel_cmd_t).
+  [[nodiscard]] hal::Status write_wheels(const hal::WheelCommand& cmd, common::Duration now) noexcept;
+  /// [s] the time the slew limit may use for a write at `now` (`at_tick`: the
+  /// tick's, else an arrival write): one period for a tick after a tick's
+  /// write, else the time really elapsed since the last write (never more
+  /// than one period), so that the writes of one period together never
+  /// accelerate more than one period's worth.
+  [[nodiscard]] double slew_time_s(common::Duration now, bool at_tick) const noexcept;
   void refresh_snapshot_state() noexcept;
   void record_sample(const StepResult& out, const std::optional<hal::WheelCommand>& op_cmd,
                      const hal::WheelCommand& cmd) noexcept;
@@ -148,6 +172,14 @@ class Supervisor {
   hal::SensorFrame frame_;
   OperatorInput input_;
   store::Sample sample_;
+  // The HAL writes: what was written last and when (ticks and arrival writes alike).
+  hal::WheelCommand written_{};
+  common::Duration written_t_{0};       ///< [ns] control-clock time of the last write
+  common::Duration written_since_{0};   ///< [ns] when written_ was first written (Snapshot::wheel_cmd_t)
+  bool wrote_between_ticks_ = false;    ///< the last write was an arrival write
+  std::uint64_t written_epoch_ = 0;     ///< lease and seq of the operator command last written (0 = none)
+  std::uint64_t written_seq_ = 0;
+  const Mode* tick_mode_ = nullptr;     ///< the mode that ran the last tick (its perturbation may be held)
   Recording* recording_ = nullptr;
   ReplayMode* replay_ = nullptr;
   std::unique_ptr<Worker> worker_;  // last: joined first, before what its completions refer to

@@ -27,6 +27,7 @@ proto::Telemetry telemetry_of(const Snapshot& snap, std::optional<proto::Operato
   proto::Telemetry tm = tick_telemetry(tick_record_of(snap));
   // What only the live daemon knows (a stored sample does not keep it).
   if (snap.perturbation) tm.perturb_rad_s = std::array<double, 2>{snap.perturbation->left_rad_s, snap.perturbation->right_rad_s};
+  if (snap.wheel_cmd_t) tm.wheel_cmd_t_s = common::to_seconds(*snap.wheel_cmd_t);
   if (!snap.fault.empty()) tm.fault = std::string(snap.fault.view());
   tm.deadman = snap.deadman;
   tm.neutral_required = snap.neutral_required;

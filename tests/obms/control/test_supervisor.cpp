@@ -416,5 +416,196 @@ TEST(Supervisor, NewHoldersRequestsAreNotUndoneByTheLeaseChange) {
   EXPECT_EQ(h.supervisor->snapshot().mode.view(), "teleop");
 }
 
+// Issue 33: a drive written when it arrives, between ticks (real clock;
+// ControlLoop::run_real calls write_on_arrival when a drive wakes it). Here
+// the SimClock stands in for the real one: the test moves it to the instant
+// the drive arrives and makes the calls the loop would make at that instant.
+
+using namespace std::chrono_literals;
+
+// Counts the samples offered to the store: one per tick, none per arrival write.
+class CountingSink final : public store::SampleSink {
+ public:
+  bool offer(const store::Sample&) noexcept override {
+    ++offered;
+    return true;
+  }
+  std::size_t offered = 0;
+};
+
+// The loop's calls between ticks, `dt` after the previous instant.
+void between_ticks(Harness& h, common::Duration dt) {
+  h.clock.advance(dt);
+  h.supervisor->process_requests();
+  (void)h.supervisor->write_on_arrival();
+}
+
+// The loop's calls at a tick, `dt` after the previous instant.
+void tick_after(Harness& h, common::Duration dt) {
+  h.clock.advance(dt);
+  h.supervisor->process_requests();
+  h.supervisor->tick();
+}
+
+TEST(ArrivalWrite, ADriveBetweenTicksIsWrittenAtOnceSlewedByTheTimeElapsed) {
+  Harness h;
+  drive_ready(h);
+  const std::size_t writes = h.robot.writes().size();
+  ASSERT_TRUE(h.drive(kOperator, 2, 3.0, 3.0));  // ... 20 ms after the tick: no tick yet
+  between_ticks(h, 20ms);
+  ASSERT_EQ(h.robot.writes().size(), writes + 1);
+  // 12 rad/s^2 over the 20 ms since the tick's write: 0.24 rad/s, not a whole period's 0.6.
+  EXPECT_NEAR(h.last().left_rad_s, 0.24, 1e-12);
+  EXPECT_NEAR(h.last().right_rad_s, 0.24, 1e-12);
+  EXPECT_EQ(h.supervisor->snapshot().last_applied_seq, 2u);
+  // The tick 30 ms later goes on from there: 0.24 + 12 x 0.03 = 0.6, exactly
+  // where it would be without the arrival write (one period's acceleration).
+  tick_after(h, 30ms);
+  EXPECT_NEAR(h.last().left_rad_s, 0.6, 1e-12);
+  // And a tick after a tick slews by one period again.
+  ASSERT_TRUE(h.drive(kOperator, 3, 3.0, 3.0));
+  tick_after(h, 50ms);
+  EXPECT_NEAR(h.last().left_rad_s, 1.2, 1e-12);
+}
+
+TEST(ArrivalWrite, TheSpeedLimitAppliesBetweenTicksToo) {
+  Config c;
+  c.safety.max_wheel_speed_rad_s = 2.0;
+  c.safety.max_wheel_accel_rad_s2 = 1000.0;  // the clip, not the slew, is what bounds this one
+  Harness h(c);
+  drive_ready(h);
+  ASSERT_TRUE(h.drive(kOperator, 2, 9.0, -9.0));
+  between_ticks(h, 25ms);
+  EXPECT_EQ(h.last().left_rad_s, 2.0);
+  EXPECT_EQ(h.last().right_rad_s, -2.0);
+}
+
+TEST(ArrivalWrite, TheTicksKeepTheirScheduleAndSampleOncePerTick) {
+  CountingSink sink;
+  Harness h({}, &sink);
+  drive_ready(h);
+  const std::uint64_t tick0 = h.supervisor->ticks();
+  const common::Duration t0 = h.supervisor->snapshot().t;
+  const std::size_t samples0 = sink.offered;
+  const std::size_t writes0 = h.robot.writes().size();
+  std::uint64_t seq = 2;
+  // Three periods, each with two drives arriving between its ticks.
+  for (int k = 1; k <= 3; ++k) {
+    ASSERT_TRUE(h.drive(kOperator, seq++, 1.0, 1.0));
+    between_ticks(h, 10ms);
+    ASSERT_TRUE(h.drive(kOperator, seq++, 2.0, 2.0));
+    between_ticks(h, 15ms);
+    // An arrival write is no tick: the published tick and its time stay.
+    EXPECT_EQ(h.supervisor->ticks(), tick0 + static_cast<std::uint64_t>(k - 1));
+    tick_after(h, 25ms);
+    EXPECT_EQ(h.supervisor->ticks(), tick0 + static_cast<std::uint64_t>(k));
+    EXPECT_EQ(h.supervisor->snapshot().t, t0 + k * 50ms);  // one period apart, no drift
+  }
+  EXPECT_EQ(sink.offered, samples0 + 3);  // one sample per tick, none per arrival write
+  EXPECT_EQ(h.robot.writes().size(), writes0 + 3 * 3);  // per period: two arrival writes, the tick's
+}
+
+TEST(ArrivalWrite, AFloodOfDrivesIsOneWritePerChangeAndRateBounded) {
+  Harness h;
+  drive_ready(h);
+  h.clock.advance(10ms);
+  for (std::uint64_t seq = 2; seq < 50; ++seq) ASSERT_TRUE(h.drive(kOperator, seq, 0.1, 0.1));
+  const std::size_t writes = h.robot.writes().size();
+  // The loop is woken once for all of them, and writes the latest once.
+  EXPECT_FALSE(h.supervisor->write_on_arrival().has_value());
+  EXPECT_EQ(h.robot.writes().size(), writes + 1);
+  EXPECT_FALSE(h.supervisor->write_on_arrival().has_value());  // nothing new: no second write
+  EXPECT_EQ(h.robot.writes().size(), writes + 1);
+  // A change 1 ms after that write waits out the rest of the write gap.
+  h.clock.advance(1ms);
+  ASSERT_TRUE(h.drive(kOperator, 50, 0.2, 0.2));
+  const auto wait = h.supervisor->write_on_arrival();
+  ASSERT_TRUE(wait.has_value());
+  EXPECT_EQ(*wait, Supervisor::kMinWriteGap - 1ms);
+  EXPECT_EQ(h.robot.writes().size(), writes + 1);
+  h.clock.advance(*wait);
+  EXPECT_FALSE(h.supervisor->write_on_arrival().has_value());
+  EXPECT_EQ(h.robot.writes().size(), writes + 2);
+}
+
+TEST(ArrivalWrite, NotInForceBetweenTicksWhatIsNotInForceAtATick) {
+  Harness h;
+  h.board.set_lease(kOperator);
+  h.tick();
+  // Idle takes no drive: nothing is written between ticks either.
+  const std::size_t writes = h.robot.writes().size();
+  ASSERT_TRUE(h.drive(kOperator, 1, 0.0, 0.0));
+  between_ticks(h, 10ms);
+  EXPECT_EQ(h.robot.writes().size(), writes);
+  ASSERT_EQ(h.request(kOperator, "set_mode", {{"mode", "teleop"}})["type"], "reply");
+  // Teleop entered: latched until a neutral command newer than the stop.
+  // The blackboard refuses a non-neutral one; a neutral one counts at once.
+  EXPECT_EQ(h.post(kOperator, 2, 1.0, 1.0), DriveVerdict::neutral_required);
+  ASSERT_TRUE(h.drive(kOperator, 3, 0.0, 0.0));
+  between_ticks(h, 10ms);
+  EXPECT_FALSE(h.supervisor->snapshot().neutral_required);
+  ASSERT_TRUE(h.drive(kOperator, 4, 1.0, 1.0));
+  between_ticks(h, 10ms);
+  // Slewed over the 30 ms since the last write, the tick's (the neutral
+  // command found the wheels at zero already and wrote nothing).
+  EXPECT_NEAR(h.last().left_rad_s, 12.0 * 0.03, 1e-12);
+  // Estop between ticks: nothing more is written on arrival.
+  ASSERT_EQ(h.request(kOperator, "estop")["type"], "reply");
+  const std::size_t stopped = h.robot.writes().size();
+  ASSERT_TRUE(h.drive(kOperator, 5, 0.0, 0.0));
+  between_ticks(h, 10ms);
+  EXPECT_EQ(h.robot.writes().size(), stopped);
+  EXPECT_EQ(h.last().left_rad_s, 0.0);
+}
+
+TEST(ArrivalWrite, ALostOperatorIsZeroedAtOnceAndTheZeroIsStampedWhenWritten) {
+  Harness h;
+  drive_ready(h);
+  for (std::uint64_t s = 2; s < 12; ++s) {
+    ASSERT_TRUE(h.drive(kOperator, s, 4.0, 4.0));
+    h.tick();
+  }
+  ASSERT_GT(h.last().left_rad_s, 3.0);
+  const common::Duration tick_t = h.supervisor->snapshot().t;
+  // The link drops 7 ms after the tick: the loop is woken by the lease
+  // change, and the zero is written then, not at the next tick.
+  h.clock.advance(7ms);
+  h.board.set_lease(0);
+  h.supervisor->process_requests();
+  EXPECT_EQ(h.last().left_rad_s, 0.0);
+  EXPECT_EQ(h.last().right_rad_s, 0.0);
+  Snapshot published;
+  h.board.latest(published);
+  EXPECT_EQ(published.wheel_cmd.left_rad_s, 0.0);
+  ASSERT_TRUE(published.wheel_cmd_t.has_value());
+  EXPECT_EQ(*published.wheel_cmd_t, tick_t + 7ms);
+  // The next tick writes zero again; the zero is still dated from the loss.
+  tick_after(h, 43ms);
+  EXPECT_EQ(h.supervisor->snapshot().t, tick_t + 50ms);
+  ASSERT_TRUE(h.supervisor->snapshot().wheel_cmd_t.has_value());
+  EXPECT_EQ(*h.supervisor->snapshot().wheel_cmd_t, tick_t + 7ms);
+}
+
+TEST(ArrivalWrite, ABlackboardDriveWakesTheRealClocksLoopOnlyOncePerPendingChange) {
+  Blackboard board;
+  ASSERT_EQ(board.set_lease(kOperator), 1u);
+  board.wait_for_input(0ns);  // the lease change's wake-up, taken
+  // Off (the lock-step loop): a drive is for the next tick, no wake-up.
+  ASSERT_EQ(board.post_drive(kOperator, 1, {}, 0ns, true), DriveVerdict::accepted);
+  EXPECT_FALSE(board.take_drive_arrival());
+  board.set_wake_on_drive(true);
+  for (std::uint64_t seq = 2; seq < 20; ++seq) {
+    ASSERT_EQ(board.post_drive(kOperator, seq, {}, 0ns, true), DriveVerdict::accepted);
+  }
+  // Pending: the wait returns at once (not at the deadline, 5 s on), and
+  // the eighteen drives are one arrival.
+  board.wait_for_input_until(std::chrono::steady_clock::now() + 5s);
+  EXPECT_TRUE(board.take_drive_arrival());
+  EXPECT_FALSE(board.take_drive_arrival());
+  // A refused drive wakes nobody.
+  EXPECT_EQ(board.post_drive(kOperator, 5, {}, 0ns, true), DriveVerdict::stale);
+  EXPECT_FALSE(board.take_drive_arrival());
+}
+
 }  // namespace
 }  // namespace obms
