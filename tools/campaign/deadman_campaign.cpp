@@ -21,16 +21,21 @@
 // (arrival - t) seen before a loss is the offset between the two clocks
 // plus the fastest delivery, which on loopback is well under a millisecond.
 // The loss instant in daemon time is then (loss - offset), and the latency
-// is t of the first telemetry after the loss whose wheel command is (0, 0),
-// minus that. Resolution: one control tick (50 ms at 20 Hz): the wheels
-// can only change at a tick, and every tick is seen (the monitor
-// subscribes at the control rate; a gap in ticks is reported). The driver's
-// commands carry no sent_ms, so late_command never interferes.
+// is the time the zero was written, minus that: the first telemetry after
+// the loss whose wheel command is (0, 0) carries in wheel_cmd_t when obms
+// wrote that zero to the HAL, which for a closed link is between ticks, as
+// the close is read (issue 33). From a server without wheel_cmd_t it is the
+// line's tick time t, to a resolution of one tick (50 ms at 20 Hz). Every
+// tick is seen (the monitor subscribes at the control rate; a gap in ticks
+// is reported). The driver's commands carry no sent_ms, so late_command
+// never interferes.
 //
 // Bounds: every kind within deadman_s + one tick (welcome's values); the
 // kinds that close the socket (rst, fin, sigkill) "at once": within two
 // ticks (the tick after obms reads the close, plus a tick of slack for a
-// loaded machine). For halfopen the lease must also end, by
+// loaded machine). The target for those is a p99 within 5 ms (issue 33),
+// reported beside the table, not a failure: a loaded machine's scheduler
+// decides the tail. For halfopen the lease must also end, by
 // holder_silence_timeout_s (real time): measured from the loss to the
 // arrival of the `lease` event with reason timed_out, bound
 // holder_silence_timeout_s + 0.5 s (obms checks the silence between ticks).
@@ -97,6 +102,7 @@ struct Seen {
   std::uint64_t tick = 0;
   double t_s = 0.0;
   std::array<double, 2> wheel_cmd{};
+  std::optional<double> wheel_cmd_t_s;  // when the daemon wrote wheel_cmd (older servers: absent)
   std::uint64_t operator_id = 0;  // 0 = nobody
   std::string operator_name;
 };
@@ -105,7 +111,7 @@ class Watch {
  public:
   explicit Watch(proto::Client& monitor) : monitor_(monitor) {
     monitor_.on_telemetry([this](const proto::Telemetry& t) {
-      Seen s{Clock::now(), t.tick, t.t_s, t.wheel_cmd_rad_s, 0, {}};
+      Seen s{Clock::now(), t.tick, t.t_s, t.wheel_cmd_rad_s, t.wheel_cmd_t_s, 0, {}};
       if (t.operator_info) {
         s.operator_id = t.operator_info->client_id;
         s.operator_name = t.operator_info->name;
@@ -215,7 +221,9 @@ struct Campaign {
     if (!zero) return common::fail("never_zero", "no zero wheel command within 10 s of the loss");
     if (tick_gap_s && zero->tick > 0)
       if (auto before = watch->t_of(zero->tick - 1)) *tick_gap_s = zero->t_s - *before;
-    return zero->t_s - (seconds_since(epoch, loss) - *offset);
+    // Where the zero was written (wheel_cmd_t: between ticks when obms wrote
+    // it as the loss came in), else the tick that showed it.
+    return zero->wheel_cmd_t_s.value_or(zero->t_s) - (seconds_since(epoch, loss) - *offset);
   }
 
   Loss run(const std::string& kind, int index) {
@@ -434,6 +442,15 @@ int main(int argc, char** argv) {
     const bool closed = k == "rst" || k == "fin" || k == "sigkill";
     row(k + " -> zero wheels", by_kind[k], false, closed ? 2 * c.tick_s : c.deadman_s + c.tick_s);
     if (k == "halfopen") row("halfopen -> lease ends", by_kind[k], true, c.silence_s + 0.5);
+  }
+  for (const char* k : {"rst", "fin", "sigkill"}) {
+    std::vector<double> v;
+    for (const auto& l : by_kind[k])
+      if (!std::isnan(l.latency_s)) v.push_back(l.latency_s * 1000);
+    if (!v.empty()) {
+      const double p99 = percentile(v, 0.99);
+      std::printf("%s -> zero wheels: p99 %.1f ms, target 5 ms: %s\n", k, p99, p99 <= 5.0 ? "met" : "missed");
+    }
   }
   std::printf("telemetry ticks the monitor missed: %llu; %.0f s in all\n",
               static_cast<unsigned long long>(watch.gaps()), seconds_since(started, Clock::now()));
