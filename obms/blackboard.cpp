@@ -82,17 +82,22 @@ std::deque<LoopReply> Blackboard::take_replies() {
 }
 
 std::uint64_t Blackboard::set_lease(std::uint64_t holder) {
-  std::lock_guard lock(mutex_);
-  ++input_.lease_epoch;
-  input_.holder = holder;
-  input_.has_command = false;
-  input_.command = {};
-  input_.seq = 0;
-  input_.neutral_seen = false;
-  input_.neutral_seq = 0;
-  input_pending_ = true;
+  std::uint64_t epoch = 0;
+  {
+    std::lock_guard lock(mutex_);
+    ++input_.lease_epoch;
+    input_.holder = holder;
+    input_.has_command = false;
+    input_.command = {};
+    input_.seq = 0;
+    input_.neutral_seen = false;
+    input_.neutral_seq = 0;
+    input_pending_ = true;
+    epoch = input_.lease_epoch;
+  }
+  // After unlocking, as post_drive: the operator's loss is written to the wheels at once.
   control_cv_.notify_all();
-  return input_.lease_epoch;
+  return epoch;
 }
 
 std::pair<std::uint64_t, std::uint64_t> Blackboard::lease() const {
@@ -102,36 +107,44 @@ std::pair<std::uint64_t, std::uint64_t> Blackboard::lease() const {
 
 DriveVerdict Blackboard::post_drive(std::uint64_t client_id, std::uint64_t seq, const hal::WheelCommand& cmd,
                                     common::Duration t, bool neutral) {
-  std::lock_guard lock(mutex_);
-  if (client_id == 0 || client_id != input_.holder) return DriveVerdict::not_holder;
-  if (input_.has_command && seq <= input_.seq) return DriveVerdict::stale;
-  if (!neutral) {
-    // An acknowledged command that is never applied would lie to the
-    // operator (issue 15), so the operator gate's rule is applied here too,
-    // to its latch as last published. A lease the control thread has not
-    // seen yet will be latched when it does (every lease starts latched:
-    // the operator changed), and all of its seq numbers follow that stop.
-    const NeutralLatch latch = snapshot_.neutral_lease_epoch == input_.lease_epoch
-                                   ? NeutralLatch{snapshot_.neutral_required, snapshot_.neutral_lease_epoch,
-                                                  snapshot_.neutral_first_seq}
-                                   : NeutralLatch::fresh(input_.lease_epoch);
-    if (!neutral_latch_admits(latch, input_)) return DriveVerdict::neutral_required;
-  }
-  input_.has_command = true;
-  input_.command = cmd;
-  input_.seq = seq;
-  input_.received_t = t;
-  if (neutral) {
-    input_.neutral_seen = true;
-    input_.neutral_seq = seq;
-  }
-  // One wake-up per pending change: a flood of drives between two looks of
-  // the control thread costs it one wake-up, and it writes the latest.
-  if (wake_on_drive_ && !drive_arrived_) {
-    drive_arrived_ = true;
-    control_cv_.notify_all();
-  }
-  return DriveVerdict::accepted;
+  bool wake = false;
+  const DriveVerdict verdict = [&] {
+    std::lock_guard lock(mutex_);
+    if (client_id == 0 || client_id != input_.holder) return DriveVerdict::not_holder;
+    if (input_.has_command && seq <= input_.seq) return DriveVerdict::stale;
+    if (!neutral) {
+      // An acknowledged command that is never applied would lie to the
+      // operator (issue 15), so the operator gate's rule is applied here too,
+      // to its latch as last published. A lease the control thread has not
+      // seen yet will be latched when it does (every lease starts latched:
+      // the operator changed), and all of its seq numbers follow that stop.
+      const NeutralLatch latch = snapshot_.neutral_lease_epoch == input_.lease_epoch
+                                     ? NeutralLatch{snapshot_.neutral_required, snapshot_.neutral_lease_epoch,
+                                                    snapshot_.neutral_first_seq}
+                                     : NeutralLatch::fresh(input_.lease_epoch);
+      if (!neutral_latch_admits(latch, input_)) return DriveVerdict::neutral_required;
+    }
+    input_.has_command = true;
+    input_.command = cmd;
+    input_.seq = seq;
+    input_.received_t = t;
+    if (neutral) {
+      input_.neutral_seen = true;
+      input_.neutral_seq = seq;
+    }
+    // One wake-up per pending change: a flood of drives between two looks of
+    // the control thread costs it one wake-up, and it writes the latest.
+    if (wake_on_drive_ && !drive_arrived_) {
+      drive_arrived_ = true;
+      wake = true;
+    }
+    return DriveVerdict::accepted;
+  }();
+  // Woken after the mutex is free: a real-time control thread woken while
+  // this (normal-priority) thread still held it would wait for it, and a
+  // loaded machine may preempt this thread right there.
+  if (wake) control_cv_.notify_all();
+  return verdict;
 }
 
 void Blackboard::operator_input(OperatorInput& out) const noexcept {
