@@ -22,12 +22,13 @@ function(obms_library name)
   target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE obms_warnings)
 endfunction()
 
-# obms_executable(NAME SOURCES... [DEPS ...]): lands in build/bin.
+# obms_executable(NAME SOURCES... [DEPS ...]): lands in build/bin. Every
+# program links obms_version for its --version (common/version.hpp).
 function(obms_executable name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
-  target_link_libraries(${name} PRIVATE ${ARG_DEPS} obms_warnings)
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} obms_version obms_warnings)
 endfunction()
 
 # obms_test(NAME SOURCES... [DEPS ...] [LABELS ...] [THREADED]): one GoogleTest

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "common/version.hpp"
 #include "common/logging.hpp"
 #include "obms/backends.hpp"
 #include "obms/config.hpp"
@@ -18,6 +19,7 @@ namespace {
 
 int run(int argc, char** argv) {
   CLI::App app{"obms: onboard daemon of a teach-by-driving robot (PROTOCOL.md in proto/)"};
+  app.set_version_flag("--version", common::version_line("obms"));
   std::string config_file;
   std::string hal;
   std::string world;

@@ -17,6 +17,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/version.hpp"
 #include "common/text.hpp"
 #include "proto/client.hpp"
 #include "proto/text.hpp"
@@ -498,6 +499,7 @@ class App {
 
 int run(int argc, char** argv) {
   CLI::App cli{"rcss: remote control and supervision of an obms robot"};
+  cli.set_version_flag("--version", common::version_line("rcss"));
   cli.require_subcommand(1);
   Globals g;
   cli.add_option("--connect", g.connect, "obms address HOST:PORT (config: connect, env RCSS_CONNECT)");
@@ -642,6 +644,9 @@ int run(int argc, char** argv) {
     return 0;
   } catch (const CLI::CallForAllHelp&) {
     std::cout << cli.help("", CLI::AppFormatMode::All);
+    return 0;
+  } catch (const CLI::CallForVersion& v) {
+    std::cout << v.what() << "\n";
     return 0;
   } catch (const CLI::ParseError& e) {
     std::fprintf(stderr, "rcss: %s (see rcss --help)\n", e.what());

@@ -6,6 +6,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "common/version.hpp"
 #include "obms/net/server.hpp"
 #include "obms/net/session.hpp"
 #include "proto/auth.hpp"
@@ -15,10 +16,6 @@
 namespace obms {
 
 using proto::Json;
-
-namespace {
-constexpr const char* kServerName = "obms/0.1.0";
-}  // namespace
 
 void Server::on_message(const std::shared_ptr<Session>& s, proto::Message m) {
   switch (s->phase()) {
@@ -115,7 +112,7 @@ void Server::grant(const std::shared_ptr<Session>& s) {
 Json Server::welcome_object(const Session& s) const {
   proto::Welcome w;
   w.version = proto::kVersion;
-  w.server = kServerName;
+  w.server = common::program_version("obms");
   w.client_id = s.id();
   w.role = s.role();
   w.lease = lease_.held_by(s.id());

@@ -10,6 +10,7 @@
 #include "obms/learner.hpp"
 #include "obms/modes/registry.hpp"
 #include "common/diff_drive.hpp"
+#include "common/version.hpp"
 
 #include <boost/asio/post.hpp>
 #include <spdlog/spdlog.h>
@@ -244,7 +245,8 @@ const std::string& Server::token_for(proto::Role role) const {
 Json Server::status_object() const {
   const auto counts = sessions_.counts();
   const Snapshot& n = snap_;
-  return Json{{"mode", n.mode.view()},
+  return Json{{"server", common::program_version("obms")},
+              {"mode", n.mode.view()},
               {"learning", n.learning},
               {"operator", proto::to_json(holder_info())},
               {"units", n.units},

@@ -38,6 +38,7 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include "common/version.hpp"
 #include "common/logging.hpp"
 #include "obms/daemon.hpp"
 #include "proto/client.hpp"
@@ -188,6 +189,7 @@ void foxglove_client(std::uint16_t port, std::atomic<std::uint64_t>& messages, s
 
 int main(int argc, char** argv) {
   CLI::App app{"bench_obms: control-loop jitter, command latency and CPU under monitor load (loopback)"};
+  app.set_version_flag("--version", common::version_line("bench_obms"));
   int monitors = 64;
   double monitor_rate_hz = 50.0;
   double rate_hz = 20.0;

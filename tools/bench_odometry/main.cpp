@@ -29,6 +29,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/version.hpp"
 #include "common/clock.hpp"
 #include "hal/robot.hpp"
 #include "hal/sim/sim_robot.hpp"
@@ -158,6 +159,7 @@ void print_row(const char* label, const RunResult& r) {
 
 int main(int argc, char** argv) {
   CLI::App app{"Drift of obms's odometry against the simulator's ground truth (encoders alone, encoders + compass)"};
+  app.set_version_flag("--version", common::version_line("bench-odometry"));
   std::string world_path = "etc/worlds/figure8.json";
   double distance_m = 100.0;
   std::uint64_t seed = 1;

@@ -25,6 +25,7 @@
 
 #include <unistd.h>
 
+#include "common/version.hpp"
 #include "common/logging.hpp"
 #include "store/replay_robot.hpp"
 #include "store/codec.hpp"
@@ -187,6 +188,7 @@ int main(int argc, char** argv) {
   try {
     common::setup_logging("error");  // the ring overflows on purpose; counted in "refused"
     CLI::App app{"bench_store: sensory-motor database throughput"};
+    app.set_version_flag("--version", common::version_line("bench_store"));
     std::uint64_t n = 300'000;
     std::string dir = std::filesystem::temp_directory_path().string();
     app.add_option("--samples", n, "samples per run")->check(CLI::Range(1000ULL, 100'000'000ULL));

@@ -29,6 +29,7 @@
 #include <iostream>
 #include <thread>
 
+#include "common/version.hpp"
 #include "hal/serial/serial_port.hpp"
 #include "sim/simulation.hpp"
 #include "tools/board_emu/emulator.hpp"
@@ -108,6 +109,7 @@ common::Result<Pty> make_pty(const std::string& link) {
 
 int main(int argc, char** argv) {
   CLI::App app{"Board emulator: MCM and SCM firmware on ptys, physics from the simulator"};
+  app.set_version_flag("--version", common::version_line("board-emu"));
   std::string world_path = std::string(OBMS_SOURCE_DIR) + "/etc/worlds/corridor.json";
   std::string link;
   std::string boards = "mcm,scm";

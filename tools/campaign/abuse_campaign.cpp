@@ -120,6 +120,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/version.hpp"
 #include "proto/client.hpp"
 #include "tools/campaign/proc_stats.hpp"
 #include "tools/campaign/raw_driver.hpp"
@@ -1223,6 +1224,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "Abuse campaign (issue 27): attacks against a real obms on loopback while an operator drives and a monitor watches.\n"
       "The top of tools/campaign/abuse_campaign.cpp says how each is measured and judged."};
+  app.set_version_flag("--version", common::version_line("abuse-campaign"));
   std::string obms = beside_self("obms");
   std::string world = "etc/worlds/corridor.json";
   double seconds = 10.0;

@@ -57,6 +57,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/version.hpp"
 #include "learn/model.hpp"
 #include "proto/client.hpp"
 #include "tools/experiment/daemon_process.hpp"
@@ -311,6 +312,7 @@ Run one_kill(const Options& o, int k, const fs::path& dir, std::mt19937_64& rng)
 
 int main(int argc, char** argv) {
   CLI::App app{"Crash campaign: kill -9 of obms while recording, saving models and retraining"};
+  app.set_version_flag("--version", common::version_line("crash-campaign"));
   Options o;
   app.add_option("--kills", o.kills, "runs, each ended by SIGKILL")->check(CLI::Range(1, 10000));
   app.add_option("--seed", o.seed, "random seed (kill moments, worker choices)");

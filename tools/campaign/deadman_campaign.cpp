@@ -75,6 +75,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/version.hpp"
 #include "proto/client.hpp"
 #include "tests/support/tcp_proxy.hpp"
 #include "tools/campaign/raw_driver.hpp"
@@ -319,6 +320,7 @@ std::string beside_self(const std::string& name) {
 
 int main(int argc, char** argv) {
   CLI::App app{"Deadman campaign: operator losses while driving, time to the first zero wheel command"};
+  app.set_version_flag("--version", common::version_line("deadman-campaign"));
   int losses = 1000;
   std::uint64_t seed = 1;
   std::string csv;

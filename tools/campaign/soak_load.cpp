@@ -32,6 +32,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/version.hpp"
 #include "proto/client.hpp"
 
 namespace {
@@ -248,6 +249,7 @@ void monitor_churn(const Options& o, int index, Clock::time_point deadline, Tall
 
 int main(int argc, char** argv) {
   CLI::App app{"Client load of the soak (scripts/soak): monitors, drives, takeovers, sessions, replays, retrains"};
+  app.set_version_flag("--version", common::version_line("soak-load"));
   Options o;
   app.add_option("--port", o.port, "obms port on 127.0.0.1")->required();
   app.add_option("--seconds", o.seconds, "how long to run [s]")->check(CLI::PositiveNumber);

@@ -9,12 +9,14 @@
 #include <fstream>
 #include <iostream>
 
+#include "common/version.hpp"
 #include "tools/experiment/experiment.hpp"
 
 namespace {
 
 int run(int argc, char** argv) {
   CLI::App app{"experiment: teach obms by K demonstrations on the simulator, then judge N autonomous trials"};
+  app.set_version_flag("--version", common::version_line("experiment"));
   experiment::ExperimentConfig config;
   std::string report_path;
   app.add_option("--world", config.world_path, "world file (etc/worlds/*.json)")->required();

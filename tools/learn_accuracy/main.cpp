@@ -27,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "common/version.hpp"
 #include "learn/ran.hpp"
 
 namespace {
@@ -213,6 +214,7 @@ std::filesystem::path default_data_dir() {
 
 int main(int argc, char** argv) {
   CLI::App app{"learn_accuracy: NDEI on Mackey-Glass t+85 and accuracy on the wall-following data"};
+  app.set_version_flag("--version", common::version_line("learn_accuracy"));
   std::string data_dir = default_data_dir().string();
   std::string task = "all";
   bool with_ekf = false;

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "common/version.hpp"
 #include "learn/model.hpp"
 #include "tools/ran/csv.hpp"
 
@@ -181,6 +182,7 @@ int info(const std::string& model_path) {
 
 int main(int argc, char** argv) {
   CLI::App app{"ran: the resource-allocating RBF network of the paper (see learn/README.md)"};
+  app.set_version_flag("--version", common::version_line("ran"));
   app.require_subcommand(1);
 
   TrainArgs t;

@@ -17,6 +17,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/version.hpp"
 #include "common/clock.hpp"
 #include "common/diff_drive.hpp"
 #include "hal/robot.hpp"
@@ -27,6 +28,7 @@
 
 int main(int argc, char** argv) {
   CLI::App app{"Drives the simulated robot along a world's route and prints its sensor readings"};
+  app.set_version_flag("--version", common::version_line("sim-drive"));
   std::string world_path;
   double seconds = 30.0;
   std::uint64_t seed = 1;

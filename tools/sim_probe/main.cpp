@@ -12,6 +12,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "common/version.hpp"
 #include "hal/robot.hpp"
 #include "hal/sim/sim_robot.hpp"
 #include "sim/simulation.hpp"
@@ -42,6 +43,7 @@ bool parse_pose(const std::string& text, double out[3]) {
 
 int main(int argc, char** argv) {
   CLI::App app{"Prints what the simulated robot's sensors read at one pose, as JSON"};
+  app.set_version_flag("--version", common::version_line("sim-probe"));
   std::string world_path;
   std::string pose_text;
   std::string noise = "off";

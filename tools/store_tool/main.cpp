@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "common/version.hpp"
 #include "common/logging.hpp"
 #include "learn/model.hpp"
 #include "store/csv.hpp"
@@ -224,6 +225,7 @@ int main(int argc, char** argv) {
   try {
     common::setup_logging("warn");
     CLI::App app{"obms-store: the sensory-motor database (list, export, check, migrate, retrain)"};
+    app.set_version_flag("--version", common::version_line("obms-store"));
     app.require_subcommand(1);
     std::string db;
     bool models = false;

@@ -21,6 +21,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/version.hpp"
 #include "tools/worldgen/families.hpp"
 #include "tools/worldgen/worldgen.hpp"
 
@@ -38,6 +39,7 @@ struct RangeFlags {
 
 int main(int argc, char** argv) {
   CLI::App app{"Writes a seeded family of checked worlds (etc/worlds/README.md, \"Generated families\")"};
+  app.set_version_flag("--version", common::version_line("worldgen"));
   std::string family;
   std::string out_dir;
   std::string seed_text = "1";
@@ -98,6 +100,8 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     app.exit(e);
