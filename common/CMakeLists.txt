@@ -1,5 +1,5 @@
 obms_library(obms_common
-  SOURCES clock.cpp logging.cpp toml_reader.cpp private_file.cpp text.cpp
+  SOURCES clock.cpp logging.cpp toml_reader.cpp private_file.cpp text.cpp paths.cpp
   DEPS spdlog::spdlog nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus Threads::Threads)
 
 # The build's version (common/version.hpp). The header is regenerated on every

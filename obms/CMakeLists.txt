@@ -25,7 +25,7 @@ file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/monitor_page.cpp.new
 configure_file(${CMAKE_CURRENT_BINARY_DIR}/monitor_page.cpp.new ${CMAKE_CURRENT_BINARY_DIR}/monitor_page.cpp COPYONLY)
 
 obms_library(obms_daemon
-  SOURCES config.cpp blackboard.cpp learner.cpp control_loop.cpp realtime.cpp backends.cpp notify.cpp daemon.cpp
+  SOURCES config.cpp check_config.cpp blackboard.cpp learner.cpp control_loop.cpp realtime.cpp backends.cpp notify.cpp daemon.cpp
           net/server.cpp net/session.cpp net/session_manager.cpp net/lease_keeper.cpp net/request_router.cpp net/handshake.cpp net/link_rules.cpp net/request_decoder.cpp net/telemetry_encoder.cpp net/foxglove_ops.cpp net/foxglove_bridge.cpp net/mqtt_publisher.cpp net/watcher_feed.cpp
           ${CMAKE_CURRENT_BINARY_DIR}/monitor_page.cpp
           control/request_table.cpp control/supervisor.cpp control/supervisor_commands.cpp control/mode_machine.cpp

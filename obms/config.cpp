@@ -1,6 +1,7 @@
 #include "obms/config.hpp"
 
 #include "common/logging.hpp"
+#include "common/paths.hpp"
 #include "common/private_file.hpp"
 #include "common/toml_reader.hpp"
 #include "hal/boards/board_robot.hpp"
@@ -146,8 +147,10 @@ common::Result<void> parse_cpu_affinity(const TomlTable& t, std::vector<int>& ou
 
 const char* to_string(ClockKind k) noexcept { return k == ClockKind::real ? "real" : "lockstep"; }
 
-common::Result<Config> parse_config(std::string_view toml_text, std::string_view source) {
+common::Result<Config> parse_config(std::string_view toml_text, std::string_view source, const std::string& base_dir) {
   const common::TomlOrigin origin{std::string(source)};
+  // Paths in the file are relative to its directory (common/paths.hpp).
+  auto path_in_file = [&base_dir](std::string& path) { path = common::resolve_path(base_dir, path); };
   auto parsed = common::parse_toml(toml_text, origin);
   if (!parsed) return std::move(parsed).error();
   const toml::table& root = *parsed;
@@ -220,6 +223,9 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.get("tls_ca_file", c.mqtt.tls_ca_file));
     COMMON_TRY(t.get("tls_cert_file", c.mqtt.tls_cert_file));
     COMMON_TRY(t.get("tls_key_file", c.mqtt.tls_key_file));
+    path_in_file(c.mqtt.tls_ca_file);
+    path_in_file(c.mqtt.tls_cert_file);
+    path_in_file(c.mqtt.tls_key_file);
     if (!c.mqtt.tls_key_file.empty()) {
       if (auto r = common::check_private_file(c.mqtt.tls_key_file, "mqtt.tls_key_file", "bad_config"); !r) {
         return common::fail("bad_config", std::string(source) + ": " + r.error().message);
@@ -228,6 +234,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.get("username", c.mqtt.username));
     std::string password_file;
     COMMON_TRY(t.get("password_file", password_file));
+    path_in_file(password_file);
     if (!password_file.empty()) {
       auto p = common::read_private_file(password_file, "mqtt.password_file", "bad_config");
       if (!p) return common::fail("bad_config", std::string(source) + ": " + p.error().message);
@@ -243,6 +250,8 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.get("monitor_token", c.auth.monitor_token));
     COMMON_TRY(t.get("control_token_file", control_file));
     COMMON_TRY(t.get("monitor_token_file", monitor_file));
+    path_in_file(control_file);
+    path_in_file(monitor_file);
     std::optional<common::Error> e;
     if (!control_file.empty()) c.auth.control_token = read_token_file(control_file, source, "auth.control_token_file", e);
     if (e) return *e;
@@ -351,6 +360,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     OBMS_SECTION(t, top, "model");
     COMMON_TRY(t.only({"dir", "load_at_start"}));
     COMMON_TRY(t.get("dir", c.model.dir));
+    path_in_file(c.model.dir);
     COMMON_TRY(t.get("load_at_start", c.model.load_at_start));
   }
   {
@@ -358,6 +368,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.only({"backend", "world", "seed", "start", "robot", "sim", "boards"}));
     COMMON_TRY(t.get("backend", c.hal.backend));
     COMMON_TRY(t.get("world", c.hal.world));
+    path_in_file(c.hal.world);
     COMMON_TRY(t.get("seed", c.hal.seed));
     COMMON_TRY(t.get("start", c.hal.start));
     OBMS_SECTION(robot, t, "robot");
@@ -366,6 +377,18 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     if (robot.raw() != nullptr) c.hal.robot = *robot.raw();
     if (sim_table.raw() != nullptr) c.hal.sim = *sim_table.raw();
     if (boards.raw() != nullptr) c.hal.boards = *boards.raw();
+    // A board's device node written relative (a pty link made by board-emu
+    // --link next to the file) is relative to the file too, and so is an I2C
+    // bus given as a path (not the keyword "scm"). Only strings are
+    // rewritten; check_board_config reports anything else.
+    for (auto&& [name, board] : c.hal.boards) {
+      auto* table = board.as_table();
+      if (table == nullptr) continue;
+      if (auto* device = table->get_as<std::string>("device")) path_in_file(device->get());
+      if (auto* bus = table->get_as<std::string>("bus"); bus != nullptr && bus->get().find('/') != std::string::npos) {
+        path_in_file(bus->get());
+      }
+    }
     // obms keeps the run's world, seed and start in [hal] (the flags
     // override them there); a second place for them would be ambiguous.
     for (const char* key : {"world", "seed", "start"}) {
@@ -391,6 +414,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.only({"db", "auto_session", "max_page_count", "retry_attempts", "retry_initial_backoff_ms",
                        "retry_max_backoff_ms"}));
     COMMON_TRY(t.get("db", c.store.db));
+    path_in_file(c.store.db);
     COMMON_TRY(t.get("auto_session", c.store.auto_session));
     COMMON_TRY(t.get("max_page_count", c.store.max_page_count, 0));
     // Bounded so a typo cannot stall the writer for hours behind a lock.
@@ -419,7 +443,7 @@ common::Result<Config> load_config(const std::string& path) {
   if (!in) return common::fail("io", "cannot read config file " + path);
   std::stringstream ss;
   ss << in.rdbuf();
-  return parse_config(ss.str(), path);
+  return parse_config(ss.str(), path, common::config_dir(path));
 }
 
 common::Result<std::pair<std::string, std::uint16_t>> split_host_port(std::string_view host_port) {

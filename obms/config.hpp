@@ -222,11 +222,17 @@ struct Config {
 };
 
 /// Parses TOML text; errors ("bad_config") name the source, key and value.
-[[nodiscard]] common::Result<Config> parse_config(std::string_view toml_text, std::string_view source);
+/// Relative paths in it (hal.world, store.db, model.dir, the auth token
+/// files, the mqtt TLS and password files, a board's device or bus) are
+/// joined to `base_dir`, the directory of the file the text came from
+/// (common::resolve_path); with no `base_dir` they stay as written.
+[[nodiscard]] common::Result<Config> parse_config(std::string_view toml_text, std::string_view source,
+                                                  const std::string& base_dir = {});
 /// Checks [teaching] values; the error message names the key (perturb_turn,
 /// perturb_tau_s, perturb_max) and the value, without a prefix.
 [[nodiscard]] common::Result<void> check_teaching(const TeachingConfig& teaching);
-/// Reads and parses a file ("io" when it cannot be read).
+/// Reads and parses a file ("io" when it cannot be read); its relative paths
+/// are relative to the file's directory, whatever the working directory.
 [[nodiscard]] common::Result<Config> load_config(const std::string& path);
 /// Splits "HOST:PORT" ("[::1]:7411" for IPv6); errors name the text.
 [[nodiscard]] common::Result<std::pair<std::string, std::uint16_t>> split_host_port(std::string_view host_port);

@@ -10,12 +10,25 @@
 #include "common/version.hpp"
 #include "common/logging.hpp"
 #include "obms/backends.hpp"
+#include "obms/check_config.hpp"
 #include "obms/config.hpp"
 #include "obms/daemon.hpp"
 #include "store/robot_json.hpp"
 #include "store/store.hpp"
 
 namespace {
+
+// --check-config: start-up's checks, nothing opened (obms/check_config.hpp).
+int check_config(const obms::Config& config) {
+  if (auto r = obms::check_startup(config); !r) {
+    spdlog::error("{}", r.error().message);
+    return 2;
+  }
+  const auto warnings = obms::config_warnings(config);
+  for (const auto& w : warnings) spdlog::warn("{}: {}", config.source, w);
+  std::printf("%s: usable (%zu warning%s)\n", config.source.c_str(), warnings.size(), warnings.size() == 1 ? "" : "s");
+  return 0;
+}
 
 int run(int argc, char** argv) {
   CLI::App app{"obms: onboard daemon of a teach-by-driving robot (PROTOCOL.md in proto/)"};
@@ -31,6 +44,10 @@ int run(int argc, char** argv) {
   std::optional<double> rate;
   std::string model_dir;
   app.add_option("--config", config_file, "settings file (etc/obms.toml documents every key)");
+  std::string check_file;
+  app.add_option("--check-config", check_file,
+                 "load and check FILE (and the other flags) as start-up would, print warnings for settings "
+                 "dangerous on a real robot, and exit (0 usable, 2 not) without touching the robot or the database");
   app.add_option("--hal", hal, std::string("backend: ") + obms::known_backends());
   app.add_option("--world", world, "world file for the sim backend");
   std::string mqtt_broker;
@@ -56,6 +73,14 @@ int run(int argc, char** argv) {
     return 2;
   }
   common::setup_logging(log_level.empty() ? "info" : log_level);
+  const bool check_only = !check_file.empty();
+  if (check_only) {
+    if (!config_file.empty() && config_file != check_file) {
+      spdlog::error("--check-config {} and --config {}: give one file", check_file, config_file);
+      return 2;
+    }
+    config_file = check_file;
+  }
   obms::Config config;
   if (!config_file.empty()) {
     auto c = obms::load_config(config_file);
@@ -105,6 +130,8 @@ int run(int argc, char** argv) {
     spdlog::error("{}", obms::listen_refusal(config));
     return 2;
   }
+
+  if (check_only) return check_config(config);
 
   auto backend = obms::make_backend(config);
   if (!backend) {

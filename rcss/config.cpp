@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 
+#include "common/paths.hpp"
 #include "common/private_file.hpp"
 #include "common/toml_reader.hpp"
 
@@ -174,7 +175,15 @@ common::Result<RcssConfig> load_config_file(const std::string& path, bool must_e
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) return fail("config", "cannot read config " + path + ": read error");
-  return parse_config(text.str(), path);
+  auto config = parse_config(text.str(), path);
+  if (!config) return config;
+  // Paths in the file are relative to its directory (common/paths.hpp); "~/"
+  // is expanded later, from $HOME.
+  const std::string dir = common::config_dir(path);
+  for (std::string* p : {&config->token_file, &config->monitor_token_file, &config->joystick.device}) {
+    *p = common::resolve_path(dir, *p);
+  }
+  return config;
 }
 
 common::Result<void> apply_env(RcssConfig& config, const EnvLookup& env) {

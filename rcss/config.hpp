@@ -78,6 +78,9 @@ using EnvLookup = std::function<std::optional<std::string>(const char* name)>;
 /// Parses TOML text (`origin` names it in errors) over the defaults.
 [[nodiscard]] common::Result<RcssConfig> parse_config(const std::string& text, const std::string& origin);
 /// Loads `path`; a missing file gives the defaults when `must_exist` is false.
+/// Relative token_file, monitor_token_file and joystick.device are relative
+/// to the file's directory (environment variables and flags stay relative to
+/// the working directory).
 [[nodiscard]] common::Result<RcssConfig> load_config_file(const std::string& path, bool must_exist);
 /// Applies RCSS_CONNECT, RCSS_TOKEN_FILE, RCSS_MONITOR_TOKEN_FILE and RCSS_ROLE.
 [[nodiscard]] common::Result<void> apply_env(RcssConfig& config, const EnvLookup& env);

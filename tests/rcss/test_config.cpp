@@ -194,6 +194,24 @@ TEST(Config, MissingFileGivesDefaultsUnlessRequired) {
   EXPECT_NE(r.error().message.find("/nonexistent/rcss.toml"), std::string::npos);
 }
 
+// Issue 31: a config copied with its token keeps working from any directory.
+TEST(Config, RelativePathsInAFileAreRelativeToItsDirectory) {
+  TempDir dir("rcss-config");
+  std::filesystem::create_directories(dir.dir() / "laptop");
+  const std::string file = dir.write("laptop/rcss.toml",
+                                     "token_file = \"robot1.token\"\nmonitor_token_file = \"~/m.token\"\n"
+                                     "[joystick]\ndevice = \"/dev/input/js1\"\n",
+                                     0644);
+  auto r = rcss::load_config_file(file, true);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->token_file, dir.file("laptop/robot1.token"));
+  EXPECT_EQ(r->monitor_token_file, "~/m.token");  // expanded from $HOME when used
+  EXPECT_EQ(r->joystick.device, "/dev/input/js1");
+  auto text = rcss::parse_config("token_file = \"robot1.token\"\n", "text");
+  ASSERT_TRUE(text.ok());
+  EXPECT_EQ(text->token_file, "robot1.token");
+}
+
 TEST(Config, DefaultPathFollowsEnvironment) {
   EXPECT_EQ(rcss::default_config_path(env_of({{"HOME", "/home/op"}})), "/home/op/.config/rcss/rcss.toml");
   EXPECT_EQ(rcss::default_config_path(env_of({{"HOME", "/home/op"}, {"XDG_CONFIG_HOME", "/xdg"}})),

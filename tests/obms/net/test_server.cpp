@@ -3,6 +3,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include "common/version.hpp"
 #include "proto/auth.hpp"
 #include "tests/obms/daemon_fixture.hpp"
 
@@ -84,6 +85,23 @@ TEST(Server, SixtyFourClientsHandshakeAndGetTelemetry) {
   auto st = clients.front()->request("status");
   ASSERT_TRUE(st);
   EXPECT_EQ((*st)["clients"]["monitor"], 64);
+}
+
+// Issue 31: welcome and status name the build (PROTOCOL.md sections 3 and 7),
+// not a literal, so a client can tell which build it talks to.
+TEST(Server, WelcomeAndStatusNameTheBuildsVersion) {
+  RunningDaemon d(testing::fake_config());
+  auto c = d.connect(proto::Role::monitor, "m");
+  ASSERT_TRUE(c) << c.error().message;
+  const std::string expected = "obms/" + common::full_version();
+  EXPECT_EQ((*c)->welcome().server, expected);
+  auto st = (*c)->request("status");
+  ASSERT_TRUE(st);
+  EXPECT_EQ((*st)["server"], expected);
+  // From a checkout the commit is part of it: obms/0.1.0+g<12 hex digits>.
+  if (!common::git_commit().empty()) {
+    EXPECT_EQ(expected.rfind("obms/" + std::string(common::version()) + "+g" + std::string(common::git_commit()), 0), 0u);
+  }
 }
 
 TEST(Server, TokensAreCheckedByChallengeResponse) {
