@@ -88,3 +88,5 @@ foreach(layer common sim learn hal store proto obms rcss tools etc tests)
     add_subdirectory(${layer})
   endif()
 endforeach()
+
+include(cmake/ObmsPackage.cmake)
