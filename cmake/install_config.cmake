@@ -29,10 +29,12 @@ foreach(edit "world = \"worlds/corridor.json\"|world = \"${prefix}/share/obms/wo
 endforeach()
 file(WRITE "${stage}/obms.toml" "${toml}")
 
-# The unit names /usr/bin/obms (the package's); another prefix gets its own.
+# The unit names the package's paths (/usr/bin/obms, /etc/obms/obms.toml);
+# another prefix gets its own.
 file(READ "${OBMS_SOURCE_DIR}/etc/systemd/obms.service" unit)
 string(REPLACE "/usr/bin/obms" "${prefix}/bin/obms" unit "${unit}")
 string(REPLACE "/usr/share/doc/obms" "${prefix}/share/doc/obms" unit "${unit}")
+string(REPLACE "/etc/obms/obms.toml" "${sysconf}/obms/obms.toml" unit "${unit}")
 file(WRITE "${stage}/obms.service" "${unit}")
 
 file(INSTALL DESTINATION "${sysconf}/obms" TYPE FILE PERMISSIONS OWNER_READ OWNER_WRITE GROUP_READ WORLD_READ
