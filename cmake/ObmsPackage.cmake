@@ -64,11 +64,11 @@ set(CPACK_DEBIAN_RCSS_PACKAGE_SECTION misc)
 set(CPACK_DEBIAN_OBMS_PACKAGE_DEPENDS "passwd")
 set(CPACK_DEBIAN_OBMS_PACKAGE_RECOMMENDS "systemd")
 set(CPACK_DEBIAN_OBMS_PACKAGE_SUGGESTS "rcss")
-string(CONCAT CPACK_COMPONENT_OBMS_DESCRIPTION
+string(CONCAT CPACK_DEBIAN_OBMS_DESCRIPTION
        "obms onboard daemon and tools for a teach-by-driving robot\n"
        "The daemon as a systemd service (enabled, not started: edit /etc/obms/obms.toml first), "
        "its system user, the simulator worlds, obms-store, board-emu, experiment and worldgen.")
-string(CONCAT CPACK_COMPONENT_RCSS_DESCRIPTION
+string(CONCAT CPACK_DEBIAN_RCSS_DESCRIPTION
        "rcss: remote control and supervision client of an obms robot\n"
        "For the operator's laptop: status, teleoperation by joystick or keyboard, teaching, "
        "recording and retraining requests over the obms protocol.")
