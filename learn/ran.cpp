@@ -6,6 +6,8 @@
 
 #include "learn/ran.hpp"
 
+#include "learn/kernel.hpp"
+
 #include <Eigen/Dense>
 
 #include <algorithm>
@@ -63,6 +65,23 @@ double forward_pass(const double* __restrict x, std::size_t d_rt, std::size_t k_
     const double ph = std::exp(-(d2 * r[u]));
     if constexpr (StorePhi) phi[u] = ph;
     for (std::size_t j = 0; j < k; ++j) s[j] += w[j] * ph;
+  }
+  return nearest_d2;
+}
+
+// The vectorised forward pass (Kernel::vectorised), a block of units at a
+// time (stack buffers, so predict() stays const and never allocates).
+double forward_vectorised(const double* x, const double* scale, std::size_t d, std::size_t k, std::size_t m,
+                          const double* c, const double* w, const double* r, double* phi, double* s) noexcept {
+  constexpr std::size_t kBlock = 256;
+  double d2[kBlock];
+  double phi_local[kBlock];
+  double nearest_d2 = std::numeric_limits<double>::infinity();
+  for (std::size_t b = 0; b < m; b += kBlock) {
+    const std::size_t n = std::min(kBlock, m - b);
+    double* ph = phi != nullptr ? phi + b : phi_local;
+    const double near = detail::forward_vectorised(x, scale, d, k, n, c + b * d, r + b, w + b * k, ph, d2, s);
+    nearest_d2 = near < nearest_d2 ? near : nearest_d2;
   }
   return nearest_d2;
 }
@@ -478,6 +497,10 @@ void Ran::predict(std::span<const double> x, std::span<double> y) const noexcept
   const double* w = weights_.data();
   const double* r = inv_width2_.data();
   double* out = y.data();
+  if (kernel() == Kernel::vectorised) {
+    (void)forward_vectorised(x.data(), nullptr, d, k, m, c, w, r, nullptr, out);
+    return;
+  }
   if (d == 8 && k == 2) (void)forward_pass<8, 2, false>(x.data(), d, k, m, c, w, r, nullptr, out);
   else if (d == 7 && k == 2) (void)forward_pass<7, 2, false>(x.data(), d, k, m, c, w, r, nullptr, out);
   else if (d == 9 && k == 2) (void)forward_pass<9, 2, false>(x.data(), d, k, m, c, w, r, nullptr, out);
@@ -559,7 +582,8 @@ StepInfo Ran::learn(std::span<const double> x, std::span<const double> y, std::s
     const double* w = weights_.data();
     double* phi = phi_.data();
     const double* r = inv_width2_.data();
-    if (d == 8 && k == 2) nearest_d2 = forward_pass<8, 2>(x.data(), d, k, m, c, w, r, phi, s);
+    if (kernel() == Kernel::vectorised) nearest_d2 = forward_vectorised(x.data(), nullptr, d, k, m, c, w, r, phi, s);
+    else if (d == 8 && k == 2) nearest_d2 = forward_pass<8, 2>(x.data(), d, k, m, c, w, r, phi, s);
     else if (d == 7 && k == 2) nearest_d2 = forward_pass<7, 2>(x.data(), d, k, m, c, w, r, phi, s);
     else if (d == 9 && k == 2) nearest_d2 = forward_pass<9, 2>(x.data(), d, k, m, c, w, r, phi, s);
     else if (k == 2) nearest_d2 = forward_pass<0, 2>(x.data(), d, k, m, c, w, r, phi, s);
@@ -632,7 +656,8 @@ void Ran::lms_step(std::span<const double> x) noexcept {
   const double* r = inv_width2_.data();
   const double* e = error_.data();
   const double* xp = x.data();
-  if (d == 8 && k == 2) lms_pass<8, 2>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
+  if (kernel() == Kernel::vectorised) detail::lms_vectorised(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
+  else if (d == 8 && k == 2) lms_pass<8, 2>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
   else if (d == 7 && k == 2) lms_pass<7, 2>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
   else if (d == 9 && k == 2) lms_pass<9, 2>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
   else if (k == 2) lms_pass<0, 2>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
@@ -806,8 +831,12 @@ double Ran::forward_teach(std::span<const double> x, double* s, double* phi) con
       s[j] += acc;
     }
   }
-  double nearest_d2 = std::numeric_limits<double>::infinity();
   const std::size_t m = units();
+  if (kernel() == Kernel::vectorised) {
+    const double* scale = params_.metric == Metric::normalised ? nullptr : inv_scale_.data();
+    return forward_vectorised(x.data(), scale, d, k, m, centres_.data(), weights_.data(), inv_width2_.data(), phi, s);
+  }
+  double nearest_d2 = std::numeric_limits<double>::infinity();
   for (std::size_t u = 0; u < m; ++u) {
     const double d2 = metric_distance2(x, centres_.data() + u * d);
     nearest_d2 = d2 < nearest_d2 ? d2 : nearest_d2;

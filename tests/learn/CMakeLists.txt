@@ -1,5 +1,5 @@
 obms_test(test_learn
-  SOURCES test_ran.cpp test_model.cpp test_normalization.cpp test_teach.cpp
+  SOURCES test_ran.cpp test_model.cpp test_normalization.cpp test_teach.cpp test_kernel.cpp
   DEPS obms_learn)
 # test_teach.cpp computes the golden stream's targets itself: same rounding as learn/.
 set_source_files_properties(test_teach.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

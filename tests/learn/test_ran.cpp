@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "learn/ran.hpp"
+#include "tests/learn/kernel_guard.hpp"
 
 namespace {
 
@@ -491,7 +492,9 @@ namespace {
 
 // The specialised loops for D = 7, 8, 9 with K = 2 must give the bits of the
 // README formulas, like the generic ones (checked by hand here, per size).
+// The scalar kernel's formulas (glibc exp; test_kernel.cpp checks the vectorised one).
 TEST(RanLms, SpecialisedSizesFollowTheFormulasBitForBit) {
+  const kernel_guard::Use scalar(learn::Kernel::scalar);
   for (std::size_t d : {std::size_t{7}, std::size_t{8}, std::size_t{9}, std::size_t{5}}) {
     std::mt19937 rng(static_cast<unsigned>(d));
     std::uniform_real_distribution<double> u(-1.0, 1.0);

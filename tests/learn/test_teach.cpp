@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "learn/model.hpp"
+#include "tests/learn/kernel_guard.hpp"
 #include "tests/learn/paper_golden.hpp"
 #include "tests/support/temp_dir.hpp"
 
@@ -287,7 +288,10 @@ constexpr Golden kGolden[] = {
      0x1.ccccccccccccdp-3, 0x1.a281730943362p-6},
 };
 
+// The specification's arithmetic: the scalar kernel (glibc exp). The
+// vectorised kernel's distance from these runs is test_kernel.cpp's.
 TEST(PaperUnchanged, NumbersOnAFixedStreamEqualTheCodeBeforeTheTeachOptions) {
+  const kernel_guard::Use scalar(learn::Kernel::scalar);
   const auto variants = paper_golden::variants();
   ASSERT_EQ(variants.size(), std::size(kGolden));
   for (std::size_t i = 0; i < variants.size(); ++i) {

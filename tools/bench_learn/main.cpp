@@ -1,13 +1,17 @@
-// Cost of the RAN network per call at D = 8 inputs, K = 2 outputs:
-//   BM_Kernel/m   the irreducible work: m squared distances and m exponentials
-//   BM_Predict/m  Ran::predict
-//   BM_Step/m     one step without allocation: Ran::learn(x, y, prediction), the
+// Cost of the RAN network per call at D = 8 inputs, K = 2 outputs, each with
+// the scalar kernel (path 0, glibc exp, the specification's bits) and the
+// vectorised one (path 1, AVX2; learn/README.md "The vectorised kernel"):
+//   BM_Kernel/m/path  the irreducible work: m squared distances and m exponentials
+//                 (path 0: the plain scalar loop; path 1: learn's vectorised kernel)
+//   BM_Predict/m/path  Ran::predict
+//   BM_Step/m/path     one step without allocation: Ran::learn(x, y, prediction), the
 //                 forward pass (whose s_j is the prediction) and one LMS step
-//   BM_PredictThenLearn/m  the same as two calls, predict() then learn()
-//   BM_StepPrune/m the step with the pruning bookkeeping
-//   BM_EkfStep/m  Ran::learn with the EKF update
-// After the runs a table gives step/kernel and predict/kernel per m, and the
-// heap allocations per call counted with a global operator new.
+//   BM_PredictThenLearn/m/path  the same as two calls, predict() then learn()
+//   BM_StepPrune/m/path the step with the pruning bookkeeping
+//   BM_EkfStep/m/path  Ran::learn with the EKF update
+// After the runs a table gives, per m, each path's kernel, predict and step
+// and step/kernel, and the heap allocations per call counted with a global
+// operator new. Without AVX2 path 1 is skipped (an error line says so).
 //   build-*/bin/bench_learn [--benchmark_min_time=0.2] [--benchmark_repetitions=5]
 // (with repetitions the table uses the medians).
 #include <benchmark/benchmark.h>
@@ -22,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "learn/kernel.hpp"
 #include "learn/ran.hpp"
 
 namespace {
@@ -46,6 +51,17 @@ namespace {
 constexpr std::size_t kD = 8;
 constexpr std::size_t kK = 2;
 constexpr std::size_t kInputs = 1024;  // inputs cycled through, so branches and caches see variety
+
+// Selects the kernel of path state.range(1); false (and the run skipped) when
+// this CPU has no vectorised kernel.
+bool select_path(benchmark::State& state) {
+  const auto want = state.range(1) == 0 ? learn::Kernel::scalar : learn::Kernel::vectorised;
+  if (learn::set_kernel(want) != want) {
+    state.SkipWithError("no AVX2/FMA on this CPU: no vectorised kernel");
+    return false;
+  }
+  return true;
+}
 
 std::vector<double> random_inputs(std::mt19937& rng) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -86,6 +102,7 @@ learn::Ran make_network(std::size_t m, learn::RanParams params) {
 }
 
 void BM_Kernel(benchmark::State& state) {
+  if (!select_path(state)) return;
   const auto m = static_cast<std::size_t>(state.range(0));
   const learn::Ran net = make_network(m, learn::RanParams::paper());
   const double* centres = net.centres().data();
@@ -94,6 +111,17 @@ void BM_Kernel(benchmark::State& state) {
   std::mt19937 rng(1);
   const auto xs = random_inputs(rng);
   std::size_t next = 0;
+  if (state.range(1) == 1) {
+    std::vector<double> d2(m);
+    std::vector<double> phi(m);
+    for (auto _ : state) {
+      const double* x = xs.data() + (next++ % kInputs) * kD;
+      learn::detail::rbf_kernel_vectorised(x, nullptr, kD, m, centres, inv_w2.data(), d2.data(), phi.data());
+      benchmark::DoNotOptimize(phi.data());
+      benchmark::ClobberMemory();
+    }
+    return;
+  }
   for (auto _ : state) {
     const double* x = xs.data() + (next++ % kInputs) * kD;
     double acc = 0.0;
@@ -111,6 +139,7 @@ void BM_Kernel(benchmark::State& state) {
 }
 
 void BM_Predict(benchmark::State& state) {
+  if (!select_path(state)) return;
   const auto m = static_cast<std::size_t>(state.range(0));
   const learn::Ran net = make_network(m, learn::RanParams::paper());
   std::mt19937 rng(1);
@@ -127,6 +156,7 @@ void BM_Predict(benchmark::State& state) {
 }
 
 void step_bench(benchmark::State& state, learn::RanParams params, bool separate_predict = false) {
+  if (!select_path(state)) return;
   const auto m = static_cast<std::size_t>(state.range(0));
   params.e_min = 1e9;  // steady state: never allocate, always update
   learn::Ran net = make_network(m, params);
@@ -175,12 +205,18 @@ void BM_EkfStep(benchmark::State& state) {
   step_bench(state, p);
 }
 
-BENCHMARK(BM_Kernel)->Arg(10)->Arg(100)->Arg(300)->Arg(1000)->Arg(3000);
-BENCHMARK(BM_Predict)->Arg(10)->Arg(100)->Arg(300)->Arg(1000)->Arg(3000);
-BENCHMARK(BM_Step)->Arg(10)->Arg(100)->Arg(300)->Arg(1000)->Arg(3000);
-BENCHMARK(BM_PredictThenLearn)->Arg(1000);
-BENCHMARK(BM_StepPrune)->Arg(1000);
-BENCHMARK(BM_EkfStep)->Arg(100)->Arg(300)->Unit(benchmark::kMillisecond);
+// Args: m, path (0 scalar, 1 vectorised).
+void sizes(benchmark::internal::Benchmark* b) {
+  for (long path : {0, 1}) {
+    for (long m : {10, 100, 300, 1000, 3000}) b->Args({m, path});
+  }
+}
+BENCHMARK(BM_Kernel)->Apply(sizes);
+BENCHMARK(BM_Predict)->Apply(sizes);
+BENCHMARK(BM_Step)->Apply(sizes);
+BENCHMARK(BM_PredictThenLearn)->Args({1000, 0})->Args({1000, 1});
+BENCHMARK(BM_StepPrune)->Args({1000, 0})->Args({1000, 1});
+BENCHMARK(BM_EkfStep)->Args({100, 0})->Args({300, 0})->Args({100, 1})->Args({300, 1})->Unit(benchmark::kMillisecond);
 
 // Console output as usual, plus the ratio table at the end.
 class RatioReporter : public benchmark::ConsoleReporter {
@@ -194,28 +230,39 @@ class RatioReporter : public benchmark::ConsoleReporter {
       if (r.run_type == Run::RT_Iteration && r.repetitions > 1) continue;
       std::string name = r.benchmark_name();
       if (median) name = name.substr(0, name.rfind('_'));
+      // name: BM_X/m/path
       const auto slash = name.find('/');
-      if (slash == std::string::npos) continue;
+      const auto slash2 = name.find('/', slash + 1);
+      if (slash == std::string::npos || slash2 == std::string::npos) continue;
       // CPU nanoseconds per call, whatever the display unit: on a shared
       // machine wall time also counts other processes' slices.
       const double ns = r.cpu_accumulated_time * 1e9 / static_cast<double>(r.iterations);
-      times_[name.substr(0, slash)][std::stol(name.substr(slash + 1))] = ns;
+      const int path = std::stoi(name.substr(slash2 + 1));
+      times_[path][name.substr(0, slash)][std::stol(name.substr(slash + 1, slash2 - slash - 1))] = ns;
     }
   }
   void Finalize() override {
     ConsoleReporter::Finalize();
-    std::printf("\nCPU time per call\n%8s %12s %12s %12s %14s %14s\n", "m", "kernel_ns", "predict_ns", "step_ns", "predict/kernel",
-                "step/kernel");
-    for (const auto& [m, kernel] : times_["BM_Kernel"]) {
-      const double pr = times_["BM_Predict"][m];
-      const double st = times_["BM_Step"][m];
-      std::printf("%8ld %12.1f %12.1f %12.1f %14.2f %14.2f\n", m, kernel, pr, st, pr / kernel, st / kernel);
+    std::printf("\nCPU time per call, scalar | vectorised kernel\n%6s %10s %10s %10s %8s | %10s %10s %10s %8s %8s\n", "m",
+                "kernel_ns", "predict_ns", "step_ns", "st/kern", "kernel_ns", "predict_ns", "step_ns", "st/kern",
+                "ns/unit");
+    auto& sc = times_[0];
+    auto& vc = times_[1];
+    for (const auto& [m, kernel] : sc["BM_Kernel"]) {
+      const double vk = vc["BM_Kernel"][m];
+      std::printf("%6ld %10.1f %10.1f %10.1f %8.2f | %10.1f %10.1f %10.1f %8.2f %8.2f\n", m, kernel, sc["BM_Predict"][m],
+                  sc["BM_Step"][m], sc["BM_Step"][m] / kernel, vk, vc["BM_Predict"][m], vc["BM_Step"][m],
+                  vk > 0 ? vc["BM_Step"][m] / vk : 0.0, vk / static_cast<double>(m));
     }
-    for (const auto& [m, ns] : times_["BM_EkfStep"]) std::printf("EKF step m=%ld: %.3f ms\n", m, ns / 1e6);
+    for (int path : {0, 1}) {
+      for (const auto& [m, ns] : times_[path]["BM_EkfStep"]) {
+        std::printf("EKF step m=%ld %s: %.3f ms\n", m, path == 0 ? "scalar" : "vectorised", ns / 1e6);
+      }
+    }
   }
 
  private:
-  std::map<std::string, std::map<long, double>> times_;
+  std::map<int, std::map<std::string, std::map<long, double>>> times_;
 };
 
 }  // namespace
