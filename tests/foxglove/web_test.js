@@ -53,6 +53,74 @@ const text = (dom, id) => {
   return m ? m[1] : null;
 };
 
+// The page's DOM, read live over the DevTools protocol until `ready(dom)`
+// or `within_ms` of real time. --dump-dom runs on Chromium's virtual clock,
+// which does not wait for WebSocket messages: its budget could run out
+// between the socket opening and the bridge's first message, and did in
+// CI under load (five tries in a row). Here the page runs in real time and
+// is read every 200 ms, so a slow start costs time, not the verdict.
+async function liveDom(url, ready, within_ms = 60000) {
+  const WebSocket = require("ws");
+  const profile = fs.mkdtempSync(path.join(os.tmpdir(), "obms-web-profile-"));
+  const child = require("child_process").spawn(chromium, ["--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+    "--remote-debugging-port=0", `--user-data-dir=${profile}`, url], { stdio: ["ignore", "ignore", "pipe"] });
+  let stderr = "";
+  child.stderr.on("data", (d) => (stderr += d));
+  const deadline = Date.now() + within_ms;
+  let dom = "";
+  try {
+    // Chromium names its DevTools port on stderr.
+    await until(() => /DevTools listening on ws:\/\/127\.0\.0\.1:(\d+)\//.test(stderr), within_ms);
+    const port = /DevTools listening on ws:\/\/127\.0\.0\.1:(\d+)\//.exec(stderr)[1];
+    const targets = async () => new Promise((resolve) => {
+      http.get(`http://127.0.0.1:${port}/json/list`, (res) => {
+        let body = "";
+        res.on("data", (d) => (body += d));
+        res.on("end", () => { try { resolve(JSON.parse(body)); } catch (e) { resolve([]); } });
+      }).on("error", () => resolve([]));
+    });
+    let page = null;
+    while (!page && Date.now() < deadline) {
+      page = (await targets()).find((t) => t.type === "page" && t.url.startsWith(url));
+      if (!page) await sleep(200);
+    }
+    if (!page) return dom;
+    const cdp = new WebSocket(page.webSocketDebuggerUrl);
+    await new Promise((resolve, reject) => { cdp.on("open", resolve); cdp.on("error", reject); });
+    let next = 1;
+    const evaluate = (expression) => new Promise((resolve) => {
+      const id = next++;
+      const onMessage = (raw) => {
+        const m = JSON.parse(raw);
+        if (m.id !== id) return;
+        cdp.off("message", onMessage);
+        resolve(m.result && m.result.result ? m.result.result.value : "");
+      };
+      cdp.on("message", onMessage);
+      cdp.send(JSON.stringify({ id, method: "Runtime.evaluate", params: { expression, returnByValue: true } }));
+    });
+    while (Date.now() < deadline) {
+      dom = (await evaluate("document.documentElement.outerHTML")) || "";
+      if (ready(dom)) break;
+      await sleep(200);
+    }
+    cdp.close();
+    return dom;
+  } finally {
+    // Its helper processes may still write the profile for a moment after
+    // the kill: wait for the exit, then remove it (a leftover in /tmp is no
+    // failure of the page).
+    const exited = new Promise((resolve) => child.on("exit", resolve));
+    child.kill("SIGKILL");
+    await Promise.race([exited, sleep(5000)]);
+    try {
+      fs.rmSync(profile, { recursive: true, force: true, maxRetries: 10, retryDelay: 100 });
+    } catch (e) {
+      console.log(`note: could not remove ${profile}: ${e.message}`);
+    }
+  }
+}
+
 // An operator turning the robot on the spot with learning on, so the values
 // the page shows change every tick (and the network grows). On the spot, not
 // up the corridor: Chromium may take tens of seconds to start on a loaded
@@ -125,18 +193,11 @@ async function main() {
     const drive = driver(obms.tcp);
     await sleep(2500);
     const url = `http://127.0.0.1:${obms.fox}/`;
-    // The page connects in real time, but Chromium's clock is virtual: on a
-    // loaded machine the budget can run out after the socket opened and
-    // before the bridge's first message, so up to five tries (what an early
-    // try showed is printed; withoutTelemetry() checks that state itself).
-    let dom = "", tickShown = null;
-    const early = [];
-    for (let i = 0; i < 5 && tickShown === null; i += 1) {
-      dom = (await run(chromium, [...chromeArgs(), "--dump-dom", url])).stdout;
-      tickShown = /data-tick="(\d+)"/.exec(dom);
-      if (tickShown === null) early.push(text(dom, "link"));
-    }
-    check(tickShown !== null, `the page shows live telemetry (tick ${tickShown && tickShown[1]}; earlier tries: ${JSON.stringify(early)})`);
+    // Read live (liveDom), until the page shows a tick; what it showed last
+    // is printed if it never does.
+    const dom = await liveDom(url, (d) => /data-tick="(\d+)"/.test(d) && text(d, "link") === "live");
+    const tickShown = /data-tick="(\d+)"/.exec(dom);
+    check(tickShown !== null, `the page shows live telemetry (tick ${tickShown && tickShown[1]}; the page said: ${JSON.stringify(text(dom, "link"))})`);
     // The bridge runs on its own thread: the page may show a tick a moment
     // before the TCP monitor's line for it has been read here.
     if (tickShown) await until(() => mon.byTick.has(Number(tickShown[1])), 2000);
