@@ -174,8 +174,20 @@ void MqttPublisher::stop() {
   if (!started_.exchange(false)) return;
   if (connected_) {
     const std::string bye = Json{{"name", name_}, {"state", "offline"}, {"reason", "shutdown"}}.dump();
+    // Counted in flight before it is handed over, so the wait below is for
+    // its acknowledgement too: uncounted, the wait could end at once and the
+    // disconnect overtake the goodbye still in the library's queue (seen in
+    // CI under load: the broker kept "online").
+    {
+      std::lock_guard lock(mutex_);
+      ++in_flight_;
+    }
     int mid = 0;
-    mosquitto_publish(mosq_, &mid, topic("status").c_str(), static_cast<int>(bye.size()), bye.data(), 1, true);
+    if (mosquitto_publish(mosq_, &mid, topic("status").c_str(), static_cast<int>(bye.size()), bye.data(), 1, true) !=
+        MOSQ_ERR_SUCCESS) {
+      std::lock_guard lock(mutex_);
+      if (in_flight_ > 0) --in_flight_;
+    }
     // The goodbye is worth a moment: otherwise the broker keeps "online".
     for (int i = 0; i < 100 && connected_; ++i) {
       {
