@@ -332,6 +332,11 @@ common::Result<Normalization> normalization_from_json(const json& doc) {
 
 }  // namespace
 
+void set_provenance(Model& model, const ModelProvenance& p) {
+  model.meta = nlohmann::json{{"saved_by", p.saved_by}, {"inputs", p.inputs}, {"tick", p.tick}};
+  if (p.world) model.meta["world"] = *p.world;
+}
+
 common::Result<void> validate_mirror(const Mirror& mirror, std::size_t inputs, std::size_t outputs) {
   if (mirror.inputs.empty() && mirror.outputs.empty()) {
     if (!mirror.negate_inputs.empty()) return field_error("mirror.negate_inputs", "given without mirror.inputs");

@@ -4,7 +4,10 @@
 // base64 of little-endian IEEE-754 doubles, so a round trip is bit-exact.
 
 #include <chrono>
+#include <cstdint>
 #include <filesystem>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -51,6 +54,17 @@ struct Model {
   nlohmann::json meta = nlohmann::json::object();  ///< free-form: robot, world, sessions, ...
   Mirror mirror;                ///< mirrored demonstrations (off when empty)
 };
+
+/// Who wrote a model file and from what: the daemon's `meta` of a saved
+/// model (learn/README.md "Model file"), set without building JSON there.
+struct ModelProvenance {
+  std::string saved_by;              ///< the program, e.g. "obms"
+  std::string inputs;                ///< the input kind, e.g. "sonar+compass"
+  std::uint64_t tick = 0;            ///< the control tick it was saved at
+  std::optional<std::string> world;  ///< the simulated world's name, if any
+};
+/// Replaces `model.meta` with the provenance's fields (saved_by, inputs, tick, world).
+void set_provenance(Model& model, const ModelProvenance& p);
 
 /// Checks a mirror map against D inputs and K outputs: empty, or both maps
 /// are involutive permutations of the right sizes ("bad_model" otherwise).

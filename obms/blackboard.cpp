@@ -34,19 +34,6 @@ ModelSummary model_summary(const Snapshot& n) {
   return m;
 }
 
-proto::Json teaching_json(const TeachingSettings& t, bool active) {
-  return proto::Json{{"perturb_turn", t.perturb_turn},
-                     {"perturb_tau_s", t.perturb_tau_s},
-                     {"perturb_max", t.perturb_max},
-                     {"perturb_max_default", t.perturb_max_default},
-                     {"perturb_seed", t.perturb_seed},
-                     {"max_wheel_speed_rad_s", t.scale_rad_s},
-                     {"sigma_rad_s", t.perturb_turn * t.scale_rad_s},
-                     {"bound_rad_s", t.perturb_max * t.scale_rad_s},
-                     {"enabled", t.perturb_turn > 0.0 && t.perturb_max > 0.0},
-                     {"active", active}};
-}
-
 void Blackboard::wake_io() noexcept {
   if (waker_) waker_();
 }

@@ -111,14 +111,6 @@ struct Snapshot {
   } replay;
 };
 
-/// The `teaching` object of status, set_learning and the store's `teaching`
-/// events (PROTOCOL.md section 7): settings, sigma/bound in rad/s, and whether
-/// a perturbation was added on the last tick.
-[[nodiscard]] proto::Json teaching_json(const TeachingSettings& t, bool active);
-[[nodiscard]] inline proto::Json teaching_json(const Snapshot& s) {
-  return teaching_json(s.teaching, s.perturbation.has_value());
-}
-
 /// The network as a snapshot shows it: one builder for status.model and
 /// the model requests' results, so the two cannot drift apart.
 [[nodiscard]] ModelSummary model_summary(const Snapshot& s);

@@ -158,7 +158,7 @@ void Daemon::attach_store(store::Store& store, std::string world_json) {
   if (!modes_.add(std::move(replay))) replay_mode = nullptr;  // a user mode already took the name
   supervisor_->set_recording(recording_.get(), replay_mode);
   server_->set_modes(modes_);
-  server_->set_store_status([r = recording_.get()] { return r->status_json(); });
+  server_->set_store_status([r = recording_.get()] { return r->status(); });
 }
 
 common::Result<void> Daemon::start() {

@@ -7,6 +7,7 @@
 #include "learn/model.hpp"
 #include "proto/messages.hpp"
 #include "obms/learner.hpp"
+#include "store/event_detail.hpp"
 #include "store/reader.hpp"
 #include "store/retrain.hpp"
 
@@ -14,12 +15,6 @@ namespace obms {
 
 namespace {
 
-template <class T>
-proto::Json or_null(const std::optional<T>& v) {
-  return v ? proto::Json(*v) : proto::Json(nullptr);
-}
-
-using proto::Json;
 using common::Error;
 using Code = proto::ErrorCode;
 
@@ -54,13 +49,13 @@ void Recording::broadcast(proto::ServerEvent event) {
   board_.push_reply(LoopReply{0, std::nullopt, std::move(event)});
 }
 
-void Recording::log(std::string kind, std::uint64_t tick, common::Duration t, Json detail) noexcept {
+void Recording::log(std::string kind, std::uint64_t tick, common::Duration t, std::string detail_json) noexcept {
   try {
     store::Event e;
     e.kind = std::move(kind);
     e.t = t;
     e.tick = tick;
-    e.detail_json = detail.dump();
+    e.detail_json = std::move(detail_json);
     (void)store_.log_event(std::move(e));
   } catch (const std::exception& ex) {
     spdlog::error("store: cannot log an event: {}", ex.what());
@@ -205,14 +200,14 @@ void Recording::log_model(const ControlView& view, const Snapshot& snap, const c
   auto text = learn::model_to_string(view.learner.model());
   if (!text) return;
   // The next sample (tick + 1) is the first one the new network sees.
-  log("model", snap.tick + 1, view.now, Json{{"action", action}, {"learner", *text}});
+  log("model", snap.tick + 1, view.now, store::detail::model_replaced(action, *text));
 }
 
 void Recording::log_compass_reference(double heading_deg, std::uint64_t tick, common::Duration t) noexcept {
   // The sample of `tick` is the first one measured from this heading
   // (store/retrain.hpp applies it from there on).
   try {
-    log("model", tick, t, Json{{"action", "compass_reference"}, {"heading_deg", heading_deg}});
+    log("model", tick, t, store::detail::compass_reference(heading_deg));
   } catch (const std::exception& e) {
     spdlog::error("store: cannot log the compass reference: {}", e.what());
   }
@@ -222,10 +217,11 @@ void Recording::model_replaced(const ControlView& view, const Snapshot& snap) { 
 
 void Recording::log_teaching(const ControlView& view, const Snapshot& snap, const char* cause, std::uint64_t tick) {
   try {
-    Json detail = teaching_json(snap);
-    detail.erase("active");
-    detail["cause"] = cause;
-    log("teaching", tick, view.now, std::move(detail));
+    const TeachingSettings& t = snap.teaching;
+    log("teaching", tick, view.now,
+        store::detail::teaching({t.perturb_turn, t.perturb_tau_s, t.perturb_max, t.perturb_max_default, t.perturb_seed,
+                                 t.scale_rad_s},
+                                cause));
   } catch (const std::exception& e) {
     spdlog::error("store: cannot log the teaching settings: {}", e.what());
   }
@@ -237,7 +233,7 @@ void Recording::after_command(const ControlView& view, const Command& c, bool ok
   if (std::holds_alternative<ModelConsolidateCmd>(c)) {
     // No learner text: retraining reproduces the refit by consolidating its
     // own network at this tick (store/retrain.hpp), under any parameters.
-    log("model", snap.tick + 1, view.now, Json{{"action", "consolidate"}});
+    log("model", snap.tick + 1, view.now, store::detail::model_consolidated());
   }
   if (std::holds_alternative<SetLearningCmd>(c) && snap.teaching.changes != logged_teaching_changes_) {
     // perturb_* fields (re)configured the perturbation (and restarted its RNG);
@@ -248,7 +244,7 @@ void Recording::after_command(const ControlView& view, const Command& c, bool ok
 }
 
 void Recording::on_lease_change(const ControlView& view, const OperatorLease& lease, const Snapshot& snap) noexcept {
-  log("connection", snap.tick, view.now, Json{{"lease_holder", lease.holder()}, {"lease_epoch", lease.epoch()}});
+  log("connection", snap.tick, view.now, store::detail::lease(lease.holder(), lease.epoch()));
 }
 
 StoreHealthChange Recording::on_tick(const ControlView& view, Snapshot& snap) noexcept {
@@ -259,7 +255,7 @@ StoreHealthChange Recording::on_tick(const ControlView& view, Snapshot& snap) no
     logged_mode_changes_ = snap.mode_changes;
     const std::string mode(snap.mode.view());
     log(snap.safety == SafetyState::estop ? "estop" : "mode", tick, now,
-        Json{{"mode", mode}, {"previous", std::string(snap.previous_mode.view())}, {"reason", to_string(snap.mode_reason)}});
+        store::detail::mode(mode, snap.previous_mode.view(), to_string(snap.mode_reason)));
   }
   const store::SessionId session = store_.current_session().value_or(0);
   if (session != reference_session_) {
@@ -281,11 +277,11 @@ StoreHealthChange Recording::on_tick(const ControlView& view, Snapshot& snap) no
   }
   if (snap.faults != logged_faults_) {
     logged_faults_ = snap.faults;
-    log("fault", tick, now, Json{{"message", std::string(snap.fault.view())}});
+    log("fault", tick, now, store::detail::fault(snap.fault.view()));
   }
   const auto live_units = static_cast<std::uint32_t>(view.learner.units());
   if (live_units != logged_units_) {
-    if (live_units > logged_units_) log("unit", tick, now, Json{{"units", live_units}, {"added", live_units - logged_units_}});
+    if (live_units > logged_units_) log("unit", tick, now, store::detail::units(live_units, live_units - logged_units_));
     logged_units_ = live_units;
   }
   snap.session_id = session;
@@ -333,17 +329,18 @@ StoreHealthChange Recording::check_health() noexcept {
   return StoreHealthChange::none;
 }
 
-Json Recording::status_json() const {
+StoreStatus Recording::status() const {
   const store::StoreStats st = store_.stats();
   const auto err = store_.last_error();
-  const auto session = store_.current_session();
-  return Json{{"file", store_.path()},
-              {"session", or_null(session)},
-              {"writing_ok", st.writing_ok && !fault_flag_.load()},
-              {"error", err && (fault_flag_.load() || !st.writing_ok) ? Json(err->message) : Json(nullptr)},
-              {"committed", st.committed},
-              {"dropped", st.dropped_full},
-              {"write_failed", st.write_failed}};
+  StoreStatus out;
+  out.file = store_.path();
+  out.session = store_.current_session();
+  out.writing_ok = st.writing_ok && !fault_flag_.load();
+  if (err && (fault_flag_.load() || !st.writing_ok)) out.error = err->message;
+  out.committed = st.committed;
+  out.dropped = st.dropped_full;
+  out.write_failed = st.write_failed;
+  return out;
 }
 
 }  // namespace obms

@@ -11,8 +11,8 @@
 // serialising the learner for a new session) is posted to the worker; each
 // completion goes to its owner: a session opened comes back here
 // (session_opened), a replay opened goes to the Supervisor, which owns the
-// modes. Answers are typed (obms/control/replies.hpp); the store's own
-// events are JSON, the store's format (SCHEMA.md).
+// modes. Answers are typed (obms/control/replies.hpp); the store's events
+// are built in its own layer (store/event_detail.hpp, SCHEMA.md).
 
 #include <atomic>
 #include <cstdint>
@@ -26,7 +26,6 @@
 #include "obms/control/recording_view.hpp"
 #include "obms/control/replies.hpp"
 #include "obms/control/worker.hpp"
-#include "proto/codec.hpp"
 #include "store/store.hpp"
 
 namespace obms {
@@ -60,11 +59,11 @@ class Recording {
   void model_replaced(const ControlView& view, const Snapshot& snap);
   /// The worker opened a session (session_start, or the start-up one).
   [[nodiscard]] Answer session_opened(const ControlView& view, SessionOpened& c, Snapshot& snap);
-  /// The status object's "store" member (any thread).
-  [[nodiscard]] proto::Json status_json() const;
+  /// The store's state for status.store (any thread).
+  [[nodiscard]] StoreStatus status() const;
 
  private:
-  void log(std::string kind, std::uint64_t tick, common::Duration t, proto::Json detail) noexcept;
+  void log(std::string kind, std::uint64_t tick, common::Duration t, std::string detail_json) noexcept;
   void log_teaching(const ControlView& view, const Snapshot& snap, const char* cause, std::uint64_t tick);
   void log_model(const ControlView& view, const Snapshot& snap, const char* action);
   void log_compass_reference(double heading_deg, std::uint64_t tick, common::Duration t) noexcept;

@@ -49,6 +49,18 @@ struct ModelSummary {
   std::string name;                     ///< last saved/loaded model name, empty = none
 };
 
+/// The database's state (status.store): the file, the session being
+/// recorded and whether writing works.
+struct StoreStatus {
+  std::string file;
+  std::optional<std::int64_t> session;
+  bool writing_ok = true;
+  std::optional<std::string> error;  ///< the last write error, while writing fails
+  std::uint64_t committed = 0;
+  std::uint64_t dropped = 0;
+  std::uint64_t write_failed = 0;
+};
+
 /// A request that failed: the error line's code and message.
 struct ReplyError {
   proto::ErrorCode code = proto::ErrorCode::internal;

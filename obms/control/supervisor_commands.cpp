@@ -176,8 +176,8 @@ Outcome Supervisor::run(const ModelSaveCmd& c, const LoopRequest& r) {
   // A copy of the network goes to the worker: serialising, writing and
   // fsyncing a large model would otherwise stall the control loop.
   learn::Model copy = learner_.model();
-  copy.meta = proto::Json{{"saved_by", "obms"}, {"inputs", learner_.input_kind()}, {"tick", snapshot_.tick}};
-  if (sim_ != nullptr) copy.meta["world"] = sim_->world_name();
+  learn::set_provenance(copy, {"obms", std::string(learner_.input_kind()), snapshot_.tick,
+                               sim_ != nullptr ? std::optional<std::string>(sim_->world_name()) : std::nullopt});
   worker_->post([to = ReplyTo{r.client_id, r.id}, name = c.name, path, model = std::move(copy)]() -> Completion {
     std::error_code ec;
     std::filesystem::create_directories(path.parent_path(), ec);

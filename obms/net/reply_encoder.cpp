@@ -64,6 +64,29 @@ Json session_list_json(const SessionListResult& r, std::size_t max_line_bytes) {
 
 }  // namespace
 
+Json teaching_json(const TeachingSettings& t, bool active) {
+  return Json{{"perturb_turn", t.perturb_turn},
+              {"perturb_tau_s", t.perturb_tau_s},
+              {"perturb_max", t.perturb_max},
+              {"perturb_max_default", t.perturb_max_default},
+              {"perturb_seed", t.perturb_seed},
+              {"max_wheel_speed_rad_s", t.scale_rad_s},
+              {"sigma_rad_s", t.perturb_turn * t.scale_rad_s},
+              {"bound_rad_s", t.perturb_max * t.scale_rad_s},
+              {"enabled", t.perturb_turn > 0.0 && t.perturb_max > 0.0},
+              {"active", active}};
+}
+
+Json store_status_json(const StoreStatus& s) {
+  return Json{{"file", s.file},
+              {"session", or_null(s.session)},
+              {"writing_ok", s.writing_ok},
+              {"error", or_null(s.error)},
+              {"committed", s.committed},
+              {"dropped", s.dropped},
+              {"write_failed", s.write_failed}};
+}
+
 Json model_json(const ModelSummary& m, const ReplyContext& ctx) {
   return Json{{"units", m.units},
               {"inputs", m.inputs},

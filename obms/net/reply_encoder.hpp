@@ -21,6 +21,17 @@ struct ReplyContext {
   std::size_t max_line_bytes = 65536;   ///< [server] max_line_bytes: session_list fits in one line
 };
 
+/// The `teaching` object of status and set_learning (PROTOCOL.md section
+/// 7): settings, sigma/bound in rad/s, and whether a perturbation was added
+/// on the last tick.
+[[nodiscard]] proto::Json teaching_json(const TeachingSettings& t, bool active);
+[[nodiscard]] inline proto::Json teaching_json(const Snapshot& s) {
+  return teaching_json(s.teaching, s.perturbation.has_value());
+}
+
+/// status.store.
+[[nodiscard]] proto::Json store_status_json(const StoreStatus& s);
+
 /// The model object: model_info's result, status.model and the model requests' replies.
 [[nodiscard]] proto::Json model_json(const ModelSummary& m, const ReplyContext& ctx);
 

@@ -81,7 +81,7 @@ class Server final : public SessionHost {
   /// queues are flushed (at most 1 s), then calls done (io thread).
   void shutdown(std::string reason, std::function<void()> done);
   /// The status object's "store" member (obms/recording.hpp); unset = no database. Before start().
-  void set_store_status(std::function<proto::Json()> f) { store_status_ = std::move(f); }
+  void set_store_status(std::function<StoreStatus()> f) { store_status_ = std::move(f); }
   /// status.loop (the control loop's timekeeping, PROTOCOL.md section 7); null when unset.
   void set_loop_status(std::function<proto::Json()> f) { loop_status_ = std::move(f); }
   /// Every tick's telemetry and every broadcast event are also handed to
@@ -164,7 +164,7 @@ class Server final : public SessionHost {
   std::uint64_t last_deadman_trips_ = 0;
   bool shutting_down_ = false;
   std::function<void()> shutdown_done_;
-  std::function<proto::Json()> store_status_;
+  std::function<StoreStatus()> store_status_;
   std::function<proto::Json()> loop_status_;
   std::unique_ptr<asio::steady_timer> shutdown_timer_;
   WatcherFeed* watchers_ = nullptr;
