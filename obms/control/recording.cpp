@@ -161,7 +161,8 @@ Answer Recording::session_opened(const ControlView& view, SessionOpened& c, Snap
 std::optional<Answer> Recording::retrain(const LoopRequest& r, const RetrainCmd& c) {
   if (retrain_running_->exchange(true)) return refuse(Code::busy, "a retrain is already running; wait for its reply");
   const auto path = std::filesystem::absolute(std::filesystem::path(config_.model.dir) / c.name);
-  worker_->post([&store = store_, to = ReplyTo{r.client_id, r.id}, c, path, running = retrain_running_]() -> Completion {
+  const ReplyTo to{r.client_id, r.id};
+  worker_->post([&store = store_, to, c, path, running = retrain_running_]() -> Completion {
     // The flag is cleared before any answer, so a client's next retrain is not "busy".
     struct Clear {
       std::atomic<bool>& flag;
@@ -192,7 +193,7 @@ std::optional<Answer> Recording::retrain(const LoopRequest& r, const RetrainCmd&
     // Loading is the control thread's (idle only, with the lease): it gets
     // the trained network in memory, not a file to read.
     return ModelRead{to, c.name, path.string(), std::move(result->model), std::move(out)};
-  }, ReplyTo{r.client_id, r.id});
+  }, to);
   return std::nullopt;
 }
 

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "common/overloaded.hpp"
 #include "obms/control/recording.hpp"
 #include "obms/control/supervisor.hpp"
 #include "obms/modes/replay_mode.hpp"
@@ -25,10 +26,7 @@ Outcome fail(Code code, std::string message) { return Answer{ReplyError{code, st
 template <class R>
 Outcome ok(R result) { return Answer{std::move(result)}; }
 
-template <class... F>
-struct Overloaded : F... { using F::operator()...; };
-template <class... F>
-Overloaded(F...) -> Overloaded<F...>;
+using common::Overloaded;
 
 }  // namespace
 
@@ -178,7 +176,8 @@ Outcome Supervisor::run(const ModelSaveCmd& c, const LoopRequest& r) {
   learn::Model copy = learner_.model();
   learn::set_provenance(copy, {"obms", std::string(learner_.input_kind()), snapshot_.tick,
                                sim_ != nullptr ? std::optional<std::string>(sim_->world_name()) : std::nullopt});
-  worker_->post([to = ReplyTo{r.client_id, r.id}, name = c.name, path, model = std::move(copy)]() -> Completion {
+  const ReplyTo to{r.client_id, r.id};
+  worker_->post([to, name = c.name, path, model = std::move(copy)]() -> Completion {
     std::error_code ec;
     std::filesystem::create_directories(path.parent_path(), ec);
     if (ec) {
@@ -186,7 +185,7 @@ Outcome Supervisor::run(const ModelSaveCmd& c, const LoopRequest& r) {
     }
     if (auto s = learn::save_model(model, path); !s) return ModelWritten{to, name, ReplyError{Code::model_io, s.error().message}};
     return ModelWritten{to, name, ModelSavedResult{path.string(), model.network.units()}};
-  }, ReplyTo{r.client_id, r.id});
+  }, to);
   return std::nullopt;
 }
 
@@ -196,9 +195,10 @@ Outcome Supervisor::run(const ModelLoadCmd& c, const LoopRequest& r) {
                                   "); set idle first");
   }
   const auto path = std::filesystem::absolute(std::filesystem::path(config_.model.dir) / c.name);
-  worker_->post([to = ReplyTo{r.client_id, r.id}, name = c.name, path]() -> Completion {
+  const ReplyTo to{r.client_id, r.id};
+  worker_->post([to, name = c.name, path]() -> Completion {
     return ModelRead{to, name, path.string(), Learner::read_model(path), std::nullopt};
-  }, ReplyTo{r.client_id, r.id});
+  }, to);
   return std::nullopt;
 }
 

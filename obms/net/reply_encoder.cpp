@@ -1,5 +1,8 @@
 #include "obms/net/reply_encoder.hpp"
 
+#include "common/overloaded.hpp"
+#include "obms/learner.hpp"  // compass_reference_json
+
 #include <utility>
 #include <vector>
 
@@ -14,10 +17,7 @@ Json or_null(const std::optional<T>& v) {
   return v ? Json(*v) : Json(nullptr);
 }
 
-template <class... F>
-struct Overloaded : F... { using F::operator()...; };
-template <class... F>
-Overloaded(F...) -> Overloaded<F...>;
+using common::Overloaded;
 
 Json session_json(const store::SessionInfo& s) {
   Json end_t = s.end_t ? Json(common::to_seconds(*s.end_t)) : Json(nullptr);
@@ -63,6 +63,10 @@ Json session_list_json(const SessionListResult& r, std::size_t max_line_bytes) {
 }
 
 }  // namespace
+
+ReplyContext reply_context_for(const Config& config) {
+  return ReplyContext{config.learning.preset, compass_reference_json(config.learning), config.server.max_line_bytes};
+}
 
 Json teaching_json(const TeachingSettings& t, bool active) {
   return Json{{"perturb_turn", t.perturb_turn},

@@ -9,6 +9,7 @@
 #include <string_view>
 
 #include "obms/blackboard.hpp"
+#include "obms/config.hpp"
 #include "obms/control/replies.hpp"
 #include "proto/codec.hpp"
 
@@ -20,6 +21,9 @@ struct ReplyContext {
   proto::Json compass_reference;        ///< compass_reference_json() of [learning]
   std::size_t max_line_bytes = 65536;   ///< [server] max_line_bytes: session_list fits in one line
 };
+
+/// The context of a daemon running `config` (the server's, and the test harness's).
+[[nodiscard]] ReplyContext reply_context_for(const Config& config);
 
 /// The `teaching` object of status and set_learning (PROTOCOL.md section
 /// 7): settings, sigma/bound in rad/s, and whether a perturbation was added

@@ -45,7 +45,7 @@ Server::Server(asio::io_context& io, const Config& config, Blackboard& board, co
       board_(board),
       clock_(clock),
       info_(std::move(info)),
-      reply_context_{config.learning.preset, compass_reference_json(config.learning), config.server.max_line_bytes},
+      reply_context_(reply_context_for(config)),
       acceptor_(io),
       wake_fd_(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC)),
       wake_(io),

@@ -53,9 +53,7 @@ struct Harness {
     auto replies = board.take_replies();
     if (replies.empty()) return proto::Json();
     // Encoded as the io thread does (obms/net/reply_encoder.hpp).
-    const ReplyContext context{config.learning.preset, compass_reference_json(config.learning),
-                               config.server.max_line_bytes};
-    return encode_reply(replies.back(), context).value_or(proto::Json());
+    return encode_reply(replies.back(), reply_context_for(config)).value_or(proto::Json());
   }
   /// Posts a drive command as the io thread does; what the blackboard made of it.
   DriveVerdict post(std::uint64_t client, std::uint64_t seq, double l, double r) {
