@@ -261,7 +261,8 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   {
     OBMS_SECTION(t, top, "control");
     COMMON_TRY(t.only({"rate_hz", "clock", "lockstep_free_run", "watchdog_s", "max_command_age_s",
-                       "holder_silence_timeout_s", "realtime_priority", "lock_memory", "cpu_affinity"}));
+                       "holder_silence_timeout_s", "realtime_priority", "io_realtime_priority", "lock_memory",
+                       "cpu_affinity"}));
     std::string clock;
     std::string free_run;
     COMMON_TRY(t.get("rate_hz", c.control.rate_hz));
@@ -271,6 +272,14 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.get("max_command_age_s", c.control.max_command_age_s));
     COMMON_TRY(t.get("holder_silence_timeout_s", c.control.holder_silence_timeout_s));
     COMMON_TRY(t.get("realtime_priority", c.control.realtime_priority, 0, ControlConfig::kMaxRealtimePriority));
+    COMMON_TRY(t.get("io_realtime_priority", c.control.io_realtime_priority, 0, ControlConfig::kMaxRealtimePriority));
+    if (c.control.io_realtime_priority > 0 && c.control.realtime_priority > 0 &&
+        c.control.io_realtime_priority >= c.control.realtime_priority) {
+      return t.error("io_realtime_priority",
+                     "must be below realtime_priority (" + std::to_string(c.control.realtime_priority) + "), got " +
+                         std::to_string(c.control.io_realtime_priority) +
+                         ": the io thread must never preempt the control thread's tick");
+    }
     COMMON_TRY(t.get("lock_memory", c.control.lock_memory));
     COMMON_TRY(parse_cpu_affinity(t, c.control.cpu_affinity));
     if (clock == "real") c.control.clock = ClockKind::real;

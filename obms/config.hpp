@@ -117,6 +117,12 @@ struct ControlConfig {
   /// SCHED_FIFO priority of the control thread, 1..kMaxRealtimePriority; 0 =
   /// normal scheduling (SCHED_OTHER).
   int realtime_priority = 0;
+  /// SCHED_FIFO priority of the io thread (the one that reads and decodes
+  /// the operator's drive before it wakes the control thread), 0 = normal.
+  /// Below realtime_priority when both are set: the io thread must never
+  /// preempt a tick (checked at parse). Issue 33: on a busy PC a drive
+  /// otherwise waits for a core in the io thread for 10-20 ms.
+  int io_realtime_priority = 0;
   /// mlockall(MCL_CURRENT | MCL_FUTURE) at start: no page of obms is ever
   /// paged out (a page fault to disk inside a tick would cost milliseconds).
   bool lock_memory = false;

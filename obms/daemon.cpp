@@ -9,6 +9,7 @@
 #include <csignal>
 
 #include "obms/modes/replay_mode.hpp"
+#include "obms/realtime.hpp"
 #include "store/robot_json.hpp"
 
 namespace obms {
@@ -123,14 +124,15 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
   }
   supervisor_->on_mode_change([this](std::string_view mode) { notifier_.status("mode: " + std::string(mode)); });
   loop_ = std::make_unique<ControlLoop>(*supervisor_, board_, config_, sim_clock_, [this] { notifier_.heartbeat(); });
-  server_->set_loop_status([l = loop_.get()] {
+  server_->set_loop_status([this, l = loop_.get()] {
     const LoopStatus s = l->status();
     return proto::Json{{"period_ms", 1e3 * s.period_s},
                        {"overruns", s.overruns},
                        {"worst_late_ms", 1e3 * s.worst_late_s},
                        {"realtime", proto::Json{{"priority", s.realtime.priority},
                                                 {"memory_locked", s.realtime.memory_locked},
-                                                {"cpus", s.realtime.cpus}}}};
+                                                {"cpus", s.realtime.cpus},
+                                                {"io_priority", io_priority_.load()}}}};
   });
 }
 
@@ -204,6 +206,14 @@ void Daemon::run(bool handle_signals) {
     signals_.async_wait([this](const boost::system::error_code& ec, int sig) {
       if (!ec) shutdown_now(sig == SIGTERM ? "SIGTERM" : "SIGINT");
     });
+  }
+  // The io thread's priority last: every other thread has been started by
+  // now, and a thread started from this one would inherit SCHED_FIFO.
+  if (config_.control.clock == ClockKind::real) {
+    const IoRealtimeState io_rt = apply_io_realtime(config_.control.io_realtime_priority, RealtimeCalls::system());
+    if (!io_rt.warning.empty()) spdlog::warn("{}", io_rt.warning);
+    if (io_rt.priority > 0) spdlog::info("io thread: SCHED_FIFO priority {}", io_rt.priority);
+    io_priority_.store(io_rt.priority);
   }
   notifier_.ready("mode: idle, serving on " + config_.server.listen_host + ":" + std::to_string(server_->port()));
   io_.run();

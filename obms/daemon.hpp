@@ -7,6 +7,7 @@
 // publisher) run on a thread of their own, fed by the server through a
 // WatcherFeed, so that they cannot take the TCP clients' time.
 
+#include <atomic>
 #include <memory>
 #include <optional>
 #include <string>
@@ -101,6 +102,7 @@ class Daemon {
   std::unique_ptr<ControlLoop> loop_;
   boost::asio::signal_set signals_;
   bool shutting_down_ = false;
+  std::atomic<int> io_priority_{0};  ///< the io thread's SCHED_FIFO priority in force (status.loop.realtime)
   std::function<void()> on_stopped_;
   std::unique_ptr<Recording> recording_;  // last: its worker is stopped first
 };

@@ -25,6 +25,14 @@ std::string describe(int err) {
   return s;
 }
 
+// How to grant SCHED_FIFO at `prio`, for the warning when it was refused.
+std::string how_to_grant_fifo(int err, const std::string& prio) {
+  if (err != EPERM) return "Check that the kernel allows SCHED_FIFO at this priority";
+  return "Grant it with LimitRTPRIO=" + prio +
+         " (or higher) in the service (etc/systemd/obms.service), CAP_SYS_NICE, or `ulimit -r " + prio +
+         "` before starting obms; in a container also --cap-add=SYS_NICE";
+}
+
 }  // namespace
 
 RealtimeCalls RealtimeCalls::system() {
@@ -73,15 +81,24 @@ RealtimeState apply_realtime(const ControlConfig& control, const RealtimeCalls& 
     if (const int err = calls.set_fifo(control.realtime_priority); err == 0) {
       state.priority = control.realtime_priority;
     } else {
-      std::string how = err == EPERM ? "Grant it with LimitRTPRIO=" + prio +
-                                           " (or higher) in the service (etc/systemd/obms.service), CAP_SYS_NICE, or "
-                                           "`ulimit -r " + prio +
-                                           "` before starting obms; in a container also --cap-add=SYS_NICE"
-                                     : std::string("Check that the kernel allows SCHED_FIFO at this priority");
       state.warnings.push_back("control.realtime_priority = " + prio +
                                ": SCHED_FIFO for the control thread failed: " + describe(err) +
-                               "; running at normal priority. " + how);
+                               "; running at normal priority. " + how_to_grant_fifo(err, prio));
     }
+  }
+  return state;
+}
+
+IoRealtimeState apply_io_realtime(int priority, const RealtimeCalls& calls) {
+  IoRealtimeState state;
+  if (priority <= 0) return state;
+  const std::string prio = std::to_string(priority);
+  if (const int err = calls.set_fifo(priority); err == 0) {
+    state.priority = priority;
+  } else {
+    state.warning = "control.io_realtime_priority = " + prio + ": SCHED_FIFO for the io thread failed: " +
+                    describe(err) + "; it runs at normal priority, and a drive may wait for a core before it "
+                    "reaches the control thread. " + how_to_grant_fifo(err, prio);
   }
   return state;
 }

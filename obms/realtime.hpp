@@ -48,6 +48,19 @@ struct RealtimeState {
 /// is left out of the state and named in a warning.
 [[nodiscard]] RealtimeState apply_realtime(const ControlConfig& control, const RealtimeCalls& calls);
 
+/// The io thread's SCHED_FIFO ([control] io_realtime_priority): what is in
+/// force (status.loop.realtime.io_priority) and, when refused, the warning.
+struct IoRealtimeState {
+  int priority = 0;      ///< 0 = normal scheduling
+  std::string warning;  ///< empty unless asked for and refused
+};
+
+/// SCHED_FIFO at `priority` for the calling thread, the io thread (nothing
+/// asked for at 0). Never fails, like apply_realtime. Threads the io thread
+/// starts afterwards would inherit the policy, so the daemon calls it after
+/// every other thread has been started (Daemon::run).
+[[nodiscard]] IoRealtimeState apply_io_realtime(int priority, const RealtimeCalls& calls);
+
 /// The CPUs this process may run on (sched_getaffinity), ascending.
 [[nodiscard]] std::vector<int> allowed_cpus();
 

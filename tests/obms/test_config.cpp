@@ -118,6 +118,24 @@ TEST(ObmsConfig, RealtimeSetupIsRead) {
   EXPECT_TRUE(validate(*c));
 }
 
+// Issue 33: the io thread's SCHED_FIFO, below the control thread's.
+TEST(ObmsConfig, IoRealtimePriorityIsReadAndMustStayBelowTheControlThreads) {
+  auto off = parse_config("", "obms.toml");
+  ASSERT_TRUE(off) << off.error().message;
+  EXPECT_EQ(off->control.io_realtime_priority, 0);
+  auto c = parse_config("[control]\nrealtime_priority = 50\nio_realtime_priority = 40\n", "obms.toml");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_EQ(c->control.io_realtime_priority, 40);
+  auto alone = parse_config("[control]\nio_realtime_priority = 40\n", "obms.toml");
+  ASSERT_TRUE(alone) << alone.error().message;
+  EXPECT_EQ(alone->control.io_realtime_priority, 40);
+  EXPECT_EQ(error_of("[control]\nrealtime_priority = 50\nio_realtime_priority = 50\n"),
+            "obms.toml: control.io_realtime_priority: must be below realtime_priority (50), got 50: the io thread "
+            "must never preempt the control thread's tick");
+  EXPECT_EQ(error_of("[control]\nio_realtime_priority = 100\n"),
+            "obms.toml: control.io_realtime_priority: expected an integer in 0..99, got 100");
+}
+
 TEST(ObmsConfig, RealtimeSetupValuesAreCheckedNamingTheKey) {
   EXPECT_EQ(error_of("[control]\nrealtime_priority = 100\n"),
             "obms.toml: control.realtime_priority: expected an integer in 0..99, got 100");

@@ -116,6 +116,30 @@ TEST(Realtime, EveryFailureGetsItsOwnWarning) {
   EXPECT_NE(s.warnings[2].find("(EPERM)"), std::string::npos) << s.warnings[2];
 }
 
+// Issue 33: the io thread's SCHED_FIFO through the same seam.
+TEST(Realtime, IoThreadFifoIsAppliedOnlyWhenAskedAndWarnsWhenRefused) {
+  FakeCalls none;
+  const IoRealtimeState off = apply_io_realtime(0, none.calls_for_test());
+  EXPECT_TRUE(none.calls.empty());
+  EXPECT_EQ(off.priority, 0);
+  EXPECT_TRUE(off.warning.empty());
+
+  FakeCalls granted;
+  const IoRealtimeState on = apply_io_realtime(40, granted.calls_for_test());
+  EXPECT_EQ(granted.calls, std::vector<std::string>{"fifo 40"});
+  EXPECT_EQ(on.priority, 40);
+  EXPECT_TRUE(on.warning.empty());
+
+  FakeCalls refused;
+  refused.fifo_result = EPERM;
+  const IoRealtimeState r = apply_io_realtime(40, refused.calls_for_test());
+  EXPECT_EQ(r.priority, 0);
+  EXPECT_EQ(r.warning.rfind("control.io_realtime_priority = 40: SCHED_FIFO for the io thread failed: ", 0), 0u)
+      << r.warning;
+  EXPECT_NE(r.warning.find("(EPERM)"), std::string::npos) << r.warning;
+  EXPECT_NE(r.warning.find("LimitRTPRIO=40"), std::string::npos) << r.warning;
+}
+
 TEST(Realtime, ACpuTheProcessCannotUseIsAConfigError) {
   EXPECT_TRUE(check_cpu_affinity({}, {0, 1}, "obms.toml"));
   EXPECT_TRUE(check_cpu_affinity({1, 0}, {0, 1}, "obms.toml"));

@@ -224,6 +224,10 @@ int main(int argc, char** argv) {
   app.add_option("--realtime-priority", realtime_priority,
                  "[control] realtime_priority: SCHED_FIFO priority of the control thread (0 = normal scheduling)")
       ->check(CLI::Range(0, obms::ControlConfig::kMaxRealtimePriority));
+  int io_realtime_priority = 0;
+  app.add_option("--io-realtime-priority", io_realtime_priority,
+                 "[control] io_realtime_priority: SCHED_FIFO priority of the io thread (0 = normal scheduling)")
+      ->check(CLI::Range(0, obms::ControlConfig::kMaxRealtimePriority));
   app.add_flag("--lock-memory", lock_memory, "[control] lock_memory: mlockall at start");
   app.add_option("--cpu-affinity", cpu_affinity, "[control] cpu_affinity: CPUs the control thread is pinned to")
       ->check(CLI::Range(0, obms::ControlConfig::kMaxCpu))
@@ -239,6 +243,7 @@ int main(int argc, char** argv) {
   config.hal.backend = "bench";
   config.control.realtime_priority = realtime_priority;
   config.control.lock_memory = lock_memory;
+  config.control.io_realtime_priority = io_realtime_priority;
   config.control.cpu_affinity = cpu_affinity;
   if (foxglove_clients > 0) {
     config.foxglove.enabled = true;

@@ -5,11 +5,16 @@
 // matters, so nothing here depends on the machine's speed.
 
 #include <netinet/in.h>
+#include <pthread.h>
+#include <sched.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <filesystem>
 #include <set>
+#include <string>
+#include <thread>
 
 #include "obms/realtime.hpp"
 #include "tests/obms/daemon_fixture.hpp"
@@ -305,7 +310,7 @@ TEST(ProtocolContract, StatusLoopHasTheDocumentedFields) {
   EXPECT_DOUBLE_EQ(loop["period_ms"].get<double>(), 1000.0 / Config{}.control.rate_hz);
   EXPECT_TRUE(loop["overruns"].is_number_unsigned()) << loop.dump();
   EXPECT_GE(loop["worst_late_ms"].get<double>(), 0.0);
-  EXPECT_EQ(loop["realtime"], proto::Json::parse(R"({"priority":0,"memory_locked":false,"cpus":[]})"));
+  EXPECT_EQ(loop["realtime"], proto::Json::parse(R"({"priority":0,"memory_locked":false,"cpus":[],"io_priority":0})"));
 }
 
 // cpu_affinity end to end: the control thread is pinned where asked (a CPU
@@ -336,6 +341,46 @@ TEST(ProtocolContract, StatusLoopShowsTheControlThreadsAffinity) {
     EXPECT_NE(std::string(e.what()).find("control.cpu_affinity: CPU 1023 is not available to obms"), std::string::npos)
         << e.what();
   }
+}
+
+// Issue 33: [control] io_realtime_priority puts the io thread (which reads
+// and decodes a drive before it wakes the control thread) under SCHED_FIFO,
+// and status says so. Checked in /proc: exactly one thread of this process
+// runs SCHED_FIFO at that priority once the daemon serves (the control
+// thread stays normal; realtime_priority is 0). Needs the privilege
+// (CI runs as root); without it the test is skipped, as obms then only warns.
+TEST(ProtocolContract, IoRealtimePriorityPutsTheIoThreadUnderFifo) {
+  bool privileged = false;
+  std::thread probe([&] {
+    sched_param p{};
+    p.sched_priority = 1;
+    privileged = ::pthread_setschedparam(::pthread_self(), SCHED_FIFO, &p) == 0;
+  });
+  probe.join();
+  if (!privileged) GTEST_SKIP() << "this process may not use SCHED_FIFO (no CAP_SYS_NICE / LimitRTPRIO)";
+
+  constexpr int kIoPriority = 3;
+  const auto fifo_threads_at = [](int priority) {
+    int n = 0;
+    for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
+      const int tid = std::stoi(task.path().filename().string());
+      sched_param p{};
+      if (::sched_getparam(tid, &p) == 0 && ::sched_getscheduler(tid) == SCHED_FIFO && p.sched_priority == priority) ++n;
+    }
+    return n;
+  };
+  Config config = testing::fake_config();
+  config.control.io_realtime_priority = kIoPriority;
+  RunningDaemon d(config);
+  auto c = d.connect(proto::Role::monitor, "m");
+  ASSERT_TRUE(c);
+  // The first request is answered by the io thread, which set its policy
+  // before it served anything.
+  auto st = (*c)->request("status");
+  ASSERT_TRUE(st) << st.error().message;
+  EXPECT_EQ((*st)["loop"]["realtime"]["io_priority"], kIoPriority) << st->dump();
+  EXPECT_EQ((*st)["loop"]["realtime"]["priority"], 0) << st->dump();
+  EXPECT_EQ(fifo_threads_at(kIoPriority), 1);
 }
 
 // Issue 15, bug 6 (code fixed): status.model is the whole model object of
