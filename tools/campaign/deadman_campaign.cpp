@@ -342,6 +342,10 @@ int main(int argc, char** argv) {
   app.add_option("--obms", obms, "obms binary");
   app.add_option("--rcss", rcss, "rcss binary (the sigkill kind)");
   app.add_option("--world", world, "world file for the simulator");
+  std::string obms_config;
+  app.add_option("--obms-config", obms_config,
+                 "settings file obms starts with (--config), e.g. [control] realtime_priority and io_realtime_priority")
+      ->check(CLI::ExistingFile);
   app.add_option("--kinds", kinds, "kinds to mix (default all five)")
       ->check(CLI::IsMember({"rst", "fin", "stall", "sigkill", "halfopen"}));
   CLI11_PARSE(app, argc, argv);
@@ -350,9 +354,9 @@ int main(int argc, char** argv) {
   const auto dir = std::filesystem::temp_directory_path() / ("obms-deadman-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const auto epoch = Clock::now();
-  auto daemon = experiment::DaemonProcess::start(
-      obms, {"--hal", "sim", "--world", world, "--listen", "127.0.0.1:0", "--clock", "real"}, (dir / "obms.log").string(),
-      20s);
+  std::vector<std::string> obms_args{"--hal", "sim", "--world", world, "--listen", "127.0.0.1:0", "--clock", "real"};
+  if (!obms_config.empty()) obms_args.insert(obms_args.begin(), {"--config", obms_config});
+  auto daemon = experiment::DaemonProcess::start(obms, obms_args, (dir / "obms.log").string(), 20s);
   if (!daemon) {
     std::fprintf(stderr, "deadman-campaign: %s\n", daemon.error().message.c_str());
     return 2;
