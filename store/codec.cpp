@@ -151,6 +151,10 @@ int bind_sample(sqlite3_stmt* s, std::int64_t session_id, const Sample& sample, 
     opt_double(31, pose, pose ? sample.pose->y_m : 0.0);
     opt_double(32, pose, pose ? sample.pose->heading_rad : 0.0);
   }
+  // Schema 4 added the episode a sample belongs to (NULL = none).
+  if (sqlite3_bind_parameter_count(s) >= 33) {
+    chk(sample.episode != 0 ? sqlite3_bind_int64(s, 33, sample.episode) : sqlite3_bind_null(s, 33));
+  }
   return rc;
 }
 
@@ -162,6 +166,8 @@ std::string sample_columns(int schema_version) {
       " cmd_left_rad_s, cmd_right_rad_s, learner_left_rad_s, learner_right_rad_s, units";
   // Files older than schema 3 have no odometry: read as "no pose".
   cols += schema_version >= 3 ? ", pose_x_m, pose_y_m, pose_heading_rad" : ", NULL, NULL, NULL";
+  // Files older than schema 4 have no episodes: read as "no episode".
+  cols += schema_version >= 4 ? ", episode_id" : ", NULL";
   return cols;
 }
 
@@ -220,6 +226,8 @@ common::Result<void> read_sample(sqlite3_stmt* s, int c, Sample& out) {
     out.pose = hal::Pose2D{column_double_or_nan(s, c + 28), column_double_or_nan(s, c + 29),
                            column_double_or_nan(s, c + 30)};
   }
+  // A SELECT written before schema 4 may stop at the pose.
+  if (sqlite3_column_count(s) > c + 31) out.episode = sqlite3_column_int64(s, c + 31);
   return {};
 }
 

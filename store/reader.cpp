@@ -130,6 +130,11 @@ common::Result<SessionInfo> Reader::session(SessionId id) {
 common::Result<SampleCursor> Reader::samples(SessionId id, bool learning_only) {
   const std::string text = "SELECT " + codec::sample_columns(version_) +
                            " FROM samples WHERE session_id = ?" + (learning_only ? " AND learning = 1" : "") +
+                           // What was learned in a discarded episode was undone online (the
+                           // network went back to the episode's start), so it is not learned here.
+                           (learning_only && version_ >= 4
+                                ? " AND (episode_id IS NULL OR episode_id NOT IN (SELECT id FROM episodes WHERE discarded = 1))"
+                                : "") +
                            " ORDER BY tick";
   auto stmt = db_->prepare(text);
   if (!stmt) return std::move(stmt).error();
@@ -156,6 +161,46 @@ common::Result<std::vector<EventRow>> Reader::events(SessionId id) {
     out.push_back(std::move(e));
   }
   if (rc != SQLITE_DONE) return db_->error(rc, "cannot read events");
+  return out;
+}
+
+common::Result<std::vector<EpisodeRow>> Reader::episodes(SessionId id) {
+  std::vector<EpisodeRow> out;
+  if (version_ < 4) return out;
+  auto stmt = db_->prepare(
+      "SELECT id, session_id, kind, parent_id, operator, start_utc, end_utc, start_tick, end_tick, start_t_ns, end_t_ns,"
+      " start_x_m, start_y_m, start_heading_rad, units_start, units_end, outcome, reason, note, discarded"
+      " FROM episodes WHERE session_id = ? ORDER BY start_tick, id");
+  if (!stmt) return std::move(stmt).error();
+  sqlite3_stmt* s = stmt->get();
+  sqlite3_bind_int64(s, 1, id);
+  int rc = 0;
+  while ((rc = sqlite3_step(s)) == SQLITE_ROW) {
+    EpisodeRow e;
+    e.id = sqlite3_column_int64(s, 0);
+    e.session_id = opt_int(s, 1);
+    e.kind = sql::column_text(s, 2);
+    e.parent_id = opt_int(s, 3);
+    e.operator_name = sql::column_text(s, 4);
+    e.start_utc = sql::column_text(s, 5);
+    if (sqlite3_column_type(s, 6) != SQLITE_NULL) e.end_utc = sql::column_text(s, 6);
+    e.start_tick = static_cast<std::uint64_t>(sqlite3_column_int64(s, 7));
+    if (auto t = opt_int(s, 8)) e.end_tick = static_cast<std::uint64_t>(*t);
+    e.start_t = common::Duration(sqlite3_column_int64(s, 9));
+    if (auto t = opt_int(s, 10)) e.end_t = common::Duration(*t);
+    if (sqlite3_column_type(s, 11) != SQLITE_NULL) {
+      e.start_pose = hal::Pose2D{sqlite3_column_double(s, 11), sqlite3_column_double(s, 12),
+                                 sqlite3_column_double(s, 13)};
+    }
+    e.units_start = static_cast<std::uint32_t>(sqlite3_column_int64(s, 14));
+    if (auto u = opt_int(s, 15)) e.units_end = static_cast<std::uint32_t>(*u);
+    if (sqlite3_column_type(s, 16) != SQLITE_NULL) e.outcome = sql::column_text(s, 16);
+    e.reason = sql::column_text(s, 17);
+    e.note = sql::column_text(s, 18);
+    e.discarded = sqlite3_column_int(s, 19) != 0;
+    out.push_back(std::move(e));
+  }
+  if (rc != SQLITE_DONE) return db_->error(rc, "cannot read episodes");
   return out;
 }
 

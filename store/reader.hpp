@@ -49,6 +49,28 @@ struct EventRow {
   std::string detail_json;
 };
 
+/// One row of the episodes table (schema 4; SCHEMA.md).
+struct EpisodeRow {
+  EpisodeId id = 0;
+  std::optional<SessionId> session_id;
+  std::string kind;                    ///< demonstration, trial, correction, reset
+  std::optional<EpisodeId> parent_id;  ///< correction: the trial it took over
+  std::string operator_name;
+  std::string start_utc;
+  std::optional<std::string> end_utc;  ///< absent while open (or the recorder died)
+  std::uint64_t start_tick = 0;
+  std::optional<std::uint64_t> end_tick;
+  common::Duration start_t{0};         ///< [ns] control clock
+  std::optional<common::Duration> end_t;
+  std::optional<hal::Pose2D> start_pose;  ///< odometry at the start
+  std::uint32_t units_start = 0;
+  std::optional<std::uint32_t> units_end;
+  std::string outcome;                 ///< success, failure, aborted; '' while open
+  std::string reason;
+  std::string note;
+  bool discarded = false;
+};
+
 /// One row of the models table.
 struct ModelInfo {
   ModelId id = 0;
@@ -112,6 +134,8 @@ class Reader {
   common::Result<SessionInfo> session(SessionId id);
   /// The samples of a session in tick order (only learning = 1 ones when asked).
   common::Result<SampleCursor> samples(SessionId id, bool learning_only = false);
+  /// The episodes of a session, oldest first (none in files older than schema 4).
+  common::Result<std::vector<EpisodeRow>> episodes(SessionId id);
   /// The events of a session in time order.
   common::Result<std::vector<EventRow>> events(SessionId id);
   /// All models (with their JSON), oldest first; empty for a version-1 file.

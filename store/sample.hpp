@@ -26,6 +26,7 @@ struct Sample {
   hal::WheelCommand wheel_cmd;                ///< what was written to the HAL (after limits)
   std::optional<std::array<double, 2>> learner_out_rad_s;  ///< network output [rad/s], when evaluated
   std::uint32_t units = 0;                    ///< network size after this tick
+  std::int64_t episode = 0;                   ///< episode the tick belongs to (schema 4; 0 = none)
 };
 
 /// Where the control loop puts samples. offer() never blocks: it returns

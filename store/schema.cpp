@@ -93,8 +93,41 @@ ALTER TABLE samples ADD COLUMN pose_heading_rad REAL;
 PRAGMA user_version = 3;
 )sql";
 
+// Version 3 -> 4: episodes (issue 29). A session is cut into stretches of a
+// kind (demonstration, trial, correction, reset) with an outcome; each
+// sample names the episode it belongs to, so that the samples of a
+// discarded demonstration can be skipped by retraining without rewriting
+// them (the writer may commit them after the episode ended).
+constexpr const char* kMigrate3To4 = R"sql(
+CREATE TABLE episodes (
+  id                 INTEGER PRIMARY KEY,
+  session_id         INTEGER REFERENCES sessions(id),
+  kind               TEXT    NOT NULL,
+  parent_id          INTEGER REFERENCES episodes(id),
+  operator           TEXT    NOT NULL DEFAULT '',
+  start_utc          TEXT    NOT NULL,
+  end_utc            TEXT,
+  start_tick         INTEGER NOT NULL,
+  end_tick           INTEGER,
+  start_t_ns         INTEGER NOT NULL,
+  end_t_ns           INTEGER,
+  start_x_m          REAL,
+  start_y_m          REAL,
+  start_heading_rad  REAL,
+  units_start        INTEGER NOT NULL DEFAULT 0,
+  units_end          INTEGER,
+  outcome            TEXT,
+  reason             TEXT    NOT NULL DEFAULT '',
+  note               TEXT    NOT NULL DEFAULT '',
+  discarded          INTEGER NOT NULL DEFAULT 0
+);
+CREATE INDEX episodes_by_session ON episodes(session_id, start_tick);
+ALTER TABLE samples ADD COLUMN episode_id INTEGER REFERENCES episodes(id);
+PRAGMA user_version = 4;
+)sql";
+
 // Index i holds the step from version i+1 to i+2.
-constexpr const char* kMigrations[] = {kMigrate1To2, kMigrate2To3};
+constexpr const char* kMigrations[] = {kMigrate1To2, kMigrate2To3, kMigrate3To4};
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == kCurrentVersion - 1);
 
 common::Error too_new(const sql::Connection& db, std::int64_t v) {
@@ -110,7 +143,8 @@ const char* const kInsertSampleSql =
     " enc_left_ticks, enc_right_ticks, wheel_meas_left_rad_s, wheel_meas_right_rad_s, bumper_bits, estop,"
     " motor_board_ok, sensor_board_ok, bad_frames, timeouts, extra, truth_x_m, truth_y_m, truth_heading_rad,"
     " op_left_rad_s, op_right_rad_s, cmd_left_rad_s, cmd_right_rad_s, learner_left_rad_s, learner_right_rad_s,"
-    " units, pose_x_m, pose_y_m, pose_heading_rad) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)";
+    " units, pose_x_m, pose_y_m, pose_heading_rad, episode_id)"
+    " VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)";
 
 common::Result<void> configure_writer(sql::Connection& db) {
   // WAL: readers never block the writer and a crash leaves the last commit

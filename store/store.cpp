@@ -8,6 +8,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cmath>
 #include <ctime>
 #include <thread>
 #include <nlohmann/json.hpp>
@@ -47,7 +48,8 @@ std::string utc_now_iso() {
 
 // Prepared once at open, reused for every row (writer thread only after open).
 struct Store::Statements {
-  sql::StmtHandle insert_sample, insert_session, end_session, update_modes, insert_event, insert_model;
+  sql::StmtHandle insert_sample, insert_session, end_session, update_modes, insert_event, insert_model, insert_episode,
+      end_episode;
 };
 
 common::Result<std::unique_ptr<Store>> Store::open(const std::string& path, StoreOptions options) {
@@ -67,6 +69,8 @@ common::Result<std::unique_ptr<Store>> Store::open(const std::string& path, Stor
   if (!max_session) return std::move(max_session).error();
   auto max_model = db->query_int("SELECT coalesce(max(id), 0) FROM models");
   if (!max_model) return std::move(max_model).error();
+  auto max_episode = db->query_int("SELECT coalesce(max(id), 0) FROM episodes");
+  if (!max_episode) return std::move(max_episode).error();
 
   auto stmts = std::make_unique<Statements>();
   struct Prep {
@@ -84,6 +88,13 @@ common::Result<std::unique_ptr<Store>> Store::open(const std::string& path, Stor
       {&stmts->insert_model,
        "INSERT INTO models (id, created_utc, name, session_id, trained_on, units, model_json)"
        " VALUES (?,?,?,?,?,?,?)"},
+      {&stmts->insert_episode,
+       "INSERT INTO episodes (id, session_id, kind, parent_id, operator, start_utc, start_tick, start_t_ns, start_x_m,"
+       " start_y_m, start_heading_rad, units_start, note) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?)"},
+      {&stmts->end_episode,
+       "UPDATE episodes SET end_utc = ?, end_tick = ?, end_t_ns = ?, outcome = ?, reason = ?,"
+       " note = CASE WHEN ? = '' THEN note WHEN note = '' THEN ? ELSE note || '; ' || ? END,"
+       " discarded = ?, units_end = ? WHERE id = ?"},
   };
   for (const Prep& p : preps) {
     auto s = db->prepare(p.text);
@@ -94,6 +105,7 @@ common::Result<std::unique_ptr<Store>> Store::open(const std::string& path, Stor
   store->stmts_ = std::move(stmts);
   store->next_session_id_ = *max_session + 1;
   store->next_model_id_ = *max_model + 1;
+  store->next_episode_id_ = *max_episode + 1;
   store->writer_ = std::thread([s = store.get()] { s->run(); });
   return store;
 }
@@ -241,6 +253,37 @@ common::Result<ModelId> Store::save_model(ModelRecord model) {
   return id;
 }
 
+common::Result<EpisodeId> Store::begin_episode(EpisodeStart episode) {
+  EpisodeId id = 0;
+  {
+    std::lock_guard lock(mutex_);
+    if (commands_.size() >= options_.event_queue_capacity) {
+      return common::fail("store_busy", path_ + ": command queue full, episode not recorded");
+    }
+    id = next_episode_id_++;
+    Command c;
+    c.kind = Command::Kind::begin_episode;
+    c.id = id;
+    c.utc = utc_now_iso();
+    const SessionId s = session_.load(std::memory_order_relaxed);
+    if (s != 0) c.event_session = s;
+    c.episode_start = std::move(episode);
+    push_locked(std::move(c));
+  }
+  cv_.notify_one();
+  return id;
+}
+
+common::Result<void> Store::end_episode(EpisodeId id, EpisodeEnd end) {
+  Command c;
+  c.kind = Command::Kind::end_episode;
+  c.id = id;
+  c.utc = utc_now_iso();
+  c.episode_end = std::move(end);
+  if (!enqueue(std::move(c))) return common::fail("store_busy", path_ + ": command queue full, episode end not recorded");
+  return {};
+}
+
 common::Result<void> Store::flush(std::chrono::milliseconds timeout) {
   const std::uint64_t sample_target = head_.load(std::memory_order_acquire);
   std::unique_lock lock(mutex_);
@@ -367,6 +410,56 @@ common::Result<void> Store::execute(const Command& command) {
       sqlite3_bind_int64(s, 6, m.units);
       sql::bind_text_static(s, 7, m.model_json);
       return step(stmts_->insert_model, "cannot save the model");
+    }
+    case Command::Kind::begin_episode: {
+      const EpisodeStart& e = command.episode_start;
+      sqlite3_stmt* s = stmts_->insert_episode.get();
+      sqlite3_bind_int64(s, 1, command.id);
+      if (command.event_session) {
+        sqlite3_bind_int64(s, 2, *command.event_session);
+      } else {
+        sqlite3_bind_null(s, 2);
+      }
+      sql::bind_text_static(s, 3, e.kind);
+      if (e.parent) {
+        sqlite3_bind_int64(s, 4, *e.parent);
+      } else {
+        sqlite3_bind_null(s, 4);
+      }
+      sql::bind_text_static(s, 5, e.operator_name);
+      sql::bind_text_static(s, 6, command.utc);
+      sqlite3_bind_int64(s, 7, static_cast<sqlite3_int64>(e.start_tick));
+      sqlite3_bind_int64(s, 8, e.start_t.count());
+      auto opt = [s](int idx, bool present, double v) {
+        if (present && std::isfinite(v)) {
+          sqlite3_bind_double(s, idx, v);
+        } else {
+          sqlite3_bind_null(s, idx);
+        }
+      };
+      const bool pose = e.start_pose.has_value();
+      opt(9, pose, pose ? e.start_pose->x_m : 0.0);
+      opt(10, pose, pose ? e.start_pose->y_m : 0.0);
+      opt(11, pose, pose ? e.start_pose->heading_rad : 0.0);
+      sqlite3_bind_int64(s, 12, e.units_start);
+      sql::bind_text_static(s, 13, e.note);
+      return step(stmts_->insert_episode, "cannot record the episode start");
+    }
+    case Command::Kind::end_episode: {
+      const EpisodeEnd& e = command.episode_end;
+      sqlite3_stmt* s = stmts_->end_episode.get();
+      sql::bind_text_static(s, 1, command.utc);
+      sqlite3_bind_int64(s, 2, static_cast<sqlite3_int64>(e.end_tick));
+      sqlite3_bind_int64(s, 3, e.end_t.count());
+      sql::bind_text_static(s, 4, e.outcome);
+      sql::bind_text_static(s, 5, e.reason);
+      sql::bind_text_static(s, 6, e.note);
+      sql::bind_text_static(s, 7, e.note);
+      sql::bind_text_static(s, 8, e.note);
+      sqlite3_bind_int(s, 9, e.discarded ? 1 : 0);
+      sqlite3_bind_int64(s, 10, e.units_end);
+      sqlite3_bind_int64(s, 11, command.id);
+      return step(stmts_->end_episode, "cannot record the episode end");
     }
   }
   return {};

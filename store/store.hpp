@@ -38,6 +38,7 @@
 
 #include "common/clock.hpp"
 #include "common/result.hpp"
+#include "hal/robot.hpp"
 #include "store/sample.hpp"
 #include "store/sqlite.hpp"
 
@@ -99,6 +100,32 @@ struct ModelRecord {
   std::optional<SessionId> session_id;  ///< session during which it was saved, if any
 };
 
+/// Row id of an episode in the episodes table (schema 4).
+using EpisodeId = std::int64_t;
+
+/// What an episode records when it starts (episodes table, SCHEMA.md).
+struct EpisodeStart {
+  std::string kind;            ///< "demonstration", "trial", "correction" or "reset"
+  std::optional<EpisodeId> parent;  ///< correction: the trial it took over
+  std::string operator_name;   ///< who started it ('' = unknown)
+  std::string note;            ///< free text given at the start
+  std::uint64_t start_tick = 0;  ///< first control tick of the episode
+  common::Duration start_t{0};   ///< [ns] control-clock time of that tick
+  std::optional<hal::Pose2D> start_pose;  ///< the daemon's odometry at the start
+  std::uint32_t units_start = 0;  ///< network size at the start
+};
+
+/// What an episode records when it ends.
+struct EpisodeEnd {
+  std::uint64_t end_tick = 0;  ///< last control tick of the episode
+  common::Duration end_t{0};   ///< [ns] control-clock time of that tick
+  std::string outcome;         ///< "success", "failure" or "aborted"
+  std::string reason;          ///< why, in a word or two ("takeover", "estop", "operator")
+  std::string note;            ///< free text given at the end
+  bool discarded = false;      ///< what it taught was undone; retraining skips its samples
+  std::uint32_t units_end = 0;  ///< network size after it (after the undo, when discarded)
+};
+
 /// Counters, all monotonic since open; readable from any thread.
 struct StoreStats {
   std::uint64_t offered = 0;         ///< samples accepted by offer()
@@ -148,6 +175,12 @@ class Store final : public SampleSink {
   /// loop (mode changes, emergency stops). False (counted) when the queue is full.
   bool log_event(Event event) noexcept;
 
+  /// Queues an episode's row (stamped with the open session, if any);
+  /// returns its id at once. Samples offered with this id belong to it.
+  common::Result<EpisodeId> begin_episode(EpisodeStart episode);
+  /// Queues the end of an episode begun here.
+  common::Result<void> end_episode(EpisodeId id, EpisodeEnd end);
+
   /// Queues a model snapshot; returns its id at once.
   common::Result<ModelId> save_model(ModelRecord model);
 
@@ -170,7 +203,7 @@ class Store final : public SampleSink {
   // One queued write other than a sample (a plain struct: commands are rare,
   // and it avoids GCC 12's false maybe-uninitialized on std::variant).
   struct Command {
-    enum class Kind : std::uint8_t { begin_session, end_session, event, model } kind = Kind::event;
+    enum class Kind : std::uint8_t { begin_session, end_session, event, model, begin_episode, end_episode } kind = Kind::event;
     std::int64_t id = 0;                 // session (begin/end) or model id
     std::string utc;                     // wall-clock stamp of the call
     common::Duration t{0};               // end time (end_session)
@@ -178,6 +211,8 @@ class Store final : public SampleSink {
     std::optional<SessionId> event_session;  // event: the session open at the call
     Event event;                         // event
     ModelRecord model;                   // model
+    EpisodeStart episode_start;          // begin_episode (id = episode, event_session = its session)
+    EpisodeEnd episode_end;              // end_episode (id = episode)
   };
   struct Statements;
 
@@ -238,6 +273,7 @@ class Store final : public SampleSink {
   std::optional<common::Error> last_error_;
   SessionId next_session_id_ = 1;
   ModelId next_model_id_ = 1;
+  EpisodeId next_episode_id_ = 1;
 
   // Writer-thread state.
   bool in_txn_ = false;

@@ -116,6 +116,53 @@ TEST(Retrain, RecordedParametersGiveTheOnlineNetworkBitForBit) {
   EXPECT_EQ(r->model.normalization, online.normalization);
 }
 
+// Issue 29: a demonstration ended as discarded put the online network back
+// to its state at the episode's start; its samples stay in the file, marked
+// with the episode, and retraining skips them, so it still gives the online
+// network bit for bit.
+TEST(Retrain, SamplesOfADiscardedEpisodeAreSkipped) {
+  TempDir dir;
+  const std::string path = dir.file("discard.db");
+  learn::Model online = fresh_model(learn::RanParams::paper(), false);
+  store::SessionId id = 0;
+  {
+    auto opened = store::Store::open(path);
+    ASSERT_TRUE(opened.ok());
+    store::Store& store = **opened;
+    store::SessionStart info;
+    info.learner_json = *learn::model_to_string(online);
+    auto sid = store.start_session(info);
+    ASSERT_TRUE(sid.ok());
+    id = *sid;
+    std::optional<learn::Model> at_start;
+    store::EpisodeId episode = 0;
+    for (std::uint64_t tick = 0; tick < 3000; ++tick) {
+      if (tick == 1000) {
+        at_start = online;
+        auto e = store.begin_episode({"demonstration", std::nullopt, "ana", "", tick, make_sample(tick).frame.t, std::nullopt, 0});
+        ASSERT_TRUE(e.ok());
+        episode = *e;
+      }
+      if (tick == 2000) {
+        online = *at_start;  // the discard
+        ASSERT_TRUE(store.end_episode(episode, {tick - 1, make_sample(tick - 1).frame.t, "aborted", "operator", "", true, 0}).ok());
+        episode = 0;
+      }
+      store::Sample s = make_sample(tick);
+      s.episode = episode;
+      if (s.learning) learn_online(online, s);
+      s.units = static_cast<std::uint32_t>(online.network.units());
+      while (!store.offer(s)) std::this_thread::yield();
+    }
+    ASSERT_TRUE(store.flush().ok());
+  }
+  ASSERT_GT(online.network.units(), 3u);
+  auto r = store::retrain(path, {{id}, std::nullopt, false});
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->observations, 1000u);  // 2000 learning ticks kept, every other one learns
+  expect_bit_identical(r->model.network, online.network);
+}
+
 TEST(Retrain, TwoSessionsContinueOneNetworkAndResetsAreHonoured) {
   TempDir dir;
   const std::string path = dir.file("two.db");

@@ -137,7 +137,7 @@ TEST(Schema, MigratedFileStoresTheOdometryOfNewSamples) {
     ASSERT_TRUE((*s)->offer(with_pose));
     ASSERT_TRUE((*s)->flush().ok());
   }
-  EXPECT_EQ(query(path, "PRAGMA user_version"), 3);
+  EXPECT_EQ(query(path, "PRAGMA user_version"), store::schema::kCurrentVersion);
   EXPECT_EQ(query(path, "SELECT COUNT(*) FROM samples WHERE pose_x_m IS NOT NULL"), 1);
   auto r = store::Reader::open(path);
   ASSERT_TRUE(r.ok());
@@ -147,6 +147,64 @@ TEST(Schema, MigratedFileStoresTheOdometryOfNewSamples) {
   auto more = cursor->next(got);
   ASSERT_TRUE(more.ok() && *more);
   EXPECT_EQ(store_test::sample_difference(got, with_pose), "");
+}
+
+// Schema 4 (issue 29): a migrated file gets the episodes table; old samples
+// belong to no episode, new ones name theirs, and an episode's row reads back
+// with its start, end and outcome.
+TEST(Schema, MigratedFileRecordsEpisodes) {
+  TempDir dir;
+  const std::string path = dir.file("v1episodes.db");
+  {
+    auto db = store::sql::Connection::open(path, store::sql::OpenMode::read_write_create, 100);
+    ASSERT_TRUE(db.ok());
+    ASSERT_TRUE(store::schema::create_version_1(*db).ok());
+  }
+  store::EpisodeId episode = 0;
+  {
+    auto s = store::Store::open(path);
+    ASSERT_TRUE(s.ok()) << s.error().message;
+    ASSERT_TRUE((*s)->start_session({}).ok());
+    ASSERT_TRUE((*s)->offer(store_test::make_sample(1)));
+    auto e = (*s)->begin_episode({"trial", std::nullopt, "ana", "from the door", 2, std::chrono::milliseconds(20),
+                                  hal::Pose2D{1.5, -0.5, 0.25}, 3});
+    ASSERT_TRUE(e.ok()) << e.error().message;
+    episode = *e;
+    store::Sample in = store_test::make_sample(2);
+    in.episode = episode;
+    ASSERT_TRUE((*s)->offer(in));
+    ASSERT_TRUE((*s)->end_episode(episode, {2, std::chrono::milliseconds(20), "failure", "takeover", "hit the chair", false, 4}).ok());
+    ASSERT_TRUE((*s)->flush().ok());
+  }
+  EXPECT_EQ(query(path, "PRAGMA user_version"), 4);
+  EXPECT_EQ(query(path, "SELECT COUNT(*) FROM samples WHERE episode_id IS NULL"), 1);
+  EXPECT_EQ(query(path, "SELECT COUNT(*) FROM samples WHERE episode_id = " + std::to_string(episode)), 1);
+  auto r = store::Reader::open(path);
+  ASSERT_TRUE(r.ok());
+  auto rows = r->episodes(1);
+  ASSERT_TRUE(rows.ok()) << rows.error().message;
+  ASSERT_EQ(rows->size(), 1u);
+  const store::EpisodeRow& row = rows->front();
+  EXPECT_EQ(row.kind, "trial");
+  EXPECT_EQ(row.operator_name, "ana");
+  EXPECT_EQ(row.start_tick, 2u);
+  EXPECT_EQ(row.end_tick, std::optional<std::uint64_t>(2));
+  ASSERT_TRUE(row.start_pose.has_value());
+  EXPECT_DOUBLE_EQ(row.start_pose->x_m, 1.5);
+  EXPECT_DOUBLE_EQ(row.start_pose->heading_rad, 0.25);
+  EXPECT_EQ(row.outcome, "failure");
+  EXPECT_EQ(row.reason, "takeover");
+  EXPECT_EQ(row.note, "from the door; hit the chair");
+  EXPECT_EQ(row.units_start, 3u);
+  EXPECT_EQ(row.units_end, std::optional<std::uint32_t>(4));
+  EXPECT_FALSE(row.discarded);
+  auto cursor = r->samples(1);
+  ASSERT_TRUE(cursor.ok());
+  store::Sample got;
+  ASSERT_TRUE(cursor->next(got).ok());
+  EXPECT_EQ(got.episode, 0);
+  ASSERT_TRUE(cursor->next(got).ok());
+  EXPECT_EQ(got.episode, episode);
 }
 
 TEST(Schema, RefusesAFileOfANewerVersion) {
