@@ -45,7 +45,7 @@ struct ServerConfig {
   /// max_unauthenticated or more are unfinished (a flood).
   double handshake_timeout_busy_s = 2.0;
   bool allow_takeover = true;              ///< hello.takeover may take the lease
-  bool monitor_may_estop = false;          ///< monitors may send estop
+  bool monitor_may_estop = true;           ///< monitors may send estop (PROTOCOL.md section 4: a stop only ever stops)
   std::size_t send_buffer_bytes = 65536;   ///< SO_SNDBUF of each client socket [bytes]; 0 = kernel default (autotuned)
 };
 

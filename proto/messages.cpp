@@ -360,6 +360,10 @@ Json to_json(const Telemetry& t) {
     j["replay"] = Json{{"session", r.session}, {"tick", r.tick},     {"t", r.t_s},          {"mode", r.mode},
                        {"rate", r.rate},       {"played", r.played}, {"samples", r.samples}};
   }
+  if (t.episode) {
+    const EpisodeInfo& e = *t.episode;
+    j["episode"] = Json{{"id", e.id}, {"kind", e.kind}, {"parent", opt_json(e.parent)}, {"start_tick", e.start_tick}};
+  }
   j["dropped"] = t.dropped;
   return j;
 }
@@ -457,6 +461,21 @@ common::Result<Telemetry> telemetry_from_json(const Json& j) {
     info.samples = *samples;
     t.replay = std::move(info);
   }
+  if (has(j, "episode")) {
+    constexpr std::string_view em = "telemetry.episode";
+    COMMON_TRY_VAR(ep, get_object(j, "episode", m));
+    const Json& e = **ep;
+    EpisodeInfo info;
+    COMMON_TRY_VAR(id, get_uint(e, "id", kMaxJsonInteger, em));
+    info.id = *id;
+    COMMON_TRY_VAR(kind, get_string(e, "kind", 24, em));
+    info.kind = std::move(*kind);
+    COMMON_TRY_VAR(parent, get_opt_uint(e, "parent", em));
+    info.parent = *parent;
+    COMMON_TRY_VAR(start, get_uint(e, "start_tick", kMaxJsonInteger, em));
+    info.start_tick = *start;
+    t.episode = std::move(info);
+  }
   if (has(j, "dropped")) {
     COMMON_TRY_VAR(d, get_uint(j, "dropped", kMaxJsonInteger, m));
     t.dropped = *d;
@@ -487,6 +506,15 @@ Json to_json(const ShutdownEvent& e) { return make_event(ShutdownEvent::kName, J
 
 Json to_json(const ReplayEndEvent& e) {
   return make_event(ReplayEndEvent::kName, Json{{"session", e.session}, {"played", e.played}, {"reason", e.reason}});
+}
+
+Json to_json(const EpisodeEvent& e) {
+  return make_event(EpisodeEvent::kName,
+                    Json{{"action", e.action},       {"id", e.id},
+                         {"kind", e.kind},           {"parent", opt_json(e.parent)},
+                         {"start_tick", e.start_tick}, {"end_tick", opt_json(e.end_tick)},
+                         {"outcome", opt_json(e.outcome)}, {"reason", e.reason},
+                         {"discarded", e.discarded}, {"units", e.units}});
 }
 
 Json to_json(const StoreFaultEvent& e) { return make_event(StoreFaultEvent::kName, Json{{"message", e.message}}); }
@@ -547,6 +575,31 @@ common::Result<ServerEvent> event_from_json(const Json& j) {
     return ServerEvent{StoreFaultEvent{std::move(*message)}};
   }
   if (m == StoreOkEvent::kName) return ServerEvent{StoreOkEvent{}};
+  if (m == EpisodeEvent::kName) {
+    EpisodeEvent e;
+    COMMON_TRY_VAR(action, get_string(j, "action", 16, m));
+    if (*action != "start" && *action != "end") return common::fail(std::string(code::bad_field), "episode.action: '" + *action + "' (start or end)");
+    e.action = std::move(*action);
+    COMMON_TRY_VAR(id, get_uint(j, "id", kMaxJsonInteger, m));
+    e.id = *id;
+    COMMON_TRY_VAR(kind, get_string(j, "kind", 24, m));
+    e.kind = std::move(*kind);
+    COMMON_TRY_VAR(parent, get_opt_uint(j, "parent", m));
+    e.parent = *parent;
+    COMMON_TRY_VAR(start, get_uint(j, "start_tick", kMaxJsonInteger, m));
+    e.start_tick = *start;
+    COMMON_TRY_VAR(end, get_opt_uint(j, "end_tick", m));
+    e.end_tick = *end;
+    COMMON_TRY_VAR(outcome, get_opt_text(j, "outcome", m));
+    e.outcome = std::move(*outcome);
+    COMMON_TRY_VAR(reason, get_text(j, "reason", m));
+    e.reason = std::move(*reason);
+    COMMON_TRY_VAR(discarded, get_bool(j, "discarded", m));
+    e.discarded = *discarded;
+    COMMON_TRY_VAR(units, get_uint(j, "units", 0xffffffffu, m));
+    e.units = static_cast<std::uint32_t>(*units);
+    return ServerEvent{std::move(e)};
+  }
   return common::fail(std::string(code::unknown_type), "event.event: no event '" + m + "' in PROTOCOL.md section 9");
 }
 

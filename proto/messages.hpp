@@ -154,6 +154,15 @@ struct ReplayInfo {
   friend bool operator==(const ReplayInfo&, const ReplayInfo&) = default;
 };
 
+/// The `episode` object of telemetry while an episode is open (section 7.7).
+struct EpisodeInfo {
+  std::uint64_t id = 0;
+  std::string kind;                     ///< demonstration, trial, correction, reset
+  std::optional<std::uint64_t> parent;  ///< correction: the trial it took over
+  std::uint64_t start_tick = 0;
+  friend bool operator==(const EpisodeInfo&, const EpisodeInfo&) = default;
+};
+
 /// One `telemetry` message.
 struct Telemetry {
   double t_s = 0.0;                      ///< [s] control-clock time of the tick (wire key "t")
@@ -189,6 +198,7 @@ struct Telemetry {
   bool has_store = false;
   std::optional<std::uint64_t> session_id;  ///< wire key "session": the open recording session
   std::optional<ReplayInfo> replay;      ///< present only while a logged session is shown
+  std::optional<EpisodeInfo> episode;    ///< present only while an episode is open
   std::uint64_t dropped = 0;             ///< telemetry this client lost
   friend bool operator==(const Telemetry&, const Telemetry&) = default;
 };
@@ -273,8 +283,24 @@ struct StoreOkEvent {
 };
 
 /// Any event a server sends.
+/// An episode started or ended (PROTOCOL.md sections 7.7 and 9), to every client.
+struct EpisodeEvent {
+  static constexpr std::string_view kName = "episode";
+  std::string action;                     ///< "start" or "end"
+  std::uint64_t id = 0;                   ///< episode id
+  std::string kind;                       ///< demonstration, trial, correction, reset
+  std::optional<std::uint64_t> parent;    ///< correction: the trial it took over
+  std::uint64_t start_tick = 0;           ///< first tick
+  std::optional<std::uint64_t> end_tick;  ///< last tick ("end" only)
+  std::optional<std::string> outcome;     ///< success, failure, aborted ("end" only)
+  std::string reason;                     ///< why it ended ('' at "start")
+  bool discarded = false;                 ///< its learning was undone
+  std::uint32_t units = 0;                ///< network size at that moment
+  friend bool operator==(const EpisodeEvent&, const EpisodeEvent&) = default;
+};
+
 using ServerEvent = std::variant<ModeEvent, LeaseEvent, LeaseLostEvent, FaultEvent, DeadmanEvent, ShutdownEvent,
-                                 ReplayEndEvent, StoreFaultEvent, StoreOkEvent>;
+                                 ReplayEndEvent, StoreFaultEvent, StoreOkEvent, EpisodeEvent>;
 
 /// The wire name ("event" field) of the event held.
 [[nodiscard]] std::string_view event_name(const ServerEvent& e) noexcept;
@@ -285,6 +311,7 @@ using ServerEvent = std::variant<ModeEvent, LeaseEvent, LeaseLostEvent, FaultEve
 [[nodiscard]] Json to_json(const DeadmanEvent& e);
 [[nodiscard]] Json to_json(const ShutdownEvent& e);
 [[nodiscard]] Json to_json(const ReplayEndEvent& e);
+[[nodiscard]] Json to_json(const EpisodeEvent& e);
 [[nodiscard]] Json to_json(const StoreFaultEvent& e);
 [[nodiscard]] Json to_json(const StoreOkEvent& e);
 /// Encodes whichever event is held.

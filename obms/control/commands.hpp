@@ -13,6 +13,7 @@
 #include <variant>
 #include <vector>
 
+#include "obms/control/episodes.hpp"
 #include "store/retrain.hpp"
 
 namespace obms {
@@ -75,10 +76,27 @@ struct RetrainCmd {
   bool load = false; ///< load the result when done (idle only)
 };
 
+/// episode_start: a demonstration, trial or reset begins (section 7.7).
+struct EpisodeStartCmd {
+  static constexpr const char* kType = "episode_start";
+  EpisodeKind kind = EpisodeKind::demonstration;
+  std::string note;
+  std::string operator_name;  ///< the client's hello name
+};
+/// episode_end: the open episode ends with an outcome.
+struct EpisodeEndCmd {
+  static constexpr const char* kType = "episode_end";
+  EpisodeOutcome outcome = EpisodeOutcome::success;
+  std::string reason;  ///< '' = "operator"
+  std::string note;
+  bool discard = false;  ///< undo what it taught (demonstration, correction)
+};
+
 /// Every request the control thread executes.
 using Command = std::variant<SetModeCmd, SetLearningCmd, EstopCmd, ResetCmd, ModelInfoCmd, ModelSaveCmd, ModelLoadCmd,
                              ModelResetCmd, ModelConsolidateCmd, LockstepCmd, OdometryResetCmd, SimPlaceCmd, SimNoiseCmd, SimReseedCmd,
-                             SessionStartCmd, SessionStopCmd, SessionListCmd, ReplayCmd, ReplayStopCmd, RetrainCmd>;
+                             SessionStartCmd, SessionStopCmd, SessionListCmd, ReplayCmd, ReplayStopCmd, RetrainCmd,
+                             EpisodeStartCmd, EpisodeEndCmd>;
 
 /// The wire name of a command (its request type).
 [[nodiscard]] inline const char* command_name(const Command& c) noexcept {

@@ -330,6 +330,18 @@ StoreHealthChange Recording::check_health() noexcept {
   return StoreHealthChange::none;
 }
 
+common::Result<store::EpisodeId> Recording::episode_begun(store::EpisodeStart episode) {
+  return store_.begin_episode(std::move(episode));
+}
+
+void Recording::episode_ended(store::EpisodeId id, store::EpisodeEnd end) noexcept {
+  try {
+    if (auto r = store_.end_episode(id, std::move(end)); !r) spdlog::error("store: {}", r.error().message);
+  } catch (const std::exception& e) {
+    spdlog::error("store: cannot record the end of episode {}: {}", id, e.what());
+  }
+}
+
 StoreStatus Recording::status() const {
   const store::StoreStats st = store_.stats();
   const auto err = store_.last_error();

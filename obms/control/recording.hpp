@@ -59,6 +59,11 @@ class Recording {
   void model_replaced(const ControlView& view, const Snapshot& snap);
   /// The worker opened a session (session_start, or the start-up one).
   [[nodiscard]] Answer session_opened(const ControlView& view, SessionOpened& c, Snapshot& snap);
+  /// An episode begins (obms/control/supervisor_episodes.cpp): its row is
+  /// queued and its id returned (the store numbers episodes over the file).
+  [[nodiscard]] common::Result<store::EpisodeId> episode_begun(store::EpisodeStart episode);
+  /// The episode ends (or was discarded).
+  void episode_ended(store::EpisodeId id, store::EpisodeEnd end) noexcept;
   /// The store's state for status.store (any thread).
   [[nodiscard]] StoreStatus status() const;
 

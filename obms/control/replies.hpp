@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "common/result.hpp"
+#include "obms/control/episodes.hpp"
 #include "proto/errors.hpp"
 #include "store/reader.hpp"
 
@@ -182,11 +183,18 @@ struct RetrainResult {
   bool loaded = false;  ///< "retrain ... load": the daemon now runs it
 };
 
+/// episode_start, episode_end: the episode (started, or ended) and the
+/// counts after it. A takeover's trial comes with the correction it began.
+struct EpisodeResult {
+  EpisodeRecord episode;
+  EpisodeCounts counts;
+};
+
 /// Every answer to a request: an error or the result of its type.
 using Answer = std::variant<ReplyError, ModeResult, LearningResult, ModelResult, ModelSavedResult, ConsolidatedResult,
                             LockstepResult, PoseResult, NoiseResult, SeedResult, SessionStartedResult,
                             SessionStoppedResult, SessionListResult, ReplayStartedResult, ReplayStoppedResult,
-                            RetrainResult>;
+                            RetrainResult, EpisodeResult>;
 
 [[nodiscard]] inline bool is_error(const Answer& a) noexcept { return std::holds_alternative<ReplyError>(a); }
 

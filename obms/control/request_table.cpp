@@ -6,7 +6,7 @@ namespace obms {
 
 namespace {
 
-constexpr std::array<RequestRule, 28> kRequests{{
+constexpr std::array<RequestRule, 30> kRequests{{
     {"ping", Access::anyone, Answerer::io, false},
     {"status", Access::anyone, Answerer::io, false},
     {"subscribe", Access::anyone, Answerer::io, false},
@@ -33,6 +33,8 @@ constexpr std::array<RequestRule, 28> kRequests{{
     {"replay", Access::holder, Answerer::worker, false},
     {"replay_stop", Access::holder, Answerer::control, false},
     {"retrain", Access::holder, Answerer::worker, false},
+    {"episode_start", Access::holder, Answerer::control, false},
+    {"episode_end", Access::holder, Answerer::control, false},
     {"hello", Access::anyone, Answerer::io, false},  // handshake only: refused once ready
     {"auth", Access::anyone, Answerer::io, false},   // handshake only: refused once ready
 }};

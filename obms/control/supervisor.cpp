@@ -215,6 +215,17 @@ void Supervisor::tick() noexcept {
     // A run's first frame is what a compass measured from the start is
     // measured from (Learner::begin_run), whatever the mode then does with it.
     if (rs == hal::Status::ok && mode.moves()) learner_.run_frame(frame_);
+    if (episode_ && episode_->kind == EpisodeKind::trial && op_cmd &&
+        (std::abs(op_cmd->left_rad_s) > config_.safety.neutral_rad_s ||
+         std::abs(op_cmd->right_rad_s) > config_.safety.neutral_rad_s)) {
+      // A drive overriding the network during a trial is a takeover: this
+      // tick is the correction's first, and learned (learning_ is read below).
+      try {
+        if (auto k = take_over_trial(); !k) spdlog::error("takeover: {}", k.error().message);
+      } catch (const std::exception& e) {
+        spdlog::error("takeover: {}", e.what());
+      }
+    }
     TickContext ctx{frame_, robot_.description(), common::to_seconds(now), period_s_, op_cmd, learning_, learner_,
                     &teaching_, now};
     mode.step(ctx, out);
@@ -263,6 +274,7 @@ void Supervisor::tick() noexcept {
     stop_for_store_fault();
   }
   board_.publish(snapshot_);
+  send_pending_events();
   record_sample(out, op_cmd, cmd);
 }
 
@@ -328,6 +340,7 @@ void Supervisor::record_sample(const StepResult& out, const std::optional<hal::W
   sample_.wheel_cmd = cmd;
   sample_.learner_out_rad_s = out.learner_out;
   sample_.units = static_cast<std::uint32_t>(learner_.units());  // live, also during a replay
+  sample_.episode = snapshot_.episode.id;
   (void)sink_->offer(sample_);
 }
 
@@ -356,6 +369,9 @@ void Supervisor::process_requests() {
   }
   refresh_snapshot_state();
   board_.publish(snapshot_);
+  // Episode events before the replies: a client reading the reply to its
+  // episode_start has already had the event.
+  send_pending_events();
   for (auto& reply : replies_) board_.push_reply(std::move(reply));
 }
 

@@ -117,6 +117,26 @@ class Supervisor {
   Outcome run(const SimPlaceCmd& c);
   Outcome run(const SimNoiseCmd& c);
   Outcome run(const SimReseedCmd& c);
+  // obms/control/supervisor_episodes.cpp: the episodes' rules.
+  Outcome run(const EpisodeStartCmd& c);
+  Outcome run(const EpisodeEndCmd& c);
+  /// What the open episode forbids of `c` (set_mode to another kind's mode,
+  /// set_learning against the kind, model_reset/model_load); none = allowed.
+  [[nodiscard]] std::optional<ReplyError> episode_forbids(const Command& c) const;
+  /// Opens an episode from the next tick on (its learner snapshot when it learns).
+  [[nodiscard]] common::Result<EpisodeRecord> open_episode(EpisodeKind kind, std::optional<std::int64_t> parent,
+                                                           std::string note, std::string operator_name);
+  /// Closes the open episode at the last tick; `discard` puts the network
+  /// back to the episode's start first.
+  [[nodiscard]] common::Result<EpisodeRecord> close_episode(EpisodeOutcome outcome, std::string reason,
+                                                            const std::string& note, bool discard);
+  /// The operator took over the open trial (set_mode teleop, or a drive
+  /// command overriding the network): the trial ends failed, a correction
+  /// with learning on begins. The correction, or an error from the store.
+  [[nodiscard]] common::Result<EpisodeRecord> take_over_trial();
+  /// The event announcing an episode's start or end, sent after the next publish.
+  void announce_episode(const EpisodeRecord& e, bool ended);
+  void send_pending_events();
   void complete(Completion& c);
   /// What the Recording may read of this thread's state (recording.hpp).
   [[nodiscard]] ControlView recording_view() const { return ControlView{learner_, clock_.now()}; }
@@ -178,6 +198,13 @@ class Supervisor {
   const Mode* tick_mode_ = nullptr;     ///< the mode that ran the last tick (its perturbation may be held)
   Recording* recording_ = nullptr;
   ReplayMode* replay_ = nullptr;
+  // The open episode (snapshot_.episode shows it): its record so far, and
+  // the network at its start when it learns (the state a discard returns to).
+  std::optional<EpisodeRecord> episode_;
+  std::optional<learn::Model> episode_start_model_;
+  std::string episode_operator_;
+  std::int64_t next_local_episode_ = 1;  ///< episode ids without a database
+  std::vector<proto::ServerEvent> pending_events_;  ///< episode events, sent after publish
   std::unique_ptr<Worker> worker_;  // last: joined first, before what its completions refer to
 };
 

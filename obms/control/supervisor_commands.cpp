@@ -52,6 +52,7 @@ Outcome Supervisor::execute(const LoopRequest& r, bool is_holder) {
   if (std::holds_alternative<ModelInfoCmd>(r.command)) return ok(model_object());
   if (const auto* e = std::get_if<EstopCmd>(&r.command)) return run(*e, r, is_holder);
   if (!is_holder) return fail(Code::forbidden, type + " needs the operator lease (it was lost or taken over)");
+  if (auto no = episode_forbids(r.command)) return Answer{std::move(*no)};
   return std::visit(Overloaded{
                         [&](const ModelSaveCmd& c) { return run(c, r); },
                         [&](const ModelLoadCmd& c) { return run(c, r); },
@@ -105,6 +106,10 @@ Outcome Supervisor::run(const SetModeCmd& c) {
     // frame. Teleop <-> autonomous (a correction) continues the run.
     if (next->moves() && !machine_.active().moves()) learner_.begin_run();
     machine_.switch_to(*next, ModeReason::request);
+  }
+  if (episode_ && episode_->kind == EpisodeKind::trial && c.mode == "teleop") {
+    // The operator took the trial over: the rest of it is a correction.
+    if (auto k = take_over_trial(); !k) spdlog::error("takeover: {}", k.error().message);
   }
   return ok(ModeResult{std::string(machine_.name()), previous});
 }

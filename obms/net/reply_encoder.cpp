@@ -3,6 +3,7 @@
 #include "common/overloaded.hpp"
 #include "obms/learner.hpp"  // compass_reference_json
 
+#include <cmath>
 #include <utility>
 #include <vector>
 
@@ -91,6 +92,39 @@ Json store_status_json(const StoreStatus& s) {
               {"write_failed", s.write_failed}};
 }
 
+Json episode_json(const EpisodeRecord& e) {
+  Json pose = nullptr;
+  if (e.start_pose) {
+    pose = Json{{"x", e.start_pose->x_m}, {"y", e.start_pose->y_m}, {"heading_deg", e.start_pose->heading_rad * 180.0 / M_PI}};
+  }
+  return Json{{"id", e.id},
+              {"kind", to_string(e.kind)},
+              {"parent", or_null(e.parent)},
+              {"start_tick", e.start_tick},
+              {"end_tick", or_null(e.end_tick)},
+              {"start_pose", std::move(pose)},
+              {"units_start", e.units_start},
+              {"units_end", e.end_tick ? Json(e.units_end) : Json(nullptr)},
+              {"outcome", e.outcome ? Json(to_string(*e.outcome)) : Json(nullptr)},
+              {"reason", e.reason},
+              {"note", e.note},
+              {"discarded", e.discarded}};
+}
+
+Json episode_counts_json(const EpisodeCounts& c) {
+  return Json{{"demonstrations", c.demonstrations}, {"discarded", c.discarded}, {"trials", c.trials},
+              {"successes", c.successes},           {"takeovers", c.takeovers}, {"corrections", c.corrections},
+              {"resets", c.resets}};
+}
+
+Json open_episode_json(const OpenEpisode& e) {
+  if (e.id == 0) return nullptr;
+  return Json{{"id", e.id},
+              {"kind", to_string(e.kind)},
+              {"parent", e.parent != 0 ? Json(e.parent) : Json(nullptr)},
+              {"start_tick", e.start_tick}};
+}
+
 Json model_json(const ModelSummary& m, const ReplyContext& ctx) {
   return Json{{"units", m.units},
               {"inputs", m.inputs},
@@ -138,6 +172,9 @@ Json result_json(const Answer& a, const ReplyContext& ctx) {
             return Json{{"path", r.path},         {"model_id", r.model_id},         {"units", r.units},
                         {"observations", r.observations}, {"skipped", r.skipped}, {"trained_on", r.trained_on},
                         {"loaded", r.loaded}};
+          },
+          [](const EpisodeResult& r) {
+            return Json{{"episode", episode_json(r.episode)}, {"counts", episode_counts_json(r.counts)}};
           },
       },
       a);

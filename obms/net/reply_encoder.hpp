@@ -35,6 +35,12 @@ struct ReplyContext {
 
 /// status.store.
 [[nodiscard]] proto::Json store_status_json(const StoreStatus& s);
+/// An episode (episode_start/episode_end results; PROTOCOL.md section 7.7).
+[[nodiscard]] proto::Json episode_json(const EpisodeRecord& e);
+/// The episode counts (status.episodes and the episode results' `counts`).
+[[nodiscard]] proto::Json episode_counts_json(const EpisodeCounts& c);
+/// status.episode: the open episode, or null.
+[[nodiscard]] proto::Json open_episode_json(const OpenEpisode& e);
 
 /// The model object: model_info's result, status.model and the model requests' replies.
 [[nodiscard]] proto::Json model_json(const ModelSummary& m, const ReplyContext& ctx);

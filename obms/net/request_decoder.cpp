@@ -172,6 +172,45 @@ Result<Command> decode_retrain(const Json& b) {
   return Command{std::move(c)};
 }
 
+Result<Command> decode_episode_start(const Json& b, const DecodeContext& ctx) {
+  EpisodeStartCmd c;
+  c.operator_name = ctx.client_name;
+  COMMON_TRY_VAR(kind, proto::get_string(b, "kind", 24, "episode_start"));
+  const auto k = startable_kind(*kind);
+  if (!k) {
+    return common::Error{"bad_field", "episode_start.kind: '" + *kind +
+                                          "' (demonstration, trial or reset; a correction begins when the operator "
+                                          "takes over a trial)"};
+  }
+  c.kind = *k;
+  if (proto::has(b, "note")) {
+    COMMON_TRY_VAR(n, proto::get_text(b, "note", 1024, "episode_start"));
+    c.note = *n;
+  }
+  return Command{std::move(c)};
+}
+
+Result<Command> decode_episode_end(const Json& b) {
+  EpisodeEndCmd c;
+  COMMON_TRY_VAR(outcome, proto::get_string(b, "outcome", 16, "episode_end"));
+  const auto o = outcome_of(*outcome);
+  if (!o) return common::Error{"bad_field", "episode_end.outcome: '" + *outcome + "' (success, failure or aborted)"};
+  c.outcome = *o;
+  if (proto::has(b, "reason")) {
+    COMMON_TRY_VAR(r, proto::get_text(b, "reason", 64, "episode_end"));
+    c.reason = *r;
+  }
+  if (proto::has(b, "note")) {
+    COMMON_TRY_VAR(n, proto::get_text(b, "note", 1024, "episode_end"));
+    c.note = *n;
+  }
+  if (proto::has(b, "discard")) {
+    COMMON_TRY_VAR(d, proto::get_bool(b, "discard", "episode_end"));
+    c.discard = *d;
+  }
+  return Command{std::move(c)};
+}
+
 Result<std::optional<double>> decode_sent_ms(const Json& b, std::string_view type) {
   if (!proto::has(b, "sent_ms")) return std::optional<double>{};  // optional: older clients do not stamp
   COMMON_TRY_VAR(v, proto::get_number(b, "sent_ms", 0.0, static_cast<double>(proto::kMaxJsonInteger), type));
@@ -266,6 +305,8 @@ Result<Command> decode_command(std::string_view t, const Json& b, const DecodeCo
   if (t == "replay") return decode_replay(b);
   if (t == "replay_stop") return Command{ReplayStopCmd{}};
   if (t == "retrain") return decode_retrain(b);
+  if (t == "episode_start") return decode_episode_start(b, ctx);
+  if (t == "episode_end") return decode_episode_end(b);
   return common::Error{"unknown_type", "no request '" + std::string(t) + "' (PROTOCOL.md section 7)"};
 }
 

@@ -268,6 +268,8 @@ Json Server::status_object() const {
               // The same object as model_info's (obms/net/reply_encoder.hpp).
               {"model", model_json(model_summary(n), reply_context_)},
               {"session", n.session_id != 0 ? Json(n.session_id) : Json(nullptr)},
+              {"episode", open_episode_json(n.episode)},
+              {"episodes", episode_counts_json(n.episodes)},
               {"store", store_status_ ? store_status_json(store_status_()) : Json(nullptr)},
               {"mqtt", mqtt_ != nullptr ? mqtt_->status_json() : Json(nullptr)},
               {"loop", loop_status_ ? loop_status_() : Json(nullptr)}};

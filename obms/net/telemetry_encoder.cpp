@@ -42,6 +42,13 @@ proto::Telemetry telemetry_of(const Snapshot& snap, std::optional<proto::Operato
     tm.replay = proto::ReplayInfo{static_cast<std::uint64_t>(rp.session), rp.tick, common::to_seconds(rp.t),
                                   std::string(rp.mode.view()), rp.rate, rp.played, rp.samples};
   }
+  if (snap.episode.id != 0) {
+    const auto& e = snap.episode;
+    tm.episode = proto::EpisodeInfo{static_cast<std::uint64_t>(e.id), std::string(to_string(e.kind)),
+                                    e.parent != 0 ? std::optional<std::uint64_t>(static_cast<std::uint64_t>(e.parent))
+                                                  : std::nullopt,
+                                    e.start_tick};
+  }
   return tm;
 }
 

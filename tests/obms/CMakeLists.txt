@@ -4,7 +4,7 @@
 # here; the others in their folder. The shared fixtures (harness.hpp: a
 # supervisor on a FakeRobot; daemon_fixture.hpp: an in-process daemon) stay
 # here, used from every level.
-obms_test(test_obms_unit SOURCES control/test_supervisor.cpp control/test_safety_state.cpp net/test_watcher_feed.cpp test_config.cpp test_config_paths.cpp test_control_loop.cpp test_realtime.cpp DEPS obms_daemon obms_hal THREADED)
+obms_test(test_obms_unit SOURCES control/test_supervisor.cpp control/test_episodes.cpp control/test_safety_state.cpp net/test_watcher_feed.cpp test_config.cpp test_config_paths.cpp test_control_loop.cpp test_realtime.cpp DEPS obms_daemon obms_hal THREADED)
 obms_test(test_obms_service SOURCES test_service.cpp DEPS obms_proto SQLite::SQLite3 THREADED)
 add_dependencies(test_obms_service obms)
 # Bad links (issue 15): late commands and silent lease holders, through a TCP
