@@ -98,7 +98,7 @@ struct Snapshot {
   std::optional<hal::WheelCommand> perturbation;
   /// The teaching perturbation's settings in force ([teaching], set_learning).
   TeachingSettings teaching;
-  OpenEpisode episode;                    ///< the open episode (id 0 = none; PROTOCOL.md section 7.7)
+  OpenEpisode episode;                    ///< the open episode (id 0 = none; PROTOCOL.md section 7.2)
   EpisodeCounts episodes;                 ///< episodes ended since start
   /// A replay in progress (PROTOCOL.md section 11.2): what the shown sample was.
   struct Replay {

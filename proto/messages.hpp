@@ -154,7 +154,7 @@ struct ReplayInfo {
   friend bool operator==(const ReplayInfo&, const ReplayInfo&) = default;
 };
 
-/// The `episode` object of telemetry while an episode is open (section 7.7).
+/// The `episode` object of telemetry while an episode is open (section 7.2).
 struct EpisodeInfo {
   std::uint64_t id = 0;
   std::string kind;                     ///< demonstration, trial, correction, reset
@@ -283,7 +283,7 @@ struct StoreOkEvent {
 };
 
 /// Any event a server sends.
-/// An episode started or ended (PROTOCOL.md sections 7.7 and 9), to every client.
+/// An episode started or ended (PROTOCOL.md sections 7.2 and 9), to every client.
 struct EpisodeEvent {
   static constexpr std::string_view kName = "episode";
   std::string action;                     ///< "start" or "end"

@@ -76,7 +76,7 @@ struct RetrainCmd {
   bool load = false; ///< load the result when done (idle only)
 };
 
-/// episode_start: a demonstration, trial or reset begins (section 7.7).
+/// episode_start: a demonstration, trial or reset begins (section 7.2).
 struct EpisodeStartCmd {
   static constexpr const char* kType = "episode_start";
   EpisodeKind kind = EpisodeKind::demonstration;

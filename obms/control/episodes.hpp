@@ -1,5 +1,5 @@
 #pragma once
-// Episodes (PROTOCOL.md section 7.7, issue 29): the stretches a session is
+// Episodes (PROTOCOL.md section 7.2, issue 29): the stretches a session is
 // cut into by the paper's procedure, each with a kind that carries its rule,
 // so that an operator cannot get them wrong:
 //   demonstration  teleop,             learning on

@@ -35,7 +35,7 @@ struct ReplyContext {
 
 /// status.store.
 [[nodiscard]] proto::Json store_status_json(const StoreStatus& s);
-/// An episode (episode_start/episode_end results; PROTOCOL.md section 7.7).
+/// An episode (episode_start/episode_end results; PROTOCOL.md section 7.2).
 [[nodiscard]] proto::Json episode_json(const EpisodeRecord& e);
 /// The episode counts (status.episodes and the episode results' `counts`).
 [[nodiscard]] proto::Json episode_counts_json(const EpisodeCounts& c);

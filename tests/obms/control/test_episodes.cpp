@@ -1,4 +1,4 @@
-// Episodes (issue 29, PROTOCOL.md section 7.7) on a supervisor driven tick
+// Episodes (issue 29, PROTOCOL.md section 7.2) on a supervisor driven tick
 // by tick: each kind applies its rule (mode, learning), a takeover turns the
 // rest of a trial into a learned correction and fails the trial, and a
 // discarded demonstration leaves the network exactly as it was before it.
