@@ -221,6 +221,55 @@ class App {
     return 0;
   }
 
+  int sim_place(double x_m, double y_m, double heading_deg, bool then_reset) {
+    // In estop this lifts the simulated robot free of what it hit (the
+    // bumpers release); --reset then clears the stop in the same lease.
+    auto client = connect(Role::control);
+    const Json r = must(client->request("sim_place", Json{{"x", x_m}, {"y", y_m}, {"heading_deg", heading_deg}}));
+    std::printf("placed at x %s m, y %s m, heading %s deg\n", text_of(r.value("x", Json())).c_str(),
+                text_of(r.value("y", Json())).c_str(), text_of(r.value("heading_deg", Json())).c_str());
+    if (then_reset) {
+      const Json m = must(client->request("reset"));
+      std::printf("reset: mode %s\n", text_of(m.value("mode", Json())).c_str());
+    }
+    return 0;
+  }
+
+  static void print_episode(const Json& r) {
+    const Json e = r.value("episode", Json::object());
+    const Json n = r.value("counts", Json::object());
+    std::printf("episode %s (%s) %s at tick %s%s; demonstrations %s, discarded %s, trials %s, successes %s\n",
+                text_of(e.value("id", Json())).c_str(), text_of(e.value("kind", Json())).c_str(),
+                e.value("outcome", Json()).is_null() ? "started" : "ended",
+                text_of(e.value("end_tick", Json()).is_null() ? e.value("start_tick", Json()) : e["end_tick"]).c_str(),
+                e.value("outcome", Json()).is_null()
+                    ? ""
+                    : (": " + text_of(e["outcome"]) + (e.value("discarded", false) ? ", discarded" : "")).c_str(),
+                text_of(n.value("demonstrations", Json())).c_str(), text_of(n.value("discarded", Json())).c_str(),
+                text_of(n.value("trials", Json())).c_str(), text_of(n.value("successes", Json())).c_str());
+  }
+
+  int episode(bool start, const std::string& what, const std::string& reason, const std::string& note, bool discard,
+              bool json) {
+    auto client = connect(Role::control);
+    Json fields = Json::object();
+    if (!note.empty()) fields["note"] = note;
+    if (start) {
+      fields["kind"] = what;
+    } else {
+      fields["outcome"] = what;
+      if (!reason.empty()) fields["reason"] = reason;
+      if (discard) fields["discard"] = true;
+    }
+    const Json r = must(client->request(start ? "episode_start" : "episode_end", fields));
+    if (json) {
+      std::printf("%s\n", proto::printable_json(r).c_str());
+    } else {
+      print_episode(r);
+    }
+    return 0;
+  }
+
   static void print_model(const Json& m) {
     std::printf("units %s  inputs %s  outputs %s  observations %s  input_kind %s  name %s\n",
                 text_of(m.value("units", Json())).c_str(), text_of(m.value("inputs", Json())).c_str(),
@@ -588,6 +637,42 @@ int run(int argc, char** argv) {
   odometry_reset->add_option("--heading-deg", odo_heading_deg, "[deg] 0 along +x, counter-clockwise positive")
       ->check(CLI::Range(-1e6, 1e6));
 
+  auto* sim = cli.add_subcommand("sim", "the simulated robot (obms on the simulator only)");
+  sim->require_subcommand(1);
+  auto* sim_place = sim->add_subcommand("place", "put the robot at a pose (idle, or estop: lifts it free after a bump)");
+  double place_x_m = 0.0;
+  double place_y_m = 0.0;
+  double place_heading_deg = 0.0;
+  bool place_reset = false;
+  sim_place->add_option("--x", place_x_m, "[m] world x")->required()->check(CLI::Range(-1e6, 1e6));
+  sim_place->add_option("--y", place_y_m, "[m] world y")->required()->check(CLI::Range(-1e6, 1e6));
+  sim_place->add_option("--heading-deg", place_heading_deg, "[deg] 0 along +x, counter-clockwise positive")
+      ->check(CLI::Range(-1e6, 1e6));
+  sim_place->add_flag("--reset", place_reset, "then clear the emergency stop (rcss reset)");
+
+  auto* episode = cli.add_subcommand("episode", "episodes of the teaching procedure (PROTOCOL.md section 7.2)");
+  episode->require_subcommand(1);
+  std::string episode_what;
+  std::string episode_reason;
+  std::string episode_note;
+  bool episode_discard = false;
+  bool episode_json = false;
+  auto* episode_start = episode->add_subcommand("start", "start a demonstration, trial or reset");
+  episode_start->add_option("KIND", episode_what, "demonstration, trial or reset")
+      ->required()
+      ->check(CLI::IsMember({"demonstration", "trial", "reset"}));
+  episode_start->add_option("--note", episode_note, "a note stored with the episode");
+  episode_start->add_flag("--json", episode_json, "print the reply as JSON");
+  auto* episode_end = episode->add_subcommand("end", "end the open episode (the robot stops)");
+  episode_end->add_option("OUTCOME", episode_what, "success, failure or aborted")
+      ->required()
+      ->check(CLI::IsMember({"success", "failure", "aborted"}));
+  episode_end->add_option("--reason", episode_reason, "why, in a word (default: operator)");
+  episode_end->add_option("--note", episode_note, "a note stored with the episode");
+  episode_end->add_flag("--discard", episode_discard,
+                        "undo what it taught: the network returns to its state at the episode's start");
+  episode_end->add_flag("--json", episode_json, "print the reply as JSON");
+
   auto* session = cli.add_subcommand("session", "recorded sessions: start, stop, list (obms with a database)");
   session->require_subcommand(1);
   auto* session_start = session->add_subcommand("start", "start recording a new session (ends the open one)");
@@ -717,6 +802,11 @@ int run(int argc, char** argv) {
       return app.session(action, session_note, session_json);
     }
     if (*odometry_reset) return app.odometry_reset(odo_x_m, odo_y_m, odo_heading_deg);
+    if (*sim_place) return app.sim_place(place_x_m, place_y_m, place_heading_deg, place_reset);
+    if (*episode) {
+      return app.episode(static_cast<bool>(*episode_start), episode_what, episode_reason, episode_note, episode_discard,
+                         episode_json);
+    }
     if (*replay) return app.replay(replay_session, replay_rate);
     if (*retrain) {
       return app.retrain(retrain_sessions, retrain_preset, retrain_sets, retrain_name, retrain_load, retrain_json,

@@ -3,7 +3,7 @@
 # (retraining); obms/ and tools depend on it, and hal/ never includes it.
 # SCHEMA.md documents the file format.
 obms_library(obms_store
-  SOURCES sqlite.cpp schema.cpp codec.cpp store.cpp reader.cpp replay.cpp robot_json.cpp csv.cpp mcap_writer.cpp event_detail.cpp
+  SOURCES sqlite.cpp schema.cpp codec.cpp store.cpp reader.cpp replay.cpp robot_json.cpp csv.cpp mcap_writer.cpp event_detail.cpp episode_report.cpp
   DEPS obms_hal obms_common Boost::headers SQLite::SQLite3 spdlog::spdlog nlohmann_json::nlohmann_json Threads::Threads)
 
 # Retraining needs the learner; kept apart so obms_store itself depends only

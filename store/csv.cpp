@@ -18,7 +18,63 @@ void put_double(std::ostream& out, double v) {
   out.write(buf, r.ptr - buf);
 }
 
+void put_text(std::ostream& out, const std::string& s) {
+  out << '"';
+  for (const char c : s) {
+    if (c == '"') out << '"';
+    out << c;
+  }
+  out << '"';
+}
+
 }  // namespace
+
+common::Result<std::uint64_t> export_episodes_csv(const std::string& path, SessionId id, std::ostream& out) {
+  auto reader = Reader::open(path);
+  if (!reader) return std::move(reader).error();
+  auto info = reader->session(id);
+  if (!info) return std::move(info).error();
+  auto rows = reader->episodes(id);
+  if (!rows) return std::move(rows).error();
+  out << "id,session_id,kind,parent_id,operator,start_utc,end_utc,start_tick,end_tick,start_t_ns,end_t_ns,"
+         "start_x_m,start_y_m,start_heading_rad,units_start,units_end,outcome,reason,note,discarded\n";
+  for (const auto& e : *rows) {
+    out << e.id << ',' << id << ',';
+    put_text(out, e.kind);
+    out << ',';
+    if (e.parent_id) out << *e.parent_id;
+    out << ',';
+    put_text(out, e.operator_name);
+    out << ',';
+    put_text(out, e.start_utc);
+    out << ',';
+    if (e.end_utc) put_text(out, *e.end_utc);
+    out << ',' << e.start_tick << ',';
+    if (e.end_tick) out << *e.end_tick;
+    out << ',' << e.start_t.count() << ',';
+    if (e.end_t) out << e.end_t->count();
+    out << ',';
+    if (e.start_pose) {
+      put_double(out, e.start_pose->x_m);
+      out << ',';
+      put_double(out, e.start_pose->y_m);
+      out << ',';
+      put_double(out, e.start_pose->heading_rad);
+    } else {
+      out << ",,";
+    }
+    out << ',' << e.units_start << ',';
+    if (e.units_end) out << *e.units_end;
+    out << ',';
+    put_text(out, e.outcome);
+    out << ',';
+    put_text(out, e.reason);
+    out << ',';
+    put_text(out, e.note);
+    out << ',' << (e.discarded ? 1 : 0) << '\n';
+  }
+  return static_cast<std::uint64_t>(rows->size());
+}
 
 common::Result<std::uint64_t> export_csv(const std::string& path, SessionId id, std::ostream& out) {
   auto reader = Reader::open(path);

@@ -19,4 +19,10 @@ namespace store {
 /// session's widest sample.
 common::Result<std::uint64_t> export_csv(const std::string& path, SessionId id, std::ostream& out);
 
+/// Writes the episodes of session `id` (schema 4, SCHEMA.md table
+/// `episodes`) to `out`, one row each in start order, columns named as the
+/// table's; returns the number of rows. Text cells are quoted, with `""`
+/// for a quote inside.
+common::Result<std::uint64_t> export_episodes_csv(const std::string& path, SessionId id, std::ostream& out);
+
 }  // namespace store

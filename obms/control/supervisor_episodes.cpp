@@ -1,5 +1,5 @@
 // The Supervisor's episodes (obms/control/episodes.hpp, PROTOCOL.md section
-// 7.7): episode_start and episode_end, the takeover of a trial, and what an
+// 7.2): episode_start and episode_end, the takeover of a trial, and what an
 // open episode forbids. The kind's rule (its mode and learning flag) is
 // applied here and nowhere else, so a client cannot record a
 // "demonstration" that learned nothing or a "trial" that learned.

@@ -3,6 +3,8 @@
 //   obms-store list    --db FILE [--models]
 //   obms-store export  SESSION --db FILE -o OUT.csv     (-o - for stdout)
 //   obms-store export  SESSION --db FILE --format mcap -o OUT.mcap   (Foxglove's channels)
+//   obms-store export  SESSION --db FILE --episodes -o OUT.csv   (the session's episodes)
+//   obms-store report  SESSION --db FILE [--json]    (demonstrations, trials, success rate, rounds)
 //   obms-store check   --db FILE
 //   obms-store migrate --db FILE
 //   obms-store retrain --db FILE --session N [--session M ...] [--preset paper|platt|teach]
@@ -25,6 +27,7 @@
 #include "common/logging.hpp"
 #include "learn/model.hpp"
 #include "store/csv.hpp"
+#include "store/episode_report.hpp"
 #include "tools/store_tool/mcap_export.hpp"
 #include "store/reader.hpp"
 #include "store/retrain.hpp"
@@ -104,9 +107,21 @@ int export_mcap_file(const std::string& db, store::SessionId id, const std::stri
   return 0;
 }
 
-int export_session(const std::string& db, store::SessionId id, const std::string& out_path) {
+int session_report(const std::string& db, store::SessionId id, bool json) {
+  auto reader = store::Reader::open(db);
+  if (!reader) return report(reader.error());
+  auto r = store::session_report(*reader, id);
+  if (!r) return report(r.error());
+  std::fputs((json ? store::report_json(*r) + "\n" : store::report_tables(*r)).c_str(), stdout);
+  return 0;
+}
+
+int export_session(const std::string& db, store::SessionId id, const std::string& out_path, bool episodes = false) {
+  auto write = [&](std::ostream& out) {
+    return episodes ? store::export_episodes_csv(db, id, out) : store::export_csv(db, id, out);
+  };
   if (out_path == "-") {
-    auto rows = store::export_csv(db, id, std::cout);
+    auto rows = write(std::cout);
     if (!rows) return report(rows.error());
     return 0;
   }
@@ -114,14 +129,15 @@ int export_session(const std::string& db, store::SessionId id, const std::string
   const std::string tmp = out_path + ".part";
   std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
   if (!out) return report(common::fail("io", "cannot write " + tmp));
-  auto rows = store::export_csv(db, id, out);
+  auto rows = write(out);
   out.close();
   if (!rows || !out) {
     std::remove(tmp.c_str());
     return report(rows ? common::fail("io", "cannot write " + tmp) : rows.error());
   }
   if (std::rename(tmp.c_str(), out_path.c_str()) != 0) return report(common::fail("io", "cannot rename to " + out_path));
-  std::cerr << "obms-store: session " << id << ": " << *rows << " samples written to " << out_path << "\n";
+  std::cerr << "obms-store: session " << id << ": " << *rows << (episodes ? " episodes" : " samples") << " written to "
+            << out_path << "\n";
   return 0;
 }
 
@@ -246,6 +262,17 @@ int main(int argc, char** argv) {
     export_cmd->add_option("--db", db, "database file")->required();
     export_cmd->add_option("-o,--output", export_out, "output file, or - for stdout")->required();
 
+    bool export_episodes = false;
+    export_cmd->add_flag("--episodes", export_episodes, "csv: the session's episodes (SCHEMA.md table episodes) instead of its samples");
+
+    store::SessionId report_id = 0;
+    bool report_as_json = false;
+    auto* report_cmd = app.add_subcommand(
+        "report", "the teaching figures of a session: demonstrations, trials, success rate with interval, rounds");
+    report_cmd->add_option("SESSION", report_id, "session id (see list)")->required();
+    report_cmd->add_option("--db", db, "database file")->required();
+    report_cmd->add_flag("--json", report_as_json, "print JSON (the keys of tools/experiment's report where they mean the same)");
+
     auto* check_cmd = app.add_subcommand("check", "integrity check and per-session summary");
     check_cmd->add_option("--db", db, "database file")->required();
 
@@ -269,8 +296,10 @@ int main(int argc, char** argv) {
     CLI11_PARSE(app, argc, argv);
     if (list_cmd->parsed()) return list(db, models);
     if (export_cmd->parsed()) {
-      return export_format == "mcap" ? export_mcap_file(db, export_id, export_out, chunk_bytes) : export_session(db, export_id, export_out);
+      return export_format == "mcap" ? export_mcap_file(db, export_id, export_out, chunk_bytes)
+                                     : export_session(db, export_id, export_out, export_episodes);
     }
+    if (report_cmd->parsed()) return session_report(db, report_id, report_as_json);
     if (check_cmd->parsed()) return check(db);
     if (migrate_cmd->parsed()) return migrate(db);
     if (retrain_cmd->parsed()) return retrain(ra);
