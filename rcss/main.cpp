@@ -309,6 +309,34 @@ class App {
     return 0;
   }
 
+  int session_show(std::uint64_t session, bool json) {
+    auto client = connect(Role::monitor);
+    const Json r = must(client->request("episode_list", session == 0 ? Json::object() : Json{{"session", session}}));
+    if (json) {
+      std::printf("%s\n", proto::printable_json(r).c_str());
+      return 0;
+    }
+    const Json episodes = r.value("episodes", Json::array());
+    std::printf("session %s: %zu episodes%s\n", text_of(r.value("session", Json())).c_str(), episodes.size(),
+                r.value("more", false) ? " (the newest that fit one reply)" : "");
+    std::printf("%5s  %-13s  %6s  %9s  %9s  %6s  %-8s  %-9s  %s\n", "id", "kind", "parent", "start", "end", "units",
+                "outcome", "reason", "note");
+    for (const auto& e : episodes) {
+      const Json end = e.value("end_tick", Json());
+      const Json units = e.value("units_end", Json()).is_null() ? e.value("units_start", Json()) : e["units_end"];
+      std::string outcome = e.value("outcome", Json()).is_null() ? "-" : text_of(e["outcome"]);
+      if (e.value("discarded", false)) outcome += "*";
+      std::printf("%5s  %-13s  %6s  %9s  %9s  %6s  %-8s  %-9s  %s\n", text_of(e.value("id", Json())).c_str(),
+                  text_of(e.value("kind", Json())).c_str(),
+                  e.value("parent", Json()).is_null() ? "-" : text_of(e["parent"]).c_str(),
+                  text_of(e.value("start_tick", Json())).c_str(), end.is_null() ? "open" : text_of(end).c_str(),
+                  text_of(units).c_str(), outcome.c_str(),
+                  e.value("reason", std::string()).empty() ? "-" : text_of(e["reason"]).c_str(),
+                  text_of(e.value("note", Json(""))).c_str());
+    }
+    return 0;
+  }
+
   int session(const std::string& action, const std::string& note, bool json) {
     auto client = connect(action == "list" ? Role::monitor : Role::control);
     if (action == "start") {
@@ -680,6 +708,10 @@ int run(int argc, char** argv) {
   auto* session_stop = session->add_subcommand("stop", "end the open session");
   auto* session_list = session->add_subcommand("list", "list the recorded sessions");
   session_list->add_flag("--json", session_json, "print the list as JSON");
+  std::uint64_t show_session = 0;
+  auto* session_show = session->add_subcommand("show", "list a session's episodes (default: the one being recorded)");
+  session_show->add_option("SESSION", show_session, "session id (rcss session list)");
+  session_show->add_flag("--json", session_json, "print the reply as JSON");
 
   std::uint64_t replay_session = 0;
   double replay_rate = 1.0;
@@ -797,6 +829,7 @@ int run(int argc, char** argv) {
     if (*reset) return app.reset();
     if (*drive) return app.drive(d);
     if (*monitor) return app.monitor(monitor_json, count, rate);
+    if (*session_show) return app.session_show(show_session, session_json);
     if (*session) {
       const std::string action = *session_start ? "start" : *session_stop ? "stop" : "list";
       return app.session(action, session_note, session_json);

@@ -71,6 +71,12 @@ std::string render_frame(const MonitorFrame& f, bool ansi) {
     else if (t.session_id) recording += "session " + std::to_string(*t.session_id);
     else recording += "no open session";
     if (t.lockstep) recording += "   LOCK-STEP (a client steps the clock)";
+    // The episode the robot is in (PROTOCOL.md section 7.2).
+    if (t.episode) {
+      recording += "   episode " + std::to_string(t.episode->id) + " " + t.episode->kind;
+      if (t.episode->parent) recording += " of trial " + std::to_string(*t.episode->parent);
+      recording += " since tick " + std::to_string(t.episode->start_tick);
+    }
     lines.push_back(recording);
     if (t.replay) {
       const proto::ReplayInfo& r = *t.replay;

@@ -92,11 +92,17 @@ struct EpisodeEndCmd {
   bool discard = false;  ///< undo what it taught (demonstration, correction)
 };
 
+/// episode_list: the episodes of a recorded session (the database's rows).
+struct EpisodeListCmd {
+  static constexpr const char* kType = "episode_list";
+  std::optional<std::int64_t> session;  ///< none = the session being recorded
+};
+
 /// Every request the control thread executes.
 using Command = std::variant<SetModeCmd, SetLearningCmd, EstopCmd, ResetCmd, ModelInfoCmd, ModelSaveCmd, ModelLoadCmd,
                              ModelResetCmd, ModelConsolidateCmd, LockstepCmd, OdometryResetCmd, SimPlaceCmd, SimNoiseCmd, SimReseedCmd,
                              SessionStartCmd, SessionStopCmd, SessionListCmd, ReplayCmd, ReplayStopCmd, RetrainCmd,
-                             EpisodeStartCmd, EpisodeEndCmd>;
+                             EpisodeStartCmd, EpisodeEndCmd, EpisodeListCmd>;
 
 /// The wire name of a command (its request type).
 [[nodiscard]] inline const char* command_name(const Command& c) noexcept {

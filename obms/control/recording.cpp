@@ -41,7 +41,7 @@ Recording::Recording(store::Store& store, Blackboard& board, const Config& confi
 bool Recording::handles(const Command& c) noexcept {
   return std::holds_alternative<SessionStartCmd>(c) || std::holds_alternative<SessionStopCmd>(c) ||
          std::holds_alternative<SessionListCmd>(c) || std::holds_alternative<ReplayCmd>(c) ||
-         std::holds_alternative<RetrainCmd>(c);
+         std::holds_alternative<RetrainCmd>(c) || std::holds_alternative<EpisodeListCmd>(c);
 }
 
 void Recording::broadcast(proto::ServerEvent event) {
@@ -103,6 +103,22 @@ std::optional<Answer> Recording::execute(const ControlView& view, const LoopRequ
       list.current = current;
       list.more = page->more;
       return AnswerReady{to, std::move(list)};
+    }, to);
+    return std::nullopt;
+  }
+  if (const auto* c = std::get_if<EpisodeListCmd>(&r.command)) {
+    const auto session = c->session ? c->session : store_.current_session();
+    if (!session) return refuse(Code::no_session, "episode_list: no session is open; name one (session_list)");
+    worker_->post([&store = store_, to, session = *session]() -> Completion {
+      (void)store.flush(std::chrono::seconds(5));  // the episodes queued so far
+      auto reader = store::Reader::open(store.path());
+      if (!reader) return AnswerReady{to, reply_error(reader.error(), Code::store_fault)};
+      if (auto info = reader->session(session); !info) {
+        return AnswerReady{to, reply_error(info.error(), Code::store_fault, {Code::no_session})};
+      }
+      auto rows = reader->episodes(session);
+      if (!rows) return AnswerReady{to, reply_error(rows.error(), Code::store_fault)};
+      return AnswerReady{to, EpisodeListResult{session, std::move(*rows)}};
     }, to);
     return std::nullopt;
   }

@@ -190,11 +190,17 @@ struct EpisodeResult {
   EpisodeCounts counts;
 };
 
+/// episode_list: a session's episodes, in start order.
+struct EpisodeListResult {
+  std::int64_t session = 0;
+  std::vector<store::EpisodeRow> episodes;
+};
+
 /// Every answer to a request: an error or the result of its type.
 using Answer = std::variant<ReplyError, ModeResult, LearningResult, ModelResult, ModelSavedResult, ConsolidatedResult,
                             LockstepResult, PoseResult, NoiseResult, SeedResult, SessionStartedResult,
                             SessionStoppedResult, SessionListResult, ReplayStartedResult, ReplayStoppedResult,
-                            RetrainResult, EpisodeResult>;
+                            RetrainResult, EpisodeResult, EpisodeListResult>;
 
 [[nodiscard]] inline bool is_error(const Answer& a) noexcept { return std::holds_alternative<ReplyError>(a); }
 

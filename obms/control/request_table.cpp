@@ -6,7 +6,7 @@ namespace obms {
 
 namespace {
 
-constexpr std::array<RequestRule, 30> kRequests{{
+constexpr std::array<RequestRule, 31> kRequests{{
     {"ping", Access::anyone, Answerer::io, false},
     {"status", Access::anyone, Answerer::io, false},
     {"subscribe", Access::anyone, Answerer::io, false},
@@ -35,6 +35,7 @@ constexpr std::array<RequestRule, 30> kRequests{{
     {"retrain", Access::holder, Answerer::worker, false},
     {"episode_start", Access::holder, Answerer::control, false},
     {"episode_end", Access::holder, Answerer::control, false},
+    {"episode_list", Access::anyone, Answerer::worker, false},
     {"hello", Access::anyone, Answerer::io, false},  // handshake only: refused once ready
     {"auth", Access::anyone, Answerer::io, false},   // handshake only: refused once ready
 }};

@@ -35,7 +35,8 @@ Outcome Supervisor::execute(const LoopRequest& r, bool is_holder) {
   // Requests served by the recording (session_*, replay, retrain).
   if (Recording::handles(r.command)) {
     if (recording_ == nullptr) return fail(Code::no_store, type + " needs a database: start obms with --db FILE");
-    if (!std::holds_alternative<SessionListCmd>(r.command) && !is_holder) {
+    if (!std::holds_alternative<SessionListCmd>(r.command) && !std::holds_alternative<EpisodeListCmd>(r.command) &&
+        !is_holder) {
       return fail(Code::forbidden, type + " needs the operator lease (it was lost or taken over)");
     }
     if (std::holds_alternative<ReplayCmd>(r.command) && !machine_.idle()) {

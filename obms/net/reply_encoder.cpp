@@ -63,6 +63,52 @@ Json session_list_json(const SessionListResult& r, std::size_t max_line_bytes) {
   return Json{{"sessions", std::move(list)}, {"current", or_null(r.current)}, {"more", more}, {"next_before", next_before}};
 }
 
+Json episode_row_json(const store::EpisodeRow& e) {
+  Json pose = nullptr;
+  if (e.start_pose) {
+    pose = Json{{"x", e.start_pose->x_m}, {"y", e.start_pose->y_m}, {"heading_deg", e.start_pose->heading_rad * 180.0 / M_PI}};
+  }
+  return Json{{"id", e.id},
+              {"kind", e.kind},
+              {"parent", or_null(e.parent_id)},
+              {"operator", e.operator_name},
+              {"start_utc", e.start_utc},
+              {"end_utc", or_null(e.end_utc)},
+              {"start_tick", e.start_tick},
+              {"end_tick", or_null(e.end_tick)},
+              {"start_t", common::to_seconds(e.start_t)},
+              {"end_t", e.end_t ? Json(common::to_seconds(*e.end_t)) : Json(nullptr)},
+              {"start_pose", std::move(pose)},
+              {"units_start", e.units_start},
+              {"units_end", or_null(e.units_end)},
+              {"outcome", e.outcome.empty() ? Json(nullptr) : Json(e.outcome)},
+              {"reason", e.reason},
+              {"note", e.note},
+              {"discarded", e.discarded}};
+}
+
+Json episode_list_json(const EpisodeListResult& r, std::size_t max_line_bytes) {
+  // One line of at most max_line_bytes, as session_list: the newest that
+  // fit, and `more` when older ones were left out.
+  const std::size_t budget = max_line_bytes > 1024 ? max_line_bytes - 512 : 512;
+  std::vector<Json> kept;
+  std::size_t bytes = 0;
+  bool more = false;
+  for (auto it = r.episodes.rbegin(); it != r.episodes.rend(); ++it) {
+    Json j = episode_row_json(*it);
+    const std::size_t size = j.dump().size() + 1;
+    if (bytes + size > budget && !kept.empty()) {
+      more = true;
+      break;
+    }
+    bytes += size;
+    kept.push_back(std::move(j));
+  }
+  Json list = Json::array();
+  for (auto it = kept.rbegin(); it != kept.rend(); ++it) list.push_back(std::move(*it));
+  return Json{{"session", r.session}, {"episodes", std::move(list)}, {"more", more}};
+}
+
 }  // namespace
 
 ReplyContext reply_context_for(const Config& config) {
@@ -173,6 +219,7 @@ Json result_json(const Answer& a, const ReplyContext& ctx) {
                         {"observations", r.observations}, {"skipped", r.skipped}, {"trained_on", r.trained_on},
                         {"loaded", r.loaded}};
           },
+          [&](const EpisodeListResult& r) { return episode_list_json(r, ctx.max_line_bytes); },
           [](const EpisodeResult& r) {
             return Json{{"episode", episode_json(r.episode)}, {"counts", episode_counts_json(r.counts)}};
           },

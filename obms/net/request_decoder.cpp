@@ -307,6 +307,14 @@ Result<Command> decode_command(std::string_view t, const Json& b, const DecodeCo
   if (t == "retrain") return decode_retrain(b);
   if (t == "episode_start") return decode_episode_start(b, ctx);
   if (t == "episode_end") return decode_episode_end(b);
+  if (t == "episode_list") {
+    EpisodeListCmd c;
+    if (proto::has(b, "session")) {
+      COMMON_TRY_VAR(sid, proto::get_uint(b, "session", proto::kMaxJsonInteger, "episode_list"));
+      c.session = static_cast<std::int64_t>(*sid);
+    }
+    return Command{c};
+  }
   return common::Error{"unknown_type", "no request '" + std::string(t) + "' (PROTOCOL.md section 7)"};
 }
 

@@ -323,5 +323,16 @@ TEST(ObmsConfig, BadLogLevelNamesFileKeyAndTheLevels) {
   EXPECT_EQ(ok->log_level, "debug");
 }
 
+// Issue 29: anyone watching can stop the robot unless the file says otherwise.
+TEST(Config, MonitorsMayEstopByDefault) {
+  EXPECT_TRUE(Config{}.server.monitor_may_estop);
+  auto c = parse_config("[server]\nlisten = \"127.0.0.1:7411\"\n", "obms.toml");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_TRUE(c->server.monitor_may_estop);
+  auto off = parse_config("[server]\nmonitor_may_estop = false\n", "obms.toml");
+  ASSERT_TRUE(off) << off.error().message;
+  EXPECT_FALSE(off->server.monitor_may_estop);
+}
+
 }  // namespace
 }  // namespace obms
