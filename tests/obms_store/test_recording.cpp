@@ -160,6 +160,79 @@ TEST(ObmsSessions, StartStopListOverTheProtocol) {
   EXPECT_NE(info->learner_json.find("obms-ran-model"), std::string::npos);
 }
 
+// Issue 29 over TCP: a demonstration recorded, one discarded (the network
+// back to its size before it, its samples marked), episode events to a
+// monitor, the rows listed to a monitor, and a monitor's estop accepted
+// by default.
+TEST(ObmsEpisodes, DemonstrationsDiscardEventsListAndAMonitorsEstop) {
+  TempDir dir;
+  RecordingDaemon d(obms_store_test::sim_config(dir));
+  auto alice = d.connect(proto::Role::control, "alice");
+  auto mon = d.connect(proto::Role::monitor, "watcher");
+  EXPECT_EQ(code_of(mon->request("episode_start", {{"kind", "demonstration"}})), "forbidden");
+
+  auto demo = alice->request("episode_start", {{"kind", "demonstration"}, {"note", "lap one"}});
+  ASSERT_TRUE(demo) << demo.error().message;
+  const std::int64_t first = (*demo)["episode"]["id"];
+  auto started = mon->wait_event("episode", 5s);
+  ASSERT_TRUE(started);
+  EXPECT_EQ(started->body["action"], "start");
+  EXPECT_EQ(started->body["kind"], "demonstration");
+  wait_mode(*alice, "teleop");
+  Stepper(*alice).run(60, operator_cmd);
+  ASSERT_TRUE(alice->request("episode_end", {{"outcome", "success"}}));
+  auto kept = alice->request("model_info");
+  ASSERT_TRUE(kept);
+  const auto units = (*kept)["units"].get<std::uint32_t>();
+  ASSERT_GT(units, 0u);
+
+  ASSERT_TRUE(alice->request("episode_start", {{"kind", "demonstration"}}));
+  wait_mode(*alice, "teleop");
+  Stepper(*alice).run(60, [](int i, const proto::Telemetry* last) -> std::optional<std::array<double, 2>> {
+    if (i == 0 || last == nullptr) return std::array<double, 2>{0.0, 0.0};
+    return std::array<double, 2>{3.0 * std::sin(i / 3.0), -2.0};  // nothing like the first
+  });
+  auto discarded = alice->request("episode_end", {{"outcome", "aborted"}, {"discard", true}});
+  ASSERT_TRUE(discarded) << discarded.error().message;
+  EXPECT_EQ((*discarded)["episode"]["units_end"], units);
+  EXPECT_EQ((*discarded)["counts"]["discarded"], 1);
+  auto after = alice->request("model_info");
+  ASSERT_TRUE(after);
+  EXPECT_EQ((*after)["units"], units);
+  EXPECT_EQ((*after)["observations"], (*kept)["observations"]);
+
+  auto list = mon->request("episode_list");  // monitors may list
+  ASSERT_TRUE(list) << list.error().message;
+  ASSERT_EQ((*list)["episodes"].size(), 2u);
+  EXPECT_EQ((*list)["episodes"][0]["id"], first);
+  EXPECT_EQ((*list)["episodes"][0]["note"], "lap one");
+  EXPECT_EQ((*list)["episodes"][0]["operator"], "alice");
+  EXPECT_EQ((*list)["episodes"][1]["discarded"], true);
+  EXPECT_EQ(code_of(mon->request("episode_list", {{"session", 99}})), "no_session");
+
+  // Samples name their episode; the discarded one's are marked through it.
+  ASSERT_TRUE(d.store().flush().ok());
+  const auto samples = samples_of(d.db(), 1);
+  const Json& row = (*list)["episodes"][0];
+  const auto start_tick = row["start_tick"].get<std::uint64_t>();
+  const auto end_tick = row["end_tick"].get<std::uint64_t>();
+  EXPECT_GE(end_tick - start_tick + 1, 60u);  // the 60 steps driven, and any tick before lock-step took hold
+  std::size_t in_first = 0;
+  for (const auto& s : samples) {
+    const bool inside = s.tick >= start_tick && s.tick <= end_tick;
+    EXPECT_EQ(s.episode == first, inside) << "tick " << s.tick;
+    in_first += inside ? 1 : 0;
+  }
+  EXPECT_EQ(in_first, end_tick - start_tick + 1);
+
+  // Anyone watching can stop the robot; clearing it needs the lease.
+  auto stop = mon->request("estop");
+  ASSERT_TRUE(stop) << stop.error().message;
+  EXPECT_EQ((*stop)["mode"], "estop");
+  EXPECT_EQ(code_of(mon->request("reset")), "forbidden");
+  EXPECT_TRUE(alice->request("reset"));
+}
+
 // A robot that has run for months has thousands of sessions: the list pages
 // back from the newest, and no reply is longer than the line limit (the soak
 // found a single reply past 64 KiB after about 280 sessions).

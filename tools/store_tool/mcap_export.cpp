@@ -84,6 +84,33 @@ common::Result<McapExport> export_mcap(const std::string& db, store::SessionId i
     mcap.add_message(ids[Channel::log], ns, ns, obms::foxglove::log_message(event, t_s).dump());
     ++out.events;
   }
+  // Episodes (schema 4) as the live `episode` events (PROTOCOL.md section 9):
+  // a start and, once ended, an end, on the log channel.
+  auto episodes = reader->episodes(id);
+  if (!episodes) return episodes.error();
+  for (const auto& e : *episodes) {
+    auto put = [&](bool end) {
+      nlohmann::json event{{"type", "event"},
+                           {"event", "episode"},
+                           {"action", end ? "end" : "start"},
+                           {"id", e.id},
+                           {"kind", e.kind},
+                           {"parent", e.parent_id ? nlohmann::json(*e.parent_id) : nlohmann::json(nullptr)},
+                           {"start_tick", e.start_tick},
+                           {"end_tick", end ? nlohmann::json(*e.end_tick) : nlohmann::json(nullptr)},
+                           {"outcome", end ? nlohmann::json(e.outcome) : nlohmann::json(nullptr)},
+                           {"reason", end ? e.reason : std::string()},
+                           {"discarded", end && e.discarded},
+                           {"units", end ? e.units_end.value_or(e.units_start) : e.units_start},
+                           {"tick", end ? *e.end_tick : e.start_tick}};
+      const double t_s = common::to_seconds(end ? *e.end_t : e.start_t);
+      const auto ns = obms::foxglove::to_ns(t_s);
+      mcap.add_message(ids[Channel::log], ns, ns, obms::foxglove::log_message(event, t_s).dump());
+      ++out.events;
+    };
+    put(false);
+    if (e.end_tick && e.end_t) put(true);
+  }
   for (const auto& [channel, channel_id] : ids) {
     const auto it = mcap.message_counts().find(channel_id);
     out.per_topic[topics[channel]] = it == mcap.message_counts().end() ? 0 : it->second;
