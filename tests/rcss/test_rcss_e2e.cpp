@@ -591,6 +591,43 @@ TEST_F(E2eStore, SessionStartStopListAndRetrain) {
   expect_one_error_line(r, "NAME=NUMBER");
 }
 
+// Issue 29: an episode from the command line (the lease is left between
+// commands, the episode stays open), discarded; rcss session show lists it;
+// after an estop, rcss sim place --reset puts the robot back and clears it.
+TEST_F(E2eStore, EpisodeStartDriveDiscardSessionShowAndSimPlace) {
+  auto r = rcss({"episode", "start", "demonstration", "--note", "e2e demo"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("(demonstration) started"), std::string::npos) << r.out;
+  operator_gone();
+  r = rcss({"drive", "--left", "2", "--right", "2", "--for", "0.6"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  operator_gone();
+  r = rcss({"episode", "end", "aborted", "--discard", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto ended = nlohmann::json::parse(r.out, nullptr, false);
+  EXPECT_EQ(ended["episode"].value("discarded", false), true) << r.out;
+  EXPECT_EQ(ended["episode"].value("units_end", -1), 0) << r.out;  // a fresh network: back to no units
+  EXPECT_EQ(ended["counts"].value("discarded", 0), 1) << r.out;
+  operator_gone();
+  r = rcss({"episode", "end", "success"});  // none open now
+  EXPECT_EQ(r.exit_code, 6);
+  expect_one_error_line(r, "no episode is open");
+
+  r = rcss({"session", "show"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("demonstration"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("aborted*"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("e2e demo"), std::string::npos) << r.out;
+
+  operator_gone();
+  ASSERT_EQ(rcss({"estop"}).exit_code, 0);
+  operator_gone();
+  r = rcss({"sim", "place", "--x", "0.5", "--y", "0.5", "--reset"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("reset: mode idle"), std::string::npos) << r.out;
+  EXPECT_EQ(status_json().value("mode", ""), "idle");
+}
+
 // Issue 15, bug 4: `rcss replay` sends replay right after welcome, here
 // also right after the previous operator (rcss session stop) left. The
 // replay must play the whole recorded session to every client and end
