@@ -86,6 +86,19 @@ TEST(Telemetry, SessionAndReplayRoundTrip) {
   EXPECT_EQ(*back, t);
 }
 
+// Issue 29: the open episode rides on telemetry, absent when none is open.
+TEST(Telemetry, EpisodeRoundTripsAndIsAbsentWhenNoneIsOpen) {
+  auto t = sample();
+  EXPECT_FALSE(proto::to_json(t).contains("episode"));
+  t.episode = proto::EpisodeInfo{5, "correction", 4, 5301};
+  const Json j = proto::to_json(t);
+  EXPECT_EQ(j["episode"]["kind"], "correction");
+  EXPECT_EQ(j["episode"]["parent"], 4);
+  auto back = proto::telemetry_from_json(over_the_wire(j));
+  ASSERT_TRUE(back) << back.error().message;
+  EXPECT_EQ(*back, t);
+}
+
 TEST(Telemetry, SessionIsAbsentWithoutDatabaseAndNullWithoutOpenSession) {
   auto t = sample();
   EXPECT_FALSE(proto::to_json(t).contains("session"));  // no database
@@ -450,7 +463,14 @@ INSTANTIATE_TEST_SUITE_P(
         // PROTOCOL.md section 11.3
         EventCase{"store_fault", proto::StoreFaultEvent{"/var/lib/obms/obms.db: database or disk is full"},
                   R"({"type":"event","event":"store_fault","message":"/var/lib/obms/obms.db: database or disk is full"})"},
-        EventCase{"store_ok", proto::StoreOkEvent{}, R"({"type":"event","event":"store_ok"})"}),
+        EventCase{"store_ok", proto::StoreOkEvent{}, R"({"type":"event","event":"store_ok"})"},
+        // PROTOCOL.md section 7.2 (its example)
+        EventCase{"episode_start", proto::EpisodeEvent{"start", 5, "correction", 4, 5301, std::nullopt, std::nullopt, "", false, 38},
+                  R"({"type":"event","event":"episode","action":"start","id":5,"kind":"correction","parent":4,"start_tick":5301,)"
+                  R"("end_tick":null,"outcome":null,"reason":"","discarded":false,"units":38})"},
+        EventCase{"episode_end", proto::EpisodeEvent{"end", 4, "trial", std::nullopt, 5120, 5300, "failure", "takeover", false, 38},
+                  R"({"type":"event","event":"episode","action":"end","id":4,"kind":"trial","parent":null,"start_tick":5120,)"
+                  R"("end_tick":5300,"outcome":"failure","reason":"takeover","discarded":false,"units":38})"}),
     [](const testing::TestParamInfo<EventCase>& p) { return p.param.label; });
 
 TEST(Event, MissingFieldsAreNamed) {
