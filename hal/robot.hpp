@@ -95,6 +95,19 @@ struct Pose2D {
   double heading_rad = 0.0;  ///< 0 along +x, counter-clockwise positive
 };
 
+/// The energy system as the backend measures it (sim battery model, the
+/// SCM's POWER_STATUS frame, an INA226 on the I2C bus). `present` false =
+/// this robot has no battery sensor, and the other fields mean nothing;
+/// present but NaN = the sensor is there and its value is missing (a fault
+/// the power monitor reports, never read as zero).
+struct BatteryState {
+  bool present = false;
+  double voltage_v = 0.0;        ///< [V] at the pack terminals
+  double current_a = 0.0;        ///< [A] out of the pack, discharge positive
+  double charge_fraction = 0.0;  ///< [1] remaining charge / rated capacity, 0..1
+  std::optional<double> temperature_c;  ///< [degC] where the sensor measures it
+};
+
 /// One reading of every sensor, as of time t.
 struct SensorFrame {
   common::Duration t{0};  ///< [ns] clock time the frame was read at
@@ -110,6 +123,7 @@ struct SensorFrame {
   std::size_t extra_count = 0;
   std::array<double, kMaxExtraSensors> extra{};  ///< expansion sensors, RobotDescription::extra_sensors order
   std::optional<Pose2D> truth;  ///< ground truth, simulated backends only
+  BatteryState battery;         ///< the energy system, when the backend measures it
 };
 
 /// Wheel angular velocity setpoints for the MCM's PID loops.

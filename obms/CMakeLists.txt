@@ -29,7 +29,7 @@ obms_library(obms_daemon
           net/server.cpp net/session.cpp net/session_manager.cpp net/lease_keeper.cpp net/request_router.cpp net/reply_encoder.cpp net/handshake.cpp net/link_rules.cpp net/request_decoder.cpp net/telemetry_encoder.cpp net/foxglove_ops.cpp net/foxglove_bridge.cpp net/mqtt_publisher.cpp net/watcher_feed.cpp
           ${CMAKE_CURRENT_BINARY_DIR}/monitor_page.cpp
           control/request_table.cpp control/supervisor.cpp control/supervisor_commands.cpp control/mode_machine.cpp
-          control/operator_gate.cpp control/odometry.cpp control/transit_delay.cpp control/limits.cpp control/worker.cpp control/recording.cpp
+          control/operator_gate.cpp control/odometry.cpp control/transit_delay.cpp control/limits.cpp control/power_monitor.cpp control/worker.cpp control/recording.cpp
           modes/teleop_mode.cpp modes/autonomous_mode.cpp modes/replay_mode.cpp modes/registry.cpp modes/perturbation.cpp
   DEPS obms_foxglove obms_tick_telemetry obms_proto obms_store_retrain obms_store obms_hal obms_hal_sim obms_hal_config obms_hal_boards obms_learn obms_common obms_version obms_asio spdlog::spdlog
        tomlplusplus::tomlplusplus PkgConfig::SYSTEMD PkgConfig::MOSQUITTO Threads::Threads)

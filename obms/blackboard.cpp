@@ -17,6 +17,7 @@ const char* to_string(ModeReason r) noexcept {
     case ModeReason::replay: return "replay";
     case ModeReason::replay_end: return "replay_end";
     case ModeReason::store_fault: return "store_fault";
+    case ModeReason::battery_critical: return "battery_critical";
   }
   return "unknown";
 }

@@ -21,6 +21,7 @@
 
 #include "hal/robot.hpp"
 #include "obms/control/commands.hpp"
+#include "obms/control/power_monitor.hpp"
 #include "obms/control/replies.hpp"
 #include "obms/control/safety_state.hpp"
 #include "proto/codec.hpp"
@@ -30,7 +31,8 @@ namespace obms {
 
 /// Why the mode last changed (PROTOCOL.md section 9, event "mode").
 enum class ModeReason : std::uint8_t {
-  start, request, bumper, estop_request, board_estop, hal_fault, reset, operator_lost, replay, replay_end, store_fault
+  start, request, bumper, estop_request, board_estop, hal_fault, reset, operator_lost, replay, replay_end, store_fault,
+  battery_critical
 };
 /// Wire name of a reason.
 [[nodiscard]] const char* to_string(ModeReason r) noexcept;
@@ -80,6 +82,7 @@ struct Snapshot {
   std::optional<std::uint64_t> last_applied_seq;  ///< seq of the last applied command
   FixedString<160> fault;                 ///< HAL fault message, empty when none
   std::uint64_t faults = 0;               ///< counts fault entries
+  PowerStatus power;                      ///< the battery and the [power] rules' level (PowerMonitor)
   std::uint32_t units = 0;                ///< network size
   std::uint64_t observations = 0;         ///< samples the network has seen
   std::uint32_t network_inputs = 0;       ///< network input dimension

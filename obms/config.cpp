@@ -159,7 +159,8 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
 
   const TomlTable top(root, origin, "");
   COMMON_TRY(top.only(
-      {"server", "foxglove", "mqtt", "auth", "control", "safety", "learning", "teaching", "odometry", "model", "hal", "store", "log"}));
+      {"server", "foxglove", "mqtt", "auth", "control", "safety", "learning", "teaching", "odometry", "model", "hal", "store", "log",
+       "power"}));
   {
     OBMS_SECTION(t, top, "server");
     COMMON_TRY(t.only({"listen", "max_line_bytes", "send_queue_telemetry", "send_queue_hard_max", "handshake_timeout_s",
@@ -410,6 +411,22 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     }
   }
   {
+    OBMS_SECTION(t, top, "power");
+    COMMON_TRY(t.only({"enabled", "required", "warning_fraction", "critical_fraction", "hysteresis_fraction",
+                       "critical_max_wheel_speed_rad_s", "average_window_s", "min_voltage_v", "max_voltage_v",
+                       "max_abs_current_a"}));
+    COMMON_TRY(t.get("enabled", c.power.enabled));
+    COMMON_TRY(t.get("required", c.power.required));
+    COMMON_TRY(t.get("warning_fraction", c.power.warning_fraction));
+    COMMON_TRY(t.get("critical_fraction", c.power.critical_fraction));
+    COMMON_TRY(t.get("hysteresis_fraction", c.power.hysteresis_fraction));
+    COMMON_TRY(t.get("critical_max_wheel_speed_rad_s", c.power.critical_max_wheel_speed_rad_s));
+    COMMON_TRY(t.get("average_window_s", c.power.average_window_s));
+    COMMON_TRY(t.get("min_voltage_v", c.power.min_voltage_v));
+    COMMON_TRY(t.get("max_voltage_v", c.power.max_voltage_v));
+    COMMON_TRY(t.get("max_abs_current_a", c.power.max_abs_current_a));
+  }
+  {
     OBMS_SECTION(t, top, "store");
     COMMON_TRY(t.only({"db", "auto_session", "max_page_count", "retry_attempts", "retry_initial_backoff_ms",
                        "retry_max_backoff_ms"}));
@@ -535,6 +552,23 @@ common::Result<void> validate(const Config& c) {
   if (!(c.safety.neutral_rad_s > 0.0)) return bad(s, "safety.neutral_rad_s", "must be > 0");
   if (!(c.safety.max_wheel_speed_rad_s > 0.0)) return bad(s, "safety.max_wheel_speed_rad_s", "must be > 0");
   if (!(c.safety.max_wheel_accel_rad_s2 > 0.0)) return bad(s, "safety.max_wheel_accel_rad_s2", "must be > 0");
+  {
+    const auto& p = c.power;
+    if (!(p.critical_fraction >= 0.0 && p.critical_fraction < 1.0))
+      return bad(s, "power.critical_fraction", "must be in [0, 1)");
+    if (!(p.warning_fraction >= p.critical_fraction && p.warning_fraction <= 1.0))
+      return bad(s, "power.warning_fraction", "must be in [critical_fraction, 1]");
+    if (!(p.hysteresis_fraction >= 0.0 && p.hysteresis_fraction <= 0.2))
+      return bad(s, "power.hysteresis_fraction", "must be in [0, 0.2]");
+    if (!(p.critical_max_wheel_speed_rad_s > 0.0 && std::isfinite(p.critical_max_wheel_speed_rad_s)))
+      return bad(s, "power.critical_max_wheel_speed_rad_s", "must be > 0");
+    if (!(p.average_window_s >= 10.0 && p.average_window_s <= PowerConfig::kMaxWindowS))
+      return bad(s, "power.average_window_s", "must be in [10, 600]");
+    if (!(p.min_voltage_v >= 0.0 && p.max_voltage_v > p.min_voltage_v && std::isfinite(p.max_voltage_v)))
+      return bad(s, "power.max_voltage_v", "must be finite and above min_voltage_v (>= 0)");
+    if (!(p.max_abs_current_a > 0.0 && std::isfinite(p.max_abs_current_a)))
+      return bad(s, "power.max_abs_current_a", "must be > 0");
+  }
   if (!(std::isfinite(c.foxglove.rate_hz) && c.foxglove.rate_hz >= 0.0 && c.foxglove.rate_hz <= 1000.0))
     return bad(s, "foxglove.rate_hz", "must be in [0, 1000] (0 = every tick)");
   if (c.foxglove.queue_messages < 1 || c.foxglove.queue_messages > 65536)

@@ -15,6 +15,7 @@
 #include "hal/robot.hpp"
 #include "learn/ran.hpp"
 #include "obms/control/odometry.hpp"
+#include "obms/control/power_config.hpp"
 #include "sim/simulation.hpp"
 
 namespace obms {
@@ -217,6 +218,7 @@ struct Config {
   ModelConfig model;
   HalConfig hal;
   StoreConfig store;
+  PowerConfig power;  ///< [power] (obms/control/power_config.hpp)
   std::string log_level = "info";  ///< [log] level
   std::string source = "(defaults)";  ///< where it came from, for messages
 };

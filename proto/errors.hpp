@@ -21,7 +21,9 @@ namespace proto {
   X(too_many_clients) X(shutting_down) X(send_queue_overflow) X(forbidden) X(illegal_transition) \
   X(wrong_mode) X(stale_command) X(late_command) X(neutral_required) X(no_model) X(bumper_pressed) X(hal_fault) \
   X(not_simulated) X(not_lockstep) X(bad_tick) X(model_io) X(bad_model) X(no_samples) X(ill_conditioned)   \
-  X(no_store) X(no_session) X(store_fault) X(busy) X(retrain_failed) X(internal)
+  X(no_store) X(no_session) X(store_fault) X(busy) X(retrain_failed)                                      \
+  X(battery_low)                                                                                         \
+  X(internal)
 
 /// Every `error.code` a server may send.
 enum class ErrorCode : std::uint8_t {

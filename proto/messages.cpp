@@ -360,8 +360,44 @@ Json to_json(const Telemetry& t) {
     j["replay"] = Json{{"session", r.session}, {"tick", r.tick},     {"t", r.t_s},          {"mode", r.mode},
                        {"rate", r.rate},       {"played", r.played}, {"samples", r.samples}};
   }
+  if (t.battery) j["battery"] = to_json(*t.battery);
   j["dropped"] = t.dropped;
   return j;
+}
+
+Json to_json(const BatteryInfo& b) {
+  return Json{{"level", b.level},
+              {"voltage_v", opt_json(b.voltage_v)},
+              {"current_a", opt_json(b.current_a)},
+              {"charge", opt_json(b.charge)},
+              {"temperature_c", opt_json(b.temperature_c)},
+              {"average_current_a", opt_json(b.average_current_a)},
+              {"remaining_s", opt_json(b.remaining_s)},
+              {"reason", opt_json(b.reason)}};
+}
+
+common::Result<BatteryInfo> battery_from_json(const Json& j, std::string_view key, std::string_view where) {
+  COMMON_TRY_VAR(obj, get_object(j, key, where));
+  const Json& o = **obj;
+  const std::string w = std::string(where) + "." + std::string(key);
+  BatteryInfo b;
+  COMMON_TRY_VAR(level, get_string(o, "level", 16, w));
+  b.level = std::move(*level);
+  const auto opt_number = [&](std::string_view k, std::optional<double>& out) -> common::Result<void> {
+    if (!has(o, k)) return {};
+    COMMON_TRY_VAR(v, get_number(o, k, -kBig, kBig, w));
+    out = *v;
+    return {};
+  };
+  COMMON_TRY(opt_number("voltage_v", b.voltage_v));
+  COMMON_TRY(opt_number("current_a", b.current_a));
+  COMMON_TRY(opt_number("charge", b.charge));
+  COMMON_TRY(opt_number("temperature_c", b.temperature_c));
+  COMMON_TRY(opt_number("average_current_a", b.average_current_a));
+  COMMON_TRY(opt_number("remaining_s", b.remaining_s));
+  COMMON_TRY_VAR(reason, get_opt_text(o, "reason", w));
+  b.reason = std::move(*reason);
+  return b;
 }
 
 common::Result<Telemetry> telemetry_from_json(const Json& j) {
@@ -457,6 +493,10 @@ common::Result<Telemetry> telemetry_from_json(const Json& j) {
     info.samples = *samples;
     t.replay = std::move(info);
   }
+  if (has(j, "battery")) {
+    COMMON_TRY_VAR(battery, battery_from_json(j, "battery", m));
+    t.battery = std::move(*battery);
+  }
   if (has(j, "dropped")) {
     COMMON_TRY_VAR(d, get_uint(j, "dropped", kMaxJsonInteger, m));
     t.dropped = *d;
@@ -492,6 +532,10 @@ Json to_json(const ReplayEndEvent& e) {
 Json to_json(const StoreFaultEvent& e) { return make_event(StoreFaultEvent::kName, Json{{"message", e.message}}); }
 
 Json to_json(const StoreOkEvent&) { return make_event(StoreOkEvent::kName); }
+
+Json to_json(const BatteryEvent& e) {
+  return make_event(BatteryEvent::kName, Json{{"level", e.battery.level}, {"previous", e.previous}, {"battery", to_json(e.battery)}});
+}
 
 Json to_json(const ServerEvent& e) {
   return std::visit([](const auto& ev) { return to_json(ev); }, e);
@@ -547,6 +591,11 @@ common::Result<ServerEvent> event_from_json(const Json& j) {
     return ServerEvent{StoreFaultEvent{std::move(*message)}};
   }
   if (m == StoreOkEvent::kName) return ServerEvent{StoreOkEvent{}};
+  if (m == BatteryEvent::kName) {
+    COMMON_TRY_VAR(previous, get_string(j, "previous", 16, m));
+    COMMON_TRY_VAR(battery, battery_from_json(j, "battery", m));
+    return ServerEvent{BatteryEvent{std::move(*battery), std::move(*previous)}};
+  }
   return common::fail(std::string(code::unknown_type), "event.event: no event '" + m + "' in PROTOCOL.md section 9");
 }
 

@@ -154,6 +154,25 @@ struct ReplayInfo {
   friend bool operator==(const ReplayInfo&, const ReplayInfo&) = default;
 };
 
+/// The `battery` object of telemetry and status (PROTOCOL.md section 8,
+/// "Battery"): the pack as measured and what the [power] rules make of it.
+/// A measured value the sensor did not give is null (nullopt), never 0.
+struct BatteryInfo {
+  std::string level;                    ///< "ok", "warning", "critical" or "fault"
+  std::optional<double> voltage_v;      ///< [V] at the pack terminals
+  std::optional<double> current_a;      ///< [A] out of the pack, discharge positive
+  std::optional<double> charge;         ///< [1] remaining charge fraction 0..1
+  std::optional<double> temperature_c;  ///< [degC] when the sensor measures it
+  std::optional<double> average_current_a;  ///< [A] mean over the averaging window
+  std::optional<double> remaining_s;    ///< [s] until the critical level at the recent drain
+  std::optional<std::string> reason;    ///< why the level is not ok (warning, critical, fault text)
+  friend bool operator==(const BatteryInfo&, const BatteryInfo&) = default;
+};
+/// Encodes the battery object.
+[[nodiscard]] Json to_json(const BatteryInfo& b);
+/// Decodes the battery object at `key` of `j`; errors name `where`.
+[[nodiscard]] common::Result<BatteryInfo> battery_from_json(const Json& j, std::string_view key, std::string_view where);
+
 /// One `telemetry` message.
 struct Telemetry {
   double t_s = 0.0;                      ///< [s] control-clock time of the tick (wire key "t")
@@ -189,6 +208,7 @@ struct Telemetry {
   bool has_store = false;
   std::optional<std::uint64_t> session_id;  ///< wire key "session": the open recording session
   std::optional<ReplayInfo> replay;      ///< present only while a logged session is shown
+  std::optional<BatteryInfo> battery;    ///< absent when the robot has no battery sensor (and older servers)
   std::uint64_t dropped = 0;             ///< telemetry this client lost
   friend bool operator==(const Telemetry&, const Telemetry&) = default;
 };
@@ -272,9 +292,18 @@ struct StoreOkEvent {
   friend bool operator==(const StoreOkEvent&, const StoreOkEvent&) = default;
 };
 
+/// The battery level changed (PROTOCOL.md section 9): once per crossing of
+/// a [power] level, to every client.
+struct BatteryEvent {
+  static constexpr std::string_view kName = "battery";
+  BatteryInfo battery;   ///< the battery object as of the change (its level is the new one)
+  std::string previous;  ///< the level before
+  friend bool operator==(const BatteryEvent&, const BatteryEvent&) = default;
+};
+
 /// Any event a server sends.
 using ServerEvent = std::variant<ModeEvent, LeaseEvent, LeaseLostEvent, FaultEvent, DeadmanEvent, ShutdownEvent,
-                                 ReplayEndEvent, StoreFaultEvent, StoreOkEvent>;
+                                 ReplayEndEvent, StoreFaultEvent, StoreOkEvent, BatteryEvent>;
 
 /// The wire name ("event" field) of the event held.
 [[nodiscard]] std::string_view event_name(const ServerEvent& e) noexcept;
@@ -287,6 +316,7 @@ using ServerEvent = std::variant<ModeEvent, LeaseEvent, LeaseLostEvent, FaultEve
 [[nodiscard]] Json to_json(const ReplayEndEvent& e);
 [[nodiscard]] Json to_json(const StoreFaultEvent& e);
 [[nodiscard]] Json to_json(const StoreOkEvent& e);
+[[nodiscard]] Json to_json(const BatteryEvent& e);
 /// Encodes whichever event is held.
 [[nodiscard]] Json to_json(const ServerEvent& e);
 /// Decodes an event message. An event name this library does not know is

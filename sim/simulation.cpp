@@ -119,6 +119,20 @@ common::Result<void> validate(const BodySpec& b, const SimOptions& o) {
   }
   if (!(std::isfinite(o.echo.critical_angle_deg) && o.echo.critical_angle_deg > 0.0 && o.echo.critical_angle_deg < 90.0))
     return bad("sim.echo.critical_angle_deg", "must be in (0, 90), got " + value_text(o.echo.critical_angle_deg));
+  if (o.battery.enabled) {
+    if (o.battery.cells_in_series < 1 || o.battery.cells_in_series > 16)
+      return bad("sim.battery.cells_in_series", "must be 1..16, got " + std::to_string(o.battery.cells_in_series));
+    OBMS_CHECK(need_pos("sim.battery.capacity_ah", o.battery.capacity_ah));
+    if (!(o.battery.initial_charge_fraction >= 0.0 && o.battery.initial_charge_fraction <= 1.0))
+      return bad("sim.battery.initial_charge_fraction", "must be in [0, 1], got " + value_text(o.battery.initial_charge_fraction));
+    OBMS_CHECK(need_nonneg("sim.battery.internal_resistance_ohm", o.battery.internal_resistance_ohm));
+    OBMS_CHECK(need_nonneg("sim.battery.base_load_w", o.battery.base_load_w));
+    if (!(o.battery.drive_efficiency > 0.0 && o.battery.drive_efficiency <= 1.0))
+      return bad("sim.battery.drive_efficiency", "must be in (0, 1], got " + value_text(o.battery.drive_efficiency));
+    OBMS_CHECK(need_nonneg("sim.battery.copper_loss_w_per_nm2", o.battery.copper_loss_w_per_nm2));
+    OBMS_CHECK(need_nonneg("sim.battery.heat_capacity_j_per_k", o.battery.heat_capacity_j_per_k));
+    OBMS_CHECK(need_nonneg("sim.battery.cooling_w_per_k", o.battery.cooling_w_per_k));
+  }
   OBMS_CHECK(need_nonneg("sim.echo.edge_range_m", o.echo.edge_range_m));
   if (!(o.echo.crosstalk_probability >= 0.0 && o.echo.crosstalk_probability <= 1.0))
     return bad("sim.echo.crosstalk_probability", "must be in [0, 1], got " + value_text(o.echo.crosstalk_probability));
@@ -299,7 +313,7 @@ common::Result<Simulation> Simulation::create(World world, BodySpec body, SimOpt
 }
 
 Simulation::Simulation(World world, BodySpec body, SimOptions options, std::uint64_t seed)
-    : world_(std::move(world)), body_(std::move(body)), options_(options), rng_(seed) {
+    : world_(std::move(world)), body_(std::move(body)), options_(options), rng_(seed), battery_(options.battery) {
   dt_s_ = 1.0 / options_.physics_rate_hz;
   substep_ = common::from_seconds(dt_s_);
   // Timing is kept in whole substeps so it never drifts.
@@ -312,6 +326,14 @@ Simulation::Simulation(World world, BodySpec body, SimOptions options, std::uint
   sensors_.sonar_count = body_.sonars.size();
   options_.noise_scale = std::max(0.0, options_.noise_scale);
   traction_limited_ = options_.traction.friction_coefficient > 0.0 || world_.friction_coefficient > 0.0 || !world_.floors.empty();
+  sensors_.battery_present = options_.battery.enabled;
+  sensors_.battery = battery_.reading();
+}
+
+void Simulation::set_battery_charge(double fraction) noexcept {
+  battery_.set_charge_fraction(fraction);
+  battery_.step(0.0, 0.0);
+  sensors_.battery = battery_.reading();
 }
 
 common::Result<void> Simulation::place(const Pose& pose) {
@@ -543,6 +565,7 @@ void Simulation::step() noexcept {
     const double motor = std::clamp(m.stall_torque_nm * (duty_[i] - wheel[i] / m.no_load_speed_rad_s), -m.max_torque_nm,
                                     m.max_torque_nm);
     const double friction = rr_torque * std::tanh(wheel[i] / kFrictionSmoothing_rad_s);
+    motor_torque_nm_[i] = motor;
     force_n[i] = (motor - friction) / r_w[i];
     rotor_mass_kg += m.rotor_inertia_kg_m2 / (r_w[i] * r_w[i]);
   }
@@ -570,6 +593,18 @@ void Simulation::step() noexcept {
     const double trail = options_.caster_trail_m;
     const double rate = (-v_m_s_ * std::sin(caster_rad_) - w_rad_s_ * d * std::cos(caster_rad_)) / trail - w_rad_s_;
     caster_rad_ = wrap_rad(caster_rad_ + rate * dt);
+  }
+
+  // The pack: the base load, plus the motors while they are driven (a
+  // braking winding is shorted by the driver and takes nothing).
+  if (options_.battery.enabled) {
+    double load_w = options_.battery.base_load_w;
+    if (driven) {
+      const auto shaft = true_wheel_speed_rad_s();
+      for (std::size_t i = 0; i < 2; ++i) load_w += motor_power_w(options_.battery, motor_torque_nm_[i], shaft[i]);
+    }
+    battery_.step(dt, load_w);
+    sensors_.battery = battery_.reading();
   }
 
   update_bumpers();
@@ -608,6 +643,7 @@ void Simulation::step_with_traction(const std::array<double, 2>& r_w, double hal
     const double rr_torque = options_.rolling_resistance * M * kGravity_m_s2 / 2.0 * r_w[i];
     const double motor = std::clamp(m.stall_torque_nm * (duty_[i] - wheel_rad_s_[i] / m.no_load_speed_rad_s),
                                     -m.max_torque_nm, m.max_torque_nm);
+    motor_torque_nm_[i] = motor;
     torque[i] = motor - rr_torque * std::tanh(wheel_rad_s_[i] / kFrictionSmoothing_rad_s);
   }
   const std::array<double, 2> ground{v_m_s_ - w_rad_s_ * h, v_m_s_ + w_rad_s_ * h};  // rim speed the floor asks for

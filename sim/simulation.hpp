@@ -27,6 +27,7 @@
 
 #include "common/clock.hpp"
 #include "common/result.hpp"
+#include "sim/battery.hpp"
 #include "sim/geometry.hpp"
 #include "sim/world.hpp"
 
@@ -150,6 +151,7 @@ struct SimOptions {
   WheelErrorOptions wheel_error;  ///< the real wheels against the nominal geometry
   EchoOptions echo;               ///< angle-dependent sonar echoes, cross-talk
   TractionOptions traction;       ///< wheel slip
+  BatteryOptions battery;         ///< the pack and its loads (sim/battery.hpp); never changes the dynamics
   double noise_scale = 1.0;          ///< multiplies every noise; 0 = exact
   double body_inertia_kg_m2 = 1.25;  ///< [kg m^2] about the vertical axis (uniform 40 kg disc of 0.25 m)
   double rolling_resistance = 0.015; ///< [1] rolling resistance coefficient (force / weight)
@@ -178,6 +180,8 @@ struct SensorState {
   std::uint8_t bumper_bits = 0;  ///< bit i = segment i touches an obstacle
   bool estop = false;            ///< emergency stop latched (motor power cut)
   bool motor_power = false;      ///< motors enabled (power on and no estop)
+  bool battery_present = false;  ///< a battery is simulated (BatteryOptions::enabled)
+  BatteryReading battery;        ///< the pack as of the last substep (when present)
 };
 
 /// Why the emergency stop latched.
@@ -241,6 +245,10 @@ class Simulation {
   [[nodiscard]] EstopCause estop_cause() const noexcept { return estop_cause_; }
   /// Substeps in which a wheel slipped on the floor (traction limit).
   [[nodiscard]] std::uint64_t slip_substeps() const noexcept { return slip_substeps_; }
+  /// The battery pack (its options and reading; sensors().battery is the same reading).
+  [[nodiscard]] const Battery& battery() const noexcept { return battery_; }
+  /// Sets the pack's charge (a swap or a charge), clamped to [0, 1].
+  void set_battery_charge(double fraction) noexcept;
   /// Number of substeps in which the body was blocked by an obstacle.
   [[nodiscard]] std::uint64_t collision_count() const noexcept { return collisions_; }
 
@@ -307,6 +315,10 @@ class Simulation {
   // Cross-talk: the previous ping's sonar and its echo distance.
   std::size_t last_pinged_ = kMaxSonars;
   double last_echo_m_ = 0.0;
+
+  // The pack and the motor torque of this substep (for its load).
+  Battery battery_;
+  std::array<double, 2> motor_torque_nm_{};
 
   bool power_ = false;
   EstopCause estop_cause_ = EstopCause::none;

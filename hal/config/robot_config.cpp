@@ -24,7 +24,7 @@ const std::vector<std::string_view> kRobotKeys = {
 const std::vector<std::string_view> kSimKeys = {
     "world", "seed", "start", "physics_rate_hz", "noise_scale", "body_inertia_kg_m2", "rolling_resistance",
     "caster_offset_m", "caster_trail_m", "scm_sample_period_s", "bumper_count", "contact_margin_m",
-    "motor", "pid", "noise", "wheel_error", "realistic", "echo", "traction"};
+    "motor", "pid", "noise", "wheel_error", "realistic", "echo", "traction", "battery"};
 
 
 // Maps sim::validate's field names ("robot.x", "sim.x") onto the caller's
@@ -189,6 +189,24 @@ common::Result<SimSettings> parse_sim(const toml::table& table, std::string_view
                      [&](const TomlTable& s) -> common::Result<void> {
     COMMON_TRY(s.get("friction_coefficient", o.traction.friction_coefficient));
     COMMON_TRY(s.get("drive_load_fraction", o.traction.drive_load_fraction));
+    return {};
+  }));
+  COMMON_TRY(section("battery",
+                     {"enabled", "cells_in_series", "capacity_ah", "initial_charge_fraction", "internal_resistance_ohm",
+                      "base_load_w", "drive_efficiency", "copper_loss_w_per_nm2", "ambient_c", "heat_capacity_j_per_k",
+                      "cooling_w_per_k"},
+                     [&](const TomlTable& s) -> common::Result<void> {
+    COMMON_TRY(s.get("enabled", o.battery.enabled));
+    COMMON_TRY(s.get("cells_in_series", o.battery.cells_in_series, 1, 16));
+    COMMON_TRY(s.get("capacity_ah", o.battery.capacity_ah));
+    COMMON_TRY(s.get("initial_charge_fraction", o.battery.initial_charge_fraction));
+    COMMON_TRY(s.get("internal_resistance_ohm", o.battery.internal_resistance_ohm));
+    COMMON_TRY(s.get("base_load_w", o.battery.base_load_w));
+    COMMON_TRY(s.get("drive_efficiency", o.battery.drive_efficiency));
+    COMMON_TRY(s.get("copper_loss_w_per_nm2", o.battery.copper_loss_w_per_nm2));
+    COMMON_TRY(s.get("ambient_c", o.battery.ambient_c));
+    COMMON_TRY(s.get("heat_capacity_j_per_k", o.battery.heat_capacity_j_per_k));
+    COMMON_TRY(s.get("cooling_w_per_k", o.battery.cooling_w_per_k));
     return {};
   }));
   if (auto v = sim::validate(to_body_spec(description), o); !v) return checked(v.error(), source, "robot", prefix);

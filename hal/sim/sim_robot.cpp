@@ -72,6 +72,13 @@ Status SimRobot::read(common::Duration now, SensorFrame& out) noexcept {
   for (std::size_t i = 0; i < out.extra_count; ++i) out.extra[i] = std::numeric_limits<double>::quiet_NaN();
   const sim::Pose& p = sim_->pose();
   out.truth = Pose2D{p.x_m, p.y_m, p.heading_rad};
+  out.battery.present = s.battery_present;
+  if (s.battery_present) {
+    out.battery.voltage_v = s.battery.voltage_v;
+    out.battery.current_a = s.battery.current_a;
+    out.battery.charge_fraction = s.battery.charge_fraction;
+    out.battery.temperature_c = s.battery.temperature_c;
+  }
   return Status::ok;
 }
 

@@ -26,6 +26,7 @@ Supervisor::Supervisor(hal::Robot& robot, hal::SimControl* sim, common::Clock& c
       gate_(config.safety.deadman_s),
       limiter_(config.safety.limits_enabled, config.safety.max_wheel_speed_rad_s, config.safety.max_wheel_accel_rad_s2,
                robot.description().max_wheel_speed_rad_s),
+      power_(config.power),
       odometry_(robot.description(), config.odometry),
       teaching_(config.teaching,
                 std::min(config.safety.max_wheel_speed_rad_s, robot.description().max_wheel_speed_rad_s),
@@ -102,6 +103,15 @@ void Supervisor::refresh_snapshot_state() noexcept {
   snapshot_.teaching.perturb_max_default = !tc.perturb_max.has_value();
   snapshot_.teaching.perturb_seed = tc.perturb_seed;
   snapshot_.teaching.scale_rad_s = teaching_.scale_rad_s();
+}
+
+hal::WheelCommand Supervisor::power_capped(const hal::WheelCommand& target) const noexcept {
+  const auto cap = power_.speed_cap_rad_s();
+  if (!cap) return target;
+  const double top = std::max(std::abs(target.left_rad_s), std::abs(target.right_rad_s));
+  if (!(top > *cap)) return target;  // also NaN: the limiter zeroes it
+  const double k = *cap / top;
+  return {target.left_rad_s * k, target.right_rad_s * k};
 }
 
 void Supervisor::zero_now() noexcept {
@@ -200,7 +210,26 @@ void Supervisor::tick() noexcept {
     enter_safety(SafetyState::estop, frame_.bumper_bits != 0 ? ModeReason::bumper : ModeReason::board_estop, {});
   }
   // Only a frame that was read counts: a failed read's encoders are stale.
-  if (rs == hal::Status::ok) odometry_.update(frame_);
+  if (rs == hal::Status::ok) {
+    odometry_.update(frame_);
+    if (power_.update(frame_.battery, now)) {
+      const PowerStatus& p = power_.status();
+      if (p.level == PowerLevel::fault) {
+        spdlog::error("battery: {}", p.reason_view());
+      } else if (p.level != PowerLevel::ok || p.previous != PowerLevel::absent) {
+        spdlog::warn("battery level {} (was {}): {}", to_string(p.level), to_string(p.previous), p.reason_view());
+      }
+    }
+  }
+  // [power]: at the critical level (or with no trustworthy battery data) a
+  // mode that drives itself stops and leaves for idle; the operator may
+  // still drive, slowly (power_capped).
+  if (power_.status().restricts && machine_.safety() == SafetyState::normal && drives_itself(machine_.active())) {
+    spdlog::warn("leaving {} for idle: {}", machine_.name(), power_.status().reason_view());
+    zero_now();
+    gate_.require_neutral(input_);
+    machine_.to_idle(ModeReason::battery_critical);
+  }
 
   // The operator's command in force (fresh, after neutral), per the mode's policy.
   Mode& mode = machine_.active();
@@ -225,7 +254,7 @@ void Supervisor::tick() noexcept {
       out.perturbation.reset();
     } else {
       // A teaching perturbation is already in out.target: it is limited like any command.
-      cmd = limiter_.apply(out.target, slew_time_s(now, true));
+      cmd = limiter_.apply(power_capped(out.target), slew_time_s(now, true));
     }
     if (write_wheels(cmd, now) != hal::Status::ok) {
       enter_safety(SafetyState::fault, ModeReason::hal_fault, "HAL write failed: the motor board refused the command");
@@ -243,6 +272,7 @@ void Supervisor::tick() noexcept {
   snapshot_.tick += 1;
   snapshot_.t = now;
   snapshot_.frame = frame_;
+  snapshot_.power = power_.status();
   snapshot_.pose = odometry_.started() ? std::optional<hal::Pose2D>(to_hal_pose(odometry_.pose())) : std::nullopt;
   snapshot_.wheel_cmd = cmd;
   snapshot_.wheel_cmd_t = written_since_;
@@ -292,7 +322,7 @@ std::optional<common::Duration> Supervisor::write_on_arrival() noexcept {
       target.left_rad_s += snapshot_.perturbation->left_rad_s;
       target.right_rad_s += snapshot_.perturbation->right_rad_s;
     }
-    cmd = limiter_.apply(target, slew_time_s(now, false));
+    cmd = limiter_.apply(power_capped(target), slew_time_s(now, false));
   } else {
     return std::nullopt;  // not in force (the neutral latch): the wheels keep what they have
   }

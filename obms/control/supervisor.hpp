@@ -30,6 +30,7 @@
 #include "obms/control/mode_machine.hpp"
 #include "obms/control/operator_gate.hpp"
 #include "obms/control/operator_lease.hpp"
+#include "obms/control/power_monitor.hpp"
 #include "obms/control/recording_view.hpp"
 #include "obms/control/worker.hpp"
 #include "obms/learner.hpp"
@@ -143,6 +144,13 @@ class Supervisor {
   /// accelerate more than one period's worth.
   [[nodiscard]] double slew_time_s(common::Duration now, bool at_tick) const noexcept;
   void refresh_snapshot_state() noexcept;
+  /// True for a mode that moves the robot on its own (autonomous): one the
+  /// [power] rules refuse at the critical level.
+  [[nodiscard]] static bool drives_itself(const Mode& mode) noexcept {
+    return mode.moves() && mode.drive_policy() != DrivePolicy::operator_drives;
+  }
+  /// `target` scaled down (turning kept) to the [power] speed cap, if one is in force.
+  [[nodiscard]] hal::WheelCommand power_capped(const hal::WheelCommand& target) const noexcept;
   void record_sample(const StepResult& out, const std::optional<hal::WheelCommand>& op_cmd,
                      const hal::WheelCommand& cmd) noexcept;
 
@@ -158,6 +166,7 @@ class Supervisor {
   OperatorGate gate_;
   OperatorLease lease_;
   MotionLimiter limiter_;
+  PowerMonitor power_;  // the [power] rules: the battery level, the teleop cap, autonomous refused
   Odometry odometry_;  // the pose estimate (telemetry pose), updated every tick the robot is read
   TeachingPerturbation teaching_;  ///< DART-style perturbation while teaching (teleop)
   bool learning_ = false;

@@ -93,6 +93,11 @@ Outcome Supervisor::run(const SetModeCmd& c) {
     if (!next->selectable()) {
       return fail(Code::illegal_transition, "set_mode cannot enter " + c.mode + ": it has its own request");
     }
+    if (power_.status().restricts && drives_itself(*next)) {
+      return fail(Code::battery_low, "set_mode " + c.mode + " refused: " + std::string(power_.status().reason_view()) +
+                                         " (teleop is allowed, at most " +
+                                         fmt::format("{}", *power_.speed_cap_rad_s()) + " rad/s per wheel)");
+    }
     if (auto e = next->enter(learner_); !e) {
       return Answer{reply_error(e.error(), Code::internal, {Code::no_model, Code::illegal_transition})};
     }

@@ -261,6 +261,10 @@ Json Server::status_object() const {
               {"deadman", n.deadman},
               {"neutral_required", n.neutral_required},
               {"teaching", teaching_json(n)},
+              {"battery", [&] {
+                 const auto b = battery_info_of(n.power);
+                 return b ? proto::to_json(*b) : Json(nullptr);
+               }()},
               {"clients", Json{{"control", counts.control},
                                {"monitor", counts.monitor},
                                {"unauthenticated", sessions_.unauthenticated()},
@@ -383,6 +387,17 @@ void Server::on_wake() {
   if (snap_.faults != last_faults_) {
     last_faults_ = snap_.faults;
     broadcast(proto::to_json(proto::FaultEvent{std::string(snap_.fault.view())}));
+  }
+  if (snap_.power.level_changes != last_power_changes_) {
+    last_power_changes_ = snap_.power.level_changes;
+    // Every level change but the first reading of a healthy pack (absent -> ok).
+    if (!(snap_.power.previous == PowerLevel::absent && snap_.power.level == PowerLevel::ok)) {
+      proto::BatteryEvent e;
+      if (auto b = battery_info_of(snap_.power)) e.battery = std::move(*b);
+      e.battery.level = to_string(snap_.power.level);
+      e.previous = to_string(snap_.power.previous);
+      broadcast(proto::to_json(e));
+    }
   }
   if (snap_.deadman_trips != last_deadman_trips_) {
     last_deadman_trips_ = snap_.deadman_trips;

@@ -160,6 +160,7 @@ class Server final : public SessionHost {
   Snapshot snap_;
   std::uint64_t last_tick_ = 0;
   std::uint64_t last_mode_changes_ = 0;
+  std::uint64_t last_power_changes_ = 0;  // PowerStatus::level_changes last seen (battery events)
   std::uint64_t last_faults_ = 0;
   std::uint64_t last_deadman_trips_ = 0;
   bool shutting_down_ = false;

@@ -1,5 +1,7 @@
 #include "obms/net/telemetry_encoder.hpp"
 
+#include <cmath>
+
 #include "obms/net/tick_telemetry.hpp"
 
 namespace obms {
@@ -22,6 +24,23 @@ TickRecord tick_record_of(const Snapshot& snap) noexcept {
   return r;
 }
 
+std::optional<proto::BatteryInfo> battery_info_of(const PowerStatus& p) {
+  if (p.level == PowerLevel::absent) return std::nullopt;
+  proto::BatteryInfo b;
+  b.level = to_string(p.level);
+  const auto finite = [](double v) { return std::isfinite(v) ? std::optional<double>(v) : std::nullopt; };
+  if (p.battery.present) {
+    b.voltage_v = finite(p.battery.voltage_v);
+    b.current_a = finite(p.battery.current_a);
+    b.charge = finite(p.battery.charge_fraction);
+    if (p.battery.temperature_c) b.temperature_c = finite(*p.battery.temperature_c);
+  }
+  b.average_current_a = p.average_current_a;
+  b.remaining_s = p.remaining_s;
+  if (!p.reason_view().empty()) b.reason = std::string(p.reason_view());
+  return b;
+}
+
 proto::Telemetry telemetry_of(const Snapshot& snap, std::optional<proto::OperatorInfo> operator_info,
                               bool with_session) {
   proto::Telemetry tm = tick_telemetry(tick_record_of(snap));
@@ -36,6 +55,7 @@ proto::Telemetry telemetry_of(const Snapshot& snap, std::optional<proto::Operato
   tm.operator_info = std::move(operator_info);
   tm.lockstep = snap.lockstep_client != 0;
   tm.has_store = with_session;
+  tm.battery = battery_info_of(snap.power);
   if (snap.session_id != 0) tm.session_id = static_cast<std::uint64_t>(snap.session_id);
   if (snap.replay.active) {
     const auto& rp = snap.replay;

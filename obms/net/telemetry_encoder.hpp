@@ -25,6 +25,10 @@ namespace obms {
 [[nodiscard]] proto::Telemetry telemetry_of(const Snapshot& snap, std::optional<proto::OperatorInfo> operator_info,
                                             bool with_session);
 
+/// The `battery` object of telemetry and status (PROTOCOL.md section 8);
+/// none when the robot has no battery sensor (level absent).
+[[nodiscard]] std::optional<proto::BatteryInfo> battery_info_of(const PowerStatus& power);
+
 /// The encoded telemetry line without its closing brace, so that each client's
 /// own `"dropped":N}` can be appended.
 [[nodiscard]] std::string encode_telemetry_prefix(const proto::Telemetry& telemetry);
