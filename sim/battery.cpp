@@ -83,7 +83,7 @@ void Battery::step(double dt_s, double load_w) noexcept {
   reading_.power_w = reading_.voltage_v * i;
   reading_.drawn_ah += i * dt / kSecondsPerHour;
   // One thermal mass: heated by I^2 R, cooled towards ambient (explicit
-  // Euler; the time constant C/k is about 25 minutes, far above a substep).
+  // Euler; the time constant C/k is about 20 minutes, far above a substep).
   if (options_.heat_capacity_j_per_k > 0.0 && dt > 0.0) {
     const double heat_w = i * i * r - options_.cooling_w_per_k * (reading_.temperature_c - options_.ambient_c);
     reading_.temperature_c += heat_w * dt / options_.heat_capacity_j_per_k;

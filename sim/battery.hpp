@@ -25,9 +25,9 @@ namespace sim {
 struct BatteryOptions {
   bool enabled = true;                 ///< false: no battery (present = false)
   std::uint32_t cells_in_series = 8;   ///< LiFePO4 cells in series
-  double capacity_ah = 5.0;            ///< [A h] rated capacity (8S2P of 2.5 A h 26650 cells)
+  double capacity_ah = 2.5;            ///< [A h] rated capacity (8S1P of 2.5 A h 26650 cells, 64 W h)
   double initial_charge_fraction = 1.0;  ///< [1] state of charge at creation
-  double internal_resistance_ohm = 0.04;  ///< [ohm] whole pack (cells, bus bars, fuse)
+  double internal_resistance_ohm = 0.08;  ///< [ohm] whole pack: 8 cells of about 8 mOhm, bus bars, fuse
   /// [W] what the robot draws with the motors still: onboard PC, the two
   /// boards, sonars, compass, radio link.
   double base_load_w = 40.0;
@@ -38,8 +38,8 @@ struct BatteryOptions {
   /// heat the winding makes when it holds torque (also at standstill).
   double copper_loss_w_per_nm2 = 2.0;
   double ambient_c = 25.0;             ///< [degC] air around the pack
-  double heat_capacity_j_per_k = 1200.0;  ///< [J/K] pack mass x specific heat (about 1.2 kg of cells)
-  double cooling_w_per_k = 0.8;        ///< [W/K] heat the pack's case loses per kelvin above ambient
+  double heat_capacity_j_per_k = 600.0;  ///< [J/K] pack mass x specific heat (8 cells of 76 g, about 1 J/(g K))
+  double cooling_w_per_k = 0.5;        ///< [W/K] heat the pack's case loses per kelvin above ambient
 };
 
 /// Resting (open-circuit) voltage of one LiFePO4 cell at `charge_fraction`
