@@ -212,6 +212,40 @@ std::optional<Attitude> parse_attitude(const Frame& f) noexcept {
   return Attitude{from_centi(heading), from_centi(le::get_i16(&f.payload[2]))};
 }
 
+Frame pack(const PowerStatus& m) noexcept {
+  Frame f = start(MsgType::power_status, 9);
+  const auto in = [](const std::optional<double>& v, double scale, double lo, double hi) -> std::optional<double> {
+    if (!v || !std::isfinite(*v)) return std::nullopt;
+    return std::fmin(hi, std::fmax(lo, std::round(*v * scale)));
+  };
+  const auto volt = in(m.voltage_v, 1000.0, 0.0, 65534.0);
+  const auto amp = in(m.current_a, 100.0, -32767.0, 32767.0);
+  const auto charge = in(m.charge_fraction, 10000.0, 0.0, 10000.0);
+  const auto temp = in(m.temperature_c, 100.0, -32767.0, 32767.0);
+  le::put_u16(&f.payload[0], volt ? static_cast<std::uint16_t>(*volt) : kPowerNoVoltage);
+  le::put_i16(&f.payload[2], amp ? static_cast<std::int16_t>(*amp) : kPowerNoCurrent);
+  le::put_u16(&f.payload[4], charge ? static_cast<std::uint16_t>(*charge) : kPowerNoCharge);
+  le::put_i16(&f.payload[6], temp ? static_cast<std::int16_t>(*temp) : kPowerNoTemperature);
+  f.payload[8] = m.present ? kPowerBatteryPresent : 0;
+  return f;
+}
+
+std::optional<PowerStatus> parse_power_status(const Frame& f) noexcept {
+  if (!is(f, MsgType::power_status, 9) || (f.payload[8] & 0xFEU) != 0) return std::nullopt;
+  PowerStatus m;
+  m.present = (f.payload[8] & kPowerBatteryPresent) != 0;
+  const std::uint16_t mv = le::get_u16(&f.payload[0]);
+  const std::int16_t ca = le::get_i16(&f.payload[2]);
+  const std::uint16_t q = le::get_u16(&f.payload[4]);
+  const std::int16_t cc = le::get_i16(&f.payload[6]);
+  if (q != kPowerNoCharge && q > 10000) return std::nullopt;  // out of range: a corrupt frame
+  if (mv != kPowerNoVoltage) m.voltage_v = mv / 1000.0;
+  if (ca != kPowerNoCurrent) m.current_a = ca / 100.0;
+  if (q != kPowerNoCharge) m.charge_fraction = q / 10000.0;
+  if (cc != kPowerNoTemperature) m.temperature_c = cc / 100.0;
+  return m;
+}
+
 std::optional<Safety> parse_safety(const Frame& f) noexcept {
   if (!is(f, MsgType::safety, 2) || (f.payload[1] & 0xF0U) != 0) return std::nullopt;
   return Safety{f.payload[0], f.payload[1]};

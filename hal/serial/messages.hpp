@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <optional>
 
 #include "hal/serial/frame.hpp"
@@ -37,6 +38,7 @@ enum class MsgType : std::uint8_t {
   estop_reset = 0x24,     ///< host -> SCM
   i2c_transfer = 0x25,    ///< host -> SCM
   i2c_result = 0x26,      ///< SCM -> host
+  power_status = 0x27,    ///< SCM -> host: the battery monitor (10 Hz)
 };
 
 /// Which board a HELLO_REPLY comes from.
@@ -109,6 +111,21 @@ struct I2cTransfer {
   std::uint8_t read_len = 0;
   std::array<std::uint8_t, kMaxI2cBytes> data{};
 };
+/// POWER_STATUS flags and "not measured" markers.
+inline constexpr std::uint8_t kPowerBatteryPresent = 1U << 0U;
+inline constexpr std::uint16_t kPowerNoVoltage = 0xFFFF;
+inline constexpr std::int16_t kPowerNoCurrent = std::numeric_limits<std::int16_t>::min();
+inline constexpr std::uint16_t kPowerNoCharge = 0xFFFF;
+inline constexpr std::int16_t kPowerNoTemperature = std::numeric_limits<std::int16_t>::min();
+/// The SCM's battery monitor. A value the board does not have is nullopt
+/// (sent as its marker above); present false = the board has no monitor.
+struct PowerStatus {
+  bool present = false;
+  std::optional<double> voltage_v;       ///< [V], u16 millivolts
+  std::optional<double> current_a;       ///< [A] discharge positive, i16 centiamps
+  std::optional<double> charge_fraction; ///< [1] 0..1, u16 in 1e-4 (0..10000)
+  std::optional<double> temperature_c;   ///< [degC], i16 centi-degrees
+};
 /// I2C_RESULT status codes.
 enum class I2cStatus : std::uint8_t { ok = 0, nack = 1, bus_error = 2, bad_request = 3 };
 struct I2cResult {
@@ -131,6 +148,7 @@ Frame pack(const Attitude& m) noexcept;
 Frame pack(const Safety& m) noexcept;
 Frame pack(const I2cTransfer& m) noexcept;
 Frame pack(const I2cResult& m) noexcept;
+Frame pack(const PowerStatus& m) noexcept;
 /// A frame with no payload (ESTOP_REQUEST, ESTOP_RESET).
 Frame pack_empty(MsgType type) noexcept;
 
@@ -146,6 +164,7 @@ std::optional<Attitude> parse_attitude(const Frame& f) noexcept;
 std::optional<Safety> parse_safety(const Frame& f) noexcept;
 std::optional<I2cTransfer> parse_i2c_transfer(const Frame& f) noexcept;
 std::optional<I2cResult> parse_i2c_result(const Frame& f) noexcept;
+std::optional<PowerStatus> parse_power_status(const Frame& f) noexcept;
 
 /// Fixed-point conversions, saturating at the field's range.
 [[nodiscard]] std::int16_t to_milli(double v) noexcept;

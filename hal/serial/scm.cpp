@@ -1,6 +1,7 @@
 #include "hal/serial/scm.hpp"
 
 #include <cstring>
+#include <limits>
 
 namespace hal::serial {
 
@@ -15,6 +16,10 @@ void ScmState::on_frame(const Frame& f, common::Duration t) noexcept {
     safety = *sf;
   } else if (auto st = parse_status(f)) {
     fault_bits = st->fault_bits;
+  } else if (auto pw = parse_power_status(f)) {
+    power = *pw;
+    last_power = t;
+    have_power = true;
   }
 }
 
@@ -128,6 +133,17 @@ Status SerialScm::read(common::Duration /*now*/, SensorFrame& out) noexcept {
     out.bumper_bits = state_.safety.bumper_bits;
     out.estop = out.estop || (state_.safety.estop_flags & kEstopLatched) != 0;
     fault_bits = state_.fault_bits;  // sonar, compass or I2C fault reported by the SCM
+    // The battery: none from a board without a monitor (it never sent
+    // POWER_STATUS); once it has one, a silent monitor or a value it does
+    // not give is NaN, which the [power] rules show as a fault, never as 0.
+    constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+    const bool power_fresh = state_.have_power && t - state_.last_power <= config_.silence_timeout;
+    const PowerStatus& p = state_.power;
+    out.battery.present = state_.have_power && (p.present || !power_fresh);
+    out.battery.voltage_v = power_fresh ? p.voltage_v.value_or(kNaN) : kNaN;
+    out.battery.current_a = power_fresh ? p.current_a.value_or(kNaN) : kNaN;
+    out.battery.charge_fraction = power_fresh ? p.charge_fraction.value_or(kNaN) : kNaN;
+    out.battery.temperature_c = power_fresh ? p.temperature_c : std::nullopt;
   }
   health_.record(fresh, fresh && count_ok && fault_bits == 0, link_->stats().bad_frames);
   // Configured means the line was up (HELLO answered): down now = unplugged.

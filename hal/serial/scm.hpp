@@ -25,6 +25,9 @@ class ScmState {
   Attitude attitude;
   Safety safety;
   std::uint16_t fault_bits = 0;
+  PowerStatus power;                ///< the last POWER_STATUS
+  common::Duration last_power{0};   ///< steady time of the last POWER_STATUS
+  bool have_power = false;          ///< a POWER_STATUS arrived since configure (the board has a monitor)
   common::Duration last_data{0};  ///< steady time of the last SONAR_RANGES
   bool have_data = false;
 };

@@ -200,6 +200,7 @@ void BoardEmulator::pump(common::Duration now) {
   if (now >= next_status_) {
     send(mcm_line_, mcm_.status(rx_bad_frames(BoardKind::mcm)), now);
     send(scm_line_, scm_.status(rx_bad_frames(BoardKind::scm)), now);
+    if (auto power = scm_.power_status()) send(scm_line_, *power, now);
     next_status_ += 100ms;
     if (next_status_ < now) next_status_ = now + 100ms;
   }

@@ -110,6 +110,11 @@ void ScmFirmware::sensor_frames(std::vector<Frame>& out) const {
   out.push_back(pack(Safety{inputs_.bumper_bits, estop_flags_}));
 }
 
+std::optional<Frame> ScmFirmware::power_status() const noexcept {
+  if (!inputs_.power.present) return std::nullopt;
+  return pack(inputs_.power);
+}
+
 Frame ScmFirmware::status(std::uint32_t rx_bad_frames) const noexcept {
   return pack(StatusMsg{0, static_cast<std::uint16_t>(rx_bad_frames)});
 }

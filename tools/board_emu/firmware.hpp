@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "common/clock.hpp"
@@ -66,6 +67,7 @@ struct ScmInputs {
   double caster_angle_deg = 0.0;     ///< [deg]
   std::uint8_t bumper_bits = 0;
   bool button_pressed = false;       ///< the red emergency button
+  hal::serial::PowerStatus power;    ///< the battery monitor (present false: the board has none)
 };
 
 class ScmFirmware {
@@ -81,6 +83,8 @@ class ScmFirmware {
   /// SONAR_RANGES, ATTITUDE and SAFETY (last) for the current inputs.
   void sensor_frames(std::vector<Frame>& out) const;
   [[nodiscard]] Frame status(std::uint32_t rx_bad_frames) const noexcept;
+  /// POWER_STATUS for the current inputs; nullopt when the board has no battery monitor.
+  [[nodiscard]] std::optional<Frame> power_status() const noexcept;
   /// True while the motor supply is cut.
   [[nodiscard]] bool estop_latched() const noexcept { return (estop_flags_ & hal::serial::kEstopLatched) != 0; }
 

@@ -58,6 +58,15 @@ class SimPlant final : public board_emu::Plant {
     in.compass_heading_deg = s.compass_heading_deg;
     in.caster_angle_deg = s.caster_angle_deg;
     in.bumper_bits = s.bumper_bits;
+    // The battery monitor: the simulator's pack, discharged by the base load
+    // and the motors' load as the MCM drives them.
+    in.power.present = s.battery_present;
+    if (s.battery_present) {
+      in.power.voltage_v = s.battery.voltage_v;
+      in.power.current_a = s.battery.current_a;
+      in.power.charge_fraction = s.battery.charge_fraction;
+      in.power.temperature_c = s.battery.temperature_c;
+    }
     return in;
   }
   /// Motor power follows the MCM's enable and the SCM's relay.
@@ -121,6 +130,8 @@ int main(int argc, char** argv) {
   int scm_version = hal::serial::kProtocolVersion;
   double unplug_after_s = -1.0;
   double unplug_for_s = 1.0;
+  double battery_charge = 1.0;
+  bool no_battery = false;
   board_emu::FaultOptions faults;
   app.add_option("--world", world_path, "world file (etc/worlds/*.json)");
   app.add_option("--start", start_index, "index into the world's starts");
@@ -136,6 +147,8 @@ int main(int argc, char** argv) {
   app.add_option("--silence-after", faults.silence_after_s, "line goes dead at this time [s]");
   app.add_option("--silence-for", faults.silence_for_s, "... for this long [s]")->check(CLI::Range(0.0, 1e6));
   app.add_option("--unplug-after", unplug_after_s, "close the ptys at this time [s]");
+  app.add_option("--battery-charge", battery_charge, "the pack's charge at start, 0..1")->check(CLI::Range(0.0, 1.0));
+  app.add_flag("--no-battery-monitor", no_battery, "the SCM has no battery monitor (sends no POWER_STATUS)");
   app.add_option("--unplug-for", unplug_for_s, "re-create them this much later [s]")->check(CLI::Range(0.0, 1e6));
   CLI11_PARSE(app, argc, argv);
   faults.seed = seed;
@@ -159,6 +172,8 @@ int main(int argc, char** argv) {
   const sim::Pose start = world->starts[start_index];
   sim::SimOptions options;
   options.noise_scale = noise_scale;
+  options.battery.enabled = !no_battery;
+  options.battery.initial_charge_fraction = battery_charge;
   auto simulation = sim::Simulation::create(std::move(world.value()), sim::BodySpec{}, options, seed);
   if (!simulation) {
     std::cerr << "board-emu: " << simulation.error().message << "\n";

@@ -355,3 +355,63 @@ TEST(SerialE2E, WrongProtocolVersionIsAClearErrorAtConfigure) {
   EXPECT_NE(c.error().message.find(emu.link() + ".mcm"), std::string::npos) << c.error().message;
   EXPECT_NE(c.error().message.find("version 2"), std::string::npos) << c.error().message;
 }
+
+// Issue 30: the SCM's POWER_STATUS frame carries the simulator's pack, which
+// the motors' load discharges faster than the base load alone.
+TEST(SerialE2E, PowerStatusCarriesTheBatteryTheMotorsDischarge) {
+  EmulatorProcess emu({"--battery-charge", "0.5"});
+  ASSERT_TRUE(emu.wait_ready());
+  auto robot = make_robot(emu);
+  ASSERT_TRUE(robot);
+  auto c = robot->configure();
+  ASSERT_TRUE(c) << c.error().message;
+  ASSERT_TRUE(robot->activate());
+  double rest_a = 0.0;
+  int rest_n = 0;
+  for (int i = 0; i < 25; ++i) {
+    auto t = tick(*robot, hal::WheelCommand{});
+    if (i >= 10 && t.frame.battery.present) {
+      rest_a += t.frame.battery.current_a;
+      ++rest_n;
+    }
+  }
+  ASSERT_GT(rest_n, 10);
+  rest_a /= rest_n;
+  // 40 W base load from a half-charged 8S LiFePO4 pack (26.4 V at rest): 1.5 A.
+  EXPECT_NEAR(rest_a, 1.52, 0.1);
+  double drive_a = 0.0;
+  int drive_n = 0;
+  Tick last{};
+  for (int i = 0; i < 40; ++i) {
+    last = tick(*robot, hal::WheelCommand{6.0, 6.0});
+    if (last.frame.battery.present) {
+      drive_a += last.frame.battery.current_a;
+      ++drive_n;
+    }
+  }
+  ASSERT_GT(drive_n, 30);
+  drive_a /= drive_n;
+  EXPECT_GT(drive_a, rest_a + 0.1);  // accelerating 40 kg to 0.48 m/s and rolling it
+  const auto& b = last.frame.battery;
+  ASSERT_TRUE(b.present);
+  EXPECT_NEAR(b.voltage_v, 26.3, 0.3);
+  EXPECT_LT(b.charge_fraction, 0.5);
+  EXPECT_GT(b.charge_fraction, 0.49);
+  ASSERT_TRUE(b.temperature_c);
+  EXPECT_NEAR(*b.temperature_c, 25.0, 1.0);
+  ASSERT_TRUE(robot->deactivate());
+}
+
+TEST(SerialE2E, ABoardWithoutABatteryMonitorReportsNoBattery) {
+  EmulatorProcess emu({"--no-battery-monitor"});
+  ASSERT_TRUE(emu.wait_ready());
+  auto robot = make_robot(emu);
+  ASSERT_TRUE(robot);
+  ASSERT_TRUE(robot->configure());
+  ASSERT_TRUE(robot->activate());
+  Tick last{};
+  for (int i = 0; i < 20; ++i) last = tick(*robot, hal::WheelCommand{});
+  EXPECT_EQ(last.status, hal::Status::ok);
+  EXPECT_FALSE(last.frame.battery.present);
+  ASSERT_TRUE(robot->deactivate());
+}

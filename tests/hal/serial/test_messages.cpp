@@ -144,3 +144,52 @@ TEST(ScmState, KeepsLatestSensorMessages) {
   EXPECT_EQ(s.safety.bumper_bits, 0x01);
   EXPECT_TRUE(s.fresh(std::chrono::milliseconds(100), std::chrono::milliseconds(300)));
 }
+
+TEST(Messages, PowerStatusRoundTripsWithItsUnitsAndMarkers) {
+  PowerStatus p;
+  p.present = true;
+  p.voltage_v = 26.1234;
+  p.current_a = -1.237;  // charging
+  p.charge_fraction = 0.41237;
+  p.temperature_c = 31.456;
+  const Frame f = pack(p);
+  EXPECT_EQ(f.type, 0x27);
+  ASSERT_EQ(f.length, 9);
+  // 26123 mV = 0x660B, little-endian.
+  EXPECT_EQ(f.payload[0], 0x0B);
+  EXPECT_EQ(f.payload[1], 0x66);
+  auto back = parse_power_status(f);
+  ASSERT_TRUE(back);
+  EXPECT_TRUE(back->present);
+  EXPECT_NEAR(*back->voltage_v, 26.123, 1e-9);
+  EXPECT_NEAR(*back->current_a, -1.24, 1e-9);
+  EXPECT_NEAR(*back->charge_fraction, 0.4124, 1e-9);
+  EXPECT_NEAR(*back->temperature_c, 31.46, 1e-9);
+  // Values the monitor does not have travel as markers and come back as none.
+  PowerStatus partial;
+  partial.present = true;
+  partial.voltage_v = 25.0;
+  partial.current_a = std::numeric_limits<double>::quiet_NaN();
+  auto q = parse_power_status(pack(partial));
+  ASSERT_TRUE(q);
+  EXPECT_TRUE(q->voltage_v);
+  EXPECT_FALSE(q->current_a);
+  EXPECT_FALSE(q->charge_fraction);
+  EXPECT_FALSE(q->temperature_c);
+}
+
+TEST(Messages, PowerStatusWithACorruptChargeOrFlagsIsRejected) {
+  PowerStatus p;
+  p.present = true;
+  p.charge_fraction = 0.5;
+  Frame f = pack(p);
+  f.payload[4] = 0x11;  // 10001 / 1e4 > 1
+  f.payload[5] = 0x27;
+  EXPECT_FALSE(parse_power_status(f));
+  Frame g = pack(p);
+  g.payload[8] = 0x02;  // reserved flag bit
+  EXPECT_FALSE(parse_power_status(g));
+  Frame h = pack(p);
+  h.length = 8;
+  EXPECT_FALSE(parse_power_status(h));
+}
