@@ -116,8 +116,22 @@ common::Result<I2cPlan> plan_i2c(const TomlTable& t, const RobotDescription& des
     } else if (type == "cmps12" || type == "cmps03") {
       d.type = boards::I2cDeviceConfig::Type::cmps;
       COMMON_TRY(dt.only({"type", "address", "target", "x_axis_bearing_deg"}));
+    } else if (type == "ina226") {
+      // The battery monitor: no target (it fills the frame's battery).
+      d.type = boards::I2cDeviceConfig::Type::ina226;
+      COMMON_TRY(dt.only({"type", "address", "shunt_ohm", "capacity_ah", "cells_in_series"}));
+      std::int64_t address = i2c::ina226::kDefaultAddress;
+      COMMON_TRY(dt.get("address", address, 0x03, 0x77));
+      d.address = static_cast<std::uint8_t>(address);
+      COMMON_TRY(dt.get("shunt_ohm", d.shunt_ohm, NumberRange::closed(1e-4, 10.0)));
+      COMMON_TRY(dt.get("capacity_ah", d.capacity_ah, NumberRange::closed(0.01, 1000.0)));
+      std::int64_t cells = 8;
+      COMMON_TRY(dt.get("cells_in_series", cells, 1, 10));  // the INA226's bus pin takes at most 36 V
+      d.cells_in_series = static_cast<std::uint32_t>(cells);
+      plan.devices.push_back(d);
+      continue;
     } else {
-      return dt.error("type", "'" + type + "' is unknown (srf08, cmps12, cmps03)");
+      return dt.error("type", "'" + type + "' is unknown (srf08, cmps12, cmps03, ina226)");
     }
     const bool ranger = d.type == boards::I2cDeviceConfig::Type::srf08;
     std::int64_t address = ranger ? i2c::kSrf08DefaultAddress : i2c::kCmpsDefaultAddress;

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <limits>
 
+#include "sim/battery.hpp"
+
 namespace hal::boards {
 
 namespace {
@@ -22,6 +24,10 @@ common::Result<void> I2cPoller::probe() {
       auto rev = srf.software_revision();
       if (!rev) return common::fail("no_device", "SRF08 at " + i2c::describe(bus_, d.address) + " missing: " + rev.error().message);
       if (auto r = srf.set_gain_and_range(d.gain, d.max_range_m); !r) return r;
+    } else if (d.type == I2cDeviceConfig::Type::ina226) {
+      if (auto id = i2c::Ina226(bus_, d.shunt_ohm, d.address).identify(); !id) {
+        return common::fail("no_device", "INA226 at " + i2c::describe(bus_, d.address) + " missing: " + id.error().message);
+      }
     } else {
       i2c::Cmps cmps(bus_, d.address);
       auto v = cmps.software_version();
@@ -55,6 +61,10 @@ bool I2cPoller::step(common::Duration now) {
       }
       const double m = **r == 0 ? d.max_range_m : **r / 100.0;  // 0 = no echo
       values_[i] = std::fmin(d.max_range_m, std::fmax(d.min_range_m, m));
+    } else if (d.type == I2cDeviceConfig::Type::ina226) {
+      read_power(d, now);
+      values_[i] = battery_ && std::isfinite(battery_->voltage_v) ? battery_->voltage_v : kNaN;
+      if (std::isnan(values_[i])) ++errors_;
     } else {
       auto b = i2c::Cmps(bus_, d.address).bearing_deg();
       if (!b) {
@@ -67,6 +77,33 @@ bool I2cPoller::step(common::Duration now) {
   }
   ranging_ = false;
   return true;
+}
+
+void I2cPoller::read_power(const I2cDeviceConfig& d, common::Duration now) {
+  BatteryState b;
+  b.present = true;
+  auto r = i2c::Ina226(bus_, d.shunt_ohm, d.address).read();
+  if (!r) {
+    b.voltage_v = b.current_a = b.charge_fraction = kNaN;  // a fault, never a zero
+    battery_ = b;
+    return;
+  }
+  const double capacity_as = d.capacity_ah * 3600.0;
+  if (!have_power_) {
+    // The first reading: the pack has rested (nothing ran yet), so its
+    // voltage gives the charge on the LiFePO4 curve; counted from then on.
+    const double cell_v = r->bus_voltage_v / std::max<std::uint32_t>(1, d.cells_in_series);
+    charge_as_ = sim::lifepo4_charge_from_ocv(cell_v) * capacity_as;
+    have_power_ = true;
+  } else {
+    charge_as_ -= r->current_a * common::to_seconds(now - last_power_t_);
+    charge_as_ = std::fmin(capacity_as, std::fmax(0.0, charge_as_));
+  }
+  last_power_t_ = now;
+  b.voltage_v = r->bus_voltage_v;
+  b.current_a = r->current_a;
+  b.charge_fraction = capacity_as > 0.0 ? charge_as_ / capacity_as : kNaN;
+  battery_ = b;
 }
 
 I2cSensors::I2cSensors(std::string name, std::unique_ptr<i2c::Bus> owned_bus, i2c::Bus* borrowed_bus,
@@ -110,6 +147,7 @@ void I2cSensors::run() noexcept {
       }
       // A cycle where a device failed does not refresh the snapshot time, so
       // a device that keeps failing shows as a fault after silence_timeout.
+      battery_snapshot_ = poller_.battery();
       if (all) {
         snapshot_t_ = steady_now();
         have_all_ = true;
@@ -142,6 +180,7 @@ Status I2cSensors::read(common::Duration /*now*/, SensorFrame& out) noexcept {
         out.extra[t.index] = v;
       }
     }
+    if (battery_snapshot_) out.battery = *battery_snapshot_;
   }
   health_.record(fresh, fresh, errors_.load());
   return fresh ? Status::ok : Status::error;

@@ -6,6 +6,7 @@
 // run it on the simulated bus without real waiting.
 
 #include <atomic>
+#include <optional>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -24,13 +25,16 @@ struct I2cTarget {
 };
 
 struct I2cDeviceConfig {
-  enum class Type : std::uint8_t { srf08, cmps } type = Type::srf08;
+  enum class Type : std::uint8_t { srf08, cmps, ina226 } type = Type::srf08;
   std::uint8_t address = i2c::kSrf08DefaultAddress;  ///< 7-bit
   I2cTarget target;
   double max_range_m = 3.0;         ///< SRF08: range register and no-echo value [m]
   double min_range_m = 0.03;        ///< SRF08: closer readings clamp here [m]
   std::uint8_t gain = 31;           ///< SRF08: max analogue gain 0..31
   double x_axis_bearing_deg = 0.0;  ///< CMPS: compass bearing of world +x [deg]
+  double shunt_ohm = 0.002;         ///< INA226: shunt resistance [ohm]
+  double capacity_ah = 2.5;         ///< INA226: the pack's rated capacity [A h] (charge counting)
+  std::uint32_t cells_in_series = 8;  ///< INA226: LiFePO4 cells (the first reading's charge, from the resting curve)
 };
 
 /// The polling state machine over one bus (no threads).
@@ -44,6 +48,10 @@ class I2cPoller {
   bool step(common::Duration now);
   /// The latest values, in device order (NaN = failed reading).
   [[nodiscard]] const std::vector<double>& values() const noexcept { return values_; }
+  /// The battery from an INA226 (none without one): voltage and current as
+  /// read, the charge counted from the first reading (estimated from the
+  /// LiFePO4 resting curve then); NaN after a failed reading.
+  [[nodiscard]] const std::optional<BatteryState>& battery() const noexcept { return battery_; }
   /// Transfers that failed since construction.
   [[nodiscard]] std::uint32_t errors() const noexcept { return errors_; }
   [[nodiscard]] const std::vector<I2cDeviceConfig>& devices() const noexcept { return devices_; }
@@ -52,6 +60,7 @@ class I2cPoller {
   static constexpr common::Duration kRangingWait = std::chrono::milliseconds(70);
 
  private:
+  void read_power(const I2cDeviceConfig& d, common::Duration now);
   i2c::Bus& bus_;
   std::vector<I2cDeviceConfig> devices_;
   std::vector<double> values_;
@@ -59,6 +68,10 @@ class I2cPoller {
   common::Duration cycle_start_{0};
   common::Duration next_start_{0};
   std::uint32_t errors_ = 0;
+  std::optional<BatteryState> battery_;
+  double charge_as_ = 0.0;  // [A s] counted charge
+  common::Duration last_power_t_{0};
+  bool have_power_ = false;
 };
 
 class I2cSensors final : public BoardPart {
@@ -85,6 +98,7 @@ class I2cSensors final : public BoardPart {
   common::Duration silence_timeout_;
   std::mutex mutex_;  // guards snapshot_ and snapshot_t_
   std::vector<double> snapshot_;
+  std::optional<BatteryState> battery_snapshot_;
   common::Duration snapshot_t_{0};
   bool have_all_ = false;  // a complete cycle arrived since configure()
   std::thread thread_;

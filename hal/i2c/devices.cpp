@@ -2,6 +2,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdio>
 
 namespace hal::i2c {
 
@@ -80,6 +81,36 @@ double bearing_from_heading(double heading_deg, double x_axis_bearing_deg) noexc
   if (b < 0.0) b += 360.0;
   if (b >= 360.0) b -= 360.0;
   return b;
+}
+
+common::Result<std::uint16_t> Ina226::read_u16(std::uint8_t reg) {
+  std::array<std::uint8_t, 2> b{};
+  if (auto r = read_registers(bus_, address_, reg, b); !r) return std::move(r).error();
+  return static_cast<std::uint16_t>((static_cast<unsigned>(b[0]) << 8U) | b[1]);
+}
+
+common::Result<void> Ina226::identify() {
+  COMMON_TRY_VAR(maker, read_u16(ina226::kManufacturerIdReg));
+  COMMON_TRY_VAR(die, read_u16(ina226::kDieIdReg));
+  if (*maker != ina226::kManufacturerId || *die != ina226::kDieId) {
+    char text[96];
+    std::snprintf(text, sizeof text, "manufacturer/die ID 0x%04X/0x%04X, an INA226 reads 0x5449/0x2260", *maker, *die);
+    return common::fail("wrong_device", "INA226 at " + describe(bus_, address_) + ": " + text);
+  }
+  return {};
+}
+
+common::Result<PowerReading> Ina226::read() {
+  COMMON_TRY_VAR(shunt, read_u16(ina226::kShuntVoltageReg));
+  COMMON_TRY_VAR(busv, read_u16(ina226::kBusVoltageReg));
+  if ((*busv & 0x8000U) != 0) {
+    return common::fail("bad_reading", "INA226 " + describe(bus_, address_) + ": bus voltage register reads 0x" +
+                                           std::to_string(*busv) + " (bit 15 is always 0)");
+  }
+  PowerReading p;
+  p.bus_voltage_v = *busv * ina226::kBusVoltsPerLsb;
+  p.current_a = static_cast<std::int16_t>(*shunt) * ina226::kShuntVoltsPerLsb / shunt_ohm_;
+  return p;
 }
 
 }  // namespace hal::i2c

@@ -80,6 +80,52 @@ class Cmps {
   std::uint8_t address_;
 };
 
+/// INA226 current / voltage / power monitor (Texas Instruments; default
+/// address 0x40 with A0 = A1 = GND). 16-bit registers, high byte first; a
+/// write sets the register pointer (and a value), a read starts at it.
+///   0x00 configuration (power-on 0x4127: continuous shunt and bus, 1.1 ms
+///   each, 1 average), 0x01 shunt voltage (signed, 2.5 uV/LSB), 0x02 bus
+///   voltage (1.25 mV/LSB, 0..40.96 V), 0xFE manufacturer ID 0x5449 ("TI"),
+///   0xFF die ID 0x2260. The current is the shunt voltage over the shunt
+///   resistance (the calibration and current registers are not used).
+namespace ina226 {
+inline constexpr std::uint8_t kDefaultAddress = 0x40;
+inline constexpr std::uint8_t kConfigReg = 0x00;
+inline constexpr std::uint8_t kShuntVoltageReg = 0x01;
+inline constexpr std::uint8_t kBusVoltageReg = 0x02;
+inline constexpr std::uint8_t kManufacturerIdReg = 0xFE;
+inline constexpr std::uint8_t kDieIdReg = 0xFF;
+inline constexpr std::uint16_t kManufacturerId = 0x5449;
+inline constexpr std::uint16_t kDieId = 0x2260;
+inline constexpr std::uint16_t kPowerOnConfig = 0x4127;
+inline constexpr double kShuntVoltsPerLsb = 2.5e-6;  ///< [V]
+inline constexpr double kBusVoltsPerLsb = 1.25e-3;   ///< [V]
+}  // namespace ina226
+
+/// One reading of an INA226.
+struct PowerReading {
+  double bus_voltage_v = 0.0;  ///< [V] at the bus pin (the pack terminals)
+  double current_a = 0.0;      ///< [A] shunt voltage / shunt resistance, positive out of the pack
+};
+
+class Ina226 {
+ public:
+  /// `shunt_ohm` > 0: the shunt the current flows through.
+  Ina226(Bus& bus, double shunt_ohm, std::uint8_t address = ina226::kDefaultAddress) noexcept
+      : bus_(bus), address_(address), shunt_ohm_(shunt_ohm) {}
+  /// Checks the manufacturer and die IDs; errors name the chip and bus.
+  common::Result<void> identify();
+  /// Bus voltage and current.
+  common::Result<PowerReading> read();
+  [[nodiscard]] std::uint8_t address() const noexcept { return address_; }
+
+ private:
+  common::Result<std::uint16_t> read_u16(std::uint8_t reg);
+  Bus& bus_;
+  std::uint8_t address_;
+  double shunt_ohm_;
+};
+
 /// Converts a compass bearing (clockwise from north) into the HAL's heading:
 /// (-180, 180], counter-clockwise positive, 0 along world +x; world +x lies
 /// at compass bearing `x_axis_bearing_deg` (0 when +x points north).

@@ -72,6 +72,34 @@ bool SimCmps::on_read(std::span<std::uint8_t> out, common::Duration /*now*/) {
   return true;
 }
 
+bool SimIna226::on_write(std::span<const std::uint8_t> bytes, common::Duration /*now*/) {
+  if (bytes.empty()) return true;
+  pointer_ = bytes[0];
+  if (bytes.size() >= 3 && pointer_ == 0x00) config_ = static_cast<std::uint16_t>((bytes[1] << 8U) | bytes[2]);
+  return true;
+}
+
+std::uint16_t SimIna226::reg(std::uint8_t r) const noexcept {
+  switch (r) {
+    case 0x00: return config_;
+    case 0x01: {
+      const double lsb = std::round(current_a_ * shunt_ohm_ / 2.5e-6);
+      return static_cast<std::uint16_t>(static_cast<std::int16_t>(std::fmin(32767.0, std::fmax(-32768.0, lsb))));
+    }
+    case 0x02: return static_cast<std::uint16_t>(std::fmin(32767.0, std::fmax(0.0, std::round(bus_voltage_v_ / 1.25e-3))));
+    case 0xFE: return 0x5449;
+    case 0xFF: return 0x2260;
+    default: return 0;
+  }
+}
+
+bool SimIna226::on_read(std::span<std::uint8_t> out, common::Duration /*now*/) {
+  // Reads return the pointed register, high byte first, and repeat it.
+  const std::uint16_t v = reg(pointer_);
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = static_cast<std::uint8_t>(i % 2 == 0 ? v >> 8U : v & 0xFFU);
+  return true;
+}
+
 void SimBus::attach(std::uint8_t address, std::shared_ptr<SimChip> chip) {
   std::lock_guard lock(mutex_);
   chips_[address] = std::move(chip);

@@ -65,6 +65,28 @@ class SimCmps final : public SimChip {
   double bearing_deg_ = 0.0;
 };
 
+/// INA226 power monitor (see devices.hpp): fed the pack's voltage and
+/// current by the simulator, it shows them through a shunt of shunt_ohm.
+class SimIna226 final : public SimChip {
+ public:
+  explicit SimIna226(double shunt_ohm = 0.002) noexcept : shunt_ohm_(shunt_ohm) {}
+  /// [V] and [A] (discharge positive), fed by the simulator.
+  void set(double bus_voltage_v, double current_a) noexcept {
+    bus_voltage_v_ = bus_voltage_v;
+    current_a_ = current_a;
+  }
+  bool on_write(std::span<const std::uint8_t> bytes, common::Duration now) override;
+  bool on_read(std::span<std::uint8_t> out, common::Duration now) override;
+
+ private:
+  [[nodiscard]] std::uint16_t reg(std::uint8_t r) const noexcept;
+  double shunt_ohm_;
+  double bus_voltage_v_ = 0.0;
+  double current_a_ = 0.0;
+  std::uint8_t pointer_ = 0;
+  std::uint16_t config_ = 0x4127;
+};
+
 class SimBus final : public Bus {
  public:
   explicit SimBus(std::string name = "sim-i2c") : name_(std::move(name)) {}

@@ -42,10 +42,12 @@ BoardEmulator::BoardEmulator(Plant& plant, FaultOptions faults, std::uint8_t mcm
       bus_("scm expansion bus"),
       compass_chip_(std::make_shared<hal::i2c::SimCmps>()),
       ranger_chip_(std::make_shared<hal::i2c::SimSrf08>()),
+      power_chip_(std::make_shared<hal::i2c::SimIna226>(0.002)),
       scm_(&bus_, scm_protocol_version),
       rng_(faults.seed) {
   bus_.attach(0x60, compass_chip_);
   bus_.attach(0x70, ranger_chip_);
+  bus_.attach(0x40, power_chip_);  // the INA226 default address (A0 = A1 = GND)
 }
 
 void BoardEmulator::attach(BoardKind board, hal::serial::Fd fd) {
@@ -180,6 +182,11 @@ void BoardEmulator::pump(common::Duration now) {
     bus_.feed(compass_chip_, [&](hal::i2c::SimCmps& c) {
       c.set_bearing_deg(std::fmod(360.0 - in.compass_heading_deg, 360.0));
     });
+    if (in.power.present) {
+      bus_.feed(power_chip_, [&](hal::i2c::SimIna226& c) {
+        c.set(in.power.voltage_v.value_or(0.0), in.power.current_a.value_or(0.0));
+      });
+    }
     const std::size_t mid = in.sonar_count > 3 ? 3 : in.sonar_count / 2;
     bus_.feed(ranger_chip_, [&](hal::i2c::SimSrf08& r) {
       r.set_range_m(in.sonar_count > 0 && in.sonar_range_m[mid] < in.sonar_max_range_m ? in.sonar_range_m[mid] : 0.0);

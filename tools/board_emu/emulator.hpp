@@ -86,8 +86,9 @@ class BoardEmulator {
   [[nodiscard]] const ScmFirmware& scm() const noexcept { return scm_; }
   /// Frames the boards' decoders dropped (bad CRC or length).
   [[nodiscard]] std::uint32_t rx_bad_frames(hal::serial::BoardKind board) const noexcept;
-  /// The SCM's expansion bus: a CMPS12 at 0x60 (the compass) and an SRF08 at
-  /// 0x70 (fed with sonar 3, or the middle one) are on it.
+  /// The SCM's expansion bus: a CMPS12 at 0x60 (the compass), an SRF08 at
+  /// 0x70 (fed with sonar 3, or the middle one) and an INA226 at 0x40 with a
+  /// 2 mOhm shunt (fed with the plant's battery, when it has one) are on it.
   [[nodiscard]] hal::i2c::SimBus& expansion_bus() noexcept { return bus_; }
 
  private:
@@ -110,6 +111,7 @@ class BoardEmulator {
   hal::i2c::SimBus bus_;
   std::shared_ptr<hal::i2c::SimCmps> compass_chip_;
   std::shared_ptr<hal::i2c::SimSrf08> ranger_chip_;
+  std::shared_ptr<hal::i2c::SimIna226> power_chip_;
   ScmFirmware scm_;
   Line mcm_line_;
   Line scm_line_;

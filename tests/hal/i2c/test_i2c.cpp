@@ -216,3 +216,65 @@ TEST(I2cPoller, ChipsFedBySimulationReadWhatTheSimulatorSees) {
   // The robot started facing +y (90 deg) and turned left.
   EXPECT_GT(poller.values()[1], 90.0);
 }
+
+// Issue 30: the INA226 battery monitor on the simulated bus.
+TEST(Ina226, ReadsBusVoltageAndCurrentThroughTheShunt) {
+  SimBus bus;
+  auto chip = std::make_shared<SimIna226>(0.002);
+  bus.attach(0x40, chip);
+  chip->set(26.4, 1.5);
+  Ina226 ina(bus, 0.002);
+  ASSERT_TRUE(ina.identify());
+  auto r = ina.read();
+  ASSERT_TRUE(r);
+  // 26.4 V / 1.25 mV = 21120 LSB exactly; 1.5 A x 2 mOhm = 3 mV = 1200 x 2.5 uV.
+  EXPECT_NEAR(r->bus_voltage_v, 26.4, 1e-9);
+  EXPECT_NEAR(r->current_a, 1.5, 1e-9);
+  chip->set(25.0, -0.8);  // charging: the shunt voltage is negative
+  EXPECT_NEAR(ina.read()->current_a, -0.8, 1e-9);
+}
+
+TEST(Ina226, AnotherChipAtTheAddressIsNamed) {
+  SimBus bus;
+  bus.attach(0x40, std::make_shared<SimCmps>());  // answers, but not with the INA226's IDs
+  auto id = Ina226(bus, 0.002).identify();
+  ASSERT_FALSE(id);
+  EXPECT_EQ(id.error().code, "wrong_device");
+  EXPECT_NE(id.error().message.find("0x40 on sim-i2c"), std::string::npos) << id.error().message;
+}
+
+TEST(I2cPoller, BatteryMonitorCountsChargeFromTheRestingVoltage) {
+  SimBus bus;
+  auto chip = std::make_shared<SimIna226>(0.002);
+  bus.attach(0x40, chip);
+  chip->set(8 * 3.30, 0.0);  // a rested 8S LiFePO4 pack at 3.30 V per cell: 50 % charged
+  hal::boards::I2cDeviceConfig d;
+  d.type = hal::boards::I2cDeviceConfig::Type::ina226;
+  d.address = 0x40;
+  d.capacity_ah = 2.0;
+  hal::boards::I2cPoller poller(bus, {d});
+  ASSERT_TRUE(poller.probe());
+  // Read in the poller's cycle: start at 0, read 70 ms later, every 100 ms.
+  EXPECT_FALSE(poller.step(0ms));
+  ASSERT_TRUE(poller.step(70ms));
+  ASSERT_TRUE(poller.battery());
+  EXPECT_NEAR(poller.battery()->charge_fraction, 0.5, 1e-9);
+  // 7.2 A for ten cycles of 100 ms: 7.2 A s = 1/1000 of 2 A h.
+  chip->set(26.0, 7.2);
+  int reads = 0;
+  for (int ms = 80; ms <= 1070; ms += 10) reads += poller.step(std::chrono::milliseconds(ms)) ? 1 : 0;
+  EXPECT_EQ(reads, 10);
+  const auto& b = *poller.battery();
+  EXPECT_TRUE(b.present);
+  EXPECT_NEAR(b.voltage_v, 26.0, 1e-9);
+  EXPECT_NEAR(b.current_a, 7.2, 1e-9);
+  EXPECT_NEAR(b.charge_fraction, 0.5 - 0.001, 1e-9);
+  // The chip stops answering: the battery reads NaN (a fault), never 0.
+  SimBus empty;
+  hal::boards::I2cPoller gone(empty, {d});
+  gone.step(0ms);
+  gone.step(70ms);
+  ASSERT_TRUE(gone.battery());
+  EXPECT_TRUE(std::isnan(gone.battery()->voltage_v));
+  EXPECT_EQ(gone.errors(), 1U);
+}
