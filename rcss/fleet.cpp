@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cstring>
 #include <atomic>
 #include <chrono>
@@ -272,8 +273,19 @@ std::string fleet_table(const std::vector<FleetEntry>& fleet) {
   };
   std::string out;
   char line[512];
-  std::snprintf(line, sizeof line, "%-20s %-8s %-11s %-8s %6s %-20s %7s %s\n", "robot", "state", "mode", "learning", "units",
-                "operator", "session", "last seen");
+  // The battery column: "83% ok", "9% CRITICAL" (a level to act on in capitals), "-" without one.
+  auto battery = [&text](const Json& s) -> std::string {
+    if (!s.contains("battery") || !s["battery"].is_object()) return "-";
+    const Json& b = s["battery"];
+    std::string level = text(b, "level");
+    if (level != "ok") {
+      for (auto& ch : level) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+    }
+    const std::string pct = text(b, "charge_percent");
+    return (pct == "-" ? std::string("?") : pct + "%") + " " + level;
+  };
+  std::snprintf(line, sizeof line, "%-20s %-8s %-11s %-8s %6s %-13s %-20s %7s %s\n", "robot", "state", "mode", "learning",
+                "units", "battery", "operator", "session", "last seen");
   out += line;
   for (const auto& e : fleet) {
     const bool offline = e.status.value("state", std::string()) != "online";
@@ -281,9 +293,10 @@ std::string fleet_table(const std::vector<FleetEntry>& fleet) {
     if (e.seen_ago_s >= 0) std::snprintf(seen, sizeof seen, "%.1f s ago", e.seen_ago_s);
     std::string state = offline ? "OFFLINE" : "online";
     if (offline && e.status.contains("reason")) state += " (" + text(e.status, "reason") + ")";
-    std::snprintf(line, sizeof line, "%-20s %-8s %-11s %-8s %6s %-20s %7s %s\n", common::escape_text(e.name).c_str(), state.c_str(),
-                  offline ? "-" : text(e.status, "mode").c_str(), offline ? "-" : text(e.status, "learning").c_str(),
-                  offline ? "-" : text(e.status, "units").c_str(), offline ? "-" : text(e.status, "operator").c_str(),
+    std::snprintf(line, sizeof line, "%-20s %-8s %-11s %-8s %6s %-13s %-20s %7s %s\n", common::escape_text(e.name).c_str(),
+                  state.c_str(), offline ? "-" : text(e.status, "mode").c_str(),
+                  offline ? "-" : text(e.status, "learning").c_str(), offline ? "-" : text(e.status, "units").c_str(),
+                  offline ? "-" : battery(e.status).c_str(), offline ? "-" : text(e.status, "operator").c_str(),
                   offline ? "-" : text(e.status, "session").c_str(), seen);
     out += line;
   }

@@ -88,6 +88,18 @@ std::string render_frame(const MonitorFrame& f, bool ansi) {
       lines.push_back("pose (sim truth)  x " + fmt("%+.2f m", t.truth->x_m) + "  y " + fmt("%+.2f m", t.truth->y_m) +
                       "  heading " + fmt("%+.1f deg", t.truth->heading_deg));
     }
+    if (t.battery) {
+      // The battery line: what a person needs to decide whether to drive home.
+      const proto::BatteryInfo& b = *t.battery;
+      const auto value = [](const std::optional<double>& v, const char* format) { return v ? fmt(format, *v) : std::string("?"); };
+      std::string line = "battery " + (b.level == "ok" ? b.level : "** " + b.level + " **") + "  " +
+                         value(b.charge ? std::optional<double>(*b.charge * 100.0) : std::nullopt, "%.0f %%") + "  " +
+                         value(b.voltage_v, "%.2f V") + "  " + value(b.current_a, "%.2f A");
+      if (b.temperature_c) line += "  " + fmt("%.1f degC", *b.temperature_c);
+      if (b.remaining_s) line += "  " + fmt("%.0f min to critical", *b.remaining_s / 60.0);
+      if (b.reason) line += "  (" + *b.reason + ")";
+      lines.push_back(line);
+    }
     lines.push_back("sonar [m]");
     for (std::size_t i = 0; i < t.sonar_m.size(); ++i) {
       // An angle nobody told us is shown as unknown, never as a made-up +0.

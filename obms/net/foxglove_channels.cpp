@@ -111,6 +111,24 @@ Json learner_schema() {
                  {"wheel_meas_rad_s", out}},
                 "obms.Learner");
 }
+Json battery_schema() {
+  // sensor_msgs/BatteryState's names where they fit (voltage, current,
+  // percentage 0..1, temperature), plus the [power] level and the estimate.
+  const Json nullable{{"type", Json::array({"number", "null"})}};
+  Json s = object({{"timestamp", time_schema()},
+                   {"present", boolean()},
+                   {"level", string()},
+                   {"voltage", nullable},
+                   {"current", nullable},
+                   {"percentage", nullable},
+                   {"temperature", nullable},
+                   {"average_current", nullable},
+                   {"remaining_s", nullable},
+                   {"reason", Json{{"type", Json::array({"string", "null"})}}}},
+                  "obms.BatteryState");
+  s["properties"]["level"]["enum"] = Json::array({"ok", "warning", "critical", "fault"});
+  return s;
+}
 Json telemetry_schema() {
   // The TCP telemetry object; PROTOCOL.md section 8 is the full reference.
   // Optional members (operator_cmd_rad_s, pose, truth, session, replay...)
@@ -238,6 +256,7 @@ std::vector<ChannelSpec> channels(const BridgeFacts& facts) {
   out.push_back({Channel::scene, "/obms/scene", "foxglove.SceneUpdate", scene_update_schema().dump()});
   out.push_back({Channel::log, "/obms/log", "foxglove.Log", log_schema().dump()});
   out.push_back({Channel::learner, "/obms/learner", "obms.Learner", learner_schema().dump()});
+  out.push_back({Channel::battery, "/obms/battery", "obms.BatteryState", battery_schema().dump()});
   return out;
 }
 
@@ -284,6 +303,21 @@ Json tick_message(Channel channel, const proto::Telemetry& t, const BridgeFacts&
                   {"learner_out_rad_s", t.learner_out_rad_s ? Json(*t.learner_out_rad_s) : Json()},
                   {"wheel_cmd_rad_s", t.wheel_cmd_rad_s},
                   {"wheel_meas_rad_s", t.wheel_meas_rad_s}};
+    case Channel::battery: {
+      if (!t.battery) return Json();  // no battery sensor: nothing to show
+      const proto::BatteryInfo& b = *t.battery;
+      const auto opt = [](const std::optional<double>& v) { return v ? Json(*v) : Json(nullptr); };
+      return Json{{"timestamp", time_json(t.t_s)},
+                  {"present", true},
+                  {"level", b.level},
+                  {"voltage", opt(b.voltage_v)},
+                  {"current", opt(b.current_a)},
+                  {"percentage", opt(b.charge)},
+                  {"temperature", opt(b.temperature_c)},
+                  {"average_current", opt(b.average_current_a)},
+                  {"remaining_s", opt(b.remaining_s)},
+                  {"reason", b.reason ? Json(*b.reason) : Json(nullptr)}};
+    }
     case Channel::log:
       return Json();
   }
@@ -295,6 +329,10 @@ Json log_message(const Json& event, double t_s) {
   // Faults and emergency stops are what a watcher must not miss.
   int level = 2;
   if (kind == "fault" || kind == "store_fault") level = 4;
+  if (kind == "battery") {
+    const std::string l = event.value("level", std::string());
+    level = l == "warning" ? 3 : (l == "critical" || l == "fault") ? 4 : 2;
+  }
   if (kind == "estop" || kind == "deadman" || kind == "shutdown") level = 3;
   if (kind == "mode" && safety_of_state_name(event.value("mode", std::string())) == SafetyState::estop) level = 3;
   return Json{{"timestamp", time_json(t_s)},

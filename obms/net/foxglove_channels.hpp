@@ -27,6 +27,7 @@ enum class Channel : std::uint32_t {
   scene = 6,      ///< /obms/scene: foxglove.SceneUpdate (robot, sonar cones, the world's walls and circles)
   log = 7,        ///< /obms/log: foxglove.Log, one per event
   learner = 8,    ///< /obms/learner: units, outputs, learning flag
+  battery = 9,    ///< /obms/battery: obms.BatteryState (the telemetry battery object, ROS-like names)
 };
 
 /// One advertised channel.

@@ -288,6 +288,14 @@ void MqttPublisher::on_tick(const proto::Telemetry& t) {
   s["session"] = t.session_id ? Json(*t.session_id) : Json();
   s["estop"] = t.estop;  // telemetry's estop already includes the estop state
   s["fault"] = t.fault ? Json(*t.fault) : Json();
+  // The charge in whole per cent: the status changes (and is published)
+  // about once a minute while driving, not every tick.
+  if (t.battery) {
+    s["battery"] = Json{{"level", t.battery->level},
+                        {"charge_percent", t.battery->charge ? Json(std::lround(*t.battery->charge * 100.0)) : Json()}};
+  } else {
+    s["battery"] = Json();
+  }
   bool changed = false;
   {
     std::lock_guard lock(mutex_);

@@ -110,7 +110,7 @@ async function main() {
     const want = {
       "/obms/telemetry": "obms.Telemetry", "/obms/sonar": "obms.SonarRanges", "/obms/pose": "foxglove.PoseInFrame",
       "/obms/truth": "foxglove.PoseInFrame", "/tf": "foxglove.FrameTransform", "/obms/scene": "foxglove.SceneUpdate",
-      "/obms/log": "foxglove.Log", "/obms/learner": "obms.Learner",
+      "/obms/log": "foxglove.Log", "/obms/learner": "obms.Learner", "/obms/battery": "obms.BatteryState",
     };
     for (const [topic, schemaName] of Object.entries(want)) {
       const c = byTopic.get(topic);
@@ -210,6 +210,16 @@ async function main() {
       if (m.json.units !== t.units || m.json.mode !== t.mode || JSON.stringify(m.json.wheel_cmd_rad_s) !== JSON.stringify(t.wheel_cmd_rad_s)) learnerBad += 1;
     }
     check(learnerCompared >= 20 && learnerBad === 0, `/obms/learner equals TCP units, mode, wheel_cmd (${learnerCompared} ticks)`);
+    let batteryCompared = 0, batteryBad = 0;
+    for (const m of got("/obms/battery")) {
+      const t = tcpByT.get(stampNs(m.json.timestamp));
+      if (!t || !t.battery) continue;
+      batteryCompared += 1;
+      if (m.json.level !== t.battery.level || m.json.voltage !== t.battery.voltage_v || m.json.current !== t.battery.current_a ||
+          m.json.percentage !== t.battery.charge || !(m.json.voltage > 20 && m.json.voltage < 30)) batteryBad += 1;
+    }
+    check(batteryCompared >= 20 && batteryBad === 0,
+          `/obms/battery equals TCP battery: level, voltage, current, charge (${batteryCompared} ticks, ${batteryBad} differ)`);
     const logs = got("/obms/log");
     check(logs.some((m) => m.json.name === "obms.lease" && m.json.level === 2 && JSON.parse(m.json.message).event === "lease"),
           `/obms/log carries the lease events (${logs.length} log messages)`);

@@ -216,6 +216,9 @@ async function main() {
             `estop and lease holder shown (${text(dom, "operator")})`);
       check(t.mode === "teleop" && t.wheel_meas_rad_s[0] > 0.5 && t.units > 0, `the robot was moving and learning then (mode ${t.mode}, left wheel ${t.wheel_meas_rad_s[0]} rad/s, units ${t.units})`);
       check(text(dom, "learning") === (t.learning ? "on" : "off"), "learning flag shown");
+      const b = t.battery;
+      check(b && text(dom, "battery").startsWith(`${f(b.charge * 100, 0)} %, ${f(b.voltage_v)} V`) && text(dom, "battery").endsWith(b.level),
+            `battery shown "${text(dom, "battery")}" = telemetry ${b && JSON.stringify([b.charge, b.voltage_v, b.level])}`);
     }
     check(text(dom, "link") === "live", "the page says it is live");
 

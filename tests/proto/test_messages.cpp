@@ -479,3 +479,55 @@ TEST(Event, UnknownEventIsUnknownTypeSoClientsCanSkipIt) {
 }
 
 }  // namespace
+
+// Issue 30: the battery object (PROTOCOL.md section 8, "Battery") and event (section 9).
+TEST(Battery, TelemetryCarriesTheBatteryObjectWithNullsForMissingValues) {
+  auto t = sample();
+  proto::BatteryInfo b;
+  b.level = "fault";
+  b.voltage_v = 25.93;
+  b.reason = "battery data missing (voltage ok, current none, charge none)";
+  t.battery = b;
+  const Json j = proto::to_json(t);
+  ASSERT_TRUE(j.contains("battery"));
+  EXPECT_EQ(j["battery"]["level"], "fault");
+  EXPECT_TRUE(j["battery"]["current_a"].is_null());  // missing is null on the wire, never 0
+  EXPECT_TRUE(j["battery"]["charge"].is_null());
+  auto back = proto::telemetry_from_json(over_the_wire(j));
+  ASSERT_TRUE(back) << back.error().message;
+  EXPECT_EQ(*back, t);
+  EXPECT_FALSE(proto::to_json(sample()).contains("battery"));  // no battery sensor: absent
+}
+
+TEST(Battery, TheProtocolExampleDecodesAndBadFieldsAreNamed) {
+  Json j = proto::to_json(sample());
+  j["battery"] = Json::parse(R"({"level":"warning","voltage_v":25.93,"current_a":1.71,"charge":0.241,
+      "temperature_c":25.4,"average_current_a":1.68,"remaining_s":560.0,
+      "reason":"battery charge 24 % below the warning level 25 %"})");
+  auto back = proto::telemetry_from_json(j);
+  ASSERT_TRUE(back) << back.error().message;
+  ASSERT_TRUE(back->battery);
+  EXPECT_EQ(back->battery->level, "warning");
+  EXPECT_EQ(*back->battery->remaining_s, 560.0);
+  j["battery"]["charge"] = "low";
+  expect_error(proto::telemetry_from_json(j), "bad_field", "telemetry.battery.charge");
+  j["battery"].erase("charge");
+  j["battery"].erase("level");
+  expect_error(proto::telemetry_from_json(j), "missing_field", "telemetry.battery.level");
+}
+
+TEST(Battery, TheEventRoundTrips) {
+  proto::BatteryEvent e;
+  e.battery.level = "critical";
+  e.battery.charge = 0.099;
+  e.battery.voltage_v = 25.3;
+  e.previous = "warning";
+  const Json j = proto::to_json(proto::ServerEvent{e});
+  EXPECT_EQ(j["event"], "battery");
+  EXPECT_EQ(j["level"], "critical");
+  EXPECT_EQ(j["previous"], "warning");
+  auto back = proto::event_from_json(j);
+  ASSERT_TRUE(back) << back.error().message;
+  ASSERT_TRUE(std::holds_alternative<proto::BatteryEvent>(*back));
+  EXPECT_EQ(std::get<proto::BatteryEvent>(*back), e);
+}

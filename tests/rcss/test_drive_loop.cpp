@@ -518,3 +518,31 @@ TEST(Backoff, DoublesUpToTheCapAndResets) {
 }
 
 }  // namespace
+
+// Issue 30: the operator sees the battery in rcss monitor and rcss fleet.
+TEST(BatteryDisplay, MonitorShowsChargeVoltageAndTheLevelToActOn) {
+  rcss::MonitorFrame f;
+  f.link_up = true;
+  proto::Telemetry t;
+  t.mode = "teleop";
+  proto::BatteryInfo b;
+  b.level = "critical";
+  b.voltage_v = 25.31;
+  b.current_a = 1.62;
+  b.charge = 0.093;
+  b.remaining_s = 0.0;
+  b.reason = "battery charge 9 % below the critical level 10 %";
+  t.battery = b;
+  f.telemetry = t;
+  const std::string s = rcss::render_frame(f, false);
+  EXPECT_NE(s.find("battery ** critical **  9 %  25.31 V  1.62 A  0 min to critical"), std::string::npos) << s;
+}
+
+TEST(BatteryDisplay, FleetTableHasABatteryColumn) {
+  std::vector<rcss::FleetEntry> fleet;
+  fleet.push_back({"r1", proto::Json::parse(R"({"state":"online","mode":"autonomous","battery":{"level":"warning","charge_percent":23}})"), 1.0});
+  fleet.push_back({"r2", proto::Json::parse(R"({"state":"online","mode":"idle","battery":null})"), 1.0});
+  const std::string table = rcss::fleet_table(fleet);
+  EXPECT_NE(table.find("battery"), std::string::npos) << table;
+  EXPECT_NE(table.find("23% WARNING"), std::string::npos) << table;
+}
