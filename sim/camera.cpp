@@ -47,6 +47,34 @@ void render_camera(const World& world, const Pose& pose, const CameraOptions& o,
   const double cx = o.width / 2.0;
   const double cy = o.height / 2.0;  // the horizon: the optical axis is level
 
+  // What does not depend on the column, once per row: the sky's colour,
+  // and for the floor the depth it is seen at and its two tile colours
+  // already fogged (per pixel only the tile's parity is left to find).
+  struct Row {
+    bool floor = false;
+    double z = 0.0;  // [m] floor depth seen by this row
+    Rgb sky{}, tile{}, tile_alt{};
+  };
+  // Reused between frames of one thread: no allocation per frame at a fixed size.
+  thread_local std::vector<Row> rows;
+  rows.resize(o.height);
+  for (std::uint32_t v = 0; v < o.height; ++v) {
+    const double row = v + 0.5;
+    Row& r = rows[v];
+    if (row < cy) {
+      r.sky = mix(o.sky_rgb, o.fog_rgb, row / cy);  // lighter towards the horizon
+      continue;
+    }
+    r.z = f * o.mount_height_m / std::max(1e-9, row - cy);
+    if (r.z >= o.max_depth_m) {
+      r.sky = o.fog_rgb;
+      continue;
+    }
+    r.floor = true;
+    r.tile = mix(o.floor_rgb, o.fog_rgb, r.z / o.max_depth_m);
+    r.tile_alt = mix(o.floor_alt_rgb, o.fog_rgb, r.z / o.max_depth_m);
+  }
+
   for (std::uint32_t u = 0; u < o.width; ++u) {
     // The ray through the centre of pixel column u (x right in the image =
     // -y left in the robot frame).
@@ -98,25 +126,21 @@ void render_camera(const World& world, const Pose& pose, const CameraOptions& o,
     }
     if (hits != nullptr) (*hits)[u] = hit;
 
+    const Vec2 ray_floor = forward + lateral * left;  // floor point per metre of depth
+    const double inv_tile = 1.0 / o.floor_tile_m;
     for (std::uint32_t v = 0; v < o.height; ++v) {
       const double row = v + 0.5;
+      const Row& r = rows[v];
       if (hit.kind != ColumnHit::Kind::none && row >= top_row && row < bottom_row) {
         put(out, u, v, obj);
-      } else if (row < cy) {
-        // Sky: lighter towards the horizon.
-        put(out, u, v, mix(o.sky_rgb, o.fog_rgb, row / cy));
+      } else if (!r.floor) {
+        put(out, u, v, r.sky);
       } else {
-        // Floor: the point this pixel sees on the floor, a checkerboard.
-        const double z = f * o.mount_height_m / std::max(1e-9, row - cy);
-        if (z >= o.max_depth_m) {
-          put(out, u, v, o.fog_rgb);
-          continue;
-        }
-        const Vec2 p = eye + z * forward + (z * lateral) * left;
-        const long ix = static_cast<long>(std::floor(p.x / o.floor_tile_m));
-        const long iy = static_cast<long>(std::floor(p.y / o.floor_tile_m));
-        const Rgb tile = ((ix + iy) & 1) == 0 ? o.floor_rgb : o.floor_alt_rgb;
-        put(out, u, v, mix(tile, o.fog_rgb, z / o.max_depth_m));
+        // The floor point this pixel sees, on a checkerboard.
+        const Vec2 p = eye + r.z * ray_floor;
+        const long ix = static_cast<long>(std::floor(p.x * inv_tile));
+        const long iy = static_cast<long>(std::floor(p.y * inv_tile));
+        put(out, u, v, ((ix + iy) & 1) == 0 ? r.tile : r.tile_alt);
       }
     }
   }
