@@ -112,7 +112,13 @@ void SimRobot::set_noise_scale(double scale) {
 
 void SimRobot::reseed(std::uint64_t seed) {
   seed_ = seed;
-  if (sim_) sim_->reseed(seed);
+  if (sim_) {
+    sim_->reseed(seed);
+    // Same seed, same readings (SimControl): the battery too, so a run of an
+    // experiment does not depend on how long the runs before it drove, and a
+    // long campaign in one daemon never meets the [power] critical level.
+    sim_->set_battery_charge(options_.battery.initial_charge_fraction);
+  }
 }
 
 }  // namespace hal

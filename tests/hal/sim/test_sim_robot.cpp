@@ -162,4 +162,28 @@ TEST(SimRobot, ConfigureErrorsNameTheField) {
   EXPECT_NEAR(f.truth->x_m, 0.55, 1e-12);  // starts[1] = (0.55, 0.8, 90)
 }
 
+// Issue 30: the frame carries the simulator's battery; place() does not
+// charge it (the robot was carried), reseed() does (same seed, same readings).
+TEST(SimRobot, FrameCarriesTheBatteryAndReseedChargesIt) {
+  hal::SimRobot robot(corridor(), hal::RobotDescription{}, exact(), 1);
+  ASSERT_TRUE(robot.configure().ok());
+  ASSERT_TRUE(robot.activate().ok());
+  hal::SensorFrame frame;
+  ASSERT_EQ(robot.read(at_s(0.05), frame), hal::Status::ok);
+  ASSERT_TRUE(frame.battery.present);
+  EXPECT_NEAR(frame.battery.voltage_v, 27.6, 0.1);  // a full 8S LiFePO4 pack under 40 W
+  EXPECT_NEAR(frame.battery.current_a, 40.0 / frame.battery.voltage_v, 0.01);
+  ASSERT_TRUE(frame.battery.temperature_c);
+  ASSERT_EQ(robot.read(at_s(60.0), frame), hal::Status::ok);
+  const double after_a_minute = frame.battery.charge_fraction;
+  // 40 W for a minute from 2.5 A h at about 27 V: about 0.6 % of the charge.
+  EXPECT_NEAR(1.0 - after_a_minute, 40.0 * 60.0 / 27.3 / (2.5 * 3600.0), 0.001);
+  ASSERT_TRUE(robot.place({0.8, 1.0, 1.5707963}).ok());
+  ASSERT_EQ(robot.read(at_s(60.05), frame), hal::Status::ok);
+  EXPECT_LT(frame.battery.charge_fraction, after_a_minute + 1e-9);
+  robot.reseed(1);
+  ASSERT_EQ(robot.read(at_s(60.1), frame), hal::Status::ok);
+  EXPECT_GT(frame.battery.charge_fraction, 0.9999);
+}
+
 }  // namespace
