@@ -171,7 +171,8 @@ TEST(SimRobot, FrameCarriesTheBatteryAndReseedChargesIt) {
   hal::SensorFrame frame;
   ASSERT_EQ(robot.read(at_s(0.05), frame), hal::Status::ok);
   ASSERT_TRUE(frame.battery.present);
-  EXPECT_NEAR(frame.battery.voltage_v, 27.6, 0.1);  // a full 8S LiFePO4 pack under 40 W
+  // A full 8S LiFePO4 pack (27.6 V at rest) under 40 W: 1.45 A through 0.08 Ohm sags 0.12 V.
+  EXPECT_NEAR(frame.battery.voltage_v, 27.484, 0.005);
   EXPECT_NEAR(frame.battery.current_a, 40.0 / frame.battery.voltage_v, 0.01);
   ASSERT_TRUE(frame.battery.temperature_c);
   ASSERT_EQ(robot.read(at_s(60.0), frame), hal::Status::ok);
