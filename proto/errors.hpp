@@ -58,7 +58,7 @@ inline constexpr std::array kAllErrorCodes = {
 /// Header-only (constexpr) so every target that compiles proto's sources
 /// directly, such as the fuzzer, gets it without another source file.
 [[nodiscard]] constexpr std::optional<ErrorCode> error_code_from_string(std::string_view wire) noexcept {
-  // A linear scan over 36 short strings: errors are rare, and a lookup built
+  // A linear scan over 37 short strings: errors are rare, and a lookup built
   // on to_string() cannot disagree with it.
   for (const ErrorCode c : kAllErrorCodes) {
     if (to_string(c) == wire) return c;

@@ -140,6 +140,7 @@ TEST(ErrorCode, StringConstantsNameTheirOwnEnumerator) {
       {proto::code::store_fault, ErrorCode::store_fault},
       {proto::code::busy, ErrorCode::busy},
       {proto::code::retrain_failed, ErrorCode::retrain_failed},
+      {proto::code::battery_low, ErrorCode::battery_low},
       {proto::code::internal, ErrorCode::internal},
   };
   EXPECT_EQ(pairs.size(), proto::kAllErrorCodes.size());
