@@ -72,6 +72,13 @@ Status SimRobot::read(common::Duration now, SensorFrame& out) noexcept {
   for (std::size_t i = 0; i < out.extra_count; ++i) out.extra[i] = std::numeric_limits<double>::quiet_NaN();
   const sim::Pose& p = sim_->pose();
   out.truth = Pose2D{p.x_m, p.y_m, p.heading_rad};
+  out.battery.present = s.battery_present;
+  if (s.battery_present) {
+    out.battery.voltage_v = s.battery.voltage_v;
+    out.battery.current_a = s.battery.current_a;
+    out.battery.charge_fraction = s.battery.charge_fraction;
+    out.battery.temperature_c = s.battery.temperature_c;
+  }
   return Status::ok;
 }
 
@@ -105,7 +112,13 @@ void SimRobot::set_noise_scale(double scale) {
 
 void SimRobot::reseed(std::uint64_t seed) {
   seed_ = seed;
-  if (sim_) sim_->reseed(seed);
+  if (sim_) {
+    sim_->reseed(seed);
+    // Same seed, same readings (SimControl): the battery too, so a run of an
+    // experiment does not depend on how long the runs before it drove, and a
+    // long campaign in one daemon never meets the [power] critical level.
+    sim_->set_battery_charge(options_.battery.initial_charge_fraction);
+  }
 }
 
 }  // namespace hal
