@@ -32,6 +32,9 @@ option(OBMS_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 # per second, for long runs (tools/README.md, "Fuzz targets").
 option(OBMS_FUZZ_ASAN "File-format fuzz targets with AddressSanitizer (OFF: fuzzer+UBSan only)" ON)
 option(OBMS_BENCHMARKS "Build the Google Benchmark tools" ON)
+# ROS 2 topics over Fast DDS (ros2/README.md); without libfastrtps-dev the
+# build goes on and [ros2] enabled is refused at start-up.
+option(OBMS_ROS2 "Publish ROS 2 topics over Fast DDS (needs libfastrtps-dev, libfastcdr-dev)" ON)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -83,7 +86,7 @@ endif()
 enable_testing()
 
 # Layers, bottom up (DESIGN.md): arrows only point down this list.
-foreach(layer common sim learn hal store proto obms rcss tools etc tests)
+foreach(layer common sim learn hal store proto ros2 obms rcss tools etc tests)
   if(EXISTS ${PROJECT_SOURCE_DIR}/${layer}/CMakeLists.txt)
     add_subdirectory(${layer})
   endif()

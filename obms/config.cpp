@@ -1,5 +1,7 @@
 #include "obms/config.hpp"
 
+#include <arpa/inet.h>
+
 #include "common/logging.hpp"
 #include "common/paths.hpp"
 #include "common/private_file.hpp"
@@ -137,6 +139,30 @@ common::Result<void> parse_cpu_affinity(const TomlTable& t, std::vector<int>& ou
   return {};
 }
 
+// [ros2] interfaces: an array of IPv4 addresses (what Fast DDS's interface
+// allow-list takes).
+common::Result<void> parse_ros2_interfaces(const TomlTable& t, std::vector<std::string>& out) {
+  auto array = t.array("interfaces");
+  if (!array) return std::move(array).error();
+  if (*array == nullptr) return {};
+  std::vector<std::string> addresses;
+  for (std::size_t i = 0; i < (*array)->size(); ++i) {
+    const toml::node& n = *(*array)->get(i);
+    const std::string where = "element " + std::to_string(i) + ": ";
+    if (!n.is_string()) {
+      return t.error("interfaces", where + "expected an IPv4 address string, got " + common::toml_type_name(n));
+    }
+    const std::string a = n.value<std::string>().value_or("");
+    in_addr parsed{};
+    if (inet_pton(AF_INET, a.c_str(), &parsed) != 1) {
+      return t.error("interfaces", where + "expected an IPv4 address such as 192.168.1.20, got \"" + a + "\"");
+    }
+    addresses.push_back(a);
+  }
+  out = std::move(addresses);
+  return {};
+}
+
 // A section of the root table: absent = empty, not a table = error.
 #define OBMS_SECTION(var, parent, key) \
   auto var##_r = (parent).table(key);  \
@@ -159,7 +185,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
 
   const TomlTable top(root, origin, "");
   COMMON_TRY(top.only(
-      {"server", "foxglove", "mqtt", "auth", "control", "safety", "learning", "teaching", "odometry", "model", "hal", "store", "log"}));
+      {"server", "foxglove", "mqtt", "ros2", "auth", "control", "safety", "learning", "teaching", "odometry", "model", "hal", "store", "log"}));
   {
     OBMS_SECTION(t, top, "server");
     COMMON_TRY(t.only({"listen", "max_line_bytes", "send_queue_telemetry", "send_queue_hard_max", "handshake_timeout_s",
@@ -204,6 +230,19 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.get("tick_bytes_per_client", c.foxglove.tick_bytes_per_client));
     COMMON_TRY(t.get("tick_budget_ms", c.foxglove.tick_budget_ms));
     COMMON_TRY(t.get("idle_timeout_s", c.foxglove.idle_timeout_s));
+  }
+  {
+    OBMS_SECTION(t, top, "ros2");
+    COMMON_TRY(t.only({"enabled", "domain_id", "interfaces", "cmd_vel"}));
+    COMMON_TRY(t.get("enabled", c.ros2.enabled));
+    std::int64_t domain = c.ros2.domain_id;
+    COMMON_TRY(t.get("domain_id", domain));
+    if (domain < 0 || domain > 232) {
+      return t.error("domain_id", "expected a DDS domain id in 0..232, got " + std::to_string(domain));
+    }
+    c.ros2.domain_id = static_cast<int>(domain);
+    COMMON_TRY(parse_ros2_interfaces(t, c.ros2.interfaces));
+    COMMON_TRY(t.get("cmd_vel", c.ros2.cmd_vel));
   }
   {
     OBMS_SECTION(t, top, "mqtt");

@@ -92,6 +92,18 @@ struct MqttConfig {
   std::string password;                    ///< read from password_file (refused when others can read it)
 };
 
+/// [ros2]: ROS 2 topics over DDS (ros2/README.md). DDS without SROS2 has
+/// no authentication: anyone on the allowed networks sees the topics and,
+/// with cmd_vel on, may ask to drive.
+struct Ros2Config {
+  bool enabled = false;                 ///< publish the ROS 2 topics
+  int domain_id = 0;                    ///< DDS domain (ROS_DOMAIN_ID), 0..232
+  std::vector<std::string> interfaces;  ///< IPv4 addresses DDS may use; empty = every interface
+  /// Subscribe to /cmd_vel (geometry_msgs/Twist): that source becomes an
+  /// operator under the lease, deadman, neutral-first rule and limits.
+  bool cmd_vel = false;
+};
+
 /// [auth]
 struct AuthConfig {
   std::string control_token;  ///< empty = control clients need no token
@@ -208,6 +220,7 @@ struct Config {
   ServerConfig server;
   FoxgloveConfig foxglove;
   MqttConfig mqtt;
+  Ros2Config ros2;
   AuthConfig auth;
   ControlConfig control;
   SafetyConfig safety;

@@ -4,8 +4,10 @@
 
 #include "obms/daemon.hpp"
 
+#include <spdlog/fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
+#include <chrono>
 #include <csignal>
 
 #include "obms/modes/replay_mode.hpp"
@@ -72,6 +74,11 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
   } else {
     clock_ = std::make_unique<common::SteadyClock>();
   }
+  // Wall-clock stamps (ROS 2, Foxglove) are this plus the control-clock
+  // time, so every watcher gives one tick the same Unix time.
+  unix_ns_at_zero_ = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                         std::chrono::system_clock::now().time_since_epoch() - clock_->now())
+                         .count();
   const auto& desc = backend_.robot->description();
   const MotionLimiter limits(config_.safety.limits_enabled, config_.safety.max_wheel_speed_rad_s,
                              config_.safety.max_wheel_accel_rad_s2, desc.max_wheel_speed_rad_s);
@@ -107,8 +114,15 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
     mqtt_ = std::make_unique<MqttPublisher>(config_.mqtt, std::move(facts), config_.control.rate_hz);
     server_->set_mqtt(mqtt_.get());
   }
-  if (bridge_ || mqtt_) {
+  if (bridge_ || mqtt_ || config_.ros2.enabled) {
     std::vector<WatcherFeed::Sink> sinks;
+    if (config_.ros2.enabled) {
+      // ros2_ is made in start(), before the watchers' thread runs.
+      sinks.push_back({[this](const proto::Telemetry& t) {
+                         if (ros2_) ros2_->on_tick(t);
+                       },
+                       {}});
+    }
     if (bridge_) {
       sinks.push_back({[b = bridge_.get()](const proto::Telemetry& t) { b->on_tick(t); },
                        [b = bridge_.get()](const proto::Json& e) { b->on_event(e); }});
@@ -140,10 +154,12 @@ Daemon::~Daemon() {
 }
 
 void Daemon::stop_watchers() {
-  if (!watchers_thread_.joinable()) return;
-  watchers_work_.reset();
-  watchers_io_.stop();
-  watchers_thread_.join();
+  if (watchers_thread_.joinable()) {
+    watchers_work_.reset();
+    watchers_io_.stop();
+    watchers_thread_.join();
+  }
+  ros2_.reset();  // after the watchers' thread, which feeds it
 }
 
 void Daemon::attach_store(store::Store& store, std::string world_json) {
@@ -185,9 +201,28 @@ common::Result<void> Daemon::start() {
       return r;
     }
   }
+  if (config_.ros2.enabled) {
+    ros2::Facts facts;
+    facts.robot = backend_.robot->description();
+    facts.world_known = backend_.sim != nullptr;
+    ros2::PublisherOptions options;
+    options.domain_id = config_.ros2.domain_id;
+    options.interfaces = config_.ros2.interfaces;
+    auto p = ros2::Publisher::create(std::move(options), std::move(facts), unix_ns_at_zero_);
+    if (!p) {
+      supervisor_->stop();
+      if (mqtt_) mqtt_->stop();
+      return std::move(p).error();
+    }
+    ros2_ = std::move(*p);
+    spdlog::warn("ROS 2 topics on DDS domain {} ({}): DDS has no authentication; anyone who reaches {} reads them",
+                 config_.ros2.domain_id,
+                 config_.ros2.interfaces.empty() ? std::string("every interface") : fmt::format("{}", fmt::join(config_.ros2.interfaces, ", ")),
+                 config_.ros2.interfaces.empty() ? std::string("this host's networks") : std::string("those interfaces"));
+  }
   server_->start();
   if (bridge_) bridge_->start();
-  if (bridge_ || mqtt_) {
+  if (bridge_ || mqtt_ || ros2_) {
     watchers_work_.emplace(watchers_io_.get_executor());
     watchers_thread_ = std::thread([this] { watchers_io_.run(); });
   }

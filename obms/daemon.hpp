@@ -25,6 +25,7 @@
 #include "obms/net/mqtt_publisher.hpp"
 #include "obms/net/watcher_feed.hpp"
 #include "obms/notify.hpp"
+#include "ros2/publisher.hpp"
 #include "obms/control/recording.hpp"
 #include "obms/net/server.hpp"
 #include "obms/control/supervisor.hpp"
@@ -96,6 +97,8 @@ class Daemon {
   std::unique_ptr<Server> server_;
   std::unique_ptr<FoxgloveBridge> bridge_;
   std::unique_ptr<MqttPublisher> mqtt_;
+  std::unique_ptr<ros2::Publisher> ros2_;  ///< set in start() with [ros2] enabled; fed from the watchers' thread
+  std::int64_t unix_ns_at_zero_ = 0;       ///< [ns] Unix time of the control clock's zero (wall-clock stamps)
   std::unique_ptr<WatcherFeed> feed_;
   SystemdNotifier notifier_;
   std::unique_ptr<ControlLoop> loop_;

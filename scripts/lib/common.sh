@@ -10,6 +10,7 @@ OBMS_PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-14 libclang-rt-14-dev python3-matplotlib
   chromium mosquitto mosquitto-clients libmosquitto-dev openssl
+  libfastrtps-dev libfastcdr-dev cyclonedds-dev cyclonedds-tools libzstd-dev liblz4-dev
 )
 
 obms_root() { cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd; }

@@ -1,0 +1,253 @@
+// obms's ROS 2 topics read by the other DDS implementation ROS 2 uses
+// (Cyclone DDS, Debian's cyclonedds-dev), with types compiled by Cyclone's
+// idlc from IDL written from the ROS 2 message definitions
+// (tests/ros2/ros2_types.idl): nothing on the reading side is obms's code.
+// A real obms (simulator, lock-step clock) drives up the corridor; each
+// /odom, /tf and sonar sample must equal the TCP telemetry of the same tick,
+// and its stamp must be that tick's control time plus one fixed Unix offset.
+#include <gtest/gtest.h>
+
+#include <dds/dds.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <map>
+#include <numbers>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "ros2_types.h"
+#include "tests/obms/daemon_fixture.hpp"
+
+namespace obms {
+namespace {
+
+using namespace std::chrono_literals;
+
+// Its own domain per run, so parallel test runs on this host do not meet.
+int test_domain() { return 100 + static_cast<int>(::getpid() % 120); }
+
+// Cyclone on loopback only, finding peers by unicast (containers often have
+// no multicast on lo).
+void configure_cyclone() {
+  ::setenv("CYCLONEDDS_URI",
+           "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface address=\"127.0.0.1\"/></Interfaces>"
+           "<AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex>"
+           "<Peers><Peer address=\"127.0.0.1\"/></Peers></Discovery></Domain></CycloneDDS>",
+           1);
+}
+
+std::int64_t stamp_ns(const builtin_interfaces_msg_dds__Time_& t) {
+  return static_cast<std::int64_t>(t.sec) * 1000000000 + t.nanosec;
+}
+double yaw_deg(const geometry_msgs_msg_dds__Quaternion_& q) {
+  return std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z)) * 180.0 / std::numbers::pi;
+}
+double gap_deg(double a, double b) { return std::abs(std::remainder(a - b, 360.0)); }
+std::int64_t control_ns(const proto::Telemetry& t) { return static_cast<std::int64_t>(std::llround(t.t_s * 1e9)); }
+
+class Reader {
+ public:
+  Reader(dds_entity_t participant, const dds_topic_descriptor_t* desc, const char* name, bool reliable,
+         bool transient_local = false) {
+    topic_ = dds_create_topic(participant, desc, name, nullptr, nullptr);
+    EXPECT_GT(topic_, 0) << name << ": " << dds_strretcode(topic_);
+    dds_qos_t* qos = dds_create_qos();
+    dds_qset_reliability(qos, reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT, DDS_SECS(1));
+    dds_qset_durability(qos, transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
+    dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, 0);
+    reader_ = dds_create_reader(participant, topic_, qos, nullptr);
+    dds_delete_qos(qos);
+    EXPECT_GT(reader_, 0) << name << ": " << dds_strretcode(reader_);
+  }
+  /// Whether a sample waits (not taken).
+  [[nodiscard]] bool has_data() const {
+    std::uint32_t status = 0;
+    return dds_get_status_changes(reader_, &status) == DDS_RETCODE_OK && (status & DDS_DATA_AVAILABLE_STATUS) != 0;
+  }
+  [[nodiscard]] bool matched() const {
+    dds_subscription_matched_status_t s{};
+    return dds_get_subscription_matched_status(reader_, &s) == DDS_RETCODE_OK && s.current_count > 0;
+  }
+  /// Takes every sample now there; `f` sees each valid one.
+  template <class T, class F>
+  void take(F f) {
+    constexpr int kBatch = 64;
+    for (;;) {
+      void* samples[kBatch] = {};
+      dds_sample_info_t infos[kBatch];
+      const dds_return_t n = dds_take(reader_, samples, infos, kBatch, kBatch);
+      if (n <= 0) return;
+      for (int i = 0; i < n; ++i) {
+        if (infos[i].valid_data) f(*static_cast<const T*>(samples[i]));
+      }
+      dds_return_loan(reader_, samples, n);
+    }
+  }
+
+ private:
+  dds_entity_t topic_ = 0;
+  dds_entity_t reader_ = 0;
+};
+
+TEST(Ros2CycloneInterop, OdomTfAndSonarEqualTheTcpTelemetryOfTheSameTick) {
+  configure_cyclone();
+  const int domain = test_domain();
+  const dds_entity_t participant = dds_create_participant(static_cast<dds_domainid_t>(domain), nullptr, nullptr);
+  ASSERT_GT(participant, 0) << dds_strretcode(participant);
+  Reader odom(participant, &nav_msgs_msg_dds__Odometry__desc, "rt/odom", true);
+  Reader tf(participant, &tf2_msgs_msg_dds__TFMessage__desc, "rt/tf", true);
+  Reader tf_static(participant, &tf2_msgs_msg_dds__TFMessage__desc, "rt/tf_static", true, true);
+  Reader sonar(participant, &sensor_msgs_msg_dds__Range__desc, "rt/sonar/sonar_3", false);
+
+  Config config = testing::sim_lockstep_config(5);
+  config.ros2.enabled = true;
+  config.ros2.domain_id = domain;
+  config.ros2.interfaces = {"127.0.0.1"};
+  testing::RunningDaemon d(config);
+
+  // Discovery first, so that no tick is published before the readers match.
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (!(odom.matched() && tf.matched() && tf_static.matched() && sonar.matched()) &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_TRUE(odom.matched() && tf.matched() && tf_static.matched() && sonar.matched())
+      << "Cyclone did not discover obms's writers on domain " << domain;
+
+  auto c = d.connect(proto::Role::control, "ros2-check");
+  ASSERT_TRUE(c) << c.error().message;
+  auto& cl = **c;
+  auto ls = cl.request("lockstep", {{"enable", true}});
+  ASSERT_TRUE(ls) << ls.error().message;
+  std::uint64_t tick = (*ls)["tick"].get<std::uint64_t>();
+  // Each side discovers the other on its own: until obms's writers have
+  // matched these readers too, volatile samples go nowhere. Idle ticks
+  // until one of each kind arrived, then the measured run.
+  {
+    bool got_odom = false, got_tf = false, got_sonar = false;
+    for (int i = 0; i < 400 && !(got_odom && got_tf && got_sonar); ++i) {
+      ASSERT_TRUE(cl.step(tick));
+      auto t = cl.telemetry_after(tick, 5s);
+      ASSERT_TRUE(t) << "no telemetry after tick " << tick;
+      tick = t->tick;
+      std::this_thread::sleep_for(20ms);
+      odom.take<nav_msgs_msg_dds__Odometry_>([&](const auto&) { got_odom = true; });
+      tf.take<tf2_msgs_msg_dds__TFMessage_>([&](const auto&) { got_tf = true; });
+      sonar.take<sensor_msgs_msg_dds__Range_>([&](const auto&) { got_sonar = true; });
+    }
+    ASSERT_TRUE(got_odom && got_tf && got_sonar) << "no sample reached Cyclone in 400 ticks";
+  }
+  ASSERT_TRUE(cl.set_mode("teleop"));
+  ASSERT_TRUE(cl.drive(0.0, 0.0));
+  ASSERT_TRUE(cl.step(tick));
+  constexpr int kTicks = 40;
+  std::vector<proto::Telemetry> ticks;
+  for (int i = 0; i < kTicks; ++i) {
+    auto t = cl.telemetry_after(tick, 5s);
+    ASSERT_TRUE(t) << "no telemetry after tick " << tick;
+    tick = t->tick;
+    ticks.push_back(*t);
+    ASSERT_TRUE(cl.drive(3.0, 3.4));  // a gentle left curve: every tick's pose differs
+    ASSERT_TRUE(cl.step(tick));
+  }
+  std::this_thread::sleep_for(1s);  // the last ticks' samples on their way
+
+  // The Unix offset: one fixed value, stamp - control time, for every tick.
+  std::optional<std::int64_t> offset;
+  auto same_offset = [&offset](std::int64_t stamp, const proto::Telemetry& t) {
+    const std::int64_t o = stamp - control_ns(t);
+    if (!offset) offset = o;
+    return o == *offset;
+  };
+  // A tick is found by its pose, which only the moving ticks have alone
+  // (before the run the robot stood still, and obms published meanwhile).
+  auto find_tick = [&ticks](double x, double y) -> const proto::Telemetry* {
+    const proto::Telemetry* found = nullptr;
+    for (const auto& t : ticks) {
+      if (!t.pose || t.pose->x_m != x || t.pose->y_m != y) continue;
+      if (found != nullptr || *t.pose == *ticks.front().pose) return nullptr;
+      found = &t;
+    }
+    return found;
+  };
+
+  int odom_matched = 0;
+  std::map<std::int64_t, const proto::Telemetry*> by_stamp;
+  odom.take<nav_msgs_msg_dds__Odometry_>([&](const nav_msgs_msg_dds__Odometry_& m) {
+    EXPECT_STREQ(m.header.frame_id, "odom");
+    EXPECT_STREQ(m.child_frame_id, "base_link");
+    const auto* t = find_tick(m.pose.pose.position.x, m.pose.pose.position.y);
+    if (t == nullptr) return;  // a tick before the run (robot still)
+    ++odom_matched;
+    EXPECT_TRUE(same_offset(stamp_ns(m.header.stamp), *t)) << "tick " << t->tick;
+    EXPECT_LT(gap_deg(yaw_deg(m.pose.pose.orientation), t->pose->heading_deg), 1e-9) << "tick " << t->tick;
+    by_stamp[stamp_ns(m.header.stamp)] = t;
+  });
+  EXPECT_GE(odom_matched, kTicks - 4) << "odometry samples matching a tick's pose";
+  ASSERT_TRUE(offset);
+  // A Unix time of today, not of 1970.
+  const auto now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                          std::chrono::system_clock::now().time_since_epoch()).count();
+  EXPECT_LT(std::abs(now_ns - *offset), std::int64_t{3600} * 1000000000) << "stamps are not wall-clock time";
+
+  int tf_matched = 0;
+  tf.take<tf2_msgs_msg_dds__TFMessage_>([&](const tf2_msgs_msg_dds__TFMessage_& m) {
+    ASSERT_EQ(m.transforms._length, 2u) << "world -> odom and odom -> base_link";
+    const auto& world_odom = m.transforms._buffer[0];
+    const auto& odom_base = m.transforms._buffer[1];
+    EXPECT_STREQ(world_odom.header.frame_id, "world");
+    EXPECT_STREQ(world_odom.child_frame_id, "odom");
+    EXPECT_STREQ(odom_base.header.frame_id, "odom");
+    EXPECT_STREQ(odom_base.child_frame_id, "base_link");
+    const auto it = by_stamp.find(stamp_ns(odom_base.header.stamp));
+    if (it == by_stamp.end()) return;
+    const proto::Telemetry& t = *it->second;
+    ++tf_matched;
+    EXPECT_EQ(odom_base.transform.translation.x, t.pose->x_m);
+    EXPECT_EQ(odom_base.transform.translation.y, t.pose->y_m);
+    // Chaining the two transforms must put base_link on the true pose.
+    ASSERT_TRUE(t.truth);
+    const double a = yaw_deg(world_odom.transform.rotation) * std::numbers::pi / 180.0;
+    const double x = world_odom.transform.translation.x + std::cos(a) * t.pose->x_m - std::sin(a) * t.pose->y_m;
+    const double y = world_odom.transform.translation.y + std::sin(a) * t.pose->x_m + std::cos(a) * t.pose->y_m;
+    EXPECT_NEAR(x, t.truth->x_m, 1e-9) << "tick " << t.tick;
+    EXPECT_NEAR(y, t.truth->y_m, 1e-9) << "tick " << t.tick;
+    EXPECT_LT(gap_deg(yaw_deg(world_odom.transform.rotation) + t.pose->heading_deg, t.truth->heading_deg), 1e-6);
+  });
+  EXPECT_GE(tf_matched, odom_matched) << "/tf samples of a matched tick";
+
+  // Best effort: a lost sample is allowed, a wrong one is not.
+  int sonar_matched = 0;
+  sonar.take<sensor_msgs_msg_dds__Range_>([&](const sensor_msgs_msg_dds__Range_& m) {
+    EXPECT_STREQ(m.header.frame_id, "sonar_3");
+    EXPECT_EQ(m.radiation_type, 0);
+    const auto it = by_stamp.find(stamp_ns(m.header.stamp));
+    if (it == by_stamp.end()) return;
+    ++sonar_matched;
+    EXPECT_EQ(m.range, static_cast<float>(it->second->sonar_m.at(3))) << "tick " << it->second->tick;
+    EXPECT_GT(m.max_range, m.min_range);
+  });
+  EXPECT_GE(sonar_matched, kTicks / 2) << "sonar_3 samples of a matched tick";
+
+  // /tf_static is latched: base_link -> each sonar frame, sonar 3 straight
+  // ahead, though it was written before this reader was discovered.
+  int statics = 0;
+  for (int i = 0; i < 100 && !tf_static.has_data(); ++i) std::this_thread::sleep_for(50ms);
+  tf_static.take<tf2_msgs_msg_dds__TFMessage_>([&](const tf2_msgs_msg_dds__TFMessage_& m) {
+    ++statics;
+    ASSERT_EQ(m.transforms._length, ticks.front().sonar_m.size());
+    const auto& s3 = m.transforms._buffer[3];
+    EXPECT_STREQ(s3.header.frame_id, "base_link");
+    EXPECT_STREQ(s3.child_frame_id, "sonar_3");
+    EXPECT_GT(s3.transform.translation.x, 0.0);
+    EXPECT_NEAR(s3.transform.translation.y, 0.0, 1e-12);
+  });
+  EXPECT_EQ(statics, 1);
+  dds_delete(participant);
+}
+
+}  // namespace
+}  // namespace obms
