@@ -233,7 +233,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   }
   {
     OBMS_SECTION(t, top, "ros2");
-    COMMON_TRY(t.only({"enabled", "domain_id", "interfaces", "cmd_vel"}));
+    COMMON_TRY(t.only({"enabled", "domain_id", "interfaces"}));
     COMMON_TRY(t.get("enabled", c.ros2.enabled));
     std::int64_t domain = c.ros2.domain_id;
     COMMON_TRY(t.get("domain_id", domain));
@@ -242,7 +242,6 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     }
     c.ros2.domain_id = static_cast<int>(domain);
     COMMON_TRY(parse_ros2_interfaces(t, c.ros2.interfaces));
-    COMMON_TRY(t.get("cmd_vel", c.ros2.cmd_vel));
   }
   {
     OBMS_SECTION(t, top, "mqtt");

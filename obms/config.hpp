@@ -93,15 +93,11 @@ struct MqttConfig {
 };
 
 /// [ros2]: ROS 2 topics over DDS (ros2/README.md). DDS without SROS2 has
-/// no authentication: anyone on the allowed networks sees the topics and,
-/// with cmd_vel on, may ask to drive.
+/// no authentication: anyone on the allowed networks sees the topics.
 struct Ros2Config {
   bool enabled = false;                 ///< publish the ROS 2 topics
   int domain_id = 0;                    ///< DDS domain (ROS_DOMAIN_ID), 0..232
   std::vector<std::string> interfaces;  ///< IPv4 addresses DDS may use; empty = every interface
-  /// Subscribe to /cmd_vel (geometry_msgs/Twist): that source becomes an
-  /// operator under the lease, deadman, neutral-first rule and limits.
-  bool cmd_vel = false;
 };
 
 /// [auth]

@@ -89,6 +89,7 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
   if (config_.foxglove.enabled) {
     foxglove::BridgeFacts facts;
     facts.robot = desc;
+    facts.unix_ns_at_zero = unix_ns_at_zero_;
     if (backend_.sim != nullptr && !config_.hal.world.empty()) {
       // The scene shows the world's walls; the backend already read this
       // file, so a failure here only costs the walls in the picture.

@@ -607,7 +607,7 @@ void FoxgloveBridge::publish(Channel channel, const Json& message, double t_s) {
   for (auto& [id, c] : clients_) {
     if (!c->ready() || !c->subscribes(channel)) continue;
     if (!payload) payload = std::make_shared<const std::string>(message.dump());  // encoded once
-    c->send_data(channel, payload, foxglove::to_ns(t_s));
+    c->send_data(channel, payload, foxglove::log_time_ns(t_s, facts_));
   }
 }
 
@@ -639,7 +639,7 @@ void FoxgloveBridge::on_tick(const proto::Telemetry& t) {
   // Client by client, starting after the last one served, until the tick's
   // time budget is spent; whoever is left misses this tick and is first on
   // the next one (every client gets its turn, none can take all the time).
-  const std::uint64_t t_ns = foxglove::to_ns(t.t_s);
+  const std::uint64_t t_ns = foxglove::log_time_ns(t.t_s, facts_);
   // The bridge's own CPU time, not wall time: a thread preempted by others
   // on a busy machine has not spent the budget.
   const double start_ms = thread_cpu_ms();
@@ -672,7 +672,7 @@ void FoxgloveBridge::on_tick(const proto::Telemetry& t) {
 }
 
 void FoxgloveBridge::on_event(const Json& event) {
-  publish(Channel::log, foxglove::log_message(event, last_t_s_), last_t_s_);
+  publish(Channel::log, foxglove::log_message(event, last_t_s_, facts_.unix_ns_at_zero), last_t_s_);
 }
 
 }  // namespace obms

@@ -46,6 +46,20 @@ Json frame_transform_schema() {
                  {"rotation", quaternion()}},
                 "foxglove.FrameTransform");
 }
+Json frame_transforms_schema() {
+  Json s = object({{"transforms", array_of(frame_transform_schema())}}, "foxglove.FrameTransforms");
+  return s;
+}
+Json laser_scan_schema() {
+  return object({{"timestamp", time_schema()},
+                 {"frame_id", string()},
+                 {"pose", pose_schema()},
+                 {"start_angle", number()},
+                 {"end_angle", number()},
+                 {"ranges", array_of(number())},
+                 {"intensities", array_of(number())}},
+                "foxglove.LaserScan");
+}
 Json log_schema() {
   Json level = integer();
   level["description"] = "0 unknown, 1 debug, 2 info, 3 warning, 4 error, 5 fatal";
@@ -143,8 +157,13 @@ Json planar_pose(const proto::PlanarPose& p) {
   return Json{{"position", vec3(p.x_m, p.y_m)}, {"orientation", yaw_quaternion(p.heading_deg * kDegToRad)}};
 }
 
-Json entity(double t_s, std::string frame, std::string id, bool frame_locked) {
-  return Json{{"timestamp", time_json(t_s)},
+Json stamp(double t_s, const BridgeFacts& f) {
+  const std::uint64_t ns = log_time_ns(t_s, f);
+  return Json{{"sec", ns / 1000000000u}, {"nsec", ns % 1000000000u}};
+}
+
+Json entity(const Json& timestamp, std::string frame, std::string id, bool frame_locked) {
+  return Json{{"timestamp", timestamp},
               {"frame_id", std::move(frame)},
               {"id", std::move(id)},
               {"lifetime", Json{{"sec", 0}, {"nsec", 0}}},  // until replaced
@@ -163,7 +182,7 @@ Json entity(double t_s, std::string frame, std::string id, bool frame_locked) {
 // The robot in its own frame: the body as a flat cylinder, each sonar beam
 // as a fan of triangles out to its current reading.
 Json robot_entity(const proto::Telemetry& t, const BridgeFacts& f) {
-  Json e = entity(t.t_s, "base_link", "robot", true);
+  Json e = entity(stamp(t.t_s, f), "base_link", "robot", true);
   const double d = 2.0 * f.robot.body_radius_m;
   e["cylinders"].push_back(Json{{"pose", identity_pose()},
                                 {"size", vec3(d, d, 0.2)},
@@ -190,8 +209,8 @@ Json robot_entity(const proto::Telemetry& t, const BridgeFacts& f) {
   return e;
 }
 
-Json world_entity(double t_s, const sim::World& w) {
-  Json e = entity(t_s, "world", "world", false);
+Json world_entity(const Json& timestamp, const sim::World& w) {
+  Json e = entity(timestamp, "world", "world", false);
   Json points = Json::array();
   for (const auto& s : w.walls) {
     points.push_back(vec3(s.a.x, s.a.y));
@@ -223,6 +242,26 @@ std::uint64_t to_ns(double t_s) noexcept {
   return static_cast<std::uint64_t>(std::llround(t_s * 1e9));
 }
 
+std::uint64_t log_time_ns(double t_s, const BridgeFacts& facts) noexcept {
+  const std::int64_t ns = static_cast<std::int64_t>(to_ns(t_s)) + facts.unix_ns_at_zero;
+  return ns > 0 ? static_cast<std::uint64_t>(ns) : 0;
+}
+
+namespace {
+// Sonars at one spacing, the first at the lowest angle: what a LaserScan
+// can say. Returns the spacing [rad], or nothing.
+std::optional<double> even_sonar_spacing(const hal::RobotDescription& robot) {
+  const auto& s = robot.sonars;
+  if (s.size() < 2) return std::nullopt;
+  const double step = s[1].angle_deg - s[0].angle_deg;
+  if (!(step > 0.0)) return std::nullopt;
+  for (std::size_t i = 1; i < s.size(); ++i) {
+    if (std::abs(s[i].angle_deg - s[i - 1].angle_deg - step) > 1e-9) return std::nullopt;
+  }
+  return step * kDegToRad;
+}
+}  // namespace
+
 Json time_json(double t_s) {
   const std::uint64_t ns = to_ns(t_s);
   return Json{{"sec", ns / 1000000000u}, {"nsec", ns % 1000000000u}};
@@ -234,10 +273,13 @@ std::vector<ChannelSpec> channels(const BridgeFacts& facts) {
   out.push_back({Channel::sonar, "/obms/sonar", "obms.SonarRanges", sonar_schema().dump()});
   out.push_back({Channel::pose, "/obms/pose", "foxglove.PoseInFrame", pose_in_frame_schema().dump()});
   if (facts.world) out.push_back({Channel::truth, "/obms/truth", "foxglove.PoseInFrame", pose_in_frame_schema().dump()});
-  out.push_back({Channel::tf, "/tf", "foxglove.FrameTransform", frame_transform_schema().dump()});
+  out.push_back({Channel::tf, "/tf", "foxglove.FrameTransforms", frame_transforms_schema().dump()});
   out.push_back({Channel::scene, "/obms/scene", "foxglove.SceneUpdate", scene_update_schema().dump()});
   out.push_back({Channel::log, "/obms/log", "foxglove.Log", log_schema().dump()});
   out.push_back({Channel::learner, "/obms/learner", "obms.Learner", learner_schema().dump()});
+  if (even_sonar_spacing(facts.robot)) {
+    out.push_back({Channel::sonar_scan, "/obms/sonar_scan", "foxglove.LaserScan", laser_scan_schema().dump()});
+  }
   return out;
 }
 
@@ -252,7 +294,7 @@ Json tick_message(Channel channel, const proto::Telemetry& t, const BridgeFacts&
         lo.push_back(s.min_range_m);
         hi.push_back(s.max_range_m);
       }
-      return Json{{"timestamp", time_json(t.t_s)},
+      return Json{{"timestamp", stamp(t.t_s, facts)},
                   {"ranges_m", t.sonar_m},
                   {"angles_deg", std::move(angles)},
                   {"min_range_m", std::move(lo)},
@@ -260,24 +302,66 @@ Json tick_message(Channel channel, const proto::Telemetry& t, const BridgeFacts&
     }
     case Channel::pose:
       if (!t.pose) return Json();
-      return Json{{"timestamp", time_json(t.t_s)}, {"frame_id", "odom"}, {"pose", planar_pose(*t.pose)}};
+      return Json{{"timestamp", stamp(t.t_s, facts)}, {"frame_id", "odom"}, {"pose", planar_pose(*t.pose)}};
     case Channel::truth:
       if (!t.truth) return Json();
-      return Json{{"timestamp", time_json(t.t_s)}, {"frame_id", "world"}, {"pose", planar_pose(*t.truth)}};
-    case Channel::tf:
+      return Json{{"timestamp", stamp(t.t_s, facts)}, {"frame_id", "world"}, {"pose", planar_pose(*t.truth)}};
+    case Channel::tf: {
+      // One tree: world -> odom (what puts base_link on the true pose, when
+      // a world and its truth are known), odom -> base_link, base_link ->
+      // each sonar's frame (its beam along x).
       if (!t.pose) return Json();
-      return Json{{"timestamp", time_json(t.t_s)},
-                  {"parent_frame_id", "odom"},
-                  {"child_frame_id", "base_link"},
-                  {"translation", vec3(t.pose->x_m, t.pose->y_m)},
-                  {"rotation", yaw_quaternion(t.pose->heading_deg * kDegToRad)}};
+      const Json ts = stamp(t.t_s, facts);
+      auto transform = [&ts](const char* parent, std::string child, double x, double y, double yaw, double z = 0.0) {
+        return Json{{"timestamp", ts},
+                    {"parent_frame_id", parent},
+                    {"child_frame_id", std::move(child)},
+                    {"translation", vec3(x, y, z)},
+                    {"rotation", yaw_quaternion(yaw)}};
+      };
+      Json list = Json::array();
+      const double yaw = t.pose->heading_deg * kDegToRad;
+      if (facts.world && t.truth) {
+        // world_odom = truth * odom_base^-1 (planar poses)
+        const double c = std::cos(yaw), s = std::sin(yaw);
+        const double ix = -(c * t.pose->x_m + s * t.pose->y_m), iy = -(-s * t.pose->x_m + c * t.pose->y_m);
+        const double ty = t.truth->heading_deg * kDegToRad;
+        const double tc = std::cos(ty), tsn = std::sin(ty);
+        list.push_back(transform("world", "odom", t.truth->x_m + tc * ix - tsn * iy, t.truth->y_m + tsn * ix + tc * iy,
+                                 ty - yaw));
+      }
+      list.push_back(transform("odom", "base_link", t.pose->x_m, t.pose->y_m, yaw));
+      for (std::size_t i = 0; i < facts.robot.sonars.size(); ++i) {
+        const double a = facts.robot.sonars[i].angle_deg * kDegToRad;
+        const double r = facts.robot.body_radius_m;
+        list.push_back(transform("base_link", "sonar_" + std::to_string(i), r * std::cos(a), r * std::sin(a), a, 0.1));
+      }
+      return Json{{"transforms", std::move(list)}};
+    }
+    case Channel::sonar_scan: {
+      // From the body's centre: each range plus the body radius, so the
+      // points land where the echoes are.
+      const auto step = even_sonar_spacing(facts.robot);
+      if (!step) return Json();
+      Json ranges = Json::array();
+      for (std::size_t i = 0; i < facts.robot.sonars.size() && i < t.sonar_m.size(); ++i) {
+        ranges.push_back(t.sonar_m[i] + facts.robot.body_radius_m);
+      }
+      return Json{{"timestamp", stamp(t.t_s, facts)},
+                  {"frame_id", "base_link"},
+                  {"pose", identity_pose()},
+                  {"start_angle", facts.robot.sonars.front().angle_deg * kDegToRad},
+                  {"end_angle", facts.robot.sonars.back().angle_deg * kDegToRad},
+                  {"ranges", std::move(ranges)},
+                  {"intensities", Json::array()}};
+    }
     case Channel::scene: {
       Json entities = Json::array({robot_entity(t, facts)});
-      if (with_world && facts.world) entities.push_back(world_entity(t.t_s, *facts.world));
+      if (with_world && facts.world) entities.push_back(world_entity(stamp(t.t_s, facts), *facts.world));
       return Json{{"deletions", Json::array()}, {"entities", std::move(entities)}};
     }
     case Channel::learner:
-      return Json{{"timestamp", time_json(t.t_s)},
+      return Json{{"timestamp", stamp(t.t_s, facts)},
                   {"units", t.units},
                   {"learning", t.learning},
                   {"mode", t.mode},
@@ -290,14 +374,16 @@ Json tick_message(Channel channel, const proto::Telemetry& t, const BridgeFacts&
   return Json();
 }
 
-Json log_message(const Json& event, double t_s) {
+Json log_message(const Json& event, double t_s, std::int64_t unix_ns_at_zero) {
   const std::string kind = event.value("event", event.value("type", std::string("event")));
   // Faults and emergency stops are what a watcher must not miss.
   int level = 2;
   if (kind == "fault" || kind == "store_fault") level = 4;
   if (kind == "estop" || kind == "deadman" || kind == "shutdown") level = 3;
   if (kind == "mode" && safety_of_state_name(event.value("mode", std::string())) == SafetyState::estop) level = 3;
-  return Json{{"timestamp", time_json(t_s)},
+  BridgeFacts at;
+  at.unix_ns_at_zero = unix_ns_at_zero;
+  return Json{{"timestamp", stamp(t_s, at)},
               {"level", level},
               {"message", event.dump()},
               {"name", "obms." + kind},

@@ -27,6 +27,7 @@ enum class Channel : std::uint32_t {
   scene = 6,      ///< /obms/scene: foxglove.SceneUpdate (robot, sonar cones, the world's walls and circles)
   log = 7,        ///< /obms/log: foxglove.Log, one per event
   learner = 8,    ///< /obms/learner: units, outputs, learning flag
+  sonar_scan = 15,  ///< /obms/sonar_scan: foxglove.LaserScan in base_link (evenly spaced sonars only; the bridge has 16 id slots)
 };
 
 /// One advertised channel.
@@ -41,6 +42,10 @@ struct ChannelSpec {
 struct BridgeFacts {
   hal::RobotDescription robot;
   std::optional<sim::World> world;  ///< the simulated world, if any
+  /// [ns] Unix time of the control clock's zero: message timestamps and log
+  /// times are wall-clock time (proto/FOXGLOVE.md, "Time"); the control
+  /// clock stays in the payload (/obms/telemetry `t`). 0 = control clock.
+  std::int64_t unix_ns_at_zero = 0;
 };
 
 /// The channels for these facts (truth only with a simulated world).
@@ -52,6 +57,10 @@ struct BridgeFacts {
 /// foxglove.Time {sec, nsec}.
 [[nodiscard]] proto::Json time_json(double t_s);
 
+/// The log time and timestamp [ns] of control-clock time t_s: Unix time
+/// with facts.unix_ns_at_zero set.
+[[nodiscard]] std::uint64_t log_time_ns(double t_s, const BridgeFacts& facts) noexcept;
+
 /// The message of `channel` for one tick, or null when the tick has nothing
 /// for it (no pose yet; truth when not simulated). `with_world`: the scene
 /// also carries the world entity (sent once a second and on subscription).
@@ -59,6 +68,7 @@ struct BridgeFacts {
                                        bool with_world);
 
 /// foxglove.Log for one protocol event (a `{"type":"event",...}` object).
-[[nodiscard]] proto::Json log_message(const proto::Json& event, double t_s);
+/// `unix_ns_at_zero` as BridgeFacts's.
+[[nodiscard]] proto::Json log_message(const proto::Json& event, double t_s, std::int64_t unix_ns_at_zero = 0);
 
 }  // namespace obms::foxglove

@@ -109,8 +109,8 @@ async function main() {
     const byTopic = new Map(fox.channels.map((c) => [c.topic, c]));
     const want = {
       "/obms/telemetry": "obms.Telemetry", "/obms/sonar": "obms.SonarRanges", "/obms/pose": "foxglove.PoseInFrame",
-      "/obms/truth": "foxglove.PoseInFrame", "/tf": "foxglove.FrameTransform", "/obms/scene": "foxglove.SceneUpdate",
-      "/obms/log": "foxglove.Log", "/obms/learner": "obms.Learner",
+      "/obms/truth": "foxglove.PoseInFrame", "/tf": "foxglove.FrameTransforms", "/obms/scene": "foxglove.SceneUpdate",
+      "/obms/log": "foxglove.Log", "/obms/learner": "obms.Learner", "/obms/sonar_scan": "foxglove.LaserScan",
     };
     for (const [topic, schemaName] of Object.entries(want)) {
       const c = byTopic.get(topic);
@@ -152,6 +152,12 @@ async function main() {
             (bad.length ? ` (${bad.length} do not: ${ajv.errorsText(v.errors)})` : ""));
     }
 
+    // ---- wall-clock time: one Unix offset from the control clock ----
+    const teleMsgs = got("/obms/telemetry");
+    const offset = teleMsgs.length ? teleMsgs[0].timestamp - toNs(teleMsgs[0].json.t) : 0n;
+    const nowNs = BigInt(Date.now()) * 1000000n;
+    check(offset > 0n && (nowNs - offset - toNs(teleMsgs[0].json.t) < 3600n * 1000000000n),
+          "message log times are Unix time (within an hour of now), not control-clock time");
     // ---- the values equal TCP telemetry of the same tick ----
     let compared = 0, mismatches = 0;
     for (const m of got("/obms/telemetry")) {
@@ -160,11 +166,12 @@ async function main() {
       compared += 1;
       const same = t.t === m.json.t && JSON.stringify(t.sonar_m) === JSON.stringify(m.json.sonar_m) &&
                    t.mode === m.json.mode && JSON.stringify(t.pose) === JSON.stringify(m.json.pose) &&
-                   JSON.stringify(t.truth) === JSON.stringify(m.json.truth) && m.timestamp === toNs(t.t);
+                   JSON.stringify(t.truth) === JSON.stringify(m.json.truth) && m.timestamp === toNs(t.t) + offset;
       if (!same) mismatches += 1;
     }
     check(compared >= 20 && mismatches === 0, `/obms/telemetry equals TCP telemetry tick by tick (${compared} ticks, ${mismatches} differ)`);
-    const tcpByT = new Map([...mon.byTick.values()].map((t) => [toNs(t.t), t]));
+    // Stamps in the payloads are the same Unix time as the log times.
+    const tcpByT = new Map([...mon.byTick.values()].map((t) => [toNs(t.t) + offset, t]));
     let sonarCompared = 0, sonarBad = 0;
     for (const m of got("/obms/sonar")) {
       const t = tcpByT.get(stampNs(m.json.timestamp));
@@ -194,8 +201,31 @@ async function main() {
     }
     check(truthCompared >= 20 && truthBad === 0, `/obms/truth equals TCP truth (${truthCompared} ticks, ${truthBad} differ)`);
     const tf = got("/tf");
-    check(tf.length > 0 && tf.every((m) => m.json.parent_frame_id === "odom" && m.json.child_frame_id === "base_link"),
-          "/tf: odom -> base_link");
+    const edge = (m, parent, child) => m.json.transforms.find((x) => x.parent_frame_id === parent && x.child_frame_id === child);
+    check(tf.length > 0 && tf.every((m) => edge(m, "odom", "base_link") && edge(m, "world", "odom") && edge(m, "base_link", "sonar_3")),
+          "/tf: one tree, world -> odom -> base_link -> sonar_<i>");
+    let tfCompared = 0, tfBad = 0;
+    for (const m of tf) {
+      const t = tcpByT.get(stampNs(edge(m, "odom", "base_link").timestamp));
+      if (!t || !t.truth || !t.pose) continue;
+      tfCompared += 1;
+      // world -> odom chained with odom -> base_link is the true pose.
+      const w = edge(m, "world", "odom");
+      const a = 2 * Math.atan2(w.rotation.z, w.rotation.w);
+      const x = w.translation.x + Math.cos(a) * t.pose.x - Math.sin(a) * t.pose.y;
+      const y = w.translation.y + Math.sin(a) * t.pose.x + Math.cos(a) * t.pose.y;
+      if (!close(x, t.truth.x, 1e-9) || !close(y, t.truth.y, 1e-9)) tfBad += 1;
+    }
+    check(tfCompared >= 20 && tfBad === 0, `/tf world -> odom -> base_link puts the robot on its true pose (${tfCompared} ticks, ${tfBad} differ)`);
+    let scanCompared = 0, scanBad = 0;
+    for (const m of got("/obms/sonar_scan")) {
+      const t = tcpByT.get(stampNs(m.json.timestamp));
+      if (!t) continue;
+      scanCompared += 1;
+      if (m.json.frame_id !== "base_link" || m.json.ranges.length !== t.sonar_m.length ||
+          !close(m.json.start_angle, -Math.PI / 2) || !close(m.json.end_angle, Math.PI / 2)) scanBad += 1;
+    }
+    check(scanCompared >= 20 && scanBad === 0, `/obms/sonar_scan: a LaserScan of every sonar per tick (${scanCompared} ticks)`);
     const scenes = got("/obms/scene");
     const withWorld = scenes.filter((m) => m.json.entities.some((e) => e.id === "world"));
     check(withWorld.length >= 1 && withWorld[0].json.entities.find((e) => e.id === "world").lines[0].points.length >= 2,
