@@ -343,7 +343,10 @@ std::string msg_definition(std::string_view ros_type) {
   std::set<std::string, std::less<>> seen;
   collect_uses(ros_type, order, seen);
   for (const std::string& u : order) {
-    out += std::string(80, '=') + "\nMSG: " + u + "\n" + definitions().at(u).text;
+    // Named as the field types name it (pkg/Type): how readers match them.
+    std::string name = u;
+    if (const auto p = name.find("/msg/"); p != std::string::npos) name.replace(p, 5, "/");
+    out += std::string(80, '=') + "\nMSG: " + name + "\n" + definitions().at(u).text;
   }
   return out;
 }

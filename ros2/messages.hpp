@@ -78,7 +78,7 @@ struct Facts {
 
 /// The ros2msg definition of a type as rosbag2 stores it in an MCAP schema:
 /// the type's own .msg text, then each type it uses, each after a line of
-/// 80 '=' and "MSG: pkg/msg/Type".
+/// 80 '=' and "MSG: pkg/Type" (as the fields name it).
 [[nodiscard]] std::string msg_definition(std::string_view ros_type);
 
 /// Unix time [ns] of a control-clock time, given the Unix time of the

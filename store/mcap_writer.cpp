@@ -1,7 +1,11 @@
 #include "store/mcap_writer.hpp"
 
+#include <lz4frame.h>
+#include <zstd.h>
+
 #include <algorithm>
 #include <boost/crc.hpp>
+#include <stdexcept>
 
 namespace store {
 
@@ -21,6 +25,32 @@ enum Op : std::uint8_t {
   kSummaryOffset = 0x0E,
   kDataEnd = 0x0F,
 };
+// A chunk's records as the chunk carries them. The libraries fail only on
+// exhausted memory with these bounds; that is thrown, as std::string would.
+std::string compress(McapCompression c, const std::string& in) {
+  std::string out;
+  switch (c) {
+    case McapCompression::none:
+      return in;
+    case McapCompression::zstd: {
+      out.resize(ZSTD_compressBound(in.size()));
+      // Level 3, zstd's default: most of the gain for little CPU.
+      const std::size_t n = ZSTD_compress(out.data(), out.size(), in.data(), in.size(), 3);
+      if (ZSTD_isError(n)) throw std::runtime_error(std::string("zstd: ") + ZSTD_getErrorName(n));
+      out.resize(n);
+      return out;
+    }
+    case McapCompression::lz4: {
+      out.resize(LZ4F_compressFrameBound(in.size(), nullptr));
+      const std::size_t n = LZ4F_compressFrame(out.data(), out.size(), in.data(), in.size(), nullptr);
+      if (LZ4F_isError(n)) throw std::runtime_error(std::string("lz4: ") + LZ4F_getErrorName(n));
+      out.resize(n);
+      return out;
+    }
+  }
+  return in;
+}
+
 constexpr char kMagic[] = {'\x89', 'M', 'C', 'A', 'P', '0', '\r', '\n'};
 
 template <class T>
@@ -71,8 +101,23 @@ std::string channel_content(std::uint16_t id, std::uint16_t schema_id, const std
 
 }  // namespace
 
-McapWriter::McapWriter(std::string profile, std::string library, std::size_t chunk_bytes)
-    : profile_(std::move(profile)), library_(std::move(library)), chunk_bytes_(std::max<std::size_t>(chunk_bytes, 1024)) {
+const char* to_string(McapCompression c) noexcept {
+  switch (c) {
+    case McapCompression::zstd:
+      return "zstd";
+    case McapCompression::lz4:
+      return "lz4";
+    case McapCompression::none:
+      break;
+  }
+  return "";
+}
+
+McapWriter::McapWriter(std::string profile, std::string library, std::size_t chunk_bytes, McapCompression compression)
+    : profile_(std::move(profile)),
+      library_(std::move(library)),
+      chunk_bytes_(std::max<std::size_t>(chunk_bytes, 1024)),
+      compression_(compression) {
   out_.append(kMagic, sizeof kMagic);
   std::string h;
   put_string(h, profile_);
@@ -133,9 +178,11 @@ void McapWriter::flush_chunk() {
   put<std::uint64_t>(c, chunk_end_ns_);
   put<std::uint64_t>(c, chunk_.size());  // uncompressed size
   put<std::uint32_t>(c, crc32(chunk_.data(), chunk_.size()));
-  put_string(c, "");  // no compression
-  put<std::uint64_t>(c, chunk_.size());
-  c += chunk_;
+  const std::string records = compress(compression_, chunk_);
+  idx.compressed_size = records.size();
+  put_string(c, to_string(compression_));
+  put<std::uint64_t>(c, records.size());
+  c += records;
   put_record(out_, kChunk, c);
   idx.chunk_length = out_.size() - idx.chunk_offset;
   // One message index per channel in the chunk, right after it.
@@ -212,8 +259,8 @@ std::string McapWriter::finish() {
       }
       put_string(ci, offsets);
       put<std::uint64_t>(ci, c.index_length);
-      put_string(ci, "");  // compression
-      put<std::uint64_t>(ci, c.size);  // compressed size (= uncompressed: none)
+      put_string(ci, to_string(compression_));
+      put<std::uint64_t>(ci, c.compressed_size);
       put<std::uint64_t>(ci, c.size);
       put_record(out_, kChunkIndex, ci);
     }

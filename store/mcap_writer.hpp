@@ -1,7 +1,7 @@
 #pragma once
 // A writer of MCAP files (https://mcap.dev/spec, version 0): the log format
-// Foxglove, Lichtblick and PlotJuggler open. Uncompressed chunks with message
-// indexes, a summary section (schemas, channels, statistics, chunk indexes)
+// Foxglove, Lichtblick and PlotJuggler open. Chunks (compressed with zstd or
+// lz4, Debian's libzstd and liblz4, or not at all) with message indexes, a summary section (schemas, channels, statistics, chunk indexes)
 // with summary offsets, and every CRC the format has (data section, summary,
 // each chunk), so that readers can seek and can tell a truncated or damaged
 // file from a good one.
@@ -18,10 +18,18 @@
 
 namespace store {
 
+/// How chunk records are compressed (the spec's names: "", "zstd", "lz4";
+/// lz4 is the LZ4 frame format).
+enum class McapCompression : std::uint8_t { none, zstd, lz4 };
+/// The spec's name of a compression.
+[[nodiscard]] const char* to_string(McapCompression c) noexcept;
+
 class McapWriter {
  public:
   /// `profile` is the MCAP profile ("" for none), `library` names the writer.
-  McapWriter(std::string profile, std::string library, std::size_t chunk_bytes = 1 << 20);
+  /// `chunk_bytes` is the uncompressed size at which a chunk is closed.
+  McapWriter(std::string profile, std::string library, std::size_t chunk_bytes = 1 << 20,
+             McapCompression compression = McapCompression::none);
 
   /// Registers a schema; returns its id (1, 2, ...).
   std::uint16_t add_schema(const std::string& name, const std::string& encoding, const std::string& data);
@@ -51,13 +59,14 @@ class McapWriter {
     std::map<std::string, std::string> metadata;
   };
   struct ChunkIndex {
-    std::uint64_t start_ns, end_ns, chunk_offset, chunk_length, index_length, size;
+    std::uint64_t start_ns, end_ns, chunk_offset, chunk_length, index_length, size, compressed_size;
     std::map<std::uint16_t, std::uint64_t> index_offsets;
   };
   void flush_chunk();
 
   std::string profile_, library_;
   std::size_t chunk_bytes_;
+  McapCompression compression_;
   std::vector<Schema> schemas_;
   std::vector<Channel> channels_;
   std::string out_;  ///< the file so far

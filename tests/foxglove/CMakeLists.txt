@@ -15,10 +15,14 @@ if(OBMS_NODE)
   add_test(NAME foxglove_mcap_export
            COMMAND ${OBMS_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/mcap_test.js $<TARGET_FILE:obms> $<TARGET_FILE:obms-store>
                    ${PROJECT_SOURCE_DIR})
+  # The ros2 profile, decoded with @foxglove/rosmsg2-serialization.
+  add_test(NAME foxglove_mcap_ros2_export
+           COMMAND ${OBMS_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/mcap_ros2_test.js $<TARGET_FILE:obms> $<TARGET_FILE:obms-store>
+                   ${PROJECT_SOURCE_DIR})
 else()
-  foreach(name foxglove_bridge_interop foxglove_bridge_limits foxglove_mcap_export web_monitor_chromium)
+  foreach(name foxglove_bridge_interop foxglove_bridge_limits foxglove_mcap_export foxglove_mcap_ros2_export web_monitor_chromium)
     add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} -E false)
     message(WARNING "node is not installed: ${name} will fail (scripts/test installs nodejs and npm)")
   endforeach()
 endif()
-set_tests_properties(foxglove_bridge_interop foxglove_bridge_limits foxglove_mcap_export web_monitor_chromium PROPERTIES LABELS "interop" TIMEOUT 120)
+set_tests_properties(foxglove_bridge_interop foxglove_bridge_limits foxglove_mcap_export foxglove_mcap_ros2_export web_monitor_chromium PROPERTIES LABELS "interop" TIMEOUT 120)

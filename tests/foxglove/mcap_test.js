@@ -13,9 +13,10 @@ const { check, fail, finish, sleep } = require("../support/interop");
 const fs = require("fs");
 const os = require("os");
 const path = require("path");
-let McapIndexedReader, McapStreamReader;
+let McapIndexedReader, McapStreamReader, Zstd;
 try {
   ({ McapIndexedReader, McapStreamReader } = require("@mcap/core"));
+  Zstd = require("@foxglove/wasm-zstd");  // the chunks are zstd-compressed (the default)
 } catch (e) {
   console.error(`FAIL the npm packages are missing (${e.message}): run \`npm ci\` in tests/foxglove (scripts/test does)`);
   process.exit(1);
@@ -64,13 +65,17 @@ async function main() {
     check(!fs.existsSync(file + ".part"), "no .part file is left");
     const bytes = fs.readFileSync(file);
 
-    const reader = await McapIndexedReader.Initialize({ readable: bufferReadable(bytes) });
+    await Zstd.isLoaded;
+    const decompressHandlers = { zstd: (data, size) => Zstd.decompress(data, Number(size)) };
+    const reader = await McapIndexedReader.Initialize({ readable: bufferReadable(bytes), decompressHandlers });
+    check(reader.chunkIndexes.every((c) => c.compression === "zstd" && c.compressedSize < c.uncompressedSize),
+          "chunks are zstd-compressed by default");
     check(reader.chunkIndexes.length >= 4, `chunk indexes in the summary (${reader.chunkIndexes.length} chunks of 32 KiB)`);
     check(reader.statistics != null, "statistics in the summary");
     const topics = new Map([...reader.channelsById.values()].map((c) => [c.topic, c]));
     const names = {
       "/obms/telemetry": "obms.Telemetry", "/obms/sonar": "obms.SonarRanges", "/obms/pose": "foxglove.PoseInFrame",
-      "/obms/truth": "foxglove.PoseInFrame", "/tf": "foxglove.FrameTransform", "/obms/scene": "foxglove.SceneUpdate",
+      "/obms/truth": "foxglove.PoseInFrame", "/tf": "foxglove.FrameTransforms", "/obms/scene": "foxglove.SceneUpdate",
       "/obms/log": "foxglove.Log", "/obms/learner": "obms.Learner",
     };
     for (const [topic, schemaName] of Object.entries(names)) {
@@ -96,6 +101,10 @@ async function main() {
 
     // Values equal the database's, tick by tick (CSV export of the same session).
     const tele = new Map(byTopic.get("/obms/telemetry").map((m) => [m.json.tick, m]));
+    const first = byTopic.get("/obms/telemetry")[0];
+    const offset = first.logTime - BigInt(Math.round(first.json.t * 1e9));
+    check(Math.abs(Number(BigInt(Date.now()) * 1000000n - offset) / 1e9) < 3600,
+          "log times are Unix time (the session's start), not control-clock time");
     let compared = 0, bad = 0;
     for (const row of csv) {
       const m = tele.get(Number(row.tick));
@@ -105,7 +114,10 @@ async function main() {
       if (Math.abs(m.json.t - Number(row["t_s [s]"])) > 1e-9) bad += 1;
       if (m.json.mode !== row.mode) bad += 1;
       if (Math.abs(m.json.truth.x - Number(row["truth_x [m]"])) > 1e-9) bad += 1;
-      if (m.logTime !== BigInt(Math.round(Number(row["t_s [s]"]) * 1e9)) && Math.abs(Number(m.logTime) / 1e9 - Number(row["t_s [s]"])) > 1e-8) bad += 1;
+      // Log times are Unix time: one offset from the control clock for all.
+      // (the CSV's t_s may be rounded: a few ns)
+      const d = m.logTime - BigInt(Math.round(Number(row["t_s [s]"]) * 1e9)) - offset;
+      if (d > 10n || d < -10n) bad += 1;
     }
     check(compared === csv.length && bad === 0, `telemetry equals the database for every tick (${compared} ticks, ${bad} differences)`);
     const sonar = byTopic.get("/obms/sonar");
@@ -118,9 +130,9 @@ async function main() {
     // an incomplete stream for the streaming reader.
     const cut = bytes.subarray(0, Math.floor(bytes.length * 0.6));
     let indexedRefused = false;
-    try { await McapIndexedReader.Initialize({ readable: bufferReadable(cut) }); } catch (e) { indexedRefused = true; }
+    try { await McapIndexedReader.Initialize({ readable: bufferReadable(cut), decompressHandlers }); } catch (e) { indexedRefused = true; }
     check(indexedRefused, "a truncated export is refused by the indexed reader");
-    const stream = new McapStreamReader({ validateCrcs: true });
+    const stream = new McapStreamReader({ validateCrcs: true, decompressHandlers });
     stream.append(cut);
     let rec, sawFooter = false, streamError = false;
     try {
@@ -133,10 +145,10 @@ async function main() {
     damaged[Number(chunk.chunkStartOffset) + Number(chunk.chunkLength) - 20] ^= 0xff;
     let crcCaught = false;
     try {
-      const r2 = await McapIndexedReader.Initialize({ readable: bufferReadable(damaged) });
+      const r2 = await McapIndexedReader.Initialize({ readable: bufferReadable(damaged), decompressHandlers });
       for await (const m of r2.readMessages({ validateCrcs: true })) void m;
-    } catch (e) { crcCaught = /crc/i.test(e.message); }
-    check(crcCaught, "a damaged chunk fails its CRC");
+    } catch (e) { crcCaught = /crc|zstd|decompress|corrupt|size/i.test(e.message); }
+    check(crcCaught, "a damaged chunk fails its CRC or its decompression");
 
     // A session that does not exist: a clear error, no file.
     let err = "";

@@ -103,10 +103,9 @@ TEST(Ros2Messages, TfCarriesWorldToOdomOnlyWithAWorldAndATruth) {
 TEST(Ros2Messages, DefinitionsListEveryUsedTypeOnceAfterItsOwnText) {
   const std::string d = msg_definition("nav_msgs/msg/Odometry");
   EXPECT_EQ(d.rfind("std_msgs/Header header\n", 0), 0u);
-  for (const char* used : {"std_msgs/msg/Header", "builtin_interfaces/msg/Time", "geometry_msgs/msg/Pose",
-                           "geometry_msgs/msg/Point", "geometry_msgs/msg/Quaternion", "geometry_msgs/msg/Twist",
-                           "geometry_msgs/msg/Vector3", "geometry_msgs/msg/PoseWithCovariance",
-                           "geometry_msgs/msg/TwistWithCovariance"}) {
+  for (const char* used : {"std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Pose", "geometry_msgs/Point",
+                           "geometry_msgs/Quaternion", "geometry_msgs/Twist", "geometry_msgs/Vector3",
+                           "geometry_msgs/PoseWithCovariance", "geometry_msgs/TwistWithCovariance"}) {
     const std::string line = "\nMSG: "s + used + "\n";
     const auto first = d.find(line);
     EXPECT_NE(first, std::string::npos) << used;

@@ -75,8 +75,13 @@ int list(const std::string& db, bool models) {
   return 0;
 }
 
-int export_mcap_file(const std::string& db, store::SessionId id, const std::string& out_path, std::size_t chunk_bytes) {
-  auto mcap = store_tool::export_mcap(db, id, chunk_bytes);
+int export_mcap_file(const std::string& db, store::SessionId id, const std::string& out_path, std::size_t chunk_bytes,
+                     const std::string& profile, const std::string& compression) {
+  const auto c = compression == "none"  ? store::McapCompression::none
+                 : compression == "lz4" ? store::McapCompression::lz4
+                                        : store::McapCompression::zstd;
+  auto mcap = store_tool::export_mcap(db, id, chunk_bytes,
+                                      profile == "ros2" ? store_tool::McapProfile::ros2 : store_tool::McapProfile::foxglove, c);
   if (!mcap) return report(mcap.error());
   if (out_path == "-") {
     std::cout.write(mcap->bytes.data(), static_cast<std::streamsize>(mcap->bytes.size()));
@@ -98,7 +103,8 @@ int export_mcap_file(const std::string& db, store::SessionId id, const std::stri
     return report(common::fail("io", "cannot rename to " + out_path));
   }
   std::cerr << "obms-store: session " << id << ": " << mcap->samples << " samples and " << mcap->events
-            << " events written to " << out_path << " (MCAP, " << mcap->bytes.size() << " bytes):";
+            << " events written to " << out_path << " (MCAP, profile " << profile << ", " << compression << ", "
+            << mcap->bytes.size() << " bytes):";
   for (const auto& [topic, n] : mcap->per_topic) std::cerr << " " << topic << " " << n;
   std::cerr << "\n";
   return 0;
@@ -242,6 +248,14 @@ int main(int argc, char** argv) {
     std::size_t chunk_bytes = 1 << 20;
     export_cmd->add_option("--chunk-bytes", chunk_bytes, "mcap: uncompressed chunk size [bytes] (default 1048576)")
         ->check(CLI::Range(std::size_t{1024}, std::size_t{1} << 30));
+    std::string mcap_profile = "foxglove";
+    export_cmd->add_option("--profile", mcap_profile,
+                           "mcap: foxglove (the bridge's JSON channels) or ros2 (the ROS 2 topics as CDR with ros2msg schemas, "
+                           "as rosbag2 writes them; ros2/README.md)")
+        ->check(CLI::IsMember({"foxglove", "ros2"}));
+    std::string mcap_compression = "zstd";
+    export_cmd->add_option("--compression", mcap_compression, "mcap: chunk compression, zstd (default), lz4 or none")
+        ->check(CLI::IsMember({"zstd", "lz4", "none"}));
     export_cmd->add_option("SESSION", export_id, "session id (see list)")->required();
     export_cmd->add_option("--db", db, "database file")->required();
     export_cmd->add_option("-o,--output", export_out, "output file, or - for stdout")->required();
@@ -269,7 +283,7 @@ int main(int argc, char** argv) {
     CLI11_PARSE(app, argc, argv);
     if (list_cmd->parsed()) return list(db, models);
     if (export_cmd->parsed()) {
-      return export_format == "mcap" ? export_mcap_file(db, export_id, export_out, chunk_bytes) : export_session(db, export_id, export_out);
+      return export_format == "mcap" ? export_mcap_file(db, export_id, export_out, chunk_bytes, mcap_profile, mcap_compression) : export_session(db, export_id, export_out);
     }
     if (check_cmd->parsed()) return check(db);
     if (migrate_cmd->parsed()) return migrate(db);

@@ -1,11 +1,14 @@
 #include "tools/store_tool/mcap_export.hpp"
 
+#include <cstdio>
+#include <ctime>
 #include <filesystem>
 
 #include <nlohmann/json.hpp>
 
 #include "obms/net/foxglove_channels.hpp"
 #include "obms/net/tick_telemetry.hpp"
+#include "ros2/messages.hpp"
 #include "store/codec.hpp"
 #include "store/mcap_writer.hpp"
 #include "store/reader.hpp"
@@ -30,18 +33,95 @@ std::optional<sim::World> world_of(const std::string& world_json) {
   return std::move(*w);
 }
 
+// "2026-12-25T08:00:00.123Z" (store::utc_now_iso) -> Unix time [ns]; 0
+// when it does not read so (the export then keeps control-clock times).
+std::int64_t unix_ns_of_iso(const std::string& iso) {
+  std::tm tm{};
+  int ms = 0;
+  if (std::sscanf(iso.c_str(), "%4d-%2d-%2dT%2d:%2d:%2d.%3dZ", &tm.tm_year, &tm.tm_mon, &tm.tm_mday, &tm.tm_hour,
+                  &tm.tm_min, &tm.tm_sec, &ms) != 7) {
+    return 0;
+  }
+  tm.tm_year -= 1900;
+  tm.tm_mon -= 1;
+  const std::time_t secs = timegm(&tm);
+  if (secs <= 0) return 0;
+  return static_cast<std::int64_t>(secs) * 1000000000 + static_cast<std::int64_t>(ms) * 1000000;
+}
+
+std::int64_t session_unix_ns_at_zero(const store::SessionInfo& info) {
+  const std::int64_t start = unix_ns_of_iso(info.start_utc);
+  return start == 0 ? 0 : start - info.start_t.count();
+}
+
 }  // namespace
 
-common::Result<McapExport> export_mcap(const std::string& db, store::SessionId id, std::size_t chunk_bytes) {
+namespace {
+
+// The ros2 profile: each ROS 2 topic obms publishes live, one channel per
+// topic with its type's ros2msg definition, the messages' CDR bytes as a
+// ROS 2 node would have received them.
+common::Result<McapExport> export_ros2(store::Reader& reader, const store::SessionInfo& info, store::SessionId id,
+                                       std::size_t chunk_bytes, store::McapCompression compression) {
+  ros2::Facts facts;
+  if (auto robot = store::robot_from_json(info.robot_json)) facts.robot = *robot;
+  facts.world_known = true;  // world -> odom wherever a sample has its truth
+  const std::int64_t unix_zero = session_unix_ns_at_zero(info);
+  store::McapWriter mcap("ros2", "obms-store", chunk_bytes, compression);
+  std::map<std::string, std::uint16_t> schemas, channels;
+  for (const ros2::Topic& t : ros2::topics(facts)) {
+    auto [it, added] = schemas.try_emplace(t.type, 0);
+    if (added) it->second = mcap.add_schema(t.type, "ros2msg", ros2::msg_definition(t.type));
+    channels[t.name] = mcap.add_channel(it->second, t.name, "cdr", {{"obms.session", std::to_string(id)}});
+  }
+  McapExport out;
+  auto samples = reader.samples(id);
+  if (!samples) return samples.error();
+  std::string last_mode;
+  bool first = true;
+  auto add = [&](const ros2::Message& m, std::uint64_t ns) {
+    const auto it = channels.find(m.topic);
+    if (it != channels.end()) mcap.add_message(it->second, ns, ns, m.cdr);
+  };
+  auto visited = samples->for_each([&](const store::Sample& s) {
+    const proto::Telemetry t = obms::tick_telemetry(obms::tick_record_of(s));
+    const std::int64_t stamp = ros2::unix_ns_of(t.t_s, unix_zero);
+    const std::uint64_t ns = stamp > 0 ? static_cast<std::uint64_t>(stamp) : 0;
+    if (first) add(ros2::static_tf_message(facts, stamp), ns);  // as latched: at the start
+    first = false;
+    if (t.mode != last_mode) {
+      last_mode = t.mode;
+      add(ros2::mode_message(t.mode), ns);
+    }
+    for (const ros2::Message& m : ros2::tick_messages(t, facts, stamp)) add(m, ns);
+    ++out.samples;
+  });
+  if (!visited) return visited.error();
+  for (const auto& [topic, channel_id] : channels) {
+    const auto it = mcap.message_counts().find(channel_id);
+    out.per_topic[topic] = it == mcap.message_counts().end() ? 0 : it->second;
+  }
+  out.bytes = mcap.finish();
+  return out;
+}
+
+}  // namespace
+
+common::Result<McapExport> export_mcap(const std::string& db, store::SessionId id, std::size_t chunk_bytes,
+                                       McapProfile profile, store::McapCompression compression) {
   auto reader = store::Reader::open(db);
   if (!reader) return reader.error();
   auto info = reader->session(id);
   if (!info) return info.error();
+  if (profile == McapProfile::ros2) return export_ros2(*reader, *info, id, chunk_bytes, compression);
   obms::foxglove::BridgeFacts facts;
   if (auto robot = store::robot_from_json(info->robot_json)) facts.robot = *robot;
   facts.world = world_of(info->world_json);
+  // Wall-clock times, as the live bridge: the session's start in UTC (to
+  // the millisecond) minus its control-clock start.
+  facts.unix_ns_at_zero = session_unix_ns_at_zero(*info);
 
-  store::McapWriter mcap("", "obms-store", chunk_bytes);
+  store::McapWriter mcap("", "obms-store", chunk_bytes, compression);
   std::map<Channel, std::uint16_t> ids;
   std::map<Channel, std::string> topics;
   for (const auto& c : obms::foxglove::channels(facts)) {
@@ -63,7 +143,7 @@ common::Result<McapExport> export_mcap(const std::string& db, store::SessionId i
       if (channel == Channel::log) continue;
       const auto m = obms::foxglove::tick_message(channel, t, facts, with_world);
       if (m.is_null()) continue;
-      const auto ns = obms::foxglove::to_ns(t.t_s);
+      const auto ns = obms::foxglove::log_time_ns(t.t_s, facts);
       mcap.add_message(channel_id, ns, ns, m.dump());
     }
     ++out.samples;
@@ -80,8 +160,8 @@ common::Result<McapExport> export_mcap(const std::string& db, store::SessionId i
     }
     if (e.tick) event["tick"] = *e.tick;
     const double t_s = common::to_seconds(e.t);
-    const auto ns = obms::foxglove::to_ns(t_s);
-    mcap.add_message(ids[Channel::log], ns, ns, obms::foxglove::log_message(event, t_s).dump());
+    const auto ns = obms::foxglove::log_time_ns(t_s, facts);
+    mcap.add_message(ids[Channel::log], ns, ns, obms::foxglove::log_message(event, t_s, facts.unix_ns_at_zero).dump());
     ++out.events;
   }
   for (const auto& [channel, channel_id] : ids) {

@@ -1,0 +1,156 @@
+// Interop test of `obms-store export --format mcap --profile ros2` with the
+// published readers: @mcap/core reads the file (zstd chunks, decompressed by
+// @foxglove/wasm-zstd; and an lz4 export by @foxglove/wasm-lz4), and each
+// message is decoded by @foxglove/rosmsg2-serialization from the ros2msg
+// schema in the file (parsed by @foxglove/rosmsg), as Foxglove opens a
+// rosbag2 recording. The values must equal the CSV export of the same
+// session, message by message.
+// Usage: node mcap_ros2_test.js OBMS OBMS_STORE REPO_ROOT
+"use strict";
+
+const { spawn, execFileSync } = require("child_process");
+const { check, finish, sleep } = require("../support/interop");
+const fs = require("fs");
+const os = require("os");
+const path = require("path");
+let McapIndexedReader, parse, MessageReader, Zstd, decompressLZ4;
+try {
+  ({ McapIndexedReader } = require("@mcap/core"));
+  ({ parse } = require("@foxglove/rosmsg"));
+  ({ MessageReader } = require("@foxglove/rosmsg2-serialization"));
+  Zstd = require("@foxglove/wasm-zstd");
+  decompressLZ4 = require("@foxglove/wasm-lz4");
+} catch (e) {
+  console.error(`FAIL the npm packages are missing (${e.message}): run \`npm ci\` in tests/foxglove (scripts/test does)`);
+  process.exit(1);
+}
+
+const [obmsBin, storeBin, root] = process.argv.slice(2);
+function bufferReadable(buf) {
+  return {
+    size: async () => BigInt(buf.length),
+    read: async (offset, length) => new Uint8Array(buf.buffer, buf.byteOffset + Number(offset), Number(length)),
+  };
+}
+const decompressHandlers = {
+  zstd: (data, size) => Zstd.decompress(data, Number(size)),
+  lz4: (data, size) => decompressLZ4(data, Number(size)),
+};
+
+async function record(dir) {
+  const db = path.join(dir, "obms.db");
+  const proc = spawn(obmsBin, ["--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"), "--listen", "127.0.0.1:0",
+                               "--db", db, "--model-dir", path.join(dir, "models"), "--clock", "real"]);
+  let log = "";
+  proc.stderr.on("data", (d) => (log += d));
+  proc.stdout.on("data", (d) => (log += d));
+  await sleep(2500);
+  proc.kill("SIGTERM");
+  const code = await new Promise((r) => proc.on("exit", r));
+  if (code !== 0) throw new Error(`obms exited ${code}:\n${log}`);
+  return db;
+}
+
+function csvRows(text) {
+  const [head, ...lines] = text.trim().split("\n");
+  const cols = head.split(",");
+  return lines.map((l) => Object.fromEntries(l.split(",").map((v, i) => [cols[i], v])));
+}
+
+async function readAll(file) {
+  const reader = await McapIndexedReader.Initialize({ readable: bufferReadable(fs.readFileSync(file)), decompressHandlers });
+  const readers = new Map();  // schema id -> MessageReader
+  for (const [id, s] of reader.schemasById) {
+    readers.set(id, new MessageReader(parse(new TextDecoder().decode(s.data), { ros2: true })));
+  }
+  const byTopic = new Map();
+  for await (const m of reader.readMessages({ validateCrcs: true })) {
+    const c = reader.channelsById.get(m.channelId);
+    if (!byTopic.has(c.topic)) byTopic.set(c.topic, []);
+    byTopic.get(c.topic).push({ logTime: m.logTime, msg: readers.get(c.schemaId).readMessage(m.data) });
+  }
+  return { reader, byTopic };
+}
+
+const stampNs = (s) => BigInt(s.sec) * 1000000000n + BigInt(s.nanosec);
+
+async function main() {
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), "obms-mcap-ros2-"));
+  try {
+    await Zstd.isLoaded;
+    await decompressLZ4.isLoaded;
+    const db = await record(dir);
+    const file = path.join(dir, "s1.mcap");
+    execFileSync(storeBin, ["export", "1", "--db", db, "--format", "mcap", "--profile", "ros2", "--chunk-bytes", "32768", "-o", file],
+                 { stdio: "pipe" });
+    const csv = csvRows(execFileSync(storeBin, ["export", "1", "--db", db, "-o", "-"], { stdio: ["ignore", "pipe", "pipe"] }).toString());
+    check(csv.length >= 20, `the session has ${csv.length} samples`);
+
+    const { reader, byTopic } = await readAll(file);
+    check(reader.header.profile === "ros2", `the MCAP profile is ros2 (${reader.header.profile})`);
+    check(reader.chunkIndexes.length >= 2 && reader.chunkIndexes.every((c) => c.compression === "zstd" && c.compressedSize < c.uncompressedSize),
+          `chunks are zstd-compressed (${reader.chunkIndexes.length} chunks)`);
+    const want = {
+      "/odom": "nav_msgs/msg/Odometry", "/tf": "tf2_msgs/msg/TFMessage", "/tf_static": "tf2_msgs/msg/TFMessage",
+      "/joint_states": "sensor_msgs/msg/JointState", "/sonar/sonar_0": "sensor_msgs/msg/Range", "/bumpers": "std_msgs/msg/UInt32",
+      "/compass": "std_msgs/msg/Float64", "/obms/mode": "std_msgs/msg/String",
+    };
+    const channels = new Map([...reader.channelsById.values()].map((c) => [c.topic, c]));
+    for (const [topic, type] of Object.entries(want)) {
+      const c = channels.get(topic);
+      const s = c && reader.schemasById.get(c.schemaId);
+      check(c && c.messageEncoding === "cdr" && s && s.name === type && s.encoding === "ros2msg", `${topic}: cdr, schema ${type} (ros2msg)`);
+    }
+    for (const topic of ["/odom", "/tf", "/joint_states", "/sonar/sonar_0", "/sonar/sonar_6", "/bumpers", "/compass"]) {
+      const n = (byTopic.get(topic) || []).length;
+      check(n === csv.length, `${topic}: ${n} messages, one per sample (${csv.length})`);
+    }
+    check((byTopic.get("/tf_static") || []).length === 1, "/tf_static: once, at the start");
+
+    // Message by message against the database (CSV export of the same session).
+    const odom = byTopic.get("/odom");
+    const first = odom[0];
+    const offset = stampNs(first.msg.header.stamp) - BigInt(Math.round(Number(csv[0]["t_s [s]"]) * 1e9));
+    check(Math.abs(Number(BigInt(Date.now()) * 1000000n - offset)) / 1e9 < 3600, "stamps are Unix time (the session's start)");
+    let bad = 0, compared = 0;
+    const sonar0 = byTopic.get("/sonar/sonar_0"), tf = byTopic.get("/tf"), compass = byTopic.get("/compass");
+    for (let i = 0; i < csv.length; i += 1) {
+      const row = csv[i];
+      const o = odom[i].msg;
+      compared += 1;
+      const d = stampNs(o.header.stamp) - offset - BigInt(Math.round(Number(row["t_s [s]"]) * 1e9));
+      if (d > 10n || d < -10n) bad += 1;
+      if (odom[i].logTime !== stampNs(o.header.stamp)) bad += 1;
+      if (o.header.frame_id !== "odom" || o.child_frame_id !== "base_link") bad += 1;
+      if (Math.abs(o.pose.pose.position.x - Number(row["pose_x [m]"])) > 1e-9) bad += 1;
+      if (Math.abs(o.pose.pose.position.y - Number(row["pose_y [m]"])) > 1e-9) bad += 1;
+      if (Math.abs(sonar0[i].msg.range - Number(row["sonar_0 [m]"])) > 1e-6 || sonar0[i].msg.header.frame_id !== "sonar_0") bad += 1;
+      const chain = tf[i].msg.transforms;
+      if (chain.length !== 2 || chain[0].header.frame_id !== "world" || chain[1].child_frame_id !== "base_link") bad += 1;
+      const w = chain[0].transform, a = 2 * Math.atan2(w.rotation.z, w.rotation.w);
+      const px = o.pose.pose.position.x, py = o.pose.pose.position.y;
+      if (Math.abs(w.translation.x + Math.cos(a) * px - Math.sin(a) * py - Number(row["truth_x [m]"])) > 1e-6) bad += 1;
+      if (Math.abs(compass[i].msg.data * 180 / Math.PI - Number(row["compass [deg]"])) > 1e-6) bad += 1;
+    }
+    check(compared === csv.length && bad === 0, `odom, sonar, tf and compass equal the database for every sample (${compared}, ${bad} differences)`);
+    const modes = byTopic.get("/obms/mode");
+    check(modes.length >= 1 && modes[0].msg.data === csv[0].mode, `/obms/mode: ${modes.map((m) => m.msg.data).join(", ")}`);
+
+    // The same session with lz4 chunks reads the same.
+    const lz4 = path.join(dir, "s1-lz4.mcap");
+    execFileSync(storeBin, ["export", "1", "--db", db, "--format", "mcap", "--profile", "ros2", "--compression", "lz4", "-o", lz4], { stdio: "pipe" });
+    const l = await readAll(lz4);
+    check(l.reader.chunkIndexes.every((c) => c.compression === "lz4"), "lz4 chunks");
+    check(JSON.stringify(l.byTopic.get("/odom").map((m) => m.msg.pose)) === JSON.stringify(odom.map((m) => m.msg.pose)),
+          "the lz4 export decodes to the same odometry");
+    const plain = path.join(dir, "s1-none.mcap");
+    execFileSync(storeBin, ["export", "1", "--db", db, "--format", "mcap", "--profile", "ros2", "--compression", "none", "-o", plain], { stdio: "pipe" });
+    const sizes = { zstd: fs.statSync(file).size, lz4: fs.statSync(lz4).size, none: fs.statSync(plain).size };
+    console.log(`sizes of ${csv.length} samples: zstd ${sizes.zstd}, lz4 ${sizes.lz4}, none ${sizes.none} bytes`);
+    check(sizes.zstd < sizes.none && sizes.lz4 < sizes.none, "compressed exports are smaller");
+  } finally {
+    fs.rmSync(dir, { recursive: true, force: true });
+  }
+}
+
+main().then(finish, (e) => { console.error(`FAIL ${e.stack || e}`); process.exit(1); });
