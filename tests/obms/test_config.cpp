@@ -221,6 +221,26 @@ TEST(ObmsConfig, FoxgloveLimitsAreReadAndChecked) {
 // MQTT strings (topic levels, client id, user name) with a control
 // character or invalid UTF-8 used to fail later as "cannot create a client
 // (libmosquitto)"; now the configuration names the key and the problem.
+TEST(ObmsConfig, Ros2IsOffByDefaultAndReadWithItsValuesChecked) {
+  auto d = parse_config("", "obms.toml");
+  ASSERT_TRUE(d);
+  EXPECT_FALSE(d->ros2.enabled);
+  EXPECT_EQ(d->ros2.domain_id, 0);
+  EXPECT_TRUE(d->ros2.interfaces.empty());
+  auto c = parse_config("[ros2]\nenabled = true\ndomain_id = 42\ninterfaces = [\"127.0.0.1\", \"10.0.0.7\"]\n", "obms.toml");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_TRUE(c->ros2.enabled);
+  EXPECT_EQ(c->ros2.domain_id, 42);
+  EXPECT_EQ(c->ros2.interfaces, (std::vector<std::string>{"127.0.0.1", "10.0.0.7"}));
+  EXPECT_NE(error_of("[ros2]\ndomain_id = 233\n").find("domain_id"), std::string::npos);
+  EXPECT_NE(error_of("[ros2]\ndomain_id = -1\n").find("0..232"), std::string::npos);
+  const std::string bad = error_of("[ros2]\ninterfaces = [\"eth0\"]\n");
+  EXPECT_NE(bad.find("interfaces"), std::string::npos) << bad;
+  EXPECT_NE(bad.find("\"eth0\""), std::string::npos) << bad;
+  EXPECT_NE(error_of("[ros2]\ninterfaces = [7]\n").find("IPv4 address string"), std::string::npos);
+  EXPECT_EQ(error_of("[ros2]\ncmd_vel = true\n").rfind("obms.toml: [ros2] unknown key 'cmd_vel'", 0), 0u);
+}
+
 TEST(ObmsConfig, MqttStringsMustBeUtf8WithoutControlCharacters) {
   EXPECT_EQ(invalid_of("[mqtt]\nname = \"r\\tx\"\n"),
             "obms.toml: mqtt.name: must not contain control characters (U+0009 at offset 1)");
