@@ -1,5 +1,7 @@
 #include "obms/check_config.hpp"
 
+#include <algorithm>
+
 #include <sys/stat.h>
 
 #include <cerrno>
@@ -60,6 +62,16 @@ std::vector<std::string> config_warnings(const Config& c) {
   if (c.foxglove.enabled && !is_loopback_host(c.foxglove.listen_host)) {
     w.push_back("foxglove.listen = \"" + c.foxglove.listen_host +
                 "\" is not loopback: the bridge shows every reading and event to anyone who reaches it, with no token");
+  }
+  if (c.ros2.enabled) {
+    const bool loopback_only = !c.ros2.interfaces.empty() &&
+                               std::all_of(c.ros2.interfaces.begin(), c.ros2.interfaces.end(), is_loopback_host);
+    if (!loopback_only) {
+      w.push_back(std::string("ros2.enabled = true") + (c.ros2.interfaces.empty() ? " on every interface" : "") +
+                  ": DDS has no authentication; anyone who reaches " +
+                  (c.ros2.interfaces.empty() ? "this host's networks" : "ros2.interfaces") + " on domain " +
+                  std::to_string(c.ros2.domain_id) + " reads every ROS 2 topic");
+    }
   }
   if (c.mqtt.enabled && c.mqtt.tls_ca_file.empty() && !is_loopback_host(c.mqtt.broker_host)) {
     w.push_back("mqtt.tls_ca_file is not set and mqtt.broker = \"" + c.mqtt.broker_host +

@@ -114,6 +114,16 @@ TEST(CheckConfig, AuthOffBeyondLoopbackIsWarnedAboutNamingTheKey) {
   EXPECT_TRUE(config_warnings(c).empty());
 }
 
+TEST(CheckConfig, Ros2BeyondLoopbackIsWarnedAboutAsUnauthenticated) {
+  Config c = robot_on_network();
+  c.ros2.enabled = true;
+  EXPECT_TRUE(names_key(config_warnings(c), "ros2.enabled = true on every interface: DDS has no authentication"));
+  c.ros2.interfaces = {"192.168.1.20"};
+  EXPECT_TRUE(names_key(config_warnings(c), "ros2.enabled = true: DDS has no authentication"));
+  c.ros2.interfaces = {"127.0.0.1"};
+  EXPECT_FALSE(names_key(config_warnings(c), "ros2."));
+}
+
 TEST(CheckConfig, MonitorsThatCannotStopTheRobotAreWarnedAbout) {
   Config c = robot_on_network();
   c.server.monitor_may_estop = false;

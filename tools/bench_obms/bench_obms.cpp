@@ -8,6 +8,8 @@
 // --foxglove-clients N connects N Foxglove WebSocket clients to the bridge
 // (proto/FOXGLOVE.md), each subscribed to every channel, so that jitter with
 // and without them is compared in one build (issue 13).
+// --ros2 publishes the ROS 2 topics over DDS on loopback (ros2/README.md),
+// so that jitter with and without them is compared in one build.
 // --load N spins N busy threads at normal priority during the measured phase
 // (a camera driver or a planner beside obms; issue 15); --realtime-priority,
 // --lock-memory and --cpu-affinity set [control]'s real-time setup, so that
@@ -197,6 +199,8 @@ int main(int argc, char** argv) {
   double drive_hz = 20.0;
   app.add_option("--monitors", monitors, "monitor clients")->check(CLI::Range(0, 1000));
   app.add_option("--monitor-rate", monitor_rate_hz, "telemetry rate each monitor asks for [Hz]");
+  bool ros2_on = false;
+  app.add_flag("--ros2", ros2_on, "publish the ROS 2 topics over DDS on 127.0.0.1 ([ros2], domain 231)");
   int foxglove_clients = 0;
   app.add_option("--foxglove-clients", foxglove_clients,
                  "Foxglove WebSocket clients on the bridge, each subscribed to every channel")
@@ -240,6 +244,11 @@ int main(int argc, char** argv) {
   config.control.realtime_priority = realtime_priority;
   config.control.lock_memory = lock_memory;
   config.control.cpu_affinity = cpu_affinity;
+  if (ros2_on) {
+    config.ros2.enabled = true;
+    config.ros2.domain_id = 231;
+    config.ros2.interfaces = {"127.0.0.1"};
+  }
   if (foxglove_clients > 0) {
     config.foxglove.enabled = true;
     config.foxglove.listen_port = 0;
