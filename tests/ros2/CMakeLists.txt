@@ -12,8 +12,10 @@ if(OBMS_HAVE_ROS2 AND CycloneDDS_FOUND)
   add_library(obms_test_ros2_types STATIC)
   target_link_libraries(obms_test_ros2_types PRIVATE obms_test_ros2_idl PUBLIC CycloneDDS::ddsc)
   target_include_directories(obms_test_ros2_types PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+  # Not THREADED: the sanitizer stages would run two uninstrumented DDS
+  # stacks (their threads invisible to TSan) and build them for nothing.
   obms_test(test_ros2_cyclone SOURCES test_cyclone_interop.cpp
-            DEPS obms_daemon obms_proto obms_test_ros2_types LABELS interop THREADED TIMEOUT 120)
+            DEPS obms_daemon obms_proto obms_test_ros2_types LABELS interop TIMEOUT 120)
 elseif(OBMS_HAVE_ROS2)
   add_test(NAME Ros2CycloneInterop.missing COMMAND ${CMAKE_COMMAND} -E false)
   message(WARNING "cyclonedds-dev is not installed: the ROS 2 interop test will fail (scripts/test installs it)")
