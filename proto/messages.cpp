@@ -511,6 +511,7 @@ common::Result<Telemetry> telemetry_from_json(const Json& j) {
     COMMON_TRY_VAR(start, get_uint(e, "start_tick", kMaxJsonInteger, em));
     info.start_tick = *start;
     t.episode = std::move(info);
+  }
   if (has(j, "battery")) {
     COMMON_TRY_VAR(battery, battery_from_json(j, "battery", m));
     t.battery = std::move(*battery);
@@ -642,6 +643,7 @@ common::Result<ServerEvent> event_from_json(const Json& j) {
     COMMON_TRY_VAR(units, get_uint(j, "units", 0xffffffffu, m));
     e.units = static_cast<std::uint32_t>(*units);
     return ServerEvent{std::move(e)};
+  }
   if (m == BatteryEvent::kName) {
     COMMON_TRY_VAR(previous, get_string(j, "previous", 16, m));
     COMMON_TRY_VAR(battery, battery_from_json(j, "battery", m));
