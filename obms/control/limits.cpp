@@ -23,7 +23,17 @@ hal::WheelCommand MotionLimiter::apply(const hal::WheelCommand& target, double p
   const double step = max_accel_ * period_s;
   last_.left_rad_s = limit_one(target.left_rad_s, last_.left_rad_s, max_speed_, step);
   last_.right_rad_s = limit_one(target.right_rad_s, last_.right_rad_s, max_speed_, step);
+  if (!followed_) twin_ = last_;
+  followed_ = false;
   return last_;
+}
+
+hal::WheelCommand MotionLimiter::follow(const hal::WheelCommand& operator_target, double period_s) noexcept {
+  const double step = max_accel_ * period_s;
+  twin_.left_rad_s = limit_one(operator_target.left_rad_s, twin_.left_rad_s, max_speed_, step);
+  twin_.right_rad_s = limit_one(operator_target.right_rad_s, twin_.right_rad_s, max_speed_, step);
+  followed_ = true;
+  return twin_;
 }
 
 }  // namespace obms

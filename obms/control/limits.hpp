@@ -15,8 +15,22 @@ class MotionLimiter {
 
   /// The command to write this tick for `target`, `period_s` after the last.
   [[nodiscard]] hal::WheelCommand apply(const hal::WheelCommand& target, double period_s) noexcept;
+  /// The operator's command through the same clip and slew limit, from a
+  /// twin state that only the operator's commands move: what the wheels
+  /// would get from `operator_target` alone, without a teaching
+  /// perturbation. This is the learning target (proto/PROTOCOL.md,
+  /// "What the network learns"). Call it before apply() on the same tick or
+  /// write; an apply() with no follow() since the last one sets the twin to
+  /// the wheels' command, so an operator who takes over from the network
+  /// slews from what the wheels have. Without a perturbation the twin equals
+  /// apply()'s result bit for bit.
+  [[nodiscard]] hal::WheelCommand follow(const hal::WheelCommand& operator_target, double period_s) noexcept;
   /// Forgets the previous command: after a stop the wheels are at zero.
-  void reset() noexcept { last_ = {}; }
+  void reset() noexcept {
+    last_ = {};
+    twin_ = {};
+    followed_ = false;
+  }
   /// The speed limit in force [rad/s].
   [[nodiscard]] double max_speed_rad_s() const noexcept { return max_speed_; }
   /// The acceleration limit [rad/s^2] (infinite when disabled).
@@ -26,6 +40,8 @@ class MotionLimiter {
   double max_speed_;
   double max_accel_;
   hal::WheelCommand last_{};
+  hal::WheelCommand twin_{};  // follow()'s state
+  bool followed_ = false;     // follow() ran since the last apply()
 };
 
 }  // namespace obms

@@ -216,7 +216,10 @@ void Supervisor::tick() noexcept {
     // measured from (Learner::begin_run), whatever the mode then does with it.
     if (rs == hal::Status::ok && mode.moves()) learner_.run_frame(frame_);
     TickContext ctx{frame_, robot_.description(), common::to_seconds(now), period_s_, op_cmd, learning_, learner_,
-                    &teaching_, now};
+                    &teaching_, now, std::nullopt};
+    // What the network learns: the operator's command as the limits let the
+    // wheels have it (the slew time is the one apply() uses below).
+    if (op_cmd) ctx.taught_cmd = limiter_.follow(*op_cmd, slew_time_s(now, true));
     mode.step(ctx, out);
     const bool operator_stopped = mode.drive_policy() == DrivePolicy::operator_drives && !op_cmd;
     if (gate.deadman_stop || operator_stopped || !mode.moves()) {
@@ -284,6 +287,9 @@ std::optional<common::Duration> Supervisor::write_on_arrival() noexcept {
     limiter_.reset();  // as at a tick: zero at once, not slewed down
   } else if (gate.command) {
     hal::WheelCommand target = *gate.command;
+    // The learning target's twin moves with every write of the operator's
+    // command, so that it stays the wheels' command when nothing perturbs it.
+    (void)limiter_.follow(target, slew_time_s(now, false));
     // The tick's teaching perturbation stays on until the next tick draws
     // the next one (it is a per-tick process); never on a neutral command.
     const double eps = config_.safety.neutral_rad_s;

@@ -20,7 +20,7 @@ void AutonomousMode::step(TickContext& ctx, StepResult& out) noexcept {
     out.target = *ctx.operator_cmd;
     if (ctx.learning) {
       learn::StepInfo info;
-      out.learned = ctx.learner.learn(ctx.frame, *ctx.operator_cmd, info);
+      out.learned = ctx.learner.learn(ctx.frame, ctx.taught_cmd.value_or(*ctx.operator_cmd), info);
       out.unit_added = out.learned && info.allocated;
     }
     return;

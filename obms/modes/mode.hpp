@@ -37,6 +37,12 @@ struct TickContext {
   /// none is configured. Only teleop uses it (TeleopMode::step).
   TeachingPerturbation* teaching = nullptr;
   common::Duration now{0};                   ///< [ns] control-clock time (replay paces by it)
+  /// [rad/s] the learning target: operator_cmd through the supervisor's
+  /// speed clip and slew limit, without a teaching perturbation
+  /// (MotionLimiter::follow), present whenever operator_cmd is. A mode that
+  /// learns from the operator learns this, not operator_cmd: the network is
+  /// taught what the wheels could do, never a speed beyond the limit.
+  std::optional<hal::WheelCommand> taught_cmd;
 };
 
 /// What a mode answers.

@@ -13,9 +13,10 @@ void TeleopMode::step(TickContext& ctx, StepResult& out) noexcept {
   }
   out.target = *ctx.operator_cmd;
   if (ctx.learning) {
-    // The network learns the operator's own command ...
+    // The network learns the operator's own command, as the limits let the
+    // wheels have it (ctx.taught_cmd) ...
     learn::StepInfo info;
-    out.learned = ctx.learner.learn(ctx.frame, *ctx.operator_cmd, info);
+    out.learned = ctx.learner.learn(ctx.frame, ctx.taught_cmd.value_or(*ctx.operator_cmd), info);
     out.unit_added = out.learned && info.allocated;
     // ... while the robot executes it plus the teaching perturbation, if one
     // is configured (DART; never on a neutral command). Limits come after.

@@ -270,6 +270,87 @@ TEST(TeachingSupervisor, TheLearnerIsTrainedOnTheOperatorsCommandNotThePerturbed
   EXPECT_GT(different, 250);
 }
 
+// What is learned is what the wheels got (issue 28): an operator who asks
+// for more than the speed limit, or for a jump the slew limit spreads over
+// several ticks, teaches the clipped, slew-limited command, not the stick's.
+// Learning that the robot should do 7.5 rad/s where it can do 6 would make
+// the network's outputs saturate and its errors never shrink.
+Config keep_every_sample(double turn) {
+  Config c = teaching_config(turn);
+  c.learning.ran = learn::RanParams::teach();
+  c.learning.ran.select_distance = 0.0;  // every observation kept, one per tick
+  return c;
+}
+
+// Beyond the limit, then jumps far larger than one tick's slew step.
+hal::WheelCommand beyond_the_limits(int i) {
+  switch ((i / 10) % 3) {
+    case 0: return {7.5, 7.5};
+    case 1: return {-2.0, 4.0};
+    default: return {5.0, -6.5};
+  }
+}
+
+TEST(TeachingSupervisor, TheLearnerIsTrainedOnTheClippedSlewLimitedCommandTheWheelsGot) {
+  Harness h(keep_every_sample(0.0));
+  std::uint64_t seq = 1;
+  teach_ready(h, true, seq);
+  const std::size_t d = h.learner->network_inputs();
+  const double full = h.config.safety.max_wheel_speed_rad_s;  // the outputs' range: +-full is +-1
+  std::vector<hal::WheelCommand> wheels;
+  int beyond = 0;
+  for (int i = 0; i < 300; ++i) {
+    (void)scripted(h, i);  // varied frames
+    const hal::WheelCommand op = beyond_the_limits(i);
+    ASSERT_TRUE(h.drive(kOperator, seq++, op.left_rad_s, op.right_rad_s));
+    h.tick();
+    wheels.push_back(h.last());
+    beyond += same(h.last(), op) ? 0 : 1;
+  }
+  EXPECT_GT(beyond, 150);  // the limits did change most commands
+  const learn::RanState st = h.learner->model().network.state();
+  const std::size_t row = d + 2;
+  ASSERT_EQ(st.samples.size() % row, 0u);
+  const std::size_t kept = st.samples.size() / row;
+  ASSERT_GE(kept, wheels.size());
+  // The last 300 kept samples are these ticks, in order.
+  for (std::size_t i = 0; i < wheels.size(); ++i) {
+    const double* y = &st.samples[(kept - wheels.size() + i) * row + d];
+    EXPECT_DOUBLE_EQ(y[0] * full, wheels[i].left_rad_s) << i;
+    EXPECT_DOUBLE_EQ(y[1] * full, wheels[i].right_rad_s) << i;
+  }
+}
+
+TEST(TeachingSupervisor, WithAPerturbationTheTargetIsTheOperatorsCommandThroughTheLimitsAlone) {
+  Harness h(keep_every_sample(0.5));
+  std::uint64_t seq = 1;
+  teach_ready(h, true, seq);
+  const std::size_t d = h.learner->network_inputs();
+  const double full = h.config.safety.max_wheel_speed_rad_s;
+  // The limits on the operator's commands alone, from where teaching began.
+  MotionLimiter alone = replica_at(h, h.last());
+  std::vector<hal::WheelCommand> want;
+  int perturbed = 0;
+  for (int i = 0; i < 300; ++i) {
+    (void)scripted(h, i);
+    const hal::WheelCommand op = beyond_the_limits(i);
+    ASSERT_TRUE(h.drive(kOperator, seq++, op.left_rad_s, op.right_rad_s));
+    h.tick();
+    perturbed += same(h.last(), alone.apply(op, kPeriod)) ? 0 : 1;
+    want.push_back(alone.apply(op, 0.0));  // the same value again (no time: no slew)
+  }
+  EXPECT_GT(perturbed, 250);  // the wheels got something else
+  const learn::RanState st = h.learner->model().network.state();
+  const std::size_t row = d + 2;
+  const std::size_t kept = st.samples.size() / row;
+  ASSERT_GE(kept, want.size());
+  for (std::size_t i = 0; i < want.size(); ++i) {
+    const double* y = &st.samples[(kept - want.size() + i) * row + d];
+    EXPECT_DOUBLE_EQ(y[0] * full, want[i].left_rad_s) << i;
+    EXPECT_DOUBLE_EQ(y[1] * full, want[i].right_rad_s) << i;
+  }
+}
+
 TEST(TeachingSupervisor, NeverBeyondTheSpeedAndAccelerationLimits) {
   Harness h(teaching_config(0.5));  // the largest perturbation allowed
   std::uint64_t seq = 1;
