@@ -377,9 +377,19 @@ common::Result<RunRecord> Runner::run_one(const std::string& kind, int round, in
   op_options.period_s = 1.0 / config_.rate_hz;
   VirtualOperator op(track_, *mapping_, op_options);
   op.reset(start, mix_seed(run_seed, 7, 0, 0));
+  op.set_goal(here_->world.goal);
   JudgeOptions judge_options = config_.judge_options;
   judge_options.time_limit_s = time_limit_for(start);
   if ((demo || correction) && config_.demo_finish_m >= 0.0) judge_options.finish_tolerance_m = config_.demo_finish_m;
+  if (demo && config_.demo_end == "stop") {
+    // The demonstration ends where the person has stopped the robot: the
+    // neutral stick held for stop_hold_s is taught (the arrival).
+    judge_options.require_stop = true;
+    judge_options.stop_s = config_.stop_hold_s;
+  } else if (demo && config_.demo_end == "enter") {
+    judge_options.require_stop = false;
+    judge_options.finish_tolerance_m = here_->world.goal.radius_m;  // in the circle = at the finish
+  }
   TrialJudge judge(track_, here_->world.goal, judge_options);
   judge.reset(start, last_.t_s);
   StrayMonitor stray(track_, config_.stray_options, op_options.period_s);
@@ -434,10 +444,12 @@ common::Result<RoundResult> Runner::evaluate(int round, const std::vector<sim::P
   res.samples = learned_;
   int successes = 0;
   double progress = 0.0;
+  double stop_distance = 0.0;
   for (std::size_t i = 0; i < starts.size(); ++i) {
     auto rec = run_one(kind, round, static_cast<int>(i), starts[i]);
     if (!rec) return rec.error();
     successes += rec->verdict.success ? 1 : 0;
+    if (rec->verdict.success) stop_distance += rec->verdict.goal_distance_m;
     res.collisions += rec->verdict.collision ? 1 : 0;
     progress += rec->verdict.progress;
     report_.runs.push_back(std::move(*rec));
@@ -446,6 +458,7 @@ common::Result<RoundResult> Runner::evaluate(int round, const std::vector<sim::P
     res.success_rate = static_cast<double>(successes) / static_cast<double>(starts.size());
     res.mean_progress = progress / static_cast<double>(starts.size());
   }
+  if (successes > 0) res.mean_stop_distance_m = stop_distance / successes;
   return res;
 }
 
@@ -518,6 +531,9 @@ common::Result<Report> Runner::run() {
   report_.demo_finish_m =
       config_.demo_finish_m >= 0.0 ? config_.demo_finish_m : config_.judge_options.finish_tolerance_m;
   report_.finish_slowdown_m = config_.operator_options.finish_slowdown_m;
+  report_.operator_kind = config_.operator_kind;
+  report_.demo_end = config_.demo_end;
+  report_.require_stop = config_.judge_options.require_stop;
 
   if (auto s = start_daemon(""); !s) return s.error();
 
@@ -599,7 +615,8 @@ Json trial_json(const RunRecord& r) {
   return Json{{"start", pose_json(r.start)},          {"success", r.verdict.success},
               {"collision", r.verdict.collision},     {"time_s", std::round(r.verdict.time_s * 100.0) / 100.0},
               {"progress", std::round(r.verdict.progress * 1000.0) / 1000.0},
-              {"reason", r.verdict.reason}};
+              {"reason", r.verdict.reason},
+              {"goal_distance_m", std::round(r.verdict.goal_distance_m * 1000.0) / 1000.0}};
 }
 
 }  // namespace
@@ -701,6 +718,19 @@ common::Result<void> validate(const ExperimentConfig& c) {
   if (!(o.finish_slowdown_m >= 0.0 && o.finish_slowdown_m <= 5.0)) {
     return bad_argument("--finish-slowdown: must be in [0, 5] m (0 = the operator drives through the goal)");
   }
+  if (c.operator_kind != "project" && c.operator_kind != "human")
+    return bad_argument("--operator '" + c.operator_kind + "': must be project or human");
+  if (c.demo_end != "finish" && c.demo_end != "stop" && c.demo_end != "enter")
+    return bad_argument("--demo-end '" + c.demo_end + "': must be finish, stop or enter");
+  if (!(c.stop_hold_s > 0.0 && c.stop_hold_s <= 10.0)) return bad_argument("--stop-hold: must be in (0, 10] s");
+  if (!(o.stick_lag_s >= 0.0 && o.stick_lag_s <= 2.0)) return bad_argument("--stick-lag: must be in [0, 2] s");
+  if (!(o.stick_quantum >= 0.0 && o.stick_quantum <= 0.5)) return bad_argument("--stick-quantum: must be in [0, 0.5]");
+  if (!(o.steer_gain_variation >= 0.0 && o.steer_gain_variation < 1.0))
+    return bad_argument("--steer-gain-variation: must be in [0, 1)");
+  if (!(o.cruise_max_m_s == 0.0 || (o.cruise_max_m_s >= o.cruise_m_s && o.cruise_max_m_s <= 0.5)))
+    return bad_argument("--speed-max: must be 0 (fixed speed) or in [--speed, 0.5] m/s");
+  if (!(o.reaction_delay_max_s == 0.0 || (o.reaction_delay_max_s >= o.reaction_delay_s && o.reaction_delay_max_s <= 2.0)))
+    return bad_argument("--reaction-delay-max: must be 0 (fixed delay) or in [--reaction-delay, 2] s");
   if (!(c.time_limit_s >= 0.0)) return bad_argument("--time-limit: must be >= 0 s (0 = automatic)");
   if (!(c.demo_seconds >= 0.0)) return bad_argument("--demo-seconds: must be >= 0 s (0 = whole route)");
   if (!(c.demo_finish_m < 0.0 || c.demo_finish_m <= 1.0))
@@ -790,7 +820,8 @@ Json to_json(const Report& r) {
                           {"samples", rr.samples},
                           {"success_rate", rr.success_rate},
                           {"mean_progress", std::round(rr.mean_progress * 1000.0) / 1000.0},
-                          {"collisions", rr.collisions}});
+                          {"collisions", rr.collisions},
+                          {"mean_stop_distance_m", std::round(rr.mean_stop_distance_m * 1000.0) / 1000.0}});
   }
   Json tests = Json::array();
   for (std::size_t ti = 0; ti < r.tests.size(); ++ti) {
@@ -821,7 +852,10 @@ Json to_json(const Report& r) {
               {"teaching", Json{{"perturb_turn", r.perturb_turn},
                                 {"perturb_tau_s", r.perturb_tau_s},
                                 {"demo_finish_m", r.demo_finish_m},
-                                {"finish_slowdown_m", r.finish_slowdown_m}}},
+                                {"finish_slowdown_m", r.finish_slowdown_m},
+                                {"operator", r.operator_kind},
+                                {"demo_end", r.demo_end},
+                                {"require_stop", r.require_stop}}},
               {"rate_hz", r.rate_hz},
               {"seed", r.seed},
               {"noise", r.noise},
@@ -862,6 +896,9 @@ std::string summary_line(const Report& r) {
   if (!r.preset.empty()) out << " preset=" << r.preset;
   if (r.perturb_turn > 0.0) out << " perturb=" << r.perturb_turn << "/tau=" << r.perturb_tau_s << "s";
   if (r.finish_slowdown_m > 0.0) out << " slowdown=" << r.finish_slowdown_m << "m";
+  if (r.operator_kind != "project") out << " operator=" << r.operator_kind;
+  if (r.demo_end != "finish") out << " demo_end=" << r.demo_end;
+  if (r.require_stop) out << " arrive=stop";
   if (!r.ran_set.empty()) {
     out << " learner=";
     for (const auto& kv : r.ran_set) out << kv << (&kv == &r.ran_set.back() ? "" : ",");
@@ -874,6 +911,7 @@ std::string summary_line(const Report& r) {
   for (const auto& rr : r.rounds) {
     out << " | round " << rr.round << ": units=" << rr.units << " success=" << rr.success_rate
         << " progress=" << rr.mean_progress;
+    if (r.require_stop) out << " stop_dist=" << rr.mean_stop_distance_m;
   }
   for (const auto& t : r.tests) {
     out << " | test " << t.world << ": success=" << t.result.success_rate << " progress=" << t.result.mean_progress;

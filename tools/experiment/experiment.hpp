@@ -76,6 +76,17 @@ struct ExperimentConfig {
   /// rooms); the trials and corrections then run in the world again
   std::vector<std::string> teach_worlds;
   bool record_paths = true;           ///< keep each run's trajectory in the report
+  /// "project" (the virtual operator as it always drove) or "human" (a
+  /// person-like one: human_style(), stops in the goal; issue 28)
+  std::string operator_kind = "project";
+  /// How a demonstration ends: "finish" (the project operator's: within
+  /// demo_finish_m of the route's end, inside the goal), "stop" (where the
+  /// operator has stopped the robot, after holding it still for
+  /// stop_hold_s: the end of the task is taught) or "enter" (as soon as the
+  /// robot enters the goal circle: nothing about stopping is taught; the
+  /// ablation of "stop")
+  std::string demo_end = "finish";
+  double stop_hold_s = 1.0;           ///< [s] demo_end "stop": the robot held still this long before the demonstration ends
   OperatorOptions operator_options;   ///< the virtual operator
   StrayOptions stray_options;         ///< when it intervenes
   JudgeOptions judge_options;         ///< time_limit_s there is overridden per run
@@ -108,6 +119,7 @@ struct RoundResult {
   double success_rate = 0.0;          ///< successes / trials
   double mean_progress = 0.0;         ///< mean of the trials' progress
   int collisions = 0;                 ///< trials that ended in a collision
+  double mean_stop_distance_m = 0.0;  ///< [m] successful trials: mean distance of the robot's rest from the goal's centre
 };
 
 /// The trained model's trials in another world (generalisation).
@@ -131,6 +143,9 @@ struct Report {
   double demo_finish_m = 0.25;        ///< [m] demonstrations ended this far before the route's end
   double finish_slowdown_m = 0.0;     ///< [m] the operator slowed down over this distance before the end (0 = not)
   double perturb_tau_s = 0.3;         ///< [s] its time constant
+  std::string operator_kind = "project";  ///< ExperimentConfig::operator_kind
+  std::string demo_end = "finish";        ///< ExperimentConfig::demo_end
+  bool require_stop = false;              ///< trials succeed only when the robot stops in the goal
   double rate_hz = 20.0;              ///< control (and learning) rate [Hz]
   std::uint64_t seed = 0;
   double noise = 1.0;

@@ -76,6 +76,36 @@ int run(int argc, char** argv) {
       "a demonstration ends this far before the route's end [m], inside the goal (default 0.05 with the teach "
       "preset: the operator drives into the goal, so the approach to it is taught; otherwise 0.25, where a trial "
       "counts as arrived, as the paper's runs ended)");
+  app.add_option("--operator", config.operator_kind,
+                 "who teaches: project (the virtual operator, default) or human (a person-like one: reacts to what it "
+                 "saw 0.2-0.3 s ago, stick lag 0.15 s, stick steps of 0.05, speed 0.24-0.40 m/s and steering gain "
+                 "+-20 % drawn per demonstration, stops when the robot enters the goal; it then also sets "
+                 "--demo-end stop and --arrive stop). The single options below override it");
+  auto* demo_end_opt = app.add_option(
+      "--demo-end", config.demo_end,
+      "how a demonstration ends: finish (within --demo-finish of the route's end, the project operator's), stop "
+      "(where the operator stopped the robot, after --stop-hold s still: the arrival is taught; default with "
+      "--operator human) or enter (as soon as the robot enters the goal circle: the ablation)");
+  app.add_option("--stop-hold", config.stop_hold_s,
+                 "--demo-end stop: the robot is held still this long at the end of a demonstration, neutral stick "
+                 "taught [s] (default 1)");
+  std::string arrive;
+  app.add_option("--arrive", arrive,
+                 "when a trial on an open route succeeds: enter (the robot enters the goal, the paper's judge; default "
+                 "with --operator project) or stop (it stops inside the goal, still for 1 s; default with --operator "
+                 "human); the report gives the stop's distance from the goal centre");
+  auto* delay_max_opt = app.add_option("--reaction-delay-max", config.operator_options.reaction_delay_max_s,
+                                       "the run's reaction delay is uniform in [--reaction-delay, this] [s] (0 = fixed)");
+  auto* speed_max_opt = app.add_option("--speed-max", config.operator_options.cruise_max_m_s,
+                                       "the run's cruise speed is uniform in [--speed, this] [m/s] (0 = fixed)");
+  auto* gain_opt = app.add_option("--steer-gain-variation", config.operator_options.steer_gain_variation,
+                                  "the run's steering gain is uniform in 1 +- this");
+  auto* lag_opt = app.add_option("--stick-lag", config.operator_options.stick_lag_s,
+                                 "first-order lag of the stick behind the operator's hand [s] (0 = none)");
+  auto* quantum_opt = app.add_option("--stick-quantum", config.operator_options.stick_quantum,
+                                     "the stick reports multiples of this (0 = continuous)");
+  auto* speed_opt_ptr = app.get_option("--speed");
+  auto* delay_opt_ptr = app.get_option("--reaction-delay");
   app.add_option("--report", report_path, "write the JSON report here");
   app.add_option("--db", config.db_path, "obms --db: record every tick in this SQLite file");
   app.add_option("--obms", config.obms_binary, "the obms binary (default: next to this one)");
@@ -99,6 +129,26 @@ int run(int argc, char** argv) {
   (void)horizon_opt;
   if (finish_opt->count() == 0) config.demo_finish_m = config.preset == "teach" ? 0.05 : -1.0;
   config.record_paths = !no_paths;
+  if (config.operator_kind == "human") {
+    // The person's style, then any single option given on the command line.
+    const experiment::OperatorOptions given = config.operator_options;
+    config.operator_options = experiment::human_style(given);
+    auto& o = config.operator_options;
+    if (speed_opt_ptr->count() > 0) o.cruise_m_s = given.cruise_m_s;
+    if (delay_opt_ptr->count() > 0) o.reaction_delay_s = given.reaction_delay_s;
+    if (delay_max_opt->count() > 0) o.reaction_delay_max_s = given.reaction_delay_max_s;
+    if (speed_max_opt->count() > 0) o.cruise_max_m_s = given.cruise_max_m_s;
+    if (gain_opt->count() > 0) o.steer_gain_variation = given.steer_gain_variation;
+    if (lag_opt->count() > 0) o.stick_lag_s = given.stick_lag_s;
+    if (quantum_opt->count() > 0) o.stick_quantum = given.stick_quantum;
+    if (demo_end_opt->count() == 0) config.demo_end = "stop";
+    if (arrive.empty()) arrive = "stop";
+  }
+  if (!arrive.empty() && arrive != "enter" && arrive != "stop") {
+    std::fprintf(stderr, "experiment: bad_argument: --arrive '%s': must be enter or stop\n", arrive.c_str());
+    return 2;
+  }
+  config.judge_options.require_stop = arrive == "stop";
   const auto split = [](const std::string& text, std::vector<std::string>& out) {
     for (std::size_t pos = 0; pos < text.size();) {
       const std::size_t comma = std::min(text.find(',', pos), text.size());

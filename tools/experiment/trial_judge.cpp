@@ -18,7 +18,11 @@ void TrialJudge::reset(const sim::Pose& start, double t0_s) noexcept {
   finish_s_m_ = track_->finish_s(start_s_m_);
   last_gain_t_s_ = t0_s;
   last_gain_s_m_ = start_s_m_;
+  last_pose_ = start;
+  last_t_s_ = t0_s;
+  still_since_t_s_ = -1.0;
   verdict_ = Verdict{};
+  verdict_.goal_distance_m = sim::norm(sim::Vec2{start.x_m, start.y_m} - goal_.centre);
 }
 
 const Verdict& TrialJudge::update(double t_s, const sim::Pose& truth, bool contact) noexcept {
@@ -34,12 +38,41 @@ const Verdict& TrialJudge::update(double t_s, const sim::Pose& truth, bool conta
     last_gain_s_m_ = reached_s_m_;
     last_gain_t_s_ = t_s;
   }
+  verdict_.goal_distance_m = sim::norm(p - goal_.centre);
   const bool at_finish = reached_s_m_ >= finish_s_m_ - options_.finish_tolerance_m;
-  const bool in_goal = track_->closed() || sim::norm(p - goal_.centre) <= goal_.radius_m;
+  const bool in_goal = track_->closed() || verdict_.goal_distance_m <= goal_.radius_m;
+  const bool arrive_and_stop = options_.require_stop && !track_->closed();
+  bool stopped = false;
+  if (arrive_and_stop && t_s > last_t_s_) {
+    const double speed = std::hypot(truth.x_m - last_pose_.x_m, truth.y_m - last_pose_.y_m) / (t_s - last_t_s_);
+    if (speed >= options_.stop_speed_m_s) still_since_t_s_ = -1.0;
+    else if (still_since_t_s_ < 0.0) still_since_t_s_ = last_t_s_;
+    stopped = still_since_t_s_ >= 0.0 && t_s - still_since_t_s_ >= options_.stop_s - 1e-9;
+  }
+  last_pose_ = truth;
+  last_t_s_ = t_s;
+  const bool near_finish = reached_s_m_ >= finish_s_m_ - goal_.radius_m - options_.finish_tolerance_m;
+  const bool moved = reached_s_m_ - start_s_m_ >= options_.stuck_progress_m;
   if (contact) {
     verdict_.done = true;
     verdict_.collision = true;
     verdict_.reason = "collision";
+  } else if (arrive_and_stop) {
+    if (stopped && in_goal && near_finish) {
+      verdict_.done = true;
+      verdict_.success = true;
+      verdict_.progress = 1.0;
+      verdict_.reason = "goal";
+    } else if (stopped && moved) {
+      verdict_.done = true;
+      verdict_.reason = "stopped_outside";
+    } else if (verdict_.time_s >= options_.time_limit_s) {
+      verdict_.done = true;
+      verdict_.reason = "timeout";
+    } else if (t_s - last_gain_t_s_ >= options_.stuck_s && !in_goal) {
+      verdict_.done = true;
+      verdict_.reason = "stuck";
+    }
   } else if (at_finish && in_goal) {
     verdict_.done = true;
     verdict_.success = true;

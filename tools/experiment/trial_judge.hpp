@@ -32,6 +32,16 @@ struct JudgeOptions {
   double finish_tolerance_m = 0.25;  ///< [m] the finish counts as reached this close (arc length)
   double stuck_s = 12.0;             ///< [s] no progress for this long ends the run
   double stuck_progress_m = 0.10;    ///< [m] what counts as progress for the stuck rule
+  /// Open routes: success needs the robot to stop inside the goal (issue 28;
+  /// the person-like operator's runs): still (below stop_speed_m_s) for
+  /// stop_s with its centre in the goal circle, having covered the route to
+  /// within the goal's radius plus finish_tolerance_m. A robot that comes
+  /// to rest anywhere else, after it has moved, ends the run
+  /// ("stopped_outside"); one that only drives through the goal does not
+  /// succeed. false: entering the goal is success (the paper's judge).
+  bool require_stop = false;
+  double stop_speed_m_s = 0.02;      ///< [m/s] slower than this counts as still
+  double stop_s = 1.0;               ///< [s] still this long counts as stopped
 };
 
 /// The outcome of a run so far.
@@ -41,7 +51,8 @@ struct Verdict {
   bool collision = false;  ///< bumper or emergency stop
   double time_s = 0.0;     ///< [s] since the start of the run
   double progress = 0.0;   ///< [0, 1] fraction of the required route covered
-  std::string reason;      ///< "", "goal", "laps", "collision", "timeout", "stuck"
+  std::string reason;      ///< "", "goal", "laps", "collision", "timeout", "stuck", "stopped_outside"
+  double goal_distance_m = 0.0;  ///< [m] robot centre to the goal's centre at the last update (where it stopped)
 };
 
 class TrialJudge {
@@ -72,6 +83,9 @@ class TrialJudge {
   double finish_s_m_ = 0.0;
   double last_gain_t_s_ = 0.0;
   double last_gain_s_m_ = 0.0;
+  sim::Pose last_pose_{};
+  double last_t_s_ = 0.0;
+  double still_since_t_s_ = -1.0;  // < 0: moving
   Verdict verdict_;
 };
 

@@ -45,7 +45,32 @@ struct OperatorOptions {
   double stick_noise_tau_s = 0.3;   ///< [s] time constant of that noise
   double finish_slowdown_m = 0.0;   ///< [m] slows down linearly within this distance of the finish (0: drives through the goal at cruise speed, so the end of a demonstration does not teach stopping)
   double search_window_m = 1.5;     ///< [m] how far ahead along the route the operator looks for itself
+
+  // --- A person's imperfections (issue 28; `experiment --operator human`
+  // sets them, HumanStyle below). All off by default, so the project's own
+  // operator drives exactly as before. Each is drawn once per run (a person
+  // drives each demonstration a little differently) from the run's seed.
+  /// [s] > reaction_delay_s: the run's delay is uniform in [reaction_delay_s, this]
+  double reaction_delay_max_s = 0.0;
+  /// [m/s] > cruise_m_s: the run's cruise speed is uniform in [cruise_m_s, this]
+  double cruise_max_m_s = 0.0;
+  /// [1] the run's steering gain is uniform in 1 +- this (a person turns more or less sharply)
+  double steer_gain_variation = 0.0;
+  /// [s] first-order lag of the stick behind the hand (0 = none)
+  double stick_lag_s = 0.0;
+  /// [stick units] the stick reports multiples of this (0 = continuous)
+  double stick_quantum = 0.0;
+  /// Stops (neutral stick, held) once the robot it sees enters the goal
+  /// circle near the route's end, instead of steering to 0.02 m before the end.
+  bool stop_in_goal = false;
 };
+
+/// The person-like operator's settings (`experiment --operator human`):
+/// reacts to what it saw 0.2-0.3 s ago, a stick that lags 0.15 s and moves
+/// in steps of 0.05, a speed of 0.24-0.40 m/s and a steering gain of
+/// 0.8-1.2 drawn per run, and it stops when the robot enters the goal.
+/// The hand's noise and the speed wander stay the project operator's.
+[[nodiscard]] OperatorOptions human_style(OperatorOptions base) noexcept;
 
 /// When the operator takes over from the autonomous robot (interventions).
 struct StrayOptions {
@@ -79,6 +104,15 @@ class VirtualOperator {
   [[nodiscard]] double route_s_m() const noexcept { return s_m_; }
   /// [m] the arc length that ends this run (see RouteTrack::finish_s).
   [[nodiscard]] double finish_s_m() const noexcept { return finish_s_m_; }
+  /// The goal the operator stops in (with stop_in_goal; none: never stops there).
+  void set_goal(const sim::Goal& goal) noexcept { goal_ = goal; }
+  /// True once the operator has decided to stop in the goal (it holds the
+  /// stick neutral from then on).
+  [[nodiscard]] bool stopping() const noexcept { return stopping_; }
+  /// This run's draws: [s] reaction delay, [m/s] cruise speed, steering gain.
+  [[nodiscard]] double run_delay_s() const noexcept { return run_delay_s_; }
+  [[nodiscard]] double run_cruise_m_s() const noexcept { return run_cruise_m_s_; }
+  [[nodiscard]] double run_steer_gain() const noexcept { return run_steer_gain_; }
   /// Tracks the robot's progress without steering (used while the network
   /// drives, so a later take-over resumes from the right place).
   void observe(const sim::Pose& truth) noexcept;
@@ -91,6 +125,8 @@ class VirtualOperator {
 
  private:
   double inverse_shape(double y) const noexcept;
+  // The hand through the stick: lag and quantisation (none for the project operator).
+  rcss::StickState hand(rcss::StickState wanted) noexcept;
   void track(const sim::Pose& seen) noexcept;
 
   const RouteTrack* track_;
@@ -106,6 +142,14 @@ class VirtualOperator {
   double speed_wander_ = 0.0;      // relative, OU process
   double noise_linear_ = 0.0;      // stick units, OU process
   double noise_angular_ = 0.0;
+  sim::Goal goal_{};               // radius 0: none
+  bool stopping_ = false;
+  std::size_t delay_ticks_ = 0;    // this run's reaction delay
+  double run_delay_s_ = 0.0;
+  double run_cruise_m_s_ = 0.0;
+  double run_steer_gain_ = 1.0;
+  double stick_linear_ = 0.0;      // the lagging stick
+  double stick_angular_ = 0.0;
 };
 
 /// Decides when the operator takes over from, and hands back to, the network.
