@@ -150,6 +150,11 @@ struct LearningConfig {
   /// [m] sonar inputs are scaled over [min_range_m, this] and read as "far"
   /// beyond it; 0 = each sonar's max_range_m (the paper's scaling)
   double sonar_horizon_m = 0.0;
+  /// [m] > 0: one more network input, the distance driven since the run
+  /// began (measured wheel speeds integrated over the frames' times),
+  /// scaled over [0, this]: where the robot is in its task, for places that
+  /// look alike (issue 28; learn/README.md). 0 = off
+  double progress_m = 0.0;
   std::string preset = "paper";            ///< [learning.ran] preset the values start from (paper, platt, teach)
   learn::RanParams ran = learn::RanParams::paper();  ///< [learning.ran] parameters
 };

@@ -55,6 +55,9 @@ learn::Normalization Learner::make_normalization(const hal::RobotDescription& ro
     (void)n.add_input(learn::InputChannel{
         compass_channel_name(config.compass_from_start), config.compass_sincos ? learn::Encoding::angle_sincos : learn::Encoding::angle_raw, {}});
   }
+  if (config.progress_m > 0.0) {
+    (void)n.add_input(learn::InputChannel{"distance_driven_m", learn::Encoding::linear, learn::Range{0.0, config.progress_m}});
+  }
   (void)n.add_output(learn::OutputChannel{"wheel_left_rad_s", {-max_wheel_speed_rad_s, max_wheel_speed_rad_s}});
   (void)n.add_output(learn::OutputChannel{"wheel_right_rad_s", {-max_wheel_speed_rad_s, max_wheel_speed_rad_s}});
   return n;
@@ -92,6 +95,8 @@ common::Result<learn::Mirror> Learner::mirror_for(const hal::RobotDescription& r
     if (config.compass_sincos) m.inputs.push_back(compass + 1);
     m.negate_inputs = {compass};
   }
+  // The distance driven is the same in the mirrored demonstration.
+  if (config.progress_m > 0.0) m.inputs.push_back(static_cast<std::uint32_t>(m.inputs.size()));
   m.outputs = {1, 0};  // left wheel <-> right wheel
   return m;
 }
@@ -99,6 +104,8 @@ common::Result<learn::Mirror> Learner::mirror_for(const hal::RobotDescription& r
 Learner::Learner(const hal::RobotDescription& robot, const LearningConfig& config, double max_wheel_speed_rad_s)
     : with_compass_(config.compass),
       compass_from_start_(config.compass && config.compass_from_start),
+      with_progress_(config.progress_m > 0.0),
+      wheel_radius_m_(robot.wheel_radius_m),
       params_(config.ran),
       reserve_units_(config.reserve_units),
       normalization_(make_normalization(robot, config, max_wheel_speed_rad_s)),
@@ -127,13 +134,24 @@ void Learner::latch_reference(const hal::SensorFrame& frame) noexcept {
   ++references_;
 }
 
+void Learner::integrate_distance(const hal::SensorFrame& frame) noexcept {
+  if (!with_progress_) return;
+  if (distance_t_.count() >= 0 && frame.t > distance_t_) {
+    const double v = 0.5 * (frame.wheel_speed_rad_s[0] + frame.wheel_speed_rad_s[1]) * wheel_radius_m_;
+    const double dt = common::to_seconds(frame.t - distance_t_);
+    if (std::isfinite(v) && dt < 1.0) distance_m_ += std::abs(v) * dt;  // a gap of a second or more is no drive
+  }
+  distance_t_ = frame.t;
+}
+
 std::size_t Learner::normalised_inputs(const hal::SensorFrame& frame, std::span<double> out) const noexcept {
   std::array<double, kMaxInputs> phys{};
   // A run that has begun without its reference yet reads this frame as its
   // start (heading 0), as predict()/learn() will.
   const double reference_deg =
       reference_pending_ && std::isfinite(frame.compass_heading_deg) ? frame.compass_heading_deg : reference_deg_;
-  const std::size_t n = physical_inputs(frame, with_compass_, phys, reference_deg);
+  std::size_t n = physical_inputs(frame, with_compass_, phys, reference_deg);
+  if (with_progress_ && n < phys.size()) phys[n++] = distance_m_;
   if (n != normalization_.physical_input_dim() || out.size() < normalization_.network_input_dim()) return 0;
   if (!normalization_.encode_inputs(std::span<const double>(phys.data(), n),
                                     out.first(normalization_.network_input_dim()))) {

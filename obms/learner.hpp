@@ -68,12 +68,23 @@ class Learner {
   /// autonomous): with compass_reference = "start" the run's first frame
   /// (run_frame()) sets the heading the compass input is measured from.
   /// Without it this does nothing.
-  void begin_run() noexcept { reference_pending_ = compass_from_start_; }
+  /// It also starts the distance driven ([learning] progress_m) from 0.
+  void begin_run() noexcept {
+    reference_pending_ = compass_from_start_;
+    distance_m_ = 0.0;
+    distance_t_ = common::Duration{-1};
+  }
   /// Every frame read while a moving mode runs, before the mode's step (the
   /// supervisor): the first one after begin_run() with a finite heading
   /// becomes the reference. predict() and learn() do the same, for a
   /// learner used without a supervisor.
-  void run_frame(const hal::SensorFrame& frame) noexcept { latch_reference(frame); }
+  /// It also integrates the distance driven.
+  void run_frame(const hal::SensorFrame& frame) noexcept {
+    latch_reference(frame);
+    integrate_distance(frame);
+  }
+  /// [m] distance driven since begin_run() (the progress input's value).
+  [[nodiscard]] double distance_m() const noexcept { return distance_m_; }
   /// [deg] the heading the compass input is measured from (0 unless
   /// compass_reference = "start").
   [[nodiscard]] double compass_reference_deg() const noexcept { return reference_deg_; }
@@ -111,12 +122,18 @@ class Learner {
   learn::Model fresh() const;
   /// Takes this frame's heading as the reference when a run has just begun.
   void latch_reference(const hal::SensorFrame& frame) noexcept;
+  /// Adds |v| dt since the last frame to distance_m_ (progress input on).
+  void integrate_distance(const hal::SensorFrame& frame) noexcept;
 
   bool with_compass_;
   bool compass_from_start_;
   bool reference_pending_ = false;
   double reference_deg_ = 0.0;
   std::uint64_t references_ = 0;
+  bool with_progress_ = false;
+  double wheel_radius_m_ = 0.0;
+  double distance_m_ = 0.0;
+  common::Duration distance_t_{-1};  // frame time of the last integration; < 0: none yet
   learn::RanParams params_;
   std::size_t reserve_units_;
   learn::Normalization normalization_;

@@ -109,6 +109,50 @@ TEST(TrialJudge, LoopNeedsAWholeLapFromWhereItStarted) {
   EXPECT_EQ(v.reason, "laps");
 }
 
+// Issue 28: with require_stop, driving through the goal is not success;
+// stopping in it is, and the verdict says how far from its centre.
+TEST(TrialJudge, RequireStopDrivingThroughTheGoalIsNotSuccessStoppingInItIs) {
+  JudgeOptions o = options(60.0);
+  o.require_stop = true;
+  {
+    TrialJudge j(kRoute, kGoal, o);
+    j.reset({0, 0, 0}, 0.0);
+    Verdict v;
+    // 0.1 m per 0.25 s through the goal and on to x = 6.
+    for (int i = 1; i <= 60; ++i) v = j.update(0.25 * i, {0.1 * i, 0.0, 0}, false);
+    EXPECT_FALSE(v.success);
+    EXPECT_NEAR(v.goal_distance_m, 2.0, 1e-9);
+    // ... and then it comes to rest out there: over, not a success.
+    for (int i = 61; i <= 70 && !v.done; ++i) v = j.update(0.25 * i, {6.0, 0.0, 0}, false);
+    EXPECT_TRUE(v.done);
+    EXPECT_FALSE(v.success);
+    EXPECT_EQ(v.reason, "stopped_outside");
+  }
+  {
+    TrialJudge j(kRoute, kGoal, o);
+    j.reset({0, 0, 0}, 0.0);
+    Verdict v;
+    // Drives to x = 3.7 (inside the circle, 0.3 short of its centre) and stays.
+    for (int i = 1; i <= 37; ++i) v = j.update(0.25 * i, {0.1 * i, 0.0, 0}, false);
+    EXPECT_FALSE(v.done);  // in the goal but still moving: not yet
+    int still_ticks = 0;
+    for (int i = 38; i <= 60 && !v.done; ++i, ++still_ticks) v = j.update(0.25 * i, {3.7, 0.0, 0}, false);
+    EXPECT_TRUE(v.done);
+    EXPECT_TRUE(v.success);
+    EXPECT_EQ(v.reason, "goal");
+    EXPECT_NEAR(v.goal_distance_m, 0.3, 1e-9);
+    EXPECT_EQ(still_ticks, 4);  // still for stop_s = 1 s of 0.25 s ticks
+  }
+  {
+    // Without require_stop the same drive through succeeds on entering.
+    TrialJudge j(kRoute, kGoal, options(60.0));
+    j.reset({0, 0, 0}, 0.0);
+    Verdict v;
+    for (int i = 1; i <= 60 && !v.done; ++i) v = j.update(0.25 * i, {0.1 * i, 0.0, 0}, false);
+    EXPECT_TRUE(v.success);
+  }
+}
+
 TEST(TrialJudge, DefaultTimeLimitIsTwiceTheDrivingTimePlusTen) {
   EXPECT_DOUBLE_EQ(TrialJudge::default_time_limit_s(9.0, 0.3), 70.0);
 }

@@ -175,6 +175,73 @@ TEST(VirtualOperator, StickForInvertsTheMapping) {
   EXPECT_TRUE(stick_to_wheels(m, op.stick_for(0.0, 0.0)).is_zero());
 }
 
+// Issue 28: the person-like operator. Its per-run draws lie in the
+// documented ranges and differ from run to run, its stick moves in steps of
+// the quantum and lags the hand, and it stops in the goal and holds there.
+TEST(HumanOperator, DrawsPerRunInRangeQuantisedLaggingStickAndStopsInTheGoal) {
+  const rcss::TeleopMapping m = mapping();
+  OperatorOptions o = human_style(OperatorOptions{});
+  o.period_s = kPeriod;
+  EXPECT_DOUBLE_EQ(o.reaction_delay_s, 0.20);
+  EXPECT_DOUBLE_EQ(o.reaction_delay_max_s, 0.30);
+  EXPECT_DOUBLE_EQ(o.cruise_m_s, 0.24);
+  EXPECT_DOUBLE_EQ(o.cruise_max_m_s, 0.40);
+  EXPECT_DOUBLE_EQ(o.steer_gain_variation, 0.20);
+  EXPECT_DOUBLE_EQ(o.stick_lag_s, 0.15);
+  EXPECT_TRUE(o.stop_in_goal);
+  VirtualOperator op(kStraight, m, o);
+  op.set_goal(sim::Goal{{6.0, 0.0}, 0.4});
+  double lo_speed = 1.0, hi_speed = 0.0;
+  for (std::uint64_t seed = 1; seed <= 40; ++seed) {
+    op.reset({0.0, 0.0, 0.0}, seed);
+    EXPECT_GE(op.run_delay_s(), 0.20);
+    EXPECT_LE(op.run_delay_s(), 0.30);
+    EXPECT_GE(op.run_cruise_m_s(), 0.24);
+    EXPECT_LE(op.run_cruise_m_s(), 0.40);
+    EXPECT_GE(op.run_steer_gain(), 0.8);
+    EXPECT_LE(op.run_steer_gain(), 1.2);
+    lo_speed = std::min(lo_speed, op.run_cruise_m_s());
+    hi_speed = std::max(hi_speed, op.run_cruise_m_s());
+  }
+  EXPECT_LT(lo_speed, 0.28);  // the draws do spread over the range
+  EXPECT_GT(hi_speed, 0.36);
+
+  op.reset({0.0, 0.0, 0.0}, 3);
+  sim::Pose p{0.0, 0.0, 0.0};
+  double previous_linear = 0.0;
+  int ticks_after_stop = 0;
+  bool lagged = false;
+  for (int i = 0; i < 2000 && ticks_after_stop < 60; ++i) {
+    const rcss::StickState s = op.update(p);
+    // Every axis value is a multiple of the quantum.
+    EXPECT_NEAR(s.linear / 0.05, std::round(s.linear / 0.05), 1e-9) << i;
+    EXPECT_NEAR(s.angular / 0.05, std::round(s.angular / 0.05), 1e-9) << i;
+    if (i == 1) lagged = s.linear < 0.5;  // a lagging stick is not yet at cruise after two ticks
+    previous_linear = s.linear;
+    p = integrate(p, stick_to_wheels(m, s), m.config().geometry);
+    if (op.stopping()) ++ticks_after_stop;
+  }
+  EXPECT_TRUE(lagged);
+  ASSERT_TRUE(op.stopping());
+  EXPECT_EQ(previous_linear, 0.0);  // held neutral
+  // It stopped inside the goal circle, not at the route's end.
+  EXPECT_LE(std::hypot(p.x_m - 6.0, p.y_m), 0.4);
+  EXPECT_LT(p.x_m, 6.0);
+}
+
+TEST(HumanOperator, TheProjectOperatorMakesNoneOfItsDraws) {
+  // Same seed, the project operator: the sticks of before issue 28 (its run
+  // draws are the defaults, so its reports stay as they were).
+  const rcss::TeleopMapping m = mapping();
+  OperatorOptions o;
+  o.period_s = kPeriod;
+  VirtualOperator op(kStraight, m, o);
+  op.reset({0.0, 0.0, 0.0}, 5);
+  EXPECT_DOUBLE_EQ(op.run_delay_s(), 0.15);
+  EXPECT_DOUBLE_EQ(op.run_cruise_m_s(), 0.30);
+  EXPECT_DOUBLE_EQ(op.run_steer_gain(), 1.0);
+}
+
 TEST(StrayMonitor, TakesOverOffRouteWrongWayOrNearAnObstacleAndHandsBack) {
   StrayOptions o;
   StrayMonitor s(kStraight, o, kPeriod);

@@ -522,6 +522,7 @@ common::Result<Report> Runner::run() {
   report_.realistic = config_.realistic;
   report_.sim_set = config_.sim_set;
   report_.sonar_horizon_m = config_.sonar_horizon_m;
+  report_.progress_m = config_.progress_m;
   report_.perturb_turn = config_.perturb_turn;
   report_.perturb_tau_s = config_.perturb_tau_s;
   report_.rate_hz = config_.rate_hz;
@@ -635,6 +636,7 @@ std::string obms_config_text(const ExperimentConfig& config, const std::string& 
       << "\ncompass_reference = " << toml_string(config.compass_reference)
       << "\nmirror = " << (config.mirror ? "true" : "false") << "\nsonar_horizon_m = " << config.sonar_horizon_m
       << "\n";
+  if (config.progress_m > 0.0) out << "progress_m = " << config.progress_m << "\n";
   if (!config.preset.empty() || !config.ran_set.empty()) {
     out << "[learning.ran]\n";
     // The preset first: the single values after it override it.
@@ -731,6 +733,7 @@ common::Result<void> validate(const ExperimentConfig& c) {
     return bad_argument("--speed-max: must be 0 (fixed speed) or in [--speed, 0.5] m/s");
   if (!(o.reaction_delay_max_s == 0.0 || (o.reaction_delay_max_s >= o.reaction_delay_s && o.reaction_delay_max_s <= 2.0)))
     return bad_argument("--reaction-delay-max: must be 0 (fixed delay) or in [--reaction-delay, 2] s");
+  if (!(c.progress_m >= 0.0 && c.progress_m <= 10000.0)) return bad_argument("--progress: must be in [0, 10000] m (0 = off)");
   if (!(c.time_limit_s >= 0.0)) return bad_argument("--time-limit: must be >= 0 s (0 = automatic)");
   if (!(c.demo_seconds >= 0.0)) return bad_argument("--demo-seconds: must be >= 0 s (0 = whole route)");
   if (!(c.demo_finish_m < 0.0 || c.demo_finish_m <= 1.0))
@@ -869,6 +872,7 @@ Json to_json(const Report& r) {
               {"realistic", r.realistic},
               {"sim_set", r.sim_set},
               {"sonar_horizon_m", r.sonar_horizon_m},
+              {"progress_m", r.progress_m},
               {"success_rate", last.success_rate},
               {"mean_progress", std::round(last.mean_progress * 1000.0) / 1000.0},
               {"trials", std::move(trials)},
@@ -905,6 +909,7 @@ std::string summary_line(const Report& r) {
   }
   if (r.rate_hz != 20.0) out << " rate=" << r.rate_hz << "Hz";
   if (r.mirror) out << " mirror";
+  if (r.progress_m > 0.0) out << " progress=" << r.progress_m << "m";
   if (r.realistic) out << " realistic";
   for (const auto& kv : r.sim_set) out << " " << kv;
   out << " units=" << r.units_after_demos << " samples=" << r.samples_used_after_demos << "/" << r.samples_after_demos;

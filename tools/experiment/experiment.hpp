@@ -64,6 +64,7 @@ struct ExperimentConfig {
   /// [hal.sim.traction]; after --realistic, which they override)
   std::vector<std::string> sim_set;
   double sonar_horizon_m = 0.0;       ///< [learning] sonar_horizon_m (0 = the sonars' max range)
+  double progress_m = 0.0;            ///< [learning] progress_m: the distance driven as an input, scaled over [0, this] m (0 = off)
   bool consolidate = true;            ///< refit the output layer after the demonstrations and each correction round (when the preset keeps samples)
   double perturb_turn = 0.0;          ///< [teaching] perturb_turn: DART perturbation while teaching (0 = off)
   double perturb_tau_s = 0.3;         ///< [s] [teaching] perturb_tau_s
@@ -158,6 +159,7 @@ struct Report {
   bool realistic = false;
   std::vector<std::string> sim_set;
   double sonar_horizon_m = 0.0;
+  double progress_m = 0.0;
   std::string model_path;                 ///< where obms saved the model ("" when the work dir was temporary)
   std::vector<RoundResult> rounds;        ///< rounds[0] after the demonstrations, then one per correction round
   std::vector<RunRecord> runs;            ///< every run in order

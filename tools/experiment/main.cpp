@@ -116,6 +116,9 @@ int run(int argc, char** argv) {
       "--sonar-horizon", config.sonar_horizon_m,
       "[learning] sonar_horizon_m: sonar inputs scaled up to this range, farther reads as far [m] (0 = the sonars' "
       "max range, the paper's scaling)");
+  app.add_option("--progress", config.progress_m,
+                 "[learning] progress_m: the distance driven since the run began as one more input, scaled over [0, "
+                 "this] m (0 = off; tells apart places that look alike along a route)");
   app.add_flag("--mirror", config.mirror, "also learn every demonstration mirrored left-right ([learning] mirror)");
   app.add_flag("--consolidate,!--no-consolidate", config.consolidate,
                "refit the output layer after the demonstrations and each correction round (default on; "
