@@ -241,9 +241,12 @@ common::Result<Candidate> draw_obstacles(const Params& p, const std::string& nam
   // Highest a pass may reach off the centre line and keep the clearance to the side wall.
   const double pass_limit = line_y - kBodyRadiusM - c;
   std::vector<Obstacle> obs(static_cast<std::size_t>(n));
+  const bool alternate = p.family == "slalom";
   for (auto& o : obs) {
     o.radius = rng.quantized(p.radius_m.min, p.radius_m.max, 0.01);
     o.side = rng.sign();
+    // The slalom: each obstacle passed on the other side than the one before.
+    if (alternate && &o != &obs.front()) o.side = -(&o - 1)->side;
     // Off the centre line away from the pass side: the pass side is the wider gap.
     o.offset = -o.side * rng.quantized(kObstacleMinOffsetM, kObstacleOffsetM, 0.01);
     const double room = pass_limit - pass_radius(o.radius, c);
@@ -444,6 +447,9 @@ Params defaults_for(const std::string& family) {
     p.turn_deg = {45, 90};
   } else if (family == "obstacles") {
     p.length_m = {7.5, 13.0};
+  } else if (family == "slalom") {
+    p.length_m = {7.5, 13.0};
+    p.obstacles = {2, 3};
   } else if (family == "room") {
     p.turn_deg = {15, 35};
     p.radius_m = {0.2, 0.5};
@@ -455,9 +461,9 @@ Params defaults_for(const std::string& family) {
 std::vector<std::string> families_using(const std::string& flag) {
   if (flag == "width") return {"corridor", "sbend"};
   if (flag == "turn") return {"corridor", "sbend", "room"};
-  if (flag == "obstacles") return {"obstacles"};
-  if (flag == "radius") return {"obstacles", "room"};
-  if (flag == "length") return {"obstacles", "room"};
+  if (flag == "obstacles") return {"obstacles", "slalom"};
+  if (flag == "radius") return {"obstacles", "room", "slalom"};
+  if (flag == "length") return {"obstacles", "room", "slalom"};
   if (flag == "clutter") return {"room"};
   return {};
 }
@@ -513,15 +519,16 @@ common::Result<void> validate(const Params& p) {
     if (f == "room" && p.turn_deg.max > 60.0)
       return bad("--turn-max " + num(p.turn_deg.max) + " deg: the room family's turns are gentle, at most 60 deg (the route must still cross the room)");
   }
-  if (f == "obstacles" || f == "room") {
+  if (f == "obstacles" || f == "room" || f == "slalom") {
     if (auto r = check_range(p.length_m, "length", " m"); !r) return r;
     if (f == "room" && p.length_m.min < 5.0)
       return bad("--length-min " + num(p.length_m.min) + " m: a room shorter than 5 m leaves no room for turns and clutter");
     if (auto r = check_range(p.radius_m, "radius", " m"); !r) return r;
     if (p.radius_m.min < 0.1) return bad("--radius-min " + num(p.radius_m.min) + " m: obstacles are at least 0.1 m in radius");
   }
-  if (f == "obstacles") {
+  if (f == "obstacles" || f == "slalom") {
     if (auto r = check_range(p.obstacles, "obstacles", ""); !r) return r;
+    if (f == "slalom" && p.obstacles.min < 2) return bad("--obstacles-min " + num(p.obstacles.min) + ": a slalom has at least 2 obstacles");
     if (!is_integer(p.obstacles.min) || !is_integer(p.obstacles.max)) return bad("--obstacles-min/--obstacles-max: must be whole numbers");
     if (p.obstacles.min < 1) return bad("--obstacles-min " + num(p.obstacles.min) + ": the obstacles family has at least 1 obstacle");
     // The widest pass allowed by the narrowest room (offset helping).
@@ -551,7 +558,7 @@ common::Result<void> validate(const Params& p) {
 common::Result<Candidate> draw(const Params& p, const std::string& name, Rng& rng) {
   if (p.family == "corridor") return draw_corridor(p, name, rng);
   if (p.family == "sbend") return draw_sbend(p, name, rng);
-  if (p.family == "obstacles") return draw_obstacles(p, name, rng);
+  if (p.family == "obstacles" || p.family == "slalom") return draw_obstacles(p, name, rng);
   if (p.family == "room") return draw_room(p, name, rng);
   return no_draw("unknown family " + p.family);
 }

@@ -17,7 +17,10 @@
 namespace worldgen {
 
 /// The families, in the order they are listed in messages.
-inline const std::vector<std::string> kFamilies = {"corridor", "sbend", "obstacles", "room"};
+/// "slalom" (issue 28) is the obstacles family with 2-3 obstacles passed
+/// on alternating sides: the same view (an obstacle ahead, met from the
+/// side the last one was passed on) needs the other turn each time.
+inline const std::vector<std::string> kFamilies = {"corridor", "sbend", "obstacles", "room", "slalom"};
 
 /// Design constants shared by every family (etc/worlds/README.md, "Design
 /// of the shipped worlds").
