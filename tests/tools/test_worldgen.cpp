@@ -366,7 +366,7 @@ TEST_P(FamilyWorlds, LoadAndTheFollowerCompletesThemFromEveryStart) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Families, FamilyWorlds, ::testing::Values("corridor", "sbend", "obstacles", "room"));
+INSTANTIATE_TEST_SUITE_P(Families, FamilyWorlds, ::testing::Values("corridor", "sbend", "obstacles", "room", "slalom"));
 
 // ---- drawn parameters stay in their ranges, on the geometry too ----
 
@@ -518,7 +518,7 @@ TEST(WorldgenCli, ImpossibleParametersAreRefusedAndNothingIsWritten) {
       {"--family obstacles --obstacles-min 3 --obstacles-max 2", "--obstacles-min 3 is above --obstacles-max 2"},
       {"--family obstacles --radius-max 1.2", "--radius-max 1.2 m: an obstacle larger than 0.95 m cannot be passed"},
       {"--family corridor --count 0", "--count 0: must be at least 1"},
-      {"--family maze", "--family maze: unknown family (known: corridor, sbend, obstacles, room)"},
+      {"--family maze", "--family maze: unknown family (known: corridor, sbend, obstacles, room, slalom)"},
       {"--family room --width-min 1.5", "--width-min: not used by family room (only by corridor, sbend)"},
       {"--family room --split 1.5", "--split 1.5: must be a fraction in [0, 1]"},
       {"--family room --seed -3", "--seed -3: expected a whole number"},
@@ -598,3 +598,23 @@ TEST(WorldgenCli, SplitWritesTheRightCountsAndTheManifest) {
 }
 
 }  // namespace
+
+// Issue 28: the slalom passes its obstacles on alternating sides, so the
+// same view (an obstacle ahead, met from the side the last one was passed
+// on) needs the other turn each time; it has at least two obstacles.
+TEST(WorldgenSlalom, ObstaclesArePassedOnAlternatingSides) {
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    auto g = worldgen::generate(params("slalom", seed, 4));
+    ASSERT_TRUE(g.ok()) << g.error().message;
+    for (const auto& w : g->worlds) {
+      const auto& list = w.drawn["obstacles"];
+      ASSERT_GE(list.size(), 2u);
+      for (std::size_t i = 1; i < list.size(); ++i) {
+        EXPECT_NE(list[i]["side"].get<std::string>(), list[i - 1]["side"].get<std::string>()) << seed << " " << i;
+      }
+    }
+  }
+  worldgen::Params one = worldgen::defaults_for("slalom");
+  one.obstacles = {1, 2};
+  EXPECT_FALSE(worldgen::validate(one).ok());
+}
