@@ -351,6 +351,38 @@ TEST(TeachingSupervisor, WithAPerturbationTheTargetIsTheOperatorsCommandThroughT
   }
 }
 
+// Issue 28: [learning] progress_m adds the distance driven since the run
+// began as the last network input: measured wheel speeds integrated over
+// the frames' times, from 0 at each entry into a moving mode.
+TEST(TeachingSupervisor, TheDistanceDrivenIsAnInputFromZeroAtEveryRun) {
+  Config c = keep_every_sample(0.0);
+  c.learning.progress_m = 10.0;
+  Harness h(c);
+  const std::size_t sonars = h.robot.description().sonars.size();
+  ASSERT_EQ(h.learner->network_inputs(), sonars + 1);
+  std::uint64_t seq = 1;
+  teach_ready(h, true, seq);
+  const double r = h.robot.description().wheel_radius_m;
+  h.robot.next_frame.wheel_speed_rad_s = {2.0, 3.0};  // 2.5 rad/s on average
+  for (int i = 0; i < 40; ++i) {
+    ASSERT_TRUE(h.drive(kOperator, seq++, 2.0, 3.0));
+    h.tick();
+  }
+  // 40 ticks of 0.05 s at 2.5 r m/s (the first frame of the run starts the clock).
+  EXPECT_NEAR(h.learner->distance_m(), 2.5 * r * 0.05 * 40, 2.5 * r * 0.05 * 1.01);
+  // The kept sample's last input is that distance, scaled over [0, 10] m to [-1, 1].
+  const learn::RanState st = h.learner->model().network.state();
+  const std::size_t row = sonars + 1 + 2;
+  const double last_input = st.samples[st.samples.size() - row + sonars];
+  EXPECT_NEAR(last_input, h.learner->distance_m() / 5.0 - 1.0, 0.01);
+  // Idle, then teleop again: a new run starts from 0.
+  ASSERT_EQ(h.request(kOperator, "set_mode", {{"mode", "idle"}})["type"], "reply");
+  h.tick();
+  ASSERT_EQ(h.request(kOperator, "set_mode", {{"mode", "teleop"}})["type"], "reply");
+  h.tick();
+  EXPECT_LT(h.learner->distance_m(), 2.5 * r * 0.05 * 1.01);
+}
+
 TEST(TeachingSupervisor, NeverBeyondTheSpeedAndAccelerationLimits) {
   Harness h(teaching_config(0.5));  // the largest perturbation allowed
   std::uint64_t seq = 1;
