@@ -292,7 +292,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   }
   {
     OBMS_SECTION(t, top, "learning");
-    COMMON_TRY(t.only({"on_at_start", "inputs", "compass_encoding", "compass_reference", "reserve_units", "mirror", "sonar_horizon_m", "progress_m", "ran"}));
+    COMMON_TRY(t.only({"on_at_start", "inputs", "compass_encoding", "compass_reference", "reserve_units", "mirror", "sonar_horizon_m", "progress_m", "target", "ran"}));
     std::string inputs;
     std::string compass;
     std::string reference;
@@ -306,6 +306,11 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     if (!(c.learning.sonar_horizon_m == 0.0 || (c.learning.sonar_horizon_m > 0.0 && c.learning.sonar_horizon_m <= 100.0)))
       return t.error("sonar_horizon_m", "must be 0 (the sonars' max range) or in (0, 100] m");
     COMMON_TRY(t.get("progress_m", c.learning.progress_m));
+    std::string target;
+    COMMON_TRY(t.get("target", target));
+    if (target == "limited") c.learning.target_limited = true;
+    else if (target == "command") c.learning.target_limited = false;
+    else if (!target.empty()) return t.error("target", "must be \"limited\" or \"command\", got \"" + target + "\"");
     if (!(c.learning.progress_m == 0.0 || (c.learning.progress_m > 0.0 && c.learning.progress_m <= 10000.0)))
       return t.error("progress_m", "must be 0 (no progress input) or in (0, 10000] m");
     OBMS_SECTION(ran, t, "ran");

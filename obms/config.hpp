@@ -155,6 +155,11 @@ struct LearningConfig {
   /// scaled over [0, this]: where the robot is in its task, for places that
   /// look alike (issue 28; learn/README.md). 0 = off
   double progress_m = 0.0;
+  /// What the network learns from the operator ([learning] target):
+  /// true = "limited", the command after the speed clip and slew limit
+  /// (issue 28, the default); false = "command", the command as sent
+  /// (before issue 28; reproduces the paper preset's earlier figures)
+  bool target_limited = true;
   std::string preset = "paper";            ///< [learning.ran] preset the values start from (paper, platt, teach)
   learn::RanParams ran = learn::RanParams::paper();  ///< [learning.ran] parameters
 };

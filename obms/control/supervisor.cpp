@@ -219,7 +219,10 @@ void Supervisor::tick() noexcept {
                     &teaching_, now, std::nullopt};
     // What the network learns: the operator's command as the limits let the
     // wheels have it (the slew time is the one apply() uses below).
-    if (op_cmd) ctx.taught_cmd = limiter_.follow(*op_cmd, slew_time_s(now, true));
+    if (op_cmd) {
+      const hal::WheelCommand limited = limiter_.follow(*op_cmd, slew_time_s(now, true));
+      ctx.taught_cmd = config_.learning.target_limited ? limited : *op_cmd;
+    }
     mode.step(ctx, out);
     const bool operator_stopped = mode.drive_policy() == DrivePolicy::operator_drives && !op_cmd;
     if (gate.deadman_stop || operator_stopped || !mode.moves()) {

@@ -64,6 +64,9 @@ struct ExperimentConfig {
   /// [hal.sim.traction]; after --realistic, which they override)
   std::vector<std::string> sim_set;
   double sonar_horizon_m = 0.0;       ///< [learning] sonar_horizon_m (0 = the sonars' max range)
+  /// [learning] target: "limited" (the command after the motion limits,
+  /// obms's default) or "command" (as sent, before issue 28); "" = obms's default
+  std::string learn_target;
   double progress_m = 0.0;            ///< [learning] progress_m: the distance driven as an input, scaled over [0, this] m (0 = off)
   bool consolidate = true;            ///< refit the output layer after the demonstrations and each correction round (when the preset keeps samples)
   double perturb_turn = 0.0;          ///< [teaching] perturb_turn: DART perturbation while teaching (0 = off)
@@ -160,6 +163,7 @@ struct Report {
   std::vector<std::string> sim_set;
   double sonar_horizon_m = 0.0;
   double progress_m = 0.0;
+  std::string learn_target = "limited";  ///< what obms learned from the operator
   std::string model_path;                 ///< where obms saved the model ("" when the work dir was temporary)
   std::vector<RoundResult> rounds;        ///< rounds[0] after the demonstrations, then one per correction round
   std::vector<RunRecord> runs;            ///< every run in order

@@ -119,6 +119,11 @@ int run(int argc, char** argv) {
   app.add_option("--progress", config.progress_m,
                  "[learning] progress_m: the distance driven since the run began as one more input, scaled over [0, "
                  "this] m (0 = off; tells apart places that look alike along a route)");
+  auto* target_opt = app.add_option(
+      "--learn-target", config.learn_target,
+      "[learning] target: what the network learns from the operator, limited (the command after the speed clip and "
+      "slew limit, the wheels' command; default) or command (as sent, before issue 28; default with --preset paper, "
+      "so the paper's figures are reproduced as they were)");
   app.add_flag("--mirror", config.mirror, "also learn every demonstration mirrored left-right ([learning] mirror)");
   app.add_flag("--consolidate,!--no-consolidate", config.consolidate,
                "refit the output layer after the demonstrations and each correction round (default on; "
@@ -132,6 +137,7 @@ int run(int argc, char** argv) {
   (void)horizon_opt;
   if (finish_opt->count() == 0) config.demo_finish_m = config.preset == "teach" ? 0.05 : -1.0;
   config.record_paths = !no_paths;
+  if (target_opt->count() == 0 && config.preset == "paper") config.learn_target = "command";
   if (config.operator_kind == "human") {
     // The person's style, then any single option given on the command line.
     const experiment::OperatorOptions given = config.operator_options;

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -318,6 +319,33 @@ TEST(TeachingSupervisor, TheLearnerIsTrainedOnTheClippedSlewLimitedCommandTheWhe
     const double* y = &st.samples[(kept - wheels.size() + i) * row + d];
     EXPECT_DOUBLE_EQ(y[0] * full, wheels[i].left_rad_s) << i;
     EXPECT_DOUBLE_EQ(y[1] * full, wheels[i].right_rad_s) << i;
+  }
+}
+
+TEST(TeachingSupervisor, TargetCommandLearnsTheCommandAsSentAsBeforeIssue28) {
+  Config c = keep_every_sample(0.0);
+  c.learning.target_limited = false;  // [learning] target = "command"
+  Harness h(c);
+  std::uint64_t seq = 1;
+  teach_ready(h, true, seq);
+  const std::size_t d = h.learner->network_inputs();
+  const double full = h.config.safety.max_wheel_speed_rad_s;
+  std::vector<hal::WheelCommand> sent;
+  for (int i = 0; i < 90; ++i) {
+    (void)scripted(h, i);
+    sent.push_back(beyond_the_limits(i));
+    ASSERT_TRUE(h.drive(kOperator, seq++, sent.back().left_rad_s, sent.back().right_rad_s));
+    h.tick();
+  }
+  const learn::RanState st = h.learner->model().network.state();
+  const std::size_t row = d + 2;
+  const std::size_t kept = st.samples.size() / row;
+  ASSERT_GE(kept, sent.size());
+  for (std::size_t i = 0; i < sent.size(); ++i) {
+    const double* y = &st.samples[(kept - sent.size() + i) * row + d];
+    // The normalisation clamps the outputs' range: 7.5 rad/s reads as +1.
+    EXPECT_DOUBLE_EQ(y[0], std::clamp(sent[i].left_rad_s / full, -1.0, 1.0)) << i;
+    EXPECT_DOUBLE_EQ(y[1], std::clamp(sent[i].right_rad_s / full, -1.0, 1.0)) << i;
   }
 }
 
