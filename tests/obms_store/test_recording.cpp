@@ -374,6 +374,11 @@ TEST(ObmsRetrain, RetrainingARecordedSessionGivesTheOnlineNetwork) {
   TempDir dir;
   auto config = obms_store_test::sim_config(dir);
   config.store.auto_session = false;
+  // retrain learns the stored label, the command as sent: the online
+  // learner learns the same with [learning] target = "command" (with the
+  // default "limited" it learns the command after the limits; issue 28,
+  // proto/PROTOCOL.md 7.1: a known difference).
+  config.learning.target_limited = false;
   RecordingDaemon d(config);
   auto op = d.connect(proto::Role::control, "teacher");
   ASSERT_TRUE(op->request("sim_place", {{"x", 0.8}, {"y", 0.6}, {"heading_deg", 90.0}}));
@@ -438,6 +443,11 @@ TEST(ObmsRetrain, TheCompassFromTheStartIsRecordedSoRetrainingGivesTheOnlineNetw
   TempDir dir;
   auto config = obms_store_test::sim_config(dir);
   config.store.auto_session = false;
+  // retrain learns the stored label, the command as sent: the online
+  // learner learns the same with [learning] target = "command" (with the
+  // default "limited" it learns the command after the limits; issue 28,
+  // proto/PROTOCOL.md 7.1: a known difference).
+  config.learning.target_limited = false;
   config.learning.compass = true;
   config.learning.compass_sincos = true;
   config.learning.compass_from_start = true;
