@@ -64,6 +64,10 @@ struct ExperimentConfig {
   /// [hal.sim.traction]; after --realistic, which they override)
   std::vector<std::string> sim_set;
   double sonar_horizon_m = 0.0;       ///< [learning] sonar_horizon_m (0 = the sonars' max range)
+  /// [learning] target: "limited" (the command after the motion limits,
+  /// obms's default) or "command" (as sent, before issue 28); "" = obms's default
+  std::string learn_target;
+  double progress_m = 0.0;            ///< [learning] progress_m: the distance driven as an input, scaled over [0, this] m (0 = off)
   bool consolidate = true;            ///< refit the output layer after the demonstrations and each correction round (when the preset keeps samples)
   double perturb_turn = 0.0;          ///< [teaching] perturb_turn: DART perturbation while teaching (0 = off)
   double perturb_tau_s = 0.3;         ///< [s] [teaching] perturb_tau_s
@@ -76,6 +80,17 @@ struct ExperimentConfig {
   /// rooms); the trials and corrections then run in the world again
   std::vector<std::string> teach_worlds;
   bool record_paths = true;           ///< keep each run's trajectory in the report
+  /// "project" (the virtual operator as it always drove) or "human" (a
+  /// person-like one: human_style(), stops in the goal; issue 28)
+  std::string operator_kind = "project";
+  /// How a demonstration ends: "finish" (the project operator's: within
+  /// demo_finish_m of the route's end, inside the goal), "stop" (where the
+  /// operator has stopped the robot, after holding it still for
+  /// stop_hold_s: the end of the task is taught) or "enter" (as soon as the
+  /// robot enters the goal circle: nothing about stopping is taught; the
+  /// ablation of "stop")
+  std::string demo_end = "finish";
+  double stop_hold_s = 1.0;           ///< [s] demo_end "stop": the robot held still this long before the demonstration ends
   OperatorOptions operator_options;   ///< the virtual operator
   StrayOptions stray_options;         ///< when it intervenes
   JudgeOptions judge_options;         ///< time_limit_s there is overridden per run
@@ -108,6 +123,7 @@ struct RoundResult {
   double success_rate = 0.0;          ///< successes / trials
   double mean_progress = 0.0;         ///< mean of the trials' progress
   int collisions = 0;                 ///< trials that ended in a collision
+  double mean_stop_distance_m = 0.0;  ///< [m] successful trials: mean distance of the robot's rest from the goal's centre
 };
 
 /// The trained model's trials in another world (generalisation).
@@ -131,6 +147,9 @@ struct Report {
   double demo_finish_m = 0.25;        ///< [m] demonstrations ended this far before the route's end
   double finish_slowdown_m = 0.0;     ///< [m] the operator slowed down over this distance before the end (0 = not)
   double perturb_tau_s = 0.3;         ///< [s] its time constant
+  std::string operator_kind = "project";  ///< ExperimentConfig::operator_kind
+  std::string demo_end = "finish";        ///< ExperimentConfig::demo_end
+  bool require_stop = false;              ///< trials succeed only when the robot stops in the goal
   double rate_hz = 20.0;              ///< control (and learning) rate [Hz]
   std::uint64_t seed = 0;
   double noise = 1.0;
@@ -143,6 +162,8 @@ struct Report {
   bool realistic = false;
   std::vector<std::string> sim_set;
   double sonar_horizon_m = 0.0;
+  double progress_m = 0.0;
+  std::string learn_target = "limited";  ///< what obms learned from the operator
   std::string model_path;                 ///< where obms saved the model ("" when the work dir was temporary)
   std::vector<RoundResult> rounds;        ///< rounds[0] after the demonstrations, then one per correction round
   std::vector<RunRecord> runs;            ///< every run in order

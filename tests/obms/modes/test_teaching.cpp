@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -268,6 +269,146 @@ TEST(TeachingSupervisor, TheLearnerIsTrainedOnTheOperatorsCommandNotThePerturbed
     different += same(with.robot.writes()[i], without.robot.writes()[i]) ? 0 : 1;
   }
   EXPECT_GT(different, 250);
+}
+
+// What is learned is what the wheels got (issue 28): an operator who asks
+// for more than the speed limit, or for a jump the slew limit spreads over
+// several ticks, teaches the clipped, slew-limited command, not the stick's.
+// Learning that the robot should do 7.5 rad/s where it can do 6 would make
+// the network's outputs saturate and its errors never shrink.
+Config keep_every_sample(double turn) {
+  Config c = teaching_config(turn);
+  c.learning.ran = learn::RanParams::teach();
+  c.learning.ran.select_distance = 0.0;  // every observation kept, one per tick
+  return c;
+}
+
+// Beyond the limit, then jumps far larger than one tick's slew step.
+hal::WheelCommand beyond_the_limits(int i) {
+  switch ((i / 10) % 3) {
+    case 0: return {7.5, 7.5};
+    case 1: return {-2.0, 4.0};
+    default: return {5.0, -6.5};
+  }
+}
+
+TEST(TeachingSupervisor, TheLearnerIsTrainedOnTheClippedSlewLimitedCommandTheWheelsGot) {
+  Harness h(keep_every_sample(0.0));
+  std::uint64_t seq = 1;
+  teach_ready(h, true, seq);
+  const std::size_t d = h.learner->network_inputs();
+  const double full = h.config.safety.max_wheel_speed_rad_s;  // the outputs' range: +-full is +-1
+  std::vector<hal::WheelCommand> wheels;
+  int beyond = 0;
+  for (int i = 0; i < 300; ++i) {
+    (void)scripted(h, i);  // varied frames
+    const hal::WheelCommand op = beyond_the_limits(i);
+    ASSERT_TRUE(h.drive(kOperator, seq++, op.left_rad_s, op.right_rad_s));
+    h.tick();
+    wheels.push_back(h.last());
+    beyond += same(h.last(), op) ? 0 : 1;
+  }
+  EXPECT_GT(beyond, 150);  // the limits did change most commands
+  const learn::RanState st = h.learner->model().network.state();
+  const std::size_t row = d + 2;
+  ASSERT_EQ(st.samples.size() % row, 0u);
+  const std::size_t kept = st.samples.size() / row;
+  ASSERT_GE(kept, wheels.size());
+  // The last 300 kept samples are these ticks, in order.
+  for (std::size_t i = 0; i < wheels.size(); ++i) {
+    const double* y = &st.samples[(kept - wheels.size() + i) * row + d];
+    EXPECT_DOUBLE_EQ(y[0] * full, wheels[i].left_rad_s) << i;
+    EXPECT_DOUBLE_EQ(y[1] * full, wheels[i].right_rad_s) << i;
+  }
+}
+
+TEST(TeachingSupervisor, TargetCommandLearnsTheCommandAsSentAsBeforeIssue28) {
+  Config c = keep_every_sample(0.0);
+  c.learning.target_limited = false;  // [learning] target = "command"
+  Harness h(c);
+  std::uint64_t seq = 1;
+  teach_ready(h, true, seq);
+  const std::size_t d = h.learner->network_inputs();
+  const double full = h.config.safety.max_wheel_speed_rad_s;
+  std::vector<hal::WheelCommand> sent;
+  for (int i = 0; i < 90; ++i) {
+    (void)scripted(h, i);
+    sent.push_back(beyond_the_limits(i));
+    ASSERT_TRUE(h.drive(kOperator, seq++, sent.back().left_rad_s, sent.back().right_rad_s));
+    h.tick();
+  }
+  const learn::RanState st = h.learner->model().network.state();
+  const std::size_t row = d + 2;
+  const std::size_t kept = st.samples.size() / row;
+  ASSERT_GE(kept, sent.size());
+  for (std::size_t i = 0; i < sent.size(); ++i) {
+    const double* y = &st.samples[(kept - sent.size() + i) * row + d];
+    // The normalisation clamps the outputs' range: 7.5 rad/s reads as +1.
+    EXPECT_DOUBLE_EQ(y[0], std::clamp(sent[i].left_rad_s / full, -1.0, 1.0)) << i;
+    EXPECT_DOUBLE_EQ(y[1], std::clamp(sent[i].right_rad_s / full, -1.0, 1.0)) << i;
+  }
+}
+
+TEST(TeachingSupervisor, WithAPerturbationTheTargetIsTheOperatorsCommandThroughTheLimitsAlone) {
+  Harness h(keep_every_sample(0.5));
+  std::uint64_t seq = 1;
+  teach_ready(h, true, seq);
+  const std::size_t d = h.learner->network_inputs();
+  const double full = h.config.safety.max_wheel_speed_rad_s;
+  // The limits on the operator's commands alone, from where teaching began.
+  MotionLimiter alone = replica_at(h, h.last());
+  std::vector<hal::WheelCommand> want;
+  int perturbed = 0;
+  for (int i = 0; i < 300; ++i) {
+    (void)scripted(h, i);
+    const hal::WheelCommand op = beyond_the_limits(i);
+    ASSERT_TRUE(h.drive(kOperator, seq++, op.left_rad_s, op.right_rad_s));
+    h.tick();
+    perturbed += same(h.last(), alone.apply(op, kPeriod)) ? 0 : 1;
+    want.push_back(alone.apply(op, 0.0));  // the same value again (no time: no slew)
+  }
+  EXPECT_GT(perturbed, 250);  // the wheels got something else
+  const learn::RanState st = h.learner->model().network.state();
+  const std::size_t row = d + 2;
+  const std::size_t kept = st.samples.size() / row;
+  ASSERT_GE(kept, want.size());
+  for (std::size_t i = 0; i < want.size(); ++i) {
+    const double* y = &st.samples[(kept - want.size() + i) * row + d];
+    EXPECT_DOUBLE_EQ(y[0] * full, want[i].left_rad_s) << i;
+    EXPECT_DOUBLE_EQ(y[1] * full, want[i].right_rad_s) << i;
+  }
+}
+
+// Issue 28: [learning] progress_m adds the distance driven since the run
+// began as the last network input: measured wheel speeds integrated over
+// the frames' times, from 0 at each entry into a moving mode.
+TEST(TeachingSupervisor, TheDistanceDrivenIsAnInputFromZeroAtEveryRun) {
+  Config c = keep_every_sample(0.0);
+  c.learning.progress_m = 10.0;
+  Harness h(c);
+  const std::size_t sonars = h.robot.description().sonars.size();
+  ASSERT_EQ(h.learner->network_inputs(), sonars + 1);
+  std::uint64_t seq = 1;
+  teach_ready(h, true, seq);
+  const double r = h.robot.description().wheel_radius_m;
+  h.robot.next_frame.wheel_speed_rad_s = {2.0, 3.0};  // 2.5 rad/s on average
+  for (int i = 0; i < 40; ++i) {
+    ASSERT_TRUE(h.drive(kOperator, seq++, 2.0, 3.0));
+    h.tick();
+  }
+  // 40 ticks of 0.05 s at 2.5 r m/s (the first frame of the run starts the clock).
+  EXPECT_NEAR(h.learner->distance_m(), 2.5 * r * 0.05 * 40, 2.5 * r * 0.05 * 1.01);
+  // The kept sample's last input is that distance, scaled over [0, 10] m to [-1, 1].
+  const learn::RanState st = h.learner->model().network.state();
+  const std::size_t row = sonars + 1 + 2;
+  const double last_input = st.samples[st.samples.size() - row + sonars];
+  EXPECT_NEAR(last_input, h.learner->distance_m() / 5.0 - 1.0, 0.01);
+  // Idle, then teleop again: a new run starts from 0.
+  ASSERT_EQ(h.request(kOperator, "set_mode", {{"mode", "idle"}})["type"], "reply");
+  h.tick();
+  ASSERT_EQ(h.request(kOperator, "set_mode", {{"mode", "teleop"}})["type"], "reply");
+  h.tick();
+  EXPECT_LT(h.learner->distance_m(), 2.5 * r * 0.05 * 1.01);
 }
 
 TEST(TeachingSupervisor, NeverBeyondTheSpeedAndAccelerationLimits) {
