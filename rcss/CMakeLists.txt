@@ -9,7 +9,7 @@ obms_library(obms_rcss_input
 
 #  obms_rcss: the protocol side (link, drive loop, monitor view).
 obms_library(obms_rcss
-  SOURCES exit_codes.cpp link.cpp drive.cpp drive_sources.cpp monitor.cpp fleet.cpp
+  SOURCES exit_codes.cpp link.cpp drive.cpp drive_sources.cpp monitor.cpp fleet.cpp teach.cpp
   DEPS obms_rcss_input obms_proto PkgConfig::MOSQUITTO)
 
 obms_executable(rcss SOURCES main.cpp DEPS obms_rcss CLI11::CLI11)

@@ -28,6 +28,7 @@
 #include "rcss/exit_codes.hpp"
 #include "rcss/link.hpp"
 #include "rcss/monitor.hpp"
+#include "rcss/teach.hpp"
 #include "rcss/terminal.hpp"
 
 namespace {
@@ -550,6 +551,42 @@ class App {
     return 0;
   }
 
+  // One terminal for the whole procedure; the lease is held until q, so the
+  // open episode is never paused by obms returning to idle.
+  int teach(const std::string& world, const std::string& model_name) {
+    rcss::TeachOptions o;
+    if (!world.empty()) {
+      auto starts = rcss::read_world_starts(world);
+      if (!starts) throw Failure{starts.error()};
+      o.starts = std::move(*starts);
+    }
+    o.model_name = model_name;
+    if (::isatty(STDIN_FILENO) == 0) {
+      throw Failure{{"terminal", "teach: needs a terminal on stdin (the keys drive the procedure)"}};
+    }
+    auto watch = rcss::SignalWatch::install();
+    if (!watch) throw Failure{watch.error()};
+    auto term = rcss::RawTerminal::enter(STDIN_FILENO);
+    if (!term) throw Failure{term.error()};
+    auto client = connect(Role::control);
+    o.teleop = rcss::teleop_for_robot(config_.teleop, client->welcome());
+    o.keys = config_.keyboard;
+    o.schedule.resend_period = common::from_seconds(1.0 / config_.resend_hz);
+    const rcss::TeachOutcome r = rcss::run_teach(*client, (*term)->fd(), stdout, watch->get(), o);
+    term->reset();  // the terminal is restored before anything is printed
+    client->close();
+    std::printf("\nrcss teach ended: %s\n", rcss::counts_text(r.counts, r.units).c_str());
+    if (r.open_episode) {
+      std::printf("episode %llu is still open (obms paused it in idle): rcss teach again, or rcss episode end\n",
+                  static_cast<unsigned long long>(*r.open_episode));
+    }
+    std::fflush(stdout);
+    watch->reset();
+    if (r.signal != 0) rcss::reraise(r.signal);
+    if (r.error) throw Failure{*r.error};
+    return 0;
+  }
+
   int monitor(bool json, std::optional<std::uint64_t> count, std::optional<double> rate) {
     rcss::MonitorOptions o;
     o.link = link_settings(Role::monitor);
@@ -616,6 +653,13 @@ int run(int argc, char** argv) {
   drive->add_option("--angular", d.angular, "scripted: turn rate [rad/s], counter-clockwise positive");
   drive->add_option("--for", d.for_s, "scripted: duration [s], then stop");
   drive->add_option("--mode", d.mode, "mode to drive in, one of welcome.drive_modes: teleop (default), autonomous (intervention), ...");
+
+  std::string teach_world;
+  std::string teach_model;
+  auto* teach = cli.add_subcommand("teach", "one terminal for the teaching procedure: episodes, drive, counts");
+  teach->add_option("--world", teach_world, "the simulator's world file: p places the robot at its starts in turn");
+  teach->add_option("--model", teach_model, "model file name for m (default: obms's model.json)");
+  teach->footer(std::string("Keys: ") + rcss::teach_keys_help());
 
   bool monitor_json = false;
   std::optional<std::uint64_t> count;
@@ -828,6 +872,7 @@ int run(int argc, char** argv) {
     if (*estop) return app.estop();
     if (*reset) return app.reset();
     if (*drive) return app.drive(d);
+    if (*teach) return app.teach(teach_world, teach_model);
     if (*monitor) return app.monitor(monitor_json, count, rate);
     if (*session_show) return app.session_show(show_session, session_json);
     if (*session) {

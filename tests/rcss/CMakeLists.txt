@@ -13,4 +13,8 @@ obms_test(test_rcss_drive SOURCES test_drive_loop.cpp DEPS obms_rcss)
 if(TARGET obms AND TARGET rcss)
   obms_test(test_rcss_e2e SOURCES test_rcss_e2e.cpp e2e_support.cpp DEPS obms_proto TIMEOUT 120 THREADED)
   add_dependencies(test_rcss_e2e obms rcss)
+  # rcss teach's test compares its counts with obms-store report's.
+  if(TARGET obms-store)
+    add_dependencies(test_rcss_e2e obms-store)
+  endif()
 endif()

@@ -16,6 +16,7 @@
 #include <csignal>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <sstream>
 #include <thread>
 #include <functional>
@@ -881,6 +882,143 @@ TEST_F(E2e, KeyboardDriveRestoresTheTerminalOnSigterm) {
   EXPECT_EQ(drive->term_signal(), SIGTERM);
   EXPECT_TRUE(cooked(pty.slave));
   EXPECT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.wheel_cmd_rad_s[0] == 0.0; }, 3s));
+}
+
+
+// ---- rcss teach: the whole procedure in one terminal (issue 29) ----
+
+// One teach session through a real pty with scripted keys against obms on
+// the simulator: three demonstrations (the first discarded, which returns
+// the fresh network to no units, then re-recorded), five trials from the
+// world's starts with one takeover (a drive key during the trial: a
+// correction), then the episodes in the store and obms-store report's
+// counts against the counts rcss teach printed. Every wait is for a state
+// in telemetry, never for a time.
+TEST_F(E2eStore, TeachSessionOnAPtyMatchesTheStoreAndTheReport) {
+  Pty pty;
+  open_pty(pty);
+  auto teach = start_rcss(dir, *daemon,
+                          {"teach", "--world", std::string(OBMS_SOURCE_DIR) + "/etc/worlds/corridor.json"}, pty.slave);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.operator_info.has_value(); }, 5s)) << teach->err();
+  EXPECT_FALSE(cooked(pty.slave));
+  const auto press = [&](const std::string& keys) {
+    ASSERT_EQ(::write(pty.master, keys.data(), keys.size()), static_cast<ssize_t>(keys.size()));
+  };
+  const auto in_episode = [&](const std::string& kind) {
+    return wait_for(*monitor, [&](const Telemetry& t) { return t.episode && t.episode->kind == kind; }, 5s);
+  };
+  // Ended: idle, or the stop a bump latched (the next p lifts it free).
+  const auto no_episode = [&] {
+    return wait_for(*monitor, [](const Telemetry& t) { return !t.episode && (t.mode == "idle" || t.mode == "estop"); }, 5s);
+  };
+  // `ticks` control ticks after `from` (the loop's own count, not a time).
+  const auto ticks_after = [&](const Telemetry& from, std::uint64_t ticks) {
+    const std::uint64_t until = from.tick + ticks;
+    return wait_for(*monitor, [&](const Telemetry& t) { return t.tick >= until; }, 10s).has_value();
+  };
+  const auto demonstration = [&](const std::string& end_key) {
+    press("p");  // the next start
+    press("1");
+    auto t = in_episode("demonstration");
+    ASSERT_TRUE(t) << teach->out();
+    EXPECT_EQ(t->mode, "teleop");
+    EXPECT_TRUE(t->learning);
+    press("ww");  // 0.2 of full speed ahead, up the corridor
+    ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.units > 0 && m.wheel_cmd_rad_s[0] > 0.0; }, 5s))
+        << teach->out();
+    ASSERT_TRUE(ticks_after(*t, 20));
+    press(" ");
+    press(end_key);
+    ASSERT_TRUE(no_episode()) << teach->out();
+  };
+
+  // The first demonstration goes wrong: discarded, the network is back to
+  // what it was at its start (fresh: no units).
+  demonstration("x");
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.units == 0 && !m.episode; }, 3s)) << teach->out();
+  demonstration("y");
+  demonstration("y");
+
+  // Five trials; the third is taken over with a drive key.
+  for (int i = 0; i < 5; ++i) {
+    press("p");
+    press("2");
+    auto t = in_episode("trial");
+    ASSERT_TRUE(t) << teach->out();
+    EXPECT_EQ(t->mode, "autonomous");
+    EXPECT_FALSE(t->learning);
+    ASSERT_TRUE(ticks_after(*t, 10));
+    if (i == 2) {
+      press("w");
+      auto c = in_episode("correction");
+      ASSERT_TRUE(c) << teach->out();
+      EXPECT_TRUE(c->learning);
+      EXPECT_EQ(c->episode->parent, t->episode->id);
+      ASSERT_TRUE(ticks_after(*c, 10));
+      press(" ");
+    }
+    press(i == 4 ? "n" : "y");
+    ASSERT_TRUE(no_episode()) << teach->out();
+  }
+  press("q");
+  ASSERT_TRUE(teach->wait(10s)) << teach->out();
+  ASSERT_EQ(teach->exit_code(), 0) << teach->err();
+  EXPECT_TRUE(cooked(pty.slave));
+
+  // The counts rcss teach printed last.
+  const std::string out = teach->out();
+  const std::regex last(R"(rcss teach ended: demos (\d+) \(discarded (\d+)\)  trials (\d+)  successes (\d+)  )"
+                        R"(takeovers (\d+)  corrections (\d+)  resets (\d+)  units (\d+))");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(out, m, last)) << out;
+  const auto n = [&](int i) { return std::stoi(m[i].str()); };
+  EXPECT_EQ(n(1), 2);  // demonstrations kept
+  EXPECT_EQ(n(2), 1);  // discarded
+  EXPECT_EQ(n(3), 5);  // trials, the one taken over included
+  EXPECT_EQ(n(4), 3);  // successes: the taken-over trial and the last failed
+  EXPECT_EQ(n(5), 1);  // takeovers
+  EXPECT_EQ(n(6), 1);  // corrections
+
+  // The episodes in the store, in order.
+  operator_gone();
+  auto shown = rcss({"session", "show", "--json"});
+  ASSERT_EQ(shown.exit_code, 0) << shown.err;
+  const auto list = nlohmann::json::parse(shown.out, nullptr, false);
+  ASSERT_TRUE(list.contains("episodes")) << shown.out;
+  const auto& eps = list["episodes"];
+  const std::vector<std::string> kinds{"demonstration", "demonstration", "demonstration", "trial",
+                                       "trial",         "trial",         "correction",    "trial", "trial"};
+  ASSERT_EQ(eps.size(), kinds.size()) << shown.out;
+  for (std::size_t i = 0; i < kinds.size(); ++i) {
+    EXPECT_EQ(eps[i].value("kind", ""), kinds[i]) << i;
+    EXPECT_EQ(eps[i].value("discarded", true), i == 0) << i;
+  }
+  EXPECT_EQ(eps[0].value("outcome", ""), "aborted");
+  EXPECT_EQ(eps[5].value("outcome", ""), "failure");
+  EXPECT_EQ(eps[5].value("reason", ""), "takeover");
+  EXPECT_EQ(eps[6].value("parent", 0), eps[5].value("id", -1));
+  EXPECT_EQ(eps[8].value("outcome", ""), "failure");
+
+  // obms-store report of the session gives the same counts.
+  const std::uint64_t session = list.value("session", 0);
+  daemon->stop();
+  Spawn s;
+  s.argv = {std::string(OBMS_BINARY_DIR) + "/bin/obms-store", "report", std::to_string(session), "--db",
+            dir.file("obms-db.db"), "--json"};
+  s.dir = dir.dir().string();
+  s.tag = "report";
+  auto report = spawn(s);
+  ASSERT_TRUE(report->wait(30s));
+  ASSERT_EQ(report->exit_code(), 0) << report->err();
+  const auto r = nlohmann::json::parse(report->out(), nullptr, false);
+  ASSERT_TRUE(r.is_object()) << report->out();
+  EXPECT_EQ(r.value("demos", -1), n(1)) << report->out();
+  EXPECT_EQ(r.value("discarded", -1), n(2));
+  EXPECT_EQ(r.value("trials_total", -1), n(3));
+  EXPECT_EQ(r.value("successes", -1), n(4));
+  EXPECT_EQ(r.value("takeovers", -1), n(5));
+  EXPECT_EQ(r.value("corrections", -1), n(6));
+  EXPECT_EQ(r.value("units", -1), n(8));
 }
 
 }  // namespace
