@@ -6,7 +6,7 @@ obms_test(test_rcss_input
   DEPS obms_rcss_input)
 
 # The drive loop (recording DriveLink), exit codes, monitor view.
-obms_test(test_rcss_drive SOURCES test_drive_loop.cpp DEPS obms_rcss)
+obms_test(test_rcss_drive SOURCES test_drive_loop.cpp test_teach.cpp DEPS obms_rcss)
 
 # End to end: the rcss binary against the real obms binary (sim backend,
 # real TCP). Both binaries must be built first.

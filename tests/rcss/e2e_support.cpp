@@ -94,7 +94,8 @@ std::unique_ptr<Child> spawn(const Spawn& s) {
   return std::make_unique<Child>(pid, out, err);
 }
 
-Daemon::Daemon(const TempDir& dir, std::uint16_t port, const std::string& tag, bool with_db) {
+Daemon::Daemon(const TempDir& dir, std::uint16_t port, const std::string& tag, bool with_db,
+               const std::string& extra_toml) {
   model_dir_ = dir.file("models-" + tag);
   fs::create_directories(model_dir_);
   const std::string config = dir.write(tag + ".toml",
@@ -105,7 +106,7 @@ Daemon::Daemon(const TempDir& dir, std::uint16_t port, const std::string& tag, b
                                        "control_token = \"" + kControlToken + "\"\n"
                                        "monitor_token = \"" + kMonitorToken + "\"\n"
                                        "[model]\n"
-                                       "dir = \"" + model_dir_ + "\"\n");
+                                       "dir = \"" + model_dir_ + "\"\n" + extra_toml);
   Spawn s;
   s.argv = {std::string(OBMS_BINARY_DIR) + "/bin/obms", "--config", config, "--hal", "sim", "--world",
             std::string(OBMS_SOURCE_DIR) + "/etc/worlds/corridor.json", "--listen",

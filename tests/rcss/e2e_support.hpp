@@ -75,8 +75,10 @@ std::unique_ptr<Child> spawn(const Spawn& s);
 class Daemon {
  public:
   /// Starts obms with tokens for both roles, takeover and monitor estop
-  /// allowed, models in the temp dir. `port` 0 = ephemeral.
-  explicit Daemon(const TempDir& dir, std::uint16_t port = 0, const std::string& tag = "obms", bool with_db = false);
+  /// allowed, models in the temp dir. `port` 0 = ephemeral. `extra_toml` is
+  /// appended to its config (more sections, e.g. a learner preset).
+  explicit Daemon(const TempDir& dir, std::uint16_t port = 0, const std::string& tag = "obms", bool with_db = false,
+                  const std::string& extra_toml = "");
   ~Daemon();
   Daemon(const Daemon&) = delete;
   Daemon& operator=(const Daemon&) = delete;

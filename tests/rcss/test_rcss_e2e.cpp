@@ -894,7 +894,17 @@ TEST_F(E2e, KeyboardDriveRestoresTheTerminalOnSigterm) {
 // correction), then the episodes in the store and obms-store report's
 // counts against the counts rcss teach printed. Every wait is for a state
 // in telemetry, never for a time.
-TEST_F(E2eStore, TeachSessionOnAPtyMatchesTheStoreAndTheReport) {
+struct E2eTeach : E2e {
+  void SetUp() override {
+    // The teach preset keeps samples, so 'c' (model_consolidate) has some.
+    daemon = std::make_unique<Daemon>(dir, 0, "obms-db", true, "[learning.ran]\npreset = \"teach\"\n");
+    ASSERT_TRUE(daemon->ok()) << "obms did not start:\n" << daemon->log();
+    monitor = watch(*daemon);
+    ASSERT_NE(monitor, nullptr);
+  }
+};
+
+TEST_F(E2eTeach, SessionOnAPtyMatchesTheStoreAndTheReport) {
   Pty pty;
   open_pty(pty);
   auto teach = start_rcss(dir, *daemon,
@@ -938,6 +948,10 @@ TEST_F(E2eStore, TeachSessionOnAPtyMatchesTheStoreAndTheReport) {
   ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.units == 0 && !m.episode; }, 3s)) << teach->out();
   demonstration("y");
   demonstration("y");
+  // Consolidate the two kept demonstrations and save the network (both
+  // need idle; the keys are handled in order, before the first trial).
+  press("c");
+  press("m");
 
   // Five trials; the third is taken over with a drive key.
   for (int i = 0; i < 5; ++i) {
@@ -964,6 +978,8 @@ TEST_F(E2eStore, TeachSessionOnAPtyMatchesTheStoreAndTheReport) {
   ASSERT_TRUE(teach->wait(10s)) << teach->out();
   ASSERT_EQ(teach->exit_code(), 0) << teach->err();
   EXPECT_TRUE(cooked(pty.slave));
+  EXPECT_NE(teach->out().find("consolidated"), std::string::npos) << teach->out();
+  EXPECT_TRUE(std::filesystem::exists(daemon->model_dir() + "/model.json"));
 
   // The counts rcss teach printed last.
   const std::string out = teach->out();
