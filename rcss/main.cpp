@@ -598,6 +598,8 @@ class App {
     }
     o.reconnect_initial_s = config_.monitor.reconnect_initial_s;
     o.reconnect_max_s = config_.monitor.reconnect_max_s;
+    // The view reads keys (e: estop) when a person sits at it.
+    if (!json && ::isatty(STDIN_FILENO) != 0) o.keys_fd = STDIN_FILENO;
     int sig = 0;
     auto r = rcss::run_monitor(o, env_, stdout, sig);
     if (sig != 0) rcss::reraise(sig);

@@ -1,12 +1,15 @@
 #include "rcss/monitor.hpp"
 
+#include <poll.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <memory>
 #include <thread>
 
 #include "common/text.hpp"
@@ -103,6 +106,7 @@ std::string render_frame(const MonitorFrame& f, bool ansi) {
     }
   }
   std::string out;
+  if (!f.keys.empty()) lines.push_back(f.keys + (f.key_note.empty() ? "" : "   " + f.key_note));
   if (ansi) out += "\x1b[H";
   for (const auto& line : lines) {
     // The lines quote obms (mode, operator name, fault, error messages):
@@ -131,6 +135,14 @@ common::Result<void> run_monitor(const MonitorOptions& o, const EnvLookup& env, 
   frame.address = o.link.connect;
   bool ever_connected = false;
   if (ansi) std::fputs("\x1b[2J", out);
+  // Raw mode after the signal handlers, so a signal always restores it.
+  std::unique_ptr<RawTerminal> raw;
+  if (o.keys_fd >= 0) {
+    auto r = RawTerminal::enter(o.keys_fd);
+    if (!r) return std::move(r).error();
+    raw = std::move(*r);
+    frame.keys = "keys: e emergency stop, q quit";
+  }
 
   const auto show = [&] {
     if (o.json) return;
@@ -192,6 +204,28 @@ common::Result<void> run_monitor(const MonitorOptions& o, const EnvLookup& env, 
       }
       while (client.next_event(0ms)) {
       }  // events show up in telemetry; drain so they do not pile up
+      if (raw) {
+        pollfd p{raw->fd(), POLLIN, 0};
+        if (::poll(&p, 1, 0) > 0) {
+          std::array<unsigned char, 64> bytes{};
+          const ssize_t n = ::read(raw->fd(), bytes.data(), bytes.size());
+          if (n <= 0) return {};  // the terminal closed
+          for (ssize_t i = 0; i < n; ++i) {
+            const unsigned char b = bytes[static_cast<std::size_t>(i)];
+            if (b == 'q' || b == 'Q' || b == 0x04) return {};
+            if (b == 0x03) {  // Ctrl-C is a byte in raw mode: end as the signal would
+              signal_out = SIGINT;
+              return {};
+            }
+            if (b == 'e' || b == 'E') {
+              auto r = client.request("estop");
+              frame.key_note = r ? "estop sent: mode " + r->value("mode", std::string("?"))
+                                 : "estop refused: " + r.error().message;
+              show();
+            }
+          }
+        }
+      }
       if (std::chrono::steady_clock::now() - last_ping >= 1s) {
         last_ping = std::chrono::steady_clock::now();
         if (auto rtt = client.ping()) frame.latency_s = *rtt;

@@ -24,6 +24,8 @@ struct MonitorFrame {
   std::vector<double> sonar_angles_deg;     ///< from welcome.robot
   std::vector<double> sonar_max_m;          ///< bar full scale per sonar [m]
   std::uint64_t received = 0;               ///< telemetry messages so far
+  std::string keys;                         ///< the key line when keys are read ("" = none)
+  std::string key_note;                     ///< what the last key did (an estop's reply or refusal)
 };
 
 /// The frame as text: with `ansi`, each line is cleared to its end and the
@@ -56,6 +58,10 @@ struct MonitorOptions {
   std::optional<std::uint64_t> count;  ///< stop after this many telemetry messages
   double reconnect_initial_s = 0.5;  ///< backoff start [s]
   double reconnect_max_s = 10.0;     ///< backoff cap [s]
+  /// Read keys from this terminal (raw mode while the view runs): `e` sends
+  /// `estop` (a monitor's is accepted unless [server] monitor_may_estop is
+  /// false), `q`/Ctrl-C/Ctrl-D quit. -1 = no keys (e.g. --json, no terminal).
+  int keys_fd = -1;
 };
 
 /// Runs the monitor until --count is reached or a terminating signal

@@ -22,6 +22,7 @@
 #include <functional>
 
 #include "e2e_support.hpp"
+#include "tests/support/eventually.hpp"
 
 namespace {
 
@@ -1035,6 +1036,31 @@ TEST_F(E2eTeach, SessionOnAPtyMatchesTheStoreAndTheReport) {
   EXPECT_EQ(r.value("takeovers", -1), n(5));
   EXPECT_EQ(r.value("corrections", -1), n(6));
   EXPECT_EQ(r.value("units", -1), n(8));
+}
+
+
+// Issue 29: anyone watching can stop the robot. `rcss monitor` on a
+// terminal reads keys: `e` sends estop as a monitor while someone else
+// holds the lease and drives; `q` quits with the terminal restored.
+TEST_F(E2e, MonitorEstopKeyStopsTheRobotWhileSomeoneElseDrives) {
+  auto hold = start_rcss(dir, *daemon, {"mode", "teleop", "--hold", "30"});
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.mode == "teleop" && t.operator_info; }, 5s));
+  Pty pty;
+  open_pty(pty);
+  auto view = start_rcss(dir, *daemon, {"monitor"}, pty.slave);
+  ASSERT_TRUE(obms_test::eventually([&] { return view->out().find("keys: e emergency stop") != std::string::npos; }, 5s))
+      << view->out() << view->err();
+  EXPECT_FALSE(cooked(pty.slave));
+  ASSERT_EQ(::write(pty.master, "e", 1), 1);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.estop && t.mode == "estop"; }, 5s));
+  ASSERT_TRUE(obms_test::eventually([&] { return view->out().find("estop sent: mode estop") != std::string::npos; }, 5s))
+      << view->out();
+  ASSERT_EQ(::write(pty.master, "q", 1), 1);
+  ASSERT_TRUE(view->wait(5s));
+  EXPECT_EQ(view->exit_code(), 0) << view->err();
+  EXPECT_TRUE(cooked(pty.slave));
+  ASSERT_TRUE(hold->wait(5s));
+  EXPECT_EQ(hold->exit_code(), 9) << hold->err();  // the holder sees its mode stopped
 }
 
 }  // namespace
