@@ -572,7 +572,7 @@ class App {
     o.teleop = rcss::teleop_for_robot(config_.teleop, client->welcome());
     o.keys = config_.keyboard;
     o.schedule.resend_period = common::from_seconds(1.0 / config_.resend_hz);
-    const rcss::TeachOutcome r = rcss::run_teach(*client, (*term)->fd(), stdout, watch->get(), o);
+    const rcss::TeachOutcome r = rcss::run_teach(*client, **term, stdout, watch->get(), o);
     term->reset();  // the terminal is restored before anything is printed
     client->close();
     std::printf("\nrcss teach ended: %s\n", rcss::counts_text(r.counts, r.units).c_str());

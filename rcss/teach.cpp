@@ -45,9 +45,10 @@ std::string str(const Json& j, const char* key) {
 // The session: state from telemetry, events and replies; one poll loop.
 class Teach {
  public:
-  Teach(proto::Client& client, int tty_fd, std::FILE* out, const TeachOptions& options)
+  Teach(proto::Client& client, RawTerminal& terminal, std::FILE* out, const TeachOptions& options)
       : client_(client),
-        tty_(tty_fd),
+        terminal_(terminal),
+        tty_(terminal.fd()),
         out_(out),
         options_(options),
         keys_(options.teleop, options.keys.linear_step, options.keys.angular_step),
@@ -113,6 +114,7 @@ class Teach {
   std::optional<common::Error> pump_events();
 
   proto::Client& client_;
+  RawTerminal& terminal_;
   int tty_;
   std::FILE* out_;
   const TeachOptions& options_;
@@ -341,9 +343,14 @@ TeachOutcome Teach::run(SignalWatch* signals) {
     if (signals != nullptr) {
       if (const int sig = signals->take(); sig != 0) {
         send_stop();
-        if (sig == SIGTSTP) {
+        if (sig == SIGTSTP) {  // the shell gets its terminal back; on fg the speed is zero
+          std::fputs("\r\n[suspended: robot stopped]\r\n", out_);
+          std::fflush(out_);
+          terminal_.restore();
           signals->suspend_self();
+          terminal_.reapply();
           fresh_drive();
+          shown_.clear();
           continue;
         }
         out.signal = sig;
@@ -473,9 +480,9 @@ common::Result<std::vector<proto::PlanarPose>> read_world_starts(const std::stri
   return out;
 }
 
-TeachOutcome run_teach(proto::Client& client, int tty_fd, std::FILE* out, SignalWatch* signals,
+TeachOutcome run_teach(proto::Client& client, RawTerminal& terminal, std::FILE* out, SignalWatch* signals,
                        const TeachOptions& options) {
-  Teach teach(client, tty_fd, out, options);
+  Teach teach(client, terminal, out, options);
   return teach.run(signals);
 }
 

@@ -28,6 +28,7 @@ class Client;
 
 namespace rcss {
 
+class RawTerminal;
 class SignalWatch;
 
 /// What a key press means to the teach session, besides driving.
@@ -90,9 +91,9 @@ struct TeachOutcome {
 [[nodiscard]] common::Result<std::vector<proto::PlanarPose>> read_world_starts(const std::string& path);
 
 /// Runs the session on a connected control client, reading keys from
-/// `tty_fd` (already in raw mode) and drawing on `out`, until q/Ctrl-C/Ctrl-D,
-/// a signal, or a lost link or lease.
-TeachOutcome run_teach(proto::Client& client, int tty_fd, std::FILE* out, SignalWatch* signals,
+/// `terminal` (in raw mode; restored while suspended by SIGTSTP) and drawing
+/// on `out`, until q/Ctrl-C/Ctrl-D, a signal, or a lost link or lease.
+TeachOutcome run_teach(proto::Client& client, RawTerminal& terminal, std::FILE* out, SignalWatch* signals,
                        const TeachOptions& options);
 
 }  // namespace rcss
