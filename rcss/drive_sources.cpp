@@ -14,7 +14,10 @@
 namespace rcss {
 
 SourceStatus JoystickSource::service(common::Duration /*now*/) {
-  auto observe = [this](const JoystickState& state) { teleop_.observe(state); };
+  auto observe = [this](const JoystickState& state) {
+    teleop_.observe(state);
+    note_presses(state.button, state.button_from_init);
+  };
   return reader_.read_available(observe) == JoystickStatus::ok ? SourceStatus::running : SourceStatus::device_lost;
 }
 
@@ -25,12 +28,50 @@ std::string JoystickSource::loss_reason() const {
 }
 
 SourceStatus EvdevSource::service(common::Duration /*now*/) {
-  auto observe = [this](const EvdevState& state) { teleop_.observe(state); };
+  auto observe = [this](const EvdevState& state) {
+    teleop_.observe(state);
+    note_presses(state.button, state.button_from_init);
+  };
   return reader_.read_available(observe) == JoystickStatus::ok ? SourceStatus::running : SourceStatus::device_lost;
 }
 
 std::string EvdevSource::loss_reason() const {
   return "evdev joystick " + reader_.name() + " lost: " + reader_.loss_reason();
+}
+
+// A button counts as pressed when it goes down live; one held since the
+// device opened (from_init) is not a press.
+template <std::size_t N>
+static void note_presses_into(const std::array<bool, N>& button, const std::array<bool, N>& from_init,
+                              std::vector<bool>& live, std::array<std::size_t, 64>& presses,
+                              std::size_t& count) noexcept {
+  for (std::size_t i = 0; i < N; ++i) {
+    const bool now = button[i] && !from_init[i];
+    if (now && !live[i] && count < presses.size()) presses[count++] = i;
+    live[i] = now;
+  }
+}
+
+void JoystickSource::note_presses(const std::array<bool, kMaxJoystickButtons>& button,
+                                  const std::array<bool, kMaxJoystickButtons>& from_init) noexcept {
+  note_presses_into(button, from_init, live_, presses_, press_count_);
+}
+
+void EvdevSource::note_presses(const std::array<bool, KEY_CNT>& button,
+                               const std::array<bool, KEY_CNT>& from_init) noexcept {
+  note_presses_into(button, from_init, live_, presses_, press_count_);
+}
+
+std::vector<std::size_t> JoystickSource::take_presses() {
+  std::vector<std::size_t> out(presses_.begin(), presses_.begin() + static_cast<std::ptrdiff_t>(press_count_));
+  press_count_ = 0;
+  return out;
+}
+
+std::vector<std::size_t> EvdevSource::take_presses() {
+  std::vector<std::size_t> out(presses_.begin(), presses_.begin() + static_cast<std::ptrdiff_t>(press_count_));
+  press_count_ = 0;
+  return out;
 }
 
 JoystickApi choose_joystick_api(const std::string& path, std::optional<JoystickApi> forced) {

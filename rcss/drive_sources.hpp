@@ -6,6 +6,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "rcss/config.hpp"
 #include "rcss/drive.hpp"
@@ -30,8 +31,17 @@ class JoystickSource final : public CommandSource {
   [[nodiscard]] std::string loss_reason() const override;
   /// The reader (tests inspect what it saw).
   [[nodiscard]] const JoystickReader& reader() const noexcept { return reader_; }
+  /// The buttons pressed (live, not held at open) since the last call, in
+  /// order, each record on its own: a press and release within one read
+  /// still counts (rcss teach's button actions). At most 64 are kept.
+  [[nodiscard]] std::vector<std::size_t> take_presses();
 
  private:
+  void note_presses(const std::array<bool, kMaxJoystickButtons>& button,
+                    const std::array<bool, kMaxJoystickButtons>& from_init) noexcept;
+  std::vector<bool> live_ = std::vector<bool>(kMaxJoystickButtons, false);
+  std::array<std::size_t, 64> presses_{};
+  std::size_t press_count_ = 0;
   JoystickReader reader_;
   JoystickTeleop teleop_;
 };
@@ -49,8 +59,17 @@ class EvdevSource final : public CommandSource {
   [[nodiscard]] std::string loss_reason() const override;
   /// The reader (tests inspect what it saw).
   [[nodiscard]] const EvdevReader& reader() const noexcept { return reader_; }
+  /// The buttons pressed (live, not held at open) since the last call, in
+  /// order, each record on its own: a press and release within one read
+  /// still counts (rcss teach's button actions). At most 64 are kept.
+  [[nodiscard]] std::vector<std::size_t> take_presses();
 
  private:
+  void note_presses(const std::array<bool, KEY_CNT>& button,
+                    const std::array<bool, KEY_CNT>& from_init) noexcept;
+  std::vector<bool> live_ = std::vector<bool>(KEY_CNT, false);
+  std::array<std::size_t, 64> presses_{};
+  std::size_t press_count_ = 0;
   EvdevReader reader_;
   EvdevTeleop teleop_;
 };

@@ -553,7 +553,8 @@ class App {
 
   // One terminal for the whole procedure; the lease is held until q, so the
   // open episode is never paused by obms returning to idle.
-  int teach(const std::string& world, const std::string& model_name) {
+  int teach(const std::string& world, const std::string& model_name, bool joystick_given,
+            const std::string& joystick_path) {
     rcss::TeachOptions o;
     if (!world.empty()) {
       auto starts = rcss::read_world_starts(world);
@@ -566,10 +567,38 @@ class App {
     }
     auto watch = rcss::SignalWatch::install();
     if (!watch) throw Failure{watch.error()};
+    // The joystick opens before the lease is taken, as for drive.
+    std::optional<rcss::JoystickReader> joystick;
+    std::optional<rcss::EvdevReader> evdev;
+    const std::string js_path = joystick_path.empty() ? config_.joystick.device : joystick_path;
+    if (joystick_given) {
+      if (rcss::choose_joystick_api(js_path, config_.joystick.api) == rcss::JoystickApi::evdev) {
+        auto r = rcss::EvdevReader::open(js_path, config_.joystick.evdev_options);
+        if (!r) throw Failure{r.error()};
+        evdev.emplace(std::move(*r));
+      } else {
+        auto r = rcss::JoystickReader::open(js_path);
+        if (!r) throw Failure{r.error()};
+        joystick.emplace(std::move(*r));
+      }
+    }
     auto term = rcss::RawTerminal::enter(STDIN_FILENO);
     if (!term) throw Failure{term.error()};
     auto client = connect(Role::control);
     o.teleop = rcss::teleop_for_robot(config_.teleop, client->welcome());
+    std::unique_ptr<rcss::JoystickSource> js_source;
+    std::unique_ptr<rcss::EvdevSource> ev_source;
+    if (joystick) {
+      js_source = std::make_unique<rcss::JoystickSource>(std::move(*joystick), config_.joystick.binding, o.teleop);
+      o.stick = js_source.get();
+      o.take_presses = [s = js_source.get()] { return s->take_presses(); };
+      o.buttons = rcss::default_js_teach_buttons();
+    } else if (evdev) {
+      ev_source = std::make_unique<rcss::EvdevSource>(std::move(*evdev), config_.joystick.evdev, o.teleop);
+      o.stick = ev_source.get();
+      o.take_presses = [s = ev_source.get()] { return s->take_presses(); };
+      o.buttons = rcss::default_evdev_teach_buttons();
+    }
     o.keys = config_.keyboard;
     o.schedule.resend_period = common::from_seconds(1.0 / config_.resend_hz);
     const rcss::TeachOutcome r = rcss::run_teach(*client, **term, stdout, watch->get(), o);
@@ -661,7 +690,14 @@ int run(int argc, char** argv) {
   auto* teach = cli.add_subcommand("teach", "one terminal for the teaching procedure: episodes, drive, counts");
   teach->add_option("--world", teach_world, "the simulator's world file: p places the robot at its starts in turn");
   teach->add_option("--model", teach_model, "model file name for m (default: obms's model.json)");
-  teach->footer(std::string("Keys: ") + rcss::teach_keys_help());
+  std::string teach_joystick;
+  auto* teach_js = teach->add_option("--joystick", teach_joystick,
+                                     "drive with a joystick (deadman rules of rcss drive) and use its buttons "
+                                     "(default: config joystick.device)")
+                       ->expected(0, 1);
+  teach->footer(std::string("Keys: ") + rcss::teach_keys_help() +
+                "\nJoystick buttons (--joystick): A success, B failure, X discard, Y demonstration, "
+                "right shoulder trial, back reset, start place; left shoulder is the deadman.");
 
   bool monitor_json = false;
   std::optional<std::uint64_t> count;
@@ -874,7 +910,7 @@ int run(int argc, char** argv) {
     if (*estop) return app.estop();
     if (*reset) return app.reset();
     if (*drive) return app.drive(d);
-    if (*teach) return app.teach(teach_world, teach_model);
+    if (*teach) return app.teach(teach_world, teach_model, teach_js->count() > 0, teach_joystick);
     if (*monitor) return app.monitor(monitor_json, count, rate);
     if (*session_show) return app.session_show(show_session, session_json);
     if (*session) {

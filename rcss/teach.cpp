@@ -13,6 +13,7 @@
 #include "common/text.hpp"
 #include "proto/client.hpp"
 #include "proto/text.hpp"
+#include "rcss/drive.hpp"
 #include "rcss/keyboard.hpp"
 #include "rcss/terminal.hpp"
 
@@ -69,7 +70,7 @@ class Teach {
     } else {
       s += "  no episode";
     }
-    if (driving()) {
+    if (driving() && options_.stick == nullptr) {
       const Twist t = keys_.twist();
       char v[64];
       std::snprintf(v, sizeof v, "  drive %+.2f m/s %+.2f rad/s", t.linear_m_s, t.angular_rad_s);
@@ -85,6 +86,12 @@ class Teach {
   bool driving() const { return mode_ == "teleop" || (mode_ == "autonomous" && intervening_); }
   void fresh_drive() {
     keys_.stop();
+    if (options_.stick != nullptr) {
+      // A fresh press is needed, but a deadman already released counts as
+      // released: the gate sees the present state now, not at the next record.
+      options_.stick->require_fresh_input();
+      (void)options_.stick->desired(common::Duration{0});
+    }
     scheduler_.reset();
     neutral_pending_ = true;
     intervening_ = false;
@@ -270,6 +277,10 @@ std::optional<common::Error> Teach::pump_events() {
       }
     } else if (std::holds_alternative<proto::DeadmanEvent>(*typed)) {
       keys_.stop();
+      if (options_.stick != nullptr) {
+        options_.stick->require_fresh_input();
+        (void)options_.stick->desired(common::Duration{0});  // as in fresh_drive()
+      }
       scheduler_.reset();
       neutral_pending_ = true;
     } else if (const auto* ep = std::get_if<proto::EpisodeEvent>(&*typed)) {
@@ -377,7 +388,8 @@ TeachOutcome Teach::run(SignalWatch* signals) {
         if (auto key = decoder_.feed(b)) {
           if (!keys_.apply(*key)) {
             quit_ = true;
-          } else if (*key != Key::other && *key != Key::stop && mode_ == "autonomous" && !intervening_) {
+          } else if (options_.stick == nullptr && *key != Key::other && *key != Key::stop &&
+                     mode_ == "autonomous" && !intervening_) {
             intervening_ = true;  // the first drive key of a trial takes over
             scheduler_.reset();
             neutral_pending_ = true;
@@ -388,6 +400,20 @@ TeachOutcome Teach::run(SignalWatch* signals) {
     } else if (decoder_.in_sequence() && now - last_byte > 50ms) {
       (void)decoder_.flush();
     }
+    if (options_.stick != nullptr) {
+      if (options_.stick->service(now) == SourceStatus::device_lost) {
+        send_stop();
+        out.error = common::Error{"joystick", options_.stick->loss_reason() + "; stop sent"};
+        return finish(out);
+      }
+      if (options_.take_presses) {
+        for (const std::size_t b : options_.take_presses()) {
+          for (const auto& [button, action] : options_.buttons) {
+            if (button == b) act(action);
+          }
+        }
+      }
+    }
     if (quit_) {
       send_stop();
       return finish(out);
@@ -396,9 +422,17 @@ TeachOutcome Teach::run(SignalWatch* signals) {
       out.error = std::move(e);
       return finish(out);
     }
+    if (options_.stick != nullptr && mode_ == "autonomous" && !intervening_ &&
+        !options_.stick->desired(now).is_zero()) {
+      intervening_ = true;  // the deadman held and the stick pushed during a trial: takeover
+      scheduler_.reset();
+      neutral_pending_ = true;
+    }
     if (driving()) {
       // obms moves only after a neutral command: the first one is (0, 0).
-      const WheelCommand wanted = neutral_pending_ ? WheelCommand{} : keys_.command();
+      const WheelCommand wanted = neutral_pending_   ? WheelCommand{}
+                                  : options_.stick ? options_.stick->desired(now)
+                                                   : keys_.command();
       if (auto c = scheduler_.poll(now, wanted)) {
         if (auto r = client_.drive(c->left_rad_s, c->right_rad_s); !r) {
           out.error = std::move(r).error();
@@ -408,9 +442,10 @@ TeachOutcome Teach::run(SignalWatch* signals) {
       }
     }
     draw();
-    pollfd fds[2];
+    pollfd fds[3];
     nfds_t nf = 0;
     fds[nf++] = pollfd{tty_, POLLIN, 0};
+    if (options_.stick != nullptr && options_.stick->fd() >= 0) fds[nf++] = pollfd{options_.stick->fd(), POLLIN, 0};
     if (signals != nullptr) fds[nf++] = pollfd{signals->fd(), POLLIN, 0};
     int wait_ms = 50;  // daemon events are noticed promptly
     if (driving()) {
@@ -445,6 +480,18 @@ const char* teach_keys_help() noexcept {
   return "1 demonstration, 2 trial, 3 reset; y success, n failure, x discard; c consolidate, m save; "
          "p place at next start (sim; clears a bump's stop), e estop, r clear stop; "
          "arrows/WASD drive (in a trial: take over), space stops; h help, q quit";
+}
+
+std::vector<std::pair<std::size_t, TeachAction>> default_js_teach_buttons() {
+  return {{0, TeachAction::success},       {1, TeachAction::failure}, {2, TeachAction::discard},
+          {3, TeachAction::demonstration}, {5, TeachAction::trial},   {6, TeachAction::reset_episode},
+          {7, TeachAction::place}};
+}
+
+std::vector<std::pair<std::size_t, TeachAction>> default_evdev_teach_buttons() {
+  return {{304, TeachAction::success},       {305, TeachAction::failure}, {307, TeachAction::discard},
+          {308, TeachAction::demonstration}, {311, TeachAction::trial},   {314, TeachAction::reset_episode},
+          {315, TeachAction::place}};
 }
 
 std::string counts_text(const EpisodeCounts& c, std::uint32_t units) {

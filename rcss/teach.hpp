@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -28,6 +29,7 @@ class Client;
 
 namespace rcss {
 
+class CommandSource;
 class RawTerminal;
 class SignalWatch;
 
@@ -72,7 +74,21 @@ struct TeachOptions {
   ScheduleSettings schedule;       ///< drive resend
   std::vector<proto::PlanarPose> starts;  ///< the world's starts, for 'p' (empty: 'p' says so)
   std::string model_name;          ///< for 'm' (empty: obms's default)
+  /// A joystick (JoystickSource or EvdevSource) drives instead of the
+  /// keyboard's drive keys; null = keyboard. Its deadman rules apply.
+  CommandSource* stick = nullptr;
+  /// The buttons pressed since the last call, in order (js number or evdev code).
+  std::function<std::vector<std::size_t>()> take_presses;
+  /// Buttons and their actions, acted on when pressed (not while held).
+  std::vector<std::pair<std::size_t, TeachAction>> buttons;
 };
+
+/// The default buttons of the joystick API (xpad numbering: 0 A, 1 B, 2 X,
+/// 3 Y, 5 right shoulder, 6 back, 7 start; 4, the left shoulder, is the deadman).
+[[nodiscard]] std::vector<std::pair<std::size_t, TeachAction>> default_js_teach_buttons();
+/// The same for evdev codes (BTN_SOUTH, BTN_EAST, BTN_NORTH, BTN_WEST,
+/// BTN_TR, BTN_SELECT, BTN_START; BTN_TL is the deadman).
+[[nodiscard]] std::vector<std::pair<std::size_t, TeachAction>> default_evdev_teach_buttons();
 
 /// Why the session ended.
 struct TeachOutcome {

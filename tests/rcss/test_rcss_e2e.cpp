@@ -1063,4 +1063,70 @@ TEST_F(E2e, MonitorEstopKeyStopsTheRobotWhileSomeoneElseDrives) {
   EXPECT_EQ(hold->exit_code(), 9) << hold->err();  // the holder sees its mode stopped
 }
 
+
+// rcss teach with a joystick (js_event records through a FIFO): Y starts a
+// demonstration driven with the deadman and stick, A ends it a success;
+// the right shoulder starts a trial, the deadman and a push take it over
+// (a correction), B ends that; an unplugged joystick ends teach (exit 8)
+// with the stop sent and the terminal restored.
+TEST_F(E2eTeach, JoystickButtonsAndStickThroughAFifo) {
+  const std::string fifo = dir.file("js0");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  Pty pty;
+  open_pty(pty);
+  auto teach = start_rcss(dir, *daemon, {"teach", "--joystick", fifo}, pty.slave);
+  const int js = ::open(fifo.c_str(), O_WRONLY);  // waits for rcss to open the read end
+  ASSERT_GE(js, 0);
+  put(js, JS_EVENT_AXIS | JS_EVENT_INIT, 0, 0);
+  put(js, JS_EVENT_AXIS | JS_EVENT_INIT, 1, 0);
+  for (std::uint8_t b = 0; b < 8; ++b) put(js, JS_EVENT_BUTTON | JS_EVENT_INIT, b, 0);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.operator_info.has_value(); }, 5s)) << teach->err();
+  const auto in_episode = [&](const std::string& kind) {
+    return wait_for(*monitor, [&](const Telemetry& t) { return t.episode && t.episode->kind == kind; }, 5s);
+  };
+  const auto press = [&](std::uint8_t button) {
+    put(js, JS_EVENT_BUTTON, button, 1);
+    put(js, JS_EVENT_BUTTON, button, 0);
+  };
+  // Hold the deadman from neutral, then push: a fresh press drives.
+  const auto drive_forward = [&] {
+    put(js, JS_EVENT_BUTTON, 4, 1);
+    put(js, JS_EVENT_AXIS, 1, -16000);
+  };
+  const auto let_go = [&] {
+    put(js, JS_EVENT_AXIS, 1, 0);
+    put(js, JS_EVENT_BUTTON, 4, 0);
+  };
+
+  press(3);  // Y: demonstration
+  ASSERT_TRUE(in_episode("demonstration")) << teach->out();
+  drive_forward();
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.units > 0 && m.wheel_cmd_rad_s[0] > 1.0; }, 5s))
+      << teach->out();
+  let_go();
+  press(0);  // A: success
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return !t.episode && t.mode == "idle"; }, 5s)) << teach->out();
+
+  press(5);  // right shoulder: trial
+  auto trial = in_episode("trial");
+  ASSERT_TRUE(trial) << teach->out();
+  drive_forward();  // the takeover
+  auto correction = in_episode("correction");
+  ASSERT_TRUE(correction) << teach->out();
+  EXPECT_EQ(correction->episode->parent, trial->episode->id);
+  let_go();
+  press(1);  // B: failure
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return !t.episode && t.mode == "idle"; }, 5s)) << teach->out();
+
+  ::close(js);  // unplugged
+  ASSERT_TRUE(teach->wait(5s));
+  EXPECT_EQ(teach->exit_code(), 8) << teach->err();
+  EXPECT_NE(teach->err().find("lost: end of file; stop sent"), std::string::npos) << teach->err();
+  EXPECT_TRUE(cooked(pty.slave));
+  EXPECT_NE(teach->out().find("rcss teach ended: demos 1 (discarded 0)  trials 1  successes 0  takeovers 1  "
+                              "corrections 1"),
+            std::string::npos)
+      << teach->out();
+}
+
 }  // namespace
