@@ -16,11 +16,13 @@
 #include <csignal>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <sstream>
 #include <thread>
 #include <functional>
 
 #include "e2e_support.hpp"
+#include "tests/support/eventually.hpp"
 
 namespace {
 
@@ -881,6 +883,250 @@ TEST_F(E2e, KeyboardDriveRestoresTheTerminalOnSigterm) {
   EXPECT_EQ(drive->term_signal(), SIGTERM);
   EXPECT_TRUE(cooked(pty.slave));
   EXPECT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.wheel_cmd_rad_s[0] == 0.0; }, 3s));
+}
+
+
+// ---- rcss teach: the whole procedure in one terminal (issue 29) ----
+
+// One teach session through a real pty with scripted keys against obms on
+// the simulator: three demonstrations (the first discarded, which returns
+// the fresh network to no units, then re-recorded), five trials from the
+// world's starts with one takeover (a drive key during the trial: a
+// correction), then the episodes in the store and obms-store report's
+// counts against the counts rcss teach printed. Every wait is for a state
+// in telemetry, never for a time.
+struct E2eTeach : E2e {
+  void SetUp() override {
+    // The teach preset keeps samples, so 'c' (model_consolidate) has some.
+    daemon = std::make_unique<Daemon>(dir, 0, "obms-db", true, "[learning.ran]\npreset = \"teach\"\n");
+    ASSERT_TRUE(daemon->ok()) << "obms did not start:\n" << daemon->log();
+    monitor = watch(*daemon);
+    ASSERT_NE(monitor, nullptr);
+  }
+};
+
+TEST_F(E2eTeach, SessionOnAPtyMatchesTheStoreAndTheReport) {
+  Pty pty;
+  open_pty(pty);
+  auto teach = start_rcss(dir, *daemon,
+                          {"teach", "--world", std::string(OBMS_SOURCE_DIR) + "/etc/worlds/corridor.json"}, pty.slave);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.operator_info.has_value(); }, 5s)) << teach->err();
+  EXPECT_FALSE(cooked(pty.slave));
+  const auto press = [&](const std::string& keys) {
+    ASSERT_EQ(::write(pty.master, keys.data(), keys.size()), static_cast<ssize_t>(keys.size()));
+  };
+  const auto in_episode = [&](const std::string& kind) {
+    return wait_for(*monitor, [&](const Telemetry& t) { return t.episode && t.episode->kind == kind; }, 5s);
+  };
+  // Ended: idle, or the stop a bump latched (the next p lifts it free).
+  const auto no_episode = [&] {
+    return wait_for(*monitor, [](const Telemetry& t) { return !t.episode && (t.mode == "idle" || t.mode == "estop"); }, 5s);
+  };
+  // `ticks` control ticks after `from` (the loop's own count, not a time).
+  const auto ticks_after = [&](const Telemetry& from, std::uint64_t ticks) {
+    const std::uint64_t until = from.tick + ticks;
+    return wait_for(*monitor, [&](const Telemetry& t) { return t.tick >= until; }, 10s).has_value();
+  };
+  const auto demonstration = [&](const std::string& end_key) {
+    press("p");  // the next start
+    press("1");
+    auto t = in_episode("demonstration");
+    ASSERT_TRUE(t) << teach->out();
+    EXPECT_EQ(t->mode, "teleop");
+    EXPECT_TRUE(t->learning);
+    press("ww");  // 0.2 of full speed ahead, up the corridor
+    ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.units > 0 && m.wheel_cmd_rad_s[0] > 0.0; }, 5s))
+        << teach->out();
+    ASSERT_TRUE(ticks_after(*t, 20));
+    press(" ");
+    press(end_key);
+    ASSERT_TRUE(no_episode()) << teach->out();
+  };
+
+  // The first demonstration goes wrong: discarded, the network is back to
+  // what it was at its start (fresh: no units).
+  demonstration("x");
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.units == 0 && !m.episode; }, 3s)) << teach->out();
+  demonstration("y");
+  demonstration("y");
+  // Consolidate the two kept demonstrations and save the network (both
+  // need idle; the keys are handled in order, before the first trial).
+  press("c");
+  press("m");
+
+  // Five trials; the third is taken over with a drive key.
+  for (int i = 0; i < 5; ++i) {
+    press("p");
+    press("2");
+    auto t = in_episode("trial");
+    ASSERT_TRUE(t) << teach->out();
+    EXPECT_EQ(t->mode, "autonomous");
+    EXPECT_FALSE(t->learning);
+    ASSERT_TRUE(ticks_after(*t, 10));
+    if (i == 2) {
+      press("w");
+      auto c = in_episode("correction");
+      ASSERT_TRUE(c) << teach->out();
+      EXPECT_TRUE(c->learning);
+      EXPECT_EQ(c->episode->parent, t->episode->id);
+      ASSERT_TRUE(ticks_after(*c, 10));
+      press(" ");
+    }
+    press(i == 4 ? "n" : "y");
+    ASSERT_TRUE(no_episode()) << teach->out();
+  }
+  press("q");
+  ASSERT_TRUE(teach->wait(10s)) << teach->out();
+  ASSERT_EQ(teach->exit_code(), 0) << teach->err();
+  EXPECT_TRUE(cooked(pty.slave));
+  EXPECT_NE(teach->out().find("consolidated"), std::string::npos) << teach->out();
+  EXPECT_TRUE(std::filesystem::exists(daemon->model_dir() + "/model.json"));
+
+  // The counts rcss teach printed last.
+  const std::string out = teach->out();
+  const std::regex last(R"(rcss teach ended: demos (\d+) \(discarded (\d+)\)  trials (\d+)  successes (\d+)  )"
+                        R"(takeovers (\d+)  corrections (\d+)  resets (\d+)  units (\d+))");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(out, m, last)) << out;
+  const auto n = [&](int i) { return std::stoi(m[i].str()); };
+  EXPECT_EQ(n(1), 2);  // demonstrations kept
+  EXPECT_EQ(n(2), 1);  // discarded
+  EXPECT_EQ(n(3), 5);  // trials, the one taken over included
+  EXPECT_EQ(n(4), 3);  // successes: the taken-over trial and the last failed
+  EXPECT_EQ(n(5), 1);  // takeovers
+  EXPECT_EQ(n(6), 1);  // corrections
+
+  // The episodes in the store, in order.
+  operator_gone();
+  auto shown = rcss({"session", "show", "--json"});
+  ASSERT_EQ(shown.exit_code, 0) << shown.err;
+  const auto list = nlohmann::json::parse(shown.out, nullptr, false);
+  ASSERT_TRUE(list.contains("episodes")) << shown.out;
+  const auto& eps = list["episodes"];
+  const std::vector<std::string> kinds{"demonstration", "demonstration", "demonstration", "trial",
+                                       "trial",         "trial",         "correction",    "trial", "trial"};
+  ASSERT_EQ(eps.size(), kinds.size()) << shown.out;
+  for (std::size_t i = 0; i < kinds.size(); ++i) {
+    EXPECT_EQ(eps[i].value("kind", ""), kinds[i]) << i;
+    EXPECT_EQ(eps[i].value("discarded", true), i == 0) << i;
+  }
+  EXPECT_EQ(eps[0].value("outcome", ""), "aborted");
+  EXPECT_EQ(eps[5].value("outcome", ""), "failure");
+  EXPECT_EQ(eps[5].value("reason", ""), "takeover");
+  EXPECT_EQ(eps[6].value("parent", 0), eps[5].value("id", -1));
+  EXPECT_EQ(eps[8].value("outcome", ""), "failure");
+
+  // obms-store report of the session gives the same counts.
+  const std::uint64_t session = list.value("session", 0);
+  daemon->stop();
+  Spawn s;
+  s.argv = {std::string(OBMS_BINARY_DIR) + "/bin/obms-store", "report", std::to_string(session), "--db",
+            dir.file("obms-db.db"), "--json"};
+  s.dir = dir.dir().string();
+  s.tag = "report";
+  auto report = spawn(s);
+  ASSERT_TRUE(report->wait(30s));
+  ASSERT_EQ(report->exit_code(), 0) << report->err();
+  const auto r = nlohmann::json::parse(report->out(), nullptr, false);
+  ASSERT_TRUE(r.is_object()) << report->out();
+  EXPECT_EQ(r.value("demos", -1), n(1)) << report->out();
+  EXPECT_EQ(r.value("discarded", -1), n(2));
+  EXPECT_EQ(r.value("trials_total", -1), n(3));
+  EXPECT_EQ(r.value("successes", -1), n(4));
+  EXPECT_EQ(r.value("takeovers", -1), n(5));
+  EXPECT_EQ(r.value("corrections", -1), n(6));
+  EXPECT_EQ(r.value("units", -1), n(8));
+}
+
+
+// Issue 29: anyone watching can stop the robot. `rcss monitor` on a
+// terminal reads keys: `e` sends estop as a monitor while someone else
+// holds the lease and drives; `q` quits with the terminal restored.
+TEST_F(E2e, MonitorEstopKeyStopsTheRobotWhileSomeoneElseDrives) {
+  auto hold = start_rcss(dir, *daemon, {"mode", "teleop", "--hold", "30"});
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.mode == "teleop" && t.operator_info; }, 5s));
+  Pty pty;
+  open_pty(pty);
+  auto view = start_rcss(dir, *daemon, {"monitor"}, pty.slave);
+  ASSERT_TRUE(obms_test::eventually([&] { return view->out().find("keys: e emergency stop") != std::string::npos; }, 5s))
+      << view->out() << view->err();
+  EXPECT_FALSE(cooked(pty.slave));
+  ASSERT_EQ(::write(pty.master, "e", 1), 1);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.estop && t.mode == "estop"; }, 5s));
+  ASSERT_TRUE(obms_test::eventually([&] { return view->out().find("estop sent: mode estop") != std::string::npos; }, 5s))
+      << view->out();
+  ASSERT_EQ(::write(pty.master, "q", 1), 1);
+  ASSERT_TRUE(view->wait(5s));
+  EXPECT_EQ(view->exit_code(), 0) << view->err();
+  EXPECT_TRUE(cooked(pty.slave));
+  ASSERT_TRUE(hold->wait(5s));
+  EXPECT_EQ(hold->exit_code(), 9) << hold->err();  // the holder sees its mode stopped
+}
+
+
+// rcss teach with a joystick (js_event records through a FIFO): Y starts a
+// demonstration driven with the deadman and stick, A ends it a success;
+// the right shoulder starts a trial, the deadman and a push take it over
+// (a correction), B ends that; an unplugged joystick ends teach (exit 8)
+// with the stop sent and the terminal restored.
+TEST_F(E2eTeach, JoystickButtonsAndStickThroughAFifo) {
+  const std::string fifo = dir.file("js0");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  Pty pty;
+  open_pty(pty);
+  auto teach = start_rcss(dir, *daemon, {"teach", "--joystick", fifo}, pty.slave);
+  const int js = ::open(fifo.c_str(), O_WRONLY);  // waits for rcss to open the read end
+  ASSERT_GE(js, 0);
+  put(js, JS_EVENT_AXIS | JS_EVENT_INIT, 0, 0);
+  put(js, JS_EVENT_AXIS | JS_EVENT_INIT, 1, 0);
+  for (std::uint8_t b = 0; b < 8; ++b) put(js, JS_EVENT_BUTTON | JS_EVENT_INIT, b, 0);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.operator_info.has_value(); }, 5s)) << teach->err();
+  const auto in_episode = [&](const std::string& kind) {
+    return wait_for(*monitor, [&](const Telemetry& t) { return t.episode && t.episode->kind == kind; }, 5s);
+  };
+  const auto press = [&](std::uint8_t button) {
+    put(js, JS_EVENT_BUTTON, button, 1);
+    put(js, JS_EVENT_BUTTON, button, 0);
+  };
+  // Hold the deadman from neutral, then push: a fresh press drives.
+  const auto drive_forward = [&] {
+    put(js, JS_EVENT_BUTTON, 4, 1);
+    put(js, JS_EVENT_AXIS, 1, -16000);
+  };
+  const auto let_go = [&] {
+    put(js, JS_EVENT_AXIS, 1, 0);
+    put(js, JS_EVENT_BUTTON, 4, 0);
+  };
+
+  press(3);  // Y: demonstration
+  ASSERT_TRUE(in_episode("demonstration")) << teach->out();
+  drive_forward();
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& m) { return m.units > 0 && m.wheel_cmd_rad_s[0] > 1.0; }, 5s))
+      << teach->out();
+  let_go();
+  press(0);  // A: success
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return !t.episode && t.mode == "idle"; }, 5s)) << teach->out();
+
+  press(5);  // right shoulder: trial
+  auto trial = in_episode("trial");
+  ASSERT_TRUE(trial) << teach->out();
+  drive_forward();  // the takeover
+  auto correction = in_episode("correction");
+  ASSERT_TRUE(correction) << teach->out();
+  EXPECT_EQ(correction->episode->parent, trial->episode->id);
+  let_go();
+  press(1);  // B: failure
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return !t.episode && t.mode == "idle"; }, 5s)) << teach->out();
+
+  ::close(js);  // unplugged
+  ASSERT_TRUE(teach->wait(5s));
+  EXPECT_EQ(teach->exit_code(), 8) << teach->err();
+  EXPECT_NE(teach->err().find("lost: end of file; stop sent"), std::string::npos) << teach->err();
+  EXPECT_TRUE(cooked(pty.slave));
+  EXPECT_NE(teach->out().find("rcss teach ended: demos 1 (discarded 0)  trials 1  successes 0  takeovers 1  "
+                              "corrections 1"),
+            std::string::npos)
+      << teach->out();
 }
 
 }  // namespace
