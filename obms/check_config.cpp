@@ -71,6 +71,13 @@ std::vector<std::string> config_warnings(const Config& c) {
                   ": DDS has no authentication; anyone who reaches " +
                   (c.ros2.interfaces.empty() ? "this host's networks" : "ros2.interfaces") + " on domain " +
                   std::to_string(c.ros2.domain_id) + " reads every ROS 2 topic");
+      if (c.ros2.cmd_vel) {
+        w.push_back(std::string("ros2.cmd_vel = true") + (c.ros2.interfaces.empty() ? " on every interface" : "") +
+                    ": anyone who reaches " +
+                    (c.ros2.interfaces.empty() ? "this host's networks" : "ros2.interfaces") +
+                    " can drive the robot through /cmd_vel when nobody holds the lease" +
+                    (c.ros2.allow_takeover ? ", and take the lease from its holder (ros2.allow_takeover)" : ""));
+      }
     }
   }
   if (c.mqtt.enabled && c.mqtt.tls_ca_file.empty() && !is_loopback_host(c.mqtt.broker_host)) {

@@ -233,8 +233,16 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   }
   {
     OBMS_SECTION(t, top, "ros2");
-    COMMON_TRY(t.only({"enabled", "domain_id", "interfaces"}));
+    COMMON_TRY(t.only({"enabled", "domain_id", "interfaces", "cmd_vel", "allow_takeover"}));
     COMMON_TRY(t.get("enabled", c.ros2.enabled));
+    COMMON_TRY(t.get("cmd_vel", c.ros2.cmd_vel));
+    COMMON_TRY(t.get("allow_takeover", c.ros2.allow_takeover));
+    // A key that would silently do nothing is refused.
+    if (c.ros2.cmd_vel && !c.ros2.enabled) return t.error("cmd_vel", "needs enabled = true (the DDS participant)");
+    if (c.ros2.allow_takeover && !c.ros2.cmd_vel) return t.error("allow_takeover", "needs cmd_vel = true");
+    if (c.ros2.allow_takeover && !c.server.allow_takeover) {
+      return t.error("allow_takeover", "needs [server] allow_takeover = true (no client may take the lease)");
+    }
     std::int64_t domain = c.ros2.domain_id;
     COMMON_TRY(t.get("domain_id", domain));
     if (domain < 0 || domain > 232) {

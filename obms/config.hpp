@@ -98,6 +98,8 @@ struct Ros2Config {
   bool enabled = false;                 ///< publish the ROS 2 topics
   int domain_id = 0;                    ///< DDS domain (ROS_DOMAIN_ID), 0..232
   std::vector<std::string> interfaces;  ///< IPv4 addresses DDS may use; empty = every interface
+  bool cmd_vel = false;                 ///< /cmd_vel drives the robot, as an operator under the lease
+  bool allow_takeover = false;          ///< /cmd_vel may take the lease from its holder ([server] allow_takeover too)
 };
 
 /// [auth]

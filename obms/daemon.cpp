@@ -209,6 +209,14 @@ common::Result<void> Daemon::start() {
     ros2::PublisherOptions options;
     options.domain_id = config_.ros2.domain_id;
     options.interfaces = config_.ros2.interfaces;
+    if (config_.ros2.cmd_vel) {
+      server_->enable_ros2_operator("ros2");
+      // On a Fast DDS thread: the twist goes to the io thread, which owns
+      // the lease. A twist posted while obms stops is dropped with io_.
+      options.on_cmd_vel = [this](const ros2::Twist& t) {
+        boost::asio::post(io_, [this, v = t.linear_x, w = t.angular_z] { server_->on_ros2_twist(v, w); });
+      };
+    }
     auto p = ros2::Publisher::create(std::move(options), std::move(facts), unix_ns_at_zero_);
     if (!p) {
       supervisor_->stop();
@@ -220,6 +228,14 @@ common::Result<void> Daemon::start() {
                  config_.ros2.domain_id,
                  config_.ros2.interfaces.empty() ? std::string("every interface") : fmt::format("{}", fmt::join(config_.ros2.interfaces, ", ")),
                  config_.ros2.interfaces.empty() ? std::string("this host's networks") : std::string("those interfaces"));
+    if (config_.ros2.cmd_vel) {
+      spdlog::warn("ROS 2 /cmd_vel drives the robot (operator 'ros2', under the lease{}): DDS has no authentication; "
+                   "anyone who reaches {} on domain {} can drive it",
+                   config_.ros2.allow_takeover ? ", which it may take over from a person" : "",
+                   config_.ros2.interfaces.empty() ? std::string("this host's networks")
+                                                   : fmt::format("{}", fmt::join(config_.ros2.interfaces, ", ")),
+                   config_.ros2.domain_id);
+    }
   }
   server_->start();
   if (bridge_) bridge_->start();

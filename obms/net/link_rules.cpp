@@ -41,12 +41,14 @@ bool Server::accept_transit(Session& s, const proto::Message& m, std::optional<d
 
 void Server::watch_holder() {
   const HolderLiveness liveness(config_.control.holder_silence_timeout_s);
+  const bool ros2_holds = ros2_.id != 0 && lease_.held_by(ros2_.id);
   const auto holder = sessions_.find(lease_.holder());
-  if (!liveness.enabled() || !holder) {
+  if (!liveness.enabled() || (!holder && !ros2_holds)) {
     holder_timer_.cancel();
     return;
   }
-  const common::Duration wait = liveness.silent_at(holder->heard_at()) - link_clock_.now();
+  const common::Duration heard = ros2_holds ? ros2_.heard_at : holder->heard_at();
+  const common::Duration wait = liveness.silent_at(heard) - link_clock_.now();
   holder_timer_.expires_after(std::max(wait, common::Duration::zero()));  // cancels the previous wait
   holder_timer_.async_wait([this, watched = lease_.holder()](const boost::system::error_code& ec) {
     if (!ec) check_holder(watched);
@@ -55,12 +57,21 @@ void Server::watch_holder() {
 
 void Server::check_holder(std::uint64_t watched) {
   if (!lease_.held_by(watched) || shutting_down_) return;
+  const HolderLiveness liveness(config_.control.holder_silence_timeout_s);
+  if (watched == ros2_.id) {
+    // No connection to close: a ROS 2 source that fell silent (the deadman
+    // stopped the wheels already) gives the lease back to the others.
+    if (!liveness.silent(ros2_.heard_at, link_clock_.now())) return watch_holder();
+    spdlog::warn("ROS 2 /cmd_vel ('{}') holds the operator lease but sent nothing for {:.1f} s: lease released",
+                 ros2_.name, config_.control.holder_silence_timeout_s);
+    if (auto change = lease_.timed_out(watched)) apply(*change);
+    return;
+  }
   const auto s = sessions_.find(watched);
   if (!s) return;
   // Bytes already in the socket buffer were heard, even if their read has
   // not run yet (a busy io thread must not cost an operator the lease).
   s->hear_unread_bytes();
-  const HolderLiveness liveness(config_.control.holder_silence_timeout_s);
   if (!liveness.silent(s->heard_at(), link_clock_.now())) return watch_holder();  // heard meanwhile
   spdlog::warn("client {} ('{}', {}) holds the operator lease but sent nothing for {:.1f} s: lease released", s->id(),
                s->name(), s->peer(), config_.control.holder_silence_timeout_s);

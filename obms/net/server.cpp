@@ -210,6 +210,7 @@ void Server::on_closed(std::uint64_t id) {
 }
 
 std::optional<proto::OperatorInfo> Server::holder_info() const {
+  if (ros2_.id != 0 && lease_.held_by(ros2_.id)) return proto::OperatorInfo{ros2_.id, ros2_.name};
   const auto s = sessions_.find(lease_.holder());
   if (!s) return std::nullopt;
   return proto::OperatorInfo{s->id(), s->name()};
@@ -373,6 +374,74 @@ void Server::answer(Session& s, const proto::Message& m, const DriveRequest& r) 
   if (m.id) s.send_json(proto::make_reply(*m.id, Json{{"seq", r.seq}}));
 }
 
+void Server::enable_ros2_operator(std::string name) {
+  ros2_.id = sessions_.reserve_id();
+  ros2_.name = std::move(name);
+}
+
+void Server::refuse_ros2(const std::string& why) {
+  ++ros2_.refused;
+  const auto now = std::chrono::steady_clock::now();
+  // A publisher at 20 Hz would otherwise write 20 lines a second.
+  if (ros2_.refused_logged != 0 && now - ros2_.refusal_logged_at < std::chrono::seconds(5)) return;
+  spdlog::warn("ROS 2 /cmd_vel ('{}'): twist not applied: {} ({} refused in all)", ros2_.name, why, ros2_.refused);
+  ros2_.refused_logged = ros2_.refused;
+  ros2_.refusal_logged_at = now;
+}
+
+void Server::on_ros2_twist(double linear_m_s, double angular_rad_s) {
+  if (ros2_.id == 0 || shutting_down_) return;
+  ros2_.heard_at = link_clock_.now();
+  // The bounds of a drive's body velocities (PROTOCOL.md section 7).
+  if (!(std::fabs(linear_m_s) <= 1000.0 && std::fabs(angular_rad_s) <= 1000.0)) {
+    return refuse_ros2(fmt::format("linear.x {} m/s, angular.z {} rad/s: each must lie in -1000 .. 1000", linear_m_s,
+                                   angular_rad_s));
+  }
+  if (!lease_.held_by(ros2_.id)) {
+    const std::uint64_t holder = lease_.holder();
+    if (holder != 0 && !config_.ros2.allow_takeover) {
+      const auto info = holder_info();
+      return refuse_ros2(fmt::format("the operator lease is held by client {} ('{}') and [ros2] allow_takeover is false",
+                                     holder, info ? info->name : std::string("?")));
+    }
+    const LeaseAdmission a = lease_.admit(ros2_.id, config_.ros2.allow_takeover);
+    if (!a.admitted()) return refuse_ros2(fmt::format("the operator lease is held by client {}", a.holder));
+    if (a.change) apply(*a.change);
+    // A person's client asks for teleop with set_mode after taking the
+    // lease; a ROS 2 source has no way to, so it asks here, and only from
+    // idle (never out of autonomous, estop or a fault). Twists before the
+    // mode changed are refused as in any mode without drives.
+    board_.latest(snap_);
+    if (snap_.mode.view() == "idle") {
+      if (auto c = decode_command("set_mode", Json{{"mode", "teleop"}}, DecodeContext{ros2_.name})) {
+        LoopRequest r;
+        r.client_id = ros2_.id;
+        r.lease_holder = true;
+        r.command = std::move(*c);
+        board_.push_request(std::move(r));
+      }
+    }
+  }
+  const auto wheels = common::diff_drive::wheel_speeds({linear_m_s, angular_rad_s},
+                                                       {info_.robot.wheel_radius_m, info_.robot.wheel_base_m});
+  const hal::WheelCommand cmd{wheels[0], wheels[1]};
+  board_.latest(snap_);
+  if (snap_.mode_flags.drive_policy == DrivePolicy::none) {
+    return refuse_ros2("mode " + std::string(snap_.mode.view()) + " does not accept drives (set_mode teleop first)");
+  }
+  const double eps = config_.safety.neutral_rad_s;
+  const bool neutral = std::fabs(cmd.left_rad_s) <= eps && std::fabs(cmd.right_rad_s) <= eps;
+  switch (board_.post_drive(ros2_.id, ++ros2_.seq, cmd, clock_.now(), neutral)) {
+    case DriveVerdict::accepted:
+      return;
+    case DriveVerdict::stale:
+    case DriveVerdict::not_holder:
+      return refuse_ros2("the lease changed hands meanwhile");
+    case DriveVerdict::neutral_required:
+      return refuse_ros2("after a stop (a new lease, entering teleop, the deadman) a zero twist must come first");
+  }
+}
+
 void Server::on_wake() {
   board_.latest(snap_);
   if (snap_.mode_changes != last_mode_changes_) {
@@ -400,6 +469,11 @@ void Server::on_wake() {
   for (auto& reply : board_.take_replies()) {
     if (reply.client_id == 0) {
       if (auto line = encode_reply(reply, reply_context_)) broadcast(*line);  // an event for everyone (recording)
+      continue;
+    }
+    if (ros2_.id != 0 && reply.client_id == ros2_.id) {
+      // Its set_mode teleop (on_ros2_twist): nobody to answer on DDS, so the journal says how it went.
+      if (auto line = encode_reply(reply, reply_context_)) spdlog::info("ROS 2 /cmd_vel ('{}'): {}", ros2_.name, line->dump());
       continue;
     }
     auto s = sessions_.find(reply.client_id);

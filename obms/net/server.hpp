@@ -93,6 +93,18 @@ class Server final : public SessionHost {
   void set_mqtt(MqttPublisher* mqtt) { mqtt_ = mqtt; }
   /// The mode names welcome announces (before start()).
   void set_modes(const ModeRegistry& modes);
+  /// Makes the ROS 2 /cmd_vel source an operator called `name` (before
+  /// start()): it gets a client id of its own, which status and the lease
+  /// events show while it holds the lease.
+  void enable_ros2_operator(std::string name);
+  /// One /cmd_vel twist [m/s, rad/s] (io thread: the DDS thread posts it
+  /// here). Under the rules of a TCP control client's drive: it takes the
+  /// lease only when nobody holds it (or [ros2] allow_takeover), then the
+  /// mode, the neutral-first rule, the deadman and the limits apply.
+  /// There is nobody to answer on DDS: a refusal is logged (rate-limited).
+  void on_ros2_twist(double linear_m_s, double angular_rad_s);
+  /// Twists refused so far (lease held, wrong mode, neutral first).
+  [[nodiscard]] std::uint64_t ros2_refused() const noexcept { return ros2_.refused; }
   /// Connected sessions (io thread).
   [[nodiscard]] std::size_t session_count() const noexcept { return sessions_.size(); }
 
@@ -133,6 +145,8 @@ class Server final : public SessionHost {
   /// previous holder told and demoted, every client told, the silence timer.
   void apply(const LeaseChange& change);
   void broadcast(const proto::Json& message);
+  /// A /cmd_vel twist was not applied: logged, at most every few seconds.
+  void refuse_ros2(const std::string& why);
   [[nodiscard]] proto::Json status_object() const;
   [[nodiscard]] proto::Json welcome_object(const Session& s) const;
   /// The lease holder as the wire shows it (none when nobody holds it).
@@ -175,6 +189,17 @@ class Server final : public SessionHost {
   std::uint64_t accept_errors_ = 0;         ///< accept() failures (logged rate-limited)
   std::uint64_t accept_errors_logged_ = 0;
   std::chrono::steady_clock::time_point accept_error_logged_at_{};
+  /// The ROS 2 /cmd_vel operator (id 0: [ros2] cmd_vel is off).
+  struct Ros2Operator {
+    std::uint64_t id = 0;
+    std::string name;
+    common::Duration heard_at{};  ///< link clock: the last twist
+    std::uint64_t seq = 0;        ///< drive seq of its twists
+    std::uint64_t refused = 0;
+    std::uint64_t refused_logged = 0;
+    std::chrono::steady_clock::time_point refusal_logged_at{};
+  };
+  Ros2Operator ros2_;
   /// Held open so that, out of descriptors, one can be freed to accept and
   /// close a connection instead of leaving it in the backlog (EMFILE).
   int reserve_fd_ = -1;

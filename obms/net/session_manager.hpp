@@ -52,6 +52,9 @@ class SessionManager {
   /// (to free a file descriptor when accept() runs out of them, or a slot
   /// when the room is full); true when one was closed.
   bool evict_oldest_unauthenticated(std::chrono::steady_clock::duration min_age = {});
+  /// A client id no session will have (for an operator that is not a TCP
+  /// session: the ROS 2 /cmd_vel source).
+  [[nodiscard]] std::uint64_t reserve_id() noexcept { return next_id_++; }
   /// Forgets `id`; the session (kept alive for the caller), or null.
   std::shared_ptr<Session> remove(std::uint64_t id);
 

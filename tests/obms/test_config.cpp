@@ -238,7 +238,27 @@ TEST(ObmsConfig, Ros2IsOffByDefaultAndReadWithItsValuesChecked) {
   EXPECT_NE(bad.find("interfaces"), std::string::npos) << bad;
   EXPECT_NE(bad.find("\"eth0\""), std::string::npos) << bad;
   EXPECT_NE(error_of("[ros2]\ninterfaces = [7]\n").find("IPv4 address string"), std::string::npos);
-  EXPECT_EQ(error_of("[ros2]\ncmd_vel = true\n").rfind("obms.toml: [ros2] unknown key 'cmd_vel'", 0), 0u);
+}
+
+TEST(ObmsConfig, Ros2CmdVelIsOffByDefaultAndNeverSilentlyIgnored) {
+  auto d = parse_config("", "obms.toml");
+  ASSERT_TRUE(d);
+  EXPECT_FALSE(d->ros2.cmd_vel);
+  EXPECT_FALSE(d->ros2.allow_takeover);
+  auto c = parse_config("[ros2]\nenabled = true\ncmd_vel = true\nallow_takeover = true\n", "obms.toml");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_TRUE(c->ros2.cmd_vel);
+  EXPECT_TRUE(c->ros2.allow_takeover);
+  // Keys that would do nothing are refused, naming the key and what it needs.
+  const std::string off = error_of("[ros2]\ncmd_vel = true\n");
+  EXPECT_NE(off.find("cmd_vel"), std::string::npos) << off;
+  EXPECT_NE(off.find("enabled = true"), std::string::npos) << off;
+  const std::string no_cmd_vel = error_of("[ros2]\nenabled = true\nallow_takeover = true\n");
+  EXPECT_NE(no_cmd_vel.find("allow_takeover"), std::string::npos) << no_cmd_vel;
+  EXPECT_NE(no_cmd_vel.find("cmd_vel = true"), std::string::npos) << no_cmd_vel;
+  const std::string server = error_of(
+      "[server]\nallow_takeover = false\n[ros2]\nenabled = true\ncmd_vel = true\nallow_takeover = true\n");
+  EXPECT_NE(server.find("[server] allow_takeover"), std::string::npos) << server;
 }
 
 TEST(ObmsConfig, MqttStringsMustBeUtf8WithoutControlCharacters) {

@@ -124,6 +124,19 @@ TEST(CheckConfig, Ros2BeyondLoopbackIsWarnedAboutAsUnauthenticated) {
   EXPECT_FALSE(names_key(config_warnings(c), "ros2."));
 }
 
+TEST(CheckConfig, Ros2CmdVelBeyondLoopbackIsWarnedAboutAsDrivableByAnyone) {
+  Config c = robot_on_network();
+  c.ros2.enabled = true;
+  c.ros2.cmd_vel = true;
+  c.ros2.interfaces = {"192.168.1.20"};
+  EXPECT_TRUE(names_key(config_warnings(c), "ros2.cmd_vel = true: anyone who reaches ros2.interfaces can drive"));
+  c.ros2.cmd_vel = false;
+  EXPECT_FALSE(names_key(config_warnings(c), "ros2.cmd_vel"));
+  c.ros2.cmd_vel = true;
+  c.ros2.interfaces = {"127.0.0.1"};
+  EXPECT_FALSE(names_key(config_warnings(c), "ros2."));
+}
+
 TEST(CheckConfig, MonitorsThatCannotStopTheRobotAreWarnedAbout) {
   Config c = robot_on_network();
   c.server.monitor_may_estop = false;

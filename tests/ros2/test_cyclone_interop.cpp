@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <map>
+#include <optional>
 #include <numbers>
 #include <string>
 #include <thread>
@@ -246,6 +247,137 @@ TEST(Ros2CycloneInterop, OdomTfAndSonarEqualTheTcpTelemetryOfTheSameTick) {
     EXPECT_NEAR(s3.transform.translation.y, 0.0, 1e-12);
   });
   EXPECT_EQ(statics, 1);
+  dds_delete(participant);
+}
+
+
+// A Cyclone DDS writer of geometry_msgs/Twist on rt/cmd_vel, as
+// teleop_twist_* would publish (reliable).
+class TwistWriter {
+ public:
+  explicit TwistWriter(dds_entity_t participant) {
+    topic_ = dds_create_topic(participant, &geometry_msgs_msg_dds__Twist__desc, "rt/cmd_vel", nullptr, nullptr);
+    EXPECT_GT(topic_, 0) << dds_strretcode(topic_);
+    dds_qos_t* qos = dds_create_qos();
+    dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
+    writer_ = dds_create_writer(participant, topic_, qos, nullptr);
+    dds_delete_qos(qos);
+    EXPECT_GT(writer_, 0) << dds_strretcode(writer_);
+  }
+  [[nodiscard]] bool matched() const {
+    dds_publication_matched_status_t s{};
+    return dds_get_publication_matched_status(writer_, &s) == DDS_RETCODE_OK && s.current_count > 0;
+  }
+  void write(double v, double w) {
+    geometry_msgs_msg_dds__Twist_ t{};
+    t.linear.x = v;
+    t.angular.z = w;
+    EXPECT_EQ(dds_write(writer_, &t), DDS_RETCODE_OK);
+  }
+
+ private:
+  dds_entity_t topic_ = 0;
+  dds_entity_t writer_ = 0;
+};
+
+std::optional<proto::OperatorInfo> operator_of(proto::Client& c) {
+  auto st = c.request("status");
+  if (!st || (*st)["operator"].is_null()) return std::nullopt;
+  return proto::OperatorInfo{(*st)["operator"]["client_id"].get<std::uint64_t>(),
+                             (*st)["operator"]["name"].get<std::string>()};
+}
+
+// Twists at 20 Hz for `for_s` (real time: the daemon runs the real clock).
+void publish(TwistWriter& w, double v, double omega, double for_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(for_s);
+  while (std::chrono::steady_clock::now() < end) {
+    w.write(v, omega);
+    std::this_thread::sleep_for(50ms);
+  }
+}
+
+TEST(Ros2CycloneInterop, CmdVelDrivesUnderTheLeaseAndTheDeadmanStopsIt) {
+  configure_cyclone();
+  const int domain = test_domain();
+  const dds_entity_t participant = dds_create_participant(static_cast<dds_domainid_t>(domain), nullptr, nullptr);
+  ASSERT_GT(participant, 0) << dds_strretcode(participant);
+  TwistWriter cmd_vel(participant);
+
+  Config config = testing::sim_lockstep_config(5);
+  config.control.clock = ClockKind::real;  // the deadman counts real silence here
+  config.ros2.enabled = true;
+  config.ros2.domain_id = domain;
+  config.ros2.interfaces = {"127.0.0.1"};
+  config.ros2.cmd_vel = true;
+  testing::RunningDaemon d(config);
+
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (!cmd_vel.matched() && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(50ms);
+  ASSERT_TRUE(cmd_vel.matched()) << "obms's /cmd_vel reader was not discovered on domain " << domain;
+
+  auto m = d.connect(proto::Role::monitor, "watcher");
+  ASSERT_TRUE(m) << m.error().message;
+  auto& mon = **m;
+  ASSERT_TRUE(mon.subscribe(20.0));
+
+  {
+    // A person holds the lease: the ROS 2 source is refused, in any mode.
+    auto p = d.connect(proto::Role::control, "person");
+    ASSERT_TRUE(p) << p.error().message;
+    auto& person = **p;
+    ASSERT_TRUE(person.set_mode("teleop"));
+    publish(cmd_vel, 0.0, 0.0, 0.3);
+    publish(cmd_vel, 0.2, 0.0, 0.5);
+    const auto op = operator_of(mon);
+    ASSERT_TRUE(op);
+    EXPECT_EQ(op->name, "person") << "the ROS 2 source took the lease from a person";
+    auto t = mon.next_telemetry(2s);
+    ASSERT_TRUE(t);
+    EXPECT_EQ(t->wheel_cmd_rad_s[0], 0.0) << "a refused twist reached the wheels";
+    ASSERT_TRUE(person.request("release"));
+  }
+
+  // The lease is free: the first (zero) twist takes it; then it drives.
+  publish(cmd_vel, 0.0, 0.0, 0.5);
+  const auto op = operator_of(mon);
+  ASSERT_TRUE(op) << "the ROS 2 source did not take the free lease";
+  EXPECT_EQ(op->name, "ros2");
+  publish(cmd_vel, 0.2, 0.0, 1.0);
+  mon.clear_telemetry();
+  cmd_vel.write(0.2, 0.0);
+  auto moving = mon.next_telemetry(2s);
+  ASSERT_TRUE(moving);
+  ASSERT_TRUE(moving->operator_info);
+  EXPECT_EQ(moving->operator_info->name, "ros2");
+  EXPECT_EQ(moving->mode, "teleop");
+  // 0.2 m/s straight: both wheels at v / r (within the slew limit's reach).
+  const double wheel_radius = mon.welcome().wheel_radius_m;
+  EXPECT_NEAR(moving->wheel_cmd_rad_s[0], 0.2 / wheel_radius, 1e-6);
+  EXPECT_NEAR(moving->wheel_cmd_rad_s[1], 0.2 / wheel_radius, 1e-6);
+  EXPECT_FALSE(moving->deadman);
+  // 2 m/s is beyond the limit: the wheels get the limit in force, no more.
+  publish(cmd_vel, 2.0, 0.0, 1.0);
+  mon.clear_telemetry();
+  cmd_vel.write(2.0, 0.0);
+  auto limited = mon.next_telemetry(2s);
+  ASSERT_TRUE(limited);
+  ASSERT_GT(2.0 / wheel_radius, mon.welcome().max_wheel_speed_rad_s);
+  EXPECT_NEAR(limited->wheel_cmd_rad_s[0], mon.welcome().max_wheel_speed_rad_s, 1e-9);
+  EXPECT_NEAR(limited->wheel_cmd_rad_s[1], mon.welcome().max_wheel_speed_rad_s, 1e-9);
+
+  // Silence: within [safety] deadman_s (0.5 s) the wheels are zeroed.
+  std::optional<proto::Telemetry> stopped;
+  const auto until = std::chrono::steady_clock::now() + 3s;
+  while (std::chrono::steady_clock::now() < until) {
+    auto t = mon.next_telemetry(1s);
+    if (t && t->deadman) {
+      stopped = t;
+      break;
+    }
+  }
+  ASSERT_TRUE(stopped) << "the deadman did not trip after /cmd_vel fell silent";
+  EXPECT_EQ(stopped->wheel_cmd_rad_s[0], 0.0);
+  EXPECT_EQ(stopped->wheel_cmd_rad_s[1], 0.0);
   dds_delete(participant);
 }
 
