@@ -472,7 +472,8 @@ void Server::on_wake() {
       continue;
     }
     if (ros2_.id != 0 && reply.client_id == ros2_.id) {
-      // Its set_mode teleop (on_ros2_twist): nobody to answer on DDS, so the journal says how it went.
+      // Its set_mode teleop (on_ros2_twist): nobody to answer on DDS, so a refusal goes to the journal
+      // (a success is the mode event every client gets).
       if (auto line = encode_reply(reply, reply_context_)) spdlog::info("ROS 2 /cmd_vel ('{}'): {}", ros2_.name, line->dump());
       continue;
     }
