@@ -13,6 +13,12 @@ obms_library(obms_tick_telemetry
   SOURCES net/tick_telemetry.cpp
   DEPS obms_proto obms_store obms_hal obms_common)
 
+# The camera pipeline (obms/camera/camera_pipeline.hpp): capture and JPEG on
+# their own thread; libturbojpeg is linked here only.
+obms_library(obms_camera
+  SOURCES camera/camera_pipeline.cpp
+  DEPS obms_hal_camera obms_hal obms_common spdlog::spdlog PkgConfig::TURBOJPEG Threads::Threads)
+
 # The web monitor page, embedded as a raw string (re-generated when the HTML
 # changes; copied only if different, so an unchanged page recompiles nothing).
 set(monitor_page ${CMAKE_CURRENT_SOURCE_DIR}/net/web/monitor.html)
@@ -31,7 +37,7 @@ obms_library(obms_daemon
           control/request_table.cpp control/supervisor.cpp control/supervisor_commands.cpp control/mode_machine.cpp
           control/operator_gate.cpp control/odometry.cpp control/transit_delay.cpp control/limits.cpp control/power_monitor.cpp control/worker.cpp control/recording.cpp
           modes/teleop_mode.cpp modes/autonomous_mode.cpp modes/replay_mode.cpp modes/registry.cpp modes/perturbation.cpp
-  DEPS obms_foxglove obms_tick_telemetry obms_proto obms_store_retrain obms_store obms_hal obms_hal_sim obms_hal_config obms_hal_boards obms_learn obms_common obms_version obms_asio spdlog::spdlog
+  DEPS obms_camera obms_foxglove obms_tick_telemetry obms_proto obms_store_retrain obms_store obms_hal obms_hal_sim obms_hal_config obms_hal_boards obms_learn obms_common obms_version obms_asio spdlog::spdlog
        tomlplusplus::tomlplusplus PkgConfig::SYSTEMD PkgConfig::MOSQUITTO Threads::Threads)
 
 obms_executable(obms SOURCES main.cpp DEPS obms_daemon obms_store CLI11::CLI11)

@@ -52,6 +52,12 @@ void Blackboard::latest(Snapshot& out) const noexcept {
   out = snapshot_;
 }
 
+std::optional<std::pair<common::Duration, hal::Pose2D>> Blackboard::latest_truth() const {
+  std::lock_guard lock(mutex_);
+  if (!snapshot_.frame.truth) return std::nullopt;
+  return std::make_pair(snapshot_.t, *snapshot_.frame.truth);
+}
+
 void Blackboard::push_reply(LoopReply reply) {
   {
     std::lock_guard lock(mutex_);

@@ -17,6 +17,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <utility>
 #include <variant>
 
 #include "hal/robot.hpp"
@@ -168,6 +169,10 @@ class Blackboard {
   void publish(const Snapshot& s) noexcept;
   /// Copies the latest snapshot out.
   void latest(Snapshot& out) const noexcept;
+  /// The latest tick's control-clock time and ground-truth pose (none
+  /// before the first simulated frame): the simulated camera's pose,
+  /// copied under the lock without the rest of the snapshot.
+  [[nodiscard]] std::optional<std::pair<common::Duration, hal::Pose2D>> latest_truth() const;
   /// Queues a reply for a client and wakes io.
   void push_reply(LoopReply reply);
   /// Takes every queued reply (io thread).

@@ -160,7 +160,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   const TomlTable top(root, origin, "");
   COMMON_TRY(top.only(
       {"server", "foxglove", "mqtt", "auth", "control", "safety", "learning", "teaching", "odometry", "model", "hal", "store", "log",
-       "power"}));
+       "power", "camera"}));
   {
     OBMS_SECTION(t, top, "server");
     COMMON_TRY(t.only({"listen", "max_line_bytes", "send_queue_telemetry", "send_queue_hard_max", "handshake_timeout_s",
@@ -427,6 +427,17 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.get("max_abs_current_a", c.power.max_abs_current_a));
   }
   {
+    OBMS_SECTION(t, top, "camera");
+    COMMON_TRY(t.only({"enabled", "backend", "device", "width", "height", "rate_hz", "jpeg_quality"}));
+    COMMON_TRY(t.get("enabled", c.camera.enabled));
+    COMMON_TRY(t.get("backend", c.camera.backend));
+    COMMON_TRY(t.get("device", c.camera.device));
+    COMMON_TRY(t.get("width", c.camera.width, 16, 4096));
+    COMMON_TRY(t.get("height", c.camera.height, 16, 4096));
+    COMMON_TRY(t.get("rate_hz", c.camera.rate_hz));
+    COMMON_TRY(t.get("jpeg_quality", c.camera.jpeg_quality, 1, 100));
+  }
+  {
     OBMS_SECTION(t, top, "store");
     COMMON_TRY(t.only({"db", "auto_session", "max_page_count", "retry_attempts", "retry_initial_backoff_ms",
                        "retry_max_backoff_ms"}));
@@ -569,6 +580,10 @@ common::Result<void> validate(const Config& c) {
     if (!(p.max_abs_current_a > 0.0 && std::isfinite(p.max_abs_current_a)))
       return bad(s, "power.max_abs_current_a", "must be > 0");
   }
+  if (c.camera.backend != "sim" && c.camera.backend != "v4l2" && c.camera.backend != "none")
+    return bad(s, "camera.backend", "must be sim, v4l2 or none, not '" + c.camera.backend + "'");
+  if (!(std::isfinite(c.camera.rate_hz) && c.camera.rate_hz > 0.0 && c.camera.rate_hz <= 60.0))
+    return bad(s, "camera.rate_hz", "must be in (0, 60]");
   if (!(std::isfinite(c.foxglove.rate_hz) && c.foxglove.rate_hz >= 0.0 && c.foxglove.rate_hz <= 1000.0))
     return bad(s, "foxglove.rate_hz", "must be in [0, 1000] (0 = every tick)");
   if (c.foxglove.queue_messages < 1 || c.foxglove.queue_messages > 65536)

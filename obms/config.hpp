@@ -72,6 +72,19 @@ struct FoxgloveConfig {
   double idle_timeout_s = 30.0;                 ///< [s] a client that answers no ping for this long is closed
 };
 
+/// [camera]: the image module (issue 30; obms/camera/camera_pipeline.hpp).
+/// Frames are captured and JPEG-encoded on a thread of their own, only while
+/// a viewer (a Foxglove or web client on /obms/camera) subscribes.
+struct CameraConfig {
+  bool enabled = false;               ///< capture at all (also `obms --camera BACKEND`)
+  std::string backend = "sim";        ///< "sim" (the simulator's world), "v4l2" (a device), "none"
+  std::string device = "/dev/video0"; ///< v4l2: the device
+  std::uint32_t width = 320;          ///< [px]
+  std::uint32_t height = 240;         ///< [px]
+  double rate_hz = 10.0;              ///< frames per second while someone watches, in (0, 60]
+  int jpeg_quality = 80;              ///< libjpeg quality, 1..100
+};
+
 /// [mqtt]: publishing to a fleet broker (proto/MQTT.md). Never on the control
 /// thread's path; control never goes through the broker.
 struct MqttConfig {
@@ -219,6 +232,7 @@ struct Config {
   HalConfig hal;
   StoreConfig store;
   PowerConfig power;  ///< [power] (obms/control/power_config.hpp)
+  CameraConfig camera;  ///< [camera]
   std::string log_level = "info";  ///< [log] level
   std::string source = "(defaults)";  ///< where it came from, for messages
 };

@@ -6,8 +6,11 @@
 
 #include <spdlog/spdlog.h>
 
+#include <atomic>
 #include <csignal>
 
+#include "hal/camera/sim_camera.hpp"
+#include "obms/camera/camera_pipeline.hpp"
 #include "obms/modes/replay_mode.hpp"
 #include "store/robot_json.hpp"
 
@@ -89,9 +92,15 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
       if (w) facts.world = std::move(*w);
       else spdlog::warn("foxglove bridge: no walls in the scene: {}", w.error().message);
     }
+    start_camera(facts);
     // On the watchers' own io_context and thread: no watcher can take the
     // TCP clients' time (issue 27).
     bridge_ = std::make_unique<FoxgloveBridge>(watchers_io_, config_.foxglove, std::move(facts), config_.control.rate_hz);
+    if (camera_) bridge_->on_camera_demand([c = camera_.get()](std::size_t viewers) { c->set_viewers(viewers); });
+  }
+  if (!bridge_ && config_.camera.enabled) {
+    spdlog::warn("camera: [camera] is enabled but nobody could watch it ([foxglove] is off, and the web monitor is "
+                 "served by the bridge): the camera is not started");
   }
   if (config_.mqtt.enabled) {
     proto::Json facts{{"hal", backend_.name}, {"world", backend_.world ? proto::Json(*backend_.world) : proto::Json()}};
@@ -136,7 +145,53 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
 
 Daemon::~Daemon() {
   loop_->stop();
+  if (camera_) camera_->stop();  // no frame is posted to the watchers after this
   stop_watchers();
+  camera_.reset();
+}
+
+void Daemon::start_camera(foxglove::BridgeFacts& facts) {
+  const CameraConfig& cc = config_.camera;
+  if (!cc.enabled || cc.backend == "none") return;
+  std::unique_ptr<hal::Camera> camera;
+  if (cc.backend == "sim") {
+    if (backend_.sim == nullptr || !facts.world) {
+      spdlog::warn("camera: backend sim needs the simulator and its world ([hal] backend = \"sim\", hal.world); "
+                   "running without a camera");
+      return;
+    }
+    sim::CameraOptions options;
+    options.width = cc.width;
+    options.height = cc.height;
+    // The pose comes from the latest published tick, copied under the
+    // blackboard's lock: the control thread never waits for the camera.
+    camera = std::make_unique<hal::SimCamera>(*facts.world, options, [board = &board_] { return board->latest_truth(); });
+  } else {
+    spdlog::warn("camera: backend {} ({}) is not available in this build; running without a camera", cc.backend,
+                 cc.device);
+    return;
+  }
+  // Frames go to the watchers' thread; at most two wait there, the others
+  // are dropped: a slow bridge never makes the camera thread wait.
+  auto pending = std::make_shared<std::atomic<int>>(0);
+  camera_ = std::make_unique<CameraPipeline>(
+      std::move(camera), cc.rate_hz, cc.jpeg_quality, [this, pending](std::shared_ptr<const JpegFrame> frame) {
+        if (pending->load() >= 2) return;
+        pending->fetch_add(1);
+        boost::asio::post(watchers_io_, [this, pending, frame = std::move(frame)] {
+          pending->fetch_sub(1);
+          if (bridge_) bridge_->on_camera_frame(common::to_seconds(frame->capture_t), frame->jpeg);
+        });
+      });
+  if (auto r = camera_->start(); !r) {
+    spdlog::warn("camera: {}; running without a camera", r.error().message);
+    camera_.reset();
+    return;
+  }
+  const hal::CameraIntrinsics k = camera_->intrinsics();
+  facts.camera = foxglove::CameraFacts{cc.width, cc.height, k.fx_px, k.fy_px, k.cx_px, k.cy_px};
+  spdlog::info("camera: {} at {} Hz, JPEG quality {}, captured only while someone watches /obms/camera",
+               camera_->name(), cc.rate_hz, cc.jpeg_quality);
 }
 
 void Daemon::stop_watchers() {

@@ -31,6 +31,8 @@
 
 namespace obms {
 
+class CameraPipeline;
+
 /// What the control port's exposure and the tokens allow (issue 27): the
 /// control port reachable beyond loopback without a control token would let
 /// anyone who reaches it drive the robot, whatever else is set.
@@ -79,6 +81,9 @@ class Daemon {
  private:
   void shutdown_now(const std::string& reason);
   void stop_watchers();  ///< ends and joins the watchers' thread (idempotent)
+  /// [camera]: builds and starts the pipeline, and adds it to the bridge's
+  /// facts; any problem is a warning and no camera.
+  void start_camera(foxglove::BridgeFacts& facts);
 
   Config config_;
   Backend backend_;
@@ -97,6 +102,9 @@ class Daemon {
   std::unique_ptr<FoxgloveBridge> bridge_;
   std::unique_ptr<MqttPublisher> mqtt_;
   std::unique_ptr<WatcherFeed> feed_;
+  /// [camera]: its capture thread feeds the bridge (obms/camera/camera_pipeline.hpp;
+  /// forward-declared so this header does not pull the camera in).
+  std::unique_ptr<CameraPipeline> camera_;
   SystemdNotifier notifier_;
   std::unique_ptr<ControlLoop> loop_;
   boost::asio::signal_set signals_;

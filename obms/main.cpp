@@ -58,6 +58,9 @@ int run(int argc, char** argv) {
   app.add_option("--foxglove", foxglove,
                  "serve the Foxglove WebSocket bridge on HOST:PORT (monitor-only; [foxglove] listen, default "
                  "127.0.0.1:8765; beyond loopback it shows telemetry to anyone who can connect)");
+  std::string camera;
+  app.add_option("--camera", camera, "capture from this camera backend ([camera] backend: sim, v4l2, none) and enable it")
+      ->check(CLI::IsMember({"sim", "v4l2", "none"}));
   app.add_option("--listen", listen, "HOST:PORT to serve on (default 127.0.0.1:7411)");
   app.add_option("--db", db, "SQLite file recording every tick (none: no recording)");
   app.add_option("--clock", clock, "control clock: real or lockstep (sim only)")->check(CLI::IsMember({"real", "lockstep"}));
@@ -107,6 +110,10 @@ int run(int argc, char** argv) {
       spdlog::error("--foxglove: {}", r.error().message);
       return 2;
     }
+  }
+  if (!camera.empty()) {
+    config.camera.backend = camera;
+    config.camera.enabled = camera != "none";
   }
   if (!db.empty()) config.store.db = db;
   if (!model_dir.empty()) config.model.dir = model_dir;

@@ -102,6 +102,11 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
     const auto slot = static_cast<std::size_t>(channel);
     return slot < kChannelSlots && !by_channel_[slot].empty();
   }
+  /// Subscriptions of this client on `channel`.
+  [[nodiscard]] std::size_t subscriptions_on(Channel channel) const noexcept {
+    const auto slot = static_cast<std::size_t>(channel);
+    return slot < kChannelSlots ? by_channel_[slot].size() : 0;
+  }
 
   /// A new tick: this client's per-tick allowance starts afresh.
   void begin_tick() noexcept {
@@ -112,12 +117,15 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
   /// A message of `channel`: one binary frame per subscription on it (the
   /// payload is shared, each frame has its own 13-byte header), within this
   /// client's per-tick allowance of messages and bytes.
-  void send_data(Channel channel, const std::shared_ptr<const std::string>& payload, std::uint64_t t_ns) {
+  /// `per_tick` false: outside the per-tick allowance (camera frames, which
+  /// come at their own rate, not with ticks).
+  void send_data(Channel channel, const std::shared_ptr<const std::string>& payload, std::uint64_t t_ns,
+                 bool per_tick = true) {
     const auto slot = static_cast<std::size_t>(channel);
     if (slot >= kChannelSlots) return;
     for (const std::uint32_t sub : by_channel_[slot]) {
-      if (tick_messages_ >= bridge_.config_.tick_messages_per_client ||
-          tick_bytes_ + payload->size() > bridge_.config_.tick_bytes_per_client) {
+      if (per_tick && (tick_messages_ >= bridge_.config_.tick_messages_per_client ||
+                       tick_bytes_ + payload->size() > bridge_.config_.tick_bytes_per_client)) {
         ++dropped_;
         ++limited_;
         if (!limit_told_) {
@@ -130,8 +138,10 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
         }
         continue;
       }
-      ++tick_messages_;
-      tick_bytes_ += payload->size();
+      if (per_tick) {
+        ++tick_messages_;
+        tick_bytes_ += payload->size();
+      }
       Out out;
       out.data = payload;
       out.binary = true;
@@ -331,6 +341,7 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
       if (slot < kChannelSlots) std::erase(by_channel_[slot], sub);
       subscriptions_.erase(it);
     }
+    if (!op.subscribe.empty() || !op.unsubscribe.empty()) bridge_.update_camera_demand();
     // One op of many bad entries gets a few statuses, not thousands.
     for (std::size_t i = 0; i < statuses.size() && i < kStatusesPerOp; ++i) send_text(foxglove::status_text(statuses[i]));
     if (statuses.size() > kStatusesPerOp) {
@@ -560,6 +571,7 @@ void FoxgloveBridge::remove(std::uint64_t id) {
   if (it == clients_.end()) return;
   auto keep = it->second;
   clients_.erase(it);
+  update_camera_demand();
   asio::post(io_, [keep] {});
   if (stopped_ && clients_.empty() && stopped_done_) {
     if (stop_timer_) stop_timer_->cancel();
@@ -619,7 +631,8 @@ void FoxgloveBridge::on_tick(const proto::Telemetry& t) {
   const double tick_period = tick_rate_hz_ > 0.0 ? 1.0 / tick_rate_hz_ : 0.0;
   std::vector<std::pair<Channel, std::shared_ptr<const std::string>>> messages;
   for (const auto& spec : channels_) {
-    if (spec.id == Channel::log) continue;
+    // Events and camera frames are published as they come, not per tick.
+    if (spec.id == Channel::log || spec.id == Channel::camera || spec.id == Channel::camera_calibration) continue;
     bool wanted = false;
     for (auto& [id, c] : clients_) wanted = wanted || (c->ready() && c->subscribes(spec.id));
     if (!wanted) continue;
@@ -667,6 +680,33 @@ void FoxgloveBridge::on_tick(const proto::Telemetry& t) {
                    config_.tick_budget_ms, order.size() - served, order.size(), budget_exhausted_);
       budget_exhausted_ = 0;
       last_budget_log_ = now;
+    }
+  }
+}
+
+void FoxgloveBridge::update_camera_demand() {
+  std::size_t n = 0;
+  for (const auto& [id, c] : clients_) n += c->subscriptions_on(Channel::camera);
+  if (n == camera_viewers_) return;
+  camera_viewers_ = n;
+  if (camera_demand_) camera_demand_(n);
+}
+
+void FoxgloveBridge::on_camera_frame(double t_s, const std::string& jpeg) {
+  if (!facts_.camera) return;
+  const std::uint64_t t_ns = foxglove::to_ns(t_s);
+  std::shared_ptr<const std::string> image, calibration;
+  for (auto& [id, c] : clients_) {
+    if (!c->ready()) continue;
+    if (c->subscribes(Channel::camera)) {
+      if (!image) image = std::make_shared<const std::string>(foxglove::camera_message(t_s, jpeg).dump());
+      c->send_data(Channel::camera, image, t_ns, false);
+    }
+    if (c->subscribes(Channel::camera_calibration)) {
+      if (!calibration) {
+        calibration = std::make_shared<const std::string>(foxglove::calibration_message(t_s, *facts_.camera).dump());
+      }
+      c->send_data(Channel::camera_calibration, calibration, t_ns, false);
     }
   }
 }

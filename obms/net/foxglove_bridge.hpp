@@ -63,6 +63,15 @@ class FoxgloveBridge {
   /// One protocol event, published on /obms/log (the bridge's thread).
   void on_event(const proto::Json& event);
 
+  /// One camera frame (JPEG, taken at control-clock `t_s`), published on
+  /// /obms/camera with its calibration on /obms/camera_calibration (the
+  /// bridge's thread). Not counted in the per-tick allowance; bounded by
+  /// each client's queue like all data.
+  void on_camera_frame(double t_s, const std::string& jpeg);
+  /// Told how many subscriptions watch /obms/camera whenever that changes
+  /// (the bridge's thread): the camera renders only while someone watches.
+  void on_camera_demand(std::function<void(std::size_t)> demand) { camera_demand_ = std::move(demand); }
+
   /// Clients with a finished WebSocket handshake.
   [[nodiscard]] std::size_t client_count() const noexcept;
 
@@ -77,6 +86,7 @@ class FoxgloveBridge {
   void publish(foxglove::Channel channel, const proto::Json& message, double t_s);
   [[nodiscard]] std::string server_info_text() const;
   [[nodiscard]] std::string advertise_text() const;
+  void update_camera_demand();  ///< after a (un)subscription or a client's going
 
   boost::asio::io_context& io_;
   const FoxgloveConfig& config_;
@@ -102,6 +112,8 @@ class FoxgloveBridge {
   bool stopped_ = false;
   std::function<void()> stopped_done_;
   std::unique_ptr<boost::asio::steady_timer> stop_timer_;
+  std::function<void(std::size_t)> camera_demand_;
+  std::size_t camera_viewers_ = 0;  ///< what camera_demand_ was last told
 };
 
 }  // namespace obms

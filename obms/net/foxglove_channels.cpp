@@ -111,6 +111,32 @@ Json learner_schema() {
                  {"wheel_meas_rad_s", out}},
                 "obms.Learner");
 }
+Json compressed_image_schema() {
+  Json data = string();
+  data["contentEncoding"] = "base64";
+  Json format = string();
+  format["description"] = "jpeg";
+  return object({{"timestamp", time_schema()}, {"frame_id", string()}, {"data", data}, {"format", format}},
+                "foxglove.CompressedImage");
+}
+Json camera_calibration_schema() {
+  const auto fixed = [](std::size_t n) {
+    Json a = array_of(number());
+    a["minItems"] = n;
+    a["maxItems"] = n;
+    return a;
+  };
+  return object({{"timestamp", time_schema()},
+                 {"frame_id", string()},
+                 {"width", integer()},
+                 {"height", integer()},
+                 {"distortion_model", string()},
+                 {"D", array_of(number())},
+                 {"K", fixed(9)},
+                 {"R", fixed(9)},
+                 {"P", fixed(12)}},
+                "foxglove.CameraCalibration");
+}
 Json battery_schema() {
   // sensor_msgs/BatteryState's names where they fit (voltage, current,
   // percentage 0..1, temperature), plus the [power] level and the estimate.
@@ -257,6 +283,11 @@ std::vector<ChannelSpec> channels(const BridgeFacts& facts) {
   out.push_back({Channel::log, "/obms/log", "foxglove.Log", log_schema().dump()});
   out.push_back({Channel::learner, "/obms/learner", "obms.Learner", learner_schema().dump()});
   out.push_back({Channel::battery, "/obms/battery", "obms.BatteryState", battery_schema().dump()});
+  if (facts.camera) {
+    out.push_back({Channel::camera, "/obms/camera", "foxglove.CompressedImage", compressed_image_schema().dump()});
+    out.push_back({Channel::camera_calibration, "/obms/camera_calibration", "foxglove.CameraCalibration",
+                   camera_calibration_schema().dump()});
+  }
   return out;
 }
 
@@ -319,9 +350,53 @@ Json tick_message(Channel channel, const proto::Telemetry& t, const BridgeFacts&
                   {"reason", b.reason ? Json(*b.reason) : Json(nullptr)}};
     }
     case Channel::log:
-      return Json();
+    case Channel::camera:
+    case Channel::camera_calibration:
+      return Json();  // not per tick: per event, per camera frame
   }
   return Json();
+}
+
+std::string base64(const std::string& bytes) {
+  static constexpr char kAlphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((bytes.size() + 2) / 3 * 4);
+  std::size_t i = 0;
+  for (; i + 2 < bytes.size(); i += 3) {
+    const auto n = (static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[i])) << 16) |
+                   (static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[i + 1])) << 8) |
+                   static_cast<unsigned char>(bytes[i + 2]);
+    out += kAlphabet[(n >> 18) & 63];
+    out += kAlphabet[(n >> 12) & 63];
+    out += kAlphabet[(n >> 6) & 63];
+    out += kAlphabet[n & 63];
+  }
+  if (i < bytes.size()) {
+    const bool two = i + 1 < bytes.size();
+    const auto n = (static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[i])) << 16) |
+                   (two ? static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[i + 1])) << 8 : 0u);
+    out += kAlphabet[(n >> 18) & 63];
+    out += kAlphabet[(n >> 12) & 63];
+    out += two ? kAlphabet[(n >> 6) & 63] : '=';
+    out += '=';
+  }
+  return out;
+}
+
+Json camera_message(double t_s, const std::string& jpeg) {
+  return Json{{"timestamp", time_json(t_s)}, {"frame_id", kCameraFrameId}, {"data", base64(jpeg)}, {"format", "jpeg"}};
+}
+
+Json calibration_message(double t_s, const CameraFacts& c) {
+  return Json{{"timestamp", time_json(t_s)},
+              {"frame_id", kCameraFrameId},
+              {"width", c.width},
+              {"height", c.height},
+              {"distortion_model", "plumb_bob"},
+              {"D", Json::array({0.0, 0.0, 0.0, 0.0, 0.0})},
+              {"K", Json::array({c.fx_px, 0.0, c.cx_px, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 1.0})},
+              {"R", Json::array({1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0})},
+              {"P", Json::array({c.fx_px, 0.0, c.cx_px, 0.0, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 0.0, 1.0, 0.0})}};
 }
 
 Json log_message(const Json& event, double t_s) {

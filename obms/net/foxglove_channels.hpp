@@ -28,6 +28,18 @@ enum class Channel : std::uint32_t {
   log = 7,        ///< /obms/log: foxglove.Log, one per event
   learner = 8,    ///< /obms/learner: units, outputs, learning flag
   battery = 9,    ///< /obms/battery: obms.BatteryState (the telemetry battery object, ROS-like names)
+  camera = 10,    ///< /obms/camera: foxglove.CompressedImage (JPEG), not per tick: one per captured frame
+  camera_calibration = 11,  ///< /obms/camera_calibration: foxglove.CameraCalibration, with each frame
+};
+
+/// The camera frame of the images: an optical frame (x right, y down, z forward).
+inline constexpr const char* kCameraFrameId = "camera";
+
+/// What a camera's messages need ([camera] enabled and the camera opened).
+struct CameraFacts {
+  std::uint32_t width = 0;   ///< [px]
+  std::uint32_t height = 0;  ///< [px]
+  double fx_px = 0.0, fy_px = 0.0, cx_px = 0.0, cy_px = 0.0;  ///< the pinhole (hal::CameraIntrinsics)
 };
 
 /// One advertised channel.
@@ -42,6 +54,7 @@ struct ChannelSpec {
 struct BridgeFacts {
   hal::RobotDescription robot;
   std::optional<sim::World> world;  ///< the simulated world, if any
+  std::optional<CameraFacts> camera;  ///< the camera, if one is running
 };
 
 /// The channels for these facts (truth only with a simulated world).
@@ -58,6 +71,13 @@ struct BridgeFacts {
 /// also carries the world entity (sent once a second and on subscription).
 [[nodiscard]] proto::Json tick_message(Channel channel, const proto::Telemetry& t, const BridgeFacts& facts,
                                        bool with_world);
+
+/// foxglove.CompressedImage of one JPEG frame taken at `t_s`.
+[[nodiscard]] proto::Json camera_message(double t_s, const std::string& jpeg);
+/// foxglove.CameraCalibration of `camera` at `t_s` (no distortion).
+[[nodiscard]] proto::Json calibration_message(double t_s, const CameraFacts& camera);
+/// Standard base64 (RFC 4648, with padding): JSON's bytes fields.
+[[nodiscard]] std::string base64(const std::string& bytes);
 
 /// foxglove.Log for one protocol event (a `{"type":"event",...}` object).
 [[nodiscard]] proto::Json log_message(const proto::Json& event, double t_s);

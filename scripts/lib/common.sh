@@ -10,6 +10,7 @@ OBMS_PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-14 libclang-rt-14-dev python3-matplotlib
   chromium mosquitto mosquitto-clients libmosquitto-dev openssl
+  libturbojpeg0-dev
 )
 
 obms_root() { cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd; }

@@ -7,6 +7,9 @@
 //   - every subscribed channel's messages validate against its schema, and
 //     the values equal TCP telemetry of the same tick;
 //   - events reach /obms/log;
+//   - the simulated camera's frames on /obms/camera are JPEG images (SOI,
+//     a baseline SOF0 of 320x240, EOI) stamped with a tick's time, and
+//     /obms/camera_calibration has the renderer's pinhole;
 //   - bad input (malformed JSON, unknown op, binary frames, unknown channel,
 //     an oversize frame, no subprotocol) gets a status or a close, and a
 //     client that stops reading disturbs no other client.
@@ -43,6 +46,7 @@ async function startObms() {
   const proc = await interop.startObms(obmsBin, [
     "--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"),
     "--listen", "127.0.0.1:0", "--foxglove", "127.0.0.1:0", "--clock", "real", "--log-level", "info",
+    "--camera", "sim",
   ], { foxglove: true });
   return { proc, tcp: proc.tcp, fox: proc.fox, log: proc.log };
 }
@@ -111,6 +115,7 @@ async function main() {
       "/obms/telemetry": "obms.Telemetry", "/obms/sonar": "obms.SonarRanges", "/obms/pose": "foxglove.PoseInFrame",
       "/obms/truth": "foxglove.PoseInFrame", "/tf": "foxglove.FrameTransform", "/obms/scene": "foxglove.SceneUpdate",
       "/obms/log": "foxglove.Log", "/obms/learner": "obms.Learner", "/obms/battery": "obms.BatteryState",
+      "/obms/camera": "foxglove.CompressedImage", "/obms/camera_calibration": "foxglove.CameraCalibration",
     };
     for (const [topic, schemaName] of Object.entries(want)) {
       const c = byTopic.get(topic);
@@ -144,7 +149,9 @@ async function main() {
     };
     for (const c of fox.channels) {
       const msgs = got(c.topic);
-      if (c.topic !== "/obms/log") check(msgs.length >= 20, `${c.topic}: ${msgs.length} messages in 3 s (>= 20)`);
+      // The camera runs at [camera] rate_hz (10 Hz), not at the control rate.
+      const least = c.topic.startsWith("/obms/camera") ? 10 : 20;
+      if (c.topic !== "/obms/log") check(msgs.length >= least, `${c.topic}: ${msgs.length} messages in 3 s (>= ${least})`);
       const v = validators.get(c.id);
       const bad = msgs.filter((m) => v && !v(m.json));
       check(msgs.length > 0 && bad.length === 0,
@@ -220,6 +227,31 @@ async function main() {
     }
     check(batteryCompared >= 20 && batteryBad === 0,
           `/obms/battery equals TCP battery: level, voltage, current, charge (${batteryCompared} ticks, ${batteryBad} differ)`);
+    // ---- the camera: JPEG frames, decoded far enough to know their size ----
+    const frames = got("/obms/camera");
+    let jpegBad = 0, stampBad = 0;
+    const sizes = new Set();
+    for (const m of frames) {
+      const b = Buffer.from(m.json.data, "base64");
+      // SOI first, EOI last; the baseline frame header (SOF0, FFC0) says
+      // height then width, big-endian, after its length and precision.
+      const sof = b.indexOf(Buffer.from([0xff, 0xc0]));
+      const ok = m.json.format === "jpeg" && m.json.frame_id === "camera" && b.length > 1000 &&
+                 b[0] === 0xff && b[1] === 0xd8 && b[b.length - 2] === 0xff && b[b.length - 1] === 0xd9 && sof > 0;
+      if (!ok) { jpegBad += 1; continue; }
+      sizes.add(`${b.readUInt16BE(sof + 7)}x${b.readUInt16BE(sof + 5)}`);
+      if (!tcpByT.has(stampNs(m.json.timestamp)) || m.timestamp !== stampNs(m.json.timestamp)) stampBad += 1;
+    }
+    check(frames.length > 0 && jpegBad === 0, `/obms/camera: every frame is a JPEG (SOI, SOF0, EOI) (${frames.length} frames, ${jpegBad} not)`);
+    check(sizes.size === 1 && sizes.has("320x240"), `/obms/camera: the JPEG's SOF0 says 320x240 (${[...sizes].join(", ")})`);
+    check(stampBad === 0, `/obms/camera: each frame is stamped with the control-clock time of a tick (${stampBad} are not)`);
+    const cal = got("/obms/camera_calibration");
+    const fx = 160 / Math.tan((30 * Math.PI) / 180);  // sim::CameraOptions: 60 deg horizontal field of view
+    check(cal.length > 0 && cal.every((m) => m.json.width === 320 && m.json.height === 240 && m.json.frame_id === "camera" &&
+                                      close(m.json.K[0], fx, 1e-6) && close(m.json.K[4], fx, 1e-6) && m.json.K[2] === 160 &&
+                                      m.json.K[5] === 120 && m.json.P[0] === m.json.K[0] && m.json.K[8] === 1),
+          `/obms/camera_calibration: 320x240, fx = fy = ${fx.toFixed(3)} px, principal point at the centre`);
+
     const logs = got("/obms/log");
     check(logs.some((m) => m.json.name === "obms.lease" && m.json.level === 2 && JSON.parse(m.json.message).event === "lease"),
           `/obms/log carries the lease events (${logs.length} log messages)`);
@@ -231,6 +263,12 @@ async function main() {
     const before = got("/obms/telemetry").length;
     await sleep(600);
     check(got("/obms/telemetry").length === before, "unsubscribe stops that channel's messages");
+    const [camSub] = [...subs].find(([, c]) => c.topic === "/obms/camera");
+    fox.client.unsubscribe(camSub);
+    await sleep(300);
+    const camBefore = got("/obms/camera").length;
+    await sleep(600);
+    check(got("/obms/camera").length === camBefore, "unsubscribing /obms/camera stops its frames");
 
     // ---- bad input: a status each, the connection survives ----
     const bad = foxClient(obms.fox);
