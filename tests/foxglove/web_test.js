@@ -22,7 +22,8 @@ const chromium = ["chromium", "chromium-browser"].find((c) => {
 // obms on the corridor with the Foxglove bridge, on the given clock.
 async function startObms(clock = "real", extra = []) {
   const proc = await interop.startObms(obmsBin, [...extra, "--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"),
-                                                 "--listen", "127.0.0.1:0", "--foxglove", "127.0.0.1:0", "--clock", clock],
+                                                 "--listen", "127.0.0.1:0", "--foxglove", "127.0.0.1:0", "--clock", clock,
+                                                 "--camera", "sim"],
                                        { foxglove: true });
   return { proc, tcp: proc.tcp, fox: proc.fox };
 }
@@ -195,7 +196,7 @@ async function main() {
     const url = `http://127.0.0.1:${obms.fox}/`;
     // Read live (liveDom), until the page shows a tick; what it showed last
     // is printed if it never does.
-    const dom = await liveDom(url, (d) => /data-tick="(\d+)"/.test(d) && text(d, "link") === "live");
+    const dom = await liveDom(url, (d) => /data-tick="(\d+)"/.test(d) && text(d, "link") === "live" && /data-decoded="/.test(d));
     const tickShown = /data-tick="(\d+)"/.exec(dom);
     check(tickShown !== null, `the page shows live telemetry (tick ${tickShown && tickShown[1]}; the page said: ${JSON.stringify(text(dom, "link"))})`);
     // The bridge runs on its own thread: the page may show a tick a moment
@@ -221,6 +222,13 @@ async function main() {
             `battery shown "${text(dom, "battery")}" = telemetry ${b && JSON.stringify([b.charge, b.voltage_v, b.level])}`);
     }
     check(text(dom, "link") === "live", "the page says it is live");
+    // The camera next to the map: the image element holds a JPEG frame of
+    // /obms/camera (base64 of FF D8 FF begins "/9j/") that Chromium decoded.
+    const img = /<img[^>]*id="camera"[^>]*>/.exec(dom);
+    const attr = (name) => (img && new RegExp(`${name}="([^"]*)"`).exec(img[0]) || [])[1];
+    check(img && (attr("src") || "").startsWith("data:image/jpeg;base64,/9j/") && Number(attr("data-frames")) >= 1,
+          `the page's camera image holds a JPEG frame (${attr("data-frames")} frames shown)`);
+    check(attr("data-decoded") === "320x240", `and Chromium decoded it as 320x240 (${attr("data-decoded")})`);
 
     const desktop = path.join(dir, "desktop.png"), phone = path.join(dir, "phone.png");
     await run(chromium, [...chromeArgs(), "--window-size=1200,800", `--screenshot=${desktop}`, url]);
