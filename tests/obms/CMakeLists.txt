@@ -13,3 +13,5 @@ obms_test(test_obms_link SOURCES net/test_link.cpp control/test_link_rules.cpp D
 add_subdirectory(net)
 add_subdirectory(control)
 add_subdirectory(modes)
+# The camera pipeline and [camera] (issue 30).
+obms_test(test_obms_camera SOURCES camera/test_camera_pipeline.cpp DEPS obms_camera obms_daemon PkgConfig::TURBOJPEG THREADED)
