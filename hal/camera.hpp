@@ -9,8 +9,9 @@
 // clock's time of their capture, so a consumer can match them to telemetry.
 //
 // Backends: hal/camera/sim_camera (rendered from the simulator's world at
-// the pose the control thread last published). A V4L2 backend is not
-// written yet (issue 30).
+// the pose the control thread last published). obms runs a camera through
+// obms/camera/camera_pipeline.hpp. A V4L2 backend is not written yet
+// (issue 30): [camera] backend = "v4l2" is a warning and no camera.
 
 #include <cstdint>
 #include <string>
