@@ -10,8 +10,9 @@
 //
 // Backends: hal/camera/sim_camera (rendered from the simulator's world at
 // the pose the control thread last published). obms runs a camera through
-// obms/camera/camera_pipeline.hpp. A V4L2 backend is not written yet
-// (issue 30): [camera] backend = "v4l2" is a warning and no camera.
+// obms/camera/camera_pipeline.hpp. hal/camera/v4l2_camera: a V4L2 device
+// (MJPEG or YUYV, mmap streaming) behind a system-call seam; tested with a
+// fake device only (no /dev/video on the build machine).
 
 #include <cstdint>
 #include <string>

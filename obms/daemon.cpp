@@ -7,9 +7,11 @@
 #include <spdlog/spdlog.h>
 
 #include <atomic>
+#include <cmath>
 #include <csignal>
 
 #include "hal/camera/sim_camera.hpp"
+#include "hal/camera/v4l2_camera.hpp"
 #include "obms/camera/camera_pipeline.hpp"
 #include "obms/modes/replay_mode.hpp"
 #include "store/robot_json.hpp"
@@ -167,9 +169,9 @@ void Daemon::start_camera(foxglove::BridgeFacts& facts) {
     // blackboard's lock: the control thread never waits for the camera.
     camera = std::make_unique<hal::SimCamera>(*facts.world, options, [board = &board_] { return board->latest_truth(); });
   } else {
-    spdlog::warn("camera: backend {} ({}) is not available in this build; running without a camera", cc.backend,
-                 cc.device);
-    return;
+    // Frames are stamped with the control clock when they are dequeued.
+    camera = std::make_unique<hal::V4l2Camera>(hal::V4l2Options{cc.device, cc.width, cc.height, cc.rate_hz},
+                                               [clock = clock_.get()] { return clock->now(); });
   }
   // Frames go to the watchers' thread; at most two wait there, the others
   // are dropped: a slow bridge never makes the camera thread wait.
@@ -189,7 +191,10 @@ void Daemon::start_camera(foxglove::BridgeFacts& facts) {
     return;
   }
   const hal::CameraIntrinsics k = camera_->intrinsics();
-  facts.camera = foxglove::CameraFacts{cc.width, cc.height, k.fx_px, k.fy_px, k.cx_px, k.cy_px};
+  // The size the camera gives (a V4L2 device may choose another than asked).
+  facts.camera = foxglove::CameraFacts{static_cast<std::uint32_t>(std::lround(2.0 * k.cx_px)),
+                                       static_cast<std::uint32_t>(std::lround(2.0 * k.cy_px)), k.fx_px, k.fy_px,
+                                       k.cx_px, k.cy_px};
   spdlog::info("camera: {} at {} Hz, JPEG quality {}, captured only while someone watches /obms/camera",
                camera_->name(), cc.rate_hz, cc.jpeg_quality);
 }
