@@ -9,8 +9,10 @@
 // clock's time of their capture, so a consumer can match them to telemetry.
 //
 // Backends: hal/camera/sim_camera (rendered from the simulator's world at
-// the pose the control thread last published). A V4L2 backend is not
-// written yet (issue 30).
+// the pose the control thread last published). obms runs a camera through
+// obms/camera/camera_pipeline.hpp. hal/camera/v4l2_camera: a V4L2 device
+// (MJPEG or YUYV, mmap streaming) behind a system-call seam; tested with a
+// fake device only (no /dev/video on the build machine).
 
 #include <cstdint>
 #include <string>

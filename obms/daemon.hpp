@@ -33,6 +33,8 @@
 
 namespace obms {
 
+class CameraPipeline;
+
 /// What the control port's exposure and the tokens allow (issue 27): the
 /// control port reachable beyond loopback without a control token would let
 /// anyone who reaches it drive the robot, whatever else is set.
@@ -81,6 +83,9 @@ class Daemon {
  private:
   void shutdown_now(const std::string& reason);
   void stop_watchers();  ///< ends and joins the watchers' thread (idempotent)
+  /// [camera]: builds and starts the pipeline, and adds it to the bridge's
+  /// facts; any problem is a warning and no camera.
+  void start_camera(foxglove::BridgeFacts& facts);
 
   Config config_;
   Backend backend_;
@@ -101,6 +106,9 @@ class Daemon {
   std::unique_ptr<ros2::Publisher> ros2_;  ///< set in start() with [ros2] enabled; fed from the watchers' thread
   std::int64_t unix_ns_at_zero_ = 0;       ///< [ns] Unix time of the control clock's zero (wall-clock stamps)
   std::unique_ptr<WatcherFeed> feed_;
+  /// [camera]: its capture thread feeds the bridge (obms/camera/camera_pipeline.hpp;
+  /// forward-declared so this header does not pull the camera in).
+  std::unique_ptr<CameraPipeline> camera_;
   SystemdNotifier notifier_;
   std::unique_ptr<ControlLoop> loop_;
   boost::asio::signal_set signals_;

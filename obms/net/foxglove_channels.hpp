@@ -29,6 +29,18 @@ enum class Channel : std::uint32_t {
   learner = 8,    ///< /obms/learner: units, outputs, learning flag
   battery = 9,    ///< /obms/battery: obms.BatteryState (the telemetry battery object, ROS-like names)
   sonar_scan = 15,  ///< /obms/sonar_scan: foxglove.LaserScan in base_link (evenly spaced sonars only; the bridge has 16 id slots)
+  camera = 10,    ///< /obms/camera: foxglove.CompressedImage (JPEG), not per tick: one per captured frame
+  camera_calibration = 11,  ///< /obms/camera_calibration: foxglove.CameraCalibration, with each frame
+};
+
+/// The camera frame of the images: an optical frame (x right, y down, z forward).
+inline constexpr const char* kCameraFrameId = "camera";
+
+/// What a camera's messages need ([camera] enabled and the camera opened).
+struct CameraFacts {
+  std::uint32_t width = 0;   ///< [px]
+  std::uint32_t height = 0;  ///< [px]
+  double fx_px = 0.0, fy_px = 0.0, cx_px = 0.0, cy_px = 0.0;  ///< the pinhole (hal::CameraIntrinsics)
 };
 
 /// One advertised channel.
@@ -47,6 +59,7 @@ struct BridgeFacts {
   /// times are wall-clock time (proto/FOXGLOVE.md, "Time"); the control
   /// clock stays in the payload (/obms/telemetry `t`). 0 = control clock.
   std::int64_t unix_ns_at_zero = 0;
+  std::optional<CameraFacts> camera;  ///< the camera, if one is running
 };
 
 /// The channels for these facts (truth only with a simulated world).
@@ -67,6 +80,14 @@ struct BridgeFacts {
 /// also carries the world entity (sent once a second and on subscription).
 [[nodiscard]] proto::Json tick_message(Channel channel, const proto::Telemetry& t, const BridgeFacts& facts,
                                        bool with_world);
+
+/// foxglove.CompressedImage of one JPEG frame taken at `t_s` (stamped in
+/// Unix time with `unix_ns_at_zero`, as BridgeFacts's).
+[[nodiscard]] proto::Json camera_message(double t_s, const std::string& jpeg, std::int64_t unix_ns_at_zero = 0);
+/// foxglove.CameraCalibration of `camera` at `t_s` (no distortion).
+[[nodiscard]] proto::Json calibration_message(double t_s, const CameraFacts& camera, std::int64_t unix_ns_at_zero = 0);
+/// Standard base64 (RFC 4648, with padding): JSON's bytes fields.
+[[nodiscard]] std::string base64(const std::string& bytes);
 
 /// foxglove.Log for one protocol event (a `{"type":"event",...}` object).
 /// `unix_ns_at_zero` as BridgeFacts's.
