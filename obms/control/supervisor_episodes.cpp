@@ -15,7 +15,7 @@ namespace {
 
 using Code = proto::ErrorCode;
 
-Outcome fail(Code code, std::string message) { return Answer{ReplyError{code, std::move(message)}}; }
+Outcome episode_refusal(Code code, std::string message) { return Answer{ReplyError{code, std::move(message)}}; }
 
 /// The modes an episode of this kind runs in ("idle" pauses any of them).
 bool mode_allowed(EpisodeKind kind, std::string_view mode) {
@@ -29,9 +29,9 @@ bool mode_allowed(EpisodeKind kind, std::string_view mode) {
   return false;
 }
 
-const char* mode_of(EpisodeKind kind) { return kind == EpisodeKind::trial ? "autonomous" : "teleop"; }
+const char* episode_mode_of(EpisodeKind kind) { return kind == EpisodeKind::trial ? "autonomous" : "teleop"; }
 
-std::string describe(const EpisodeRecord& e) {
+std::string describe_episode(const EpisodeRecord& e) {
   return "episode " + std::to_string(e.id) + " (" + std::string(to_string(e.kind)) + ")";
 }
 
@@ -43,18 +43,18 @@ std::optional<ReplyError> Supervisor::episode_forbids(const Command& c) const {
   if (const auto* m = std::get_if<SetModeCmd>(&c)) {
     const bool takeover = e.kind == EpisodeKind::trial && m->mode == "teleop";
     if (takeover || mode_allowed(e.kind, m->mode)) return std::nullopt;
-    return ReplyError{Code::illegal_transition, "set_mode " + m->mode + ": " + describe(e) + " runs in " +
-                                                    mode_of(e.kind) + " (or idle); end it with episode_end first"};
+    return ReplyError{Code::illegal_transition, "set_mode " + m->mode + ": " + describe_episode(e) + " runs in " +
+                                                    episode_mode_of(e.kind) + " (or idle); end it with episode_end first"};
   }
   if (const auto* l = std::get_if<SetLearningCmd>(&c)) {
     if (l->on == learns(e.kind)) return std::nullopt;
-    return ReplyError{Code::illegal_transition, std::string("set_learning: ") + describe(e) + " has learning " +
+    return ReplyError{Code::illegal_transition, std::string("set_learning: ") + describe_episode(e) + " has learning " +
                                                     (learns(e.kind) ? "on" : "off") +
                                                     " by its kind; end it with episode_end first"};
   }
   if (std::holds_alternative<ModelResetCmd>(c) || std::holds_alternative<ModelLoadCmd>(c)) {
     return ReplyError{Code::illegal_transition, std::string(command_name(c)) + ": would replace the network during " +
-                                                    describe(e) + "; end it with episode_end first"};
+                                                    describe_episode(e) + "; end it with episode_end first"};
   }
   return std::nullopt;
 }
@@ -89,7 +89,7 @@ common::Result<EpisodeRecord> Supervisor::open_episode(EpisodeKind kind, std::op
   episode_operator_ = std::move(operator_name);
   episode_ = e;
   snapshot_.episode = OpenEpisode{e.id, kind, parent.value_or(0), e.start_tick};
-  spdlog::info("{} started at tick {}", describe(e), e.start_tick);
+  spdlog::info("{} started at tick {}", describe_episode(e), e.start_tick);
   announce_episode(e, false);
   return e;
 }
@@ -98,10 +98,10 @@ common::Result<EpisodeRecord> Supervisor::close_episode(EpisodeOutcome outcome, 
                                                         const std::string& note, bool discard) {
   EpisodeRecord e = *episode_;
   if (discard) {
-    if (!episode_start_model_) return common::Error{"internal", describe(e) + " has no network to return to"};
+    if (!episode_start_model_) return common::Error{"internal", describe_episode(e) + " has no network to return to"};
     // adopt() checks the scaling (the same) and reserves the units again.
-    if (auto a = learner_.adopt(std::move(*episode_start_model_), "the start of " + describe(e)); !a) return a.error();
-    spdlog::info("{} discarded: the network is back to its start ({} units)", describe(e), learner_.units());
+    if (auto a = learner_.adopt(std::move(*episode_start_model_), "the start of " + describe_episode(e)); !a) return a.error();
+    spdlog::info("{} discarded: the network is back to its start ({} units)", describe_episode(e), learner_.units());
   }
   e.end_tick = snapshot_.tick;
   e.units_end = static_cast<std::uint32_t>(learner_.units());
@@ -127,7 +127,7 @@ common::Result<EpisodeRecord> Supervisor::close_episode(EpisodeOutcome outcome, 
   episode_.reset();
   episode_start_model_.reset();
   snapshot_.episode = {};
-  spdlog::info("{} ended at tick {}: {} ({})", describe(e), *e.end_tick, to_string(outcome), e.reason);
+  spdlog::info("{} ended at tick {}: {} ({})", describe_episode(e), *e.end_tick, to_string(outcome), e.reason);
   announce_episode(e, true);
   return e;
 }
@@ -142,17 +142,17 @@ common::Result<EpisodeRecord> Supervisor::take_over_trial() {
 
 Outcome Supervisor::run(const EpisodeStartCmd& c) {
   if (episode_) {
-    return fail(Code::illegal_transition, "episode_start: " + describe(*episode_) + " is open; end it with episode_end first");
+    return episode_refusal(Code::illegal_transition, "episode_start: " + describe_episode(*episode_) + " is open; end it with episode_end first");
   }
   if (machine_.safety() != SafetyState::normal) {
-    return fail(Code::illegal_transition, "episode_start: the robot is in " + std::string(machine_.name()) +
+    return episode_refusal(Code::illegal_transition, "episode_start: the robot is in " + std::string(machine_.name()) +
                                               "; send reset first");
   }
   // The kind's mode first (autonomous refuses a network without units):
   // nothing is opened when it cannot be entered.
   const bool was_learning = learning_;
   learning_ = learns(c.kind);
-  Outcome entered = run(SetModeCmd{mode_of(c.kind)});
+  Outcome entered = run(SetModeCmd{episode_mode_of(c.kind)});
   if (entered && is_error(*entered)) {
     learning_ = was_learning;
     return entered;
@@ -167,9 +167,9 @@ Outcome Supervisor::run(const EpisodeStartCmd& c) {
 }
 
 Outcome Supervisor::run(const EpisodeEndCmd& c) {
-  if (!episode_) return fail(Code::illegal_transition, "episode_end: no episode is open (send episode_start)");
+  if (!episode_) return episode_refusal(Code::illegal_transition, "episode_end: no episode is open (send episode_start)");
   if (c.discard && !learns(episode_->kind)) {
-    return fail(Code::bad_field, "episode_end.discard: " + describe(*episode_) +
+    return episode_refusal(Code::bad_field, "episode_end.discard: " + describe_episode(*episode_) +
                                      " learned nothing (learning is off in a " + std::string(to_string(episode_->kind)) +
                                      "); only a demonstration or a correction can be discarded");
   }
