@@ -155,6 +155,12 @@ int bind_sample(sqlite3_stmt* s, std::int64_t session_id, const Sample& sample, 
   if (sqlite3_bind_parameter_count(s) >= 33) {
     chk(sample.episode != 0 ? sqlite3_bind_int64(s, 33, sample.episode) : sqlite3_bind_null(s, 33));
   }
+  // Schema 5 added what the network was taught (NULL = nothing).
+  if (sqlite3_bind_parameter_count(s) >= 35) {
+    const bool taught = sample.taught_cmd.has_value();
+    opt_double(34, taught, taught ? sample.taught_cmd->left_rad_s : 0.0);
+    opt_double(35, taught, taught ? sample.taught_cmd->right_rad_s : 0.0);
+  }
   return rc;
 }
 
@@ -168,6 +174,9 @@ std::string sample_columns(int schema_version) {
   cols += schema_version >= 3 ? ", pose_x_m, pose_y_m, pose_heading_rad" : ", NULL, NULL, NULL";
   // Files older than schema 4 have no episodes: read as "no episode".
   cols += schema_version >= 4 ? ", episode_id" : ", NULL";
+  // Files older than schema 5 do not say what was taught: read as "nothing
+  // recorded" (retrain then learns op_*, as their online learner did).
+  cols += schema_version >= 5 ? ", taught_left_rad_s, taught_right_rad_s" : ", NULL, NULL";
   return cols;
 }
 
@@ -228,6 +237,11 @@ common::Result<void> read_sample(sqlite3_stmt* s, int c, Sample& out) {
   }
   // A SELECT written before schema 4 may stop at the pose.
   if (sqlite3_column_count(s) > c + 31) out.episode = sqlite3_column_int64(s, c + 31);
+  // ... or at the episode (before schema 5).
+  if (sqlite3_column_count(s) > c + 33 &&
+      (sqlite3_column_type(s, c + 32) != SQLITE_NULL || sqlite3_column_type(s, c + 33) != SQLITE_NULL)) {
+    out.taught_cmd = hal::WheelCommand{column_double_or_nan(s, c + 32), column_double_or_nan(s, c + 33)};
+  }
   return {};
 }
 

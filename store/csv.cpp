@@ -99,7 +99,7 @@ common::Result<std::uint64_t> export_csv(const std::string& path, SessionId id, 
   for (std::size_t i = 0; i < extras; ++i) out << ",extra_" << i;
   out << ",truth_x [m],truth_y [m],truth_heading [rad],op_left [rad/s],op_right [rad/s],cmd_left [rad/s],"
          "cmd_right [rad/s],learner_left [rad/s],learner_right [rad/s],units,pose_x [m],pose_y [m],"
-         "pose_heading [rad]\n";
+         "pose_heading [rad],taught_left [rad/s],taught_right [rad/s]\n";
   auto cursor = reader->samples(id);
   if (!cursor) return std::move(cursor).error();
   std::uint64_t rows = 0;
@@ -145,6 +145,8 @@ common::Result<std::uint64_t> export_csv(const std::string& path, SessionId id, 
     opt(s.pose.has_value(), s.pose ? s.pose->x_m : 0.0);
     opt(s.pose.has_value(), s.pose ? s.pose->y_m : 0.0);
     opt(s.pose.has_value(), s.pose ? s.pose->heading_rad : 0.0);
+    opt(s.taught_cmd.has_value(), s.taught_cmd ? s.taught_cmd->left_rad_s : 0.0);
+    opt(s.taught_cmd.has_value(), s.taught_cmd ? s.taught_cmd->right_rad_s : 0.0);
     out << '\n';
     ++rows;
   }));

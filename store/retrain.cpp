@@ -236,13 +236,17 @@ common::Result<RetrainResult> retrain(const std::string& path, const RetrainRequ
                                                 " has no compass_reference event before it, so the heading its "
                                                 "compass_from_start_deg input was measured from is unknown");
       }
-      if (!s.operator_cmd ||
+      // What the online learner was taught (schema 5); a sample without it
+      // (older files, whose learner learned the command as sent) falls back
+      // to the operator's command.
+      const std::optional<hal::WheelCommand>& taught = s.taught_cmd ? s.taught_cmd : s.operator_cmd;
+      if (!taught ||
           physical_inputs_by_name(model->normalization, s.frame, phys, reference_deg) != phys.size() ||
           !model->normalization.encode_inputs(phys, x)) {
         ++skipped;
         return {};
       }
-      const std::array<double, 2> target{s.operator_cmd->left_rad_s, s.operator_cmd->right_rad_s};
+      const std::array<double, 2> target{taught->left_rad_s, taught->right_rad_s};
       if (!model->normalization.encode_outputs(target, y)) {
         ++skipped;
         return {};

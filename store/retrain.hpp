@@ -4,12 +4,17 @@
 // What is replayed, exactly: for each session in the order given, the
 // samples with learning = 1 in tick order. Each one is one observation
 //   x = normalization.encode_inputs(physical inputs of sample.frame)
-//   y = normalization.encode_outputs(sample.operator_cmd)
+//   y = normalization.encode_outputs(sample.taught_cmd, or sample.operator_cmd
+//       when the sample has none)
 // where the physical inputs are taken by the model's input channel names
 // ("sonar_<i>_m" -> frame.sonar_range_m[i], "compass_deg",
 // "compass_from_start_deg" -> the compass minus the session's current
 // reference heading, "caster_deg", "extra_<i>"), and a sample whose encoding fails (a non-finite reading, or
-// no operator command) is skipped, as the online learner skips it.
+// no operator command) is skipped, as the online learner skips it. The
+// taught command (samples.taught_*, schema 5) is what the online learner
+// learned ([learning] target: the command after the speed clip and slew
+// limit by default); files older than schema 5 do not hold it, and their
+// learner learned the command as sent, which is what retrain learns then.
 //
 // Where it starts: sessions.learner_json of the first session holds the
 // learner as it was when that session started (a learn/ model document:

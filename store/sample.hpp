@@ -27,6 +27,10 @@ struct Sample {
   std::optional<std::array<double, 2>> learner_out_rad_s;  ///< network output [rad/s], when evaluated
   std::uint32_t units = 0;                    ///< network size after this tick
   std::int64_t episode = 0;                   ///< episode the tick belongs to (schema 4; 0 = none)
+  /// What the network was taught this tick ([learning] target: the operator's
+  /// command after the limits, or as sent); absent when nothing was learned,
+  /// and in files older than schema 5.
+  std::optional<hal::WheelCommand> taught_cmd;
 };
 
 /// Where the control loop puts samples. offer() never blocks: it returns

@@ -126,8 +126,19 @@ ALTER TABLE samples ADD COLUMN episode_id INTEGER REFERENCES episodes(id);
 PRAGMA user_version = 4;
 )sql";
 
+// Version 4 -> 5: what the network was taught each tick (issue 28): the
+// operator's command after the speed clip and slew limit with [learning]
+// target = "limited", so that retraining learns what the online learner
+// learned. NULL for older rows (their learner learned op_*) and for ticks
+// that taught nothing.
+constexpr const char* kMigrate4To5 = R"sql(
+ALTER TABLE samples ADD COLUMN taught_left_rad_s REAL;
+ALTER TABLE samples ADD COLUMN taught_right_rad_s REAL;
+PRAGMA user_version = 5;
+)sql";
+
 // Index i holds the step from version i+1 to i+2.
-constexpr const char* kMigrations[] = {kMigrate1To2, kMigrate2To3, kMigrate3To4};
+constexpr const char* kMigrations[] = {kMigrate1To2, kMigrate2To3, kMigrate3To4, kMigrate4To5};
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == kCurrentVersion - 1);
 
 common::Error too_new(const sql::Connection& db, std::int64_t v) {
@@ -143,8 +154,8 @@ const char* const kInsertSampleSql =
     " enc_left_ticks, enc_right_ticks, wheel_meas_left_rad_s, wheel_meas_right_rad_s, bumper_bits, estop,"
     " motor_board_ok, sensor_board_ok, bad_frames, timeouts, extra, truth_x_m, truth_y_m, truth_heading_rad,"
     " op_left_rad_s, op_right_rad_s, cmd_left_rad_s, cmd_right_rad_s, learner_left_rad_s, learner_right_rad_s,"
-    " units, pose_x_m, pose_y_m, pose_heading_rad, episode_id)"
-    " VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)";
+    " units, pose_x_m, pose_y_m, pose_heading_rad, episode_id, taught_left_rad_s, taught_right_rad_s)"
+    " VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)";
 
 common::Result<void> configure_writer(sql::Connection& db) {
   // WAL: readers never block the writer and a crash leaves the last commit

@@ -10,7 +10,7 @@
 namespace store::schema {
 
 /// The version this build writes.
-inline constexpr int kCurrentVersion = 4;
+inline constexpr int kCurrentVersion = 5;
 
 /// Sets up a writing connection: WAL journal, synchronous=NORMAL and a
 /// page cache large enough to keep the growing samples b-tree in memory.

@@ -240,6 +240,7 @@ void Supervisor::tick() noexcept {
   // The mode decides; the supervisor limits and enforces stops.
   StepResult out;
   hal::WheelCommand cmd{};
+  std::optional<hal::WheelCommand> taught;  // ctx.taught_cmd, for the sample
   if (machine_.safety() == SafetyState::normal) {
     // A run's first frame is what a compass measured from the start is
     // measured from (Learner::begin_run), whatever the mode then does with it.
@@ -263,6 +264,7 @@ void Supervisor::tick() noexcept {
       const hal::WheelCommand limited = limiter_.follow(*op_cmd, slew_time_s(now, true));
       ctx.taught_cmd = config_.learning.target_limited ? limited : *op_cmd;
     }
+    taught = ctx.taught_cmd;
     mode.step(ctx, out);
     const bool operator_stopped = mode.drive_policy() == DrivePolicy::operator_drives && !op_cmd;
     if (gate.deadman_stop || operator_stopped || !mode.moves()) {
@@ -311,7 +313,7 @@ void Supervisor::tick() noexcept {
   }
   board_.publish(snapshot_);
   send_pending_events();
-  record_sample(out, op_cmd, cmd);
+  record_sample(out, op_cmd, cmd, taught);
 }
 
 std::optional<common::Duration> Supervisor::write_on_arrival() noexcept {
@@ -368,7 +370,8 @@ std::optional<common::Duration> Supervisor::write_on_arrival() noexcept {
 }
 
 void Supervisor::record_sample(const StepResult& out, const std::optional<hal::WheelCommand>& op_cmd,
-                               const hal::WheelCommand& cmd) noexcept {
+                               const hal::WheelCommand& cmd,
+                               const std::optional<hal::WheelCommand>& taught) noexcept {
   if (sink_ == nullptr) return;
   sample_.tick = snapshot_.tick;
   sample_.mode = store::codec::make_mode(snapshot_.mode.view());
@@ -380,6 +383,9 @@ void Supervisor::record_sample(const StepResult& out, const std::optional<hal::W
   sample_.learner_out_rad_s = out.learner_out;
   sample_.units = static_cast<std::uint32_t>(learner_.units());  // live, also during a replay
   sample_.episode = snapshot_.episode.id;
+  // What the learner was given this tick (the modes learn ctx.taught_cmd),
+  // so retraining learns the same; nothing when nothing was learned.
+  sample_.taught_cmd = out.learned ? taught : std::nullopt;
   (void)sink_->offer(sample_);
 }
 

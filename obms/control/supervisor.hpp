@@ -172,7 +172,7 @@ class Supervisor {
   /// `target` scaled down (turning kept) to the [power] speed cap, if one is in force.
   [[nodiscard]] hal::WheelCommand power_capped(const hal::WheelCommand& target) const noexcept;
   void record_sample(const StepResult& out, const std::optional<hal::WheelCommand>& op_cmd,
-                     const hal::WheelCommand& cmd) noexcept;
+                     const hal::WheelCommand& cmd, const std::optional<hal::WheelCommand>& taught) noexcept;
 
   hal::Robot& robot_;
   hal::SimControl* sim_;

@@ -447,11 +447,10 @@ TEST(ObmsRetrain, RetrainingARecordedSessionGivesTheOnlineNetwork) {
   TempDir dir;
   auto config = obms_store_test::sim_config(dir);
   config.store.auto_session = false;
-  // retrain learns the stored label, the command as sent: the online
-  // learner learns the same with [learning] target = "command" (with the
-  // default "limited" it learns the command after the limits; issue 28,
-  // proto/PROTOCOL.md 7.1: a known difference).
-  config.learning.target_limited = false;
+  // The default [learning] target = "limited": the network learns the
+  // command after the speed clip and slew limit, which each sample records
+  // (taught_*, schema 5) and retrain learns (issue 28).
+  ASSERT_TRUE(config.learning.target_limited);
   RecordingDaemon d(config);
   auto op = d.connect(proto::Role::control, "teacher");
   ASSERT_TRUE(op->request("sim_place", {{"x", 0.8}, {"y", 0.6}, {"heading_deg", 90.0}}));
@@ -477,6 +476,26 @@ TEST(ObmsRetrain, RetrainingARecordedSessionGivesTheOnlineNetwork) {
   auto online_info = op->request("model_info");
   ASSERT_TRUE(online_info);
   ASSERT_GT((*online_info)["units"].get<int>(), 0);
+
+  // The limits mattered: some tick taught another command than was sent
+  // (otherwise this test could not tell the two labels apart).
+  ASSERT_TRUE(d.store().flush().ok());
+  {
+    auto cursor = store::Reader::open(d.db())->samples(session, /*learning_only=*/true);
+    ASSERT_TRUE(cursor);
+    std::size_t learned = 0;
+    std::size_t limited = 0;
+    ASSERT_TRUE(cursor->for_each([&](const store::Sample& s) {
+      ++learned;
+      ASSERT_TRUE(s.taught_cmd && s.operator_cmd) << "tick " << s.tick;
+      if (s.taught_cmd->left_rad_s != s.operator_cmd->left_rad_s ||
+          s.taught_cmd->right_rad_s != s.operator_cmd->right_rad_s) {
+        ++limited;
+      }
+    }).ok());
+    EXPECT_GT(learned, 0u);
+    EXPECT_GT(limited, 0u);
+  }
 
   auto re = op->request("retrain", {{"sessions", {session}}, {"name", "offline.json"}, {"load", true}}, 30s);
   ASSERT_TRUE(re) << re.error().message;
@@ -516,11 +535,10 @@ TEST(ObmsRetrain, TheCompassFromTheStartIsRecordedSoRetrainingGivesTheOnlineNetw
   TempDir dir;
   auto config = obms_store_test::sim_config(dir);
   config.store.auto_session = false;
-  // retrain learns the stored label, the command as sent: the online
-  // learner learns the same with [learning] target = "command" (with the
-  // default "limited" it learns the command after the limits; issue 28,
-  // proto/PROTOCOL.md 7.1: a known difference).
-  config.learning.target_limited = false;
+  // The default [learning] target = "limited": the network learns the
+  // command after the speed clip and slew limit, which each sample records
+  // (taught_*, schema 5) and retrain learns (issue 28).
+  ASSERT_TRUE(config.learning.target_limited);
   config.learning.compass = true;
   config.learning.compass_sincos = true;
   config.learning.compass_from_start = true;

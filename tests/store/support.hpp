@@ -108,6 +108,12 @@ inline std::string sample_difference(const store::Sample& a, const store::Sample
                  !same_bits(a.pose->heading_rad, b.pose->heading_rad))) {
     return d("pose");
   }
+  if (a.episode != b.episode) return d("episode");
+  if (a.taught_cmd.has_value() != b.taught_cmd.has_value()) return d("taught_cmd presence");
+  if (a.taught_cmd && (!same_bits(a.taught_cmd->left_rad_s, b.taught_cmd->left_rad_s) ||
+                       !same_bits(a.taught_cmd->right_rad_s, b.taught_cmd->right_rad_s))) {
+    return d("taught_cmd");
+  }
   return {};
 }
 

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <sstream>
 
 #include "common/clock.hpp"
@@ -141,9 +143,14 @@ TEST(CsvExport, WritesAHeaderWithUnitsAndEveryValueExactly) {
   EXPECT_NE(header.find("sonar_6 [m],compass [deg]"), std::string::npos);
   EXPECT_NE(header.find(",op_left [rad/s],"), std::string::npos);
   EXPECT_NE(header.find(",units"), std::string::npos);
+  // Schema 5: what the network was taught, last (empty cells: these samples taught nothing).
+  EXPECT_TRUE(header.ends_with(",pose_heading [rad],taught_left [rad/s],taught_right [rad/s]")) << header;
   std::vector<std::string> lines;
   for (std::string line; std::getline(in, line);) lines.push_back(line);
   ASSERT_EQ(lines.size(), 40u);
+  for (const std::string& line : lines) {
+    ASSERT_EQ(std::count(line.begin(), line.end(), ','), std::count(header.begin(), header.end(), ',')) << line;
+  }
   // Row of tick 3: truth absent (tick % 3 == 0), operator absent (odd tick).
   std::vector<std::string> cells;
   std::stringstream row(lines[3]);

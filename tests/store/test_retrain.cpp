@@ -8,6 +8,7 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -45,16 +46,17 @@ learn::Model fresh_model(const learn::RanParams& params, bool compass) {
   return learn::Model{learn::Ran(n.network_input_dim(), 2, params), n, nlohmann::json::object(), {}};
 }
 
-// One online learning step exactly as obms::Learner::learn does it.
+// One online learning step exactly as obms::Learner::learn does it, on what
+// obms teaches: the taught command when the sample has one (schema 5), the
+// command as sent otherwise.
 void learn_online(learn::Model& m, const store::Sample& s) {
+  const hal::WheelCommand taught = s.taught_cmd.value_or(*s.operator_cmd);
   std::vector<double> phys(m.normalization.physical_input_dim());
   std::vector<double> x(m.normalization.network_input_dim());
   ASSERT_EQ(store::physical_inputs_by_name(m.normalization, s.frame, phys), phys.size());
   ASSERT_TRUE(m.normalization.encode_inputs(phys, x));
   std::array<double, 2> y{};
-  ASSERT_TRUE(m.normalization.encode_outputs(std::array<double, 2>{s.operator_cmd->left_rad_s,
-                                                                   s.operator_cmd->right_rad_s},
-                                             y));
+  ASSERT_TRUE(m.normalization.encode_outputs(std::array<double, 2>{taught.left_rad_s, taught.right_rad_s}, y));
   (void)m.network.learn(x, y);
 }
 
@@ -114,6 +116,48 @@ TEST(Retrain, RecordedParametersGiveTheOnlineNetworkBitForBit) {
   EXPECT_EQ(r->skipped, 0u);
   expect_bit_identical(r->model.network, online.network);
   EXPECT_EQ(r->model.normalization, online.normalization);
+}
+
+// Issue 28: with [learning] target = "limited" the online learner learns the
+// operator's command after the speed clip and slew limit, which each sample
+// records as taught_*. Retrain learns that, and falls back to the command as
+// sent where a sample has none (files older than schema 5), so a session
+// with both kinds of samples still gives the online network bit for bit.
+TEST(Retrain, TheTaughtCommandIsLearnedAndTheCommandAsSentWithoutIt) {
+  TempDir dir;
+  const std::string path = dir.file("taught.db");
+  learn::Model online = fresh_model(learn::RanParams::paper(), false);
+  std::size_t taught = 0;
+  store::SessionId id = 0;
+  {
+    auto opened = store::Store::open(path);
+    ASSERT_TRUE(opened.ok());
+    store::Store& store = **opened;
+    store::SessionStart info;
+    info.learner_json = *learn::model_to_string(online);
+    auto sid = store.start_session(info);
+    ASSERT_TRUE(sid.ok());
+    id = *sid;
+    for (std::uint64_t tick = 0; tick < 3000; ++tick) {
+      store::Sample s = make_sample(tick);
+      if (s.learning && tick >= 1000) {
+        // A clip to +-1.5 rad/s: far from the +-3 rad/s operator commands.
+        s.taught_cmd = hal::WheelCommand{std::clamp(s.operator_cmd->left_rad_s, -1.5, 1.5),
+                                         std::clamp(s.operator_cmd->right_rad_s, -1.5, 1.5)};
+        ++taught;
+      }
+      if (s.learning) learn_online(online, s);
+      s.units = static_cast<std::uint32_t>(online.network.units());
+      while (!store.offer(s)) std::this_thread::yield();
+    }
+    ASSERT_TRUE(store.flush().ok());
+  }
+  ASSERT_EQ(taught, 1000u);
+  ASSERT_GT(online.network.units(), 3u);
+  auto r = store::retrain(path, {{id}, std::nullopt, false});
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ(r->observations, 1500u);
+  expect_bit_identical(r->model.network, online.network);
 }
 
 // Issue 29: a demonstration ended as discarded put the online network back
@@ -288,14 +332,13 @@ store::Sample teach_sample(std::uint64_t tick) {
 
 // One online step as obms::Learner::learn does it: learn::train (mirror included).
 void train_online(learn::Model& m, const store::Sample& s) {
+  const hal::WheelCommand taught = s.taught_cmd.value_or(*s.operator_cmd);
   std::vector<double> phys(m.normalization.physical_input_dim());
   std::vector<double> x(m.normalization.network_input_dim());
   ASSERT_EQ(store::physical_inputs_by_name(m.normalization, s.frame, phys), phys.size());
   ASSERT_TRUE(m.normalization.encode_inputs(phys, x));
   std::array<double, 2> y{};
-  ASSERT_TRUE(m.normalization.encode_outputs(std::array<double, 2>{s.operator_cmd->left_rad_s,
-                                                                   s.operator_cmd->right_rad_s},
-                                             y));
+  ASSERT_TRUE(m.normalization.encode_outputs(std::array<double, 2>{taught.left_rad_s, taught.right_rad_s}, y));
   (void)learn::train(m, x, y);
 }
 

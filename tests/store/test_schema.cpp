@@ -1,4 +1,4 @@
-// Schema creation, the migrations (v1 -> v2 -> v3) on a real v1 file, and refusal of
+// Schema creation, the migrations (v1 -> ... -> v5) on real v1 and v4 files, and refusal of
 // files this build cannot interpret.
 
 #include <gtest/gtest.h>
@@ -176,7 +176,7 @@ TEST(Schema, MigratedFileRecordsEpisodes) {
     ASSERT_TRUE((*s)->end_episode(episode, {2, std::chrono::milliseconds(20), "failure", "takeover", "hit the chair", false, 4}).ok());
     ASSERT_TRUE((*s)->flush().ok());
   }
-  EXPECT_EQ(query(path, "PRAGMA user_version"), 4);
+  EXPECT_EQ(query(path, "PRAGMA user_version"), store::schema::kCurrentVersion);
   EXPECT_EQ(query(path, "SELECT COUNT(*) FROM samples WHERE episode_id IS NULL"), 1);
   EXPECT_EQ(query(path, "SELECT COUNT(*) FROM samples WHERE episode_id = " + std::to_string(episode)), 1);
   auto r = store::Reader::open(path);
@@ -205,6 +205,67 @@ TEST(Schema, MigratedFileRecordsEpisodes) {
   EXPECT_EQ(got.episode, 0);
   ASSERT_TRUE(cursor->next(got).ok());
   EXPECT_EQ(got.episode, episode);
+}
+
+// Schema 5 (issue 28): what the network was taught each tick. A version-4
+// file (made here from a current one by dropping the two columns, which is
+// exactly the version-4 layout) reads NULL taught columns, read-only as well
+// as after the migration a Store does on opening it; new samples store theirs.
+TEST(Schema, AVersion4FileReadsNoTaughtCommandAndMigratesToStoreIt) {
+  TempDir dir;
+  const std::string path = dir.file("v4.db");
+  store::Sample old_sample = store_test::make_sample(2);
+  old_sample.taught_cmd = hal::WheelCommand{0.25, -0.5};
+  {
+    auto s = store::Store::open(path);
+    ASSERT_TRUE(s.ok()) << s.error().message;
+    ASSERT_TRUE((*s)->start_session({}).ok());
+    ASSERT_TRUE((*s)->offer(old_sample));
+    ASSERT_TRUE((*s)->flush().ok());
+  }
+  EXPECT_EQ(query(path, "SELECT COUNT(*) FROM samples WHERE taught_left_rad_s = 0.25 AND taught_right_rad_s = -0.5"), 1);
+  {
+    auto db = store::sql::Connection::open(path, store::sql::OpenMode::read_write, 100);
+    ASSERT_TRUE(db.ok()) << db.error().message;
+    ASSERT_TRUE(db->exec("ALTER TABLE samples DROP COLUMN taught_left_rad_s; "
+                         "ALTER TABLE samples DROP COLUMN taught_right_rad_s; PRAGMA user_version = 4",
+                         "make a version-4 file")
+                    .ok());
+  }
+  store::Sample want_old = old_sample;
+  want_old.taught_cmd.reset();  // a version-4 row does not say what was taught
+  {
+    auto r = store::Reader::open(path);
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    EXPECT_EQ(r->schema_version(), 4);
+    auto cursor = r->samples(1);
+    ASSERT_TRUE(cursor.ok()) << cursor.error().message;
+    store::Sample got;
+    auto more = cursor->next(got);
+    ASSERT_TRUE(more.ok() && *more);
+    EXPECT_EQ(store_test::sample_difference(got, want_old), "");
+  }
+  store::Sample new_sample = store_test::make_sample(4);
+  new_sample.taught_cmd = hal::WheelCommand{1.125, 0.75};
+  {
+    auto s = store::Store::open(path);
+    ASSERT_TRUE(s.ok()) << s.error().message;
+    ASSERT_TRUE((*s)->start_session({}).ok());
+    ASSERT_TRUE((*s)->offer(new_sample));
+    ASSERT_TRUE((*s)->flush().ok());
+  }
+  EXPECT_EQ(query(path, "PRAGMA user_version"), 5);
+  EXPECT_EQ(query(path, "SELECT COUNT(*) FROM samples WHERE taught_left_rad_s IS NULL AND taught_right_rad_s IS NULL"), 1);
+  auto r = store::Reader::open(path);
+  ASSERT_TRUE(r.ok());
+  for (const auto& [session, want] : {std::pair<store::SessionId, store::Sample>{1, want_old}, {2, new_sample}}) {
+    auto cursor = r->samples(session);
+    ASSERT_TRUE(cursor.ok()) << cursor.error().message;
+    store::Sample got;
+    auto more = cursor->next(got);
+    ASSERT_TRUE(more.ok() && *more) << "session " << session;
+    EXPECT_EQ(store_test::sample_difference(got, want), "") << "session " << session;
+  }
 }
 
 TEST(Schema, RefusesAFileOfANewerVersion) {

@@ -7,7 +7,7 @@
 //   sessions.robot_json text.
 //
 // SQLite keeps any type in any column of a damaged (or hand-edited) file, so
-// the values are bound straight into "SELECT ?1, ..., ?31" and decoded with
+// the values are bound straight into "SELECT ?1, ..., ?34" and decoded with
 // codec::read_sample as SampleCursor would. Oracles (abort on violation):
 //  - a row that cannot be decoded fails with "db_corrupt", naming the tick;
 //  - a decoded sample, stored with codec::bind_sample into a real samples
@@ -33,7 +33,7 @@
 namespace {
 
 using fuzz::require;
-constexpr int kColumns = 31;  // schema 3: ... units, pose_x_m, pose_y_m, pose_heading_rad
+constexpr int kColumns = 34;  // schema 5: ... pose_heading_rad, episode_id, taught_left_rad_s, taught_right_rad_s
 
 bool same(double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); }
 
@@ -50,7 +50,8 @@ bool same_sample(const store::Sample& a, const store::Sample& b) {
             f.health.bad_frames == g.health.bad_frames && f.health.timeouts == g.health.timeouts &&
             same(a.wheel_cmd.left_rad_s, b.wheel_cmd.left_rad_s) && same(a.wheel_cmd.right_rad_s, b.wheel_cmd.right_rad_s) &&
             f.truth.has_value() == g.truth.has_value() && a.operator_cmd.has_value() == b.operator_cmd.has_value() &&
-            a.learner_out_rad_s.has_value() == b.learner_out_rad_s.has_value() && a.pose.has_value() == b.pose.has_value();
+            a.learner_out_rad_s.has_value() == b.learner_out_rad_s.has_value() && a.pose.has_value() == b.pose.has_value() &&
+            a.episode == b.episode && a.taught_cmd.has_value() == b.taught_cmd.has_value();
   if (!ok) return false;
   for (std::size_t i = 0; i < f.sonar_count && i < f.sonar_range_m.size(); ++i)
     ok = ok && same(f.sonar_range_m[i], g.sonar_range_m[i]);
@@ -67,6 +68,10 @@ bool same_sample(const store::Sample& a, const store::Sample& b) {
     ok = ok && same(a.operator_cmd->left_rad_s, b.operator_cmd->left_rad_s) &&
          same(a.operator_cmd->right_rad_s, b.operator_cmd->right_rad_s);
   }
+  if (a.taught_cmd) {
+    ok = ok && same(a.taught_cmd->left_rad_s, b.taught_cmd->left_rad_s) &&
+         same(a.taught_cmd->right_rad_s, b.taught_cmd->right_rad_s);
+  }
   if (a.learner_out_rad_s) ok = ok && same((*a.learner_out_rad_s)[0], (*b.learner_out_rad_s)[0]) &&
                                 same((*a.learner_out_rad_s)[1], (*b.learner_out_rad_s)[1]);
   return ok;
@@ -76,7 +81,7 @@ bool same_sample(const store::Sample& a, const store::Sample& b) {
 // cost more than the decoding under test.
 struct Db {
   store::sql::Connection conn;
-  store::sql::StmtHandle select_params;  // SELECT ?1, ..., ?31
+  store::sql::StmtHandle select_params;  // SELECT ?1, ..., ?34
   store::sql::StmtHandle insert;         // schema::kInsertSampleSql
   store::sql::StmtHandle select_row;     // SELECT sample_columns() FROM samples
   store::sql::StmtHandle clear;          // DELETE FROM samples
