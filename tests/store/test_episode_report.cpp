@@ -94,8 +94,8 @@ TEST(EpisodeReport, DemonstrationsTrialsRoundsAndTheSuccessInterval) {
   EXPECT_EQ(r->rounds[1].units, 10u);
   ASSERT_EQ(r->episodes.size(), 10u);
   EXPECT_EQ(r->episodes[0].path.size(), 20u);  // 0.1 m apart, every sample kept
-  const std::string json = store::report_json(*r);
-  EXPECT_NE(json.find("\"success_interval\""), std::string::npos);
+  const std::string report_text = store::report_json(*r);
+  EXPECT_NE(report_text.find("\"success_interval\""), std::string::npos);
   EXPECT_NE(store::report_tables(*r).find("3 successes"), std::string::npos);
 
   std::ostringstream csv;

@@ -16,7 +16,7 @@ namespace {
 
 using testing::Harness;
 
-constexpr std::uint64_t kOperator = 7;
+constexpr std::uint64_t kEpisodeOperator = 7;
 
 struct SampleLog final : store::SampleSink {
   bool offer(const store::Sample& s) noexcept override {
@@ -37,17 +37,17 @@ void demonstrate(Harness& h, std::uint64_t& seq, int ticks, bool flip = false, d
     const bool close = (i % 2 == 0) != flip;
     h.robot.next_frame.sonar_range_m[3] = close ? ahead : 2.5;
     h.robot.next_frame.sonar_range_m[1] = flip ? 0.4 + 0.05 * (i % 7) : 2.0;
-    ASSERT_TRUE(h.drive(kOperator, seq++, close ? 1.0 : 3.0, close ? 3.0 : 1.0));
+    ASSERT_TRUE(h.drive(kEpisodeOperator, seq++, close ? 1.0 : 3.0, close ? 3.0 : 1.0));
     h.tick();
   }
 }
 
 void ready(Harness& h) {
-  h.board.set_lease(kOperator);
+  h.board.set_lease(kEpisodeOperator);
   h.tick();
 }
 
-proto::Json start(Harness& h, const char* kind) { return h.request(kOperator, "episode_start", {{"kind", kind}}); }
+proto::Json start(Harness& h, const char* kind) { return h.request(kEpisodeOperator, "episode_start", {{"kind", kind}}); }
 
 TEST(Episodes, ADemonstrationIsTeleopWithLearningOnAndItsSamplesNameIt) {
   SampleLog log;
@@ -59,12 +59,12 @@ TEST(Episodes, ADemonstrationIsTeleopWithLearningOnAndItsSamplesNameIt) {
   EXPECT_EQ(h.supervisor->mode_name(), "teleop");
   EXPECT_TRUE(h.supervisor->snapshot().learning);
   EXPECT_EQ(h.supervisor->snapshot().episode.id, id);
-  ASSERT_TRUE(h.drive(kOperator, 1, 0.0, 0.0));
+  ASSERT_TRUE(h.drive(kEpisodeOperator, 1, 0.0, 0.0));
   h.tick();
   std::uint64_t seq = 2;
   demonstrate(h, seq, 20);
   EXPECT_GT(h.learner->units(), 0u);
-  const auto e = h.request(kOperator, "episode_end", {{"outcome", "success"}});
+  const auto e = h.request(kEpisodeOperator, "episode_end", {{"outcome", "success"}});
   ASSERT_EQ(e["type"], "reply") << e.dump();
   EXPECT_EQ(e["result"]["episode"]["start_tick"], 2);
   EXPECT_EQ(e["result"]["episode"]["end_tick"], 22);
@@ -81,23 +81,23 @@ TEST(Episodes, DiscardingADemonstrationRestoresTheNetworkBitForBit) {
   Harness h;
   ready(h);
   ASSERT_EQ(start(h, "demonstration")["type"], "reply");
-  ASSERT_TRUE(h.drive(kOperator, 1, 0.0, 0.0));
+  ASSERT_TRUE(h.drive(kEpisodeOperator, 1, 0.0, 0.0));
   h.tick();
   std::uint64_t seq = 2;
   demonstrate(h, seq, 30);
-  ASSERT_EQ(h.request(kOperator, "episode_end", {{"outcome", "success"}})["type"], "reply");
+  ASSERT_EQ(h.request(kEpisodeOperator, "episode_end", {{"outcome", "success"}})["type"], "reply");
   const learn::Model before = h.learner->model();
   const std::string before_text = *learn::model_to_string(before);
   ASSERT_GT(before.network.units(), 0u);
 
   // A demonstration that went wrong: it teaches the opposite and adds units.
   ASSERT_EQ(start(h, "demonstration")["type"], "reply");
-  ASSERT_TRUE(h.drive(kOperator, seq++, 0.0, 0.0));
+  ASSERT_TRUE(h.drive(kEpisodeOperator, seq++, 0.0, 0.0));
   h.tick();
   demonstrate(h, seq, 30, /*flip=*/true, 0.2);
   ASSERT_NE(*learn::model_to_string(h.learner->model()), before_text);
   ASSERT_GT(h.learner->units(), before.network.units());
-  const auto e = h.request(kOperator, "episode_end", {{"outcome", "aborted"}, {"discard", true}});
+  const auto e = h.request(kEpisodeOperator, "episode_end", {{"outcome", "aborted"}, {"discard", true}});
   ASSERT_EQ(e["type"], "reply") << e.dump();
   EXPECT_EQ(e["result"]["episode"]["discarded"], true);
   EXPECT_EQ(e["result"]["counts"]["demonstrations"], 1);
@@ -121,11 +121,11 @@ TEST(Episodes, ATrialIsAutonomousWithoutLearningAndADriveTakesItOverAsALearnedCo
   ASSERT_EQ(start(h, "trial")["error"]["code"], "no_model");  // nothing learned yet: not opened
   EXPECT_EQ(h.supervisor->snapshot().episode.id, 0);
   ASSERT_EQ(start(h, "demonstration")["type"], "reply");
-  ASSERT_TRUE(h.drive(kOperator, 1, 0.0, 0.0));
+  ASSERT_TRUE(h.drive(kEpisodeOperator, 1, 0.0, 0.0));
   h.tick();
   std::uint64_t seq = 2;
   demonstrate(h, seq, 30);
-  ASSERT_EQ(h.request(kOperator, "episode_end", {{"outcome", "success"}})["type"], "reply");
+  ASSERT_EQ(h.request(kEpisodeOperator, "episode_end", {{"outcome", "success"}})["type"], "reply");
 
   const auto t = start(h, "trial");
   ASSERT_EQ(t["type"], "reply") << t.dump();
@@ -135,13 +135,13 @@ TEST(Episodes, ATrialIsAutonomousWithoutLearningAndADriveTakesItOverAsALearnedCo
   const auto observations = h.learner->observations();
   h.ticks(5);  // the network drives and learns nothing
   EXPECT_EQ(h.learner->observations(), observations);
-  EXPECT_EQ(h.request(kOperator, "set_learning", {{"on", true}})["error"]["code"], "illegal_transition");
+  EXPECT_EQ(h.request(kEpisodeOperator, "set_learning", {{"on", true}})["error"]["code"], "illegal_transition");
 
   // A neutral command (the latch after idle) is no takeover; a real one is.
-  ASSERT_TRUE(h.drive(kOperator, seq++, 0.0, 0.0));
+  ASSERT_TRUE(h.drive(kEpisodeOperator, seq++, 0.0, 0.0));
   h.tick();
   EXPECT_EQ(h.supervisor->snapshot().episode.kind, EpisodeKind::trial);
-  ASSERT_TRUE(h.drive(kOperator, seq++, -1.0, 1.0));  // the operator takes over
+  ASSERT_TRUE(h.drive(kEpisodeOperator, seq++, -1.0, 1.0));  // the operator takes over
   h.tick();
   const Snapshot& s = h.supervisor->snapshot();
   EXPECT_EQ(s.episode.kind, EpisodeKind::correction);
@@ -151,7 +151,7 @@ TEST(Episodes, ATrialIsAutonomousWithoutLearningAndADriveTakesItOverAsALearnedCo
   EXPECT_EQ(s.episodes.trials, 1u);
   EXPECT_EQ(s.episodes.takeovers, 1u);
   EXPECT_EQ(s.episodes.successes, 0u);
-  const auto c = h.request(kOperator, "episode_end", {{"outcome", "success"}});
+  const auto c = h.request(kEpisodeOperator, "episode_end", {{"outcome", "success"}});
   ASSERT_EQ(c["type"], "reply") << c.dump();
   EXPECT_EQ(c["result"]["episode"]["kind"], "correction");
   EXPECT_EQ(c["result"]["episode"]["parent"], trial);
@@ -160,12 +160,12 @@ TEST(Episodes, ATrialIsAutonomousWithoutLearningAndADriveTakesItOverAsALearnedCo
   // set_mode teleop during a trial is a takeover as well; a trial that
   // ends on its own with success counts as one.
   ASSERT_EQ(start(h, "trial")["type"], "reply");
-  ASSERT_EQ(h.request(kOperator, "set_mode", {{"mode", "teleop"}})["type"], "reply");
+  ASSERT_EQ(h.request(kEpisodeOperator, "set_mode", {{"mode", "teleop"}})["type"], "reply");
   EXPECT_EQ(h.supervisor->snapshot().episode.kind, EpisodeKind::correction);
-  ASSERT_EQ(h.request(kOperator, "episode_end", {{"outcome", "failure"}})["type"], "reply");
+  ASSERT_EQ(h.request(kEpisodeOperator, "episode_end", {{"outcome", "failure"}})["type"], "reply");
   ASSERT_EQ(start(h, "trial")["type"], "reply");
   h.ticks(3);
-  const auto ok = h.request(kOperator, "episode_end", {{"outcome", "success"}});
+  const auto ok = h.request(kEpisodeOperator, "episode_end", {{"outcome", "success"}});
   EXPECT_EQ(ok["result"]["counts"]["trials"], 3);
   EXPECT_EQ(ok["result"]["counts"]["successes"], 1);
   EXPECT_EQ(ok["result"]["counts"]["takeovers"], 2);
@@ -175,19 +175,19 @@ TEST(Episodes, TheRulesRefuseWhatWouldMislabelAnEpisode) {
   Harness h;
   ready(h);
   EXPECT_EQ(start(h, "correction")["error"]["code"], "bad_field");
-  EXPECT_EQ(h.request(kOperator, "episode_end", {{"outcome", "success"}})["error"]["code"], "illegal_transition");
+  EXPECT_EQ(h.request(kEpisodeOperator, "episode_end", {{"outcome", "success"}})["error"]["code"], "illegal_transition");
   ASSERT_EQ(start(h, "reset")["type"], "reply");
   EXPECT_EQ(h.supervisor->mode_name(), "teleop");
   EXPECT_FALSE(h.supervisor->snapshot().learning);
   EXPECT_EQ(start(h, "demonstration")["error"]["code"], "illegal_transition");
-  EXPECT_EQ(h.request(kOperator, "set_learning", {{"on", true}})["error"]["code"], "illegal_transition");
-  EXPECT_EQ(h.request(kOperator, "set_mode", {{"mode", "autonomous"}})["error"]["code"], "illegal_transition");
-  EXPECT_EQ(h.request(kOperator, "model_reset")["error"]["code"], "illegal_transition");
-  EXPECT_EQ(h.request(kOperator, "episode_end", {{"outcome", "success"}, {"discard", true}})["error"]["code"],
+  EXPECT_EQ(h.request(kEpisodeOperator, "set_learning", {{"on", true}})["error"]["code"], "illegal_transition");
+  EXPECT_EQ(h.request(kEpisodeOperator, "set_mode", {{"mode", "autonomous"}})["error"]["code"], "illegal_transition");
+  EXPECT_EQ(h.request(kEpisodeOperator, "model_reset")["error"]["code"], "illegal_transition");
+  EXPECT_EQ(h.request(kEpisodeOperator, "episode_end", {{"outcome", "success"}, {"discard", true}})["error"]["code"],
             "bad_field");
-  EXPECT_EQ(h.request(kOperator, "episode_end", {{"outcome", "won"}})["error"]["code"], "bad_field");
+  EXPECT_EQ(h.request(kEpisodeOperator, "episode_end", {{"outcome", "won"}})["error"]["code"], "bad_field");
   EXPECT_EQ(h.request(99, "episode_end", {{"outcome", "success"}})["error"]["code"], "forbidden");
-  const auto e = h.request(kOperator, "episode_end", {{"outcome", "success"}, {"note", "back at the door"}});
+  const auto e = h.request(kEpisodeOperator, "episode_end", {{"outcome", "success"}, {"note", "back at the door"}});
   ASSERT_EQ(e["type"], "reply") << e.dump();
   EXPECT_EQ(e["result"]["counts"]["resets"], 1);
   EXPECT_EQ(e["result"]["episode"]["reason"], "operator");
