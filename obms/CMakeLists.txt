@@ -5,7 +5,7 @@
 # the live bridge and obms-store's MCAP export.
 obms_library(obms_foxglove
   SOURCES net/foxglove_channels.cpp
-  DEPS obms_proto obms_sim obms_hal)
+  DEPS obms_proto obms_sim obms_hal OpenSSL::Crypto)
 
 # One tick's telemetry from what a Snapshot and a stored sample both keep,
 # shared by the live encoder and obms-store's MCAP export.
