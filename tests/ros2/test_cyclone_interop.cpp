@@ -68,6 +68,15 @@ class Reader {
     std::uint32_t status = 0;
     return dds_get_status_changes(reader_, &status) == DDS_RETCODE_OK && (status & DDS_DATA_AVAILABLE_STATUS) != 0;
   }
+  /// How many samples wait (read, not taken: they stay for take()).
+  [[nodiscard]] int waiting() const {
+    constexpr int kMax = 256;
+    void* samples[kMax] = {};
+    dds_sample_info_t infos[kMax];
+    const dds_return_t n = dds_read(reader_, samples, infos, kMax, kMax);
+    if (n > 0) dds_return_loan(reader_, samples, n);
+    return n > 0 ? n : 0;
+  }
   [[nodiscard]] bool matched() const {
     dds_subscription_matched_status_t s{};
     return dds_get_subscription_matched_status(reader_, &s) == DDS_RETCODE_OK && s.current_count > 0;
@@ -152,7 +161,17 @@ TEST(Ros2CycloneInterop, OdomTfAndSonarEqualTheTcpTelemetryOfTheSameTick) {
     tick = t->tick;
     ticks.push_back(*t);
     ASSERT_TRUE(cl.drive(3.0, 3.4));  // a gentle left curve: every tick's pose differs
+    // Paced by what Cyclone received: obms's publisher keeps the newest 4
+    // ticks and drops older ones when it falls behind (ros2/README.md), so
+    // stepping the lock-step clock faster than a loaded machine delivers
+    // would test that drop, not the messages. The wait is bounded; a sample
+    // that never comes shows in the counts below.
+    const int before = odom.waiting();
     ASSERT_TRUE(cl.step(tick));
+    const auto wait_until = std::chrono::steady_clock::now() + 2s;
+    while (odom.waiting() <= before && std::chrono::steady_clock::now() < wait_until) {
+      std::this_thread::sleep_for(1ms);
+    }
   }
   std::this_thread::sleep_for(1s);  // the last ticks' samples on their way
 
