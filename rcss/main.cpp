@@ -3,6 +3,11 @@
 // exceptions stop here. Over 500 lines because it is the command line: one
 // small function per subcommand and their CLI11 wiring, read top to bottom.
 
+// GCC 12 reports a false -Wnull-dereference inside CLI11's string split
+// (CLI/StringTools.hpp, a std::vector<std::string> growing) once inlined
+// here; it shows in CI's ThreadSanitizer unity batch of rcss.
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
