@@ -324,6 +324,21 @@ common::Result<PlanarPose> planar_pose_from_json(const Json& j, std::string_view
   return PlanarPose{*x, *y, *h};
 }
 
+// The fields telemetry's `episode` object and the `episode` event share
+// (PROTOCOL.md section 7.2); errors name `where`.
+common::Result<EpisodeInfo> episode_head_from_json(const Json& e, std::string_view where) {
+  EpisodeInfo info;
+  COMMON_TRY_VAR(id, get_uint(e, "id", kMaxJsonInteger, where));
+  info.id = *id;
+  COMMON_TRY_VAR(kind, get_string(e, "kind", 24, where));
+  info.kind = std::move(*kind);
+  COMMON_TRY_VAR(parent, get_opt_uint(e, "parent", where));
+  info.parent = *parent;
+  COMMON_TRY_VAR(start, get_uint(e, "start_tick", kMaxJsonInteger, where));
+  info.start_tick = *start;
+  return info;
+}
+
 }  // namespace
 
 Json to_json(const Telemetry& t) {
@@ -500,17 +515,8 @@ common::Result<Telemetry> telemetry_from_json(const Json& j) {
   if (has(j, "episode")) {
     constexpr std::string_view em = "telemetry.episode";
     COMMON_TRY_VAR(ep, get_object(j, "episode", m));
-    const Json& e = **ep;
-    EpisodeInfo info;
-    COMMON_TRY_VAR(id, get_uint(e, "id", kMaxJsonInteger, em));
-    info.id = *id;
-    COMMON_TRY_VAR(kind, get_string(e, "kind", 24, em));
-    info.kind = std::move(*kind);
-    COMMON_TRY_VAR(parent, get_opt_uint(e, "parent", em));
-    info.parent = *parent;
-    COMMON_TRY_VAR(start, get_uint(e, "start_tick", kMaxJsonInteger, em));
-    info.start_tick = *start;
-    t.episode = std::move(info);
+    COMMON_TRY_VAR(info, episode_head_from_json(**ep, em));
+    t.episode = std::move(*info);
   }
   if (has(j, "battery")) {
     COMMON_TRY_VAR(battery, battery_from_json(j, "battery", m));
@@ -624,14 +630,11 @@ common::Result<ServerEvent> event_from_json(const Json& j) {
     COMMON_TRY_VAR(action, get_string(j, "action", 16, m));
     if (*action != "start" && *action != "end") return common::fail(std::string(code::bad_field), "episode.action: '" + *action + "' (start or end)");
     e.action = std::move(*action);
-    COMMON_TRY_VAR(id, get_uint(j, "id", kMaxJsonInteger, m));
-    e.id = *id;
-    COMMON_TRY_VAR(kind, get_string(j, "kind", 24, m));
-    e.kind = std::move(*kind);
-    COMMON_TRY_VAR(parent, get_opt_uint(j, "parent", m));
-    e.parent = *parent;
-    COMMON_TRY_VAR(start, get_uint(j, "start_tick", kMaxJsonInteger, m));
-    e.start_tick = *start;
+    COMMON_TRY_VAR(head, episode_head_from_json(j, m));
+    e.id = head->id;
+    e.kind = std::move(head->kind);
+    e.parent = head->parent;
+    e.start_tick = head->start_tick;
     COMMON_TRY_VAR(end, get_opt_uint(j, "end_tick", m));
     e.end_tick = *end;
     COMMON_TRY_VAR(outcome, get_opt_text(j, "outcome", m));

@@ -203,10 +203,18 @@ Json planar_pose(const proto::PlanarPose& p) {
   return Json{{"position", vec3(p.x_m, p.y_m)}, {"orientation", yaw_quaternion(p.heading_deg * kDegToRad)}};
 }
 
-Json stamp(double t_s, const BridgeFacts& f) {
-  const std::uint64_t ns = log_time_ns(t_s, f);
+// [ns] Unix time of control-clock time t_s (0 before the epoch).
+std::uint64_t unix_time_ns(double t_s, std::int64_t unix_ns_at_zero) noexcept {
+  const std::int64_t ns = static_cast<std::int64_t>(to_ns(t_s)) + unix_ns_at_zero;
+  return ns > 0 ? static_cast<std::uint64_t>(ns) : 0;
+}
+
+Json stamp(double t_s, std::int64_t unix_ns_at_zero) {
+  const std::uint64_t ns = unix_time_ns(t_s, unix_ns_at_zero);
   return Json{{"sec", ns / 1000000000u}, {"nsec", ns % 1000000000u}};
 }
+
+Json stamp(double t_s, const BridgeFacts& f) { return stamp(t_s, f.unix_ns_at_zero); }
 
 Json entity(const Json& timestamp, std::string frame, std::string id, bool frame_locked) {
   return Json{{"timestamp", timestamp},
@@ -289,8 +297,7 @@ std::uint64_t to_ns(double t_s) noexcept {
 }
 
 std::uint64_t log_time_ns(double t_s, const BridgeFacts& facts) noexcept {
-  const std::int64_t ns = static_cast<std::int64_t>(to_ns(t_s)) + facts.unix_ns_at_zero;
-  return ns > 0 ? static_cast<std::uint64_t>(ns) : 0;
+  return unix_time_ns(t_s, facts.unix_ns_at_zero);
 }
 
 namespace {
@@ -454,15 +461,11 @@ std::string base64(const std::string& bytes) {
 }
 
 Json camera_message(double t_s, const std::string& jpeg, std::int64_t unix_ns_at_zero) {
-  BridgeFacts at;
-  at.unix_ns_at_zero = unix_ns_at_zero;
-  return Json{{"timestamp", stamp(t_s, at)}, {"frame_id", kCameraFrameId}, {"data", base64(jpeg)}, {"format", "jpeg"}};
+  return Json{{"timestamp", stamp(t_s, unix_ns_at_zero)}, {"frame_id", kCameraFrameId}, {"data", base64(jpeg)}, {"format", "jpeg"}};
 }
 
 Json calibration_message(double t_s, const CameraFacts& c, std::int64_t unix_ns_at_zero) {
-  BridgeFacts at;
-  at.unix_ns_at_zero = unix_ns_at_zero;
-  return Json{{"timestamp", stamp(t_s, at)},
+  return Json{{"timestamp", stamp(t_s, unix_ns_at_zero)},
               {"frame_id", kCameraFrameId},
               {"width", c.width},
               {"height", c.height},
@@ -484,9 +487,7 @@ Json log_message(const Json& event, double t_s, std::int64_t unix_ns_at_zero) {
   }
   if (kind == "estop" || kind == "deadman" || kind == "shutdown") level = 3;
   if (kind == "mode" && safety_of_state_name(event.value("mode", std::string())) == SafetyState::estop) level = 3;
-  BridgeFacts at;
-  at.unix_ns_at_zero = unix_ns_at_zero;
-  return Json{{"timestamp", stamp(t_s, at)},
+  return Json{{"timestamp", stamp(t_s, unix_ns_at_zero)},
               {"level", level},
               {"message", event.dump()},
               {"name", "obms." + kind},
