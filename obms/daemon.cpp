@@ -92,7 +92,9 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
   supervisor_ = std::make_unique<Supervisor>(*backend_.robot, backend_.sim, *clock_, board_, config_, modes_, *learner_, sink);
   server_ = std::make_unique<Server>(io_, config_, board_, *clock_, make_info(config_, backend_, modes_, limits));
   board_.set_waker([s = server_.get()] { s->wake(); });
-  if (config_.foxglove.enabled) {
+  // The camera has two kinds of viewer: the bridge's (Foxglove, the web
+  // monitor) and ROS 2 subscribers of its image topic.
+  if (config_.foxglove.enabled || (config_.ros2.enabled && config_.camera.enabled)) {
     foxglove::BridgeFacts facts;
     facts.robot = desc;
     facts.unix_ns_at_zero = unix_ns_at_zero_;
@@ -104,14 +106,20 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
       else spdlog::warn("foxglove bridge: no walls in the scene: {}", w.error().message);
     }
     start_camera(facts);
-    // On the watchers' own io_context and thread: no watcher can take the
-    // TCP clients' time (issue 27).
-    bridge_ = std::make_unique<FoxgloveBridge>(watchers_io_, config_.foxglove, std::move(facts), config_.control.rate_hz);
-    if (camera_) bridge_->on_camera_demand([c = camera_.get()](std::size_t viewers) { c->set_viewers(viewers); });
+    if (facts.camera) {
+      ros2_camera_ = ros2::CameraFacts{facts.camera->width, facts.camera->height, facts.camera->fx_px,
+                                       facts.camera->fy_px,  facts.camera->cx_px,  facts.camera->cy_px};
+    }
+    if (config_.foxglove.enabled) {
+      // On the watchers' own io_context and thread: no watcher can take the
+      // TCP clients' time (issue 27).
+      bridge_ = std::make_unique<FoxgloveBridge>(watchers_io_, config_.foxglove, std::move(facts), config_.control.rate_hz);
+      if (camera_) bridge_->on_camera_demand([this](std::size_t viewers) { set_camera_viewers(false, viewers); });
+    }
   }
-  if (!bridge_ && config_.camera.enabled) {
-    spdlog::warn("camera: [camera] is enabled but nobody could watch it ([foxglove] is off, and the web monitor is "
-                 "served by the bridge): the camera is not started");
+  if (!bridge_ && !config_.ros2.enabled && config_.camera.enabled) {
+    spdlog::warn("camera: [camera] is enabled but nobody could watch it ([foxglove] and [ros2] are off, and the web "
+                 "monitor is served by the bridge): the camera is not started");
   }
   if (config_.mqtt.enabled) {
     proto::Json facts{{"hal", backend_.name}, {"world", backend_.world ? proto::Json(*backend_.world) : proto::Json()}};
@@ -200,6 +208,9 @@ void Daemon::start_camera(foxglove::BridgeFacts& facts) {
         boost::asio::post(watchers_io_, [this, pending, frame = std::move(frame)] {
           pending->fetch_sub(1);
           if (bridge_) bridge_->on_camera_frame(common::to_seconds(frame->capture_t), frame->jpeg);
+          // ros2_ is set in start(), before the watchers' thread runs this.
+          if (ros2_) ros2_->on_camera_frame(common::to_seconds(frame->capture_t),
+                                            std::shared_ptr<const std::string>(frame, &frame->jpeg));
         });
       });
   if (auto r = camera_->start(); !r) {
@@ -212,8 +223,14 @@ void Daemon::start_camera(foxglove::BridgeFacts& facts) {
   facts.camera = foxglove::CameraFacts{static_cast<std::uint32_t>(std::lround(2.0 * k.cx_px)),
                                        static_cast<std::uint32_t>(std::lround(2.0 * k.cy_px)), k.fx_px, k.fy_px,
                                        k.cx_px, k.cy_px};
-  spdlog::info("camera: {} at {} Hz, JPEG quality {}, captured only while someone watches /obms/camera",
+  spdlog::info("camera: {} at {} Hz, JPEG quality {}, captured only while someone watches (Foxglove /obms/camera, ROS 2 /camera/image_raw/compressed)",
                camera_->name(), cc.rate_hz, cc.jpeg_quality);
+}
+
+void Daemon::set_camera_viewers(bool from_ros2, std::size_t n) {
+  std::lock_guard lock(camera_viewers_.mutex);
+  (from_ros2 ? camera_viewers_.ros2 : camera_viewers_.bridge) = n;
+  if (camera_) camera_->set_viewers(camera_viewers_.bridge + camera_viewers_.ros2);
 }
 
 void Daemon::stop_watchers() {
@@ -268,7 +285,10 @@ common::Result<void> Daemon::start() {
     ros2::Facts facts;
     facts.robot = backend_.robot->description();
     facts.world_known = backend_.sim != nullptr;
+    facts.battery = true;  // /battery_state whenever telemetry has `battery`
+    facts.camera = ros2_camera_;
     ros2::PublisherOptions options;
+    if (camera_) options.on_camera_demand = [this](std::size_t n) { set_camera_viewers(true, n); };
     options.domain_id = config_.ros2.domain_id;
     options.interfaces = config_.ros2.interfaces;
     if (config_.ros2.cmd_vel) {

@@ -9,6 +9,7 @@
 
 #include <atomic>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
@@ -109,6 +110,17 @@ class Daemon {
   /// [camera]: its capture thread feeds the bridge (obms/camera/camera_pipeline.hpp;
   /// forward-declared so this header does not pull the camera in).
   std::unique_ptr<CameraPipeline> camera_;
+  /// The camera's viewers: the bridge's subscriptions of /obms/camera plus
+  /// the DDS readers matched to the ROS 2 image topic (each side reports its
+  /// own count, on its own thread; the camera captures while the sum > 0).
+  struct CameraViewers {
+    std::mutex mutex;
+    std::size_t bridge = 0;
+    std::size_t ros2 = 0;
+  };
+  CameraViewers camera_viewers_;
+  void set_camera_viewers(bool from_ros2, std::size_t n);
+  std::optional<ros2::CameraFacts> ros2_camera_;  ///< the camera's facts for the ROS 2 topics (camera opened)
   SystemdNotifier notifier_;
   std::unique_ptr<ControlLoop> loop_;
   boost::asio::signal_set signals_;

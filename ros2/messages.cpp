@@ -4,6 +4,7 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <numbers>
 #include <set>
@@ -41,6 +42,8 @@ class CdrWriter {
     out_.push_back('\0');
   }
   void count(std::size_t n) { u32(static_cast<std::uint32_t>(n)); }
+  /// Bytes with no alignment (uint8[] / char[N] bodies).
+  void bytes(const void* p, std::size_t n) { out_.append(static_cast<const char*>(p), n); }
   std::string take() { return std::move(out_); }
 
  private:
@@ -183,6 +186,38 @@ const std::map<std::string, Definition, std::less<>>& definitions() {
        {"std_msgs/MultiArrayDimension[] dim\nuint32 data_offset\n", {"std_msgs/msg/MultiArrayDimension"}}},
       {"std_msgs/msg/Float64MultiArray",
        {"std_msgs/MultiArrayLayout layout\nfloat64[] data\n", {"std_msgs/msg/MultiArrayLayout"}}},
+      {"sensor_msgs/msg/BatteryState",
+       {"uint8 POWER_SUPPLY_STATUS_UNKNOWN=0\nuint8 POWER_SUPPLY_STATUS_CHARGING=1\n"
+        "uint8 POWER_SUPPLY_STATUS_DISCHARGING=2\nuint8 POWER_SUPPLY_STATUS_NOT_CHARGING=3\n"
+        "uint8 POWER_SUPPLY_STATUS_FULL=4\nuint8 POWER_SUPPLY_HEALTH_UNKNOWN=0\nuint8 POWER_SUPPLY_HEALTH_GOOD=1\n"
+        "uint8 POWER_SUPPLY_HEALTH_OVERHEAT=2\nuint8 POWER_SUPPLY_HEALTH_DEAD=3\n"
+        "uint8 POWER_SUPPLY_HEALTH_OVERVOLTAGE=4\nuint8 POWER_SUPPLY_HEALTH_UNSPEC_FAILURE=5\n"
+        "uint8 POWER_SUPPLY_HEALTH_COLD=6\nuint8 POWER_SUPPLY_HEALTH_WATCHDOG_TIMER_EXPIRE=7\n"
+        "uint8 POWER_SUPPLY_HEALTH_SAFETY_TIMER_EXPIRE=8\nuint8 POWER_SUPPLY_TECHNOLOGY_UNKNOWN=0\n"
+        "uint8 POWER_SUPPLY_TECHNOLOGY_NIMH=1\nuint8 POWER_SUPPLY_TECHNOLOGY_LION=2\n"
+        "uint8 POWER_SUPPLY_TECHNOLOGY_LIPO=3\nuint8 POWER_SUPPLY_TECHNOLOGY_LIFE=4\n"
+        "uint8 POWER_SUPPLY_TECHNOLOGY_NICD=5\nuint8 POWER_SUPPLY_TECHNOLOGY_LIMN=6\n"
+        "std_msgs/Header header\nfloat32 voltage\nfloat32 temperature\nfloat32 current\nfloat32 charge\n"
+        "float32 capacity\nfloat32 design_capacity\nfloat32 percentage\nuint8 power_supply_status\n"
+        "uint8 power_supply_health\nuint8 power_supply_technology\nbool present\nfloat32[] cell_voltage\n"
+        "float32[] cell_temperature\nstring location\nstring serial_number\n",
+        {"std_msgs/msg/Header"}}},
+      {"sensor_msgs/msg/CompressedImage",
+       {"std_msgs/Header header\nstring format\nuint8[] data\n", {"std_msgs/msg/Header"}}},
+      {"sensor_msgs/msg/RegionOfInterest",
+       {"uint32 x_offset\nuint32 y_offset\nuint32 height\nuint32 width\nbool do_rectify\n", {}}},
+      {"sensor_msgs/msg/CameraInfo",
+       {"std_msgs/Header header\nuint32 height\nuint32 width\nstring distortion_model\nfloat64[] d\n"
+        "float64[9] k\nfloat64[9] r\nfloat64[12] p\nuint32 binning_x\nuint32 binning_y\n"
+        "sensor_msgs/RegionOfInterest roi\n",
+        {"std_msgs/msg/Header", "sensor_msgs/msg/RegionOfInterest"}}},
+      {"rmw_dds_common/msg/Gid", {"char[24] data\n", {}}},
+      {"rmw_dds_common/msg/NodeEntitiesInfo",
+       {"string<=256 node_namespace\nstring<=256 node_name\nGid[] reader_gid_seq\nGid[] writer_gid_seq\n",
+        {"rmw_dds_common/msg/Gid"}}},
+      {"rmw_dds_common/msg/ParticipantEntitiesInfo",
+       {"Gid gid\nNodeEntitiesInfo[] node_entities_info_seq\n",
+        {"rmw_dds_common/msg/Gid", "rmw_dds_common/msg/NodeEntitiesInfo"}}},
   };
   return d;
 }
@@ -228,6 +263,14 @@ std::vector<Topic> topics(const Facts& facts) {
   if (facts.robot.has_compass) out.push_back({"/compass", "std_msgs/msg/Float64", Qos::sensor_data});
   out.push_back({"/obms/mode", "std_msgs/msg/String", Qos::latched});
   out.push_back({"/obms/learner_out", "std_msgs/msg/Float64MultiArray", Qos::reliable});
+  // Battery drivers publish BatteryState with the default QoS.
+  if (facts.battery) out.push_back({std::string(kBatteryTopic), "sensor_msgs/msg/BatteryState", Qos::reliable});
+  if (facts.camera) {
+    // Camera drivers' images and their info: the sensor data profile
+    // (image_transport subscribers ask for best effort).
+    out.push_back({std::string(kImageTopic), "sensor_msgs/msg/CompressedImage", Qos::sensor_data});
+    out.push_back({std::string(kCameraInfoTopic), "sensor_msgs/msg/CameraInfo", Qos::sensor_data});
+  }
   return out;
 }
 
@@ -313,7 +356,75 @@ std::vector<Message> tick_messages(const proto::Telemetry& t, const Facts& facts
     l.f64((*t.learner_out_rad_s)[1]);
     out.push_back({"/obms/learner_out", l.take()});
   }
+  if (facts.battery && t.battery) out.push_back({std::string(kBatteryTopic), battery_state_cdr(*t.battery, unix_ns)});
   return out;
+}
+
+std::string battery_state_cdr(const proto::BatteryInfo& b, std::int64_t unix_ns) {
+  constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+  auto value = [](const std::optional<double>& v) { return v ? static_cast<float>(*v) : kNaN; };
+  CdrWriter w;
+  header(w, unix_ns, "base_link");
+  w.f32(value(b.voltage_v));
+  w.f32(value(b.temperature_c));
+  w.f32(b.current_a ? static_cast<float>(-*b.current_a) : kNaN);  // ROS: negative while discharging
+  w.f32(kNaN);  // charge [A h]: telemetry has the fraction only
+  w.f32(kNaN);  // capacity [A h]
+  w.f32(kNaN);  // design_capacity [A h]
+  w.f32(value(b.charge));
+  std::uint8_t status = 0;  // UNKNOWN
+  if (b.current_a) status = *b.current_a > 0 ? 2 : (*b.current_a < 0 ? 1 : 3);  // DISCHARGING, CHARGING, NOT_CHARGING
+  w.u8(status);
+  w.u8(b.level == "ok" ? 1 : (b.level == "fault" ? 5 : 0));  // GOOD, UNSPEC_FAILURE, UNKNOWN
+  w.u8(0);  // technology UNKNOWN: telemetry does not say the chemistry
+  w.u8(1);  // present
+  w.count(0);  // cell_voltage
+  w.count(0);  // cell_temperature
+  w.str("");   // location
+  w.str("");   // serial_number
+  return w.take();
+}
+
+std::string compressed_image_cdr(std::string_view jpeg, std::int64_t unix_ns) {
+  CdrWriter w;
+  header(w, unix_ns, kCameraFrame);
+  w.str("jpeg");
+  w.count(jpeg.size());
+  w.bytes(jpeg.data(), jpeg.size());
+  return w.take();
+}
+
+std::string camera_info_cdr(const CameraFacts& c, std::int64_t unix_ns) {
+  CdrWriter w;
+  header(w, unix_ns, kCameraFrame);
+  w.u32(c.height);
+  w.u32(c.width);
+  w.str("plumb_bob");
+  w.count(5);
+  for (int i = 0; i < 5; ++i) w.f64(0.0);  // no distortion
+  for (double k : {c.fx_px, 0.0, c.cx_px, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 1.0}) w.f64(k);
+  for (double r : {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0}) w.f64(r);
+  for (double p : {c.fx_px, 0.0, c.cx_px, 0.0, 0.0, c.fy_px, c.cy_px, 0.0, 0.0, 0.0, 1.0, 0.0}) w.f64(p);
+  w.u32(0);  // binning_x: none
+  w.u32(0);  // binning_y
+  for (int i = 0; i < 4; ++i) w.u32(0);  // roi: the whole image
+  w.u8(0);   // roi.do_rectify
+  return w.take();
+}
+
+std::string participant_entities_info_cdr(const Gid& participant, const std::vector<NodeEntities>& nodes) {
+  CdrWriter w;
+  w.bytes(participant.data(), participant.size());
+  w.count(nodes.size());
+  for (const NodeEntities& n : nodes) {
+    w.str(n.node_namespace);
+    w.str(n.node_name);
+    w.count(n.readers.size());
+    for (const Gid& g : n.readers) w.bytes(g.data(), g.size());
+    w.count(n.writers.size());
+    for (const Gid& g : n.writers) w.bytes(g.data(), g.size());
+  }
+  return w.take();
 }
 
 Message static_tf_message(const Facts& facts, std::int64_t unix_ns) {

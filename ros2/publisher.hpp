@@ -32,6 +32,15 @@ struct PublisherOptions {
   /// Subscribe to /cmd_vel and hand each Twist to this callback (on the DDS
   /// thread); empty = no subscription.
   std::function<void(const Twist&)> on_cmd_vel;
+  /// How many DDS readers now match the image writer (Fast DDS's
+  /// publication-matched callback, on a Fast DDS thread): a matched
+  /// subscription of /camera/image_raw/compressed is a viewer of the
+  /// camera, as a Foxglove subscription of /obms/camera is. Only with
+  /// Facts::camera.
+  std::function<void(std::size_t)> on_camera_demand;
+  /// ROS 2 node name and namespace announced on ros_discovery_info.
+  std::string node_name = "obms";
+  std::string node_namespace = "/";
 };
 
 class Publisher {
@@ -47,6 +56,10 @@ class Publisher {
 
   /// One tick's telemetry (any thread; never waits for DDS).
   virtual void on_tick(const proto::Telemetry& t) = 0;
+  /// One camera frame (any thread; never waits for DDS): `capture_t_s` is
+  /// the control-clock time it shows, `jpeg` a JFIF image. Only the newest
+  /// frame waits for the DDS thread; an older one not yet written is lost.
+  virtual void on_camera_frame(double capture_t_s, std::shared_ptr<const std::string> jpeg) = 0;
   /// Ticks lost because the DDS thread was behind.
   [[nodiscard]] virtual std::uint64_t dropped_ticks() const = 0;
   /// Messages written so far (all topics).

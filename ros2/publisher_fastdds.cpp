@@ -3,6 +3,7 @@
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
@@ -20,6 +21,7 @@
 #include <deque>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "ros2/publisher.hpp"
@@ -94,6 +96,27 @@ dds::DataWriterQos writer_qos(dds::Publisher& pub, Qos q) {
   return qos;
 }
 
+// A DDS GUID as rmw_fastrtps makes a GID of it: the 12-byte prefix, the
+// 4-byte entity id, zeros to 24 bytes.
+Gid gid_of(const rtps::GUID_t& guid) {
+  Gid g{};
+  std::memcpy(g.data(), guid.guidPrefix.value, 12);
+  std::memcpy(g.data() + 12, guid.entityId.value, 4);
+  return g;
+}
+
+// The image writer's matched readers are the camera's DDS viewers.
+class ImageDemandListener final : public dds::DataWriterListener {
+ public:
+  explicit ImageDemandListener(std::function<void(std::size_t)> f) : f_(std::move(f)) {}
+  void on_publication_matched(dds::DataWriter*, const dds::PublicationMatchedStatus& info) override {
+    if (f_) f_(static_cast<std::size_t>(std::max(0, info.current_count)));
+  }
+
+ private:
+  std::function<void(std::size_t)> f_;
+};
+
 class FastDdsPublisher;
 
 class CmdVelListener final : public dds::DataReaderListener {
@@ -141,6 +164,10 @@ class FastDdsPublisher final : public Publisher {
     auto* factory = dds::DomainParticipantFactory::get_instance();
     dds::DomainParticipantQos pqos = factory->get_default_participant_qos();
     pqos.name("obms");
+    // rmw_fastrtps announces the participant's security enclave in its
+    // USER_DATA; ROS 2's graph reads it with the node list.
+    const std::string enclave = "enclave=/;";
+    pqos.user_data().data_vec(std::vector<rtps::octet>(enclave.begin(), enclave.end()));
     if (!options_.interfaces.empty()) {
       // Only the configured addresses: UDPv4 restricted to them, no shared
       // memory (which would reach every process on this host regardless).
@@ -159,6 +186,7 @@ class FastDdsPublisher final : public Publisher {
       COMMON_TRY(add_writer(t));
     }
     if (options_.on_cmd_vel) COMMON_TRY(add_cmd_vel());
+    COMMON_TRY(announce_node());
     // The sonar frames do not move: /tf_static once, latched.
     write(static_tf_message(facts_, unix_zero_));
     thread_ = std::thread([this] { run(); });
@@ -176,6 +204,15 @@ class FastDdsPublisher final : public Publisher {
     }
     wake_.notify_one();
   }
+  void on_camera_frame(double capture_t_s, std::shared_ptr<const std::string> jpeg) override {
+    if (!facts_.camera || !jpeg) return;
+    {
+      std::lock_guard lock(mutex_);
+      if (frame_) ++dropped_frames_;  // not yet written: the newer picture matters
+      frame_ = Frame{capture_t_s, std::move(jpeg)};
+    }
+    wake_.notify_one();
+  }
   std::uint64_t dropped_ticks() const override {
     std::lock_guard lock(mutex_);
     return dropped_;
@@ -183,18 +220,48 @@ class FastDdsPublisher final : public Publisher {
   std::uint64_t written() const override { return written_.load(); }
 
  private:
+  common::Result<void> register_type(const std::string& type_name) {
+    if (types_.find(type_name) != types_.end()) return {};
+    dds::TypeSupport ts(new SerializedType(type_name));
+    if (ts.register_type(participant_) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+      return common::fail("ros2", "cannot register the DDS type " + type_name);
+    }
+    types_.emplace(type_name, ts);
+    return {};
+  }
+
+  // ros_discovery_info (rmw_dds_common's graph): this participant's GID and
+  // one node with its writers and readers, as rmw publishes it: reliable,
+  // transient local, keep last 1, so a ROS 2 graph cache that starts later
+  // still gets it; written once (the entities never change while obms runs).
+  common::Result<void> announce_node() {
+    const std::string type_name = dds_type(kDiscoveryType);
+    COMMON_TRY(register_type(type_name));
+    dds::Topic* topic = participant_->create_topic(std::string(kDiscoveryTopic), type_name, dds::TOPIC_QOS_DEFAULT);
+    if (topic == nullptr) return common::fail("ros2", "cannot create the DDS topic ros_discovery_info");
+    dds::DataWriter* w = publisher_->create_datawriter(topic, writer_qos(*publisher_, Qos::latched));
+    if (w == nullptr) return common::fail("ros2", "cannot create the DDS writer of ros_discovery_info");
+    NodeEntities node{options_.node_namespace, options_.node_name, {}, {}};
+    for (const auto& [name, writer] : writers_) node.writers.push_back(gid_of(writer->guid()));
+    if (cmd_vel_reader_ != nullptr) node.readers.push_back(gid_of(cmd_vel_reader_->guid()));
+    std::string bytes = participant_entities_info_cdr(gid_of(participant_->guid()), {node});
+    if (!w->write(&bytes)) return common::fail("ros2", "cannot write ros_discovery_info");
+    return {};
+  }
+
   common::Result<void> add_writer(const Topic& t) {
     const std::string type_name = dds_type(t.type);
-    if (types_.find(type_name) == types_.end()) {
-      dds::TypeSupport ts(new SerializedType(type_name));
-      if (ts.register_type(participant_) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
-        return common::fail("ros2", "cannot register the DDS type " + type_name);
-      }
-      types_.emplace(type_name, ts);
-    }
+    COMMON_TRY(register_type(type_name));
     dds::Topic* topic = participant_->create_topic(dds_topic(t.name), type_name, dds::TOPIC_QOS_DEFAULT);
     if (topic == nullptr) return common::fail("ros2", "cannot create the DDS topic " + dds_topic(t.name));
-    dds::DataWriter* w = publisher_->create_datawriter(topic, writer_qos(*publisher_, t.qos));
+    dds::DataWriterListener* listener = nullptr;
+    if (t.name == kImageTopic && options_.on_camera_demand) {
+      image_listener_ = std::make_unique<ImageDemandListener>(options_.on_camera_demand);
+      listener = image_listener_.get();
+    }
+    dds::DataWriter* w = publisher_->create_datawriter(
+        topic, writer_qos(*publisher_, t.qos), listener,
+        listener != nullptr ? dds::StatusMask::publication_matched() : dds::StatusMask::none());
     if (w == nullptr) return common::fail("ros2", "cannot create the DDS writer of " + t.name);
     writers_.emplace(t.name, w);
     return {};
@@ -202,11 +269,7 @@ class FastDdsPublisher final : public Publisher {
 
   common::Result<void> add_cmd_vel() {
     const std::string type_name = dds_type("geometry_msgs/msg/Twist");
-    dds::TypeSupport ts(new SerializedType(type_name));
-    if (ts.register_type(participant_) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
-      return common::fail("ros2", "cannot register the DDS type " + type_name);
-    }
-    types_.emplace(type_name, ts);
+    COMMON_TRY(register_type(type_name));
     dds::Topic* topic = participant_->create_topic(dds_topic("/cmd_vel"), type_name, dds::TOPIC_QOS_DEFAULT);
     if (topic == nullptr) return common::fail("ros2", "cannot create the DDS topic rt/cmd_vel");
     subscriber_ = participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
@@ -218,16 +281,15 @@ class FastDdsPublisher final : public Publisher {
     qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
     qos.history().depth = 10;
     cmd_vel_listener_ = std::make_unique<CmdVelListener>(options_.on_cmd_vel);
-    if (subscriber_->create_datareader(topic, qos, cmd_vel_listener_.get()) == nullptr) {
-      return common::fail("ros2", "cannot create the DDS reader of /cmd_vel");
-    }
+    cmd_vel_reader_ = subscriber_->create_datareader(topic, qos, cmd_vel_listener_.get());
+    if (cmd_vel_reader_ == nullptr) return common::fail("ros2", "cannot create the DDS reader of /cmd_vel");
     return {};
   }
 
-  void write(const Message& m) {
-    const auto it = writers_.find(m.topic);
+  void write(const Message& m) { write(m.topic, m.cdr); }
+  void write(std::string_view topic, std::string bytes) {
+    const auto it = writers_.find(topic);
     if (it == writers_.end()) return;
-    std::string bytes = m.cdr;
     if (it->second->write(&bytes)) written_.fetch_add(1);
   }
 
@@ -235,11 +297,18 @@ class FastDdsPublisher final : public Publisher {
     std::string last_mode;
     for (;;) {
       std::deque<proto::Telemetry> ticks;
+      std::optional<Frame> frame;
       {
         std::unique_lock lock(mutex_);
-        wake_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
+        wake_.wait(lock, [this] { return stopping_ || !queue_.empty() || frame_; });
         if (stopping_) return;
         ticks.swap(queue_);
+        frame.swap(frame_);
+      }
+      if (frame) {
+        const std::int64_t stamp = unix_ns_of(frame->t_s, unix_zero_);
+        write(kImageTopic, compressed_image_cdr(*frame->jpeg, stamp));
+        write(kCameraInfoTopic, camera_info_cdr(*facts_.camera, stamp));
       }
       for (const proto::Telemetry& t : ticks) {
         for (const Message& m : tick_messages(t, facts_, unix_ns_of(t.t_s, unix_zero_))) write(m);
@@ -258,13 +327,21 @@ class FastDdsPublisher final : public Publisher {
   dds::Publisher* publisher_ = nullptr;
   dds::Subscriber* subscriber_ = nullptr;
   std::unique_ptr<CmdVelListener> cmd_vel_listener_;
+  dds::DataReader* cmd_vel_reader_ = nullptr;
+  std::unique_ptr<ImageDemandListener> image_listener_;
   std::map<std::string, dds::TypeSupport> types_;
-  std::map<std::string, dds::DataWriter*> writers_;  ///< by ROS topic name
+  std::map<std::string, dds::DataWriter*, std::less<>> writers_;  ///< by ROS topic name
   std::atomic<std::uint64_t> written_{0};
   mutable std::mutex mutex_;  ///< guards the members below
   std::condition_variable wake_;
   std::deque<proto::Telemetry> queue_;
+  struct Frame {
+    double t_s;
+    std::shared_ptr<const std::string> jpeg;
+  };
+  std::optional<Frame> frame_;  ///< the newest camera frame not yet written
   std::uint64_t dropped_ = 0;
+  std::uint64_t dropped_frames_ = 0;
   bool stopping_ = false;
   std::thread thread_;
 };

@@ -128,5 +128,113 @@ TEST(Ros2Messages, TwistDecodesAndBadBytesSayWhy) {
   EXPECT_NE(error.find("not CDR"), std::string::npos) << error;
 }
 
+
+TEST(Ros2Messages, BatteryStateHasRosSignsNaNForUnmeasuredAndOnlyWithTheFact) {
+  proto::Telemetry t;
+  proto::BatteryInfo b;
+  b.level = "ok";
+  b.voltage_v = 25.5;
+  b.current_a = 3.25;  // discharging
+  b.charge = 0.75;
+  t.battery = b;
+  Facts f;
+  const auto without = tick_messages(t, f, 0);
+  EXPECT_TRUE(std::none_of(without.begin(), without.end(), [](const Message& m) { return m.topic == "/battery_state"; }))
+      << "no /battery_state unless Facts::battery";
+  f.battery = true;
+  const auto msgs = tick_messages(t, f, 0);
+  const auto it = std::find_if(msgs.begin(), msgs.end(), [](const Message& m) { return m.topic == "/battery_state"; });
+  ASSERT_NE(it, msgs.end());
+  const std::string& c = it->cdr;
+  // header (stamp 8, "base_link" 4 + 10), pad to 4, seven float32, four
+  // uint8 (status, health, technology, present), two empty sequences, two
+  // empty strings (4 + 1 each, the second aligned to 4).
+  ASSERT_EQ(c.size(), 4u + 8 + 4 + 10 + 2 + 28 + 4 + 8 + 5 + 3 + 5);
+  EXPECT_EQ(c.substr(16, 10), "base_link\x00"s);
+  EXPECT_FLOAT_EQ(f32_at(c, 28), 25.5f) << "voltage";
+  EXPECT_TRUE(std::isnan(f32_at(c, 32))) << "temperature not measured";
+  EXPECT_FLOAT_EQ(f32_at(c, 36), -3.25f) << "current: negative while discharging";
+  EXPECT_TRUE(std::isnan(f32_at(c, 40))) << "charge [A h] unknown";
+  EXPECT_FLOAT_EQ(f32_at(c, 52), 0.75f) << "percentage";
+  EXPECT_EQ(c[56], 2) << "DISCHARGING";
+  EXPECT_EQ(c[57], 1) << "GOOD";
+  EXPECT_EQ(c[59], 1) << "present";
+  EXPECT_EQ(u32_at(c, 60), 0u);
+  EXPECT_EQ(u32_at(c, 64), 0u);
+  EXPECT_EQ(u32_at(c, 68), 1u) << "location: empty string";
+  EXPECT_EQ(u32_at(c, 76), 1u) << "serial_number: empty string";
+}
+
+TEST(Ros2Messages, CompressedImageIsFormatThenTheJpegBytesUnaligned) {
+  const std::string jpeg = "\xff\xd8" "xyz" "\xff\xd9"s;
+  const std::string c = compressed_image_cdr(jpeg, 0);
+  // header (8, "camera" 4 + 7), pad 1, "jpeg" (4 + 5), pad 3, count, bytes.
+  ASSERT_EQ(c.size(), 4u + 8 + 11 + 1 + 9 + 3 + 4 + jpeg.size());
+  EXPECT_EQ(c.substr(16, 7), "camera\x00"s);
+  EXPECT_EQ(c.substr(28, 5), "jpeg\x00"s);
+  EXPECT_EQ(u32_at(c, 36), jpeg.size());
+  EXPECT_EQ(c.substr(40), jpeg);
+}
+
+TEST(Ros2Messages, CameraInfoCarriesThePinholeInKAndP) {
+  const std::string c = camera_info_cdr(CameraFacts{320, 240, 277.0, 276.0, 160.0, 120.0}, 0);
+  // header 8 + "camera" 11, pad 1: height at 24, width at 28, "plumb_bob"
+  // (4 + 10) at 32, pad to 4 -> d's count at 48, d (5 doubles) at 52 (8-aligned counted after the
+  // encapsulation header).
+  EXPECT_EQ(u32_at(c, 24), 240u);
+  EXPECT_EQ(u32_at(c, 28), 320u);
+  EXPECT_EQ(c.substr(36, 10), "plumb_bob\x00"s);
+  EXPECT_EQ(u32_at(c, 48), 5u);
+  const std::size_t k = 52 + 5 * 8;
+  EXPECT_EQ(f64_at(c, k), 277.0);
+  EXPECT_EQ(f64_at(c, k + 2 * 8), 160.0);
+  EXPECT_EQ(f64_at(c, k + 4 * 8), 276.0);
+  EXPECT_EQ(f64_at(c, k + 5 * 8), 120.0);
+  const std::size_t p = k + 18 * 8;
+  EXPECT_EQ(f64_at(c, p + 2 * 8), 160.0);
+  EXPECT_EQ(f64_at(c, p + 3 * 8), 0.0) << "P's Tx: a monocular camera";
+  EXPECT_EQ(c.size(), p + 12 * 8 + 2 * 4 + 4 * 4 + 1);
+}
+
+TEST(Ros2Messages, ParticipantEntitiesInfoIsGidsAsCharArraysAndTheNode) {
+  Gid part{}, w1{}, r1{};
+  part[0] = 1;
+  w1[0] = 2;
+  r1[23] = 3;
+  const std::string c = participant_entities_info_cdr(part, {NodeEntities{"/", "obms", {r1}, {w1}}});
+  // gid (24), node count, "/" (4 + 2), pad 2, "obms" (4 + 5), pad 3,
+  // readers (count + 24), writers (count + 24).
+  ASSERT_EQ(c.size(), 4u + 24 + 4 + 6 + 2 + 9 + 3 + 28 + 28);
+  EXPECT_EQ(c[4], 1);
+  EXPECT_EQ(u32_at(c, 28), 1u);
+  EXPECT_EQ(c.substr(36, 2), "/\x00"s);
+  EXPECT_EQ(c.substr(44, 5), "obms\x00"s);
+  EXPECT_EQ(u32_at(c, 52), 1u);
+  EXPECT_EQ(c[56 + 23], 3);
+  EXPECT_EQ(u32_at(c, 80), 1u);
+  EXPECT_EQ(c[84], 2);
+  EXPECT_NE(msg_definition("rmw_dds_common/msg/ParticipantEntitiesInfo").find("MSG: rmw_dds_common/NodeEntitiesInfo"),
+            std::string::npos);
+}
+
+TEST(Ros2Messages, BatteryAndCameraTopicsOnlyWithTheirFacts) {
+  Facts f;
+  auto has = [](const std::vector<Topic>& ts, std::string_view name) {
+    return std::any_of(ts.begin(), ts.end(), [&](const Topic& t) { return t.name == name; });
+  };
+  EXPECT_FALSE(has(topics(f), "/battery_state"));
+  EXPECT_FALSE(has(topics(f), "/camera/image_raw/compressed"));
+  f.battery = true;
+  f.camera = CameraFacts{320, 240, 1, 1, 160, 120};
+  const auto ts = topics(f);
+  EXPECT_TRUE(has(ts, "/battery_state"));
+  const auto img = std::find_if(ts.begin(), ts.end(), [](const Topic& t) { return t.name == "/camera/image_raw/compressed"; });
+  ASSERT_NE(img, ts.end());
+  EXPECT_EQ(img->type, "sensor_msgs/msg/CompressedImage");
+  EXPECT_EQ(img->qos, Qos::sensor_data);
+  EXPECT_TRUE(has(ts, "/camera/camera_info"));
+  for (const auto& t : ts) EXPECT_FALSE(msg_definition(t.type).empty()) << t.type;
+}
+
 }  // namespace
 }  // namespace ros2
