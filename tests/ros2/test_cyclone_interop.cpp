@@ -8,13 +8,17 @@
 #include <gtest/gtest.h>
 
 #include <dds/dds.h>
+#include <turbojpeg.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <array>
+#include <cstring>
 #include <map>
 #include <optional>
 #include <numbers>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -397,6 +401,283 @@ TEST(Ros2CycloneInterop, CmdVelDrivesUnderTheLeaseAndTheDeadmanStopsIt) {
   ASSERT_TRUE(stopped) << "the deadman did not trip after /cmd_vel fell silent";
   EXPECT_EQ(stopped->wheel_cmd_rad_s[0], 0.0);
   EXPECT_EQ(stopped->wheel_cmd_rad_s[1], 0.0);
+  dds_delete(participant);
+}
+
+
+// The Unix offset of a set of stamps against the ticks' control times: the
+// difference most pairs share (one fixed offset for the whole run).
+std::optional<std::int64_t> common_offset(const std::vector<std::int64_t>& stamps,
+                                          const std::vector<proto::Telemetry>& ticks) {
+  std::map<std::int64_t, int> votes;
+  for (std::int64_t s : stamps) {
+    for (const auto& t : ticks) ++votes[s - control_ns(t)];
+  }
+  std::optional<std::int64_t> best;
+  int n = 0;
+  for (const auto& [o, c] : votes) {
+    if (c > n) {
+      n = c;
+      best = o;
+    }
+  }
+  if (n < 2) return std::nullopt;
+  return best;
+}
+
+TEST(Ros2CycloneInterop, BatteryEqualsTheTcpTelemetryAndTheCameraIsAJpegCapturedOnlyWhileWatched) {
+  configure_cyclone();
+  const int domain = test_domain();
+  const dds_entity_t participant = dds_create_participant(static_cast<dds_domainid_t>(domain), nullptr, nullptr);
+  ASSERT_GT(participant, 0) << dds_strretcode(participant);
+  Reader battery(participant, &sensor_msgs_msg_dds__BatteryState__desc, "rt/battery_state", true);
+  Reader info(participant, &sensor_msgs_msg_dds__CameraInfo__desc, "rt/camera/camera_info", false);
+
+  Config config = testing::sim_lockstep_config(5);
+  config.ros2.enabled = true;
+  config.ros2.domain_id = domain;
+  config.ros2.interfaces = {"127.0.0.1"};
+  config.camera.enabled = true;
+  config.camera.backend = "sim";
+  testing::RunningDaemon d(config);
+
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (!(battery.matched() && info.matched()) && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_TRUE(battery.matched() && info.matched()) << "Cyclone did not discover obms's writers on domain " << domain;
+
+  auto c = d.connect(proto::Role::control, "ros2-check");
+  ASSERT_TRUE(c) << c.error().message;
+  auto& cl = **c;
+  auto ls = cl.request("lockstep", {{"enable", true}});
+  ASSERT_TRUE(ls) << ls.error().message;
+  std::uint64_t tick = (*ls)["tick"].get<std::uint64_t>();
+  std::vector<proto::Telemetry> ticks;
+  auto step = [&] {
+    ASSERT_TRUE(cl.step(tick));
+    auto t = cl.telemetry_after(tick, 5s);
+    ASSERT_TRUE(t) << "no telemetry after tick " << tick;
+    tick = t->tick;
+    ticks.push_back(*t);
+  };
+  // Until obms's battery writer has matched this reader too.
+  for (int i = 0; i < 400 && battery.waiting() == 0; ++i) {
+    step();
+    std::this_thread::sleep_for(20ms);
+  }
+  ASSERT_GT(battery.waiting(), 0) << "no /battery_state reached Cyclone in 400 ticks";
+  ASSERT_TRUE(ticks.back().battery) << "the simulated robot has a battery";
+
+  // Nobody watches the picture (camera_info alone is no viewer): nothing is
+  // captured, so not even a camera_info is written.
+  for (int i = 0; i < 20; ++i) {
+    step();
+    std::this_thread::sleep_for(50ms);
+  }
+  EXPECT_EQ(info.waiting(), 0) << "the camera was captured with no reader of the image";
+
+  ASSERT_TRUE(cl.set_mode("teleop"));
+  ASSERT_TRUE(cl.drive(0.0, 0.0));
+  {
+    // A reader of the image: a viewer. Frames come at [camera] rate_hz in
+    // real time, each showing the latest tick's pose.
+    Reader image(participant, &sensor_msgs_msg_dds__CompressedImage__desc, "rt/camera/image_raw/compressed", false);
+    for (int i = 0; i < 200 && image.waiting() < 3; ++i) {
+      step();
+      ASSERT_TRUE(cl.drive(2.0, 2.5));
+      const int before = battery.waiting();
+      const auto wait_until = std::chrono::steady_clock::now() + 2s;
+      while (battery.waiting() <= before && std::chrono::steady_clock::now() < wait_until) {
+        std::this_thread::sleep_for(1ms);
+      }
+      std::this_thread::sleep_for(30ms);
+    }
+    std::this_thread::sleep_for(500ms);
+
+    std::vector<std::int64_t> battery_stamps;
+    std::vector<sensor_msgs_msg_dds__BatteryState_> batteries;
+    battery.take<sensor_msgs_msg_dds__BatteryState_>([&](const sensor_msgs_msg_dds__BatteryState_& m) {
+      battery_stamps.push_back(stamp_ns(m.header.stamp));
+      batteries.push_back(m);
+      EXPECT_STREQ(m.header.frame_id, "base_link");
+      EXPECT_TRUE(m.present);
+      EXPECT_TRUE(std::isnan(m.charge)) << "charge [A h] is not in telemetry";
+      EXPECT_EQ(m.cell_voltage._length, 0u);
+    });
+    const auto offset = common_offset(battery_stamps, ticks);
+    ASSERT_TRUE(offset) << "no fixed Unix offset between /battery_state stamps and the ticks";
+    std::map<std::int64_t, const proto::Telemetry*> by_ns;
+    for (const auto& t : ticks) by_ns[control_ns(t)] = &t;
+    int matched = 0;
+    for (const auto& m : batteries) {
+      const auto it = by_ns.find(stamp_ns(m.header.stamp) - *offset);
+      if (it == by_ns.end() || !it->second->battery) continue;
+      const proto::BatteryInfo& b = *it->second->battery;
+      ++matched;
+      ASSERT_TRUE(b.voltage_v && b.current_a && b.charge);
+      EXPECT_EQ(m.voltage, static_cast<float>(*b.voltage_v)) << "tick " << it->second->tick;
+      EXPECT_EQ(m.current, static_cast<float>(-*b.current_a)) << "ROS: negative while discharging";
+      EXPECT_EQ(m.percentage, static_cast<float>(*b.charge));
+      if (b.temperature_c) {
+        EXPECT_EQ(m.temperature, static_cast<float>(*b.temperature_c));
+      }
+      EXPECT_EQ(m.power_supply_status, *b.current_a > 0 ? 2 : 1) << "DISCHARGING while the loads draw";
+      EXPECT_EQ(m.power_supply_health, b.level == "ok" ? 1 : 0);
+    }
+    EXPECT_GE(matched, static_cast<int>(batteries.size()) - 1) << "/battery_state samples equal to a tick's telemetry";
+    EXPECT_GE(matched, 10);
+
+    // The images: JPEGs of the camera's size, each stamped with a tick's
+    // time (the tick whose pose it shows).
+    std::set<std::int64_t> image_stamps;
+    int images = 0;
+    image.take<sensor_msgs_msg_dds__CompressedImage_>([&](const sensor_msgs_msg_dds__CompressedImage_& m) {
+      ++images;
+      EXPECT_STREQ(m.format, "jpeg");
+      EXPECT_STREQ(m.header.frame_id, "camera");
+      image_stamps.insert(stamp_ns(m.header.stamp));
+      EXPECT_EQ(by_ns.count(stamp_ns(m.header.stamp) - *offset), 1u) << "an image stamp that is no tick's time";
+      tjhandle dec = tjInitDecompress();
+      int w = 0, h = 0, sub = 0, space = 0;
+      ASSERT_EQ(tjDecompressHeader3(dec, m.data._buffer, m.data._length, &w, &h, &sub, &space), 0) << tjGetErrorStr();
+      EXPECT_EQ(w, 320);
+      EXPECT_EQ(h, 240);
+      std::vector<unsigned char> rgb(static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * 3);
+      ASSERT_EQ(tjDecompress2(dec, m.data._buffer, m.data._length, rgb.data(), w, 0, h, TJPF_RGB, 0), 0);
+      tjDestroy(dec);
+      // A rendered corridor, not a blank frame: the picture has more than one shade.
+      EXPECT_NE(std::count(rgb.begin(), rgb.end(), rgb[0]), static_cast<std::ptrdiff_t>(rgb.size()));
+    });
+    EXPECT_GE(images, 3);
+    int infos = 0;
+    info.take<sensor_msgs_msg_dds__CameraInfo_>([&](const sensor_msgs_msg_dds__CameraInfo_& m) {
+      ++infos;
+      EXPECT_EQ(image_stamps.count(stamp_ns(m.header.stamp)), 1u) << "a camera_info without its image";
+      EXPECT_EQ(m.width, 320u);
+      EXPECT_EQ(m.height, 240u);
+      EXPECT_STREQ(m.distortion_model, "plumb_bob");
+      EXPECT_EQ(m.d._length, 5u);
+      // The simulated lens: 60 degree horizontal field of view.
+      EXPECT_NEAR(m.k[0], 160.0 / std::tan(std::numbers::pi / 6.0), 1e-6);
+      EXPECT_EQ(m.k[2], 160.0);
+      EXPECT_EQ(m.k[5], 120.0);
+      EXPECT_EQ(m.k[8], 1.0);
+      EXPECT_EQ(m.p[0], m.k[0]);
+    });
+    EXPECT_GE(infos, 1);
+  }
+  dds_delete(participant);
+}
+
+std::array<std::uint8_t, 16> guid_bytes(const dds_guid_t& g) {
+  std::array<std::uint8_t, 16> out{};
+  std::memcpy(out.data(), g.v, 16);
+  return out;
+}
+std::array<std::uint8_t, 16> gid_guid(const rmw_dds_common_msg_dds__Gid_& g) {
+  std::array<std::uint8_t, 16> out{};
+  std::memcpy(out.data(), g.data, 16);
+  return out;
+}
+
+TEST(Ros2CycloneInterop, RosDiscoveryInfoNamesTheNodeWithTheGidsDdsDiscovered) {
+  configure_cyclone();
+  const int domain = test_domain();
+  const dds_entity_t participant = dds_create_participant(static_cast<dds_domainid_t>(domain), nullptr, nullptr);
+  ASSERT_GT(participant, 0) << dds_strretcode(participant);
+  // As rmw reads it: reliable, transient local (it was written before this
+  // reader was discovered).
+  Reader graph(participant, &rmw_dds_common_msg_dds__ParticipantEntitiesInfo__desc, "ros_discovery_info", true, true);
+  const dds_entity_t pubs = dds_create_reader(participant, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, nullptr, nullptr);
+  const dds_entity_t subs = dds_create_reader(participant, DDS_BUILTIN_TOPIC_DCPSSUBSCRIPTION, nullptr, nullptr);
+  const dds_entity_t parts = dds_create_reader(participant, DDS_BUILTIN_TOPIC_DCPSPARTICIPANT, nullptr, nullptr);
+  ASSERT_GT(pubs, 0);
+  ASSERT_GT(subs, 0);
+  ASSERT_GT(parts, 0);
+
+  Config config = testing::sim_lockstep_config(5);
+  config.ros2.enabled = true;
+  config.ros2.domain_id = domain;
+  config.ros2.interfaces = {"127.0.0.1"};
+  config.ros2.cmd_vel = true;  // a reader in the node too
+  testing::RunningDaemon d(config);
+
+  for (int i = 0; i < 400 && graph.waiting() == 0; ++i) std::this_thread::sleep_for(50ms);
+  std::optional<rmw_dds_common_msg_dds__Gid_> part_gid;
+  std::set<std::array<std::uint8_t, 16>> writer_gids, reader_gids;
+  int nodes = 0;
+  graph.take<rmw_dds_common_msg_dds__ParticipantEntitiesInfo_>([&](const rmw_dds_common_msg_dds__ParticipantEntitiesInfo_& m) {
+    part_gid = m.gid;
+    nodes = static_cast<int>(m.node_entities_info_seq._length);
+    for (std::uint32_t n = 0; n < m.node_entities_info_seq._length; ++n) {
+      const auto& node = m.node_entities_info_seq._buffer[n];
+      EXPECT_STREQ(node.node_namespace, "/");
+      EXPECT_STREQ(node.node_name, "obms");
+      for (std::uint32_t k = 0; k < node.writer_gid_seq._length; ++k) {
+        writer_gids.insert(gid_guid(node.writer_gid_seq._buffer[k]));
+        for (int b = 16; b < 24; ++b) EXPECT_EQ(node.writer_gid_seq._buffer[k].data[b], 0) << "a GID's tail is zero";
+      }
+      for (std::uint32_t k = 0; k < node.reader_gid_seq._length; ++k) {
+        reader_gids.insert(gid_guid(node.reader_gid_seq._buffer[k]));
+      }
+    }
+  });
+  ASSERT_TRUE(part_gid) << "no ros_discovery_info sample in 20 s";
+  EXPECT_EQ(nodes, 1);
+  const auto participant_guid = gid_guid(*part_gid);
+
+  // What DDS discovery itself says of that participant's endpoints.
+  std::set<std::array<std::uint8_t, 16>> dds_writers, dds_readers, dds_participants;
+  std::set<std::string> writer_topics;
+  std::string cmd_vel_type;
+  auto drain = [&] {
+    constexpr int kBatch = 32;
+    for (dds_entity_t r : {pubs, subs}) {
+      void* samples[kBatch] = {};
+      dds_sample_info_t infos[kBatch];
+      for (dds_return_t n; (n = dds_take(r, samples, infos, kBatch, kBatch)) > 0;) {
+        for (int i = 0; i < n; ++i) {
+          if (!infos[i].valid_data) continue;
+          const auto* e = static_cast<const dds_builtintopic_endpoint_t*>(samples[i]);
+          if (guid_bytes(e->participant_key) != participant_guid) continue;
+          if (std::string(e->topic_name) == "ros_discovery_info") continue;  // the graph's own, in no node
+          if (r == pubs) {
+            dds_writers.insert(guid_bytes(e->key));
+            writer_topics.insert(e->topic_name);
+          } else {
+            dds_readers.insert(guid_bytes(e->key));
+            if (std::string(e->topic_name) == "rt/cmd_vel") cmd_vel_type = e->type_name;
+          }
+        }
+        dds_return_loan(r, samples, n);
+      }
+    }
+    void* samples[kBatch] = {};
+    dds_sample_info_t infos[kBatch];
+    for (dds_return_t n; (n = dds_take(parts, samples, infos, kBatch, kBatch)) > 0;) {
+      for (int i = 0; i < n; ++i) {
+        if (infos[i].valid_data) {
+          dds_participants.insert(guid_bytes(static_cast<const dds_builtintopic_participant_t*>(samples[i])->key));
+        }
+      }
+      dds_return_loan(parts, samples, n);
+    }
+  };
+  for (int i = 0; i < 200 && (dds_writers.size() < writer_gids.size() || dds_readers.size() < reader_gids.size() ||
+                              dds_participants.count(participant_guid) == 0);
+       ++i) {
+    drain();
+    std::this_thread::sleep_for(50ms);
+  }
+  drain();
+  EXPECT_EQ(dds_participants.count(participant_guid), 1u) << "the GID is not a participant DDS discovered";
+  EXPECT_FALSE(writer_gids.empty());
+  EXPECT_EQ(writer_gids, dds_writers) << "the node's writers are not the participant's DDS writers";
+  EXPECT_EQ(reader_gids, dds_readers) << "the node's readers are not the participant's DDS readers";
+  EXPECT_EQ(reader_gids.size(), 1u) << "the /cmd_vel reader";
+  EXPECT_EQ(cmd_vel_type, "geometry_msgs::msg::dds_::Twist_");
+  EXPECT_EQ(writer_topics.count("rt/odom"), 1u);
   dds_delete(participant);
 }
 
