@@ -16,6 +16,8 @@ if(OBMS_HAVE_ROS2 AND CycloneDDS_FOUND)
   # stacks (their threads invisible to TSan) and build them for nothing.
   obms_test(test_ros2_cyclone SOURCES test_cyclone_interop.cpp
             DEPS obms_daemon obms_proto obms_test_ros2_types PkgConfig::TURBOJPEG LABELS interop TIMEOUT 180)
+  # A subscriber that stops reading, for tools/bench_obms --ros2-stalled-reader.
+  obms_executable(ros2_stalled_reader SOURCES stalled_reader.cpp DEPS obms_test_ros2_types)
 elseif(OBMS_HAVE_ROS2)
   add_test(NAME Ros2CycloneInterop.missing COMMAND ${CMAKE_COMMAND} -E false)
   message(WARNING "cyclonedds-dev is not installed: the ROS 2 interop test will fail (scripts/test installs it)")

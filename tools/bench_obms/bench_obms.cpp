@@ -10,6 +10,10 @@
 // and without them is compared in one build (issue 13).
 // --ros2 publishes the ROS 2 topics over DDS on loopback (ros2/README.md),
 // so that jitter with and without them is compared in one build.
+// --ros2-stalled-reader PATH (with --ros2) starts tests/ros2's
+// ros2_stalled_reader, a reliable KEEP_ALL Cyclone DDS subscriber of /odom,
+// /tf and /battery_state that never takes a sample, and SIGSTOPs it once it
+// has matched: a hung ROS 2 node that neither reads nor acknowledges.
 // --load N spins N busy threads at normal priority during the measured phase
 // (a camera driver or a planner beside obms; issue 15); --realtime-priority,
 // --lock-memory and --cpu-affinity set [control]'s real-time setup, so that
@@ -21,6 +25,9 @@
 #include <CLI/CLI.hpp>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
 #include <sys/socket.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -201,6 +208,9 @@ int main(int argc, char** argv) {
   app.add_option("--monitor-rate", monitor_rate_hz, "telemetry rate each monitor asks for [Hz]");
   bool ros2_on = false;
   app.add_flag("--ros2", ros2_on, "publish the ROS 2 topics over DDS on 127.0.0.1 ([ros2], domain 231)");
+  std::string stalled_reader;
+  app.add_option("--ros2-stalled-reader", stalled_reader,
+                 "with --ros2: start this ros2_stalled_reader (build/bin) and SIGSTOP it once matched");
   int foxglove_clients = 0;
   app.add_option("--foxglove-clients", foxglove_clients,
                  "Foxglove WebSocket clients on the bridge, each subscribed to every channel")
@@ -270,6 +280,40 @@ int main(int argc, char** argv) {
   if (auto r = daemon.start(); !r) {
     std::fprintf(stderr, "bench_obms: %s\n", r.error().message.c_str());
     return 1;
+  }
+  // The stalled subscriber: a process of its own (as a hung ROS 2 node is),
+  // matched first, then stopped.
+  pid_t stalled_pid = -1;
+  if (!stalled_reader.empty()) {
+    if (!ros2_on) {
+      std::fprintf(stderr, "bench_obms: --ros2-stalled-reader needs --ros2\n");
+      return 1;
+    }
+    int out[2];
+    if (::pipe(out) != 0) return 1;
+    const std::string domain = std::to_string(config.ros2.domain_id);  // before fork: the child only execs
+    stalled_pid = ::fork();
+    if (stalled_pid == 0) {
+      ::dup2(out[1], STDOUT_FILENO);
+      ::close(out[0]);
+      ::close(out[1]);
+      ::execl(stalled_reader.c_str(), stalled_reader.c_str(), domain.c_str(), static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    ::close(out[1]);
+    pollfd pfd{out[0], POLLIN, 0};
+    char line[64] = {};
+    const bool got = ::poll(&pfd, 1, 30000) == 1 && ::read(out[0], line, sizeof line - 1) > 0 &&
+                     std::string(line).rfind("matched", 0) == 0;
+    ::close(out[0]);
+    if (!got) {
+      std::fprintf(stderr, "bench_obms: %s did not match obms's writers in 30 s\n", stalled_reader.c_str());
+      ::kill(stalled_pid, SIGKILL);
+      ::waitpid(stalled_pid, nullptr, 0);
+      return 1;
+    }
+    ::kill(stalled_pid, SIGSTOP);
+    std::printf("bench_obms: ros2_stalled_reader (pid %d) matched, then SIGSTOPped\n", static_cast<int>(stalled_pid));
   }
   std::atomic<int> io_tid{0};
   std::thread io([&] {
@@ -374,6 +418,8 @@ int main(int argc, char** argv) {
   }
 
   // Measured phase.
+  std::string loadavg;
+  std::getline(std::ifstream("/proc/loadavg"), loadavg);
   const auto t0 = Clock::now();
   const std::uint64_t fox_messages0 = fox_messages.load();
   const std::uint64_t fox_bytes0 = fox_bytes.load();
@@ -461,6 +507,9 @@ int main(int argc, char** argv) {
   const std::uint64_t tele = telemetry_received.load();
   std::printf("bench_obms: %d monitors at %.0f Hz asked (effective %.0f Hz), control %.0f Hz, %.1f s measured\n",
               monitors, monitor_rate_hz, std::min(monitor_rate_hz, rate_hz), rate_hz, wall);
+  std::printf("ros2: %s; /proc/loadavg at start: %s\n",
+              !ros2_on ? "off" : (stalled_pid > 0 ? "on, a stalled (SIGSTOPped) reliable subscriber" : "on"),
+              loadavg.c_str());
   std::printf("load: %d busy threads; control thread: %s\n", load_threads,
               loop_status.is_object() ? loop_status["realtime"].dump().c_str() : "(no status)");
   if (loop_status.is_object()) {
@@ -499,6 +548,10 @@ int main(int argc, char** argv) {
   ctl->reset();
   daemon.request_shutdown("bench done");
   io.join();
+  if (stalled_pid > 0) {
+    ::kill(stalled_pid, SIGKILL);  // ours: started above
+    ::waitpid(stalled_pid, nullptr, 0);
+  }
   for (auto& t : fox) t.join();  // obms closed them at shutdown
   return 0;
 }
