@@ -22,6 +22,7 @@
 
 #include <array>
 #include <cmath>
+#include <utility>
 
 #include "proto/messages.hpp"
 
@@ -397,18 +398,37 @@ void Server::refuse_ros2(const std::string& why) {
 
 void Server::on_ros2_twist(double linear_m_s, double angular_rad_s) {
   if (ros2_.id == 0 || shutting_down_) return;
-  ros2_.heard_at = link_clock_.now();
+  const common::Duration now = link_clock_.now();
+  // A stream starts with the first twist, or the first after silence longer
+  // than the deadman's: the twist a person at the keyboard or a starting
+  // nav2 sends, the one that may take the lease over (PROTOCOL.md section 4).
+  if (!ros2_.heard || now - ros2_.heard_at > common::from_seconds(config_.safety.deadman_s)) {
+    ros2_.may_take_over = true;
+  }
+  ros2_.heard = true;
+  ros2_.heard_at = now;
   // The bounds of a drive's body velocities (PROTOCOL.md section 7).
   if (!(std::fabs(linear_m_s) <= 1000.0 && std::fabs(angular_rad_s) <= 1000.0)) {
     return refuse_ros2(fmt::format("linear.x {} m/s, angular.z {} rad/s: each must lie in -1000 .. 1000", linear_m_s,
                                    angular_rad_s));
   }
+  // Only the stream's first twist that reaches the lease may take it over.
+  const bool may_take_over = std::exchange(ros2_.may_take_over, false);
   if (!lease_.held_by(ros2_.id)) {
     const std::uint64_t holder = lease_.holder();
     if (holder != 0 && !config_.ros2.allow_takeover) {
       const auto info = holder_info();
       return refuse_ros2(fmt::format("the operator lease is held by client {} ('{}') and [ros2] allow_takeover is false",
                                      holder, info ? info->name : std::string("?")));
+    }
+    if (holder != 0 && !may_take_over) {
+      // A person took the lease while this stream ran: theirs until they
+      // release it, as after a takeover of a TCP client.
+      const auto info = holder_info();
+      return refuse_ros2(fmt::format("the operator lease is held by client {} ('{}'), who took it during this twist "
+                                     "stream: /cmd_vel may take it over again only after falling silent for more "
+                                     "than [safety] deadman_s ({} s)",
+                                     holder, info ? info->name : std::string("?"), config_.safety.deadman_s));
     }
     const LeaseAdmission a = lease_.admit(ros2_.id, config_.ros2.allow_takeover);
     if (!a.admitted()) return refuse_ros2(fmt::format("the operator lease is held by client {}", a.holder));

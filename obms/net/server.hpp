@@ -99,8 +99,9 @@ class Server final : public SessionHost {
   void enable_ros2_operator(std::string name);
   /// One /cmd_vel twist [m/s, rad/s] (io thread: the DDS thread posts it
   /// here). Under the rules of a TCP control client's drive: it takes the
-  /// lease only when nobody holds it (or [ros2] allow_takeover), then the
-  /// mode, the neutral-first rule, the deadman and the limits apply.
+  /// lease only when nobody holds it, or with [ros2] allow_takeover with
+  /// the first twist of a stream (after silence longer than deadman_s);
+  /// then the mode, the neutral-first rule, the deadman and the limits apply.
   /// There is nobody to answer on DDS: a refusal is logged (rate-limited).
   void on_ros2_twist(double linear_m_s, double angular_rad_s);
   /// Twists refused so far (lease held, wrong mode, neutral first).
@@ -195,6 +196,12 @@ class Server final : public SessionHost {
     std::uint64_t id = 0;
     std::string name;
     common::Duration heard_at{};  ///< link clock: the last twist
+    bool heard = false;           ///< a twist has come (heard_at means something)
+    /// The current twist stream (twists no more than deadman_s apart) has
+    /// not yet reached the lease: its first twist may take the lease over
+    /// ([ros2] allow_takeover), no later one (the lease keeper's one
+    /// takeover per hello, for a source without a hello).
+    bool may_take_over = false;
     std::uint64_t seq = 0;        ///< drive seq of its twists
     std::uint64_t refused = 0;
     std::uint64_t refused_logged = 0;

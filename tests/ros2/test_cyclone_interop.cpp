@@ -405,6 +405,73 @@ TEST(Ros2CycloneInterop, CmdVelDrivesUnderTheLeaseAndTheDeadmanStopsIt) {
 }
 
 
+// [ros2] allow_takeover follows the lease keeper's rule for a source with
+// no hello: one takeover, by the first twist of a stream; a person who then
+// takes the lease back keeps it while the stream goes on, and only a stream
+// that starts after silence longer than deadman_s may take it again.
+TEST(Ros2CycloneInterop, AllowTakeoverTakesTheLeaseOncePerStreamAndAPersonWhoTakesItBackKeepsIt) {
+  configure_cyclone();
+  const int domain = test_domain();
+  const dds_entity_t participant = dds_create_participant(static_cast<dds_domainid_t>(domain), nullptr, nullptr);
+  ASSERT_GT(participant, 0) << dds_strretcode(participant);
+  TwistWriter cmd_vel(participant);
+
+  Config config = testing::sim_lockstep_config(5);
+  config.control.clock = ClockKind::real;  // silence is counted in real time
+  config.ros2.enabled = true;
+  config.ros2.domain_id = domain;
+  config.ros2.interfaces = {"127.0.0.1"};
+  config.ros2.cmd_vel = true;
+  config.ros2.allow_takeover = true;
+  config.server.allow_takeover = true;
+  testing::RunningDaemon d(config);
+
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (!cmd_vel.matched() && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(50ms);
+  ASSERT_TRUE(cmd_vel.matched()) << "obms's /cmd_vel reader was not discovered on domain " << domain;
+  auto m = d.connect(proto::Role::monitor, "watcher");
+  ASSERT_TRUE(m) << m.error().message;
+  auto& mon = **m;
+
+  auto first = d.connect(proto::Role::control, "person");
+  ASSERT_TRUE(first) << first.error().message;
+  ASSERT_TRUE((*first)->set_mode("teleop"));
+  ASSERT_EQ(operator_of(mon)->name, "person");
+
+  // A stream starts: its first twist takes the lease over.
+  publish(cmd_vel, 0.0, 0.0, 0.5);
+  auto op = operator_of(mon);
+  ASSERT_TRUE(op);
+  EXPECT_EQ(op->name, "ros2") << "the first twist of a stream did not take the lease over";
+
+  // The person takes it back while the stream goes on (20 Hz, well within
+  // deadman_s): the lease stays theirs.
+  std::atomic<bool> streaming{true};
+  std::thread stream([&] {
+    while (streaming) {
+      cmd_vel.write(0.0, 0.0);
+      std::this_thread::sleep_for(50ms);
+    }
+  });
+  auto back = d.connect(proto::Role::control, "person-again", {}, true);
+  ASSERT_TRUE(back) << back.error().message;
+  std::this_thread::sleep_for(1500ms);  // thirty twists of the same stream
+  op = operator_of(mon);
+  ASSERT_TRUE(op);
+  EXPECT_EQ(op->name, "person-again") << "a twist of the running stream took the lease back from a person";
+  streaming = false;
+  stream.join();
+
+  // Silence past deadman_s (0.5 s): a new stream, whose first twist may
+  // take it over again.
+  std::this_thread::sleep_for(std::chrono::duration<double>(config.safety.deadman_s + 0.5));
+  publish(cmd_vel, 0.0, 0.0, 0.3);
+  op = operator_of(mon);
+  ASSERT_TRUE(op);
+  EXPECT_EQ(op->name, "ros2") << "a new stream after silence could not take the lease over";
+  dds_delete(participant);
+}
+
 // The Unix offset of a set of stamps against the ticks' control times: the
 // difference most pairs share (one fixed offset for the whole run).
 std::optional<std::int64_t> common_offset(const std::vector<std::int64_t>& stamps,
