@@ -72,6 +72,9 @@ class Daemon {
   [[nodiscard]] std::uint16_t port() const { return server_->port(); }
   /// The Foxglove bridge's port (after start()); 0 when it is off.
   [[nodiscard]] std::uint16_t foxglove_port() const { return bridge_ ? bridge_->port() : 0; }
+  /// The ROS 2 publisher (after start(), with [ros2] enabled; else null):
+  /// its counters, for benchmarks.
+  [[nodiscard]] const ros2::Publisher* ros2_publisher() const noexcept { return ros2_.get(); }
   /// The configuration in force (after loopback enforcement).
   [[nodiscard]] const Config& config() const noexcept { return config_; }
   /// Called after the wheels were zeroed at shutdown, before clients are

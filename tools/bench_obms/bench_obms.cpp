@@ -421,6 +421,8 @@ int main(int argc, char** argv) {
   std::string loadavg;
   std::getline(std::ifstream("/proc/loadavg"), loadavg);
   const auto t0 = Clock::now();
+  const std::uint64_t dds_written0 = daemon.ros2_publisher() ? daemon.ros2_publisher()->written() : 0;
+  const std::uint64_t dds_dropped0 = daemon.ros2_publisher() ? daemon.ros2_publisher()->dropped_ticks() : 0;
   const std::uint64_t fox_messages0 = fox_messages.load();
   const std::uint64_t fox_bytes0 = fox_bytes.load();
   const double cpu0 = thread_cpu_s(io_tid) + thread_cpu_s(robot->control_tid_);
@@ -469,6 +471,8 @@ int main(int argc, char** argv) {
     std::this_thread::sleep_until(next + std::chrono::duration_cast<Clock::duration>(drive_period * at));
   }
   const auto t1 = Clock::now();
+  const std::uint64_t dds_written1 = daemon.ros2_publisher() ? daemon.ros2_publisher()->written() : 0;
+  const std::uint64_t dds_dropped1 = daemon.ros2_publisher() ? daemon.ros2_publisher()->dropped_ticks() : 0;
   const double cpu1 = thread_cpu_s(io_tid) + thread_cpu_s(robot->control_tid_);
   const double io_cpu1 = thread_cpu_s(io_tid);
   const std::uint64_t fox_messages1 = fox_messages.load();
@@ -510,6 +514,11 @@ int main(int argc, char** argv) {
   std::printf("ros2: %s; /proc/loadavg at start: %s\n",
               !ros2_on ? "off" : (stalled_pid > 0 ? "on, a stalled (SIGSTOPped) reliable subscriber" : "on"),
               loadavg.c_str());
+  if (ros2_on) {
+    std::printf("ros2 publisher: %.0f DDS writes/s, %llu ticks dropped (queue full) while measured\n",
+                static_cast<double>(dds_written1 - dds_written0) / seconds_since(t0, t1),
+                static_cast<unsigned long long>(dds_dropped1 - dds_dropped0));
+  }
   std::printf("load: %d busy threads; control thread: %s\n", load_threads,
               loop_status.is_object() ? loop_status["realtime"].dump().c_str() : "(no status)");
   if (loop_status.is_object()) {
