@@ -202,6 +202,9 @@ class Ran {
   common::Result<ConsolidateInfo> consolidate();
   /// Samples currently kept for consolidate().
   std::size_t kept_samples() const noexcept;
+  /// Kept sample i, oldest first: D inputs then K targets (i < kept_samples()).
+  /// (obms's stop vote reads the held-still targets, issue 28.)
+  const double* kept_sample(std::size_t i) const noexcept;
   /// Observations that trained the network (the rest were skipped as not novel).
   std::uint64_t selected() const noexcept { return selected_; }
   /// The per-input scale of the metric (1 for normalised), size D.
@@ -242,8 +245,6 @@ class Ran {
   bool begin_observation(std::span<const double> y, std::span<double> prediction) noexcept;
   // The error half of the paper's allocation test, on error_ (criterion).
   bool error_is_novel() const noexcept;
-  // Kept sample i, oldest first: D inputs then K targets (i < kept_samples()).
-  const double* kept_sample(std::size_t i) const noexcept;
   StepInfo learn_teach(std::span<const double> x, std::span<const double> y, std::span<double> prediction,
                        bool companion = false) noexcept;
   double forward_teach(std::span<const double> x, double* s, double* phi) const noexcept;

@@ -348,7 +348,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   }
   {
     OBMS_SECTION(t, top, "learning");
-    COMMON_TRY(t.only({"on_at_start", "inputs", "compass_encoding", "compass_reference", "reserve_units", "mirror", "sonar_horizon_m", "progress_m", "target", "ran"}));
+    COMMON_TRY(t.only({"on_at_start", "inputs", "compass_encoding", "compass_reference", "reserve_units", "mirror", "sonar_horizon_m", "progress_m", "target", "stop_output", "stop_threshold", "stop_neutral_rad_s", "stop_neighbours", "ran"}));
     std::string inputs;
     std::string compass;
     std::string reference;
@@ -362,6 +362,16 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     if (!(c.learning.sonar_horizon_m == 0.0 || (c.learning.sonar_horizon_m > 0.0 && c.learning.sonar_horizon_m <= 100.0)))
       return t.error("sonar_horizon_m", "must be 0 (the sonars' max range) or in (0, 100] m");
     COMMON_TRY(t.get("progress_m", c.learning.progress_m));
+    COMMON_TRY(t.get("stop_output", c.learning.stop_output));
+    COMMON_TRY(t.get("stop_threshold", c.learning.stop_threshold));
+    if (!(c.learning.stop_threshold > 0.0 && c.learning.stop_threshold < 1.0))
+      return t.error("stop_threshold", "must be in (0, 1) (the stop output is trained as 0 driving, 1 held still)");
+    COMMON_TRY(t.get("stop_neutral_rad_s", c.learning.stop_neutral_rad_s));
+    if (!(c.learning.stop_neutral_rad_s >= 0.0 && c.learning.stop_neutral_rad_s <= 10.0))
+      return t.error("stop_neutral_rad_s", "must be in [0, 10] rad/s");
+    COMMON_TRY(t.get("stop_neighbours", c.learning.stop_neighbours));
+    if (c.learning.stop_neighbours > kMaxStopNeighbours)
+      return t.error("stop_neighbours", "must be in [0, " + std::to_string(kMaxStopNeighbours) + "] (0 = the network's stop output)");
     std::string target;
     COMMON_TRY(t.get("target", target));
     if (target == "limited") c.learning.target_limited = true;

@@ -166,6 +166,9 @@ struct SafetyConfig {
   double max_wheel_accel_rad_s2 = 12.0;    ///< [rad/s^2]
 };
 
+/// Largest [learning] stop_neighbours (the vote's fixed-size buffer).
+inline constexpr std::size_t kMaxStopNeighbours = 64;
+
 /// [learning]
 struct LearningConfig {
   bool on_at_start = false;                ///< learning flag at start
@@ -190,6 +193,19 @@ struct LearningConfig {
   /// (issue 28, the default); false = "command", the command as sent
   /// (before issue 28; reproduces the paper preset's earlier figures)
   bool target_limited = true;
+  /// A third network output, "stop" (issue 28; learn/README.md, "The stop
+  /// output"): trained as 1 on every learned tick whose taught command is
+  /// neutral (both wheels within stop_neutral_rad_s of 0: the person holds
+  /// the robot still) and 0 otherwise. While its prediction exceeds
+  /// stop_threshold the wheels are commanded 0, a switch the blended wheel
+  /// outputs cannot express. false = the paper's two outputs
+  bool stop_output = false;
+  double stop_threshold = 0.5;             ///< [1] the stop output above this commands zero, in (0, 1)
+  double stop_neutral_rad_s = 0.05;        ///< [rad/s] a taught wheel command this small counts as "held still"
+  /// How the stop is decided: 0 = the network's stop output > stop_threshold;
+  /// k > 0 = the fraction of held-still samples among the k kept samples
+  /// nearest to the input > stop_threshold (a local vote, no blending)
+  std::size_t stop_neighbours = 0;
   std::string preset = "paper";            ///< [learning.ran] preset the values start from (paper, platt, teach)
   learn::RanParams ran = learn::RanParams::paper();  ///< [learning.ran] parameters
 };

@@ -60,6 +60,9 @@ learn::Normalization Learner::make_normalization(const hal::RobotDescription& ro
   }
   (void)n.add_output(learn::OutputChannel{"wheel_left_rad_s", {-max_wheel_speed_rad_s, max_wheel_speed_rad_s}});
   (void)n.add_output(learn::OutputChannel{"wheel_right_rad_s", {-max_wheel_speed_rad_s, max_wheel_speed_rad_s}});
+  // 0 driving, 1 held still: the network's -1 and +1, so the threshold 0.5
+  // is the middle of its range.
+  if (config.stop_output) (void)n.add_output(learn::OutputChannel{kStopChannel, {0.0, 1.0}});
   return n;
 }
 
@@ -98,6 +101,7 @@ common::Result<learn::Mirror> Learner::mirror_for(const hal::RobotDescription& r
   // The distance driven is the same in the mirrored demonstration.
   if (config.progress_m > 0.0) m.inputs.push_back(static_cast<std::uint32_t>(m.inputs.size()));
   m.outputs = {1, 0};  // left wheel <-> right wheel
+  if (config.stop_output) m.outputs.push_back(2);  // holding still is holding still
   return m;
 }
 
@@ -105,6 +109,10 @@ Learner::Learner(const hal::RobotDescription& robot, const LearningConfig& confi
     : with_compass_(config.compass),
       compass_from_start_(config.compass && config.compass_from_start),
       with_progress_(config.progress_m > 0.0),
+      with_stop_(config.stop_output),
+      stop_threshold_(config.stop_threshold),
+      stop_neutral_rad_s_(config.stop_neutral_rad_s),
+      stop_neighbours_(std::min(config.stop_neighbours, kMaxStopNeighbours)),
       wheel_radius_m_(robot.wheel_radius_m),
       params_(config.ran),
       reserve_units_(config.reserve_units),
@@ -119,7 +127,7 @@ Learner::Learner(const hal::RobotDescription& robot, const LearningConfig& confi
 common::Result<learn::ConsolidateInfo> Learner::consolidate() { return model_.network.consolidate(); }
 
 learn::Model Learner::fresh() const {
-  learn::Model m{learn::Ran(normalization_.network_input_dim(), 2, params_), normalization_, nlohmann::json::object(),
+  learn::Model m{learn::Ran(normalization_.network_input_dim(), normalization_.output_dim(), params_), normalization_, nlohmann::json::object(),
                  mirror_};
   m.network.reserve(reserve_units_);
   return m;
@@ -166,11 +174,20 @@ bool Learner::predict(const hal::SensorFrame& frame, std::array<double, 2>& out_
   latch_reference(frame);
   const std::size_t d = normalised_inputs(frame, x);
   if (d == 0) return false;
-  std::array<double, 2> y{};
-  model_.network.predict(std::span<const double>(x.data(), d), y);
-  std::array<double, 2> phys{};
-  if (!normalization_.decode_outputs(y, phys)) return false;
-  out_rad_s = phys;
+  std::array<double, 3> y{};
+  const std::size_t k = normalization_.output_dim();
+  model_.network.predict(std::span<const double>(x.data(), d), std::span<double>(y.data(), k));
+  std::array<double, 3> phys{};
+  if (!normalization_.decode_outputs(std::span<const double>(y.data(), k), std::span<double>(phys.data(), k)))
+    return false;
+  if (with_stop_) {
+    stop_value_ = stop_neighbours_ > 0 ? stop_vote(std::span<const double>(x.data(), d)) : phys[2];
+    stop_engaged_ = stop_value_ > stop_threshold_;
+    // The switch: the wheel outputs blend the held-still samples into a
+    // slower drive; the stop output crossing its threshold stops the robot.
+    if (stop_engaged_) phys[0] = phys[1] = 0.0;
+  }
+  out_rad_s = {phys[0], phys[1]};
   return true;
 }
 
@@ -179,14 +196,58 @@ bool Learner::learn(const hal::SensorFrame& frame, const hal::WheelCommand& targ
   latch_reference(frame);
   const std::size_t d = normalised_inputs(frame, x);
   if (d == 0) return false;
-  const std::array<double, 2> phys{target.left_rad_s, target.right_rad_s};
-  std::array<double, 2> y{};
-  if (!normalization_.encode_outputs(phys, y)) return false;
-  info = learn::train(model_, std::span<const double>(x.data(), d), y);
+  const std::array<double, 3> phys{target.left_rad_s, target.right_rad_s,
+                                   stop_target(target, stop_neutral_rad_s_)};
+  std::array<double, 3> y{};
+  const std::size_t k = normalization_.output_dim();
+  if (!normalization_.encode_outputs(std::span<const double>(phys.data(), k), std::span<double>(y.data(), k)))
+    return false;
+  info = learn::train(model_, std::span<const double>(x.data(), d), std::span<const double>(y.data(), k));
   return true;
 }
 
-void Learner::reset() { model_ = fresh(); }
+double Learner::stop_vote(std::span<const double> x) const noexcept {
+  const auto& net = model_.network;
+  const std::size_t n = net.kept_samples();
+  const std::size_t dim = net.input_dim();
+  const std::size_t k = std::min(stop_neighbours_, n);
+  if (k == 0 || x.size() != dim || net.output_dim() < 3) return 0.0;
+  // The k nearest so far, sorted by distance (insertion into a fixed array:
+  // no allocation on the control thread).
+  std::array<double, kMaxStopNeighbours> best_d2{};
+  std::array<bool, kMaxStopNeighbours> best_stop{};
+  std::size_t filled = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double* s = net.kept_sample(i);
+    double d2 = 0.0;
+    for (std::size_t j = 0; j < dim; ++j) {
+      const double diff = x[j] - s[j];
+      d2 += diff * diff;
+    }
+    if (filled == k && d2 >= best_d2[k - 1]) continue;
+    std::size_t pos = filled < k ? filled++ : k - 1;
+    while (pos > 0 && best_d2[pos - 1] > d2) {
+      best_d2[pos] = best_d2[pos - 1];
+      best_stop[pos] = best_stop[pos - 1];
+      --pos;
+    }
+    best_d2[pos] = d2;
+    best_stop[pos] = s[dim + 2] > 0.0;  // the stop target: +1 held still, -1 driving
+  }
+  std::size_t stops = 0;
+  for (std::size_t i = 0; i < filled; ++i) stops += best_stop[i] ? 1 : 0;
+  return static_cast<double>(stops) / static_cast<double>(filled);
+}
+
+double stop_target(const hal::WheelCommand& taught, double neutral_rad_s) noexcept {
+  return std::abs(taught.left_rad_s) <= neutral_rad_s && std::abs(taught.right_rad_s) <= neutral_rad_s ? 1.0 : 0.0;
+}
+
+void Learner::reset() {
+  model_ = fresh();
+  stop_value_ = 0.0;
+  stop_engaged_ = false;
+}
 
 common::Result<void> Learner::save(const std::filesystem::path& path, const nlohmann::json& meta) const {
   learn::Model copy = model_;

@@ -40,6 +40,13 @@ std::size_t physical_inputs(const hal::SensorFrame& frame, bool with_compass, st
 [[nodiscard]] std::array<double, 2> wheels_to_body(const hal::WheelCommand& wheels, double wheel_radius_m,
                                                    double wheel_base_m) noexcept;
 
+/// Name of the stop output channel ([learning] stop_output).
+inline constexpr const char* kStopChannel = "stop";
+
+/// The stop output's target for a taught wheel command: 1 when both wheels
+/// are within neutral_rad_s of 0 (the operator holds the robot still), else 0.
+[[nodiscard]] double stop_target(const hal::WheelCommand& taught, double neutral_rad_s) noexcept;
+
 class Learner {
  public:
   /// A fresh network for this robot: inputs = sonars (+ compass), outputs =
@@ -51,7 +58,8 @@ class Learner {
   /// 0 when a reading is not finite.
   std::size_t normalised_inputs(const hal::SensorFrame& frame, std::span<double> out) const noexcept;
   /// Network output for the frame, decoded to wheel speeds [rad/s]; false
-  /// when the frame has non-finite readings (out then zero).
+  /// when the frame has non-finite readings (out then zero). With the stop
+  /// output, wheels are 0 while it exceeds [learning] stop_threshold.
   bool predict(const hal::SensorFrame& frame, std::array<double, 2>& out_rad_s) noexcept;
   /// One training observation: the frame and the wheel command [rad/s] the
   /// operator gave. Returns what the network did; false when not finite.
@@ -106,6 +114,13 @@ class Learner {
   /// this robot's scaling ("bad_model" naming `where` otherwise).
   [[nodiscard]] common::Result<void> adopt(learn::Model model, const std::string& where);
 
+  /// With [learning] stop_output: the last predict()'s stop value [0 driving,
+  /// 1 held still] (the network's stop output, or the neighbours' vote with
+  /// stop_neighbours > 0) and whether it commanded the wheels to 0.
+  [[nodiscard]] bool has_stop_output() const noexcept { return with_stop_; }
+  [[nodiscard]] double stop_value() const noexcept { return stop_value_; }
+  [[nodiscard]] bool stop_engaged() const noexcept { return stop_engaged_; }
+
   [[nodiscard]] std::size_t units() const noexcept { return model_.network.units(); }
   [[nodiscard]] std::uint64_t observations() const noexcept { return model_.network.observations(); }
   /// Observations that trained the network (sample selection skips the rest).
@@ -120,6 +135,9 @@ class Learner {
   static learn::Normalization make_normalization(const hal::RobotDescription& robot, const LearningConfig& config,
                                                  double max_wheel_speed_rad_s);
   learn::Model fresh() const;
+  /// The held-still fraction among the stop_neighbours_ kept samples nearest
+  /// to x (normalised inputs); 0 without kept samples.
+  double stop_vote(std::span<const double> x) const noexcept;
   /// Takes this frame's heading as the reference when a run has just begun.
   void latch_reference(const hal::SensorFrame& frame) noexcept;
   /// Adds |v| dt since the last frame to distance_m_ (progress input on).
@@ -131,6 +149,12 @@ class Learner {
   double reference_deg_ = 0.0;
   std::uint64_t references_ = 0;
   bool with_progress_ = false;
+  bool with_stop_ = false;
+  double stop_threshold_ = 0.5;
+  double stop_neutral_rad_s_ = 0.05;
+  std::size_t stop_neighbours_ = 0;
+  double stop_value_ = 0.0;
+  bool stop_engaged_ = false;
   double wheel_radius_m_ = 0.0;
   double distance_m_ = 0.0;
   common::Duration distance_t_{-1};  // frame time of the last integration; < 0: none yet

@@ -523,6 +523,7 @@ common::Result<Report> Runner::run() {
   report_.sim_set = config_.sim_set;
   report_.sonar_horizon_m = config_.sonar_horizon_m;
   report_.progress_m = config_.progress_m;
+  report_.stop_output_threshold = config_.stop_output_threshold;
   report_.learn_target = config_.learn_target.empty() ? "limited" : config_.learn_target;
   report_.perturb_turn = config_.perturb_turn;
   report_.perturb_tau_s = config_.perturb_tau_s;
@@ -638,6 +639,9 @@ std::string obms_config_text(const ExperimentConfig& config, const std::string& 
       << "\nmirror = " << (config.mirror ? "true" : "false") << "\nsonar_horizon_m = " << config.sonar_horizon_m
       << "\n";
   if (config.progress_m > 0.0) out << "progress_m = " << config.progress_m << "\n";
+  if (config.stop_output_threshold > 0.0)
+    out << "stop_output = true\nstop_threshold = " << config.stop_output_threshold
+        << "\nstop_neighbours = " << config.stop_neighbours << "\n";
   if (!config.learn_target.empty()) out << "target = " << toml_string(config.learn_target) << "\n";
   if (!config.preset.empty() || !config.ran_set.empty()) {
     out << "[learning.ran]\n";
@@ -738,6 +742,8 @@ common::Result<void> validate(const ExperimentConfig& c) {
   if (!c.learn_target.empty() && c.learn_target != "limited" && c.learn_target != "command")
     return bad_argument("--learn-target '" + c.learn_target + "': must be limited or command");
   if (!(c.progress_m >= 0.0 && c.progress_m <= 10000.0)) return bad_argument("--progress: must be in [0, 10000] m (0 = off)");
+  if (!(c.stop_output_threshold == 0.0 || (c.stop_output_threshold > 0.0 && c.stop_output_threshold < 1.0)))
+    return bad_argument("--stop-output: the threshold must be in (0, 1) (0 = no stop output)");
   if (!(c.time_limit_s >= 0.0)) return bad_argument("--time-limit: must be >= 0 s (0 = automatic)");
   if (!(c.demo_seconds >= 0.0)) return bad_argument("--demo-seconds: must be >= 0 s (0 = whole route)");
   if (!(c.demo_finish_m < 0.0 || c.demo_finish_m <= 1.0))
@@ -877,6 +883,7 @@ Json to_json(const Report& r) {
               {"sim_set", r.sim_set},
               {"sonar_horizon_m", r.sonar_horizon_m},
               {"progress_m", r.progress_m},
+              {"stop_output_threshold", r.stop_output_threshold},
               {"learn_target", r.learn_target},
               {"success_rate", last.success_rate},
               {"mean_progress", std::round(last.mean_progress * 1000.0) / 1000.0},
@@ -915,6 +922,7 @@ std::string summary_line(const Report& r) {
   if (r.rate_hz != 20.0) out << " rate=" << r.rate_hz << "Hz";
   if (r.mirror) out << " mirror";
   if (r.progress_m > 0.0) out << " progress=" << r.progress_m << "m";
+  if (r.stop_output_threshold > 0.0) out << " stop_output=" << r.stop_output_threshold;
   if (r.realistic) out << " realistic";
   for (const auto& kv : r.sim_set) out << " " << kv;
   out << " units=" << r.units_after_demos << " samples=" << r.samples_used_after_demos << "/" << r.samples_after_demos;

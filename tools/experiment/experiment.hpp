@@ -68,6 +68,10 @@ struct ExperimentConfig {
   /// obms's default) or "command" (as sent, before issue 28); "" = obms's default
   std::string learn_target;
   double progress_m = 0.0;            ///< [learning] progress_m: the distance driven as an input, scaled over [0, this] m (0 = off)
+  /// [learning] stop_threshold > 0: obms learns a stop output (stop_output =
+  /// true) and commands zero while it exceeds this; 0 = off (two outputs)
+  double stop_output_threshold = 0.0;
+  std::size_t stop_neighbours = 0;     ///< [learning] stop_neighbours (0 = the network's stop output)
   bool consolidate = true;            ///< refit the output layer after the demonstrations and each correction round (when the preset keeps samples)
   double perturb_turn = 0.0;          ///< [teaching] perturb_turn: DART perturbation while teaching (0 = off)
   double perturb_tau_s = 0.3;         ///< [s] [teaching] perturb_tau_s
@@ -163,6 +167,7 @@ struct Report {
   std::vector<std::string> sim_set;
   double sonar_horizon_m = 0.0;
   double progress_m = 0.0;
+  double stop_output_threshold = 0.0;    ///< 0 = no stop output
   std::string learn_target = "limited";  ///< what obms learned from the operator
   std::string model_path;                 ///< where obms saved the model ("" when the work dir was temporary)
   std::vector<RoundResult> rounds;        ///< rounds[0] after the demonstrations, then one per correction round

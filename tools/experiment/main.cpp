@@ -119,6 +119,13 @@ int run(int argc, char** argv) {
   app.add_option("--progress", config.progress_m,
                  "[learning] progress_m: the distance driven since the run began as one more input, scaled over [0, "
                  "this] m (0 = off; tells apart places that look alike along a route)");
+  app.add_option("--stop-output", config.stop_output_threshold,
+                 "[learning] stop_output with this stop_threshold: a third network output learns where the operator "
+                 "holds the robot still, and the wheels are commanded 0 while it exceeds the threshold, in (0, 1) "
+                 "(0 = off, the default; learn/README.md, \"The stop output\")");
+  app.add_option("--stop-neighbours", config.stop_neighbours,
+                 "[learning] stop_neighbours: with --stop-output, stop when the held-still fraction of the k kept "
+                 "samples nearest to the input exceeds the threshold (0 = the network's stop output decides)");
   auto* target_opt = app.add_option(
       "--learn-target", config.learn_target,
       "[learning] target: what the network learns from the operator, limited (the command after the speed clip and "
