@@ -182,7 +182,10 @@ bool Learner::predict(const hal::SensorFrame& frame, std::array<double, 2>& out_
     return false;
   if (with_stop_) {
     stop_value_ = stop_neighbours_ > 0 ? stop_vote(std::span<const double>(x.data(), d)) : phys[2];
-    stop_engaged_ = stop_value_ > stop_threshold_;
+    // Latched until the next run begins: the task has ended where the
+    // person stopped, and a vote that flickers with the sonar noise would
+    // otherwise creep the robot on (measured: "stuck" trials).
+    stop_engaged_ = stop_engaged_ || stop_value_ > stop_threshold_;
     // The switch: the wheel outputs blend the held-still samples into a
     // slower drive; the stop output crossing its threshold stops the robot.
     if (stop_engaged_) phys[0] = phys[1] = 0.0;

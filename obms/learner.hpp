@@ -81,6 +81,7 @@ class Learner {
     reference_pending_ = compass_from_start_;
     distance_m_ = 0.0;
     distance_t_ = common::Duration{-1};
+    stop_engaged_ = false;
   }
   /// Every frame read while a moving mode runs, before the mode's step (the
   /// supervisor): the first one after begin_run() with a finite heading

@@ -12,3 +12,9 @@ obms_test(test_experiment_e2e
   TIMEOUT 300)
 # The end-to-end test starts the real daemon: build it first.
 add_dependencies(test_experiment_e2e obms)
+# The stop at the goal taught (issue 28): the real daemon, person-like operator.
+obms_test(test_experiment_stop
+  SOURCES test_experiment_stop.cpp
+  DEPS obms_experiment
+  TIMEOUT 300)
+add_dependencies(test_experiment_stop obms)
