@@ -204,7 +204,23 @@ TEST(ObmsConfig, FoxgloveBridgeValuesAreCheckedNamingTheKey) {
   EXPECT_NE(error_of("[learning]\nprogress_m = -1.0\n").find("learning.progress_m"), std::string::npos);
   EXPECT_NE(error_of("[learning]\ntarget = \"raw\"\n").find("learning.target"), std::string::npos);
   EXPECT_NE(error_of("[learning]\nprogress_m = 20000.0\n").find("learning.progress_m"), std::string::npos);
+  EXPECT_NE(error_of("[learning]\nstop_threshold = 1.5\n").find("learning.stop_threshold"), std::string::npos);
+  EXPECT_NE(error_of("[learning]\nstop_neighbours = 100\n").find("learning.stop_neighbours"), std::string::npos);
+  EXPECT_NE(error_of("[learning]\nstop_neutral_rad_s = -1.0\n").find("learning.stop_neutral_rad_s"), std::string::npos);
   EXPECT_NE(error_of("[foxglove]\nenabled = 1\n").find("foxglove"), std::string::npos);
+}
+
+// The stop output (issue 28): off by default, read when asked for.
+TEST(ObmsConfig, StopOutputIsOffByDefaultAndRead) {
+  auto d = parse_config("", "obms.toml");
+  ASSERT_TRUE(d);
+  EXPECT_FALSE(d->learning.stop_output);
+  EXPECT_EQ(d->learning.stop_neighbours, 0u);
+  auto c = parse_config("[learning]\nstop_output = true\nstop_threshold = 0.4\nstop_neighbours = 10\n", "obms.toml");
+  ASSERT_TRUE(c) << c.error().message;
+  EXPECT_TRUE(c->learning.stop_output);
+  EXPECT_EQ(c->learning.stop_threshold, 0.4);
+  EXPECT_EQ(c->learning.stop_neighbours, 10u);
 }
 
 // What one watcher may make the bridge do (issue 27): read, and bounded.
