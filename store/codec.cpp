@@ -161,6 +161,17 @@ int bind_sample(sqlite3_stmt* s, std::int64_t session_id, const Sample& sample, 
     opt_double(34, taught, taught ? sample.taught_cmd->left_rad_s : 0.0);
     opt_double(35, taught, taught ? sample.taught_cmd->right_rad_s : 0.0);
   }
+  // Schema 6 added the battery; a frame without a battery sensor stores
+  // present = 0 and NULL readings (not zeros a reader could take for a flat pack).
+  if (sqlite3_bind_parameter_count(s) >= 40) {
+    const hal::BatteryState& b = f.battery;
+    chk(sqlite3_bind_int(s, 36, b.present ? 1 : 0));
+    opt_double(37, b.present && !std::isnan(b.voltage_v), b.voltage_v);
+    opt_double(38, b.present && !std::isnan(b.current_a), b.current_a);
+    opt_double(39, b.present && !std::isnan(b.charge_fraction), b.charge_fraction);
+    opt_double(40, b.present && b.temperature_c.has_value() && !std::isnan(*b.temperature_c),
+               b.temperature_c.value_or(0.0));
+  }
   return rc;
 }
 
@@ -177,6 +188,10 @@ std::string sample_columns(int schema_version) {
   // Files older than schema 5 do not say what was taught: read as "nothing
   // recorded" (retrain then learns op_*, as their online learner did).
   cols += schema_version >= 5 ? ", taught_left_rad_s, taught_right_rad_s" : ", NULL, NULL";
+  // Files older than schema 6 did not record the battery: read as absent.
+  cols += schema_version >= 6
+              ? ", battery_present, battery_voltage_v, battery_current_a, battery_charge_fraction, battery_temperature_c"
+              : ", NULL, NULL, NULL, NULL, NULL";
   return cols;
 }
 
@@ -241,6 +256,15 @@ common::Result<void> read_sample(sqlite3_stmt* s, int c, Sample& out) {
   if (sqlite3_column_count(s) > c + 33 &&
       (sqlite3_column_type(s, c + 32) != SQLITE_NULL || sqlite3_column_type(s, c + 33) != SQLITE_NULL)) {
     out.taught_cmd = hal::WheelCommand{column_double_or_nan(s, c + 32), column_double_or_nan(s, c + 33)};
+  }
+  // ... or at the taught command (before schema 6). NULL present = not recorded.
+  if (sqlite3_column_count(s) > c + 38 && sqlite3_column_int(s, c + 34) != 0) {
+    hal::BatteryState& b = f.battery;
+    b.present = true;
+    b.voltage_v = column_double_or_nan(s, c + 35);
+    b.current_a = column_double_or_nan(s, c + 36);
+    b.charge_fraction = column_double_or_nan(s, c + 37);
+    if (sqlite3_column_type(s, c + 38) != SQLITE_NULL) b.temperature_c = sqlite3_column_double(s, c + 38);
   }
   return {};
 }

@@ -99,7 +99,8 @@ common::Result<std::uint64_t> export_csv(const std::string& path, SessionId id, 
   for (std::size_t i = 0; i < extras; ++i) out << ",extra_" << i;
   out << ",truth_x [m],truth_y [m],truth_heading [rad],op_left [rad/s],op_right [rad/s],cmd_left [rad/s],"
          "cmd_right [rad/s],learner_left [rad/s],learner_right [rad/s],units,pose_x [m],pose_y [m],"
-         "pose_heading [rad],taught_left [rad/s],taught_right [rad/s]\n";
+         "pose_heading [rad],taught_left [rad/s],taught_right [rad/s],battery_present,battery_voltage [V],"
+         "battery_current [A],battery_charge [1],battery_temperature [degC]\n";
   auto cursor = reader->samples(id);
   if (!cursor) return std::move(cursor).error();
   std::uint64_t rows = 0;
@@ -147,6 +148,13 @@ common::Result<std::uint64_t> export_csv(const std::string& path, SessionId id, 
     opt(s.pose.has_value(), s.pose ? s.pose->heading_rad : 0.0);
     opt(s.taught_cmd.has_value(), s.taught_cmd ? s.taught_cmd->left_rad_s : 0.0);
     opt(s.taught_cmd.has_value(), s.taught_cmd ? s.taught_cmd->right_rad_s : 0.0);
+    // The battery (schema 6): present 0/1, readings empty when absent or unknown.
+    const hal::BatteryState& b = f.battery;
+    out << ',' << (b.present ? 1 : 0);
+    opt(b.present, b.voltage_v);
+    opt(b.present, b.current_a);
+    opt(b.present, b.charge_fraction);
+    opt(b.present && b.temperature_c.has_value(), b.temperature_c.value_or(0.0));
     out << '\n';
     ++rows;
   }));

@@ -137,8 +137,39 @@ ALTER TABLE samples ADD COLUMN taught_right_rad_s REAL;
 PRAGMA user_version = 5;
 )sql";
 
+// Version 5 -> 6 (issue 30): the energy system in every sample (NULL for
+// older rows: "not recorded", as distinct from battery_present = 0, "no
+// battery sensor"), and the camera's frames recorded at [camera]
+// record_rate_hz, each with its control-clock capture time and the tick the
+// blackboard had published then, so a replay and an export can put them
+// beside the samples.
+constexpr const char* kMigrate5To6 = R"sql(
+ALTER TABLE samples ADD COLUMN battery_present INTEGER;
+ALTER TABLE samples ADD COLUMN battery_voltage_v REAL;
+ALTER TABLE samples ADD COLUMN battery_current_a REAL;
+ALTER TABLE samples ADD COLUMN battery_charge_fraction REAL;
+ALTER TABLE samples ADD COLUMN battery_temperature_c REAL;
+CREATE TABLE camera_frames (
+  session_id    INTEGER NOT NULL REFERENCES sessions(id),
+  seq           INTEGER NOT NULL,
+  tick          INTEGER,
+  capture_t_ns  INTEGER NOT NULL,
+  width         INTEGER NOT NULL,
+  height        INTEGER NOT NULL,
+  format        TEXT    NOT NULL,
+  fx_px         REAL,
+  fy_px         REAL,
+  cx_px         REAL,
+  cy_px         REAL,
+  data          BLOB    NOT NULL,
+  PRIMARY KEY (session_id, seq)
+);
+CREATE INDEX camera_frames_by_time ON camera_frames(session_id, capture_t_ns);
+PRAGMA user_version = 6;
+)sql";
+
 // Index i holds the step from version i+1 to i+2.
-constexpr const char* kMigrations[] = {kMigrate1To2, kMigrate2To3, kMigrate3To4, kMigrate4To5};
+constexpr const char* kMigrations[] = {kMigrate1To2, kMigrate2To3, kMigrate3To4, kMigrate4To5, kMigrate5To6};
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == kCurrentVersion - 1);
 
 common::Error too_new(const sql::Connection& db, std::int64_t v) {
@@ -154,8 +185,13 @@ const char* const kInsertSampleSql =
     " enc_left_ticks, enc_right_ticks, wheel_meas_left_rad_s, wheel_meas_right_rad_s, bumper_bits, estop,"
     " motor_board_ok, sensor_board_ok, bad_frames, timeouts, extra, truth_x_m, truth_y_m, truth_heading_rad,"
     " op_left_rad_s, op_right_rad_s, cmd_left_rad_s, cmd_right_rad_s, learner_left_rad_s, learner_right_rad_s,"
-    " units, pose_x_m, pose_y_m, pose_heading_rad, episode_id, taught_left_rad_s, taught_right_rad_s)"
-    " VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)";
+    " units, pose_x_m, pose_y_m, pose_heading_rad, episode_id, taught_left_rad_s, taught_right_rad_s,"
+    " battery_present, battery_voltage_v, battery_current_a, battery_charge_fraction, battery_temperature_c)"
+    " VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)";
+
+const char* const kInsertFrameSql =
+    "INSERT INTO camera_frames (session_id, seq, tick, capture_t_ns, width, height, format, fx_px, fy_px, cx_px,"
+    " cy_px, data) VALUES (?,?,?,?,?,?,?,?,?,?,?,?)";
 
 common::Result<void> configure_writer(sql::Connection& db) {
   // WAL: readers never block the writer and a crash leaves the last commit

@@ -10,7 +10,7 @@
 namespace store::schema {
 
 /// The version this build writes.
-inline constexpr int kCurrentVersion = 5;
+inline constexpr int kCurrentVersion = 6;
 
 /// Sets up a writing connection: WAL journal, synchronous=NORMAL and a
 /// page cache large enough to keep the growing samples b-tree in memory.
@@ -33,5 +33,7 @@ common::Result<void> create_version_1(sql::Connection& db);
 /// The SQL that inserts one sample (shared by the Store writer and the raw
 /// baseline of tools/bench_store, so both write exactly the same rows).
 extern const char* const kInsertSampleSql;
+/// The SQL that inserts one camera frame (schema 6, table camera_frames).
+extern const char* const kInsertFrameSql;
 
 }  // namespace store::schema

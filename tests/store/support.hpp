@@ -47,6 +47,14 @@ inline store::Sample make_sample(std::uint64_t tick) {
   if (tick % 3 == 1) s.learner_out_rad_s = std::array<double, 2>{k / 1000.0, -k / 1000.0};
   s.units = static_cast<std::uint32_t>(tick / 10);
   if (tick % 4 != 1) s.pose = hal::Pose2D{k * 0.0011, k * 0.0007 - 0.5, std::fmod(k / 90.0, 6.28) - 3.1};
+  // Schema 6: the battery, absent on some ticks, its temperature on others.
+  if (tick % 6 != 5) {
+    f.battery.present = true;
+    f.battery.voltage_v = 13.2 - k * 1.3e-5;
+    f.battery.current_a = 1.7 + std::sin(k / 7.0) * 0.9;
+    f.battery.charge_fraction = 0.97 - k * 1.1e-6;
+    if (tick % 3 == 0) f.battery.temperature_c = 24.5 + k / 3000.0;
+  }
   return s;
 }
 
@@ -109,6 +117,16 @@ inline std::string sample_difference(const store::Sample& a, const store::Sample
     return d("pose");
   }
   if (a.episode != b.episode) return d("episode");
+  if (fa.battery.present != fb.battery.present) return d("battery presence");
+  if (fa.battery.present &&
+      (!same_bits(fa.battery.voltage_v, fb.battery.voltage_v) || !same_bits(fa.battery.current_a, fb.battery.current_a) ||
+       !same_bits(fa.battery.charge_fraction, fb.battery.charge_fraction))) {
+    return d("battery");
+  }
+  if (fa.battery.temperature_c.has_value() != fb.battery.temperature_c.has_value()) return d("battery temperature presence");
+  if (fa.battery.temperature_c && !same_bits(*fa.battery.temperature_c, *fb.battery.temperature_c)) {
+    return d("battery temperature");
+  }
   if (a.taught_cmd.has_value() != b.taught_cmd.has_value()) return d("taught_cmd presence");
   if (a.taught_cmd && (!same_bits(a.taught_cmd->left_rad_s, b.taught_cmd->left_rad_s) ||
                        !same_bits(a.taught_cmd->right_rad_s, b.taught_cmd->right_rad_s))) {

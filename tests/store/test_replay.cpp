@@ -144,7 +144,11 @@ TEST(CsvExport, WritesAHeaderWithUnitsAndEveryValueExactly) {
   EXPECT_NE(header.find(",op_left [rad/s],"), std::string::npos);
   EXPECT_NE(header.find(",units"), std::string::npos);
   // Schema 5: what the network was taught, last (empty cells: these samples taught nothing).
-  EXPECT_TRUE(header.ends_with(",pose_heading [rad],taught_left [rad/s],taught_right [rad/s]")) << header;
+  EXPECT_NE(header.find(",pose_heading [rad],taught_left [rad/s],taught_right [rad/s],"), std::string::npos) << header;
+  // Schema 6: the battery, last.
+  EXPECT_TRUE(header.ends_with(",taught_right [rad/s],battery_present,battery_voltage [V],battery_current [A],"
+                               "battery_charge [1],battery_temperature [degC]"))
+      << header;
   std::vector<std::string> lines;
   for (std::string line; std::getline(in, line);) lines.push_back(line);
   ASSERT_EQ(lines.size(), 40u);
@@ -166,6 +170,15 @@ TEST(CsvExport, WritesAHeaderWithUnitsAndEveryValueExactly) {
   EXPECT_EQ(cells[truth_x], "");
   EXPECT_EQ(cells[truth_x + 3], "");  // op_left
   EXPECT_EQ(std::stod(cells[truth_x + 5]), want.wheel_cmd.left_rad_s);
+  // Tick 3 has a battery with its temperature; tick 5 none (empty readings).
+  ASSERT_TRUE(want.frame.battery.present && want.frame.battery.temperature_c);
+  const std::size_t battery = cells.size() - 5;
+  EXPECT_EQ(cells[battery], "1");
+  EXPECT_EQ(std::stod(cells[battery + 1]), want.frame.battery.voltage_v);
+  EXPECT_EQ(std::stod(cells[battery + 2]), want.frame.battery.current_a);
+  EXPECT_EQ(std::stod(cells[battery + 3]), want.frame.battery.charge_fraction);
+  EXPECT_EQ(std::stod(cells[battery + 4]), *want.frame.battery.temperature_c);
+  EXPECT_TRUE(lines[5].ends_with(",0,,,,")) << lines[5];
   auto missing = store::export_csv(path, id + 1, out);
   ASSERT_FALSE(missing.ok());
   EXPECT_EQ(missing.error().code, "no_session");

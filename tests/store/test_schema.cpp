@@ -1,4 +1,4 @@
-// Schema creation, the migrations (v1 -> ... -> v5) on real v1 and v4 files, and refusal of
+// Schema creation, the migrations (v1 -> ... -> v6) on real v1, v4 and v5 files, and refusal of
 // files this build cannot interpret.
 
 #include <gtest/gtest.h>
@@ -108,6 +108,7 @@ TEST(Schema, MigratesAVersion1FileKeepingItsData) {
     ASSERT_TRUE(more.ok() && *more);
     store::Sample want = store_test::make_sample(tick);
     want.pose.reset();  // a version-1 row has no odometry
+    want.frame.battery = {};  // nor a battery (schema 6)
     EXPECT_EQ(store_test::sample_difference(got, want), "") << "tick " << tick;
   }
   auto models = r->models();
@@ -207,6 +208,74 @@ TEST(Schema, MigratedFileRecordsEpisodes) {
   EXPECT_EQ(got.episode, episode);
 }
 
+// What schema 6 added, dropped again: a current file becomes exactly the
+// version-5 layout (the columns and table the 5 -> 6 step creates).
+constexpr const char* kDropVersion6 =
+    "DROP INDEX camera_frames_by_time; DROP TABLE camera_frames; "
+    "ALTER TABLE samples DROP COLUMN battery_present; ALTER TABLE samples DROP COLUMN battery_voltage_v; "
+    "ALTER TABLE samples DROP COLUMN battery_current_a; ALTER TABLE samples DROP COLUMN battery_charge_fraction; "
+    "ALTER TABLE samples DROP COLUMN battery_temperature_c; ";
+
+// Schema 6 (issue 30): the battery in every sample. A version-5 file (a
+// current one with schema 6's additions dropped, and its version set back)
+// reads its rows without a battery, read-only and after the migration a
+// Store does on opening it; new samples store theirs, bit for bit, and the
+// camera_frames table exists.
+TEST(Schema, AVersion5FileReadsNoBatteryAndMigratesToStoreIt) {
+  TempDir dir;
+  const std::string path = dir.file("v5.db");
+  const store::Sample old_sample = store_test::make_sample(3);  // tick 3: a battery with its temperature
+  ASSERT_TRUE(old_sample.frame.battery.present && old_sample.frame.battery.temperature_c);
+  {
+    auto s = store::Store::open(path);
+    ASSERT_TRUE(s.ok()) << s.error().message;
+    ASSERT_TRUE((*s)->start_session({}).ok());
+    ASSERT_TRUE((*s)->offer(old_sample));
+    ASSERT_TRUE((*s)->flush().ok());
+  }
+  {
+    auto db = store::sql::Connection::open(path, store::sql::OpenMode::read_write, 100);
+    ASSERT_TRUE(db.ok()) << db.error().message;
+    ASSERT_TRUE(db->exec(std::string(kDropVersion6) + "PRAGMA user_version = 5", "make a version-5 file").ok());
+  }
+  EXPECT_EQ(query(path, "SELECT count(*) FROM sqlite_master WHERE name = 'camera_frames'"), 0);
+  store::Sample want_old = old_sample;
+  want_old.frame.battery = {};  // a version-5 row does not record the battery
+  {
+    auto r = store::Reader::open(path);
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    EXPECT_EQ(r->schema_version(), 5);
+    auto cursor = r->samples(1);
+    ASSERT_TRUE(cursor.ok()) << cursor.error().message;
+    store::Sample got;
+    auto more = cursor->next(got);
+    ASSERT_TRUE(more.ok() && *more);
+    EXPECT_EQ(store_test::sample_difference(got, want_old), "");
+  }
+  const store::Sample new_sample = store_test::make_sample(6);
+  {
+    auto s = store::Store::open(path);
+    ASSERT_TRUE(s.ok()) << s.error().message;
+    ASSERT_TRUE((*s)->start_session({}).ok());
+    ASSERT_TRUE((*s)->offer(new_sample));
+    ASSERT_TRUE((*s)->flush().ok());
+  }
+  EXPECT_EQ(query(path, "PRAGMA user_version"), 6);
+  EXPECT_EQ(query(path, "SELECT count(*) FROM camera_frames"), 0);
+  EXPECT_EQ(query(path, "SELECT count(*) FROM samples WHERE session_id = 1 AND battery_present IS NULL"), 1);
+  EXPECT_EQ(query(path, "SELECT count(*) FROM samples WHERE session_id = 2 AND battery_present = 1"), 1);
+  auto r = store::Reader::open(path);
+  ASSERT_TRUE(r.ok());
+  for (const auto& [session, want] : {std::pair<store::SessionId, store::Sample>{1, want_old}, {2, new_sample}}) {
+    auto cursor = r->samples(session);
+    ASSERT_TRUE(cursor.ok()) << cursor.error().message;
+    store::Sample got;
+    auto more = cursor->next(got);
+    ASSERT_TRUE(more.ok() && *more) << "session " << session;
+    EXPECT_EQ(store_test::sample_difference(got, want), "") << "session " << session;
+  }
+}
+
 // Schema 5 (issue 28): what the network was taught each tick. A version-4
 // file (made here from a current one by dropping the two columns, which is
 // exactly the version-4 layout) reads NULL taught columns, read-only as well
@@ -228,12 +297,14 @@ TEST(Schema, AVersion4FileReadsNoTaughtCommandAndMigratesToStoreIt) {
     auto db = store::sql::Connection::open(path, store::sql::OpenMode::read_write, 100);
     ASSERT_TRUE(db.ok()) << db.error().message;
     ASSERT_TRUE(db->exec("ALTER TABLE samples DROP COLUMN taught_left_rad_s; "
-                         "ALTER TABLE samples DROP COLUMN taught_right_rad_s; PRAGMA user_version = 4",
+                         "ALTER TABLE samples DROP COLUMN taught_right_rad_s; " + std::string(kDropVersion6) +
+                             "PRAGMA user_version = 4",
                          "make a version-4 file")
                     .ok());
   }
   store::Sample want_old = old_sample;
   want_old.taught_cmd.reset();  // a version-4 row does not say what was taught
+  want_old.frame.battery = {};  // nor the battery (schema 6)
   {
     auto r = store::Reader::open(path);
     ASSERT_TRUE(r.ok()) << r.error().message;
@@ -254,7 +325,7 @@ TEST(Schema, AVersion4FileReadsNoTaughtCommandAndMigratesToStoreIt) {
     ASSERT_TRUE((*s)->offer(new_sample));
     ASSERT_TRUE((*s)->flush().ok());
   }
-  EXPECT_EQ(query(path, "PRAGMA user_version"), 5);
+  EXPECT_EQ(query(path, "PRAGMA user_version"), store::schema::kCurrentVersion);
   EXPECT_EQ(query(path, "SELECT COUNT(*) FROM samples WHERE taught_left_rad_s IS NULL AND taught_right_rad_s IS NULL"), 1);
   auto r = store::Reader::open(path);
   ASSERT_TRUE(r.ok());

@@ -7,7 +7,7 @@
 //   sessions.robot_json text.
 //
 // SQLite keeps any type in any column of a damaged (or hand-edited) file, so
-// the values are bound straight into "SELECT ?1, ..., ?34" and decoded with
+// the values are bound straight into "SELECT ?1, ..., ?39" and decoded with
 // codec::read_sample as SampleCursor would. Oracles (abort on violation):
 //  - a row that cannot be decoded fails with "db_corrupt", naming the tick;
 //  - a decoded sample, stored with codec::bind_sample into a real samples
@@ -33,7 +33,7 @@
 namespace {
 
 using fuzz::require;
-constexpr int kColumns = 34;  // schema 5: ... pose_heading_rad, episode_id, taught_left_rad_s, taught_right_rad_s
+constexpr int kColumns = 39;  // schema 6: ... episode_id, taught_left/right_rad_s, battery_present ... battery_temperature_c
 
 bool same(double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); }
 
@@ -51,7 +51,8 @@ bool same_sample(const store::Sample& a, const store::Sample& b) {
             same(a.wheel_cmd.left_rad_s, b.wheel_cmd.left_rad_s) && same(a.wheel_cmd.right_rad_s, b.wheel_cmd.right_rad_s) &&
             f.truth.has_value() == g.truth.has_value() && a.operator_cmd.has_value() == b.operator_cmd.has_value() &&
             a.learner_out_rad_s.has_value() == b.learner_out_rad_s.has_value() && a.pose.has_value() == b.pose.has_value() &&
-            a.episode == b.episode && a.taught_cmd.has_value() == b.taught_cmd.has_value();
+            a.episode == b.episode && a.taught_cmd.has_value() == b.taught_cmd.has_value() &&
+            f.battery.present == g.battery.present && f.battery.temperature_c.has_value() == g.battery.temperature_c.has_value();
   if (!ok) return false;
   for (std::size_t i = 0; i < f.sonar_count && i < f.sonar_range_m.size(); ++i)
     ok = ok && same(f.sonar_range_m[i], g.sonar_range_m[i]);
@@ -72,6 +73,11 @@ bool same_sample(const store::Sample& a, const store::Sample& b) {
     ok = ok && same(a.taught_cmd->left_rad_s, b.taught_cmd->left_rad_s) &&
          same(a.taught_cmd->right_rad_s, b.taught_cmd->right_rad_s);
   }
+  if (f.battery.present) {
+    ok = ok && same(f.battery.voltage_v, g.battery.voltage_v) && same(f.battery.current_a, g.battery.current_a) &&
+         same(f.battery.charge_fraction, g.battery.charge_fraction);
+    if (f.battery.temperature_c) ok = ok && same(*f.battery.temperature_c, *g.battery.temperature_c);
+  }
   if (a.learner_out_rad_s) ok = ok && same((*a.learner_out_rad_s)[0], (*b.learner_out_rad_s)[0]) &&
                                 same((*a.learner_out_rad_s)[1], (*b.learner_out_rad_s)[1]);
   return ok;
@@ -81,7 +87,7 @@ bool same_sample(const store::Sample& a, const store::Sample& b) {
 // cost more than the decoding under test.
 struct Db {
   store::sql::Connection conn;
-  store::sql::StmtHandle select_params;  // SELECT ?1, ..., ?34
+  store::sql::StmtHandle select_params;  // SELECT ?1, ..., ?39
   store::sql::StmtHandle insert;         // schema::kInsertSampleSql
   store::sql::StmtHandle select_row;     // SELECT sample_columns() FROM samples
   store::sql::StmtHandle clear;          // DELETE FROM samples
