@@ -142,6 +142,59 @@ common::Result<SampleCursor> Reader::samples(SessionId id, bool learning_only) {
   return SampleCursor(db_, std::move(stmt).value());
 }
 
+namespace {
+
+constexpr const char* kFrameColumns =
+    "SELECT seq, tick, capture_t_ns, width, height, format, fx_px, fy_px, cx_px, cy_px, data FROM camera_frames ";
+
+FrameRow read_frame(sqlite3_stmt* s) {
+  FrameRow row;
+  row.seq = sqlite3_column_int64(s, 0);
+  FrameRecord& f = row.frame;
+  f.tick = opt_int(s, 1);
+  f.capture_t = common::Duration(sqlite3_column_int64(s, 2));
+  f.width = static_cast<std::uint32_t>(sqlite3_column_int64(s, 3));
+  f.height = static_cast<std::uint32_t>(sqlite3_column_int64(s, 4));
+  f.format = sql::column_text(s, 5);
+  if (sqlite3_column_type(s, 6) != SQLITE_NULL) {
+    f.intrinsics = std::array<double, 4>{sqlite3_column_double(s, 6), sqlite3_column_double(s, 7),
+                                         sqlite3_column_double(s, 8), sqlite3_column_double(s, 9)};
+  }
+  const void* blob = sqlite3_column_blob(s, 10);
+  const int n = sqlite3_column_bytes(s, 10);
+  if (blob != nullptr && n > 0) f.data.assign(static_cast<const char*>(blob), static_cast<std::size_t>(n));
+  return row;
+}
+
+}  // namespace
+
+common::Result<std::vector<FrameRow>> Reader::frames(SessionId id) {
+  std::vector<FrameRow> out;
+  if (version_ < 6) return out;
+  auto stmt = db_->prepare(std::string(kFrameColumns) + "WHERE session_id = ? ORDER BY capture_t_ns, seq");
+  if (!stmt) return std::move(stmt).error();
+  sqlite3_bind_int64(stmt->get(), 1, id);
+  int rc = 0;
+  while ((rc = sqlite3_step(stmt->get())) == SQLITE_ROW) out.push_back(read_frame(stmt->get()));
+  if (rc != SQLITE_DONE) return db_->error(rc, "cannot read camera frames");
+  return out;
+}
+
+common::Result<std::optional<FrameRow>> Reader::newest_frame(SessionId id, common::Duration after, common::Duration upto) {
+  if (version_ < 6) return std::optional<FrameRow>{};
+  auto stmt = db_->prepare(std::string(kFrameColumns) +
+                           "WHERE session_id = ? AND capture_t_ns > ? AND capture_t_ns <= ?"
+                           " ORDER BY capture_t_ns DESC, seq DESC LIMIT 1");
+  if (!stmt) return std::move(stmt).error();
+  sqlite3_bind_int64(stmt->get(), 1, id);
+  sqlite3_bind_int64(stmt->get(), 2, after.count());
+  sqlite3_bind_int64(stmt->get(), 3, upto.count());
+  const int rc = sqlite3_step(stmt->get());
+  if (rc == SQLITE_DONE) return std::optional<FrameRow>{};
+  if (rc != SQLITE_ROW) return db_->error(rc, "cannot read a camera frame");
+  return std::optional<FrameRow>{read_frame(stmt->get())};
+}
+
 common::Result<std::vector<EventRow>> Reader::events(SessionId id) {
   auto stmt = db_->prepare(
       "SELECT id, session_id, t_ns, tick, kind, detail FROM events WHERE session_id = ? ORDER BY t_ns, id");

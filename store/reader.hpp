@@ -71,6 +71,12 @@ struct EpisodeRow {
   bool discarded = false;
 };
 
+/// One row of the camera_frames table (schema 6; SCHEMA.md).
+struct FrameRow {
+  std::int64_t seq = 0;               ///< 1, 2, ... within the session
+  FrameRecord frame;                  ///< tick, capture time, size, format, pinhole, bytes
+};
+
 /// One row of the models table.
 struct ModelInfo {
   ModelId id = 0;
@@ -136,6 +142,11 @@ class Reader {
   common::Result<SampleCursor> samples(SessionId id, bool learning_only = false);
   /// The episodes of a session, oldest first (none in files older than schema 4).
   common::Result<std::vector<EpisodeRow>> episodes(SessionId id);
+  /// The camera frames of a session in capture order (none before schema 6).
+  common::Result<std::vector<FrameRow>> frames(SessionId id);
+  /// The newest frame of a session captured in (after, upto] [ns control
+  /// clock], if any: what a replay shows once its clock reaches `upto`.
+  common::Result<std::optional<FrameRow>> newest_frame(SessionId id, common::Duration after, common::Duration upto);
   /// The events of a session in time order.
   common::Result<std::vector<EventRow>> events(SessionId id);
   /// All models (with their JSON), oldest first; empty for a version-1 file.

@@ -49,7 +49,7 @@ std::string utc_now_iso() {
 // Prepared once at open, reused for every row (writer thread only after open).
 struct Store::Statements {
   sql::StmtHandle insert_sample, insert_session, end_session, update_modes, insert_event, insert_model, insert_episode,
-      end_episode;
+      end_episode, insert_frame;
 };
 
 common::Result<std::unique_ptr<Store>> Store::open(const std::string& path, StoreOptions options) {
@@ -72,6 +72,9 @@ common::Result<std::unique_ptr<Store>> Store::open(const std::string& path, Stor
   auto max_episode = db->query_int("SELECT coalesce(max(id), 0) FROM episodes");
   if (!max_episode) return std::move(max_episode).error();
 
+  auto frame_bytes = db->query_int("SELECT coalesce(sum(length(data)), 0) FROM camera_frames");
+  if (!frame_bytes) return std::move(frame_bytes).error();
+
   auto stmts = std::make_unique<Statements>();
   struct Prep {
     sql::StmtHandle* into;
@@ -91,6 +94,7 @@ common::Result<std::unique_ptr<Store>> Store::open(const std::string& path, Stor
       {&stmts->insert_episode,
        "INSERT INTO episodes (id, session_id, kind, parent_id, operator, start_utc, start_tick, start_t_ns, start_x_m,"
        " start_y_m, start_heading_rad, units_start, note) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?)"},
+      {&stmts->insert_frame, schema::kInsertFrameSql},
       {&stmts->end_episode,
        "UPDATE episodes SET end_utc = ?, end_tick = ?, end_t_ns = ?, outcome = ?, reason = ?,"
        " note = CASE WHEN ? = '' THEN note WHEN note = '' THEN ? ELSE note || '; ' || ? END,"
@@ -106,6 +110,7 @@ common::Result<std::unique_ptr<Store>> Store::open(const std::string& path, Stor
   store->next_session_id_ = *max_session + 1;
   store->next_model_id_ = *max_model + 1;
   store->next_episode_id_ = *max_episode + 1;
+  store->frame_bytes_.store(static_cast<std::uint64_t>(*frame_bytes));
   store->writer_ = std::thread([s = store.get()] { s->run(); });
   return store;
 }
@@ -165,6 +170,7 @@ common::Result<SessionId> Store::start_session(SessionStart info) {
       return common::fail("store_busy", path_ + ": command queue full, session not started");
     }
     id = next_session_id_++;
+    next_frame_seq_ = 1;
     const SessionId previous = session_.load(std::memory_order_relaxed);
     if (previous != 0) push_locked(end_session_command(previous, info.start_t));
     Command begin;
@@ -216,6 +222,44 @@ bool Store::offer(const Sample& sample) noexcept {
   last_sample_t_ns_.store(sample.frame.t.count(), std::memory_order_relaxed);
   head_.store(head + 1, std::memory_order_release);
   return true;
+}
+
+FrameOffer Store::offer_frame(std::shared_ptr<const FrameRecord> frame) noexcept {
+  try {
+    {
+      std::lock_guard lock(mutex_);
+      const SessionId session = session_.load(std::memory_order_relaxed);
+      if (session == 0 || !frame) return FrameOffer::no_session;
+      if (frame_budget_reached_.load(std::memory_order_relaxed)) return FrameOffer::budget;
+      const std::uint64_t bytes = frame_bytes_.load(std::memory_order_relaxed);
+      if (options_.frame_budget_bytes > 0 && bytes + frame->data.size() > options_.frame_budget_bytes) {
+        // Sticky: a smaller frame later would only leave holes in the recording.
+        frame_budget_reached_.store(true, std::memory_order_release);
+        spdlog::warn("store: {}: camera frames reached their budget of {} bytes ({} recorded): no more frames are "
+                     "recorded in this run; samples and events go on",
+                     path_, options_.frame_budget_bytes, bytes);
+        return FrameOffer::budget;
+      }
+      if (frames_queued_ >= options_.frame_queue_capacity || commands_.size() >= options_.event_queue_capacity) {
+        frames_dropped_.fetch_add(1, std::memory_order_relaxed);
+        return FrameOffer::queue_full;
+      }
+      Command c;
+      c.kind = Command::Kind::frame;
+      c.id = session;
+      c.t = common::Duration(next_frame_seq_++);
+      frame_bytes_.store(bytes + frame->data.size(), std::memory_order_relaxed);
+      c.frame = std::move(frame);
+      push_locked(std::move(c));
+      ++frames_queued_;
+    }
+    frames_offered_.fetch_add(1, std::memory_order_relaxed);
+    cv_.notify_one();
+    return FrameOffer::queued;
+  } catch (...) {  // bad_alloc: counted like a full queue
+    frames_dropped_.fetch_add(1, std::memory_order_relaxed);
+    return FrameOffer::queue_full;
+  }
 }
 
 bool Store::log_event(Event event) noexcept {
@@ -315,6 +359,11 @@ StoreStats Store::stats() const noexcept {
   const std::int64_t tick = last_committed_tick_.load(std::memory_order_acquire);
   if (tick >= 0) s.last_committed_tick = static_cast<std::uint64_t>(tick);
   s.writing_ok = writing_ok_.load(std::memory_order_acquire);
+  s.frames_offered = frames_offered_.load(std::memory_order_relaxed);
+  s.frames_committed = frames_committed_.load(std::memory_order_relaxed);
+  s.frames_dropped = frames_dropped_.load(std::memory_order_relaxed);
+  s.frame_bytes = frame_bytes_.load(std::memory_order_relaxed);
+  s.frame_budget_reached = frame_budget_reached_.load(std::memory_order_acquire);
   return s;
 }
 
@@ -444,6 +493,30 @@ common::Result<void> Store::execute(const Command& command) {
       sqlite3_bind_int64(s, 12, e.units_start);
       sql::bind_text_static(s, 13, e.note);
       return step(stmts_->insert_episode, "cannot record the episode start");
+    }
+    case Command::Kind::frame: {
+      const FrameRecord& f = *command.frame;
+      sqlite3_stmt* s = stmts_->insert_frame.get();
+      sqlite3_bind_int64(s, 1, command.id);
+      sqlite3_bind_int64(s, 2, command.t.count());
+      if (f.tick) {
+        sqlite3_bind_int64(s, 3, static_cast<sqlite3_int64>(*f.tick));
+      } else {
+        sqlite3_bind_null(s, 3);
+      }
+      sqlite3_bind_int64(s, 4, f.capture_t.count());
+      sqlite3_bind_int64(s, 5, f.width);
+      sqlite3_bind_int64(s, 6, f.height);
+      sql::bind_text_static(s, 7, f.format);
+      for (int i = 0; i < 4; ++i) {
+        if (f.intrinsics) {
+          sqlite3_bind_double(s, 8 + i, (*f.intrinsics)[static_cast<std::size_t>(i)]);
+        } else {
+          sqlite3_bind_null(s, 8 + i);
+        }
+      }
+      sqlite3_bind_blob(s, 12, f.data.data(), static_cast<int>(f.data.size()), SQLITE_STATIC);
+      return step(stmts_->insert_frame, "cannot record a camera frame");
     }
     case Command::Kind::end_episode: {
       const EpisodeEnd& e = command.episode_end;
@@ -634,6 +707,10 @@ void Store::run() noexcept {
       write_failed_.fetch_add(taken, std::memory_order_relaxed);
     } else {
       committed_.fetch_add(taken, std::memory_order_release);
+      frames_committed_.fetch_add(static_cast<std::uint64_t>(std::count_if(
+                                      batch_commands_.begin(), batch_commands_.end(),
+                                      [](const Command& c) { return c.kind == Command::Kind::frame; })),
+                                  std::memory_order_relaxed);
       if (!batch_samples_.empty()) {
         last_committed_tick_.store(static_cast<std::int64_t>(batch_samples_.back().sample.tick),
                                    std::memory_order_release);
@@ -658,6 +735,7 @@ void Store::run() noexcept {
     {
       std::lock_guard lock(mutex_);
       commands.swap(commands_);
+      frames_queued_ = 0;
       stopping = stop_;
       flush = flush_requested_;
     }

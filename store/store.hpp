@@ -23,6 +23,7 @@
 // by the Store at the call, so no call waits for the writer; one Store per
 // file at a time (readers may run beside it, see reader.hpp).
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -68,6 +69,30 @@ struct StoreOptions {
   /// Tests inject one that releases a lock at a chosen attempt instead of
   /// racing a real timer.
   std::function<void(std::chrono::milliseconds)> retry_sleep;
+  /// Camera frames (schema 6, table camera_frames): the JPEG bytes the file
+  /// may hold over all its sessions, counting those already in it when it
+  /// was opened; 0 = no limit ([camera] record_budget_mb).
+  std::uint64_t frame_budget_bytes = 0;
+  std::size_t frame_queue_capacity = 16;  ///< frames waiting for the writer before offer_frame() refuses
+};
+
+/// One camera frame to record (camera_frames table, SCHEMA.md).
+struct FrameRecord {
+  std::optional<std::uint64_t> tick;  ///< the newest control tick published when it was captured
+  common::Duration capture_t{0};      ///< [ns] control-clock time the image shows
+  std::uint32_t width = 0;            ///< [px]
+  std::uint32_t height = 0;           ///< [px]
+  std::string format = "jpeg";        ///< how `data` is encoded (obms writes "jpeg": a baseline JFIF image)
+  std::optional<std::array<double, 4>> intrinsics;  ///< fx, fy, cx, cy [px] of the pinhole, when known
+  std::string data;                   ///< the encoded image
+};
+
+/// What offer_frame() did with a frame.
+enum class FrameOffer : std::uint8_t {
+  queued,      ///< it will be written with the next batch
+  no_session,  ///< no session is open: not recorded
+  budget,      ///< recording it would pass frame_budget_bytes: not recorded (nor any later one)
+  queue_full,  ///< frame_queue_capacity frames wait already: this one is dropped (counted)
 };
 
 /// What a new session records about itself (sessions table).
@@ -137,6 +162,11 @@ struct StoreStats {
   std::uint64_t commits = 0;         ///< transactions committed
   std::uint64_t failed_commits = 0;  ///< batches given up (lost) after their last attempt
   std::uint64_t batch_retries = 0;   ///< replays of batches that had failed on a lock
+  std::uint64_t frames_offered = 0;  ///< camera frames accepted by offer_frame()
+  std::uint64_t frames_committed = 0;  ///< camera frames in committed transactions
+  std::uint64_t frames_dropped = 0;  ///< offer_frame() refused: frame queue full
+  std::uint64_t frame_bytes = 0;     ///< JPEG bytes of the frames in the file and accepted since
+  bool frame_budget_reached = false; ///< a frame was refused for the budget: no more are recorded
   std::optional<std::uint64_t> last_committed_tick;  ///< tick of the newest committed sample
   bool writing_ok = true;            ///< false while the last transaction failed
 };
@@ -169,6 +199,12 @@ class Store final : public SampleSink {
   /// false (and counted) when the ring is full or no session is open.
   /// Single producer: call it from one thread (the control loop) only.
   [[nodiscard]] bool offer(const Sample& sample) noexcept override;
+
+  /// Queues one camera frame for the open session (any thread; takes the
+  /// short mutex, never waits for the writer). Once a frame would pass
+  /// StoreOptions::frame_budget_bytes, it and every later one are refused
+  /// with FrameOffer::budget: recording frames stops, samples and events go on.
+  FrameOffer offer_frame(std::shared_ptr<const FrameRecord> frame) noexcept;
 
   /// Queues an event (stamped with the open session, if any). Takes a short
   /// mutex, may allocate: fine from the io thread, sparingly from the control
@@ -203,7 +239,7 @@ class Store final : public SampleSink {
   // One queued write other than a sample (a plain struct: commands are rare,
   // and it avoids GCC 12's false maybe-uninitialized on std::variant).
   struct Command {
-    enum class Kind : std::uint8_t { begin_session, end_session, event, model, begin_episode, end_episode } kind = Kind::event;
+    enum class Kind : std::uint8_t { begin_session, end_session, event, model, begin_episode, end_episode, frame } kind = Kind::event;
     std::int64_t id = 0;                 // session (begin/end) or model id
     std::string utc;                     // wall-clock stamp of the call
     common::Duration t{0};               // end time (end_session)
@@ -213,6 +249,7 @@ class Store final : public SampleSink {
     ModelRecord model;                   // model
     EpisodeStart episode_start;          // begin_episode (id = episode, event_session = its session)
     EpisodeEnd episode_end;              // end_episode (id = episode)
+    std::shared_ptr<const FrameRecord> frame;  // frame (id = session, t = its sequence number in the session)
   };
   struct Statements;
 
@@ -262,6 +299,8 @@ class Store final : public SampleSink {
       events_dropped_{0}, commits_{0}, failed_commits_{0}, batch_retries_{0}, done_{0};
   std::atomic<std::int64_t> last_committed_tick_{-1};
   std::atomic<bool> writing_ok_{true};
+  std::atomic<std::uint64_t> frames_offered_{0}, frames_committed_{0}, frames_dropped_{0}, frame_bytes_{0};
+  std::atomic<bool> frame_budget_reached_{false};
 
   // Commands, flush and stop (the writer holds mutex_ only to swap queues).
   mutable std::mutex mutex_;
@@ -274,6 +313,8 @@ class Store final : public SampleSink {
   SessionId next_session_id_ = 1;
   ModelId next_model_id_ = 1;
   EpisodeId next_episode_id_ = 1;
+  std::int64_t next_frame_seq_ = 1;   // per session, from 1 (reset by start_session)
+  std::size_t frames_queued_ = 0;     // frame commands in commands_
 
   // Writer-thread state.
   bool in_txn_ = false;

@@ -6,7 +6,7 @@ target_include_directories(store_crash_writer PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(store_crash_writer PRIVATE obms_store obms_warnings)
 
 obms_test(test_store
-  SOURCES test_schema.cpp test_store.cpp test_errors.cpp test_crash.cpp test_replay.cpp test_event_detail.cpp test_episode_report.cpp
+  SOURCES test_schema.cpp test_store.cpp test_errors.cpp test_crash.cpp test_replay.cpp test_event_detail.cpp test_episode_report.cpp test_frames.cpp
   DEPS obms_store obms_store_replay THREADED)
 target_compile_definitions(test_store PRIVATE STORE_CRASH_WRITER="$<TARGET_FILE:store_crash_writer>")
 add_dependencies(test_store store_crash_writer)
