@@ -14,10 +14,11 @@ obms_library(obms_tick_telemetry
   DEPS obms_proto obms_store obms_hal obms_common)
 
 # The camera pipeline (obms/camera/camera_pipeline.hpp): capture and JPEG on
-# their own thread; libturbojpeg is linked here only.
+# their own thread; libturbojpeg is linked here only. replay_frames.cpp: the
+# recorded frames of a replayed session for the watchers.
 obms_library(obms_camera
-  SOURCES camera/camera_pipeline.cpp
-  DEPS obms_hal_camera obms_hal obms_common spdlog::spdlog PkgConfig::TURBOJPEG Threads::Threads)
+  SOURCES camera/camera_pipeline.cpp camera/replay_frames.cpp
+  DEPS obms_hal_camera obms_hal obms_store obms_proto obms_common spdlog::spdlog PkgConfig::TURBOJPEG Threads::Threads)
 
 # The web monitor page, embedded as a raw string (re-generated when the HTML
 # changes; copied only if different, so an unchanged page recompiles nothing).

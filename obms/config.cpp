@@ -10,6 +10,7 @@
 #include "hal/config/robot_config.hpp"
 
 #include <cmath>
+#include <tuple>
 #include <cstdio>
 #include <fstream>
 #include <functional>
@@ -491,7 +492,8 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   }
   {
     OBMS_SECTION(t, top, "camera");
-    COMMON_TRY(t.only({"enabled", "backend", "device", "width", "height", "rate_hz", "jpeg_quality"}));
+    COMMON_TRY(t.only({"enabled", "backend", "device", "width", "height", "rate_hz", "jpeg_quality", "record_rate_hz",
+                       "record_budget_mb", "mount_x_m", "mount_y_m", "mount_z_m", "mount_yaw_deg", "mount_pitch_deg"}));
     COMMON_TRY(t.get("enabled", c.camera.enabled));
     COMMON_TRY(t.get("backend", c.camera.backend));
     COMMON_TRY(t.get("device", c.camera.device));
@@ -499,6 +501,13 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     COMMON_TRY(t.get("height", c.camera.height, 16, 4096));
     COMMON_TRY(t.get("rate_hz", c.camera.rate_hz));
     COMMON_TRY(t.get("jpeg_quality", c.camera.jpeg_quality, 1, 100));
+    COMMON_TRY(t.get("record_rate_hz", c.camera.record_rate_hz));
+    COMMON_TRY(t.get("record_budget_mb", c.camera.record_budget_mb));
+    COMMON_TRY(t.get("mount_x_m", c.camera.mount_x_m));
+    COMMON_TRY(t.get("mount_y_m", c.camera.mount_y_m));
+    COMMON_TRY(t.get("mount_z_m", c.camera.mount_z_m));
+    COMMON_TRY(t.get("mount_yaw_deg", c.camera.mount_yaw_deg));
+    COMMON_TRY(t.get("mount_pitch_deg", c.camera.mount_pitch_deg));
   }
   {
     OBMS_SECTION(t, top, "store");
@@ -647,6 +656,19 @@ common::Result<void> validate(const Config& c) {
     return bad(s, "camera.backend", "must be sim, v4l2 or none, not '" + c.camera.backend + "'");
   if (!(std::isfinite(c.camera.rate_hz) && c.camera.rate_hz > 0.0 && c.camera.rate_hz <= 60.0))
     return bad(s, "camera.rate_hz", "must be in (0, 60]");
+  if (!(std::isfinite(c.camera.record_rate_hz) && c.camera.record_rate_hz >= 0.0 &&
+        c.camera.record_rate_hz <= c.camera.rate_hz))
+    return bad(s, "camera.record_rate_hz", "must be in [0, camera.rate_hz] (0 = record no frames)");
+  if (!(std::isfinite(c.camera.record_budget_mb) && c.camera.record_budget_mb >= 0.0 && c.camera.record_budget_mb <= 1e7))
+    return bad(s, "camera.record_budget_mb", "must be in [0, 1e7] (0 = no limit)");
+  for (const auto& [key, v, lim] : {std::tuple{"camera.mount_x_m", c.camera.mount_x_m, 10.0},
+                                    std::tuple{"camera.mount_y_m", c.camera.mount_y_m, 10.0},
+                                    std::tuple{"camera.mount_z_m", c.camera.mount_z_m, 10.0},
+                                    std::tuple{"camera.mount_yaw_deg", c.camera.mount_yaw_deg, 180.0},
+                                    std::tuple{"camera.mount_pitch_deg", c.camera.mount_pitch_deg, 90.0}}) {
+    if (!(std::isfinite(v) && std::abs(v) <= lim))
+      return bad(s, key, "must be within +/-" + std::to_string(static_cast<int>(lim)));
+  }
   if (!(std::isfinite(c.foxglove.rate_hz) && c.foxglove.rate_hz >= 0.0 && c.foxglove.rate_hz <= 1000.0))
     return bad(s, "foxglove.rate_hz", "must be in [0, 1000] (0 = every tick)");
   if (c.foxglove.queue_messages < 1 || c.foxglove.queue_messages > 65536)

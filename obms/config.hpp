@@ -83,6 +83,19 @@ struct CameraConfig {
   std::uint32_t height = 240;         ///< [px]
   double rate_hz = 10.0;              ///< frames per second while someone watches, in (0, 60]
   int jpeg_quality = 80;              ///< libjpeg quality, 1..100
+  /// Frames per second recorded into the store's session (with --db), in
+  /// [0, rate_hz]; 0 = none. While > 0 and a session is open, the camera
+  /// captures at this rate even when nobody watches.
+  double record_rate_hz = 2.0;
+  double record_budget_mb = 512.0;    ///< [MiB] JPEG bytes the database may hold; reached: recording frames stops; 0 = no limit
+  /// The camera's mount on the robot (base_link -> camera in /tf): position
+  /// [m] (x forward, y left, z up from the floor under the body centre), yaw
+  /// [deg] (counter-clockwise from forward) and pitch [deg] (positive looks down).
+  double mount_x_m = 0.2;
+  double mount_y_m = 0.0;
+  double mount_z_m = 0.5;
+  double mount_yaw_deg = 0.0;
+  double mount_pitch_deg = 0.0;
 };
 
 /// [mqtt]: publishing to a fleet broker (proto/MQTT.md). Never on the control

@@ -15,6 +15,7 @@
 #include "hal/camera/sim_camera.hpp"
 #include "hal/camera/v4l2_camera.hpp"
 #include "obms/camera/camera_pipeline.hpp"
+#include "obms/camera/replay_frames.hpp"
 #include "obms/modes/replay_mode.hpp"
 #include "obms/realtime.hpp"
 #include "store/robot_json.hpp"
@@ -92,7 +93,10 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
   supervisor_ = std::make_unique<Supervisor>(*backend_.robot, backend_.sim, *clock_, board_, config_, modes_, *learner_, sink);
   server_ = std::make_unique<Server>(io_, config_, board_, *clock_, make_info(config_, backend_, modes_, limits));
   board_.set_waker([s = server_.get()] { s->wake(); });
-  if (config_.foxglove.enabled) {
+  // The camera runs for its viewers (the bridge) and, with a database and
+  // [camera] record_rate_hz > 0, to record frames into the open session.
+  const bool camera_records = config_.camera.enabled && config_.camera.record_rate_hz > 0.0 && !config_.store.db.empty();
+  if (config_.foxglove.enabled || camera_records) {
     foxglove::BridgeFacts facts;
     facts.robot = desc;
     facts.unix_ns_at_zero = unix_ns_at_zero_;
@@ -106,10 +110,12 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
     start_camera(facts);
     // On the watchers' own io_context and thread: no watcher can take the
     // TCP clients' time (issue 27).
-    bridge_ = std::make_unique<FoxgloveBridge>(watchers_io_, config_.foxglove, std::move(facts), config_.control.rate_hz);
-    if (camera_) bridge_->on_camera_demand([c = camera_.get()](std::size_t viewers) { c->set_viewers(viewers); });
+    if (config_.foxglove.enabled) {
+      bridge_ = std::make_unique<FoxgloveBridge>(watchers_io_, config_.foxglove, std::move(facts), config_.control.rate_hz);
+      if (camera_) bridge_->on_camera_demand([c = camera_.get()](std::size_t viewers) { c->set_viewers(viewers); });
+    }
   }
-  if (!bridge_ && config_.camera.enabled) {
+  if (!bridge_ && !camera_records && config_.camera.enabled) {
     spdlog::warn("camera: [camera] is enabled but nobody could watch it ([foxglove] is off, and the web monitor is "
                  "served by the bridge): the camera is not started");
   }
@@ -137,7 +143,14 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
                        {}});
     }
     if (bridge_) {
-      sinks.push_back({[b = bridge_.get()](const proto::Telemetry& t) { b->on_tick(t); },
+      sinks.push_back({[this, b = bridge_.get()](const proto::Telemetry& t) {
+                         b->on_tick(t);
+                         // A replay shows the recorded frames, paced like its samples.
+                         if (!replay_frames_) return;
+                         auto frame = replay_frames_->on_tick(t);
+                         replaying_ = replay_frames_->active();
+                         if (frame) b->on_camera_frame(t.t_s, frame->data);
+                       },
                        [b = bridge_.get()](const proto::Json& e) { b->on_event(e); }});
     }
     if (mqtt_) {
@@ -182,6 +195,14 @@ void Daemon::start_camera(foxglove::BridgeFacts& facts) {
     sim::CameraOptions options;
     options.width = cc.width;
     options.height = cc.height;
+    // The rendered view from the mount's forward offset and height (the sim
+    // camera looks level along the body's heading).
+    options.mount_forward_m = cc.mount_x_m;
+    options.mount_height_m = cc.mount_z_m;
+    if (cc.mount_y_m != 0.0 || cc.mount_yaw_deg != 0.0 || cc.mount_pitch_deg != 0.0) {
+      spdlog::warn("camera: the sim camera renders from mount_x_m and mount_z_m only, level and straight ahead; "
+                   "mount_y_m, mount_yaw_deg and mount_pitch_deg move its frame in /tf, not its picture");
+    }
     // The pose comes from the latest published tick, copied under the
     // blackboard's lock: the control thread never waits for the camera.
     camera = std::make_unique<hal::SimCamera>(*facts.world, options, [board = &board_] { return board->latest_truth(); });
@@ -195,11 +216,14 @@ void Daemon::start_camera(foxglove::BridgeFacts& facts) {
   auto pending = std::make_shared<std::atomic<int>>(0);
   camera_ = std::make_unique<CameraPipeline>(
       std::move(camera), cc.rate_hz, cc.jpeg_quality, [this, pending](std::shared_ptr<const JpegFrame> frame) {
+        record_frame(*frame);
+        if (!bridge_) return;
         if (pending->load() >= 2) return;
         pending->fetch_add(1);
         boost::asio::post(watchers_io_, [this, pending, frame = std::move(frame)] {
           pending->fetch_sub(1);
-          if (bridge_) bridge_->on_camera_frame(common::to_seconds(frame->capture_t), frame->jpeg);
+          // During a replay the watchers see the recorded frames instead.
+          if (bridge_ && !replaying_) bridge_->on_camera_frame(common::to_seconds(frame->capture_t), frame->jpeg);
         });
       });
   if (auto r = camera_->start(); !r) {
@@ -211,9 +235,53 @@ void Daemon::start_camera(foxglove::BridgeFacts& facts) {
   // The size the camera gives (a V4L2 device may choose another than asked).
   facts.camera = foxglove::CameraFacts{static_cast<std::uint32_t>(std::lround(2.0 * k.cx_px)),
                                        static_cast<std::uint32_t>(std::lround(2.0 * k.cy_px)), k.fx_px, k.fy_px,
-                                       k.cx_px, k.cy_px};
+                                       k.cx_px, k.cy_px,
+                                       foxglove::CameraMount{cc.mount_x_m, cc.mount_y_m, cc.mount_z_m,
+                                                             cc.mount_yaw_deg, cc.mount_pitch_deg}};
   spdlog::info("camera: {} at {} Hz, JPEG quality {}, captured only while someone watches /obms/camera",
                camera_->name(), cc.rate_hz, cc.jpeg_quality);
+}
+
+void Daemon::record_frame(const JpegFrame& frame) {
+  store::Store* store = frame_store_.load(std::memory_order_acquire);
+  const double rate = config_.camera.record_rate_hz;
+  if (store == nullptr || rate <= 0.0 || !store->current_session()) return;
+  // At record_rate_hz of capture time (a frame a little early counts: the
+  // capture period jitters), whatever the rate the viewers get.
+  const auto period = common::Duration(static_cast<std::int64_t>(0.95e9 / rate));
+  if (any_recorded_ && frame.capture_t - last_recorded_t_ < period) return;
+  auto record = std::make_shared<store::FrameRecord>();
+  Snapshot snap;
+  board_.latest(snap);
+  if (snap.tick > 0) record->tick = snap.tick - 1;  // the newest tick published (ticks count from 0)
+  record->capture_t = frame.capture_t;
+  record->width = frame.width;
+  record->height = frame.height;
+  if (camera_) {
+    const hal::CameraIntrinsics k = camera_->intrinsics();
+    record->intrinsics = std::array<double, 4>{k.fx_px, k.fy_px, k.cx_px, k.cy_px};
+  }
+  record->data = frame.jpeg;
+  const store::FrameOffer offered = store->offer_frame(std::move(record));
+  if (offered == store::FrameOffer::queued) {
+    last_recorded_t_ = frame.capture_t;
+    any_recorded_ = true;
+  } else if (offered == store::FrameOffer::budget && !budget_announced_) {
+    budget_announced_ = true;
+    const store::StoreStats st = store->stats();
+    proto::CameraRecordingEvent event;
+    event.recorded_bytes = st.frame_bytes;
+    event.budget_bytes = static_cast<std::uint64_t>(config_.camera.record_budget_mb * 1048576.0);
+    spdlog::warn("camera: recording frames stopped: {} bytes of frames reached [camera] record_budget_mb = {} "
+                 "(samples and events are still recorded)",
+                 event.recorded_bytes, config_.camera.record_budget_mb);
+    store->log_event({"camera_recording",
+                      frame.capture_t,
+                      std::nullopt,
+                      proto::to_json(proto::ServerEvent{event}).dump()});
+    // Client 0's lines go to every client (as replay_end).
+    board_.push_reply(LoopReply{0, std::nullopt, proto::ServerEvent{std::move(event)}});
+  }
 }
 
 void Daemon::stop_watchers() {
@@ -226,6 +294,14 @@ void Daemon::stop_watchers() {
 }
 
 void Daemon::attach_store(store::Store& store, std::string world_json) {
+  frame_store_.store(&store, std::memory_order_release);
+  if (camera_ && config_.camera.record_rate_hz > 0.0) {
+    // Capture for the recording only while a session is open and the budget lasts.
+    camera_->set_recording(config_.camera.record_rate_hz, [s = &store] {
+      return s->current_session().has_value() && !s->stats().frame_budget_reached;
+    });
+  }
+  if (bridge_) replay_frames_ = std::make_unique<ReplayFrames>(store.path());
   recording_ = std::make_unique<Recording>(store, board_, config_, store::robot_to_json(backend_.robot->description()),
                                            std::move(world_json));
   // Replay is a mode like the others; it exists only with a database.

@@ -34,6 +34,8 @@
 namespace obms {
 
 class CameraPipeline;
+class ReplayFrames;
+struct JpegFrame;
 
 /// What the control port's exposure and the tokens allow (issue 27): the
 /// control port reachable beyond loopback without a control token would let
@@ -86,6 +88,9 @@ class Daemon {
   /// [camera]: builds and starts the pipeline, and adds it to the bridge's
   /// facts; any problem is a warning and no camera.
   void start_camera(foxglove::BridgeFacts& facts);
+  /// Camera thread: records `frame` into the store's open session at
+  /// [camera] record_rate_hz; the budget reached is one event to every client.
+  void record_frame(const JpegFrame& frame);
 
   Config config_;
   Backend backend_;
@@ -109,6 +114,14 @@ class Daemon {
   /// [camera]: its capture thread feeds the bridge (obms/camera/camera_pipeline.hpp;
   /// forward-declared so this header does not pull the camera in).
   std::unique_ptr<CameraPipeline> camera_;
+  std::atomic<store::Store*> frame_store_{nullptr};  ///< where record_frame() writes (attach_store)
+  common::Duration last_recorded_t_{0};  ///< camera thread: capture time of the last frame recorded
+  bool any_recorded_ = false;            ///< camera thread
+  bool budget_announced_ = false;        ///< camera thread: the camera_recording event was sent
+  /// Watchers' thread: the recorded frames of a replay (attach_store), and
+  /// whether one runs (live frames are held back meanwhile).
+  std::unique_ptr<ReplayFrames> replay_frames_;
+  bool replaying_ = false;
   SystemdNotifier notifier_;
   std::unique_ptr<ControlLoop> loop_;
   boost::asio::signal_set signals_;

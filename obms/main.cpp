@@ -154,6 +154,7 @@ int run(int argc, char** argv) {
     options.retry_attempts = config.store.retry_attempts;
     options.retry_initial_backoff_ms = config.store.retry_initial_backoff_ms;
     options.retry_max_backoff_ms = config.store.retry_max_backoff_ms;
+    options.frame_budget_bytes = static_cast<std::uint64_t>(config.camera.record_budget_mb * 1048576.0);
     auto s = store::Store::open(config.store.db, options);
     if (!s) {
       spdlog::error("cannot use the database: {} ({})", s.error().message, s.error().code);

@@ -567,6 +567,13 @@ Json to_json(const StoreFaultEvent& e) { return make_event(StoreFaultEvent::kNam
 
 Json to_json(const StoreOkEvent&) { return make_event(StoreOkEvent::kName); }
 
+Json to_json(const CameraRecordingEvent& e) {
+  return make_event(CameraRecordingEvent::kName, Json{{"state", e.state},
+                                                      {"reason", e.reason},
+                                                      {"recorded_bytes", e.recorded_bytes},
+                                                      {"budget_bytes", e.budget_bytes}});
+}
+
 Json to_json(const BatteryEvent& e) {
   return make_event(BatteryEvent::kName, Json{{"level", e.battery.level}, {"previous", e.previous}, {"battery", to_json(e.battery)}});
 }
@@ -625,6 +632,13 @@ common::Result<ServerEvent> event_from_json(const Json& j) {
     return ServerEvent{StoreFaultEvent{std::move(*message)}};
   }
   if (m == StoreOkEvent::kName) return ServerEvent{StoreOkEvent{}};
+  if (m == CameraRecordingEvent::kName) {
+    COMMON_TRY_VAR(state, get_string(j, "state", 16, m));
+    COMMON_TRY_VAR(reason, get_string(j, "reason", 16, m));
+    COMMON_TRY_VAR(recorded, get_uint(j, "recorded_bytes", kMaxJsonInteger, m));
+    COMMON_TRY_VAR(budget, get_uint(j, "budget_bytes", kMaxJsonInteger, m));
+    return ServerEvent{CameraRecordingEvent{std::move(*state), std::move(*reason), *recorded, *budget}};
+  }
   if (m == EpisodeEvent::kName) {
     EpisodeEvent e;
     COMMON_TRY_VAR(action, get_string(j, "action", 16, m));

@@ -310,6 +310,18 @@ struct BatteryEvent {
   friend bool operator==(const BatteryEvent&, const BatteryEvent&) = default;
 };
 
+/// Recording camera frames into the store stopped (PROTOCOL.md section 9):
+/// the frames reached [camera] record_budget_mb. Sent once, to every client;
+/// samples and events go on being recorded.
+struct CameraRecordingEvent {
+  static constexpr std::string_view kName = "camera_recording";
+  std::string state = "stopped";  ///< "stopped"
+  std::string reason = "budget";  ///< "budget"
+  std::uint64_t recorded_bytes = 0;  ///< JPEG bytes of the frames in the file
+  std::uint64_t budget_bytes = 0;    ///< the budget
+  friend bool operator==(const CameraRecordingEvent&, const CameraRecordingEvent&) = default;
+};
+
 /// Any event a server sends.
 /// An episode started or ended (PROTOCOL.md sections 7.2 and 9), to every client.
 struct EpisodeEvent {
@@ -329,7 +341,7 @@ struct EpisodeEvent {
 
 using ServerEvent = std::variant<ModeEvent, LeaseEvent, LeaseLostEvent, FaultEvent, DeadmanEvent, ShutdownEvent,
                                  ReplayEndEvent, StoreFaultEvent, StoreOkEvent, EpisodeEvent,
-                                 BatteryEvent>;
+                                 BatteryEvent, CameraRecordingEvent>;
 
 /// The wire name ("event" field) of the event held.
 [[nodiscard]] std::string_view event_name(const ServerEvent& e) noexcept;
@@ -343,6 +355,7 @@ using ServerEvent = std::variant<ModeEvent, LeaseEvent, LeaseLostEvent, FaultEve
 [[nodiscard]] Json to_json(const EpisodeEvent& e);
 [[nodiscard]] Json to_json(const StoreFaultEvent& e);
 [[nodiscard]] Json to_json(const StoreOkEvent& e);
+[[nodiscard]] Json to_json(const CameraRecordingEvent& e);
 [[nodiscard]] Json to_json(const BatteryEvent& e);
 /// Encodes whichever event is held.
 [[nodiscard]] Json to_json(const ServerEvent& e);

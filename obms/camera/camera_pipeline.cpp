@@ -117,6 +117,12 @@ void CameraPipeline::set_viewers(std::size_t viewers) {
   cv_.notify_all();
 }
 
+void CameraPipeline::set_recording(double rate_hz, std::function<bool()> wanted) {
+  std::lock_guard lock(mutex_);
+  record_rate_hz_ = rate_hz;
+  record_wanted_ = std::move(wanted);
+}
+
 std::uint64_t CameraPipeline::frames() const {
   std::lock_guard lock(mutex_);
   return frames_;
@@ -125,14 +131,23 @@ std::uint64_t CameraPipeline::frames() const {
 void CameraPipeline::run() {
   using clock = std::chrono::steady_clock;
   const auto period = std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(1.0 / rate_hz_));
+  const auto record_period =
+      record_rate_hz_ > 0.0
+          ? std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(1.0 / record_rate_hz_))
+          : period;
   hal::CameraFrame raw;
   std::string last_error;
   auto next = clock::now();
   std::unique_lock lock(mutex_);
+  auto recording = [this] { return record_rate_hz_ > 0.0 && record_wanted_ && record_wanted_(); };
   while (!stop_) {
-    // Nobody watching: sleep until someone does (nothing is rendered).
-    cv_.wait(lock, [this] { return stop_ || viewers_ > 0; });
+    // Nobody watching and nothing to record: sleep until someone watches
+    // (nothing is rendered); a session opening is seen within 0.25 s.
+    while (!stop_ && viewers_ == 0 && !recording()) {
+      cv_.wait_for(lock, std::chrono::milliseconds(250), [this] { return stop_ || viewers_ > 0; });
+    }
     if (stop_) break;
+    const bool watched = viewers_ > 0;
     lock.unlock();
     auto frame = std::make_shared<JpegFrame>();
     auto r = camera_->capture(raw);
@@ -152,7 +167,7 @@ void CameraPipeline::run() {
     lock.lock();
     if (r) ++frames_;
     // At rate_hz; a late frame does not make the next ones come faster.
-    next = std::max(next + period, clock::now());
+    next = std::max(next + (watched ? period : record_period), clock::now());
     cv_.wait_until(lock, next, [this] { return stop_; });
   }
 }

@@ -54,6 +54,12 @@ class CameraPipeline {
   void stop();
   /// How many subscriptions watch the picture (any thread).
   void set_viewers(std::size_t viewers);
+  /// Recording into the store: while `wanted()` is true (a session is open
+  /// and the frame budget not reached) the camera captures at `rate_hz`
+  /// even when nobody watches (at rate_hz of the constructor when someone
+  /// does). Polled by the camera thread every 0.25 s while it idles;
+  /// `wanted` must be cheap and thread-safe. Before start().
+  void set_recording(double rate_hz, std::function<bool()> wanted);
 
   [[nodiscard]] hal::CameraIntrinsics intrinsics() const { return intrinsics_; }
   [[nodiscard]] std::string name() const { return name_; }
@@ -72,6 +78,8 @@ class CameraPipeline {
   mutable std::mutex mutex_;
   std::condition_variable cv_;
   std::size_t viewers_ = 0;
+  double record_rate_hz_ = 0.0;
+  std::function<bool()> record_wanted_;
   bool stop_ = false;
   std::uint64_t frames_ = 0;
   std::thread thread_;

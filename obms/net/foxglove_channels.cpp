@@ -395,6 +395,17 @@ Json tick_message(Channel channel, const proto::Telemetry& t, const BridgeFacts&
         const double r = facts.robot.body_radius_m;
         list.push_back(transform("base_link", "sonar_" + std::to_string(i), r * std::cos(a), r * std::sin(a), a, 0.1));
       }
+      if (facts.camera && facts.camera->mount) {
+        // base_link -> camera: where the images' optical frame sits, so the
+        // 3D panel draws the camera and its calibration's frustum on the robot.
+        const CameraMount& m = *facts.camera->mount;
+        const auto q = camera_rotation(m);
+        list.push_back(Json{{"timestamp", ts},
+                            {"parent_frame_id", "base_link"},
+                            {"child_frame_id", kCameraFrameId},
+                            {"translation", vec3(m.x_m, m.y_m, m.z_m)},
+                            {"rotation", Json{{"x", q[0]}, {"y", q[1]}, {"z", q[2]}, {"w", q[3]}}}});
+      }
       return Json{{"transforms", std::move(list)}};
     }
     case Channel::sonar_scan: {
@@ -448,6 +459,23 @@ Json tick_message(Channel channel, const proto::Telemetry& t, const BridgeFacts&
       return Json();  // not per tick: per event, per camera frame
   }
   return Json();
+}
+
+std::array<double, 4> camera_rotation(const CameraMount& m) noexcept {
+  // q = yaw about z, then pitch about the turned y (positive: the view tips
+  // down), then the fixed turn of an optical frame (z forward, x right, y
+  // down), {-1/2, 1/2, -1/2, 1/2}.
+  auto mul = [](const std::array<double, 4>& a, const std::array<double, 4>& b) {
+    return std::array<double, 4>{a[3] * b[0] + a[0] * b[3] + a[1] * b[2] - a[2] * b[1],
+                                 a[3] * b[1] - a[0] * b[2] + a[1] * b[3] + a[2] * b[0],
+                                 a[3] * b[2] + a[0] * b[1] - a[1] * b[0] + a[2] * b[3],
+                                 a[3] * b[3] - a[0] * b[0] - a[1] * b[1] - a[2] * b[2]};
+  };
+  const double hy = 0.5 * m.yaw_deg * kDegToRad, hp = 0.5 * m.pitch_deg * kDegToRad;
+  const std::array<double, 4> yaw{0.0, 0.0, std::sin(hy), std::cos(hy)};
+  const std::array<double, 4> pitch{0.0, std::sin(hp), 0.0, std::cos(hp)};
+  const std::array<double, 4> optical{-0.5, 0.5, -0.5, 0.5};
+  return mul(mul(yaw, pitch), optical);
 }
 
 std::string base64(const std::string& bytes) {

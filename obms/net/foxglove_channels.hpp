@@ -5,6 +5,7 @@
 // future MCAP export write the same messages, and tests can check them
 // without a socket.
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -36,12 +37,25 @@ enum class Channel : std::uint32_t {
 /// The camera frame of the images: an optical frame (x right, y down, z forward).
 inline constexpr const char* kCameraFrameId = "camera";
 
+/// Where the camera sits on the robot ([camera] mount_*): base_link ->
+/// camera in /tf.
+struct CameraMount {
+  double x_m = 0.2, y_m = 0.0, z_m = 0.5;  ///< [m] in base_link (x forward, y left, z up)
+  double yaw_deg = 0.0;    ///< [deg] counter-clockwise from forward
+  double pitch_deg = 0.0;  ///< [deg] positive looks down
+};
+
 /// What a camera's messages need ([camera] enabled and the camera opened).
 struct CameraFacts {
   std::uint32_t width = 0;   ///< [px]
   std::uint32_t height = 0;  ///< [px]
   double fx_px = 0.0, fy_px = 0.0, cx_px = 0.0, cy_px = 0.0;  ///< the pinhole (hal::CameraIntrinsics)
+  std::optional<CameraMount> mount;  ///< its pose on the robot (live: [camera] mount_*); none: no base_link -> camera in /tf
 };
+
+/// The rotation base_link -> the camera's optical frame (x right, y down,
+/// z along the view) of `mount`, as a quaternion {x, y, z, w}.
+[[nodiscard]] std::array<double, 4> camera_rotation(const CameraMount& mount) noexcept;
 
 /// One advertised channel.
 struct ChannelSpec {

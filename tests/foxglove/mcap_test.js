@@ -4,7 +4,11 @@
 // and chunk indexes, pass every CRC, hold per channel as many messages as the
 // session has samples (events: as many log messages), carry the bridge's
 // channels and schemas, and its values must equal the database's (via the
-// CSV export). A truncated and a damaged copy must be detected.
+// CSV export). The session is recorded with the simulated camera, whose
+// frames the store keeps ([camera] record_rate_hz, default 2): every stored
+// frame must come out on /obms/camera as a foxglove.CompressedImage whose
+// base64 data is the stored JPEG byte for byte, with a calibration beside
+// it. A truncated and a damaged copy must be detected.
 // Usage: node mcap_test.js OBMS OBMS_STORE REPO_ROOT
 "use strict";
 
@@ -37,7 +41,7 @@ function bufferReadable(buf) {
 async function record(dir) {
   const db = path.join(dir, "obms.db");
   const proc = spawn(obmsBin, ["--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"), "--listen", "127.0.0.1:0",
-                               "--db", db, "--model-dir", path.join(dir, "models"), "--clock", "real"]);
+                               "--db", db, "--model-dir", path.join(dir, "models"), "--clock", "real", "--camera", "sim"]);
   let log = "";
   proc.stderr.on("data", (d) => (log += d));
   proc.stdout.on("data", (d) => (log += d));
@@ -125,6 +129,30 @@ async function main() {
           "/obms/sonar equals telemetry's sonar_m");
     const world = byTopic.get("/obms/scene").filter((m) => m.json.entities.some((e) => e.id === "world"));
     check(world.length >= 1, `the scene carries the world (${world.length} times)`);
+
+    // Camera frames (schema 6): one CompressedImage per stored frame, the same bytes.
+    const stored = execFileSync("sqlite3", [db, "SELECT capture_t_ns || ' ' || width || ' ' || height || ' ' || hex(data) FROM camera_frames WHERE session_id = 1 ORDER BY capture_t_ns"])
+      .toString().trim().split("\n").filter((l) => l.length > 0).map((l) => l.split(" "));
+    check(stored.length >= 2, `the session recorded camera frames (${stored.length})`);
+    for (const [topic, schemaName] of [["/obms/camera", "foxglove.CompressedImage"], ["/obms/camera_calibration", "foxglove.CameraCalibration"]]) {
+      const c = topics.get(topic);
+      const s = c && reader.schemasById.get(c.schemaId);
+      check(c && c.messageEncoding === "json" && s && s.name === schemaName, `${topic}: json, schema ${schemaName}`);
+    }
+    const images = byTopic.get("/obms/camera") || [];
+    const calibrations = byTopic.get("/obms/camera_calibration") || [];
+    check(images.length === stored.length && calibrations.length === stored.length,
+          `/obms/camera: ${images.length} images and ${calibrations.length} calibrations for ${stored.length} stored frames`);
+    let sameBytes = 0;
+    images.forEach((m, i) => {
+      const jpeg = Buffer.from(m.json.data, "base64");
+      if (i < stored.length && m.json.format === "jpeg" && m.json.frame_id === "camera" && jpeg[0] === 0xff && jpeg[1] === 0xd8 &&
+          jpeg.toString("hex").toUpperCase() === stored[i][3] && Math.abs(Number(m.logTime - offset - BigInt(stored[i][0]))) <= 1000) sameBytes += 1;
+    });
+    check(sameBytes === stored.length, `every image is its stored JPEG at its capture time (${sameBytes} of ${stored.length})`);
+    check(calibrations.every((m, i) => i < stored.length && m.json.width === Number(stored[i][1]) && m.json.height === Number(stored[i][2]) &&
+                             m.json.K.length === 9 && m.json.K[0] > 0 && m.json.frame_id === "camera"),
+          "each calibration has the frame's size and a pinhole K");
 
     // A truncated file is detected: no footer/summary for the indexed reader,
     // an incomplete stream for the streaming reader.

@@ -464,6 +464,10 @@ INSTANTIATE_TEST_SUITE_P(
         EventCase{"store_fault", proto::StoreFaultEvent{"/var/lib/obms/obms.db: database or disk is full"},
                   R"({"type":"event","event":"store_fault","message":"/var/lib/obms/obms.db: database or disk is full"})"},
         EventCase{"store_ok", proto::StoreOkEvent{}, R"({"type":"event","event":"store_ok"})"},
+        // PROTOCOL.md section 9 (its example)
+        EventCase{"camera_recording", proto::CameraRecordingEvent{"stopped", "budget", 268435000, 268435456},
+                  R"({"type":"event","event":"camera_recording","state":"stopped","reason":"budget",)"
+                  R"("recorded_bytes":268435000,"budget_bytes":268435456})"},
         // PROTOCOL.md section 7.2 (its example)
         EventCase{"episode_start", proto::EpisodeEvent{"start", 5, "correction", 4, 5301, std::nullopt, std::nullopt, "", false, 38},
                   R"({"type":"event","event":"episode","action":"start","id":5,"kind":"correction","parent":4,"start_tick":5301,)"

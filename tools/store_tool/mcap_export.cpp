@@ -121,6 +121,25 @@ common::Result<McapExport> export_mcap(const std::string& db, store::SessionId i
   // the millisecond) minus its control-clock start.
   facts.unix_ns_at_zero = session_unix_ns_at_zero(*info);
 
+  // Camera frames (schema 6): /obms/camera and its calibration, from the
+  // first frame's size and pinhole. The mount was not recorded, so /tf has
+  // no base_link -> camera in an export.
+  auto frames = reader->frames(id);
+  if (!frames) return frames.error();
+  if (!frames->empty()) {
+    const store::FrameRecord& f0 = frames->front().frame;
+    obms::foxglove::CameraFacts cam;
+    cam.width = f0.width;
+    cam.height = f0.height;
+    if (f0.intrinsics) {
+      cam.fx_px = (*f0.intrinsics)[0];
+      cam.fy_px = (*f0.intrinsics)[1];
+      cam.cx_px = (*f0.intrinsics)[2];
+      cam.cy_px = (*f0.intrinsics)[3];
+    }
+    facts.camera = cam;
+  }
+
   store::McapWriter mcap("", "obms-store", chunk_bytes, compression);
   std::map<Channel, std::uint16_t> ids;
   std::map<Channel, std::string> topics;
@@ -149,6 +168,28 @@ common::Result<McapExport> export_mcap(const std::string& db, store::SessionId i
     ++out.samples;
   });
   if (!visited) return visited.error();
+  // Each recorded frame at its capture time, as the live bridge sends it,
+  // with the calibration beside it (CompressedImage's frame_id "camera").
+  for (const auto& row : *frames) {
+    const store::FrameRecord& f = row.frame;
+    if (f.format != "jpeg") continue;  // foxglove.CompressedImage's format names what obms writes
+    const double t_s = common::to_seconds(f.capture_t);
+    const auto ns = obms::foxglove::log_time_ns(t_s, facts);
+    mcap.add_message(ids[Channel::camera], ns, ns,
+                     obms::foxglove::camera_message(t_s, f.data, facts.unix_ns_at_zero).dump());
+    obms::foxglove::CameraFacts cam = *facts.camera;
+    cam.width = f.width;
+    cam.height = f.height;
+    if (f.intrinsics) {
+      cam.fx_px = (*f.intrinsics)[0];
+      cam.fy_px = (*f.intrinsics)[1];
+      cam.cx_px = (*f.intrinsics)[2];
+      cam.cy_px = (*f.intrinsics)[3];
+    }
+    mcap.add_message(ids[Channel::camera_calibration], ns, ns,
+                     obms::foxglove::calibration_message(t_s, cam, facts.unix_ns_at_zero).dump());
+    ++out.frames;
+  }
   auto events = reader->events(id);
   if (!events) return events.error();
   for (const auto& e : *events) {
