@@ -14,4 +14,4 @@ add_subdirectory(net)
 add_subdirectory(control)
 add_subdirectory(modes)
 # The camera pipeline and [camera] (issue 30).
-obms_test(test_obms_camera SOURCES camera/test_camera_pipeline.cpp DEPS obms_camera obms_daemon PkgConfig::TURBOJPEG THREADED)
+obms_test(test_obms_camera SOURCES camera/test_camera_pipeline.cpp camera/test_camera_store.cpp DEPS obms_camera obms_daemon PkgConfig::TURBOJPEG THREADED)
