@@ -10,6 +10,11 @@
 // and without them is compared in one build (issue 13).
 // --ros2 publishes the ROS 2 topics over DDS on loopback (ros2/README.md),
 // so that jitter with and without them is compared in one build.
+// --camera-clients N connects N Foxglove clients subscribed to /obms/camera
+// and its calibration only, with the simulated camera at --camera-rate Hz
+// rendering the --world from a pose the bench robot moves along (issue 30);
+// run the same command without --camera-clients (but with --world) for the
+// baseline: the world and the moving truth are then the same, the camera off.
 // --load N spins N busy threads at normal priority during the measured phase
 // (a camera driver or a planner beside obms; issue 15); --realtime-priority,
 // --lock-memory and --cpu-affinity set [control]'s real-time setup, so that
@@ -53,8 +58,15 @@ using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0, Clock::time_point t) { return std::chrono::duration<double>(t - t0).count(); }
 
 // Records when the control loop reads (tick starts) and writes (commands).
-class TimestampRobot final : public hal::Robot {
+class TimestampRobot final : public hal::Robot, public hal::SimControl {
  public:
+  /// With a world: frames carry a ground truth walking along x at 0.3 m/s
+  /// (back and forth over 4 m), which the simulated camera renders from.
+  bool with_truth = false;
+  common::Result<void> place(const hal::Pose2D&) override { return {}; }
+  void set_noise_scale(double) override {}
+  void reseed(std::uint64_t) override {}
+  [[nodiscard]] std::string world_name() const override { return "bench"; }
   TimestampRobot() {
     reads_.reserve(1 << 16);
     writes_.reserve(1 << 16);
@@ -66,6 +78,10 @@ class TimestampRobot final : public hal::Robot {
     out.t = now;
     out.sonar_count = description_.sonars.size();
     for (std::size_t i = 0; i < out.sonar_count; ++i) out.sonar_range_m[i] = 2.0;
+    if (with_truth) {
+      const double walked = std::fmod(0.3 * common::to_seconds(now), 8.0);
+      out.truth = hal::Pose2D{1.0 + (walked < 4.0 ? walked : 8.0 - walked), 0.0, walked < 4.0 ? 0.0 : 3.14159};
+    }
     std::lock_guard lock(mutex_);
     reads_.push_back(Clock::now());
     return hal::Status::ok;
@@ -151,7 +167,7 @@ class EchoServer {
 // One Foxglove client on its own thread: handshake with the subprotocol,
 // subscribe to every advertised channel, then read until obms closes it.
 void foxglove_client(std::uint16_t port, std::atomic<std::uint64_t>& messages, std::atomic<std::uint64_t>& bytes,
-                     std::atomic<int>& ready) {
+                     std::atomic<int>& ready, bool camera_only = false) {
   namespace beast = boost::beast;
   namespace websocket = beast::websocket;
   try {
@@ -170,7 +186,11 @@ void foxglove_client(std::uint16_t port, std::atomic<std::uint64_t>& messages, s
       buf.consume(buf.size());
       if (j.is_object() && j.value("op", "") == "advertise") {
         nlohmann::json subs = nlohmann::json::array();
-        for (const auto& c : j["channels"]) subs.push_back({{"id", subs.size()}, {"channelId", c["id"]}});
+        for (const auto& c : j["channels"]) {
+          const std::string topic = c.value("topic", "");
+          if (camera_only && topic != "/obms/camera" && topic != "/obms/camera_calibration") continue;
+          subs.push_back({{"id", subs.size()}, {"channelId", c["id"]}});
+        }
         ws.text(true);
         ws.write(boost::asio::buffer(nlohmann::json{{"op", "subscribe"}, {"subscriptions", subs}}.dump()));
       }
@@ -205,6 +225,18 @@ int main(int argc, char** argv) {
   app.add_option("--foxglove-clients", foxglove_clients,
                  "Foxglove WebSocket clients on the bridge, each subscribed to every channel")
       ->check(CLI::Range(0, 1000));
+  int camera_clients = 0;
+  double camera_rate_hz = 10.0;
+  std::string world;
+  app.add_option("--camera-clients", camera_clients,
+                 "Foxglove clients watching /obms/camera (and its calibration) only; turns the simulated camera on "
+                 "(needs --world)")
+      ->check(CLI::Range(0, 1000));
+  app.add_option("--camera-rate", camera_rate_hz, "[camera] rate_hz while watched")->check(CLI::Range(0.5, 60.0));
+  app.add_option("--world", world,
+                 "a world file (etc/worlds/corridor.json): the bench robot's frames get a moving ground truth, the "
+                 "simulated camera renders this world")
+      ->check(CLI::ExistingFile);
   app.add_option("--rate", rate_hz, "control loop rate [Hz]");
   app.add_option("--duration", duration_s, "measured time [s]")->check(CLI::Range(1.0, 600.0));
   app.add_option("--drive-rate", drive_hz, "drive commands per second from the control client");
@@ -254,18 +286,33 @@ int main(int argc, char** argv) {
     config.ros2.domain_id = 231;
     config.ros2.interfaces = {"127.0.0.1"};
   }
-  if (foxglove_clients > 0) {
+  if (camera_clients > 0 && world.empty()) {
+    std::fprintf(stderr, "bench_obms: --camera-clients needs --world (the simulated camera renders it)\n");
+    return 1;
+  }
+  if (foxglove_clients > 0 || camera_clients > 0) {
     config.foxglove.enabled = true;
     config.foxglove.listen_port = 0;
-    config.foxglove.max_clients = static_cast<std::size_t>(foxglove_clients) + 1;
+    config.foxglove.max_clients = static_cast<std::size_t>(foxglove_clients + camera_clients) + 1;
+  }
+  if (!world.empty()) config.hal.world = world;
+  if (camera_clients > 0) {
+    config.camera.enabled = true;
+    config.camera.backend = "sim";
+    config.camera.rate_hz = camera_rate_hz;
+    config.camera.record_rate_hz = 0.0;  // no database here: viewers only
   }
   const auto model_dir = std::filesystem::temp_directory_path() / ("bench_obms-" + std::to_string(::getpid()));
   config.model.dir = model_dir.string();
   auto robot_owner = std::make_unique<TimestampRobot>();
   TimestampRobot* robot = robot_owner.get();
   obms::Backend backend;
+  robot->with_truth = !world.empty();
   backend.robot = std::move(robot_owner);
   backend.name = "bench";
+  // A world makes it a simulated backend as far as obms can tell: the scene
+  // and the sim camera load the world file, the camera reads the truth.
+  if (!world.empty()) backend.sim = robot;
   obms::Daemon daemon(config, std::move(backend));
   if (auto r = daemon.start(); !r) {
     std::fprintf(stderr, "bench_obms: %s\n", r.error().message.c_str());
@@ -299,11 +346,18 @@ int main(int argc, char** argv) {
   std::vector<std::thread> fox;
   for (int i = 0; i < foxglove_clients; ++i) {
     fox.emplace_back(foxglove_client, daemon.foxglove_port(), std::ref(fox_messages), std::ref(fox_bytes),
-                     std::ref(fox_ready));
+                     std::ref(fox_ready), false);
   }
-  for (int i = 0; i < 100 && fox_ready.load() < foxglove_clients; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  if (fox_ready.load() < foxglove_clients) {
-    std::fprintf(stderr, "bench_obms: only %d of %d Foxglove clients subscribed\n", fox_ready.load(), foxglove_clients);
+  std::atomic<std::uint64_t> cam_messages{0};
+  std::atomic<std::uint64_t> cam_bytes{0};
+  for (int i = 0; i < camera_clients; ++i) {
+    fox.emplace_back(foxglove_client, daemon.foxglove_port(), std::ref(cam_messages), std::ref(cam_bytes),
+                     std::ref(fox_ready), true);
+  }
+  const int fox_all = foxglove_clients + camera_clients;
+  for (int i = 0; i < 100 && fox_ready.load() < fox_all; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  if (fox_ready.load() < fox_all) {
+    std::fprintf(stderr, "bench_obms: only %d of %d Foxglove clients subscribed\n", fox_ready.load(), fox_all);
     return 1;
   }
   proto::ClientOptions co = mo;
@@ -377,6 +431,8 @@ int main(int argc, char** argv) {
   const auto t0 = Clock::now();
   const std::uint64_t fox_messages0 = fox_messages.load();
   const std::uint64_t fox_bytes0 = fox_bytes.load();
+  const std::uint64_t cam_messages0 = cam_messages.load();
+  const std::uint64_t cam_bytes0 = cam_bytes.load();
   const double cpu0 = thread_cpu_s(io_tid) + thread_cpu_s(robot->control_tid_);
   const double io_cpu0 = thread_cpu_s(io_tid);
   std::vector<std::pair<Clock::time_point, double>> sent;  // send time, commanded left value
@@ -427,6 +483,8 @@ int main(int argc, char** argv) {
   const double io_cpu1 = thread_cpu_s(io_tid);
   const std::uint64_t fox_messages1 = fox_messages.load();
   const std::uint64_t fox_bytes1 = fox_bytes.load();
+  const std::uint64_t cam_messages1 = cam_messages.load();
+  const std::uint64_t cam_bytes1 = cam_bytes.load();
   hogs_stop = true;
   for (auto& h : hogs) h.join();
   // The loop's own view (status.loop): overruns and the real-time setup in force.
@@ -485,6 +543,15 @@ int main(int argc, char** argv) {
                 foxglove_clients, static_cast<double>(fox_messages1 - fox_messages0) / wall,
                 static_cast<double>(fox_messages1 - fox_messages0) / wall / foxglove_clients,
                 static_cast<double>(fox_bytes1 - fox_bytes0) / wall / 1e6);
+  }
+  if (camera_clients > 0) {
+    // Each frame is two messages per viewer: the image and its calibration.
+    std::printf("camera: %d viewers of /obms/camera at %.0f Hz: %.1f messages/s per viewer, %.0f bytes/s per viewer, "
+                "%.0f bytes/s to all (WebSocket payloads)\n",
+                camera_clients, camera_rate_hz,
+                static_cast<double>(cam_messages1 - cam_messages0) / wall / camera_clients,
+                static_cast<double>(cam_bytes1 - cam_bytes0) / wall / camera_clients,
+                static_cast<double>(cam_bytes1 - cam_bytes0) / wall);
   }
   if (save_units > 0) {
     const char* slow = std::getenv("OBMS_SLOW_FSYNC_MS");
