@@ -212,6 +212,13 @@ async function main() {
     const edge = (m, parent, child) => m.json.transforms.find((x) => x.parent_frame_id === parent && x.child_frame_id === child);
     check(tf.length > 0 && tf.every((m) => edge(m, "odom", "base_link") && edge(m, "world", "odom") && edge(m, "base_link", "sonar_3")),
           "/tf: one tree, world -> odom -> base_link -> sonar_<i>");
+    // base_link -> camera from [camera] mount_* (defaults: 0.2 m ahead, 0.5 m up, level): the optical frame.
+    const camEdge = (m) => edge(m, "base_link", "camera");
+    check(tf.every((m) => {
+      const c = camEdge(m);
+      return c && close(c.translation.x, 0.2) && close(c.translation.y, 0) && close(c.translation.z, 0.5) &&
+        close(c.rotation.x, -0.5) && close(c.rotation.y, 0.5) && close(c.rotation.z, -0.5) && close(c.rotation.w, 0.5);
+    }), "/tf: base_link -> camera at the default mount, rotated into the optical frame");
     let tfCompared = 0, tfBad = 0;
     for (const m of tf) {
       const t = tcpByT.get(stampNs(edge(m, "odom", "base_link").timestamp));

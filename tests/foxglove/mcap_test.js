@@ -8,12 +8,15 @@
 // frames the store keeps ([camera] record_rate_hz, default 2): every stored
 // frame must come out on /obms/camera as a foxglove.CompressedImage whose
 // base64 data is the stored JPEG byte for byte, with a calibration beside
-// it. A truncated and a damaged copy must be detected.
+// it. A truncated and a damaged copy must be detected. Then a second obms on
+// the same file replays the session (PROTOCOL.md section 11.2): a Foxglove
+// client on /obms/camera must receive the stored frames, byte for byte.
 // Usage: node mcap_test.js OBMS OBMS_STORE REPO_ROOT
 "use strict";
 
 const { spawn, execFileSync } = require("child_process");
-const { check, fail, finish, sleep } = require("../support/interop");
+const interop = require("../support/interop");
+const { check, fail, finish, sleep } = interop;
 const fs = require("fs");
 const os = require("os");
 const path = require("path");
@@ -56,6 +59,59 @@ function csvRows(text) {
   const [head, ...lines] = text.trim().split("\n");
   const cols = head.split(",");
   return lines.map((l) => Object.fromEntries(l.split(",").map((v, i) => [cols[i], v])));
+}
+
+// A replay of session 1 through a real obms: the Foxglove client watching
+// /obms/camera receives the recorded JPEGs (stored: [t_ns, w, h, HEX]).
+async function replayFrames(db, stored) {
+  const { FoxgloveClient } = require("@foxglove/ws-protocol");
+  const WebSocket = require("ws");
+  const proc = await interop.startObms(obmsBin, ["--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"),
+    "--listen", "127.0.0.1:0", "--foxglove", "127.0.0.1:0", "--db", db, "--clock", "real", "--camera", "sim",
+    "--log-level", "info"], { foxglove: true });
+  try {
+    const ws = new WebSocket(`ws://127.0.0.1:${proc.fox}`, [FoxgloveClient.SUPPORTED_SUBPROTOCOL]);
+    const client = new FoxgloveClient({ ws });
+    const images = [];
+    let replaying = false, duringReplay = 0;
+    await new Promise((resolve) => client.on("advertise", (channels) => {
+      const cam = channels.find((c) => c.topic === "/obms/camera");
+      if (cam) client.subscribe(cam.id);
+      resolve();
+    }));
+    client.on("message", ({ data }) => {
+      images.push(Buffer.from(JSON.parse(new TextDecoder().decode(data)).data, "base64").toString("hex").toUpperCase());
+      if (replaying) duringReplay += 1;
+    });
+    client.on("error", () => {});
+    let ended = null;
+    const ctl = interop.obmsConnection(proc.tcp, (m) => {
+      if (m.type === "welcome") ctl.write(JSON.stringify({ type: "replay", id: 2, session: 1, rate: 1 }) + "\n");
+      if (m.type === "reply" && m.id === 2 && m.ok !== false) replaying = true;
+      if (m.type === "event" && m.event === "replay_end") { ended = m; replaying = false; }
+    });
+    ctl.on("error", () => {});
+    ctl.write(JSON.stringify({ type: "hello", version: 1, role: "control", name: "replay-frames" }) + "\n");
+    const keep = setInterval(() => ctl.write(JSON.stringify({ type: "ping", id: 9 }) + "\n"), 500);
+    await interop.until(() => ended !== null, 20000);
+    clearInterval(keep);
+    await sleep(300);
+    check(ended && ended.reason === "finished", `the replay of session 1 finished (${JSON.stringify(ended)})`);
+    const shown = stored.filter((f) => images.includes(f[3])).length;
+    // The last frame may have been captured after the last sample (the replay ends there).
+    check(shown >= Math.max(1, stored.length - 1),
+          `a replay shows the recorded frames to /obms/camera watchers (${shown} of ${stored.length} stored frames among ${images.length} images)`);
+    // The live camera (10 Hz, the same start pose: the same pictures) is held
+    // back meanwhile: only the recorded frames, each once (one live frame
+    // already on its way when the replay began may still arrive).
+    check(duringReplay >= Math.max(1, stored.length - 1) && duringReplay <= stored.length + 1,
+          `during the replay only the recorded frames reach the watcher (${duringReplay} images, ${stored.length} stored)`);
+    ws.close();
+    ctl.destroy();
+  } finally {
+    proc.kill("SIGTERM");
+    await new Promise((r) => (proc.exited !== undefined ? r() : proc.on("exit", r)));
+  }
 }
 
 async function main() {
@@ -153,6 +209,8 @@ async function main() {
     check(calibrations.every((m, i) => i < stored.length && m.json.width === Number(stored[i][1]) && m.json.height === Number(stored[i][2]) &&
                              m.json.K.length === 9 && m.json.K[0] > 0 && m.json.frame_id === "camera"),
           "each calibration has the frame's size and a pinhole K");
+
+    await replayFrames(db, stored);
 
     // A truncated file is detected: no footer/summary for the indexed reader,
     // an incomplete stream for the streaming reader.
