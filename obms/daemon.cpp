@@ -15,6 +15,7 @@
 #include "hal/camera/sim_camera.hpp"
 #include "hal/camera/v4l2_camera.hpp"
 #include "obms/camera/camera_pipeline.hpp"
+#include "obms/camera/replay_frames.hpp"
 #include "obms/modes/replay_mode.hpp"
 #include "obms/realtime.hpp"
 #include "store/robot_json.hpp"
@@ -92,9 +93,11 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
   supervisor_ = std::make_unique<Supervisor>(*backend_.robot, backend_.sim, *clock_, board_, config_, modes_, *learner_, sink);
   server_ = std::make_unique<Server>(io_, config_, board_, *clock_, make_info(config_, backend_, modes_, limits));
   board_.set_waker([s = server_.get()] { s->wake(); });
-  // The camera has two kinds of viewer: the bridge's (Foxglove, the web
-  // monitor) and ROS 2 subscribers of its image topic.
-  if (config_.foxglove.enabled || (config_.ros2.enabled && config_.camera.enabled)) {
+  // The camera has three kinds of consumer: the bridge's viewers (Foxglove,
+  // the web monitor), ROS 2 subscribers of its image topic, and, with a
+  // database and [camera] record_rate_hz > 0, the open session recording it.
+  const bool camera_records = config_.camera.enabled && config_.camera.record_rate_hz > 0.0 && !config_.store.db.empty();
+  if (config_.foxglove.enabled || (config_.ros2.enabled && config_.camera.enabled) || camera_records) {
     foxglove::BridgeFacts facts;
     facts.robot = desc;
     facts.unix_ns_at_zero = unix_ns_at_zero_;
@@ -117,9 +120,9 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
       if (camera_) bridge_->on_camera_demand([this](std::size_t viewers) { set_camera_viewers(false, viewers); });
     }
   }
-  if (!bridge_ && !config_.ros2.enabled && config_.camera.enabled) {
-    spdlog::warn("camera: [camera] is enabled but nobody could watch it ([foxglove] and [ros2] are off, and the web "
-                 "monitor is served by the bridge): the camera is not started");
+  if (!bridge_ && !config_.ros2.enabled && !camera_records && config_.camera.enabled) {
+    spdlog::warn("camera: [camera] is enabled but nobody could watch it ([foxglove] and [ros2] are off, the web "
+                 "monitor is served by the bridge, and nothing records frames): the camera is not started");
   }
   if (config_.mqtt.enabled) {
     proto::Json facts{{"hal", backend_.name}, {"world", backend_.world ? proto::Json(*backend_.world) : proto::Json()}};
@@ -145,7 +148,14 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
                        {}});
     }
     if (bridge_) {
-      sinks.push_back({[b = bridge_.get()](const proto::Telemetry& t) { b->on_tick(t); },
+      sinks.push_back({[this, b = bridge_.get()](const proto::Telemetry& t) {
+                         b->on_tick(t);
+                         // A replay shows the recorded frames, paced like its samples.
+                         if (!replay_frames_) return;
+                         auto frame = replay_frames_->on_tick(t);
+                         replaying_ = replay_frames_->active();
+                         if (frame) b->on_camera_frame(t.t_s, frame->data);
+                       },
                        [b = bridge_.get()](const proto::Json& e) { b->on_event(e); }});
     }
     if (mqtt_) {
@@ -190,6 +200,14 @@ void Daemon::start_camera(foxglove::BridgeFacts& facts) {
     sim::CameraOptions options;
     options.width = cc.width;
     options.height = cc.height;
+    // The rendered view from the mount's forward offset and height (the sim
+    // camera looks level along the body's heading).
+    options.mount_forward_m = cc.mount_x_m;
+    options.mount_height_m = cc.mount_z_m;
+    if (cc.mount_y_m != 0.0 || cc.mount_yaw_deg != 0.0 || cc.mount_pitch_deg != 0.0) {
+      spdlog::warn("camera: the sim camera renders from mount_x_m and mount_z_m only, level and straight ahead; "
+                   "mount_y_m, mount_yaw_deg and mount_pitch_deg move its frame in /tf, not its picture");
+    }
     // The pose comes from the latest published tick, copied under the
     // blackboard's lock: the control thread never waits for the camera.
     camera = std::make_unique<hal::SimCamera>(*facts.world, options, [board = &board_] { return board->latest_truth(); });
@@ -203,11 +221,14 @@ void Daemon::start_camera(foxglove::BridgeFacts& facts) {
   auto pending = std::make_shared<std::atomic<int>>(0);
   camera_ = std::make_unique<CameraPipeline>(
       std::move(camera), cc.rate_hz, cc.jpeg_quality, [this, pending](std::shared_ptr<const JpegFrame> frame) {
+        record_frame(*frame);
+        if (!bridge_) return;
         if (pending->load() >= 2) return;
         pending->fetch_add(1);
         boost::asio::post(watchers_io_, [this, pending, frame = std::move(frame)] {
           pending->fetch_sub(1);
-          if (bridge_) bridge_->on_camera_frame(common::to_seconds(frame->capture_t), frame->jpeg);
+          // During a replay the watchers see the recorded frames instead.
+          if (bridge_ && !replaying_) bridge_->on_camera_frame(common::to_seconds(frame->capture_t), frame->jpeg);
           // ros2_ is set in start(), before the watchers' thread runs this.
           if (ros2_) ros2_->on_camera_frame(common::to_seconds(frame->capture_t),
                                             std::shared_ptr<const std::string>(frame, &frame->jpeg));
@@ -222,8 +243,10 @@ void Daemon::start_camera(foxglove::BridgeFacts& facts) {
   // The size the camera gives (a V4L2 device may choose another than asked).
   facts.camera = foxglove::CameraFacts{static_cast<std::uint32_t>(std::lround(2.0 * k.cx_px)),
                                        static_cast<std::uint32_t>(std::lround(2.0 * k.cy_px)), k.fx_px, k.fy_px,
-                                       k.cx_px, k.cy_px};
-  spdlog::info("camera: {} at {} Hz, JPEG quality {}, captured only while someone watches (Foxglove /obms/camera, ROS 2 /camera/image_raw/compressed)",
+                                       k.cx_px, k.cy_px,
+                                       foxglove::CameraMount{cc.mount_x_m, cc.mount_y_m, cc.mount_z_m,
+                                                             cc.mount_yaw_deg, cc.mount_pitch_deg}};
+  spdlog::info("camera: {} at {} Hz, JPEG quality {}, captured only while someone watches (Foxglove /obms/camera, ROS 2 /camera/image_raw/compressed) or a session records",
                camera_->name(), cc.rate_hz, cc.jpeg_quality);
 }
 
@@ -231,6 +254,48 @@ void Daemon::set_camera_viewers(bool from_ros2, std::size_t n) {
   std::lock_guard lock(camera_viewers_.mutex);
   (from_ros2 ? camera_viewers_.ros2 : camera_viewers_.bridge) = n;
   if (camera_) camera_->set_viewers(camera_viewers_.bridge + camera_viewers_.ros2);
+}
+
+void Daemon::record_frame(const JpegFrame& frame) {
+  store::Store* store = frame_store_.load(std::memory_order_acquire);
+  const double rate = config_.camera.record_rate_hz;
+  if (store == nullptr || rate <= 0.0 || !store->current_session()) return;
+  // At record_rate_hz of capture time (a frame a little early counts: the
+  // capture period jitters), whatever the rate the viewers get.
+  const auto period = common::Duration(static_cast<std::int64_t>(0.95e9 / rate));
+  if (any_recorded_ && frame.capture_t - last_recorded_t_ < period) return;
+  auto record = std::make_shared<store::FrameRecord>();
+  Snapshot snap;
+  board_.latest(snap);
+  if (snap.tick > 0) record->tick = snap.tick - 1;  // the newest tick published (ticks count from 0)
+  record->capture_t = frame.capture_t;
+  record->width = frame.width;
+  record->height = frame.height;
+  if (camera_) {
+    const hal::CameraIntrinsics k = camera_->intrinsics();
+    record->intrinsics = std::array<double, 4>{k.fx_px, k.fy_px, k.cx_px, k.cy_px};
+  }
+  record->data = frame.jpeg;
+  const store::FrameOffer offered = store->offer_frame(std::move(record));
+  if (offered == store::FrameOffer::queued) {
+    last_recorded_t_ = frame.capture_t;
+    any_recorded_ = true;
+  } else if (offered == store::FrameOffer::budget && !budget_announced_) {
+    budget_announced_ = true;
+    const store::StoreStats st = store->stats();
+    proto::CameraRecordingEvent event;
+    event.recorded_bytes = st.frame_bytes;
+    event.budget_bytes = static_cast<std::uint64_t>(config_.camera.record_budget_mb * 1048576.0);
+    spdlog::warn("camera: recording frames stopped: {} bytes of frames reached [camera] record_budget_mb = {} "
+                 "(samples and events are still recorded)",
+                 event.recorded_bytes, config_.camera.record_budget_mb);
+    store->log_event({"camera_recording",
+                      frame.capture_t,
+                      std::nullopt,
+                      proto::to_json(proto::ServerEvent{event}).dump()});
+    // Client 0's lines go to every client (as replay_end).
+    board_.push_reply(LoopReply{0, std::nullopt, proto::ServerEvent{std::move(event)}});
+  }
 }
 
 void Daemon::stop_watchers() {
@@ -243,6 +308,14 @@ void Daemon::stop_watchers() {
 }
 
 void Daemon::attach_store(store::Store& store, std::string world_json) {
+  frame_store_.store(&store, std::memory_order_release);
+  if (camera_ && config_.camera.record_rate_hz > 0.0) {
+    // Capture for the recording only while a session is open and the budget lasts.
+    camera_->set_recording(config_.camera.record_rate_hz, [s = &store] {
+      return s->current_session().has_value() && !s->stats().frame_budget_reached;
+    });
+  }
+  if (bridge_) replay_frames_ = std::make_unique<ReplayFrames>(store.path());
   recording_ = std::make_unique<Recording>(store, board_, config_, store::robot_to_json(backend_.robot->description()),
                                            std::move(world_json));
   // Replay is a mode like the others; it exists only with a database.

@@ -35,6 +35,8 @@
 namespace obms {
 
 class CameraPipeline;
+class ReplayFrames;
+struct JpegFrame;
 
 /// What the control port's exposure and the tokens allow (issue 27): the
 /// control port reachable beyond loopback without a control token would let
@@ -90,6 +92,9 @@ class Daemon {
   /// [camera]: builds and starts the pipeline, and adds it to the bridge's
   /// facts; any problem is a warning and no camera.
   void start_camera(foxglove::BridgeFacts& facts);
+  /// Camera thread: records `frame` into the store's open session at
+  /// [camera] record_rate_hz; the budget reached is one event to every client.
+  void record_frame(const JpegFrame& frame);
 
   Config config_;
   Backend backend_;
@@ -124,6 +129,14 @@ class Daemon {
   CameraViewers camera_viewers_;
   void set_camera_viewers(bool from_ros2, std::size_t n);
   std::optional<ros2::CameraFacts> ros2_camera_;  ///< the camera's facts for the ROS 2 topics (camera opened)
+  std::atomic<store::Store*> frame_store_{nullptr};  ///< where record_frame() writes (attach_store)
+  common::Duration last_recorded_t_{0};  ///< camera thread: capture time of the last frame recorded
+  bool any_recorded_ = false;            ///< camera thread
+  bool budget_announced_ = false;        ///< camera thread: the camera_recording event was sent
+  /// Watchers' thread: the recorded frames of a replay (attach_store), and
+  /// whether one runs (live frames are held back meanwhile).
+  std::unique_ptr<ReplayFrames> replay_frames_;
+  bool replaying_ = false;
   SystemdNotifier notifier_;
   std::unique_ptr<ControlLoop> loop_;
   boost::asio::signal_set signals_;
