@@ -41,6 +41,10 @@ constexpr double kShift = 6755399441055744.0;  // 1.5 * 2^52: adding it rounds t
 // 0 there, a difference below 3.3e-308).
 constexpr double kUnder = -708.0;
 constexpr int kDegree = 13;
+#ifndef OBMS_FUSE_CHUNK
+#define OBMS_FUSE_CHUNK 64
+#endif
+constexpr std::size_t kFuseChunk = OBMS_FUSE_CHUNK;
 
 constexpr std::array<double, kDegree + 1> taylor() {
   std::array<double, kDegree + 1> c{};
@@ -143,49 +147,69 @@ __attribute__((target("avx2,fma"))) inline __m256d distance4(const double* x, co
 
 // Four units per step; the last 1-3 units repeat the last unit in the unused
 // lanes, whose results are not stored.
+// phi[u] = exp(-(d2[u] * r[u])) for u in [0, m), four lanes at a time; the
+// last 1-3 units repeat the last unit in the unused lanes, whose results are
+// not stored. A pass of its own, after the distances: exp4 is a long
+// dependency chain, and with nothing else in the loop many groups' chains
+// overlap (measured faster than the exponential inside the distance loop).
+__attribute__((target("avx2,fma"))) inline void exp_pass(std::size_t m, const double* r, const double* d2,
+                                                         double* phi) noexcept {
+  const __m256d minus = _mm256_set1_pd(-0.0);
+  std::size_t u = 0;
+  for (; u + 4 <= m; u += 4) {
+    const __m256d arg = _mm256_xor_pd(_mm256_mul_pd(_mm256_loadu_pd(d2 + u), _mm256_loadu_pd(r + u)), minus);
+    _mm256_storeu_pd(phi + u, exp4(arg));
+  }
+  if (u == m) return;
+  const std::size_t left = m - u;  // 1..3
+  double du[4];
+  double ru[4];
+  long long store[4];
+  for (std::size_t l = 0; l < 4; ++l) {
+    const std::size_t unit = u + (l < left ? l : left - 1);
+    du[l] = d2[unit];
+    ru[l] = r[unit];
+    store[l] = l < left ? -1 : 0;
+  }
+  const __m256i mask = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(store));
+  const __m256d arg = _mm256_xor_pd(_mm256_mul_pd(_mm256_loadu_pd(du), _mm256_loadu_pd(ru)), minus);
+  _mm256_maskstore_pd(phi + u, mask, exp4(arg));
+}
+
+// d2 of every unit, four units per step (the last 1-3 units repeat the last
+// unit in the unused lanes, whose results are not stored); then exp_pass.
 template <bool Scaled, std::size_t DC = 0>
 __attribute__((target("avx2,fma"))) void kernel_avx2(const double* x, const double* scale, std::size_t d_rt,
                                                      std::size_t m, const double* c, const double* r, double* d2,
                                                      double* phi) noexcept {
   const std::size_t d = DC != 0 ? DC : d_rt;
-  const __m256d minus = _mm256_set1_pd(-0.0);
   std::size_t u = 0;
   for (; u + 4 <= m; u += 4) {
     const double* cu = c + u * d;
-    const __m256d acc = distance4<Scaled, DC>(x, scale, d, cu, cu + d, cu + 2 * d, cu + 3 * d);
-    _mm256_storeu_pd(d2 + u, acc);
-    const __m256d arg = _mm256_xor_pd(_mm256_mul_pd(acc, _mm256_loadu_pd(r + u)), minus);
-    _mm256_storeu_pd(phi + u, exp4(arg));
+    _mm256_storeu_pd(d2 + u, distance4<Scaled, DC>(x, scale, d, cu, cu + d, cu + 2 * d, cu + 3 * d));
   }
-  if (u == m) return;
-  const std::size_t left = m - u;  // 1..3
-  const double* row[4];
-  double ru[4];
-  long long store[4];
-  for (std::size_t l = 0; l < 4; ++l) {
-    const std::size_t unit = u + (l < left ? l : left - 1);
-    row[l] = c + unit * d;
-    ru[l] = r[unit];
-    store[l] = l < left ? -1 : 0;
+  if (u < m) {
+    const std::size_t left = m - u;  // 1..3
+    const double* row[4];
+    long long store[4];
+    for (std::size_t l = 0; l < 4; ++l) {
+      row[l] = c + (u + (l < left ? l : left - 1)) * d;
+      store[l] = l < left ? -1 : 0;
+    }
+    const __m256i mask = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(store));
+    _mm256_maskstore_pd(d2 + u, mask, distance4<Scaled, DC>(x, scale, d, row[0], row[1], row[2], row[3]));
   }
-  const __m256i mask = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(store));
-  const __m256d acc = distance4<Scaled, DC>(x, scale, d, row[0], row[1], row[2], row[3]);
-  _mm256_maskstore_pd(d2 + u, mask, acc);
-  const __m256d arg = _mm256_xor_pd(_mm256_mul_pd(acc, _mm256_loadu_pd(ru)), minus);
-  _mm256_maskstore_pd(phi + u, mask, exp4(arg));
+  exp_pass(m, r, d2, phi);
 }
 
 // One forward block: phi and d2 as kernel_avx2, then the nearest centre and,
 // for K = 2, s_j in four partial sums per output (lane l takes units
 // u = l mod 4) added as (l0 + l1) + (l2 + l3) at the end; for other K, and
 // for the last 1-3 units, s_j unit by unit in order.
-__attribute__((target("avx2,fma"))) double forward_avx2(const double* x, const double* scale, std::size_t d,
-                                                        std::size_t k, std::size_t m, const double* c,
-                                                        const double* r, const double* w, double* phi,
-                                                        double* d2, double* s) noexcept {
-  if (scale != nullptr) kernel_avx2<true>(x, scale, d, m, c, r, d2, phi);
-  else if (d == 8) kernel_avx2<false, 8>(x, nullptr, d, m, c, r, d2, phi);
-  else kernel_avx2<false>(x, nullptr, d, m, c, r, d2, phi);
+// The part after the kernel (shared with the fused pass below): the nearest
+// centre and the sums over the block's d2, phi and weights.
+__attribute__((target("avx2,fma"))) double finish_forward(std::size_t k, std::size_t m, const double* w,
+                                                          const double* phi, const double* d2, double* s) noexcept {
   __m256d nearest4 = _mm256_set1_pd(std::numeric_limits<double>::infinity());
   std::size_t u = 0;
   if (k == 2) {
@@ -218,6 +242,16 @@ __attribute__((target("avx2,fma"))) double forward_avx2(const double* x, const d
     for (std::size_t j = 0; j < k; ++j) s[j] += w[v * k + j] * phi[v];
   }
   return nearest;
+}
+
+__attribute__((target("avx2,fma"))) double forward_avx2(const double* x, const double* scale, std::size_t d,
+                                                        std::size_t k, std::size_t m, const double* c,
+                                                        const double* r, const double* w, double* phi,
+                                                        double* d2, double* s) noexcept {
+  if (scale != nullptr) kernel_avx2<true>(x, scale, d, m, c, r, d2, phi);
+  else if (d == 8) kernel_avx2<false, 8>(x, nullptr, d, m, c, r, d2, phi);
+  else kernel_avx2<false>(x, nullptr, d, m, c, r, d2, phi);
+  return finish_forward(k, m, w, phi, d2, s);
 }
 
 // The LMS pass of ran.cpp (lms_pass): element-wise, no FMA, every sum in the
@@ -278,6 +312,111 @@ __attribute__((target("avx2,fma"))) void lms_avx2(const double* __restrict x, st
     for (std::size_t j = 0; j < k; ++j) wu[j] += eta_e[j] * phi[u];
   }
 }
+
+// Rows of four units, transposed in registers: in lane l of col[i] the
+// value row_l[i].
+__attribute__((target("avx2,fma"))) inline void transpose4(__m256d r0, __m256d r1, __m256d r2, __m256d r3,
+                                                           __m256d* col) noexcept {
+  const __m256d t0 = _mm256_unpacklo_pd(r0, r1);  // r0[0] r1[0] r0[2] r1[2]
+  const __m256d t1 = _mm256_unpackhi_pd(r0, r1);  // r0[1] r1[1] r0[3] r1[3]
+  const __m256d t2 = _mm256_unpacklo_pd(r2, r3);
+  const __m256d t3 = _mm256_unpackhi_pd(r2, r3);
+  col[0] = _mm256_permute2f128_pd(t0, t2, 0x20);
+  col[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
+  col[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
+  col[3] = _mm256_permute2f128_pd(t1, t3, 0x31);
+}
+
+// The pending step's g_k, coef_k and weight update (eq. 4) for units [0, n),
+// four at a time as lms_avx2; coef[0..n) receives coef_k for the centres.
+__attribute__((target("avx2,fma"))) inline void lms_weights_k2(std::size_t n, const detail::LmsUpdate& pending,
+                                                               double* w, const double* r, const double* phi_old,
+                                                               double* coef) noexcept {
+  const double* e = pending.e;
+  const double* eta_e = pending.eta_e;
+  const __m256d ev = _mm256_setr_pd(e[0], e[1], e[0], e[1]);
+  const __m256d eev = _mm256_setr_pd(eta_e[0], eta_e[1], eta_e[0], eta_e[1]);
+  const __m256d zero_first = _mm256_setr_pd(0.0, -0.0, 0.0, -0.0);  // as in lms_avx2
+  const __m256d two_eta4 = _mm256_set1_pd(pending.two_eta);
+  std::size_t u = 0;
+  for (; u + 4 <= n; u += 4) {
+    double* wu = w + u * 2;
+    const __m256d w01 = _mm256_loadu_pd(wu);
+    const __m256d w23 = _mm256_loadu_pd(wu + 4);
+    const __m256d a = _mm256_add_pd(zero_first, _mm256_mul_pd(w01, ev));
+    const __m256d b = _mm256_add_pd(zero_first, _mm256_mul_pd(w23, ev));
+    const __m256d g = _mm256_permute4x64_pd(_mm256_hadd_pd(a, b), 0xD8);  // g0 g1 g2 g3
+    const __m256d p = _mm256_loadu_pd(phi_old + u);
+    _mm256_storeu_pd(coef + u, _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(two_eta4, _mm256_loadu_pd(r + u)), p), g));
+    _mm256_storeu_pd(wu, _mm256_add_pd(w01, _mm256_mul_pd(eev, _mm256_permute4x64_pd(p, 0x50))));
+    _mm256_storeu_pd(wu + 4, _mm256_add_pd(w23, _mm256_mul_pd(eev, _mm256_permute4x64_pd(p, 0xFA))));
+  }
+  for (; u < n; ++u) {
+    double* wu = w + u * 2;
+    double g = 0.0;
+    for (std::size_t j = 0; j < 2; ++j) g += wu[j] * e[j];
+    coef[u] = pending.two_eta * r[u] * phi_old[u] * g;
+    for (std::size_t j = 0; j < 2; ++j) wu[j] += eta_e[j] * phi_old[u];
+  }
+}
+
+// The fused pass (K = 2, normalised metric): the pending LMS step of the
+// previous observation (lms_avx2's arithmetic, with that observation's
+// input, errors and Phi), then this observation's d2 and Phi (kernel_avx2's
+// arithmetic), a chunk of units at a time: first the chunk's weights and
+// coefficients, then per four-unit group the centres updated, stored and
+// kept in registers, whose transposes the distances take. So every centre
+// is read and written once per step. `phi` may be `pending.phi` (learn()
+// keeps both in one array): a chunk's old Phi is read before its new Phi is
+// stored.
+template <std::size_t DC>
+__attribute__((target("avx2,fma"))) void fused_kernel_avx2(const double* x, std::size_t d_rt, std::size_t m,
+                                                           double* c, const double* r, double* w,
+                                                           const detail::LmsUpdate& pending, double* phi,
+                                                           double* d2) noexcept {
+  const std::size_t d = DC != 0 ? DC : d_rt;
+  const double* xp = pending.x;
+  constexpr std::size_t kChunk = kFuseChunk;
+  alignas(32) double coef[kChunk];
+  for (std::size_t b = 0; b < m; b += kChunk) {
+    const std::size_t n = std::min(kChunk, m - b);
+    lms_weights_k2(n, pending, w + b * 2, r + b, pending.phi + b, coef);
+    double* cb = c + b * d;
+    std::size_t u = 0;
+    if constexpr (DC == 8) {
+      const __m256d x_lo = _mm256_loadu_pd(xp);
+      const __m256d x_hi = _mm256_loadu_pd(xp + 4);
+      for (; u + 4 <= n; u += 4) {
+        double* cu = cb + u * 8;
+        __m256d lo[4];
+        __m256d hi[4];
+#pragma GCC unroll 4
+        for (std::size_t l = 0; l < 4; ++l) {
+          const __m256d cf = _mm256_broadcast_sd(coef + u + l);
+          double* row = cu + l * 8;
+          const __m256d c_lo = _mm256_loadu_pd(row);
+          const __m256d c_hi = _mm256_loadu_pd(row + 4);
+          lo[l] = _mm256_add_pd(c_lo, _mm256_mul_pd(cf, _mm256_sub_pd(x_lo, c_lo)));
+          hi[l] = _mm256_add_pd(c_hi, _mm256_mul_pd(cf, _mm256_sub_pd(x_hi, c_hi)));
+          _mm256_storeu_pd(row, lo[l]);
+          _mm256_storeu_pd(row + 4, hi[l]);
+        }
+        __m256d col[8];
+        transpose4(lo[0], lo[1], lo[2], lo[3], col);
+        transpose4(hi[0], hi[1], hi[2], hi[3], col + 4);
+        __m256d acc = _mm256_setzero_pd();
+#pragma GCC unroll 8
+        for (std::size_t i = 0; i < 8; ++i) acc = add_square<false>(acc, x, nullptr, i, col[i]);
+        _mm256_storeu_pd(d2 + b + u, acc);
+      }
+      exp_pass(u, r + b, d2 + b, phi + b);
+    }
+    // Other D, and the chunk's last 1-3 units: update, then kernel_avx2 on
+    // the updated rows.
+    for (std::size_t v = u; v < n; ++v) move_centre<DC>(xp, d, cb + v * d, coef[v]);
+    if (u < n) kernel_avx2<false, DC>(x, nullptr, d, n - u, cb + u * d, r + b + u, d2 + b + u, phi + b + u);
+  }
+}
 #endif
 
 }  // namespace
@@ -322,6 +461,18 @@ double forward_vectorised(const double* x, const double* scale, std::size_t d, s
   return forward_avx2(x, scale, d, k, m, c, r, w, phi, d2, s);
 #else
   (void)x, (void)scale, (void)d, (void)k, (void)m, (void)c, (void)r, (void)w, (void)phi, (void)d2, (void)s;
+  return 0.0;
+#endif
+}
+
+double forward_fused_vectorised(const double* x, std::size_t d, std::size_t m, double* c, const double* r, double* w,
+                                const LmsUpdate& pending, double* phi, double* d2, double* s) noexcept {
+#ifdef OBMS_KERNEL_X86
+  if (d == 8) fused_kernel_avx2<8>(x, d, m, c, r, w, pending, phi, d2);
+  else fused_kernel_avx2<0>(x, d, m, c, r, w, pending, phi, d2);
+  return finish_forward(2, m, w, phi, d2, s);
+#else
+  (void)x, (void)d, (void)m, (void)c, (void)r, (void)w, (void)pending, (void)phi, (void)d2, (void)s;
   return 0.0;
 #endif
 }

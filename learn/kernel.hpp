@@ -39,6 +39,24 @@ void rbf_kernel_vectorised(const double* x, const double* scale, std::size_t d, 
 double forward_vectorised(const double* x, const double* scale, std::size_t d, std::size_t k, std::size_t m,
                           const double* c, const double* r, const double* w, double* phi, double* d2,
                           double* s) noexcept;
+/// An LMS step taken but not yet applied to the centres and weights (Ran
+/// defers it into the next forward pass, learn/README.md "The fused LMS
+/// step"): that observation's input x (D values), errors e_j and eta * e_j
+/// (K = 2 values), 2 * eta, and its Phi_k (one per unit).
+struct LmsUpdate {
+  const double* x;
+  const double* e;
+  const double* eta_e;
+  double two_eta;
+  const double* phi;
+};
+/// forward_vectorised for K = 2 and the normalised metric, with `pending`
+/// applied to each unit's centre (c, m x D) and weights (w, m x 2) just
+/// before its distance is taken: the same bits as lms_vectorised followed by
+/// forward_vectorised, in one pass over the centres. `phi` may be
+/// `pending.phi` (it is overwritten with this input's Phi).
+double forward_fused_vectorised(const double* x, std::size_t d, std::size_t m, double* c, const double* r, double* w,
+                                const LmsUpdate& pending, double* phi, double* d2, double* s) noexcept;
 /// Ran's LMS pass (equations (3) and (4)) with the centre update vectorised;
 /// the same bits as the scalar pass.
 void lms_vectorised(const double* x, std::size_t d, std::size_t k, std::size_t m, double two_eta, const double* e,

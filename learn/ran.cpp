@@ -86,6 +86,26 @@ double forward_vectorised(const double* x, const double* scale, std::size_t d, s
   return nearest_d2;
 }
 
+// forward_vectorised with a deferred LMS step applied on the way
+// (detail::forward_fused_vectorised), in the same blocks, so the output sums
+// are added in the same order.
+double forward_fused(const double* x, std::size_t d, std::size_t m, double* c, double* w, const double* r,
+                     const detail::LmsUpdate& pending, double* phi, double* s) noexcept {
+  constexpr std::size_t kBlock = 256;
+  double d2[kBlock];
+  double phi_local[kBlock];
+  double nearest_d2 = std::numeric_limits<double>::infinity();
+  for (std::size_t b = 0; b < m; b += kBlock) {
+    const std::size_t n = std::min(kBlock, m - b);
+    double* ph = phi != nullptr ? phi + b : phi_local;
+    detail::LmsUpdate block = pending;
+    block.phi = pending.phi + b;
+    const double near = detail::forward_fused_vectorised(x, d, n, c + b * d, r + b, w + b * 2, block, ph, d2, s);
+    nearest_d2 = near < nearest_d2 ? near : nearest_d2;
+  }
+  return nearest_d2;
+}
+
 template <std::size_t DC, std::size_t KC>
 void lms_pass(const double* __restrict x, std::size_t d_rt, std::size_t k_rt, std::size_t m, double two_eta,
               const double* __restrict e, const double* __restrict eta_e, double* __restrict c,
@@ -100,6 +120,18 @@ void lms_pass(const double* __restrict x, std::size_t d_rt, std::size_t k_rt, st
     for (std::size_t i = 0; i < d; ++i) c[i] += coef * (x[i] - c[i]);
     for (std::size_t j = 0; j < k; ++j) w[j] += eta_e[j] * phi[u];
   }
+}
+
+// The LMS pass of the kernel in use (both give the same bits).
+void lms_any(const double* xp, std::size_t d, std::size_t k, std::size_t m, double two_eta, const double* e,
+             const double* eta_e, double* c, double* w, const double* r, const double* phi) noexcept {
+  if (kernel() == Kernel::vectorised) detail::lms_vectorised(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
+  else if (d == 8 && k == 2) lms_pass<8, 2>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
+  else if (d == 7 && k == 2) lms_pass<7, 2>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
+  else if (d == 9 && k == 2) lms_pass<9, 2>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
+  else if (k == 2) lms_pass<0, 2>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
+  else if (k == 1) lms_pass<0, 1>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
+  else lms_pass<0, 0>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
 }
 
 }  // namespace
@@ -317,6 +349,9 @@ Ran::Ran(std::size_t input_dim, std::size_t output_dim, RanParams params)
   assert(params.validate().ok());
   bias_.assign(output_dim_, 0.0);
   error_.assign(output_dim_, 0.0);
+  pending_x_.assign(input_dim_, 0.0);
+  pending_e_.assign(output_dim_, 0.0);
+  pending_eta_e_.assign(output_dim_, 0.0);
   out_scratch_.assign(output_dim_, 0.0);
   if (params_.update == Update::ekf) covariance_.assign(output_dim_ * output_dim_, 0.0);
   // A fresh network's bias block of P: set at observation 0 (README).
@@ -444,6 +479,7 @@ common::Result<Ran> Ran::from_state(const RanParams& params, RanState s) {
 }
 
 RanState Ran::state() const {
+  apply_pending_lms();
   RanState s;
   s.input_dim = input_dim_;
   s.output_dim = output_dim_;
@@ -489,24 +525,49 @@ void Ran::predict(std::span<const double> x, std::span<double> y) const noexcept
     (void)forward_teach(x, y.data(), nullptr);
     return;
   }
+  for (std::size_t j = 0; j < output_dim_; ++j) y[j] = bias_[j];
+  (void)forward_paper(x.data(), nullptr, y.data());
+}
+
+double Ran::forward_paper(const double* x, double* phi, double* s) const noexcept {
   const std::size_t d = input_dim_;
   const std::size_t k = output_dim_;
   const std::size_t m = units();
-  for (std::size_t j = 0; j < k; ++j) y[j] = bias_[j];
-  const double* c = centres_.data();
-  const double* w = weights_.data();
+  double* c = centres_.data();
+  double* w = weights_.data();
   const double* r = inv_width2_.data();
-  double* out = y.data();
   if (kernel() == Kernel::vectorised) {
-    (void)forward_vectorised(x.data(), nullptr, d, k, m, c, w, r, nullptr, out);
-    return;
+    if (lms_pending_) {
+      // lms_step defers only with the vectorised kernel and K = 2.
+      lms_pending_ = false;
+      const detail::LmsUpdate pending{pending_x_.data(), pending_e_.data(), pending_eta_e_.data(),
+                                      2.0 * params_.eta, phi_.data()};
+      return forward_fused(x, d, m, c, w, r, pending, phi, s);
+    }
+    return forward_vectorised(x, nullptr, d, k, m, c, w, r, phi, s);
   }
-  if (d == 8 && k == 2) (void)forward_pass<8, 2, false>(x.data(), d, k, m, c, w, r, nullptr, out);
-  else if (d == 7 && k == 2) (void)forward_pass<7, 2, false>(x.data(), d, k, m, c, w, r, nullptr, out);
-  else if (d == 9 && k == 2) (void)forward_pass<9, 2, false>(x.data(), d, k, m, c, w, r, nullptr, out);
-  else if (k == 2) (void)forward_pass<0, 2, false>(x.data(), d, k, m, c, w, r, nullptr, out);
-  else if (k == 1) (void)forward_pass<0, 1, false>(x.data(), d, k, m, c, w, r, nullptr, out);
-  else (void)forward_pass<0, 0, false>(x.data(), d, k, m, c, w, r, nullptr, out);
+  apply_pending_lms();  // the kernel was switched since the step
+  if (phi == nullptr) {
+    if (d == 8 && k == 2) return forward_pass<8, 2, false>(x, d, k, m, c, w, r, nullptr, s);
+    if (d == 7 && k == 2) return forward_pass<7, 2, false>(x, d, k, m, c, w, r, nullptr, s);
+    if (d == 9 && k == 2) return forward_pass<9, 2, false>(x, d, k, m, c, w, r, nullptr, s);
+    if (k == 2) return forward_pass<0, 2, false>(x, d, k, m, c, w, r, nullptr, s);
+    if (k == 1) return forward_pass<0, 1, false>(x, d, k, m, c, w, r, nullptr, s);
+    return forward_pass<0, 0, false>(x, d, k, m, c, w, r, nullptr, s);
+  }
+  if (d == 8 && k == 2) return forward_pass<8, 2>(x, d, k, m, c, w, r, phi, s);
+  if (d == 7 && k == 2) return forward_pass<7, 2>(x, d, k, m, c, w, r, phi, s);
+  if (d == 9 && k == 2) return forward_pass<9, 2>(x, d, k, m, c, w, r, phi, s);
+  if (k == 2) return forward_pass<0, 2>(x, d, k, m, c, w, r, phi, s);
+  if (k == 1) return forward_pass<0, 1>(x, d, k, m, c, w, r, phi, s);
+  return forward_pass<0, 0>(x, d, k, m, c, w, r, phi, s);
+}
+
+void Ran::apply_pending_lms() const noexcept {
+  if (!lms_pending_) return;
+  lms_pending_ = false;
+  lms_any(pending_x_.data(), input_dim_, output_dim_, units(), 2.0 * params_.eta, pending_e_.data(),
+          pending_eta_e_.data(), centres_.data(), weights_.data(), inv_width2_.data(), phi_.data());
 }
 
 bool Ran::begin_observation(std::span<const double> y, std::span<double> prediction) noexcept {
@@ -566,7 +627,6 @@ StepInfo Ran::learn(std::span<const double> x, std::span<const double> y, std::s
     return rejected_step(units());
   }
   if (teach_path()) return learn_teach(x, y, prediction);
-  const std::size_t d = input_dim_;
   const std::size_t k = output_dim_;
   const std::size_t m = units();
   const double eps = std::max(params_.eps_max * gamma_power_, params_.eps_min);
@@ -576,20 +636,9 @@ StepInfo Ran::learn(std::span<const double> x, std::span<const double> y, std::s
   // Forward pass (1)-(2), keeping Phi_k for the update and the nearest centre.
   double* s = error_.data();
   for (std::size_t j = 0; j < k; ++j) s[j] = bias_[j];
-  double nearest_d2 = 0.0;
-  {
-    const double* c = centres_.data();
-    const double* w = weights_.data();
-    double* phi = phi_.data();
-    const double* r = inv_width2_.data();
-    if (kernel() == Kernel::vectorised) nearest_d2 = forward_vectorised(x.data(), nullptr, d, k, m, c, w, r, phi, s);
-    else if (d == 8 && k == 2) nearest_d2 = forward_pass<8, 2>(x.data(), d, k, m, c, w, r, phi, s);
-    else if (d == 7 && k == 2) nearest_d2 = forward_pass<7, 2>(x.data(), d, k, m, c, w, r, phi, s);
-    else if (d == 9 && k == 2) nearest_d2 = forward_pass<9, 2>(x.data(), d, k, m, c, w, r, phi, s);
-    else if (k == 2) nearest_d2 = forward_pass<0, 2>(x.data(), d, k, m, c, w, r, phi, s);
-    else if (k == 1) nearest_d2 = forward_pass<0, 1>(x.data(), d, k, m, c, w, r, phi, s);
-    else nearest_d2 = forward_pass<0, 0>(x.data(), d, k, m, c, w, r, phi, s);
-  }
+  // (With a deferred LMS step of the previous observation, it is applied
+  // first, unit by unit, inside this pass.)
+  const double nearest_d2 = forward_paper(x.data(), phi_.data(), s);
   if (params_.prune) update_prune_counters();
   // error_ now holds s_j; turn it into e_j = y_j - s_j.
   if (!prediction.empty() && !first) {
@@ -650,20 +699,20 @@ void Ran::lms_step(std::span<const double> x) noexcept {
   // eta * e_j, shared by every weight update (4).
   double* eta_e = out_scratch_.data();
   for (std::size_t j = 0; j < k; ++j) eta_e[j] = eta * error_[j];
-  double* c = centres_.data();
-  double* w = weights_.data();
-  const double* phi = phi_.data();
-  const double* r = inv_width2_.data();
-  const double* e = error_.data();
-  const double* xp = x.data();
-  if (kernel() == Kernel::vectorised) detail::lms_vectorised(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
-  else if (d == 8 && k == 2) lms_pass<8, 2>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
-  else if (d == 7 && k == 2) lms_pass<7, 2>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
-  else if (d == 9 && k == 2) lms_pass<9, 2>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
-  else if (k == 2) lms_pass<0, 2>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
-  else if (k == 1) lms_pass<0, 1>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
-  else lms_pass<0, 0>(xp, d, k, m, two_eta, e, eta_e, c, w, r, phi);
+  // The bias (K values) at once; it is not read by the units' update.
   for (std::size_t j = 0; j < k; ++j) bias_[j] += eta_e[j];
+  if (kernel() == Kernel::vectorised && k == 2 && m > 0) {
+    // Deferred into the next forward pass (README "The fused LMS step"):
+    // keep what the step needs; phi_ keeps this observation's Phi_k until
+    // that pass has read them.
+    std::copy(x.begin(), x.end(), pending_x_.begin());
+    std::copy_n(error_.data(), k, pending_e_.begin());
+    std::copy_n(eta_e, k, pending_eta_e_.begin());
+    lms_pending_ = true;
+    return;
+  }
+  lms_any(x.data(), d, k, m, two_eta, error_.data(), eta_e, centres_.data(), weights_.data(), inv_width2_.data(),
+          phi_.data());
 }
 
 void Ran::ekf_step(std::span<const double> x) noexcept {
@@ -747,6 +796,7 @@ std::size_t Ran::prune_units() noexcept {
   std::size_t removed = 0;
   for (std::size_t u = 0; u < m; ++u) removed += prune_counters_[u] >= window ? 1 : 0;
   if (removed == 0) return 0;
+  apply_pending_lms();  // the compaction moves centres and weights (and phi_ shrinks)
   if (params_.update == Update::ekf) {
     // Keep the rows and columns of the bias block and of surviving units.
     const std::size_t p_old = ekf_dim();
@@ -832,6 +882,7 @@ double Ran::forward_teach(std::span<const double> x, double* s, double* phi) con
     }
   }
   const std::size_t m = units();
+  apply_pending_lms();  // none on this path (its LMS is never deferred); cheap to make sure
   if (kernel() == Kernel::vectorised) {
     const double* scale = params_.metric == Metric::normalised ? nullptr : inv_scale_.data();
     return forward_vectorised(x.data(), scale, d, k, m, centres_.data(), weights_.data(), inv_width2_.data(), phi, s);
@@ -1025,6 +1076,7 @@ common::Result<ConsolidateInfo> Ran::consolidate() {
     return fail("no_samples", "consolidation needs kept samples: keep_samples is 0 in this network's parameters");
   }
   if (samples_count_ == 0) return fail("no_samples", "no training samples kept yet: teach first");
+  apply_pending_lms();
   const std::size_t d = input_dim_;
   const std::size_t k = output_dim_;
   const std::size_t n = samples_count_;

@@ -161,7 +161,11 @@ struct RanState {
   std::vector<double> samples;        ///< kept samples, oldest first, each D inputs then K targets
 };
 
-/// The network. Copyable (a value); not thread-safe: one owner calls learn().
+/// The network. Copyable (a value); not thread-safe: one owner calls learn(),
+/// and the const members too, since with the vectorised kernel the LMS step
+/// of an observation is deferred into the next forward pass (learn/README.md
+/// "The fused LMS step") and whichever member reads the centres or weights
+/// first (predict, centres, weights, state) writes it.
 class Ran {
  public:
   /// An empty network (no units, zero bias) for D inputs and K outputs.
@@ -225,14 +229,26 @@ class Ran {
   double distance_threshold(std::uint64_t n) const noexcept;
 
   /// Read-only views of the parameters (see RanState for layouts).
-  std::span<const double> centres() const noexcept { return centres_; }
+  /// (centres() and weights() first apply a deferred LMS step, see below.)
+  std::span<const double> centres() const noexcept {
+    apply_pending_lms();
+    return centres_;
+  }
   std::span<const double> widths() const noexcept { return widths_; }
-  std::span<const double> weights() const noexcept { return weights_; }
+  std::span<const double> weights() const noexcept {
+    apply_pending_lms();
+    return weights_;
+  }
   std::span<const double> bias() const noexcept { return bias_; }
 
  private:
   void allocate_unit(std::span<const double> x, double width) noexcept;
   void lms_step(std::span<const double> x) noexcept;
+  // Writes a deferred LMS step into centres_ and weights_ (no-op without one).
+  void apply_pending_lms() const noexcept;
+  // The forward pass of predict() and learn() (phi: where Phi_k goes, or
+  // nullptr); consumes a deferred LMS step, fused when the kernel can.
+  double forward_paper(const double* x, double* phi, double* s) const noexcept;
   void ekf_step(std::span<const double> x) noexcept;
   std::size_t prune_units() noexcept;
   void update_prune_counters() noexcept;
@@ -260,10 +276,12 @@ class Ran {
   std::uint64_t observations_ = 0;
   double gamma_power_ = 1.0;  // gamma^n as a running product (README: eps schedule)
 
-  std::vector<double> centres_;      // m x D row-major
+  // mutable: a deferred LMS step is written in by const readers (the
+  // values a caller can observe are always those after the step).
+  mutable std::vector<double> centres_;  // m x D row-major
   std::vector<double> widths_;       // m
   std::vector<double> inv_width2_;   // m, 1 / (sigma * sigma), derived
-  std::vector<double> weights_;      // m x K unit-major
+  mutable std::vector<double> weights_;  // m x K unit-major
   std::vector<double> bias_;         // K
   std::vector<std::uint32_t> prune_counters_;  // m when pruning
   std::vector<double> covariance_;   // p x p when EKF
@@ -278,7 +296,13 @@ class Ran {
   std::size_t samples_count_ = 0;    // filled slots
 
   // Scratch, sized with the network so learn() does not allocate.
-  std::vector<double> phi_;          // m
+  mutable std::vector<double> phi_;  // m; while an LMS step is pending, that step's Phi_k
+  // The deferred LMS step (learn/README.md "The fused LMS step"): the
+  // observation's input, e_j and eta * e_j; its Phi_k are in phi_.
+  mutable bool lms_pending_ = false;
+  std::vector<double> pending_x_;      // D
+  std::vector<double> pending_e_;      // K
+  std::vector<double> pending_eta_e_;  // K
   std::vector<double> error_;        // K
   std::vector<double> out_scratch_;  // K
   std::vector<double> ekf_scratch_;  // EKF work space

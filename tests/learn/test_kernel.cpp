@@ -7,11 +7,13 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 #include <random>
 #include <vector>
 
 #include "learn/kernel.hpp"
+#include "learn/model.hpp"
 #include "learn/ran.hpp"
 #include "tests/learn/kernel_guard.hpp"
 #include "tests/learn/paper_golden.hpp"
@@ -211,6 +213,124 @@ TEST(VectorisedKernel, LmsStepFollowsTheFormulasBitForBitGivenItsPhi) {
         EXPECT_EQ(s1.weights[k * 2 + j], s0.weights[k * 2 + j] + (0.3 * e[j]) * phi[k]) << "D=" << d;
       }
     }
+  }
+}
+
+
+// The fused LMS step (learn/README.md "The fused LMS step"): with the
+// vectorised kernel the LMS step of an observation is written into the
+// centres and weights by the next forward pass. Net `at_once` reads its
+// centres after every learn(), which applies each step right away (the LMS
+// pass, then a plain forward pass); net `fused` is only taught. Both must
+// give the same predictions and end in the same network, bit for bit, for
+// the register path (D = 8) and the generic one, for every tail of a
+// four-unit group and across 64-unit chunks and 256-unit blocks, and every
+// reader (centres, weights, state, predict, the model text) must see the
+// step.
+learn::RanState random_state(std::size_t d, std::size_t m, std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  learn::RanState s;
+  s.input_dim = d;
+  s.output_dim = 2;
+  s.observations = 1000;
+  for (std::size_t i = 0; i < m * d; ++i) s.centres.push_back(u(rng));
+  for (std::size_t i = 0; i < m; ++i) s.widths.push_back(0.5 + 0.3 * u(rng));
+  for (std::size_t i = 0; i < m * 2; ++i) s.weights.push_back(0.5 * u(rng));
+  s.bias = {0.1, -0.1};
+  return s;
+}
+
+bool same_bits(std::span<const double> a, std::span<const double> b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+}
+
+void expect_same_network(const learn::Ran& a, const learn::Ran& b, const std::string& what) {
+  EXPECT_TRUE(same_bits(a.centres(), b.centres())) << what << ": centres";
+  EXPECT_TRUE(same_bits(a.weights(), b.weights())) << what << ": weights";
+  EXPECT_TRUE(same_bits(a.bias(), b.bias())) << what << ": bias";
+  EXPECT_TRUE(same_bits(a.widths(), b.widths())) << what << ": widths";
+  EXPECT_EQ(a.observations(), b.observations()) << what;
+}
+
+TEST(FusedLmsStep, IsTheBitsOfTheStepAppliedAtOnceForEveryShape) {
+  REQUIRE_VECTORISED();
+  const Use vectorised(Kernel::vectorised);
+  learn::RanParams p;
+  p.e_min = 1e9;  // never allocate: every observation is an LMS step
+  for (std::size_t d : {std::size_t{8}, std::size_t{7}, std::size_t{5}, std::size_t{9}}) {
+    for (std::size_t m : {1, 2, 3, 4, 5, 7, 63, 64, 65, 67, 255, 256, 257, 300, 1000}) {
+      const std::string what = "D=" + std::to_string(d) + " m=" + std::to_string(m);
+      std::mt19937 rng(static_cast<unsigned>(d * 1000 + m));
+      std::uniform_real_distribution<double> u(-1.0, 1.0);
+      auto at_once = learn::Ran::from_state(p, random_state(d, m, rng));
+      ASSERT_TRUE(at_once.ok());
+      learn::Ran fused = *at_once;
+      std::vector<double> x(d);
+      for (int step = 0; step < 12; ++step) {
+        for (double& v : x) v = u(rng);
+        const double y[2] = {0.6 * u(rng), 0.6 * u(rng)};
+        double pa[2];
+        double pf[2];
+        (void)at_once->learn(x, y, pa);
+        (void)at_once->centres();  // applies the step now
+        (void)fused.learn(x, y, pf);
+        ASSERT_TRUE(same_bits(pa, pf)) << what << " step " << step << ": prediction";
+      }
+      // predict() consumes the pending step in its own pass (no Phi kept).
+      double ya[2];
+      double yf[2];
+      for (double& v : x) v = u(rng);
+      at_once->predict(x, ya);
+      fused.predict(x, yf);
+      EXPECT_TRUE(same_bits(ya, yf)) << what << ": predict";
+      // Each reader sees the step: a copy made while a step is pending, read
+      // through state(), centres(), weights() and the model text.
+      const double y[2] = {0.3, -0.3};
+      (void)at_once->learn(x, y);
+      (void)at_once->centres();
+      (void)fused.learn(x, y);
+      const learn::Ran copy = fused;
+      const learn::RanState sa = at_once->state();
+      const learn::RanState sc = copy.state();
+      EXPECT_TRUE(same_bits(sa.centres, sc.centres)) << what << ": state().centres of a copy";
+      EXPECT_TRUE(same_bits(sa.weights, sc.weights)) << what << ": state().weights of a copy";
+      const auto text_a = learn::model_to_string(learn::Model{*at_once, learn::Normalization::identity(d, 2), {}, {}});
+      const auto text_f = learn::model_to_string(learn::Model{fused, learn::Normalization::identity(d, 2), {}, {}});
+      ASSERT_TRUE(text_a.ok() && text_f.ok());
+      EXPECT_EQ(*text_a, *text_f) << what << ": model text";
+      expect_same_network(*at_once, fused, what);
+    }
+  }
+}
+
+// The held-out reference streams (allocation and, with pruning, removal of
+// units between steps) and a switch of kernel while a step is pending: the
+// same network bit for bit as applying every step at once.
+TEST(FusedLmsStep, ReferenceStreamsAndKernelSwitchesGiveTheSameBits) {
+  REQUIRE_VECTORISED();
+  for (const auto& v : paper_golden::variants()) {
+    SCOPED_TRACE(v.name);
+    const std::vector<double> rows = paper_golden::stream(v.count, v.seed);
+    constexpr std::size_t w = paper_golden::kD + paper_golden::kK;
+    learn::Ran at_once(paper_golden::kD, paper_golden::kK, v.params);
+    learn::Ran fused(paper_golden::kD, paper_golden::kK, v.params);
+    for (std::size_t r = 0; r < v.count; ++r) {
+      // Every 50th observation runs the scalar kernel (a pending step is
+      // then applied by the LMS pass before its forward pass).
+      const Use use(r % 50 == 49 ? Kernel::scalar : Kernel::vectorised);
+      const std::span<const double> x(rows.data() + r * w, paper_golden::kD);
+      const std::span<const double> y(rows.data() + r * w + paper_golden::kD, paper_golden::kK);
+      double pa[paper_golden::kK];
+      double pf[paper_golden::kK];
+      const auto ia = at_once.learn(x, y, pa);
+      (void)at_once.weights();
+      const auto ib = fused.learn(x, y, pf);
+      ASSERT_EQ(ia.allocated, ib.allocated) << "observation " << r;
+      ASSERT_EQ(ia.pruned, ib.pruned) << "observation " << r;
+      ASSERT_TRUE(same_bits(pa, pf)) << "observation " << r;
+    }
+    expect_same_network(at_once, fused, v.name);
+    EXPECT_TRUE(same_bits(at_once.state().covariance, fused.state().covariance));
   }
 }
 
