@@ -117,26 +117,37 @@ __attribute__((target("avx2,fma"))) inline void columns2(const double* p0, const
   *hi = _mm256_unpackhi_pd(a, b);
 }
 
+// ((x_i - col) * scale_i)^2, lane by lane.
+template <bool Scaled>
+__attribute__((target("avx2,fma"))) inline __m256d square(const double* x, const double* scale, std::size_t i,
+                                                         __m256d col) noexcept {
+  __m256d diff = _mm256_sub_pd(_mm256_set1_pd(x[i]), col);
+  if constexpr (Scaled) diff = _mm256_mul_pd(diff, _mm256_set1_pd(scale[i]));
+  return _mm256_mul_pd(diff, diff);
+}
+
 // acc + ((x_i - col) * scale_i)^2, lane by lane.
 template <bool Scaled>
 __attribute__((target("avx2,fma"))) inline __m256d add_square(__m256d acc, const double* x, const double* scale,
                                                              std::size_t i, __m256d col) noexcept {
-  __m256d diff = _mm256_sub_pd(_mm256_set1_pd(x[i]), col);
-  if constexpr (Scaled) diff = _mm256_mul_pd(diff, _mm256_set1_pd(scale[i]));
-  return _mm256_add_pd(acc, _mm256_mul_pd(diff, diff));
+  return _mm256_add_pd(acc, square<Scaled>(x, scale, i, col));
 }
 
-// d2 of four units whose rows start at p0..p3, each lane summed in input order.
+// d2 of four units whose rows start at p0..p3, each lane summed in input
+// order. The scalar sum starts 0.0 + q_1; as q_1 is a square (+0 or more, or
+// NaN), that addition returns q_1 itself, bit for bit, and is left out.
 template <bool Scaled, std::size_t DC>
 __attribute__((target("avx2,fma"))) inline __m256d distance4(const double* x, const double* scale, std::size_t d_rt,
                                                             const double* p0, const double* p1, const double* p2,
                                                             const double* p3) noexcept {
   const std::size_t d = DC != 0 ? DC : d_rt;
-  __m256d acc = _mm256_setzero_pd();
-  std::size_t i = 0;
+  if (d == 1) return square<Scaled>(x, scale, 0, _mm256_setr_pd(p0[0], p1[0], p2[0], p3[0]));
+  __m256d lo;
+  __m256d hi;
+  columns2(p0, p1, p2, p3, 0, &lo, &hi);
+  __m256d acc = add_square<Scaled>(square<Scaled>(x, scale, 0, lo), x, scale, 1, hi);
+  std::size_t i = 2;
   for (; i + 2 <= d; i += 2) {
-    __m256d lo;
-    __m256d hi;
     columns2(p0, p1, p2, p3, i, &lo, &hi);
     acc = add_square<Scaled>(acc, x, scale, i, lo);
     acc = add_square<Scaled>(acc, x, scale, i + 1, hi);
@@ -145,8 +156,6 @@ __attribute__((target("avx2,fma"))) inline __m256d distance4(const double* x, co
   return acc;
 }
 
-// Four units per step; the last 1-3 units repeat the last unit in the unused
-// lanes, whose results are not stored.
 // phi[u] = exp(-(d2[u] * r[u])) for u in [0, m), four lanes at a time; the
 // last 1-3 units repeat the last unit in the unused lanes, whose results are
 // not stored. A pass of its own, after the distances: exp4 is a long
@@ -404,9 +413,9 @@ __attribute__((target("avx2,fma"))) void fused_kernel_avx2(const double* x, std:
         __m256d col[8];
         transpose4(lo[0], lo[1], lo[2], lo[3], col);
         transpose4(hi[0], hi[1], hi[2], hi[3], col + 4);
-        __m256d acc = _mm256_setzero_pd();
+        __m256d acc = square<false>(x, nullptr, 0, col[0]);  // 0.0 + q_1 = q_1 (distance4)
 #pragma GCC unroll 8
-        for (std::size_t i = 0; i < 8; ++i) acc = add_square<false>(acc, x, nullptr, i, col[i]);
+        for (std::size_t i = 1; i < 8; ++i) acc = add_square<false>(acc, x, nullptr, i, col[i]);
         _mm256_storeu_pd(d2 + b + u, acc);
       }
       exp_pass(u, r + b, d2 + b, phi + b);
