@@ -41,10 +41,10 @@ constexpr double kShift = 6755399441055744.0;  // 1.5 * 2^52: adding it rounds t
 // 0 there, a difference below 3.3e-308).
 constexpr double kUnder = -708.0;
 constexpr int kDegree = 13;
-#ifndef OBMS_FUSE_CHUNK
-#define OBMS_FUSE_CHUNK 64
-#endif
-constexpr std::size_t kFuseChunk = OBMS_FUSE_CHUNK;
+// Units per chunk of the fused LMS step (fused_kernel_avx2): 64 centres at
+// D = 8 are 4 KiB, well inside L1 (16 was slower, 256 about the same, as
+// measured under load).
+constexpr std::size_t kFuseChunk = 64;
 
 constexpr std::array<double, kDegree + 1> taylor() {
   std::array<double, kDegree + 1> c{};
