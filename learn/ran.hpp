@@ -229,7 +229,7 @@ class Ran {
   double distance_threshold(std::uint64_t n) const noexcept;
 
   /// Read-only views of the parameters (see RanState for layouts).
-  /// (centres() and weights() first apply a deferred LMS step, see below.)
+  /// (centres() and weights() first apply a deferred LMS step: class comment.)
   std::span<const double> centres() const noexcept {
     apply_pending_lms();
     return centres_;
@@ -296,7 +296,7 @@ class Ran {
   std::size_t samples_count_ = 0;    // filled slots
 
   // Scratch, sized with the network so learn() does not allocate.
-  mutable std::vector<double> phi_;  // m; while an LMS step is pending, that step's Phi_k
+  std::vector<double> phi_;          // m; while an LMS step is pending, that step's Phi_k
   // The deferred LMS step (learn/README.md "The fused LMS step"): the
   // observation's input, e_j and eta * e_j; its Phi_k are in phi_.
   mutable bool lms_pending_ = false;
