@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -23,37 +24,9 @@ std::array<double, 2> wilson_interval(std::uint32_t successes, std::uint32_t n) 
   return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
 }
 
-common::Result<SessionReport> session_report(Reader& reader, SessionId session) {
-  auto info = reader.session(session);
-  if (!info) return info.error();
-  auto rows = reader.episodes(session);
-  if (!rows) return rows.error();
-  SessionReport r;
-  r.session = session;
-  for (auto& row : *rows) {
-    EpisodeSummary e;
-    e.row = std::move(row);
-    if (e.row.end_t) e.duration_s = common::to_seconds(*e.row.end_t - e.row.start_t);
-    r.episodes.push_back(std::move(e));
-  }
-  // One pass over the samples: each episode's path, and the growth.
-  auto cursor = reader.samples(session);
-  if (!cursor) return cursor.error();
-  std::size_t at = 0;  // the episode the next samples may belong to (both in tick order)
-  std::optional<std::uint32_t> last_units;
-  auto walked = cursor->for_each([&](const Sample& s) -> common::Result<void> {
-    if (!last_units || *last_units != s.units) r.growth.push_back({s.tick, s.units});
-    last_units = s.units;
-    r.units = s.units;
-    while (at < r.episodes.size() && r.episodes[at].row.end_tick && s.tick > *r.episodes[at].row.end_tick) ++at;
-    if (at == r.episodes.size() || s.tick < r.episodes[at].row.start_tick || !s.pose) return {};
-    auto& path = r.episodes[at].path;
-    const std::array<double, 2> p{s.pose->x_m, s.pose->y_m};
-    if (path.empty() || std::hypot(p[0] - path.back()[0], p[1] - path.back()[1]) >= 0.05) path.push_back(p);
-    return {};
-  });
-  if (!walked) return walked.error();
-
+void count_episodes(SessionReport& r) {
+  r.demos = r.discarded = r.units_after_demos = r.trials = r.successes = r.takeovers = r.corrections = 0;
+  r.rounds.clear();
   // Counts, and rounds: consecutive trials of one network (a demonstration
   // or a correction kept in between starts the next round).
   bool learned_since_round = true;
@@ -101,8 +74,100 @@ common::Result<SessionReport> session_report(Reader& reader, SessionId session) 
   }
   r.success_rate = r.trials == 0 ? 0.0 : static_cast<double>(r.successes) / r.trials;
   r.interval = wilson_interval(r.successes, r.trials);
+}
+
+common::Result<SessionReport> session_report(Reader& reader, SessionId session) {
+  auto info = reader.session(session);
+  if (!info) return info.error();
+  auto rows = reader.episodes(session);
+  if (!rows) return rows.error();
+  SessionReport r;
+  r.session = session;
+  r.sessions = {session};
+  for (auto& row : *rows) {
+    EpisodeSummary e;
+    e.row = std::move(row);
+    if (e.row.end_t) e.duration_s = common::to_seconds(*e.row.end_t - e.row.start_t);
+    r.episodes.push_back(std::move(e));
+  }
+  // One pass over the samples: each episode's path, and the growth.
+  auto cursor = reader.samples(session);
+  if (!cursor) return cursor.error();
+  std::size_t at = 0;  // the episode the next samples may belong to (both in tick order)
+  std::optional<std::uint32_t> last_units;
+  auto walked = cursor->for_each([&](const Sample& s) -> common::Result<void> {
+    if (!last_units || *last_units != s.units) r.growth.push_back({s.tick, s.units});
+    last_units = s.units;
+    r.units = s.units;
+    while (at < r.episodes.size() && r.episodes[at].row.end_tick && s.tick > *r.episodes[at].row.end_tick) ++at;
+    if (at == r.episodes.size() || s.tick < r.episodes[at].row.start_tick || !s.pose) return {};
+    auto& path = r.episodes[at].path;
+    const std::array<double, 2> p{s.pose->x_m, s.pose->y_m};
+    if (path.empty() || std::hypot(p[0] - path.back()[0], p[1] - path.back()[1]) >= 0.05) path.push_back(p);
+    return {};
+  });
+  if (!walked) return walked.error();
+
+  count_episodes(r);
   return r;
 }
+
+common::Result<SessionReport> session_report(Reader& reader, const std::vector<SessionId>& sessions) {
+  if (sessions.empty()) return common::fail("no_session", "no session to report on");
+  SessionReport all;
+  std::uint64_t tick_offset = 0;
+  for (const SessionId id : sessions) {
+    auto one = session_report(reader, id);
+    if (!one) return common::fail(one.error().code, "session " + std::to_string(id) + ": " + one.error().message);
+    std::uint64_t last_tick = 0;
+    for (const auto& g : one->growth) {
+      all.growth.push_back({g[0] + tick_offset, g[1]});
+      last_tick = g[0];
+    }
+    for (auto& e : one->episodes) {
+      if (e.row.end_tick) last_tick = std::max(last_tick, *e.row.end_tick);
+      all.episodes.push_back(std::move(e));
+    }
+    tick_offset += last_tick + 1;
+    if (!one->growth.empty()) all.units = one->units;
+    all.sessions.push_back(id);
+  }
+  all.session = sessions.front();
+  count_episodes(all);
+  return all;
+}
+
+namespace {
+
+nlohmann::json summary_object(const SessionReport& r) {
+  using Json = nlohmann::json;
+  Json rounds = Json::array();
+  for (const auto& rr : r.rounds) {
+    rounds.push_back(Json{{"round", rr.round},
+                          {"units", rr.units},
+                          {"trials", rr.trials},
+                          {"successes", rr.successes},
+                          {"success_rate", rr.success_rate},
+                          {"success_interval", {rr.interval[0], rr.interval[1]}}});
+  }
+  return Json{{"session", r.session},
+              {"sessions", r.sessions},
+              {"demos", r.demos},
+              {"discarded", r.discarded},
+              {"units_after_demos", r.units_after_demos},
+              {"units", r.units},
+              {"trials_total", r.trials},
+              {"successes", r.successes},
+              {"takeovers", r.takeovers},
+              {"corrections", r.corrections},
+              {"success_rate", r.success_rate},
+              {"success_interval", {r.interval[0], r.interval[1]}},
+              {"rounds", std::move(rounds)}};
+}
+
+}  // namespace
+
+std::string report_summary_json(const SessionReport& r) { return summary_object(r).dump(); }
 
 std::string report_json(const SessionReport& r) {
   using Json = nlohmann::json;
@@ -140,38 +205,22 @@ std::string report_json(const SessionReport& r) {
     }
     runs.push_back(std::move(j));
   }
-  Json rounds = Json::array();
-  for (const auto& rr : r.rounds) {
-    rounds.push_back(Json{{"round", rr.round},
-                          {"units", rr.units},
-                          {"trials", rr.trials},
-                          {"successes", rr.successes},
-                          {"success_rate", rr.success_rate},
-                          {"success_interval", {rr.interval[0], rr.interval[1]}}});
-  }
   Json growth = Json::array();
   for (const auto& g : r.growth) growth.push_back({g[0], g[1]});
-  const Json out{{"session", r.session},
-                 {"demos", r.demos},
-                 {"discarded", r.discarded},
-                 {"units_after_demos", r.units_after_demos},
-                 {"units", r.units},
-                 {"trials_total", r.trials},
-                 {"successes", r.successes},
-                 {"takeovers", r.takeovers},
-                 {"corrections", r.corrections},
-                 {"success_rate", r.success_rate},
-                 {"success_interval", {r.interval[0], r.interval[1]}},
-                 {"trials", std::move(trials)},
-                 {"rounds", std::move(rounds)},
-                 {"runs", std::move(runs)},
-                 {"growth", std::move(growth)}};
+  Json out = summary_object(r);
+  out["trials"] = std::move(trials);
+  out["runs"] = std::move(runs);
+  out["growth"] = std::move(growth);
   return out.dump(2);
 }
 
 std::string report_tables(const SessionReport& r) {
   std::string out;
   char line[256];
+  if (r.sessions.size() > 1) {
+    out += "sessions " + std::to_string(r.sessions.front()) + " to " + std::to_string(r.sessions.back()) + " (" +
+           std::to_string(r.sessions.size()) + ") as one study, from ";
+  }
   std::snprintf(line, sizeof line,
                 "session %lld: %u demonstrations (%u discarded), %u units after them; %u trials, %u successes "
                 "(%.0f %%, 95 %% interval %.0f-%.0f %%), %u taken over, %u corrections; %u units at the end\n\n",

@@ -38,7 +38,8 @@ struct RoundSummary {
 };
 
 struct SessionReport {
-  SessionId session = 0;
+  SessionId session = 0;                    ///< the (first) session reported
+  std::vector<SessionId> sessions;          ///< every session reported, in order (one, or a study's several)
   std::uint32_t demos = 0;                  ///< demonstrations kept
   std::uint32_t discarded = 0;              ///< demonstrations and corrections discarded
   std::uint32_t units_after_demos = 0;      ///< after the last kept demonstration before the first trial
@@ -60,6 +61,24 @@ struct SessionReport {
 /// Reads the session's episodes and samples. Errors: no_session, database errors;
 /// a file older than schema 4 has no episodes (an empty report, not an error).
 [[nodiscard]] common::Result<SessionReport> session_report(Reader& reader, SessionId session);
+
+/// One study recorded over several sessions (an `experiment` run restarts
+/// obms after a trial ends against a wall, and every start is a session):
+/// their episodes in order, counted as one; the growth's ticks continue
+/// from one session to the next (each session's ticks offset by the last
+/// tick of the sessions before it). Errors: as session_report, naming the
+/// session; an empty list is no_session.
+[[nodiscard]] common::Result<SessionReport> session_report(Reader& reader, const std::vector<SessionId>& sessions);
+
+/// The counts and rounds of r.episodes (their rows; paths, growth and units
+/// are left as they are): the one definition of a demonstration kept, a
+/// trial, a round and a correction that `obms-store report` and the
+/// experiment runner (its own bookkeeping of the episodes it ran) share.
+void count_episodes(SessionReport& r);
+
+/// The counts and rounds alone as one line of JSON (the keys of
+/// report_json() without "trials", "runs" and "growth").
+[[nodiscard]] std::string report_summary_json(const SessionReport& r);
 
 /// The report as JSON text (keys as tools/experiment's report where they mean the same).
 [[nodiscard]] std::string report_json(const SessionReport& r);

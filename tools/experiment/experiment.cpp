@@ -18,6 +18,7 @@
 #include <sstream>
 
 #include "proto/client.hpp"
+#include "store/episode_report.hpp"
 #include "tools/experiment/daemon_process.hpp"
 
 namespace experiment {
@@ -163,6 +164,8 @@ class Runner {
   common::Result<Json> request(const char* type, Json fields = Json::object());
   common::Result<proto::Telemetry> step(const std::optional<rcss::WheelCommand>& cmd);
   common::Result<void> ensure_idle();
+  common::Result<void> begin_episode(const char* kind, const std::string& note);
+  common::Result<void> end_episode(const char* outcome, const std::string& reason);
   common::Result<void> consolidate();
   common::Result<RunRecord> run_one(const std::string& kind, int round, int index, const sim::Pose& start);
   common::Result<RoundResult> evaluate(int round, const std::vector<sim::Pose>& starts, const std::string& kind);
@@ -188,6 +191,7 @@ class Runner {
   double sim_s_ = 0.0;  // simulated time stepped, over daemon restarts
   std::uint64_t learned_ = 0;  // ticks on which obms trained the network
   int restarts_ = 0;
+  std::optional<EpisodeEntry> episode_;  // the episode open in obms, as the runner records it
   Report report_;
 };
 
@@ -261,7 +265,27 @@ common::Result<proto::Telemetry> Runner::step(const std::optional<rcss::WheelCom
                                        tail_of_file(dir_.path() + "/obms.log", 3) + ")");
   }
   if (!t->truth) return common::fail("daemon", "telemetry without a ground-truth pose: not a simulated backend");
+  const std::uint32_t units_before = last_.units;
   last_ = std::move(*t);
+  if (episode_ && episode_->kind == "trial" && last_.episode && last_.episode->kind == "correction") {
+    // The operator's first intervention of a correction run took the trial
+    // over on this tick (obms ended it, failed, and began a correction that
+    // learns from this tick on).
+    EpisodeEntry trial = *episode_;
+    trial.end_tick = last_.tick - 1;
+    trial.units_end = units_before;
+    trial.outcome = "failure";
+    trial.reason = "takeover";
+    report_.episodes.push_back(trial);
+    EpisodeEntry next;
+    next.session = trial.session;
+    next.id = last_.episode->id;
+    next.kind = "correction";
+    next.parent = trial.id;
+    next.start_tick = last_.tick;
+    next.units_start = units_before;
+    episode_ = next;
+  }
   ++ticks_;
   sim_s_ += 1.0 / config_.rate_hz;
   if (last_.learning && last_.operator_cmd_rad_s) {
@@ -289,6 +313,34 @@ common::Result<void> Runner::ensure_idle() {
   if (last_.mode != "idle") {
     if (auto m = request("set_mode", Json{{"mode", "idle"}}); !m) return m.error();
   }
+  return {};
+}
+
+common::Result<void> Runner::begin_episode(const char* kind, const std::string& note) {
+  auto r = request("episode_start", Json{{"kind", kind}, {"note", note}});
+  if (!r) return r.error();
+  EpisodeEntry e;
+  e.session = last_.session_id;
+  e.id = (*r)["episode"]["id"].get<std::uint64_t>();
+  e.kind = kind;
+  e.start_tick = last_.tick + 1;  // requests run between ticks: the next one is its first
+  e.units_start = last_.units;
+  episode_ = e;
+  return {};
+}
+
+common::Result<void> Runner::end_episode(const char* outcome, const std::string& reason) {
+  Json fields{{"outcome", outcome}};
+  if (!reason.empty()) fields["reason"] = reason;
+  if (auto r = request("episode_end", std::move(fields)); !r) return r.error();
+  if (!episode_) return common::fail("internal", "episode_end without an episode the runner started");
+  EpisodeEntry e = std::move(*episode_);
+  episode_.reset();
+  e.end_tick = last_.tick;
+  e.units_end = last_.units;
+  e.outcome = outcome;
+  e.reason = reason.empty() ? "operator" : reason;
+  report_.episodes.push_back(std::move(e));
   return {};
 }
 
@@ -335,42 +387,57 @@ common::Result<RunRecord> Runner::run_one(const std::string& kind, int round, in
 
   const bool demo = kind == "demo";
   const bool correction = kind == "correction";
-  auto mode = request("set_mode", Json{{"mode", demo ? "teleop" : "autonomous"}});
-  if (!mode) {
-    if (mode.error().code == "no_model") {
-      // An empty network cannot drive: the robot stays where it is.
-      auto t = step(std::nullopt);
-      if (!t) return t.error();
-      TrialJudge judge(track_, here_->world.goal, config_.judge_options);
-      judge.reset(start, last_.t_s);
-      rec.verdict = judge.update(last_.t_s, truth_pose(last_), false);
-      rec.verdict.done = true;
-      rec.verdict.reason = "no_model";
-      rec.path.push_back({last_.truth->x_m, last_.truth->y_m});
-      return rec;
+  // Each run is an episode (PROTOCOL.md section 7.2), started and ended by
+  // the requests `rcss teach` sends, so that a simulated study and one on
+  // the real robot record the same thing; obms applies the kind's mode and
+  // learning flag. The order of the requests and ticks is the one the
+  // runner used before episodes, so every seeded result is unchanged.
+  const std::string note = "experiment " + kind + " round " + std::to_string(round) + " #" + std::to_string(index);
+  if (demo) {
+    // Teleop waits for a neutral command after entering it; give it with
+    // learning off so that standing still is never taught, then start the
+    // demonstration (learning on from its first tick).
+    if (auto r = request("set_mode", Json{{"mode", "teleop"}}); !r) return r.error();
+    if (auto t = step(rcss::WheelCommand{0.0, 0.0}); !t) return t.error();
+    if (auto e = begin_episode("demonstration", note); !e) return e.error();
+    // A perturbed demonstration gets its own perturbation stream, so that it
+    // does not depend on how long the demonstrations before it were.
+    if (config_.perturb_turn > 0.0) {
+      if (auto r = request("set_learning", Json{{"on", true}, {"perturb_seed", mix_seed(run_seed, 17, 0, 0)}}); !r)
+        return r.error();
     }
-    return mode.error();
-  }
-  if (demo || correction) {
-    // After entering a mode obms waits for a neutral command; give it with
-    // learning off so that standing still is never taught, and (autonomous)
-    // let it expire before the network drives.
-    auto t = step(rcss::WheelCommand{0.0, 0.0});
-    if (!t) return t.error();
+  } else {
+    // A trial (a correction run starts as one: its first intervention is
+    // the takeover that turns the rest into a correction, learned).
+    auto started = begin_episode("trial", note);
+    if (!started) {
+      if (started.error().code == "no_model") {
+        // An empty network cannot drive: the robot stays where it is, and
+        // obms opened no episode.
+        auto t = step(std::nullopt);
+        if (!t) return t.error();
+        TrialJudge judge(track_, here_->world.goal, config_.judge_options);
+        judge.reset(start, last_.t_s);
+        rec.verdict = judge.update(last_.t_s, truth_pose(last_), false);
+        rec.verdict.done = true;
+        rec.verdict.reason = "no_model";
+        rec.path.push_back({last_.truth->x_m, last_.truth->y_m});
+        return rec;
+      }
+      return started.error();
+    }
     if (correction) {
+      // A neutral command (not a takeover), then let it expire before the
+      // network drives.
+      if (auto t = step(rcss::WheelCommand{0.0, 0.0}); !t) return t.error();
       const int expire = static_cast<int>(std::ceil(0.2 * config_.rate_hz)) + 1;
       for (int i = 0; i < expire; ++i) {
         if (auto s = step(std::nullopt); !s) return s.error();
       }
+    } else {
+      // The telemetry in hand predates the mode change: observe one tick.
+      if (auto t = step(std::nullopt); !t) return t.error();
     }
-    Json learning{{"on", true}};
-    // A perturbed demonstration gets its own perturbation stream, so that it
-    // does not depend on how long the demonstrations before it were.
-    if (demo && config_.perturb_turn > 0.0) learning["perturb_seed"] = mix_seed(run_seed, 17, 0, 0);
-    if (auto r = request("set_learning", std::move(learning)); !r) return r.error();
-  } else {
-    // The telemetry in hand predates the mode change: observe one tick.
-    if (auto t = step(std::nullopt); !t) return t.error();
   }
 
   OperatorOptions op_options = config_.operator_options;
@@ -428,10 +495,9 @@ common::Result<RunRecord> Runner::run_one(const std::string& kind, int round, in
   }
   if (rec.verdict.reason != "demo_cut") rec.verdict = judge.verdict();
   rec.takeovers = stray.takeovers();
-  if (last_.mode != "estop" && last_.mode != "fault") {
-    if (auto r = request("set_learning", Json{{"on", false}}); !r) return r.error();
-    if (auto r = request("set_mode", Json{{"mode", "idle"}}); !r) return r.error();
-  }
+  // episode_end stops the robot (idle, unless it is in estop) and turns
+  // learning off; the outcome is the judge's.
+  if (auto e = end_episode(rec.verdict.success ? "success" : "failure", rec.verdict.reason); !e) return e.error();
   rec.units_after = last_.units;
   rec.samples_after = learned_;
   return rec;
@@ -619,6 +685,39 @@ Json trial_json(const RunRecord& r) {
               {"progress", std::round(r.verdict.progress * 1000.0) / 1000.0},
               {"reason", r.verdict.reason},
               {"goal_distance_m", std::round(r.verdict.goal_distance_m * 1000.0) / 1000.0}};
+}
+
+// The counts of the runner's own episodes by store::count_episodes, the
+// definition `obms-store report` uses: over every session the run recorded
+// (obms is restarted after a trial ends against a wall, and each start is a
+// session), as `obms-store report FIRST-LAST` reads them. "units" is the
+// network's size at the end of the last episode: the runner learns only
+// inside episodes.
+Json episodes_json(const std::vector<EpisodeEntry>& entries) {
+  store::SessionReport r;
+  for (const auto& e : entries) {
+    if (e.session && (r.sessions.empty() || r.sessions.back() != static_cast<store::SessionId>(*e.session))) {
+      r.sessions.push_back(static_cast<store::SessionId>(*e.session));
+    }
+    store::EpisodeSummary summary;
+    store::EpisodeRow& row = summary.row;
+    row.id = static_cast<store::EpisodeId>(e.id);
+    row.kind = e.kind;
+    if (e.parent) row.parent_id = static_cast<store::EpisodeId>(*e.parent);
+    row.start_tick = e.start_tick;
+    row.end_tick = e.end_tick;
+    row.units_start = e.units_start;
+    row.units_end = e.units_end;
+    row.outcome = e.outcome;
+    row.reason = e.reason;
+    r.units = e.units_end;
+    r.episodes.push_back(std::move(summary));
+  }
+  r.session = r.sessions.empty() ? 0 : r.sessions.front();
+  store::count_episodes(r);
+  Json j = Json::parse(store::report_summary_json(r));
+  if (r.sessions.empty()) j["session"] = nullptr;
+  return j;
 }
 
 }  // namespace
@@ -886,6 +985,7 @@ Json to_json(const Report& r) {
               {"tests", std::move(tests)},
               {"teach_worlds", r.teach_worlds},
               {"growth", std::move(growth)},
+              {"episodes", episodes_json(r.episodes)},
               {"model_path", r.model_path},
               {"timing", Json{{"wall_s", std::round(r.wall_s * 1000.0) / 1000.0},
                               {"sim_s", std::round(r.sim_s * 100.0) / 100.0},

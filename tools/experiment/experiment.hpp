@@ -115,6 +115,26 @@ struct RunRecord {
   std::vector<std::array<double, 2>> path;  ///< [m] the robot centre, every tick
 };
 
+/// One episode (PROTOCOL.md section 7.2) as the runner asked obms for it and
+/// judged it: the runner's own record, which `obms-store report` on the
+/// database of the run must reproduce (store::count_episodes is the one
+/// definition of the counts both use). A demonstration run is a
+/// `demonstration`; an evaluation trial a `trial`; a correction run a
+/// `trial` that the operator's first intervention turns into a `correction`
+/// (the trial then failed, reason `takeover`).
+struct EpisodeEntry {
+  std::optional<std::uint64_t> session;  ///< the recording session (telemetry `session`); none without --db
+  std::uint64_t id = 0;                  ///< obms's episode id
+  std::string kind;                      ///< demonstration, trial or correction
+  std::optional<std::uint64_t> parent;   ///< correction: the trial it took over
+  std::uint64_t start_tick = 0;          ///< its first tick
+  std::uint64_t end_tick = 0;            ///< its last tick
+  std::uint32_t units_start = 0;
+  std::uint32_t units_end = 0;
+  std::string outcome;                   ///< success or failure (the judge's verdict; failure after a takeover)
+  std::string reason;                    ///< the judge's reason (goal, collision, timeout, ...) or takeover
+};
+
 /// One evaluation: N trials after round r.
 struct RoundResult {
   int round = 0;
@@ -170,6 +190,7 @@ struct Report {
   std::vector<TestResult> tests;          ///< one per test world
   std::vector<std::string> teach_worlds;  ///< names of the further worlds taught in, in order
   std::vector<std::array<double, 2>> growth;  ///< (observations, units) after every learned tick
+  std::vector<EpisodeEntry> episodes;     ///< every episode ended, in order (JSON "episodes": per session)
   double wall_s = 0.0;                    ///< [s] wall-clock time of the whole experiment
   double sim_s = 0.0;                     ///< [s] simulated time of the whole experiment
   std::uint64_t ticks = 0;                ///< control ticks stepped
@@ -191,6 +212,8 @@ struct Report {
 /// "trials": [{"start": [x, y, heading_deg], "success", "collision",
 /// "time_s", "progress", "reason"}], "rounds": [...], "runs": [...], ...}.
 /// "units" and "success_rate" are the final round's; "trials" are its trials.
+/// "episodes" has, per recording session, the counts of `obms-store report`
+/// computed from the runner's own EpisodeEntry list (store::count_episodes).
 [[nodiscard]] nlohmann::json to_json(const Report& report);
 /// One line: world, inputs, demos, units, success per round, timing.
 [[nodiscard]] std::string summary_line(const Report& report);

@@ -4,7 +4,7 @@
 //   obms-store export  SESSION --db FILE -o OUT.csv     (-o - for stdout)
 //   obms-store export  SESSION --db FILE --format mcap -o OUT.mcap   (Foxglove's channels)
 //   obms-store export  SESSION --db FILE --episodes -o OUT.csv   (the session's episodes)
-//   obms-store report  SESSION --db FILE [--json]    (demonstrations, trials, success rate, rounds)
+//   obms-store report  SESSION|FIRST-LAST --db FILE [--json]    (demonstrations, trials, success rate, rounds)
 //   obms-store check   --db FILE
 //   obms-store migrate --db FILE
 //   obms-store retrain --db FILE --session N [--session M ...] [--preset paper|platt|teach]
@@ -113,10 +113,40 @@ int export_mcap_file(const std::string& db, store::SessionId id, const std::stri
   return 0;
 }
 
-int session_report(const std::string& db, store::SessionId id, bool json) {
+// "N" or "FIRST-LAST": the sessions of the file from FIRST to LAST (a study
+// recorded over several starts of obms, as an experiment run is).
+common::Result<std::vector<store::SessionId>> report_sessions(store::Reader& reader, const std::string& spec) {
+  const auto bad = [&] {
+    return common::fail("usage", "SESSION \"" + spec + "\": expected a session id N or a range FIRST-LAST (see list)");
+  };
+  const auto number = [](const std::string& text) -> std::optional<store::SessionId> {
+    if (text.empty() || text.size() > 18 || text.find_first_not_of("0123456789") != std::string::npos) return std::nullopt;
+    return static_cast<store::SessionId>(std::stoll(text));
+  };
+  const auto dash = spec.find('-');
+  const auto first = number(spec.substr(0, dash));
+  const auto last = dash == std::string::npos ? first : number(spec.substr(dash + 1));
+  if (!first || !last || *last < *first) return bad();
+  if (*first == *last) return std::vector<store::SessionId>{*first};
+  auto all = reader.sessions();
+  if (!all) return all.error();
+  std::vector<store::SessionId> ids;
+  for (const auto& s : *all) {
+    if (s.id >= *first && s.id <= *last) ids.push_back(s.id);
+  }
+  if (ids.empty()) {
+    return common::fail("no_session", "no session from " + std::to_string(*first) + " to " + std::to_string(*last) +
+                                          " in " + "the file (see list)");
+  }
+  return ids;
+}
+
+int session_report(const std::string& db, const std::string& spec, bool json) {
   auto reader = store::Reader::open(db);
   if (!reader) return report(reader.error());
-  auto r = store::session_report(*reader, id);
+  auto ids = report_sessions(*reader, spec);
+  if (!ids) return report(ids.error());
+  auto r = ids->size() == 1 ? store::session_report(*reader, ids->front()) : store::session_report(*reader, *ids);
   if (!r) return report(r.error());
   std::fputs((json ? store::report_json(*r) + "\n" : store::report_tables(*r)).c_str(), stdout);
   return 0;
@@ -279,11 +309,14 @@ int main(int argc, char** argv) {
     bool export_episodes = false;
     export_cmd->add_flag("--episodes", export_episodes, "csv: the session's episodes (SCHEMA.md table episodes) instead of its samples");
 
-    store::SessionId report_id = 0;
+    std::string report_id;
     bool report_as_json = false;
     auto* report_cmd = app.add_subcommand(
         "report", "the teaching figures of a session: demonstrations, trials, success rate with interval, rounds");
-    report_cmd->add_option("SESSION", report_id, "session id (see list)")->required();
+    report_cmd->add_option("SESSION", report_id,
+                           "session id (see list), or FIRST-LAST: those sessions as one study (an experiment run "
+                           "records one session per start of obms)")
+        ->required();
     report_cmd->add_option("--db", db, "database file")->required();
     report_cmd->add_flag("--json", report_as_json, "print JSON (the keys of tools/experiment's report where they mean the same)");
 
