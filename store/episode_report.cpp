@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 
 namespace store {
 
@@ -212,6 +214,46 @@ std::string report_json(const SessionReport& r) {
   out["runs"] = std::move(runs);
   out["growth"] = std::move(growth);
   return out.dump(2);
+}
+
+namespace {
+
+common::Result<void> write_whole(const std::filesystem::path& path, const std::string& text) {
+  const std::string tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out << text;
+    if (!out.flush()) return common::fail("io", "cannot write " + tmp);
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) return common::fail("io", "cannot rename " + tmp + " to " + path.string() + ": " + ec.message());
+  return {};
+}
+
+}  // namespace
+
+common::Result<void> write_report_data(const SessionReport& r, const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return common::fail("io", "cannot create the directory " + dir + ": " + ec.message());
+  std::string paths = "episode,kind,outcome,round,point,x_m,y_m\n";
+  char line[160];
+  for (const auto& e : r.episodes) {
+    for (std::size_t i = 0; i < e.path.size(); ++i) {
+      std::snprintf(line, sizeof line, "%lld,%s,%s,%d,%zu,%.3f,%.3f\n", static_cast<long long>(e.row.id),
+                    e.row.kind.c_str(), e.row.outcome.c_str(), e.round, i, e.path[i][0], e.path[i][1]);
+      paths += line;
+    }
+  }
+  std::string growth = "tick,units\n";
+  for (const auto& g : r.growth) {
+    growth += std::to_string(g[0]) + "," + std::to_string(g[1]) + "\n";
+  }
+  const std::filesystem::path base(dir);
+  if (auto w = write_whole(base / "paths.csv", paths); !w) return w;
+  if (auto w = write_whole(base / "growth.csv", growth); !w) return w;
+  return write_whole(base / "report.json", report_json(r) + "\n");
 }
 
 std::string report_tables(const SessionReport& r) {

@@ -82,6 +82,15 @@ void count_episodes(SessionReport& r);
 
 /// The report as JSON text (keys as tools/experiment's report where they mean the same).
 [[nodiscard]] std::string report_json(const SessionReport& r);
+/// The figures' data, for tools/plots/episodes.py: into `dir` (created when
+/// missing) `paths.csv` (`episode,kind,outcome,round,point,x_m,y_m`: every
+/// episode's path, the odometry pose [m] of its samples at most one per
+/// 0.05 m; outcome empty while open, round -1 except for trials),
+/// `growth.csv` (`tick,units`: every change of the network's size) and
+/// `report.json` (report_json()). Each file is written whole or not at all
+/// (a temporary file renamed). Errors: io, naming the file.
+[[nodiscard]] common::Result<void> write_report_data(const SessionReport& r, const std::string& dir);
+
 /// The report as plain-text tables.
 [[nodiscard]] std::string report_tables(const SessionReport& r);
 

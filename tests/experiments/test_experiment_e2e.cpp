@@ -6,10 +6,14 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <filesystem>
 #include <string>
 #include <vector>
 
+#include "store/episode_report.hpp"
+#include "store/reader.hpp"
 #include "tools/experiment/experiment.hpp"
 
 namespace experiment {
@@ -70,6 +74,75 @@ TEST(ExperimentEndToEnd, ReportHasTheDocumentedSchema) {
   // The growth curve never shrinks (no pruning in the paper's preset).
   for (std::size_t i = 1; i < r->growth.size(); ++i) EXPECT_GE(r->growth[i][1], r->growth[i - 1][1]);
   EXPECT_EQ(static_cast<std::uint32_t>(r->growth.back()[1]), r->units_after_demos);
+}
+
+// Issue 29: the experiment records its runs as episodes through the same
+// requests as `rcss teach`, so the database's report (obms-store report)
+// gives exactly the experiment's own counts: its demonstrations, its trials
+// (each correction run is a trial, taken over at the operator's first
+// intervention), their outcomes as its judge saw them, and the rounds.
+TEST(ExperimentEndToEnd, TheStoresEpisodeReportGivesTheExperimentsOwnCounts) {
+  ExperimentConfig c = small_corridor();
+  c.trials = 3;
+  c.interventions = 1;
+  c.preset = "paper";
+  const std::string db = testing::TempDir() + "experiment-episodes-" + std::to_string(::getpid()) + ".sqlite";
+  std::filesystem::remove(db);
+  c.db_path = db;
+  auto r = run_experiment(c);
+  ASSERT_TRUE(r) << r.error().code << ": " << r.error().message;
+
+  // The experiment's own counts, from its runs and its judge.
+  std::uint32_t demos = 0, trials = 0, successes = 0, takeovers = 0;
+  std::vector<std::string> outcomes;  // each trial's, in order, as the runner judged it
+  for (const auto& run : r->runs) {
+    if (run.kind == "demo") {
+      ++demos;
+    } else if (run.kind == "trial" || run.kind == "correction") {
+      ASSERT_NE(run.verdict.reason, "no_model");
+      ++trials;
+      const bool taken_over = run.kind == "correction" && run.takeovers > 0;
+      takeovers += taken_over ? 1 : 0;
+      const bool success = !taken_over && run.verdict.success;
+      successes += success ? 1 : 0;
+      outcomes.push_back(success ? "success" : "failure");
+    }
+  }
+  ASSERT_EQ(demos, 2u);
+  ASSERT_EQ(trials, 9u);  // 3 trials, 3 correction runs, 3 trials again
+  ASSERT_GT(takeovers, 0u) << "the corrections round never intervened: nothing of the takeover was tested";
+
+  auto reader = store::Reader::open(db);
+  ASSERT_TRUE(reader) << reader.error().message;
+  auto sessions = reader->sessions();
+  ASSERT_TRUE(sessions);
+  std::vector<store::SessionId> ids;
+  for (const auto& s : *sessions) ids.push_back(s.id);
+  auto stored = store::session_report(*reader, ids);
+  ASSERT_TRUE(stored) << stored.error().message;
+  EXPECT_EQ(stored->demos, demos);
+  EXPECT_EQ(stored->discarded, 0u);
+  EXPECT_EQ(stored->units_after_demos, r->units_after_demos);
+  EXPECT_EQ(stored->trials, trials);
+  EXPECT_EQ(stored->successes, successes);
+  EXPECT_EQ(stored->takeovers, takeovers);
+  EXPECT_EQ(stored->corrections, takeovers);  // every takeover's correction is kept
+  EXPECT_EQ(stored->units, r->rounds.back().units);
+  std::vector<std::string> stored_outcomes;
+  for (const auto& e : stored->episodes) {
+    if (e.row.kind == "trial") stored_outcomes.push_back(e.row.outcome);
+    EXPECT_TRUE(e.row.end_tick.has_value()) << "episode " << e.row.id << " left open";
+  }
+  EXPECT_EQ(stored_outcomes, outcomes);
+  // The last round is the experiment's last evaluation: its trials, its rate.
+  ASSERT_FALSE(stored->rounds.empty());
+  EXPECT_EQ(stored->rounds.back().trials, 3u);
+  EXPECT_DOUBLE_EQ(stored->rounds.back().success_rate, r->rounds.back().success_rate);
+  // And the experiment's JSON carries the same figures, interval included.
+  const nlohmann::json mine = to_json(*r)["episodes"];
+  const nlohmann::json theirs = nlohmann::json::parse(store::report_summary_json(*stored));
+  EXPECT_EQ(mine, theirs);
+  std::filesystem::remove(db);
 }
 
 TEST(ExperimentEndToEnd, SameSeedSameNetworkAndOutcomes) {

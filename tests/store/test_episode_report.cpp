@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <sstream>
 
 #include "store/csv.hpp"
@@ -103,6 +104,73 @@ TEST(EpisodeReport, DemonstrationsTrialsRoundsAndTheSuccessInterval) {
   ASSERT_TRUE(rows.ok()) << rows.error().message;
   EXPECT_EQ(*rows, 10u);
   EXPECT_NE(csv.str().find("\"correction\""), std::string::npos);
+}
+
+// obms-store report --plots: the figures' data, as tools/plots/episodes.py
+// reads it; and a study over two sessions read as one.
+TEST(EpisodeReport, PlotDataHoldsEveryPathPointAndTheGrowthAndSessionsJoin) {
+  TempDir dir;
+  const std::string path = dir.file("plots.db");
+  std::vector<store::SessionId> sessions;
+  {
+    auto s = store::Store::open(path);
+    ASSERT_TRUE(s.ok()) << s.error().message;
+    Recorder r{**(s)};
+    auto first = (*s)->start_session({});
+    ASSERT_TRUE(first.ok());
+    sessions.push_back(*first);
+    r.episode("demonstration", 20, 5, "success");
+    r.episode("trial", 10, 0, "failure", "collision");
+    ASSERT_TRUE((*s)->end_session(std::chrono::milliseconds(50 * r.tick)).ok());
+    auto second = (*s)->start_session({});  // obms restarted with the network
+    ASSERT_TRUE(second.ok());
+    sessions.push_back(*second);
+    r.tick = 0;
+    r.episode("trial", 10, 0, "success", "goal");
+    ASSERT_TRUE((*s)->flush().ok());
+  }
+  auto reader = store::Reader::open(path);
+  ASSERT_TRUE(reader.ok());
+  auto one = store::session_report(*reader, sessions.front());
+  ASSERT_TRUE(one.ok()) << one.error().message;
+  ASSERT_TRUE(store::write_report_data(*one, dir.file("plots")).ok());
+  std::ifstream paths(dir.file("plots/paths.csv"));
+  std::string line;
+  std::getline(paths, line);
+  EXPECT_EQ(line, "episode,kind,outcome,round,point,x_m,y_m");
+  std::getline(paths, line);
+  EXPECT_EQ(line, std::to_string(one->episodes[0].row.id) + ",demonstration,success,-1,0,0.500,0.500");
+  int rows = 1;
+  std::string last;
+  while (std::getline(paths, line)) {
+    ++rows;
+    last = line;
+  }
+  EXPECT_EQ(rows, 30);  // 20 + 10 samples 0.1 m apart: every one is a point
+  EXPECT_EQ(last, std::to_string(one->episodes[1].row.id) + ",trial,failure,0,9,1.400,0.500");
+  std::ifstream growth(dir.file("plots/growth.csv"));
+  std::getline(growth, line);
+  EXPECT_EQ(line, "tick,units");
+  std::getline(growth, line);
+  EXPECT_EQ(line, "0,0");
+  std::getline(growth, line);
+  EXPECT_EQ(line, "10,5");  // the demonstration's units arrived halfway
+  EXPECT_FALSE(std::getline(growth, line));
+  EXPECT_TRUE(std::ifstream(dir.file("plots/report.json")).good());
+
+  auto both = store::session_report(*reader, sessions);
+  ASSERT_TRUE(both.ok()) << both.error().message;
+  EXPECT_EQ(both->sessions, sessions);
+  EXPECT_EQ(both->demos, 1u);
+  EXPECT_EQ(both->units_after_demos, 5u);
+  EXPECT_EQ(both->trials, 2u);
+  EXPECT_EQ(both->successes, 1u);
+  ASSERT_EQ(both->rounds.size(), 1u);  // nothing learned between the sessions' trials
+  EXPECT_EQ(both->rounds[0].trials, 2u);
+  // The second session's ticks continue after the first's.
+  ASSERT_FALSE(both->growth.empty());
+  EXPECT_GT(both->growth.back()[0], one->growth.back()[0]);
+  EXPECT_FALSE(store::session_report(*reader, std::vector<store::SessionId>{}).ok());
 }
 
 TEST(EpisodeReport, AnUnknownSessionIsAnErrorNamingIt) {

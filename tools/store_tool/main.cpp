@@ -141,13 +141,16 @@ common::Result<std::vector<store::SessionId>> report_sessions(store::Reader& rea
   return ids;
 }
 
-int session_report(const std::string& db, const std::string& spec, bool json) {
+int session_report(const std::string& db, const std::string& spec, bool json, const std::string& plots) {
   auto reader = store::Reader::open(db);
   if (!reader) return report(reader.error());
   auto ids = report_sessions(*reader, spec);
   if (!ids) return report(ids.error());
   auto r = ids->size() == 1 ? store::session_report(*reader, ids->front()) : store::session_report(*reader, *ids);
   if (!r) return report(r.error());
+  if (!plots.empty()) {
+    if (auto w = store::write_report_data(*r, plots); !w) return report(w.error());
+  }
   std::fputs((json ? store::report_json(*r) + "\n" : store::report_tables(*r)).c_str(), stdout);
   return 0;
 }
@@ -318,6 +321,10 @@ int main(int argc, char** argv) {
                            "records one session per start of obms)")
         ->required();
     report_cmd->add_option("--db", db, "database file")->required();
+    std::string report_plots;
+    report_cmd->add_option("--plots", report_plots,
+                           "also write the figures' data into this directory: paths.csv, growth.csv, report.json "
+                           "(draw them with tools/plots/episodes.py DIR)");
     report_cmd->add_flag("--json", report_as_json, "print JSON (the keys of tools/experiment's report where they mean the same)");
 
     auto* check_cmd = app.add_subcommand("check", "integrity check and per-session summary");
@@ -347,7 +354,7 @@ int main(int argc, char** argv) {
                  ? export_mcap_file(db, export_id, export_out, chunk_bytes, mcap_profile, mcap_compression)
                  : export_session(db, export_id, export_out, export_episodes);
     }
-    if (report_cmd->parsed()) return session_report(db, report_id, report_as_json);
+    if (report_cmd->parsed()) return session_report(db, report_id, report_as_json, report_plots);
     if (check_cmd->parsed()) return check(db);
     if (migrate_cmd->parsed()) return migrate(db);
     if (retrain_cmd->parsed()) return retrain(ra);
