@@ -380,9 +380,13 @@ common::Result<RunRecord> Runner::run_one(const std::string& kind, int round, in
   const bool evaluation = kind == "trial" || kind == "test";
   if (auto r = request("sim_noise", Json{{"scale", evaluation ? config_.noise : config_.demo_noise}}); !r)
     return r.error();
-  if (auto r = request("sim_place", Json{{"x", start.x_m}, {"y", start.y_m}, {"heading_deg", start.heading_rad * kDegPerRad}});
-      !r)
-    return r.error();
+  const Json start_pose{{"x", start.x_m}, {"y", start.y_m}, {"heading_deg", start.heading_rad * kDegPerRad}};
+  if (auto r = request("sim_place", start_pose); !r) return r.error();
+  // The daemon's estimate does not know the robot was carried: tell it, so
+  // that the episode's start pose and path (obms-store report, from the
+  // odometry) are in the world's frame, as the runner's own paths are. Only
+  // telemetry's pose changes; nothing learned or driven depends on it.
+  if (auto r = request("odometry_reset", start_pose); !r) return r.error();
   if (auto r = request("set_learning", Json{{"on", false}}); !r) return r.error();
 
   const bool demo = kind == "demo";
