@@ -108,6 +108,17 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
     // TCP clients' time (issue 27).
     bridge_ = std::make_unique<FoxgloveBridge>(watchers_io_, config_.foxglove, std::move(facts), config_.control.rate_hz);
     if (camera_) bridge_->on_camera_demand([c = camera_.get()](std::size_t viewers) { c->set_viewers(viewers); });
+    // The page's e-stop (proto/FOXGLOVE.md, "The e-stop"): the bridge has no
+    // authentication, so only on loopback, where whoever reaches the port
+    // is already on this machine; and only when a monitor may stop the
+    // robot, since that is what the page is. It is sent as a monitor's
+    // estop (not the lease holder's): clearing it still needs the lease.
+    const std::string& host = config_.foxglove.listen_host;
+    const bool loopback = host.rfind("127.", 0) == 0 || host == "::1" || host == "localhost";
+    if (loopback && config_.server.monitor_may_estop) {
+      const std::uint64_t id = server_->enable_web_estop();
+      bridge_->offer_estop([b = &board_, id] { b->push_request(LoopRequest{id, false, std::nullopt, EstopCmd{}}); });
+    }
   }
   if (!bridge_ && config_.camera.enabled) {
     spdlog::warn("camera: [camera] is enabled but nobody could watch it ([foxglove] is off, and the web monitor is "

@@ -300,8 +300,13 @@ class FoxgloveBridge::Client : public std::enable_shared_from_this<FoxgloveBridg
   }
 
   void handle(const std::string& text) {
-    const foxglove::ClientOp op = foxglove::parse_client_text(text, bridge_.channels_);
+    const foxglove::ClientOp op = foxglove::parse_client_text(text, bridge_.channels_, bool(bridge_.estop_));
     std::vector<foxglove::StatusReply> statuses = op.statuses;
+    if (op.estop) {
+      spdlog::warn("foxglove client {} ({}): e-stop requested from the web monitor", id_, peer_);
+      bridge_.estop_();
+      statuses.push_back({0, "obms.estop: sent (the mode event on /obms/log and telemetry show the stop)"});
+    }
     const std::size_t per_op = bridge_.config_.max_subscriptions_per_op;
     const std::size_t per_client = bridge_.config_.max_subscriptions;
     if (op.subscribe.size() > per_op) {
@@ -591,6 +596,7 @@ std::string FoxgloveBridge::server_info_text() const {
   Json meta{{"robot_body_radius_m", std::to_string(facts_.robot.body_radius_m)},
             {"sonars", std::to_string(facts_.robot.sonars.size())}};
   if (facts_.world) meta["world"] = facts_.world->name;
+  if (estop_) meta["obms.estop"] = "offered";
   return Json{{"op", "serverInfo"},
               {"name", "obms"},
               {"capabilities", Json::array()},

@@ -2,7 +2,8 @@
 // The Foxglove WebSocket bridge (proto/FOXGLOVE.md): a monitor-only server of
 // the Foxglove WebSocket protocol (subprotocol foxglove.websocket.v1) with
 // Boost.Beast, on the watchers' io thread (not the TCP server's), fed once
-// per tick through a WatcherFeed. It never accepts a command, so it needs no
+// per tick through a WatcherFeed. It accepts no command but the e-stop, and
+// that only when offered (offer_estop(), loopback only), so it needs no
 // token; binding it beyond loopback shows the robot's telemetry to anyone
 // who can reach the port.
 //
@@ -72,6 +73,11 @@ class FoxgloveBridge {
   /// (the bridge's thread): the camera renders only while someone watches.
   void on_camera_demand(std::function<void(std::size_t)> demand) { camera_demand_ = std::move(demand); }
 
+  /// Offers the e-stop (proto/FOXGLOVE.md, "The e-stop"): serverInfo's
+  /// metadata says so, and a client's `obms.estop` runs `estop` (on the
+  /// bridge's thread). The daemon calls this only for a bridge on loopback.
+  void offer_estop(std::function<void()> estop) { estop_ = std::move(estop); }
+
   /// Clients with a finished WebSocket handshake.
   [[nodiscard]] std::size_t client_count() const noexcept;
 
@@ -113,6 +119,7 @@ class FoxgloveBridge {
   std::function<void()> stopped_done_;
   std::unique_ptr<boost::asio::steady_timer> stop_timer_;
   std::function<void(std::size_t)> camera_demand_;
+  std::function<void()> estop_;     ///< set: the e-stop is offered
   std::size_t camera_viewers_ = 0;  ///< what camera_demand_ was last told
 };
 

@@ -51,7 +51,7 @@ void parse_unsubscribe(const Json& j, ClientOp& op) {
 
 }  // namespace
 
-ClientOp parse_client_text(std::string_view text, const std::vector<ChannelSpec>& channels) {
+ClientOp parse_client_text(std::string_view text, const std::vector<ChannelSpec>& channels, bool estop_offered) {
   ClientOp op;
   const Json j = Json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded() || !j.is_object()) {
@@ -68,6 +68,14 @@ ClientOp parse_client_text(std::string_view text, const std::vector<ChannelSpec>
     parse_subscribe(j, channels, op);
   } else if (o == "unsubscribe") {
     parse_unsubscribe(j, op);
+  } else if (o == "obms.estop") {
+    if (estop_offered) {
+      op.estop = true;
+    } else {
+      op.statuses.push_back(error("obms.estop: not offered by this server: the bridge has no authentication, so it "
+                                  "offers the e-stop only when it listens on loopback ([foxglove] listen) and "
+                                  "monitors may stop the robot ([server] monitor_may_estop)"));
+    }
   } else {
     // The name is echoed, bounded: a client may send a megabyte of op.
     const std::string shown = o.size() > 64 ? o.substr(0, 64) + "..." : o;

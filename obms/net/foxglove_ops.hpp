@@ -25,10 +25,15 @@ struct ClientOp {
   std::vector<std::pair<std::uint32_t, Channel>> subscribe;  ///< (subscription id, advertised channel)
   std::vector<std::uint32_t> unsubscribe;                    ///< subscription ids (unknown ones are the caller's to report)
   std::vector<StatusReply> statuses;
+  bool estop = false;  ///< `{"op":"obms.estop"}` while the bridge offers it: stop the robot as a monitor's estop would
 };
 
-/// Parses one text frame against the advertised channels. Never throws.
-[[nodiscard]] ClientOp parse_client_text(std::string_view text, const std::vector<ChannelSpec>& channels);
+/// Parses one text frame against the advertised channels. `estop_offered`:
+/// the bridge offers the e-stop (proto/FOXGLOVE.md, "The e-stop"), so
+/// `obms.estop` is accepted; otherwise it gets an error status saying why.
+/// Never throws.
+[[nodiscard]] ClientOp parse_client_text(std::string_view text, const std::vector<ChannelSpec>& channels,
+                                         bool estop_offered = false);
 
 /// The status a binary client frame gets (this server takes no client data).
 [[nodiscard]] StatusReply binary_frame_status();

@@ -380,6 +380,11 @@ void Server::answer(Session& s, const proto::Message& m, const DriveRequest& r) 
   if (m.id) s.send_json(proto::make_reply(*m.id, Json{{"seq", r.seq}}));
 }
 
+std::uint64_t Server::enable_web_estop() {
+  web_estop_id_ = sessions_.reserve_id();
+  return web_estop_id_;
+}
+
 void Server::enable_ros2_operator(std::string name) {
   ros2_.id = sessions_.reserve_id();
   ros2_.name = std::move(name);
@@ -492,6 +497,10 @@ void Server::on_wake() {
       // Its set_mode teleop (on_ros2_twist): nobody to answer on DDS, so a refusal goes to the journal
       // (a success is the mode event every client gets).
       if (auto line = encode_reply(reply, reply_context_)) spdlog::info("ROS 2 /cmd_vel ('{}'): {}", ros2_.name, line->dump());
+      continue;
+    }
+    if (web_estop_id_ != 0 && reply.client_id == web_estop_id_) {
+      if (auto line = encode_reply(reply, reply_context_)) spdlog::warn("web monitor e-stop: {}", line->dump());
       continue;
     }
     auto s = sessions_.find(reply.client_id);

@@ -97,6 +97,9 @@ class Server final : public SessionHost {
   /// start()): it gets a client id of its own, which status and the lease
   /// events show while it holds the lease.
   void enable_ros2_operator(std::string name);
+  /// Reserves the client id the web monitor's e-stop is sent as (a monitor
+  /// that does not hold the lease); its refusals are logged. Before start().
+  [[nodiscard]] std::uint64_t enable_web_estop();
   /// One /cmd_vel twist [m/s, rad/s] (io thread: the DDS thread posts it
   /// here). Under the rules of a TCP control client's drive: it takes the
   /// lease only when nobody holds it (or [ros2] allow_takeover), then the
@@ -201,6 +204,7 @@ class Server final : public SessionHost {
     std::chrono::steady_clock::time_point refusal_logged_at{};
   };
   Ros2Operator ros2_;
+  std::uint64_t web_estop_id_ = 0;  ///< the web monitor's e-stop (0: not offered)
   /// Held open so that, out of descriptors, one can be freed to accept and
   /// close a connection instead of leaving it in the backlog (EMFILE).
   int reserve_fd_ = -1;

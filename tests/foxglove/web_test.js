@@ -60,7 +60,9 @@ const text = (dom, id) => {
 // between the socket opening and the bridge's first message, and did in
 // CI under load (five tries in a row). Here the page runs in real time and
 // is read every 200 ms, so a slow start costs time, not the verdict.
-async function liveDom(url, ready, within_ms = 60000) {
+// With `action` (an expression), it is evaluated once in the page when
+// `ready` holds, and the DOM read after it is returned.
+async function liveDom(url, ready, within_ms = 60000, action = null) {
   const WebSocket = require("ws");
   const profile = fs.mkdtempSync(path.join(os.tmpdir(), "obms-web-profile-"));
   const child = require("child_process").spawn(chromium, ["--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
@@ -102,7 +104,14 @@ async function liveDom(url, ready, within_ms = 60000) {
     });
     while (Date.now() < deadline) {
       dom = (await evaluate("document.documentElement.outerHTML")) || "";
-      if (ready(dom)) break;
+      if (ready(dom)) {
+        if (action) {
+          await evaluate(action);
+          await sleep(200);
+          dom = (await evaluate("document.documentElement.outerHTML")) || dom;
+        }
+        break;
+      }
       await sleep(200);
     }
     cdp.close();
@@ -172,6 +181,42 @@ async function withoutTelemetry() {
   }
 }
 
+// Beyond loopback the bridge (no authentication) offers no e-stop: its
+// serverInfo does not, and an obms.estop is refused with a status naming
+// why; the robot is not stopped.
+async function beyondLoopback() {
+  const WebSocket = require("ws");
+  const proc = await interop.startObms(obmsBin, ["--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"),
+                                                 "--listen", "127.0.0.1:0", "--foxglove", "0.0.0.0:0"], { foxglove: true });
+  try {
+    const ws = new WebSocket(`ws://127.0.0.1:${proc.fox}/`, ["foxglove.websocket.v1"]);
+    const texts = [];
+    ws.on("message", (data, binary) => { if (!binary) texts.push(JSON.parse(data.toString())); });
+    await new Promise((resolve, reject) => { ws.on("open", resolve); ws.on("error", reject); });
+    await until(() => texts.some((m) => m.op === "serverInfo"), 5000);
+    const info = texts.find((m) => m.op === "serverInfo");
+    check(info && !(info.metadata && "obms.estop" in info.metadata), "beyond loopback serverInfo offers no e-stop");
+    ws.send(JSON.stringify({ op: "obms.estop" }));
+    await until(() => texts.some((m) => m.op === "status"), 5000);
+    const status = texts.find((m) => m.op === "status");
+    check(status && status.level === 2 && /not offered/.test(status.message) && /loopback/.test(status.message),
+          `and obms.estop is refused, saying why (${status && status.message})`);
+    const mode = await new Promise((resolve) => {
+      const sock = interop.obmsConnection(proc.tcp, (m) => {
+        if (m.type === "welcome") sock.write('{"type":"status","id":1}\n');
+        if (m.type === "reply" && m.id === 1) { resolve(m.result.mode); sock.destroy(); }
+      });
+      sock.write('{"type":"hello","version":1,"role":"monitor","name":"web-test-status"}\n');
+    });
+    check(mode !== "estop", `the robot was not stopped (mode ${mode})`);
+    ws.close();
+  } catch (e) {
+    fail(e.stack || e);
+  } finally {
+    proc.kill("SIGTERM");
+  }
+}
+
 async function main() {
   if (!chromium) {
     console.log("FAIL chromium is not installed (scripts/test installs Debian's chromium)");
@@ -196,7 +241,18 @@ async function main() {
     const url = `http://127.0.0.1:${obms.fox}/`;
     // Read live (liveDom), until the page shows a tick; what it showed last
     // is printed if it never does.
-    const dom = await liveDom(url, (d) => /data-tick="(\d+)"/.test(d) && text(d, "link") === "live" && /data-decoded="/.test(d));
+    // Once it is live, the e-stop button is pressed (issue 29): the bridge is
+    // on loopback, so it is offered.
+    const estopButton = (d) => (/<button[^>]*id="estop-button"[^>]*>/.exec(d) || [""])[0];
+    // The values are checked as the page showed them before the press.
+    let before = "";
+    const after = await liveDom(url, (d) => {
+      const ok = /data-tick="(\d+)"/.test(d) && text(d, "link") === "live" && /data-decoded="/.test(d);
+      if (ok) before = d;
+      return ok;
+    }, 60000, 'document.getElementById("estop-button").click()');
+    const dom = before || after;
+    const shownBeforeClick = estopButton(before);
     const tickShown = /data-tick="(\d+)"/.exec(dom);
     check(tickShown !== null, `the page shows live telemetry (tick ${tickShown && tickShown[1]}; the page said: ${JSON.stringify(text(dom, "link"))})`);
     // The bridge runs on its own thread: the page may show a tick a moment
@@ -222,6 +278,11 @@ async function main() {
             `battery shown "${text(dom, "battery")}" = telemetry ${b && JSON.stringify([b.charge, b.voltage_v, b.level])}`);
     }
     check(text(dom, "link") === "live", "the page says it is live");
+    check(shownBeforeClick !== "" && !/\shidden/.test(shownBeforeClick),
+          `on loopback the page shows the e-stop button (${shownBeforeClick})`);
+    check(/data-sent="1"/.test(estopButton(after)), `pressing it sent obms.estop (${estopButton(after)})`);
+    const stopped = await until(() => [...mon.byTick.values()].some((m) => m.mode === "estop" && m.estop), 5000);
+    check(stopped, "and the robot stopped: TCP telemetry shows mode estop");
     // The camera next to the map: the image element holds a JPEG frame of
     // /obms/camera (base64 of FF D8 FF begins "/9j/") that Chromium decoded.
     const img = /<img[^>]*id="camera"[^>]*>/.exec(dom);
@@ -246,6 +307,7 @@ async function main() {
     fs.rmSync(dir, { recursive: true, force: true });
   }
   await withoutTelemetry();
+  await beyondLoopback();
   finish();
 }
 
