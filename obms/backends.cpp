@@ -1,5 +1,7 @@
 #include "obms/backends.hpp"
 
+#include <cmath>
+
 #include "hal/boards/board_robot.hpp"
 #include "hal/fake/fake_robot.hpp"
 #include "hal/sim/sim_robot.hpp"
@@ -38,6 +40,8 @@ common::Result<Backend> make_backend(const Config& config) {
                                             " start poses");
     }
     b.world = world->name;
+    // Clients (rcss teach's place key) learn the starts from welcome.
+    for (const auto& p : world->starts) b.world_starts.push_back({p.x_m, p.y_m, p.heading_rad * 180.0 / M_PI});
     auto robot = std::make_unique<hal::SimRobot>(std::move(*world), config.hal.description, config.hal.sim_options,
                                                  config.hal.seed, config.hal.start);
     b.sim = robot.get();

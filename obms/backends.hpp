@@ -2,10 +2,12 @@
 // The one place that turns a backend name into a hal::Robot (the lead
 // extends it with serial/i2c/can). Nothing else in obms knows a backend type.
 
+#include <array>
 #include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "common/result.hpp"
 #include "hal/robot.hpp"
@@ -20,6 +22,7 @@ struct Backend {
   hal::SimControl* sim = nullptr;      ///< non-null for simulated backends (same object as robot)
   std::string name;                    ///< [hal] backend
   std::optional<std::string> world;    ///< simulated world's name
+  std::vector<std::array<double, 3>> world_starts;  ///< simulated: the world's starts [m, m, deg]
 };
 
 /// Builds [hal] backend. Errors ("bad_config", "io", "bad_world") name the

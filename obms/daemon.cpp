@@ -48,6 +48,7 @@ ServerInfo make_info(const Config& c, const Backend& b, const ModeRegistry& mode
   ServerInfo info;
   info.hal = b.name;
   info.world = b.world;
+  info.world_starts = b.world_starts;
   info.simulated = b.sim != nullptr;
   info.robot = b.robot->description();
   info.max_wheel_speed_rad_s = limits.max_speed_rad_s();

@@ -222,6 +222,7 @@ Json to_json(const Welcome& w) {
                         {"max_wheel_speed_rad_s", w.robot_max_wheel_speed_rad_s}}},
          {"limits", Json{{"max_wheel_speed_rad_s", w.max_wheel_speed_rad_s},
                          {"max_wheel_accel_rad_s2", w.max_wheel_accel_rad_s2}}}};
+  if (!w.world_starts.empty()) j["world_starts"] = w.world_starts;
   if (w.drive_modes) j["drive_modes"] = *w.drive_modes;
   if (w.max_command_age_s) j["max_command_age_s"] = *w.max_command_age_s;
   if (w.holder_silence_timeout_s) j["holder_silence_timeout_s"] = *w.holder_silence_timeout_s;
@@ -254,6 +255,20 @@ common::Result<Welcome> welcome_from_json(const Json& j) {
   w.simulated = *simulated;
   COMMON_TRY_VAR(world, get_opt_text(j, "world", m));
   w.world = std::move(*world);
+  if (const auto starts = j.find("world_starts"); starts != j.end()) {
+    if (!starts->is_array() || starts->size() > 1024) {
+      return field_error(m, "world_starts", "must be an array of at most 1024 poses");
+    }
+    for (std::size_t i = 0; i < starts->size(); ++i) {
+      const Json& p = (*starts)[i];
+      const bool ok = p.is_array() && p.size() == 3 &&
+                      std::all_of(p.begin(), p.end(), [](const Json& v) { return v.is_number() && std::isfinite(v.get<double>()); });
+      if (!ok) {
+        return field_error(m, "world_starts[" + std::to_string(i) + "]", "must be [x, y, heading_deg], three finite numbers");
+      }
+      w.world_starts.push_back({p[0].get<double>(), p[1].get<double>(), p[2].get<double>()});
+    }
+  }
   COMMON_TRY_VAR(deadman, get_number(j, "deadman_s", 0.0, kBig, m));
   w.deadman_s = *deadman;
   COMMON_TRY_VAR(max_line, get_uint(j, "max_line_bytes", kMaxJsonInteger, m));

@@ -88,6 +88,9 @@ struct Welcome {
   std::string hal;                  ///< backend name (sim, fake, serial, ...)
   bool simulated = false;           ///< sim_* requests available
   std::optional<std::string> world; ///< simulated world's name (null otherwise)
+  /// The simulated world's start poses, [x m, y m, heading deg] each (wire
+  /// "world_starts"; absent without a simulator and from older servers: empty)
+  std::vector<std::array<double, 3>> world_starts;
   double deadman_s = 0.0;           ///< [s] deadman timeout
   std::uint64_t max_line_bytes = 0; ///< [bytes] framing limit in force
   std::vector<std::string> modes;   ///< modes this daemon knows

@@ -4,7 +4,7 @@
 #                   TeleopMapping is shared with the experiment runner.
 obms_library(obms_rcss_input
   SOURCES joystick.cpp evdev.cpp teleop_mapping.cpp joystick_teleop.cpp command_scheduler.cpp
-          keyboard.cpp terminal.cpp config.cpp
+          keyboard.cpp terminal.cpp config.cpp teach_buttons.cpp
   DEPS obms_common tomlplusplus::tomlplusplus)
 
 #  obms_rcss: the protocol side (link, drive loop, monitor view).

@@ -5,6 +5,7 @@
 #include "common/paths.hpp"
 #include "common/private_file.hpp"
 #include "common/toml_reader.hpp"
+#include "rcss/teach_buttons.hpp"
 
 #include <cerrno>
 #include <cmath>
@@ -51,7 +52,7 @@ common::Result<void> read_root(const toml::table& root, const std::string& origi
   {
     const TomlTable& r = *joystick;
     COMMON_TRY(r.only({"device", "api", "linear_axis", "angular_axis", "invert_linear", "invert_angular",
-                       "deadman_button", "evdev"}));
+                       "deadman_button", "evdev", "teach_buttons"}));
     auto& j = c.joystick;
     COMMON_TRY(r.get("device", j.device));
     std::string api = "auto";
@@ -71,11 +72,15 @@ common::Result<void> read_root(const toml::table& root, const std::string& origi
     if (j.binding.linear_axis == j.binding.angular_axis) {
       return r.error("angular_axis", std::to_string(j.binding.angular_axis) + ": must differ from linear_axis");
     }
+    COMMON_TRY(r.get("teach_buttons", j.teach_buttons));
+    if (auto b = apply_teach_buttons(j.teach_buttons, default_js_teach_buttons(), 255, j.binding.deadman_button); !b) {
+      return r.error("teach_buttons", b.error().message);
+    }
     auto evdev = r.table("evdev");
     if (!evdev) return std::move(evdev).error();
     const TomlTable& e = *evdev;
     COMMON_TRY(e.only({"linear_axis", "angular_axis", "invert_linear", "invert_angular", "deadman_button", "axis_min",
-                       "axis_max", "axis_flat"}));
+                       "axis_max", "axis_flat", "teach_buttons"}));
     COMMON_TRY(e.get("linear_axis", j.evdev.linear_axis, 0, ABS_MAX));
     COMMON_TRY(e.get("angular_axis", j.evdev.angular_axis, 0, ABS_MAX));
     COMMON_TRY(e.get("invert_linear", j.evdev.invert_linear));
@@ -83,6 +88,11 @@ common::Result<void> read_root(const toml::table& root, const std::string& origi
     COMMON_TRY(e.get("deadman_button", j.evdev.deadman_button, 0, KEY_MAX));
     if (j.evdev.linear_axis == j.evdev.angular_axis) {
       return e.error("angular_axis", std::to_string(j.evdev.angular_axis) + ": must differ from linear_axis");
+    }
+    COMMON_TRY(e.get("teach_buttons", j.evdev_teach_buttons));
+    if (auto b = apply_teach_buttons(j.evdev_teach_buttons, default_evdev_teach_buttons(), KEY_MAX, j.evdev.deadman_button);
+        !b) {
+      return e.error("teach_buttons", b.error().message);
     }
     EvdevAxisRange& range = j.evdev_options.default_axis_range;
     COMMON_TRY(e.get("axis_min", range.min));

@@ -33,6 +33,11 @@ struct JoystickSettings {
   JoystickBinding binding;       ///< js API: axis and button numbers
   EvdevBinding evdev;            ///< evdev ([joystick.evdev]): ABS_* and BTN_* codes
   EvdevOptions evdev_options;    ///< evdev axis range for a pipe/FIFO (a device reports its own)
+  /// rcss teach's buttons over default_js_teach_buttons() ([joystick]
+  /// teach_buttons, apply_teach_buttons(); checked when read)
+  std::string teach_buttons;
+  /// the same over default_evdev_teach_buttons() ([joystick.evdev] teach_buttons)
+  std::string evdev_teach_buttons;
 };
 
 /// Keyboard teleoperation ([keyboard]).

@@ -559,8 +559,11 @@ class App {
   // One terminal for the whole procedure; the lease is held until q, so the
   // open episode is never paused by obms returning to idle.
   int teach(const std::string& world, const std::string& model_name, bool joystick_given,
-            const std::string& joystick_path) {
+            const std::string& joystick_path, const std::string& buttons) {
     rcss::TeachOptions o;
+    if (!buttons.empty() && !joystick_given) {
+      throw Failure{{"usage", "teach --buttons: only with --joystick (the buttons are the joystick's)"}};
+    }
     if (!world.empty()) {
       auto starts = rcss::read_world_starts(world);
       if (!starts) throw Failure{starts.error()};
@@ -576,8 +579,23 @@ class App {
     std::optional<rcss::JoystickReader> joystick;
     std::optional<rcss::EvdevReader> evdev;
     const std::string js_path = joystick_path.empty() ? config_.joystick.device : joystick_path;
+    rcss::TeachButtons teach_buttons;
     if (joystick_given) {
-      if (rcss::choose_joystick_api(js_path, config_.joystick.api) == rcss::JoystickApi::evdev) {
+      // The buttons before the device opens (a FIFO's open waits for its
+      // writer): the config's over the defaults (checked when read), then
+      // --buttons over those.
+      const bool use_evdev = rcss::choose_joystick_api(js_path, config_.joystick.api) == rcss::JoystickApi::evdev;
+      const std::size_t deadman =
+          use_evdev ? config_.joystick.evdev.deadman_button : config_.joystick.binding.deadman_button;
+      const std::size_t max_button = use_evdev ? 767 : 255;  // KEY_MAX; the js API's button numbers
+      auto configured = rcss::apply_teach_buttons(
+          use_evdev ? config_.joystick.evdev_teach_buttons : config_.joystick.teach_buttons,
+          use_evdev ? rcss::default_evdev_teach_buttons() : rcss::default_js_teach_buttons(), max_button, deadman);
+      if (!configured) throw Failure{configured.error()};
+      auto chosen = rcss::apply_teach_buttons(buttons, std::move(*configured), max_button, deadman);
+      if (!chosen) throw Failure{{"usage", "teach --buttons: " + chosen.error().message}};
+      teach_buttons = std::move(*chosen);
+      if (use_evdev) {
         auto r = rcss::EvdevReader::open(js_path, config_.joystick.evdev_options);
         if (!r) throw Failure{r.error()};
         evdev.emplace(std::move(*r));
@@ -591,18 +609,22 @@ class App {
     if (!term) throw Failure{term.error()};
     auto client = connect(Role::control);
     o.teleop = rcss::teleop_for_robot(config_.teleop, client->welcome());
+    if (o.starts.empty()) {
+      // Without --world, the simulator's starts as obms tells them (welcome.world_starts).
+      for (const auto& s : client->welcome().world_starts) o.starts.push_back(proto::PlanarPose{s[0], s[1], s[2]});
+    }
     std::unique_ptr<rcss::JoystickSource> js_source;
     std::unique_ptr<rcss::EvdevSource> ev_source;
     if (joystick) {
       js_source = std::make_unique<rcss::JoystickSource>(std::move(*joystick), config_.joystick.binding, o.teleop);
       o.stick = js_source.get();
       o.take_presses = [s = js_source.get()] { return s->take_presses(); };
-      o.buttons = rcss::default_js_teach_buttons();
+      o.buttons = std::move(teach_buttons);
     } else if (evdev) {
       ev_source = std::make_unique<rcss::EvdevSource>(std::move(*evdev), config_.joystick.evdev, o.teleop);
       o.stick = ev_source.get();
       o.take_presses = [s = ev_source.get()] { return s->take_presses(); };
-      o.buttons = rcss::default_evdev_teach_buttons();
+      o.buttons = std::move(teach_buttons);
     }
     o.keys = config_.keyboard;
     o.schedule.resend_period = common::from_seconds(1.0 / config_.resend_hz);
@@ -693,16 +715,25 @@ int run(int argc, char** argv) {
   std::string teach_world;
   std::string teach_model;
   auto* teach = cli.add_subcommand("teach", "one terminal for the teaching procedure: episodes, drive, counts");
-  teach->add_option("--world", teach_world, "the simulator's world file: p places the robot at its starts in turn");
+  teach->add_option("--world", teach_world,
+                    "the simulator's world file: p places the robot at its starts in turn (default: the starts obms "
+                    "tells in welcome.world_starts; needed only with an obms too old to tell them)");
   teach->add_option("--model", teach_model, "model file name for m (default: obms's model.json)");
   std::string teach_joystick;
   auto* teach_js = teach->add_option("--joystick", teach_joystick,
                                      "drive with a joystick (deadman rules of rcss drive) and use its buttons "
                                      "(default: config joystick.device)")
                        ->expected(0, 1);
+  std::string teach_buttons;
+  teach->add_option("--buttons", teach_buttons,
+                    "with --joystick: reassign buttons, ACTION=BUTTON[,...] over the config's ([joystick] "
+                    "teach_buttons, or [joystick.evdev] for evdev codes); ACTION one of success, failure, discard, "
+                    "demonstration, trial, reset, place, consolidate, save, estop, clear, help; BUTTON a number or none");
   teach->footer(std::string("Keys: ") + rcss::teach_keys_help() +
-                "\nJoystick buttons (--joystick): A success, B failure, X discard, Y demonstration, "
-                "right shoulder trial, back reset, start place; left shoulder is the deadman.");
+                "\nJoystick buttons (--joystick), defaults: js API " + rcss::teach_buttons_text(rcss::default_js_teach_buttons()) +
+                " (xpad: 0 A, 1 B, 2 X, 3 Y, 5 right shoulder, 6 back, 7 start; 4, the left shoulder, is the deadman); "
+                "evdev " + rcss::teach_buttons_text(rcss::default_evdev_teach_buttons()) +
+                " (BTN_SOUTH 304 ... BTN_START 315; BTN_TL 310 is the deadman).");
 
   bool monitor_json = false;
   std::optional<std::uint64_t> count;
@@ -915,7 +946,7 @@ int run(int argc, char** argv) {
     if (*estop) return app.estop();
     if (*reset) return app.reset();
     if (*drive) return app.drive(d);
-    if (*teach) return app.teach(teach_world, teach_model, teach_js->count() > 0, teach_joystick);
+    if (*teach) return app.teach(teach_world, teach_model, teach_js->count() > 0, teach_joystick, teach_buttons);
     if (*monitor) return app.monitor(monitor_json, count, rate);
     if (*session_show) return app.session_show(show_session, session_json);
     if (*session) {

@@ -206,7 +206,8 @@ void Teach::act(TeachAction a) {
     }
     case TeachAction::place: {
       if (options_.starts.empty()) {
-        say("place: no starts known (rcss teach --world FILE names the simulator's world)");
+        say("place: no starts known: obms runs no simulator, or is too old to tell its world's starts (welcome "
+            "world_starts); rcss teach --world FILE reads them from the world file");
         return;
       }
       const proto::PlanarPose p = options_.starts[next_start_ % options_.starts.size()];
@@ -480,18 +481,6 @@ const char* teach_keys_help() noexcept {
   return "1 demonstration, 2 trial, 3 reset; y success, n failure, x discard; c consolidate, m save; "
          "p place at next start (sim; clears a bump's stop), e estop, r clear stop; "
          "arrows/WASD drive (in a trial: take over), space stops; h help, q quit";
-}
-
-std::vector<std::pair<std::size_t, TeachAction>> default_js_teach_buttons() {
-  return {{0, TeachAction::success},       {1, TeachAction::failure}, {2, TeachAction::discard},
-          {3, TeachAction::demonstration}, {5, TeachAction::trial},   {6, TeachAction::reset_episode},
-          {7, TeachAction::place}};
-}
-
-std::vector<std::pair<std::size_t, TeachAction>> default_evdev_teach_buttons() {
-  return {{304, TeachAction::success},       {305, TeachAction::failure}, {307, TeachAction::discard},
-          {308, TeachAction::demonstration}, {311, TeachAction::trial},   {314, TeachAction::reset_episode},
-          {315, TeachAction::place}};
 }
 
 std::string counts_text(const EpisodeCounts& c, std::uint32_t units) {

@@ -21,6 +21,7 @@
 #include "proto/messages.hpp"
 #include "rcss/command_scheduler.hpp"
 #include "rcss/config.hpp"
+#include "rcss/teach_buttons.hpp"
 #include "rcss/teleop_mapping.hpp"
 
 namespace proto {
@@ -32,23 +33,6 @@ namespace rcss {
 class CommandSource;
 class RawTerminal;
 class SignalWatch;
-
-/// What a key press means to the teach session, besides driving.
-enum class TeachAction : std::uint8_t {
-  none,           ///< not a teach key (a drive key, or unknown)
-  demonstration,  ///< '1': episode_start demonstration
-  trial,          ///< '2': episode_start trial
-  reset_episode,  ///< '3': episode_start reset
-  success,        ///< 'y': episode_end success
-  failure,        ///< 'n': episode_end failure
-  discard,        ///< 'x': episode_end aborted, discarded (demonstration, correction)
-  consolidate,    ///< 'c': model_consolidate
-  save,           ///< 'm': model_save
-  place,          ///< 'p': sim_place at the next start (then reset when in estop)
-  estop,          ///< 'e': estop
-  clear_stop,     ///< 'r': reset (clears an estop)
-  help,           ///< 'h', '?': the key list again
-};
 
 /// The teach key of one byte (outside an escape sequence).
 [[nodiscard]] TeachAction teach_action(unsigned char byte) noexcept;
@@ -82,13 +66,6 @@ struct TeachOptions {
   /// Buttons and their actions, acted on when pressed (not while held).
   std::vector<std::pair<std::size_t, TeachAction>> buttons;
 };
-
-/// The default buttons of the joystick API (xpad numbering: 0 A, 1 B, 2 X,
-/// 3 Y, 5 right shoulder, 6 back, 7 start; 4, the left shoulder, is the deadman).
-[[nodiscard]] std::vector<std::pair<std::size_t, TeachAction>> default_js_teach_buttons();
-/// The same for evdev codes (BTN_SOUTH, BTN_EAST, BTN_NORTH, BTN_WEST,
-/// BTN_TR, BTN_SELECT, BTN_START; BTN_TL is the deadman).
-[[nodiscard]] std::vector<std::pair<std::size_t, TeachAction>> default_evdev_teach_buttons();
 
 /// Why the session ended.
 struct TeachOutcome {

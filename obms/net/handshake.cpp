@@ -121,6 +121,7 @@ Json Server::welcome_object(const Session& s) const {
   w.hal = info_.hal;
   w.simulated = info_.simulated;
   w.world = info_.world;
+  w.world_starts = info_.world_starts;
   w.deadman_s = config_.safety.deadman_s;
   w.max_line_bytes = config_.server.max_line_bytes;
   w.modes = info_.modes;

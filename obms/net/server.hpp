@@ -13,6 +13,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <array>
 #include <vector>
 
 #include <boost/asio/io_context.hpp>
@@ -39,6 +40,7 @@ namespace asio = boost::asio;
 struct ServerInfo {
   std::string hal;                      ///< backend name
   std::optional<std::string> world;     ///< simulated world name
+  std::vector<std::array<double, 3>> world_starts;  ///< simulated: its starts [m, m, deg] (welcome.world_starts)
   bool simulated = false;               ///< sim_* requests available
   hal::RobotDescription robot;          ///< body and sensors
   double max_wheel_speed_rad_s = 0.0;   ///< limit in force [rad/s]

@@ -289,6 +289,23 @@ TEST(Welcome, RoundTripsThroughTheWireFormat) {
   EXPECT_EQ(*back, w);
 }
 
+TEST(Welcome, WorldStartsRoundTripAndBadOnesAreNamed) {
+  auto w = welcome_sample();
+  EXPECT_FALSE(proto::to_json(w).contains("world_starts"));  // none: the field is left out
+  w.world_starts = {{0.8, 0.6, 90.0}, {1.0, 2.0, -45.0}};
+  const Json j = over_the_wire(proto::to_json(w));
+  ASSERT_TRUE(j.contains("world_starts"));
+  EXPECT_EQ(j["world_starts"], Json::parse("[[0.8,0.6,90.0],[1.0,2.0,-45.0]]"));
+  auto back = proto::welcome_from_json(j);
+  ASSERT_TRUE(back) << back.error().message;
+  EXPECT_EQ(back->world_starts, w.world_starts);
+  Json bad = j;
+  bad["world_starts"][1] = Json::parse("[1, \"x\", 0]");
+  expect_error(proto::welcome_from_json(bad), "bad_field", "welcome.world_starts[1]");
+  bad["world_starts"] = 3;
+  expect_error(proto::welcome_from_json(bad), "bad_field", "welcome.world_starts");
+}
+
 TEST(Welcome, DriveModesAreOptional) {
   auto w = welcome_sample();
   w.drive_modes.reset();

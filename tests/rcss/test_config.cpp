@@ -113,6 +113,17 @@ axis_flat = 8
             0u);
 }
 
+TEST(Config, TeachButtonsAreReadOverTheDefaultsAndCheckedWhenRead) {
+  auto r = rcss::parse_config("[joystick]\nteach_buttons = \"trial=9\"\n[joystick.evdev]\nteach_buttons = \"place=none\"\n", "x");
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(r->joystick.teach_buttons, "trial=9");
+  EXPECT_EQ(r->joystick.evdev_teach_buttons, "place=none");
+  auto bad = rcss::parse_config("[joystick]\nteach_buttons = \"trial=4\"\n", "rcss.toml");
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("teach_buttons"), std::string::npos) << bad.error().message;
+  EXPECT_NE(bad.error().message.find("deadman"), std::string::npos) << bad.error().message;
+}
+
 TEST(Config, ValuesAreRead) {
   auto r = rcss::parse_config(R"(
 connect = "robot.lab:9000"
@@ -159,7 +170,7 @@ TEST(Config, UnknownKeysAreErrors) {
   // The one message of common::TomlTable: file, table, key, and what is known.
   EXPECT_EQ(error_of("[joystick]\ndeadman = 4\n"),
             "rcss.toml: [joystick] unknown key 'deadman' (known: device, api, linear_axis, angular_axis, invert_linear, "
-            "invert_angular, deadman_button, evdev)");
+            "invert_angular, deadman_button, evdev, teach_buttons)");
   EXPECT_EQ(error_of("colour = 1\n").rfind("rcss.toml: unknown key 'colour' (known: connect, ", 0), 0u);
   EXPECT_EQ(error_of("[monitor]\nrate_hz = 4\n").rfind("rcss.toml: [monitor] unknown key 'rate_hz'", 0), 0u);
 }

@@ -1069,6 +1069,50 @@ TEST_F(E2e, MonitorEstopKeyStopsTheRobotWhileSomeoneElseDrives) {
 // the right shoulder starts a trial, the deadman and a push take it over
 // (a correction), B ends that; an unplugged joystick ends teach (exit 8)
 // with the stop sent and the terminal restored.
+// Issue 29: the buttons are the operator's to assign (--buttons over the
+// config's), and 'place' works without --world: obms tells the world's
+// starts in welcome.world_starts.
+TEST_F(E2eTeach, ReassignedButtonsAndPlaceWithoutTheWorldFile) {
+  const std::string fifo = dir.file("js0");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  Pty pty;
+  open_pty(pty);
+  auto teach = start_rcss(dir, *daemon, {"teach", "--joystick", fifo, "--buttons", "demonstration=2,discard=3,place=6,reset=none"},
+                          pty.slave);
+  const int js = ::open(fifo.c_str(), O_WRONLY);
+  ASSERT_GE(js, 0);
+  put(js, JS_EVENT_AXIS | JS_EVENT_INIT, 0, 0);
+  put(js, JS_EVENT_AXIS | JS_EVENT_INIT, 1, 0);
+  for (std::uint8_t b = 0; b < 8; ++b) put(js, JS_EVENT_BUTTON | JS_EVENT_INIT, b, 0);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.operator_info.has_value(); }, 5s)) << teach->err();
+  const auto press = [&](std::uint8_t button) {
+    put(js, JS_EVENT_BUTTON, button, 1);
+    put(js, JS_EVENT_BUTTON, button, 0);
+  };
+  // Place twice: start 1 is where the robot began, start 2 is the
+  // corridor's [0.55, 0.8, 90].
+  press(6);
+  press(6);
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) {
+    return t.truth && std::abs(t.truth->x_m - 0.55) < 0.01 && std::abs(t.truth->y_m - 0.8) < 0.01;
+  }, 5s)) << teach->out();
+  press(2);  // X, now demonstration (it was discard)
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return t.episode && t.episode->kind == "demonstration"; }, 5s))
+      << teach->out();
+  press(3);  // Y, now discard
+  ASSERT_TRUE(wait_for(*monitor, [](const Telemetry& t) { return !t.episode && t.mode == "idle"; }, 5s)) << teach->out();
+  ::close(js);
+  ASSERT_TRUE(teach->wait(5s));
+  EXPECT_NE(teach->out().find("placed at start 2"), std::string::npos) << teach->out();
+  EXPECT_NE(teach->out().find("rcss teach ended: demos 0 (discarded 1)"), std::string::npos) << teach->out();
+
+  // A bad mapping is refused before anything moves, naming the entry.
+  auto bad = start_rcss(dir, *daemon, {"teach", "--joystick", fifo, "--buttons", "trial=4"}, pty.slave);
+  ASSERT_TRUE(bad->wait(5s));
+  EXPECT_NE(bad->exit_code(), 0);
+  EXPECT_NE(bad->err().find("is the deadman"), std::string::npos) << bad->err();
+}
+
 TEST_F(E2eTeach, JoystickButtonsAndStickThroughAFifo) {
   const std::string fifo = dir.file("js0");
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);

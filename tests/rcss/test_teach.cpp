@@ -28,6 +28,29 @@ TEST(TeachKeys, EachProcedureStepHasAKeyAndDriveKeysAreNotTaken) {
   }
 }
 
+TEST(TeachButtons, DefaultsAreReassignedAndConflictsAreNamed) {
+  auto b = rcss::apply_teach_buttons("trial = 9, place=none", rcss::default_js_teach_buttons(), 255, 4);
+  ASSERT_TRUE(b) << b.error().message;
+  EXPECT_EQ(rcss::teach_buttons_text(*b), "success=0, failure=1, discard=2, demonstration=3, reset=6, trial=9");
+  EXPECT_EQ(rcss::teach_buttons_text(rcss::default_evdev_teach_buttons()),
+            "success=304, failure=305, discard=307, demonstration=308, trial=311, reset=314, place=315");
+  const auto error_of = [](const std::string& spec) {
+    auto r = rcss::apply_teach_buttons(spec, rcss::default_js_teach_buttons(), 255, 4);
+    return r ? std::string("accepted") : r.error().message;
+  };
+  EXPECT_NE(error_of("jump=1").find("unknown action"), std::string::npos);
+  EXPECT_NE(error_of("trial").find("no '='"), std::string::npos);
+  EXPECT_NE(error_of("trial=256").find("0..255"), std::string::npos);
+  EXPECT_NE(error_of("trial=-1").find("0..255"), std::string::npos);
+  EXPECT_NE(error_of("trial=4").find("is the deadman"), std::string::npos);
+  EXPECT_NE(error_of("trial=1,trial=2").find("given twice"), std::string::npos);
+  EXPECT_NE(error_of("trial=0").find("button 0 has two actions, success and trial"), std::string::npos) << error_of("trial=0");
+  // A deadman moved onto a default's button wins: that action has none.
+  auto moved = rcss::apply_teach_buttons("", rcss::default_js_teach_buttons(), 255, 0);
+  ASSERT_TRUE(moved) << moved.error().message;
+  EXPECT_EQ(rcss::teach_buttons_text(*moved), "failure=1, discard=2, demonstration=3, trial=5, reset=6, place=7");
+}
+
 TEST(TeachCounts, TheLineNamesEveryCount) {
   rcss::EpisodeCounts c;
   c.demonstrations = 2;
