@@ -49,6 +49,7 @@ ServerInfo make_info(const Config& c, const Backend& b, const ModeRegistry& mode
   ServerInfo info;
   info.hal = b.name;
   info.world = b.world;
+  info.world_starts = b.world_starts;
   info.simulated = b.sim != nullptr;
   info.robot = b.robot->description();
   info.max_wheel_speed_rad_s = limits.max_speed_rad_s();
@@ -118,6 +119,17 @@ Daemon::Daemon(Config config, Backend backend, store::SampleSink* sink, ModeRegi
       // TCP clients' time (issue 27).
       bridge_ = std::make_unique<FoxgloveBridge>(watchers_io_, config_.foxglove, std::move(facts), config_.control.rate_hz);
       if (camera_) bridge_->on_camera_demand([this](std::size_t viewers) { set_camera_viewers(false, viewers); });
+      // The page's e-stop (proto/FOXGLOVE.md, "The e-stop"): the bridge has no
+      // authentication, so only on loopback, where whoever reaches the port
+      // is already on this machine; and only when a monitor may stop the
+      // robot, since that is what the page is. It is sent as a monitor's
+      // estop (not the lease holder's): clearing it still needs the lease.
+      const std::string& host = config_.foxglove.listen_host;
+      const bool loopback = host.rfind("127.", 0) == 0 || host == "::1" || host == "localhost";
+      if (loopback && config_.server.monitor_may_estop) {
+        const std::uint64_t id = server_->enable_web_estop();
+        bridge_->offer_estop([b = &board_, id] { b->push_request(LoopRequest{id, false, std::nullopt, EstopCmd{}}); });
+      }
     }
   }
   if (!bridge_ && !config_.ros2.enabled && !camera_records && config_.camera.enabled) {

@@ -13,6 +13,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <array>
 #include <vector>
 
 #include <boost/asio/io_context.hpp>
@@ -39,6 +40,7 @@ namespace asio = boost::asio;
 struct ServerInfo {
   std::string hal;                      ///< backend name
   std::optional<std::string> world;     ///< simulated world name
+  std::vector<std::array<double, 3>> world_starts;  ///< simulated: its starts [m, m, deg] (welcome.world_starts)
   bool simulated = false;               ///< sim_* requests available
   hal::RobotDescription robot;          ///< body and sensors
   double max_wheel_speed_rad_s = 0.0;   ///< limit in force [rad/s]
@@ -97,6 +99,9 @@ class Server final : public SessionHost {
   /// start()): it gets a client id of its own, which status and the lease
   /// events show while it holds the lease.
   void enable_ros2_operator(std::string name);
+  /// Reserves the client id the web monitor's e-stop is sent as (a monitor
+  /// that does not hold the lease); its refusals are logged. Before start().
+  [[nodiscard]] std::uint64_t enable_web_estop();
   /// One /cmd_vel twist [m/s, rad/s] (io thread: the DDS thread posts it
   /// here). Under the rules of a TCP control client's drive: it takes the
   /// lease only when nobody holds it, or with [ros2] allow_takeover with
@@ -208,6 +213,7 @@ class Server final : public SessionHost {
     std::chrono::steady_clock::time_point refusal_logged_at{};
   };
   Ros2Operator ros2_;
+  std::uint64_t web_estop_id_ = 0;  ///< the web monitor's e-stop (0: not offered)
   /// Held open so that, out of descriptors, one can be freed to accept and
   /// close a connection instead of leaving it in the backlog (EMFILE).
   int reserve_fd_ = -1;
