@@ -105,8 +105,8 @@ int export_mcap_file(const std::string& db, store::SessionId id, const std::stri
     std::remove(tmp.c_str());
     return report(common::fail("io", "cannot rename to " + out_path));
   }
-  std::cerr << "obms-store: session " << id << ": " << mcap->samples << " samples and " << mcap->events
-            << " events written to " << out_path << " (MCAP, profile " << profile << ", " << compression << ", "
+  std::cerr << "obms-store: session " << id << ": " << mcap->samples << " samples, " << mcap->events << " events and "
+            << mcap->frames << " camera frames written to " << out_path << " (MCAP, profile " << profile << ", " << compression << ", "
             << mcap->bytes.size() << " bytes):";
   for (const auto& [topic, n] : mcap->per_topic) std::cerr << " " << topic << " " << n;
   std::cerr << "\n";

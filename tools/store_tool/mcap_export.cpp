@@ -1,11 +1,13 @@
 #include "tools/store_tool/mcap_export.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
 
 #include <nlohmann/json.hpp>
 
+#include "obms/control/power_monitor.hpp"
 #include "obms/net/foxglove_channels.hpp"
 #include "obms/net/tick_telemetry.hpp"
 #include "ros2/messages.hpp"
@@ -54,6 +56,54 @@ std::int64_t session_unix_ns_at_zero(const store::SessionInfo& info) {
   return start == 0 ? 0 : start - info.start_t.count();
 }
 
+// Telemetry's `battery` object of each stored sample (schema 6). A sample
+// keeps the readings, not what the [power] rules made of them, so the level,
+// the reason, the average current and the remaining time are worked out
+// again by the daemon's own PowerMonitor, fed the samples in tick order on
+// their control-clock times: what a live client saw, when the session ran
+// with the default [power] (the session does not record its [power]).
+class StoredBattery {
+ public:
+  StoredBattery() : monitor_(obms::PowerConfig{}) {}
+  /// None for a sample without a battery (battery_present 0, or NULL in
+  /// rows older than schema 6): no message, as live.
+  std::optional<proto::BatteryInfo> next(const store::Sample& s) {
+    const hal::BatteryState& battery = s.frame.battery;
+    if (!battery.present) return std::nullopt;
+    monitor_.update(battery, s.frame.t);
+    const obms::PowerStatus& p = monitor_.status();
+    const auto finite = [](double v) { return std::isfinite(v) ? std::optional<double>(v) : std::nullopt; };
+    proto::BatteryInfo b;
+    b.level = obms::to_string(p.level);
+    b.voltage_v = finite(battery.voltage_v);
+    b.current_a = finite(battery.current_a);
+    b.charge = finite(battery.charge_fraction);
+    if (battery.temperature_c) b.temperature_c = finite(*battery.temperature_c);
+    b.average_current_a = p.average_current_a;
+    b.remaining_s = p.remaining_s;
+    if (!p.reason_view().empty()) b.reason = std::string(p.reason_view());
+    return b;
+  }
+
+ private:
+  obms::PowerMonitor monitor_;
+};
+
+// The pinhole of a stored frame (its own size; zeros when not recorded).
+template <typename Facts>
+Facts camera_facts_of(const store::FrameRecord& f) {
+  Facts cam;
+  cam.width = f.width;
+  cam.height = f.height;
+  if (f.intrinsics) {
+    cam.fx_px = (*f.intrinsics)[0];
+    cam.fy_px = (*f.intrinsics)[1];
+    cam.cx_px = (*f.intrinsics)[2];
+    cam.cy_px = (*f.intrinsics)[3];
+  }
+  return cam;
+}
+
 }  // namespace
 
 namespace {
@@ -66,6 +116,10 @@ common::Result<McapExport> export_ros2(store::Reader& reader, const store::Sessi
   ros2::Facts facts;
   if (auto robot = store::robot_from_json(info.robot_json)) facts.robot = *robot;
   facts.world_known = true;  // world -> odom wherever a sample has its truth
+  // The camera's topics when the session recorded frames (schema 6).
+  auto frames = reader.frames(id);
+  if (!frames) return frames.error();
+  if (!frames->empty()) facts.camera = camera_facts_of<ros2::CameraFacts>(frames->front().frame);
   const std::int64_t unix_zero = session_unix_ns_at_zero(info);
   store::McapWriter mcap("ros2", "obms-store", chunk_bytes, compression);
   std::map<std::string, std::uint16_t> schemas, channels;
@@ -79,12 +133,24 @@ common::Result<McapExport> export_ros2(store::Reader& reader, const store::Sessi
   if (!samples) return samples.error();
   std::string last_mode;
   bool first = true;
+  // /battery_state only once a sample has a battery, so a session without
+  // one (or from before schema 6) lists no empty topic: its channel is
+  // added with its first message (MCAP allows a channel anywhere before
+  // its messages).
+  facts.battery = true;
   auto add = [&](const ros2::Message& m, std::uint64_t ns) {
-    const auto it = channels.find(m.topic);
+    auto it = channels.find(m.topic);
+    if (it == channels.end() && m.topic == ros2::kBatteryTopic) {
+      const std::string type = "sensor_msgs/msg/BatteryState";
+      const auto schema = mcap.add_schema(type, "ros2msg", ros2::msg_definition(type));
+      it = channels.emplace(m.topic, mcap.add_channel(schema, m.topic, "cdr", {{"obms.session", std::to_string(id)}})).first;
+    }
     if (it != channels.end()) mcap.add_message(it->second, ns, ns, m.cdr);
   };
+  StoredBattery battery;
   auto visited = samples->for_each([&](const store::Sample& s) {
-    const proto::Telemetry t = obms::tick_telemetry(obms::tick_record_of(s));
+    proto::Telemetry t = obms::tick_telemetry(obms::tick_record_of(s));
+    t.battery = battery.next(s);
     const std::int64_t stamp = ros2::unix_ns_of(t.t_s, unix_zero);
     const std::uint64_t ns = stamp > 0 ? static_cast<std::uint64_t>(stamp) : 0;
     if (first) add(ros2::static_tf_message(facts, stamp), ns);  // as latched: at the start
@@ -97,6 +163,18 @@ common::Result<McapExport> export_ros2(store::Reader& reader, const store::Sessi
     ++out.samples;
   });
   if (!visited) return visited.error();
+  // Each recorded frame at its capture time, as the live publisher writes
+  // it: the image and its CameraInfo (the frame's own size and pinhole),
+  // both stamped with the Unix time of the capture.
+  for (const auto& row : *frames) {
+    const store::FrameRecord& f = row.frame;
+    if (f.format != "jpeg") continue;  // CompressedImage's format names what obms writes
+    const std::int64_t stamp = ros2::unix_ns_of(common::to_seconds(f.capture_t), unix_zero);
+    const std::uint64_t ns = stamp > 0 ? static_cast<std::uint64_t>(stamp) : 0;
+    add({std::string(ros2::kImageTopic), ros2::compressed_image_cdr(f.data, stamp)}, ns);
+    add({std::string(ros2::kCameraInfoTopic), ros2::camera_info_cdr(camera_facts_of<ros2::CameraFacts>(f), stamp)}, ns);
+    ++out.frames;
+  }
   for (const auto& [topic, channel_id] : channels) {
     const auto it = mcap.message_counts().find(channel_id);
     out.per_topic[topic] = it == mcap.message_counts().end() ? 0 : it->second;
@@ -126,19 +204,7 @@ common::Result<McapExport> export_mcap(const std::string& db, store::SessionId i
   // no base_link -> camera in an export.
   auto frames = reader->frames(id);
   if (!frames) return frames.error();
-  if (!frames->empty()) {
-    const store::FrameRecord& f0 = frames->front().frame;
-    obms::foxglove::CameraFacts cam;
-    cam.width = f0.width;
-    cam.height = f0.height;
-    if (f0.intrinsics) {
-      cam.fx_px = (*f0.intrinsics)[0];
-      cam.fy_px = (*f0.intrinsics)[1];
-      cam.cx_px = (*f0.intrinsics)[2];
-      cam.cy_px = (*f0.intrinsics)[3];
-    }
-    facts.camera = cam;
-  }
+  if (!frames->empty()) facts.camera = camera_facts_of<obms::foxglove::CameraFacts>(frames->front().frame);
 
   store::McapWriter mcap("", "obms-store", chunk_bytes, compression);
   std::map<Channel, std::uint16_t> ids;
@@ -152,10 +218,13 @@ common::Result<McapExport> export_mcap(const std::string& db, store::SessionId i
   auto samples = reader->samples(id);
   if (!samples) return samples.error();
   double last_world_t = -1e9;
+  StoredBattery battery;
   auto visited = samples->for_each([&](const store::Sample& s) {
     // The telemetry a live client saw for this tick, from what the store
-    // keeps (the live encoder's builder; the fields a sample lacks default).
-    const proto::Telemetry t = obms::tick_telemetry(obms::tick_record_of(s));
+    // keeps (the live encoder's builder; the fields a sample lacks default),
+    // with its battery object for /obms/battery (none: no message).
+    proto::Telemetry t = obms::tick_telemetry(obms::tick_record_of(s));
+    t.battery = battery.next(s);
     const bool with_world = t.t_s - last_world_t >= 1.0;  // as the bridge: once a second
     if (with_world) last_world_t = t.t_s;
     for (const auto& [channel, channel_id] : ids) {
@@ -177,15 +246,7 @@ common::Result<McapExport> export_mcap(const std::string& db, store::SessionId i
     const auto ns = obms::foxglove::log_time_ns(t_s, facts);
     mcap.add_message(ids[Channel::camera], ns, ns,
                      obms::foxglove::camera_message(t_s, f.data, facts.unix_ns_at_zero).dump());
-    obms::foxglove::CameraFacts cam = *facts.camera;
-    cam.width = f.width;
-    cam.height = f.height;
-    if (f.intrinsics) {
-      cam.fx_px = (*f.intrinsics)[0];
-      cam.fy_px = (*f.intrinsics)[1];
-      cam.cx_px = (*f.intrinsics)[2];
-      cam.cy_px = (*f.intrinsics)[3];
-    }
+    const auto cam = camera_facts_of<obms::foxglove::CameraFacts>(f);
     mcap.add_message(ids[Channel::camera_calibration], ns, ns,
                      obms::foxglove::calibration_message(t_s, cam, facts.unix_ns_at_zero).dump());
     ++out.frames;

@@ -17,7 +17,7 @@ struct McapExport {
   std::string bytes;                               ///< the file
   std::uint64_t samples = 0;                       ///< samples of the session
   std::uint64_t events = 0;                        ///< events of the session
-  std::uint64_t frames = 0;                        ///< camera frames of the session (foxglove profile; the ros2 profile has none yet)
+  std::uint64_t frames = 0;                        ///< camera frames of the session written (both profiles)
   std::map<std::string, std::uint64_t> per_topic;  ///< messages per topic
 };
 
