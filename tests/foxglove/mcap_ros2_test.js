@@ -4,7 +4,10 @@
 // message is decoded by @foxglove/rosmsg2-serialization from the ros2msg
 // schema in the file (parsed by @foxglove/rosmsg), as Foxglove opens a
 // rosbag2 recording. The values must equal the CSV export of the same
-// session, message by message.
+// session, message by message: the battery (/battery_state) against the CSV
+// export's battery columns, and the camera frames the session recorded
+// (obms --camera sim) as /camera/image_raw/compressed, the stored JPEG
+// bytes, each with its /camera/camera_info.
 // Usage: node mcap_ros2_test.js OBMS OBMS_STORE REPO_ROOT
 "use strict";
 
@@ -40,7 +43,7 @@ const decompressHandlers = {
 async function record(dir) {
   const db = path.join(dir, "obms.db");
   const proc = spawn(obmsBin, ["--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"), "--listen", "127.0.0.1:0",
-                               "--db", db, "--model-dir", path.join(dir, "models"), "--clock", "real"]);
+                               "--db", db, "--model-dir", path.join(dir, "models"), "--clock", "real", "--camera", "sim"]);
   let log = "";
   proc.stderr.on("data", (d) => (log += d));
   proc.stdout.on("data", (d) => (log += d));
@@ -94,6 +97,8 @@ async function main() {
       "/odom": "nav_msgs/msg/Odometry", "/tf": "tf2_msgs/msg/TFMessage", "/tf_static": "tf2_msgs/msg/TFMessage",
       "/joint_states": "sensor_msgs/msg/JointState", "/sonar/sonar_0": "sensor_msgs/msg/Range", "/bumpers": "std_msgs/msg/UInt32",
       "/compass": "std_msgs/msg/Float64", "/obms/mode": "std_msgs/msg/String",
+      "/battery_state": "sensor_msgs/msg/BatteryState", "/camera/image_raw/compressed": "sensor_msgs/msg/CompressedImage",
+      "/camera/camera_info": "sensor_msgs/msg/CameraInfo",
     };
     const channels = new Map([...reader.channelsById.values()].map((c) => [c.topic, c]));
     for (const [topic, type] of Object.entries(want)) {
@@ -135,6 +140,48 @@ async function main() {
     check(compared === csv.length && bad === 0, `odom, sonar, tf and compass equal the database for every sample (${compared}, ${bad} differences)`);
     const modes = byTopic.get("/obms/mode");
     check(modes.length >= 1 && modes[0].msg.data === csv[0].mode, `/obms/mode: ${modes.map((m) => m.msg.data).join(", ")}`);
+
+    // The battery, message by message against the CSV export's battery
+    // columns (float32 in the message; ROS counts discharge negative).
+    const withBattery = csv.filter((row) => row.battery_present === "1");
+    const battery = byTopic.get("/battery_state") || [];
+    check(withBattery.length === csv.length && battery.length === withBattery.length,
+          `/battery_state: ${battery.length} messages, one per sample with a battery (${withBattery.length} of ${csv.length})`);
+    const f32 = (a, cell, sign = 1) => (cell === "" ? Number.isNaN(a) : Math.abs(a - Math.fround(sign * Number(cell))) <= 1e-6 * Math.max(1, Math.abs(a)));
+    let batteryBad = 0;
+    battery.forEach((m, i) => {
+      const row = withBattery[i], b = m.msg;
+      if (!row) { batteryBad += 1; return; }
+      if (!f32(b.voltage, row["battery_voltage [V]"]) || !f32(b.current, row["battery_current [A]"], -1)) batteryBad += 1;
+      if (!f32(b.percentage, row["battery_charge [1]"]) || !f32(b.temperature, row["battery_temperature [degC]"])) batteryBad += 1;
+      if (b.present !== true || b.header.frame_id !== "base_link" || m.logTime !== stampNs(b.header.stamp)) batteryBad += 1;
+      const d = stampNs(b.header.stamp) - offset - BigInt(Math.round(Number(row["t_s [s]"]) * 1e9));
+      if (d > 10n || d < -10n) batteryBad += 1;
+    });
+    check(battery.length > 0 && batteryBad === 0,
+          `every /battery_state equals its sample's battery columns (${battery.length} messages, ${batteryBad} differences)`);
+    check(battery.length > 0 && battery[0].msg.power_supply_health === 1 && battery[0].msg.voltage > 20,
+          `a full simulated pack is GOOD (health ${battery.length ? battery[0].msg.power_supply_health : "none"})`);
+
+    // The camera frames: each stored JPEG byte for byte at its capture time, with its CameraInfo.
+    const stored = execFileSync("sqlite3", [db, "SELECT capture_t_ns || ' ' || width || ' ' || height || ' ' || hex(data) FROM camera_frames WHERE session_id = 1 ORDER BY capture_t_ns"])
+      .toString().trim().split("\n").filter((l) => l.length > 0).map((l) => l.split(" "));
+    check(stored.length >= 2, `the session recorded camera frames (${stored.length})`);
+    const images = byTopic.get("/camera/image_raw/compressed") || [];
+    const infos = byTopic.get("/camera/camera_info") || [];
+    check(images.length === stored.length && infos.length === stored.length,
+          `/camera/image_raw/compressed: ${images.length} images and ${infos.length} camera_info for ${stored.length} stored frames`);
+    let sameBytes = 0;
+    images.forEach((m, i) => {
+      const f = stored[i], im = m.msg, info = infos[i] && infos[i].msg;
+      if (!f || !info) return;
+      const at = stampNs(im.header.stamp);
+      if (im.format === "jpeg" && im.header.frame_id === "camera" && Buffer.from(im.data).toString("hex").toUpperCase() === f[3] &&
+          m.logTime === at && Math.abs(Number(at - offset - BigInt(f[0]))) <= 1000 && stampNs(info.header.stamp) === at &&
+          info.header.frame_id === "camera" && info.width === Number(f[1]) && info.height === Number(f[2]) &&
+          info.distortion_model === "plumb_bob" && info.k[0] > 0 && info.k[8] === 1 && info.p[0] === info.k[0]) sameBytes += 1;
+    });
+    check(sameBytes === stored.length, `every image is its stored JPEG at its capture time, with its camera_info (${sameBytes} of ${stored.length})`);
 
     // The same session with lz4 chunks reads the same.
     const lz4 = path.join(dir, "s1-lz4.mcap");

@@ -8,7 +8,10 @@
 // frames the store keeps ([camera] record_rate_hz, default 2): every stored
 // frame must come out on /obms/camera as a foxglove.CompressedImage whose
 // base64 data is the stored JPEG byte for byte, with a calibration beside
-// it. A truncated and a damaged copy must be detected. Then a second obms on
+// it. The battery the store keeps per sample (schema 6; the simulator has
+// one) must come out on /obms/battery, one obms.BatteryState per sample with
+// battery_present 1, equal to the CSV export's battery columns. A truncated
+// and a damaged copy must be detected. Then a second obms on
 // the same file replays the session (PROTOCOL.md section 11.2): a Foxglove
 // client on /obms/camera must receive the stored frames, byte for byte.
 // Usage: node mcap_test.js OBMS OBMS_STORE REPO_ROOT
@@ -209,6 +212,35 @@ async function main() {
     check(calibrations.every((m, i) => i < stored.length && m.json.width === Number(stored[i][1]) && m.json.height === Number(stored[i][2]) &&
                              m.json.K.length === 9 && m.json.K[0] > 0 && m.json.frame_id === "camera"),
           "each calibration has the frame's size and a pinhole K");
+
+    // The battery (schema 6): one /obms/battery per sample with a battery,
+    // its readings those of the CSV export's battery columns.
+    {
+      const c = topics.get("/obms/battery");
+      const s = c && reader.schemasById.get(c.schemaId);
+      check(c && c.messageEncoding === "json" && s && s.name === "obms.BatteryState", "/obms/battery: json, schema obms.BatteryState");
+      const withBattery = csv.filter((row) => row.battery_present === "1");
+      check(withBattery.length === csv.length, `the simulator's battery is in every sample (${withBattery.length} of ${csv.length})`);
+      const battery = byTopic.get("/obms/battery") || [];
+      check(battery.length === withBattery.length, `/obms/battery: ${battery.length} messages, one per sample with a battery (${withBattery.length})`);
+      const near = (a, cell) => (cell === "" ? a === null : a !== null && Math.abs(a - Number(cell)) <= 1e-9 * Math.max(1, Math.abs(a)));
+      let batteryBad = 0;
+      battery.forEach((m, i) => {
+        const row = withBattery[i], b = m.json;
+        if (!row) { batteryBad += 1; return; }
+        if (!near(b.voltage, row["battery_voltage [V]"]) || !near(b.current, row["battery_current [A]"])) batteryBad += 1;
+        if (!near(b.percentage, row["battery_charge [1]"]) || !near(b.temperature, row["battery_temperature [degC]"])) batteryBad += 1;
+        if (b.present !== true || !["ok", "warning", "critical", "fault"].includes(b.level)) batteryBad += 1;
+        const ts = BigInt(b.timestamp.sec) * 1000000000n + BigInt(b.timestamp.nsec);
+        if (ts !== m.logTime) batteryBad += 1;
+        const d = m.logTime - offset - BigInt(Math.round(Number(row["t_s [s]"]) * 1e9));
+        if (d > 10n || d < -10n) batteryBad += 1;
+      });
+      check(battery.length > 0 && batteryBad === 0,
+            `every /obms/battery message equals its sample's battery columns (${battery.length} messages, ${batteryBad} differences)`);
+      check(battery.length > 0 && battery[0].json.level === "ok" && battery[0].json.voltage > 20,
+            `a full simulated pack reads ok (${battery.length ? JSON.stringify(battery[0].json) : "none"})`);
+    }
 
     await replayFrames(db, stored);
 
