@@ -40,10 +40,10 @@ const decompressHandlers = {
   lz4: (data, size) => decompressLZ4(data, Number(size)),
 };
 
-async function record(dir) {
+async function record(dir, extra = ["--camera", "sim"]) {
   const db = path.join(dir, "obms.db");
   const proc = spawn(obmsBin, ["--hal", "sim", "--world", path.join(root, "etc/worlds/corridor.json"), "--listen", "127.0.0.1:0",
-                               "--db", db, "--model-dir", path.join(dir, "models"), "--clock", "real", "--camera", "sim"]);
+                               "--db", db, "--model-dir", path.join(dir, "models"), "--clock", "real", ...extra]);
   let log = "";
   proc.stderr.on("data", (d) => (log += d));
   proc.stdout.on("data", (d) => (log += d));
@@ -182,6 +182,20 @@ async function main() {
           info.distortion_model === "plumb_bob" && info.k[0] > 0 && info.k[8] === 1 && info.p[0] === info.k[0]) sameBytes += 1;
     });
     check(sameBytes === stored.length, `every image is its stored JPEG at its capture time, with its camera_info (${sameBytes} of ${stored.length})`);
+
+    // A session without a battery (the simulated pack off) and without
+    // frames: no /battery_state and no camera topics, not empty ones.
+    const conf = path.join(dir, "nobattery.toml");
+    fs.writeFileSync(conf, "[hal.sim.battery]\nenabled = false\n");
+    await record(dir, ["--config", conf]);
+    const csv2 = csvRows(execFileSync(storeBin, ["export", "2", "--db", db, "-o", "-"], { stdio: ["ignore", "pipe", "pipe"] }).toString());
+    check(csv2.length >= 20 && csv2.every((row) => row.battery_present === "0"), `session 2 has no battery (${csv2.length} samples)`);
+    const file2 = path.join(dir, "s2.mcap");
+    execFileSync(storeBin, ["export", "2", "--db", db, "--format", "mcap", "--profile", "ros2", "-o", file2], { stdio: "pipe" });
+    const s2 = await readAll(file2);
+    const topics2 = [...s2.reader.channelsById.values()].map((c) => c.topic);
+    check(topics2.includes("/odom") && !topics2.some((t) => t === "/battery_state" || t.startsWith("/camera/")),
+          `without a battery and frames the export lists no /battery_state and no camera topic (${topics2.join(" ")})`);
 
     // The same session with lz4 chunks reads the same.
     const lz4 = path.join(dir, "s1-lz4.mcap");
