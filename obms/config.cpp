@@ -348,7 +348,7 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
   }
   {
     OBMS_SECTION(t, top, "learning");
-    COMMON_TRY(t.only({"on_at_start", "inputs", "compass_encoding", "compass_reference", "reserve_units", "mirror", "sonar_horizon_m", "progress_m", "target", "ran"}));
+    COMMON_TRY(t.only({"on_at_start", "inputs", "compass_encoding", "compass_reference", "reserve_units", "mirror", "sonar_horizon_m", "progress_m", "target", "kernel", "ran"}));
     std::string inputs;
     std::string compass;
     std::string reference;
@@ -367,6 +367,13 @@ common::Result<Config> parse_config(std::string_view toml_text, std::string_view
     if (target == "limited") c.learning.target_limited = true;
     else if (target == "command") c.learning.target_limited = false;
     else if (!target.empty()) return t.error("target", "must be \"limited\" or \"command\", got \"" + target + "\"");
+    std::string kernel;
+    COMMON_TRY(t.get("kernel", kernel));
+    if (kernel == "scalar") c.learning.kernel = learn::Kernel::scalar;
+    else if (kernel == "vectorised") c.learning.kernel = learn::Kernel::vectorised;
+    else if (kernel == "auto") c.learning.kernel.reset();
+    else if (!kernel.empty())
+      return t.error("kernel", "must be \"auto\", \"scalar\" or \"vectorised\", got \"" + kernel + "\"");
     if (!(c.learning.progress_m == 0.0 || (c.learning.progress_m > 0.0 && c.learning.progress_m <= 10000.0)))
       return t.error("progress_m", "must be 0 (no progress input) or in (0, 10000] m");
     OBMS_SECTION(ran, t, "ran");

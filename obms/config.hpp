@@ -13,6 +13,7 @@
 
 #include "common/result.hpp"
 #include "hal/robot.hpp"
+#include "learn/kernel.hpp"
 #include "learn/ran.hpp"
 #include "obms/control/odometry.hpp"
 #include "obms/control/power_config.hpp"
@@ -190,6 +191,12 @@ struct LearningConfig {
   /// (issue 28, the default); false = "command", the command as sent
   /// (before issue 28; reproduces the paper preset's earlier figures)
   bool target_limited = true;
+  /// [learning] kernel: which implementation computes the RBF kernel for the
+  /// whole process (learn/kernel.hpp). nullopt = "auto" (vectorised where the
+  /// CPU has AVX2/FMA); scalar = the specification's arithmetic bit for bit,
+  /// which the paper preset's figures were taken with (the vectorised one
+  /// differs by about 1e-15, enough to change a long run's allocations)
+  std::optional<learn::Kernel> kernel;
   std::string preset = "paper";            ///< [learning.ran] preset the values start from (paper, platt, teach)
   learn::RanParams ran = learn::RanParams::paper();  ///< [learning.ran] parameters
 };

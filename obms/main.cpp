@@ -9,6 +9,7 @@
 
 #include "common/version.hpp"
 #include "common/logging.hpp"
+#include "learn/kernel.hpp"
 #include "obms/backends.hpp"
 #include "obms/check_config.hpp"
 #include "obms/config.hpp"
@@ -139,6 +140,14 @@ int run(int argc, char** argv) {
   }
 
   if (check_only) return check_config(config);
+
+  // Process-wide, before the learner's first step ([learning] kernel).
+  if (config.learning.kernel) {
+    const learn::Kernel got = learn::set_kernel(*config.learning.kernel);
+    if (got != *config.learning.kernel)
+      spdlog::warn("learning.kernel: this CPU has no AVX2/FMA, the {} kernel runs", learn::to_string(got));
+  }
+  spdlog::info("learning kernel: {}", learn::to_string(learn::kernel()));
 
   auto backend = obms::make_backend(config);
   if (!backend) {

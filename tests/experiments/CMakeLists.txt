@@ -10,5 +10,6 @@ obms_test(test_experiment_e2e
   SOURCES test_experiment_e2e.cpp
   DEPS obms_experiment
   TIMEOUT 300)
-# The end-to-end test starts the real daemon: build it first.
-add_dependencies(test_experiment_e2e obms)
+# The end-to-end test starts the real daemon (and the experiment binary for
+# the paper preset's row): build them first.
+add_dependencies(test_experiment_e2e obms experiment)

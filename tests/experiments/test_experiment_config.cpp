@@ -119,6 +119,26 @@ TEST(ExperimentConfigText, TheCompassReferenceReachesObmsAndIsChecked) {
   EXPECT_NE(r.error().message.find("needs --inputs sonar+compass"), std::string::npos) << r.error().message;
 }
 
+TEST(ExperimentConfigText, TheLearnKernelReachesObmsAndIsChecked) {
+  ExperimentConfig c = base();
+  // No --learn-kernel: no kernel key, obms picks (auto).
+  auto parsed = obms::parse_config(obms_config_text(c, "/m", "", "/w.json"), "experiment.toml");
+  ASSERT_TRUE(parsed) << parsed.error().message;
+  EXPECT_FALSE(parsed->learning.kernel.has_value());
+  c.learn_kernel = "scalar";
+  ASSERT_TRUE(validate(c));
+  const std::string text = obms_config_text(c, "/m", "", "/w.json");
+  EXPECT_NE(text.find("\nkernel = \"scalar\"\n"), std::string::npos) << text;
+  parsed = obms::parse_config(text, "experiment.toml");
+  ASSERT_TRUE(parsed) << parsed.error().message;
+  ASSERT_TRUE(parsed->learning.kernel.has_value());
+  EXPECT_EQ(*parsed->learning.kernel, learn::Kernel::scalar);
+  c.learn_kernel = "avx";
+  auto r = validate(c);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("--learn-kernel 'avx'"), std::string::npos) << r.error().message;
+}
+
 TEST(ExperimentConfigText, FinishSlowdownOutOfRangeIsNamed) {
   ExperimentConfig c = base();
   c.operator_options.finish_slowdown_m = 1.5;

@@ -2,11 +2,16 @@
 // as a child process) on the simulated corridor with the lock-step clock,
 // the virtual operator driving it over TCP. Small on purpose (2 demos, 2
 // trials): it checks the report's schema, that the same seed gives the same
-// network and outcomes, and that teaching helps - never particular numbers.
+// network and outcomes, and that teaching helps; particular numbers only for
+// the paper preset's published corridor row, which must stay exact.
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -136,6 +141,34 @@ TEST(ExperimentEndToEnd, PerturbedTeachingIsReportedDeterministicAndChangesWhatI
     EXPECT_TRUE(a->runs[i].verdict.success) << "demo " << i << ": " << a->runs[i].verdict.reason;
     EXPECT_NE(a->runs[i].path, p->runs[i].path) << i;
   }
+}
+
+// The paper preset stays exact: docs/results/paper-experiments.md's corridor
+// row (3 demonstrations, 10 trials, one round of corrections, seed 1), run
+// through the experiment binary's own command line so that what --preset
+// paper implies (the command as the learning target, the scalar kernel) is
+// what is tested. With the vectorised kernel the correction round ends with
+// 1125 units and 4/10: its last-bit differences change which units a long
+// run allocates.
+TEST(ExperimentEndToEnd, PaperPresetCorridorCorrectionRoundIsThePublishedOne) {
+  const std::string report = (std::filesystem::temp_directory_path() /
+                              ("paper-corridor-" + std::to_string(::getpid()) + ".json"))
+                                 .string();
+  const std::string command = std::string(OBMS_BINARY_DIR) + "/bin/experiment --world " + OBMS_SOURCE_DIR +
+                              "/etc/worlds/corridor.json --demos 3 --trials 10 --interventions 1 --seed 1 "
+                              "--preset paper --obms " + OBMS_BINARY_DIR + "/bin/obms --report " + report +
+                              " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  std::ifstream in(report);
+  ASSERT_TRUE(in) << report;
+  const nlohmann::json j = nlohmann::json::parse(in);
+  std::filesystem::remove(report);
+  EXPECT_EQ(j["learn_kernel"], "scalar");
+  ASSERT_EQ(j["rounds"].size(), 2u);
+  EXPECT_EQ(j["rounds"][0]["units"], 371);
+  EXPECT_EQ(j["rounds"][0]["success_rate"], 0.0);
+  EXPECT_EQ(j["rounds"][1]["units"], 1203);
+  EXPECT_EQ(j["rounds"][1]["success_rate"], 1.0);
 }
 
 TEST(ExperimentEndToEnd, BadWorldFileIsAClearError) {

@@ -203,6 +203,7 @@ TEST(ObmsConfig, FoxgloveBridgeValuesAreCheckedNamingTheKey) {
   EXPECT_NE(error_of("[learning]\nsonar_horizon_m = -2.0\n").find("sonar_horizon_m"), std::string::npos);
   EXPECT_NE(error_of("[learning]\nprogress_m = -1.0\n").find("learning.progress_m"), std::string::npos);
   EXPECT_NE(error_of("[learning]\ntarget = \"raw\"\n").find("learning.target"), std::string::npos);
+  EXPECT_NE(error_of("[learning]\nkernel = \"avx\"\n").find("learning.kernel"), std::string::npos);
   EXPECT_NE(error_of("[learning]\nprogress_m = 20000.0\n").find("learning.progress_m"), std::string::npos);
   EXPECT_NE(error_of("[foxglove]\nenabled = 1\n").find("foxglove"), std::string::npos);
 }

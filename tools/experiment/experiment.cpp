@@ -524,6 +524,7 @@ common::Result<Report> Runner::run() {
   report_.sonar_horizon_m = config_.sonar_horizon_m;
   report_.progress_m = config_.progress_m;
   report_.learn_target = config_.learn_target.empty() ? "limited" : config_.learn_target;
+  report_.learn_kernel = config_.learn_kernel.empty() ? "auto" : config_.learn_kernel;
   report_.perturb_turn = config_.perturb_turn;
   report_.perturb_tau_s = config_.perturb_tau_s;
   report_.rate_hz = config_.rate_hz;
@@ -639,6 +640,7 @@ std::string obms_config_text(const ExperimentConfig& config, const std::string& 
       << "\n";
   if (config.progress_m > 0.0) out << "progress_m = " << config.progress_m << "\n";
   if (!config.learn_target.empty()) out << "target = " << toml_string(config.learn_target) << "\n";
+  if (!config.learn_kernel.empty()) out << "kernel = " << toml_string(config.learn_kernel) << "\n";
   if (!config.preset.empty() || !config.ran_set.empty()) {
     out << "[learning.ran]\n";
     // The preset first: the single values after it override it.
@@ -737,6 +739,8 @@ common::Result<void> validate(const ExperimentConfig& c) {
     return bad_argument("--reaction-delay-max: must be 0 (fixed delay) or in [--reaction-delay, 2] s");
   if (!c.learn_target.empty() && c.learn_target != "limited" && c.learn_target != "command")
     return bad_argument("--learn-target '" + c.learn_target + "': must be limited or command");
+  if (!c.learn_kernel.empty() && c.learn_kernel != "auto" && c.learn_kernel != "scalar" && c.learn_kernel != "vectorised")
+    return bad_argument("--learn-kernel '" + c.learn_kernel + "': must be auto, scalar or vectorised");
   if (!(c.progress_m >= 0.0 && c.progress_m <= 10000.0)) return bad_argument("--progress: must be in [0, 10000] m (0 = off)");
   if (!(c.time_limit_s >= 0.0)) return bad_argument("--time-limit: must be >= 0 s (0 = automatic)");
   if (!(c.demo_seconds >= 0.0)) return bad_argument("--demo-seconds: must be >= 0 s (0 = whole route)");
@@ -878,6 +882,7 @@ Json to_json(const Report& r) {
               {"sonar_horizon_m", r.sonar_horizon_m},
               {"progress_m", r.progress_m},
               {"learn_target", r.learn_target},
+              {"learn_kernel", r.learn_kernel},
               {"success_rate", last.success_rate},
               {"mean_progress", std::round(last.mean_progress * 1000.0) / 1000.0},
               {"trials", std::move(trials)},

@@ -67,6 +67,9 @@ struct ExperimentConfig {
   /// [learning] target: "limited" (the command after the motion limits,
   /// obms's default) or "command" (as sent, before issue 28); "" = obms's default
   std::string learn_target;
+  /// [learning] kernel: "auto", "scalar" or "vectorised" (learn/kernel.hpp);
+  /// "" = obms's default (auto). The paper preset's figures need "scalar"
+  std::string learn_kernel;
   double progress_m = 0.0;            ///< [learning] progress_m: the distance driven as an input, scaled over [0, this] m (0 = off)
   bool consolidate = true;            ///< refit the output layer after the demonstrations and each correction round (when the preset keeps samples)
   double perturb_turn = 0.0;          ///< [teaching] perturb_turn: DART perturbation while teaching (0 = off)
@@ -164,6 +167,7 @@ struct Report {
   double sonar_horizon_m = 0.0;
   double progress_m = 0.0;
   std::string learn_target = "limited";  ///< what obms learned from the operator
+  std::string learn_kernel = "auto";     ///< the RBF kernel obms was asked for
   std::string model_path;                 ///< where obms saved the model ("" when the work dir was temporary)
   std::vector<RoundResult> rounds;        ///< rounds[0] after the demonstrations, then one per correction round
   std::vector<RunRecord> runs;            ///< every run in order

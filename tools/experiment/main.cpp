@@ -124,6 +124,11 @@ int run(int argc, char** argv) {
       "[learning] target: what the network learns from the operator, limited (the command after the speed clip and "
       "slew limit, the wheels' command; default) or command (as sent, before issue 28; default with --preset paper, "
       "so the paper's figures are reproduced as they were)");
+  auto* kernel_opt = app.add_option(
+      "--learn-kernel", config.learn_kernel,
+      "[learning] kernel: the network's RBF kernel in obms, auto (vectorised where the CPU has AVX2/FMA; default), "
+      "scalar (the specification's arithmetic bit for bit; default with --preset paper, whose figures were taken "
+      "with it) or vectorised");
   app.add_flag("--mirror", config.mirror, "also learn every demonstration mirrored left-right ([learning] mirror)");
   app.add_flag("--consolidate,!--no-consolidate", config.consolidate,
                "refit the output layer after the demonstrations and each correction round (default on; "
@@ -138,6 +143,10 @@ int run(int argc, char** argv) {
   if (finish_opt->count() == 0) config.demo_finish_m = config.preset == "teach" ? 0.05 : -1.0;
   config.record_paths = !no_paths;
   if (target_opt->count() == 0 && config.preset == "paper") config.learn_target = "command";
+  // The vectorised kernel's last-bit differences change the paper corridor's
+  // correction round (1203 units and 10/10 with scalar, 1125 and 4/10
+  // vectorised): the paper preset keeps the arithmetic its figures had.
+  if (kernel_opt->count() == 0 && config.preset == "paper") config.learn_kernel = "scalar";
   if (config.operator_kind == "human") {
     // The person's style, then any single option given on the command line.
     const experiment::OperatorOptions given = config.operator_options;
