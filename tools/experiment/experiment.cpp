@@ -595,6 +595,7 @@ common::Result<Report> Runner::run() {
   report_.progress_m = config_.progress_m;
   report_.stop_output_threshold = config_.stop_output_threshold;
   report_.learn_target = config_.learn_target.empty() ? "limited" : config_.learn_target;
+  report_.learn_kernel = config_.learn_kernel.empty() ? "auto" : config_.learn_kernel;
   report_.perturb_turn = config_.perturb_turn;
   report_.perturb_tau_s = config_.perturb_tau_s;
   report_.rate_hz = config_.rate_hz;
@@ -746,6 +747,7 @@ std::string obms_config_text(const ExperimentConfig& config, const std::string& 
     out << "stop_output = true\nstop_threshold = " << config.stop_output_threshold
         << "\nstop_neighbours = " << config.stop_neighbours << "\n";
   if (!config.learn_target.empty()) out << "target = " << toml_string(config.learn_target) << "\n";
+  if (!config.learn_kernel.empty()) out << "kernel = " << toml_string(config.learn_kernel) << "\n";
   if (!config.preset.empty() || !config.ran_set.empty()) {
     out << "[learning.ran]\n";
     // The preset first: the single values after it override it.
@@ -844,6 +846,8 @@ common::Result<void> validate(const ExperimentConfig& c) {
     return bad_argument("--reaction-delay-max: must be 0 (fixed delay) or in [--reaction-delay, 2] s");
   if (!c.learn_target.empty() && c.learn_target != "limited" && c.learn_target != "command")
     return bad_argument("--learn-target '" + c.learn_target + "': must be limited or command");
+  if (!c.learn_kernel.empty() && c.learn_kernel != "auto" && c.learn_kernel != "scalar" && c.learn_kernel != "vectorised")
+    return bad_argument("--learn-kernel '" + c.learn_kernel + "': must be auto, scalar or vectorised");
   if (!(c.progress_m >= 0.0 && c.progress_m <= 10000.0)) return bad_argument("--progress: must be in [0, 10000] m (0 = off)");
   if (!(c.stop_output_threshold == 0.0 || (c.stop_output_threshold > 0.0 && c.stop_output_threshold < 1.0)))
     return bad_argument("--stop-output: the threshold must be in (0, 1) (0 = no stop output)");
@@ -988,6 +992,7 @@ Json to_json(const Report& r) {
               {"progress_m", r.progress_m},
               {"stop_output_threshold", r.stop_output_threshold},
               {"learn_target", r.learn_target},
+              {"learn_kernel", r.learn_kernel},
               {"success_rate", last.success_rate},
               {"mean_progress", std::round(last.mean_progress * 1000.0) / 1000.0},
               {"trials", std::move(trials)},
