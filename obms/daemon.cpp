@@ -234,7 +234,8 @@ void Daemon::start_camera(foxglove::BridgeFacts& facts) {
   camera_ = std::make_unique<CameraPipeline>(
       std::move(camera), cc.rate_hz, cc.jpeg_quality, [this, pending](std::shared_ptr<const JpegFrame> frame) {
         record_frame(*frame);
-        if (!bridge_) return;
+        // Only the recording wants it (no bridge, no ROS 2): nothing to post.
+        if (!bridge_ && !config_.ros2.enabled) return;
         if (pending->load() >= 2) return;
         pending->fetch_add(1);
         boost::asio::post(watchers_io_, [this, pending, frame = std::move(frame)] {
