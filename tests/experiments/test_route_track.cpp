@@ -11,7 +11,7 @@
 namespace experiment {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
+using sim::kPi;  // a using-declaration, not a definition: the files share a unity batch
 
 // An L: (0,0) -> (2,0) -> (2,1): 2 m east then 1 m north, 3 m long.
 RouteTrack l_route() { return RouteTrack({{0, 0}, {2, 0}, {2, 1}}, 1); }

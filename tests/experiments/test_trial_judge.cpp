@@ -13,7 +13,7 @@
 namespace experiment {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
+using sim::kPi;  // a using-declaration, not a definition: the files share a unity batch
 
 // A 4 m route east along y = 0, the goal circle (r = 0.4) at its end.
 const RouteTrack kRoute({{0, 0}, {4, 0}}, 1);

@@ -13,7 +13,7 @@
 namespace experiment {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
+using sim::kPi;  // a using-declaration, not a definition: the files share a unity batch
 constexpr double kPeriod = 0.05;  // [s] 20 Hz
 
 rcss::TeleopMapping mapping() { return rcss::TeleopMapping(rcss::TeleopConfig{}); }

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "common/clock.hpp"
+#include "tests/rcss/teleop_test_config.hpp"
 #include "rcss/drive.hpp"
 #include "rcss/drive_sources.hpp"
 #include "rcss/exit_codes.hpp"
@@ -45,14 +46,6 @@ class RecordingLink final : public rcss::DriveLink {
   bool deadman_reported = false;
 };
 
-rcss::TeleopConfig config() {
-  rcss::TeleopConfig c;
-  c.geometry = {0.08, 0.40};
-  c.limits = {0.5, 1.5, 8.0};
-  c.shaping = {0.1, 0.0};
-  return c;
-}
-
 js_event ev(std::uint8_t type, std::uint8_t number, std::int16_t value) {
   js_event e{};
   e.type = type;
@@ -79,7 +72,7 @@ TEST(DriveLoop, JoystickLossSendsStopAndSaysSo) {
   // of it is already in the pipe when the loop starts.
   pipe.put(ev(JS_EVENT_BUTTON, 4, 1));
   rcss::JoystickSource source(rcss::JoystickReader(common::UniqueFd(pipe.read_fd), "pipe"), rcss::JoystickBinding{},
-                              config());
+                              rcss::test::teleop_test_config());
   RecordingLink link;
   common::SteadyClock clock;
   std::thread writer([&] {
@@ -107,7 +100,7 @@ TEST(DriveLoop, DeadmanReleaseSendsZero) {
   JoystickPipe pipe;
   pipe.put(ev(JS_EVENT_BUTTON, 4, 1));
   rcss::JoystickSource source(rcss::JoystickReader(common::UniqueFd(pipe.read_fd), "pipe"), rcss::JoystickBinding{},
-                              config());
+                              rcss::test::teleop_test_config());
   RecordingLink link;
   common::SteadyClock clock;
   std::thread writer([&] {
@@ -155,7 +148,7 @@ struct EvdevPipe {
 };
 
 rcss::EvdevSource evdev_source(const EvdevPipe& pipe) {
-  return rcss::EvdevSource(rcss::EvdevReader(common::UniqueFd(pipe.read_fd), "pipe"), rcss::EvdevBinding{}, config());
+  return rcss::EvdevSource(rcss::EvdevReader(common::UniqueFd(pipe.read_fd), "pipe"), rcss::EvdevBinding{}, rcss::test::teleop_test_config());
 }
 
 TEST(DriveLoop, EvdevDeadmanReleaseSendsZeroAndDeviceLossStops) {
@@ -259,7 +252,7 @@ TEST(DriveLoop, DaemonDeadmanRequiresAFreshPress) {
   JoystickPipe pipe;
   pipe.put(ev(JS_EVENT_BUTTON, 4, 1));
   rcss::JoystickSource source(rcss::JoystickReader(common::UniqueFd(pipe.read_fd), "pipe"), rcss::JoystickBinding{},
-                              config());
+                              rcss::test::teleop_test_config());
   RecordingLink link;
   link.deadman_after = 4;  // the daemon reports its deadman after 4 commands
   common::SteadyClock clock;

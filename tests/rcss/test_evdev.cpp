@@ -13,6 +13,7 @@
 #include <optional>
 #include <vector>
 
+#include "tests/rcss/teleop_test_config.hpp"
 #include "rcss/evdev.hpp"
 #include "rcss/joystick_teleop.hpp"
 #include "tests/support/temp_dir.hpp"
@@ -34,14 +35,6 @@ input_event record(std::uint16_t type, std::uint16_t code, std::int32_t value, l
   return e;
 }
 input_event syn() { return record(EV_SYN, SYN_REPORT, 0); }
-
-rcss::TeleopConfig teleop_config() {
-  rcss::TeleopConfig c;
-  c.geometry = {0.08, 0.40};
-  c.limits = {0.5, 1.5, 8.0};
-  c.shaping = {0.1, 0.0};
-  return c;
-}
 
 struct EvdevPipe : ::testing::Test {
   void SetUp() override { open_with({}); }
@@ -234,7 +227,7 @@ struct EvdevTeleopPipe : EvdevPipe {
     EXPECT_EQ(reader->read_available(observe), JoystickStatus::ok);
     return teleop.update(reader->state());
   }
-  rcss::EvdevTeleop teleop{rcss::EvdevBinding{}, teleop_config()};
+  rcss::EvdevTeleop teleop{rcss::EvdevBinding{}, rcss::test::teleop_test_config()};
 };
 
 TEST_F(EvdevTeleopPipe, DeadmanHeldFromNeutralDrivesAndReleaseStops) {

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/rcss/teleop_test_config.hpp"
 #include "rcss/joystick_teleop.hpp"
 
 namespace {
@@ -21,17 +22,9 @@ js_event ev(std::uint8_t type, std::uint8_t number, std::int16_t value) {
   return e;
 }
 
-rcss::TeleopConfig config() {
-  rcss::TeleopConfig c;
-  c.geometry = {0.08, 0.40};
-  c.limits = {0.5, 1.5, 8.0};
-  c.shaping = {0.1, 0.0};
-  return c;
-}
-
 struct GateFixture : ::testing::Test {
   JoystickState js;
-  JoystickTeleop teleop{JoystickBinding{}, config()};
+  JoystickTeleop teleop{JoystickBinding{}, rcss::test::teleop_test_config()};
   void apply(const js_event& e) { JoystickReader::apply(js, e); }
   rcss::WheelCommand now() { return teleop.update(js); }
 };
@@ -132,13 +125,13 @@ TEST(JoystickTeleopOrder, PressThenPushInOneReadArmsWhenObservedPerEvent) {
   const js_event push = ev(JS_EVENT_AXIS, 1, -32767);
   ASSERT_EQ(::write(write_end.get(), &press, sizeof press), static_cast<ssize_t>(sizeof press));
   ASSERT_EQ(::write(write_end.get(), &push, sizeof push), static_cast<ssize_t>(sizeof push));
-  JoystickTeleop per_event{JoystickBinding{}, config()};
+  JoystickTeleop per_event{JoystickBinding{}, rcss::test::teleop_test_config()};
   auto observe = [&](const JoystickState& s) { per_event.observe(s); };
   ASSERT_EQ(reader.read_available(observe), rcss::JoystickStatus::ok);
   // The press came from neutral, then the push: moving.
   EXPECT_DOUBLE_EQ(per_event.update(reader.state()).left_rad_s, 6.25);
   // Seeing only the final state (pressed and pushed at once) does not arm.
-  JoystickTeleop final_only{JoystickBinding{}, config()};
+  JoystickTeleop final_only{JoystickBinding{}, rcss::test::teleop_test_config()};
   EXPECT_TRUE(final_only.update(reader.state()).is_zero());
 }
 

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "tests/rcss/teleop_test_config.hpp"
 #include "rcss/keyboard.hpp"
 
 namespace {
@@ -57,15 +58,8 @@ TEST(KeyDecoder, LoneEscapeFlushes) {
   EXPECT_EQ(decode(d, " "), (std::vector<Key>{Key::stop}));
 }
 
-rcss::TeleopConfig config() {
-  rcss::TeleopConfig c;
-  c.geometry = {0.08, 0.40};
-  c.limits = {0.5, 1.5, 8.0};
-  return c;
-}
-
 TEST(KeyboardTeleop, StepsAndStop) {
-  rcss::KeyboardTeleop k(config(), 0.1, 0.2);
+  rcss::KeyboardTeleop k(rcss::test::teleop_test_config(rcss::AxisShaping{}), 0.1, 0.2);
   EXPECT_TRUE(k.apply(Key::forward));
   EXPECT_TRUE(k.apply(Key::forward));
   // linear level 0.2 -> 0.1 m/s -> 1.25 rad/s each wheel.
@@ -80,7 +74,7 @@ TEST(KeyboardTeleop, StepsAndStop) {
 }
 
 TEST(KeyboardTeleop, LevelsStayOnTheGridAndSaturate) {
-  rcss::KeyboardTeleop k(config(), 0.1, 0.1);
+  rcss::KeyboardTeleop k(rcss::test::teleop_test_config(rcss::AxisShaping{}), 0.1, 0.1);
   for (int i = 0; i < 25; ++i) (void)k.apply(Key::forward);
   EXPECT_DOUBLE_EQ(k.linear_level(), 1.0);
   for (int i = 0; i < 10; ++i) (void)k.apply(Key::backward);
@@ -90,7 +84,7 @@ TEST(KeyboardTeleop, LevelsStayOnTheGridAndSaturate) {
 }
 
 TEST(KeyboardTeleop, QuitStops) {
-  rcss::KeyboardTeleop k(config(), 0.1, 0.1);
+  rcss::KeyboardTeleop k(rcss::test::teleop_test_config(rcss::AxisShaping{}), 0.1, 0.1);
   (void)k.apply(Key::forward);
   EXPECT_FALSE(k.apply(Key::quit));
   EXPECT_TRUE(k.command().is_zero());

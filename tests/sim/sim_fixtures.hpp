@@ -3,6 +3,10 @@
 // that advances simulated time in control-loop ticks.
 
 #include <chrono>
+#include <cstdint>
+#include <utility>
+
+#include <gtest/gtest.h>
 
 #include "sim/simulation.hpp"
 #include "sim/world.hpp"
@@ -32,5 +36,13 @@ inline sim::SimOptions exact() {
 }
 
 inline common::Duration at_s(double s) { return common::from_seconds(s); }
+
+/// A simulation of `w` with the default body; a world the test got wrong
+/// fails the test that made it.
+inline sim::Simulation make(sim::World w, sim::SimOptions o = exact(), std::uint64_t seed = 1) {
+  auto s = sim::Simulation::create(std::move(w), sim::BodySpec{}, o, seed);
+  EXPECT_TRUE(s.ok()) << s.error().message;
+  return std::move(s).value();
+}
 
 }  // namespace simtest

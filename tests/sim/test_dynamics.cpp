@@ -11,12 +11,7 @@
 namespace {
 
 using simtest::at_s;
-
-sim::Simulation make(sim::World w, sim::SimOptions o = simtest::exact(), std::uint64_t seed = 1) {
-  auto s = sim::Simulation::create(std::move(w), sim::BodySpec{}, o, seed);
-  EXPECT_TRUE(s.ok()) << s.error().message;
-  return std::move(s).value();
-}
+using simtest::make;
 
 TEST(Dynamics, StraightLineSpeedIsWheelSpeedTimesRadius) {
   auto s = make(simtest::room({-8, 0, 0}));

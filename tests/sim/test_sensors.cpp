@@ -12,12 +12,7 @@
 namespace {
 
 using simtest::at_s;
-
-sim::Simulation make(sim::World w, sim::SimOptions o = simtest::exact(), std::uint64_t seed = 1) {
-  auto s = sim::Simulation::create(std::move(w), sim::BodySpec{}, o, seed);
-  EXPECT_TRUE(s.ok()) << s.error().message;
-  return std::move(s).value();
-}
+using simtest::make;
 
 TEST(Sonar, NoiseOffReadsTheExactGeometry) {
   // Wall x = 2 ahead of a robot at the origin: forward sonar 2 - 0.25 = 1.75.

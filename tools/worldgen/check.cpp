@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "sim/simulation.hpp"
+#include "tools/worldgen/path.hpp"
 
 namespace worldgen {
 
@@ -13,7 +14,7 @@ using sim::Vec2;
 
 namespace {
 
-std::string num(double v) {
+std::string fixed3(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.3f", v);
   return buf;
@@ -32,12 +33,6 @@ bool cross_properly(const sim::Segment& s, const sim::Segment& t) {
   const double d3 = orient(t.a, t.b, s.a);
   const double d4 = orient(t.a, t.b, s.b);
   return ((d1 > eps && d2 < -eps) || (d1 < -eps && d2 > eps)) && ((d3 > eps && d4 < -eps) || (d3 < -eps && d4 > eps));
-}
-
-double route_distance(const std::vector<Vec2>& route, Vec2 p) {
-  double best = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i + 1 < route.size(); ++i) best = std::min(best, sim::distance(p, sim::Segment{route[i], route[i + 1]}));
-  return best;
 }
 
 // The tightest turn of a polyline: over every window of at least 0.5 m
@@ -101,12 +96,12 @@ common::Result<CheckReport> check_world_text(const std::string& text, const std:
   }
   report.route_clearance_m = worst - o.body_radius_m;
   if (worst < need - o.tolerance_m)
-    return broken(source, "the route passes " + num(worst - o.body_radius_m) + " m from an obstacle at (" + num(worst_at.x) +
-                              ", " + num(worst_at.y) + "), less than the clearance " + num(o.clearance_m) + " m");
+    return broken(source, "the route passes " + fixed3(worst - o.body_radius_m) + " m from an obstacle at (" + fixed3(worst_at.x) +
+                              ", " + fixed3(worst_at.y) + "), less than the clearance " + fixed3(o.clearance_m) + " m");
   report.route_turn_radius_m = tightest_turn(w.route);
   if (report.route_turn_radius_m < o.min_turn_radius_m)
-    return broken(source, "the route turns on a radius of " + num(report.route_turn_radius_m) + " m, less than " +
-                              num(o.min_turn_radius_m) + " m");
+    return broken(source, "the route turns on a radius of " + fixed3(report.route_turn_radius_m) + " m, less than " +
+                              fixed3(o.min_turn_radius_m) + " m");
   if (!w.in_goal(w.route.back())) return broken(source, "the route does not end in the goal");
   if (w.clearance(w.goal.centre) < need - o.tolerance_m) return broken(source, "the goal is too close to an obstacle");
 
@@ -123,7 +118,7 @@ common::Result<CheckReport> check_world_text(const std::string& text, const std:
     const double max_off = i == 0 ? 0.002 : 0.3;
     const double max_turn = sim::deg_to_rad(i == 0 ? 0.05 : 15.0);
     if (off > max_off || turn > max_turn)
-      return broken(source, "starts[" + std::to_string(i) + "] is " + num(off) + " m and " + num(sim::rad_to_deg(turn)) +
+      return broken(source, "starts[" + std::to_string(i) + "] is " + fixed3(off) + " m and " + fixed3(sim::rad_to_deg(turn)) +
                                 " deg off the start of the route");
   }
 
@@ -131,8 +126,8 @@ common::Result<CheckReport> check_world_text(const std::string& text, const std:
   // tightly as the route at its cruise speed.
   const sim::BodySpec body;
   if (o.follower.speed_m_s / o.follower.max_turn_rate_rad_s > report.route_turn_radius_m)
-    return broken(source, "the route follower cannot turn on the route's " + num(report.route_turn_radius_m) + " m radius at " +
-                              num(o.follower.speed_m_s) + " m/s");
+    return broken(source, "the route follower cannot turn on the route's " + fixed3(report.route_turn_radius_m) + " m radius at " +
+                              fixed3(o.follower.speed_m_s) + " m/s");
   for (std::size_t start = 0; start < w.starts.size(); ++start) {
     auto s = sim::Simulation::create(w, body, sim::SimOptions{}, o.seed + start);
     if (!s) return std::move(s).error();
@@ -158,7 +153,7 @@ common::Result<CheckReport> check_world_text(const std::string& text, const std:
       s->set_wheel_setpoints(wheels[0], wheels[1]);
       progress.update(p);
       run.min_clearance_m = std::min(run.min_clearance_m, w.clearance(p) - body.body_radius_m);
-      if (travelled > 1.5) run.max_deviation_m = std::max(run.max_deviation_m, route_distance(w.route, p));
+      if (travelled > 1.5) run.max_deviation_m = std::max(run.max_deviation_m, polyline_distance(w.route, p));
       const double v = s->linear_speed_m_s();
       const double turn_rate = std::abs(s->angular_speed_rad_s());
       if (v > 0.1 && turn_rate > 1e-3) run.tightest_turn_m = std::min(run.tightest_turn_m, v / turn_rate);
@@ -166,16 +161,16 @@ common::Result<CheckReport> check_world_text(const std::string& text, const std:
     run.time_s = tick / 20.0;
     const std::string at = "start " + std::to_string(start) + ": ";
     if (!progress.complete())
-      return broken(source, at + "the route follower did not complete the run in " + num(o.max_run_s) + " s (waypoints " +
+      return broken(source, at + "the route follower did not complete the run in " + fixed3(o.max_run_s) + " s (waypoints " +
                                 std::to_string(progress.passed()) + "/" + std::to_string(progress.required()) + ")");
     if (s->collision_count() != 0) return broken(source, at + "the route follower touched an obstacle");
     if (run.min_clearance_m < o.min_driven_clearance_m)
-      return broken(source, at + "the route follower came within " + num(run.min_clearance_m) + " m of an obstacle (at least " +
-                                num(o.min_driven_clearance_m) + " m wanted)");
+      return broken(source, at + "the route follower came within " + fixed3(run.min_clearance_m) + " m of an obstacle (at least " +
+                                fixed3(o.min_driven_clearance_m) + " m wanted)");
     // From starts[0] there is no offset to correct: every turn is the route's.
     if (start == 0 && run.tightest_turn_m < o.min_turn_radius_m)
-      return broken(source, at + "the route follower turned on a radius of " + num(run.tightest_turn_m) + " m, less than " +
-                                num(o.min_turn_radius_m) + " m");
+      return broken(source, at + "the route follower turned on a radius of " + fixed3(run.tightest_turn_m) + " m, less than " +
+                                fixed3(o.min_turn_radius_m) + " m");
     report.runs.push_back(run);
   }
   return report;

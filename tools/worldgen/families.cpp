@@ -46,7 +46,7 @@ constexpr Range kClutterRoomWidth{4.0, 5.0};
 // nearer long wall 0.5 m or more closer than the farther).
 constexpr double kRoomMinMergeM = 0.5;
 
-std::string num(double v) {
+std::string shortest(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%g", v);
   return buf;
@@ -84,12 +84,6 @@ std::vector<sim::Segment> polyline(const std::vector<Vec2>& pts) {
 std::vector<sim::Segment> box(double length_m, double width_m) {
   return {{{0, 0}, {length_m, 0}}, {{length_m, 0}, {length_m, width_m}}, {{length_m, width_m}, {0, width_m}},
           {{0, width_m}, {0, 0}}};
-}
-
-double route_distance(const std::vector<Vec2>& route, Vec2 p) {
-  double best = 1e9;
-  for (std::size_t i = 0; i + 1 < route.size(); ++i) best = std::min(best, sim::distance(p, sim::Segment{route[i], route[i + 1]}));
-  return best;
 }
 
 double segment_distance(const sim::Segment& a, const sim::Segment& b) {
@@ -251,12 +245,12 @@ common::Result<Candidate> draw_obstacles(const Params& p, const std::string& nam
     o.offset = -o.side * rng.quantized(kObstacleMinOffsetM, kObstacleOffsetM, 0.01);
     const double room = pass_limit - pass_radius(o.radius, c);
     if (o.side * o.offset > room + 1e-9 || std::abs(o.offset) > kObstacleOffsetM + 1e-9)
-      return no_draw("an obstacle of radius " + num(o.radius) + " m cannot be passed in a " + num(width) + " m wide room");
+      return no_draw("an obstacle of radius " + shortest(o.radius) + " m cannot be passed in a " + shortest(width) + " m wide room");
   }
   const double need = needed_length(obs, c);
   const double lo = std::ceil(std::max(p.length_m.min, need) * 20.0 - 1e-9) / 20.0;
   if (lo > p.length_m.max + 1e-9)
-    return no_draw(std::to_string(n) + " obstacles need a room " + num2(need) + " m long (--length-max " + num(p.length_m.max) + ")");
+    return no_draw(std::to_string(n) + " obstacles need a room " + num2(need) + " m long (--length-max " + shortest(p.length_m.max) + ")");
   const double hi = std::max(lo, std::min(p.length_m.max, need + kRoomSlackMaxM));
   const double length = rng.quantized(lo, hi, 0.05);
   // Share the slack between the gaps: before the first obstacle, between
@@ -322,7 +316,7 @@ common::Result<Candidate> draw_room(const Params& p, const std::string& name, Rn
   const double merge = (r1 + r2) * (1.0 - std::cos(theta)) + between * std::sin(theta);  // [m] y gained
   const double merge_dx = (r1 + r2) * std::sin(theta) + between * std::cos(theta);      // [m] x it takes
   if (merge < kRoomMinMergeM)
-    return no_draw("the merge to the middle is " + num2(merge) + " m, less than " + num(kRoomMinMergeM) + " m");
+    return no_draw("the merge to the middle is " + num2(merge) + " m, less than " + shortest(kRoomMinMergeM) + " m");
   const double band_lo = kBodyRadiusM + c + kDesignMarginM;
   const double y0 = width / 2.0 - merge_side * merge;
   if (y0 < band_lo || y0 > width - band_lo) return no_draw("the merge does not fit across the room");
@@ -368,7 +362,7 @@ common::Result<Candidate> draw_room(const Params& p, const std::string& name, Rn
         const double h = path.heading_at(s);
         Vec2 q = path.point_at(s) + (side * d) * Vec2{-std::sin(h), std::cos(h)};
         q = {std::round(q.x * 100.0) / 100.0, std::round(q.y * 100.0) / 100.0};
-        bool ok = route_distance(w.route, q) >= r + keep && q.x >= r + 0.1 && q.x <= length - r - 0.1 &&
+        bool ok = polyline_distance(w.route, q) >= r + keep && q.x >= r + 0.1 && q.x <= length - r - 0.1 &&
                   q.y >= r + 0.1 && q.y <= width - r - 0.1;
         for (const auto& o : w.circles) ok = ok && sim::norm(q - o.centre) >= r + o.radius_m + 0.4;
         for (const auto& st : stubs) ok = ok && sim::distance(q, st) >= r + 0.4;
@@ -431,7 +425,7 @@ bool in_list(const std::vector<std::string>& v, const std::string& s) { return s
 common::Result<void> check_range(const Range& r, const std::string& flag, const std::string& unit) {
   if (!std::isfinite(r.min) || !std::isfinite(r.max)) return bad("--" + flag + "-min/--" + flag + "-max: must be finite numbers");
   if (r.min > r.max)
-    return bad("--" + flag + "-min " + num(r.min) + unit + " is above --" + flag + "-max " + num(r.max) + unit +
+    return bad("--" + flag + "-min " + shortest(r.min) + unit + " is above --" + flag + "-max " + shortest(r.max) + unit +
                ": the range is empty");
   return {};
 }
@@ -491,66 +485,66 @@ common::Result<void> validate(const Params& p) {
   if (p.count > 100000) return bad("--count " + std::to_string(p.count) + ": at most 100000 worlds");
   if (p.attempts < 1) return bad("--attempts " + std::to_string(p.attempts) + ": must be at least 1");
   if (!(p.rotate_deg >= -360.0 && p.rotate_deg <= 360.0))
-    return bad("--rotate-deg " + num(p.rotate_deg) + ": must be an angle in [-360, 360] deg");
+    return bad("--rotate-deg " + shortest(p.rotate_deg) + ": must be an angle in [-360, 360] deg");
   // Hundredths at most, so the world names (-r<A>) say the angle exactly.
   if (std::abs(p.rotate_deg * 100.0 - std::round(p.rotate_deg * 100.0)) > 1e-6)
-    return bad("--rotate-deg " + num(p.rotate_deg) + ": at most two decimals (hundredths of a degree)");
+    return bad("--rotate-deg " + shortest(p.rotate_deg) + ": at most two decimals (hundredths of a degree)");
   if (p.split && !(*p.split >= 0.0 && *p.split <= 1.0))
-    return bad("--split " + num(*p.split) + ": must be a fraction in [0, 1] (the share of worlds in train/)");
+    return bad("--split " + shortest(*p.split) + ": must be a fraction in [0, 1] (the share of worlds in train/)");
   if (!(p.clearance_m >= 0.25 && p.clearance_m <= 1.0))
-    return bad("--clearance " + num(p.clearance_m) + " m: must be in [0.25, 1] (the space between the robot's edge and any obstacle along the route; the shipped worlds keep 0.4)");
+    return bad("--clearance " + shortest(p.clearance_m) + " m: must be in [0.25, 1] (the space between the robot's edge and any obstacle along the route; the shipped worlds keep 0.4)");
   const std::string& f = p.family;
   const double body = kBodyRadiusM;
   if (f == "corridor" || f == "sbend") {
     if (auto r = check_range(p.width_m, "width", " m"); !r) return r;
     if (p.width_m.min < 1.0)
-      return bad("--width-min " + num(p.width_m.min) + " m: the robot is 0.5 m across and needs a corridor at least 1.0 m wide");
+      return bad("--width-min " + shortest(p.width_m.min) + " m: the robot is 0.5 m across and needs a corridor at least 1.0 m wide");
     const double need = 2.0 * (body + p.clearance_m);
     if (p.width_m.min < need - 1e-9)
-      return bad("--width-min " + num(p.width_m.min) + " m: a corridor narrower than " + num2(need) +
-                 " m leaves less than --clearance " + num(p.clearance_m) +
+      return bad("--width-min " + shortest(p.width_m.min) + " m: a corridor narrower than " + num2(need) +
+                 " m leaves less than --clearance " + shortest(p.clearance_m) +
                  " m between the robot's edge and each wall when it drives on the centre line; raise --width-min or lower --clearance");
-    if (p.width_m.max > 5.0) return bad("--width-max " + num(p.width_m.max) + " m: at most 5 m (the sonars see 3 m)");
+    if (p.width_m.max > 5.0) return bad("--width-max " + shortest(p.width_m.max) + " m: at most 5 m (the sonars see 3 m)");
   }
   if (f == "corridor" || f == "sbend" || f == "room") {
     if (auto r = check_range(p.turn_deg, "turn", " deg"); !r) return r;
-    if (!(p.turn_deg.min > 0.0)) return bad("--turn-min " + num(p.turn_deg.min) + " deg: a turn must be in (0, 180) deg");
-    if (!(p.turn_deg.max < 180.0)) return bad("--turn-max " + num(p.turn_deg.max) + " deg: a turn must be in (0, 180) deg");
+    if (!(p.turn_deg.min > 0.0)) return bad("--turn-min " + shortest(p.turn_deg.min) + " deg: a turn must be in (0, 180) deg");
+    if (!(p.turn_deg.max < 180.0)) return bad("--turn-max " + shortest(p.turn_deg.max) + " deg: a turn must be in (0, 180) deg");
     if (f == "room" && p.turn_deg.max > 60.0)
-      return bad("--turn-max " + num(p.turn_deg.max) + " deg: the room family's turns are gentle, at most 60 deg (the route must still cross the room)");
+      return bad("--turn-max " + shortest(p.turn_deg.max) + " deg: the room family's turns are gentle, at most 60 deg (the route must still cross the room)");
   }
   if (f == "obstacles" || f == "room" || f == "slalom") {
     if (auto r = check_range(p.length_m, "length", " m"); !r) return r;
     if (f == "room" && p.length_m.min < 5.0)
-      return bad("--length-min " + num(p.length_m.min) + " m: a room shorter than 5 m leaves no room for turns and clutter");
+      return bad("--length-min " + shortest(p.length_m.min) + " m: a room shorter than 5 m leaves no room for turns and clutter");
     if (auto r = check_range(p.radius_m, "radius", " m"); !r) return r;
-    if (p.radius_m.min < 0.1) return bad("--radius-min " + num(p.radius_m.min) + " m: obstacles are at least 0.1 m in radius");
+    if (p.radius_m.min < 0.1) return bad("--radius-min " + shortest(p.radius_m.min) + " m: obstacles are at least 0.1 m in radius");
   }
   if (f == "obstacles" || f == "slalom") {
     if (auto r = check_range(p.obstacles, "obstacles", ""); !r) return r;
-    if (f == "slalom" && p.obstacles.min < 2) return bad("--obstacles-min " + num(p.obstacles.min) + ": a slalom has at least 2 obstacles");
+    if (f == "slalom" && p.obstacles.min < 2) return bad("--obstacles-min " + shortest(p.obstacles.min) + ": a slalom has at least 2 obstacles");
     if (!is_integer(p.obstacles.min) || !is_integer(p.obstacles.max)) return bad("--obstacles-min/--obstacles-max: must be whole numbers");
-    if (p.obstacles.min < 1) return bad("--obstacles-min " + num(p.obstacles.min) + ": the obstacles family has at least 1 obstacle");
+    if (p.obstacles.min < 1) return bad("--obstacles-min " + shortest(p.obstacles.min) + ": the obstacles family has at least 1 obstacle");
     // The widest pass allowed by the narrowest room (offset helping).
     const double limit = kObstacleRoomWidth.min / 2.0 - body - p.clearance_m + kObstacleOffsetM -
                          (body + p.clearance_m + kDesignMarginM);
     if (p.radius_m.max > limit + 1e-9)
-      return bad("--radius-max " + num(p.radius_m.max) + " m: an obstacle larger than " + num2(limit) + " m cannot be passed with --clearance " +
-                 num(p.clearance_m) + " m to it and to the side wall in a " + num(kObstacleRoomWidth.min) + " m wide room");
+      return bad("--radius-max " + shortest(p.radius_m.max) + " m: an obstacle larger than " + num2(limit) + " m cannot be passed with --clearance " +
+                 shortest(p.clearance_m) + " m to it and to the side wall in a " + shortest(kObstacleRoomWidth.min) + " m wide room");
     for (const auto& [flag, n] : {std::pair{"--obstacles-min", p.obstacles.min}, std::pair{"--obstacles-max", p.obstacles.max}}) {
       const double need = min_room_length(static_cast<int>(n), p.radius_m.min, p.clearance_m);
       if (need > p.length_m.max + 1e-9)
-        return bad(std::string(flag) + " " + num(n) + ": " + num(n) + " obstacles of radius >= --radius-min " + num(p.radius_m.min) +
-                   " m need a room at least " + num2(need) + " m long to be passed with --clearance " + num(p.clearance_m) +
-                   " m; --length-max is " + num(p.length_m.max) + " m");
+        return bad(std::string(flag) + " " + shortest(n) + ": " + shortest(n) + " obstacles of radius >= --radius-min " + shortest(p.radius_m.min) +
+                   " m need a room at least " + num2(need) + " m long to be passed with --clearance " + shortest(p.clearance_m) +
+                   " m; --length-max is " + shortest(p.length_m.max) + " m");
     }
   }
   if (f == "room") {
     if (auto r = check_range(p.clutter, "clutter", ""); !r) return r;
     if (!is_integer(p.clutter.min) || !is_integer(p.clutter.max)) return bad("--clutter-min/--clutter-max: must be whole numbers");
-    if (p.clutter.min < 0) return bad("--clutter-min " + num(p.clutter.min) + ": cannot be negative");
-    if (p.clutter.max > 8) return bad("--clutter-max " + num(p.clutter.max) + ": at most 8 clutter items fit beside the route");
-    if (p.radius_m.max > 0.8) return bad("--radius-max " + num(p.radius_m.max) + " m: room clutter is at most 0.8 m in radius");
+    if (p.clutter.min < 0) return bad("--clutter-min " + shortest(p.clutter.min) + ": cannot be negative");
+    if (p.clutter.max > 8) return bad("--clutter-max " + shortest(p.clutter.max) + ": at most 8 clutter items fit beside the route");
+    if (p.radius_m.max > 0.8) return bad("--radius-max " + shortest(p.radius_m.max) + " m: room clutter is at most 0.8 m in radius");
   }
   return {};
 }

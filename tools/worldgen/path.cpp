@@ -2,10 +2,17 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace worldgen {
 
 using sim::Vec2;
+
+double polyline_distance(const std::vector<Vec2>& points, Vec2 p) noexcept {
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i + 1 < points.size(); ++i) best = std::min(best, sim::distance(p, sim::Segment{points[i], points[i + 1]}));
+  return best;
+}
 
 namespace {
 

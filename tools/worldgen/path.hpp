@@ -12,6 +12,10 @@
 
 namespace worldgen {
 
+/// [m] distance from `p` to the polyline through `points` (infinity for
+/// fewer than two points): how far a position is off a route.
+[[nodiscard]] double polyline_distance(const std::vector<sim::Vec2>& points, sim::Vec2 p) noexcept;
+
 /// One piece of a path: a straight (radius_m == 0) or an arc.
 struct Piece {
   sim::Vec2 start;           ///< [m] where the piece begins
