@@ -83,6 +83,19 @@ struct CameraConfig {
   std::uint32_t height = 240;         ///< [px]
   double rate_hz = 10.0;              ///< frames per second while someone watches, in (0, 60]
   int jpeg_quality = 80;              ///< libjpeg quality, 1..100
+  /// Frames per second recorded into the store's session (with --db), in
+  /// [0, rate_hz]; 0 = none. While > 0 and a session is open, the camera
+  /// captures at this rate even when nobody watches.
+  double record_rate_hz = 2.0;
+  double record_budget_mb = 512.0;    ///< [MiB] JPEG bytes the database may hold; reached: recording frames stops; 0 = no limit
+  /// The camera's mount on the robot (base_link -> camera in /tf): position
+  /// [m] (x forward, y left, z up from the floor under the body centre), yaw
+  /// [deg] (counter-clockwise from forward) and pitch [deg] (positive looks down).
+  double mount_x_m = 0.2;
+  double mount_y_m = 0.0;
+  double mount_z_m = 0.5;
+  double mount_yaw_deg = 0.0;
+  double mount_pitch_deg = 0.0;
 };
 
 /// [mqtt]: publishing to a fleet broker (proto/MQTT.md). Never on the control
@@ -166,6 +179,9 @@ struct SafetyConfig {
   double max_wheel_accel_rad_s2 = 12.0;    ///< [rad/s^2]
 };
 
+/// Largest [learning] stop_neighbours (the vote's fixed-size buffer).
+inline constexpr std::size_t kMaxStopNeighbours = 64;
+
 /// [learning]
 struct LearningConfig {
   bool on_at_start = false;                ///< learning flag at start
@@ -190,6 +206,19 @@ struct LearningConfig {
   /// (issue 28, the default); false = "command", the command as sent
   /// (before issue 28; reproduces the paper preset's earlier figures)
   bool target_limited = true;
+  /// A third network output, "stop" (issue 28; learn/README.md, "The stop
+  /// output"): trained as 1 on every learned tick whose taught command is
+  /// neutral (both wheels within stop_neutral_rad_s of 0: the person holds
+  /// the robot still) and 0 otherwise. While its prediction exceeds
+  /// stop_threshold the wheels are commanded 0, a switch the blended wheel
+  /// outputs cannot express. false = the paper's two outputs
+  bool stop_output = false;
+  double stop_threshold = 0.5;             ///< [1] the stop output above this commands zero, in (0, 1)
+  double stop_neutral_rad_s = 0.05;        ///< [rad/s] a taught wheel command this small counts as "held still"
+  /// How the stop is decided: 0 = the network's stop output > stop_threshold;
+  /// k > 0 = the fraction of held-still samples among the k kept samples
+  /// nearest to the input > stop_threshold (a local vote, no blending)
+  std::size_t stop_neighbours = 0;
   std::string preset = "paper";            ///< [learning.ran] preset the values start from (paper, platt, teach)
   learn::RanParams ran = learn::RanParams::paper();  ///< [learning.ran] parameters
 };

@@ -9,6 +9,7 @@
 
 #include <atomic>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
@@ -34,6 +35,8 @@
 namespace obms {
 
 class CameraPipeline;
+class ReplayFrames;
+struct JpegFrame;
 
 /// What the control port's exposure and the tokens allow (issue 27): the
 /// control port reachable beyond loopback without a control token would let
@@ -71,6 +74,9 @@ class Daemon {
   [[nodiscard]] std::uint16_t port() const { return server_->port(); }
   /// The Foxglove bridge's port (after start()); 0 when it is off.
   [[nodiscard]] std::uint16_t foxglove_port() const { return bridge_ ? bridge_->port() : 0; }
+  /// The ROS 2 publisher (after start(), with [ros2] enabled; else null):
+  /// its counters, for benchmarks.
+  [[nodiscard]] const ros2::Publisher* ros2_publisher() const noexcept { return ros2_.get(); }
   /// The configuration in force (after loopback enforcement).
   [[nodiscard]] const Config& config() const noexcept { return config_; }
   /// Called after the wheels were zeroed at shutdown, before clients are
@@ -86,6 +92,9 @@ class Daemon {
   /// [camera]: builds and starts the pipeline, and adds it to the bridge's
   /// facts; any problem is a warning and no camera.
   void start_camera(foxglove::BridgeFacts& facts);
+  /// Camera thread: records `frame` into the store's open session at
+  /// [camera] record_rate_hz; the budget reached is one event to every client.
+  void record_frame(const JpegFrame& frame);
 
   Config config_;
   Backend backend_;
@@ -109,6 +118,25 @@ class Daemon {
   /// [camera]: its capture thread feeds the bridge (obms/camera/camera_pipeline.hpp;
   /// forward-declared so this header does not pull the camera in).
   std::unique_ptr<CameraPipeline> camera_;
+  /// The camera's viewers: the bridge's subscriptions of /obms/camera plus
+  /// the DDS readers matched to the ROS 2 image topic (each side reports its
+  /// own count, on its own thread; the camera captures while the sum > 0).
+  struct CameraViewers {
+    std::mutex mutex;
+    std::size_t bridge = 0;
+    std::size_t ros2 = 0;
+  };
+  CameraViewers camera_viewers_;
+  void set_camera_viewers(bool from_ros2, std::size_t n);
+  std::optional<ros2::CameraFacts> ros2_camera_;  ///< the camera's facts for the ROS 2 topics (camera opened)
+  std::atomic<store::Store*> frame_store_{nullptr};  ///< where record_frame() writes (attach_store)
+  common::Duration last_recorded_t_{0};  ///< camera thread: capture time of the last frame recorded
+  bool any_recorded_ = false;            ///< camera thread
+  bool budget_announced_ = false;        ///< camera thread: the camera_recording event was sent
+  /// Watchers' thread: the recorded frames of a replay (attach_store), and
+  /// whether one runs (live frames are held back meanwhile).
+  std::unique_ptr<ReplayFrames> replay_frames_;
+  bool replaying_ = false;
   SystemdNotifier notifier_;
   std::unique_ptr<ControlLoop> loop_;
   boost::asio::signal_set signals_;

@@ -13,6 +13,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <array>
 #include <vector>
 
 #include <boost/asio/io_context.hpp>
@@ -39,6 +40,7 @@ namespace asio = boost::asio;
 struct ServerInfo {
   std::string hal;                      ///< backend name
   std::optional<std::string> world;     ///< simulated world name
+  std::vector<std::array<double, 3>> world_starts;  ///< simulated: its starts [m, m, deg] (welcome.world_starts)
   bool simulated = false;               ///< sim_* requests available
   hal::RobotDescription robot;          ///< body and sensors
   double max_wheel_speed_rad_s = 0.0;   ///< limit in force [rad/s]
@@ -97,10 +99,14 @@ class Server final : public SessionHost {
   /// start()): it gets a client id of its own, which status and the lease
   /// events show while it holds the lease.
   void enable_ros2_operator(std::string name);
+  /// Reserves the client id the web monitor's e-stop is sent as (a monitor
+  /// that does not hold the lease); its refusals are logged. Before start().
+  [[nodiscard]] std::uint64_t enable_web_estop();
   /// One /cmd_vel twist [m/s, rad/s] (io thread: the DDS thread posts it
   /// here). Under the rules of a TCP control client's drive: it takes the
-  /// lease only when nobody holds it (or [ros2] allow_takeover), then the
-  /// mode, the neutral-first rule, the deadman and the limits apply.
+  /// lease only when nobody holds it, or with [ros2] allow_takeover with
+  /// the first twist of a stream (after silence longer than deadman_s);
+  /// then the mode, the neutral-first rule, the deadman and the limits apply.
   /// There is nobody to answer on DDS: a refusal is logged (rate-limited).
   void on_ros2_twist(double linear_m_s, double angular_rad_s);
   /// Twists refused so far (lease held, wrong mode, neutral first).
@@ -195,12 +201,19 @@ class Server final : public SessionHost {
     std::uint64_t id = 0;
     std::string name;
     common::Duration heard_at{};  ///< link clock: the last twist
+    bool heard = false;           ///< a twist has come (heard_at means something)
+    /// The current twist stream (twists no more than deadman_s apart) has
+    /// not yet reached the lease: its first twist may take the lease over
+    /// ([ros2] allow_takeover), no later one (the lease keeper's one
+    /// takeover per hello, for a source without a hello).
+    bool may_take_over = false;
     std::uint64_t seq = 0;        ///< drive seq of its twists
     std::uint64_t refused = 0;
     std::uint64_t refused_logged = 0;
     std::chrono::steady_clock::time_point refusal_logged_at{};
   };
   Ros2Operator ros2_;
+  std::uint64_t web_estop_id_ = 0;  ///< the web monitor's e-stop (0: not offered)
   /// Held open so that, out of descriptors, one can be freed to accept and
   /// close a connection instead of leaving it in the backlog (EMFILE).
   int reserve_fd_ = -1;

@@ -289,6 +289,23 @@ TEST(Welcome, RoundTripsThroughTheWireFormat) {
   EXPECT_EQ(*back, w);
 }
 
+TEST(Welcome, WorldStartsRoundTripAndBadOnesAreNamed) {
+  auto w = welcome_sample();
+  EXPECT_FALSE(proto::to_json(w).contains("world_starts"));  // none: the field is left out
+  w.world_starts = {{0.8, 0.6, 90.0}, {1.0, 2.0, -45.0}};
+  const Json j = over_the_wire(proto::to_json(w));
+  ASSERT_TRUE(j.contains("world_starts"));
+  EXPECT_EQ(j["world_starts"], Json::parse("[[0.8,0.6,90.0],[1.0,2.0,-45.0]]"));
+  auto back = proto::welcome_from_json(j);
+  ASSERT_TRUE(back) << back.error().message;
+  EXPECT_EQ(back->world_starts, w.world_starts);
+  Json bad = j;
+  bad["world_starts"][1] = Json::parse("[1, \"x\", 0]");
+  expect_error(proto::welcome_from_json(bad), "bad_field", "welcome.world_starts[1]");
+  bad["world_starts"] = 3;
+  expect_error(proto::welcome_from_json(bad), "bad_field", "welcome.world_starts");
+}
+
 TEST(Welcome, DriveModesAreOptional) {
   auto w = welcome_sample();
   w.drive_modes.reset();
@@ -464,6 +481,10 @@ INSTANTIATE_TEST_SUITE_P(
         EventCase{"store_fault", proto::StoreFaultEvent{"/var/lib/obms/obms.db: database or disk is full"},
                   R"({"type":"event","event":"store_fault","message":"/var/lib/obms/obms.db: database or disk is full"})"},
         EventCase{"store_ok", proto::StoreOkEvent{}, R"({"type":"event","event":"store_ok"})"},
+        // PROTOCOL.md section 9 (its example)
+        EventCase{"camera_recording", proto::CameraRecordingEvent{"stopped", "budget", 268435000, 268435456},
+                  R"({"type":"event","event":"camera_recording","state":"stopped","reason":"budget",)"
+                  R"("recorded_bytes":268435000,"budget_bytes":268435456})"},
         // PROTOCOL.md section 7.2 (its example)
         EventCase{"episode_start", proto::EpisodeEvent{"start", 5, "correction", 4, 5301, std::nullopt, std::nullopt, "", false, 38},
                   R"({"type":"event","event":"episode","action":"start","id":5,"kind":"correction","parent":4,"start_tick":5301,)"

@@ -10,6 +10,15 @@
 // and without them is compared in one build (issue 13).
 // --ros2 publishes the ROS 2 topics over DDS on loopback (ros2/README.md),
 // so that jitter with and without them is compared in one build.
+// --ros2-stalled-reader PATH (with --ros2) starts tests/ros2's
+// ros2_stalled_reader, a reliable KEEP_ALL Cyclone DDS subscriber of /odom,
+// /tf and /battery_state that never takes a sample, and SIGSTOPs it once it
+// has matched: a hung ROS 2 node that neither reads nor acknowledges.
+// --camera-clients N connects N Foxglove clients subscribed to /obms/camera
+// and its calibration only, with the simulated camera at --camera-rate Hz
+// rendering the --world from a pose the bench robot moves along (issue 30);
+// run the same command without --camera-clients (but with --world) for the
+// baseline: the world and the moving truth are then the same, the camera off.
 // --load N spins N busy threads at normal priority during the measured phase
 // (a camera driver or a planner beside obms; issue 15); --realtime-priority,
 // --lock-memory and --cpu-affinity set [control]'s real-time setup, so that
@@ -21,6 +30,9 @@
 #include <CLI/CLI.hpp>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
 #include <sys/socket.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -53,8 +65,15 @@ using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0, Clock::time_point t) { return std::chrono::duration<double>(t - t0).count(); }
 
 // Records when the control loop reads (tick starts) and writes (commands).
-class TimestampRobot final : public hal::Robot {
+class TimestampRobot final : public hal::Robot, public hal::SimControl {
  public:
+  /// With a world: frames carry a ground truth walking along x at 0.3 m/s
+  /// (back and forth over 4 m), which the simulated camera renders from.
+  bool with_truth = false;
+  common::Result<void> place(const hal::Pose2D&) override { return {}; }
+  void set_noise_scale(double) override {}
+  void reseed(std::uint64_t) override {}
+  [[nodiscard]] std::string world_name() const override { return "bench"; }
   TimestampRobot() {
     reads_.reserve(1 << 16);
     writes_.reserve(1 << 16);
@@ -66,6 +85,10 @@ class TimestampRobot final : public hal::Robot {
     out.t = now;
     out.sonar_count = description_.sonars.size();
     for (std::size_t i = 0; i < out.sonar_count; ++i) out.sonar_range_m[i] = 2.0;
+    if (with_truth) {
+      const double walked = std::fmod(0.3 * common::to_seconds(now), 8.0);
+      out.truth = hal::Pose2D{1.0 + (walked < 4.0 ? walked : 8.0 - walked), 0.0, walked < 4.0 ? 0.0 : 3.14159};
+    }
     std::lock_guard lock(mutex_);
     reads_.push_back(Clock::now());
     return hal::Status::ok;
@@ -151,7 +174,7 @@ class EchoServer {
 // One Foxglove client on its own thread: handshake with the subprotocol,
 // subscribe to every advertised channel, then read until obms closes it.
 void foxglove_client(std::uint16_t port, std::atomic<std::uint64_t>& messages, std::atomic<std::uint64_t>& bytes,
-                     std::atomic<int>& ready) {
+                     std::atomic<int>& ready, bool camera_only = false) {
   namespace beast = boost::beast;
   namespace websocket = beast::websocket;
   try {
@@ -170,7 +193,11 @@ void foxglove_client(std::uint16_t port, std::atomic<std::uint64_t>& messages, s
       buf.consume(buf.size());
       if (j.is_object() && j.value("op", "") == "advertise") {
         nlohmann::json subs = nlohmann::json::array();
-        for (const auto& c : j["channels"]) subs.push_back({{"id", subs.size()}, {"channelId", c["id"]}});
+        for (const auto& c : j["channels"]) {
+          const std::string topic = c.value("topic", "");
+          if (camera_only && topic != "/obms/camera" && topic != "/obms/camera_calibration") continue;
+          subs.push_back({{"id", subs.size()}, {"channelId", c["id"]}});
+        }
         ws.text(true);
         ws.write(boost::asio::buffer(nlohmann::json{{"op", "subscribe"}, {"subscriptions", subs}}.dump()));
       }
@@ -201,10 +228,25 @@ int main(int argc, char** argv) {
   app.add_option("--monitor-rate", monitor_rate_hz, "telemetry rate each monitor asks for [Hz]");
   bool ros2_on = false;
   app.add_flag("--ros2", ros2_on, "publish the ROS 2 topics over DDS on 127.0.0.1 ([ros2], domain 231)");
+  std::string stalled_reader;
+  app.add_option("--ros2-stalled-reader", stalled_reader,
+                 "with --ros2: start this ros2_stalled_reader (build/bin) and SIGSTOP it once matched");
   int foxglove_clients = 0;
   app.add_option("--foxglove-clients", foxglove_clients,
                  "Foxglove WebSocket clients on the bridge, each subscribed to every channel")
       ->check(CLI::Range(0, 1000));
+  int camera_clients = 0;
+  double camera_rate_hz = 10.0;
+  std::string world;
+  app.add_option("--camera-clients", camera_clients,
+                 "Foxglove clients watching /obms/camera (and its calibration) only; turns the simulated camera on "
+                 "(needs --world)")
+      ->check(CLI::Range(0, 1000));
+  app.add_option("--camera-rate", camera_rate_hz, "[camera] rate_hz while watched")->check(CLI::Range(0.5, 60.0));
+  app.add_option("--world", world,
+                 "a world file (etc/worlds/corridor.json): the bench robot's frames get a moving ground truth, the "
+                 "simulated camera renders this world")
+      ->check(CLI::ExistingFile);
   app.add_option("--rate", rate_hz, "control loop rate [Hz]");
   app.add_option("--duration", duration_s, "measured time [s]")->check(CLI::Range(1.0, 600.0));
   app.add_option("--drive-rate", drive_hz, "drive commands per second from the control client");
@@ -254,22 +296,71 @@ int main(int argc, char** argv) {
     config.ros2.domain_id = 231;
     config.ros2.interfaces = {"127.0.0.1"};
   }
-  if (foxglove_clients > 0) {
+  if (camera_clients > 0 && world.empty()) {
+    std::fprintf(stderr, "bench_obms: --camera-clients needs --world (the simulated camera renders it)\n");
+    return 1;
+  }
+  if (foxglove_clients > 0 || camera_clients > 0) {
     config.foxglove.enabled = true;
     config.foxglove.listen_port = 0;
-    config.foxglove.max_clients = static_cast<std::size_t>(foxglove_clients) + 1;
+    config.foxglove.max_clients = static_cast<std::size_t>(foxglove_clients + camera_clients) + 1;
+  }
+  if (!world.empty()) config.hal.world = world;
+  if (camera_clients > 0) {
+    config.camera.enabled = true;
+    config.camera.backend = "sim";
+    config.camera.rate_hz = camera_rate_hz;
+    config.camera.record_rate_hz = 0.0;  // no database here: viewers only
   }
   const auto model_dir = std::filesystem::temp_directory_path() / ("bench_obms-" + std::to_string(::getpid()));
   config.model.dir = model_dir.string();
   auto robot_owner = std::make_unique<TimestampRobot>();
   TimestampRobot* robot = robot_owner.get();
   obms::Backend backend;
+  robot->with_truth = !world.empty();
   backend.robot = std::move(robot_owner);
   backend.name = "bench";
+  // A world makes it a simulated backend as far as obms can tell: the scene
+  // and the sim camera load the world file, the camera reads the truth.
+  if (!world.empty()) backend.sim = robot;
   obms::Daemon daemon(config, std::move(backend));
   if (auto r = daemon.start(); !r) {
     std::fprintf(stderr, "bench_obms: %s\n", r.error().message.c_str());
     return 1;
+  }
+  // The stalled subscriber: a process of its own (as a hung ROS 2 node is),
+  // matched first, then stopped.
+  pid_t stalled_pid = -1;
+  if (!stalled_reader.empty()) {
+    if (!ros2_on) {
+      std::fprintf(stderr, "bench_obms: --ros2-stalled-reader needs --ros2\n");
+      return 1;
+    }
+    int out[2];
+    if (::pipe(out) != 0) return 1;
+    const std::string domain = std::to_string(config.ros2.domain_id);  // before fork: the child only execs
+    stalled_pid = ::fork();
+    if (stalled_pid == 0) {
+      ::dup2(out[1], STDOUT_FILENO);
+      ::close(out[0]);
+      ::close(out[1]);
+      ::execl(stalled_reader.c_str(), stalled_reader.c_str(), domain.c_str(), static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    ::close(out[1]);
+    pollfd pfd{out[0], POLLIN, 0};
+    char line[64] = {};
+    const bool got = ::poll(&pfd, 1, 30000) == 1 && ::read(out[0], line, sizeof line - 1) > 0 &&
+                     std::string(line).rfind("matched", 0) == 0;
+    ::close(out[0]);
+    if (!got) {
+      std::fprintf(stderr, "bench_obms: %s did not match obms's writers in 30 s\n", stalled_reader.c_str());
+      ::kill(stalled_pid, SIGKILL);
+      ::waitpid(stalled_pid, nullptr, 0);
+      return 1;
+    }
+    ::kill(stalled_pid, SIGSTOP);
+    std::printf("bench_obms: ros2_stalled_reader (pid %d) matched, then SIGSTOPped\n", static_cast<int>(stalled_pid));
   }
   std::atomic<int> io_tid{0};
   std::thread io([&] {
@@ -299,11 +390,18 @@ int main(int argc, char** argv) {
   std::vector<std::thread> fox;
   for (int i = 0; i < foxglove_clients; ++i) {
     fox.emplace_back(foxglove_client, daemon.foxglove_port(), std::ref(fox_messages), std::ref(fox_bytes),
-                     std::ref(fox_ready));
+                     std::ref(fox_ready), false);
   }
-  for (int i = 0; i < 100 && fox_ready.load() < foxglove_clients; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  if (fox_ready.load() < foxglove_clients) {
-    std::fprintf(stderr, "bench_obms: only %d of %d Foxglove clients subscribed\n", fox_ready.load(), foxglove_clients);
+  std::atomic<std::uint64_t> cam_messages{0};
+  std::atomic<std::uint64_t> cam_bytes{0};
+  for (int i = 0; i < camera_clients; ++i) {
+    fox.emplace_back(foxglove_client, daemon.foxglove_port(), std::ref(cam_messages), std::ref(cam_bytes),
+                     std::ref(fox_ready), true);
+  }
+  const int fox_all = foxglove_clients + camera_clients;
+  for (int i = 0; i < 100 && fox_ready.load() < fox_all; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  if (fox_ready.load() < fox_all) {
+    std::fprintf(stderr, "bench_obms: only %d of %d Foxglove clients subscribed\n", fox_ready.load(), fox_all);
     return 1;
   }
   proto::ClientOptions co = mo;
@@ -374,9 +472,15 @@ int main(int argc, char** argv) {
   }
 
   // Measured phase.
+  std::string loadavg;
+  std::getline(std::ifstream("/proc/loadavg"), loadavg);
   const auto t0 = Clock::now();
+  const std::uint64_t dds_written0 = daemon.ros2_publisher() ? daemon.ros2_publisher()->written() : 0;
+  const std::uint64_t dds_dropped0 = daemon.ros2_publisher() ? daemon.ros2_publisher()->dropped_ticks() : 0;
   const std::uint64_t fox_messages0 = fox_messages.load();
   const std::uint64_t fox_bytes0 = fox_bytes.load();
+  const std::uint64_t cam_messages0 = cam_messages.load();
+  const std::uint64_t cam_bytes0 = cam_bytes.load();
   const double cpu0 = thread_cpu_s(io_tid) + thread_cpu_s(robot->control_tid_);
   const double io_cpu0 = thread_cpu_s(io_tid);
   std::vector<std::pair<Clock::time_point, double>> sent;  // send time, commanded left value
@@ -423,10 +527,14 @@ int main(int argc, char** argv) {
     std::this_thread::sleep_until(next + std::chrono::duration_cast<Clock::duration>(drive_period * at));
   }
   const auto t1 = Clock::now();
+  const std::uint64_t dds_written1 = daemon.ros2_publisher() ? daemon.ros2_publisher()->written() : 0;
+  const std::uint64_t dds_dropped1 = daemon.ros2_publisher() ? daemon.ros2_publisher()->dropped_ticks() : 0;
   const double cpu1 = thread_cpu_s(io_tid) + thread_cpu_s(robot->control_tid_);
   const double io_cpu1 = thread_cpu_s(io_tid);
   const std::uint64_t fox_messages1 = fox_messages.load();
   const std::uint64_t fox_bytes1 = fox_bytes.load();
+  const std::uint64_t cam_messages1 = cam_messages.load();
+  const std::uint64_t cam_bytes1 = cam_bytes.load();
   hogs_stop = true;
   for (auto& h : hogs) h.join();
   // The loop's own view (status.loop): overruns and the real-time setup in force.
@@ -461,6 +569,14 @@ int main(int argc, char** argv) {
   const std::uint64_t tele = telemetry_received.load();
   std::printf("bench_obms: %d monitors at %.0f Hz asked (effective %.0f Hz), control %.0f Hz, %.1f s measured\n",
               monitors, monitor_rate_hz, std::min(monitor_rate_hz, rate_hz), rate_hz, wall);
+  std::printf("ros2: %s; /proc/loadavg at start: %s\n",
+              !ros2_on ? "off" : (stalled_pid > 0 ? "on, a stalled (SIGSTOPped) reliable subscriber" : "on"),
+              loadavg.c_str());
+  if (ros2_on) {
+    std::printf("ros2 publisher: %.0f DDS writes/s, %llu ticks dropped (queue full) while measured\n",
+                static_cast<double>(dds_written1 - dds_written0) / seconds_since(t0, t1),
+                static_cast<unsigned long long>(dds_dropped1 - dds_dropped0));
+  }
   std::printf("load: %d busy threads; control thread: %s\n", load_threads,
               loop_status.is_object() ? loop_status["realtime"].dump().c_str() : "(no status)");
   if (loop_status.is_object()) {
@@ -486,6 +602,15 @@ int main(int argc, char** argv) {
                 static_cast<double>(fox_messages1 - fox_messages0) / wall / foxglove_clients,
                 static_cast<double>(fox_bytes1 - fox_bytes0) / wall / 1e6);
   }
+  if (camera_clients > 0) {
+    // Each frame is two messages per viewer: the image and its calibration.
+    std::printf("camera: %d viewers of /obms/camera at %.0f Hz: %.1f messages/s per viewer, %.0f bytes/s per viewer, "
+                "%.0f bytes/s to all (WebSocket payloads)\n",
+                camera_clients, camera_rate_hz,
+                static_cast<double>(cam_messages1 - cam_messages0) / wall / camera_clients,
+                static_cast<double>(cam_bytes1 - cam_bytes0) / wall / camera_clients,
+                static_cast<double>(cam_bytes1 - cam_bytes0) / wall);
+  }
   if (save_units > 0) {
     const char* slow = std::getenv("OBMS_SLOW_FSYNC_MS");
     const bool preloaded = std::getenv("LD_PRELOAD") != nullptr;
@@ -499,6 +624,10 @@ int main(int argc, char** argv) {
   ctl->reset();
   daemon.request_shutdown("bench done");
   io.join();
+  if (stalled_pid > 0) {
+    ::kill(stalled_pid, SIGKILL);  // ours: started above
+    ::waitpid(stalled_pid, nullptr, 0);
+  }
   for (auto& t : fox) t.join();  // obms closed them at shutdown
   return 0;
 }
