@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <string>
 #include <utility>
 
 #include <gtest/gtest.h>
@@ -12,6 +13,9 @@
 #include "sim/world.hpp"
 
 namespace simtest {
+
+/// The committed worlds (etc/worlds/), with a trailing slash.
+inline const std::string kWorlds = std::string(OBMS_SOURCE_DIR) + "/etc/worlds/";
 
 /// A 20 m x 20 m walled room centred on the origin, optional extra walls and
 /// circles, the robot starting at `start`.

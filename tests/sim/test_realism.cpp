@@ -16,7 +16,7 @@ namespace {
 
 constexpr double kBody = 0.25;
 
-sim::World world_of(std::vector<sim::Segment> walls, sim::Pose start = {0, 0, 0}) {
+sim::World walled_world(std::vector<sim::Segment> walls, sim::Pose start = {0, 0, 0}) {
   sim::World w;
   w.name = "realism";
   w.walls = std::move(walls);
@@ -49,7 +49,7 @@ sim::BodySpec one_sonar() {
 
 // A wall along x = 1 from y = -5 to 5; the sensor at the origin turned by
 // `deg` from the wall's normal.
-const sim::World kWallAhead = world_of({{{1.0, -5.0}, {1.0, 5.0}}});
+const sim::World kWallAhead = walled_world({{{1.0, -5.0}, {1.0, 5.0}}});
 
 TEST(Echo, PerpendicularWallReadsItsDistance) {
   const double r = sim::echo_sonar_range(kWallAhead, {0, 0, 0}, kBody, ahead(), sim::EchoOptions{});
@@ -79,13 +79,13 @@ TEST(Echo, TheSensorsOwnCriticalAngleOverridesTheModelDefault) {
 TEST(Echo, ConcaveCornerInsideTheConeReadsItsDistance) {
   // Walls x = 2 and y = 2 meeting at (2, 2); the sensor looks at the corner,
   // 45 deg from both walls' normals: neither wall echoes, the corner does.
-  const sim::World corner = world_of({{{2.0, -5.0}, {2.0, 2.0}}, {{-5.0, 2.0}, {2.0, 2.0}}});
+  const sim::World corner = walled_world({{{2.0, -5.0}, {2.0, 2.0}}, {{-5.0, 2.0}, {2.0, 2.0}}});
   const sim::Pose at_corner{0, 0, sim::deg_to_rad(45.0)};
   const double expected = 2.0 * std::sqrt(2.0) - kBody;
   EXPECT_NEAR(sim::echo_sonar_range(corner, at_corner, kBody, ahead(), sim::EchoOptions{}), expected, 1e-9);
   // The same vertex as a free wall end (one wall only) is an edge: at 2.6 m
   // it is beyond the edge range (1 m) and the oblique wall sends nothing back.
-  const sim::World one_wall = world_of({{{2.0, -5.0}, {2.0, 2.0}}});
+  const sim::World one_wall = walled_world({{{2.0, -5.0}, {2.0, 2.0}}});
   EXPECT_EQ(sim::echo_sonar_range(one_wall, at_corner, kBody, ahead(), sim::EchoOptions{}), 3.0);
   sim::EchoOptions far_edges;
   far_edges.edge_range_m = 3.0;
@@ -96,13 +96,13 @@ TEST(Echo, ACornerBehindAWallIsNotHeard) {
   // A wall x = 1 (y 0.3 .. 2) stands between the sensor and the corner:
   // struck 45 deg from its normal it sends nothing back itself, its ends lie
   // outside the cone, and it blocks the path to the corner.
-  const sim::World hidden = world_of({{{2.0, -5.0}, {2.0, 2.0}}, {{-5.0, 2.0}, {2.0, 2.0}}, {{1.0, 0.3}, {1.0, 2.0}}});
+  const sim::World hidden = walled_world({{{2.0, -5.0}, {2.0, 2.0}}, {{-5.0, 2.0}, {2.0, 2.0}}, {{1.0, 0.3}, {1.0, 2.0}}});
   const sim::Pose at_corner{0, 0, sim::deg_to_rad(45.0)};
   EXPECT_EQ(sim::echo_sonar_range(hidden, at_corner, kBody, ahead(), sim::EchoOptions{}), 3.0);
 }
 
 TEST(Echo, SimulationUsesTheModelWhenEnabledAndNotAtNoiseZero) {
-  const sim::World w = world_of({{{1.0, -5.0}, {1.0, 5.0}}}, {0, 0, sim::deg_to_rad(35.0)});
+  const sim::World w = walled_world({{{1.0, -5.0}, {1.0, 5.0}}}, {0, 0, sim::deg_to_rad(35.0)});
   auto on = sim::Simulation::create(w, one_sonar(), echo_only(), 1);
   ASSERT_TRUE(on.ok()) << on.error().message;
   EXPECT_EQ(on->sensors().sonar_range_m[0], 3.0);
@@ -119,7 +119,7 @@ TEST(Echo, CrosstalkReadsTheNeighboursEchoShort) {
   // space. With cross-talk certain, sonar 1, fired 10 ms later, hears sonar
   // 0's echo, which has already travelled 343 m/s x 10 ms = 3.43 m of its
   // 5.5 m round trip: it reads 2.75 - 1.715 m.
-  const sim::World w = world_of({{{3.0, -1.0}, {3.0, 1.0}}});
+  const sim::World w = walled_world({{{3.0, -1.0}, {3.0, 1.0}}});
   sim::BodySpec b;
   b.sonars = {ahead(), sim::SonarSpec{180.0, 15.0, 0.10, 3.0}};
   sim::SimOptions o = echo_only();
@@ -135,7 +135,7 @@ TEST(Echo, CrosstalkReadsTheNeighboursEchoShort) {
 }
 
 TEST(Echo, RealisticTracesAreDeterministic) {
-  sim::World w = world_of({{{-3, -3}, {3, -3}}, {{3, -3}, {3, 3}}, {{3, 3}, {-3, 3}}, {{-3, 3}, {-3, -3}}});
+  sim::World w = walled_world({{{-3, -3}, {3, -3}}, {{3, -3}, {3, 3}}, {{3, 3}, {-3, 3}}, {{-3, 3}, {-3, -3}}});
   sim::SimOptions o;
   sim::make_realistic(o);
   auto run = [&](std::uint64_t seed) {
@@ -158,7 +158,7 @@ TEST(Echo, RealisticTracesAreDeterministic) {
 // ---- Traction ----
 
 sim::World open_floor() {
-  return world_of({{{-50, -50}, {50, -50}}, {{50, -50}, {50, 50}}, {{50, 50}, {-50, 50}}, {{-50, 50}, {-50, -50}}});
+  return walled_world({{{-50, -50}, {50, -50}}, {{50, -50}, {50, 50}}, {{50, 50}, {-50, 50}}, {{-50, 50}, {-50, -50}}});
 }
 
 struct SlipRun {

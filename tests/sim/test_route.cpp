@@ -8,10 +8,11 @@
 
 #include "sim/route.hpp"
 #include "sim/simulation.hpp"
+#include "sim_fixtures.hpp"
 
 namespace {
 
-const std::string kWorlds = std::string(OBMS_SOURCE_DIR) + "/etc/worlds/";
+using simtest::kWorlds;
 
 class RouteRun : public ::testing::TestWithParam<const char*> {};
 

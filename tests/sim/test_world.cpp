@@ -8,10 +8,11 @@
 
 #include "sim/simulation.hpp"
 #include "sim/world.hpp"
+#include "sim_fixtures.hpp"
 
 namespace {
 
-const std::string kWorlds = std::string(OBMS_SOURCE_DIR) + "/etc/worlds/";
+using simtest::kWorlds;
 
 // A valid world; tests break one thing at a time.
 std::string valid_with(const std::string& replace_key = "", const std::string& with = "") {
