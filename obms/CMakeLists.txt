@@ -13,6 +13,13 @@ obms_library(obms_tick_telemetry
   SOURCES net/tick_telemetry.cpp
   DEPS obms_proto obms_store obms_hal obms_common)
 
+# The [power] rules (control/power_monitor.hpp): the battery's level and the
+# remaining time, shared by the control loop and obms-store's MCAP export
+# (which gives stored readings their level as the live bridge did).
+obms_library(obms_power
+  SOURCES control/power_monitor.cpp
+  DEPS obms_hal obms_common)
+
 # The camera pipeline (obms/camera/camera_pipeline.hpp): capture and JPEG on
 # their own thread; libturbojpeg is linked here only. replay_frames.cpp: the
 # recorded frames of a replayed session for the watchers.
@@ -36,9 +43,9 @@ obms_library(obms_daemon
           net/server.cpp net/session.cpp net/session_manager.cpp net/lease_keeper.cpp net/request_router.cpp net/reply_encoder.cpp net/handshake.cpp net/link_rules.cpp net/request_decoder.cpp net/telemetry_encoder.cpp net/foxglove_ops.cpp net/foxglove_bridge.cpp net/mqtt_publisher.cpp net/watcher_feed.cpp
           ${CMAKE_CURRENT_BINARY_DIR}/monitor_page.cpp
           control/request_table.cpp control/supervisor.cpp control/supervisor_commands.cpp control/supervisor_episodes.cpp control/mode_machine.cpp
-          control/operator_gate.cpp control/odometry.cpp control/transit_delay.cpp control/limits.cpp control/power_monitor.cpp control/worker.cpp control/recording.cpp
+          control/operator_gate.cpp control/odometry.cpp control/transit_delay.cpp control/limits.cpp control/worker.cpp control/recording.cpp
           modes/teleop_mode.cpp modes/autonomous_mode.cpp modes/replay_mode.cpp modes/registry.cpp modes/perturbation.cpp
-  DEPS obms_camera obms_foxglove obms_ros2 obms_tick_telemetry obms_proto obms_store_retrain obms_store obms_hal obms_hal_sim obms_hal_config obms_hal_boards obms_learn obms_common obms_version obms_asio spdlog::spdlog
+  DEPS obms_camera obms_foxglove obms_ros2 obms_tick_telemetry obms_power obms_proto obms_store_retrain obms_store obms_hal obms_hal_sim obms_hal_config obms_hal_boards obms_learn obms_common obms_version obms_asio spdlog::spdlog
        tomlplusplus::tomlplusplus PkgConfig::SYSTEMD PkgConfig::MOSQUITTO Threads::Threads)
 
 obms_executable(obms SOURCES main.cpp DEPS obms_daemon obms_store CLI11::CLI11)
