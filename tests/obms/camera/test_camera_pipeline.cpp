@@ -13,15 +13,11 @@
 #include "hal/camera/sim_camera.hpp"
 #include "obms/camera/camera_pipeline.hpp"
 #include "obms/config.hpp"
+#include "tests/obms/camera/camera_test_world.hpp"
 
 namespace {
 
-sim::World one_wall() {
-  sim::World w;
-  w.name = "one wall";
-  w.walls = {sim::Segment{{2.2, -0.5}, {2.2, 0.5}}};
-  return w;
-}
+using camera_test::one_wall;
 
 hal::CameraFrame rendered_frame() {
   sim::RgbImage img;

@@ -18,15 +18,11 @@
 #include "obms/net/foxglove_channels.hpp"
 #include "store/store.hpp"
 #include "tests/support/temp_dir.hpp"
+#include "tests/obms/camera/camera_test_world.hpp"
 
 namespace {
 
-sim::World one_wall() {
-  sim::World w;
-  w.name = "one wall";
-  w.walls = {sim::Segment{{2.2, -0.5}, {2.2, 0.5}}};
-  return w;
-}
+using camera_test::one_wall;
 
 TEST(CameraRecording, CapturesWithoutAViewerOnlyWhileTheRecordingWantsFrames) {
   std::mutex m;
