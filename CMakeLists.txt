@@ -18,21 +18,6 @@ if(CMAKE_CXX_FLAGS_RELWITHDEBINFO STREQUAL "-O2 -g -DNDEBUG")
 endif()
 
 # Every executable lands in build/bin, libraries in build/lib.
-# Unity batches by default (issue 33): CMake joins up to 8 sources of a
-# target into one translation unit, so the heavy headers (Boost.Asio and
-# Beast, nlohmann-json, spdlog, toml++, CLI11, GoogleTest) are parsed, and
-# the inline code they bring is generated, once per batch instead of once per
-# source. The whole tree is kept unity-clean for it: no two sources of one
-# target may define the same internal name (a shared helper goes in a header).
-# -DCMAKE_UNITY_BUILD=OFF builds source by source, which rebuilds less when
-# iterating on one file.
-if(NOT DEFINED CMAKE_UNITY_BUILD)
-  set(CMAKE_UNITY_BUILD ON CACHE BOOL "Build the sources of each target in unity batches")
-endif()
-if(NOT DEFINED CMAKE_UNITY_BUILD_BATCH_SIZE)
-  set(CMAKE_UNITY_BUILD_BATCH_SIZE 8 CACHE STRING "Sources per unity batch")
-endif()
-
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
