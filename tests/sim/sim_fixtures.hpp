@@ -3,11 +3,19 @@
 // that advances simulated time in control-loop ticks.
 
 #include <chrono>
+#include <cstdint>
+#include <string>
+#include <utility>
+
+#include <gtest/gtest.h>
 
 #include "sim/simulation.hpp"
 #include "sim/world.hpp"
 
 namespace simtest {
+
+/// The committed worlds (etc/worlds/), with a trailing slash.
+inline const std::string kWorlds = std::string(OBMS_SOURCE_DIR) + "/etc/worlds/";
 
 /// A 20 m x 20 m walled room centred on the origin, optional extra walls and
 /// circles, the robot starting at `start`.
@@ -32,5 +40,13 @@ inline sim::SimOptions exact() {
 }
 
 inline common::Duration at_s(double s) { return common::from_seconds(s); }
+
+/// A simulation of `w` with the default body; a world the test got wrong
+/// fails the test that made it.
+inline sim::Simulation make(sim::World w, sim::SimOptions o = exact(), std::uint64_t seed = 1) {
+  auto s = sim::Simulation::create(std::move(w), sim::BodySpec{}, o, seed);
+  EXPECT_TRUE(s.ok()) << s.error().message;
+  return std::move(s).value();
+}
 
 }  // namespace simtest
