@@ -280,6 +280,27 @@ __attribute__((target("avx2,fma"))) inline void move_centre(const double* x, std
   for (; i < d; ++i) c[i] += coef * (x[i] - c[i]);
 }
 
+// Four units' g_k, coef_k (into coef4[0..4)) and weight step (eq. 4) for
+// K = 2: the arithmetic lms_avx2 and the fused pass's lms_weights_k2 share.
+// `wu` is the first unit's two weights, `r4` and `p4` the four units' r_k
+// and Phi_k; ev = (e0 e1 e0 e1), eev = (eta e0, eta e1, ...), two_eta4 = 2 eta.
+__attribute__((target("avx2,fma"))) inline void lms_weights_k2_group4(double* wu, const double* r4, const double* p4,
+                                                                      __m256d ev, __m256d eev, __m256d two_eta4,
+                                                                      double* coef4) noexcept {
+  // g = (0.0 + w_0 e_0) + w_1 e_1 as the scalar loop: +0.0 on the even
+  // lanes, -0.0 (which changes nothing, not even a zero's sign) on the odd.
+  const __m256d zero_first = _mm256_setr_pd(0.0, -0.0, 0.0, -0.0);
+  const __m256d w01 = _mm256_loadu_pd(wu);
+  const __m256d w23 = _mm256_loadu_pd(wu + 4);
+  const __m256d a = _mm256_add_pd(zero_first, _mm256_mul_pd(w01, ev));
+  const __m256d b = _mm256_add_pd(zero_first, _mm256_mul_pd(w23, ev));
+  const __m256d g = _mm256_permute4x64_pd(_mm256_hadd_pd(a, b), 0xD8);  // g0 g1 g2 g3
+  const __m256d p = _mm256_loadu_pd(p4);
+  _mm256_storeu_pd(coef4, _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(two_eta4, _mm256_loadu_pd(r4)), p), g));
+  _mm256_storeu_pd(wu, _mm256_add_pd(w01, _mm256_mul_pd(eev, _mm256_permute4x64_pd(p, 0x50))));
+  _mm256_storeu_pd(wu + 4, _mm256_add_pd(w23, _mm256_mul_pd(eev, _mm256_permute4x64_pd(p, 0xFA))));
+}
+
 template <std::size_t DC, std::size_t KC>
 __attribute__((target("avx2,fma"))) void lms_avx2(const double* __restrict x, std::size_t d_rt, std::size_t k_rt,
                                                   std::size_t m, double two_eta, const double* __restrict e,
@@ -292,24 +313,10 @@ __attribute__((target("avx2,fma"))) void lms_avx2(const double* __restrict x, st
   if (k == 2) {
     const __m256d ev = _mm256_setr_pd(e[0], e[1], e[0], e[1]);
     const __m256d eev = _mm256_setr_pd(eta_e[0], eta_e[1], eta_e[0], eta_e[1]);
-    // g = (0.0 + w_0 e_0) + w_1 e_1 as the scalar loop: +0.0 on the even
-    // lanes, -0.0 (which changes nothing, not even a zero's sign) on the odd.
-    const __m256d zero_first = _mm256_setr_pd(0.0, -0.0, 0.0, -0.0);
     const __m256d two_eta4 = _mm256_set1_pd(two_eta);
-    alignas(32) double coef[4];
+    double coef[4];
     for (; u + 4 <= m; u += 4) {
-      double* wu = w + u * 2;
-      const __m256d w01 = _mm256_loadu_pd(wu);
-      const __m256d w23 = _mm256_loadu_pd(wu + 4);
-      const __m256d a = _mm256_add_pd(zero_first, _mm256_mul_pd(w01, ev));
-      const __m256d b = _mm256_add_pd(zero_first, _mm256_mul_pd(w23, ev));
-      const __m256d g = _mm256_permute4x64_pd(_mm256_hadd_pd(a, b), 0xD8);  // g0 g1 g2 g3
-      const __m256d p = _mm256_loadu_pd(phi + u);
-      _mm256_store_pd(coef, _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(two_eta4, _mm256_loadu_pd(r + u)), p), g));
-      const __m256d p01 = _mm256_permute4x64_pd(p, 0x50);
-      const __m256d p23 = _mm256_permute4x64_pd(p, 0xFA);
-      _mm256_storeu_pd(wu, _mm256_add_pd(w01, _mm256_mul_pd(eev, p01)));
-      _mm256_storeu_pd(wu + 4, _mm256_add_pd(w23, _mm256_mul_pd(eev, p23)));
+      lms_weights_k2_group4(w + u * 2, r + u, phi + u, ev, eev, two_eta4, coef);
       for (std::size_t l = 0; l < 4; ++l) move_centre<DC>(x, d, c + (u + l) * d, coef[l]);
     }
   }
@@ -345,21 +352,9 @@ __attribute__((target("avx2,fma"))) inline void lms_weights_k2(std::size_t n, co
   const double* eta_e = pending.eta_e;
   const __m256d ev = _mm256_setr_pd(e[0], e[1], e[0], e[1]);
   const __m256d eev = _mm256_setr_pd(eta_e[0], eta_e[1], eta_e[0], eta_e[1]);
-  const __m256d zero_first = _mm256_setr_pd(0.0, -0.0, 0.0, -0.0);  // as in lms_avx2
   const __m256d two_eta4 = _mm256_set1_pd(pending.two_eta);
   std::size_t u = 0;
-  for (; u + 4 <= n; u += 4) {
-    double* wu = w + u * 2;
-    const __m256d w01 = _mm256_loadu_pd(wu);
-    const __m256d w23 = _mm256_loadu_pd(wu + 4);
-    const __m256d a = _mm256_add_pd(zero_first, _mm256_mul_pd(w01, ev));
-    const __m256d b = _mm256_add_pd(zero_first, _mm256_mul_pd(w23, ev));
-    const __m256d g = _mm256_permute4x64_pd(_mm256_hadd_pd(a, b), 0xD8);  // g0 g1 g2 g3
-    const __m256d p = _mm256_loadu_pd(phi_old + u);
-    _mm256_storeu_pd(coef + u, _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(two_eta4, _mm256_loadu_pd(r + u)), p), g));
-    _mm256_storeu_pd(wu, _mm256_add_pd(w01, _mm256_mul_pd(eev, _mm256_permute4x64_pd(p, 0x50))));
-    _mm256_storeu_pd(wu + 4, _mm256_add_pd(w23, _mm256_mul_pd(eev, _mm256_permute4x64_pd(p, 0xFA))));
-  }
+  for (; u + 4 <= n; u += 4) lms_weights_k2_group4(w + u * 2, r + u, phi_old + u, ev, eev, two_eta4, coef + u);
   for (; u < n; ++u) {
     double* wu = w + u * 2;
     double g = 0.0;

@@ -69,21 +69,29 @@ double forward_pass(const double* __restrict x, std::size_t d_rt, std::size_t k_
   return nearest_d2;
 }
 
-// The vectorised forward pass (Kernel::vectorised), a block of units at a
-// time (stack buffers, so predict() stays const and never allocates).
-double forward_vectorised(const double* x, const double* scale, std::size_t d, std::size_t k, std::size_t m,
-                          const double* c, const double* w, const double* r, double* phi, double* s) noexcept {
+// The units a block of kBlock at a time, with stack buffers (so predict()
+// stays const and never allocates): `block(b, n, phi_b, d2)` runs units
+// [b, b + n) and returns their nearest squared distance; the nearest over all.
+template <class Block>
+double over_blocks(std::size_t m, double* phi, Block&& block) noexcept {
   constexpr std::size_t kBlock = 256;
   double d2[kBlock];
   double phi_local[kBlock];
   double nearest_d2 = std::numeric_limits<double>::infinity();
   for (std::size_t b = 0; b < m; b += kBlock) {
     const std::size_t n = std::min(kBlock, m - b);
-    double* ph = phi != nullptr ? phi + b : phi_local;
-    const double near = detail::forward_vectorised(x, scale, d, k, n, c + b * d, r + b, w + b * k, ph, d2, s);
+    const double near = block(b, n, phi != nullptr ? phi + b : phi_local, d2);
     nearest_d2 = near < nearest_d2 ? near : nearest_d2;
   }
   return nearest_d2;
+}
+
+// The vectorised forward pass (Kernel::vectorised).
+double forward_vectorised(const double* x, const double* scale, std::size_t d, std::size_t k, std::size_t m,
+                          const double* c, const double* w, const double* r, double* phi, double* s) noexcept {
+  return over_blocks(m, phi, [&](std::size_t b, std::size_t n, double* ph, double* d2) {
+    return detail::forward_vectorised(x, scale, d, k, n, c + b * d, r + b, w + b * k, ph, d2, s);
+  });
 }
 
 // forward_vectorised with a deferred LMS step applied on the way
@@ -91,19 +99,11 @@ double forward_vectorised(const double* x, const double* scale, std::size_t d, s
 // are added in the same order.
 double forward_fused(const double* x, std::size_t d, std::size_t m, double* c, double* w, const double* r,
                      const detail::LmsUpdate& pending, double* phi, double* s) noexcept {
-  constexpr std::size_t kBlock = 256;
-  double d2[kBlock];
-  double phi_local[kBlock];
-  double nearest_d2 = std::numeric_limits<double>::infinity();
-  for (std::size_t b = 0; b < m; b += kBlock) {
-    const std::size_t n = std::min(kBlock, m - b);
-    double* ph = phi != nullptr ? phi + b : phi_local;
+  return over_blocks(m, phi, [&](std::size_t b, std::size_t n, double* ph, double* d2) {
     detail::LmsUpdate block = pending;
     block.phi = pending.phi + b;
-    const double near = detail::forward_fused_vectorised(x, d, n, c + b * d, r + b, w + b * 2, block, ph, d2, s);
-    nearest_d2 = near < nearest_d2 ? near : nearest_d2;
-  }
-  return nearest_d2;
+    return detail::forward_fused_vectorised(x, d, n, c + b * d, r + b, w + b * 2, block, ph, d2, s);
+  });
 }
 
 template <std::size_t DC, std::size_t KC>
